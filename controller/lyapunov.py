@@ -1,0 +1,157 @@
+"""The Lyapunov function V, its gradient term G and the acceleration control u.
+
+With e = p - p*, F = 1/2 |e|^2 and S = sum_i beta_i / W_i,
+
+    V     = F (1 + S) + 1/2 |w|^2
+    dV/dp = e (1 + S) - F sum_i beta_i / W_i^2 dW_i/dp
+    dV/dq =           - F sum_i beta_i / W_i^2 dW_i/dq
+    G     = J(p, q)^T dV/dp + dV/dq
+    u     = -alpha * w - G
+
+Along system (4), p' = J w and q' = w, so dV/dt = w . (G + u) = -alpha1 w1^2 - alpha2 w2^2.
+(The paper prints V0 without the 1/2 on |w|^2; its derivative needs it: NOTES.md.)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controller.avoidance import AvoidanceFunction, AvoidanceValue, GroupEvaluator
+from controller.kinematics import end_effector_jacobian
+from controller.params import ArmGeometry, Gains, ParameterError, Target, require_positive
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class AvoidanceTerm:
+    """One term beta / W of the Lyapunov function.
+
+    Attributes:
+        function: The avoidance function W.
+        beta: Its control parameter beta > 0; larger repels more.
+    """
+
+    function: AvoidanceFunction
+    beta: float
+
+    def __post_init__(self) -> None:
+        require_positive(f"beta of {self.function.name}", self.beta)
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Everything the controller computed at a batch of states.
+
+    Attributes:
+        u: Commanded joint accelerations (..., 2) [rad/s^2].
+        G: The gradient term (..., 2), u = -alpha * w - G.
+        V: Lyapunov function (...,).
+        W: Avoidance function values (..., k), in the controller's term order.
+    """
+
+    u: Array
+    G: Array
+    V: Array
+    W: Array
+
+
+@dataclass(frozen=True)
+class LyapunovController:
+    """The acceleration controller u(p, q, w) of the paper, for any avoidance terms.
+
+    Attributes:
+        geometry: Link lengths.
+        target: Planar target p*.
+        gains: Convergence parameters alpha.
+        terms: Avoidance terms beta_i / W_i.
+    """
+
+    geometry: ArmGeometry
+    target: Target
+    gains: Gains
+    terms: tuple[AvoidanceTerm, ...]
+    _groups: tuple[GroupEvaluator, ...] = field(init=False, repr=False, compare=False)
+    _order: Array | None = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        names = [t.function.name for t in self.terms]
+        if len(set(names)) != len(names):
+            raise ParameterError(f"avoidance function names must be unique, got {names}")
+        # Terms of one class evaluate together; _order puts the results back in term order.
+        by_class: dict[type[AvoidanceFunction], list[int]] = {}
+        for i, term in enumerate(self.terms):
+            by_class.setdefault(type(term.function), []).append(i)
+        groups = tuple(
+            cls.group_evaluator([self.terms[i].function for i in indices])
+            for cls, indices in by_class.items()
+        )
+        grouped = [i for indices in by_class.values() for i in indices]
+        order = None if grouped == list(range(len(grouped))) else np.argsort(grouped)
+        object.__setattr__(self, "_groups", groups)
+        object.__setattr__(self, "_order", order)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Names of the avoidance functions, in term order."""
+        return tuple(t.function.name for t in self.terms)
+
+    def avoidance(self, p: Array, q: Array) -> AvoidanceValue:
+        """W_i and their gradients at the given states, in term order (..., k)."""
+        parts = [evaluate(p, q) for evaluate in self._groups]
+        if len(parts) == 1:
+            value = parts[0]
+        else:
+            value = AvoidanceValue(
+                np.concatenate([v.value for v in parts], axis=-1),
+                np.concatenate([v.grad_p for v in parts], axis=-2),
+                np.concatenate([v.grad_q for v in parts], axis=-2),
+            )
+        if self._order is None:
+            return value
+        o = self._order
+        return AvoidanceValue(
+            value.value[..., o], value.grad_p[..., o, :], value.grad_q[..., o, :]
+        )
+
+    def avoidance_values(self, p: Array, q: Array) -> Array:
+        """W_i at the given states (..., k)."""
+        return self.avoidance(p, q).value
+
+    def evaluate(self, p: Array, q: Array, w: Array) -> ControlOutput:
+        """u, G, V and the W_i at end-effector positions p, joint angles q and rates w.
+
+        Only meaningful inside D(V), where every W_i > 0; the caller checks `W`.
+
+        Args:
+            p: End-effector position (..., 2) [m].
+            q: Joint angles (..., 2) [rad].
+            w: Joint rates (..., 2) [rad/s].
+
+        Returns:
+            The control and the quantities it was computed from.
+        """
+        e = p - (self.target.x, self.target.y)
+        F = 0.5 * np.einsum("...i,...i->...", e, e)
+        beta = np.array([t.beta for t in self.terms])
+        if self.terms:
+            av = self.avoidance(p, q)
+            inv = beta / av.value
+            S = inv.sum(axis=-1)
+            weight = inv / av.value
+            sum_p = np.einsum("...k,...kd->...d", weight, av.grad_p)
+            sum_q = np.einsum("...k,...kd->...d", weight, av.grad_q)
+            W = av.value
+        else:
+            S, sum_p, sum_q = np.zeros_like(F), np.zeros_like(p), np.zeros_like(q)
+            W = np.zeros((*F.shape, 0))
+        dV_dp = e * (1.0 + S)[..., None] - F[..., None] * sum_p
+        dV_dq = -F[..., None] * sum_q
+        J = end_effector_jacobian(self.geometry, p, q)
+        G = np.einsum("...kj,...k->...j", J, dV_dp) + dV_dq
+        u = -np.array((self.gains.alpha1, self.gains.alpha2)) * w - G
+        V = F * (1.0 + S) + 0.5 * np.einsum("...i,...i->...", w, w)
+        return ControlOutput(u=u, G=G, V=V, W=W)

@@ -1,0 +1,90 @@
+"""Physical properties of an arm MJCF that the controller and the scenarios depend on."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+
+from sim.errors import SimError
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+
+# Names the code relies on; `tests/test_model.py` checks the model has each of them.
+JOINTS = ("shoulder", "elbow")
+ARM_GEOMS = ("link1", "link2")
+HOUSING_GEOM = "shoulder_housing"
+END_EFFECTOR_SITE = "end_effector"
+TARGET_SITE = "target"
+
+
+@dataclass(frozen=True)
+class ArmProperties:
+    """What the kinematic controller must know of the physical arm.
+
+    Attributes:
+        l1: Shoulder axis to elbow axis [m].
+        l2: Elbow axis to the end-effector site [m].
+        link_radius: Largest radius of the link capsules [m].
+        link1_start: Distance from the shoulder axis where link 1's geometry starts [m].
+        masses: Link masses (link 1, link 2) [kg].
+    """
+
+    l1: float
+    l2: float
+    link_radius: float
+    link1_start: float
+    masses: tuple[float, float]
+
+
+def load_arm_spec(path: Path) -> mujoco.MjSpec:
+    """Parse an arm MJCF, naming the file in the error if MuJoCo rejects it."""
+    try:
+        return mujoco.MjSpec.from_file(str(path))
+    except (ValueError, OSError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise SimError(f"model {path}: MuJoCo cannot load it: {first}") from None
+
+
+def read_arm_properties(path: Path) -> ArmProperties:
+    """Read lengths, thickness and masses off a compiled arm model.
+
+    Args:
+        path: MJCF file of the arm.
+
+    Returns:
+        The arm's properties.
+
+    Raises:
+        SimError: The file does not load or lacks an element the code refers to.
+    """
+    spec = load_arm_spec(path)
+    try:
+        model = spec.compile()
+    except ValueError as err:
+        raise SimError(f"model {path}: MuJoCo cannot compile it: {err}") from None
+    names = {
+        mujoco.mjtObj.mjOBJ_JOINT: JOINTS,
+        mujoco.mjtObj.mjOBJ_GEOM: (*ARM_GEOMS, HOUSING_GEOM),
+        mujoco.mjtObj.mjOBJ_SITE: (END_EFFECTOR_SITE, TARGET_SITE),
+        mujoco.mjtObj.mjOBJ_ACTUATOR: JOINTS,
+    }
+    for obj, required in names.items():
+        for name in required:
+            if mujoco.mj_name2id(model, obj, name) < 0:
+                raise SimError(f"model {path}: missing {obj.name[6:].lower()} named '{name}'")
+    elbow_body = model.jnt_bodyid[model.joint("elbow").id]
+    link1 = model.geom("link1")
+    # A capsule's frame is centred on its segment with z along it; link 1 lies along x.
+    link1_start = float(link1.pos[0] - link1.size[1])
+    return ArmProperties(
+        l1=float(model.body_pos[elbow_body][0]),
+        l2=float(model.site("end_effector").pos[0]),
+        link_radius=float(max(model.geom(g).size[0] for g in ARM_GEOMS)),
+        link1_start=link1_start,
+        masses=(
+            float(model.body_mass[model.jnt_bodyid[model.joint("shoulder").id]]),
+            float(model.body_mass[elbow_body]),
+        ),
+    )

@@ -1,0 +1,172 @@
+"""The command line, a thin layer over `sim.runner` and friends.
+
+Bad input gets one line on stderr naming what is wrong and what is allowed, exit code 2,
+and nothing written; a run that stops early (a barrier crossed, a solver failure) exits 1
+after writing its report. `--debug` shows the traceback of an unexpected error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from sim.errors import SimError
+
+RENDERS = Path(__file__).resolve().parent.parent / "renders"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is a `SimError` (one line, exit code 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        raise SimError(f"{self.prog}: {message}")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got '{text}'") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got '{text}'")
+    return value
+
+
+def _add_scenario(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="built-in name (scenario1, scenario2) or a .toml file")
+    p.add_argument(
+        "--avoidance",
+        choices=("paper", "clearance"),
+        help="avoidance variant (default: the scenario file's, 'paper' in the built-ins)",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="python -m sim", description=__doc__.splitlines()[0])
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("run", help="run a scenario and report on it")
+    _add_scenario(p)
+    p.add_argument("--mode", choices=("kinematic", "dynamic"), default="kinematic")
+    p.add_argument("--t-final", type=_positive_float, help="end time [s] (default 40)")
+    p.add_argument("--dt", type=_positive_float, help="physics timestep [s] (dynamic)")
+    p.add_argument(
+        "--integrator",
+        choices=("euler", "implicitfast", "rk4"),
+        default="euler",
+        help="MuJoCo integrator (dynamic)",
+    )
+    p.add_argument(
+        "--fk-start",
+        action="store_true",
+        help="kinematic: start x1, x2 at FK(theta) rather than the scenario's printed values",
+    )
+    p.add_argument("--json", type=Path, help="write the run report here")
+    p.add_argument("--trajectory", type=Path, help="write the trajectory CSV here")
+
+    p = sub.add_parser("figure", help="the paper-style figure of a run (PNG)")
+    _add_scenario(p)
+    p.add_argument("--mode", choices=("kinematic", "dynamic"), default="kinematic")
+    p.add_argument("--t-final", type=_positive_float, help="end time [s] (default 40)")
+    p.add_argument("--fk-start", action="store_true", help="kinematic: start at FK(theta)")
+    p.add_argument("--out", type=Path, help="PNG path (default renders/SCENARIO-figure.png)")
+    return parser
+
+
+def _scenario(args: argparse.Namespace) -> Any:
+    from sim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    return scenario.with_variant(args.avoidance) if args.avoidance else scenario
+
+
+def _summary(report: dict[str, Any]) -> str:
+    reach = report["time_to_reach"]
+    fmt = {k: "not reached" if v is None else f"{v:g} s" for k, v in reach.items()}
+    lines = [
+        f"{report['scenario']} ({report['mode']}, {report['avoidance']} avoidance), "
+        f"t = 0..{report['t_end']:g} s",
+        f"  final distance to target {report['final']['distance']:.3g} m; reached within "
+        + ", ".join(f"{k} m: {v}" for k, v in fmt.items()),
+    ]
+    if report["distance_at"]:
+        at = ", ".join(f"t = {k} s: {v:.3g} m" for k, v in report["distance_at"].items())
+        lines.append(f"  distance at {at}")
+    V = report["V"]
+    lines.append(
+        f"  V {V['initial']:.4g} -> {V['final']:.3g}, "
+        + ("nonincreasing" if V["monotone"] else f"ROSE by up to {V['largest_increase']:.3g}")
+    )
+    name, value = min(report["min_W"].items(), key=lambda kv: kv[1])
+    lines.append(f"  smallest avoidance function: {name} = {value:.4g}")
+    if "contact_count" in report:
+        pair, clearance = min(report["min_clearance"].items(), key=lambda kv: kv[1])
+        tau = report["max_abs_torque"]
+        lines.append(
+            f"  contacts {report['contact_count']}; smallest clearance {pair} {clearance:.4g} m; "
+            f"peak torques {tau[0]:.4g}, {tau[1]:.4g} N m"
+        )
+    if report["stop"]:
+        lines.append(f"  STOPPED: {report['stop']}")
+    return "\n".join(lines)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from sim.report import check_writable, trajectory_csv, write_json, write_text
+    from sim.runner import run
+
+    for path in (args.json, args.trajectory):
+        if path is not None:
+            check_writable(path)
+    result = run(
+        _scenario(args),
+        args.mode,
+        t_final=args.t_final,
+        dt=args.dt,
+        integrator=args.integrator,
+        fk_start=args.fk_start,
+    )
+    print(_summary(result.report))
+    if args.json:
+        write_json(args.json, result.report)
+    if args.trajectory:
+        write_text(args.trajectory, trajectory_csv(result.trajectory))
+    return 0 if result.ok else 1
+
+
+def _cmd_figure(args: argparse.Namespace) -> int:
+    from sim.figure import arm_figure, save_figure
+    from sim.report import check_writable
+    from sim.runner import run
+
+    scenario = _scenario(args)
+    out = args.out or RENDERS / f"{scenario.name}-figure.png"
+    check_writable(out)
+    result = run(scenario, args.mode, t_final=args.t_final, fk_start=args.fk_start)
+    save_figure(arm_figure(result), out)
+    print(f"{out}: {scenario.name} {args.mode} figure")
+    return 0 if result.ok else 1
+
+
+COMMANDS = {"run": _cmd_run, "figure": _cmd_figure}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    try:
+        args = build_parser().parse_args(argv)
+        return COMMANDS[args.command](args)
+    except SimError as err:
+        if debug:
+            raise
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,197 @@
+"""The controller on the rigid-body arm: u -> torques by inverse dynamics -> MuJoCo.
+
+At every physics step: read q and omega from MjData, compute u from the controller, set
+qacc = u on the controller's own model, call mj_inverse, map qfrc_inverse to ctrl through
+the motors, and let MuJoCo integrate. The arm moves only because MuJoCo integrates those
+torques; nothing copies a state in.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from controller import LyapunovController, forward_kinematics
+from sim.errors import SimError
+from sim.scenario import Scenario
+from sim.scene import KEYFRAME, GeomQueries, build_model
+from sim.trajectory import Contact, Trajectory
+
+Array = NDArray[np.float64]
+
+INTEGRATORS = {
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+}
+
+
+class InverseDynamics:
+    """Motor commands that give the arm a commanded joint acceleration.
+
+    The controller's model of the arm is the free rigid body: a copy of the plant's model
+    with contacts and sensors off, so that tau = M(q) u + c(q, w) + g(q) holds and a
+    contact acts on the plant as the disturbance it is (mj_inverse on the plant's own data
+    would add exactly the torque that cancels the contact force, pushing through walls).
+    """
+
+    def __init__(self, model: mujoco.MjModel, mass_scale: float = 1.0) -> None:
+        """Prepare the controller's model.
+
+        Args:
+            model: The plant's model.
+            mass_scale: Factor on every body's mass and inertia in the controller's
+                model (1 for an exact model).
+        """
+        self.model = copy.copy(model)
+        self.model.opt.disableflags |= (
+            mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_SENSOR
+        )
+        self.model.body_mass[:] *= mass_scale
+        self.model.body_inertia[:] *= mass_scale
+        self.data = mujoco.MjData(self.model)
+        if np.any(model.actuator_trntype != mujoco.mjtTrn.mjTRN_JOINT):
+            raise SimError("every actuator must drive a joint directly (motor on a hinge)")
+        joints = model.actuator_trnid[:, 0]
+        self._dofs = model.jnt_dofadr[joints]
+        self._gear = model.actuator_gear[:, 0].copy()
+
+    def torques(self, qpos: Array, qvel: Array, qacc: Array) -> Array:
+        """ctrl such that the motors' generalized force equals qfrc_inverse.
+
+        A motor on a hinge with gear g applies qfrc_actuator[dof] = g * ctrl.
+        """
+        d = self.data
+        d.qpos[:] = qpos
+        d.qvel[:] = qvel
+        d.qacc[:] = qacc
+        mujoco.mj_inverse(self.model, d)
+        return d.qfrc_inverse[self._dofs] / self._gear
+
+
+@dataclass(frozen=True)
+class DynamicOptions:
+    """How a dynamic run is set up.
+
+    Attributes:
+        dt: Physics timestep [s].
+        integrator: "euler" (semi-implicit, the default), "implicitfast" or "rk4".
+        output_step: Sampling step of the trajectory [s], a multiple of dt.
+    """
+
+    dt: float = 1e-3
+    integrator: str = "euler"
+    output_step: float = 0.01
+
+
+def prepare(scenario: Scenario, options: DynamicOptions) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """The scene's model at the chosen dt and integrator, data at the scenario's start."""
+    model = build_model(scenario)
+    model.opt.timestep = options.dt
+    model.opt.integrator = INTEGRATORS[options.integrator]
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key(KEYFRAME).id)
+    return model, data
+
+
+def simulate_dynamic(
+    scenario: Scenario,
+    controller: LyapunovController,
+    t_final: float,
+    options: DynamicOptions,
+) -> Trajectory:
+    """Run the closed loop on MuJoCo's rigid-body arm from the scenario's initial state.
+
+    The run stops early, saying when and which, if a W_i <= 0 at a step (discrete time
+    can jump a barrier), if the state turns non-finite or if MuJoCo warns.
+
+    Args:
+        scenario: Scene and initial state.
+        controller: The control law.
+        t_final: End time [s].
+        options: Timestep, integrator and output step.
+
+    Returns:
+        The sampled trajectory with torques, every contact and the smallest clearances.
+    """
+    model, data = prepare(scenario, options)
+    inverse = InverseDynamics(model)
+    queries = GeomQueries.of(model, scenario)
+    geometry = controller.geometry
+    n_steps = round(t_final / options.dt)
+    stride = max(1, round(options.output_step / options.dt))
+    rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+
+    samples: list[tuple[float, Array, Array, Array, float, Array, Array]] = []
+    contacts: list[Contact] = []
+    min_W = np.full(len(controller.names), np.inf)
+    min_clearance = np.full(len(queries.clearance_names), np.inf)
+    stop = None
+    for k in range(n_steps + 1):
+        # Positions and velocities at t_k: collisions and distance sensors of this state.
+        mujoco.mj_step1(model, data)
+        contacts += queries.contacts(data)
+        np.minimum(min_clearance, queries.clearances(data), out=min_clearance)
+        q, w = data.qpos.copy(), data.qvel.copy()
+        p = forward_kinematics(geometry, q)
+        out = controller.evaluate(p, q, w)
+        np.minimum(min_W, out.W, out=min_W)
+        stop = _why_stop(controller, out.W, q, w, data, check_warnings=k % stride == 0)
+        tau = inverse.torques(q, w, out.u) if stop is None else np.full(2, np.nan)
+        if k % stride == 0 or stop is not None or k == n_steps:
+            samples.append((k * options.dt, p, q, w, float(out.V), out.W, tau))
+        if stop is not None or k == n_steps:
+            break
+        data.ctrl[:] = tau
+        if rk4:  # mj_step2 would fall back to Euler; RK4 needs the whole step
+            mujoco.mj_step(model, data)
+        else:
+            mujoco.mj_step2(model, data)
+
+    t, p, q, w, V, W, tau_s = (np.array(col) for col in zip(*samples, strict=True))
+    return Trajectory(
+        t=t,
+        p=p,
+        q=q,
+        w=w,
+        V=V,
+        W=W,
+        names=controller.names,
+        tau=tau_s,
+        stop=stop,
+        min_W={name: float(v) for name, v in zip(controller.names, min_W, strict=True)},
+        contacts=contacts,
+        min_clearance={
+            name: float(v) for name, v in zip(queries.clearance_names, min_clearance, strict=True)
+        },
+    )
+
+
+def _why_stop(
+    controller: LyapunovController,
+    W: Array,
+    q: Array,
+    w: Array,
+    data: mujoco.MjData,
+    check_warnings: bool,
+) -> str | None:
+    t = data.time
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(w))):
+        return f"state became non-finite at t = {t:.4f} s"
+    crossed = np.flatnonzero(~(W > 0))
+    if crossed.size:
+        i = int(crossed[0])
+        return (
+            f"W {controller.names[i]} = {W[i]:.3g} <= 0 at t = {t:.4f} s: "
+            "the discrete-time state crossed a barrier and left D(V)"
+        )
+    # MuJoCo's warning counters only grow, so checking at each sample misses none.
+    if check_warnings:
+        warned = np.flatnonzero(data.warning.number)
+        if warned.size:
+            return f"MuJoCo warning {mujoco.mjtWarning(int(warned[0])).name} at t = {t:.4f} s"
+    return None

@@ -1,0 +1,72 @@
+"""Figures in the style of the paper's Figures 2 and 4: the arm drawn every unit of time."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from controller import elbow_position
+from sim.report import write_atomic
+from sim.runner import RunResult
+from sim.scenario import Scenario
+
+LINK_EVERY = 1.0  # [s], as in the paper
+
+
+def draw_workspace(ax: Axes, scenario: Scenario) -> None:
+    """Walls of the rectangle (if any), shoulder and target, equal axes in metres."""
+    if scenario.rectangle is not None:
+        a, b = scenario.rectangle.a, scenario.rectangle.b
+        ax.plot([0, a, a, 0, 0], [0, 0, b, b, 0], color="0.25", lw=2, label="walls")
+    ax.plot(0, 0, "ks", ms=7, label="shoulder")
+    ax.plot(scenario.target.x, scenario.target.y, "*", color="tab:green", ms=14, label="target")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.3)
+
+
+def arm_figure(result: RunResult) -> Figure:
+    """The end-effector path with the two links drawn every `LINK_EVERY` seconds."""
+    scenario, tr = result.scenario, result.trajectory
+    fig, ax = plt.subplots(figsize=(6.4, 6.4), layout="constrained")
+    draw_workspace(ax, scenario)
+    picks = np.unique(np.searchsorted(tr.t, np.arange(0.0, tr.t[-1] + 1e-9, LINK_EVERY)))
+    picks = picks[picks < len(tr.t)]
+    elbows = elbow_position(scenario.geometry, tr.q[picks])
+    for k, (i, elbow) in enumerate(zip(picks, elbows, strict=True)):
+        shade = 0.3 + 0.6 * k / max(1, len(picks) - 1)
+        xs = [0.0, elbow[0], tr.p[i, 0]]
+        ys = [0.0, elbow[1], tr.p[i, 1]]
+        ax.plot(
+            xs,
+            ys,
+            "-o",
+            color=(0.2, 0.35, shade),
+            lw=1.2,
+            ms=2.5,
+            label="links every 1 s" if k == 0 else None,
+        )
+    ax.plot(tr.p[:, 0], tr.p[:, 1], color="tab:orange", lw=1.8, label="end-effector path")
+    ax.plot(*tr.p[0], "o", color="tab:red", ms=6, label="start")
+    ax.set_title(
+        f"{scenario.name}: {result.mode}, {scenario.variant} avoidance, t = 0..{tr.t[-1]:g} s"
+    )
+    ax.legend(loc="best", fontsize=8)
+    return fig
+
+
+def save_figure(fig: Figure, path: Path) -> None:
+    """Save a figure as PNG atomically and close it."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    plt.close(fig)
+    write_atomic(path, lambda handle: handle.write(buffer.getvalue()))

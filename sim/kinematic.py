@@ -1,0 +1,110 @@
+"""The paper's kinematic closed loop, system (4) with u from the controller, by SciPy.
+
+State x = (x1, x2, theta1, theta2, omega1, omega2): the paper integrates the end-effector
+position as a state of its own, x1' = -x2 w1 - l2 sin(theta1 + theta2) w2 and so on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+
+from controller import ArmGeometry, LyapunovController, end_effector_jacobian, forward_kinematics
+from sim.errors import SimError
+from sim.trajectory import Trajectory
+
+Array = NDArray[np.float64]
+
+# LSODA switches to a stiff (BDF) method when it must: the barrier terms make the loop
+# stiff near a wall, as do alphas of 100 and more. At these tolerances V never rises
+# between output samples, and Scenario 2 takes about a second (Radau: about six).
+METHOD = "LSODA"
+# A W_i below this counts as 0. The right-hand side has a pole at W_i = 0, where any
+# solver's steps shrink without end, so the event fires just before it.
+DOMAIN_EDGE = 1e-9
+RTOL = 1e-10
+ATOL = 1e-12
+
+
+def closed_loop_rhs(controller: LyapunovController, x: Array) -> Array:
+    """x' of system (4) under u = -alpha w - G, for states (..., 6)."""
+    p, q, w = x[..., 0:2], x[..., 2:4], x[..., 4:6]
+    u = controller.evaluate(p, q, w).u
+    p_dot = np.einsum("...ij,...j->...i", end_effector_jacobian(controller.geometry, p, q), w)
+    return np.concatenate((p_dot, w, u), axis=-1)
+
+
+def simulate_kinematic(
+    controller: LyapunovController,
+    x0: Array,
+    t_final: float,
+    output_step: float = 0.01,
+) -> Trajectory:
+    """Integrate the kinematic closed loop from x0, stopping if any W_i reaches 0.
+
+    Args:
+        controller: The control law.
+        x0: Initial state (6,).
+        t_final: End time [s].
+        output_step: Sampling step of the returned trajectory [s].
+
+    Returns:
+        The trajectory; `stop` says which W_i reached 0 and when, if one did.
+
+    Raises:
+        SimError: The solver failed.
+    """
+    names = controller.names
+
+    def rhs(_t: float, x: Array) -> Array:
+        return closed_loop_rhs(controller, x)
+
+    def leaves_domain(_t: float, x: Array) -> float:
+        if not names:
+            return 1.0
+        return float(np.min(controller.avoidance_values(x[0:2], x[2:4]))) - DOMAIN_EDGE
+
+    leaves_domain.terminal = True  # type: ignore[attr-defined]
+    leaves_domain.direction = -1  # type: ignore[attr-defined]
+
+    n = round(t_final / output_step)
+    t_eval = np.linspace(0.0, n * output_step, n + 1)
+    solution = solve_ivp(
+        rhs,
+        (0.0, t_eval[-1]),
+        x0,
+        method=METHOD,
+        t_eval=t_eval,
+        events=leaves_domain,
+        rtol=RTOL,
+        atol=ATOL,
+    )
+    if solution.status == -1:
+        raise SimError(f"kinematic solver failed: {solution.message}")
+    stop = None
+    if solution.status == 1:
+        t_hit = float(solution.t_events[0][0])
+        x_hit = solution.y_events[0][0]
+        W_hit = controller.avoidance_values(x_hit[0:2], x_hit[2:4])
+        stop = f"W {names[int(np.argmin(W_hit))]} reached 0 at t = {t_hit:.6f} s: state left D(V)"
+    x = solution.y.T
+    p, q, w = x[:, 0:2], x[:, 2:4], x[:, 4:6]
+    out = controller.evaluate(p, q, w)
+    return Trajectory(
+        t=solution.t,
+        p=p,
+        q=q,
+        w=w,
+        V=out.V,
+        W=out.W,
+        names=names,
+        stop=stop,
+        min_W={name: float(np.min(out.W[:, i])) for i, name in enumerate(names)},
+    )
+
+
+def fk_residual(trajectory: Trajectory, geometry: ArmGeometry) -> Array:
+    """|(x1, x2) - FK(theta1, theta2)| at each sample [m]."""
+    fk = forward_kinematics(geometry, trajectory.q)
+    return np.hypot(*(trajectory.p - fk).T)

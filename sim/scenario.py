@@ -1,0 +1,402 @@
+"""Scenario files: geometry, target, initial state, beta per avoidance function, alpha.
+
+A scenario is a TOML file (the built-in ones are `models/scenario1.toml` and
+`models/scenario2.toml`; copy one to make your own). It names the arm MJCF it runs on;
+the MuJoCo scene (`sim.scene`) is built from the two, so both modes read one source.
+Angles in the file are in degrees, which writes the paper's values exactly.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controller import (
+    ArmGeometry,
+    AvoidanceTerm,
+    Gains,
+    LyapunovController,
+    Margins,
+    ParameterError,
+    Rectangle,
+    Target,
+    forward_kinematics,
+    paper_avoidance_functions,
+)
+from controller.kinematics import elbow_position
+from sim.arm import MODELS_DIR, ArmProperties, read_arm_properties
+from sim.errors import SimError
+
+BUILTIN = ("scenario1", "scenario2")
+VARIANTS = ("paper", "clearance")
+# How far a scenario's printed initial (x1, x2) may sit from FK of its angles [m]:
+# Table V rounds FK(7 pi/18, -2 pi/3) = (2.9544, 0.5209) to two decimals.
+EE_TOLERANCE = 0.01
+
+_SCHEMA: dict[str, Any] = {
+    "name": str,
+    "description": str,
+    "model": str,
+    "t_final": float,
+    "arm": {"l1": float, "l2": float},
+    "rectangle": {"a": float, "b": float},
+    "target": {"x": float, "y": float},
+    "initial": {"theta_deg": list, "omega_deg": list, "ee": list},
+    "gains": {"alpha": list},
+    "beta": dict,
+    "avoidance": {"variant": str, "safety_margin": float, "clearance_beta": dict},
+    "physics": {"dt": float, "gravity": bool},
+}
+_REQUIRED = ("arm", "target", "initial", "gains", "beta")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.
+
+    Attributes:
+        name: Short name, used for output files.
+        description: One line for humans.
+        source: The file it was read from.
+        model_path: The arm MJCF.
+        arm: Physical properties read from the MJCF.
+        geometry: Link lengths (equal to the MJCF's).
+        rectangle: Walls, or None.
+        target: Planar target.
+        theta0: Initial joint angles [rad].
+        omega0: Initial joint rates [rad/s].
+        ee0: Initial (x1, x2) as printed in the file, or None to start at FK(theta0) [m].
+        gains: alpha.
+        beta: Control parameter per avoidance function name.
+        clearance_beta: Betas that replace those of `beta` in the clearance variant.
+        variant: "paper" (the literal W_i) or "clearance" (thickness-aware margins).
+        safety_margin: Gap kept by the clearance variant beyond the link radius [m].
+        t_final: Default end of a run [s].
+        dt: Physics timestep of dynamic runs [s].
+        gravity: Whether gravity (-9.81 m/s^2 along -y) acts in dynamic runs.
+    """
+
+    name: str
+    description: str
+    source: Path
+    model_path: Path
+    arm: ArmProperties
+    geometry: ArmGeometry
+    rectangle: Rectangle | None
+    target: Target
+    theta0: tuple[float, float]
+    omega0: tuple[float, float]
+    ee0: tuple[float, float] | None
+    gains: Gains
+    beta: tuple[tuple[str, float], ...]
+    clearance_beta: tuple[tuple[str, float], ...]
+    variant: str
+    safety_margin: float
+    t_final: float
+    dt: float
+    gravity: bool
+
+    def margins(self) -> Margins:
+        """Margins of the selected variant: zero for "paper", from the MJCF for "clearance"."""
+        if self.variant == "paper":
+            return Margins()
+        gap = self.arm.link_radius + self.safety_margin
+        return Margins(
+            end_effector=gap,
+            elbow=gap,
+            link1_angle=math.asin(min(1.0, gap / self.arm.link1_start)),
+        )
+
+    def betas(self) -> dict[str, float]:
+        """Beta per avoidance function name for the selected variant."""
+        betas = dict(self.beta)
+        if self.variant == "clearance":
+            betas.update(self.clearance_beta)
+        return betas
+
+    def controller(self) -> LyapunovController:
+        """The Lyapunov controller this scenario describes."""
+        functions = paper_avoidance_functions(self.geometry, self.rectangle, self.margins())
+        terms = tuple(AvoidanceTerm(functions[name], b) for name, b in self.betas().items())
+        return LyapunovController(self.geometry, self.target, self.gains, terms)
+
+    def initial_ee(self, fk_start: bool) -> np.ndarray:
+        """Initial (x1, x2): FK(theta0) when asked or when the file gives none [m]."""
+        fk = forward_kinematics(self.geometry, np.array(self.theta0))
+        return fk if fk_start or self.ee0 is None else np.array(self.ee0)
+
+    def with_variant(self, variant: str) -> Scenario:
+        """The same scenario with another avoidance variant, validated again."""
+        if variant not in VARIANTS:
+            raise SimError(
+                f"avoidance variant '{variant}' unknown; allowed: {', '.join(VARIANTS)}"
+            )
+        changed = replace(self, variant=variant)
+        _check_domain(changed, str(self.source))
+        return changed
+
+
+def resolve(name_or_path: str) -> Path:
+    """A built-in scenario name or the path of a scenario file."""
+    if name_or_path in BUILTIN:
+        return MODELS_DIR / f"{name_or_path}.toml"
+    path = Path(name_or_path)
+    if path.suffix != ".toml" and not path.exists():
+        raise SimError(
+            f"unknown scenario '{name_or_path}'; built-in: {', '.join(BUILTIN)}, "
+            "or the path of a .toml scenario file"
+        )
+    return path
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    """Load and validate a scenario by built-in name or path.
+
+    Raises:
+        SimError: A one-line message naming the file, the field and what is allowed.
+    """
+    path = resolve(name_or_path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SimError(f"scenario file {path} not found") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise SimError(f"scenario file {path} cannot be read: {err}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise SimError(f"scenario file {path} is not valid TOML: {err}") from None
+    return parse_scenario(data, path)
+
+
+def _check_keys(table: dict[str, Any], schema: dict[str, Any], where: str, src: str) -> None:
+    for key in table:
+        if key not in schema:
+            close = difflib.get_close_matches(key, list(schema), n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            allowed = ", ".join(schema)
+            raise SimError(f"{src}: unknown key '{where}{key}'{hint} (allowed: {allowed})")
+
+
+def _number(value: Any, field: str, src: str, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise SimError(f"{src}: {field} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise SimError(f"{src}: {field} must be finite, got {value!r}")
+    if positive and value <= 0:
+        raise SimError(f"{src}: {field} must be > 0, got {value!r}")
+    return float(value)
+
+
+def _pair(value: Any, field: str, src: str) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise SimError(f"{src}: {field} must be a list of two numbers, got {value!r}")
+    return (_number(value[0], f"{field}[0]", src), _number(value[1], f"{field}[1]", src))
+
+
+def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:
+    table = data.get(key, {})
+    if not isinstance(table, dict):
+        raise SimError(f"{src}: '{key}' must be a table ([{key}]), got {table!r}")
+    schema = _SCHEMA[key]
+    if isinstance(schema, dict):
+        _check_keys(table, schema, f"{key}.", src)
+    return table
+
+
+def _require(table: dict[str, Any], key: str, where: str, src: str) -> Any:
+    if key not in table:
+        raise SimError(f"{src}: missing field '{where}.{key}'")
+    return table[key]
+
+
+def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
+    """Validate a parsed scenario file field by field.
+
+    Args:
+        data: The TOML document.
+        path: Where it came from, for messages and relative model paths.
+
+    Returns:
+        The scenario.
+
+    Raises:
+        SimError: The first problem found, naming the file and the field.
+    """
+    src = f"scenario {path}"
+    _check_keys(data, _SCHEMA, "", src)
+    for key in _REQUIRED:
+        if key not in data:
+            raise SimError(f"{src}: missing table [{key}]")
+    for key in ("name", "description", "model"):
+        if key in data and not isinstance(data[key], str):
+            raise SimError(f"{src}: '{key}' must be a string, got {data[key]!r}")
+
+    model_path = _model_path(data.get("model", "arm.xml"), path)
+    arm = read_arm_properties(model_path)
+
+    arm_t = _table(data, "arm", src)
+    geometry = ArmGeometry(
+        _number(_require(arm_t, "l1", "arm", src), "arm.l1", src, positive=True),
+        _number(_require(arm_t, "l2", "arm", src), "arm.l2", src, positive=True),
+    )
+    for field, value, in_model in (("l1", geometry.l1, arm.l1), ("l2", geometry.l2, arm.l2)):
+        if abs(value - in_model) > 1e-9:
+            raise SimError(
+                f"{src}: arm.{field} = {value} but the model {model_path.name} has "
+                f"{field} = {in_model}; the two must agree"
+            )
+
+    rectangle = None
+    if "rectangle" in data:
+        rect_t = _table(data, "rectangle", src)
+        rectangle = Rectangle(
+            _number(_require(rect_t, "a", "rectangle", src), "rectangle.a", src, positive=True),
+            _number(_require(rect_t, "b", "rectangle", src), "rectangle.b", src, positive=True),
+        )
+
+    target_t = _table(data, "target", src)
+    target = Target(
+        _number(_require(target_t, "x", "target", src), "target.x", src),
+        _number(_require(target_t, "y", "target", src), "target.y", src),
+    )
+
+    init_t = _table(data, "initial", src)
+    theta_deg = _pair(_require(init_t, "theta_deg", "initial", src), "initial.theta_deg", src)
+    omega_deg = _pair(init_t.get("omega_deg", [0.0, 0.0]), "initial.omega_deg", src)
+    ee0 = _pair(init_t["ee"], "initial.ee", src) if "ee" in init_t else None
+
+    gains_t = _table(data, "gains", src)
+    alpha = _pair(_require(gains_t, "alpha", "gains", src), "gains.alpha", src)
+    for i, value in enumerate(alpha):
+        if value <= 0:
+            raise SimError(f"{src}: gains.alpha[{i}] must be > 0, got {value!r}")
+
+    avoid_t = _table(data, "avoidance", src)
+    variant = avoid_t.get("variant", "paper")
+    if variant not in VARIANTS:
+        raise SimError(f"{src}: avoidance.variant must be one of {VARIANTS}, got {variant!r}")
+    safety = _number(avoid_t.get("safety_margin", 0.005), "avoidance.safety_margin", src)
+    if safety < 0:
+        raise SimError(f"{src}: avoidance.safety_margin must be >= 0, got {safety!r}")
+
+    phys_t = _table(data, "physics", src)
+    dt = _number(phys_t.get("dt", 1e-3), "physics.dt", src, positive=True)
+    gravity = phys_t.get("gravity", True)
+    if not isinstance(gravity, bool):
+        raise SimError(f"{src}: physics.gravity must be true or false, got {gravity!r}")
+
+    t_final = _number(data.get("t_final", 40.0), "t_final", src, positive=True)
+
+    available = paper_avoidance_functions(geometry, rectangle)
+    beta_t = data["beta"]
+    if not isinstance(beta_t, dict) or not beta_t:
+        raise SimError(f"{src}: [beta] must be a table with one entry per avoidance function")
+    _check_keys(beta_t, dict.fromkeys(available), "beta.", src)
+    beta = _betas(beta_t, "beta", src)
+    clearance_t = avoid_t.get("clearance_beta", {})
+    if not isinstance(clearance_t, dict):
+        raise SimError(f"{src}: avoidance.clearance_beta must be a table, got {clearance_t!r}")
+    _check_keys(clearance_t, dict(beta), "avoidance.clearance_beta.", src)
+    clearance_beta = _betas(clearance_t, "avoidance.clearance_beta", src)
+
+    scenario = Scenario(
+        name=str(data.get("name", path.stem)),
+        description=str(data.get("description", "")),
+        source=path,
+        model_path=model_path,
+        arm=arm,
+        geometry=geometry,
+        rectangle=rectangle,
+        target=target,
+        theta0=(math.radians(theta_deg[0]), math.radians(theta_deg[1])),
+        omega0=(math.radians(omega_deg[0]), math.radians(omega_deg[1])),
+        ee0=ee0,
+        gains=Gains(*alpha),
+        beta=beta,
+        clearance_beta=clearance_beta,
+        variant=variant,
+        safety_margin=safety,
+        t_final=t_final,
+        dt=dt,
+        gravity=gravity,
+    )
+    _check_domain(scenario, src)
+    return scenario
+
+
+def _betas(table: dict[str, Any], where: str, src: str) -> tuple[tuple[str, float], ...]:
+    return tuple(
+        (name, _number(value, f"{where}.{name}", src, positive=True))
+        for name, value in table.items()
+    )
+
+
+def _model_path(value: str, scenario_path: Path) -> Path:
+    beside = scenario_path.parent / value
+    candidate = beside if beside.exists() else MODELS_DIR / value
+    if not candidate.exists():
+        raise SimError(
+            f"scenario {scenario_path}: model '{value}' not found beside the scenario "
+            f"or in {MODELS_DIR}"
+        )
+    return candidate
+
+
+def _check_domain(s: Scenario, src: str) -> None:
+    """The initial state and the target must lie inside D(V) of the chosen variant."""
+    geometry, q0 = s.geometry, np.array(s.theta0)
+    fk = forward_kinematics(geometry, q0)
+    if s.ee0 is not None and np.hypot(*(np.array(s.ee0) - fk)) > EE_TOLERANCE:
+        raise SimError(
+            f"{src}: initial.ee {list(s.ee0)} is {np.hypot(*(np.array(s.ee0) - fk)):.4f} m "
+            f"from FK(theta_deg) = [{fk[0]:.4f}, {fk[1]:.4f}]; allowed: {EE_TOLERANCE} m"
+        )
+    if s.rectangle is not None:
+        a, b = s.rectangle.a, s.rectangle.b
+        for label, point in (("end-effector", fk), ("elbow", elbow_position(geometry, q0))):
+            if not (0 < point[0] < a and 0 < point[1] < b):
+                raise SimError(
+                    f"{src}: initial {label} ({point[0]:.4f}, {point[1]:.4f}) is outside "
+                    f"the rectangle 0 < x < {a}, 0 < y < {b}"
+                )
+    try:
+        controller = s.controller()
+    except ParameterError as err:
+        raise SimError(f"{src}: {err}") from None
+    W0 = controller.avoidance_values(s.initial_ee(fk_start=False), q0)
+    for name, value in zip(controller.names, W0, strict=True):
+        if not value > 0:
+            raise SimError(
+                f"{src}: initial state outside D(V) ({s.variant} variant): "
+                f"W {name} = {value:.4g}, must be > 0"
+            )
+    _check_target(s, controller, src)
+
+
+def _check_target(s: Scenario, controller: LyapunovController, src: str) -> None:
+    """Some inverse-kinematics solution of the target must lie inside D(V)."""
+    g, p = s.geometry, np.array((s.target.x, s.target.y))
+    r = float(np.hypot(*p))
+    if not g.inner_reach < r < g.reach:
+        raise SimError(
+            f"{src}: target ({p[0]}, {p[1]}) is {r:.4f} m from the shoulder; reachable "
+            f"without a singular configuration: {g.inner_reach} < distance < {g.reach}"
+        )
+    cos2 = (r * r - g.l1**2 - g.l2**2) / (2 * g.l1 * g.l2)
+    best = -math.inf
+    for q2 in (math.acos(cos2), -math.acos(cos2)):
+        q1 = math.atan2(p[1], p[0]) - math.atan2(g.l2 * math.sin(q2), g.l1 + g.l2 * math.cos(q2))
+        q1 = math.remainder(q1, 2 * math.pi)
+        best = max(best, float(np.min(controller.avoidance_values(p, np.array((q1, q2))))))
+    if not best > 0:
+        raise SimError(
+            f"{src}: target ({p[0]}, {p[1]}) lies outside D(V) of the {s.variant} variant "
+            "for both elbow branches (inside an obstacle or its margin)"
+        )

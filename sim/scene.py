@@ -1,0 +1,150 @@
+"""The MuJoCo scene of a scenario: its arm MJCF plus walls, target and initial state.
+
+Geometric queries live here too (contacts and clearances), kept apart from the control
+loop in `sim.dynamic`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from sim.arm import ARM_GEOMS, HOUSING_GEOM, TARGET_SITE, load_arm_spec
+from sim.errors import SimError
+from sim.scenario import Scenario
+from sim.trajectory import Contact
+
+WALL_THICKNESS = 0.1  # [m], boxes just outside the rectangle
+WALL_DEPTH = 0.2  # half-extent along z [m], well beyond the links' radius
+CLEARANCE_CUTOFF = 20.0  # distance sensors report min(distance, cutoff) [m]
+KEYFRAME = "initial"
+
+
+def wall_boxes(a: float, b: float) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:
+    """Centre (x, y) and half-sizes (x, y) of the four wall boxes around 0<x<a, 0<y<b."""
+    t = WALL_THICKNESS / 2
+    return {
+        "left_wall": ((-t, b / 2), (t, b / 2 + 2 * t)),
+        "right_wall": ((a + t, b / 2), (t, b / 2 + 2 * t)),
+        "floor": ((a / 2, -t), (a / 2 + 2 * t, t)),
+        "roof": ((a / 2, b + t), (a / 2 + 2 * t, t)),
+    }
+
+
+def build_spec(scenario: Scenario) -> mujoco.MjSpec:
+    """The scenario's scene as an editable spec (see `build_model`)."""
+    spec = load_arm_spec(scenario.model_path)
+    spec.option.timestep = scenario.dt
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    spec.option.gravity = [0.0, -9.81 if scenario.gravity else 0.0, 0.0]
+    spec.site(TARGET_SITE).pos = [scenario.target.x, scenario.target.y, 0.0]
+    obstacle = spec.find_default("obstacle")
+    if scenario.rectangle is not None:
+        for name, (centre, half) in wall_boxes(scenario.rectangle.a, scenario.rectangle.b).items():
+            body = spec.worldbody.add_body(name=name, pos=[centre[0], centre[1], 0.0])
+            body.add_geom(
+                name=name,
+                default=obstacle,
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[half[0], half[1], WALL_DEPTH],
+                rgba=[0.75, 0.72, 0.65, 1.0],
+                group=2,
+            )
+    for arm_geom, obstacle_geom in arm_obstacle_pairs(scenario):
+        spec.add_sensor(
+            name=f"{arm_geom}|{obstacle_geom}",
+            type=mujoco.mjtSensor.mjSENS_GEOMDIST,
+            objtype=mujoco.mjtObj.mjOBJ_GEOM,
+            objname=arm_geom,
+            reftype=mujoco.mjtObj.mjOBJ_GEOM,
+            refname=obstacle_geom,
+            cutoff=CLEARANCE_CUTOFF,
+        )
+    extent = _view_extent(scenario)
+    spec.worldbody.add_camera(
+        name="workspace",
+        pos=[extent[0], extent[1], 4.0 * extent[2]],
+        fovy=2 * np.degrees(np.arctan(1.15 / 4.0)),
+    )
+    spec.add_key(name=KEYFRAME, qpos=list(scenario.theta0), qvel=list(scenario.omega0))
+    return spec
+
+
+def _view_extent(scenario: Scenario) -> tuple[float, float, float]:
+    """Centre (x, y) and half-height of the region a fixed camera should frame [m]."""
+    if scenario.rectangle is not None:
+        a, b = scenario.rectangle.a, scenario.rectangle.b
+        return a / 2, b / 2, max(b, a * 3 / 4) / 2
+    reach = scenario.geometry.reach
+    return 0.0, 0.0, reach
+
+
+def obstacle_names(scenario: Scenario) -> tuple[str, ...]:
+    """Obstacle geoms of the scene: the walls, if any, and the shoulder housing."""
+    walls = tuple(wall_boxes(1.0, 1.0)) if scenario.rectangle is not None else ()
+    return (*walls, HOUSING_GEOM)
+
+
+def arm_obstacle_pairs(scenario: Scenario) -> list[tuple[str, str]]:
+    """(arm geom, obstacle geom) pairs that can collide.
+
+    Link 1 is mounted in the housing (parent filtering), so that pair is left out.
+    """
+    return [
+        (arm, obstacle)
+        for arm in ARM_GEOMS
+        for obstacle in obstacle_names(scenario)
+        if (arm, obstacle) != ("link1", HOUSING_GEOM)
+    ]
+
+
+def build_model(scenario: Scenario) -> mujoco.MjModel:
+    """Compile the scene: arm, walls as static boxes, target site, keyframe `initial`.
+
+    Distance sensors named "ARM_GEOM|OBSTACLE_GEOM" measure each pair's signed distance.
+    """
+    try:
+        return build_spec(scenario).compile()
+    except ValueError as err:
+        raise SimError(f"model {scenario.model_path}: scene does not compile: {err}") from None
+
+
+@dataclass(frozen=True)
+class GeomQueries:
+    """Contacts and clearances between arm geoms and obstacle geoms of a compiled scene."""
+
+    arm_ids: frozenset[int]
+    obstacle_ids: frozenset[int]
+    clearance_names: tuple[str, ...]
+    names: dict[int, str]
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, scenario: Scenario) -> GeomQueries:
+        arm = frozenset(model.geom(g).id for g in ARM_GEOMS)
+        obstacles = frozenset(model.geom(g).id for g in obstacle_names(scenario))
+        clearance = tuple(model.sensor(i).name for i in range(model.nsensor))
+        names = {i: model.geom(i).name for i in arm | obstacles}
+        return cls(arm, obstacles, clearance, names)
+
+    def contacts(self, data: mujoco.MjData) -> list[Contact]:
+        """Active arm-obstacle contacts now.
+
+        A contact MuJoCo lists is active when its distance is below its margin minus gap
+        (`includemargin`); with a margin set, farther ones are listed but exert no force.
+        """
+        if data.ncon == 0:
+            return []
+        found = []
+        for c in data.contact[: data.ncon]:
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if g2 in self.arm_ids:
+                g1, g2 = g2, g1
+            if g1 in self.arm_ids and g2 in self.obstacle_ids and c.dist < c.includemargin:
+                found.append(Contact(float(data.time), self.names[g1], self.names[g2], -c.dist))
+        return found
+
+    def clearances(self, data: mujoco.MjData) -> np.ndarray:
+        """Signed distance of each pair, in `clearance_names` order [m]."""
+        return data.sensordata[: len(self.clearance_names)].copy()

@@ -1,0 +1,85 @@
+"""A sampled closed-loop run and the measures the reports are made of."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+REACH_TOLERANCES = (0.05, 0.01)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """An active contact between an arm geom and an obstacle geom.
+
+    Attributes:
+        t: Simulated time [s].
+        geom1: Arm geom name.
+        geom2: Obstacle geom name.
+        depth: Penetration depth, -dist, >= 0 when the geoms overlap [m].
+    """
+
+    t: float
+    geom1: str
+    geom2: str
+    depth: float
+
+
+@dataclass
+class Trajectory:
+    """States sampled at a fixed output step.
+
+    Attributes:
+        t: Times (n,) [s].
+        p: End-effector positions (n, 2) [m].
+        q: Joint angles (n, 2) [rad].
+        w: Joint rates (n, 2) [rad/s].
+        V: Lyapunov function (n,).
+        W: Avoidance function values (n, k), columns named by `names`.
+        names: Avoidance function names.
+        tau: Joint torques applied during the step that starts at each sample (n, 2)
+            [N m], dynamic runs only.
+        stop: Why the run ended before t_final, or None.
+        min_W: Smallest value of each W_i over every step of the run, not just samples.
+        contacts: Active arm-obstacle contacts, dynamic runs only.
+        min_clearance: Smallest signed distance per "ARM_GEOM|OBSTACLE_GEOM" pair [m].
+    """
+
+    t: Array
+    p: Array
+    q: Array
+    w: Array
+    V: Array
+    W: Array
+    names: tuple[str, ...]
+    tau: Array | None = None
+    stop: str | None = None
+    min_W: dict[str, float] = field(default_factory=dict)
+    contacts: list[Contact] = field(default_factory=list)
+    min_clearance: dict[str, float] = field(default_factory=dict)
+
+    def distance(self, target: tuple[float, float]) -> Array:
+        """End-effector distance to the target at each sample [m]."""
+        return np.hypot(self.p[:, 0] - target[0], self.p[:, 1] - target[1])
+
+
+def time_to_reach(t: Array, distance: Array, tolerance: float) -> float | None:
+    """First sample time after which the distance stays within `tolerance`.
+
+    None when the last sample is still outside it.
+    """
+    outside = np.flatnonzero(distance > tolerance)
+    if outside.size == 0:
+        return float(t[0])
+    if outside[-1] == len(t) - 1:
+        return None
+    return float(t[outside[-1] + 1])
+
+
+def largest_increase(V: Array) -> float:
+    """Largest increase of V between consecutive samples (0 when V never rises)."""
+    return float(max(0.0, np.max(np.diff(V)))) if len(V) > 1 else 0.0

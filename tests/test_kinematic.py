@@ -1,0 +1,98 @@
+"""The paper's two simulations on the kinematic model (thresholds in the README)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from controller import AvoidanceFunction, AvoidanceTerm, AvoidanceValue, forward_kinematics
+from sim import RunResult, Scenario
+from sim.kinematic import simulate_kinematic
+
+
+def test_table_I_initial_condition_is_forward_kinematics(scenario1: Scenario) -> None:
+    """(-3 sqrt(3)/2, 3/2) = FK(pi/2, 2 pi/3) to rounding."""
+    assert scenario1.theta0 == pytest.approx((math.pi / 2, 2 * math.pi / 3), abs=1e-15)
+    fk = forward_kinematics(scenario1.geometry, np.array(scenario1.theta0))
+    np.testing.assert_allclose(fk, (-3 * math.sqrt(3) / 2, 1.5), atol=1e-14)
+    assert scenario1.omega0 == pytest.approx((math.pi / 90, math.pi / 90), abs=1e-16)
+
+
+def test_table_V_initial_condition_is_forward_kinematics_rounded(scenario2: Scenario) -> None:
+    """(2.95, 0.52) is FK(7 pi/18, -2 pi/3) = (2.9544, 0.5209) rounded to two decimals."""
+    assert scenario2.theta0 == pytest.approx((7 * math.pi / 18, -2 * math.pi / 3), abs=1e-15)
+    fk = forward_kinematics(scenario2.geometry, np.array(scenario2.theta0))
+    assert scenario2.ee0 == (2.95, 0.52)
+    np.testing.assert_allclose(np.round(fk, 2), scenario2.ee0)
+    assert 0.004 < math.hypot(*(fk - scenario2.ee0)) < 0.005
+
+
+@pytest.mark.parametrize("name", ["scenario1", "scenario2"])
+def test_V_never_increases_and_every_W_stays_positive(
+    name: str, kinematic_runs: dict[str, RunResult]
+) -> None:
+    """Along both integrated scenarios V is nonincreasing and the state stays in D(V)."""
+    result = kinematic_runs[name]
+    assert result.ok
+    tr = result.trajectory
+    assert np.max(np.diff(tr.V)) <= 1e-9 * tr.V[0]
+    assert result.report["V"]["monotone"]
+    assert np.all(tr.W > 0)
+    assert tr.t[-1] == pytest.approx(40.0)
+
+
+def test_scenario_1_reaches_the_target_as_the_paper_says(
+    kinematic_runs: dict[str, RunResult],
+) -> None:
+    """'Reaches its final configuration in about 15 units of time': within 0.05 by t = 15."""
+    report = kinematic_runs["scenario1"].report
+    assert report["distance_at"]["15"] < 0.05
+    assert 12.0 < report["time_to_reach"]["0.05"] < 15.0
+    assert report["final"]["distance"] < 0.03
+    assert 0.69 < report["min_W"]["singular_zero"] < 0.72
+
+
+def test_scenario_2_reaches_the_target_as_the_paper_says(
+    kinematic_runs: dict[str, RunResult],
+) -> None:
+    """'Reaches its final configuration in about 10 units of time': within 0.01 by t = 10."""
+    report = kinematic_runs["scenario2"].report
+    assert report["distance_at"]["10"] < 0.01
+    assert report["time_to_reach"]["0.01"] < 10.0
+    assert report["final"]["distance"] < 1e-4
+    # NOTES.md: link 1 comes within about 0.018 rad of the left wall near t = 1.3.
+    assert 0.015 < report["min_W"]["link1_left_wall"] < 0.02
+
+
+def test_the_printed_offset_of_x1_x2_keeps_its_size(kinematic_runs: dict[str, RunResult]) -> None:
+    """x1' is exactly d/dt FK, so |(x1, x2) - FK(q)| stays at Table V's 0.0045."""
+    residual = kinematic_runs["scenario2"].report["fk_residual"]
+    assert residual["initial"] == pytest.approx(0.00451, abs=1e-4)
+    assert residual["max_change"] < 1e-6
+
+
+class BlindRoof(AvoidanceFunction):
+    """W = 5 - y with its gradient withheld: the controller cannot feel this roof."""
+
+    name = "blind_roof"
+    description = "a roof at y = 5 whose repulsion the controller does not see"
+
+    def evaluate(self, p: np.ndarray, q: np.ndarray) -> AvoidanceValue:
+        value = (5.0 - p[..., 1])[..., None]
+        zero = np.zeros((*p.shape[:-1], 1, 2))
+        return AvoidanceValue(value, zero, zero)
+
+
+def test_a_run_that_leaves_the_domain_stops_and_says_which_W(scenario2: Scenario) -> None:
+    """Integration stops at W_i = 0 instead of going on through the sign change."""
+    terms = (*scenario2.controller().terms, AvoidanceTerm(BlindRoof(), 1.0))
+    c = replace(scenario2.controller(), terms=terms)
+    x0 = np.concatenate((scenario2.initial_ee(True), scenario2.theta0, scenario2.omega0))
+    tr = simulate_kinematic(c, x0, t_final=20.0)
+    assert tr.stop is not None and tr.stop.startswith("W blind_roof reached 0 at t = ")
+    assert tr.t[-1] < 20.0
+    assert np.all(tr.W[:, -1] > 0)
+    assert np.max(tr.p[:, 1]) < 5.0 + 1e-9
