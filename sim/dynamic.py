@@ -9,6 +9,7 @@ torques; nothing copies a state in.
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -98,11 +99,15 @@ def prepare(scenario: Scenario, options: DynamicOptions) -> tuple[mujoco.MjModel
     return model, data
 
 
+Observer = Callable[[mujoco.MjModel, mujoco.MjData, list[Contact]], None]
+
+
 def simulate_dynamic(
     scenario: Scenario,
     controller: LyapunovController,
     t_final: float,
     options: DynamicOptions,
+    observer: Observer | None = None,
 ) -> Trajectory:
     """Run the closed loop on MuJoCo's rigid-body arm from the scenario's initial state.
 
@@ -114,6 +119,8 @@ def simulate_dynamic(
         controller: The control law.
         t_final: End time [s].
         options: Timestep, integrator and output step.
+        observer: Called at every step with the model, the data at t_k (positions and
+            velocities computed) and that state's contacts; a renderer takes frames here.
 
     Returns:
         The sampled trajectory with torques, every contact and the smallest clearances.
@@ -134,7 +141,10 @@ def simulate_dynamic(
     for k in range(n_steps + 1):
         # Positions and velocities at t_k: collisions and distance sensors of this state.
         mujoco.mj_step1(model, data)
-        contacts += queries.contacts(data)
+        now = queries.contacts(data)
+        contacts += now
+        if observer is not None:
+            observer(model, data, now)
         np.minimum(min_clearance, queries.clearances(data), out=min_clearance)
         q, w = data.qpos.copy(), data.qvel.copy()
         p = forward_kinematics(geometry, q)
