@@ -9,6 +9,7 @@ torques; nothing copies a state in.
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -82,11 +83,24 @@ class DynamicOptions:
         dt: Physics timestep [s].
         integrator: "euler" (semi-implicit, the default), "implicitfast" or "rk4".
         output_step: Sampling step of the trajectory [s], a multiple of dt.
+        mass_scale: Factor on the masses and inertias of the controller's model of the
+            arm; 1 is an exact model, anything else a model mismatch.
     """
 
     dt: float = 1e-3
     integrator: str = "euler"
     output_step: float = 0.01
+    mass_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("dt", "output_step", "mass_scale"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise SimError(f"{name} must be a finite number > 0, got {value!r}")
+        if self.integrator not in INTEGRATORS:
+            raise SimError(
+                f"integrator '{self.integrator}' unknown; allowed: {', '.join(INTEGRATORS)}"
+            )
 
 
 def prepare(scenario: Scenario, options: DynamicOptions) -> tuple[mujoco.MjModel, mujoco.MjData]:
@@ -126,7 +140,7 @@ def simulate_dynamic(
         The sampled trajectory with torques, every contact and the smallest clearances.
     """
     model, data = prepare(scenario, options)
-    inverse = InverseDynamics(model)
+    inverse = InverseDynamics(model, options.mass_scale)
     queries = GeomQueries.of(model, scenario)
     geometry = controller.geometry
     n_steps = round(t_final / options.dt)
