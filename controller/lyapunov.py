@@ -76,6 +76,9 @@ class LyapunovController:
     terms: tuple[AvoidanceTerm, ...]
     _groups: tuple[GroupEvaluator, ...] = field(init=False, repr=False, compare=False)
     _order: Array | None = field(init=False, repr=False, compare=False)
+    _beta: Array = field(init=False, repr=False, compare=False)
+    _alpha: Array = field(init=False, repr=False, compare=False)
+    _target: Array = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         names = [t.function.name for t in self.terms]
@@ -93,6 +96,9 @@ class LyapunovController:
         order = None if grouped == list(range(len(grouped))) else np.argsort(grouped)
         object.__setattr__(self, "_groups", groups)
         object.__setattr__(self, "_order", order)
+        object.__setattr__(self, "_beta", np.array([t.beta for t in self.terms]))
+        object.__setattr__(self, "_alpha", np.array((self.gains.alpha1, self.gains.alpha2)))
+        object.__setattr__(self, "_target", np.array((self.target.x, self.target.y)))
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -134,12 +140,11 @@ class LyapunovController:
         Returns:
             The control and the quantities it was computed from.
         """
-        e = p - (self.target.x, self.target.y)
+        e = p - self._target
         F = 0.5 * np.einsum("...i,...i->...", e, e)
-        beta = np.array([t.beta for t in self.terms])
         if self.terms:
             av = self.avoidance(p, q)
-            inv = beta / av.value
+            inv = self._beta / av.value
             S = inv.sum(axis=-1)
             weight = inv / av.value
             sum_p = np.einsum("...k,...kd->...d", weight, av.grad_p)
@@ -152,6 +157,6 @@ class LyapunovController:
         dV_dq = -F[..., None] * sum_q
         J = end_effector_jacobian(self.geometry, p, q)
         G = np.einsum("...kj,...k->...j", J, dV_dp) + dV_dq
-        u = -np.array((self.gains.alpha1, self.gains.alpha2)) * w - G
+        u = -self._alpha * w - G
         V = F * (1.0 + S) + 0.5 * np.einsum("...i,...i->...", w, w)
         return ControlOutput(u=u, G=G, V=V, W=W)

@@ -74,6 +74,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--t-final", type=_positive_float, help="end time [s] (default 40)")
     p.add_argument("--fk-start", action="store_true", help="kinematic: start at FK(theta)")
     p.add_argument("--out", type=Path, help="PNG path (default renders/SCENARIO-figure.png)")
+
+    p = sub.add_parser("bench", help="cost per step of the closed loop against bare mj_step")
+    p.add_argument("scenario", nargs="?", default="scenario2", help="default scenario2")
+    p.add_argument("--json", type=Path, help="write the figures here too")
     return parser
 
 
@@ -152,7 +156,33 @@ def _cmd_figure(args: argparse.Namespace) -> int:
     return 0 if result.ok else 1
 
 
-COMMANDS = {"run": _cmd_run, "figure": _cmd_figure}
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from sim.bench import bench_dynamic
+    from sim.report import check_writable, write_json
+    from sim.scenario import load_scenario
+
+    if args.json:
+        check_writable(args.json)
+    result = bench_dynamic(load_scenario(args.scenario))
+    us = result["us_per_step"]
+    print(
+        f"dynamic loop, {result['scenario']}, {result['steps']} steps (fastest of 3, same process)"
+    )
+    print(f"  bare mj_step               {us['bare_mj_step']:8.2f} us/step   1.00x")
+    for key, label in (
+        ("closed_loop", "closed loop (whole run)"),
+        ("control_law", "control law, one state"),
+        ("mj_inverse", "mj_inverse"),
+        ("control_law_batch", f"control law, batch of {result['batch_size']}"),
+    ):
+        unit = "state" if "batch" in key else "step "
+        print(f"  {label:26} {us[key]:8.2f} us/{unit}  {us[key] / us['bare_mj_step']:5.2f}x")
+    if args.json:
+        write_json(args.json, result)
+    return 0
+
+
+COMMANDS = {"run": _cmd_run, "figure": _cmd_figure, "bench": _cmd_bench}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -164,7 +164,8 @@ def simulate_dynamic(
         p = forward_kinematics(geometry, q)
         out = controller.evaluate(p, q, w)
         np.minimum(min_W, out.W, out=min_W)
-        stop = _why_stop(controller, out.W, q, w, data, check_warnings=k % stride == 0)
+        # MuJoCo's warning counters only grow: checking at each sample misses none.
+        stop = _why_stop(controller, out.W, float(out.V), data, warnings=k % stride == 0)
         tau = inverse.torques(q, w, out.u) if stop is None else np.full(2, np.nan)
         if k % stride == 0 or stop is not None or k == n_steps:
             samples.append((k * options.dt, p, q, w, float(out.V), out.W, tau))
@@ -196,26 +197,21 @@ def simulate_dynamic(
 
 
 def _why_stop(
-    controller: LyapunovController,
-    W: Array,
-    q: Array,
-    w: Array,
-    data: mujoco.MjData,
-    check_warnings: bool,
+    controller: LyapunovController, W: Array, V: float, data: mujoco.MjData, warnings: bool
 ) -> str | None:
-    t = data.time
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(w))):
-        return f"state became non-finite at t = {t:.4f} s"
-    crossed = np.flatnonzero(~(W > 0))
-    if crossed.size:
-        i = int(crossed[0])
-        return (
-            f"W {controller.names[i]} = {W[i]:.3g} <= 0 at t = {t:.4f} s: "
-            "the discrete-time state crossed a barrier and left D(V)"
-        )
-    # MuJoCo's warning counters only grow, so checking at each sample misses none.
-    if check_warnings:
-        warned = np.flatnonzero(data.warning.number)
-        if warned.size:
-            return f"MuJoCo warning {mujoco.mjtWarning(int(warned[0])).name} at t = {t:.4f} s"
-    return None
+    """Why the run cannot go on at this step, or None (the common case, checked cheaply).
+
+    A non-finite state makes W or V non-finite, so the comparisons below catch it too.
+    """
+    if (W.size == 0 or W.min() > 0) and math.isfinite(V):
+        if not warnings or not data.warning.number.any():
+            return None
+        warned = int(np.flatnonzero(data.warning.number)[0])
+        return f"MuJoCo warning {mujoco.mjtWarning(warned).name} at t = {data.time:.4f} s"
+    if not math.isfinite(V):
+        return f"state became non-finite at t = {data.time:.4f} s"
+    i = int(np.argmin(W))
+    return (
+        f"W {controller.names[i]} = {W[i]:.3g} <= 0 at t = {data.time:.4f} s: "
+        "the discrete-time state crossed a barrier and left D(V)"
+    )
