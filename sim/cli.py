@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from sim.errors import SimError
+from sim.errors import RunFailed, SimError
 
 RENDERS = Path(__file__).resolve().parent.parent / "renders"
 
@@ -74,6 +74,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--t-final", type=_positive_float, help="end time [s] (default 40)")
     p.add_argument("--fk-start", action="store_true", help="kinematic: start at FK(theta)")
     p.add_argument("--out", type=Path, help="PNG path (default renders/SCENARIO-figure.png)")
+
+    p = sub.add_parser("compare", help="kinematic against dynamic: plots, report, convergence")
+    _add_scenario(p)
+    p.add_argument("--out", type=Path, default=RENDERS, help="output folder (default renders/)")
+    p.add_argument("--t-final", type=_positive_float, help="end time [s] (default 40)")
+    p.add_argument("--no-convergence", action="store_true", help="skip the dt ladder (faster)")
 
     p = sub.add_parser("bench", help="cost per step of the closed loop against bare mj_step")
     p.add_argument("scenario", nargs="?", default="scenario2", help="default scenario2")
@@ -156,6 +162,18 @@ def _cmd_figure(args: argparse.Namespace) -> int:
     return 0 if result.ok else 1
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from sim.compare import compare, markdown_summary
+
+    if not args.out.is_dir():
+        raise SimError(f"output folder {args.out} does not exist")
+    report = compare(
+        _scenario(args), args.out, t_final=args.t_final, with_convergence=not args.no_convergence
+    )
+    print(markdown_summary(report), end="")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from sim.bench import bench_dynamic
     from sim.report import check_writable, write_json
@@ -182,7 +200,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"run": _cmd_run, "figure": _cmd_figure, "bench": _cmd_bench}
+COMMANDS = {"run": _cmd_run, "figure": _cmd_figure, "compare": _cmd_compare, "bench": _cmd_bench}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -196,7 +214,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if debug:
             raise
         print(f"error: {err}", file=sys.stderr)
-        return 2
+        return 1 if isinstance(err, RunFailed) else 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

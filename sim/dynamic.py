@@ -147,7 +147,7 @@ def simulate_dynamic(
     stride = max(1, round(options.output_step / options.dt))
     rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
 
-    samples: list[tuple[float, Array, Array, Array, float, Array, Array]] = []
+    samples: list[tuple[float, Array, Array, Array, float, Array, Array, Array]] = []
     contacts: list[Contact] = []
     min_W = np.full(len(controller.names), np.inf)
     min_clearance = np.full(len(queries.clearance_names), np.inf)
@@ -159,7 +159,8 @@ def simulate_dynamic(
         contacts += now
         if observer is not None:
             observer(model, data, now)
-        np.minimum(min_clearance, queries.clearances(data), out=min_clearance)
+        clearance = queries.clearances(data)
+        np.minimum(min_clearance, clearance, out=min_clearance)
         q, w = data.qpos.copy(), data.qvel.copy()
         p = forward_kinematics(geometry, q)
         out = controller.evaluate(p, q, w)
@@ -168,7 +169,7 @@ def simulate_dynamic(
         stop = _why_stop(controller, out.W, float(out.V), data, warnings=k % stride == 0)
         tau = inverse.torques(q, w, out.u) if stop is None else np.full(2, np.nan)
         if k % stride == 0 or stop is not None or k == n_steps:
-            samples.append((k * options.dt, p, q, w, float(out.V), out.W, tau))
+            samples.append((k * options.dt, p, q, w, float(out.V), out.W, tau, clearance))
         if stop is not None or k == n_steps:
             break
         data.ctrl[:] = tau
@@ -177,7 +178,7 @@ def simulate_dynamic(
         else:
             mujoco.mj_step2(model, data)
 
-    t, p, q, w, V, W, tau_s = (np.array(col) for col in zip(*samples, strict=True))
+    t, p, q, w, V, W, tau_s, clearance_s = (np.array(c) for c in zip(*samples, strict=True))
     return Trajectory(
         t=t,
         p=p,
@@ -190,6 +191,8 @@ def simulate_dynamic(
         stop=stop,
         min_W={name: float(v) for name, v in zip(controller.names, min_W, strict=True)},
         contacts=contacts,
+        clearance=clearance_s,
+        clearance_names=queries.clearance_names,
         min_clearance={
             name: float(v) for name, v in zip(queries.clearance_names, min_clearance, strict=True)
         },

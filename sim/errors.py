@@ -1,5 +1,9 @@
-"""The project's own error type: one line for the user, exit code 2 from the CLI."""
+"""The project's own error types: one line for the user, never a traceback."""
 
 
 class SimError(Exception):
-    """Bad input or a run that cannot go on; the message is one self-contained line."""
+    """Bad input: the message is one self-contained line; the CLI exits with code 2."""
+
+
+class RunFailed(SimError):
+    """A run could not reach its end (left D(V), solver failure); the CLI exits with 1."""

@@ -108,3 +108,60 @@ def fk_residual(trajectory: Trajectory, geometry: ArmGeometry) -> Array:
     """|(x1, x2) - FK(theta1, theta2)| at each sample [m]."""
     fk = forward_kinematics(geometry, trajectory.q)
     return np.hypot(*(trajectory.p - fk).T)
+
+
+def simulate_semi_implicit_euler(
+    controller: LyapunovController,
+    q0: Array,
+    w0: Array,
+    dt: float,
+    t_final: float,
+    output_step: float = 0.01,
+) -> Trajectory:
+    """The kinematic model stepped as MuJoCo's Euler integrator steps the arm.
+
+    With the control held over each step and p = FK(q):
+
+        w_{k+1} = w_k + dt u(FK(q_k), q_k, w_k),    q_{k+1} = q_k + dt w_{k+1}.
+
+    No physics: this is the discrete-time scheme a dynamic run with exact inverse
+    dynamics and no contact must follow, so comparing the two isolates the physics.
+
+    Args:
+        controller: The control law.
+        q0: Initial angles (2,) [rad].
+        w0: Initial rates (2,) [rad/s].
+        dt: Step [s].
+        t_final: End time [s].
+        output_step: Sampling step [s]; every round(output_step / dt) steps.
+
+    Returns:
+        The sampled trajectory (no `stop` check: it is a reference, not a run).
+    """
+    n = round(t_final / dt)
+    stride = max(1, round(output_step / dt))
+    q, w = np.array(q0, dtype=float), np.array(w0, dtype=float)
+    t, qs, ws = [], [], []
+    for k in range(n + 1):
+        if k % stride == 0 or k == n:
+            t.append(k * dt)
+            qs.append(q)
+            ws.append(w)
+        if k == n:
+            break
+        u = controller.evaluate(forward_kinematics(controller.geometry, q), q, w).u
+        w = w + dt * u
+        q = q + dt * w
+    q_s, w_s = np.array(qs), np.array(ws)
+    p_s = forward_kinematics(controller.geometry, q_s)
+    out = controller.evaluate(p_s, q_s, w_s)
+    return Trajectory(
+        t=np.array(t),
+        p=p_s,
+        q=q_s,
+        w=w_s,
+        V=out.V,
+        W=out.W,
+        names=controller.names,
+        min_W={name: float(np.min(out.W[:, i])) for i, name in enumerate(controller.names)},
+    )

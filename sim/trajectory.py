@@ -46,7 +46,10 @@ class Trajectory:
         stop: Why the run ended before t_final, or None.
         min_W: Smallest value of each W_i over every step of the run, not just samples.
         contacts: Active arm-obstacle contacts, dynamic runs only.
-        min_clearance: Smallest signed distance per "ARM_GEOM|OBSTACLE_GEOM" pair [m].
+        clearance: Signed distance of each arm-obstacle pair at each sample (n, m) [m],
+            dynamic runs only; columns named by `clearance_names`.
+        clearance_names: "ARM_GEOM|OBSTACLE_GEOM" of each column of `clearance`.
+        min_clearance: Smallest signed distance per pair over every step [m].
     """
 
     t: Array
@@ -60,6 +63,8 @@ class Trajectory:
     stop: str | None = None
     min_W: dict[str, float] = field(default_factory=dict)
     contacts: list[Contact] = field(default_factory=list)
+    clearance: Array | None = None
+    clearance_names: tuple[str, ...] = ()
     min_clearance: dict[str, float] = field(default_factory=dict)
 
     def distance(self, target: tuple[float, float]) -> Array:

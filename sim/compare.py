@@ -1,0 +1,387 @@
+"""Kinematic against dynamic: the same scenario, the same physical start, both modes.
+
+Where the trajectories differ, and why. With MuJoCo's Euler integrator and the control
+held over each step, a dynamic run with exact inverse dynamics and no contact is the
+semi-implicit Euler discretisation of the kinematic closed loop; so
+
+- the kinematic model stepped by that scheme at the same dt (`same scheme`) agrees with
+  MuJoCo to rounding, until a contact (if any) pushes the arm: that proves the inverse
+  dynamics exact with gravity and real masses in the loop;
+- the rest of the difference to the continuous solution is discretisation error, which
+  shrinks like dt (order 1 for a control held over the step, whatever the integrator).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from numpy.typing import NDArray
+
+from sim.dynamic import INTEGRATORS, DynamicOptions, simulate_dynamic
+from sim.errors import RunFailed, SimError
+from sim.figure import draw_workspace, save_figure
+from sim.kinematic import simulate_kinematic, simulate_semi_implicit_euler
+from sim.report import trajectory_summary, versions, write_json, write_text
+from sim.scenario import Scenario
+from sim.trajectory import Trajectory
+
+Array = NDArray[np.float64]
+
+LADDER = (4e-3, 2e-3, 1e-3, 5e-4)  # [s]
+LADDER_T_FINAL = 10.0  # [s]: by then both runs have settled on the target
+LADDER_OUTPUT_STEP = 0.04  # [s], a multiple of every dt of the ladder
+SETTLE = 0.5  # [s]: the first half second of Scenario 2 sees enormous accelerations
+
+
+@dataclass(frozen=True)
+class Pair:
+    """The three runs a comparison is made of.
+
+    Attributes:
+        kinematic: The continuous solution of system (4) from x1, x2 = FK(theta0).
+        dynamic: MuJoCo's rigid-body arm.
+        same_scheme: The kinematic model stepped by semi-implicit Euler at dynamic's dt.
+    """
+
+    kinematic: Trajectory
+    dynamic: Trajectory
+    same_scheme: Trajectory
+
+
+def ee_deviation(a: Trajectory, b: Trajectory) -> Array:
+    """|p_a(t) - p_b(t)| on b's sample times, which must be among a's [m]."""
+    index = np.searchsorted(a.t, b.t - 1e-9)
+    index = np.minimum(index, len(a.t) - 1)
+    if not np.allclose(a.t[index], b.t, atol=1e-9):
+        raise SimError("trajectories to compare have no common sample times")
+    return np.hypot(*(a.p[index] - b.p).T)
+
+
+def output_stem(scenario: Scenario) -> str:
+    """File name stem of a comparison's outputs: compare-NAME-VARIANT."""
+    return f"compare-{scenario.name}-{scenario.variant}"
+
+
+def run_pair(
+    scenario: Scenario,
+    t_final: float,
+    dt: float,
+    integrator: str = "euler",
+    output_step: float = 0.01,
+) -> Pair:
+    """Both modes from the same physical state, and the same-scheme reference."""
+    controller = scenario.controller()
+    x0 = np.concatenate((scenario.initial_ee(fk_start=True), scenario.theta0, scenario.omega0))
+    kinematic = simulate_kinematic(controller, x0, t_final, output_step)
+    options = DynamicOptions(dt=dt, integrator=integrator, output_step=output_step)
+    dynamic = simulate_dynamic(scenario, controller, t_final, options)
+    same = simulate_semi_implicit_euler(
+        controller, np.array(scenario.theta0), np.array(scenario.omega0), dt, t_final, output_step
+    )
+    for name, tr in (("kinematic", kinematic), ("dynamic", dynamic)):
+        if tr.stop is not None:
+            raise RunFailed(f"{scenario.name}: the {name} run stopped: {tr.stop}")
+    return Pair(kinematic, dynamic, same)
+
+
+def observed_order(dts: Array, errors: Array) -> float:
+    """Slope of log(error) against log(dt), least squares over the ladder."""
+    return float(np.polyfit(np.log(dts), np.log(errors), 1)[0])
+
+
+def convergence(
+    scenario: Scenario,
+    integrators: tuple[str, ...] = tuple(INTEGRATORS),
+    dts: tuple[float, ...] = LADDER,
+    t_final: float = LADDER_T_FINAL,
+) -> dict[str, dict[str, Any]]:
+    """Max end-effector deviation (t >= SETTLE) from the continuous solution per dt.
+
+    A dt at which the discrete-time run leaves D(V) has no deviation (None) but its
+    reason in `stops`; the order is fitted over the others.
+    """
+    controller = scenario.controller()
+    x0 = np.concatenate((scenario.initial_ee(fk_start=True), scenario.theta0, scenario.omega0))
+    reference = simulate_kinematic(controller, x0, t_final, LADDER_OUTPUT_STEP)
+    table: dict[str, dict[str, Any]] = {}
+    for integrator in integrators:
+        deviations: list[float | None] = []
+        stops: list[str | None] = []
+        for dt in dts:
+            options = DynamicOptions(dt=dt, integrator=integrator, output_step=LADDER_OUTPUT_STEP)
+            dynamic = simulate_dynamic(scenario, controller, t_final, options)
+            stops.append(dynamic.stop)
+            if dynamic.stop is None:
+                deviation = ee_deviation(reference, dynamic)
+                deviations.append(float(np.max(deviation[dynamic.t >= SETTLE])))
+            else:
+                deviations.append(None)
+        kept = [(dt, d) for dt, d in zip(dts, deviations, strict=True) if d is not None]
+        table[integrator] = {
+            "dt": list(dts),
+            "max_ee_deviation": deviations,
+            "stops": stops,
+            "order": (
+                observed_order(np.array([k[0] for k in kept]), np.array([k[1] for k in kept]))
+                if len(kept) >= 2
+                else None
+            ),
+        }
+    return table
+
+
+def comparison_report(scenario: Scenario, pair: Pair, dt: float) -> dict[str, Any]:
+    """The numbers of a comparison, all computed from the runs."""
+    target = (scenario.target.x, scenario.target.y)
+    kin, dyn = pair.kinematic, pair.dynamic
+    deviation = ee_deviation(kin, dyn)
+    same = ee_deviation(pair.same_scheme, dyn)
+    index = np.searchsorted(kin.t, dyn.t - 1e-9)
+    kin_s, dyn_s = trajectory_summary(kin, target), trajectory_summary(dyn, target)
+    first_contact = dyn.contacts[0].t if dyn.contacts else None
+    return {
+        "scenario": scenario.name,
+        "avoidance": scenario.variant,
+        "t_final": float(dyn.t[-1]),
+        "dt": dt,
+        "integrator": "euler",
+        "initial_ee": dyn.p[0].tolist(),
+        "max_ee_deviation": float(deviation.max()),
+        "max_ee_deviation_after_settle": float(deviation[dyn.t >= SETTLE].max()),
+        "settle_time": SETTLE,
+        "rms_ee_deviation": float(np.sqrt(np.mean(deviation**2))),
+        "max_joint_deviation": float(np.max(np.abs(kin.q[index] - dyn.q))),
+        "same_scheme_max_deviation": float(same.max()),
+        "same_scheme_max_deviation_before_contact": float(
+            same[dyn.t < first_contact].max() if first_contact is not None else same.max()
+        ),
+        "first_contact_t": first_contact,
+        "final_distance": {
+            "kinematic": kin_s["final"]["distance"],
+            "dynamic": dyn_s["final"]["distance"],
+        },
+        "time_to_reach": {"kinematic": kin_s["time_to_reach"], "dynamic": dyn_s["time_to_reach"]},
+        "contact_count": dyn_s["contact_count"],
+        "min_clearance": min(dyn_s["min_clearance"].values()),
+        "min_clearance_pair": min(dyn_s["min_clearance"], key=dyn_s["min_clearance"].get),
+        "max_abs_torque": dyn_s["max_abs_torque"],
+        "versions": versions(),
+    }
+
+
+def plot_comparison(scenario: Scenario, pair: Pair, out: Path) -> list[Path]:
+    """The comparison figures, as PNGs in `out`; returns their paths."""
+    kin, dyn, same = pair.kinematic, pair.dynamic, pair.same_scheme
+    name = output_stem(scenario)
+    paths = []
+
+    fig, ax = plt.subplots(figsize=(6.4, 6.4), layout="constrained")
+    draw_workspace(ax, scenario)
+    ax.plot(kin.p[:, 0], kin.p[:, 1], color="tab:blue", lw=2.5, alpha=0.6, label="kinematic")
+    ax.plot(dyn.p[:, 0], dyn.p[:, 1], "--", color="tab:red", lw=1.3, label="dynamic (MuJoCo)")
+    ax.plot(*dyn.p[0], "o", color="k", ms=5, label="start")
+    ax.set_title(f"{scenario.name}: end-effector paths ({scenario.variant} avoidance)")
+    ax.legend(fontsize=8)
+    paths.append(out / f"{name}-paths.png")
+    save_figure(fig, paths[-1])
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+    ax.semilogy(dyn.t, np.maximum(ee_deviation(kin, dyn), 1e-18), label="dynamic - continuous")
+    ax.semilogy(dyn.t, np.maximum(ee_deviation(same, dyn), 1e-18), label="dynamic - same scheme")
+    for contact in dyn.contacts[:1]:
+        ax.axvline(
+            contact.t, color="tab:red", ls=":", label=f"first contact t = {contact.t:.3f} s"
+        )
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("|p_dyn - p| [m]")
+    ax.set_title(f"{scenario.name}: end-effector deviation")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    paths.append(out / f"{name}-deviation.png")
+    save_figure(fig, paths[-1])
+
+    fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True, layout="constrained")
+    for ax, (label, i, unit) in zip(
+        axes.flat,
+        (
+            ("theta1", 0, "rad"),
+            ("theta2", 1, "rad"),
+            ("omega1", 0, "rad/s"),
+            ("omega2", 1, "rad/s"),
+        ),
+        strict=True,
+    ):
+        series = (kin.q, dyn.q) if label.startswith("theta") else (kin.w, dyn.w)
+        ax.plot(kin.t, series[0][:, i], color="tab:blue", lw=2.5, alpha=0.6, label="kinematic")
+        ax.plot(dyn.t, series[1][:, i], "--", color="tab:red", lw=1.2, label="dynamic")
+        ax.set_ylabel(f"{label} [{unit}]")
+        ax.grid(alpha=0.3)
+    axes[1, 0].set_xlabel("t [s]")
+    axes[1, 1].set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"{scenario.name}: joint angles and rates")
+    paths.append(out / f"{name}-joints.png")
+    save_figure(fig, paths[-1])
+
+    alpha = np.array((scenario.gains.alpha1, scenario.gains.alpha2))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4.2), layout="constrained")
+    ax1.semilogy(kin.t, kin.V, color="tab:blue", lw=2.5, alpha=0.6, label="kinematic")
+    ax1.semilogy(dyn.t, dyn.V, "--", color="tab:red", lw=1.2, label="dynamic")
+    ax1.set_xlabel("t [s]")
+    ax1.set_ylabel("V")
+    ax1.set_title("Lyapunov function")
+    ax1.legend(fontsize=8)
+    ax1.grid(alpha=0.3, which="both")
+    mid = 0.5 * (dyn.t[1:] + dyn.t[:-1])
+    ax2.plot(
+        mid, np.diff(dyn.V) / np.diff(dyn.t), color="tab:red", lw=1.2, label="dV/dt (dynamic)"
+    )
+    w_mid = 0.5 * (dyn.w[1:] + dyn.w[:-1])
+    ax2.plot(mid, -np.sum(alpha * w_mid**2, axis=1), ":", color="k", label="-a1 w1^2 - a2 w2^2")
+    ax2.set_xlim(0, min(5.0, dyn.t[-1]))
+    ax2.set_xlabel("t [s]")
+    ax2.set_ylabel("dV/dt [1/s]")
+    ax2.set_title("dV/dt against the Lyapunov identity")
+    ax2.legend(fontsize=8)
+    ax2.grid(alpha=0.3)
+    paths.append(out / f"{name}-lyapunov.png")
+    save_figure(fig, paths[-1])
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), layout="constrained")
+    assert dyn.tau is not None and dyn.clearance is not None
+    ax1.plot(dyn.t[:-1], dyn.tau[:-1, 0], label="tau1 (shoulder)")
+    ax1.plot(dyn.t[:-1], dyn.tau[:-1, 1], label="tau2 (elbow)")
+    ax1.set_yscale("symlog", linthresh=10.0)
+    ax1.set_xlabel("t [s]")
+    ax1.set_ylabel("torque [N m]")
+    ax1.set_title("joint torques of the dynamic run")
+    ax1.legend(fontsize=8)
+    ax1.grid(alpha=0.3)
+    for i, pair_name in enumerate(dyn.clearance_names):
+        ax2.plot(dyn.t, dyn.clearance[:, i], lw=1, label=f"clearance {pair_name} [m]")
+    for i, w_name in enumerate(dyn.names):
+        ax2.plot(dyn.t, dyn.W[:, i], ":", lw=1, label=f"W {w_name}")
+    ax2.set_yscale("log")
+    ax2.set_ylim(1e-4, None)
+    ax2.set_xlabel("t [s]")
+    ax2.set_title("clearances and avoidance margins (log; <= 0 not shown)")
+    ax2.legend(fontsize=6, ncol=2)
+    ax2.grid(alpha=0.3, which="both")
+    paths.append(out / f"{name}-margins.png")
+    save_figure(fig, paths[-1])
+    return paths
+
+
+def plot_convergence(scenario: Scenario, table: dict[str, dict[str, Any]], path: Path) -> None:
+    """Deviation from the continuous solution against dt, per integrator, log-log."""
+    fig, ax = plt.subplots(figsize=(6, 4.2), layout="constrained")
+    for integrator, row in table.items():
+        kept = [(dt, d) for dt, d in zip(row["dt"], row["max_ee_deviation"], strict=True) if d]
+        order = "n/a" if row["order"] is None else f"{row['order']:.2f}"
+        ax.loglog(*zip(*kept, strict=True), "o-", label=f"{integrator} (order {order})")
+    dts = np.array(LADDER)
+    finest = next(iter(table.values()))["max_ee_deviation"][-1]
+    ax.loglog(dts, finest * dts / dts[-1], "k:", label="slope 1")
+    ax.set_xlabel("dt [s]")
+    ax.set_ylabel(f"max |p_dyn - p_kin| for t >= {SETTLE} s [m]")
+    ax.set_title(f"{scenario.name}: convergence to the continuous solution")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    save_figure(fig, path)
+
+
+def _seconds(value: float | None) -> str:
+    return "none" if value is None else f"{value:.3f} s"
+
+
+def markdown_summary(report: dict[str, Any]) -> str:
+    """A short human summary of a comparison report."""
+    r = report
+    final, torque = r["final_distance"], r["max_abs_torque"]
+    rows = [
+        ("max end-effector deviation", f"{r['max_ee_deviation']:.3g} m"),
+        (
+            f"max deviation after t = {r['settle_time']} s",
+            f"{r['max_ee_deviation_after_settle']:.3g} m",
+        ),
+        ("RMS deviation", f"{r['rms_ee_deviation']:.3g} m"),
+        ("max joint-angle deviation", f"{r['max_joint_deviation']:.3g} rad"),
+        (
+            "same-scheme deviation (MuJoCo - semi-implicit Euler)",
+            f"{r['same_scheme_max_deviation']:.3g} m",
+        ),
+        (
+            "same-scheme deviation before the first contact",
+            f"{r['same_scheme_max_deviation_before_contact']:.3g} m",
+        ),
+        ("first contact", _seconds(r["first_contact_t"])),
+        ("contacts", str(r["contact_count"])),
+        ("smallest clearance", f"{r['min_clearance']:.4g} m ({r['min_clearance_pair']})"),
+        ("peak torques", f"{torque[0]:.4g}, {torque[1]:.4g} N m"),
+        (
+            "final distance kinematic / dynamic",
+            f"{final['kinematic']:.3g} / {final['dynamic']:.3g} m",
+        ),
+    ]
+    for mode in ("kinematic", "dynamic"):
+        reach = r["time_to_reach"][mode]
+        text = ", ".join(f"{k} m: {'-' if v is None else f'{v:g} s'}" for k, v in reach.items())
+        rows.append((f"time to reach ({mode})", text))
+    lines = [
+        f"# {r['scenario']}: kinematic against dynamic ({r['avoidance']} avoidance)",
+        "",
+        f"Both runs start at x1, x2 = FK(theta0) = {[round(v, 4) for v in r['initial_ee']]}; "
+        f"dynamic: MuJoCo Euler, dt = {r['dt']} s, t = 0..{r['t_final']:g} s.",
+        "",
+        "| measure | value |",
+        "| --- | --- |",
+        *(f"| {name} | {value} |" for name, value in rows),
+    ]
+    if "convergence" in r:
+        lines += ["", f"Deviation from the continuous solution for t >= {r['settle_time']} s:", ""]
+        lines += ["| integrator | " + " | ".join(f"dt = {dt:g}" for dt in LADDER) + " | order |"]
+        lines += ["| --- " * (len(LADDER) + 2) + "|"]
+        for integrator, row in r["convergence"].items():
+            cells = " | ".join(
+                "left D(V)" if v is None else f"{v:.3g}" for v in row["max_ee_deviation"]
+            )
+            order = "-" if row["order"] is None else f"{row['order']:.2f}"
+            lines.append(f"| {integrator} | {cells} | {order} |")
+    return "\n".join(lines) + "\n"
+
+
+def compare(
+    scenario: Scenario,
+    out: Path,
+    t_final: float | None = None,
+    with_convergence: bool = True,
+) -> dict[str, Any]:
+    """Run both modes, write the figures, `compare-NAME-VARIANT.json` and `.md`.
+
+    Raises:
+        RunFailed: A run stopped early (left D(V), solver failure, MuJoCo warning).
+    """
+    t_final = scenario.t_final if t_final is None else t_final
+    pair = run_pair(scenario, t_final, scenario.dt)
+    report = comparison_report(scenario, pair, scenario.dt)
+    figures = plot_comparison(scenario, pair, out)
+    if with_convergence:
+        table = convergence(scenario, t_final=min(t_final, LADDER_T_FINAL))
+        report["convergence"] = table
+        report["convergence_t_final"] = min(t_final, LADDER_T_FINAL)
+        figures.append(out / f"{output_stem(scenario)}-convergence.png")
+        plot_convergence(scenario, table, figures[-1])
+    report["figures"] = [p.name for p in figures]
+    write_json(out / f"{output_stem(scenario)}.json", report)
+    write_text(out / f"{output_stem(scenario)}.md", markdown_summary(report))
+    if not math.isfinite(report["max_ee_deviation"]):
+        raise RunFailed(f"{scenario.name}: the comparison produced a non-finite deviation")
+    return report
