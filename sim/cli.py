@@ -14,6 +14,8 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from sim.errors import RunFailed, SimError
+from sim.render import add_parser as add_render_parser
+from sim.render import cmd_render
 
 RENDERS = Path(__file__).resolve().parent.parent / "renders"
 
@@ -81,9 +83,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--t-final", type=_positive_float, help="end time [s] (default 40)")
     p.add_argument("--no-convergence", action="store_true", help="skip the dt ladder (faster)")
 
+    p = sub.add_parser("demo", help="the main job: both scenarios, both modes, into renders/")
+    p.add_argument("--out", type=Path, default=RENDERS, help="output folder (default renders/)")
+
     p = sub.add_parser("bench", help="cost per step of the closed loop against bare mj_step")
     p.add_argument("scenario", nargs="?", default="scenario2", help="default scenario2")
     p.add_argument("--json", type=Path, help="write the figures here too")
+    add_render_parser(sub)
     return parser
 
 
@@ -174,6 +180,24 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from sim.demo import demo, table
+
+    if not args.out.is_dir():
+        raise SimError(f"output folder {args.out} does not exist")
+    result = demo(args.out)
+    for name, report in result["comparisons"].items():
+        late = report["max_ee_deviation_after_settle"]
+        print(
+            f"compare {name}: max deviation {report['max_ee_deviation']:.3g} m "
+            f"({late:.3g} m after t = {report['settle_time']} s), "
+            f"same scheme {report['same_scheme_max_deviation']:.3g} m"
+        )
+    print(table(result["rows"]))
+    print(f"outputs in {args.out}")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from sim.bench import bench_dynamic
     from sim.report import check_writable, write_json
@@ -200,7 +224,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"run": _cmd_run, "figure": _cmd_figure, "compare": _cmd_compare, "bench": _cmd_bench}
+COMMANDS = {
+    "run": _cmd_run,
+    "figure": _cmd_figure,
+    "compare": _cmd_compare,
+    "demo": _cmd_demo,
+    "bench": _cmd_bench,
+    "render": cmd_render,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

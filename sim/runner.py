@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from sim.arm import MODELS_DIR
 from sim.dynamic import INTEGRATORS, DynamicOptions, simulate_dynamic
 from sim.errors import SimError
 from sim.kinematic import ATOL, METHOD, RTOL, fk_residual, simulate_kinematic
@@ -84,7 +86,7 @@ def run(
     controller = scenario.controller()
     report: dict[str, Any] = {
         "scenario": scenario.name,
-        "source": str(scenario.source),
+        "source": _shown(scenario.source),
         "mode": mode,
         "avoidance": scenario.variant,
         "t_final": t_final,
@@ -116,6 +118,14 @@ def run(
         }
     report["versions"] = versions()
     return RunResult(scenario, mode, trajectory, report)
+
+
+def _shown(path: Path) -> str:
+    """A path inside the project relative to its root, so reports read the same anywhere."""
+    try:
+        return str(path.resolve().relative_to(MODELS_DIR.parent))
+    except ValueError:
+        return str(path)
 
 
 def _positive(name: str, value: float) -> None:

@@ -1,0 +1,74 @@
+"""The main job (`make demo`): both paper scenarios, both modes, into `renders/`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from sim.compare import compare
+from sim.figure import arm_figure, save_figure
+from sim.report import write_json
+from sim.runner import RunResult, run
+from sim.scenario import BUILTIN, load_scenario
+
+
+def _row(result: RunResult) -> list[str]:
+    r = result.report
+    reach = [("-" if v is None else f"{v:.2f}") for v in r["time_to_reach"].values()]
+    at = [f"{r['distance_at'].get(t, float('nan')):.4f}" for t in ("10", "15")]
+    dynamic = "contact_count" in r
+    clearance = min(r["min_clearance"].values()) if dynamic else None
+    return [
+        r["scenario"],
+        r["mode"],
+        r["avoidance"],
+        *at,
+        *reach,
+        str(r["contact_count"]) if dynamic else "-",
+        "-" if clearance is None else f"{clearance:.4f}",
+        f"{max(r['max_abs_torque']):.0f}" if dynamic else "-",
+        "ok" if r["stop"] is None else "STOPPED",
+    ]
+
+
+HEADER = [
+    "scenario", "mode", "avoidance", "d(10) [m]", "d(15) [m]", "reach 0.05 [s]",
+    "reach 0.01 [s]", "contacts", "min clearance [m]", "peak |tau| [N m]", "run",
+]  # fmt: skip
+
+
+def table(rows: list[list[str]]) -> str:
+    """Rows as an aligned plain-text table."""
+    widths = [max(len(r[i]) for r in [HEADER, *rows]) for i in range(len(HEADER))]
+    lines = [
+        "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in [HEADER, *rows]
+    ]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def demo(out: Path) -> dict[str, Any]:
+    """Run everything, write it to `out`, and return the summary rows.
+
+    Per scenario: the kinematic run and its paper-style figure, dynamic runs with both
+    avoidance variants, and the kinematic-against-dynamic comparison of each dynamic
+    variant that reaches its end.
+    """
+    rows = []
+    comparisons = {}
+    for name in BUILTIN:
+        scenario = load_scenario(name)
+        kinematic = run(scenario, "kinematic")
+        write_json(out / f"{name}-kinematic.json", kinematic.report)
+        save_figure(arm_figure(kinematic), out / f"{name}-figure.png")
+        rows.append(_row(kinematic))
+        for variant in ("paper", "clearance"):
+            s = scenario.with_variant(variant)
+            dynamic = run(s, "dynamic")
+            write_json(out / f"{name}-dynamic-{variant}.json", dynamic.report)
+            rows.append(_row(dynamic))
+            # Without walls both variants are one controller: compare it once.
+            duplicate = variant == "clearance" and s.controller() == scenario.controller()
+            if dynamic.ok and not duplicate:
+                comparisons[f"{name}-{variant}"] = compare(s, out)
+    return {"rows": rows, "comparisons": comparisons}
