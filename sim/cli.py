@@ -37,8 +37,12 @@ def _positive_float(text: str) -> float:
     return value
 
 
-def _add_scenario(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", help="built-in name (scenario1, scenario2) or a .toml file")
+def _add_scenario(p: argparse.ArgumentParser, optional: bool = False) -> None:
+    p.add_argument(
+        "scenario",
+        nargs="?" if optional else None,
+        help="built-in name (scenario1, scenario2) or a .toml file",
+    )
     p.add_argument(
         "--avoidance",
         choices=("paper", "clearance"),
@@ -52,7 +56,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("run", help="run a scenario and report on it")
-    _add_scenario(p)
+    _add_scenario(p, optional=True)
+    p.add_argument(
+        "--from-report", type=Path, help="run again what this JSON run report describes"
+    )
     p.add_argument("--mode", choices=("kinematic", "dynamic"), default="kinematic")
     p.add_argument("--t-final", type=_positive_float, help="end time [s] (default 40)")
     p.add_argument("--dt", type=_positive_float, help="physics timestep [s] (dynamic)")
@@ -131,21 +138,40 @@ def _summary(report: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _read_report(path: Path) -> dict[str, Any]:
+    import json
+
+    try:
+        report = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SimError(f"report {path} not found") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise SimError(f"report {path} is not readable JSON: {err}") from None
+    if not isinstance(report, dict):
+        raise SimError(f"report {path} is not a run report (a JSON object)")
+    return report
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from sim.report import check_writable, trajectory_csv, write_json, write_text
-    from sim.runner import run
+    from sim.runner import rerun, run
 
     for path in (args.json, args.trajectory):
         if path is not None:
             check_writable(path)
-    result = run(
-        _scenario(args),
-        args.mode,
-        t_final=args.t_final,
-        dt=args.dt,
-        integrator=args.integrator,
-        fk_start=args.fk_start,
-    )
+    if (args.scenario is None) == (args.from_report is None):
+        raise SimError("run: give either SCENARIO or --from-report PATH, not both or neither")
+    if args.from_report is not None:
+        result = rerun(_read_report(args.from_report))
+    else:
+        result = run(
+            _scenario(args),
+            args.mode,
+            t_final=args.t_final,
+            dt=args.dt,
+            integrator=args.integrator,
+            fk_start=args.fk_start,
+        )
     print(_summary(result.report))
     if args.json:
         write_json(args.json, result.report)

@@ -11,7 +11,6 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 from controller import ArmGeometry, LyapunovController, end_effector_jacobian, forward_kinematics
-from sim.errors import SimError
 from sim.trajectory import Trajectory
 
 Array = NDArray[np.float64]
@@ -50,10 +49,8 @@ def simulate_kinematic(
         output_step: Sampling step of the returned trajectory [s].
 
     Returns:
-        The trajectory; `stop` says which W_i reached 0 and when, if one did.
-
-    Raises:
-        SimError: The solver failed.
+        The trajectory; `stop` says which W_i reached 0 and when, or why the solver
+        failed, if it did.
     """
     names = controller.names
 
@@ -80,10 +77,10 @@ def simulate_kinematic(
         rtol=RTOL,
         atol=ATOL,
     )
-    if solution.status == -1:
-        raise SimError(f"kinematic solver failed: {solution.message}")
     stop = None
-    if solution.status == 1:
+    if solution.status == -1:
+        stop = f"the solver failed at t = {solution.t[-1]:.6f} s: {solution.message}"
+    elif solution.status == 1:
         t_hit = float(solution.t_events[0][0])
         x_hit = solution.y_events[0][0]
         W_hit = controller.avoidance_values(x_hit[0:2], x_hit[2:4])

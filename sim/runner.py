@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +15,7 @@ from sim.dynamic import INTEGRATORS, DynamicOptions, simulate_dynamic
 from sim.errors import SimError
 from sim.kinematic import ATOL, METHOD, RTOL, fk_residual, simulate_kinematic
 from sim.report import trajectory_summary, versions
-from sim.scenario import Scenario
+from sim.scenario import Scenario, parse_scenario
 from sim.trajectory import Trajectory
 
 MODES = ("kinematic", "dynamic")
@@ -116,8 +117,47 @@ def run(
             "initial": float(residual[0]),
             "max_change": float(np.max(np.abs(residual - residual[0]))),
         }
+    report["settings"] = {
+        "mode": mode,
+        "t_final": t_final,
+        "dt": dt,
+        "integrator": integrator,
+        "fk_start": fk_start,
+        "output_step": output_step,
+    }
+    report["scenario_resolved"] = scenario.resolved()
+    report["model_sha256"] = hashlib.sha256(scenario.model_path.read_bytes()).hexdigest()
     report["versions"] = versions()
     return RunResult(scenario, mode, trajectory, report)
+
+
+def rerun(report: dict[str, Any]) -> RunResult:
+    """Run again what a run report describes, from the report alone.
+
+    Raises:
+        SimError: The report lacks what a rerun needs, or its model file has changed.
+    """
+    try:
+        document, settings, source = (
+            report["scenario_resolved"],
+            report["settings"],
+            report["source"],
+        )
+        path = MODELS_DIR.parent / source
+        scenario = parse_scenario(document, path)
+        if hashlib.sha256(scenario.model_path.read_bytes()).hexdigest() != report["model_sha256"]:
+            raise SimError(f"model {scenario.model_path} has changed since the report was made")
+        return run(
+            scenario,
+            settings["mode"],
+            t_final=settings["t_final"],
+            dt=settings["dt"],
+            integrator=settings["integrator"],
+            fk_start=settings["fk_start"],
+            output_step=settings["output_step"],
+        )
+    except (KeyError, TypeError) as err:
+        raise SimError(f"not a run report of this project: missing or bad field {err}") from None
 
 
 def _shown(path: Path) -> str:

@@ -71,6 +71,8 @@ class Scenario:
         target: Planar target.
         theta0: Initial joint angles [rad].
         omega0: Initial joint rates [rad/s].
+        theta0_deg: theta0 as written in the file [deg], so a report can restate it exactly.
+        omega0_deg: omega0 as written in the file [deg/s].
         ee0: Initial (x1, x2) as printed in the file, or None to start at FK(theta0) [m].
         gains: alpha.
         beta: Control parameter per avoidance function name.
@@ -92,6 +94,8 @@ class Scenario:
     target: Target
     theta0: tuple[float, float]
     omega0: tuple[float, float]
+    theta0_deg: tuple[float, float]
+    omega0_deg: tuple[float, float]
     ee0: tuple[float, float] | None
     gains: Gains
     beta: tuple[tuple[str, float], ...]
@@ -130,6 +134,35 @@ class Scenario:
         """Initial (x1, x2): FK(theta0) when asked or when the file gives none [m]."""
         fk = forward_kinematics(self.geometry, np.array(self.theta0))
         return fk if fk_start or self.ee0 is None else np.array(self.ee0)
+
+    def resolved(self) -> dict[str, Any]:
+        """The scenario as a scenario-file document, every default filled in.
+
+        `parse_scenario(scenario.resolved(), path)` gives the same scenario back, which is
+        what lets a run be repeated from its report alone.
+        """
+        document: dict[str, Any] = {
+            "name": self.name,
+            "description": self.description,
+            "model": _model_reference(self.model_path),
+            "t_final": self.t_final,
+            "arm": {"l1": self.geometry.l1, "l2": self.geometry.l2},
+            "target": {"x": self.target.x, "y": self.target.y},
+            "initial": {"theta_deg": list(self.theta0_deg), "omega_deg": list(self.omega0_deg)},
+            "gains": {"alpha": [self.gains.alpha1, self.gains.alpha2]},
+            "beta": dict(self.beta),
+            "avoidance": {
+                "variant": self.variant,
+                "safety_margin": self.safety_margin,
+                "clearance_beta": dict(self.clearance_beta),
+            },
+            "physics": {"dt": self.dt, "gravity": self.gravity},
+        }
+        if self.rectangle is not None:
+            document["rectangle"] = {"a": self.rectangle.a, "b": self.rectangle.b}
+        if self.ee0 is not None:
+            document["initial"]["ee"] = list(self.ee0)
+        return document
 
     def with_variant(self, variant: str) -> Scenario:
         """The same scenario with another avoidance variant, validated again."""
@@ -317,6 +350,8 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         target=target,
         theta0=(math.radians(theta_deg[0]), math.radians(theta_deg[1])),
         omega0=(math.radians(omega_deg[0]), math.radians(omega_deg[1])),
+        theta0_deg=theta_deg,
+        omega0_deg=omega_deg,
         ee0=ee0,
         gains=Gains(*alpha),
         beta=beta,
@@ -336,6 +371,14 @@ def _betas(table: dict[str, Any], where: str, src: str) -> tuple[tuple[str, floa
         (name, _number(value, f"{where}.{name}", src, positive=True))
         for name, value in table.items()
     )
+
+
+def _model_reference(model_path: Path) -> str:
+    """How a scenario document names its model: relative to models/ when it is there."""
+    try:
+        return str(model_path.resolve().relative_to(MODELS_DIR))
+    except ValueError:
+        return str(model_path.resolve())
 
 
 def _model_path(value: str, scenario_path: Path) -> Path:
@@ -389,7 +432,7 @@ def _check_target(s: Scenario, controller: LyapunovController, src: str) -> None
             f"{src}: target ({p[0]}, {p[1]}) is {r:.4f} m from the shoulder; reachable "
             f"without a singular configuration: {g.inner_reach} < distance < {g.reach}"
         )
-    cos2 = (r * r - g.l1**2 - g.l2**2) / (2 * g.l1 * g.l2)
+    cos2 = min(1.0, max(-1.0, (r * r - g.l1**2 - g.l2**2) / (2 * g.l1 * g.l2)))
     best = -math.inf
     for q2 in (math.acos(cos2), -math.acos(cos2)):
         q1 = math.atan2(p[1], p[0]) - math.atan2(g.l2 * math.sin(q2), g.l1 + g.l2 * math.cos(q2))

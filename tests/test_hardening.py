@@ -1,0 +1,129 @@
+"""Reproducibility, reruns from reports, and a fuzz test of the scenario loader."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from sim import SimError, run
+from sim.arm import MODELS_DIR
+from sim.cli import main
+from sim.scenario import parse_scenario
+
+SCENARIO2 = tomllib.loads((MODELS_DIR / "scenario2.toml").read_text())
+SOURCE = MODELS_DIR / "fuzzed.toml"
+
+
+@pytest.mark.parametrize(
+    "argv", [["scenario2", "--t-final", "5"], ["scenario2", "--mode", "dynamic", "--t-final", "1"]]
+)
+def test_the_same_command_twice_writes_byte_identical_json_and_csv(
+    argv: list[str], tmp_path: Path
+) -> None:
+    """No wall-clock value and no unseeded randomness reach the numeric outputs."""
+    outputs = []
+    for k in range(2):
+        report, trajectory = tmp_path / f"r{k}.json", tmp_path / f"t{k}.csv"
+        assert main(["run", *argv, "--json", str(report), "--trajectory", str(trajectory)]) == 0
+        outputs.append((report.read_bytes(), trajectory.read_bytes()))
+    assert outputs[0] == outputs[1]
+
+
+def test_a_report_records_what_reproduces_it(tmp_path: Path) -> None:
+    """Versions, settings and the full resolved scenario are in every report."""
+    report_path = tmp_path / "r.json"
+    assert main(["run", "scenario1", "--t-final", "1", "--json", str(report_path)]) == 0
+    report = json.loads(report_path.read_text())
+    assert set(report["versions"]) == {"project", "mujoco", "numpy", "scipy"}
+    assert report["settings"]["mode"] == "kinematic"
+    assert report["scenario_resolved"]["beta"] == {"singular_zero": 0.01, "singular_pi": 0.01}
+    assert len(report["model_sha256"]) == 64
+
+
+def test_a_rerun_from_the_report_alone_gives_the_same_numbers(tmp_path: Path) -> None:
+    """`run --from-report` repeats a dynamic clearance run to the last digit."""
+    first, second = tmp_path / "a.json", tmp_path / "b.json"
+    argv = ["run", "scenario2", "--mode", "dynamic", "--avoidance", "clearance", "--t-final", "1"]
+    assert main([*argv, "--json", str(first)]) == 0
+    assert main(["run", "--from-report", str(first), "--json", str(second)]) == 0
+    assert first.read_bytes() == second.read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("content", "named"),
+    [("{", "not readable JSON"), ("[1, 2]", "not a run report"), ('{"mode": "x"}', "missing")],
+)
+def test_a_bad_report_to_rerun_gets_one_line_and_exit_2(
+    content: str, named: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--from-report with a file that is not a run report: one line, exit code 2."""
+    path = tmp_path / "bad.json"
+    path.write_text(content)
+    assert main(["run", "--from-report", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and named in err
+
+
+def _paths(document: dict[str, Any], prefix: tuple[str, ...] = ()) -> list[tuple[str, ...]]:
+    found = []
+    for key, value in document.items():
+        found.append((*prefix, key))
+        if isinstance(value, dict):
+            found += _paths(value, (*prefix, key))
+    return found
+
+
+PATHS = _paths(SCENARIO2)
+VALUES = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(min_value=-10, max_value=10),
+    st.text(max_size=5),
+    st.booleans(),
+    st.lists(st.floats(min_value=-400, max_value=400), max_size=3),
+    st.dictionaries(st.text(max_size=4), st.floats(), max_size=2),
+)
+MUTATION = st.tuples(st.sampled_from(PATHS), st.sampled_from(["set", "delete", "rename"]), VALUES)
+
+
+def _mutate(document: dict[str, Any], path: tuple[str, ...], how: str, value: Any) -> None:
+    parent = document
+    for key in path[:-1]:
+        parent = parent[key]
+    if how == "set":
+        parent[path[-1]] = value
+    elif how == "delete":
+        del parent[path[-1]]
+    else:
+        parent[path[-1] + "x"] = parent.pop(path[-1])
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(MUTATION, min_size=1, max_size=3))
+def test_a_mutated_scenario_is_refused_cleanly_or_runs_without_nan(
+    mutations: list[tuple[tuple[str, ...], str, Any]],
+) -> None:
+    """Only SimError ever escapes the loader; what it accepts integrates without NaN."""
+    document = copy.deepcopy(SCENARIO2)
+    for path, how, value in mutations:
+        try:
+            _mutate(document, path, how, value)
+        except (KeyError, TypeError):
+            pass  # an earlier mutation removed or replaced the parent table
+    try:
+        scenario = parse_scenario(document, SOURCE)
+    except SimError as err:
+        assert "\n" not in str(err)
+        return
+    result = run(scenario, "kinematic", t_final=0.3)
+    tr = result.trajectory
+    assert np.all(np.isfinite(tr.p)) and np.all(np.isfinite(tr.V))
+    assert math.isfinite(result.report["final"]["distance"])
