@@ -8,6 +8,7 @@ after writing its report. `--debug` shows the traceback of an unexpected error.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -35,6 +36,82 @@ def _positive_float(text: str) -> float:
     if not value > 0 or value == float("inf"):
         raise argparse.ArgumentTypeError(f"expected a finite number > 0, got '{text}'")
     return value
+
+
+def _pair(text: str, allow_zero: bool = False) -> tuple[float, float]:
+    """'A' or 'A,B' as a pair of finite numbers > 0 (or >= 0)."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected A or A,B numbers, got '{text}'") from None
+    ok = len(values) in (1, 2) and all(
+        math.isfinite(v) and (v >= 0 if allow_zero else v > 0) for v in values
+    )
+    if not ok:
+        bound = ">= 0" if allow_zero else "> 0"
+        raise argparse.ArgumentTypeError(
+            f"expected one or two finite numbers {bound}, got '{text}'"
+        )
+    return (values[0], values[-1])
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got '{text}'") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got '{text}'")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got '{text}'") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got '{text}'")
+    return value
+
+
+def _add_stress(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("physics under stress (dynamic mode)")
+    g.add_argument("--torque-limit", type=_pair, metavar="T[,T2]", help="motor saturation [N m]")
+    g.add_argument(
+        "--mass-scale",
+        type=_positive_float,
+        default=1.0,
+        help="mass factor of the controller's model of the arm (model mismatch)",
+    )
+    g.add_argument(
+        "--noise",
+        type=lambda t: _pair(t, allow_zero=True),
+        default=(0.0, 0.0),
+        metavar="SQ[,SW]",
+        help="measurement noise std on q [rad] and omega [rad/s]",
+    )
+    g.add_argument("--seed", type=_seed, default=0, help="seed of the noise")
+    g.add_argument(
+        "--control-every",
+        type=_count,
+        default=1,
+        metavar="K",
+        help="update the controller every K physics steps, holding its torques",
+    )
+
+
+def _stress(args: argparse.Namespace) -> Any:
+    from sim.runner import Stress
+
+    stress = Stress(
+        torque_limit=args.torque_limit,
+        mass_scale=args.mass_scale,
+        noise=args.noise,
+        seed=args.seed,
+        control_every=args.control_every,
+    )
+    return None if stress == Stress() else stress
 
 
 def _add_scenario(p: argparse.ArgumentParser, optional: bool = False) -> None:
@@ -76,6 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", type=Path, help="write the run report here")
     p.add_argument("--trajectory", type=Path, help="write the trajectory CSV here")
+    _add_stress(p)
 
     p = sub.add_parser("figure", help="the paper-style figure of a run (PNG)")
     _add_scenario(p)
@@ -89,6 +167,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=RENDERS, help="output folder (default renders/)")
     p.add_argument("--t-final", type=_positive_float, help="end time [s] (default 40)")
     p.add_argument("--no-convergence", action="store_true", help="skip the dt ladder (faster)")
+
+    p = sub.add_parser("stress", help="dynamic runs under torque limits, mismatch, noise, rate")
+    _add_scenario(p)
+    p.add_argument("--t-final", type=_positive_float, default=10.0, help="end time [s] (10)")
+    p.add_argument("--axis", help="one of torque_limit, mass_scale, noise, control_every")
+    p.add_argument("--values", help="comma-separated values for --axis")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the measurement noise")
+    p.add_argument("--workers", type=_count, help="local worker processes (default: cores)")
+    p.add_argument("--scheduler", help="Dask scheduler address, tcp://HOST:PORT")
+    p.add_argument("--out", type=Path, default=RENDERS, help="output folder (default renders/)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
     p = sub.add_parser("demo", help="the main job: both scenarios, both modes, into renders/")
     p.add_argument("--out", type=Path, default=RENDERS, help="output folder (default renders/)")
@@ -171,6 +260,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             dt=args.dt,
             integrator=args.integrator,
             fk_start=args.fk_start,
+            stress=_stress(args),
         )
     print(_summary(result.report))
     if args.json:
@@ -203,6 +293,33 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         _scenario(args), args.out, t_final=args.t_final, with_convergence=not args.no_convergence
     )
     print(markdown_summary(report), end="")
+    return 0
+
+
+def _cmd_stress(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from sim.stress import restrict, stress_sweep, write_stress
+
+    if not args.out.is_dir():
+        raise SimError(f"output folder {args.out} does not exist")
+    axes = restrict(args.axis, args.values)
+    scenario = _scenario(args)
+    with tqdm(total=sum(map(len, axes.values())), disable=args.quiet, unit="run") as bar:
+        summary = stress_sweep(
+            scenario,
+            axes,
+            args.t_final,
+            seed=args.seed,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=bar.update,
+        )
+    json_path, png_path = write_stress(summary, args.out)
+    for axis, rows in summary["axes"].items():
+        cells = ", ".join(f"{r['value']:g}: {r['outcome']}" for r in rows)
+        print(f"{axis}: {cells}")
+    print(f"wrote {json_path} and {png_path}")
     return 0
 
 
@@ -254,6 +371,7 @@ COMMANDS = {
     "run": _cmd_run,
     "figure": _cmd_figure,
     "compare": _cmd_compare,
+    "stress": _cmd_stress,
     "demo": _cmd_demo,
     "bench": _cmd_bench,
     "render": cmd_render,

@@ -85,18 +85,38 @@ class DynamicOptions:
         output_step: Sampling step of the trajectory [s], a multiple of dt.
         mass_scale: Factor on the masses and inertias of the controller's model of the
             arm; 1 is an exact model, anything else a model mismatch.
+        torque_limit: Saturation of the motors (shoulder, elbow) [N m], or None.
+        noise: Standard deviations of the measurement noise on q [rad] and omega
+            [rad/s] that the controller sees; the physics runs on the true state.
+        seed: Seed of the measurement noise.
+        control_every: The controller updates every this many physics steps and its
+            torques are held in between (1: every step).
     """
 
     dt: float = 1e-3
     integrator: str = "euler"
     output_step: float = 0.01
     mass_scale: float = 1.0
+    torque_limit: tuple[float, float] | None = None
+    noise: tuple[float, float] = (0.0, 0.0)
+    seed: int = 0
+    control_every: int = 1
 
     def __post_init__(self) -> None:
         for name in ("dt", "output_step", "mass_scale"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise SimError(f"{name} must be a finite number > 0, got {value!r}")
+        if self.torque_limit is not None and not all(
+            math.isfinite(v) and v > 0 for v in self.torque_limit
+        ):
+            raise SimError(f"torque limit must be two finite numbers > 0, got {self.torque_limit}")
+        if not all(math.isfinite(v) and v >= 0 for v in self.noise):
+            raise SimError(f"noise must be two finite numbers >= 0, got {self.noise}")
+        if not (isinstance(self.seed, int) and self.seed >= 0):
+            raise SimError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if not (isinstance(self.control_every, int) and self.control_every >= 1):
+            raise SimError(f"control_every must be an integer >= 1, got {self.control_every!r}")
         if self.integrator not in INTEGRATORS:
             raise SimError(
                 f"integrator '{self.integrator}' unknown; allowed: {', '.join(INTEGRATORS)}"
@@ -108,6 +128,10 @@ def prepare(scenario: Scenario, options: DynamicOptions) -> tuple[mujoco.MjModel
     model = build_model(scenario)
     model.opt.timestep = options.dt
     model.opt.integrator = INTEGRATORS[options.integrator]
+    if options.torque_limit is not None:
+        model.actuator_ctrllimited[:] = 1
+        limit = np.array(options.torque_limit)
+        model.actuator_ctrlrange[:] = np.stack((-limit, limit), axis=1)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key(KEYFRAME).id)
     return model, data
@@ -126,7 +150,8 @@ def simulate_dynamic(
     """Run the closed loop on MuJoCo's rigid-body arm from the scenario's initial state.
 
     The run stops early, saying when and which, if a W_i <= 0 at a step (discrete time
-    can jump a barrier), if the state turns non-finite or if MuJoCo warns.
+    can jump a barrier), if the state turns non-finite or if MuJoCo warns. W, V and the
+    stop are those of the true state, whatever noise the controller sees.
 
     Args:
         scenario: Scene and initial state.
@@ -146,6 +171,11 @@ def simulate_dynamic(
     n_steps = round(t_final / options.dt)
     stride = max(1, round(options.output_step / options.dt))
     rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    limit = np.inf if options.torque_limit is None else np.array(options.torque_limit)
+    noise = np.array(options.noise) if any(options.noise) else None
+    rng = np.random.default_rng(options.seed)
+    saturated = 0
+    tau = np.zeros(2)
 
     samples: list[tuple[float, Array, Array, Array, float, Array, Array, Array]] = []
     contacts: list[Contact] = []
@@ -167,7 +197,12 @@ def simulate_dynamic(
         np.minimum(min_W, out.W, out=min_W)
         # MuJoCo's warning counters only grow: checking at each sample misses none.
         stop = _why_stop(controller, out.W, float(out.V), data, warnings=k % stride == 0)
-        tau = inverse.torques(q, w, out.u) if stop is None else np.full(2, np.nan)
+        if stop is None and k % options.control_every == 0:
+            command = _command(controller, inverse, q, w, out.u, noise, rng)
+            saturated += bool(np.any(np.abs(command) > limit))
+            tau = np.clip(command, -limit, limit)  # what the motors apply
+        elif stop is not None:
+            tau = np.full(2, np.nan)
         if k % stride == 0 or stop is not None or k == n_steps:
             samples.append((k * options.dt, p, q, w, float(out.V), out.W, tau, clearance))
         if stop is not None or k == n_steps:
@@ -193,10 +228,29 @@ def simulate_dynamic(
         contacts=contacts,
         clearance=clearance_s,
         clearance_names=queries.clearance_names,
+        saturated_steps=saturated,
         min_clearance={
             name: float(v) for name, v in zip(queries.clearance_names, min_clearance, strict=True)
         },
     )
+
+
+def _command(
+    controller: LyapunovController,
+    inverse: InverseDynamics,
+    q: Array,
+    w: Array,
+    u: Array,
+    noise: Array | None,
+    rng: np.random.Generator,
+) -> Array:
+    """Motor torques the controller asks for, from the state it measures."""
+    if noise is None:
+        return inverse.torques(q, w, u)
+    q_m = q + rng.normal(0.0, noise[0], 2)
+    w_m = w + rng.normal(0.0, noise[1], 2)
+    u_m = controller.evaluate(forward_kinematics(controller.geometry, q_m), q_m, w_m).u
+    return inverse.torques(q_m, w_m, u_m)
 
 
 def _why_stop(

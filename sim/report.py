@@ -76,6 +76,7 @@ def trajectory_summary(trajectory: Trajectory, target: tuple[float, float]) -> d
             for c in tr.contacts
         ]
         summary["min_clearance"] = dict(tr.min_clearance)
+        summary["saturated_steps"] = tr.saturated_steps
         finite = tr.tau[np.all(np.isfinite(tr.tau), axis=1)]
         summary["max_abs_torque"] = np.max(np.abs(finite), axis=0).tolist()
     return summary

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +20,41 @@ from sim.trajectory import Trajectory
 
 MODES = ("kinematic", "dynamic")
 OUTPUT_STEP = 0.01  # [s]
+
+
+@dataclass(frozen=True)
+class Stress:
+    """What a dynamic run may do to the ideal loop (see `sim.dynamic.DynamicOptions`).
+
+    Attributes:
+        torque_limit: Motor saturation (shoulder, elbow) [N m], or None.
+        mass_scale: Mass factor of the controller's model of the arm.
+        noise: Measurement noise std on q [rad] and omega [rad/s].
+        seed: Seed of the noise.
+        control_every: Physics steps per controller update.
+    """
+
+    torque_limit: tuple[float, float] | None = None
+    mass_scale: float = 1.0
+    noise: tuple[float, float] = (0.0, 0.0)
+    seed: int = 0
+    control_every: int = 1
+
+    def as_json(self) -> dict[str, Any]:
+        """The fields as JSON values (pairs as lists), as a report stores them."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Stress:
+        """From `as_json` output, also after a trip through JSON."""
+        limit = data["torque_limit"]
+        return cls(
+            torque_limit=None if limit is None else (float(limit[0]), float(limit[1])),
+            mass_scale=float(data["mass_scale"]),
+            noise=(float(data["noise"][0]), float(data["noise"][1])),
+            seed=int(data["seed"]),
+            control_every=int(data["control_every"]),
+        )
 
 
 @dataclass(frozen=True)
@@ -53,6 +88,7 @@ def run(
     integrator: str = "euler",
     fk_start: bool = False,
     output_step: float = OUTPUT_STEP,
+    stress: Stress | None = None,
 ) -> RunResult:
     """Run a scenario.
 
@@ -66,6 +102,8 @@ def run(
             prints its own (dynamic runs always start there: MuJoCo has no x1, x2).
         output_step: Sampling step of the trajectory [s]; a dynamic run samples every
             round(output_step / dt) steps.
+        stress: Dynamic runs: torque limits, model mismatch, measurement noise, a
+            coarser control rate; None for the ideal loop.
 
     Returns:
         The run and its report.
@@ -82,6 +120,8 @@ def run(
     _positive("output step", output_step)
     if integrator not in INTEGRATORS:
         raise SimError(f"integrator '{integrator}' unknown; allowed: {', '.join(INTEGRATORS)}")
+    if mode == "kinematic" and stress is not None:
+        raise SimError("torque limits, mass scale, noise and control rate are for --mode dynamic")
     if mode == "dynamic" and dt > output_step:
         raise SimError(f"dt = {dt} must not exceed the output step {output_step}")
     controller = scenario.controller()
@@ -100,9 +140,24 @@ def run(
         report["solver"] = {"method": METHOD, "rtol": RTOL, "atol": ATOL}
         ee_source = "fk" if fk_start or scenario.ee0 is None else "scenario"
     else:
-        options = DynamicOptions(dt=dt, integrator=integrator, output_step=output_step)
+        stress = stress or Stress()
+        options = DynamicOptions(
+            dt=dt,
+            integrator=integrator,
+            output_step=output_step,
+            mass_scale=stress.mass_scale,
+            torque_limit=stress.torque_limit,
+            noise=stress.noise,
+            seed=stress.seed,
+            control_every=stress.control_every,
+        )
         trajectory = simulate_dynamic(scenario, controller, t_final, options)
-        report["physics"] = {"dt": dt, "integrator": integrator, "gravity": scenario.gravity}
+        report["physics"] = {
+            "dt": dt,
+            "integrator": integrator,
+            "gravity": scenario.gravity,
+            **stress.as_json(),
+        }
         ee_source = "fk"
     report["initial"] = {
         "theta": list(scenario.theta0),
@@ -124,6 +179,7 @@ def run(
         "integrator": integrator,
         "fk_start": fk_start,
         "output_step": output_step,
+        "stress": None if stress is None else stress.as_json(),
     }
     report["scenario_resolved"] = scenario.resolved()
     report["model_sha256"] = hashlib.sha256(scenario.model_path.read_bytes()).hexdigest()
@@ -155,6 +211,7 @@ def rerun(report: dict[str, Any]) -> RunResult:
             integrator=settings["integrator"],
             fk_start=settings["fk_start"],
             output_step=settings["output_step"],
+            stress=Stress.from_dict(settings["stress"]) if settings["stress"] else None,
         )
     except (KeyError, TypeError) as err:
         raise SimError(f"not a run report of this project: missing or bad field {err}") from None

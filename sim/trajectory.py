@@ -50,6 +50,7 @@ class Trajectory:
             dynamic runs only; columns named by `clearance_names`.
         clearance_names: "ARM_GEOM|OBSTACLE_GEOM" of each column of `clearance`.
         min_clearance: Smallest signed distance per pair over every step [m].
+        saturated_steps: Steps at which a motor could not give the torque asked for.
     """
 
     t: Array
@@ -66,6 +67,7 @@ class Trajectory:
     clearance: Array | None = None
     clearance_names: tuple[str, ...] = ()
     min_clearance: dict[str, float] = field(default_factory=dict)
+    saturated_steps: int = 0
 
     def distance(self, target: tuple[float, float]) -> Array:
         """End-effector distance to the target at each sample [m]."""

@@ -1,0 +1,142 @@
+"""Physics under stress: how much margin the paper's scheme has on a real arm.
+
+Four axes, each a `Stress` field swept over a ladder of values while the others stay
+ideal: torque limits (saturating motors), model mismatch (the controller's inverse
+dynamics with masses off by a factor), measurement noise on q and omega (seeded), and a
+coarser control rate (the controller updated every k physics steps).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from sim.errors import SimError
+from sim.figure import save_figure
+from sim.parallel import Task, run_tasks
+from sim.report import versions, write_json
+from sim.runner import Stress
+from sim.scenario import Scenario
+
+# Default ladders. Noise on omega is 10x that on q: rates are differentiated positions.
+AXES: dict[str, tuple[float, ...]] = {
+    "torque_limit": (500.0, 1000.0, 2000.0, 5000.0, 10000.0, 20000.0),  # [N m], both motors
+    "mass_scale": (0.5, 0.8, 0.9, 1.1, 1.25, 2.0),
+    "noise": (1e-6, 1e-5, 1e-4, 1e-3),  # std on q [rad]
+    "control_every": (1, 2, 5, 10, 20),
+}
+AXIS_UNITS = {
+    "torque_limit": "torque limit [N m]",
+    "mass_scale": "controller mass / true mass",
+    "noise": "noise std on q [rad] (omega: 10x)",
+    "control_every": "physics steps per control update",
+}
+
+
+def stress_of(axis: str, value: float, seed: int) -> Stress:
+    """The `Stress` of one point of an axis."""
+    if axis == "torque_limit":
+        return Stress(torque_limit=(value, value))
+    if axis == "mass_scale":
+        return Stress(mass_scale=value)
+    if axis == "noise":
+        return Stress(noise=(value, 10 * value), seed=seed)
+    if axis == "control_every":
+        if value != int(value):
+            raise SimError(f"control_every values must be whole numbers, got {value}")
+        return Stress(control_every=int(value))
+    raise SimError(f"stress axis '{axis}' unknown; allowed: {', '.join(AXES)}")
+
+
+def stress_sweep(
+    scenario: Scenario,
+    axes: dict[str, tuple[float, ...]],
+    t_final: float,
+    seed: int = 0,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Any = None,
+) -> dict[str, Any]:
+    """Run every point of every axis; return the summaries, by axis, in value order."""
+    points = [(axis, value) for axis, values in axes.items() for value in values]
+    tasks = [Task.of(scenario, t_final, stress_of(a, v, seed)) for a, v in points]
+    results = run_tasks(tasks, workers=workers, scheduler=scheduler, progress=progress)
+    by_axis: dict[str, list[dict[str, Any]]] = {axis: [] for axis in axes}
+    for (axis, value), result in zip(points, results, strict=True):
+        by_axis[axis].append({"value": value, **result})
+    return {
+        "scenario": scenario.name,
+        "avoidance": scenario.variant,
+        "t_final": t_final,
+        "seed": seed,
+        "axes": by_axis,
+        "versions": versions(),
+    }
+
+
+def plot_stress(summary: dict[str, Any], path: Path) -> None:
+    """Final distance and smallest clearance against each axis; failures marked."""
+    axes = summary["axes"]
+    fig, grid = plt.subplots(1, len(axes), figsize=(4.2 * len(axes), 3.8), layout="constrained")
+    for ax, (axis, rows) in zip(np.atleast_1d(grid), axes.items(), strict=True):
+        values = [r["value"] for r in rows]
+        ax.semilogy(
+            values,
+            [max(r["final_distance"], 1e-9) for r in rows],
+            "o-",
+            label="final distance [m]",
+        )
+        ax.semilogy(
+            values,
+            [max(r["min_clearance"], 1e-6) for r in rows],
+            "s--",
+            label="smallest clearance [m]",
+        )
+        for r in rows:
+            if r["outcome"] != "reached":
+                ax.axvline(r["value"], color="tab:red", alpha=0.25, lw=6)
+        if axis != "mass_scale":
+            ax.set_xscale("log")
+        ax.set_xlabel(AXIS_UNITS[axis])
+        ax.set_title(f"{axis} (red: not reached)")
+        ax.grid(alpha=0.3, which="both")
+    np.atleast_1d(grid)[0].legend(fontsize=8)
+    fig.suptitle(f"{summary['scenario']}, {summary['avoidance']} avoidance: physics under stress")
+    save_figure(fig, path)
+
+
+def write_stress(summary: dict[str, Any], out: Path) -> tuple[Path, Path]:
+    """`stress-NAME-VARIANT.json` and `.png` in `out`."""
+    stem = f"stress-{summary['scenario']}-{summary['avoidance']}"
+    json_path, png_path = out / f"{stem}.json", out / f"{stem}.png"
+    write_json(json_path, summary)
+    plot_stress(summary, png_path)
+    return json_path, png_path
+
+
+def parse_values(axis: str, text: str) -> tuple[float, ...]:
+    """'1,2,5' as the values of an axis, each checked by building its Stress."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise SimError(f"--values must be numbers separated by commas, got '{text}'") from None
+    for value in values:
+        stress_of(axis, value, 0)
+    return values
+
+
+def restrict(axis: str | None, values: str | None) -> dict[str, tuple[float, ...]]:
+    """The axes to sweep from the command line's --axis and --values."""
+    if axis is None:
+        if values is not None:
+            raise SimError("--values needs --axis")
+        return dict(AXES)
+    if axis not in AXES:
+        raise SimError(f"stress axis '{axis}' unknown; allowed: {', '.join(AXES)}")
+    return {axis: AXES[axis] if values is None else parse_values(axis, values)}

@@ -1,0 +1,119 @@
+"""Physics under stress, and independent runs on a process pool or a Dask cluster."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim import Scenario, run
+from sim.cli import main
+from sim.dynamic import DynamicOptions, simulate_dynamic
+from sim.parallel import Task, run_tasks
+from sim.runner import Stress
+
+
+def test_too_tight_a_torque_limit_changes_the_outcome_and_the_report_says_so(
+    scenario2: Scenario,
+) -> None:
+    """500 N m cannot hold Scenario 2's first swing: saturation, then a barrier crossed."""
+    s = scenario2.with_variant("clearance")
+    ideal = run(s, "dynamic", t_final=1.0).report
+    tight = run(s, "dynamic", t_final=1.0, stress=Stress(torque_limit=(500.0, 500.0))).report
+    assert ideal["stop"] is None and ideal["saturated_steps"] == 0
+    assert tight["saturated_steps"] > 0
+    assert tight["stop"] is not None and "left D(V)" in tight["stop"]
+    assert max(tight["max_abs_torque"]) <= 500.0
+    assert tight["physics"]["torque_limit"] == [500.0, 500.0]
+
+
+def test_the_controller_holds_its_torques_between_updates(scenario1: Scenario) -> None:
+    """With control_every = 5 the applied torque changes only every fifth step."""
+    options = DynamicOptions(output_step=1e-3, control_every=5)
+    tr = simulate_dynamic(scenario1, scenario1.controller(), 0.1, options)
+    assert tr.tau is not None
+    changes = np.flatnonzero(np.any(np.diff(tr.tau[:-1], axis=0) != 0, axis=1)) + 1
+    assert len(changes) > 0 and np.all(changes % 5 == 0)
+
+
+def test_measurement_noise_is_seeded(scenario1: Scenario) -> None:
+    """The same seed gives the same run, another seed another."""
+
+    def final(seed: int) -> np.ndarray:
+        options = DynamicOptions(noise=(1e-3, 1e-2), seed=seed)
+        return simulate_dynamic(scenario1, scenario1.controller(), 0.5, options).q[-1]
+
+    assert np.array_equal(final(1), final(1))
+    assert not np.array_equal(final(1), final(2))
+
+
+def test_a_mass_error_leaves_a_steady_offset_under_gravity(scenario1: Scenario) -> None:
+    """The controller's gravity torque is off by the mass error: the arm sags off target."""
+    exact = run(scenario1, "dynamic", t_final=30.0).report["final"]["distance"]
+    heavy = run(scenario1, "dynamic", t_final=30.0, stress=Stress(mass_scale=0.8)).report
+    assert heavy["final"]["distance"] > exact + 0.005
+
+
+def _tasks(scenario: Scenario) -> list[Task]:
+    return [
+        Task.of(scenario, 0.3, Stress(torque_limit=(limit, limit))) for limit in (300.0, 3000.0)
+    ] + [Task.of(scenario, 0.3, Stress(noise=(1e-4, 1e-3), seed=3))]
+
+
+def test_the_dask_path_gives_the_results_of_the_local_pool(scenario2: Scenario) -> None:
+    """The same tasks on a LocalCluster started here and on a 2-process pool agree exactly."""
+    distributed = pytest.importorskip("distributed")
+    tasks = _tasks(scenario2.with_variant("clearance"))
+    local = run_tasks(tasks, workers=2)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as c:
+        remote = run_tasks(tasks, scheduler=c.scheduler_address)
+    assert remote == local
+    assert [r["outcome"] for r in local] == ["left_domain", "not_reached", "not_reached"]
+
+
+def test_an_unreachable_scheduler_is_one_line_and_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--scheduler pointing nowhere: a clear message, nothing written."""
+    argv = ["stress", "scenario1", "--axis", "mass_scale", "--values", "1.1", "--t-final", "0.1"]
+    code = main([*argv, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "Dask scheduler" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [
+        (["--axis", "gravity"], "stress axis 'gravity' unknown"),
+        (["--axis", "control_every", "--values", "1.5"], "whole numbers"),
+        (["--values", "1,2"], "--values needs --axis"),
+        (["--axis", "noise", "--values", "-1"], "noise"),
+    ],
+)
+def test_a_bad_stress_sweep_is_one_line_and_exit_2(
+    argv: list[str], named: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Unknown axes and values outside an axis's range are refused before any run."""
+    assert main(["stress", "scenario1", *argv, "--out", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and named in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_stress_command_writes_its_summary_and_plot(tmp_path: Path) -> None:
+    """One short axis: JSON and PNG beside each other, outcome per value."""
+    argv = [
+        "stress",
+        "scenario1",
+        "--axis",
+        "control_every",
+        "--values",
+        "1,4",
+        "--t-final",
+        "0.2",
+    ]
+    assert main([*argv, "--workers", "1", "--out", str(tmp_path), "--quiet"]) == 0
+    assert (tmp_path / "stress-scenario1-paper.json").exists()
+    assert (tmp_path / "stress-scenario1-paper.png").stat().st_size > 10_000
