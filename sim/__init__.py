@@ -9,15 +9,30 @@ law itself is in `controller`. A short session:
     print(result.report["final"]["distance"], result.report["contact_count"])
 """
 
+import importlib
 import os
+from typing import Any
 
 # EGL renders headless (Mesa's software EGL where there is no GPU). It must be chosen
 # before mujoco is first imported; a user's own MUJOCO_GL wins.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from sim.errors import SimError
-from sim.runner import RunResult, run
-from sim.scenario import Scenario, load_scenario
+from sim.errors import RunFailed, SimError
 
-__all__ = ["RunResult", "Scenario", "SimError", "load_scenario", "run"]
+__all__ = ["RunFailed", "RunResult", "Scenario", "SimError", "load_scenario", "run"]
 __version__ = "0.1.0"
+
+# The rest loads on first use, so that `python -m sim` can turn a MuJoCo that fails to
+# import (a MUJOCO_GL backend that is not installed) into one line instead of a traceback.
+_LAZY = {
+    "RunResult": "sim.runner",
+    "run": "sim.runner",
+    "Scenario": "sim.scenario",
+    "load_scenario": "sim.scenario",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'sim' has no attribute {name!r}")

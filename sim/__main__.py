@@ -1,7 +1,17 @@
 """`python -m sim`: see `sim.cli`."""
 
+import os
 import sys
 
-from sim.cli import main
+try:
+    from sim.cli import main
+except Exception as err:  # mujoco failed to load the backend MUJOCO_GL names
+    backend = os.environ.get("MUJOCO_GL")
+    print(
+        f"error: MuJoCo cannot load MUJOCO_GL={backend} ({type(err).__name__}: {err}); "
+        "unset MUJOCO_GL to use EGL",
+        file=sys.stderr,
+    )
+    sys.exit(2)
 
 sys.exit(main())

@@ -98,3 +98,34 @@ def bench_dynamic(scenario: Scenario, t_final: float = 2.0, repeats: int = 3) ->
         "batched_control_law_over_bare": us["control_law_batch"] / us["bare_mj_step"],
         "batch_size": len(batch),
     }
+
+
+def bench_parallel(scenario: Scenario, tasks: int = 8, t_final: float = 2.0) -> dict[str, Any]:
+    """Throughput of independent dynamic runs on 1 and 2 local worker processes.
+
+    Args:
+        scenario: What each run simulates (mass factors 0.9..1.1 make the runs differ).
+        tasks: Runs per measurement.
+        t_final: Simulated time per run [s].
+
+    Returns:
+        Runs per second per worker count and the scaling efficiency rate_2 / (2 rate_1).
+    """
+    from sim.parallel import Task, run_tasks
+    from sim.runner import Stress
+
+    batch = [
+        Task.of(scenario, t_final, Stress(mass_scale=float(m)))
+        for m in np.linspace(0.9, 1.1, tasks)
+    ]
+    rate = {}
+    for workers in (1, 2):
+        start = time.perf_counter()
+        run_tasks(batch, workers=workers)
+        rate[workers] = tasks / (time.perf_counter() - start)
+    return {
+        "tasks": tasks,
+        "t_final": t_final,
+        "runs_per_second": {str(k): v for k, v in rate.items()},
+        "scaling_efficiency": rate[2] / (2 * rate[1]),
+    }

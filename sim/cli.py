@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -342,7 +343,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from sim.bench import bench_dynamic
+    from sim.bench import bench_dynamic, bench_parallel
     from sim.report import check_writable, write_json
     from sim.scenario import load_scenario
 
@@ -362,8 +363,15 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     ):
         unit = "state" if "batch" in key else "step "
         print(f"  {label:26} {us[key]:8.2f} us/{unit}  {us[key] / us['bare_mj_step']:5.2f}x")
+    parallel = bench_parallel(load_scenario(args.scenario))
+    rate = parallel["runs_per_second"]
+    print(
+        f"independent dynamic runs ({parallel['tasks']} of {parallel['t_final']:g} s): "
+        f"{rate['1']:.2f} runs/s on 1 worker, {rate['2']:.2f} on 2, "
+        f"scaling efficiency {parallel['scaling_efficiency']:.2f}"
+    )
     if args.json:
-        write_json(args.json, result)
+        write_json(args.json, {"dynamic": result, "parallel": parallel})
     return 0
 
 
@@ -393,3 +401,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of stdout went away (`| head`): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1

@@ -36,7 +36,7 @@ from tqdm import tqdm
 from sim.arm import END_EFFECTOR_SITE, TARGET_SITE
 from sim.dynamic import DynamicOptions, simulate_dynamic
 from sim.errors import SimError
-from sim.report import check_writable
+from sim.report import atomic_path, check_writable
 from sim.scenario import Scenario
 from sim.scene import build_model
 from sim.trajectory import Contact
@@ -488,32 +488,6 @@ class _Recorder:
         self.progress.update(1)
 
 
-@contextlib.contextmanager
-def _atomic_output(out: Path) -> Iterator[Path]:
-    """A temporary file beside `out`, with its suffix, that replaces it when the block ends.
-
-    Unlike `sim.report.write_atomic`, the writer gets a path: ffmpeg opens its own file
-    and picks the container by the name's suffix.
-    """
-    folder = out.parent if str(out.parent) else Path(".")
-    try:
-        fd, name = tempfile.mkstemp(dir=folder, prefix=f".{out.name}.", suffix=out.suffix)
-    except OSError as err:
-        raise SimError(f"output {out} cannot be written: {err.strerror}") from None
-    os.close(fd)
-    tmp = Path(name)
-    try:
-        yield tmp
-        # mkstemp makes the file private (0600); renders are for sharing: use the umask.
-        umask = os.umask(0)
-        os.umask(umask)
-        tmp.chmod(0o666 & ~umask)
-        os.replace(tmp, out)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
 class _Feeder:
     """Hands frames to ffmpeg from a thread of its own.
 
@@ -644,7 +618,7 @@ def _render(
     try:
         painter = _Painter(renderer, scenario)
         bar = tqdm(total=n_frames, unit="frame", desc=scenario.name, disable=options.quiet)
-        with bar, _atomic_output(out) as tmp:
+        with bar, atomic_path(out) as tmp:
             with _encoder(tmp, options) as writer:
                 recorder = _Recorder(
                     painter, writer, scenario, options, n_frames, bar, snapshots, still_frames
@@ -678,7 +652,7 @@ def _write_stills(images: dict[Path, Image]) -> None:
     import mediapy
 
     for path, image in images.items():
-        with _atomic_output(path) as tmp:
+        with atomic_path(path) as tmp:
             mediapy.write_image(tmp, image)
 
 

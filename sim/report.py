@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -106,21 +107,37 @@ def check_writable(path: Path) -> None:
         raise SimError(f"output folder {folder} is not writable")
 
 
-def write_atomic(path: Path, write: Callable[[BinaryIO], object], suffix: str = "") -> None:
-    """Write through a temporary file in the same folder, then rename it into place.
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """A temporary file beside `path`, with its suffix, renamed onto `path` at the end.
 
-    An interrupted write leaves the previous file (or none) at `path`, never a part.
-    `suffix` gives the temporary file an extension, for writers that go by it.
+    An interrupted write (an exception, Ctrl-C) leaves the previous file, or none, at
+    `path`, never a part. The writer gets a path, so a program that opens its own file
+    (ffmpeg) and picks the format by the suffix can write through it too.
     """
     folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=suffix or ".tmp")
     try:
-        with os.fdopen(fd, "wb") as handle:
-            write(handle)
+        fd, name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=path.suffix)
+    except OSError as err:
+        raise SimError(f"output {path} cannot be written: {err.strerror}") from None
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        # mkstemp makes the file private (0600); outputs are for sharing: use the umask.
+        umask = os.umask(0)
+        os.umask(umask)
+        tmp.chmod(0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
+
+
+def write_atomic(path: Path, write: Callable[[BinaryIO], object]) -> None:
+    """Write a file through `atomic_path`, `write` filling the open binary handle."""
+    with atomic_path(path) as tmp, tmp.open("wb") as handle:
+        write(handle)
 
 
 def write_text(path: Path, text: str) -> None:

@@ -66,7 +66,7 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
     spec.worldbody.add_camera(
         name="workspace",
         pos=[extent[0], extent[1], 4.0 * extent[2]],
-        fovy=2 * np.degrees(np.arctan(1.15 / 4.0)),
+        fovy=2 * np.degrees(np.arctan(1.2 / 4.0)),
     )
     spec.add_key(name=KEYFRAME, qpos=list(scenario.theta0), qvel=list(scenario.omega0))
     return spec
