@@ -8,16 +8,18 @@ after writing its report. `--debug` shows the traceback of an unexpected error.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from sim.argtypes import add_scenario, at_least, number_pair, positive_float
 from sim.errors import RunFailed, SimError
 from sim.render import add_parser as add_render_parser
 from sim.render import cmd_render
+from sim.sweep import add_parser as add_sweep_parser
+from sim.sweep import cmd_sweep
 
 RENDERS = Path(__file__).resolve().parent.parent / "renders"
 
@@ -29,73 +31,28 @@ class _Parser(argparse.ArgumentParser):
         raise SimError(f"{self.prog}: {message}")
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got '{text}'") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got '{text}'")
-    return value
-
-
-def _pair(text: str, allow_zero: bool = False) -> tuple[float, float]:
-    """'A' or 'A,B' as a pair of finite numbers > 0 (or >= 0)."""
-    try:
-        values = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected A or A,B numbers, got '{text}'") from None
-    ok = len(values) in (1, 2) and all(
-        math.isfinite(v) and (v >= 0 if allow_zero else v > 0) for v in values
-    )
-    if not ok:
-        bound = ">= 0" if allow_zero else "> 0"
-        raise argparse.ArgumentTypeError(
-            f"expected one or two finite numbers {bound}, got '{text}'"
-        )
-    return (values[0], values[-1])
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got '{text}'") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got '{text}'")
-    return value
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got '{text}'") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got '{text}'")
-    return value
-
-
 def _add_stress(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("physics under stress (dynamic mode)")
-    g.add_argument("--torque-limit", type=_pair, metavar="T[,T2]", help="motor saturation [N m]")
+    g.add_argument(
+        "--torque-limit", type=number_pair(), metavar="T[,T2]", help="motor saturation [N m]"
+    )
     g.add_argument(
         "--mass-scale",
-        type=_positive_float,
+        type=positive_float,
         default=1.0,
         help="mass factor of the controller's model of the arm (model mismatch)",
     )
     g.add_argument(
         "--noise",
-        type=lambda t: _pair(t, allow_zero=True),
+        type=number_pair(allow_zero=True),
         default=(0.0, 0.0),
         metavar="SQ[,SW]",
         help="measurement noise std on q [rad] and omega [rad/s]",
     )
-    g.add_argument("--seed", type=_seed, default=0, help="seed of the noise")
+    g.add_argument("--seed", type=at_least(0), default=0, help="seed of the noise")
     g.add_argument(
         "--control-every",
-        type=_count,
+        type=at_least(1),
         default=1,
         metavar="K",
         help="update the controller every K physics steps, holding its torques",
@@ -115,32 +72,19 @@ def _stress(args: argparse.Namespace) -> Any:
     return None if stress == Stress() else stress
 
 
-def _add_scenario(p: argparse.ArgumentParser, optional: bool = False) -> None:
-    p.add_argument(
-        "scenario",
-        nargs="?" if optional else None,
-        help="built-in name (scenario1, scenario2) or a .toml file",
-    )
-    p.add_argument(
-        "--avoidance",
-        choices=("paper", "clearance"),
-        help="avoidance variant (default: the scenario file's, 'paper' in the built-ins)",
-    )
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="python -m sim", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("run", help="run a scenario and report on it")
-    _add_scenario(p, optional=True)
+    add_scenario(p, optional=True)
     p.add_argument(
         "--from-report", type=Path, help="run again what this JSON run report describes"
     )
     p.add_argument("--mode", choices=("kinematic", "dynamic"), default="kinematic")
-    p.add_argument("--t-final", type=_positive_float, help="end time [s] (default 40)")
-    p.add_argument("--dt", type=_positive_float, help="physics timestep [s] (dynamic)")
+    p.add_argument("--t-final", type=positive_float, help="end time [s] (default 40)")
+    p.add_argument("--dt", type=positive_float, help="physics timestep [s] (dynamic)")
     p.add_argument(
         "--integrator",
         choices=("euler", "implicitfast", "rk4"),
@@ -157,25 +101,25 @@ def build_parser() -> argparse.ArgumentParser:
     _add_stress(p)
 
     p = sub.add_parser("figure", help="the paper-style figure of a run (PNG)")
-    _add_scenario(p)
+    add_scenario(p)
     p.add_argument("--mode", choices=("kinematic", "dynamic"), default="kinematic")
-    p.add_argument("--t-final", type=_positive_float, help="end time [s] (default 40)")
+    p.add_argument("--t-final", type=positive_float, help="end time [s] (default 40)")
     p.add_argument("--fk-start", action="store_true", help="kinematic: start at FK(theta)")
     p.add_argument("--out", type=Path, help="PNG path (default renders/SCENARIO-figure.png)")
 
     p = sub.add_parser("compare", help="kinematic against dynamic: plots, report, convergence")
-    _add_scenario(p)
+    add_scenario(p)
     p.add_argument("--out", type=Path, default=RENDERS, help="output folder (default renders/)")
-    p.add_argument("--t-final", type=_positive_float, help="end time [s] (default 40)")
+    p.add_argument("--t-final", type=positive_float, help="end time [s] (default 40)")
     p.add_argument("--no-convergence", action="store_true", help="skip the dt ladder (faster)")
 
     p = sub.add_parser("stress", help="dynamic runs under torque limits, mismatch, noise, rate")
-    _add_scenario(p)
-    p.add_argument("--t-final", type=_positive_float, default=10.0, help="end time [s] (10)")
+    add_scenario(p)
+    p.add_argument("--t-final", type=positive_float, default=10.0, help="end time [s] (10)")
     p.add_argument("--axis", help="one of torque_limit, mass_scale, noise, control_every")
     p.add_argument("--values", help="comma-separated values for --axis")
-    p.add_argument("--seed", type=_seed, default=0, help="seed of the measurement noise")
-    p.add_argument("--workers", type=_count, help="local worker processes (default: cores)")
+    p.add_argument("--seed", type=at_least(0), default=0, help="seed of the measurement noise")
+    p.add_argument("--workers", type=at_least(1), help="local worker processes (default: cores)")
     p.add_argument("--scheduler", help="Dask scheduler address, tcp://HOST:PORT")
     p.add_argument("--out", type=Path, default=RENDERS, help="output folder (default renders/)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -187,6 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", nargs="?", default="scenario2", help="default scenario2")
     p.add_argument("--json", type=Path, help="write the figures here too")
     add_render_parser(sub)
+    add_sweep_parser(sub)
     return parser
 
 
@@ -383,6 +328,7 @@ COMMANDS = {
     "demo": _cmd_demo,
     "bench": _cmd_bench,
     "render": cmd_render,
+    "sweep": cmd_sweep,
 }
 
 

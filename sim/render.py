@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from sim.argtypes import add_scenario
 from sim.arm import END_EFFECTOR_SITE, TARGET_SITE
 from sim.dynamic import DynamicOptions, simulate_dynamic
 from sim.errors import SimError
@@ -729,12 +730,7 @@ def _size(text: str) -> tuple[int, int]:
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     """Add the `render` sub-command."""
     p = subparsers.add_parser("render", help="an MP4 video of a dynamic run (headless)")
-    p.add_argument("scenario", help="built-in name (scenario1, scenario2) or a .toml file")
-    p.add_argument(
-        "--avoidance",
-        choices=("paper", "clearance"),
-        help="avoidance variant (default: the scenario file's, 'paper' in the built-ins)",
-    )
+    add_scenario(p)
     p.add_argument("--out", type=Path, help="MP4 path (default renders/SCENARIO.mp4)")
     p.add_argument("--fps", type=float, default=30.0, help="video frame rate [1/s] (default 30)")
     p.add_argument(

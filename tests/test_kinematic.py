@@ -8,7 +8,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from controller import AvoidanceFunction, AvoidanceTerm, AvoidanceValue, forward_kinematics
+from controller import AvoidanceTerm, forward_kinematics
+from helpers import BlindRoof
 from sim import RunResult, Scenario
 from sim.kinematic import simulate_kinematic
 
@@ -72,18 +73,6 @@ def test_the_printed_offset_of_x1_x2_keeps_its_size(kinematic_runs: dict[str, Ru
     residual = kinematic_runs["scenario2"].report["fk_residual"]
     assert residual["initial"] == pytest.approx(0.00451, abs=1e-4)
     assert residual["max_change"] < 1e-6
-
-
-class BlindRoof(AvoidanceFunction):
-    """W = 5 - y with its gradient withheld: the controller cannot feel this roof."""
-
-    name = "blind_roof"
-    description = "a roof at y = 5 whose repulsion the controller does not see"
-
-    def evaluate(self, p: np.ndarray, q: np.ndarray) -> AvoidanceValue:
-        value = (5.0 - p[..., 1])[..., None]
-        zero = np.zeros((*p.shape[:-1], 1, 2))
-        return AvoidanceValue(value, zero, zero)
 
 
 def test_a_run_that_leaves_the_domain_stops_and_says_which_W(scenario2: Scenario) -> None:

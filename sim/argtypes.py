@@ -1,0 +1,74 @@
+"""Argument types and shared arguments of the command line (`sim.cli` and its commands).
+
+Each converter raises `argparse.ArgumentTypeError` with what was wrong and what is
+allowed; `sim.cli` turns that into one line and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got '{text}'") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got '{text}'")
+    return value
+
+
+def at_least(smallest: int) -> Callable[[str], int]:
+    """A converter to whole numbers >= `smallest`."""
+
+    def whole(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = smallest - 1
+        if value < smallest:
+            raise argparse.ArgumentTypeError(
+                f"expected a whole number >= {smallest}, got '{text}'"
+            )
+        return value
+
+    return whole
+
+
+def number_pair(allow_zero: bool = False) -> Callable[[str], tuple[float, float]]:
+    """A converter of 'A' or 'A,B' to a pair of finite numbers > 0 (>= 0 if allowed)."""
+    bound = ">= 0" if allow_zero else "> 0"
+
+    def pair(text: str) -> tuple[float, float]:
+        try:
+            values = [float(v) for v in text.split(",")]
+        except ValueError:
+            values = []
+        ok = len(values) in (1, 2) and all(
+            math.isfinite(v) and (v >= 0 if allow_zero else v > 0) for v in values
+        )
+        if not ok:
+            raise argparse.ArgumentTypeError(
+                f"expected one or two finite numbers {bound} (A or A,B), got '{text}'"
+            )
+        return (values[0], values[-1])
+
+    return pair
+
+
+def add_scenario(p: argparse.ArgumentParser, optional: bool = False) -> None:
+    """The SCENARIO positional and --avoidance, as every command takes them."""
+    p.add_argument(
+        "scenario",
+        nargs="?" if optional else None,
+        help="built-in name (scenario1, scenario2) or a .toml file",
+    )
+    p.add_argument(
+        "--avoidance",
+        choices=("paper", "clearance"),
+        help="avoidance variant (default: the scenario file's, 'paper' in the built-ins)",
+    )

@@ -1,0 +1,23 @@
+"""Objects several test modules build their cases from."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller import AvoidanceFunction, AvoidanceValue
+
+
+class BlindRoof(AvoidanceFunction):
+    """W = 5 - y with its gradient withheld: the controller cannot feel this roof.
+
+    A valid avoidance function keeps the state inside D(V) in continuous time, so a run
+    that leaves the domain needs one like this, whose repulsion the law does not see.
+    """
+
+    name = "blind_roof"
+    description = "a roof at y = 5 whose repulsion the controller does not see"
+
+    def evaluate(self, p: np.ndarray, q: np.ndarray) -> AvoidanceValue:
+        value = (5.0 - p[..., 1])[..., None]
+        zero = np.zeros((*p.shape[:-1], 1, 2))
+        return AvoidanceValue(value, zero, zero)
