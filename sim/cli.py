@@ -282,6 +282,11 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             f"({late:.3g} m after t = {report['settle_time']} s), "
             f"same scheme {report['same_scheme_max_deviation']:.3g} m"
         )
+    for video in result["videos"].values():
+        print(
+            f"video {video['path']}: {video['frames']} frames, "
+            f"contacts shown in {video['contact_frames']}"
+        )
     print(table(result["rows"]))
     print(f"outputs in {args.out}")
     return 0
@@ -289,6 +294,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from sim.bench import bench_dynamic, bench_parallel
+    from sim.render import bench_render
     from sim.report import check_writable, write_json
     from sim.scenario import load_scenario
 
@@ -308,6 +314,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     ):
         unit = "state" if "batch" in key else "step "
         print(f"  {label:26} {us[key]:8.2f} us/{unit}  {us[key] / us['bare_mj_step']:5.2f}x")
+    video = bench_render(load_scenario(args.scenario))
+    print(
+        f"render {video['width']}x{video['height']}, {video['frames']} frames: bare renders "
+        f"{video['bare_fps']:.0f} fps, pipeline (trail, text, encode) {video['pipeline_fps']:.0f}"
+        f" fps = {video['ratio']:.2f}x; with the physics between frames "
+        f"{video['with_physics_fps']:.0f} fps = {video['with_physics_ratio']:.2f}x"
+    )
     parallel = bench_parallel(load_scenario(args.scenario))
     rate = parallel["runs_per_second"]
     print(
@@ -316,7 +329,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         f"scaling efficiency {parallel['scaling_efficiency']:.2f}"
     )
     if args.json:
-        write_json(args.json, {"dynamic": result, "parallel": parallel})
+        write_json(args.json, {"dynamic": result, "render": video, "parallel": parallel})
     return 0
 
 

@@ -7,6 +7,7 @@ from typing import Any
 
 from sim.compare import compare
 from sim.figure import arm_figure, save_figure
+from sim.render import RenderOptions, render_scenario
 from sim.report import write_json
 from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, load_scenario
@@ -31,6 +32,10 @@ def _row(result: RunResult) -> list[str]:
     ]
 
 
+# When each video's still is taken [s]: mid-swing in Scenario 1, during link 1's
+# contact with the left wall in Scenario 2.
+STILL_AT = {"scenario1": 7.0, "scenario2": 1.2}
+
 HEADER = [
     "scenario", "mode", "avoidance", "d(10) [m]", "d(15) [m]", "reach 0.05 [s]",
     "reach 0.01 [s]", "contacts", "min clearance [m]", "peak |tau| [N m]", "run",
@@ -51,11 +56,13 @@ def demo(out: Path) -> dict[str, Any]:
     """Run everything, write it to `out`, and return the summary rows.
 
     Per scenario: the kinematic run and its paper-style figure, dynamic runs with both
-    avoidance variants, and the kinematic-against-dynamic comparison of each dynamic
-    variant that reaches its end.
+    avoidance variants, the kinematic-against-dynamic comparison of each dynamic
+    variant that reaches its end, and a video of the dynamic run (paper variant) with a
+    still from it.
     """
     rows = []
-    comparisons = {}
+    comparisons: dict[str, Any] = {}
+    videos: dict[str, Any] = {}
     for name in BUILTIN:
         scenario = load_scenario(name)
         kinematic = run(scenario, "kinematic")
@@ -71,4 +78,6 @@ def demo(out: Path) -> dict[str, Any]:
             duplicate = variant == "clearance" and s.controller() == scenario.controller()
             if dynamic.ok and not duplicate:
                 comparisons[f"{name}-{variant}"] = compare(s, out)
-    return {"rows": rows, "comparisons": comparisons}
+        stills = {STILL_AT[name]: out / f"{name}-still.png"}
+        videos[name] = render_scenario(scenario, out / f"{name}.mp4", RenderOptions(), stills)
+    return {"rows": rows, "comparisons": comparisons, "videos": videos}
