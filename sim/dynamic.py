@@ -171,10 +171,11 @@ def simulate_dynamic(
     n_steps = round(t_final / options.dt)
     stride = max(1, round(options.output_step / options.dt))
     rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-    limit = np.inf if options.torque_limit is None else np.array(options.torque_limit)
+    limit = None if options.torque_limit is None else np.array(options.torque_limit)
     noise = np.array(options.noise) if any(options.noise) else None
     rng = np.random.default_rng(options.seed)
     saturated = 0
+    control_every = options.control_every
     tau = np.zeros(2)
 
     samples: list[tuple[float, Array, Array, Array, float, Array, Array, Array]] = []
@@ -197,10 +198,11 @@ def simulate_dynamic(
         np.minimum(min_W, out.W, out=min_W)
         # MuJoCo's warning counters only grow: checking at each sample misses none.
         stop = _why_stop(controller, out.W, float(out.V), data, warnings=k % stride == 0)
-        if stop is None and k % options.control_every == 0:
-            command = _command(controller, inverse, q, w, out.u, noise, rng)
-            saturated += bool(np.any(np.abs(command) > limit))
-            tau = np.clip(command, -limit, limit)  # what the motors apply
+        if stop is None and k % control_every == 0:
+            tau = _command(controller, inverse, q, w, out.u, noise, rng)
+            if limit is not None:
+                saturated += bool(np.any(np.abs(tau) > limit))
+                tau = np.clip(tau, -limit, limit)  # what the motors apply
         elif stop is not None:
             tau = np.full(2, np.nan)
         if k % stride == 0 or stop is not None or k == n_steps:
