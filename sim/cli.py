@@ -119,6 +119,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--axis", help="one of torque_limit, mass_scale, noise, control_every")
     p.add_argument("--values", help="comma-separated values for --axis")
     p.add_argument("--seed", type=at_least(0), default=0, help="seed of the measurement noise")
+    p.add_argument(
+        "--tolerance",
+        type=positive_float,
+        default=0.01,
+        help="final distance that counts as reached [m] (0.01)",
+    )
     p.add_argument("--workers", type=at_least(1), help="local worker processes (default: cores)")
     p.add_argument("--scheduler", help="Dask scheduler address, tcp://HOST:PORT")
     p.add_argument("--out", type=Path, default=RENDERS, help="output folder (default renders/)")
@@ -257,6 +263,7 @@ def _cmd_stress(args: argparse.Namespace) -> int:
             axes,
             args.t_final,
             seed=args.seed,
+            tolerance=args.tolerance,
             workers=args.workers,
             scheduler=args.scheduler,
             progress=bar.update,

@@ -18,7 +18,7 @@ from sim.errors import SimError
 from sim.runner import Stress, run
 from sim.scenario import Scenario, parse_scenario
 
-REACHED = 0.01  # [m]: a run that ends within this of the target counts as reached
+REACHED = 0.01  # [m]: by default a run that ends within this of the target has reached it
 
 
 @dataclass(frozen=True)
@@ -30,16 +30,20 @@ class Task:
         source: Where the scenario came from (relative paths resolve beside it).
         t_final: End time [s].
         stress: `Stress.as_json()`.
+        tolerance: Final distance to the target that counts as reached [m].
     """
 
     document: dict[str, Any]
     source: str
     t_final: float
     stress: dict[str, Any]
+    tolerance: float = REACHED
 
     @classmethod
-    def of(cls, scenario: Scenario, t_final: float, stress: Stress) -> Task:
-        return cls(scenario.resolved(), str(scenario.source), t_final, stress.as_json())
+    def of(
+        cls, scenario: Scenario, t_final: float, stress: Stress, tolerance: float = REACHED
+    ) -> Task:
+        return cls(scenario.resolved(), str(scenario.source), t_final, stress.as_json(), tolerance)
 
 
 def run_task(task: Task) -> dict[str, Any]:
@@ -55,7 +59,7 @@ def run_task(task: Task) -> dict[str, Any]:
             "left_domain"
             if report["stop"] is not None
             else "reached"
-            if distance < REACHED
+            if distance < task.tolerance
             else "not_reached"
         ),
         "stop": report["stop"],

@@ -19,7 +19,7 @@ import numpy as np
 
 from sim.errors import SimError
 from sim.figure import save_figure
-from sim.parallel import Task, run_tasks
+from sim.parallel import REACHED, Task, run_tasks
 from sim.report import versions, write_json
 from sim.runner import Stress
 from sim.scenario import Scenario
@@ -59,13 +59,14 @@ def stress_sweep(
     axes: dict[str, tuple[float, ...]],
     t_final: float,
     seed: int = 0,
+    tolerance: float = REACHED,
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Any = None,
 ) -> dict[str, Any]:
     """Run every point of every axis; return the summaries, by axis, in value order."""
     points = [(axis, value) for axis, values in axes.items() for value in values]
-    tasks = [Task.of(scenario, t_final, stress_of(a, v, seed)) for a, v in points]
+    tasks = [Task.of(scenario, t_final, stress_of(a, v, seed), tolerance) for a, v in points]
     results = run_tasks(tasks, workers=workers, scheduler=scheduler, progress=progress)
     by_axis: dict[str, list[dict[str, Any]]] = {axis: [] for axis in axes}
     for (axis, value), result in zip(points, results, strict=True):
@@ -74,6 +75,7 @@ def stress_sweep(
         "scenario": scenario.name,
         "avoidance": scenario.variant,
         "t_final": t_final,
+        "tolerance": tolerance,
         "seed": seed,
         "axes": by_axis,
         "versions": versions(),
