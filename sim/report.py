@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 import scipy
 
+from sim.arm import MODELS_DIR
 from sim.errors import SimError
 from sim.trajectory import REACH_TOLERANCES, Trajectory, largest_increase, time_to_reach
 
@@ -34,6 +35,14 @@ def versions() -> dict[str, str]:
         "numpy": np.__version__,
         "scipy": scipy.__version__,
     }
+
+
+def project_path(path: Path) -> str:
+    """A path inside the project relative to its root, so reports read the same anywhere."""
+    try:
+        return str(path.resolve().relative_to(MODELS_DIR.parent))
+    except ValueError:
+        return str(path)
 
 
 def _t(value: float) -> float:

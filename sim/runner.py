@@ -5,7 +5,6 @@ from __future__ import annotations
 import hashlib
 import math
 from dataclasses import asdict, dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -14,7 +13,7 @@ from sim.arm import MODELS_DIR
 from sim.dynamic import INTEGRATORS, DynamicOptions, simulate_dynamic
 from sim.errors import SimError
 from sim.kinematic import ATOL, METHOD, RTOL, fk_residual, simulate_kinematic
-from sim.report import trajectory_summary, versions
+from sim.report import project_path, trajectory_summary, versions
 from sim.scenario import Scenario, parse_scenario
 from sim.trajectory import Trajectory
 
@@ -127,7 +126,7 @@ def run(
     controller = scenario.controller()
     report: dict[str, Any] = {
         "scenario": scenario.name,
-        "source": _shown(scenario.source),
+        "source": project_path(scenario.source),
         "mode": mode,
         "avoidance": scenario.variant,
         "t_final": t_final,
@@ -215,14 +214,6 @@ def rerun(report: dict[str, Any]) -> RunResult:
         )
     except (KeyError, TypeError) as err:
         raise SimError(f"not a run report of this project: missing or bad field {err}") from None
-
-
-def _shown(path: Path) -> str:
-    """A path inside the project relative to its root, so reports read the same anywhere."""
-    try:
-        return str(path.resolve().relative_to(MODELS_DIR.parent))
-    except ValueError:
-        return str(path)
 
 
 def _positive(name: str, value: float) -> None:

@@ -50,6 +50,7 @@ from sim.batch import (
 )
 from sim.errors import SimError
 from sim.kinematic import DOMAIN_EDGE
+from sim.report import project_path
 from sim.scenario import Scenario
 
 Array = NDArray[np.float64]
@@ -341,7 +342,7 @@ def _header(scenario: Scenario, kind: str, batch: BatchOptions) -> dict[str, Any
     return {
         "kind": kind,
         "scenario": scenario.name,
-        "source": str(scenario.source),
+        "source": project_path(scenario.source),
         "avoidance": scenario.variant,
         "target": [scenario.target.x, scenario.target.y],
         "gains": [scenario.gains.alpha1, scenario.gains.alpha2],
