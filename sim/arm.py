@@ -38,13 +38,18 @@ class ArmProperties:
     masses: tuple[float, float]
 
 
+def one_line(err: BaseException) -> str:
+    """MuJoCo's multi-line messages (error, then the element) as one line."""
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    return "; ".join(lines) or type(err).__name__
+
+
 def load_arm_spec(path: Path) -> mujoco.MjSpec:
     """Parse an arm MJCF, naming the file in the error if MuJoCo rejects it."""
     try:
         return mujoco.MjSpec.from_file(str(path))
     except (ValueError, OSError) as err:
-        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        raise SimError(f"model {path}: MuJoCo cannot load it: {first}") from None
+        raise SimError(f"model {path}: MuJoCo cannot load it: {one_line(err)}") from None
 
 
 def read_arm_properties(path: Path) -> ArmProperties:
@@ -63,7 +68,7 @@ def read_arm_properties(path: Path) -> ArmProperties:
     try:
         model = spec.compile()
     except ValueError as err:
-        raise SimError(f"model {path}: MuJoCo cannot compile it: {err}") from None
+        raise SimError(f"model {path}: MuJoCo cannot compile it: {one_line(err)}") from None
     names = {
         mujoco.mjtObj.mjOBJ_JOINT: JOINTS,
         mujoco.mjtObj.mjOBJ_GEOM: (*ARM_GEOMS, HOUSING_GEOM),

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from sim.arm import ARM_GEOMS, HOUSING_GEOM, TARGET_SITE, load_arm_spec
+from sim.arm import ARM_GEOMS, HOUSING_GEOM, TARGET_SITE, load_arm_spec, one_line
 from sim.errors import SimError
 from sim.scenario import Scenario
 from sim.trajectory import Contact
@@ -108,7 +108,9 @@ def build_model(scenario: Scenario) -> mujoco.MjModel:
     try:
         return build_spec(scenario).compile()
     except ValueError as err:
-        raise SimError(f"model {scenario.model_path}: scene does not compile: {err}") from None
+        raise SimError(
+            f"model {scenario.model_path}: scene does not compile: {one_line(err)}"
+        ) from None
 
 
 @dataclass(frozen=True)

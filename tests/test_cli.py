@@ -152,3 +152,27 @@ def test_figure_writes_a_png(tmp_path: Path) -> None:
     out = tmp_path / "f.png"
     assert main(["figure", "scenario1", "--t-final", "3", "--out", str(out)]) == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+
+
+ARM = (MODELS_DIR / "arm.xml").read_text()
+BAD_MODELS = {
+    "negative mass": ('mass="1" diaginertia', 'mass="-1" diaginertia', "mass and inertia"),
+    "negative link radius": ('size="0.02" contype="1"', 'size="-0.02" contype="1"', "size"),
+    "not XML": ("<mujoco", "<mujoco <<", "cannot load"),
+    "no end-effector site": ('site name="end_effector"', 'site name="tip"', "end_effector"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_MODELS), ids=list(BAD_MODELS))
+def test_a_bad_arm_model_gets_one_line_and_exit_2(
+    case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A scenario whose MJCF MuJoCo rejects, or that lacks a named element, is refused."""
+    old, new, named = BAD_MODELS[case]
+    assert old in ARM
+    (tmp_path / "arm.xml").write_text(ARM.replace(old, new, 1))
+    scenario = tmp_path / "s.toml"
+    scenario.write_text((MODELS_DIR / "scenario1.toml").read_text())
+    assert main(["run", str(scenario)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "arm.xml" in err and named in err, err
