@@ -5,7 +5,7 @@ import sys
 
 try:
     from sim.cli import main
-except Exception as err:  # mujoco failed to load the backend MUJOCO_GL names
+except (ImportError, AttributeError, OSError) as err:  # MuJoCo's MUJOCO_GL backend failed
     backend = os.environ.get("MUJOCO_GL")
     print(
         f"error: MuJoCo cannot load MUJOCO_GL={backend} ({type(err).__name__}: {err}); "

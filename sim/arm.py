@@ -11,6 +11,11 @@ from sim.errors import SimError
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 
+# MuJoCo's own warning handler prints to stderr and writes MUJOCO_LOG.TXT into the
+# working folder. The dynamic loop reads the same warnings from MjData.warning and
+# reports them in one line, so the handler is silenced.
+mujoco.set_mju_user_warning(lambda _message: None)
+
 # Names the code relies on; `tests/test_model.py` checks the model has each of them.
 JOINTS = ("shoulder", "elbow")
 ARM_GEOMS = ("link1", "link2")

@@ -16,6 +16,7 @@ import numpy as np
 from controller import forward_kinematics
 from sim.dynamic import DynamicOptions, InverseDynamics, prepare, simulate_dynamic
 from sim.scenario import Scenario
+from sim.scene import KEYFRAME
 
 
 def _fastest(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, float]:
@@ -55,8 +56,10 @@ def bench_dynamic(scenario: Scenario, t_final: float = 2.0, repeats: int = 3) ->
     inverse = InverseDynamics(model)
     geometry = controller.geometry
 
+    start = model.key(KEYFRAME).id
+
     def bare() -> None:
-        mujoco.mj_resetDataKeyframe(model, data, 0)
+        mujoco.mj_resetDataKeyframe(model, data, start)
         for k in range(n):
             data.ctrl[:] = torques[k]
             mujoco.mj_step(model, data)
@@ -77,6 +80,11 @@ def bench_dynamic(scenario: Scenario, t_final: float = 2.0, repeats: int = 3) ->
     def control_law_batch() -> None:
         controller.evaluate(forward_kinematics(geometry, batch[:, :2]), batch[:, :2], batch[:, 2:])
 
+    bare()
+    replayed = np.concatenate((data.qpos, data.qvel))
+    final = np.concatenate((reference.q[n], reference.w[n]))
+    if not np.allclose(replayed, final, atol=1e-6):
+        raise RuntimeError("the bare replay did not retrace the closed loop's states")
     best = _fastest(
         {
             "bare_mj_step": bare,
@@ -111,8 +119,8 @@ def bench_parallel(scenario: Scenario, tasks: int = 8, t_final: float = 2.0) -> 
     Returns:
         Runs per second per worker count and the scaling efficiency rate_2 / (2 rate_1).
     """
+    from sim.dynamic import Stress
     from sim.parallel import Task, run_tasks
-    from sim.runner import Stress
 
     batch = [
         Task.of(scenario, t_final, Stress(mass_scale=float(m)))

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from controller import ParameterError
 from sim.argtypes import add_scenario, at_least, number_pair, positive_float
 from sim.errors import RunFailed, SimError
 from sim.render import add_parser as add_render_parser
@@ -60,7 +61,7 @@ def _add_stress(p: argparse.ArgumentParser) -> None:
 
 
 def _stress(args: argparse.Namespace) -> Any:
-    from sim.runner import Stress
+    from sim.dynamic import Stress
 
     stress = Stress(
         torque_limit=args.torque_limit,
@@ -170,9 +171,10 @@ def _summary(report: dict[str, Any]) -> str:
     if "contact_count" in report:
         pair, clearance = min(report["min_clearance"].items(), key=lambda kv: kv[1])
         tau = report["max_abs_torque"]
+        peak = "none applied" if tau is None else f"{tau[0]:.4g}, {tau[1]:.4g} N m"
         lines.append(
             f"  contacts {report['contact_count']}; smallest clearance {pair} {clearance:.4g} m; "
-            f"peak torques {tau[0]:.4g}, {tau[1]:.4g} N m"
+            f"peak torques {peak}"
         )
     if report["stop"]:
         lines.append(f"  STOPPED: {report['stop']}")
@@ -359,7 +361,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         return COMMANDS[args.command](args)
-    except SimError as err:
+    except (SimError, ParameterError) as err:
         if debug:
             raise
         print(f"error: {err}", file=sys.stderr)

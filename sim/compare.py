@@ -60,7 +60,7 @@ def ee_deviation(a: Trajectory, b: Trajectory) -> Array:
     """|p_a(t) - p_b(t)| on b's sample times, which must be among a's [m]."""
     index = np.searchsorted(a.t, b.t - 1e-9)
     index = np.minimum(index, len(a.t) - 1)
-    if not np.allclose(a.t[index], b.t, atol=1e-9):
+    if not np.allclose(a.t[index], b.t, rtol=0.0, atol=1e-9):
         raise SimError("trajectories to compare have no common sample times")
     return np.hypot(*(a.p[index] - b.p).T)
 
@@ -70,18 +70,12 @@ def output_stem(scenario: Scenario) -> str:
     return f"compare-{scenario.name}-{scenario.variant}"
 
 
-def run_pair(
-    scenario: Scenario,
-    t_final: float,
-    dt: float,
-    integrator: str = "euler",
-    output_step: float = 0.01,
-) -> Pair:
+def run_pair(scenario: Scenario, t_final: float, dt: float, output_step: float = 0.01) -> Pair:
     """Both modes from the same physical state, and the same-scheme reference."""
     controller = scenario.controller()
     x0 = np.concatenate((scenario.initial_ee(fk_start=True), scenario.theta0, scenario.omega0))
     kinematic = simulate_kinematic(controller, x0, t_final, output_step)
-    options = DynamicOptions(dt=dt, integrator=integrator, output_step=output_step)
+    options = DynamicOptions(dt=dt, output_step=output_step)
     dynamic = simulate_dynamic(scenario, controller, t_final, options)
     same = simulate_semi_implicit_euler(
         controller, np.array(scenario.theta0), np.array(scenario.omega0), dt, t_final, output_step
@@ -160,8 +154,12 @@ def comparison_report(scenario: Scenario, pair: Pair, dt: float) -> dict[str, An
         "rms_ee_deviation": float(np.sqrt(np.mean(deviation**2))),
         "max_joint_deviation": float(np.max(np.abs(kin.q[index] - dyn.q))),
         "same_scheme_max_deviation": float(same.max()),
-        "same_scheme_max_deviation_before_contact": float(
-            same[dyn.t < first_contact].max() if first_contact is not None else same.max()
+        "same_scheme_max_deviation_before_contact": (
+            float(same.max())
+            if first_contact is None
+            else float(same[dyn.t < first_contact].max())
+            if first_contact > 0
+            else None
         ),
         "first_contact_t": first_contact,
         "final_distance": {
@@ -286,16 +284,22 @@ def plot_convergence(scenario: Scenario, table: dict[str, dict[str, Any]], path:
     for integrator, row in table.items():
         kept = [(dt, d) for dt, d in zip(row["dt"], row["max_ee_deviation"], strict=True) if d]
         order = "n/a" if row["order"] is None else f"{row['order']:.2f}"
-        ax.loglog(*zip(*kept, strict=True), "o-", label=f"{integrator} (order {order})")
+        if kept:  # every dt of the ladder may have left D(V)
+            ax.loglog(*zip(*kept, strict=True), "o-", label=f"{integrator} (order {order})")
     dts = np.array(LADDER)
-    finest = next(iter(table.values()))["max_ee_deviation"][-1]
-    ax.loglog(dts, finest * dts / dts[-1], "k:", label="slope 1")
+    kept_all = [d for row in table.values() for d in row["max_ee_deviation"][::-1] if d]
+    if kept_all:  # a slope-1 guide through the finest deviation measured
+        ax.loglog(dts, kept_all[0] * dts / dts[-1], "k:", label="slope 1")
     ax.set_xlabel("dt [s]")
     ax.set_ylabel(f"max |p_dyn - p_kin| for t >= {SETTLE} s [m]")
     ax.set_title(f"{scenario.name}: convergence to the continuous solution")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, which="both")
     save_figure(fig, path)
+
+
+def _metres(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3g} m"
 
 
 def _seconds(value: float | None) -> str:
@@ -320,7 +324,7 @@ def markdown_summary(report: dict[str, Any]) -> str:
         ),
         (
             "same-scheme deviation before the first contact",
-            f"{r['same_scheme_max_deviation_before_contact']:.3g} m",
+            _metres(r["same_scheme_max_deviation_before_contact"]),
         ),
         ("first contact", _seconds(r["first_contact_t"])),
         ("contacts", str(r["contact_count"])),
@@ -370,6 +374,8 @@ def compare(
         RunFailed: A run stopped early (left D(V), solver failure, MuJoCo warning).
     """
     t_final = scenario.t_final if t_final is None else t_final
+    if not t_final > SETTLE:
+        raise SimError(f"compare needs t_final > {SETTLE} s (the settling time), got {t_final}")
     pair = run_pair(scenario, t_final, scenario.dt)
     report = comparison_report(scenario, pair, scenario.dt)
     figures = plot_comparison(scenario, pair, out)

@@ -11,7 +11,8 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -75,17 +76,17 @@ class InverseDynamics:
         return d.qfrc_inverse[self._dofs] / self._gear
 
 
+MAX_MASS_SCALE = 100.0  # a controller model 100 times too heavy is already absurd
+
+
 @dataclass(frozen=True)
-class DynamicOptions:
-    """How a dynamic run is set up.
+class Stress:
+    """What a dynamic run may do to the ideal loop.
 
     Attributes:
-        dt: Physics timestep [s].
-        integrator: "euler" (semi-implicit, the default), "implicitfast" or "rk4".
-        output_step: Sampling step of the trajectory [s], a multiple of dt.
+        torque_limit: Saturation of the motors (shoulder, elbow) [N m], or None.
         mass_scale: Factor on the masses and inertias of the controller's model of the
             arm; 1 is an exact model, anything else a model mismatch.
-        torque_limit: Saturation of the motors (shoulder, elbow) [N m], or None.
         noise: Standard deviations of the measurement noise on q [rad] and omega
             [rad/s] that the controller sees; the physics runs on the true state.
         seed: Seed of the measurement noise.
@@ -93,30 +94,87 @@ class DynamicOptions:
             torques are held in between (1: every step).
     """
 
-    dt: float = 1e-3
-    integrator: str = "euler"
-    output_step: float = 0.01
-    mass_scale: float = 1.0
     torque_limit: tuple[float, float] | None = None
+    mass_scale: float = 1.0
     noise: tuple[float, float] = (0.0, 0.0)
     seed: int = 0
     control_every: int = 1
 
     def __post_init__(self) -> None:
-        for name in ("dt", "output_step", "mass_scale"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise SimError(f"{name} must be a finite number > 0, got {value!r}")
-        if self.torque_limit is not None and not all(
-            math.isfinite(v) and v > 0 for v in self.torque_limit
-        ):
-            raise SimError(f"torque limit must be two finite numbers > 0, got {self.torque_limit}")
-        if not all(math.isfinite(v) and v >= 0 for v in self.noise):
+        limit = self.torque_limit
+        if limit is not None and not (len(limit) == 2 and all(_positive(v) for v in limit)):
+            raise SimError(f"torque limit must be two finite numbers > 0, got {limit}")
+        if not (_positive(self.mass_scale) and self.mass_scale <= MAX_MASS_SCALE):
+            raise SimError(
+                f"mass scale must be a number in (0, {MAX_MASS_SCALE:g}], got {self.mass_scale!r}"
+            )
+        if not (len(self.noise) == 2 and all(_positive(v) or v == 0 for v in self.noise)):
             raise SimError(f"noise must be two finite numbers >= 0, got {self.noise}")
-        if not (isinstance(self.seed, int) and self.seed >= 0):
-            raise SimError(f"seed must be an integer >= 0, got {self.seed!r}")
-        if not (isinstance(self.control_every, int) and self.control_every >= 1):
-            raise SimError(f"control_every must be an integer >= 1, got {self.control_every!r}")
+        for name, smallest in (("seed", 0), ("control_every", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < smallest:
+                raise SimError(f"{name} must be a whole number >= {smallest}, got {value!r}")
+
+    def as_json(self) -> dict[str, Any]:
+        """The fields as JSON values (pairs as lists), as a report stores them."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Stress:
+        """From `as_json` output, also after a trip through JSON.
+
+        Raises:
+            SimError: A field is missing or of the wrong type.
+        """
+        try:
+            limit = data["torque_limit"]
+            return cls(
+                torque_limit=None if limit is None else (float(limit[0]), float(limit[1])),
+                mass_scale=float(data["mass_scale"]),
+                noise=(float(data["noise"][0]), float(data["noise"][1])),
+                seed=data["seed"],
+                control_every=data["control_every"],
+            )
+        except (KeyError, TypeError, ValueError, IndexError) as err:
+            raise SimError(f"stress settings are not valid: {err!r}") from None
+
+
+def _positive(value: object) -> bool:
+    return (
+        isinstance(value, int | float)
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and value > 0
+    )
+
+
+@dataclass(frozen=True)
+class DynamicOptions:
+    """How a dynamic run is set up.
+
+    Attributes:
+        dt: Physics timestep [s].
+        integrator: "euler" (semi-implicit, the default), "implicitfast" or "rk4".
+        output_step: Sampling step of the trajectory [s], a whole multiple of dt.
+        stress: Torque limits, model mismatch, noise, control rate; ideal by default.
+    """
+
+    dt: float = 1e-3
+    integrator: str = "euler"
+    output_step: float = 0.01
+    stress: Stress = Stress()
+
+    def __post_init__(self) -> None:
+        for name in ("dt", "output_step"):
+            value = getattr(self, name)
+            if not _positive(value):
+                raise SimError(f"{name} must be a finite number > 0, got {value!r}")
+        ratio = self.output_step / self.dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise SimError(
+                f"dt = {self.dt} must divide the output step {self.output_step} a whole "
+                "number of times"
+            )
         if self.integrator not in INTEGRATORS:
             raise SimError(
                 f"integrator '{self.integrator}' unknown; allowed: {', '.join(INTEGRATORS)}"
@@ -128,12 +186,20 @@ def prepare(scenario: Scenario, options: DynamicOptions) -> tuple[mujoco.MjModel
     model = build_model(scenario)
     model.opt.timestep = options.dt
     model.opt.integrator = INTEGRATORS[options.integrator]
-    if options.torque_limit is not None:
+    if options.stress.torque_limit is not None:
         model.actuator_ctrllimited[:] = 1
-        limit = np.array(options.torque_limit)
+        limit = np.array(options.stress.torque_limit)
         model.actuator_ctrlrange[:] = np.stack((-limit, limit), axis=1)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key(KEYFRAME).id)
+    mujoco.mj_forward(model, data)
+    touching = GeomQueries.of(model, scenario).contacts(data)
+    if touching:
+        c = touching[0]
+        raise SimError(
+            f"scenario {scenario.source}: the initial configuration already has {c.geom1} "
+            f"{c.depth:.4g} m inside {c.geom2}; allowed: a start free of contact"
+        )
     return model, data
 
 
@@ -165,17 +231,18 @@ def simulate_dynamic(
         The sampled trajectory with torques, every contact and the smallest clearances.
     """
     model, data = prepare(scenario, options)
-    inverse = InverseDynamics(model, options.mass_scale)
+    stress = options.stress
+    inverse = InverseDynamics(model, stress.mass_scale)
     queries = GeomQueries.of(model, scenario)
     geometry = controller.geometry
     n_steps = round(t_final / options.dt)
     stride = max(1, round(options.output_step / options.dt))
     rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-    limit = None if options.torque_limit is None else np.array(options.torque_limit)
-    noise = np.array(options.noise) if any(options.noise) else None
-    rng = np.random.default_rng(options.seed)
-    saturated = 0
-    control_every = options.control_every
+    limit = None if stress.torque_limit is None else np.array(stress.torque_limit)
+    noise = np.array(stress.noise) if any(stress.noise) else None
+    rng = np.random.default_rng(stress.seed)
+    saturated, saturating = 0, False
+    control_every = stress.control_every
     tau = np.zeros(2)
 
     samples: list[tuple[float, Array, Array, Array, float, Array, Array, Array]] = []
@@ -201,7 +268,7 @@ def simulate_dynamic(
         if stop is None and k % control_every == 0:
             tau = _command(controller, inverse, q, w, out.u, noise, rng)
             if limit is not None:
-                saturated += bool(np.any(np.abs(tau) > limit))
+                saturating = bool(np.any(np.abs(tau) > limit))
                 tau = np.clip(tau, -limit, limit)  # what the motors apply
         elif stop is not None:
             tau = np.full(2, np.nan)
@@ -209,6 +276,7 @@ def simulate_dynamic(
             samples.append((k * options.dt, p, q, w, float(out.V), out.W, tau, clearance))
         if stop is not None or k == n_steps:
             break
+        saturated += saturating
         data.ctrl[:] = tau
         if rk4:  # mj_step2 would fall back to Euler; RK4 needs the whole step
             mujoco.mj_step(model, data)

@@ -14,8 +14,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from sim.arm import MODELS_DIR
+from sim.dynamic import Stress
 from sim.errors import SimError
-from sim.runner import Stress, run
+from sim.runner import run
 from sim.scenario import Scenario, parse_scenario
 
 REACHED = 0.01  # [m]: by default a run that ends within this of the target has reached it
@@ -115,7 +116,7 @@ def _run_on_dask(
 
     try:
         client = Client(scheduler, timeout="10s")
-    except (OSError, TimeoutError) as err:
+    except (OSError, TimeoutError, ValueError) as err:
         raise SimError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
     with client:
         futures = client.map(run_task, list(tasks), pure=False)

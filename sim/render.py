@@ -603,7 +603,10 @@ def _render(
     if out.suffix.lower() != ".mp4":
         raise SimError(f"output {out} must end in .mp4")
     t_final = scenario.t_final if options.t_final is None else options.t_final
-    dynamic = DynamicOptions(dt=scenario.dt, output_step=max(0.01, scenario.dt))
+    # The trajectory is only summarised: sample it about every 0.01 s, on the step grid.
+    dynamic = DynamicOptions(
+        dt=scenario.dt, output_step=scenario.dt * max(1, round(0.01 / scenario.dt))
+    )
     t_end = round(t_final / dynamic.dt) * dynamic.dt
     n_frames = frame_count(t_end, options.fps, options.speed, dynamic.dt)
     still_frames = {}

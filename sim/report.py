@@ -88,7 +88,10 @@ def trajectory_summary(trajectory: Trajectory, target: tuple[float, float]) -> d
         summary["min_clearance"] = dict(tr.min_clearance)
         summary["saturated_steps"] = tr.saturated_steps
         finite = tr.tau[np.all(np.isfinite(tr.tau), axis=1)]
-        summary["max_abs_torque"] = np.max(np.abs(finite), axis=0).tolist()
+        # A run stopped at its first step applied no torque at all.
+        summary["max_abs_torque"] = (
+            np.max(np.abs(finite), axis=0).tolist() if len(finite) else None
+        )
     return summary
 
 

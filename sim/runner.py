@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from sim.arm import MODELS_DIR
-from sim.dynamic import INTEGRATORS, DynamicOptions, simulate_dynamic
+from sim.dynamic import INTEGRATORS, DynamicOptions, Stress, simulate_dynamic
 from sim.errors import SimError
 from sim.kinematic import ATOL, METHOD, RTOL, fk_residual, simulate_kinematic
 from sim.report import project_path, trajectory_summary, versions
@@ -19,41 +19,7 @@ from sim.trajectory import Trajectory
 
 MODES = ("kinematic", "dynamic")
 OUTPUT_STEP = 0.01  # [s]
-
-
-@dataclass(frozen=True)
-class Stress:
-    """What a dynamic run may do to the ideal loop (see `sim.dynamic.DynamicOptions`).
-
-    Attributes:
-        torque_limit: Motor saturation (shoulder, elbow) [N m], or None.
-        mass_scale: Mass factor of the controller's model of the arm.
-        noise: Measurement noise std on q [rad] and omega [rad/s].
-        seed: Seed of the noise.
-        control_every: Physics steps per controller update.
-    """
-
-    torque_limit: tuple[float, float] | None = None
-    mass_scale: float = 1.0
-    noise: tuple[float, float] = (0.0, 0.0)
-    seed: int = 0
-    control_every: int = 1
-
-    def as_json(self) -> dict[str, Any]:
-        """The fields as JSON values (pairs as lists), as a report stores them."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Stress:
-        """From `as_json` output, also after a trip through JSON."""
-        limit = data["torque_limit"]
-        return cls(
-            torque_limit=None if limit is None else (float(limit[0]), float(limit[1])),
-            mass_scale=float(data["mass_scale"]),
-            noise=(float(data["noise"][0]), float(data["noise"][1])),
-            seed=int(data["seed"]),
-            control_every=int(data["control_every"]),
-        )
+MAX_T_FINAL = 1e4  # [s]: samples are kept in memory, 1e6 of them at the default step
 
 
 @dataclass(frozen=True)
@@ -117,6 +83,11 @@ def run(
     _positive("t_final", t_final)
     _positive("dt", dt)
     _positive("output step", output_step)
+    if not output_step <= t_final <= MAX_T_FINAL:
+        raise SimError(
+            f"t_final = {t_final} s is outside what is allowed: "
+            f"{output_step} (the output step) <= t_final <= {MAX_T_FINAL:g}"
+        )
     if integrator not in INTEGRATORS:
         raise SimError(f"integrator '{integrator}' unknown; allowed: {', '.join(INTEGRATORS)}")
     if mode == "kinematic" and stress is not None:
@@ -140,16 +111,7 @@ def run(
         ee_source = "fk" if fk_start or scenario.ee0 is None else "scenario"
     else:
         stress = stress or Stress()
-        options = DynamicOptions(
-            dt=dt,
-            integrator=integrator,
-            output_step=output_step,
-            mass_scale=stress.mass_scale,
-            torque_limit=stress.torque_limit,
-            noise=stress.noise,
-            seed=stress.seed,
-            control_every=stress.control_every,
-        )
+        options = DynamicOptions(dt, integrator, output_step, stress)
         trajectory = simulate_dynamic(scenario, controller, t_final, options)
         report["physics"] = {
             "dt": dt,

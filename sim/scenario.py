@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -330,7 +331,9 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
     available = paper_avoidance_functions(geometry, rectangle)
     beta_t = data["beta"]
     if not isinstance(beta_t, dict) or not beta_t:
-        raise SimError(f"{src}: [beta] must be a table with one entry per avoidance function")
+        raise SimError(
+            f"{src}: [beta] must be a table with a beta for each avoidance function to use"
+        )
     _check_keys(beta_t, dict.fromkeys(available), "beta.", src)
     beta = _betas(beta_t, "beta", src)
     clearance_t = avoid_t.get("clearance_beta", {})
@@ -339,8 +342,13 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
     _check_keys(clearance_t, dict(beta), "avoidance.clearance_beta.", src)
     clearance_beta = _betas(clearance_t, "avoidance.clearance_beta", src)
 
+    name = str(data.get("name", path.stem))
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
+        raise SimError(
+            f"{src}: name {name!r} must be letters, digits, '_', '-' or '.' (it names files)"
+        )
     scenario = Scenario(
-        name=str(data.get("name", path.stem)),
+        name=name,
         description=str(data.get("description", "")),
         source=path,
         model_path=model_path,
@@ -383,8 +391,8 @@ def _model_reference(model_path: Path) -> str:
 
 def _model_path(value: str, scenario_path: Path) -> Path:
     beside = scenario_path.parent / value
-    candidate = beside if beside.exists() else MODELS_DIR / value
-    if not candidate.exists():
+    candidate = beside if beside.is_file() else MODELS_DIR / value
+    if not candidate.is_file():
         raise SimError(
             f"scenario {scenario_path}: model '{value}' not found beside the scenario "
             f"or in {MODELS_DIR}"
@@ -413,13 +421,16 @@ def _check_domain(s: Scenario, src: str) -> None:
         controller = s.controller()
     except ParameterError as err:
         raise SimError(f"{src}: {err}") from None
-    W0 = controller.avoidance_values(s.initial_ee(fk_start=False), q0)
-    for name, value in zip(controller.names, W0, strict=True):
-        if not value > 0:
-            raise SimError(
-                f"{src}: initial state outside D(V) ({s.variant} variant): "
-                f"W {name} = {value:.4g}, must be > 0"
-            )
+    # Both starts must be inside: the printed (x1, x2) and FK(theta), where dynamic runs,
+    # comparisons and sweeps begin.
+    for start, ee in (("initial.ee", s.initial_ee(fk_start=False)), ("FK(theta)", fk)):
+        W0 = controller.avoidance_values(ee, q0)
+        for name, value in zip(controller.names, W0, strict=True):
+            if not value > 0:
+                raise SimError(
+                    f"{src}: initial state at {start} outside D(V) ({s.variant} variant): "
+                    f"W {name} = {value:.4g}, must be > 0"
+                )
     _check_target(s, controller, src)
 
 

@@ -17,11 +17,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from sim.dynamic import Stress
 from sim.errors import SimError
 from sim.figure import save_figure
 from sim.parallel import REACHED, Task, run_tasks
 from sim.report import versions, write_json
-from sim.runner import Stress
 from sim.scenario import Scenario
 
 # Default ladders. Noise on omega is 10x that on q: rates are differentiated positions.

@@ -66,6 +66,9 @@ OUTSIDE_COLOUR = "0.92"
 TRAP_RESOLUTION = 1e-2
 
 
+MAX_DECADES = 6.0  # beyond 10^6 times a parameter the sweep measures only overflow
+
+
 @dataclass(frozen=True)
 class SweepOptions:
     """What a sweep covers and how it is integrated.
@@ -104,6 +107,8 @@ class SweepOptions:
                 raise SimError(f"{name} must be a finite number > 0, got {value!r}")
         if self.t_final is not None and not (math.isfinite(self.t_final) and self.t_final > 0):
             raise SimError(f"t_final must be a finite number > 0, got {self.t_final!r}")
+        if self.decades > MAX_DECADES:
+            raise SimError(f"decades must be at most {MAX_DECADES}, got {self.decades!r}")
 
     def batch_options(self, scenario: Scenario) -> BatchOptions:
         """Integrator options for runs of `scenario`."""

@@ -66,6 +66,7 @@ BAD_SCENARIOS = {
     "malformed TOML": ("[target]", "[target", "not valid TOML"),
     "model file missing": ('model = "arm.xml"', 'model = "no-such.xml"', "no-such.xml"),
     "dt zero": ("dt = 0.001", "dt = 0.0", "physics.dt"),
+    "a name that leaves renders/": ('name = "scenario2"', 'name = "../escaped"', "name"),
 }
 
 
@@ -97,6 +98,15 @@ BAD_ARGUMENTS = {
     "bad avoidance": (["run", "scenario1", "--avoidance", "thick"], "--avoidance"),
     "no such folder": (["run", "scenario1", "--json", "/no/such/dir/r.json"], "does not exist"),
     "no command": ([], "command"),
+    "dt not dividing the output step": (
+        ["run", "scenario1", "--mode", "dynamic", "--dt", "0.003"],
+        "must divide",
+    ),
+    "t-final below the output step": (["run", "scenario1", "--t-final", "0.004"], "t_final"),
+    "torque limit not a number": (
+        ["run", "scenario2", "--mode", "dynamic", "--torque-limit", "abc"],
+        "--torque-limit",
+    ),
 }
 
 
@@ -176,3 +186,16 @@ def test_a_bad_arm_model_gets_one_line_and_exit_2(
     assert main(["run", str(scenario)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "arm.xml" in err and named in err, err
+
+
+def test_a_start_inside_the_shoulder_housing_is_refused_for_a_dynamic_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """theta = (90, 175) deg folds link 2 into the housing: refused before any step."""
+    path = tmp_path / "folded.toml"
+    text = (MODELS_DIR / "scenario1.toml").read_text()
+    path.write_text(text.replace("theta_deg = [90.0, 120.0]", "theta_deg = [90.0, 175.0]"))
+    assert main(["run", str(path), "--mode", "dynamic", "--json", str(tmp_path / "r.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "link2" in err and "shoulder_housing" in err, err
+    assert not (tmp_path / "r.json").exists()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sim import RunResult, Scenario, run
-from sim.dynamic import DynamicOptions, simulate_dynamic
+from sim.dynamic import DynamicOptions, Stress, simulate_dynamic
 
 
 @pytest.mark.parametrize("name", ["scenario1", "scenario2"])
@@ -23,9 +23,11 @@ def test_the_clearance_variant_reaches_the_target_without_any_contact(
     assert min(report["min_clearance"].values()) > 0.005
     assert report["V"]["monotone"], report["V"]
     # Scenario 1 creeps in (alpha1 = 110): within 0.05 by t = 15 as the paper says,
-    # 0.023 at t = 40; Scenario 2 is within 0.01 by t = 6.
+    # 0.023 at t = 40; Scenario 2 is within 0.01 by t = 6 (measured 5.45 s).
     assert report["time_to_reach"]["0.05"] < 15.0
     assert report["final"]["distance"] < 0.03
+    if name == "scenario2":
+        assert report["time_to_reach"]["0.01"] < 6.0
 
 
 def test_the_paper_functions_on_the_thick_arm_touch_the_left_wall(
@@ -67,7 +69,7 @@ def test_a_wrong_mass_in_the_controller_model_changes_the_motion(scenario2: Scen
     """MuJoCo integrates the torques: a 20 % mass error in the inverse model shows."""
     s = scenario2.with_variant("clearance")
     exact = simulate_dynamic(s, s.controller(), 3.0, DynamicOptions())
-    wrong = simulate_dynamic(s, s.controller(), 3.0, DynamicOptions(mass_scale=1.2))
+    wrong = simulate_dynamic(s, s.controller(), 3.0, DynamicOptions(stress=Stress(mass_scale=1.2)))
     assert np.max(np.abs(exact.p - wrong.p)) > 1e-3
 
 

@@ -144,14 +144,12 @@ def test_ctrl_c_during_a_render_leaves_the_previous_video_and_no_part(tmp_path: 
         [*argv, "--out", str(out), "--quiet"], stderr=subprocess.PIPE, text=True
     )
     try:
-        # Wait (bounded) until the render has opened its temporary file, then interrupt.
-        for _ in range(600):
-            if list(tmp_path.glob(".video.mp4.*")) or process.poll() is not None:
-                break
+        # Interrupt once the render has opened its temporary file.
+        while not list(tmp_path.glob(".video.mp4.*")) and process.poll() is None:
             time.sleep(0.05)
         assert process.poll() is None, "the render ended before it could be interrupted"
         os.kill(process.pid, signal.SIGINT)
-        _, err = process.communicate(timeout=60)
+        _, err = process.communicate()
     finally:
         process.kill()
     assert process.returncode == 130, err

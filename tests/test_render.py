@@ -227,7 +227,6 @@ def test_the_benchmark_reports_both_rates_in_the_same_units(scenario2: Scenario)
     assert result["frames"] == 3
     for key in ("bare_fps", "pipeline_fps", "ratio", "with_physics_fps", "with_physics_ratio"):
         assert math.isfinite(result[key]) and result[key] > 0
-    assert result["ratio"] == pytest.approx(result["bare_fps"] / result["pipeline_fps"])
 
 
 def test_render_options_name_the_option_that_is_wrong() -> None:

@@ -9,9 +9,8 @@ import pytest
 
 from sim import Scenario, run
 from sim.cli import main
-from sim.dynamic import DynamicOptions, simulate_dynamic
+from sim.dynamic import DynamicOptions, Stress, simulate_dynamic
 from sim.parallel import Task, run_tasks
-from sim.runner import Stress
 
 
 def test_too_tight_a_torque_limit_changes_the_outcome_and_the_report_says_so(
@@ -30,7 +29,7 @@ def test_too_tight_a_torque_limit_changes_the_outcome_and_the_report_says_so(
 
 def test_the_controller_holds_its_torques_between_updates(scenario1: Scenario) -> None:
     """With control_every = 5 the applied torque changes only every fifth step."""
-    options = DynamicOptions(output_step=1e-3, control_every=5)
+    options = DynamicOptions(output_step=1e-3, stress=Stress(control_every=5))
     tr = simulate_dynamic(scenario1, scenario1.controller(), 0.1, options)
     assert tr.tau is not None
     changes = np.flatnonzero(np.any(np.diff(tr.tau[:-1], axis=0) != 0, axis=1)) + 1
@@ -41,7 +40,7 @@ def test_measurement_noise_is_seeded(scenario1: Scenario) -> None:
     """The same seed gives the same run, another seed another."""
 
     def final(seed: int) -> np.ndarray:
-        options = DynamicOptions(noise=(1e-3, 1e-2), seed=seed)
+        options = DynamicOptions(stress=Stress(noise=(1e-3, 1e-2), seed=seed))
         return simulate_dynamic(scenario1, scenario1.controller(), 0.5, options).q[-1]
 
     assert np.array_equal(final(1), final(1))
@@ -63,7 +62,8 @@ def _tasks(scenario: Scenario) -> list[Task]:
 
 def test_the_dask_path_gives_the_results_of_the_local_pool(scenario2: Scenario) -> None:
     """The same tasks on a LocalCluster started here and on a 2-process pool agree exactly."""
-    distributed = pytest.importorskip("distributed")
+    import distributed
+
     tasks = _tasks(scenario2.with_variant("clearance"))
     local = run_tasks(tasks, workers=2)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as c:
