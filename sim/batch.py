@@ -802,11 +802,7 @@ def integrate_reference(
     target = np.array((controller.target.x, controller.target.y))
     st.started[:] = True
     for i, x in enumerate(x0):
-        try:
-            tr = simulate_kinematic(controller, x, opts.t_final, opts.t_final / (len(grid) - 1))
-        except SimError:
-            st.status[i] = FAILED
-            continue
+        tr = simulate_kinematic(controller, x, opts.t_final, opts.t_final / (len(grid) - 1))
         xs = np.concatenate((tr.p, tr.q, tr.w), axis=1)
         st.x[i], st.t[i] = xs[-1], _stop_time(tr.stop, float(tr.t[-1]))
         st.min_W[i] = tr.W.min(axis=0)

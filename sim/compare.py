@@ -73,7 +73,7 @@ def output_stem(scenario: Scenario) -> str:
 def run_pair(scenario: Scenario, t_final: float, dt: float, output_step: float = 0.01) -> Pair:
     """Both modes from the same physical state, and the same-scheme reference."""
     controller = scenario.controller()
-    x0 = np.concatenate((scenario.initial_ee(fk_start=True), scenario.theta0, scenario.omega0))
+    x0 = scenario.initial_state(fk_start=True)
     kinematic = simulate_kinematic(controller, x0, t_final, output_step)
     options = DynamicOptions(dt=dt, output_step=output_step)
     dynamic = simulate_dynamic(scenario, controller, t_final, options)
@@ -103,7 +103,7 @@ def convergence(
     reason in `stops`; the order is fitted over the others.
     """
     controller = scenario.controller()
-    x0 = np.concatenate((scenario.initial_ee(fk_start=True), scenario.theta0, scenario.omega0))
+    x0 = scenario.initial_state(fk_start=True)
     reference = simulate_kinematic(controller, x0, t_final, LADDER_OUTPUT_STEP)
     table: dict[str, dict[str, Any]] = {}
     for integrator in integrators:

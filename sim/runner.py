@@ -104,8 +104,7 @@ def run(
         "target": [scenario.target.x, scenario.target.y],
     }
     if mode == "kinematic":
-        ee0 = scenario.initial_ee(fk_start)
-        x0 = np.concatenate((ee0, scenario.theta0, scenario.omega0))
+        x0 = scenario.initial_state(fk_start)
         trajectory = simulate_kinematic(controller, x0, t_final, output_step)
         report["solver"] = {"method": METHOD, "rtol": RTOL, "atol": ATOL}
         ee_source = "fk" if fk_start or scenario.ee0 is None else "scenario"

@@ -131,6 +131,10 @@ class Scenario:
         terms = tuple(AvoidanceTerm(functions[name], b) for name, b in self.betas().items())
         return LyapunovController(self.geometry, self.target, self.gains, terms)
 
+    def initial_state(self, fk_start: bool) -> np.ndarray:
+        """x(0) = (x1, x2, theta1, theta2, omega1, omega2) of system (4) (6,)."""
+        return np.concatenate((self.initial_ee(fk_start), self.theta0, self.omega0))
+
     def initial_ee(self, fk_start: bool) -> np.ndarray:
         """Initial (x1, x2): FK(theta0) when asked or when the file gives none [m]."""
         fk = forward_kinematics(self.geometry, np.array(self.theta0))

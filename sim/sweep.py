@@ -196,7 +196,7 @@ def random_configurations(
 
 def initial_state(scenario: Scenario) -> Array:
     """The scenario's own initial state with x1, x2 = FK(theta0) (6,)."""
-    return np.concatenate((scenario.initial_ee(True), scenario.theta0, scenario.omega0))
+    return scenario.initial_state(fk_start=True)
 
 
 def target_configurations(scenario: Scenario) -> Array:

@@ -49,7 +49,7 @@ def test_at_dt_1ms_the_arm_stays_near_the_continuous_solution(
     """Measured after the first 0.5 s: Scenario 1 within 0.012, Scenario 2 within 0.002."""
     result = dynamic_clearance_runs[name]
     s = result.scenario
-    x0 = np.concatenate((s.initial_ee(fk_start=True), s.theta0, s.omega0))
+    x0 = s.initial_state(fk_start=True)
     continuous = simulate_kinematic(s.controller(), x0, 40.0)
     dynamic = result.trajectory
     deviation = ee_deviation(continuous, dynamic)

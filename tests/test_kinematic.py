@@ -79,7 +79,7 @@ def test_a_run_that_leaves_the_domain_stops_and_says_which_W(scenario2: Scenario
     """Integration stops at W_i = 0 instead of going on through the sign change."""
     terms = (*scenario2.controller().terms, AvoidanceTerm(BlindRoof(), 1.0))
     c = replace(scenario2.controller(), terms=terms)
-    x0 = np.concatenate((scenario2.initial_ee(True), scenario2.theta0, scenario2.omega0))
+    x0 = scenario2.initial_state(fk_start=True)
     tr = simulate_kinematic(c, x0, t_final=20.0)
     assert tr.stop is not None and tr.stop.startswith("W blind_roof reached 0 at t = ")
     assert tr.t[-1] < 20.0
