@@ -1,8 +1,38 @@
-"""The project's own error types: one line for the user, never a traceback."""
+"""The project's exceptions, under one root: one line for the user, never a traceback.
+
+Every `SimError` is bad input (the command line exits with code 2) except `RunFailed`, a
+run that could not reach its end (exit code 1). Callers tell the kinds apart by class,
+not by message text. `controller.ParameterError` is the controller's own (it knows
+nothing of `sim`); the command line treats it as bad input too.
+"""
 
 
 class SimError(Exception):
     """Bad input: the message is one self-contained line; the CLI exits with code 2."""
+
+
+class ScenarioError(SimError):
+    """A scenario file or document is malformed or inconsistent."""
+
+
+class OutsideDomain(ScenarioError):
+    """A state or target lies outside D(V), where some W_i <= 0."""
+
+
+class ModelError(SimError):
+    """An arm MJCF that MuJoCo rejects or that lacks what the code relies on."""
+
+
+class OptionError(SimError):
+    """A setting or flag outside what is allowed."""
+
+
+class OutputError(SimError):
+    """An output path that cannot be written."""
+
+
+class BackendError(SimError):
+    """A rendering or encoding backend (OpenGL, ffmpeg, Dask) that cannot start."""
 
 
 class RunFailed(SimError):

@@ -9,11 +9,11 @@ from typing import Any
 
 import numpy as np
 
-from sim.arm import MODELS_DIR
-from sim.dynamic import INTEGRATORS, DynamicOptions, Stress, simulate_dynamic
+from sim.common import MODELS_DIR
 from sim.errors import SimError
-from sim.kinematic import ATOL, METHOD, RTOL, fk_residual, simulate_kinematic
-from sim.report import project_path, trajectory_summary, versions
+from sim.integrate.kinematic import ATOL, METHOD, RTOL, fk_residual, simulate_kinematic
+from sim.outputs.report import project_path, trajectory_summary, versions
+from sim.physics.loop import INTEGRATORS, DynamicOptions, Stress, simulate_dynamic
 from sim.scenario import Scenario, parse_scenario
 from sim.trajectory import Trajectory
 

@@ -2,7 +2,7 @@
 
 A scenario is a TOML file (the built-in ones are `models/scenario1.toml` and
 `models/scenario2.toml`; copy one to make your own). It names the arm MJCF it runs on;
-the MuJoCo scene (`sim.scene`) is built from the two, so both modes read one source.
+the MuJoCo scene (`sim.physics.scene`) is built from the two, so both modes read one source.
 Angles in the file are in degrees, which writes the paper's values exactly.
 """
 
@@ -31,8 +31,9 @@ from controller import (
     paper_avoidance_functions,
 )
 from controller.kinematics import elbow_position
-from sim.arm import MODELS_DIR, ArmProperties, read_arm_properties
+from sim.common import MODELS_DIR
 from sim.errors import SimError
+from sim.physics.arm import ArmProperties, read_arm_properties
 
 BUILTIN = ("scenario1", "scenario2")
 VARIANTS = ("paper", "clearance")

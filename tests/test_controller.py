@@ -22,7 +22,7 @@ from controller import (
     paper_avoidance_functions,
 )
 from controller.closed_form import scenario1_G, scenario2_G
-from sim.kinematic import closed_loop_rhs
+from sim.integrate.kinematic import closed_loop_rhs
 from sim.scenario import Scenario
 
 GEOMETRY = ArmGeometry(3.0, 3.0)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sim import RunResult, Scenario, run
-from sim.dynamic import DynamicOptions, Stress, simulate_dynamic
+from sim.physics.loop import DynamicOptions, Stress, simulate_dynamic
 
 
 @pytest.mark.parametrize("name", ["scenario1", "scenario2"])

@@ -15,8 +15,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from sim import SimError, run
-from sim.arm import MODELS_DIR
 from sim.cli import main
+from sim.common import MODELS_DIR
 from sim.scenario import parse_scenario
 
 SCENARIO2 = tomllib.loads((MODELS_DIR / "scenario2.toml").read_text())

@@ -11,7 +11,7 @@ import pytest
 from controller import AvoidanceTerm, forward_kinematics
 from helpers import BlindRoof
 from sim import RunResult, Scenario
-from sim.kinematic import simulate_kinematic
+from sim.integrate.kinematic import simulate_kinematic
 
 
 def test_table_I_initial_condition_is_forward_kinematics(scenario1: Scenario) -> None:

@@ -10,9 +10,10 @@ import pytest
 
 from controller import forward_kinematics
 from sim import Scenario
-from sim.arm import ARM_GEOMS, MODELS_DIR, read_arm_properties
-from sim.dynamic import DynamicOptions, InverseDynamics, prepare
-from sim.scene import KEYFRAME, build_model, obstacle_names
+from sim.common import MODELS_DIR
+from sim.physics.arm import ARM_GEOMS, read_arm_properties
+from sim.physics.loop import DynamicOptions, InverseDynamics, prepare
+from sim.physics.scene import KEYFRAME, build_model, obstacle_names
 
 ARM_XML = MODELS_DIR / "arm.xml"
 

@@ -9,8 +9,8 @@ import pytest
 
 from sim import Scenario, run
 from sim.cli import main
-from sim.dynamic import DynamicOptions, Stress, simulate_dynamic
-from sim.parallel import Task, run_tasks
+from sim.physics.loop import DynamicOptions, Stress, simulate_dynamic
+from sim.studies.parallel import Task, run_tasks
 
 
 def test_too_tight_a_torque_limit_changes_the_outcome_and_the_report_says_so(

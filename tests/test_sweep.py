@@ -13,7 +13,9 @@ import pytest
 from controller import AvoidanceTerm
 from helpers import BlindRoof
 from sim import Scenario
-from sim.batch import (
+from sim.cli import main
+from sim.errors import SimError
+from sim.integrate.batch import (
     FAILED,
     LEFT_DOMAIN,
     METHODS,
@@ -27,10 +29,8 @@ from sim.batch import (
     integrate_reference,
     states_at_rest,
 )
-from sim.cli import main
-from sim.errors import SimError
-from sim.kinematic import closed_loop_rhs, simulate_kinematic
-from sim.sweep import (
+from sim.integrate.kinematic import closed_loop_rhs, simulate_kinematic
+from sim.studies.sweep import (
     SweepOptions,
     check_parameters,
     in_domain,

@@ -1,6 +1,6 @@
 """Headless MP4 renders of dynamic runs: `python -m sim render SCENARIO`.
 
-The physics is `sim.dynamic.simulate_dynamic`; this module only watches it through the
+The physics is `sim.physics.loop.simulate_dynamic`; this module only watches it through the
 observer hook. Whenever simulated time crosses the next frame time i * speed / fps, the
 observer renders the scene from the fixed camera `workspace` (offscreen, through EGL,
 which `sim/__init__.py` selects before mujoco is imported), turns the geoms in contact
@@ -33,13 +33,13 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from sim.argtypes import add_scenario
-from sim.arm import END_EFFECTOR_SITE, TARGET_SITE
-from sim.dynamic import DynamicOptions, simulate_dynamic
+from sim.cli.args import add_scenario
 from sim.errors import SimError
-from sim.report import atomic_path, check_writable
+from sim.outputs.report import atomic_path, check_writable
+from sim.physics.arm import END_EFFECTOR_SITE, TARGET_SITE
+from sim.physics.loop import DynamicOptions, simulate_dynamic
+from sim.physics.scene import build_model
 from sim.scenario import Scenario
-from sim.scene import build_model
 from sim.trajectory import Contact
 
 if TYPE_CHECKING:  # mediapy imports matplotlib.pyplot: 0.4 s the CLI's other commands spare

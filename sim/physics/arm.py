@@ -9,8 +9,6 @@ import mujoco
 
 from sim.errors import SimError
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
-
 # MuJoCo's own warning handler prints to stderr and writes MUJOCO_LOG.TXT into the
 # working folder. The dynamic loop reads the same warnings from MjData.warning and
 # reports them in one line, so the handler is silenced.

@@ -20,8 +20,8 @@ from numpy.typing import NDArray
 
 from controller import LyapunovController, forward_kinematics
 from sim.errors import SimError
+from sim.physics.scene import KEYFRAME, GeomQueries, build_model
 from sim.scenario import Scenario
-from sim.scene import KEYFRAME, GeomQueries, build_model
 from sim.trajectory import Contact, Trajectory
 
 Array = NDArray[np.float64]

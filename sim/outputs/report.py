@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 import scipy
 
-from sim.arm import MODELS_DIR
+from sim.common import MODELS_DIR
 from sim.errors import SimError
 from sim.trajectory import REACH_TOLERANCES, Trajectory, largest_increase, time_to_reach
 

@@ -14,7 +14,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from controller import elbow_position
-from sim.report import write_atomic
+from sim.outputs.report import write_atomic
 from sim.runner import RunResult
 from sim.scenario import Scenario
 

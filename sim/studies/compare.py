@@ -25,11 +25,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.dynamic import INTEGRATORS, DynamicOptions, simulate_dynamic
 from sim.errors import RunFailed, SimError
-from sim.figure import draw_workspace, save_figure
-from sim.kinematic import simulate_kinematic, simulate_semi_implicit_euler
-from sim.report import trajectory_summary, versions, write_json, write_text
+from sim.integrate.kinematic import simulate_kinematic, simulate_semi_implicit_euler
+from sim.outputs.figure import draw_workspace, save_figure
+from sim.outputs.report import trajectory_summary, versions, write_json, write_text
+from sim.physics.loop import INTEGRATORS, DynamicOptions, simulate_dynamic
 from sim.scenario import Scenario
 from sim.trajectory import Trajectory
 

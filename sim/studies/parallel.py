@@ -13,9 +13,9 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
-from sim.arm import MODELS_DIR
-from sim.dynamic import Stress
+from sim.common import MODELS_DIR
 from sim.errors import SimError
+from sim.physics.loop import Stress
 from sim.runner import run
 from sim.scenario import Scenario, parse_scenario
 

@@ -1,7 +1,7 @@
 """The MuJoCo scene of a scenario: its arm MJCF plus walls, target and initial state.
 
 Geometric queries live here too (contacts and clearances), kept apart from the control
-loop in `sim.dynamic`.
+loop in `sim.physics.loop`.
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from sim.arm import ARM_GEOMS, HOUSING_GEOM, TARGET_SITE, load_arm_spec, one_line
 from sim.errors import SimError
+from sim.physics.arm import ARM_GEOMS, HOUSING_GEOM, TARGET_SITE, load_arm_spec, one_line
 from sim.scenario import Scenario
 from sim.trajectory import Contact
 

@@ -1,6 +1,6 @@
 """Many kinematic closed-loop runs at once, with one outcome per run.
 
-System (4) under u = -alpha w - G (`sim.kinematic`) is integrated for a batch of initial
+System (4) under u = -alpha w - G (`sim.integrate.kinematic`) is integrated for a batch of initial
 states (n, 6) by a vectorised Runge-Kutta method in which every trajectory has its own
 time, step size and error control, so a trajectory in a violent transient near a wall
 takes small steps without holding back the others, and one that has finished (settled,
@@ -23,14 +23,14 @@ of the system, only which part the method treats implicitly; any M keeps the met
 order. Measured against the LSODA reference (rtol 1e-10) this was, per trajectory, the
 fastest of the methods tried at matching outcomes (explicit Dormand-Prince 5(4) in the
 same framework: stability-bound steps; one stacked solve_ivp BDF with a block-diagonal
-jac_sparsity: one step size for all): `sim.sweep.bench_sweep`.
+jac_sparsity: one step size for all): `sim.studies.sweep.bench_sweep`.
 
 Outcome of a run (`OUTCOMES`), from its state at t_final:
 
 - reached: within `reach_tolerance` of the target and at rest;
 - trapped: at rest elsewhere: by a local minimum of the potential that is not the target;
 - moving: neither;
-- left_domain: some W_i fell below `sim.kinematic.DOMAIN_EDGE` (the run stops there);
+- left_domain: some W_i fell below `sim.integrate.kinematic.DOMAIN_EDGE` (the run stops there);
 - failed: the step size fell below `h_min` or the run took more than `max_steps` steps.
 
 How a run ends is judged from its last state (`_judge`). It is slow when |w_j| <
@@ -70,7 +70,7 @@ from controller import (
     forward_kinematics,
 )
 from sim.errors import SimError
-from sim.kinematic import DOMAIN_EDGE
+from sim.integrate.kinematic import DOMAIN_EDGE
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -303,7 +303,7 @@ class _Eval(NamedTuple):
 
 
 def _evaluate(controller: LyapunovController, x: Array) -> _Eval:
-    """x' of system (4), as `sim.kinematic.closed_loop_rhs`, with W, V and G it yields."""
+    """x' of system (4), as `kinematic.closed_loop_rhs`, with the W, V and G it yields."""
     p, q, w = x[:, 0:2], x[:, 2:4], x[:, 4:6]
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         out = controller.evaluate(p, q, w)
@@ -793,7 +793,7 @@ def integrate_reference(
     Returns:
         Per-trajectory summaries; steps and rejected are 0 (LSODA does not report them).
     """
-    from sim.kinematic import simulate_kinematic
+    from sim.integrate.kinematic import simulate_kinematic
 
     opts = options or BatchOptions()
     x0 = np.asarray(x0, dtype=float).reshape(-1, 6)

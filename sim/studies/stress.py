@@ -17,12 +17,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sim.dynamic import Stress
 from sim.errors import SimError
-from sim.figure import save_figure
-from sim.parallel import REACHED, Task, run_tasks
-from sim.report import versions, write_json
+from sim.outputs.figure import save_figure
+from sim.outputs.report import versions, write_json
+from sim.physics.loop import Stress
 from sim.scenario import Scenario
+from sim.studies.parallel import REACHED, Task, run_tasks
 
 # Default ladders. Noise on omega is 10x that on q: rates are differentiated positions.
 AXES: dict[str, tuple[float, ...]] = {

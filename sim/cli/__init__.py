@@ -15,14 +15,13 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from controller import ParameterError
-from sim.argtypes import add_scenario, at_least, number_pair, positive_float
+from sim.cli.args import add_scenario, at_least, number_pair, positive_float
+from sim.common import RENDERS
 from sim.errors import RunFailed, SimError
-from sim.render import add_parser as add_render_parser
-from sim.render import cmd_render
-from sim.sweep import add_parser as add_sweep_parser
-from sim.sweep import cmd_sweep
-
-RENDERS = Path(__file__).resolve().parent.parent / "renders"
+from sim.outputs.render import add_parser as add_render_parser
+from sim.outputs.render import cmd_render
+from sim.studies.sweep import add_parser as add_sweep_parser
+from sim.studies.sweep import cmd_sweep
 
 
 class _Parser(argparse.ArgumentParser):
@@ -61,7 +60,7 @@ def _add_stress(p: argparse.ArgumentParser) -> None:
 
 
 def _stress(args: argparse.Namespace) -> Any:
-    from sim.dynamic import Stress
+    from sim.physics.loop import Stress
 
     stress = Stress(
         torque_limit=args.torque_limit,
@@ -196,7 +195,7 @@ def _read_report(path: Path) -> dict[str, Any]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from sim.report import check_writable, trajectory_csv, write_json, write_text
+    from sim.outputs.report import check_writable, trajectory_csv, write_json, write_text
     from sim.runner import rerun, run
 
     for path in (args.json, args.trajectory):
@@ -225,8 +224,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_figure(args: argparse.Namespace) -> int:
-    from sim.figure import arm_figure, save_figure
-    from sim.report import check_writable
+    from sim.outputs.figure import arm_figure, save_figure
+    from sim.outputs.report import check_writable
     from sim.runner import run
 
     scenario = _scenario(args)
@@ -239,7 +238,7 @@ def _cmd_figure(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from sim.compare import compare, markdown_summary
+    from sim.studies.compare import compare, markdown_summary
 
     if not args.out.is_dir():
         raise SimError(f"output folder {args.out} does not exist")
@@ -253,7 +252,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 def _cmd_stress(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from sim.stress import restrict, stress_sweep, write_stress
+    from sim.studies.stress import restrict, stress_sweep, write_stress
 
     if not args.out.is_dir():
         raise SimError(f"output folder {args.out} does not exist")
@@ -279,7 +278,7 @@ def _cmd_stress(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from sim.demo import demo, table
+    from sim.studies.demo import demo, table
 
     if not args.out.is_dir():
         raise SimError(f"output folder {args.out} does not exist")
@@ -302,10 +301,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from sim.bench import bench_dynamic, bench_parallel
-    from sim.render import bench_render
-    from sim.report import check_writable, write_json
+    from sim.outputs.render import bench_render
+    from sim.outputs.report import check_writable, write_json
     from sim.scenario import load_scenario
+    from sim.studies.bench import bench_dynamic, bench_parallel
 
     if args.json:
         check_writable(args.json)

@@ -1,7 +1,7 @@
 """Sweeps of the kinematic closed loop: region-of-attraction maps and parameter sweeps.
 
-`python -m sim sweep SCENARIO` integrates many runs at once (`sim.batch`) and writes, beside
-each PNG, a JSON summary:
+`python -m sim sweep SCENARIO` integrates many runs at once (`sim.integrate.batch`) and
+writes, beside each PNG, a JSON summary:
 
 - the region-of-attraction map: initial configurations at rest, x = (FK(q), q, 0), on a
   grid of cell centres over (theta1, theta2) inside D(V) (and, where there is one, with
@@ -37,8 +37,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller import Gains, LyapunovController, elbow_position, forward_kinematics
-from sim.argtypes import add_scenario, at_least, positive_float
-from sim.batch import (
+from sim.cli.args import add_scenario, at_least, positive_float
+from sim.common import RENDERS
+from sim.errors import SimError
+from sim.integrate.batch import (
     OUTCOMES,
     REACHED,
     TRAPPED,
@@ -48,15 +50,14 @@ from sim.batch import (
     integrate_reference,
     states_at_rest,
 )
-from sim.errors import SimError
-from sim.kinematic import DOMAIN_EDGE
-from sim.report import project_path
+from sim.integrate.kinematic import DOMAIN_EDGE
+from sim.outputs.report import project_path
 from sim.scenario import Scenario
 
 Array = NDArray[np.float64]
 Progress = Callable[[int], object]
 
-RENDERS = Path(__file__).resolve().parent.parent / "renders"
+
 KINDS = ("roa", "params")
 ALPHAS = ("alpha1", "alpha2")
 # Outcome colours of the maps, in the order of `OUTCOMES`.
@@ -342,7 +343,7 @@ def _run_summary(result: BatchResult, i: int) -> dict[str, Any]:
 
 
 def _header(scenario: Scenario, kind: str, batch: BatchOptions) -> dict[str, Any]:
-    from sim.report import versions
+    from sim.outputs.report import versions
 
     return {
         "kind": kind,
@@ -740,7 +741,7 @@ def roa_figure(m: RoaMap) -> Any:
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
-    from sim.figure import draw_workspace
+    from sim.outputs.figure import draw_workspace
 
     s = m.scenario
     fig, axes = plt.subplots(1, 3, figsize=(16, 5.6), layout="constrained")
@@ -1183,8 +1184,8 @@ def _outputs(folder: Path, stem: str, kinds: tuple[str, ...]) -> dict[str, tuple
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run `python -m sim sweep`; returns the exit code."""
-    from sim.figure import save_figure
-    from sim.report import check_writable, write_json
+    from sim.outputs.figure import save_figure
+    from sim.outputs.report import check_writable, write_json
     from sim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)

@@ -5,12 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from sim.compare import compare
-from sim.figure import arm_figure, save_figure
-from sim.render import RenderOptions, render_scenario
-from sim.report import write_json
+from sim.outputs.figure import arm_figure, save_figure
+from sim.outputs.render import RenderOptions, render_scenario
+from sim.outputs.report import write_json
 from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, load_scenario
+from sim.studies.compare import compare
 
 
 def _row(result: RunResult) -> list[str]:

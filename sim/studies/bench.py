@@ -14,9 +14,9 @@ import mujoco
 import numpy as np
 
 from controller import forward_kinematics
-from sim.dynamic import DynamicOptions, InverseDynamics, prepare, simulate_dynamic
+from sim.physics.loop import DynamicOptions, InverseDynamics, prepare, simulate_dynamic
+from sim.physics.scene import KEYFRAME
 from sim.scenario import Scenario
-from sim.scene import KEYFRAME
 
 
 def _fastest(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, float]:
@@ -119,8 +119,8 @@ def bench_parallel(scenario: Scenario, tasks: int = 8, t_final: float = 2.0) -> 
     Returns:
         Runs per second per worker count and the scaling efficiency rate_2 / (2 rate_1).
     """
-    from sim.dynamic import Stress
-    from sim.parallel import Task, run_tasks
+    from sim.physics.loop import Stress
+    from sim.studies.parallel import Task, run_tasks
 
     batch = [
         Task.of(scenario, t_final, Stress(mass_scale=float(m)))
