@@ -21,7 +21,12 @@ from controller.avoidance import (
     joint_bound,
     paper_avoidance_functions,
 )
-from controller.kinematics import elbow_position, end_effector_jacobian, forward_kinematics
+from controller.kinematics import (
+    elbow_position,
+    end_effector_jacobian,
+    forward_kinematics,
+    inverse_kinematics,
+)
 from controller.lyapunov import AvoidanceTerm, ControlOutput, LyapunovController
 from controller.params import ArmGeometry, Gains, ParameterError, Rectangle, Target
 
@@ -44,6 +49,7 @@ __all__ = [
     "end_effector_half_plane",
     "end_effector_jacobian",
     "forward_kinematics",
+    "inverse_kinematics",
     "joint_bound",
     "paper_avoidance_functions",
 ]

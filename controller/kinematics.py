@@ -6,6 +6,8 @@ link 1, both anticlockwise [rad]. Arrays of joint angles have shape (..., 2).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -66,3 +68,28 @@ def end_effector_jacobian(geometry: ArmGeometry, p: Array, q: Array) -> Array:
     J[..., 1, 0] = p[..., 0]
     J[..., 1, 1] = geometry.l2 * np.cos(q12)
     return J
+
+
+def inverse_kinematics(geometry: ArmGeometry, p: Array) -> Array:
+    """Both joint-angle solutions that put the end-effector at p, elbow up first.
+
+    With r^2 = |p|^2, cos q2 = (r^2 - l1^2 - l2^2) / (2 l1 l2) (clipped to [-1, 1], so a
+    point out of reach gives the nearest stretched or folded arm) and, for each branch
+    q2 = -+acos(cos q2), q1 = atan2(p_y, p_x) - atan2(l2 sin q2, l1 + l2 cos q2), wrapped
+    to [-pi, pi].
+
+    Args:
+        geometry: Link lengths.
+        p: End-effector position (2,) [m].
+
+    Returns:
+        (q1, q2) of the elbow-up (q2 <= 0) and elbow-down (q2 >= 0) branches (2, 2) [rad].
+    """
+    l1, l2 = geometry.l1, geometry.l2
+    x, y = float(p[0]), float(p[1])
+    cos2 = min(1.0, max(-1.0, (x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)))
+    solutions = []
+    for q2 in (-math.acos(cos2), math.acos(cos2)):
+        q1 = math.atan2(y, x) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2))
+        solutions.append((math.remainder(q1, 2 * math.pi), q2))
+    return np.array(solutions)

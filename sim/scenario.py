@@ -28,6 +28,7 @@ from controller import (
     Rectangle,
     Target,
     forward_kinematics,
+    inverse_kinematics,
     paper_avoidance_functions,
 )
 from controller.kinematics import elbow_position
@@ -448,12 +449,7 @@ def _check_target(s: Scenario, controller: LyapunovController, src: str) -> None
             f"{src}: target ({p[0]}, {p[1]}) is {r:.4f} m from the shoulder; reachable "
             f"without a singular configuration: {g.inner_reach} < distance < {g.reach}"
         )
-    cos2 = min(1.0, max(-1.0, (r * r - g.l1**2 - g.l2**2) / (2 * g.l1 * g.l2)))
-    best = -math.inf
-    for q2 in (math.acos(cos2), -math.acos(cos2)):
-        q1 = math.atan2(p[1], p[0]) - math.atan2(g.l2 * math.sin(q2), g.l1 + g.l2 * math.cos(q2))
-        q1 = math.remainder(q1, 2 * math.pi)
-        best = max(best, float(np.min(controller.avoidance_values(p, np.array((q1, q2))))))
+    best = max(float(np.min(controller.avoidance_values(p, q))) for q in inverse_kinematics(g, p))
     if not best > 0:
         raise SimError(
             f"{src}: target ({p[0]}, {p[1]}) lies outside D(V) of the {s.variant} variant "

@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from sim.stop import Stop
+
 Array = NDArray[np.float64]
 
 REACH_TOLERANCES = (0.05, 0.01)
@@ -61,7 +63,7 @@ class Trajectory:
     W: Array
     names: tuple[str, ...]
     tau: Array | None = None
-    stop: str | None = None
+    stop: Stop | None = None
     min_W: dict[str, float] = field(default_factory=dict)
     contacts: list[Contact] = field(default_factory=list)
     clearance: Array | None = None

@@ -81,7 +81,8 @@ def test_a_run_that_leaves_the_domain_stops_and_says_which_W(scenario2: Scenario
     c = replace(scenario2.controller(), terms=terms)
     x0 = scenario2.initial_state(fk_start=True)
     tr = simulate_kinematic(c, x0, t_final=20.0)
-    assert tr.stop is not None and tr.stop.startswith("W blind_roof reached 0 at t = ")
+    assert tr.stop is not None and tr.stop.kind == "crossed" and tr.stop.function == "blind_roof"
+    assert str(tr.stop).startswith("W blind_roof reached 0 at t = ")
     assert tr.t[-1] < 20.0
     assert np.all(tr.W[:, -1] > 0)
     assert np.max(tr.p[:, 1]) < 5.0 + 1e-9

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from controller import ParameterError
-from sim.cli.args import add_scenario, at_least, number_pair, positive_float
+from sim.cli.args import add_scenario, at_least, number_pair, positive_float, scenario_of
 from sim.common import RENDERS
 from sim.errors import RunFailed, SimError
 from sim.outputs.render import add_parser as add_render_parser
@@ -141,13 +141,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _scenario(args: argparse.Namespace) -> Any:
-    from sim.scenario import load_scenario
-
-    scenario = load_scenario(args.scenario)
-    return scenario.with_variant(args.avoidance) if args.avoidance else scenario
-
-
 def _summary(report: dict[str, Any]) -> str:
     reach = report["time_to_reach"]
     fmt = {k: "not reached" if v is None else f"{v:g} s" for k, v in reach.items()}
@@ -207,7 +200,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         result = rerun(_read_report(args.from_report))
     else:
         result = run(
-            _scenario(args),
+            scenario_of(args),
             args.mode,
             t_final=args.t_final,
             dt=args.dt,
@@ -228,7 +221,7 @@ def _cmd_figure(args: argparse.Namespace) -> int:
     from sim.outputs.report import check_writable
     from sim.runner import run
 
-    scenario = _scenario(args)
+    scenario = scenario_of(args)
     out = args.out or RENDERS / f"{scenario.name}-figure.png"
     check_writable(out)
     result = run(scenario, args.mode, t_final=args.t_final, fk_start=args.fk_start)
@@ -243,7 +236,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     if not args.out.is_dir():
         raise SimError(f"output folder {args.out} does not exist")
     report = compare(
-        _scenario(args), args.out, t_final=args.t_final, with_convergence=not args.no_convergence
+        scenario_of(args), args.out, t_final=args.t_final, with_convergence=not args.no_convergence
     )
     print(markdown_summary(report), end="")
     return 0
@@ -257,7 +250,7 @@ def _cmd_stress(args: argparse.Namespace) -> int:
     if not args.out.is_dir():
         raise SimError(f"output folder {args.out} does not exist")
     axes = restrict(args.axis, args.values)
-    scenario = _scenario(args)
+    scenario = scenario_of(args)
     with tqdm(total=sum(map(len, axes.values())), disable=args.quiet, unit="run") as bar:
         summary = stress_sweep(
             scenario,

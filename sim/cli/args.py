@@ -9,6 +9,10 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from sim.scenario import Scenario
 
 
 def positive_float(text: str) -> float:
@@ -72,3 +76,11 @@ def add_scenario(p: argparse.ArgumentParser, optional: bool = False) -> None:
         choices=("paper", "clearance"),
         help="avoidance variant (default: the scenario file's, 'paper' in the built-ins)",
     )
+
+
+def scenario_of(args: argparse.Namespace) -> Scenario:
+    """The scenario that SCENARIO and --avoidance (`add_scenario`) name."""
+    from sim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    return scenario.with_variant(args.avoidance) if args.avoidance else scenario

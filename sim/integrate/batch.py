@@ -55,7 +55,6 @@ goes on to t_final (the tests compare those final states with LSODA's).
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -804,29 +803,17 @@ def integrate_reference(
     for i, x in enumerate(x0):
         tr = simulate_kinematic(controller, x, opts.t_final, opts.t_final / (len(grid) - 1))
         xs = np.concatenate((tr.p, tr.q, tr.w), axis=1)
-        st.x[i], st.t[i] = xs[-1], _stop_time(tr.stop, float(tr.t[-1]))
+        st.x[i], st.t[i] = xs[-1], float(tr.t[-1]) if tr.stop is None else tr.stop.time
         st.min_W[i] = tr.W.min(axis=0)
         outside = np.flatnonzero(tr.distance((target[0], target[1])) > opts.reach_tolerance)
         st.last_outside[i] = outside[-1] if outside.size else -1
         if st.samples is not None:
             st.samples[i, : len(xs)] = xs
         if tr.stop is not None:
-            # simulate_kinematic's stop reads "W <name> reached 0 at t = ..." at the event;
-            # anything else is the solver giving up.
-            st.status[i] = LEFT_DOMAIN if "reached 0" in tr.stop else FAILED
+            st.status[i] = LEFT_DOMAIN if tr.stop.left_domain else FAILED
         else:
             ev = _evaluate(controller, xs[-1:])
             _classify(controller, st, np.array([i]), ev, np.array([True]), target, opts)
         if progress is not None:
             progress(1)
     return _result(controller, st, opts, grid, target)
-
-
-def _stop_time(stop: str | None, last_sample: float) -> float:
-    """When a reference run stopped: the event time of its stop message, or its last sample.
-
-    The trajectory holds only output samples; the event time is in the message
-    ("... reached 0 at t = 1.158242 s ...").
-    """
-    match = re.search(r"at t = ([-+0-9.eE]+) s", stop or "")
-    return float(match.group(1)) if match else last_sample

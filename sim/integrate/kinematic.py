@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 from controller import ArmGeometry, LyapunovController, end_effector_jacobian, forward_kinematics
+from sim.stop import Stop
 from sim.trajectory import Trajectory
 
 Array = NDArray[np.float64]
@@ -79,12 +80,16 @@ def simulate_kinematic(
     )
     stop = None
     if solution.status == -1:
-        stop = f"the solver failed at t = {solution.t[-1]:.6f} s: {solution.message}"
+        t_fail = float(solution.t[-1])
+        message = f"the solver failed at t = {t_fail:.6f} s: {solution.message}"
+        stop = Stop("solver", t_fail, message)
     elif solution.status == 1:
         t_hit = float(solution.t_events[0][0])
         x_hit = solution.y_events[0][0]
         W_hit = controller.avoidance_values(x_hit[0:2], x_hit[2:4])
-        stop = f"W {names[int(np.argmin(W_hit))]} reached 0 at t = {t_hit:.6f} s: state left D(V)"
+        name = names[int(np.argmin(W_hit))]
+        message = f"W {name} reached 0 at t = {t_hit:.6f} s: state left D(V)"
+        stop = Stop("crossed", t_hit, message, function=name)
     x = solution.y.T
     p, q, w = x[:, 0:2], x[:, 2:4], x[:, 4:6]
     out = controller.evaluate(p, q, w)

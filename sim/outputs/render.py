@@ -33,7 +33,8 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from sim.cli.args import add_scenario
+from sim.cli.args import add_scenario, scenario_of
+from sim.common import RENDERS
 from sim.errors import SimError
 from sim.outputs.report import atomic_path, check_writable
 from sim.physics.arm import END_EFFECTOR_SITE, TARGET_SITE
@@ -646,7 +647,7 @@ def _render(
         "t_simulated": float(trajectory.t[-1]),
         "contact_count": len(trajectory.contacts),
         "contact_frames": recorder.contact_frames,
-        "stop": trajectory.stop,
+        "stop": None if trajectory.stop is None else str(trajectory.stop),
         "wall_s": end - start,
         "frames_s": recorder.frame_s + end - flush,
     }
@@ -752,8 +753,6 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 def cmd_render(args: argparse.Namespace) -> int:
     """`python -m sim render`: 0 when the run reached t_final, 1 when it stopped early."""
-    from sim.cli import RENDERS, _scenario
-
     options = RenderOptions(
         fps=args.fps,
         width=args.size[0],
@@ -762,7 +761,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         t_final=args.t_final,
         quiet=args.quiet,
     )
-    scenario = _scenario(args)
+    scenario = scenario_of(args)
     out = args.out
     if out is None:
         RENDERS.mkdir(exist_ok=True)

@@ -74,7 +74,7 @@ def trajectory_summary(trajectory: Trajectory, target: tuple[float, float]) -> d
             "largest_increase": rise,
             "monotone": rise <= V_RISE_TOLERANCE * max(1.0, float(tr.V[0])),
         },
-        "stop": tr.stop,
+        "stop": None if tr.stop is None else str(tr.stop),
     }
     for tol in REACH_TOLERANCES:
         reached = time_to_reach(tr.t, distance, tol) if tr.stop is None else None

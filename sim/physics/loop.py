@@ -22,6 +22,7 @@ from controller import LyapunovController, forward_kinematics
 from sim.errors import SimError
 from sim.physics.scene import KEYFRAME, GeomQueries, build_model
 from sim.scenario import Scenario
+from sim.stop import Stop
 from sim.trajectory import Contact, Trajectory
 
 Array = NDArray[np.float64]
@@ -325,20 +326,25 @@ def _command(
 
 def _why_stop(
     controller: LyapunovController, W: Array, V: float, data: mujoco.MjData, warnings: bool
-) -> str | None:
+) -> Stop | None:
     """Why the run cannot go on at this step, or None (the common case, checked cheaply).
 
     A non-finite state makes W or V non-finite, so the comparisons below catch it too.
     """
+    now = float(data.time)
     if (W.size == 0 or W.min() > 0) and math.isfinite(V):
         if not warnings or not data.warning.number.any():
             return None
-        warned = int(np.flatnonzero(data.warning.number)[0])
-        return f"MuJoCo warning {mujoco.mjtWarning(warned).name} at t = {data.time:.4f} s"
+        warned = mujoco.mjtWarning(int(np.flatnonzero(data.warning.number)[0])).name
+        return Stop("warning", now, f"MuJoCo warning {warned} at t = {now:.4f} s")
     if not math.isfinite(V):
-        return f"state became non-finite at t = {data.time:.4f} s"
+        return Stop("nonfinite", now, f"state became non-finite at t = {now:.4f} s")
     i = int(np.argmin(W))
-    return (
-        f"W {controller.names[i]} = {W[i]:.3g} <= 0 at t = {data.time:.4f} s: "
-        "the discrete-time state crossed a barrier and left D(V)"
+    name = controller.names[i]
+    return Stop(
+        "crossed",
+        now,
+        f"W {name} = {W[i]:.3g} <= 0 at t = {now:.4f} s: "
+        "the discrete-time state crossed a barrier and left D(V)",
+        function=name,
     )

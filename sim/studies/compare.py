@@ -112,7 +112,7 @@ def convergence(
         for dt in dts:
             options = DynamicOptions(dt=dt, integrator=integrator, output_step=LADDER_OUTPUT_STEP)
             dynamic = simulate_dynamic(scenario, controller, t_final, options)
-            stops.append(dynamic.stop)
+            stops.append(None if dynamic.stop is None else str(dynamic.stop))
             if dynamic.stop is None:
                 deviation = ee_deviation(reference, dynamic)
                 deviations.append(float(np.max(deviation[dynamic.t >= SETTLE])))

@@ -50,19 +50,16 @@ class Task:
 def run_task(task: Task) -> dict[str, Any]:
     """Run one task and summarise it: outcome, final distance, contacts, clearance."""
     scenario = parse_scenario(task.document, MODELS_DIR.parent / task.source)
-    report = run(
-        scenario, "dynamic", t_final=task.t_final, stress=Stress.from_dict(task.stress)
-    ).report
+    result = run(scenario, "dynamic", t_final=task.t_final, stress=Stress.from_dict(task.stress))
+    report, stop = result.report, result.trajectory.stop
     distance = report["final"]["distance"]
+    if stop is not None:
+        outcome = "left_domain" if stop.left_domain else "failed"
+    else:
+        outcome = "reached" if distance < task.tolerance else "not_reached"
     return {
         "stress": task.stress,
-        "outcome": (
-            "left_domain"
-            if report["stop"] is not None
-            else "reached"
-            if distance < task.tolerance
-            else "not_reached"
-        ),
+        "outcome": outcome,
         "stop": report["stop"],
         "final_distance": distance,
         "contact_count": report["contact_count"],

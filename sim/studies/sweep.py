@@ -36,7 +36,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from controller import Gains, LyapunovController, elbow_position, forward_kinematics
+from controller import (
+    Gains,
+    LyapunovController,
+    elbow_position,
+    forward_kinematics,
+    inverse_kinematics,
+)
 from sim.cli.args import add_scenario, at_least, positive_float
 from sim.common import RENDERS
 from sim.errors import SimError
@@ -202,14 +208,7 @@ def initial_state(scenario: Scenario) -> Array:
 
 def target_configurations(scenario: Scenario) -> Array:
     """Both inverse-kinematics solutions (theta1, theta2) of the target (2, 2) [rad]."""
-    g, p = scenario.geometry, (scenario.target.x, scenario.target.y)
-    r2 = p[0] ** 2 + p[1] ** 2
-    cos2 = float(np.clip((r2 - g.l1**2 - g.l2**2) / (2 * g.l1 * g.l2), -1.0, 1.0))
-    out = []
-    for q2 in (-math.acos(cos2), math.acos(cos2)):
-        q1 = math.atan2(p[1], p[0]) - math.atan2(g.l2 * math.sin(q2), g.l1 + g.l2 * math.cos(q2))
-        out.append((math.remainder(q1, 2 * math.pi), q2))
-    return np.array(out)
+    return inverse_kinematics(scenario.geometry, np.array((scenario.target.x, scenario.target.y)))
 
 
 # ---------------------------------------------------------------------------------------

@@ -1,0 +1,44 @@
+"""Why a run ended before its end time: a value to test, with its one-line message.
+
+As SciPy's `solve_ivp` keeps `status` apart from `message`, a `Stop` keeps its kind and
+time apart from the sentence a user reads, so that no caller parses the sentence.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, get_args
+
+StopKind = Literal["crossed", "nonfinite", "warning", "solver"]
+STOP_KINDS: tuple[StopKind, ...] = get_args(StopKind)
+
+
+@dataclass(frozen=True)
+class Stop:
+    """Why a run stopped early.
+
+    Attributes:
+        kind: "crossed" (a W_i reached 0: the state left D(V)), "nonfinite" (the state
+            turned NaN or infinite), "warning" (MuJoCo warned) or "solver" (the ODE
+            solver gave up).
+        time: When [s].
+        message: The whole sentence, as a report and the terminal show it.
+        function: The avoidance function that reached 0, for "crossed".
+    """
+
+    kind: StopKind
+    time: float
+    message: str
+    function: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in STOP_KINDS:
+            raise ValueError(f"stop kind {self.kind!r} unknown; allowed: {STOP_KINDS}")
+
+    def __str__(self) -> str:
+        return self.message
+
+    @property
+    def left_domain(self) -> bool:
+        """True when the state left D(V), rather than the run failing."""
+        return self.kind == "crossed"
