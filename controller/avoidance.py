@@ -22,11 +22,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from controller.params import ArmGeometry, ParameterError, Rectangle, require_finite
-
-Array = NDArray[np.float64]
+from controller.types import Array
 
 FEATURES = ("p_x", "p_y", "q1", "q2", "|q1|", "|q2|", "cos q1", "sin q1")
 

@@ -9,11 +9,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
 from controller.params import ArmGeometry
-
-Array = NDArray[np.float64]
+from controller.types import Array
 
 
 def forward_kinematics(geometry: ArmGeometry, q: Array) -> Array:

@@ -17,13 +17,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
 
-from controller.avoidance import AvoidanceFunction, AvoidanceValue, GroupEvaluator
+from controller.avoidance import (
+    AffineAvoidance,
+    AvoidanceFunction,
+    AvoidanceValue,
+    GroupEvaluator,
+)
 from controller.kinematics import end_effector_jacobian
 from controller.params import ArmGeometry, Gains, ParameterError, Target, require_positive
-
-Array = NDArray[np.float64]
+from controller.types import Array
 
 
 @dataclass(frozen=True)
@@ -104,6 +107,24 @@ class LyapunovController:
     def names(self) -> tuple[str, ...]:
         """Names of the avoidance functions, in term order."""
         return tuple(t.function.name for t in self.terms)
+
+    def affine_table(self) -> tuple[Array, Array, Array, Array] | None:
+        """The law as arrays for compiled code, when every avoidance function is affine.
+
+        Returns:
+            A (k, 8) and c (k,) of the functions in term order, beta (k,) and
+            (target x, target y, alpha1, alpha2, l2); None when some function is not an
+            `AffineAvoidance` (a user's subclass), which only the NumPy path evaluates.
+        """
+        functions = [t.function for t in self.terms]
+        affine = [f for f in functions if isinstance(f, AffineAvoidance)]
+        if len(affine) != len(functions):
+            return None
+        A: Array = np.array([f.coefficients for f in affine], dtype=np.float64).reshape(-1, 8)
+        c: Array = np.array([f.offset for f in affine], dtype=np.float64)
+        gains: Array = np.array((*self._target, *self._alpha, self.geometry.l2), np.float64)
+        beta: Array = self._beta.astype(np.float64)
+        return A, c, beta, gains
 
     def avoidance(self, p: Array, q: Array) -> AvoidanceValue:
         """W_i and their gradients at the given states, in term order (..., k)."""

@@ -14,9 +14,11 @@ from typing import Literal, get_args
 import numpy as np
 from numpy.typing import NDArray
 
+from controller.types import Array
 from sim.errors import SimError
 
-Array = NDArray[np.float64]
+__all__ = ["Array", "BoolArray"]  # Array is the controller's: one alias everywhere
+
 BoolArray = NDArray[np.bool_]
 
 Mode = Literal["kinematic", "dynamic"]

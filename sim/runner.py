@@ -3,22 +3,21 @@
 from __future__ import annotations
 
 import hashlib
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from sim.common import MODELS_DIR
-from sim.errors import SimError
+from sim.common import INTEGRATORS, MODELS_DIR, MODES, OUTPUT_STEP, Integrator, Mode, is_positive
+from sim.errors import OptionError, ScenarioError
 from sim.integrate.kinematic import ATOL, METHOD, RTOL, fk_residual, simulate_kinematic
-from sim.outputs.report import project_path, trajectory_summary, versions
-from sim.physics.loop import INTEGRATORS, DynamicOptions, Stress, simulate_dynamic
+from sim.outputs.report import InitialState, RunReport, Summary, project_path, versions
+from sim.physics.loop import DynamicOptions, simulate_dynamic
+from sim.physics.stress import Stress
 from sim.scenario import Scenario, parse_scenario
+from sim.settings import RunSettings
 from sim.trajectory import Trajectory
 
-MODES = ("kinematic", "dynamic")
-OUTPUT_STEP = 0.01  # [s]
 MAX_T_FINAL = 1e4  # [s]: samples are kept in memory, 1e6 of them at the default step
 
 
@@ -30,13 +29,13 @@ class RunResult:
         scenario: The scenario as run (variant included).
         mode: "kinematic" or "dynamic".
         trajectory: The sampled trajectory.
-        report: The JSON run report.
+        report: The run report (`report.to_json()` is what `--json` writes).
     """
 
     scenario: Scenario
-    mode: str
+    mode: Mode
     trajectory: Trajectory
-    report: dict[str, Any]
+    report: RunReport
 
     @property
     def ok(self) -> bool:
@@ -46,11 +45,11 @@ class RunResult:
 
 def run(
     scenario: Scenario,
-    mode: str = "kinematic",
+    mode: Mode = "kinematic",
     *,
     t_final: float | None = None,
     dt: float | None = None,
-    integrator: str = "euler",
+    integrator: Integrator = "euler",
     fk_start: bool = False,
     output_step: float = OUTPUT_STEP,
     stress: Stress | None = None,
@@ -74,84 +73,100 @@ def run(
         The run and its report.
 
     Raises:
-        SimError: An argument is outside what is allowed.
+        OptionError: An argument is outside what is allowed.
     """
-    if mode not in MODES:
-        raise SimError(f"mode '{mode}' unknown; allowed: {', '.join(MODES)}")
-    t_final = scenario.t_final if t_final is None else t_final
-    dt = scenario.dt if dt is None else dt
-    _positive("t_final", t_final)
-    _positive("dt", dt)
-    _positive("output step", output_step)
-    if not output_step <= t_final <= MAX_T_FINAL:
-        raise SimError(
-            f"t_final = {t_final} s is outside what is allowed: "
-            f"{output_step} (the output step) <= t_final <= {MAX_T_FINAL:g}"
+    settings = RunSettings(
+        mode=mode,
+        t_final=scenario.t_final if t_final is None else t_final,
+        dt=scenario.dt if dt is None else dt,
+        integrator=integrator,
+        fk_start=fk_start,
+        output_step=output_step,
+        stress=(stress or Stress()) if mode == "dynamic" else stress,
+    )
+    return run_settings(scenario, settings)
+
+
+def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
+    """Run a scenario as `settings` say (see `run`).
+
+    Raises:
+        OptionError: A setting is outside what is allowed.
+    """
+    s = settings
+    if s.mode not in MODES:
+        raise OptionError(f"mode '{s.mode}' unknown; allowed: {', '.join(MODES)}")
+    if s.mode == "kinematic" and s.stress is not None:
+        raise OptionError(
+            "torque limits, mass scale, noise and control rate are for --mode dynamic"
         )
-    if integrator not in INTEGRATORS:
-        raise SimError(f"integrator '{integrator}' unknown; allowed: {', '.join(INTEGRATORS)}")
-    if mode == "kinematic" and stress is not None:
-        raise SimError("torque limits, mass scale, noise and control rate are for --mode dynamic")
-    if mode == "dynamic" and dt > output_step:
-        raise SimError(f"dt = {dt} must not exceed the output step {output_step}")
+    for name, value in (("t_final", s.t_final), ("dt", s.dt), ("output step", s.output_step)):
+        if not is_positive(value):
+            raise OptionError(f"{name} must be a finite number > 0, got {value!r}")
+    if not s.output_step <= s.t_final <= MAX_T_FINAL:
+        raise OptionError(
+            f"t_final = {s.t_final} s is outside what is allowed: "
+            f"{s.output_step} (the output step) <= t_final <= {MAX_T_FINAL:g}"
+        )
+    if s.integrator not in INTEGRATORS:
+        raise OptionError(
+            f"integrator '{s.integrator}' unknown; allowed: {', '.join(INTEGRATORS)}"
+        )
+    if s.mode == "dynamic" and s.dt > s.output_step:
+        raise OptionError(f"dt = {s.dt} must not exceed the output step {s.output_step}")
     controller = scenario.controller()
-    report: dict[str, Any] = {
-        "scenario": scenario.name,
-        "source": project_path(scenario.source),
-        "mode": mode,
-        "avoidance": scenario.variant,
-        "t_final": t_final,
-        "target": [scenario.target.x, scenario.target.y],
-    }
-    if mode == "kinematic":
-        x0 = scenario.initial_state(fk_start)
-        trajectory = simulate_kinematic(controller, x0, t_final, output_step)
-        report["solver"] = {"method": METHOD, "rtol": RTOL, "atol": ATOL}
-        ee_source = "fk" if fk_start or scenario.ee0 is None else "scenario"
+    residual = None
+    if s.mode == "kinematic":
+        x0 = scenario.initial_state(s.fk_start)
+        trajectory = simulate_kinematic(controller, x0, s.t_final, s.output_step)
+        method: dict[str, Any] = {"method": METHOD, "rtol": RTOL, "atol": ATOL}
+        ee_source = "fk" if s.fk_start or scenario.ee0 is None else "scenario"
+        distance = fk_residual(trajectory, scenario.geometry)
+        residual = {
+            "initial": float(distance[0]),
+            "max_change": float(np.max(np.abs(distance - distance[0]))),
+        }
     else:
-        stress = stress or Stress()
-        options = DynamicOptions(dt, integrator, output_step, stress)
-        trajectory = simulate_dynamic(scenario, controller, t_final, options)
-        report["physics"] = {
-            "dt": dt,
-            "integrator": integrator,
+        stress = s.stress or Stress()
+        options = DynamicOptions(s.dt, s.integrator, s.output_step, stress)
+        trajectory = simulate_dynamic(scenario, controller, s.t_final, options)
+        method = {
+            "dt": s.dt,
+            "integrator": s.integrator,
             "gravity": scenario.gravity,
             **stress.as_json(),
         }
         ee_source = "fk"
-    report["initial"] = {
-        "theta": list(scenario.theta0),
-        "omega": list(scenario.omega0),
-        "ee": trajectory.p[0].tolist(),
-        "ee_source": ee_source,
-    }
-    report.update(trajectory_summary(trajectory, (scenario.target.x, scenario.target.y)))
-    if mode == "kinematic":
-        residual = fk_residual(trajectory, scenario.geometry)
-        report["fk_residual"] = {
-            "initial": float(residual[0]),
-            "max_change": float(np.max(np.abs(residual - residual[0]))),
-        }
-    report["settings"] = {
-        "mode": mode,
-        "t_final": t_final,
-        "dt": dt,
-        "integrator": integrator,
-        "fk_start": fk_start,
-        "output_step": output_step,
-        "stress": None if stress is None else stress.as_json(),
-    }
-    report["scenario_resolved"] = scenario.resolved()
-    report["model_sha256"] = hashlib.sha256(scenario.model_path.read_bytes()).hexdigest()
-    report["versions"] = versions()
-    return RunResult(scenario, mode, trajectory, report)
+    report = RunReport(
+        scenario=scenario.name,
+        source=project_path(scenario.source),
+        mode=s.mode,
+        avoidance=scenario.variant,
+        t_final=s.t_final,
+        target=(scenario.target.x, scenario.target.y),
+        method=method,
+        initial=InitialState(
+            theta=list(scenario.theta0),
+            omega=list(scenario.omega0),
+            ee=trajectory.p[0].tolist(),
+            ee_source=ee_source,
+        ),
+        summary=Summary.of(trajectory, (scenario.target.x, scenario.target.y)),
+        fk_residual=residual,
+        settings=s,
+        scenario_resolved=scenario.resolved(),
+        model_sha256=hashlib.sha256(scenario.model_path.read_bytes()).hexdigest(),
+        versions=versions(),
+    )
+    return RunResult(scenario, s.mode, trajectory, report)
 
 
 def rerun(report: dict[str, Any]) -> RunResult:
-    """Run again what a run report describes, from the report alone.
+    """Run again what a JSON run report describes, from the report alone.
 
     Raises:
-        SimError: The report lacks what a rerun needs, or its model file has changed.
+        ScenarioError: The report lacks what a rerun needs, or its model file has changed.
+        OptionError: Its settings are not valid.
     """
     try:
         document, settings, source = (
@@ -161,22 +176,10 @@ def rerun(report: dict[str, Any]) -> RunResult:
         )
         path = MODELS_DIR.parent / source
         scenario = parse_scenario(document, path)
-        if hashlib.sha256(scenario.model_path.read_bytes()).hexdigest() != report["model_sha256"]:
-            raise SimError(f"model {scenario.model_path} has changed since the report was made")
-        return run(
-            scenario,
-            settings["mode"],
-            t_final=settings["t_final"],
-            dt=settings["dt"],
-            integrator=settings["integrator"],
-            fk_start=settings["fk_start"],
-            output_step=settings["output_step"],
-            stress=Stress.from_dict(settings["stress"]) if settings["stress"] else None,
-        )
     except (KeyError, TypeError) as err:
-        raise SimError(f"not a run report of this project: missing or bad field {err}") from None
-
-
-def _positive(name: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-        raise SimError(f"{name} must be a finite number > 0, got {value!r}")
+        raise ScenarioError(
+            f"not a run report of this project: missing or bad field {err}"
+        ) from None
+    if hashlib.sha256(scenario.model_path.read_bytes()).hexdigest() != report.get("model_sha256"):
+        raise ScenarioError(f"model {scenario.model_path} has changed since the report was made")
+    return run_settings(scenario, RunSettings.from_json(settings))

@@ -32,12 +32,11 @@ from controller import (
     paper_avoidance_functions,
 )
 from controller.kinematics import elbow_position
-from sim.common import MODELS_DIR
-from sim.errors import SimError
+from sim.common import MODELS_DIR, VARIANTS, Variant, is_number, require_positive
+from sim.errors import OutsideDomain, ScenarioError
 from sim.physics.arm import ArmProperties, read_arm_properties
 
 BUILTIN = ("scenario1", "scenario2")
-VARIANTS = ("paper", "clearance")
 # How far a scenario's printed initial (x1, x2) may sit from FK of its angles [m]:
 # Table V rounds FK(7 pi/18, -2 pi/3) = (2.9544, 0.5209) to two decimals.
 EE_TOLERANCE = 0.01
@@ -103,11 +102,14 @@ class Scenario:
     gains: Gains
     beta: tuple[tuple[str, float], ...]
     clearance_beta: tuple[tuple[str, float], ...]
-    variant: str
+    variant: Variant
     safety_margin: float
     t_final: float
     dt: float
     gravity: bool
+
+    def __post_init__(self) -> None:
+        _validate(self, f"scenario {self.source}")
 
     def margins(self) -> Margins:
         """Margins of the selected variant: zero for "paper", from the MJCF for "clearance"."""
@@ -171,15 +173,9 @@ class Scenario:
             document["initial"]["ee"] = list(self.ee0)
         return document
 
-    def with_variant(self, variant: str) -> Scenario:
+    def with_variant(self, variant: Variant) -> Scenario:
         """The same scenario with another avoidance variant, validated again."""
-        if variant not in VARIANTS:
-            raise SimError(
-                f"avoidance variant '{variant}' unknown; allowed: {', '.join(VARIANTS)}"
-            )
-        changed = replace(self, variant=variant)
-        _check_domain(changed, str(self.source))
-        return changed
+        return replace(self, variant=variant)
 
 
 def resolve(name_or_path: str) -> Path:
@@ -188,7 +184,7 @@ def resolve(name_or_path: str) -> Path:
         return MODELS_DIR / f"{name_or_path}.toml"
     path = Path(name_or_path)
     if path.suffix != ".toml" and not path.exists():
-        raise SimError(
+        raise ScenarioError(
             f"unknown scenario '{name_or_path}'; built-in: {', '.join(BUILTIN)}, "
             "or the path of a .toml scenario file"
         )
@@ -199,19 +195,19 @@ def load_scenario(name_or_path: str) -> Scenario:
     """Load and validate a scenario by built-in name or path.
 
     Raises:
-        SimError: A one-line message naming the file, the field and what is allowed.
+        ScenarioError: A one-line message naming the file, the field and what is allowed.
     """
     path = resolve(name_or_path)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise SimError(f"scenario file {path} not found") from None
+        raise ScenarioError(f"scenario file {path} not found") from None
     except (OSError, UnicodeDecodeError) as err:
-        raise SimError(f"scenario file {path} cannot be read: {err}") from None
+        raise ScenarioError(f"scenario file {path} cannot be read: {err}") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise SimError(f"scenario file {path} is not valid TOML: {err}") from None
+        raise ScenarioError(f"scenario file {path} is not valid TOML: {err}") from None
     return parse_scenario(data, path)
 
 
@@ -221,29 +217,29 @@ def _check_keys(table: dict[str, Any], schema: dict[str, Any], where: str, src: 
             close = difflib.get_close_matches(key, list(schema), n=1)
             hint = f"; did you mean '{close[0]}'?" if close else ""
             allowed = ", ".join(schema)
-            raise SimError(f"{src}: unknown key '{where}{key}'{hint} (allowed: {allowed})")
+            raise ScenarioError(f"{src}: unknown key '{where}{key}'{hint} (allowed: {allowed})")
 
 
 def _number(value: Any, field: str, src: str, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise SimError(f"{src}: {field} must be a number, got {value!r}")
+        raise ScenarioError(f"{src}: {field} must be a number, got {value!r}")
     if not math.isfinite(value):
-        raise SimError(f"{src}: {field} must be finite, got {value!r}")
+        raise ScenarioError(f"{src}: {field} must be finite, got {value!r}")
     if positive and value <= 0:
-        raise SimError(f"{src}: {field} must be > 0, got {value!r}")
+        raise ScenarioError(f"{src}: {field} must be > 0, got {value!r}")
     return float(value)
 
 
 def _pair(value: Any, field: str, src: str) -> tuple[float, float]:
     if not isinstance(value, list) or len(value) != 2:
-        raise SimError(f"{src}: {field} must be a list of two numbers, got {value!r}")
+        raise ScenarioError(f"{src}: {field} must be a list of two numbers, got {value!r}")
     return (_number(value[0], f"{field}[0]", src), _number(value[1], f"{field}[1]", src))
 
 
 def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:
     table = data.get(key, {})
     if not isinstance(table, dict):
-        raise SimError(f"{src}: '{key}' must be a table ([{key}]), got {table!r}")
+        raise ScenarioError(f"{src}: '{key}' must be a table ([{key}]), got {table!r}")
     schema = _SCHEMA[key]
     if isinstance(schema, dict):
         _check_keys(table, schema, f"{key}.", src)
@@ -252,7 +248,7 @@ def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:
 
 def _require(table: dict[str, Any], key: str, where: str, src: str) -> Any:
     if key not in table:
-        raise SimError(f"{src}: missing field '{where}.{key}'")
+        raise ScenarioError(f"{src}: missing field '{where}.{key}'")
     return table[key]
 
 
@@ -267,16 +263,16 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         The scenario.
 
     Raises:
-        SimError: The first problem found, naming the file and the field.
+        ScenarioError: The first problem found, naming the file and the field.
     """
     src = f"scenario {path}"
     _check_keys(data, _SCHEMA, "", src)
     for key in _REQUIRED:
         if key not in data:
-            raise SimError(f"{src}: missing table [{key}]")
+            raise ScenarioError(f"{src}: missing table [{key}]")
     for key in ("name", "description", "model"):
         if key in data and not isinstance(data[key], str):
-            raise SimError(f"{src}: '{key}' must be a string, got {data[key]!r}")
+            raise ScenarioError(f"{src}: '{key}' must be a string, got {data[key]!r}")
 
     model_path = _model_path(data.get("model", "arm.xml"), path)
     arm = read_arm_properties(model_path)
@@ -286,12 +282,6 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         _number(_require(arm_t, "l1", "arm", src), "arm.l1", src, positive=True),
         _number(_require(arm_t, "l2", "arm", src), "arm.l2", src, positive=True),
     )
-    for field, value, in_model in (("l1", geometry.l1, arm.l1), ("l2", geometry.l2, arm.l2)):
-        if abs(value - in_model) > 1e-9:
-            raise SimError(
-                f"{src}: arm.{field} = {value} but the model {model_path.name} has "
-                f"{field} = {in_model}; the two must agree"
-            )
 
     rectangle = None
     if "rectangle" in data:
@@ -316,45 +306,35 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
     alpha = _pair(_require(gains_t, "alpha", "gains", src), "gains.alpha", src)
     for i, value in enumerate(alpha):
         if value <= 0:
-            raise SimError(f"{src}: gains.alpha[{i}] must be > 0, got {value!r}")
+            raise ScenarioError(f"{src}: gains.alpha[{i}] must be > 0, got {value!r}")
 
     avoid_t = _table(data, "avoidance", src)
     variant = avoid_t.get("variant", "paper")
-    if variant not in VARIANTS:
-        raise SimError(f"{src}: avoidance.variant must be one of {VARIANTS}, got {variant!r}")
     safety = _number(avoid_t.get("safety_margin", 0.005), "avoidance.safety_margin", src)
-    if safety < 0:
-        raise SimError(f"{src}: avoidance.safety_margin must be >= 0, got {safety!r}")
 
     phys_t = _table(data, "physics", src)
     dt = _number(phys_t.get("dt", 1e-3), "physics.dt", src, positive=True)
     gravity = phys_t.get("gravity", True)
     if not isinstance(gravity, bool):
-        raise SimError(f"{src}: physics.gravity must be true or false, got {gravity!r}")
+        raise ScenarioError(f"{src}: physics.gravity must be true or false, got {gravity!r}")
 
     t_final = _number(data.get("t_final", 40.0), "t_final", src, positive=True)
 
-    available = paper_avoidance_functions(geometry, rectangle)
     beta_t = data["beta"]
     if not isinstance(beta_t, dict) or not beta_t:
-        raise SimError(
+        raise ScenarioError(
             f"{src}: [beta] must be a table with a beta for each avoidance function to use"
         )
-    _check_keys(beta_t, dict.fromkeys(available), "beta.", src)
     beta = _betas(beta_t, "beta", src)
     clearance_t = avoid_t.get("clearance_beta", {})
     if not isinstance(clearance_t, dict):
-        raise SimError(f"{src}: avoidance.clearance_beta must be a table, got {clearance_t!r}")
-    _check_keys(clearance_t, dict(beta), "avoidance.clearance_beta.", src)
+        raise ScenarioError(
+            f"{src}: avoidance.clearance_beta must be a table, got {clearance_t!r}"
+        )
     clearance_beta = _betas(clearance_t, "avoidance.clearance_beta", src)
 
-    name = str(data.get("name", path.stem))
-    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
-        raise SimError(
-            f"{src}: name {name!r} must be letters, digits, '_', '-' or '.' (it names files)"
-        )
-    scenario = Scenario(
-        name=name,
+    return Scenario(
+        name=str(data.get("name", path.stem)),
         description=str(data.get("description", "")),
         source=path,
         model_path=model_path,
@@ -376,8 +356,6 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         dt=dt,
         gravity=gravity,
     )
-    _check_domain(scenario, src)
-    return scenario
 
 
 def _betas(table: dict[str, Any], where: str, src: str) -> tuple[tuple[str, float], ...]:
@@ -399,11 +377,47 @@ def _model_path(value: str, scenario_path: Path) -> Path:
     beside = scenario_path.parent / value
     candidate = beside if beside.is_file() else MODELS_DIR / value
     if not candidate.is_file():
-        raise SimError(
+        raise ScenarioError(
             f"scenario {scenario_path}: model '{value}' not found beside the scenario "
             f"or in {MODELS_DIR}"
         )
     return candidate
+
+
+def _validate(s: Scenario, src: str) -> None:
+    """What a scenario must satisfy however it was made: from a file, by `replace`.
+
+    Field types are the parser's business (it names the field); this checks what the
+    fields mean together: the model agrees, the names are known, and the initial state
+    and the target lie inside D(V) of the chosen variant.
+    """
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", s.name):
+        raise ScenarioError(
+            f"{src}: name {s.name!r} must be letters, digits, '_', '-' or '.' (it names files)"
+        )
+    if s.variant not in VARIANTS:
+        raise ScenarioError(
+            f"{src}: avoidance.variant must be one of {VARIANTS}, got {s.variant!r}"
+        )
+    if not (is_number(s.safety_margin) and s.safety_margin >= 0):
+        raise ScenarioError(
+            f"{src}: avoidance.safety_margin must be >= 0, got {s.safety_margin!r}"
+        )
+    require_positive(f"{src}: t_final", s.t_final, ScenarioError)
+    require_positive(f"{src}: physics.dt", s.dt, ScenarioError)
+    if not isinstance(s.gravity, bool):
+        raise ScenarioError(f"{src}: physics.gravity must be true or false, got {s.gravity!r}")
+    pairs = (("l1", s.geometry.l1, s.arm.l1), ("l2", s.geometry.l2, s.arm.l2))
+    for field, value, in_model in pairs:
+        if abs(value - in_model) > 1e-9:
+            raise ScenarioError(
+                f"{src}: arm.{field} = {value} but the model {s.model_path.name} has "
+                f"{field} = {in_model}; the two must agree"
+            )
+    available = paper_avoidance_functions(s.geometry, s.rectangle)
+    _check_keys(dict(s.beta), dict.fromkeys(available), "beta.", src)
+    _check_keys(dict(s.clearance_beta), dict(s.beta), "avoidance.clearance_beta.", src)
+    _check_domain(s, src)
 
 
 def _check_domain(s: Scenario, src: str) -> None:
@@ -411,7 +425,7 @@ def _check_domain(s: Scenario, src: str) -> None:
     geometry, q0 = s.geometry, np.array(s.theta0)
     fk = forward_kinematics(geometry, q0)
     if s.ee0 is not None and np.hypot(*(np.array(s.ee0) - fk)) > EE_TOLERANCE:
-        raise SimError(
+        raise ScenarioError(
             f"{src}: initial.ee {list(s.ee0)} is {np.hypot(*(np.array(s.ee0) - fk)):.4f} m "
             f"from FK(theta_deg) = [{fk[0]:.4f}, {fk[1]:.4f}]; allowed: {EE_TOLERANCE} m"
         )
@@ -419,21 +433,21 @@ def _check_domain(s: Scenario, src: str) -> None:
         a, b = s.rectangle.a, s.rectangle.b
         for label, point in (("end-effector", fk), ("elbow", elbow_position(geometry, q0))):
             if not (0 < point[0] < a and 0 < point[1] < b):
-                raise SimError(
+                raise OutsideDomain(
                     f"{src}: initial {label} ({point[0]:.4f}, {point[1]:.4f}) is outside "
                     f"the rectangle 0 < x < {a}, 0 < y < {b}"
                 )
     try:
         controller = s.controller()
     except ParameterError as err:
-        raise SimError(f"{src}: {err}") from None
+        raise ScenarioError(f"{src}: {err}") from None
     # Both starts must be inside: the printed (x1, x2) and FK(theta), where dynamic runs,
     # comparisons and sweeps begin.
     for start, ee in (("initial.ee", s.initial_ee(fk_start=False)), ("FK(theta)", fk)):
         W0 = controller.avoidance_values(ee, q0)
         for name, value in zip(controller.names, W0, strict=True):
             if not value > 0:
-                raise SimError(
+                raise OutsideDomain(
                     f"{src}: initial state at {start} outside D(V) ({s.variant} variant): "
                     f"W {name} = {value:.4g}, must be > 0"
                 )
@@ -445,13 +459,13 @@ def _check_target(s: Scenario, controller: LyapunovController, src: str) -> None
     g, p = s.geometry, np.array((s.target.x, s.target.y))
     r = float(np.hypot(*p))
     if not g.inner_reach < r < g.reach:
-        raise SimError(
+        raise ScenarioError(
             f"{src}: target ({p[0]}, {p[1]}) is {r:.4f} m from the shoulder; reachable "
             f"without a singular configuration: {g.inner_reach} < distance < {g.reach}"
         )
     best = max(float(np.min(controller.avoidance_values(p, q))) for q in inverse_kinematics(g, p))
     if not best > 0:
-        raise SimError(
+        raise OutsideDomain(
             f"{src}: target ({p[0]}, {p[1]}) lies outside D(V) of the {s.variant} variant "
             "for both elbow branches (inside an obstacle or its margin)"
         )

@@ -5,13 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
 
+from sim.common import Array
 from sim.stop import Stop
-
-Array = NDArray[np.float64]
-
-REACH_TOLERANCES = (0.05, 0.01)
 
 
 @dataclass(frozen=True)
@@ -31,6 +27,55 @@ class Contact:
     depth: float
 
 
+@dataclass(frozen=True)
+class ContactEpisode:
+    """One contiguous stretch of contact between an arm geom and an obstacle geom.
+
+    Attributes:
+        geom1: Arm geom name.
+        geom2: Obstacle geom name.
+        start: Time of the first physics step in contact [s].
+        end: Time of the last physics step in contact [s].
+        max_depth: Deepest penetration during the stretch [m].
+    """
+
+    geom1: str
+    geom2: str
+    start: float
+    end: float
+    max_depth: float
+
+
+def contact_episodes(contacts: list[Contact], dt: float) -> list[ContactEpisode]:
+    """Contact records (one per physics step and pair) merged into stretches per pair.
+
+    Records of one pair at consecutive steps (times dt apart, within half a step) are
+    one episode; a step without contact between them starts a new one.
+
+    Args:
+        contacts: Records in time order, as the physics loop collects them.
+        dt: Physics timestep [s].
+
+    Returns:
+        The episodes ordered by start time, then by pair.
+    """
+    open_: dict[tuple[str, str], list[float]] = {}  # pair -> [start, end, max_depth]
+    done: list[ContactEpisode] = []
+    for c in contacts:
+        pair = (c.geom1, c.geom2)
+        episode = open_.get(pair)
+        if episode is not None and c.t - episode[1] > 1.5 * dt:
+            done.append(ContactEpisode(*pair, *episode))
+            episode = None
+        if episode is None:
+            open_[pair] = [c.t, c.t, c.depth]
+        else:
+            episode[1] = c.t
+            episode[2] = max(episode[2], c.depth)
+    done += [ContactEpisode(*pair, *episode) for pair, episode in open_.items()]
+    return sorted(done, key=lambda e: (e.start, e.geom1, e.geom2))
+
+
 @dataclass
 class Trajectory:
     """States sampled at a fixed output step.
@@ -47,7 +92,9 @@ class Trajectory:
             [N m], dynamic runs only.
         stop: Why the run ended before t_final, or None.
         min_W: Smallest value of each W_i over every step of the run, not just samples.
-        contacts: Active arm-obstacle contacts, dynamic runs only.
+        contacts: Active arm-obstacle contacts, one record per physics step and pair,
+            dynamic runs only.
+        contact_episodes: The same merged into contiguous stretches per pair.
         clearance: Signed distance of each arm-obstacle pair at each sample (n, m) [m],
             dynamic runs only; columns named by `clearance_names`.
         clearance_names: "ARM_GEOM|OBSTACLE_GEOM" of each column of `clearance`.
@@ -66,6 +113,7 @@ class Trajectory:
     stop: Stop | None = None
     min_W: dict[str, float] = field(default_factory=dict)
     contacts: list[Contact] = field(default_factory=list)
+    contact_episodes: list[ContactEpisode] = field(default_factory=list)
     clearance: Array | None = None
     clearance_names: tuple[str, ...] = ()
     min_clearance: dict[str, float] = field(default_factory=dict)

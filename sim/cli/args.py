@@ -9,9 +9,13 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING
 
+from sim.common import VARIANTS
+
 if TYPE_CHECKING:
+    from sim.physics.stress import Stress
     from sim.scenario import Scenario
 
 
@@ -64,6 +68,14 @@ def number_pair(allow_zero: bool = False) -> Callable[[str], tuple[float, float]
     return pair
 
 
+def output_folder(text: str) -> Path:
+    """An existing folder to write outputs into."""
+    path = Path(text)
+    if not path.is_dir():
+        raise argparse.ArgumentTypeError(f"output folder {path} does not exist")
+    return path
+
+
 def add_scenario(p: argparse.ArgumentParser, optional: bool = False) -> None:
     """The SCENARIO positional and --avoidance, as every command takes them."""
     p.add_argument(
@@ -73,7 +85,7 @@ def add_scenario(p: argparse.ArgumentParser, optional: bool = False) -> None:
     )
     p.add_argument(
         "--avoidance",
-        choices=("paper", "clearance"),
+        choices=VARIANTS,
         help="avoidance variant (default: the scenario file's, 'paper' in the built-ins)",
     )
 
@@ -84,3 +96,46 @@ def scenario_of(args: argparse.Namespace) -> Scenario:
 
     scenario = load_scenario(args.scenario)
     return scenario.with_variant(args.avoidance) if args.avoidance else scenario
+
+
+def add_stress(p: argparse.ArgumentParser) -> None:
+    """The stress options of a dynamic run (`stress_of` reads them back)."""
+    g = p.add_argument_group("physics under stress (dynamic mode)")
+    g.add_argument(
+        "--torque-limit", type=number_pair(), metavar="T[,T2]", help="motor saturation [N m]"
+    )
+    g.add_argument(
+        "--mass-scale",
+        type=positive_float,
+        default=1.0,
+        help="mass factor of the controller's model of the arm (model mismatch)",
+    )
+    g.add_argument(
+        "--noise",
+        type=number_pair(allow_zero=True),
+        default=(0.0, 0.0),
+        metavar="SQ[,SW]",
+        help="measurement noise std on q [rad] and omega [rad/s]",
+    )
+    g.add_argument("--seed", type=at_least(0), default=0, help="seed of the noise")
+    g.add_argument(
+        "--control-every",
+        type=at_least(1),
+        default=1,
+        metavar="K",
+        help="update the controller every K physics steps, holding its torques",
+    )
+
+
+def stress_of(args: argparse.Namespace) -> Stress | None:
+    """The `Stress` that `add_stress`'s options name; None for the ideal loop."""
+    from sim.physics.stress import Stress
+
+    stress = Stress(
+        torque_limit=args.torque_limit,
+        mass_scale=args.mass_scale,
+        noise=args.noise,
+        seed=args.seed,
+        control_every=args.control_every,
+    )
+    return None if stress == Stress() else stress

@@ -7,14 +7,12 @@ position as a state of its own, x1' = -x2 w1 - l2 sin(theta1 + theta2) w2 and so
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 from controller import ArmGeometry, LyapunovController, end_effector_jacobian, forward_kinematics
+from sim.common import OUTPUT_STEP, Array
 from sim.stop import Stop
 from sim.trajectory import Trajectory
-
-Array = NDArray[np.float64]
 
 # LSODA switches to a stiff (BDF) method when it must: the barrier terms make the loop
 # stiff near a wall, as do alphas of 100 and more. At these tolerances V never rises
@@ -39,7 +37,7 @@ def simulate_kinematic(
     controller: LyapunovController,
     x0: Array,
     t_final: float,
-    output_step: float = 0.01,
+    output_step: float = OUTPUT_STEP,
 ) -> Trajectory:
     """Integrate the kinematic closed loop from x0, stopping if any W_i reaches 0.
 
@@ -118,7 +116,7 @@ def simulate_semi_implicit_euler(
     w0: Array,
     dt: float,
     t_final: float,
-    output_step: float = 0.01,
+    output_step: float = OUTPUT_STEP,
 ) -> Trajectory:
     """The kinematic model stepped as MuJoCo's Euler integrator steps the arm.
 

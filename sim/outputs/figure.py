@@ -14,9 +14,10 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from controller import elbow_position
-from sim.outputs.report import write_atomic
-from sim.runner import RunResult
+from sim.common import Mode
+from sim.outputs.files import write_atomic
 from sim.scenario import Scenario
+from sim.trajectory import Trajectory
 
 LINK_EVERY = 1.0  # [s], as in the paper
 
@@ -34,9 +35,14 @@ def draw_workspace(ax: Axes, scenario: Scenario) -> None:
     ax.grid(alpha=0.3)
 
 
-def arm_figure(result: RunResult) -> Figure:
-    """The end-effector path with the two links drawn every `LINK_EVERY` seconds."""
-    scenario, tr = result.scenario, result.trajectory
+def arm_figure(scenario: Scenario, tr: Trajectory, mode: Mode) -> Figure:
+    """The end-effector path with the two links drawn every `LINK_EVERY` seconds.
+
+    Args:
+        scenario: The scenario run (walls, target, variant).
+        tr: Its trajectory.
+        mode: How it was run, for the title.
+    """
     fig, ax = plt.subplots(figsize=(6.4, 6.4), layout="constrained")
     draw_workspace(ax, scenario)
     picks = np.unique(np.searchsorted(tr.t, np.arange(0.0, tr.t[-1] + 1e-9, LINK_EVERY)))
@@ -57,9 +63,7 @@ def arm_figure(result: RunResult) -> Figure:
         )
     ax.plot(tr.p[:, 0], tr.p[:, 1], color="tab:orange", lw=1.8, label="end-effector path")
     ax.plot(*tr.p[0], "o", color="tab:red", ms=6, label="start")
-    ax.set_title(
-        f"{scenario.name}: {result.mode}, {scenario.variant} avoidance, t = 0..{tr.t[-1]:g} s"
-    )
+    ax.set_title(f"{scenario.name}: {mode}, {scenario.variant} avoidance, t = 0..{tr.t[-1]:g} s")
     ax.legend(loc="best", fontsize=8)
     return fig
 

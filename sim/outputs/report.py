@@ -1,23 +1,28 @@
-"""Run reports (JSON) and trajectories (CSV), written atomically."""
+"""The run report: what a run was asked for, what it measured, what repeats it.
+
+`RunReport.to_json()` is the JSON document `run --json` writes (`sim.outputs.files`).
+"""
 
 from __future__ import annotations
 
-import contextlib
-import io
-import json
-import os
-import tempfile
-from collections.abc import Callable, Iterator
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any
 
 import mujoco
 import numpy as np
 import scipy
 
-from sim.common import MODELS_DIR
-from sim.errors import SimError
-from sim.trajectory import REACH_TOLERANCES, Trajectory, largest_increase, time_to_reach
+from sim.common import MODELS_DIR, REACH_TOLERANCES, Mode, Variant
+from sim.settings import RunSettings
+from sim.stop import Stop
+from sim.trajectory import (
+    Contact,
+    ContactEpisode,
+    Trajectory,
+    largest_increase,
+    time_to_reach,
+)
 
 # V may rise by this much (relative to V at t = 0) between samples and still count as
 # monotone: the solver's and the physics step's rounding, far below any real rise.
@@ -50,113 +55,253 @@ def _t(value: float) -> float:
     return round(float(value), 9)
 
 
-def trajectory_summary(trajectory: Trajectory, target: tuple[float, float]) -> dict[str, Any]:
-    """The measures every run report has, from the sampled trajectory."""
-    tr = trajectory
-    distance = tr.distance(target)
-    rise = largest_increase(tr.V)
-    summary: dict[str, Any] = {
-        "t_end": _t(tr.t[-1]),
-        "final": {
-            "ee": tr.p[-1].tolist(),
-            "q": tr.q[-1].tolist(),
-            "omega": tr.w[-1].tolist(),
-            "distance": float(distance[-1]),
-        },
-        "distance_at": {
-            f"{t:g}": float(np.interp(t, tr.t, distance)) for t in DISTANCE_TIMES if t <= tr.t[-1]
-        },
-        "time_to_reach": {},
-        "min_W": dict(tr.min_W),
-        "V": {
-            "initial": float(tr.V[0]),
-            "final": float(tr.V[-1]),
-            "largest_increase": rise,
-            "monotone": rise <= V_RISE_TOLERANCE * max(1.0, float(tr.V[0])),
-        },
-        "stop": None if tr.stop is None else str(tr.stop),
-    }
-    for tol in REACH_TOLERANCES:
-        reached = time_to_reach(tr.t, distance, tol) if tr.stop is None else None
-        summary["time_to_reach"][f"{tol:g}"] = None if reached is None else _t(reached)
-    if tr.tau is not None:
-        summary["contact_count"] = len(tr.contacts)
-        summary["contacts"] = [
-            {"t": _t(c.t), "geom1": c.geom1, "geom2": c.geom2, "depth": c.depth}
-            for c in tr.contacts
-        ]
-        summary["min_clearance"] = dict(tr.min_clearance)
-        summary["saturated_steps"] = tr.saturated_steps
-        finite = tr.tau[np.all(np.isfinite(tr.tau), axis=1)]
-        # A run stopped at its first step applied no torque at all.
-        summary["max_abs_torque"] = (
-            np.max(np.abs(finite), axis=0).tolist() if len(finite) else None
-        )
-    return summary
+@dataclass(frozen=True)
+class FinalState:
+    """Where a run ended.
 
-
-def trajectory_csv(trajectory: Trajectory) -> str:
-    """The trajectory as CSV text: t,x,y,theta1,theta2,omega1,omega2,V[,tau1,tau2]."""
-    tr = trajectory
-    columns = [tr.t[:, None], tr.p, tr.q, tr.w, tr.V[:, None]]
-    header = "t,x,y,theta1,theta2,omega1,omega2,V"
-    if tr.tau is not None:
-        columns.append(tr.tau)
-        header += ",tau1,tau2"
-    buffer = io.StringIO()
-    np.savetxt(buffer, np.hstack(columns), delimiter=",", fmt="%.12g", header=header, comments="")
-    return buffer.getvalue()
-
-
-def check_writable(path: Path) -> None:
-    """Fail before a run, not after it, when `path` cannot be written."""
-    folder = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise SimError(f"output {path} is a directory; give a file path")
-    if not folder.is_dir():
-        raise SimError(f"output folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise SimError(f"output folder {folder} is not writable")
-
-
-@contextlib.contextmanager
-def atomic_path(path: Path) -> Iterator[Path]:
-    """A temporary file beside `path`, with its suffix, renamed onto `path` at the end.
-
-    An interrupted write (an exception, Ctrl-C) leaves the previous file, or none, at
-    `path`, never a part. The writer gets a path, so a program that opens its own file
-    (ffmpeg) and picks the format by the suffix can write through it too.
+    Attributes:
+        ee: End-effector position [m].
+        q: Joint angles [rad].
+        omega: Joint rates [rad/s].
+        distance: End-effector distance to the target [m].
     """
-    folder = path.parent if str(path.parent) else Path(".")
-    try:
-        fd, name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=path.suffix)
-    except OSError as err:
-        raise SimError(f"output {path} cannot be written: {err.strerror}") from None
-    os.close(fd)
-    tmp = Path(name)
-    try:
-        yield tmp
-        # mkstemp makes the file private (0600); outputs are for sharing: use the umask.
-        umask = os.umask(0)
-        os.umask(umask)
-        tmp.chmod(0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+
+    ee: list[float]
+    q: list[float]
+    omega: list[float]
+    distance: float
 
 
-def write_atomic(path: Path, write: Callable[[BinaryIO], object]) -> None:
-    """Write a file through `atomic_path`, `write` filling the open binary handle."""
-    with atomic_path(path) as tmp, tmp.open("wb") as handle:
-        write(handle)
+@dataclass(frozen=True)
+class VSummary:
+    """The Lyapunov function along a run.
+
+    Attributes:
+        initial: V at t = 0.
+        final: V at the end.
+        largest_increase: Largest rise between consecutive samples (0 if none).
+        monotone: Whether V never rose beyond rounding (`V_RISE_TOLERANCE`).
+    """
+
+    initial: float
+    final: float
+    largest_increase: float
+    monotone: bool
 
 
-def write_text(path: Path, text: str) -> None:
-    """Write a text file atomically."""
-    write_atomic(path, lambda handle: handle.write(text.encode("utf-8")))
+@dataclass(frozen=True)
+class PhysicsSummary:
+    """What only a MuJoCo run measures.
+
+    Attributes:
+        contacts: Active arm-obstacle contacts, one record per physics step and pair.
+        contact_episodes: The same merged into contiguous stretches per pair.
+        min_clearance: Smallest signed distance per "ARM_GEOM|OBSTACLE_GEOM" pair [m].
+        saturated_steps: Steps at which a motor could not give the torque asked for.
+        max_abs_torque: Largest |tau| of each motor [N m], None if none was applied.
+    """
+
+    contacts: list[Contact]
+    contact_episodes: list[ContactEpisode]
+    min_clearance: dict[str, float]
+    saturated_steps: int
+    max_abs_torque: list[float] | None
+
+    @property
+    def contact_count(self) -> int:
+        """Number of contact records (not of separate contacts: see `contact_episodes`)."""
+        return len(self.contacts)
+
+    def to_json(self) -> dict[str, Any]:
+        """The fields as a report stores them, at its top level."""
+        return {
+            "contact_count": self.contact_count,
+            "contacts": [
+                {"t": _t(c.t), "geom1": c.geom1, "geom2": c.geom2, "depth": c.depth}
+                for c in self.contacts
+            ],
+            "contact_episodes": [
+                {
+                    "geom1": e.geom1,
+                    "geom2": e.geom2,
+                    "start": _t(e.start),
+                    "end": _t(e.end),
+                    "max_depth": e.max_depth,
+                }
+                for e in self.contact_episodes
+            ],
+            "min_clearance": dict(self.min_clearance),
+            "saturated_steps": self.saturated_steps,
+            "max_abs_torque": self.max_abs_torque,
+        }
 
 
-def write_json(path: Path, report: dict[str, Any]) -> None:
-    """Write a report atomically, keys in a stable order."""
-    write_text(path, json.dumps(report, indent=2) + "\n")
+@dataclass(frozen=True)
+class Summary:
+    """The measures every run report has, from the sampled trajectory.
+
+    Attributes:
+        t_end: Time of the last sample [s].
+        final: Where the run ended.
+        distance_at: Distance to the target at the times of `DISTANCE_TIMES` the run
+            reached, by time as text ("10") [m].
+        time_to_reach: First sample time after which the distance stays within each
+            tolerance of `REACH_TOLERANCES`, by tolerance as text ("0.01"); None when
+            not reached or the run stopped early [s].
+        min_W: Smallest value of each avoidance function over every step.
+        V: The Lyapunov function along the run.
+        stop: Why the run ended early, or None.
+        physics: Contacts, clearances and torques of a MuJoCo run; None if kinematic.
+    """
+
+    t_end: float
+    final: FinalState
+    distance_at: dict[str, float]
+    time_to_reach: dict[str, float | None]
+    min_W: dict[str, float]
+    V: VSummary
+    stop: Stop | None
+    physics: PhysicsSummary | None
+
+    @classmethod
+    def of(cls, trajectory: Trajectory, target: tuple[float, float]) -> Summary:
+        """Summarise a trajectory run towards `target` [m]."""
+        tr = trajectory
+        distance = tr.distance(target)
+        rise = largest_increase(tr.V)
+        reach: dict[str, float | None] = {}
+        for tol in REACH_TOLERANCES:
+            reached = time_to_reach(tr.t, distance, tol) if tr.stop is None else None
+            reach[f"{tol:g}"] = None if reached is None else _t(reached)
+        physics = None
+        if tr.tau is not None:
+            finite = tr.tau[np.all(np.isfinite(tr.tau), axis=1)]
+            physics = PhysicsSummary(
+                contacts=list(tr.contacts),
+                contact_episodes=list(tr.contact_episodes),
+                min_clearance=dict(tr.min_clearance),
+                saturated_steps=tr.saturated_steps,
+                # A run stopped at its first step applied no torque at all.
+                max_abs_torque=np.max(np.abs(finite), axis=0).tolist() if len(finite) else None,
+            )
+        return cls(
+            t_end=_t(tr.t[-1]),
+            final=FinalState(
+                ee=tr.p[-1].tolist(),
+                q=tr.q[-1].tolist(),
+                omega=tr.w[-1].tolist(),
+                distance=float(distance[-1]),
+            ),
+            distance_at={
+                f"{t:g}": float(np.interp(t, tr.t, distance))
+                for t in DISTANCE_TIMES
+                if t <= tr.t[-1]
+            },
+            time_to_reach=reach,
+            min_W=dict(tr.min_W),
+            V=VSummary(
+                initial=float(tr.V[0]),
+                final=float(tr.V[-1]),
+                largest_increase=rise,
+                monotone=rise <= V_RISE_TOLERANCE * max(1.0, float(tr.V[0])),
+            ),
+            stop=tr.stop,
+            physics=physics,
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        """The measures as a report stores them, at its top level."""
+        out: dict[str, Any] = {
+            "t_end": self.t_end,
+            "final": asdict(self.final),
+            "distance_at": dict(self.distance_at),
+            "time_to_reach": dict(self.time_to_reach),
+            "min_W": dict(self.min_W),
+            "V": {
+                "initial": self.V.initial,
+                "final": self.V.final,
+                "largest_increase": self.V.largest_increase,
+                "monotone": self.V.monotone,
+            },
+            "stop": None if self.stop is None else str(self.stop),
+        }
+        if self.physics is not None:
+            out.update(self.physics.to_json())
+        return out
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Where a run started.
+
+    Attributes:
+        theta: Joint angles [rad].
+        omega: Joint rates [rad/s].
+        ee: End-effector position (x1, x2) [m].
+        ee_source: "fk" (x1, x2 = FK(theta)) or "scenario" (as the file prints them).
+    """
+
+    theta: list[float]
+    omega: list[float]
+    ee: list[float]
+    ee_source: str
+
+
+@dataclass(frozen=True)
+class RunReport:
+    """The JSON run report: the run, what it measured, and what repeats it.
+
+    Attributes:
+        scenario: Scenario name.
+        source: Scenario file, relative to the project when inside it.
+        mode: "kinematic" or "dynamic".
+        avoidance: The avoidance variant.
+        t_final: Requested end time [s].
+        target: Planar target [m].
+        method: How it was integrated: the solver (kinematic; stored as "solver") or the
+            physics settings (dynamic; stored as "physics").
+        initial: Where it started.
+        summary: What it measured.
+        fk_residual: Kinematic runs: |(x1, x2) - FK(theta)| at t = 0 and its largest
+            change [m]; None for dynamic runs.
+        settings: What `run --from-report` repeats.
+        scenario_resolved: The scenario as a document, every default filled in.
+        model_sha256: SHA-256 of the arm MJCF.
+        versions: Versions that decide the numbers.
+    """
+
+    scenario: str
+    source: str
+    mode: Mode
+    avoidance: Variant
+    t_final: float
+    target: tuple[float, float]
+    method: dict[str, Any]
+    initial: InitialState
+    summary: Summary
+    fk_residual: dict[str, float] | None
+    settings: RunSettings
+    scenario_resolved: dict[str, Any]
+    model_sha256: str
+    versions: dict[str, str]
+
+    def to_json(self) -> dict[str, Any]:
+        """The report as JSON values, keys in the order the files have them."""
+        out: dict[str, Any] = {
+            "scenario": self.scenario,
+            "source": self.source,
+            "mode": self.mode,
+            "avoidance": self.avoidance,
+            "t_final": self.t_final,
+            "target": list(self.target),
+            "solver" if self.mode == "kinematic" else "physics": dict(self.method),
+            "initial": asdict(self.initial),
+            **self.summary.to_json(),
+        }
+        if self.fk_residual is not None:
+            out["fk_residual"] = dict(self.fk_residual)
+        out["settings"] = self.settings.to_json()
+        out["scenario_resolved"] = self.scenario_resolved
+        out["model_sha256"] = self.model_sha256
+        out["versions"] = dict(self.versions)
+        return out

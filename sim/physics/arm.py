@@ -2,19 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 
-from sim.errors import SimError
+from sim.errors import ModelError
 
-# MuJoCo's own warning handler prints to stderr and writes MUJOCO_LOG.TXT into the
-# working folder. The dynamic loop reads the same warnings from MjData.warning and
-# reports them in one line, so the handler is silenced.
-mujoco.set_mju_user_warning(lambda _message: None)
-
-# Names the code relies on; `tests/test_model.py` checks the model has each of them.
+# Names the code relies on; `tests/test_physics_scene.py` checks the model has each of them.
 JOINTS = ("shoulder", "elbow")
 ARM_GEOMS = ("link1", "link2")
 HOUSING_GEOM = "shoulder_housing"
@@ -41,6 +38,23 @@ class ArmProperties:
     masses: tuple[float, float]
 
 
+@contextlib.contextmanager
+def quiet_warnings() -> Iterator[None]:
+    """MuJoCo's warning handler silenced inside the block, restored after it.
+
+    MuJoCo's own handler prints to stderr and writes MUJOCO_LOG.TXT into the working
+    folder. The dynamic loop reads the same warnings from MjData.warning and reports them
+    in one line, so while it runs the handler is a no-op; outside, a user's program
+    keeps whatever handler it had.
+    """
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda _message: None)
+    try:
+        yield
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
 def one_line(err: BaseException) -> str:
     """MuJoCo's multi-line messages (error, then the element) as one line."""
     lines = [line.strip() for line in str(err).splitlines() if line.strip()]
@@ -52,7 +66,7 @@ def load_arm_spec(path: Path) -> mujoco.MjSpec:
     try:
         return mujoco.MjSpec.from_file(str(path))
     except (ValueError, OSError) as err:
-        raise SimError(f"model {path}: MuJoCo cannot load it: {one_line(err)}") from None
+        raise ModelError(f"model {path}: MuJoCo cannot load it: {one_line(err)}") from None
 
 
 def read_arm_properties(path: Path) -> ArmProperties:
@@ -71,7 +85,7 @@ def read_arm_properties(path: Path) -> ArmProperties:
     try:
         model = spec.compile()
     except ValueError as err:
-        raise SimError(f"model {path}: MuJoCo cannot compile it: {one_line(err)}") from None
+        raise ModelError(f"model {path}: MuJoCo cannot compile it: {one_line(err)}") from None
     names = {
         mujoco.mjtObj.mjOBJ_JOINT: JOINTS,
         mujoco.mjtObj.mjOBJ_GEOM: (*ARM_GEOMS, HOUSING_GEOM),
@@ -81,7 +95,7 @@ def read_arm_properties(path: Path) -> ArmProperties:
     for obj, required in names.items():
         for name in required:
             if mujoco.mj_name2id(model, obj, name) < 0:
-                raise SimError(f"model {path}: missing {obj.name[6:].lower()} named '{name}'")
+                raise ModelError(f"model {path}: missing {obj.name[6:].lower()} named '{name}'")
     elbow_body = model.jnt_bodyid[model.joint("elbow").id]
     link1 = model.geom("link1")
     # A capsule's frame is centred on its segment with z along it; link 1 lies along x.

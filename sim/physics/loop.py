@@ -11,142 +11,30 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
-from typing import Any
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-from numpy.typing import NDArray
 
 from controller import LyapunovController, forward_kinematics
-from sim.errors import SimError
-from sim.physics.scene import KEYFRAME, GeomQueries, build_model
+from sim.common import INTEGRATORS, OUTPUT_STEP, Array, Integrator, require_positive
+from sim.errors import ModelError, OptionError, ScenarioError
+from sim.physics import compiled
+from sim.physics.arm import one_line, quiet_warnings
+from sim.physics.inverse import InverseDynamics
+from sim.physics.queries import GeomQueries
+from sim.physics.scene import KEYFRAME, build_model
+from sim.physics.stress import Stress
 from sim.scenario import Scenario
 from sim.stop import Stop
-from sim.trajectory import Contact, Trajectory
+from sim.trajectory import Contact, Trajectory, contact_episodes
 
-Array = NDArray[np.float64]
-
-INTEGRATORS = {
+# MuJoCo's enum of each integrator this project allows (`sim.common.INTEGRATORS`).
+MJ_INTEGRATORS: dict[Integrator, mujoco.mjtIntegrator] = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
     "rk4": mujoco.mjtIntegrator.mjINT_RK4,
 }
-
-
-class InverseDynamics:
-    """Motor commands that give the arm a commanded joint acceleration.
-
-    The controller's model of the arm is the free rigid body: a copy of the plant's model
-    with contacts and sensors off, so that tau = M(q) u + c(q, w) + g(q) holds and a
-    contact acts on the plant as the disturbance it is (mj_inverse on the plant's own data
-    would add exactly the torque that cancels the contact force, pushing through walls).
-    """
-
-    def __init__(self, model: mujoco.MjModel, mass_scale: float = 1.0) -> None:
-        """Prepare the controller's model.
-
-        Args:
-            model: The plant's model.
-            mass_scale: Factor on every body's mass and inertia in the controller's
-                model (1 for an exact model).
-        """
-        self.model = copy.copy(model)
-        self.model.opt.disableflags |= (
-            mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_SENSOR
-        )
-        self.model.body_mass[:] *= mass_scale
-        self.model.body_inertia[:] *= mass_scale
-        self.data = mujoco.MjData(self.model)
-        if np.any(model.actuator_trntype != mujoco.mjtTrn.mjTRN_JOINT):
-            raise SimError("every actuator must drive a joint directly (motor on a hinge)")
-        joints = model.actuator_trnid[:, 0]
-        self._dofs = model.jnt_dofadr[joints]
-        self._gear = model.actuator_gear[:, 0].copy()
-
-    def torques(self, qpos: Array, qvel: Array, qacc: Array) -> Array:
-        """ctrl such that the motors' generalized force equals qfrc_inverse.
-
-        A motor on a hinge with gear g applies qfrc_actuator[dof] = g * ctrl.
-        """
-        d = self.data
-        d.qpos[:] = qpos
-        d.qvel[:] = qvel
-        d.qacc[:] = qacc
-        mujoco.mj_inverse(self.model, d)
-        return d.qfrc_inverse[self._dofs] / self._gear
-
-
-MAX_MASS_SCALE = 100.0  # a controller model 100 times too heavy is already absurd
-
-
-@dataclass(frozen=True)
-class Stress:
-    """What a dynamic run may do to the ideal loop.
-
-    Attributes:
-        torque_limit: Saturation of the motors (shoulder, elbow) [N m], or None.
-        mass_scale: Factor on the masses and inertias of the controller's model of the
-            arm; 1 is an exact model, anything else a model mismatch.
-        noise: Standard deviations of the measurement noise on q [rad] and omega
-            [rad/s] that the controller sees; the physics runs on the true state.
-        seed: Seed of the measurement noise.
-        control_every: The controller updates every this many physics steps and its
-            torques are held in between (1: every step).
-    """
-
-    torque_limit: tuple[float, float] | None = None
-    mass_scale: float = 1.0
-    noise: tuple[float, float] = (0.0, 0.0)
-    seed: int = 0
-    control_every: int = 1
-
-    def __post_init__(self) -> None:
-        limit = self.torque_limit
-        if limit is not None and not (len(limit) == 2 and all(_positive(v) for v in limit)):
-            raise SimError(f"torque limit must be two finite numbers > 0, got {limit}")
-        if not (_positive(self.mass_scale) and self.mass_scale <= MAX_MASS_SCALE):
-            raise SimError(
-                f"mass scale must be a number in (0, {MAX_MASS_SCALE:g}], got {self.mass_scale!r}"
-            )
-        if not (len(self.noise) == 2 and all(_positive(v) or v == 0 for v in self.noise)):
-            raise SimError(f"noise must be two finite numbers >= 0, got {self.noise}")
-        for name, smallest in (("seed", 0), ("control_every", 1)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < smallest:
-                raise SimError(f"{name} must be a whole number >= {smallest}, got {value!r}")
-
-    def as_json(self) -> dict[str, Any]:
-        """The fields as JSON values (pairs as lists), as a report stores them."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Stress:
-        """From `as_json` output, also after a trip through JSON.
-
-        Raises:
-            SimError: A field is missing or of the wrong type.
-        """
-        try:
-            limit = data["torque_limit"]
-            return cls(
-                torque_limit=None if limit is None else (float(limit[0]), float(limit[1])),
-                mass_scale=float(data["mass_scale"]),
-                noise=(float(data["noise"][0]), float(data["noise"][1])),
-                seed=data["seed"],
-                control_every=data["control_every"],
-            )
-        except (KeyError, TypeError, ValueError, IndexError) as err:
-            raise SimError(f"stress settings are not valid: {err!r}") from None
-
-
-def _positive(value: object) -> bool:
-    return (
-        isinstance(value, int | float)
-        and not isinstance(value, bool)
-        and math.isfinite(value)
-        and value > 0
-    )
 
 
 @dataclass(frozen=True)
@@ -161,23 +49,21 @@ class DynamicOptions:
     """
 
     dt: float = 1e-3
-    integrator: str = "euler"
-    output_step: float = 0.01
-    stress: Stress = Stress()
+    integrator: Integrator = "euler"
+    output_step: float = OUTPUT_STEP
+    stress: Stress = field(default_factory=Stress)
 
     def __post_init__(self) -> None:
-        for name in ("dt", "output_step"):
-            value = getattr(self, name)
-            if not _positive(value):
-                raise SimError(f"{name} must be a finite number > 0, got {value!r}")
+        require_positive("dt", self.dt, OptionError)
+        require_positive("output_step", self.output_step, OptionError)
         ratio = self.output_step / self.dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-            raise SimError(
+            raise OptionError(
                 f"dt = {self.dt} must divide the output step {self.output_step} a whole "
                 "number of times"
             )
         if self.integrator not in INTEGRATORS:
-            raise SimError(
+            raise OptionError(
                 f"integrator '{self.integrator}' unknown; allowed: {', '.join(INTEGRATORS)}"
             )
 
@@ -186,7 +72,7 @@ def prepare(scenario: Scenario, options: DynamicOptions) -> tuple[mujoco.MjModel
     """The scene's model at the chosen dt and integrator, data at the scenario's start."""
     model = build_model(scenario)
     model.opt.timestep = options.dt
-    model.opt.integrator = INTEGRATORS[options.integrator]
+    model.opt.integrator = MJ_INTEGRATORS[options.integrator]
     if options.stress.torque_limit is not None:
         model.actuator_ctrllimited[:] = 1
         limit = np.array(options.stress.torque_limit)
@@ -197,7 +83,7 @@ def prepare(scenario: Scenario, options: DynamicOptions) -> tuple[mujoco.MjModel
     touching = GeomQueries.of(model, scenario).contacts(data)
     if touching:
         c = touching[0]
-        raise SimError(
+        raise ScenarioError(
             f"scenario {scenario.source}: the initial configuration already has {c.geom1} "
             f"{c.depth:.4g} m inside {c.geom2}; allowed: a start free of contact"
         )
@@ -216,9 +102,16 @@ def simulate_dynamic(
 ) -> Trajectory:
     """Run the closed loop on MuJoCo's rigid-body arm from the scenario's initial state.
 
-    The run stops early, saying when and which, if a W_i <= 0 at a step (discrete time
-    can jump a barrier), if the state turns non-finite or if MuJoCo warns. W, V and the
-    stop are those of the true state, whatever noise the controller sees.
+    At every physics step t_k: positions and velocities (mj_step1), contacts and
+    clearances, u from the controller, qacc = u on the controller's model, mj_inverse,
+    ctrl = qfrc_inverse / gear (within the torque limits), mj_step2. The run stops
+    early, saying when and which, if a W_i <= 0 at a step (discrete time can jump a
+    barrier), if the state turns non-finite or if MuJoCo warns. W, V and the stop are
+    those of the true state, whatever noise the controller sees.
+
+    The loop runs compiled (`sim.physics.compiled`) when the law's avoidance functions
+    are all affine and the installed MuJoCo is one the compiled path is declared for;
+    otherwise, in Python through the bindings, with the same steps.
 
     Args:
         scenario: Scene and initial state.
@@ -231,60 +124,276 @@ def simulate_dynamic(
     Returns:
         The sampled trajectory with torques, every contact and the smallest clearances.
     """
-    model, data = prepare(scenario, options)
-    stress = options.stress
-    inverse = InverseDynamics(model, stress.mass_scale)
-    queries = GeomQueries.of(model, scenario)
-    geometry = controller.geometry
-    n_steps = round(t_final / options.dt)
-    stride = max(1, round(options.output_step / options.dt))
-    rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-    limit = None if stress.torque_limit is None else np.array(stress.torque_limit)
-    noise = np.array(stress.noise) if any(stress.noise) else None
-    rng = np.random.default_rng(stress.seed)
-    saturated, saturating = 0, False
-    control_every = stress.control_every
-    tau = np.zeros(2)
+    with quiet_warnings():
+        setup = _Setup.of(scenario, controller, t_final, options)
+        table = controller.affine_table() if COMPILED and compiled.available() else None
+        if table is None:
+            return _simulate_python(setup, observer)
+        return _simulate_compiled(setup, table, observer)
 
+
+# Whether dynamic runs may take the compiled loop (tests compare the two paths).
+COMPILED = False
+
+
+@dataclass
+class _Setup:
+    """What both loops start from."""
+
+    controller: LyapunovController
+    options: DynamicOptions
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    inverse: InverseDynamics
+    queries: GeomQueries
+    n_steps: int
+    stride: int
+    rk4: bool
+    limit: Array | None
+    noise: Array | None
+
+    @classmethod
+    def of(
+        cls,
+        scenario: Scenario,
+        controller: LyapunovController,
+        t_final: float,
+        options: DynamicOptions,
+    ) -> _Setup:
+        model, data = prepare(scenario, options)
+        stress = options.stress
+        inverse = InverseDynamics(model, stress.mass_scale)
+        _rehearse(model, data, inverse, scenario)
+        n_steps = round(t_final / options.dt)
+        return cls(
+            controller=controller,
+            options=options,
+            model=model,
+            data=data,
+            inverse=inverse,
+            queries=GeomQueries.of(model, scenario),
+            n_steps=n_steps,
+            stride=max(1, round(options.output_step / options.dt)),
+            rk4=model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4,
+            limit=None if stress.torque_limit is None else np.array(stress.torque_limit),
+            noise=noise_table(stress, n_steps // stress.control_every + 1),
+        )
+
+
+def noise_table(stress: Stress, updates: int) -> Array | None:
+    """The measurement noise of each control update: on q (2) then on omega (2).
+
+    Drawn at once from the seeded generator, in the order a draw per update would take
+    (`rng.normal(0, s, 2)` is `s * rng.standard_normal(2)`), so that the compiled loop
+    and the Python loop see the same noise; None without noise.
+    """
+    if not any(stress.noise):
+        return None
+    z = np.random.default_rng(stress.seed).standard_normal((updates, 4))
+    return z * np.repeat(np.array(stress.noise), 2)
+
+
+def _rehearse(
+    model: mujoco.MjModel, data: mujoco.MjData, inverse: InverseDynamics, scenario: Scenario
+) -> None:
+    """One step of copies through the bindings, where a MuJoCo error is an exception.
+
+    Inside the compiled loop an mju_error would end the process; a model that makes
+    MuJoCo fail does so on the first step, here, as one line instead.
+    """
+    try:
+        trial = copy.copy(data)
+        mujoco.mj_step(model, trial)
+        inverse.torques(trial.qpos, trial.qvel, np.zeros(model.nv))
+    except mujoco.FatalError as err:
+        raise ModelError(f"model {scenario.model_path}: MuJoCo failed: {one_line(err)}") from None
+
+
+def _simulate_python(s: _Setup, observer: Observer | None) -> Trajectory:
+    model, data, controller = s.model, s.data, s.controller
+    geometry = controller.geometry
+    control_every = s.options.stress.control_every
+    saturated, saturating = 0, False
+    tau = np.zeros(2)
     samples: list[tuple[float, Array, Array, Array, float, Array, Array, Array]] = []
     contacts: list[Contact] = []
     min_W = np.full(len(controller.names), np.inf)
-    min_clearance = np.full(len(queries.clearance_names), np.inf)
+    min_clearance = np.full(len(s.queries.clearance_names), np.inf)
     stop = None
-    for k in range(n_steps + 1):
+    for k in range(s.n_steps + 1):
         # Positions and velocities at t_k: collisions and distance sensors of this state.
         mujoco.mj_step1(model, data)
-        now = queries.contacts(data)
+        now = s.queries.contacts(data)
         contacts += now
         if observer is not None:
             observer(model, data, now)
-        clearance = queries.clearances(data)
+        clearance = s.queries.clearances(data)
         np.minimum(min_clearance, clearance, out=min_clearance)
         q, w = data.qpos.copy(), data.qvel.copy()
         p = forward_kinematics(geometry, q)
         out = controller.evaluate(p, q, w)
         np.minimum(min_W, out.W, out=min_W)
         # MuJoCo's warning counters only grow: checking at each sample misses none.
-        stop = _why_stop(controller, out.W, float(out.V), data, warnings=k % stride == 0)
+        stop = _why_stop(controller, out.W, float(out.V), data, warnings=k % s.stride == 0)
         if stop is None and k % control_every == 0:
-            tau = _command(controller, inverse, q, w, out.u, noise, rng)
-            if limit is not None:
-                saturating = bool(np.any(np.abs(tau) > limit))
-                tau = np.clip(tau, -limit, limit)  # what the motors apply
+            noise = None if s.noise is None else s.noise[k // control_every]
+            tau = _command(controller, s.inverse, q, w, out.u, noise)
+            if s.limit is not None:
+                saturating = bool(np.any(np.abs(tau) > s.limit))
+                tau = np.clip(tau, -s.limit, s.limit)  # what the motors apply
         elif stop is not None:
             tau = np.full(2, np.nan)
-        if k % stride == 0 or stop is not None or k == n_steps:
-            samples.append((k * options.dt, p, q, w, float(out.V), out.W, tau, clearance))
-        if stop is not None or k == n_steps:
+        if k % s.stride == 0 or stop is not None or k == s.n_steps:
+            samples.append((k * s.options.dt, p, q, w, float(out.V), out.W, tau, clearance))
+        if stop is not None or k == s.n_steps:
             break
         saturated += saturating
         data.ctrl[:] = tau
-        if rk4:  # mj_step2 would fall back to Euler; RK4 needs the whole step
+        if s.rk4:  # mj_step2 would fall back to Euler; RK4 needs the whole step
             mujoco.mj_step(model, data)
         else:
             mujoco.mj_step2(model, data)
-
     t, p, q, w, V, W, tau_s, clearance_s = (np.array(c) for c in zip(*samples, strict=True))
+    return _trajectory(
+        s, t, p, q, w, V, W, tau_s, clearance_s, stop, contacts, min_W, min_clearance, saturated
+    )
+
+
+def _simulate_compiled(
+    s: _Setup, table: tuple[Array, Array, Array, Array], observer: Observer | None
+) -> Trajectory:
+    model, data, inverse, controller = s.model, s.data, s.inverse, s.controller
+    A, c, beta, law_table = table
+    k, m = len(controller.names), len(s.queries.clearance_names)
+    rows = s.n_steps // s.stride + 2
+    samples = np.zeros((rows, 10))
+    sample_W = np.zeros((rows, k))
+    sample_clearance = np.zeros((rows, m))
+    ints = np.zeros(5, np.int64)
+    tau, scratch, out = np.zeros(2), np.zeros(6), np.zeros(4)
+    W, gp, gq = np.zeros(k), np.zeros((k, 2)), np.zeros((k, 2))
+    min_W, min_clearance = np.full(k, np.inf), np.full(m, np.inf)
+    stress = s.options.stress
+    addresses = np.array(
+        [model._address, data._address, inverse.model._address, inverse.data._address],
+        np.uint64,
+    )
+    # A contact is active below its margin minus gap (`includemargin`); the largest
+    # margin bounds that from above.
+    watch = float(np.max(model.geom_margin, initial=0.0)) + compiled.CONTACT_WATCH
+    settings = np.array((s.options.dt, controller.geometry.l1, controller.geometry.l2, watch))
+    flags = np.array(
+        (
+            s.n_steps,
+            s.stride,
+            stress.control_every,
+            s.rk4,
+            s.limit is not None,
+            s.noise is not None,
+            observer is not None,
+        ),
+        np.int64,
+    )
+    limit = np.zeros(2) if s.limit is None else s.limit
+    noise = np.zeros((1, 4)) if s.noise is None else s.noise
+    contacts: list[Contact] = []
+    while True:
+        code = compiled.advance(
+            addresses,
+            data.qpos,
+            data.qvel,
+            data.ctrl,
+            data.sensordata[:m],
+            data.warning.number,
+            inverse.data.qpos,
+            inverse.data.qvel,
+            inverse.data.qacc,
+            inverse.data.qfrc_inverse,
+            inverse.dofs,
+            inverse.gear,
+            law_table,
+            A,
+            c,
+            beta,
+            settings,
+            flags,
+            limit,
+            noise,
+            ints,
+            tau,
+            min_W,
+            min_clearance,
+            scratch,
+            W,
+            gp,
+            gq,
+            out,
+            samples,
+            sample_W,
+            sample_clearance,
+        )
+        if code != compiled.PAUSE:
+            break
+        now = s.queries.contacts(data)
+        contacts += now
+        if observer is not None:
+            observer(model, data, now)
+    stop = None
+    n = int(ints[compiled.SAMPLES])
+    if code in (compiled.STOP, compiled.WARN):
+        stop = _why_stop(controller, W, float(scratch[5]), data, warnings=True)
+        q, w = data.qpos, data.qvel
+        samples[n] = (
+            ints[compiled.K] * s.options.dt,
+            scratch[0],
+            scratch[1],
+            q[0],
+            q[1],
+            w[0],
+            w[1],
+            scratch[5],
+            np.nan,
+            np.nan,
+        )
+        sample_W[n] = W
+        sample_clearance[n] = s.queries.clearances(data)
+        n += 1
+    rec = samples[:n]
+    return _trajectory(
+        s,
+        rec[:, 0],
+        rec[:, 1:3],
+        rec[:, 3:5],
+        rec[:, 5:7],
+        rec[:, 7],
+        sample_W[:n],
+        rec[:, 8:10],
+        sample_clearance[:n],
+        stop,
+        contacts,
+        min_W,
+        min_clearance,
+        int(ints[compiled.SATURATED]),
+    )
+
+
+def _trajectory(
+    s: _Setup,
+    t: Array,
+    p: Array,
+    q: Array,
+    w: Array,
+    V: Array,
+    W: Array,
+    tau: Array,
+    clearance: Array,
+    stop: Stop | None,
+    contacts: list[Contact],
+    min_W: Array,
+    min_clearance: Array,
+    saturated: int,
+) -> Trajectory:
+    names, clearance_names = s.controller.names, s.queries.clearance_names
     return Trajectory(
         t=t,
         p=p,
@@ -292,16 +401,17 @@ def simulate_dynamic(
         w=w,
         V=V,
         W=W,
-        names=controller.names,
-        tau=tau_s,
+        names=names,
+        tau=tau,
         stop=stop,
-        min_W={name: float(v) for name, v in zip(controller.names, min_W, strict=True)},
+        min_W={name: float(v) for name, v in zip(names, min_W, strict=True)},
         contacts=contacts,
-        clearance=clearance_s,
-        clearance_names=queries.clearance_names,
+        contact_episodes=contact_episodes(contacts, s.options.dt),
+        clearance=clearance,
+        clearance_names=clearance_names,
         saturated_steps=saturated,
         min_clearance={
-            name: float(v) for name, v in zip(queries.clearance_names, min_clearance, strict=True)
+            name: float(v) for name, v in zip(clearance_names, min_clearance, strict=True)
         },
     )
 
@@ -313,13 +423,12 @@ def _command(
     w: Array,
     u: Array,
     noise: Array | None,
-    rng: np.random.Generator,
 ) -> Array:
     """Motor torques the controller asks for, from the state it measures."""
     if noise is None:
         return inverse.torques(q, w, u)
-    q_m = q + rng.normal(0.0, noise[0], 2)
-    w_m = w + rng.normal(0.0, noise[1], 2)
+    q_m = q + noise[0:2]
+    w_m = w + noise[2:4]
     u_m = controller.evaluate(forward_kinematics(controller.geometry, q_m), q_m, w_m).u
     return inverse.torques(q_m, w_m, u_m)
 

@@ -1,20 +1,13 @@
-"""The MuJoCo scene of a scenario: its arm MJCF plus walls, target and initial state.
-
-Geometric queries live here too (contacts and clearances), kept apart from the control
-loop in `sim.physics.loop`.
-"""
+"""The MuJoCo scene of a scenario: its arm MJCF plus walls, target and initial state."""
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from sim.errors import SimError
+from sim.errors import ModelError
 from sim.physics.arm import ARM_GEOMS, HOUSING_GEOM, TARGET_SITE, load_arm_spec, one_line
 from sim.scenario import Scenario
-from sim.trajectory import Contact
 
 WALL_THICKNESS = 0.1  # [m], boxes just outside the rectangle
 WALL_DEPTH = 0.2  # half-extent along z [m], well beyond the links' radius
@@ -108,45 +101,6 @@ def build_model(scenario: Scenario) -> mujoco.MjModel:
     try:
         return build_spec(scenario).compile()
     except ValueError as err:
-        raise SimError(
+        raise ModelError(
             f"model {scenario.model_path}: scene does not compile: {one_line(err)}"
         ) from None
-
-
-@dataclass(frozen=True)
-class GeomQueries:
-    """Contacts and clearances between arm geoms and obstacle geoms of a compiled scene."""
-
-    arm_ids: frozenset[int]
-    obstacle_ids: frozenset[int]
-    clearance_names: tuple[str, ...]
-    names: dict[int, str]
-
-    @classmethod
-    def of(cls, model: mujoco.MjModel, scenario: Scenario) -> GeomQueries:
-        arm = frozenset(model.geom(g).id for g in ARM_GEOMS)
-        obstacles = frozenset(model.geom(g).id for g in obstacle_names(scenario))
-        clearance = tuple(model.sensor(i).name for i in range(model.nsensor))
-        names = {i: model.geom(i).name for i in arm | obstacles}
-        return cls(arm, obstacles, clearance, names)
-
-    def contacts(self, data: mujoco.MjData) -> list[Contact]:
-        """Active arm-obstacle contacts now.
-
-        A contact MuJoCo lists is active when its distance is below its margin minus gap
-        (`includemargin`); with a margin set, farther ones are listed but exert no force.
-        """
-        if data.ncon == 0:
-            return []
-        found = []
-        for c in data.contact[: data.ncon]:
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if g2 in self.arm_ids:
-                g1, g2 = g2, g1
-            if g1 in self.arm_ids and g2 in self.obstacle_ids and c.dist < c.includemargin:
-                found.append(Contact(float(data.time), self.names[g1], self.names[g2], -c.dist))
-        return found
-
-    def clearances(self, data: mujoco.MjData) -> np.ndarray:
-        """Signed distance of each pair, in `clearance_names` order [m]."""
-        return data.sensordata[: len(self.clearance_names)].copy()

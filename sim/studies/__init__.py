@@ -1,0 +1,5 @@
+"""Studies made of many runs: compare, sweep/, stress, parallel, bench and demo.
+
+May import everything below them (runner, physics, integrate, outputs); nothing of the
+command line.
+"""

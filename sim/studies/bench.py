@@ -14,7 +14,8 @@ import mujoco
 import numpy as np
 
 from controller import forward_kinematics
-from sim.physics.loop import DynamicOptions, InverseDynamics, prepare, simulate_dynamic
+from sim.physics.inverse import InverseDynamics
+from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 from sim.physics.scene import KEYFRAME
 from sim.scenario import Scenario
 
@@ -119,7 +120,7 @@ def bench_parallel(scenario: Scenario, tasks: int = 8, t_final: float = 2.0) -> 
     Returns:
         Runs per second per worker count and the scaling efficiency rate_2 / (2 rate_1).
     """
-    from sim.physics.loop import Stress
+    from sim.physics.stress import Stress
     from sim.studies.parallel import Task, run_tasks
 
     batch = [

@@ -23,17 +23,16 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from numpy.typing import NDArray
 
-from sim.errors import RunFailed, SimError
+from sim.common import INTEGRATORS, OUTPUT_STEP, Array, Integrator
+from sim.errors import OptionError, RunFailed, SimError
 from sim.integrate.kinematic import simulate_kinematic, simulate_semi_implicit_euler
 from sim.outputs.figure import draw_workspace, save_figure
-from sim.outputs.report import trajectory_summary, versions, write_json, write_text
-from sim.physics.loop import INTEGRATORS, DynamicOptions, simulate_dynamic
+from sim.outputs.files import write_json, write_text
+from sim.outputs.report import Summary, versions
+from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.scenario import Scenario
 from sim.trajectory import Trajectory
-
-Array = NDArray[np.float64]
 
 LADDER = (4e-3, 2e-3, 1e-3, 5e-4)  # [s]
 LADDER_T_FINAL = 10.0  # [s]: by then both runs have settled on the target
@@ -70,13 +69,39 @@ def output_stem(scenario: Scenario) -> str:
     return f"compare-{scenario.name}-{scenario.variant}"
 
 
-def run_pair(scenario: Scenario, t_final: float, dt: float, output_step: float = 0.01) -> Pair:
-    """Both modes from the same physical state, and the same-scheme reference."""
+def run_pair(
+    scenario: Scenario,
+    t_final: float,
+    dt: float,
+    output_step: float = OUTPUT_STEP,
+    dynamic: Trajectory | None = None,
+) -> Pair:
+    """Both modes from the same physical state, and the same-scheme reference.
+
+    Args:
+        scenario: What to compare.
+        t_final: End time [s].
+        dt: Physics timestep [s].
+        output_step: Sampling step of the three runs [s].
+        dynamic: The MuJoCo run of `scenario` at this dt, t_final and output step, if
+            the caller has made it already (`run(scenario, "dynamic").trajectory`);
+            otherwise it is run here.
+
+    Raises:
+        RunFailed: A run stopped early.
+        OptionError: `dynamic` is not sampled on this comparison's grid.
+    """
     controller = scenario.controller()
     x0 = scenario.initial_state(fk_start=True)
     kinematic = simulate_kinematic(controller, x0, t_final, output_step)
-    options = DynamicOptions(dt=dt, output_step=output_step)
-    dynamic = simulate_dynamic(scenario, controller, t_final, options)
+    if dynamic is None:
+        options = DynamicOptions(dt=dt, output_step=output_step)
+        dynamic = simulate_dynamic(scenario, controller, t_final, options)
+    elif dynamic.stop is None and not np.allclose(dynamic.t, kinematic.t, rtol=0, atol=1e-9):
+        raise OptionError(
+            f"{scenario.name}: the dynamic run given is not sampled every {output_step} s "
+            f"up to {t_final} s"
+        )
     same = simulate_semi_implicit_euler(
         controller, np.array(scenario.theta0), np.array(scenario.omega0), dt, t_final, output_step
     )
@@ -93,7 +118,7 @@ def observed_order(dts: Array, errors: Array) -> float:
 
 def convergence(
     scenario: Scenario,
-    integrators: tuple[str, ...] = tuple(INTEGRATORS),
+    integrators: tuple[Integrator, ...] = INTEGRATORS,
     dts: tuple[float, ...] = LADDER,
     t_final: float = LADDER_T_FINAL,
 ) -> dict[str, dict[str, Any]]:
@@ -139,7 +164,9 @@ def comparison_report(scenario: Scenario, pair: Pair, dt: float) -> dict[str, An
     deviation = ee_deviation(kin, dyn)
     same = ee_deviation(pair.same_scheme, dyn)
     index = np.searchsorted(kin.t, dyn.t - 1e-9)
-    kin_s, dyn_s = trajectory_summary(kin, target), trajectory_summary(dyn, target)
+    kin_s, dyn_s = Summary.of(kin, target), Summary.of(dyn, target)
+    assert dyn_s.physics is not None  # the MuJoCo run
+    clearance = dyn_s.physics.min_clearance
     first_contact = dyn.contacts[0].t if dyn.contacts else None
     return {
         "scenario": scenario.name,
@@ -163,14 +190,14 @@ def comparison_report(scenario: Scenario, pair: Pair, dt: float) -> dict[str, An
         ),
         "first_contact_t": first_contact,
         "final_distance": {
-            "kinematic": kin_s["final"]["distance"],
-            "dynamic": dyn_s["final"]["distance"],
+            "kinematic": kin_s.final.distance,
+            "dynamic": dyn_s.final.distance,
         },
-        "time_to_reach": {"kinematic": kin_s["time_to_reach"], "dynamic": dyn_s["time_to_reach"]},
-        "contact_count": dyn_s["contact_count"],
-        "min_clearance": min(dyn_s["min_clearance"].values()),
-        "min_clearance_pair": min(dyn_s["min_clearance"], key=dyn_s["min_clearance"].get),
-        "max_abs_torque": dyn_s["max_abs_torque"],
+        "time_to_reach": {"kinematic": kin_s.time_to_reach, "dynamic": dyn_s.time_to_reach},
+        "contact_count": dyn_s.physics.contact_count,
+        "min_clearance": min(clearance.values()),
+        "min_clearance_pair": min(clearance, key=clearance.__getitem__),
+        "max_abs_torque": dyn_s.physics.max_abs_torque,
         "versions": versions(),
     }
 
@@ -367,8 +394,12 @@ def compare(
     out: Path,
     t_final: float | None = None,
     with_convergence: bool = True,
+    dynamic: Trajectory | None = None,
 ) -> dict[str, Any]:
     """Run both modes, write the figures, `compare-NAME-VARIANT.json` and `.md`.
+
+    `dynamic` is a MuJoCo run of the scenario the caller has made already (see
+    `run_pair`); `make demo` hands over the one it has just reported on.
 
     Raises:
         RunFailed: A run stopped early (left D(V), solver failure, MuJoCo warning).
@@ -376,7 +407,7 @@ def compare(
     t_final = scenario.t_final if t_final is None else t_final
     if not t_final > SETTLE:
         raise SimError(f"compare needs t_final > {SETTLE} s (the settling time), got {t_final}")
-    pair = run_pair(scenario, t_final, scenario.dt)
+    pair = run_pair(scenario, t_final, scenario.dt, dynamic=dynamic)
     report = comparison_report(scenario, pair, scenario.dt)
     figures = plot_comparison(scenario, pair, out)
     if with_convergence:

@@ -5,9 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from sim.common import VARIANTS
 from sim.outputs.figure import arm_figure, save_figure
-from sim.outputs.render import RenderOptions, render_scenario
-from sim.outputs.report import write_json
+from sim.outputs.files import write_json
+from sim.outputs.video import RenderOptions, render_scenario
 from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, load_scenario
 from sim.studies.compare import compare
@@ -15,20 +16,20 @@ from sim.studies.compare import compare
 
 def _row(result: RunResult) -> list[str]:
     r = result.report
-    reach = [("-" if v is None else f"{v:.2f}") for v in r["time_to_reach"].values()]
-    at = [f"{r['distance_at'].get(t, float('nan')):.4f}" for t in ("10", "15")]
-    dynamic = "contact_count" in r
-    clearance = min(r["min_clearance"].values()) if dynamic else None
+    s = r.summary
+    reach = [("-" if v is None else f"{v:.2f}") for v in s.time_to_reach.values()]
+    at = [f"{s.distance_at.get(t, float('nan')):.4f}" for t in ("10", "15")]
+    d = s.physics
     return [
-        r["scenario"],
-        r["mode"],
-        r["avoidance"],
+        r.scenario,
+        r.mode,
+        r.avoidance,
         *at,
         *reach,
-        str(r["contact_count"]) if dynamic else "-",
-        "-" if clearance is None else f"{clearance:.4f}",
-        f"{max(r['max_abs_torque']):.0f}" if dynamic else "-",
-        "ok" if r["stop"] is None else "STOPPED",
+        "-" if d is None else str(d.contact_count),
+        "-" if d is None else f"{min(d.min_clearance.values()):.4f}",
+        "-" if d is None or d.max_abs_torque is None else f"{max(d.max_abs_torque):.0f}",
+        "ok" if s.stop is None else "STOPPED",
     ]
 
 
@@ -57,8 +58,8 @@ def demo(out: Path) -> dict[str, Any]:
 
     Per scenario: the kinematic run and its paper-style figure, dynamic runs with both
     avoidance variants, the kinematic-against-dynamic comparison of each dynamic
-    variant that reaches its end, and a video of the dynamic run (paper variant) with a
-    still from it.
+    variant that reaches its end (on the dynamic run just made, not a second one), and
+    a video of the dynamic run (paper variant) with a still from it.
     """
     rows = []
     comparisons: dict[str, Any] = {}
@@ -66,18 +67,20 @@ def demo(out: Path) -> dict[str, Any]:
     for name in BUILTIN:
         scenario = load_scenario(name)
         kinematic = run(scenario, "kinematic")
-        write_json(out / f"{name}-kinematic.json", kinematic.report)
-        save_figure(arm_figure(kinematic), out / f"{name}-figure.png")
+        write_json(out / f"{name}-kinematic.json", kinematic.report.to_json())
+        save_figure(
+            arm_figure(scenario, kinematic.trajectory, "kinematic"), out / f"{name}-figure.png"
+        )
         rows.append(_row(kinematic))
-        for variant in ("paper", "clearance"):
+        for variant in VARIANTS:
             s = scenario.with_variant(variant)
             dynamic = run(s, "dynamic")
-            write_json(out / f"{name}-dynamic-{variant}.json", dynamic.report)
+            write_json(out / f"{name}-dynamic-{variant}.json", dynamic.report.to_json())
             rows.append(_row(dynamic))
             # Without walls both variants are one controller: compare it once.
             duplicate = variant == "clearance" and s.controller() == scenario.controller()
             if dynamic.ok and not duplicate:
-                comparisons[f"{name}-{variant}"] = compare(s, out)
+                comparisons[f"{name}-{variant}"] = compare(s, out, dynamic=dynamic.trajectory)
         stills = {STILL_AT[name]: out / f"{name}-still.png"}
         videos[name] = render_scenario(scenario, out / f"{name}.mp4", RenderOptions(), stills)
     return {"rows": rows, "comparisons": comparisons, "videos": videos}

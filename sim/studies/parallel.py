@@ -13,13 +13,11 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
-from sim.common import MODELS_DIR
+from sim.common import MODELS_DIR, REACH_TOLERANCE
 from sim.errors import SimError
-from sim.physics.loop import Stress
+from sim.physics.stress import Stress
 from sim.runner import run
 from sim.scenario import Scenario, parse_scenario
-
-REACHED = 0.01  # [m]: by default a run that ends within this of the target has reached it
 
 
 @dataclass(frozen=True)
@@ -38,11 +36,11 @@ class Task:
     source: str
     t_final: float
     stress: dict[str, Any]
-    tolerance: float = REACHED
+    tolerance: float = REACH_TOLERANCE
 
     @classmethod
     def of(
-        cls, scenario: Scenario, t_final: float, stress: Stress, tolerance: float = REACHED
+        cls, scenario: Scenario, t_final: float, stress: Stress, tolerance: float = REACH_TOLERANCE
     ) -> Task:
         return cls(scenario.resolved(), str(scenario.source), t_final, stress.as_json(), tolerance)
 
@@ -51,8 +49,9 @@ def run_task(task: Task) -> dict[str, Any]:
     """Run one task and summarise it: outcome, final distance, contacts, clearance."""
     scenario = parse_scenario(task.document, MODELS_DIR.parent / task.source)
     result = run(scenario, "dynamic", t_final=task.t_final, stress=Stress.from_dict(task.stress))
-    report, stop = result.report, result.trajectory.stop
-    distance = report["final"]["distance"]
+    summary, stop = result.report.summary, result.trajectory.stop
+    assert summary.physics is not None  # a dynamic run
+    distance = summary.final.distance
     if stop is not None:
         outcome = "left_domain" if stop.left_domain else "failed"
     else:
@@ -60,13 +59,13 @@ def run_task(task: Task) -> dict[str, Any]:
     return {
         "stress": task.stress,
         "outcome": outcome,
-        "stop": report["stop"],
+        "stop": None if stop is None else str(stop),
         "final_distance": distance,
-        "contact_count": report["contact_count"],
-        "min_clearance": min(report["min_clearance"].values()),
-        "saturated_steps": report["saturated_steps"],
-        "max_abs_torque": report["max_abs_torque"],
-        "time_to_reach": report["time_to_reach"],
+        "contact_count": summary.physics.contact_count,
+        "min_clearance": min(summary.physics.min_clearance.values()),
+        "saturated_steps": summary.physics.saturated_steps,
+        "max_abs_torque": summary.physics.max_abs_torque,
+        "time_to_reach": summary.time_to_reach,
     }
 
 

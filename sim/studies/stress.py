@@ -17,12 +17,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from sim.common import REACH_TOLERANCE
 from sim.errors import SimError
 from sim.outputs.figure import save_figure
-from sim.outputs.report import versions, write_json
-from sim.physics.loop import Stress
+from sim.outputs.files import write_json
+from sim.outputs.report import versions
+from sim.physics.stress import Stress
 from sim.scenario import Scenario
-from sim.studies.parallel import REACHED, Task, run_tasks
+from sim.studies.parallel import Task, run_tasks
 
 # Default ladders. Noise on omega is 10x that on q: rates are differentiated positions.
 AXES: dict[str, tuple[float, ...]] = {
@@ -59,7 +61,7 @@ def stress_sweep(
     axes: dict[str, tuple[float, ...]],
     t_final: float,
     seed: int = 0,
-    tolerance: float = REACHED,
+    tolerance: float = REACH_TOLERANCE,
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Any = None,

@@ -15,33 +15,23 @@ from helpers import BlindRoof
 from sim import Scenario
 from sim.cli import main
 from sim.errors import SimError
-from sim.integrate.batch import (
-    FAILED,
-    LEFT_DOMAIN,
-    METHODS,
-    MOVING,
-    OUTCOMES,
-    REACHED,
-    TRAPPED,
-    BatchOptions,
-    _evaluate,
-    integrate_batch,
-    integrate_reference,
-    states_at_rest,
-)
+from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.integrate.kinematic import closed_loop_rhs, simulate_kinematic
-from sim.studies.sweep import (
-    SweepOptions,
-    check_parameters,
+from sim.integrate.options import BatchOptions
+from sim.integrate.outcomes import FAILED, LEFT_DOMAIN, MOVING, OUTCOMES, REACHED, TRAPPED
+from sim.integrate.reference import integrate_reference
+from sim.integrate.rhs import evaluate as _evaluate
+from sim.integrate.tableau import METHODS
+from sim.studies.sweep.claims import trend
+from sim.studies.sweep.domain import (
     in_domain,
     initial_state,
     random_configurations,
-    roa_map,
-    roa_summary,
     target_configurations,
-    trend,
-    with_parameter,
 )
+from sim.studies.sweep.options import SweepOptions
+from sim.studies.sweep.params import check_parameters, with_parameter
+from sim.studies.sweep.roa import roa_map, roa_summary
 
 # The known trap: Scenario 2's clearance margins with the paper's betas (no retuning)
 # stop the arm against the right wall, about 3.81 m from the target.

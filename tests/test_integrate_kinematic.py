@@ -40,7 +40,7 @@ def test_V_never_increases_and_every_W_stays_positive(
     assert result.ok
     tr = result.trajectory
     assert np.max(np.diff(tr.V)) <= 1e-9 * tr.V[0]
-    assert result.report["V"]["monotone"]
+    assert result.report.summary.V.monotone
     assert np.all(tr.W > 0)
     assert tr.t[-1] == pytest.approx(40.0)
 
@@ -49,28 +49,31 @@ def test_scenario_1_reaches_the_target_as_the_paper_says(
     kinematic_runs: dict[str, RunResult],
 ) -> None:
     """'Reaches its final configuration in about 15 units of time': within 0.05 by t = 15."""
-    report = kinematic_runs["scenario1"].report
-    assert report["distance_at"]["15"] < 0.05
-    assert 12.0 < report["time_to_reach"]["0.05"] < 15.0
-    assert report["final"]["distance"] < 0.03
-    assert 0.69 < report["min_W"]["singular_zero"] < 0.72
+    summary = kinematic_runs["scenario1"].report.summary
+    assert summary.distance_at["15"] < 0.05
+    reach = summary.time_to_reach["0.05"]
+    assert reach is not None and 12.0 < reach < 15.0
+    assert summary.final.distance < 0.03
+    assert 0.69 < summary.min_W["singular_zero"] < 0.72
 
 
 def test_scenario_2_reaches_the_target_as_the_paper_says(
     kinematic_runs: dict[str, RunResult],
 ) -> None:
     """'Reaches its final configuration in about 10 units of time': within 0.01 by t = 10."""
-    report = kinematic_runs["scenario2"].report
-    assert report["distance_at"]["10"] < 0.01
-    assert report["time_to_reach"]["0.01"] < 10.0
-    assert report["final"]["distance"] < 1e-4
+    summary = kinematic_runs["scenario2"].report.summary
+    assert summary.distance_at["10"] < 0.01
+    reach = summary.time_to_reach["0.01"]
+    assert reach is not None and reach < 10.0
+    assert summary.final.distance < 1e-4
     # NOTES.md: link 1 comes within about 0.018 rad of the left wall near t = 1.3.
-    assert 0.015 < report["min_W"]["link1_left_wall"] < 0.02
+    assert 0.015 < summary.min_W["link1_left_wall"] < 0.02
 
 
 def test_the_printed_offset_of_x1_x2_keeps_its_size(kinematic_runs: dict[str, RunResult]) -> None:
     """x1' is exactly d/dt FK, so |(x1, x2) - FK(q)| stays at Table V's 0.0045."""
-    residual = kinematic_runs["scenario2"].report["fk_residual"]
+    residual = kinematic_runs["scenario2"].report.fk_residual
+    assert residual is not None
     assert residual["initial"] == pytest.approx(0.00451, abs=1e-4)
     assert residual["max_change"] < 1e-6
 

@@ -9,7 +9,8 @@ import pytest
 
 from sim import Scenario, run
 from sim.cli import main
-from sim.physics.loop import DynamicOptions, Stress, simulate_dynamic
+from sim.physics.loop import DynamicOptions, simulate_dynamic
+from sim.physics.stress import Stress
 from sim.studies.parallel import Task, run_tasks
 
 
@@ -18,8 +19,9 @@ def test_too_tight_a_torque_limit_changes_the_outcome_and_the_report_says_so(
 ) -> None:
     """500 N m cannot hold Scenario 2's first swing: saturation, then a barrier crossed."""
     s = scenario2.with_variant("clearance")
-    ideal = run(s, "dynamic", t_final=1.0).report
-    tight = run(s, "dynamic", t_final=1.0, stress=Stress(torque_limit=(500.0, 500.0))).report
+    ideal = run(s, "dynamic", t_final=1.0).report.to_json()
+    tight = run(s, "dynamic", t_final=1.0, stress=Stress(torque_limit=(500.0, 500.0)))
+    tight = tight.report.to_json()
     assert ideal["stop"] is None and ideal["saturated_steps"] == 0
     assert tight["saturated_steps"] > 0
     assert tight["stop"] is not None and "left D(V)" in tight["stop"]
@@ -49,9 +51,9 @@ def test_measurement_noise_is_seeded(scenario1: Scenario) -> None:
 
 def test_a_mass_error_leaves_a_steady_offset_under_gravity(scenario1: Scenario) -> None:
     """The controller's gravity torque is off by the mass error: the arm sags off target."""
-    exact = run(scenario1, "dynamic", t_final=30.0).report["final"]["distance"]
+    exact = run(scenario1, "dynamic", t_final=30.0).report.summary.final.distance
     heavy = run(scenario1, "dynamic", t_final=30.0, stress=Stress(mass_scale=0.8)).report
-    assert heavy["final"]["distance"] > exact + 0.005
+    assert heavy.summary.final.distance > exact + 0.005
 
 
 def _tasks(scenario: Scenario) -> list[Task]:

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from sim import RunResult, Scenario, run
-from sim.physics.loop import DynamicOptions, Stress, simulate_dynamic
+from sim.physics.loop import DynamicOptions, simulate_dynamic
+from sim.physics.stress import Stress
+from sim.trajectory import Contact, contact_episodes
 
 
 @pytest.mark.parametrize("name", ["scenario1", "scenario2"])
@@ -17,24 +19,26 @@ def test_the_clearance_variant_reaches_the_target_without_any_contact(
 ) -> None:
     """Thickness-aware avoidance: zero contacts, every pair clear, V nonincreasing, reached."""
     result = dynamic_clearance_runs[name]
-    report = result.report
-    assert result.ok, report["stop"]
-    assert report["contact_count"] == 0
-    assert min(report["min_clearance"].values()) > 0.005
-    assert report["V"]["monotone"], report["V"]
+    summary = result.report.summary
+    assert result.ok, summary.stop
+    assert summary.physics is not None and summary.physics.contact_count == 0
+    assert summary.physics.contact_episodes == []
+    assert min(summary.physics.min_clearance.values()) > 0.005
+    assert summary.V.monotone, summary.V
     # Scenario 1 creeps in (alpha1 = 110): within 0.05 by t = 15 as the paper says,
     # 0.023 at t = 40; Scenario 2 is within 0.01 by t = 6 (measured 5.45 s).
-    assert report["time_to_reach"]["0.05"] < 15.0
-    assert report["final"]["distance"] < 0.03
+    reach = summary.time_to_reach
+    assert reach["0.05"] is not None and reach["0.05"] < 15.0
+    assert summary.final.distance < 0.03
     if name == "scenario2":
-        assert report["time_to_reach"]["0.01"] < 6.0
+        assert reach["0.01"] is not None and reach["0.01"] < 6.0
 
 
 def test_the_paper_functions_on_the_thick_arm_touch_the_left_wall(
     dynamic_paper_scenario2: RunResult,
 ) -> None:
     """The literal W_i treat links as lines: link 1's root grazes the left wall; reported."""
-    report = dynamic_paper_scenario2.report
+    report = dynamic_paper_scenario2.report.to_json()
     assert report["contact_count"] > 0
     assert {(c["geom1"], c["geom2"]) for c in report["contacts"]} == {("link1", "left_wall")}
     assert report["min_clearance"]["link1|left_wall"] < 0
@@ -43,13 +47,51 @@ def test_the_paper_functions_on_the_thick_arm_touch_the_left_wall(
     assert all(0.5 < c["t"] < 2.0 for c in report["contacts"])
 
 
+def test_contact_records_of_consecutive_steps_make_one_episode(
+    dynamic_paper_scenario2: RunResult,
+) -> None:
+    """The 341 records of link 1 on the left wall are one stretch, first to last record."""
+    dynamic = dynamic_paper_scenario2.report.summary.physics
+    assert dynamic is not None
+    [episode] = dynamic.contact_episodes
+    times = [c.t for c in dynamic.contacts]
+    assert (episode.geom1, episode.geom2) == ("link1", "left_wall")
+    assert (episode.start, episode.end) == (min(times), max(times))
+    assert episode.max_depth == max(c.depth for c in dynamic.contacts)
+    dt = dynamic_paper_scenario2.scenario.dt
+    assert round((episode.end - episode.start) / dt) + 1 == dynamic.contact_count
+
+
+def test_a_step_without_contact_splits_the_episodes_of_a_pair() -> None:
+    """Records dt apart are one episode; a gap of one step starts another; pairs apart."""
+    records = [
+        Contact(0.001, "link1", "left_wall", 1e-4),
+        Contact(0.002, "link1", "left_wall", 3e-4),
+        Contact(0.002, "link2", "floor", 1e-5),
+        Contact(0.004, "link1", "left_wall", 2e-4),
+    ]
+    episodes = contact_episodes(records, dt=0.001)
+    assert [(e.geom1, e.geom2, e.start, e.end, e.max_depth) for e in episodes] == [
+        ("link1", "left_wall", 0.001, 0.002, 3e-4),
+        ("link2", "floor", 0.002, 0.002, 1e-5),
+        ("link1", "left_wall", 0.004, 0.004, 2e-4),
+    ]
+
+
 def test_without_the_right_wall_function_the_end_effector_hits_the_right_wall(
     scenario2: Scenario,
 ) -> None:
     """Switch W4 off: the first swing carries link 2 into the right wall, and it is seen."""
-    beta = tuple((n, b) for n, b in scenario2.beta if n != "ee_right_wall")
-    blind = replace(scenario2, beta=beta)
-    report = run(blind, "dynamic", t_final=1.5).report
+
+    def without_w4(betas: tuple[tuple[str, float], ...]) -> tuple[tuple[str, float], ...]:
+        return tuple((n, b) for n, b in betas if n != "ee_right_wall")
+
+    blind = replace(
+        scenario2,
+        beta=without_w4(scenario2.beta),
+        clearance_beta=without_w4(scenario2.clearance_beta),
+    )
+    report = run(blind, "dynamic", t_final=1.5).report.to_json()
     assert report["contact_count"] > 0
     assert "link2|right_wall" in {f"{c['geom1']}|{c['geom2']}" for c in report["contacts"]}
     assert report["min_clearance"]["link2|right_wall"] < 0
@@ -75,8 +117,8 @@ def test_a_wrong_mass_in_the_controller_model_changes_the_motion(scenario2: Scen
 
 def test_the_same_run_twice_gives_identical_numbers(scenario2: Scenario) -> None:
     """Dynamic runs are deterministic to the bit."""
-    a = run(scenario2, "dynamic", t_final=1.0).report
-    b = run(scenario2, "dynamic", t_final=1.0).report
+    a = run(scenario2, "dynamic", t_final=1.0).report.to_json()
+    b = run(scenario2, "dynamic", t_final=1.0).report.to_json()
     assert a == b
 
 
@@ -86,6 +128,7 @@ def test_a_barrier_crossed_between_steps_stops_the_run_and_says_when(
     """dt = 10 ms is too coarse for the first violent second: the run stops at the barrier."""
     result = run(scenario2, "dynamic", dt=0.01, t_final=5.0)
     assert not result.ok
-    stop = result.report["stop"]
-    assert stop is not None and "<= 0 at t = " in stop and "left D(V)" in stop
+    stop = result.trajectory.stop
+    assert stop is not None and stop.kind == "crossed" and stop.time < 5.0
+    assert "<= 0 at t = " in str(stop) and "left D(V)" in str(stop)
     assert result.trajectory.t[-1] < 5.0

@@ -16,10 +16,11 @@ import mujoco
 import numpy as np
 import pytest
 
-import sim.outputs.render
+import sim.outputs.video
+import sim.outputs.video.overlay
 from sim import Scenario, SimError
 from sim.cli import main
-from sim.outputs.render import RenderOptions, bench_render, frame_count, render_scenario
+from sim.outputs.video import RenderOptions, bench_render, frame_count, render_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 # Scenario 2's paper variant touches the left wall with link 1 between t = 1.18 and 1.52 s.
@@ -27,7 +28,7 @@ SHORT = RenderOptions(fps=10.0, width=160, height=120, speed=2.0, t_final=1.4, q
 
 
 def read_video(path: Path) -> Any:
-    sim.outputs.render.use_project_ffmpeg()
+    sim.outputs.video.use_project_ffmpeg()
     return mediapy.read_video(path)
 
 
@@ -129,7 +130,7 @@ def test_the_package_selects_egl_and_ffmpeg_itself(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     assert done.stdout.splitlines()[-1] == "egl"
     assert read_video(out).shape == (2, 24, 32, 3)
-    assert Path(sim.outputs.render.use_project_ffmpeg()) == Path(imageio_ffmpeg.get_ffmpeg_exe())
+    assert Path(sim.outputs.video.use_project_ffmpeg()) == Path(imageio_ffmpeg.get_ffmpeg_exe())
 
 
 BAD_OPTIONS = {
@@ -189,7 +190,7 @@ def test_an_interrupted_render_leaves_the_previous_file_and_no_part(
     """Ctrl-C in the middle: the old MP4 is untouched and no temporary file is left."""
     out = tmp_path / "scenario2.mp4"
     out.write_bytes(b"previous render")
-    frame = sim.outputs.render._Painter.frame
+    frame = sim.outputs.video.overlay.Painter.frame
     taken = []
 
     def interrupted(self: Any, *args: Any) -> Any:
@@ -198,7 +199,7 @@ def test_an_interrupted_render_leaves_the_previous_file_and_no_part(
             raise KeyboardInterrupt
         return frame(self, *args)
 
-    monkeypatch.setattr(sim.outputs.render._Painter, "frame", interrupted)
+    monkeypatch.setattr(sim.outputs.video.overlay.Painter, "frame", interrupted)
     with pytest.raises(KeyboardInterrupt):
         render_scenario(scenario2, out, SHORT)
     assert out.read_bytes() == b"previous render"

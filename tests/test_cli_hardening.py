@@ -106,7 +106,13 @@ def _mutate(document: dict[str, Any], path: tuple[str, ...], how: str, value: An
         parent[path[-1] + "x"] = parent.pop(path[-1])
 
 
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomize: the same 80 cases on every run, so that CI cannot fail by luck.
+@settings(
+    max_examples=80,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 @given(st.lists(MUTATION, min_size=1, max_size=3))
 def test_a_mutated_scenario_is_refused_cleanly_or_runs_without_nan(
     mutations: list[tuple[tuple[str, ...], str, Any]],
@@ -116,7 +122,7 @@ def test_a_mutated_scenario_is_refused_cleanly_or_runs_without_nan(
     for path, how, value in mutations:
         try:
             _mutate(document, path, how, value)
-        except (KeyError, TypeError):
+        except (KeyError, TypeError, AttributeError):
             pass  # an earlier mutation removed or replaced the parent table
     try:
         scenario = parse_scenario(document, SOURCE)
@@ -126,7 +132,7 @@ def test_a_mutated_scenario_is_refused_cleanly_or_runs_without_nan(
     result = run(scenario, "kinematic", t_final=0.3)
     tr = result.trajectory
     assert np.all(np.isfinite(tr.p)) and np.all(np.isfinite(tr.V))
-    assert math.isfinite(result.report["final"]["distance"])
+    assert math.isfinite(result.report.summary.final.distance)
 
 
 def test_ctrl_c_during_a_render_leaves_the_previous_video_and_no_part(tmp_path: Path) -> None:

@@ -1,0 +1,6 @@
+"""Array types of the controller's signatures (shapes and units are in each docstring)."""
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]

@@ -1,0 +1,41 @@
+"""`python -m sim demo`: the main job, `make demo`."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from sim.cli.args import output_folder
+from sim.common import RENDERS
+
+
+def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
+    """Add the `demo` sub-command."""
+    p = subparsers.add_parser(
+        "demo", help="the main job: both scenarios, both modes, into renders/"
+    )
+    p.add_argument(
+        "--out", type=output_folder, default=RENDERS, help="output folder (default renders/)"
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run everything into the output folder and print what was made; 0 on success."""
+    from sim.studies.demo import demo, table
+
+    result = demo(args.out)
+    for name, report in result["comparisons"].items():
+        late = report["max_ee_deviation_after_settle"]
+        print(
+            f"compare {name}: max deviation {report['max_ee_deviation']:.3g} m "
+            f"({late:.3g} m after t = {report['settle_time']} s), "
+            f"same scheme {report['same_scheme_max_deviation']:.3g} m"
+        )
+    for video in result["videos"].values():
+        print(
+            f"video {video['path']}: {video['frames']} frames, "
+            f"contacts shown in {video['contact_frames']}"
+        )
+    print(table(result["rows"]))
+    print(f"outputs in {args.out}")
+    return 0

@@ -1,0 +1,35 @@
+"""`python -m sim figure`: the paper-style figure of a run."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from sim.cli.args import add_scenario, positive_float, scenario_of
+from sim.common import MODES, RENDERS
+
+
+def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
+    """Add the `figure` sub-command."""
+    p = subparsers.add_parser("figure", help="the paper-style figure of a run (PNG)")
+    add_scenario(p)
+    p.add_argument("--mode", choices=MODES, default="kinematic")
+    p.add_argument("--t-final", type=positive_float, help="end time [s] (default 40)")
+    p.add_argument("--fk-start", action="store_true", help="kinematic: start at FK(theta)")
+    p.add_argument("--out", type=Path, help="PNG path (default renders/SCENARIO-figure.png)")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run and draw; 0 when the run reached its end, else 1 (the figure is written)."""
+    from sim.outputs.figure import arm_figure, save_figure
+    from sim.outputs.files import check_writable
+    from sim.runner import run
+
+    scenario = scenario_of(args)
+    out = args.out or RENDERS / f"{scenario.name}-figure.png"
+    check_writable(out)
+    result = run(scenario, args.mode, t_final=args.t_final, fk_start=args.fk_start)
+    save_figure(arm_figure(scenario, result.trajectory, result.mode), out)
+    print(f"{out}: {scenario.name} {args.mode} figure")
+    return 0 if result.ok else 1

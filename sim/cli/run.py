@@ -1,0 +1,111 @@
+"""`python -m sim run`: one run of a scenario (or of a report), its summary and files."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from sim.cli.args import add_scenario, add_stress, positive_float, scenario_of, stress_of
+from sim.common import INTEGRATORS, MODES
+from sim.errors import OptionError, ScenarioError
+from sim.outputs.report import RunReport
+
+
+def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
+    """Add the `run` sub-command."""
+    p = subparsers.add_parser("run", help="run a scenario and report on it")
+    add_scenario(p, optional=True)
+    p.add_argument(
+        "--from-report", type=Path, help="run again what this JSON run report describes"
+    )
+    p.add_argument("--mode", choices=MODES, default="kinematic")
+    p.add_argument("--t-final", type=positive_float, help="end time [s] (default 40)")
+    p.add_argument("--dt", type=positive_float, help="physics timestep [s] (dynamic)")
+    p.add_argument(
+        "--integrator", choices=INTEGRATORS, default="euler", help="MuJoCo integrator (dynamic)"
+    )
+    p.add_argument(
+        "--fk-start",
+        action="store_true",
+        help="kinematic: start x1, x2 at FK(theta) rather than the scenario's printed values",
+    )
+    p.add_argument("--json", type=Path, help="write the run report here")
+    p.add_argument("--trajectory", type=Path, help="write the trajectory CSV here")
+    add_stress(p)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run, print the summary, write the files; 0 when the run reached its end, else 1."""
+    from sim.outputs.files import check_writable, trajectory_csv, write_json, write_text
+    from sim.runner import rerun, run
+
+    for path in (args.json, args.trajectory):
+        if path is not None:
+            check_writable(path)
+    if (args.scenario is None) == (args.from_report is None):
+        raise OptionError("run: give either SCENARIO or --from-report PATH, not both or neither")
+    if args.from_report is not None:
+        result = rerun(_read_report(args.from_report))
+    else:
+        result = run(
+            scenario_of(args),
+            args.mode,
+            t_final=args.t_final,
+            dt=args.dt,
+            integrator=args.integrator,
+            fk_start=args.fk_start,
+            stress=stress_of(args),
+        )
+    print(summary_text(result.report))
+    if args.json:
+        write_json(args.json, result.report.to_json())
+    if args.trajectory:
+        write_text(args.trajectory, trajectory_csv(result.trajectory))
+    return 0 if result.ok else 1
+
+
+def summary_text(report: RunReport) -> str:
+    """A few lines on a run for the terminal."""
+    s = report.summary
+    fmt = {k: "not reached" if v is None else f"{v:g} s" for k, v in s.time_to_reach.items()}
+    lines = [
+        f"{report.scenario} ({report.mode}, {report.avoidance} avoidance), t = 0..{s.t_end:g} s",
+        f"  final distance to target {s.final.distance:.3g} m; reached within "
+        + ", ".join(f"{k} m: {v}" for k, v in fmt.items()),
+    ]
+    if s.distance_at:
+        at = ", ".join(f"t = {k} s: {v:.3g} m" for k, v in s.distance_at.items())
+        lines.append(f"  distance at {at}")
+    V = s.V
+    lines.append(
+        f"  V {V.initial:.4g} -> {V.final:.3g}, "
+        + ("nonincreasing" if V.monotone else f"ROSE by up to {V.largest_increase:.3g}")
+    )
+    name, value = min(s.min_W.items(), key=lambda kv: kv[1])
+    lines.append(f"  smallest avoidance function: {name} = {value:.4g}")
+    if s.physics is not None:
+        d = s.physics
+        pair, clearance = min(d.min_clearance.items(), key=lambda kv: kv[1])
+        tau = d.max_abs_torque
+        peak = "none applied" if tau is None else f"{tau[0]:.4g}, {tau[1]:.4g} N m"
+        lines.append(
+            f"  contacts {d.contact_count}; smallest clearance {pair} {clearance:.4g} m; "
+            f"peak torques {peak}"
+        )
+    if s.stop is not None:
+        lines.append(f"  STOPPED: {s.stop}")
+    return "\n".join(lines)
+
+
+def _read_report(path: Path) -> dict[str, Any]:
+    try:
+        report = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(f"report {path} not found") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ScenarioError(f"report {path} is not readable JSON: {err}") from None
+    if not isinstance(report, dict):
+        raise ScenarioError(f"report {path} is not a run report (a JSON object)")
+    return report

@@ -1,0 +1,60 @@
+"""`python -m sim stress`: dynamic runs along the stress axes, in parallel."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from sim.cli.args import add_scenario, at_least, output_folder, positive_float, scenario_of
+from sim.common import REACH_TOLERANCE, RENDERS
+
+
+def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
+    """Add the `stress` sub-command."""
+    p = subparsers.add_parser(
+        "stress", help="dynamic runs under torque limits, mismatch, noise, rate"
+    )
+    add_scenario(p)
+    p.add_argument("--t-final", type=positive_float, default=10.0, help="end time [s] (10)")
+    p.add_argument("--axis", help="one of torque_limit, mass_scale, noise, control_every")
+    p.add_argument("--values", help="comma-separated values for --axis")
+    p.add_argument("--seed", type=at_least(0), default=0, help="seed of the measurement noise")
+    p.add_argument(
+        "--tolerance",
+        type=positive_float,
+        default=REACH_TOLERANCE,
+        help=f"final distance that counts as reached [m] ({REACH_TOLERANCE:g})",
+    )
+    p.add_argument("--workers", type=at_least(1), help="local worker processes (default: cores)")
+    p.add_argument("--scheduler", help="Dask scheduler address, tcp://HOST:PORT")
+    p.add_argument(
+        "--out", type=output_folder, default=RENDERS, help="output folder (default renders/)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Sweep, write the summary and its plot, print a line per axis; 0 on success."""
+    from tqdm import tqdm
+
+    from sim.studies.stress import restrict, stress_sweep, write_stress
+
+    axes = restrict(args.axis, args.values)
+    scenario = scenario_of(args)
+    with tqdm(total=sum(map(len, axes.values())), disable=args.quiet, unit="run") as bar:
+        summary = stress_sweep(
+            scenario,
+            axes,
+            args.t_final,
+            seed=args.seed,
+            tolerance=args.tolerance,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=bar.update,
+        )
+    json_path, png_path = write_stress(summary, args.out)
+    for axis, rows in summary["axes"].items():
+        cells = ", ".join(f"{r['value']:g}: {r['outcome']}" for r in rows)
+        print(f"{axis}: {cells}")
+    print(f"wrote {json_path} and {png_path}")
+    return 0

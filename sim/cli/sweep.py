@@ -1,0 +1,218 @@
+"""`python -m sim sweep`: the region-of-attraction map, the parameter sweeps and their
+benchmark (`sim.studies.sweep`), with progress bars on stderr and a line of findings each."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from sim.cli.args import add_scenario, at_least, positive_float, scenario_of
+from sim.common import RENDERS
+from sim.studies.sweep.bench import bench_sweep
+from sim.studies.sweep.claims import params_summary
+from sim.studies.sweep.figures import params_figure, roa_figure
+from sim.studies.sweep.options import Progress, SweepOptions
+from sim.studies.sweep.params import check_parameters, parameter_sweep, sweep_starts
+from sim.studies.sweep.roa import roa_grid, roa_map, roa_summary
+
+KINDS = ("roa", "params")
+
+
+def add_parser(subparsers: Any) -> None:
+    """Add the `sweep` sub-command to the CLI's sub-parsers."""
+    p = subparsers.add_parser(
+        "sweep",
+        help="region-of-attraction map and parameter sweeps (PNG + JSON)",
+        description="Batched kinematic runs: a region-of-attraction map over (theta1, "
+        "theta2) and sweeps of each alpha and beta. Writes SWEEP-roa.png/.json and "
+        "SWEEP-params.png/.json in --out.",
+    )
+    add_scenario(p)
+    p.add_argument("--only", choices=KINDS, help="only the map (roa) or only the sweeps (params)")
+    p.add_argument(
+        "--grid",
+        type=at_least(1),
+        default=SweepOptions.grid,
+        help=f"cells per axis of the map (default {SweepOptions.grid})",
+    )
+    p.add_argument(
+        "--t-final", type=positive_float, help="end of each run [s] (default: the scenario's)"
+    )
+    p.add_argument(
+        "--tolerance",
+        type=positive_float,
+        default=SweepOptions.tolerance,
+        help=f"distance that counts as reached [m] (default {SweepOptions.tolerance:g})",
+    )
+    p.add_argument(
+        "--rtol",
+        type=positive_float,
+        default=SweepOptions.rtol,
+        help=f"relative tolerance of the integrator (default {SweepOptions.rtol:g})",
+    )
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="parameter to sweep (alpha1, alpha2 or an avoidance function name for "
+        "its beta); repeat for more; default all",
+    )
+    p.add_argument(
+        "--values",
+        type=at_least(1),
+        default=SweepOptions.values,
+        help=f"values per parameter (default {SweepOptions.values})",
+    )
+    p.add_argument(
+        "--decades",
+        type=positive_float,
+        default=SweepOptions.decades,
+        help=f"sweep nominal x 10^[-D, D] (default {SweepOptions.decades:g})",
+    )
+    p.add_argument(
+        "--samples",
+        type=at_least(0),
+        default=SweepOptions.samples,
+        help=f"random initial states per parameter value (default {SweepOptions.samples})",
+    )
+    p.add_argument(
+        "--seed",
+        type=at_least(0),
+        default=SweepOptions.seed,
+        help=f"seed of the random initial states (default {SweepOptions.seed})",
+    )
+    p.add_argument("--out", type=Path, help="output folder (default renders/)")
+    p.add_argument(
+        "--bench",
+        action="store_true",
+        help="instead: time a batched map against per-trajectory solve_ivp runs",
+    )
+    p.add_argument(
+        "--bench-points",
+        type=at_least(1),
+        default=10_000,
+        help="states in the benchmark map (default 10000)",
+    )
+    p.add_argument(
+        "--bench-sample",
+        type=at_least(1),
+        default=200,
+        help="states run one by one for the reference (default 200)",
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run `python -m sim sweep`; returns the exit code."""
+    from sim.outputs.figure import save_figure
+    from sim.outputs.files import check_writable, write_json
+
+    scenario = scenario_of(args)
+    options = SweepOptions(
+        grid=args.grid,
+        t_final=args.t_final,
+        tolerance=args.tolerance,
+        rtol=args.rtol,
+        values=args.values,
+        decades=args.decades,
+        samples=args.samples,
+        seed=args.seed,
+        params=tuple(args.param),
+    )
+    params = check_parameters(scenario, options.params)
+    folder = args.out if args.out is not None else RENDERS
+    stem = f"sweep-{scenario.name}" + (
+        "" if scenario.variant == "paper" else f"-{scenario.variant}"
+    )
+    if args.bench:
+        path = folder / f"{stem}-bench.json"
+        check_writable(path)
+        report = bench_sweep(
+            scenario, args.bench_points, args.bench_sample, args.seed, options, _bar
+        )
+        write_json(path, report)
+        print(_bench_line(report))
+        print(f"{path}: benchmark report")
+        return 0
+    kinds = (args.only,) if args.only else KINDS
+    outputs = _outputs(folder, stem, kinds)
+    for png, js in outputs.values():
+        check_writable(png)
+        check_writable(js)
+    if "roa" in outputs:
+        inside = int(roa_grid(scenario, options.grid)[2].sum())
+        with _bar(inside + 1, f"{scenario.name} map") as bar:
+            m = roa_map(scenario, options, bar)
+        png, js = outputs["roa"]
+        summary = roa_summary(m)
+        write_json(js, summary)
+        save_figure(roa_figure(m), png)
+        print(_roa_line(summary))
+        print(f"{png}, {js.name}: region-of-attraction map")
+    if "params" in outputs:
+        starts = sweep_starts(scenario, options)
+        total = len(params) * options.values * len(starts)
+        with _bar(total, f"{scenario.name} sweeps") as bar:
+            sweeps = [parameter_sweep(scenario, p, starts, options, bar) for p in params]
+        png, js = outputs["params"]
+        summary = params_summary(scenario, sweeps, starts, options)
+        write_json(js, summary)
+        save_figure(params_figure(scenario, sweeps), png)
+        print(_params_line(summary))
+        print(f"{png}, {js.name}: parameter sweeps")
+    return 0
+
+
+def _outputs(folder: Path, stem: str, kinds: tuple[str, ...]) -> dict[str, tuple[Path, Path]]:
+    """The PNG and JSON paths of each kind of output."""
+    return {k: (folder / f"{stem}-{k}.png", folder / f"{stem}-{k}.json") for k in kinds}
+
+
+@contextmanager
+def _bar(total: int, label: str) -> Iterator[Progress]:
+    """A tqdm progress bar on stderr (off when stderr is not a terminal)."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=label, unit="run", disable=None, file=sys.stderr, leave=False)
+    try:
+        yield bar.update
+    finally:
+        bar.close()
+
+
+def _roa_line(s: dict[str, Any]) -> str:
+    """The map's counts per outcome and its three largest traps."""
+    counts = ", ".join(f"{k} {v}" for k, v in s["counts"].items() if v)
+    traps = "; ".join(
+        f"{t['count']} at theta {t['theta_deg']} deg, ee {t['ee']}, {t['distance']:.3g} m "
+        f"from the target; smallest W there {t['smallest_W_there']}"
+        for t in s["traps"][:3]
+    )
+    return f"{s['scenario']} ({s['avoidance']}): {s['grid']['inside']} states: {counts}" + (
+        f"\n  traps: {traps}" if traps else "\n  no traps"
+    )
+
+
+def _params_line(s: dict[str, Any]) -> str:
+    """Each claim and the parameters by the trend of their pooled measure."""
+    lines = [f"{s['scenario']} ({s['avoidance']}) parameter sweeps (trend of the pooled measure):"]
+    for c in s["claims"].values():
+        trends = ", ".join(f"{k}: {', '.join(v)}" for k, v in c["pooled"].items())
+        lines.append(f"  {c['claim']}\n    {trends}")
+    return "\n".join(lines)
+
+
+def _bench_line(r: dict[str, Any]) -> str:
+    """The benchmark's timings, speed-up and agreement in one line."""
+    m, s = r["map"], r["sample"]
+    return (
+        f"{r['scenario']} ({r['avoidance']}): map of {m['points']} in {m['wall_s']:.1f} s "
+        f"({m['per_trajectory_ms']:.2f} ms each, peak RSS {m['peak_rss_MiB']:.0f} MiB); "
+        f"LSODA {s['reference_per_trajectory_ms']:.0f} ms each; speed-up "
+        f"{r['speedup_per_trajectory']:.0f}x per trajectory; outcomes agree on "
+        f"{100 * s['outcome_agreement']:.1f}% of {s['points']}"
+    )

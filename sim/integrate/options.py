@@ -1,0 +1,79 @@
+"""How a batch of kinematic runs is integrated and judged (`BatchOptions`).
+
+One home for the options, below both the integrator (`sim.integrate.batch`) and the
+outcomes it reports (`sim.integrate.outcomes`), which both read them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.common import REACH_TOLERANCE, Array, require_positive, require_whole
+from sim.errors import OptionError
+from sim.integrate.tableau import METHODS
+
+
+@dataclass(frozen=True)
+class BatchOptions:
+    """How a batch is integrated and judged.
+
+    Attributes:
+        t_final: End time [s].
+        rtol: Relative tolerance of the per-trajectory error control.
+        atol: Absolute tolerance [units of each state].
+        method: Key of `METHODS`: "ark324" (stiff part implicit), the one there is.
+        output_step: Step of the output grid on which the distance is sampled [s].
+        reach_tolerance: Distance to the target that counts as reached [m].
+        rest_speed: Joint rates below which a state can be at rest [rad/s].
+        rest_angle: Newton step to the nearby minimum of the potential below which a slow
+            state away from the target is trapped [rad].
+        settle: Stop a run once V < V_settle at rest (see `sim.integrate.batch`).
+        keep_trajectories: Also return every state on the output grid (memory n x grid).
+        batch_size: Trajectories stepped together; large enough to amortise NumPy's
+            per-call cost, small enough to stay in cache.
+        h_max: Largest step [s].
+        h_min: A step below this is a failure [s].
+        max_steps: Most accepted and rejected steps of one trajectory.
+
+    Raises:
+        OptionError: A field outside what is allowed.
+    """
+
+    t_final: float = 40.0
+    rtol: float = 1e-5
+    atol: float = 1e-7
+    method: str = "ark324"
+    output_step: float = 0.05
+    reach_tolerance: float = REACH_TOLERANCE
+    rest_speed: float = 1e-3
+    rest_angle: float = 1e-3
+    settle: bool = True
+    keep_trajectories: bool = False
+    batch_size: int = 2048
+    h_max: float = 1.0
+    h_min: float = 1e-12
+    max_steps: int = 200_000
+
+    def __post_init__(self) -> None:
+        positive = ("t_final", "rtol", "atol", "output_step", "reach_tolerance")
+        for name in (*positive, "rest_speed", "rest_angle", "h_max", "h_min"):
+            require_positive(name, getattr(self, name), OptionError)
+        if self.method not in METHODS:
+            raise OptionError(f"method '{self.method}' unknown; allowed: {', '.join(METHODS)}")
+        if self.output_step > self.t_final:
+            raise OptionError(f"output_step {self.output_step} exceeds t_final {self.t_final}")
+        for name in ("batch_size", "max_steps"):
+            require_whole(name, getattr(self, name), 1, OptionError)
+
+    @property
+    def V_settle(self) -> float:
+        """V below which distance < reach_tolerance and |w| < rest_speed for ever."""
+        return 0.5 * min(self.reach_tolerance, self.rest_speed) ** 2
+
+    def grid(self) -> Array:
+        """The output grid, 0 .. t_final in steps of about `output_step` [s]."""
+        n = math.ceil(self.t_final / self.output_step - 1e-9)
+        return np.linspace(0.0, self.t_final, n + 1)

@@ -1,0 +1,139 @@
+"""How a kinematic run ended (`OUTCOMES`), judged from its end state, and the summaries
+of a batch of runs (`BatchResult`).
+
+Outcome of a run, from its state at t_final:
+
+- reached: within `reach_tolerance` of the target and at rest;
+- trapped: at rest elsewhere: by a local minimum of the potential that is not the target;
+- moving: neither;
+- left_domain: some W_i fell below `sim.integrate.kinematic.DOMAIN_EDGE` (the run stops there);
+- failed: the step size fell below `h_min` or the run took more than `max_steps` steps.
+
+How a run ends is judged from its last state (`judge`). It is slow when |w_j| <
+rest_speed for both joints. Slow is not yet stopped: the overdamped loop creeps at
+w = -G / alpha with u close to 0 (so neither small w nor small u proves rest), and
+Scenario 1 is still 0.023 m from its target at t = 40 s with |w| < 5e-4. So the curvature
+H = dG/dq along the motion (the potential's Hessian in the joint angles, by forward
+differences: `sim.integrate.curvature`) and the Newton step dq = H^-1 G to the critical
+point nearby say where a slow state is heading: `reached` if it is within the tolerance,
+slow, H is positive definite and the point it settles at, p - J dq, is within the
+tolerance too; `trapped` if it is outside, slow, H positive definite and |dq| <
+rest_angle (it has stopped by a local minimum that is not the target); `moving`
+otherwise, which includes a slow state by a saddle (H indefinite): it is leaving, however
+slowly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controller import LyapunovController, end_effector_jacobian
+from sim.common import Array, BoolArray
+from sim.integrate.curvature import curvature, eigen
+from sim.integrate.options import BatchOptions
+
+OUTCOMES = ("reached", "trapped", "moving", "left_domain", "failed")
+REACHED, TRAPPED, MOVING, LEFT_DOMAIN, FAILED = range(len(OUTCOMES))
+
+
+def outcome_counts(outcome: NDArray[np.int8]) -> dict[str, int]:
+    """Number of runs per outcome, every outcome listed, of indices into `OUTCOMES` (n,)."""
+    return {name: int(np.sum(outcome == i)) for i, name in enumerate(OUTCOMES)}
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Per-trajectory summaries of a batch (n trajectories, k avoidance functions).
+
+    Attributes:
+        outcome: Index into `OUTCOMES` (n,).
+        time_to_reach: First output-grid time after which the distance stays within
+            the tolerance; NaN unless reached [s] (n,).
+        t_end: Time the run stopped: t_final, or earlier when settled, left D(V) or
+            failed [s] (n,).
+        final: State at t_end (n, 6).
+        distance: End-effector distance to the target at t_end [m] (n,).
+        min_W: Smallest value of each W_i at the start and the ends of accepted steps
+            (n, k).
+        steps: Accepted steps (n,).
+        rejected: Rejected steps (n,).
+        settled: Stopped early by the V criterion (n,).
+        names: Avoidance function names, the columns of `min_W`.
+        options: What the batch was integrated with.
+        times: The output grid [s].
+        trajectories: States on the output grid, NaN after t_end (n, len(times), 6),
+            when asked for.
+    """
+
+    outcome: NDArray[np.int8]
+    time_to_reach: Array
+    t_end: Array
+    final: Array
+    distance: Array
+    min_W: Array
+    steps: NDArray[np.int64]
+    rejected: NDArray[np.int64]
+    settled: BoolArray
+    names: tuple[str, ...]
+    options: BatchOptions
+    times: Array
+    trajectories: Array | None = None
+
+    def counts(self) -> dict[str, int]:
+        """Number of trajectories per outcome, every outcome listed."""
+        return outcome_counts(self.outcome)
+
+    def outcome_names(self) -> list[str]:
+        """The outcome of each trajectory by name."""
+        return [OUTCOMES[i] for i in self.outcome]
+
+
+def judge(
+    controller: LyapunovController, x: Array, G: Array, opts: BatchOptions
+) -> NDArray[np.int8]:
+    """REACHED, TRAPPED or MOVING for states (n, 6) at their end: the module docstring's tests.
+
+    Slow: |w_j| < rest_speed. Then H, the Newton step dq = H^-1 G to the critical point of
+    the potential nearby, and where it puts the end-effector, p - J dq. Reached: within the
+    tolerance, slow, H positive definite and the point it settles at within the tolerance
+    too. Trapped: outside it, slow, H positive definite and |dq| < rest_angle. Only slow
+    states pay for H (two more evaluations).
+
+    Args:
+        controller: The control law.
+        x: End states (n, 6).
+        G: The gradient term at them (n, 2) [rad/s^2].
+        opts: The thresholds.
+
+    Returns:
+        An index into `OUTCOMES` per state (n,).
+    """
+    judged = np.full(len(x), MOVING, dtype=np.int8)
+    slow = np.flatnonzero(np.all(np.abs(x[:, 4:6]) < opts.rest_speed, axis=1))
+    if slow.size == 0:
+        return judged
+    p, q, G = x[slow, 0:2], x[slow, 2:4], G[slow]
+    J = end_effector_jacobian(controller.geometry, p, q)
+    H = curvature(controller, p, q, J, G)
+    minimum = eigen(H)[0][:, 1] > 0.0
+    det = H[:, 0, 0] * H[:, 1, 1] - H[:, 0, 1] * H[:, 1, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dq = np.stack(
+            (
+                (H[:, 1, 1] * G[:, 0] - H[:, 0, 1] * G[:, 1]) / det,
+                (H[:, 0, 0] * G[:, 1] - H[:, 1, 0] * G[:, 0]) / det,
+            ),
+            axis=1,
+        )
+        settles_at = p - (J * dq[:, None, :]).sum(axis=-1)
+        target = (controller.target.x, controller.target.y)
+        tol = opts.reach_tolerance
+        near = np.hypot(*(p - target).T) < tol
+        reached = near & minimum & (np.hypot(*(settles_at - target).T) < tol)
+        trapped = ~near & minimum & (np.hypot(*dq.T) < opts.rest_angle)
+    judged[slow[reached]] = REACHED
+    judged[slow[trapped]] = TRAPPED
+    return judged

@@ -1,0 +1,65 @@
+"""How a run is rendered: a video's options and their limits, its frames and their count."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sim.common import is_positive, require_positive
+from sim.errors import OptionError
+
+Image = NDArray[np.uint8]  # a frame: (height, width, 3), RGB
+
+MAX_FPS = 240.0
+MIN_SIDE = 16  # [px]; smaller frames are of no use and trouble some H.264 encoders
+
+
+@dataclass(frozen=True)
+class RenderOptions:
+    """How a run is rendered.
+
+    Attributes:
+        fps: Frame rate of the video [1/s].
+        width: Frame width [px], even.
+        height: Frame height [px], even.
+        speed: Simulated seconds per video second.
+        t_final: End of the run [s]; the scenario's when None.
+        quiet: No progress bar.
+
+    Raises:
+        OptionError: An option is outside what is allowed (one line naming it).
+    """
+
+    fps: float = 30.0
+    width: int = 640
+    height: int = 480
+    speed: float = 1.0
+    t_final: float | None = None
+    quiet: bool = False
+
+    def __post_init__(self) -> None:
+        if not is_positive(self.fps) or not self.fps <= MAX_FPS:
+            raise OptionError(f"fps must be a number > 0 and <= {MAX_FPS:g}, got {self.fps!r}")
+        for name in ("width", "height"):
+            value = getattr(self, name)
+            # Only the type here: a size too small gets its own message below.
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise OptionError(f"size: {name} must be a whole number of pixels, got {value!r}")
+        size = f"{self.width}x{self.height}"
+        if min(self.width, self.height) < MIN_SIDE:
+            raise OptionError(f"size {size}: width and height must be at least {MIN_SIDE} px")
+        if self.width % 2 or self.height % 2:
+            raise OptionError(
+                f"size {size}: width and height must be even (H.264 with yuv420p needs it)"
+            )
+        require_positive("speed", self.speed, OptionError)
+        if self.t_final is not None and not is_positive(self.t_final):
+            raise OptionError(f"t_final must be a finite number > 0 [s], got {self.t_final!r}")
+
+
+def frame_count(t_end: float, fps: float, speed: float, dt: float) -> int:
+    """Frames i >= 0 with i * speed / fps within half a step of a run ending at t_end [s]."""
+    return math.floor((t_end + dt / 2) * fps / speed) + 1

@@ -1,0 +1,133 @@
+"""The observer that takes the frames, called by the physics loop at every step.
+
+Between frames it collects the end-effector's trail and the contacts (a contact between
+two frames shows in the next one); whenever simulated time crosses the next frame time
+i * speed / fps, it paints a frame and hands it to the encoder.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+from tqdm import tqdm
+
+from sim.common import Array
+from sim.outputs.video.encoder import Feeder
+from sim.outputs.video.options import Image, RenderOptions
+from sim.outputs.video.overlay import ALERT_RGB, MUTED_RGB, TEXT_RGB, Painter
+from sim.outputs.video.scene import VISUAL_OF
+from sim.physics.arm import END_EFFECTOR_SITE, TARGET_SITE
+from sim.scenario import Scenario
+from sim.trajectory import Contact
+
+
+class Recorder:
+    """The observer: collects the trail and contacts at every step, takes the frames."""
+
+    def __init__(
+        self,
+        painter: Painter,
+        writer: Feeder,
+        scenario: Scenario,
+        options: RenderOptions,
+        n_frames: int,
+        progress: tqdm[Any],
+        snapshots: list[mujoco.MjData] | None,
+        stills: dict[int, Path],
+    ) -> None:
+        """An observer that has taken no frame yet.
+
+        Args:
+            painter: Paints each frame.
+            writer: The encoder's feeder, which the frames go to.
+            scenario: The run's scenario (title, target, timestep).
+            options: Frame rate [1/s] and speed of the video.
+            n_frames: Frames to take.
+            progress: Progress bar, advanced by one per frame.
+            snapshots: Where to keep a copy of MjData at each frame, or None.
+            stills: PNG paths of frames to keep as images, by frame index.
+        """
+        self.painter = painter
+        self.writer = writer
+        self.options = options
+        self.n_frames = n_frames
+        self.progress = progress
+        self.snapshots = snapshots
+        self.stills = stills
+        self.still_images: dict[Path, Image] = {}
+        self.title = f"{scenario.name} {scenario.variant}"
+        self.target = np.array((scenario.target.x, scenario.target.y))
+        self.half_dt = scenario.dt / 2
+        model = painter.renderer.model
+        self.ee = model.site(END_EFFECTOR_SITE).id
+        # A trail point per half pixel of motion: smooth curves, no needless points.
+        target = model.site(TARGET_SITE).pos
+        self.min_step = 0.5 * painter.projection.metres_per_pixel(np.array(target))
+        self.pending: list[Array] = []
+        self.last: Array | None = None
+        self.touching: set[int] = set()
+        self.touch_label = ("", "")  # (arm geom, obstacle geom) of the latest contact
+        self.contact_count = 0
+        self.contact_frames = 0
+        self.frames = 0
+        self.frame_s = 0.0  # wall-clock time spent taking frames, physics excluded [s]
+
+    def __call__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, contacts: list[Contact]
+    ) -> None:
+        """Note the step's end-effector position and contacts; take the frames now due."""
+        ee = data.site_xpos[self.ee]
+        if self.last is None or math.dist(ee[:2], self.last[:2]) >= self.min_step:
+            self.last = ee.copy()
+            self.pending.append(self.last)
+        if contacts:
+            # Contacts between two frames show in the next one: none can go unseen.
+            ids = self.painter.geom_ids
+            for c in contacts:
+                self.touching.update((ids[VISUAL_OF.get(c.geom1, c.geom1)], ids[c.geom2]))
+            self.contact_count += len(contacts)
+            self.touch_label = (contacts[-1].geom1, contacts[-1].geom2)
+        while (
+            self.frames < self.n_frames
+            and data.time >= self.frames * self.options.speed / self.options.fps - self.half_dt
+        ):
+            self._take(data)
+
+    def _take(self, data: mujoco.MjData) -> None:
+        start = time.perf_counter()
+        painter = self.painter
+        if len(self.pending) > 1 or self.frames == 0:
+            painter.trail.polyline(painter.projection.pixels(np.array(self.pending)))
+            self.pending = self.pending[-1:]  # the next stretch starts where this one ends
+        ee = data.site_xpos[self.ee]
+        distance = math.hypot(ee[0] - self.target[0], ee[1] - self.target[1])
+        speed = f" x{self.options.speed:g}" if self.options.speed != 1 else ""
+        # Short lines: the box must not hide the walls at the sizes people render.
+        lines = [
+            (self.title, MUTED_RGB),
+            (f"t = {data.time:.2f} s{speed}", TEXT_RGB),
+            (f"to target {distance:.4f} m", TEXT_RGB),
+        ]
+        if self.touching:
+            arm, obstacle = self.touch_label
+            lines += [(f"CONTACT {arm}", ALERT_RGB), (obstacle, ALERT_RGB)]
+        else:
+            lines += [(f"contacts {self.contact_count}", TEXT_RGB)]
+        image = painter.frame(data, self.touching, lines)
+        self.writer.add_image(image)
+        if self.touching:
+            self.contact_frames += 1
+            self.touching.clear()
+        self.frame_s += time.perf_counter() - start
+        if self.snapshots is not None:
+            self.snapshots.append(copy.copy(data))
+        if self.frames in self.stills:
+            self.still_images[self.stills[self.frames]] = image.copy()
+        self.frames += 1
+        self.progress.update(1)

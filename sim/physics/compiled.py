@@ -1,0 +1,234 @@
+"""The closed loop compiled: physics steps, the law and inverse dynamics in one numba loop.
+
+`advance` runs the steps of `sim.physics.loop` without returning to Python: mj_step1,
+the compiled law (`controller.compiled.law`), qacc = u on the controller's own data,
+mj_inverse, ctrl = qfrc_inverse / gear (clipped to the torque limits), mj_step2 (mj_step
+for RK4). It calls MuJoCo's C functions through ctypes; MjData's arrays (qpos, qvel,
+ctrl, sensordata, the warning counters, the controller data's qacc and qfrc_inverse)
+are NumPy views of the structs, which the compiled code reads and writes directly.
+
+It hands back to Python (`PAUSE`) whenever something only the bindings can record
+happens: a distance sensor reads within `CONTACT_WATCH` of contact (Python reads
+MjData.contact), or an observer wants every step (renders); and it stops at a barrier
+crossing, a non-finite state (`STOP`) or a MuJoCo warning (`WARN`), which Python turns
+into a `Stop`. Samples, smallest W and clearances, held torques and saturation are
+recorded in arrays the caller owns.
+
+Two hazards of calling the C library directly: ctypes checks no signatures, and an
+`mju_error` inside a ctypes call ends the process instead of raising
+`mujoco.FatalError`. So the compiled path is declared only for the MuJoCo versions in
+`SUPPORTED_MUJOCO` (whose signatures of the four functions were checked), and the caller
+takes one step of the same model through the bindings first (`sim.physics.loop`).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import math
+import os
+from typing import Any
+
+import mujoco
+import numba
+import numpy as np
+
+from controller.compiled import affine_one, fk_one, law
+from sim.common import Array
+
+# MuJoCo versions whose mj_step1, mj_step2, mj_step and mj_inverse were checked to be
+# void f(const mjModel*, mjData*), as the ctypes declarations below say.
+SUPPORTED_MUJOCO = ("4.0.1",)
+# A distance sensor within this of a contact's margin hands the step to Python [m].
+CONTACT_WATCH = 0.01
+
+DONE, PAUSE, STOP, WARN = 0, 1, 2, 3
+
+# Indices of the integer state `ints` that `advance` reads and updates.
+K, SAMPLES, SATURATED, STEP1_DONE, SATURATING = 0, 1, 2, 3, 4
+
+
+def _library() -> ctypes.CDLL | None:
+    """MuJoCo's C library as the bindings loaded it, or None on an unsupported version."""
+    if mujoco.__version__ not in SUPPORTED_MUJOCO:
+        return None
+    found = glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*"))
+    return ctypes.CDLL(found[0]) if found else None
+
+
+def _declare(library: ctypes.CDLL | None, name: str) -> Any:
+    if library is None:
+        return None
+    function = getattr(library, name)
+    # Pointers travel as addresses (MjModel._address): size_t is their C width.
+    function.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+    function.restype = None
+    return function
+
+
+_LIBRARY = _library()
+_step1 = _declare(_LIBRARY, "mj_step1")
+_step2 = _declare(_LIBRARY, "mj_step2")
+_step = _declare(_LIBRARY, "mj_step")
+_inverse = _declare(_LIBRARY, "mj_inverse")
+
+
+def available() -> bool:
+    """True when the compiled loop may run with the installed MuJoCo."""
+    return _LIBRARY is not None
+
+
+@numba.njit(cache=True)
+def advance(
+    addresses: np.ndarray,
+    qpos: Array,
+    qvel: Array,
+    ctrl: Array,
+    sensordata: Array,
+    warnings: np.ndarray,
+    iqpos: Array,
+    iqvel: Array,
+    iqacc: Array,
+    iqfrc: Array,
+    dofs: np.ndarray,
+    gear: Array,
+    table: Array,
+    A: Array,
+    c: Array,
+    beta: Array,
+    settings: Array,
+    flags: np.ndarray,
+    limit: Array,
+    noise: Array,
+    ints: np.ndarray,
+    tau: Array,
+    min_W: Array,
+    min_clearance: Array,
+    scratch: Array,
+    W: Array,
+    gp: Array,
+    gq: Array,
+    out: Array,
+    samples: Array,
+    sample_W: Array,
+    sample_clearance: Array,
+) -> int:
+    """Steps k = ints[K] .. n_steps of the closed loop, until done or Python must act.
+
+    Args:
+        addresses: Plant model, plant data, controller model, controller data (4,).
+        qpos: Plant joint angles (2,) [rad] (a view of MjData).
+        qvel: Plant joint rates (2,) [rad/s].
+        ctrl: Plant motor commands (2,).
+        sensordata: Distance sensors, one per arm-obstacle pair (m,) [m].
+        warnings: MuJoCo's warning counters (number of each warning).
+        iqpos: Controller data's qpos (2,).
+        iqvel: Controller data's qvel (2,).
+        iqacc: Controller data's qacc (2,).
+        iqfrc: Controller data's qfrc_inverse (nv,).
+        dofs: DOF of each motor's joint (2,).
+        gear: Each motor's gear (2,).
+        table: (target x, target y, alpha1, alpha2, l2) of the law.
+        A: Affine avoidance coefficients (k, 8).
+        c: Affine avoidance offsets (k,).
+        beta: Control parameters (k,).
+        settings: (dt [s], l1 [m], l2 [m], contact watch threshold [m]).
+        flags: (n_steps, stride, control_every, rk4, limited, noisy, pause_each_step).
+        limit: Torque limits (2,) [N m], used when limited.
+        noise: Measurement noise per control update (updates, 4): on q, then on omega.
+        ints: Loop state, updated: K (next step), SAMPLES (recorded), SATURATED (steps),
+            STEP1_DONE (Python has handled this step's positions), SATURATING.
+        tau: Torques held over the steps (2,) [N m], updated.
+        min_W: Smallest W per function so far (k,), updated.
+        min_clearance: Smallest clearance per pair so far (m,), updated.
+        scratch: Work space (>= 6,).
+        W: Work space and, on return, W at step K (k,).
+        gp: Work space (k, 2).
+        gq: Work space (k, 2).
+        out: Work space and, on return, (u, G) at step K (4,); scratch[0] holds V.
+        samples: Out: per sample (t, p, q, w, V, tau) (rows, 10).
+        sample_W: Out: W per sample (rows, k).
+        sample_clearance: Out: clearance per sample (rows, m).
+
+    Returns:
+        DONE (k reached n_steps, sampled), PAUSE (Python records contacts or observes,
+        then calls again with STEP1_DONE set), STOP (W_i <= 0 or V not finite at step K,
+        not sampled) or WARN (MuJoCo warned, at a sample step, not sampled).
+    """
+    m, d, mi, di = addresses[0], addresses[1], addresses[2], addresses[3]
+    dt, l1, l2, watch = settings[0], settings[1], settings[2], settings[3]
+    n_steps, stride, control_every = flags[0], flags[1], flags[2]
+    rk4, limited, noisy, pause_each_step = flags[3] != 0, flags[4] != 0, flags[5] != 0, flags[6]
+    k = ints[K]
+    while True:
+        if ints[STEP1_DONE] == 0:
+            _step1(m, d)
+            nearest = np.inf
+            for i in range(sensordata.shape[0]):
+                nearest = min(nearest, sensordata[i])
+            if pause_each_step != 0 or nearest < watch:
+                ints[K] = k
+                ints[STEP1_DONE] = 1
+                return PAUSE
+        ints[STEP1_DONE] = 0
+        for i in range(sensordata.shape[0]):
+            min_clearance[i] = min(min_clearance[i], sensordata[i])
+        q0, q1, w0, w1 = qpos[0], qpos[1], qvel[0], qvel[1]
+        fk_one(l1, l2, q0, q1, scratch)
+        p0, p1 = scratch[0], scratch[1]
+        affine_one(A, c, p0, p1, q0, q1, W, gp, gq)
+        V = law(p0, p1, q0, q1, w0, w1, table, beta, W, gp, gq, out)
+        smallest = np.inf
+        for i in range(W.shape[0]):
+            min_W[i] = min(min_W[i], W[i])
+            smallest = min(smallest, W[i])
+        scratch[5] = V
+        ints[K] = k
+        if not (smallest > 0 and math.isfinite(V)):
+            return STOP
+        if k % stride == 0:
+            for i in range(warnings.shape[0]):
+                if warnings[i] != 0:
+                    return WARN
+        if k % control_every == 0:
+            u0, u1 = out[0], out[1]
+            mq0, mq1, mw0, mw1 = q0, q1, w0, w1
+            if noisy:
+                row = k // control_every
+                mq0 += noise[row, 0]
+                mq1 += noise[row, 1]
+                mw0 += noise[row, 2]
+                mw1 += noise[row, 3]
+                fk_one(l1, l2, mq0, mq1, scratch)
+                affine_one(A, c, scratch[0], scratch[1], mq0, mq1, W, gp, gq)
+                law(scratch[0], scratch[1], mq0, mq1, mw0, mw1, table, beta, W, gp, gq, out)
+                u0, u1 = out[0], out[1]
+            iqpos[0], iqpos[1], iqvel[0], iqvel[1] = mq0, mq1, mw0, mw1
+            iqacc[0], iqacc[1] = u0, u1
+            _inverse(mi, di)
+            for j in range(2):
+                tau[j] = iqfrc[dofs[j]] / gear[j]
+            if limited:
+                saturating = abs(tau[0]) > limit[0] or abs(tau[1]) > limit[1]
+                ints[SATURATING] = 1 if saturating else 0
+                for j in range(2):
+                    tau[j] = min(max(tau[j], -limit[j]), limit[j])
+        if k % stride == 0 or k == n_steps:
+            row = ints[SAMPLES]
+            values = (k * dt, p0, p1, q0, q1, w0, w1, V, tau[0], tau[1])
+            for i in range(10):
+                samples[row, i] = values[i]
+            # W at the true state: the noisy branch reused W for the measured one.
+            affine_one(A, c, p0, p1, q0, q1, sample_W[row], gp, gq)
+            for i in range(sensordata.shape[0]):
+                sample_clearance[row, i] = sensordata[i]
+            ints[SAMPLES] = row + 1
+        if k == n_steps:
+            return DONE
+        ints[SATURATED] += ints[SATURATING]
+        ctrl[0], ctrl[1] = tau[0], tau[1]
+        if rk4:  # mj_step2 would fall back to Euler; RK4 needs the whole step
+            _step(m, d)
+        else:
+            _step2(m, d)
+        k += 1

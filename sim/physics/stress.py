@@ -1,0 +1,70 @@
+"""What a dynamic run may do to the ideal loop: torque limits, a wrong model of the
+arm's masses, measurement noise and a controller slower than the physics."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from sim.common import is_positive, require_whole
+from sim.errors import OptionError
+
+MAX_MASS_SCALE = 100.0  # a controller model 100 times too heavy is already absurd
+
+
+@dataclass(frozen=True)
+class Stress:
+    """What a dynamic run may do to the ideal loop.
+
+    Attributes:
+        torque_limit: Saturation of the motors (shoulder, elbow) [N m], or None.
+        mass_scale: Factor on the masses and inertias of the controller's model of the
+            arm; 1 is an exact model, anything else a model mismatch.
+        noise: Standard deviations of the measurement noise on q [rad] and omega
+            [rad/s] that the controller sees; the physics runs on the true state.
+        seed: Seed of the measurement noise.
+        control_every: The controller updates every this many physics steps and its
+            torques are held in between (1: every step).
+    """
+
+    torque_limit: tuple[float, float] | None = None
+    mass_scale: float = 1.0
+    noise: tuple[float, float] = (0.0, 0.0)
+    seed: int = 0
+    control_every: int = 1
+
+    def __post_init__(self) -> None:
+        limit = self.torque_limit
+        if limit is not None and not (len(limit) == 2 and all(is_positive(v) for v in limit)):
+            raise OptionError(f"torque limit must be two finite numbers > 0, got {limit}")
+        if not (is_positive(self.mass_scale) and self.mass_scale <= MAX_MASS_SCALE):
+            raise OptionError(
+                f"mass scale must be a number in (0, {MAX_MASS_SCALE:g}], got {self.mass_scale!r}"
+            )
+        if not (len(self.noise) == 2 and all(is_positive(v) or v == 0 for v in self.noise)):
+            raise OptionError(f"noise must be two finite numbers >= 0, got {self.noise}")
+        require_whole("seed", self.seed, 0, OptionError)
+        require_whole("control_every", self.control_every, 1, OptionError)
+
+    def as_json(self) -> dict[str, Any]:
+        """The fields as JSON values (pairs as lists), as a report stores them."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Stress:
+        """From `as_json` output, also after a trip through JSON.
+
+        Raises:
+            SimError: A field is missing or of the wrong type.
+        """
+        try:
+            limit = data["torque_limit"]
+            return cls(
+                torque_limit=None if limit is None else (float(limit[0]), float(limit[1])),
+                mass_scale=float(data["mass_scale"]),
+                noise=(float(data["noise"][0]), float(data["noise"][1])),
+                seed=data["seed"],
+                control_every=data["control_every"],
+            )
+        except (KeyError, TypeError, ValueError, IndexError) as err:
+            raise OptionError(f"stress settings are not valid: {err!r}") from None

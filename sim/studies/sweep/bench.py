@@ -1,0 +1,161 @@
+"""The benchmark of the batched integrator: a map of many states at rest timed against
+per-trajectory LSODA runs of a sample of them, with outcome agreement and memory."""
+
+from __future__ import annotations
+
+import math
+import os
+import resource
+import sys
+import time
+from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from controller import LyapunovController
+from sim.common import Array
+from sim.integrate.batch import integrate_batch, states_at_rest
+from sim.integrate.outcomes import OUTCOMES
+from sim.integrate.reference import integrate_reference
+from sim.scenario import Scenario
+from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain
+from sim.studies.sweep.options import Progress, SweepOptions
+
+# Opens a progress callback for a phase of the benchmark: (runs in it, its label).
+Bars = Callable[[int, str], AbstractContextManager[Progress | None]]
+
+
+def _no_bars(total: int, label: str) -> AbstractContextManager[None]:
+    """No progress shown."""
+    return nullcontext()
+
+
+def bench_sweep(
+    scenario: Scenario,
+    points: int = 10_000,
+    sample: int = 200,
+    seed: int = 0,
+    options: SweepOptions | None = None,
+    bars: Bars = _no_bars,
+) -> dict[str, Any]:
+    """Time a batched map of `points` states at rest against per-trajectory LSODA runs.
+
+    The map's grid is the smallest n x n whose inside cells number at least `points`;
+    `points` of them, evenly spread, are integrated by `integrate_batch` (wall clock,
+    peak resident memory of the process after it). A seeded sample of `sample` of those
+    is then run one by one by `integrate_reference` (solve_ivp LSODA, rtol 1e-10,
+    atol 1e-12, terminal event at W_i = DOMAIN_EDGE), and by the batch again on its own.
+
+    Args:
+        scenario: The scenario.
+        points: States in the map.
+        sample: States of the map run one by one.
+        seed: Seed of that sample.
+        options: Tolerances and end time; defaults when None.
+        bars: Progress of the map and of the reference runs; none by default.
+
+    Returns:
+        Timings [s], per-trajectory costs [ms], speed-ups, outcome agreement and memory.
+    """
+    opts = options or SweepOptions()
+    batch = opts.batch_options(scenario)
+    controller = scenario.controller()
+    q = _bench_configurations(scenario, controller, points)
+    x0 = states_at_rest(scenario.geometry, q)
+    with bars(len(x0), "batched map") as bar:
+        start = time.perf_counter()
+        mapped = integrate_batch(controller, x0, batch, bar)
+        map_wall = time.perf_counter() - start
+    peak_rss = _peak_rss_bytes()
+    pick = np.sort(
+        np.random.default_rng(seed).choice(len(x0), size=min(sample, len(x0)), replace=False)
+    )
+    with bars(len(pick), "per-trajectory LSODA") as bar:
+        start = time.perf_counter()
+        reference = integrate_reference(controller, x0[pick], batch, bar)
+        ref_wall = time.perf_counter() - start
+    start = time.perf_counter()
+    again = integrate_batch(controller, x0[pick], replace(batch, settle=False))
+    sample_wall = time.perf_counter() - start
+    agree = mapped.outcome[pick] == reference.outcome
+    both = np.isfinite(mapped.time_to_reach[pick]) & np.isfinite(reference.time_to_reach)
+    ttr_diff = np.abs(mapped.time_to_reach[pick] - reference.time_to_reach)[both]
+    final_diff = np.abs(again.final - reference.final).max(axis=1)
+    per_map = map_wall / len(x0)
+    per_ref = ref_wall / len(pick)
+    return {
+        "scenario": scenario.name,
+        "avoidance": scenario.variant,
+        "t_final": batch.t_final,
+        "batched": {
+            "method": batch.method,
+            "rtol": batch.rtol,
+            "atol": batch.atol,
+            "settle": batch.settle,
+        },
+        "reference": {"method": "LSODA", "rtol": 1e-10, "atol": 1e-12},
+        "map": {
+            "points": len(x0),
+            "wall_s": round(map_wall, 3),
+            "per_trajectory_ms": round(1e3 * per_map, 4),
+            "counts": mapped.counts(),
+            "steps_mean": round(float(mapped.steps.mean()), 1),
+            "peak_rss_MiB": round(peak_rss / 2**20, 1),
+        },
+        "sample": {
+            "points": len(pick),
+            "seed": seed,
+            "reference_wall_s": round(ref_wall, 3),
+            "reference_per_trajectory_ms": round(1e3 * per_ref, 3),
+            "batched_alone_wall_s": round(sample_wall, 3),
+            "reference_counts": reference.counts(),
+            "outcome_agreement": round(float(agree.mean()), 4),
+            "disagreements": [
+                {
+                    "theta_deg": np.degrees(q[pick[i]]).round(4).tolist(),
+                    "batched": OUTCOMES[mapped.outcome[pick[i]]],
+                    "reference": OUTCOMES[reference.outcome[i]],
+                }
+                for i in np.flatnonzero(~agree)
+            ],
+            "time_to_reach_max_diff_s": round(float(ttr_diff.max()), 4) if ttr_diff.size else None,
+            "final_state_max_diff": float(final_diff.max()),
+            "final_state_median_diff": float(np.median(final_diff)),
+        },
+        "speedup_per_trajectory": round(per_ref / per_map, 1),
+        "speedup_sample_alone": round(ref_wall / sample_wall, 1),
+        "machine": {"cpus": _cpus(), "load_1min": round(_load(), 2)},
+    }
+
+
+def _bench_configurations(
+    scenario: Scenario, controller: LyapunovController, points: int
+) -> Array:
+    """`points` inside cells, evenly spread, of the smallest square grid with enough."""
+    n = max(2, math.ceil(math.sqrt(points)))
+    while True:
+        q = grid_configurations(*grid_axes(scenario, n))
+        q = q[in_domain(scenario, controller, q)]
+        if len(q) >= points:
+            keep = np.unique(np.round(np.linspace(0, len(q) - 1, points)).astype(int))
+            return q[keep]
+        n = max(n + 1, math.ceil(n * math.sqrt(points / max(len(q), 1))))
+
+
+def _peak_rss_bytes() -> int:
+    """Peak resident set size of this process so far (Linux reports KiB)."""
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return int(peak) * (1 if sys.platform == "darwin" else 1024)
+
+
+def _cpus() -> int:
+    return (
+        len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    )
+
+
+def _load() -> float:
+    return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")

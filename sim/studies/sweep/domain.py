@@ -1,0 +1,94 @@
+"""The configurations a sweep starts from: the joint box and its grid, the test of D(V),
+seeded random samples, and the scenario's own initial state and target configurations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controller import LyapunovController, elbow_position, inverse_kinematics
+from sim.common import Array, BoolArray
+from sim.errors import ScenarioError
+from sim.integrate.batch import states_at_rest
+from sim.integrate.kinematic import DOMAIN_EDGE
+from sim.scenario import Scenario
+
+
+def joint_box(scenario: Scenario) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Ranges of (theta1, theta2) that can hold configurations inside D(V) [rad].
+
+    With a rectangle at the shoulder's corner the elbow l1 (cos theta1, sin theta1) must
+    be in the first quadrant, so 0 < theta1 < pi/2; without one theta1 is free.
+    """
+    theta1 = (0.0, math.pi / 2) if scenario.rectangle is not None else (-math.pi, math.pi)
+    return theta1, (-math.pi, math.pi)
+
+
+def grid_axes(scenario: Scenario, n: int) -> tuple[Array, Array]:
+    """Cell centres of an n x n grid over `joint_box` (theta1, theta2) [rad].
+
+    Cell centres keep the grid off the box's edges, and for even n off theta2 = 0.
+    """
+    (a1, b1), (a2, b2) = joint_box(scenario)
+    k = (np.arange(n) + 0.5) / n
+    return a1 + (b1 - a1) * k, a2 + (b2 - a2) * k
+
+
+def grid_configurations(theta1: Array, theta2: Array) -> Array:
+    """Every cell (theta1[i], theta2[j]) of two grid axes (n1 n2, 2), i major [rad]."""
+    T1, T2 = np.meshgrid(theta1, theta2, indexing="ij")
+    return np.column_stack((T1.ravel(), T2.ravel()))
+
+
+def in_domain(scenario: Scenario, controller: LyapunovController, q: Array) -> BoolArray:
+    """Which configurations q (m, 2), at rest, are inside D(V) and the rectangle."""
+    x = states_at_rest(scenario.geometry, q)
+    inside = np.ones(len(q), dtype=bool)
+    if controller.names:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            W = controller.avoidance_values(x[:, 0:2], x[:, 2:4])
+        inside &= np.all(W > DOMAIN_EDGE, axis=1)
+    if scenario.rectangle is not None:
+        a, b = scenario.rectangle.a, scenario.rectangle.b
+        for point in (x[:, 0:2], elbow_position(scenario.geometry, q)):
+            inside &= (point[:, 0] > 0) & (point[:, 0] < a) & (point[:, 1] > 0)
+            inside &= point[:, 1] < b
+    return inside
+
+
+def random_configurations(
+    scenario: Scenario, controller: LyapunovController, count: int, seed: int
+) -> Array:
+    """`count` configurations (count, 2) uniform over `joint_box` within the domain [rad].
+
+    Drawn in rounds of 4 count + 64 candidates by rejection, from one seeded generator, so
+    the same seed gives the same configurations.
+
+    Raises:
+        ScenarioError: The domain is too small to find them (under 1 in 10^4 of the box).
+    """
+    rng = np.random.default_rng(seed)
+    (a1, b1), (a2, b2) = joint_box(scenario)
+    found: list[Array] = []
+    total, drawn = 0, 0
+    while total < count:
+        m = 4 * count + 64
+        q = np.column_stack((rng.uniform(a1, b1, m), rng.uniform(a2, b2, m)))
+        q = q[in_domain(scenario, controller, q)]
+        found.append(q)
+        total += len(q)
+        drawn += m
+        if drawn > 10_000 * (count + 1) and total < count:
+            raise ScenarioError(f"{scenario.name}: D(V) is too small to sample {count} states")
+    return np.concatenate(found)[:count] if found else np.zeros((0, 2))
+
+
+def initial_state(scenario: Scenario) -> Array:
+    """The scenario's own initial state with x1, x2 = FK(theta0) (6,)."""
+    return scenario.initial_state(fk_start=True)
+
+
+def target_configurations(scenario: Scenario) -> Array:
+    """Both inverse-kinematics solutions (theta1, theta2) of the target (2, 2) [rad]."""
+    return inverse_kinematics(scenario.geometry, np.array((scenario.target.x, scenario.target.y)))

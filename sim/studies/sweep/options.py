@@ -1,0 +1,70 @@
+"""What a sweep covers and how its runs are integrated: `SweepOptions`, checked when made."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from sim.common import REACH_TOLERANCE, require_positive, require_whole
+from sim.errors import OptionError
+from sim.integrate.options import BatchOptions
+from sim.scenario import Scenario
+
+# Called with the number of runs just finished (a progress bar's `update`).
+Progress = Callable[[int], object]
+
+MAX_DECADES = 6.0  # beyond 10^6 times a parameter the sweep measures only overflow
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """What a sweep covers and how it is integrated.
+
+    Attributes:
+        grid: Cells per axis of the (theta1, theta2) map.
+        t_final: End of every run [s]; the scenario's when None.
+        tolerance: Distance to the target that counts as reached [m].
+        rtol: Relative tolerance of the batched integrator (atol = rtol / 100).
+        values: Values per swept parameter.
+        decades: The sweep spans nominal x 10^[-decades, +decades].
+        samples: Random initial configurations at rest in each parameter sweep.
+        seed: Seed of that random sample.
+        params: Parameters to sweep ("alpha1", "alpha2" or an avoidance function name
+            for its beta); all when empty.
+
+    Raises:
+        OptionError: A field outside what is allowed.
+    """
+
+    grid: int = 100
+    t_final: float | None = None
+    tolerance: float = REACH_TOLERANCE
+    rtol: float = 1e-5
+    values: int = 9
+    decades: float = 1.0
+    samples: int = 16
+    seed: int = 0
+    params: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        for name in ("grid", "values"):
+            require_whole(name, getattr(self, name), 1, OptionError)
+        require_whole("samples", self.samples, 0, OptionError)
+        require_whole("seed", self.seed, 0, OptionError)
+        for name in ("tolerance", "rtol", "decades"):
+            require_positive(name, getattr(self, name), OptionError)
+        if self.t_final is not None:
+            require_positive("t_final", self.t_final, OptionError)
+        if self.decades > MAX_DECADES:
+            raise OptionError(f"decades must be at most {MAX_DECADES}, got {self.decades!r}")
+
+    def batch_options(self, scenario: Scenario) -> BatchOptions:
+        """Integrator options for runs of `scenario`."""
+        t_final = scenario.t_final if self.t_final is None else self.t_final
+        return BatchOptions(
+            t_final=t_final,
+            rtol=self.rtol,
+            atol=self.rtol / 100,
+            output_step=min(0.05, t_final),
+            reach_tolerance=self.tolerance,
+        )

@@ -1,0 +1,192 @@
+"""Parameter sweeps: each alpha_j or beta_i in turn set to log-spaced multiples of its
+nominal value, the same starts run for each value (`ParameterSweep`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controller import Gains
+from sim.common import Array, BoolArray
+from sim.errors import OptionError
+from sim.integrate.batch import integrate_batch, states_at_rest
+from sim.integrate.outcomes import MOVING, BatchResult
+from sim.scenario import Scenario
+from sim.studies.sweep.domain import initial_state, random_configurations
+from sim.studies.sweep.options import Progress, SweepOptions
+
+ALPHAS = ("alpha1", "alpha2")
+# A run approaches obstacle i when its smallest W_i is this fraction below its initial W_i.
+APPROACH = 1e-3
+
+
+def parameter_names(scenario: Scenario) -> tuple[str, ...]:
+    """Sweepable parameters: alpha1, alpha2 and the beta of each avoidance function."""
+    return (*ALPHAS, *scenario.betas())
+
+
+def check_parameters(scenario: Scenario, names: tuple[str, ...]) -> tuple[str, ...]:
+    """The parameters to sweep: `names`, or all when empty.
+
+    Raises:
+        OptionError: A name is not a parameter of the scenario.
+    """
+    allowed = parameter_names(scenario)
+    for name in names:
+        if name not in allowed:
+            raise OptionError(
+                f"unknown parameter '{name}' for {scenario.name} ({scenario.variant} "
+                f"variant); allowed: {', '.join(allowed)}"
+            )
+    return tuple(dict.fromkeys(names)) if names else allowed
+
+
+def nominal_value(scenario: Scenario, name: str) -> float:
+    """The scenario's value of an alpha or a beta."""
+    if name in ALPHAS:
+        return float(getattr(scenario.gains, name))
+    return float(scenario.betas()[name])
+
+
+def with_parameter(scenario: Scenario, name: str, value: float) -> Scenario:
+    """The scenario with one alpha or beta (of its variant) set to `value`."""
+    if name in ALPHAS:
+        gains = {"alpha1": scenario.gains.alpha1, "alpha2": scenario.gains.alpha2}
+        gains[name] = value
+        return replace(scenario, gains=Gains(**gains))
+    if scenario.variant == "clearance" and name in dict(scenario.clearance_beta):
+        table = dict(scenario.clearance_beta) | {name: value}
+        return replace(scenario, clearance_beta=tuple(table.items()))
+    table = dict(scenario.beta) | {name: value}
+    return replace(scenario, beta=tuple(table.items()))
+
+
+def parameter_values(nominal: float, options: SweepOptions) -> Array:
+    """nominal x 10^e for `values` exponents e evenly spaced in [-decades, decades]."""
+    if options.values == 1:
+        return np.array([nominal])
+    return nominal * np.logspace(-options.decades, options.decades, options.values)
+
+
+@dataclass(frozen=True)
+class ParameterSweep:
+    """Runs of the same starts for each value of one parameter.
+
+    Attributes:
+        name: The parameter.
+        nominal: Its scenario value.
+        values: The values swept (v,).
+        runs: One batch per value: the scenario's own start first, then the samples.
+        W0: Avoidance functions at each start (runs, k); beta does not change them.
+        W_end: Avoidance functions at the end of each run at the nominal value (runs, k).
+        column: Index of the associated W_i of a beta, None for an alpha.
+    """
+
+    name: str
+    nominal: float
+    values: Array
+    runs: tuple[BatchResult, ...]
+    W0: Array
+    W_end: Array
+    column: int | None
+
+    @property
+    def nominal_index(self) -> int:
+        """The swept value closest to the nominal one."""
+        return _closest(self.values, self.nominal)
+
+    def own_outcome(self) -> NDArray[np.int8]:
+        """Outcome of the scenario's own start per value (v,)."""
+        return np.array([r.outcome[0] for r in self.runs], dtype=np.int8)
+
+    def time_to_reach(self) -> Array:
+        """Time to reach per value and run (v, runs); +inf if still moving at t_final,
+        NaN if trapped, out of D(V) or failed [s]."""
+        ttr = np.array([r.time_to_reach for r in self.runs])
+        moving = np.array([r.outcome == MOVING for r in self.runs])
+        return np.where(moving, np.inf, ttr)
+
+    def min_W(self, column: int | None = None) -> Array:
+        """Smallest W_column (or smallest of all W) over each run (v, runs)."""
+        if column is None:
+            return np.array([r.min_W.min(axis=1) for r in self.runs])
+        return np.array([r.min_W[:, column] for r in self.runs])
+
+    def approaching(self) -> BoolArray:
+        """Runs that pass closer to the associated obstacle than they start and end (runs,).
+
+        At the nominal value. A run whose smallest W_i is its initial W_i moves away from
+        obstacle i at once, and one whose smallest W_i is its final W_i just settles at the
+        target (W_i there is the target's clearance): beta_i cannot show in either, so they
+        are no evidence either way.
+        """
+        if self.column is None:
+            return np.ones(len(self.W0), dtype=bool)
+        lowest = self.min_W(self.column)[self.nominal_index]
+        ends = np.minimum(self.W0[:, self.column], self.W_end[:, self.column])
+        return lowest < (1.0 - APPROACH) * ends
+
+    def measure(self) -> tuple[Array, Array]:
+        """What the paper's claim is about, for the own start and pooled (v,), (v,).
+
+        alpha: time to reach; pooled: its median over all runs. beta: the smallest
+        associated W_i; pooled: the median over the runs that approach obstacle i of that
+        W_i relative to the run's own at the nominal beta_i (NaN if no run approaches).
+        """
+        if self.column is None:
+            ttr = self.time_to_reach()
+            return ttr[:, 0], median_rows(ttr)
+        W = self.min_W(self.column)
+        near = self.approaching()
+        if not near.any():
+            return W[:, 0], np.full(len(W), np.nan)
+        relative = W[:, near] / W[self.nominal_index, near]
+        return W[:, 0], median_rows(relative)
+
+
+def parameter_sweep(
+    scenario: Scenario,
+    name: str,
+    starts: Array,
+    options: SweepOptions,
+    progress: Progress | None = None,
+) -> ParameterSweep:
+    """Run `starts` (m, 6) once for each value of parameter `name`."""
+    nominal = nominal_value(scenario, name)
+    values = parameter_values(nominal, options)
+    batch = options.batch_options(scenario)
+    runs = tuple(
+        integrate_batch(
+            with_parameter(scenario, name, float(v)).controller(), starts, batch, progress
+        )
+        for v in values
+    )
+    controller = scenario.controller()
+    W0 = controller.avoidance_values(starts[:, 0:2], starts[:, 2:4])
+    end = runs[_closest(values, nominal)].final
+    W_end = controller.avoidance_values(end[:, 0:2], end[:, 2:4])
+    column = None if name in ALPHAS else controller.names.index(name)
+    return ParameterSweep(name, nominal, values, runs, W0, W_end, column)
+
+
+def _closest(values: Array, nominal: float) -> int:
+    """Index of the value closest to `nominal` by ratio."""
+    return int(np.argmin(np.abs(np.log(values / nominal))))
+
+
+def sweep_starts(scenario: Scenario, options: SweepOptions) -> Array:
+    """The scenario's own start, then `samples` seeded random states at rest (m, 6)."""
+    q = random_configurations(scenario, scenario.controller(), options.samples, options.seed)
+    return np.concatenate((initial_state(scenario)[None], states_at_rest(scenario.geometry, q)))
+
+
+def median_rows(a: Array) -> Array:
+    """Median of each row over its non-NaN entries (+inf counts); NaN for an empty row."""
+    out = np.full(len(a), np.nan)
+    for i, row in enumerate(a):
+        row = row[~np.isnan(row)]
+        if row.size:
+            out[i] = np.median(row)
+    return out

@@ -1,0 +1,190 @@
+"""The region-of-attraction map: runs from rest at every grid cell inside D(V), the traps
+they end in, and the map's JSON summary."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controller import LyapunovController
+from sim.common import Array, BoolArray
+from sim.integrate.batch import integrate_batch, states_at_rest
+from sim.integrate.outcomes import LEFT_DOMAIN, OUTCOMES, TRAPPED, BatchResult, outcome_counts
+from sim.scenario import Scenario
+from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain, initial_state
+from sim.studies.sweep.header import summary_header
+from sim.studies.sweep.options import Progress, SweepOptions
+
+# Final configurations of trapped runs closer than this are one trap [rad].
+TRAP_RESOLUTION = 1e-2
+
+
+@dataclass(frozen=True)
+class RoaMap:
+    """Outcomes of runs from rest on a grid of configurations.
+
+    Attributes:
+        scenario: What was run.
+        theta1: Grid axis (n1,) [rad].
+        theta2: Grid axis (n2,) [rad].
+        inside: Which cells are inside the domain (n1, n2).
+        result: The runs of the inside cells, in row-major (theta1, theta2) order.
+        own: The run of the scenario's own initial state.
+    """
+
+    scenario: Scenario
+    theta1: Array
+    theta2: Array
+    inside: BoolArray
+    result: BatchResult
+    own: BatchResult
+
+    def outcome_grid(self) -> NDArray[np.int8]:
+        """Outcome index per cell (n1, n2); -1 outside the domain."""
+        grid = np.full(self.inside.shape, -1, dtype=np.int8)
+        grid[self.inside] = self.result.outcome
+        return grid
+
+    def time_grid(self) -> Array:
+        """Time to reach per cell (n1, n2); NaN where not reached or outside [s]."""
+        grid = np.full(self.inside.shape, np.nan)
+        grid[self.inside] = self.result.time_to_reach
+        return grid
+
+    def configurations(self) -> Array:
+        """Configurations of the inside cells (m, 2), in the order of `result` [rad]."""
+        return grid_configurations(self.theta1, self.theta2)[self.inside.ravel()]
+
+
+def roa_grid(scenario: Scenario, grid: int) -> tuple[Array, Array, BoolArray]:
+    """The map's axes theta1 (n,), theta2 (n,) [rad] and which cells are inside (n, n)."""
+    theta1, theta2 = grid_axes(scenario, grid)
+    q = grid_configurations(theta1, theta2)
+    inside = in_domain(scenario, scenario.controller(), q)
+    return theta1, theta2, inside.reshape(len(theta1), len(theta2))
+
+
+def roa_map(scenario: Scenario, options: SweepOptions, progress: Progress | None = None) -> RoaMap:
+    """Integrate from rest at every grid cell inside the domain, and the scenario's start.
+
+    Args:
+        scenario: The scenario (its variant decides the domain).
+        options: Grid size, end time, tolerances.
+        progress: Called with the number of runs just finished.
+
+    Returns:
+        The map.
+    """
+    controller = scenario.controller()
+    theta1, theta2, inside = roa_grid(scenario, options.grid)
+    q = grid_configurations(theta1, theta2)[inside.ravel()]
+    x0 = states_at_rest(scenario.geometry, q)
+    batch = options.batch_options(scenario)
+    result = integrate_batch(controller, x0, batch, progress)
+    own = integrate_batch(controller, initial_state(scenario)[None], batch, progress)
+    return RoaMap(scenario, theta1, theta2, inside, result, own)
+
+
+def trap_sites(result: BatchResult, controller: LyapunovController) -> list[dict[str, Any]]:
+    """Distinct final configurations of the trapped runs, most frequent first.
+
+    Final configurations in one cell of a `TRAP_RESOLUTION` grid are one trap. Each gets
+    its count, mean angles, end-effector position, distance to the target and its
+    smallest avoidance function at the end (the obstacle it is stuck against).
+    """
+    trapped = np.flatnonzero(result.outcome == TRAPPED)
+    if trapped.size == 0:
+        return []
+    keys = np.round(result.final[trapped, 2:4] / TRAP_RESOLUTION).astype(np.int64)
+    _, label, count = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    sites = []
+    for site in np.argsort(-count, kind="stable"):
+        members = trapped[label.ravel() == site]
+        x = result.final[members].mean(axis=0)
+        W = controller.avoidance_values(x[0:2], x[2:4]) if result.names else np.zeros(0)
+        closest = np.argsort(W, kind="stable")[:3]
+        sites.append(
+            {
+                "count": int(count[site]),
+                "theta_deg": np.degrees(x[2:4]).round(3).tolist(),
+                "ee": x[0:2].round(4).tolist(),
+                "distance": round(float(result.distance[members].mean()), 4),
+                "smallest_W_there": {result.names[i]: round(float(W[i]), 5) for i in closest},
+            }
+        )
+    return sites
+
+
+def roa_summary(m: RoaMap) -> dict[str, Any]:
+    """The JSON summary of a map: counts per outcome and branch, traps, the grid itself."""
+    r, grid = m.result, m.outcome_grid()
+    q = m.configurations()
+    letters = "RTMLF"
+    rows = ["".join("." if v < 0 else letters[v] for v in row) for row in grid]
+    summary = summary_header(m.scenario, "roa", r.options)
+    summary.update(
+        {
+            "grid": {
+                "theta1_deg": np.degrees([m.theta1[0], m.theta1[-1]]).round(6).tolist(),
+                "theta2_deg": np.degrees([m.theta2[0], m.theta2[-1]]).round(6).tolist(),
+                "cells": list(grid.shape),
+                "inside": int(m.inside.sum()),
+                "points": "cell centres, at rest: x = (FK(q), q, 0, 0)",
+            },
+            "counts": r.counts(),
+            "branches": {
+                "theta2 < 0 (elbow up)": outcome_counts(r.outcome[q[:, 1] < 0]),
+                "theta2 > 0 (elbow down)": outcome_counts(r.outcome[q[:, 1] > 0]),
+            },
+            "time_to_reach": _stats(r.time_to_reach),
+            "settled_early": int(r.settled.sum()),
+            "traps": trap_sites(r, m.scenario.controller()),
+            "left_domain_by_W": _left_by_W(r),
+            "initial_state": {
+                "theta_deg": np.degrees(m.scenario.theta0).round(6).tolist(),
+                "omega_deg": np.degrees(m.scenario.omega0).round(6).tolist(),
+                "ee": "FK(theta)",
+                **_run_summary(m.own, 0),
+            },
+            "outcome_grid": {
+                "legend": dict(zip(letters, OUTCOMES, strict=True)) | {".": "outside D(V)"},
+                "rows": "theta1 ascending (one row each); columns: theta2 ascending",
+                "cells": rows,
+            },
+        }
+    )
+    return summary
+
+
+def _stats(values: Array) -> dict[str, float] | None:
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return None
+    return {
+        "min": round(float(finite.min()), 6),
+        "median": round(float(np.median(finite)), 6),
+        "max": round(float(finite.max()), 6),
+    }
+
+
+def _run_summary(result: BatchResult, i: int) -> dict[str, Any]:
+    """One run's outcome, time to reach, end and smallest W."""
+    ttr = result.time_to_reach[i]
+    k = int(np.argmin(result.min_W[i])) if result.names else -1
+    return {
+        "outcome": OUTCOMES[result.outcome[i]],
+        "time_to_reach": None if np.isnan(ttr) else round(float(ttr), 6),
+        "t_end": round(float(result.t_end[i]), 6),
+        "final_theta_deg": np.degrees(result.final[i, 2:4]).round(4).tolist(),
+        "final_distance": float(result.distance[i]),
+        "smallest_W": None if k < 0 else {result.names[k]: float(result.min_W[i, k])},
+    }
+
+
+def _left_by_W(r: BatchResult) -> dict[str, int]:
+    left = np.flatnonzero(r.outcome == LEFT_DOMAIN)
+    names = [r.names[int(np.argmin(r.min_W[i]))] for i in left]
+    return {name: names.count(name) for name in sorted(set(names))}

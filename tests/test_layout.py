@@ -1,0 +1,148 @@
+"""The layout: no import circles, each folder imports only what it may, small modules.
+
+The imports are read with `ast` from the source (every `import` statement, at module
+level or inside a function), so `pytest tests/test_layout.py` is the check anyone can run.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("controller", "sim")
+MAX_LINES = 500
+
+# Folder -> project modules (prefixes) and outside packages it must not import.
+FORBIDDEN = {
+    "controller": ("sim", "mujoco", "scipy", "matplotlib", "argparse"),
+    "sim.physics": ("sim.integrate", "sim.studies", "sim.outputs", "sim.cli", "sim.runner"),
+    "sim.integrate": ("sim.physics", "sim.studies", "sim.outputs", "sim.cli", "mujoco"),
+    "sim.outputs": ("sim.studies", "sim.cli", "sim.runner"),
+    "sim.studies": ("sim.cli",),
+}
+
+
+def _modules() -> dict[str, Path]:
+    found = {}
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts.pop()
+            found[".".join(parts)] = path
+    return found
+
+
+MODULES = _modules()
+
+
+def _imports(name: str, path: Path) -> set[str]:
+    """Every module `name` imports: project modules resolved, others by top-level name."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join([*anchor, base] if base else anchor)
+            out.add(base)
+            # `from sim.cli import bench` imports the module sim.cli.bench.
+            out.update(f"{base}.{a.name}" for a in node.names if f"{base}.{a.name}" in MODULES)
+    return {m for m in out if m in MODULES} | {m.split(".")[0] for m in out if m not in MODULES}
+
+
+# A package's __init__ that imports its own submodules is no circle: self-edges are left out.
+GRAPH = {name: (_imports(name, path) & set(MODULES)) - {name} for name, path in MODULES.items()}
+
+
+def _circles() -> list[list[str]]:
+    """Strongly connected components of more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    circles = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in GRAPH[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                circles.append(sorted(component))
+
+    for v in sorted(GRAPH):
+        if v not in index:
+            visit(v)
+    return circles
+
+
+def test_the_import_graph_reads_the_project() -> None:
+    """The walk finds the modules and their edges (a broken walk would find no circle)."""
+    assert {"sim.physics.loop", "sim.cli", "controller.lyapunov"} <= set(MODULES)
+    assert "sim.physics.scene" in GRAPH["sim.physics.loop"]
+    assert "sim.cli.run" in GRAPH["sim.cli"]
+
+
+def test_a_circle_would_be_found() -> None:
+    """The circle finder reports a circle when one is added to the graph."""
+    GRAPH["sim.common"].add("sim.cli")
+    try:
+        assert _circles()
+    finally:
+        GRAPH["sim.common"].discard("sim.cli")
+
+
+def test_no_module_imports_itself_back_through_others() -> None:
+    """The import graph of controller/ and sim/ has no circle."""
+    assert _circles() == []
+
+
+@pytest.mark.parametrize("folder", sorted(FORBIDDEN))
+def test_each_folder_imports_only_what_it_may(folder: str) -> None:
+    """controller/ knows nothing of sim/ or MuJoCo; physics/ nothing of studies or outputs."""
+    bad = {
+        (name, imported)
+        for name, path in MODULES.items()
+        if name == folder or name.startswith(folder + ".")
+        for imported in _imports(name, path)
+        for prefix in FORBIDDEN[folder]
+        if imported == prefix or imported.startswith(prefix + ".")
+    }
+    assert bad == set()
+
+
+def test_only_the_command_line_knows_argparse() -> None:
+    """argparse is imported by sim.cli and its command modules, nowhere else."""
+    users = {name for name, path in MODULES.items() if "argparse" in _imports(name, path)}
+    assert users and all(name == "sim.cli" or name.startswith("sim.cli.") for name in users)
+
+
+def test_every_module_is_small_and_says_what_it_holds() -> None:
+    """No module over 500 lines; each has a docstring naming its concept."""
+    long = {n: len(p.read_text().splitlines()) for n, p in MODULES.items()}
+    assert {n: k for n, k in long.items() if k > MAX_LINES} == {}
+    undocumented = {
+        n for n, p in MODULES.items() if ast.get_docstring(ast.parse(p.read_text())) is None
+    }
+    assert undocumented == set()
