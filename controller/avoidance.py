@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controller.compiled import affine_rows
 from controller.params import ArmGeometry, ParameterError, Rectangle, require_finite
 from controller.types import Array
 
@@ -112,33 +113,23 @@ class AffineAvoidance(AvoidanceFunction):
 
     @classmethod
     def group_evaluator(cls, functions: Sequence[AvoidanceFunction]) -> GroupEvaluator:
-        A = np.array([f.coefficients for f in functions])  # type: ignore[attr-defined]
-        c = np.array([f.offset for f in functions])  # type: ignore[attr-defined]
+        A = np.array([f.coefficients for f in functions], np.float64)  # type: ignore[attr-defined]
+        c = np.array([f.offset for f in functions], np.float64)  # type: ignore[attr-defined]
         return lambda p, q: affine_values(A, c, p, q)
 
 
 def affine_values(A: Array, c: Array, p: Array, q: Array) -> AvoidanceValue:
-    """W = A phi(p, q) + c for a stack of affine functions A (k, 8), c (k,)."""
-    q1 = q[..., 0]
-    c1, s1 = np.cos(q1), np.sin(q1)
-    phi = np.empty((*q.shape[:-1], len(FEATURES)))
-    phi[..., 0:2] = p
-    phi[..., 2:4] = q
-    phi[..., 4:6] = np.abs(q)
-    phi[..., 6] = c1
-    phi[..., 7] = s1
-    dphi_dq = np.zeros((*q.shape[:-1], len(FEATURES), 2))
-    dphi_dq[..., 2, 0] = 1.0
-    dphi_dq[..., 3, 1] = 1.0
-    sign = np.sign(q)
-    dphi_dq[..., 4, 0] = sign[..., 0]
-    dphi_dq[..., 5, 1] = sign[..., 1]
-    dphi_dq[..., 6, 0] = -s1
-    dphi_dq[..., 7, 0] = c1
-    value = phi @ A.T + c
-    grad_p = np.broadcast_to(A[:, 0:2], (*value.shape, 2))
-    grad_q = np.einsum("kf,...fd->...kd", A, dphi_dq)
-    return AvoidanceValue(value, grad_p, grad_q)
+    """W = A phi(p, q) + c for a stack of affine functions A (k, 8), c (k,).
+
+    Evaluated by `controller.compiled.affine_one`, the code the compiled law uses.
+    """
+    shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1])
+    P = np.ascontiguousarray(np.broadcast_to(p, (*shape, 2)), dtype=np.float64).reshape(-1, 2)
+    Q = np.ascontiguousarray(np.broadcast_to(q, (*shape, 2)), dtype=np.float64).reshape(-1, 2)
+    k = A.shape[0]
+    W, GP, GQ = np.empty((len(P), k)), np.empty((len(P), k, 2)), np.empty((len(P), k, 2))
+    affine_rows(A, c, P, Q, W, GP, GQ)
+    return AvoidanceValue(W.reshape(*shape, k), GP.reshape(*shape, k, 2), GQ.reshape(*shape, k, 2))
 
 
 def _affine(name: str, description: str, offset: float, **coefficient: float) -> AffineAvoidance:

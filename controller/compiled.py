@@ -1,10 +1,11 @@
 """The control law compiled: one definition of u(p, q, w), for one state or a batch.
 
-numba compiles these functions (cached on disk beside this file); `LyapunovController`
-calls them on batches, the kinematic right-hand side and the batched integrator through
-it, and the physics loop (`sim.physics.compiled`) calls `law` inside its own compiled
-loop, one state per physics step. The maths, with e = p - p*, F = 1/2 |e|^2 and
-S = sum_i beta_i / W_i:
+numba compiles these functions (cached on disk beside this file; NumPy's error model,
+so that 1 / 0 is inf as in NumPy and a state outside D(V) gives inf or nan, not an
+error). `LyapunovController` calls them on batches, the kinematic right-hand side and
+the batched integrator through it, and the physics loop (`sim.physics.compiled`) calls
+`law` inside its own compiled loop, one state per physics step. The maths, with
+e = p - p*, F = 1/2 |e|^2 and S = sum_i beta_i / W_i:
 
     dV/dp = e (1 + S) - F sum_i beta_i / W_i^2 dW_i/dp
     dV/dq =           - F sum_i beta_i / W_i^2 dW_i/dq
@@ -26,7 +27,7 @@ import numpy as np
 from controller.types import Array
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def fk_one(l1: float, l2: float, q0: float, q1: float, out: Array) -> None:
     """End-effector position (out[0], out[1]) = l1 (cos q1, sin q1) + l2 (cos, sin)(q1 + q2).
 
@@ -37,14 +38,7 @@ def fk_one(l1: float, l2: float, q0: float, q1: float, out: Array) -> None:
     out[1] = l1 * math.sin(q0) + l2 * math.sin(q12)
 
 
-@numba.njit(cache=True, parallel=True)
-def fk_batch(l1: float, l2: float, Q: Array, P: Array) -> None:
-    """`fk_one` at n joint-angle pairs Q (n, 2) into P (n, 2)."""
-    for j in numba.prange(Q.shape[0]):
-        fk_one(l1, l2, Q[j, 0], Q[j, 1], P[j])
-
-
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def affine_one(
     A: Array, c: Array, p0: float, p1: float, q0: float, q1: float, W: Array, gp: Array, gq: Array
 ) -> None:
@@ -85,7 +79,7 @@ def affine_one(
         gq[i, 1] = A[i, 3] + A[i, 5] * sg1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def law(
     p0: float,
     p1: float,
@@ -144,15 +138,22 @@ def law(
     return F * (1.0 + S) + 0.5 * (w0 * w0 + w1 * w1)
 
 
-@numba.njit(cache=True, parallel=True)
-def affine_batch(A: Array, c: Array, P: Array, Q: Array, W: Array, GP: Array, GQ: Array) -> None:
+@numba.njit(cache=True, error_model="numpy")
+def fk_rows(l1: float, l2: float, Q: Array, P: Array) -> None:
+    """`fk_one` at n joint-angle pairs Q (n, 2) into P (n, 2)."""
+    for j in range(Q.shape[0]):
+        fk_one(l1, l2, Q[j, 0], Q[j, 1], P[j])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def affine_rows(A: Array, c: Array, P: Array, Q: Array, W: Array, GP: Array, GQ: Array) -> None:
     """`affine_one` at n states P (n, 2), Q (n, 2) into W (n, k), GP, GQ (n, k, 2)."""
-    for j in numba.prange(P.shape[0]):
+    for j in range(P.shape[0]):
         affine_one(A, c, P[j, 0], P[j, 1], Q[j, 0], Q[j, 1], W[j], GP[j], GQ[j])
 
 
-@numba.njit(cache=True, parallel=True)
-def law_batch(
+@numba.njit(cache=True, error_model="numpy")
+def law_rows(
     P: Array,
     Q: Array,
     Wd: Array,
@@ -167,13 +168,13 @@ def law_batch(
     out: Array,
     V: Array,
 ) -> None:
-    """`law` at n states (P, Q, Wd: joint rates, each (n, 2)), in parallel.
+    """`law` at n states (P, Q, Wd: joint rates, each (n, 2)).
 
     With `affine`, the avoidance values and gradients are computed here from A, c into
     W, GP, GQ; otherwise they are read from them (the caller evaluated its own functions).
     `out` (n, 4) receives (u, G) and V (n,) the Lyapunov function.
     """
-    for j in numba.prange(P.shape[0]):
+    for j in range(P.shape[0]):
         if affine:
             affine_one(A, c, P[j, 0], P[j, 1], Q[j, 0], Q[j, 1], W[j], GP[j], GQ[j])
         V[j] = law(
@@ -189,4 +190,49 @@ def law_batch(
             GP[j],
             GQ[j],
             out[j],
+        )
+
+
+# A parallel region costs microseconds to start: worth it for the thousands of states of
+# a sweep, not for the one state of an ODE right-hand side. From this many states on,
+# `law_rows_parallel` splits the rows into blocks, each `law_rows`; the caller passes
+# numba.get_num_threads(), which compiled code cannot read and still be cached.
+PARALLEL_FROM = 512
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def law_rows_parallel(
+    P: Array,
+    Q: Array,
+    Wd: Array,
+    gains: Array,
+    beta: Array,
+    A: Array,
+    c: Array,
+    affine: bool,
+    W: Array,
+    GP: Array,
+    GQ: Array,
+    out: Array,
+    V: Array,
+    blocks: int,
+) -> None:
+    """`law_rows` on every core: the same rows, in `blocks` blocks (one per thread)."""
+    n = P.shape[0]
+    for b in numba.prange(blocks):
+        lo, hi = b * n // blocks, (b + 1) * n // blocks
+        law_rows(
+            P[lo:hi],
+            Q[lo:hi],
+            Wd[lo:hi],
+            gains,
+            beta,
+            A,
+            c,
+            affine,
+            W[lo:hi],
+            GP[lo:hi],
+            GQ[lo:hi],
+            out[lo:hi],
+            V[lo:hi],
         )

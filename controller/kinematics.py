@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from controller.compiled import fk_rows
 from controller.params import ArmGeometry
 from controller.types import Array
 
@@ -26,12 +27,10 @@ def forward_kinematics(geometry: ArmGeometry, q: Array) -> Array:
     Returns:
         End-effector position (..., 2) [m].
     """
-    q1 = q[..., 0]
-    q12 = q1 + q[..., 1]
-    p = np.empty(q.shape)
-    p[..., 0] = geometry.l1 * np.cos(q1) + geometry.l2 * np.cos(q12)
-    p[..., 1] = geometry.l1 * np.sin(q1) + geometry.l2 * np.sin(q12)
-    return p
+    Q = np.ascontiguousarray(q, dtype=np.float64).reshape(-1, 2)
+    P = np.empty_like(Q)
+    fk_rows(geometry.l1, geometry.l2, Q, P)  # the code the compiled loop uses
+    return P.reshape(np.shape(q))
 
 
 def elbow_position(geometry: ArmGeometry, q: Array) -> Array:

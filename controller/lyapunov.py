@@ -10,12 +10,17 @@ With e = p - p*, F = 1/2 |e|^2 and S = sum_i beta_i / W_i,
 
 Along system (4), p' = J w and q' = w, so dV/dt = w . (G + u) = -alpha1 w1^2 - alpha2 w2^2.
 (The paper prints V0 without the 1/2 on |w|^2; its derivative needs it: NOTES.md.)
+
+The formulas are written once, in `controller.compiled` (numba); this class holds the
+parameters and hands batches of states to it. Avoidance functions that are not
+`AffineAvoidance` (a user's subclass) are evaluated by their own NumPy code first.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from controller.avoidance import (
@@ -24,7 +29,7 @@ from controller.avoidance import (
     AvoidanceValue,
     GroupEvaluator,
 )
-from controller.kinematics import end_effector_jacobian
+from controller.compiled import PARALLEL_FROM, law_rows, law_rows_parallel
 from controller.params import ArmGeometry, Gains, ParameterError, Target, require_positive
 from controller.types import Array
 
@@ -82,6 +87,8 @@ class LyapunovController:
     _beta: Array = field(init=False, repr=False, compare=False)
     _alpha: Array = field(init=False, repr=False, compare=False)
     _target: Array = field(init=False, repr=False, compare=False)
+    _gains: Array = field(init=False, repr=False, compare=False)
+    _table: tuple[Array, Array] | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         names = [t.function.name for t in self.terms]
@@ -99,9 +106,15 @@ class LyapunovController:
         order = None if grouped == list(range(len(grouped))) else np.argsort(grouped)
         object.__setattr__(self, "_groups", groups)
         object.__setattr__(self, "_order", order)
-        object.__setattr__(self, "_beta", np.array([t.beta for t in self.terms]))
+        object.__setattr__(self, "_beta", np.array([t.beta for t in self.terms], dtype=np.float64))
         object.__setattr__(self, "_alpha", np.array((self.gains.alpha1, self.gains.alpha2)))
         object.__setattr__(self, "_target", np.array((self.target.x, self.target.y)))
+        object.__setattr__(
+            self,
+            "_gains",
+            np.array((*self._target, *self._alpha, self.geometry.l2), dtype=np.float64),
+        )
+        object.__setattr__(self, "_table", self._affine_arrays())
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -116,15 +129,18 @@ class LyapunovController:
             (target x, target y, alpha1, alpha2, l2); None when some function is not an
             `AffineAvoidance` (a user's subclass), which only the NumPy path evaluates.
         """
+        if self._table is None:
+            return None
+        return self._table[0], self._table[1], self._beta, self._gains
+
+    def _affine_arrays(self) -> tuple[Array, Array] | None:
         functions = [t.function for t in self.terms]
         affine = [f for f in functions if isinstance(f, AffineAvoidance)]
         if len(affine) != len(functions):
             return None
         A: Array = np.array([f.coefficients for f in affine], dtype=np.float64).reshape(-1, 8)
         c: Array = np.array([f.offset for f in affine], dtype=np.float64)
-        gains: Array = np.array((*self._target, *self._alpha, self.geometry.l2), np.float64)
-        beta: Array = self._beta.astype(np.float64)
-        return A, c, beta, gains
+        return A, c
 
     def avoidance(self, p: Array, q: Array) -> AvoidanceValue:
         """W_i and their gradients at the given states, in term order (..., k)."""
@@ -161,23 +177,34 @@ class LyapunovController:
         Returns:
             The control and the quantities it was computed from.
         """
-        e = p - self._target
-        F = 0.5 * np.einsum("...i,...i->...", e, e)
-        if self.terms:
-            av = self.avoidance(p, q)
-            inv = self._beta / av.value
-            S = inv.sum(axis=-1)
-            weight = inv / av.value
-            sum_p = np.einsum("...k,...kd->...d", weight, av.grad_p)
-            sum_q = np.einsum("...k,...kd->...d", weight, av.grad_q)
-            W = av.value
+        shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1], w.shape[:-1])
+        P, Q, Wd = (_rows(a, shape) for a in (p, q, w))
+        n, k = P.shape[0], len(self.terms)
+        W, GP, GQ = np.empty((n, k)), np.empty((n, k, 2)), np.empty((n, k, 2))
+        table = self._table
+        if table is None:  # a user's avoidance function: evaluated by NumPy, then the law
+            av = self.avoidance(P, Q)
+            W[:], GP[:], GQ[:] = av.value, av.grad_p, av.grad_q
+            A, c = _NO_AFFINE
         else:
-            S, sum_p, sum_q = np.zeros_like(F), np.zeros_like(p), np.zeros_like(q)
-            W = np.zeros((*F.shape, 0))
-        dV_dp = e * (1.0 + S)[..., None] - F[..., None] * sum_p
-        dV_dq = -F[..., None] * sum_q
-        J = end_effector_jacobian(self.geometry, p, q)
-        G = np.einsum("...kj,...k->...j", J, dV_dp) + dV_dq
-        u = -self._alpha * w - G
-        V = F * (1.0 + S) + 0.5 * np.einsum("...i,...i->...", w, w)
-        return ControlOutput(u=u, G=G, V=V, W=W)
+            A, c = table[0], table[1]
+        out, V = np.empty((n, 4)), np.empty(n)
+        args = (P, Q, Wd, self._gains, self._beta, A, c, table is not None, W, GP, GQ, out, V)
+        if n >= PARALLEL_FROM:
+            law_rows_parallel(*args, numba.get_num_threads())
+        else:
+            law_rows(*args)
+        return ControlOutput(
+            u=out[:, 0:2].reshape(*shape, 2),
+            G=out[:, 2:4].reshape(*shape, 2),
+            V=V.reshape(shape),
+            W=W.reshape(*shape, k),
+        )
+
+
+_NO_AFFINE = (np.zeros((0, 8)), np.zeros(0))
+
+
+def _rows(a: Array, shape: tuple[int, ...]) -> Array:
+    """`a` (..., 2) broadcast to `shape` and flattened to contiguous rows (n, 2)."""
+    return np.ascontiguousarray(np.broadcast_to(a, (*shape, 2)), dtype=np.float64).reshape(-1, 2)

@@ -3,7 +3,8 @@
 `advance` runs the steps of `sim.physics.loop` without returning to Python: mj_step1,
 the compiled law (`controller.compiled.law`), qacc = u on the controller's own data,
 mj_inverse, ctrl = qfrc_inverse / gear (clipped to the torque limits), mj_step2 (mj_step
-for RK4). It calls MuJoCo's C functions through ctypes; MjData's arrays (qpos, qvel,
+for RK4). It calls MuJoCo's C functions by their symbol names (numba `ExternalFunction`s over
+the library the bindings ship, loaded with llvmlite); MjData's arrays (qpos, qvel,
 ctrl, sensordata, the warning counters, the controller data's qacc and qfrc_inverse)
 are NumPy views of the structs, which the compiled code reads and writes directly.
 
@@ -14,8 +15,8 @@ crossing, a non-finite state (`STOP`) or a MuJoCo warning (`WARN`), which Python
 into a `Stop`. Samples, smallest W and clearances, held torques and saturation are
 recorded in arrays the caller owns.
 
-Two hazards of calling the C library directly: ctypes checks no signatures, and an
-`mju_error` inside a ctypes call ends the process instead of raising
+Two hazards of calling the C library directly: nothing checks the signatures, and an
+`mju_error` inside a compiled call ends the process instead of raising
 `mujoco.FatalError`. So the compiled path is declared only for the MuJoCo versions in
 `SUPPORTED_MUJOCO` (whose signatures of the four functions were checked), and the caller
 takes one step of the same model through the bindings first (`sim.physics.loop`).
@@ -23,15 +24,15 @@ takes one step of the same model through the bindings first (`sim.physics.loop`)
 
 from __future__ import annotations
 
-import ctypes
 import glob
 import math
 import os
-from typing import Any
 
+import llvmlite.binding as llvm
 import mujoco
 import numba
 import numpy as np
+from numba import types
 
 from controller.compiled import affine_one, fk_one, law
 from sim.common import Array
@@ -48,37 +49,33 @@ DONE, PAUSE, STOP, WARN = 0, 1, 2, 3
 K, SAMPLES, SATURATED, STEP1_DONE, SATURATING = 0, 1, 2, 3, 4
 
 
-def _library() -> ctypes.CDLL | None:
-    """MuJoCo's C library as the bindings loaded it, or None on an unsupported version."""
+def _load_library() -> bool:
+    """Make MuJoCo's C functions known to compiled code, on a supported version only."""
     if mujoco.__version__ not in SUPPORTED_MUJOCO:
-        return None
+        return False
     found = glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*"))
-    return ctypes.CDLL(found[0]) if found else None
+    if not found:
+        return False
+    llvm.load_library_permanently(found[0])
+    return True
 
 
-def _declare(library: ctypes.CDLL | None, name: str) -> Any:
-    if library is None:
-        return None
-    function = getattr(library, name)
-    # Pointers travel as addresses (MjModel._address): size_t is their C width.
-    function.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
-    function.restype = None
-    return function
-
-
-_LIBRARY = _library()
-_step1 = _declare(_LIBRARY, "mj_step1")
-_step2 = _declare(_LIBRARY, "mj_step2")
-_step = _declare(_LIBRARY, "mj_step")
-_inverse = _declare(_LIBRARY, "mj_inverse")
+_LOADED = _load_library()
+# void f(const mjModel*, mjData*), pointers passed as addresses (MjModel._address).
+# Declared by symbol name, so that numba can cache the compiled loop on disk.
+_SIGNATURE = types.void(types.uintp, types.uintp)
+_step1 = types.ExternalFunction("mj_step1", _SIGNATURE)
+_step2 = types.ExternalFunction("mj_step2", _SIGNATURE)
+_step = types.ExternalFunction("mj_step", _SIGNATURE)
+_inverse = types.ExternalFunction("mj_inverse", _SIGNATURE)
 
 
 def available() -> bool:
     """True when the compiled loop may run with the installed MuJoCo."""
-    return _LIBRARY is not None
+    return _LOADED
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def advance(
     addresses: np.ndarray,
     qpos: Array,

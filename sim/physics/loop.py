@@ -133,7 +133,7 @@ def simulate_dynamic(
 
 
 # Whether dynamic runs may take the compiled loop (tests compare the two paths).
-COMPILED = False
+COMPILED = True
 
 
 @dataclass
