@@ -64,6 +64,35 @@ def test_generic_G_equals_printed_G3_G4_of_scenario_2(scenario2: Scenario) -> No
     np.testing.assert_allclose(G, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
 
 
+@pytest.mark.parametrize("n", [1, 500, 4000])
+def test_the_compiled_law_on_one_state_and_on_batches_is_the_closed_form(
+    scenario2: Scenario, n: int
+) -> None:
+    """`controller.compiled.law`, one state at a time or a parallel batch, is (G3, G4)."""
+    from controller.compiled import PARALLEL_FROM, affine_one, law
+
+    c = scenario2.controller()
+    x = random_states(c, 500, seed=8)
+    x = np.tile(x, (n // len(x) + 1, 1))[:n] if n >= len(x) else x[:n]
+    beta_t = tuple(dict(scenario2.beta).values())
+    ref = scenario2_G(x, (2.2, 5.2), 3.0, 3.0, 3.2, 5.5, beta_t)
+    table = c.affine_table()
+    assert table is not None
+    A, c_, beta, gains = table
+    k = len(beta)
+    one = np.empty((len(x), 2))
+    W, gp, gq, out = np.empty(k), np.empty((k, 2)), np.empty((k, 2)), np.empty(4)
+    for i, (p0, p1, q0, q1, w0, w1) in enumerate(x):
+        affine_one(A, c_, p0, p1, q0, q1, W, gp, gq)
+        law(p0, p1, q0, q1, w0, w1, gains, beta, W, gp, gq, out)
+        one[i] = out[2:4]
+    batch = c.evaluate(x[:, 0:2], x[:, 2:4], x[:, 4:6]).G  # parallel from PARALLEL_FROM on
+    assert (len(x) >= PARALLEL_FROM) == (n == 4000)
+    for G in (one, batch):
+        np.testing.assert_allclose(G, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+    np.testing.assert_array_equal(one, batch)
+
+
 def test_G2_as_printed_without_squares_differs_from_the_derivative(scenario1: Scenario) -> None:
     """The slip is real: the printed beta/W (no square) is not dV/dtheta2."""
     c = scenario1.controller()

@@ -18,35 +18,40 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Measure and print; 0 on success."""
+    from sim.common import VARIANTS
     from sim.outputs.files import check_writable, write_json
     from sim.outputs.video import bench_render
     from sim.scenario import load_scenario
-    from sim.studies.bench import bench_dynamic, bench_parallel
+    from sim.studies.bench import bench_dynamic, bench_parallel, bench_startup
 
     if args.json:
         check_writable(args.json)
-    result = bench_dynamic(load_scenario(args.scenario))
-    us = result["us_per_step"]
+    scenario = load_scenario(args.scenario)
+    dynamic = {v: bench_dynamic(scenario.with_variant(v)) for v in VARIANTS}
+    for result in dynamic.values():
+        _print_dynamic(result)
+    startup = bench_startup(args.scenario)
     print(
-        f"dynamic loop, {result['scenario']}, {result['steps']} steps (fastest of 3, same process)"
+        f"{startup['command']}: {startup['warm_s']:.2f} s wall with numba's cache warm, "
+        f"{startup['cold_s']:.2f} s cold (every compiled function compiled)"
     )
-    print(f"  bare mj_step               {us['bare_mj_step']:8.2f} us/step   1.00x")
-    for key, label in (
-        ("closed_loop", "closed loop (whole run)"),
-        ("control_law", "control law, one state"),
-        ("mj_inverse", "mj_inverse"),
-        ("control_law_batch", f"control law, batch of {result['batch_size']}"),
+    clearance, paper = dynamic["clearance"], dynamic["paper"]
+    for line in (
+        _target("closed loop, clearance", clearance["closed_loop_over_bare"], 1.5, "x bare"),
+        _target("closed loop, paper", paper["closed_loop_over_bare"], 1.5, "x bare"),
+        _target("control law, one state", clearance["us_per_step"]["control_law"], 1.0, " us"),
+        _target("control law, batch", clearance["us_per_step"]["control_law_batch"], 0.2, " us"),
+        _target("run --mode dynamic, warm", startup["warm_s"], 1.5, " s"),
     ):
-        unit = "state" if "batch" in key else "step "
-        print(f"  {label:26} {us[key]:8.2f} us/{unit}  {us[key] / us['bare_mj_step']:5.2f}x")
-    video = bench_render(load_scenario(args.scenario))
+        print(line)
+    video = bench_render(scenario)
     print(
         f"render {video['width']}x{video['height']}, {video['frames']} frames: bare renders "
         f"{video['bare_fps']:.0f} fps, pipeline (trail, text, encode) {video['pipeline_fps']:.0f}"
         f" fps = {video['ratio']:.2f}x; with the physics between frames "
         f"{video['with_physics_fps']:.0f} fps = {video['with_physics_ratio']:.2f}x"
     )
-    parallel = bench_parallel(load_scenario(args.scenario))
+    parallel = bench_parallel(scenario)
     rate = parallel["runs_per_second"]
     print(
         f"independent dynamic runs ({parallel['tasks']} of {parallel['t_final']:g} s): "
@@ -54,5 +59,32 @@ def main(args: argparse.Namespace) -> int:
         f"scaling efficiency {parallel['scaling_efficiency']:.2f}"
     )
     if args.json:
-        write_json(args.json, {"dynamic": result, "render": video, "parallel": parallel})
+        document = {"dynamic": dynamic, "startup": startup, "render": video, "parallel": parallel}
+        write_json(args.json, document)
     return 0
+
+
+def _target(name: str, value: float, limit: float, unit: str) -> str:
+    """'target NAME: at most LIMIT: met (VALUE)' or 'MISSED by X %'."""
+    verdict = "met" if value <= limit else f"MISSED by {100 * (value / limit - 1):.0f} %"
+    return f"target {name}: at most {limit:g}{unit}: {verdict} ({value:.3g}{unit})"
+
+
+def _print_dynamic(result: dict[str, Any]) -> None:
+    us = result["us_per_step"]
+    print(
+        f"dynamic loop, {result['scenario']} ({result['avoidance']}), {result['steps']} steps, "
+        f"{result['contact_steps']} in contact (fastest of 3, same process)"
+    )
+    print(f"  bare mj_step, Python loop         {us['bare_mj_step']:8.2f} us/step   1.00x")
+    for key, label in (
+        ("bare_mj_step_compiled", "bare mj_step, compiled loop"),
+        ("closed_loop", "closed loop, compiled (whole run)"),
+        ("closed_loop_python", "closed loop, bindings (whole run)"),
+        ("control_law", "control law, one state, compiled"),
+        ("control_law_call", "control law, one state, a call"),
+        ("mj_inverse", "mj_inverse"),
+        ("control_law_batch", f"control law, batch of {result['batch_size']}"),
+    ):
+        unit = "state" if "law" in key else "step "
+        print(f"  {label:33} {us[key]:8.2f} us/{unit}  {us[key] / us['bare_mj_step']:5.2f}x")

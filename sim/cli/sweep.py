@@ -136,6 +136,8 @@ def main(args: argparse.Namespace) -> int:
         )
         write_json(path, report)
         print(_bench_line(report))
+        for line in _bench_targets(report):
+            print(line)
         print(f"{path}: benchmark report")
         return 0
     kinds = (args.only,) if args.only else KINDS
@@ -206,13 +208,38 @@ def _params_line(s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _bench_targets(r: dict[str, Any]) -> list[str]:
+    """The benchmark's targets (issue 11), each met or missed by how much."""
+    per_10k = r["map"]["per_trajectory_ms"] * 10  # [s] for 10,000 starts at this rate
+    checks = (
+        ("10,000-start map", per_10k, 3.0, "at most", " s"),
+        (
+            "speed-up over same-tolerance LSODA",
+            r["speedup_per_trajectory"],
+            100.0,
+            "at least",
+            "x",
+        ),
+        ("outcome agreement", 100 * r["sample"]["outcome_agreement"], 99.0, "at least", " %"),
+    )
+    lines = []
+    for name, value, limit, bound, unit in checks:
+        met = value <= limit if bound == "at most" else value >= limit
+        verdict = "met" if met else f"MISSED by {100 * abs(value / limit - 1):.0f} %"
+        lines.append(f"target {name}: {bound} {limit:g}{unit}: {verdict} ({value:.3g}{unit})")
+    return lines
+
+
 def _bench_line(r: dict[str, Any]) -> str:
     """The benchmark's timings, speed-up and agreement in one line."""
     m, s = r["map"], r["sample"]
+    tight = r["speedup_per_trajectory_against_tight"]
     return (
         f"{r['scenario']} ({r['avoidance']}): map of {m['points']} in {m['wall_s']:.1f} s "
         f"({m['per_trajectory_ms']:.2f} ms each, peak RSS {m['peak_rss_MiB']:.0f} MiB); "
-        f"LSODA {s['reference_per_trajectory_ms']:.0f} ms each; speed-up "
-        f"{r['speedup_per_trajectory']:.0f}x per trajectory; outcomes agree on "
+        f"per-start LSODA at the same tolerance {s['matched_reference_per_trajectory_ms']:.1f}"
+        f" ms each: {r['speedup_per_trajectory']:.0f}x per trajectory (tight LSODA "
+        f"{s['reference_per_trajectory_ms']:.0f} ms: {tight:.0f}x);"
+        f" outcomes agree with the tight reference on "
         f"{100 * s['outcome_agreement']:.1f}% of {s['points']}"
     )

@@ -38,6 +38,8 @@ def simulate_kinematic(
     x0: Array,
     t_final: float,
     output_step: float = OUTPUT_STEP,
+    rtol: float = RTOL,
+    atol: float = ATOL,
 ) -> Trajectory:
     """Integrate the kinematic closed loop from x0, stopping if any W_i reaches 0.
 
@@ -46,6 +48,8 @@ def simulate_kinematic(
         x0: Initial state (6,).
         t_final: End time [s].
         output_step: Sampling step of the returned trajectory [s].
+        rtol: LSODA's relative tolerance (the project's runs use RTOL).
+        atol: LSODA's absolute tolerance.
 
     Returns:
         The trajectory; `stop` says which W_i reached 0 and when, or why the solver
@@ -73,8 +77,8 @@ def simulate_kinematic(
         method=METHOD,
         t_eval=t_eval,
         events=leaves_domain,
-        rtol=RTOL,
-        atol=ATOL,
+        rtol=rtol,
+        atol=atol,
     )
     stop = None
     if solution.status == -1:

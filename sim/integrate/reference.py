@@ -11,7 +11,7 @@ import numpy as np
 from controller import LyapunovController
 from sim.common import Array
 from sim.integrate.batch import BatchState
-from sim.integrate.kinematic import simulate_kinematic
+from sim.integrate.kinematic import ATOL, RTOL, simulate_kinematic
 from sim.integrate.options import BatchOptions
 from sim.integrate.outcomes import FAILED, LEFT_DOMAIN, BatchResult, judge
 from sim.integrate.rhs import evaluate
@@ -22,8 +22,9 @@ def integrate_reference(
     x0: Array,
     options: BatchOptions | None = None,
     progress: Callable[[int], object] | None = None,
+    tolerances: tuple[float, float] = (RTOL, ATOL),
 ) -> BatchResult:
-    """The same summaries from one `simulate_kinematic` (LSODA, rtol 1e-10) run per state.
+    """The same summaries from one `simulate_kinematic` (LSODA) run per state.
 
     The reference the batched integrator is measured against: a loop of single-trajectory
     solve_ivp calls with a terminal event at W_i = DOMAIN_EDGE, sampled on the same output
@@ -34,6 +35,8 @@ def integrate_reference(
         x0: Initial states (n, 6).
         options: Thresholds and output grid (tolerances and method are LSODA's own).
         progress: Called with 1 after each run.
+        tolerances: LSODA's (rtol, atol): the project's tight ones by default, or the
+            batch's own, for the per-start loop a user would write at that tolerance.
 
     Returns:
         Per-trajectory summaries; steps and rejected are 0 (LSODA does not report them).
@@ -45,7 +48,8 @@ def integrate_reference(
     target = np.array((controller.target.x, controller.target.y))
     st.started[:] = True
     for i, x in enumerate(x0):
-        tr = simulate_kinematic(controller, x, opts.t_final, opts.t_final / (len(grid) - 1))
+        step = opts.t_final / (len(grid) - 1)
+        tr = simulate_kinematic(controller, x, opts.t_final, step, *tolerances)
         xs = np.concatenate((tr.p, tr.q, tr.w), axis=1)
         st.x[i], st.t[i] = xs[-1], float(tr.t[-1]) if tr.stop is None else tr.stop.time
         st.min_W[i] = tr.W.min(axis=0)

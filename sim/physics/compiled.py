@@ -40,8 +40,10 @@ from sim.common import Array
 # MuJoCo versions whose mj_step1, mj_step2, mj_step and mj_inverse were checked to be
 # void f(const mjModel*, mjData*), as the ctypes declarations below say.
 SUPPORTED_MUJOCO = ("4.0.1",)
-# A distance sensor within this of a contact's margin hands the step to Python [m].
-CONTACT_WATCH = 0.01
+# A distance sensor within this of a contact's margin hands the step to Python [m]. The
+# sensors and the contacts come from the same colliders (in the paper variant the deepest
+# contact equals the smallest sensor reading to 1e-6 relative), so 1 mm is ample.
+CONTACT_WATCH = 1e-3
 
 DONE, PAUSE, STOP, WARN = 0, 1, 2, 3
 
@@ -229,3 +231,12 @@ def advance(
         else:
             _step2(m, d)
         k += 1
+
+
+@numba.njit(cache=True, error_model="numpy")
+def replay(addresses: np.ndarray, ctrl: Array, torques: Array) -> None:
+    """mj_step with the given torques (n, 2), open loop: the benchmark's compiled floor."""
+    m, d = addresses[0], addresses[1]
+    for k in range(torques.shape[0]):
+        ctrl[0], ctrl[1] = torques[k, 0], torques[k, 1]
+        _step(m, d)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import math
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -126,7 +127,14 @@ def simulate_dynamic(
     """
     with quiet_warnings():
         setup = _Setup.of(scenario, controller, t_final, options)
-        table = controller.affine_table() if COMPILED and compiled.available() else None
+        table = controller.affine_table() if COMPILED else None
+        if table is not None and not compiled.available():
+            _notice_once(
+                f"note: the compiled loop is declared for MuJoCo "
+                f"{', '.join(compiled.SUPPORTED_MUJOCO)}, not {mujoco.__version__}; "
+                "running the loop through the bindings (slower, the same physics)"
+            )
+            table = None
         if table is None:
             return _simulate_python(setup, observer)
         return _simulate_compiled(setup, table, observer)
@@ -134,6 +142,14 @@ def simulate_dynamic(
 
 # Whether dynamic runs may take the compiled loop (tests compare the two paths).
 COMPILED = True
+_NOTICES: set[str] = set()
+
+
+def _notice_once(line: str) -> None:
+    """One line on stderr, once per process (a sweep of runs says it once)."""
+    if line not in _NOTICES:
+        _NOTICES.add(line)
+        print(line, file=sys.stderr)
 
 
 @dataclass

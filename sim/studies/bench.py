@@ -1,4 +1,4 @@
-"""Benchmarks: cost per physics step of the closed loop against a bare mj_step loop.
+"""Benchmarks: cost per physics step of the closed loop against bare mj_step loops.
 
 Figures are ratios measured side by side in one process (the machines are shared and
 noisy): each variant runs `repeats` times, interleaved, and the fastest run counts.
@@ -6,14 +6,23 @@ noisy): each variant runs `repeats` times, interleaved, and the fastest run coun
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 from typing import Any
 
 import mujoco
+import numba
 import numpy as np
 
 from controller import forward_kinematics
+from controller.compiled import affine_one, fk_one, law
+from sim.common import Array
+from sim.errors import OptionError
+from sim.physics import compiled, loop
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 from sim.physics.scene import KEYFRAME
@@ -30,15 +39,33 @@ def _fastest(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, flo
     return best
 
 
-def bench_dynamic(scenario: Scenario, t_final: float = 2.0, repeats: int = 3) -> dict[str, Any]:
+@numba.njit(cache=True, error_model="numpy")
+def _law_each(
+    states: Array, table: Array, A: Array, c: Array, beta: Array, l1: float, l2: float
+) -> float:
+    """The compiled law at each state (n, 4) in turn, as the physics loop calls it."""
+    k = beta.shape[0]
+    W, gp, gq = np.empty(k), np.empty((k, 2)), np.empty((k, 2))
+    out, p = np.empty(4), np.empty(2)
+    total = 0.0
+    for x in states:
+        fk_one(l1, l2, x[0], x[1], p)
+        affine_one(A, c, p[0], p[1], x[0], x[1], W, gp, gq)
+        total += law(p[0], p[1], x[0], x[1], x[2], x[3], table, beta, W, gp, gq, out)
+    return total
+
+
+def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> dict[str, Any]:
     """Per-step cost of the closed loop and of its parts, against bare mj_step.
 
-    The bare loop replays the closed loop's own torques open-loop, so that it steps
-    through the same states and contacts.
+    The bare loops replay the closed loop's own torques open loop, so that they step
+    through the same states and contacts: in Python through the bindings (what a user's
+    own loop costs) and compiled (the floor: nothing but MuJoCo's step).
 
     Args:
-        scenario: Scene and controller.
-        t_final: Simulated time per measured run [s].
+        scenario: Scene and controller (its avoidance functions affine).
+        t_final: Simulated time per measured run [s]; the closed loop's set-up (the scene
+            compiled, a first step through the bindings) is spread over it.
         repeats: Interleaved repetitions; the fastest counts.
 
     Returns:
@@ -46,18 +73,22 @@ def bench_dynamic(scenario: Scenario, t_final: float = 2.0, repeats: int = 3) ->
     """
     options = DynamicOptions(dt=scenario.dt)
     controller = scenario.controller()
+    table = controller.affine_table()
+    if table is None:
+        raise OptionError("the benchmark needs a law whose avoidance functions are affine")
+    A, c, beta, gains = table
     n = round(t_final / options.dt)
     reference = simulate_dynamic(
         scenario, controller, t_final, DynamicOptions(dt=options.dt, output_step=options.dt)
     )
     assert reference.tau is not None
-    torques = reference.tau[:n]
-    states = np.concatenate((reference.q[:n], reference.w[:n]), axis=1)
+    torques = np.ascontiguousarray(reference.tau[:n])
+    states = np.ascontiguousarray(np.concatenate((reference.q[:n], reference.w[:n]), axis=1))
     model, data = prepare(scenario, options)
     inverse = InverseDynamics(model)
     geometry = controller.geometry
-
     start = model.key(KEYFRAME).id
+    addresses = np.array([model._address, data._address], np.uint64)
 
     def bare() -> None:
         mujoco.mj_resetDataKeyframe(model, data, start)
@@ -65,11 +96,25 @@ def bench_dynamic(scenario: Scenario, t_final: float = 2.0, repeats: int = 3) ->
             data.ctrl[:] = torques[k]
             mujoco.mj_step(model, data)
 
+    def bare_compiled() -> None:
+        mujoco.mj_resetDataKeyframe(model, data, start)
+        compiled.replay(addresses, data.ctrl, torques)
+
     def closed_loop() -> None:
         simulate_dynamic(scenario, controller, t_final, options)
 
+    def closed_loop_python() -> None:
+        loop.COMPILED = False
+        try:
+            simulate_dynamic(scenario, controller, t_final, options)
+        finally:
+            loop.COMPILED = True
+
     def control_law() -> None:
-        for x in states:
+        _law_each(states, gains, A, c, beta, geometry.l1, geometry.l2)
+
+    def control_law_call() -> None:
+        for x in states[:: max(1, n // 2000)]:
             controller.evaluate(forward_kinematics(geometry, x[:2]), x[:2], x[2:])
 
     def inverse_dynamics() -> None:
@@ -81,32 +126,57 @@ def bench_dynamic(scenario: Scenario, t_final: float = 2.0, repeats: int = 3) ->
     def control_law_batch() -> None:
         controller.evaluate(forward_kinematics(geometry, batch[:, :2]), batch[:, :2], batch[:, 2:])
 
-    bare()
-    replayed = np.concatenate((data.qpos, data.qvel))
-    final = np.concatenate((reference.q[n], reference.w[n]))
-    if not np.allclose(replayed, final, atol=1e-6):
-        raise RuntimeError("the bare replay did not retrace the closed loop's states")
-    best = _fastest(
-        {
-            "bare_mj_step": bare,
-            "closed_loop": closed_loop,
-            "control_law": control_law,
-            "mj_inverse": inverse_dynamics,
-            "control_law_batch": control_law_batch,
-        },
-        repeats,
-    )
+    for check in (bare, bare_compiled):
+        check()
+        replayed = np.concatenate((data.qpos, data.qvel))
+        if not np.allclose(replayed, np.concatenate((reference.q[n], reference.w[n])), atol=1e-6):
+            raise RuntimeError("the bare replay did not retrace the closed loop's states")
+    control_law()  # compiled on first use (or loaded from the cache): not timed
+    runs = {
+        "bare_mj_step": bare,
+        "bare_mj_step_compiled": bare_compiled,
+        "closed_loop": closed_loop,
+        "closed_loop_python": closed_loop_python,
+        "control_law": control_law,
+        "control_law_call": control_law_call,
+        "mj_inverse": inverse_dynamics,
+        "control_law_batch": control_law_batch,
+    }
+    best = _fastest(runs, repeats)
     us = {name: 1e6 * seconds / n for name, seconds in best.items()}
+    us["control_law_call"] = 1e6 * best["control_law_call"] / len(states[:: max(1, n // 2000)])
     us["control_law_batch"] = 1e6 * best["control_law_batch"] / len(batch)
     return {
         "scenario": scenario.name,
+        "avoidance": scenario.variant,
         "steps": n,
+        "contact_steps": len(reference.contacts),
         "us_per_step": us,
         "closed_loop_over_bare": us["closed_loop"] / us["bare_mj_step"],
+        "closed_loop_over_compiled_bare": us["closed_loop"] / us["bare_mj_step_compiled"],
         "control_law_over_bare": us["control_law"] / us["bare_mj_step"],
         "batched_control_law_over_bare": us["control_law_batch"] / us["bare_mj_step"],
         "batch_size": len(batch),
     }
+
+
+def bench_startup(scenario: str = "scenario2", repeats: int = 3) -> dict[str, Any]:
+    """Wall time of `python -m sim run SCENARIO --mode dynamic`, start-up included.
+
+    Cold: numba's cache in an empty folder, so every compiled function is compiled;
+    warm: the project's own cache (the fastest of `repeats`).
+    """
+    argv = [sys.executable, "-m", "sim", "run", scenario, "--mode", "dynamic"]
+
+    def wall(env: dict[str, str]) -> float:
+        start = time.perf_counter()
+        subprocess.run(argv, env=env, check=True, capture_output=True)
+        return time.perf_counter() - start
+
+    with tempfile.TemporaryDirectory() as empty:
+        cold = wall({**os.environ, "NUMBA_CACHE_DIR": empty})
+    warm = min(wall(dict(os.environ)) for _ in range(max(1, repeats)))
+    return {"command": "python " + " ".join(argv[1:]), "cold_s": cold, "warm_s": warm}
 
 
 def bench_parallel(scenario: Scenario, tasks: int = 8, t_final: float = 2.0) -> dict[str, Any]:

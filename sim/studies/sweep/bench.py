@@ -18,6 +18,7 @@ import numpy as np
 from controller import LyapunovController
 from sim.common import Array
 from sim.integrate.batch import integrate_batch, states_at_rest
+from sim.integrate.kinematic import ATOL, RTOL
 from sim.integrate.outcomes import OUTCOMES
 from sim.integrate.reference import integrate_reference
 from sim.scenario import Scenario
@@ -46,8 +47,11 @@ def bench_sweep(
     The map's grid is the smallest n x n whose inside cells number at least `points`;
     `points` of them, evenly spread, are integrated by `integrate_batch` (wall clock,
     peak resident memory of the process after it). A seeded sample of `sample` of those
-    is then run one by one by `integrate_reference` (solve_ivp LSODA, rtol 1e-10,
-    atol 1e-12, terminal event at W_i = DOMAIN_EDGE), and by the batch again on its own.
+    is then run one by one by `integrate_reference` twice: at the batch's own tolerances
+    (the per-start `solve_ivp` loop a user would write: the speed-up is against this) and
+    at the project's tight ones (rtol 1e-10, atol 1e-12: the outcomes the map must
+    agree with), each with a terminal event at W_i = DOMAIN_EDGE; and by the batch again
+    on its own.
 
     Args:
         scenario: The scenario.
@@ -73,7 +77,12 @@ def bench_sweep(
     pick = np.sort(
         np.random.default_rng(seed).choice(len(x0), size=min(sample, len(x0)), replace=False)
     )
-    with bars(len(pick), "per-trajectory LSODA") as bar:
+    matched_tolerances = (batch.rtol, batch.atol)
+    with bars(len(pick), "per-trajectory LSODA, same tolerance") as bar:
+        start = time.perf_counter()
+        matched = integrate_reference(controller, x0[pick], batch, bar, matched_tolerances)
+        matched_wall = time.perf_counter() - start
+    with bars(len(pick), "per-trajectory LSODA, tight") as bar:
         start = time.perf_counter()
         reference = integrate_reference(controller, x0[pick], batch, bar)
         ref_wall = time.perf_counter() - start
@@ -86,6 +95,7 @@ def bench_sweep(
     final_diff = np.abs(again.final - reference.final).max(axis=1)
     per_map = map_wall / len(x0)
     per_ref = ref_wall / len(pick)
+    per_matched = matched_wall / len(pick)
     return {
         "scenario": scenario.name,
         "avoidance": scenario.variant,
@@ -96,7 +106,8 @@ def bench_sweep(
             "atol": batch.atol,
             "settle": batch.settle,
         },
-        "reference": {"method": "LSODA", "rtol": 1e-10, "atol": 1e-12},
+        "reference": {"method": "LSODA", "rtol": RTOL, "atol": ATOL},
+        "matched_reference": {"method": "LSODA", "rtol": batch.rtol, "atol": batch.atol},
         "map": {
             "points": len(x0),
             "wall_s": round(map_wall, 3),
@@ -110,6 +121,11 @@ def bench_sweep(
             "seed": seed,
             "reference_wall_s": round(ref_wall, 3),
             "reference_per_trajectory_ms": round(1e3 * per_ref, 3),
+            "matched_reference_wall_s": round(matched_wall, 3),
+            "matched_reference_per_trajectory_ms": round(1e3 * per_matched, 3),
+            "matched_reference_outcome_agreement": round(
+                float((matched.outcome == reference.outcome).mean()), 4
+            ),
             "batched_alone_wall_s": round(sample_wall, 3),
             "reference_counts": reference.counts(),
             "outcome_agreement": round(float(agree.mean()), 4),
@@ -125,8 +141,9 @@ def bench_sweep(
             "final_state_max_diff": float(final_diff.max()),
             "final_state_median_diff": float(np.median(final_diff)),
         },
-        "speedup_per_trajectory": round(per_ref / per_map, 1),
-        "speedup_sample_alone": round(ref_wall / sample_wall, 1),
+        "speedup_per_trajectory": round(per_matched / per_map, 1),
+        "speedup_sample_alone": round(matched_wall / sample_wall, 1),
+        "speedup_per_trajectory_against_tight": round(per_ref / per_map, 1),
         "machine": {"cpus": _cpus(), "load_1min": round(_load(), 2)},
     }
 

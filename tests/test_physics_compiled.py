@@ -1,0 +1,126 @@
+"""The compiled closed loop: the same physics as a plain loop through the bindings."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import sim.physics.loop as loop
+from controller import AvoidanceTerm, forward_kinematics
+from helpers import BlindRoof
+from sim import Scenario
+from sim.cli import main
+from sim.physics import compiled
+from sim.physics.inverse import InverseDynamics
+from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
+from sim.physics.queries import GeomQueries
+from sim.physics.stress import Stress
+from sim.trajectory import Contact
+
+
+def plain_loop(scenario: Scenario, t_final: float) -> tuple[np.ndarray, list[Contact]]:
+    """mj_step1, the law, mj_inverse, ctrl, mj_step2: states every 10 steps, contacts."""
+    model, data = prepare(scenario, DynamicOptions())
+    inverse = InverseDynamics(model)
+    queries = GeomQueries.of(model, scenario)
+    controller = scenario.controller()
+    n = round(t_final / scenario.dt)
+    states, contacts = [], []
+    for k in range(n + 1):
+        mujoco.mj_step1(model, data)
+        contacts += queries.contacts(data)
+        q, w = data.qpos.copy(), data.qvel.copy()
+        u = controller.evaluate(forward_kinematics(controller.geometry, q), q, w).u
+        if k % 10 == 0:
+            states.append(np.concatenate((q, w)))
+        if k == n:
+            break
+        data.ctrl[:] = inverse.torques(q, w, u)
+        mujoco.mj_step2(model, data)
+    return np.array(states), contacts
+
+
+@pytest.fixture
+def compiled_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fail if a run falls back to the Python loop."""
+
+    def refuse(*_args: object) -> None:
+        raise AssertionError("the Python loop ran")
+
+    assert compiled.available()
+    monkeypatch.setattr(loop, "_simulate_python", refuse)
+
+
+@pytest.mark.parametrize("variant", ["clearance", "paper"])
+def test_the_compiled_loop_is_the_plain_python_loop(
+    scenario2: Scenario, variant: str, compiled_only: None
+) -> None:
+    """Over 2 s of Scenario 2: the same states to 1e-12 and the same contact records."""
+    s = scenario2.with_variant(variant)
+    states, contacts = plain_loop(s, 2.0)
+    tr = simulate_dynamic(s, s.controller(), 2.0, DynamicOptions())
+    np.testing.assert_allclose(np.hstack((tr.q, tr.w)), states, rtol=0, atol=1e-12)
+    assert tr.contacts == contacts
+    assert len(contacts) == (341 if variant == "paper" else 0)
+
+
+def test_the_python_loop_gives_the_compiled_loop_bit_for_bit_under_stress(
+    scenario2: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Noise, held control and a torque limit: both loops, the same numbers and stop."""
+    s = scenario2.with_variant("clearance")
+    options = DynamicOptions(
+        stress=Stress(torque_limit=(8000.0, 8000.0), noise=(1e-4, 1e-3), seed=3, control_every=2)
+    )
+    fast = simulate_dynamic(s, s.controller(), 2.0, options)
+    monkeypatch.setattr(loop, "COMPILED", False)
+    slow = simulate_dynamic(s, s.controller(), 2.0, options)
+    assert fast.stop is not None and str(fast.stop) == str(slow.stop)
+    assert fast.saturated_steps == slow.saturated_steps > 0
+    for name in ("t", "p", "q", "w", "V", "W", "tau", "clearance"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
+    assert fast.min_W == slow.min_W and fast.min_clearance == slow.min_clearance
+
+
+def test_a_users_own_avoidance_function_runs_on_the_python_loop(scenario2: Scenario) -> None:
+    """A non-affine W cannot be compiled: the bindings' loop runs it, to the same physics."""
+    s = scenario2.with_variant("clearance")
+    controller = s.controller()
+    roof = replace(controller, terms=(*controller.terms, AvoidanceTerm(BlindRoof(), 1e-3)))
+    assert roof.affine_table() is None
+    tr = simulate_dynamic(s, roof, 0.5, DynamicOptions())
+    assert tr.stop is None and "blind_roof" in tr.min_W
+
+
+def test_a_mujoco_error_is_one_line_before_the_compiled_loop_runs(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """An mju_error would end the process inside compiled code: the rehearsal catches it."""
+
+    def fail(*_args: object) -> None:
+        raise mujoco.FatalError("mj_stackAlloc: out of memory\nmore detail")
+
+    monkeypatch.setattr(loop.mujoco, "mj_step", fail)
+    out = tmp_path / "r.json"
+    code = main(["run", "scenario2", "--mode", "dynamic", "--t-final", "0.1", "--json", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "MuJoCo failed" in err, err
+    assert not out.exists()
+
+
+def test_on_another_mujoco_the_bindings_loop_runs_and_says_so_once(
+    scenario2: Scenario, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An undeclared MuJoCo version: one line of notice, then the same numbers, slower."""
+    s = scenario2.with_variant("clearance")
+    fast = simulate_dynamic(s, s.controller(), 0.5, DynamicOptions())
+    monkeypatch.setattr(compiled, "available", lambda: False)
+    monkeypatch.setattr(loop, "_NOTICES", set())
+    slow = [simulate_dynamic(s, s.controller(), 0.5, DynamicOptions()) for _ in range(2)]
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "declared for MuJoCo 4.0.1" in err, err
+    np.testing.assert_array_equal(fast.q, slow[0].q)
