@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller.types import Array
-from sim.errors import SimError
+from sim.errors import OptionError, SimError
 
 __all__ = ["Array", "BoolArray"]  # Array is the controller's: one alias everywhere
 
@@ -37,9 +37,30 @@ REACH_TOLERANCE = 0.01  # [m]: a run that ends this near the target has reached 
 REACH_TOLERANCES = (0.05, REACH_TOLERANCE)  # [m]: the times to reach a report gives
 
 
+# Caps: the most one command may ask for. Beyond them a request is refused before any
+# work, in one line that gives the estimate; the README lists them.
+MAX_T_FINAL = 1e4  # [s] of simulated time in one run
+MAX_STEPS = 10**8  # physics steps in one dynamic run (about 15 minutes compiled)
+MAX_SAMPLES = 10**7  # output samples in one run (held in memory)
+MAX_FRAMES = 10**6  # frames in one video (9 hours at 30 fps)
+MAX_GRID = 1000  # cells per axis of a region-of-attraction map
+MIN_RTOL = 1e-12  # the tightest relative tolerance the integrators are asked to meet
+MAX_GAIN = 1e6  # alpha [1/s] and beta: far beyond every scenario, short of overflow
+MAX_RATE = 3600.0  # [deg/s] initial joint rate
+MAX_NAME = 100  # characters of a scenario name, which names output files
+
+
 def is_number(value: object) -> bool:
-    """True for a finite int or float (bool excluded: TOML's `true` is no number)."""
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    """True for a finite int or float (bool excluded: TOML's `true` is no number).
+
+    An int too large for a float (TOML allows 400 digits) is no finite number either.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
 def is_positive(value: object) -> bool:
@@ -57,6 +78,18 @@ def require_positive(name: str, value: object, error: type[Exception] = SimError
     if not is_positive(value):
         raise error(f"{name} must be a finite number > 0, got {value!r}")
     return float(value)  # type: ignore[arg-type]
+
+
+def require_at_most(what: str, count: float, cap: float, unit: str) -> None:
+    """OptionError, with the estimate, when a request's size `count` exceeds `cap`."""
+    if not count <= cap:
+        raise OptionError(f"{what}: {count:.3g} {unit}; allowed: at most {cap:.3g}")
+
+
+def quote(text: str) -> str:
+    """'text' in quotes, or its repr when it holds a newline or another control character,
+    so that a message that shows it stays on one line."""
+    return f"'{text}'" if text.isprintable() else repr(text)
 
 
 def require_whole(

@@ -8,7 +8,18 @@ from typing import Any
 
 import numpy as np
 
-from sim.common import INTEGRATORS, MODELS_DIR, MODES, OUTPUT_STEP, Integrator, Mode, is_positive
+from sim.common import (
+    INTEGRATORS,
+    MAX_SAMPLES,
+    MAX_T_FINAL,
+    MODELS_DIR,
+    MODES,
+    OUTPUT_STEP,
+    Integrator,
+    Mode,
+    is_positive,
+    require_at_most,
+)
 from sim.errors import OptionError, ScenarioError
 from sim.integrate.kinematic import ATOL, METHOD, RTOL, fk_residual, simulate_kinematic
 from sim.outputs.report import InitialState, RunReport, Summary, project_path, versions
@@ -17,8 +28,6 @@ from sim.physics.stress import Stress
 from sim.scenario import Scenario, parse_scenario
 from sim.settings import RunSettings
 from sim.trajectory import Trajectory
-
-MAX_T_FINAL = 1e4  # [s]: samples are kept in memory, 1e6 of them at the default step
 
 
 @dataclass(frozen=True)
@@ -114,6 +123,7 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
         )
     if s.mode == "dynamic" and s.dt > s.output_step:
         raise OptionError(f"dt = {s.dt} must not exceed the output step {s.output_step}")
+    require_at_most("t_final / output step", s.t_final / s.output_step, MAX_SAMPLES, "samples")
     controller = scenario.controller()
     residual = None
     if s.mode == "kinematic":

@@ -10,7 +10,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from controller import ArmGeometry, LyapunovController, end_effector_jacobian, forward_kinematics
-from sim.common import OUTPUT_STEP, Array
+from sim.common import MAX_SAMPLES, OUTPUT_STEP, Array, require_at_most
 from sim.stop import Stop
 from sim.trajectory import Trajectory
 
@@ -55,6 +55,7 @@ def simulate_kinematic(
         The trajectory; `stop` says which W_i reached 0 and when, or why the solver
         failed, if it did.
     """
+    require_at_most("t_final / output step", t_final / output_step, MAX_SAMPLES, "samples")
     names = controller.names
 
     def rhs(_t: float, x: Array) -> Array:

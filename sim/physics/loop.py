@@ -18,7 +18,16 @@ import mujoco
 import numpy as np
 
 from controller import LyapunovController, forward_kinematics
-from sim.common import INTEGRATORS, OUTPUT_STEP, Array, Integrator, require_positive
+from sim.common import (
+    INTEGRATORS,
+    MAX_STEPS,
+    MAX_T_FINAL,
+    OUTPUT_STEP,
+    Array,
+    Integrator,
+    require_at_most,
+    require_positive,
+)
 from sim.errors import ModelError, OptionError, ScenarioError
 from sim.physics import compiled
 from sim.physics.arm import one_line, quiet_warnings
@@ -125,6 +134,9 @@ def simulate_dynamic(
     Returns:
         The sampled trajectory with torques, every contact and the smallest clearances.
     """
+    require_positive("t_final", t_final, OptionError)
+    require_at_most("t_final", t_final, MAX_T_FINAL, "s")
+    require_at_most("t_final / dt", t_final / options.dt, MAX_STEPS, "physics steps")
     with quiet_warnings():
         setup = _Setup.of(scenario, controller, t_final, options)
         table = controller.affine_table() if COMPILED else None

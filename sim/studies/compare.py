@@ -24,7 +24,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sim.common import INTEGRATORS, OUTPUT_STEP, Array, Integrator
+from sim.common import (
+    INTEGRATORS,
+    MAX_T_FINAL,
+    OUTPUT_STEP,
+    Array,
+    Integrator,
+    require_at_most,
+)
 from sim.errors import OptionError, RunFailed, SimError
 from sim.integrate.kinematic import simulate_kinematic, simulate_semi_implicit_euler
 from sim.outputs.figure import draw_workspace, save_figure
@@ -407,6 +414,7 @@ def compare(
     t_final = scenario.t_final if t_final is None else t_final
     if not t_final > SETTLE:
         raise SimError(f"compare needs t_final > {SETTLE} s (the settling time), got {t_final}")
+    require_at_most("t_final", t_final, MAX_T_FINAL, "s")
     pair = run_pair(scenario, t_final, scenario.dt, dynamic=dynamic)
     report = comparison_report(scenario, pair, scenario.dt)
     figures = plot_comparison(scenario, pair, out)

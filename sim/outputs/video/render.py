@@ -14,7 +14,7 @@ from typing import Any
 import mujoco
 from tqdm import tqdm
 
-from sim.common import OUTPUT_STEP
+from sim.common import MAX_FRAMES, MAX_T_FINAL, OUTPUT_STEP, require_at_most
 from sim.errors import OutputError
 from sim.outputs.files import atomic_path, check_writable
 from sim.outputs.video.encoder import encoder
@@ -87,6 +87,9 @@ def render_run(
         dt=scenario.dt, output_step=scenario.dt * max(1, round(OUTPUT_STEP / scenario.dt))
     )
     t_end = round(t_final / dynamic.dt) * dynamic.dt
+    require_at_most("t_final", t_final, MAX_T_FINAL, "s")
+    frames = t_end * options.fps / options.speed
+    require_at_most("t_final x fps / speed", frames, MAX_FRAMES, "frames")
     n_frames = frame_count(t_end, options.fps, options.speed, dynamic.dt)
     still_frames = {}
     for t, path in (stills or {}).items():

@@ -5,7 +5,15 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from sim.common import REACH_TOLERANCE, require_positive, require_whole
+from sim.common import (
+    MAX_GRID,
+    MAX_T_FINAL,
+    MIN_RTOL,
+    REACH_TOLERANCE,
+    require_at_most,
+    require_positive,
+    require_whole,
+)
 from sim.errors import OptionError
 from sim.integrate.options import BatchOptions
 from sim.scenario import Scenario
@@ -55,6 +63,10 @@ class SweepOptions:
             require_positive(name, getattr(self, name), OptionError)
         if self.t_final is not None:
             require_positive("t_final", self.t_final, OptionError)
+            require_at_most("t_final", self.t_final, MAX_T_FINAL, "s")
+        require_at_most("grid", self.grid, MAX_GRID, "cells per axis")
+        if not self.rtol >= MIN_RTOL:
+            raise OptionError(f"rtol = {self.rtol:g} is tighter than the {MIN_RTOL:g} allowed")
         if self.decades > MAX_DECADES:
             raise OptionError(f"decades must be at most {MAX_DECADES}, got {self.decades!r}")
 

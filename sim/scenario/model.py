@@ -1,9 +1,9 @@
-"""Scenario files: geometry, target, initial state, beta per avoidance function, alpha.
+"""The validated scenario: geometry, target, initial state, betas, alphas, physics.
 
-A scenario is a TOML file (the built-in ones are `models/scenario1.toml` and
-`models/scenario2.toml`; copy one to make your own). It names the arm MJCF it runs on;
-the MuJoCo scene (`sim.physics.scene`) is built from the two, so both modes read one source.
-Angles in the file are in degrees, which writes the paper's values exactly.
+A `Scenario` checks itself on construction (`validate`: known names, the model's
+lengths, the caps on its numbers, an initial state and a target inside D(V)), so that
+one made by `dataclasses.replace` (the sweeps, `with_variant`) is as valid as one read
+from a file.
 """
 
 from __future__ import annotations
@@ -11,7 +11,6 @@ from __future__ import annotations
 import difflib
 import math
 import re
-import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -32,30 +31,22 @@ from controller import (
     paper_avoidance_functions,
 )
 from controller.kinematics import elbow_position
-from sim.common import MODELS_DIR, VARIANTS, Variant, is_number, require_positive
-from sim.errors import OutsideDomain, ScenarioError
-from sim.physics.arm import ArmProperties, read_arm_properties
-
-BUILTIN = ("scenario1", "scenario2")
-# How far a scenario's printed initial (x1, x2) may sit from FK of its angles [m]:
-# Table V rounds FK(7 pi/18, -2 pi/3) = (2.9544, 0.5209) to two decimals.
-EE_TOLERANCE = 0.01
-
-_SCHEMA: dict[str, Any] = {
-    "name": str,
-    "description": str,
-    "model": str,
-    "t_final": float,
-    "arm": {"l1": float, "l2": float},
-    "rectangle": {"a": float, "b": float},
-    "target": {"x": float, "y": float},
-    "initial": {"theta_deg": list, "omega_deg": list, "ee": list},
-    "gains": {"alpha": list},
-    "beta": dict,
-    "avoidance": {"variant": str, "safety_margin": float, "clearance_beta": dict},
-    "physics": {"dt": float, "gravity": bool},
-}
-_REQUIRED = ("arm", "target", "initial", "gains", "beta")
+from sim.common import (
+    MAX_GAIN,
+    MAX_NAME,
+    MAX_RATE,
+    MAX_STEPS,
+    MAX_T_FINAL,
+    MODELS_DIR,
+    VARIANTS,
+    Variant,
+    is_number,
+    quote,
+    require_at_most,
+    require_positive,
+)
+from sim.errors import OptionError, OutsideDomain, ScenarioError
+from sim.physics.arm import ArmProperties
 
 
 @dataclass(frozen=True)
@@ -109,7 +100,7 @@ class Scenario:
     gravity: bool
 
     def __post_init__(self) -> None:
-        _validate(self, f"scenario {self.source}")
+        validate(self, f"scenario {self.source}")
 
     def margins(self) -> Margins:
         """Margins of the selected variant: zero for "paper", from the MJCF for "clearance"."""
@@ -178,193 +169,6 @@ class Scenario:
         return replace(self, variant=variant)
 
 
-def resolve(name_or_path: str) -> Path:
-    """A built-in scenario name or the path of a scenario file."""
-    if name_or_path in BUILTIN:
-        return MODELS_DIR / f"{name_or_path}.toml"
-    path = Path(name_or_path)
-    if path.suffix != ".toml" and not path.exists():
-        raise ScenarioError(
-            f"unknown scenario '{name_or_path}'; built-in: {', '.join(BUILTIN)}, "
-            "or the path of a .toml scenario file"
-        )
-    return path
-
-
-def load_scenario(name_or_path: str) -> Scenario:
-    """Load and validate a scenario by built-in name or path.
-
-    Raises:
-        ScenarioError: A one-line message naming the file, the field and what is allowed.
-    """
-    path = resolve(name_or_path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"scenario file {path} not found") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ScenarioError(f"scenario file {path} cannot be read: {err}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"scenario file {path} is not valid TOML: {err}") from None
-    return parse_scenario(data, path)
-
-
-def _check_keys(table: dict[str, Any], schema: dict[str, Any], where: str, src: str) -> None:
-    for key in table:
-        if key not in schema:
-            close = difflib.get_close_matches(key, list(schema), n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else ""
-            allowed = ", ".join(schema)
-            raise ScenarioError(f"{src}: unknown key '{where}{key}'{hint} (allowed: {allowed})")
-
-
-def _number(value: Any, field: str, src: str, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ScenarioError(f"{src}: {field} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ScenarioError(f"{src}: {field} must be finite, got {value!r}")
-    if positive and value <= 0:
-        raise ScenarioError(f"{src}: {field} must be > 0, got {value!r}")
-    return float(value)
-
-
-def _pair(value: Any, field: str, src: str) -> tuple[float, float]:
-    if not isinstance(value, list) or len(value) != 2:
-        raise ScenarioError(f"{src}: {field} must be a list of two numbers, got {value!r}")
-    return (_number(value[0], f"{field}[0]", src), _number(value[1], f"{field}[1]", src))
-
-
-def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:
-    table = data.get(key, {})
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{src}: '{key}' must be a table ([{key}]), got {table!r}")
-    schema = _SCHEMA[key]
-    if isinstance(schema, dict):
-        _check_keys(table, schema, f"{key}.", src)
-    return table
-
-
-def _require(table: dict[str, Any], key: str, where: str, src: str) -> Any:
-    if key not in table:
-        raise ScenarioError(f"{src}: missing field '{where}.{key}'")
-    return table[key]
-
-
-def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
-    """Validate a parsed scenario file field by field.
-
-    Args:
-        data: The TOML document.
-        path: Where it came from, for messages and relative model paths.
-
-    Returns:
-        The scenario.
-
-    Raises:
-        ScenarioError: The first problem found, naming the file and the field.
-    """
-    src = f"scenario {path}"
-    _check_keys(data, _SCHEMA, "", src)
-    for key in _REQUIRED:
-        if key not in data:
-            raise ScenarioError(f"{src}: missing table [{key}]")
-    for key in ("name", "description", "model"):
-        if key in data and not isinstance(data[key], str):
-            raise ScenarioError(f"{src}: '{key}' must be a string, got {data[key]!r}")
-
-    model_path = _model_path(data.get("model", "arm.xml"), path)
-    arm = read_arm_properties(model_path)
-
-    arm_t = _table(data, "arm", src)
-    geometry = ArmGeometry(
-        _number(_require(arm_t, "l1", "arm", src), "arm.l1", src, positive=True),
-        _number(_require(arm_t, "l2", "arm", src), "arm.l2", src, positive=True),
-    )
-
-    rectangle = None
-    if "rectangle" in data:
-        rect_t = _table(data, "rectangle", src)
-        rectangle = Rectangle(
-            _number(_require(rect_t, "a", "rectangle", src), "rectangle.a", src, positive=True),
-            _number(_require(rect_t, "b", "rectangle", src), "rectangle.b", src, positive=True),
-        )
-
-    target_t = _table(data, "target", src)
-    target = Target(
-        _number(_require(target_t, "x", "target", src), "target.x", src),
-        _number(_require(target_t, "y", "target", src), "target.y", src),
-    )
-
-    init_t = _table(data, "initial", src)
-    theta_deg = _pair(_require(init_t, "theta_deg", "initial", src), "initial.theta_deg", src)
-    omega_deg = _pair(init_t.get("omega_deg", [0.0, 0.0]), "initial.omega_deg", src)
-    ee0 = _pair(init_t["ee"], "initial.ee", src) if "ee" in init_t else None
-
-    gains_t = _table(data, "gains", src)
-    alpha = _pair(_require(gains_t, "alpha", "gains", src), "gains.alpha", src)
-    for i, value in enumerate(alpha):
-        if value <= 0:
-            raise ScenarioError(f"{src}: gains.alpha[{i}] must be > 0, got {value!r}")
-
-    avoid_t = _table(data, "avoidance", src)
-    variant = avoid_t.get("variant", "paper")
-    safety = _number(avoid_t.get("safety_margin", 0.005), "avoidance.safety_margin", src)
-
-    phys_t = _table(data, "physics", src)
-    dt = _number(phys_t.get("dt", 1e-3), "physics.dt", src, positive=True)
-    gravity = phys_t.get("gravity", True)
-    if not isinstance(gravity, bool):
-        raise ScenarioError(f"{src}: physics.gravity must be true or false, got {gravity!r}")
-
-    t_final = _number(data.get("t_final", 40.0), "t_final", src, positive=True)
-
-    beta_t = data["beta"]
-    if not isinstance(beta_t, dict) or not beta_t:
-        raise ScenarioError(
-            f"{src}: [beta] must be a table with a beta for each avoidance function to use"
-        )
-    beta = _betas(beta_t, "beta", src)
-    clearance_t = avoid_t.get("clearance_beta", {})
-    if not isinstance(clearance_t, dict):
-        raise ScenarioError(
-            f"{src}: avoidance.clearance_beta must be a table, got {clearance_t!r}"
-        )
-    clearance_beta = _betas(clearance_t, "avoidance.clearance_beta", src)
-
-    return Scenario(
-        name=str(data.get("name", path.stem)),
-        description=str(data.get("description", "")),
-        source=path,
-        model_path=model_path,
-        arm=arm,
-        geometry=geometry,
-        rectangle=rectangle,
-        target=target,
-        theta0=(math.radians(theta_deg[0]), math.radians(theta_deg[1])),
-        omega0=(math.radians(omega_deg[0]), math.radians(omega_deg[1])),
-        theta0_deg=theta_deg,
-        omega0_deg=omega_deg,
-        ee0=ee0,
-        gains=Gains(*alpha),
-        beta=beta,
-        clearance_beta=clearance_beta,
-        variant=variant,
-        safety_margin=safety,
-        t_final=t_final,
-        dt=dt,
-        gravity=gravity,
-    )
-
-
-def _betas(table: dict[str, Any], where: str, src: str) -> tuple[tuple[str, float], ...]:
-    return tuple(
-        (name, _number(value, f"{where}.{name}", src, positive=True))
-        for name, value in table.items()
-    )
-
-
 def _model_reference(model_path: Path) -> str:
     """How a scenario document names its model: relative to models/ when it is there."""
     try:
@@ -373,18 +177,23 @@ def _model_reference(model_path: Path) -> str:
         return str(model_path.resolve())
 
 
-def _model_path(value: str, scenario_path: Path) -> Path:
-    beside = scenario_path.parent / value
-    candidate = beside if beside.is_file() else MODELS_DIR / value
-    if not candidate.is_file():
-        raise ScenarioError(
-            f"scenario {scenario_path}: model '{value}' not found beside the scenario "
-            f"or in {MODELS_DIR}"
-        )
-    return candidate
+# How far a scenario's printed initial (x1, x2) may sit from FK of its angles [m]:
+# Table V rounds FK(7 pi/18, -2 pi/3) = (2.9544, 0.5209) to two decimals.
+EE_TOLERANCE = 0.01
 
 
-def _validate(s: Scenario, src: str) -> None:
+def check_keys(table: dict[str, Any], schema: dict[str, Any], where: str, src: str) -> None:
+    for key in table:
+        if key not in schema:
+            close = difflib.get_close_matches(key, list(schema), n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            allowed = ", ".join(schema)
+            raise ScenarioError(
+                f"{src}: unknown key {quote(where + key)}{hint} (allowed: {allowed})"
+            )
+
+
+def validate(s: Scenario, src: str) -> None:
     """What a scenario must satisfy however it was made: from a file, by `replace`.
 
     Field types are the parser's business (it names the field); this checks what the
@@ -403,8 +212,23 @@ def _validate(s: Scenario, src: str) -> None:
         raise ScenarioError(
             f"{src}: avoidance.safety_margin must be >= 0, got {s.safety_margin!r}"
         )
+    if len(s.name) > MAX_NAME:
+        raise ScenarioError(f"{src}: name has {len(s.name)} characters; allowed: {MAX_NAME}")
     require_positive(f"{src}: t_final", s.t_final, ScenarioError)
     require_positive(f"{src}: physics.dt", s.dt, ScenarioError)
+    largest_beta = max((b for _, b in s.beta + s.clearance_beta), default=0.0)
+    limits = (
+        ("t_final", s.t_final, MAX_T_FINAL, "s"),
+        ("t_final / physics.dt", s.t_final / s.dt, MAX_STEPS, "physics steps"),
+        ("gains.alpha", max(s.gains.alpha1, s.gains.alpha2), MAX_GAIN, "1/s"),
+        ("the largest beta", largest_beta, MAX_GAIN, ""),
+        ("initial.omega_deg", max(map(abs, s.omega0_deg)), MAX_RATE, "deg/s"),
+    )
+    for what, value, cap, unit in limits:
+        try:
+            require_at_most(f"{src}: {what}", value, cap, unit)
+        except OptionError as err:
+            raise ScenarioError(str(err)) from None
     if not isinstance(s.gravity, bool):
         raise ScenarioError(f"{src}: physics.gravity must be true or false, got {s.gravity!r}")
     pairs = (("l1", s.geometry.l1, s.arm.l1), ("l2", s.geometry.l2, s.arm.l2))
@@ -415,8 +239,8 @@ def _validate(s: Scenario, src: str) -> None:
                 f"{field} = {in_model}; the two must agree"
             )
     available = paper_avoidance_functions(s.geometry, s.rectangle)
-    _check_keys(dict(s.beta), dict.fromkeys(available), "beta.", src)
-    _check_keys(dict(s.clearance_beta), dict(s.beta), "avoidance.clearance_beta.", src)
+    check_keys(dict(s.beta), dict.fromkeys(available), "beta.", src)
+    check_keys(dict(s.clearance_beta), dict(s.beta), "avoidance.clearance_beta.", src)
     _check_domain(s, src)
 
 
@@ -451,6 +275,12 @@ def _check_domain(s: Scenario, src: str) -> None:
                     f"{src}: initial state at {start} outside D(V) ({s.variant} variant): "
                     f"W {name} = {value:.4g}, must be > 0"
                 )
+        out = controller.evaluate(ee, q0, np.array(s.omega0))
+        if not (np.all(np.isfinite(out.u)) and np.isfinite(out.V)):
+            raise OutsideDomain(
+                f"{src}: the law at the initial state at {start} is not finite "
+                f"(u = {out.u.tolist()}, V = {float(out.V)}); allowed: a start where it is"
+            )
     _check_target(s, controller, src)
 
 
