@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import NoReturn
 
@@ -50,17 +51,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(message: str) -> str:
+    """Control characters (a newline in a key, a path) escaped, so that it is one line."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in message)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     try:
-        args = build_parser().parse_args(argv)
-        return COMMANDS[args.command].main(args)
+        with warnings.catch_warnings():
+            # NumPy's floating-point warnings (a state outside D(V) in a sweep) are
+            # results the reports state; a command's stderr is its one line or nothing.
+            if not debug:
+                warnings.simplefilter("ignore", RuntimeWarning)
+            args = build_parser().parse_args(argv)
+            return COMMANDS[args.command].main(args)
     except (SimError, ParameterError) as err:
         if debug:
             raise
-        print(f"error: {err}", file=sys.stderr)
+        print(f"error: {_one_line(str(err))}", file=sys.stderr)
         return 1 if isinstance(err, RunFailed) else 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

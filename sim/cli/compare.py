@@ -24,10 +24,14 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Compare and print the markdown summary; 0 on success."""
-    from sim.studies.compare import compare, markdown_summary
+    from sim.outputs.files import check_writable
+    from sim.studies.compare import compare, markdown_summary, output_paths
 
+    scenario = scenario_of(args)
+    for path in output_paths(scenario, args.out):
+        check_writable(path)  # before the runs, not after them
     report = compare(
-        scenario_of(args), args.out, t_final=args.t_final, with_convergence=not args.no_convergence
+        scenario, args.out, t_final=args.t_final, with_convergence=not args.no_convergence
     )
     print(markdown_summary(report), end="")
     return 0

@@ -38,14 +38,29 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run, print the summary, write the files; 0 when the run reached its end, else 1."""
-    from sim.outputs.files import check_writable, trajectory_csv, write_json, write_text
+    from sim.outputs.files import (
+        check_distinct,
+        check_writable,
+        trajectory_csv,
+        write_json,
+        write_text,
+    )
     from sim.runner import rerun, run
 
+    if (args.scenario is None) == (args.from_report is None):
+        raise OptionError("run: give either SCENARIO or --from-report PATH, not both or neither")
+    _check_flags(args)
+    source = None if args.scenario is None else Path(args.scenario)
+    check_distinct(
+        {"--json": args.json, "--trajectory": args.trajectory},
+        {
+            "scenario file": source if source is not None and source.is_file() else None,
+            "report": args.from_report,
+        },
+    )
     for path in (args.json, args.trajectory):
         if path is not None:
             check_writable(path)
-    if (args.scenario is None) == (args.from_report is None):
-        raise OptionError("run: give either SCENARIO or --from-report PATH, not both or neither")
     if args.from_report is not None:
         result = rerun(_read_report(args.from_report))
     else:
@@ -64,6 +79,49 @@ def main(args: argparse.Namespace) -> int:
     if args.trajectory:
         write_text(args.trajectory, trajectory_csv(result.trajectory))
     return 0 if result.ok else 1
+
+
+# Flags that only some runs use, each with its default (what "not given" looks like).
+_RUN_FLAGS = {
+    "mode": "kinematic",
+    "t_final": None,
+    "dt": None,
+    "integrator": "euler",
+    "fk_start": False,
+}
+_STRESS_FLAGS = {
+    "torque_limit": None,
+    "mass_scale": 1.0,
+    "noise": (0.0, 0.0),
+    "seed": 0,
+    "control_every": 1,
+}
+
+
+def _check_flags(args: argparse.Namespace) -> None:
+    """Refuse flags that cannot mean what they say for this run (one line, exit 2).
+
+    --from-report repeats the report's run as it was: no flag may change it. A kinematic
+    run has no timestep, integrator or stress; a dynamic run always starts at FK(theta).
+    """
+    given = [
+        name
+        for name, default in {**_RUN_FLAGS, **_STRESS_FLAGS}.items()
+        if getattr(args, name) != default
+    ]
+    flags = ", ".join("--" + name.replace("_", "-") for name in given)
+    if args.from_report is not None and given:
+        raise OptionError(
+            f"run --from-report repeats the report's run as it was; {flags} cannot be given "
+            "with it (edit the report's settings instead)"
+        )
+    if args.mode == "kinematic":
+        dynamic_only = [n for n in given if n in ("dt", "integrator", *_STRESS_FLAGS)]
+        if dynamic_only:
+            names = ", ".join("--" + n.replace("_", "-") for n in dynamic_only)
+            raise OptionError(f"{names}: for --mode dynamic only (a kinematic run is LSODA's)")
+    elif args.fk_start:
+        raise OptionError("--fk-start: for --mode kinematic only (dynamic runs start at FK)")
 
 
 def summary_text(report: RunReport) -> str:
@@ -106,6 +164,8 @@ def _read_report(path: Path) -> dict[str, Any]:
         raise ScenarioError(f"report {path} not found") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
         raise ScenarioError(f"report {path} is not readable JSON: {err}") from None
+    except RecursionError:
+        raise ScenarioError(f"report {path} is nested too deeply to be a run report") from None
     if not isinstance(report, dict):
         raise ScenarioError(f"report {path} is not a run report (a JSON object)")
     return report

@@ -37,10 +37,13 @@ def main(args: argparse.Namespace) -> int:
     """Sweep, write the summary and its plot, print a line per axis; 0 on success."""
     from tqdm import tqdm
 
-    from sim.studies.stress import restrict, stress_sweep, write_stress
+    from sim.outputs.files import check_writable
+    from sim.studies.stress import restrict, stress_paths, stress_sweep, write_stress
 
     axes = restrict(args.axis, args.values)
     scenario = scenario_of(args)
+    for path in stress_paths(scenario.name, scenario.variant, args.out):
+        check_writable(path)  # before the sweep, not after it
     with tqdm(total=sum(map(len, axes.values())), disable=args.quiet, unit="run") as bar:
         summary = stress_sweep(
             scenario,

@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import math
 import os
 import tempfile
 from collections.abc import Callable, Iterator
@@ -18,19 +19,72 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
+from sim.common import quote
 from sim.errors import OutputError
 from sim.trajectory import Trajectory
 
 
 def check_writable(path: Path) -> None:
-    """Fail before a run, not after it, when `path` cannot be written."""
+    """Fail before a run, not after it, when `path` cannot be written.
+
+    Checks the name's length against the file system's limit, that the folder exists and
+    takes a new file (a temporary one is made and removed, as the atomic write will), and
+    that an existing output is a file that can be replaced.
+    """
     folder = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise OutputError(f"output {path} is a directory; give a file path")
+    shown = quote(str(path))
     if not folder.is_dir():
-        raise OutputError(f"output folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise OutputError(f"output folder {folder} is not writable")
+        raise OutputError(f"output folder {quote(str(folder))} does not exist")
+    limit = _name_max(folder)
+    # The temporary file beside it has a prefix and a suffix: leave them room.
+    room = limit - len(".") - len(".tmp12345678")
+    if len(path.name.encode()) > room:
+        raise OutputError(
+            f"output name {quote(path.name[:40] + '...')} is {len(path.name.encode())} bytes; "
+            f"allowed: {room} on this file system"
+        )
+    if path.is_dir():
+        raise OutputError(f"output {shown} is a directory; give a file path")
+    if path.exists() and not path.is_file():
+        raise OutputError(f"output {shown} exists and is not a regular file")
+    try:
+        fd, name = tempfile.mkstemp(dir=folder, prefix=".probe.")
+        os.close(fd)
+        os.unlink(name)
+    except OSError as err:
+        raise OutputError(
+            f"output folder {quote(str(folder))} is not writable: {err.strerror}"
+        ) from None
+
+
+def check_distinct(outputs: dict[str, Path | None], inputs: dict[str, Path | None]) -> None:
+    """No output may be another output or an input of the same run.
+
+    Args:
+        outputs: Flag -> output path (None when not given).
+        inputs: What -> input path (None when there is none).
+
+    Raises:
+        OutputError: Two of them are the same file.
+    """
+    seen: dict[Path, str] = {}
+    for role, path in [*inputs.items(), *outputs.items()]:
+        if path is None:
+            continue
+        key = path.resolve()
+        if key in seen:
+            raise OutputError(
+                f"{role} {quote(str(path))} is also the {seen[key]}; an output must be a "
+                "file of its own, neither another output nor an input"
+            )
+        seen[key] = role
+
+
+def _name_max(folder: Path) -> int:
+    try:
+        return int(os.pathconf(folder, "PC_NAME_MAX"))
+    except (OSError, ValueError):
+        return 255
 
 
 @contextlib.contextmanager
@@ -45,7 +99,7 @@ def atomic_path(path: Path) -> Iterator[Path]:
     try:
         fd, name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=path.suffix)
     except OSError as err:
-        raise OutputError(f"output {path} cannot be written: {err.strerror}") from None
+        raise OutputError(f"output {quote(str(path))} cannot be written: {err.strerror}") from None
     os.close(fd)
     tmp = Path(name)
     try:
@@ -55,6 +109,11 @@ def atomic_path(path: Path) -> Iterator[Path]:
         os.umask(umask)
         tmp.chmod(0o666 & ~umask)
         os.replace(tmp, path)
+    except OSError as err:  # a full disk, an output that cannot be replaced
+        tmp.unlink(missing_ok=True)
+        raise OutputError(
+            f"output {quote(str(path))} cannot be written: {err.strerror or err}"
+        ) from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
@@ -71,9 +130,46 @@ def write_text(path: Path, text: str) -> None:
     write_atomic(path, lambda handle: handle.write(text.encode("utf-8")))
 
 
+def strict_json(document: Any) -> Any:
+    """`document` with every non-finite number as null, the reason beside it.
+
+    Standard JSON has no NaN or Infinity (Python's `json` writes them, strict readers
+    reject them): a dict entry `k: inf` becomes `k: null` and `k_non_finite: "inf"`; a
+    list holding some becomes a list with nulls, and the dict that holds the list gets
+    `k_non_finite: {"index": "inf", ...}`.
+    """
+    if isinstance(document, dict):
+        out: dict[str, Any] = {}
+        for key, value in document.items():
+            clean = strict_json(value)
+            out[key] = clean
+            reasons = _non_finite(value)
+            if reasons is not None:
+                out[f"{key}_non_finite"] = reasons
+        return out
+    if isinstance(document, list | tuple):
+        return [strict_json(v) for v in document]
+    if isinstance(document, float) and not math.isfinite(document):
+        return None
+    return document
+
+
+def _non_finite(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, list | tuple):
+        found = {
+            str(i): str(v)
+            for i, v in enumerate(value)
+            if isinstance(v, float) and not math.isfinite(v)
+        }
+        return found or None
+    return None
+
+
 def write_json(path: Path, report: dict[str, Any]) -> None:
-    """Write a report atomically, keys in a stable order."""
-    write_text(path, json.dumps(report, indent=2) + "\n")
+    """Write a report atomically, keys in a stable order, as standard JSON (`strict_json`)."""
+    write_text(path, json.dumps(strict_json(report), indent=2, allow_nan=False) + "\n")
 
 
 def trajectory_csv(trajectory: Trajectory) -> str:

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NoReturn
 
 import mujoco
+import numpy as np
 
+from sim.common import quote
 from sim.errors import ModelError
 
 # Names the code relies on; `tests/test_physics_scene.py` checks the model has each of them.
@@ -96,6 +100,7 @@ def read_arm_properties(path: Path) -> ArmProperties:
         for name in required:
             if mujoco.mj_name2id(model, obj, name) < 0:
                 raise ModelError(f"model {path}: missing {obj.name[6:].lower()} named '{name}'")
+    _check_structure(model, path)
     elbow_body = model.jnt_bodyid[model.joint("elbow").id]
     link1 = model.geom("link1")
     # A capsule's frame is centred on its segment with z along it; link 1 lies along x.
@@ -110,3 +115,47 @@ def read_arm_properties(path: Path) -> ArmProperties:
             float(model.body_mass[elbow_body]),
         ),
     )
+
+
+def _check_structure(model: mujoco.MjModel, path: Path) -> None:
+    """What the controller assumes of the arm, checked on the compiled model.
+
+    Exactly the two hinges `shoulder` and `elbow`, both about +z in frames not rotated
+    against the world's (the plane of the paper); the elbow's body at (l1, 0, 0) from the
+    shoulder's and the end-effector at (l2, 0, 0) from the elbow's; one motor per joint,
+    on that joint, with a finite nonzero gear.
+    """
+
+    def fail(what: str) -> NoReturn:
+        raise ModelError(f"model {path}: {what}")
+
+    if model.njnt != 2 or model.nv != 2:
+        fail(f"the arm must have exactly the two hinges {JOINTS}, found {model.njnt} joints")
+    for name in JOINTS:
+        joint = model.joint(name)
+        if joint.type[0] != mujoco.mjtJoint.mjJNT_HINGE:
+            fail(f"joint {quote(name)} must be a hinge")
+        if not np.allclose(joint.axis, (0.0, 0.0, 1.0), atol=1e-9):
+            fail(f"joint {quote(name)} must turn about +z, its axis is {joint.axis.tolist()}")
+        body = model.jnt_bodyid[joint.id]
+        if not np.allclose(model.body_quat[body], (1.0, 0.0, 0.0, 0.0), atol=1e-9):
+            fail(f"the body of joint {quote(name)} must not be rotated")
+    elbow_body = model.jnt_bodyid[model.joint("elbow").id]
+    offsets = (
+        ("the elbow's body", model.body_pos[elbow_body]),
+        ("site 'end_effector'", model.site(END_EFFECTOR_SITE).pos),
+    )
+    for what, pos in offsets:
+        if not (pos[0] > 0 and abs(pos[1]) < 1e-9 and abs(pos[2]) < 1e-9):
+            fail(f"{what} must lie on its link's x axis, at (l, 0, 0); it is at {pos.tolist()}")
+    if model.nu != 2:
+        fail(f"the arm must have one motor per joint (2), found {model.nu} actuators")
+    for name in JOINTS:
+        actuator = model.actuator(name)
+        if actuator.trntype[0] != mujoco.mjtTrn.mjTRN_JOINT or (
+            actuator.trnid[0] != model.joint(name).id
+        ):
+            fail(f"actuator {quote(name)} must drive joint {quote(name)}")
+        gear = float(actuator.gear[0])
+        if not (math.isfinite(gear) and abs(gear) > 1e-9):
+            fail(f"actuator {quote(name)} needs a finite nonzero gear, has {gear!r}")

@@ -76,6 +76,13 @@ def output_stem(scenario: Scenario) -> str:
     return f"compare-{scenario.name}-{scenario.variant}"
 
 
+def output_paths(scenario: Scenario, out: Path) -> list[Path]:
+    """Every file a comparison of `scenario` writes into `out`."""
+    stem = output_stem(scenario)
+    figures = ("paths", "deviation", "joints", "lyapunov", "margins", "convergence")
+    return [out / f"{stem}.json", out / f"{stem}.md", *(out / f"{stem}-{f}.png" for f in figures)]
+
+
 def run_pair(
     scenario: Scenario,
     t_final: float,

@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sim.common import REACH_TOLERANCE
+from sim.common import REACH_TOLERANCE, is_number
 from sim.errors import SimError
 from sim.outputs.figure import save_figure
 from sim.outputs.files import write_json
@@ -117,11 +117,16 @@ def plot_stress(summary: dict[str, Any], path: Path) -> None:
 
 def write_stress(summary: dict[str, Any], out: Path) -> tuple[Path, Path]:
     """`stress-NAME-VARIANT.json` and `.png` in `out`."""
-    stem = f"stress-{summary['scenario']}-{summary['avoidance']}"
-    json_path, png_path = out / f"{stem}.json", out / f"{stem}.png"
+    json_path, png_path = stress_paths(summary["scenario"], summary["avoidance"], out)
     write_json(json_path, summary)
     plot_stress(summary, png_path)
     return json_path, png_path
+
+
+def stress_paths(name: str, variant: str, out: Path) -> tuple[Path, Path]:
+    """Where a stress sweep of scenario `name`, `variant`, writes its JSON and PNG."""
+    stem = f"stress-{name}-{variant}"
+    return out / f"{stem}.json", out / f"{stem}.png"
 
 
 def parse_values(axis: str, text: str) -> tuple[float, ...]:
@@ -130,6 +135,8 @@ def parse_values(axis: str, text: str) -> tuple[float, ...]:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
         raise SimError(f"--values must be numbers separated by commas, got '{text}'") from None
+    if not all(is_number(v) for v in values):
+        raise SimError(f"--values must be finite numbers, got '{text}'")
     for value in values:
         stress_of(axis, value, 0)
     return values
