@@ -162,3 +162,94 @@ def test_ctrl_c_during_a_render_leaves_the_previous_video_and_no_part(tmp_path: 
     assert "Traceback" not in err
     assert out.read_bytes() == b"the previous video"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["video.mp4"]
+
+
+def _report() -> dict[str, Any]:
+    """A real run report: a short dynamic run of scenario 1, as `--json` writes it."""
+    from sim.scenario import load_scenario
+
+    return run(load_scenario("scenario1"), "dynamic", t_final=0.05).report.to_json()
+
+
+REPORT = _report()
+REPORT_PATHS = [p for p in _paths(REPORT) if p[0] in ("settings", "scenario_resolved", "source")]
+REPORT_MUTATION = st.tuples(
+    st.sampled_from(REPORT_PATHS), st.sampled_from(["set", "delete", "rename"]), VALUES
+)
+
+
+@settings(
+    max_examples=60,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+@given(st.lists(REPORT_MUTATION, min_size=1, max_size=3))
+def test_a_mutated_report_is_refused_cleanly_or_reruns(
+    mutations: list[tuple[tuple[str, ...], str, Any]],
+) -> None:
+    """--from-report of a hand-edited report: only SimError escapes, in one line."""
+    from sim.runner import rerun
+
+    document = copy.deepcopy(REPORT)
+    for path, how, value in mutations:
+        try:
+            _mutate(document, path, how, value)
+        except (KeyError, TypeError, AttributeError):
+            pass  # an earlier mutation removed or replaced the parent table
+    try:
+        result = rerun(document)
+    except SimError as err:
+        assert "\n" not in str(err)
+        return
+    assert np.all(np.isfinite(result.trajectory.q))
+
+
+def test_non_finite_numbers_are_written_as_null_with_the_reason_beside() -> None:
+    """Reports are standard JSON: inf and nan become null, their value in `_non_finite`."""
+    from sim.outputs.files import strict_json
+
+    document = {"V": {"initial": math.inf, "final": 1.0}, "torque": [1.0, math.nan]}
+    clean = strict_json(document)
+    assert clean == {
+        "V": {"initial": None, "initial_non_finite": "inf", "final": 1.0},
+        "torque": [1.0, None],
+        "torque_non_finite": {"1": "nan"},
+    }
+    json.dumps(clean, allow_nan=False)
+
+
+def _strict(text: str) -> Any:
+    def refuse(constant: str) -> None:
+        raise ValueError(f"non-standard JSON constant {constant}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_every_committed_report_is_standard_json() -> None:
+    """Each JSON file in renders/ parses with a strict parser (no NaN, no Infinity)."""
+    files = sorted((MODELS_DIR.parent / "renders").glob("*.json"))
+    assert files
+    for path in files:
+        _strict(path.read_text())
+
+
+def test_numpy_warnings_inside_a_command_stay_off_stderr(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A command whose arrays divide by zero (a start leaving D(V)) prints no warning."""
+    import warnings
+
+    import sim.cli.figure
+
+    def divides_by_zero(_args: object) -> int:
+        np.array([1.0]) / np.array([0.0])
+        np.log(np.array([-1.0]))
+        return 0
+
+    monkeypatch.setattr(sim.cli.figure, "main", divides_by_zero)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")  # what would show without the command's filter
+        assert main(["figure", "scenario1"]) == 0
+    assert [str(w.message) for w in caught] == []
+    assert capsys.readouterr().err == ""

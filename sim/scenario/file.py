@@ -83,8 +83,10 @@ def _number(value: Any, field: str, src: str, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ScenarioError(f"{src}: {field} must be a number, got {value!r}")
     if not is_number(value):
-        shown = value if isinstance(value, float) or abs(value) < 10**20 else f"{value:.3e}"
-        raise ScenarioError(f"{src}: {field} must be finite, got {shown!r}")
+        shown = (
+            repr(value) if isinstance(value, float) else f"an integer of {len(str(value))} digits"
+        )
+        raise ScenarioError(f"{src}: {field} must be finite, got {shown}")
     if positive and value <= 0:
         raise ScenarioError(f"{src}: {field} must be > 0, got {value!r}")
     return float(value)
