@@ -253,3 +253,23 @@ def test_numpy_warnings_inside_a_command_stay_off_stderr(
         assert main(["figure", "scenario1"]) == 0
     assert [str(w.message) for w in caught] == []
     assert capsys.readouterr().err == ""
+
+
+def test_an_output_that_cannot_be_replaced_is_one_line_and_keeps_the_old_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """os.replace refused (a read-only target, as root cannot make here): exit 2, old file."""
+    import sim.outputs.files
+
+    out = tmp_path / "r.json"
+    out.write_text("the previous report")
+
+    def refuse(_src: object, _dst: object) -> None:
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(sim.outputs.files.os, "replace", refuse)
+    assert main(["run", "scenario1", "--t-final", "0.5", "--json", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot be written: Permission denied" in err, err
+    assert out.read_text() == "the previous report"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
