@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench maps clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,12 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m sim bench --json renders/bench.json
 	$(PY) -m sim sweep scenario2 --bench
+
+# Physics maps: every cell of a 50 x 50 map of Scenario 2 as a 40 s MuJoCo run, both
+# variants (a few minutes on 2 cores), beside the kinematic map of the same cells.
+maps: $(STAMP)
+	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50
+	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50 --avoidance clearance
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache *.egg-info

@@ -19,6 +19,20 @@ class OutsideDomain(ScenarioError):
     """A state or target lies outside D(V), where some W_i <= 0."""
 
 
+class InitialContact(ScenarioError):
+    """The thick arm starts inside an obstacle: a dynamic run cannot begin there.
+
+    Attributes:
+        geom1: Arm geom.
+        geom2: Obstacle geom.
+        depth: How deep [m].
+    """
+
+    def __init__(self, message: str, geom1: str, geom2: str, depth: float) -> None:
+        super().__init__(message)
+        self.geom1, self.geom2, self.depth = geom1, geom2, depth
+
+
 class ModelError(SimError):
     """An arm MJCF that MuJoCo rejects or that lacks what the code relies on."""
 

@@ -11,7 +11,9 @@ from pathlib import Path
 from typing import Any
 
 from sim.cli.args import add_scenario, at_least, positive_float, scenario_of
-from sim.common import RENDERS
+from sim.common import MODES, RENDERS
+from sim.errors import OptionError
+from sim.scenario import Scenario
 from sim.studies.sweep.bench import bench_sweep
 from sim.studies.sweep.claims import params_summary
 from sim.studies.sweep.figures import params_figure, roa_figure
@@ -33,6 +35,15 @@ def add_parser(subparsers: Any) -> None:
     )
     add_scenario(p)
     p.add_argument("--only", choices=KINDS, help="only the map (roa) or only the sweeps (params)")
+    p.add_argument(
+        "--mode",
+        choices=MODES,
+        default="kinematic",
+        help="dynamic: the map's cells as MuJoCo runs, beside the kinematic map (a physics map)",
+    )
+    p.add_argument(
+        "--workers", type=at_least(1), help="dynamic: local worker processes (default: cores)"
+    )
     p.add_argument(
         "--grid",
         type=at_least(1),
@@ -128,6 +139,10 @@ def main(args: argparse.Namespace) -> int:
     stem = f"sweep-{scenario.name}" + (
         "" if scenario.variant == "paper" else f"-{scenario.variant}"
     )
+    if args.mode == "dynamic":
+        return _physics(scenario, options, folder / f"{stem}-physics", args)
+    if args.workers is not None:
+        raise OptionError("--workers: for --mode dynamic only (the batch uses every core)")
     if args.bench:
         path = folder / f"{stem}-bench.json"
         check_writable(path)
@@ -166,6 +181,35 @@ def main(args: argparse.Namespace) -> int:
         save_figure(params_figure(scenario, sweeps), png)
         print(_params_line(summary))
         print(f"{png}, {js.name}: parameter sweeps")
+    return 0
+
+
+def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -> int:
+    """The physics map: the kinematic map and the MuJoCo runs of the same cells."""
+    from sim.outputs.figure import save_figure
+    from sim.outputs.files import check_writable, write_json
+    from sim.studies.sweep.physics import physics_map, physics_summary
+    from sim.studies.sweep.physics_figure import physics_figure
+
+    if args.bench or args.only == "params":
+        raise OptionError("--mode dynamic makes the map only: no --bench, no --only params")
+    png, js = stem.with_suffix(".png"), stem.with_suffix(".json")
+    for path in (png, js):
+        check_writable(path)
+    inside = int(roa_grid(scenario, options.grid)[2].sum())
+    with _bar(inside + 1, f"{scenario.name} kinematic map") as bar:
+        kinematic = roa_map(scenario, options, bar)
+    t_final = kinematic.result.options.t_final
+    with _bar(inside, f"{scenario.name} MuJoCo runs") as bar:
+        physics = physics_map(
+            scenario, options.grid, t_final, options.tolerance, args.workers, bar
+        )
+    summary = physics_summary(physics, kinematic)
+    write_json(js, summary)
+    save_figure(physics_figure(kinematic, physics), png)
+    counts = ", ".join(f"{k} {v}" for k, v in summary["counts"].items() if v)
+    print(f"{scenario.name} ({scenario.variant}) on MuJoCo: {inside} starts: {counts}")
+    print(f"{png}, {js.name}: physics map")
     return 0
 
 

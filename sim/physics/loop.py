@@ -28,7 +28,7 @@ from sim.common import (
     require_at_most,
     require_positive,
 )
-from sim.errors import ModelError, OptionError, ScenarioError
+from sim.errors import InitialContact, ModelError, OptionError
 from sim.physics import compiled
 from sim.physics.arm import one_line, quiet_warnings
 from sim.physics.inverse import InverseDynamics
@@ -93,9 +93,12 @@ def prepare(scenario: Scenario, options: DynamicOptions) -> tuple[mujoco.MjModel
     touching = GeomQueries.of(model, scenario).contacts(data)
     if touching:
         c = touching[0]
-        raise ScenarioError(
+        raise InitialContact(
             f"scenario {scenario.source}: the initial configuration already has {c.geom1} "
-            f"{c.depth:.4g} m inside {c.geom2}; allowed: a start free of contact"
+            f"{c.depth:.4g} m inside {c.geom2}; allowed: a start free of contact",
+            c.geom1,
+            c.geom2,
+            c.depth,
         )
     return model, data
 

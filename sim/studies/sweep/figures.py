@@ -30,7 +30,7 @@ def roa_figure(m: RoaMap) -> Any:
 
     s = m.scenario
     fig, axes = plt.subplots(1, 3, figsize=(16, 5.6), layout="constrained")
-    extent = (*np.degrees(_edges(m.theta2)), *np.degrees(_edges(m.theta1)))
+    extent = (*np.degrees(edges(m.theta2)), *np.degrees(edges(m.theta1)))
     grid = m.outcome_grid().astype(float) + 1  # 0 outside, 1 + outcome inside
     cmap = ListedColormap([OUTSIDE_COLOUR, *COLOURS])
     ax = axes[0]
@@ -78,7 +78,7 @@ def roa_figure(m: RoaMap) -> Any:
     )
     ax.set_title("time to reach (grey: not reached)")
     for ax in axes[:2]:
-        _mark_states(ax, s)
+        mark_states(ax, s)
         ax.axvline(0.0, color="k", lw=0.6, ls=":")
         ax.set_xlabel("theta2 [deg]   (< 0: elbow up, > 0: elbow down)")
         ax.set_ylabel("theta1 [deg]")
@@ -95,12 +95,12 @@ def roa_figure(m: RoaMap) -> Any:
     return fig
 
 
-def _edges(centres: Array) -> tuple[float, float]:
+def edges(centres: Array) -> tuple[float, float]:
     half = 0.5 * (centres[1] - centres[0]) if len(centres) > 1 else 0.5
     return float(centres[0] - half), float(centres[-1] + half)
 
 
-def _mark_states(ax: Any, s: Scenario) -> None:
+def mark_states(ax: Any, s: Scenario) -> None:
     q0 = np.degrees(s.theta0)
     ax.plot(q0[1], q0[0], "*", ms=16, mfc="white", mec="k", label="scenario initial state")
     for i, q in enumerate(np.degrees(target_configurations(s))):

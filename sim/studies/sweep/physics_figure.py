@@ -1,0 +1,86 @@
+"""The figure of a physics map: the kinematic map, the physics map of the same grid and
+the cells where the two verdicts differ, side by side."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from sim.integrate.outcomes import OUTCOMES as KINEMATIC_OUTCOMES
+from sim.studies.sweep.figures import COLOURS, OUTSIDE_COLOUR, edges, mark_states
+from sim.studies.sweep.physics import OUTCOMES, PhysicsMap
+from sim.studies.sweep.roa import RoaMap
+
+# Physics outcomes: the kinematic map's colours for the shared ones, then contact (red
+# for touching), crossed and failed.
+PHYSICS_COLOURS = ("tab:green", "tab:red", "tab:orange", "crimson", "tab:purple", "black")
+AGREE, KINEMATIC_ONLY, PHYSICS_ONLY, NEITHER = range(4)
+VERDICT_COLOURS = ("#cfe8cf", "crimson", "tab:blue", "0.6")
+VERDICTS = (
+    "both reached",
+    "reached kinematically, not on MuJoCo",
+    "reached on MuJoCo only",
+    "reached by neither",
+)
+
+
+def physics_figure(kinematic: RoaMap, physics: PhysicsMap) -> Any:
+    """Three panels over (theta1, theta2): kinematic outcome, physics outcome, verdicts."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    s = physics.scenario
+    fig, axes = plt.subplots(1, 3, figsize=(17, 5.6), layout="constrained")
+    extent = (*np.degrees(edges(physics.theta2)), *np.degrees(edges(physics.theta1)))
+    k_grid, p_grid = kinematic.outcome_grid(), physics.outcome_grid()
+    k_counts, p_counts = kinematic.result.counts(), physics.counts()
+    reached_k = k_grid == KINEMATIC_OUTCOMES.index("reached")
+    reached_p = p_grid == OUTCOMES.index("reached")
+    verdict = np.select(
+        [reached_k & reached_p, reached_k & ~reached_p, ~reached_k & reached_p],
+        [AGREE, KINEMATIC_ONLY, PHYSICS_ONLY],
+        NEITHER,
+    ).astype(float)
+    verdict[~physics.inside] = -1
+    v_counts = [int(np.sum(verdict == v)) for v in range(4)]
+    panels = (
+        (k_grid, COLOURS, KINEMATIC_OUTCOMES, k_counts, "kinematic model (system (4))"),
+        (p_grid, PHYSICS_COLOURS, OUTCOMES, p_counts, "MuJoCo: thick links, masses, dt = 1 ms"),
+        (
+            verdict,
+            VERDICT_COLOURS,
+            VERDICTS,
+            dict(zip(VERDICTS, v_counts, strict=True)),
+            "where the verdicts differ",
+        ),
+    )
+    for ax, (grid, colours, names, counts, title) in zip(axes, panels, strict=True):
+        ax.imshow(
+            np.asarray(grid, float) + 1,
+            origin="lower",
+            extent=extent,
+            cmap=ListedColormap([OUTSIDE_COLOUR, *colours]),
+            vmin=-0.5,
+            vmax=len(colours) + 0.5,
+            aspect="auto",
+            interpolation="nearest",
+        )
+        handles = [
+            Patch(color=c, label=f"{n} ({counts[n]})")
+            for n, c in zip(names, colours, strict=True)
+            if counts[n]
+        ]
+        handles.append(Patch(color=OUTSIDE_COLOUR, label="outside D(V)"))
+        ax.legend(handles=handles, loc="upper right", fontsize=7)
+        ax.set_title(f"{title}, t = 0..{physics.t_final:g} s")
+        mark_states(ax, s)
+        ax.axvline(0.0, color="k", lw=0.6, ls=":")
+        ax.set_xlabel("theta2 [deg]   (< 0: elbow up, > 0: elbow down)")
+        ax.set_ylabel("theta1 [deg]")
+    fig.suptitle(
+        f"{s.name} ({s.variant} avoidance): the kinematic and the physical region of "
+        f"attraction, {int(physics.inside.sum())} configurations at rest"
+    )
+    return fig

@@ -1,0 +1,71 @@
+"""Physics maps: the map's cells as MuJoCo runs, beside the kinematic map."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from sim import Scenario
+from sim.cli import main
+from sim.studies.sweep.options import SweepOptions
+from sim.studies.sweep.physics import at_rest, physics_map, physics_summary, run_cell
+from sim.studies.sweep.roa import roa_map
+
+
+def test_a_start_far_from_every_wall_reaches_the_target_on_mujoco(scenario2: Scenario) -> None:
+    """Elbow down, mid-rectangle: reached on the thick arm, no contact, no stop."""
+    run = run_cell(at_rest(scenario2, (math.radians(30.0), math.radians(100.0))), 40.0, 0.01)
+    assert run["outcome"] == "reached" and "first_contact" not in run and "stop" not in run
+    assert run["final_distance"] < 0.01
+
+
+def test_scenario_2s_own_start_touches_the_left_wall_on_mujoco(scenario2: Scenario) -> None:
+    """The paper variant's thick link 1 grazes the left wall (the dynamic run's 341 records)."""
+    run = run_cell(replace(scenario2, ee0=None), 3.0, 0.01)
+    assert run["outcome"] == "contact"
+    assert run["first_contact"]["pair"] == "link1|left_wall"
+    assert 1.1 < run["first_contact"]["t"] < 1.3 and run["first_contact"]["depth"] > 0
+
+
+def test_the_map_does_not_depend_on_the_number_of_workers(scenario2: Scenario) -> None:
+    """One worker or two: the same summary, byte for byte, and each cell has an outcome."""
+    s = scenario2.with_variant("clearance")
+    one, two = (physics_map(s, 6, 2.0, 0.01, workers=n) for n in (1, 2))
+    text = [json.dumps(physics_summary(m), indent=2) for m in (one, two)]
+    assert text[0] == text[1]
+    assert sum(one.counts().values()) == int(one.inside.sum()) > 0
+
+
+def test_the_kinematic_and_physics_verdicts_are_compared_cell_by_cell(
+    scenario2: Scenario,
+) -> None:
+    """Every inside cell appears once in kinematic_to_physics; the own start's region
+    (link 1 near the left wall) gives contacts only on MuJoCo."""
+    options = SweepOptions(grid=8, t_final=3.0)
+    kinematic = roa_map(scenario2, options)
+    physics = physics_map(scenario2, 8, 3.0, 0.01, workers=1)
+    summary = physics_summary(physics, kinematic)
+    assert sum(summary["kinematic_to_physics"].values()) == int(physics.inside.sum())
+    assert summary["counts"]["contact"] > 0 and kinematic.result.counts()["left_domain"] == 0
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["sweep", "scenario2", "--mode", "dynamic", "--only", "params"],
+        ["sweep", "scenario2", "--mode", "dynamic", "--bench"],
+        ["sweep", "scenario2", "--workers", "2"],
+    ],
+)
+def test_a_physics_map_refuses_what_it_does_not_make(
+    argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--only params, --bench with --mode dynamic, --workers without it: one line, exit 2."""
+    assert main([*argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("error: "), err
+    assert list(tmp_path.iterdir()) == []
