@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from controller import forward_kinematics
 from sim.common import MODELS_DIR, Array, BoolArray
 from sim.errors import InitialContact
 from sim.outputs.report import project_path, versions
@@ -89,15 +90,23 @@ def at_rest(scenario: Scenario, q: Sequence[float]) -> Scenario:
 
 def run_cell(scenario: Scenario, t_final: float, tolerance: float) -> dict[str, Any]:
     """One MuJoCo run of `scenario` and its outcome (see the module docstring)."""
+    controller = scenario.controller()
+    q0 = np.array(scenario.theta0)
+    nearest = float(
+        np.min(controller.avoidance_values(forward_kinematics(scenario.geometry, q0), q0))
+    )
     try:
-        tr = simulate_dynamic(
-            scenario, scenario.controller(), t_final, DynamicOptions(dt=scenario.dt)
-        )
+        tr = simulate_dynamic(scenario, controller, t_final, DynamicOptions(dt=scenario.dt))
     except InitialContact as touching:
         first = {"t": 0.0, "pair": f"{touching.geom1}|{touching.geom2}", "depth": touching.depth}
-        return {"outcome": "contact", "first_contact": first, "final_distance": None}
+        return {
+            "outcome": "contact",
+            "first_contact": first,
+            "final_distance": None,
+            "initial_min_W": nearest,
+        }
     distance = float(tr.distance((scenario.target.x, scenario.target.y))[-1])
-    out: dict[str, Any] = {"final_distance": distance}
+    out: dict[str, Any] = {"final_distance": distance, "initial_min_W": nearest}
     if tr.contact_episodes:  # the first contact decides, even if a stop follows it
         episode = tr.contact_episodes[0]
         pair = f"{episode.geom1}|{episode.geom2}"
@@ -215,6 +224,12 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
             {"min": min(contact_times), "max": max(contact_times)} if contact_times else None
         ),
         "crossed_by_W": dict(sorted(crossed.items())),
+        # How near its nearest obstacle or margin each outcome's starts are [m or rad].
+        "initial_min_W_median": {
+            o: float(np.median([r["initial_min_W"] for r in runs if r["outcome"] == o]))
+            for o in OUTCOMES
+            if any(r["outcome"] == o for r in runs)
+        },
         "outcome_grid": {
             "legend": dict(zip(LETTERS, OUTCOMES, strict=True)) | {".": "outside D(V)"},
             "rows": "theta1 ascending (one row each); columns: theta2 ascending",
