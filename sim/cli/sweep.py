@@ -44,6 +44,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--workers", type=at_least(1), help="dynamic: local worker processes (default: cores)"
     )
+    p.add_argument("--scheduler", help="dynamic: a Dask scheduler to run on, tcp://HOST:PORT")
     p.add_argument(
         "--grid",
         type=at_least(1),
@@ -141,8 +142,10 @@ def main(args: argparse.Namespace) -> int:
     )
     if args.mode == "dynamic":
         return _physics(scenario, options, folder / f"{stem}-physics", args)
-    if args.workers is not None:
-        raise OptionError("--workers: for --mode dynamic only (the batch uses every core)")
+    if args.workers is not None or args.scheduler is not None:
+        raise OptionError(
+            "--workers, --scheduler: for --mode dynamic only (the batch uses every core)"
+        )
     if args.bench:
         path = folder / f"{stem}-bench.json"
         check_writable(path)
@@ -202,7 +205,7 @@ def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -
     t_final = kinematic.result.options.t_final
     with _bar(inside, f"{scenario.name} MuJoCo runs") as bar:
         physics = physics_map(
-            scenario, options.grid, t_final, options.tolerance, args.workers, bar
+            scenario, options.grid, t_final, options.tolerance, args.workers, bar, args.scheduler
         )
     summary = physics_summary(physics, kinematic)
     write_json(js, summary)

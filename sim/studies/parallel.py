@@ -11,10 +11,10 @@ import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 from sim.common import MODELS_DIR, REACH_TOLERANCE
-from sim.errors import SimError
+from sim.errors import BackendError
 from sim.physics.stress import Stress
 from sim.runner import run
 from sim.scenario import Scenario, parse_scenario
@@ -75,47 +75,66 @@ def run_tasks(
     scheduler: str | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run tasks in parallel; results in task order.
+    """Run dynamic-run tasks in parallel (`map_ordered` of `run_task`); results in order."""
+    tick = progress or (lambda _n: None)
+    return map_ordered(run_task, list(tasks), workers, scheduler, lambda _item: tick(1))
+
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def map_ordered(
+    function: Callable[[T], R],
+    items: list[T],
+    workers: int | None = None,
+    scheduler: str | None = None,
+    done: Callable[[T], object] | None = None,
+) -> list[R]:
+    """`function` of each item on local processes or a Dask cluster, results in item order.
+
+    The results do not depend on who ran them: each item is computed on its own from
+    plain data, and they are gathered in the order of `items`.
 
     Args:
-        tasks: The runs.
-        workers: Local worker processes (default: the machine's cores); 1 runs in
-            this process.
-        scheduler: Address of a Dask scheduler (tcp://HOST:PORT); the tasks go there.
-        progress: Called with 1 as each task finishes.
+        function: A module-level function (it travels to the workers by name).
+        items: Its arguments, plain data.
+        workers: Local worker processes (default: the machine's cores); 1 runs here.
+        scheduler: Address of a Dask scheduler (tcp://HOST:PORT); the items go there.
+        done: Called with each item once its result is in (a progress bar).
 
     Raises:
-        SimError: The scheduler cannot be reached.
+        BackendError: The scheduler cannot be reached.
     """
-    tick = progress or (lambda _n: None)
+    tick = done or (lambda _item: None)
     if scheduler is not None:
-        return _run_on_dask(tasks, scheduler, tick)
+        return _map_on_dask(function, items, scheduler, tick)
     workers = workers or os.cpu_count() or 1
+    results: list[R] = []
     if workers == 1:
-        results = []
-        for task in tasks:
-            results.append(run_task(task))
-            tick(1)
+        for item in items:
+            results.append(function(item))
+            tick(item)
         return results
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        results = []
-        for result in pool.map(run_task, tasks):
+        for item, result in zip(items, pool.map(function, items), strict=True):
             results.append(result)
-            tick(1)
-        return results
+            tick(item)
+    return results
 
 
-def _run_on_dask(
-    tasks: Sequence[Task], scheduler: str, tick: Callable[[int], None]
-) -> list[dict[str, Any]]:
+def _map_on_dask(
+    function: Callable[[T], R], items: list[T], scheduler: str, tick: Callable[[T], object]
+) -> list[R]:
     from distributed import Client, as_completed
 
     try:
         client = Client(scheduler, timeout="10s")
     except (OSError, TimeoutError, ValueError) as err:
-        raise SimError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
+        raise BackendError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
     with client:
-        futures = client.map(run_task, list(tasks), pure=False)
-        for _ in as_completed(futures):
-            tick(1)
+        futures = client.map(function, items, pure=False)
+        index = {future.key: i for i, future in enumerate(futures)}
+        for future in as_completed(futures):
+            tick(items[index[future.key]])
         return client.gather(futures)

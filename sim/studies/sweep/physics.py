@@ -11,16 +11,15 @@ compiled loop) to t_final. Each run ends in one outcome:
 - otherwise, at t_final: `reached` (within the tolerance, as the stress runs judge),
   `trapped` (at rest elsewhere: |w_j| below `REST_SPEED`) or `moving`.
 
-Cells run in chunks on local worker processes; the results are gathered in cell order, so
-the summary does not depend on how many workers ran it.
+Cells run in chunks on local worker processes or a Dask cluster (`map_ordered`, the
+runner the stress sweeps use); the results are gathered in cell order, so the summary
+does not depend on who ran it.
 """
 
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -32,6 +31,7 @@ from sim.errors import InitialContact
 from sim.outputs.report import project_path, versions
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.scenario import Scenario, parse_scenario
+from sim.studies.parallel import map_ordered
 from sim.studies.sweep.domain import grid_configurations
 from sim.studies.sweep.options import Progress
 from sim.studies.sweep.roa import RoaMap, roa_grid
@@ -123,16 +123,29 @@ def run_cell(scenario: Scenario, t_final: float, tolerance: float) -> dict[str, 
     return out
 
 
-def run_chunk(
-    document: dict[str, Any],
-    source: str,
-    cells: list[tuple[float, float]],
-    t_final: float,
-    tolerance: float,
-) -> list[dict[str, Any]]:
-    """Cells of one scenario (as `Scenario.resolved()` and its source) in one process."""
-    scenario = parse_scenario(document, MODELS_DIR.parent / source)
-    return [run_cell(at_rest(scenario, q), t_final, tolerance) for q in cells]
+@dataclass(frozen=True)
+class Chunk:
+    """Cells of one scenario to run in one process, as plain data.
+
+    Attributes:
+        document: `Scenario.resolved()`.
+        source: Where the scenario came from (relative paths resolve beside it).
+        cells: Joint angles of each start at rest [rad].
+        t_final: End of every run [s].
+        tolerance: Distance to the target that counts as reached [m].
+    """
+
+    document: dict[str, Any]
+    source: str
+    cells: tuple[tuple[float, float], ...]
+    t_final: float
+    tolerance: float
+
+
+def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
+    """The runs of a chunk's cells, in order."""
+    scenario = parse_scenario(chunk.document, MODELS_DIR.parent / chunk.source)
+    return [run_cell(at_rest(scenario, q), chunk.t_final, chunk.tolerance) for q in chunk.cells]
 
 
 def physics_map(
@@ -142,6 +155,7 @@ def physics_map(
     tolerance: float,
     workers: int | None = None,
     progress: Progress | None = None,
+    scheduler: str | None = None,
 ) -> PhysicsMap:
     """Run every inside cell of the map's grid on MuJoCo.
 
@@ -152,30 +166,21 @@ def physics_map(
         tolerance: Distance to the target that counts as reached [m].
         workers: Local worker processes (default: the machine's cores; 1: this one).
         progress: Called with the number of cells just finished.
+        scheduler: Address of a Dask scheduler (tcp://HOST:PORT) to run the chunks on.
 
     Returns:
-        The map, the same whatever the number of workers.
+        The map, the same whoever ran it.
     """
     theta1, theta2, inside = roa_grid(scenario, grid)
-    cells = [tuple(q) for q in grid_configurations(theta1, theta2)[inside.ravel()]]
-    chunks = [cells[i : i + CHUNK] for i in range(0, len(cells), CHUNK)]
+    cells = [(float(a), float(b)) for a, b in grid_configurations(theta1, theta2)[inside.ravel()]]
     document, source = scenario.resolved(), str(scenario.source)
+    chunks = [
+        Chunk(document, source, tuple(cells[i : i + CHUNK]), t_final, tolerance)
+        for i in range(0, len(cells), CHUNK)
+    ]
     tick = progress or (lambda _n: None)
-    runs: list[dict[str, Any]] = []
-    workers = workers or os.cpu_count() or 1
-    if workers == 1:
-        for chunk in chunks:
-            runs += run_chunk(document, source, chunk, t_final, tolerance)
-            tick(len(chunk))
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = [
-                pool.submit(run_chunk, document, source, chunk, t_final, tolerance)
-                for chunk in chunks
-            ]
-            for future, chunk in zip(futures, chunks, strict=True):
-                runs += future.result()
-                tick(len(chunk))
+    results = map_ordered(run_chunk, chunks, workers, scheduler, lambda c: tick(len(c.cells)))
+    runs = [run for chunk in results for run in chunk]
     return PhysicsMap(scenario, theta1, theta2, inside, t_final, tolerance, runs)
 
 
