@@ -135,7 +135,8 @@ class LyapunovController:
 
     def _affine_arrays(self) -> tuple[Array, Array] | None:
         functions = [t.function for t in self.terms]
-        affine = [f for f in functions if isinstance(f, AffineAvoidance)]
+        # A subclass may override `evaluate`: only the class itself is its coefficients.
+        affine = [f for f in functions if type(f) is AffineAvoidance]
         if len(affine) != len(functions):
             return None
         A: Array = np.array([f.coefficients for f in affine], dtype=np.float64).reshape(-1, 8)

@@ -140,6 +140,16 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             ["stress", "scenario2", "--axis", "mass_scale", "--out", "{dir}", "--quiet"],
             "directory",
         ),
+        "a name just over the room the temporary file needs": (
+            nothing,
+            ["run", "scenario1", "--json", f"{{dir}}/{'a' * 237}.json"],
+            "bytes",
+        ),
+        "demo output is a directory, found before the first run": (
+            a_directory("scenario1-figure.png"),
+            ["demo", "--out", "{dir}"],
+            "directory",
+        ),
         "compare output is a directory, found before the runs": (
             a_directory("compare-scenario1-paper.md"),
             ["compare", "scenario1", "--out", "{dir}", "--no-convergence"],
@@ -179,6 +189,21 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             with_model('<motor name="elbow" class="arm" joint="elbow"/>', ""),
             ["run", "{0}"],
             "elbow",
+        ),
+        "a sensor of its own": (
+            with_model("</worldbody>", "</worldbody><sensor><jointpos joint='elbow'/></sensor>"),
+            ["run", "{0}"],
+            "no sensors",
+        ),
+        "the shoulder off the origin": (
+            with_model('<body name="base" pos="0 0 0">', '<body name="base" pos="0.1 0.1 0">'),
+            ["run", "{0}"],
+            "origin",
+        ),
+        "an arena too small for the compiled loop": (
+            with_model("<visual>", '<size memory="18K"/><visual>'),
+            ["run", "{0}"],
+            "arena",
         ),
         "the elbow's motor on the shoulder": (
             with_model(
@@ -234,6 +259,11 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             ["run", "--from-report", "{0}"],
             "nested",
         ),
+        "control every 1e20 steps": (
+            nothing,
+            ["run", "scenario2", "--mode", "dynamic", "--control-every", "1" + "0" * 20],
+            "control_every",
+        ),
         "a name of 250 characters": (
             edited('name = "scenario2"', f'name = "{"n" * 250}"'),
             ["run", "{0}"],
@@ -287,6 +317,16 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             ["sweep", "scenario2", "--rtol", "1e-300", "--out", "{dir}"],
             "rtol",
         ),
+        "a billion values a parameter": (
+            nothing,
+            ["sweep", "scenario2", "--only", "params", "--values", "1000000000", "--out", "{dir}"],
+            "runs",
+        ),
+        "a frame every 1e300 s": (
+            nothing,
+            ["render", "scenario2", "--fps", "1e-300", "--out", "{dir}/v.mp4"],
+            "fps",
+        ),
         "sweep grid 100000": (
             nothing,
             ["sweep", "scenario2", "--grid", "100000", "--out", "{dir}"],
@@ -324,6 +364,21 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             edited("t_final = 40.0", "t_final = 1.0"),
             ["run", "{0}", "--json", "{0}"],
             "scenario file",
+        ),
+        "--trajectory onto the arm model": (
+            with_model("<visual>", "<visual>"),
+            ["run", "{0}", "--trajectory", "{dir}/arm-edited.xml"],
+            "arm model",
+        ),
+        "figure --out onto its scenario": (
+            edited("t_final = 40.0", "t_final = 1.0"),
+            ["figure", "{0}", "--out", "{0}"],
+            "scenario file",
+        ),
+        "figure of a dynamic run with --fk-start": (
+            nothing,
+            ["figure", "scenario1", "--mode", "dynamic", "--fk-start"],
+            "--fk-start",
         ),
         "a report's fk_start 'no'": (
             a_report(_set(("settings", "fk_start"), "no")),

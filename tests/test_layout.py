@@ -118,6 +118,40 @@ def test_no_module_imports_itself_back_through_others() -> None:
     assert _circles() == []
 
 
+def _folder(name: str) -> str:
+    """sim.physics.loop -> sim.physics; sim.runner -> sim.runner (a module of sim/ itself)."""
+    parts = name.split(".")
+    return (
+        ".".join(parts[:2]) if len(parts) > 2 or (len(parts) == 2 and _is_package(name)) else name
+    )
+
+
+def _is_package(name: str) -> bool:
+    return MODULES[name].name == "__init__.py"
+
+
+def test_no_folder_imports_itself_back_through_others() -> None:
+    """Folded to folders (sim.physics, sim.scenario, ...), the imports have no circle either."""
+    folders: dict[str, set[str]] = {}
+    for name, imported in GRAPH.items():
+        src = _folder(name)
+        folders.setdefault(src, set()).update(_folder(i) for i in imported if _folder(i) != src)
+    seen: dict[str, int] = {}  # 1: on the current path, 2: done
+
+    def walk(node: str, path: list[str]) -> list[str] | None:
+        seen[node] = 1
+        for nxt in sorted(folders.get(node, ())):
+            if seen.get(nxt) == 1:
+                return [*path, node, nxt]
+            if nxt not in seen and (found := walk(nxt, [*path, node])):
+                return found
+        seen[node] = 2
+        return None
+
+    circles = [c for n in sorted(folders) if n not in seen and (c := walk(n, []))]
+    assert circles == []
+
+
 @pytest.mark.parametrize("folder", sorted(FORBIDDEN))
 def test_each_folder_imports_only_what_it_may(folder: str) -> None:
     """controller/ knows nothing of sim/ or MuJoCo; physics/ nothing of studies or outputs."""

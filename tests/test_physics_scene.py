@@ -10,8 +10,8 @@ import pytest
 
 from controller import forward_kinematics
 from sim import Scenario
+from sim.arm import ARM_GEOMS, read_arm_properties
 from sim.common import MODELS_DIR
-from sim.physics.arm import ARM_GEOMS, read_arm_properties
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare
 from sim.physics.scene import KEYFRAME, build_model, obstacle_names

@@ -98,6 +98,24 @@ def scenario_of(args: argparse.Namespace) -> Scenario:
     return scenario.with_variant(args.avoidance) if args.avoidance else scenario
 
 
+def check_outputs(
+    outputs: dict[str, Path | None], scenario: Scenario | None = None, report: Path | None = None
+) -> None:
+    """Every output writable, and none another output or an input of the run.
+
+    The inputs are the scenario file and its arm MJCF (or the report a run repeats).
+    """
+    from sim.outputs.files import check_distinct, check_writable
+
+    inputs: dict[str, Path | None] = {"report": report}
+    if scenario is not None:
+        inputs |= {"scenario file": scenario.source, "arm model": scenario.model_path}
+    check_distinct(outputs, inputs)
+    for path in outputs.values():
+        if path is not None:
+            check_writable(path)
+
+
 def add_stress(p: argparse.ArgumentParser) -> None:
     """The stress options of a dynamic run (`stress_of` reads them back)."""
     g = p.add_argument_group("physics under stress (dynamic mode)")

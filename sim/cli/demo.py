@@ -21,8 +21,11 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run everything into the output folder and print what was made; 0 on success."""
-    from sim.studies.demo import demo, table
+    from sim.outputs.files import check_writable
+    from sim.studies.demo import demo, demo_outputs, table
 
+    for path in demo_outputs(args.out):
+        check_writable(path)  # before the first run, not after some files are written
     result = demo(args.out)
     for name, report in result["comparisons"].items():
         late = report["max_ee_deviation_after_settle"]

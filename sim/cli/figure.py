@@ -6,8 +6,9 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from sim.cli.args import add_scenario, positive_float, scenario_of
+from sim.cli.args import add_scenario, check_outputs, positive_float, scenario_of
 from sim.common import MODES, RENDERS
+from sim.errors import OptionError
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -23,12 +24,13 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 def main(args: argparse.Namespace) -> int:
     """Run and draw; 0 when the run reached its end, else 1 (the figure is written)."""
     from sim.outputs.figure import arm_figure, save_figure
-    from sim.outputs.files import check_writable
     from sim.runner import run
 
+    if args.mode == "dynamic" and args.fk_start:
+        raise OptionError("--fk-start: for --mode kinematic only (dynamic runs start at FK)")
     scenario = scenario_of(args)
     out = args.out or RENDERS / f"{scenario.name}-figure.png"
-    check_writable(out)
+    check_outputs({"--out": out}, scenario)
     result = run(scenario, args.mode, t_final=args.t_final, fk_start=args.fk_start)
     save_figure(arm_figure(scenario, result.trajectory, result.mode), out)
     print(f"{out}: {scenario.name} {args.mode} figure")

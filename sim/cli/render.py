@@ -7,7 +7,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from sim.cli.args import add_scenario, scenario_of
+from sim.cli.args import add_scenario, check_outputs, scenario_of
 from sim.common import RENDERS
 from sim.outputs.video import RenderOptions, render_scenario
 
@@ -57,6 +57,7 @@ def main(args: argparse.Namespace) -> int:
     if out is None:
         RENDERS.mkdir(exist_ok=True)
         out = RENDERS / f"{scenario.name}.mp4"
+    check_outputs({"--out": out}, scenario)
     summary = render_scenario(scenario, out, options)
     width, height = summary["size"]
     print(

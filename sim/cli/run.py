@@ -7,7 +7,14 @@ import json
 from pathlib import Path
 from typing import Any
 
-from sim.cli.args import add_scenario, add_stress, positive_float, scenario_of, stress_of
+from sim.cli.args import (
+    add_scenario,
+    add_stress,
+    check_outputs,
+    positive_float,
+    scenario_of,
+    stress_of,
+)
 from sim.common import INTEGRATORS, MODES
 from sim.errors import OptionError, ScenarioError
 from sim.outputs.report import RunReport
@@ -38,34 +45,21 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run, print the summary, write the files; 0 when the run reached its end, else 1."""
-    from sim.outputs.files import (
-        check_distinct,
-        check_writable,
-        trajectory_csv,
-        write_json,
-        write_text,
-    )
+    from sim.outputs.files import trajectory_csv, write_json, write_text
     from sim.runner import rerun, run
 
     if (args.scenario is None) == (args.from_report is None):
         raise OptionError("run: give either SCENARIO or --from-report PATH, not both or neither")
     _check_flags(args)
-    source = None if args.scenario is None else Path(args.scenario)
-    check_distinct(
-        {"--json": args.json, "--trajectory": args.trajectory},
-        {
-            "scenario file": source if source is not None and source.is_file() else None,
-            "report": args.from_report,
-        },
-    )
-    for path in (args.json, args.trajectory):
-        if path is not None:
-            check_writable(path)
+    outputs = {"--json": args.json, "--trajectory": args.trajectory}
     if args.from_report is not None:
+        check_outputs(outputs, report=args.from_report)
         result = rerun(_read_report(args.from_report))
     else:
+        scenario = scenario_of(args)
+        check_outputs(outputs, scenario)
         result = run(
-            scenario_of(args),
+            scenario,
             args.mode,
             t_final=args.t_final,
             dt=args.dt,

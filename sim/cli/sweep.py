@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from sim.cli.args import add_scenario, at_least, positive_float, scenario_of
-from sim.common import MODES, RENDERS
+from sim.common import MAX_RUNS, MODES, RENDERS, require_at_most
 from sim.errors import OptionError
 from sim.scenario import Scenario
 from sim.studies.sweep.bench import bench_sweep
@@ -174,8 +174,9 @@ def main(args: argparse.Namespace) -> int:
         print(_roa_line(summary))
         print(f"{png}, {js.name}: region-of-attraction map")
     if "params" in outputs:
+        total = len(params) * options.values * (options.samples + 1)
+        require_at_most("parameters x values x starts", total, MAX_RUNS, "runs")
         starts = sweep_starts(scenario, options)
-        total = len(params) * options.values * len(starts)
         with _bar(total, f"{scenario.name} sweeps") as bar:
             sweeps = [parameter_sweep(scenario, p, starts, options, bar) for p in params]
         png, js = outputs["params"]

@@ -36,8 +36,8 @@ def check_writable(path: Path) -> None:
     if not folder.is_dir():
         raise OutputError(f"output folder {quote(str(folder))} does not exist")
     limit = _name_max(folder)
-    # The temporary file beside it has a prefix and a suffix: leave them room.
-    room = limit - len(".") - len(".tmp12345678")
+    # The temporary file beside it (`atomic_path`) is ".NAME.XXXXXXXXSUFFIX": leave room.
+    room = limit - len("..") - 8 - len(path.suffix)
     if len(path.name.encode()) > room:
         raise OutputError(
             f"output name {quote(path.name[:40] + '...')} is {len(path.name.encode())} bytes; "

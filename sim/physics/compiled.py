@@ -46,6 +46,9 @@ SUPPORTED_MUJOCO = ("4.0.1",)
 CONTACT_WATCH = 1e-3
 
 DONE, PAUSE, STOP, WARN = 0, 1, 2, 3
+# Steps the compiled loop runs before it hands back to Python anyway, so that Ctrl-C is
+# seen within a second or so (Python checks for signals only between calls).
+STEPS_PER_CALL = 100_000
 
 # Indices of the integer state `ints` that `advance` reads and updates.
 K, SAMPLES, SATURATED, STEP1_DONE, SATURATING = 0, 1, 2, 3, 4
@@ -150,8 +153,9 @@ def advance(
         sample_clearance: Out: clearance per sample (rows, m).
 
     Returns:
-        DONE (k reached n_steps, sampled), PAUSE (Python records contacts or observes,
-        then calls again with STEP1_DONE set), STOP (W_i <= 0 or V not finite at step K,
+        DONE (k reached n_steps, sampled), PAUSE (with STEP1_DONE set: Python records
+        contacts or observes, then calls again; without it: `STEPS_PER_CALL` steps ran,
+        call again), STOP (W_i <= 0 or V not finite at step K,
         not sampled) or WARN (MuJoCo warned, at a sample step, not sampled).
     """
     m, d, mi, di = addresses[0], addresses[1], addresses[2], addresses[3]
@@ -159,7 +163,11 @@ def advance(
     n_steps, stride, control_every = flags[0], flags[1], flags[2]
     rk4, limited, noisy, pause_each_step = flags[3] != 0, flags[4] != 0, flags[5] != 0, flags[6]
     k = ints[K]
+    stop_at = k + STEPS_PER_CALL
     while True:
+        if ints[STEP1_DONE] == 0 and k >= stop_at:
+            ints[K] = k
+            return PAUSE
         if ints[STEP1_DONE] == 0:
             _step1(m, d)
             nearest = np.inf

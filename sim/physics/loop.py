@@ -9,7 +9,6 @@ torques; nothing copies a state in.
 from __future__ import annotations
 
 import copy
-import math
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -18,8 +17,10 @@ import mujoco
 import numpy as np
 
 from controller import LyapunovController, forward_kinematics
+from sim.arm import one_line, quiet_warnings
 from sim.common import (
     INTEGRATORS,
+    MAX_NOISE_UPDATES,
     MAX_STEPS,
     MAX_T_FINAL,
     OUTPUT_STEP,
@@ -30,10 +31,10 @@ from sim.common import (
 )
 from sim.errors import InitialContact, ModelError, OptionError
 from sim.physics import compiled
-from sim.physics.arm import one_line, quiet_warnings
 from sim.physics.inverse import InverseDynamics
 from sim.physics.queries import GeomQueries
 from sim.physics.scene import KEYFRAME, build_model
+from sim.physics.stops import why_stop
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
 from sim.stop import Stop
@@ -139,7 +140,12 @@ def simulate_dynamic(
     """
     require_positive("t_final", t_final, OptionError)
     require_at_most("t_final", t_final, MAX_T_FINAL, "s")
-    require_at_most("t_final / dt", t_final / options.dt, MAX_STEPS, "physics steps")
+    steps = t_final / options.dt
+    require_at_most("t_final / dt", steps, MAX_STEPS, "physics steps")
+    require_at_most("--control-every", options.stress.control_every, max(1.0, steps), "steps")
+    if any(options.stress.noise):
+        updates = steps / options.stress.control_every
+        require_at_most("noisy control updates", updates, MAX_NOISE_UPDATES, "(drawn at once)")
     with quiet_warnings():
         setup = _Setup.of(scenario, controller, t_final, options)
         table = controller.affine_table() if COMPILED else None
@@ -241,6 +247,13 @@ def _rehearse(
 
 
 def _simulate_python(s: _Setup, observer: Observer | None) -> Trajectory:
+    try:
+        return _python_steps(s, observer)
+    except mujoco.FatalError as err:
+        raise ModelError(f"MuJoCo failed during the run: {one_line(err)}") from None
+
+
+def _python_steps(s: _Setup, observer: Observer | None) -> Trajectory:
     model, data, controller = s.model, s.data, s.controller
     geometry = controller.geometry
     control_every = s.options.stress.control_every
@@ -265,7 +278,7 @@ def _simulate_python(s: _Setup, observer: Observer | None) -> Trajectory:
         out = controller.evaluate(p, q, w)
         np.minimum(min_W, out.W, out=min_W)
         # MuJoCo's warning counters only grow: checking at each sample misses none.
-        stop = _why_stop(controller, out.W, float(out.V), data, warnings=k % s.stride == 0)
+        stop = why_stop(controller.names, out.W, float(out.V), data, warnings=k % s.stride == 0)
         if stop is None and k % control_every == 0:
             noise = None if s.noise is None else s.noise[k // control_every]
             tau = _command(controller, s.inverse, q, w, out.u, noise)
@@ -365,6 +378,8 @@ def _simulate_compiled(
         )
         if code != compiled.PAUSE:
             break
+        if not ints[compiled.STEP1_DONE]:
+            continue  # a long run handing back so that Ctrl-C is seen
         now = s.queries.contacts(data)
         contacts += now
         if observer is not None:
@@ -372,7 +387,7 @@ def _simulate_compiled(
     stop = None
     n = int(ints[compiled.SAMPLES])
     if code in (compiled.STOP, compiled.WARN):
-        stop = _why_stop(controller, W, float(scratch[5]), data, warnings=True)
+        stop = why_stop(controller.names, W, float(scratch[5]), data, warnings=True)
         q, w = data.qpos, data.qvel
         samples[n] = (
             ints[compiled.K] * s.options.dt,
@@ -462,29 +477,3 @@ def _command(
     w_m = w + noise[2:4]
     u_m = controller.evaluate(forward_kinematics(controller.geometry, q_m), q_m, w_m).u
     return inverse.torques(q_m, w_m, u_m)
-
-
-def _why_stop(
-    controller: LyapunovController, W: Array, V: float, data: mujoco.MjData, warnings: bool
-) -> Stop | None:
-    """Why the run cannot go on at this step, or None (the common case, checked cheaply).
-
-    A non-finite state makes W or V non-finite, so the comparisons below catch it too.
-    """
-    now = float(data.time)
-    if (W.size == 0 or W.min() > 0) and math.isfinite(V):
-        if not warnings or not data.warning.number.any():
-            return None
-        warned = mujoco.mjtWarning(int(np.flatnonzero(data.warning.number)[0])).name
-        return Stop("warning", now, f"MuJoCo warning {warned} at t = {now:.4f} s")
-    if not math.isfinite(V):
-        return Stop("nonfinite", now, f"state became non-finite at t = {now:.4f} s")
-    i = int(np.argmin(W))
-    name = controller.names[i]
-    return Stop(
-        "crossed",
-        now,
-        f"W {name} = {W[i]:.3g} <= 0 at t = {now:.4f} s: "
-        "the discrete-time state crossed a barrier and left D(V)",
-        function=name,
-    )

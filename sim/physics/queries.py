@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import mujoco
 
+from sim.arm import ARM_GEOMS
 from sim.common import Array
-from sim.physics.arm import ARM_GEOMS
 from sim.physics.scene import obstacle_names
 from sim.scenario import Scenario
 from sim.trajectory import Contact

@@ -5,8 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from sim.arm import ARM_GEOMS, HOUSING_GEOM, TARGET_SITE, load_arm_spec, one_line
 from sim.errors import ModelError
-from sim.physics.arm import ARM_GEOMS, HOUSING_GEOM, TARGET_SITE, load_arm_spec, one_line
 from sim.scenario import Scenario
 
 WALL_THICKNESS = 0.1  # [m], boxes just outside the rectangle

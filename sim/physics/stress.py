@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from sim.common import is_positive, require_whole
+from sim.common import MAX_STEPS, is_positive, require_at_most, require_whole
 from sim.errors import OptionError
 
 MAX_MASS_SCALE = 100.0  # a controller model 100 times too heavy is already absurd
@@ -45,6 +45,7 @@ class Stress:
             raise OptionError(f"noise must be two finite numbers >= 0, got {self.noise}")
         require_whole("seed", self.seed, 0, OptionError)
         require_whole("control_every", self.control_every, 1, OptionError)
+        require_at_most("control_every", self.control_every, MAX_STEPS, "physics steps")
 
     def as_json(self) -> dict[str, Any]:
         """The fields as JSON values (pairs as lists), as a report stores them."""

@@ -18,12 +18,12 @@ from controller import (
     Rectangle,
     Target,
 )
+from sim.arm import read_arm_properties
 from sim.common import (
     MODELS_DIR,
     is_number,
 )
 from sim.errors import ScenarioError
-from sim.physics.arm import read_arm_properties
 from sim.scenario.model import Scenario, check_keys
 
 BUILTIN = ("scenario1", "scenario2")

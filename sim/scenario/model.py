@@ -31,6 +31,7 @@ from controller import (
     paper_avoidance_functions,
 )
 from controller.kinematics import elbow_position
+from sim.arm import ArmProperties
 from sim.common import (
     MAX_GAIN,
     MAX_NAME,
@@ -46,7 +47,6 @@ from sim.common import (
     require_positive,
 )
 from sim.errors import OptionError, OutsideDomain, ScenarioError
-from sim.physics.arm import ArmProperties
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from sim.outputs.files import write_json
 from sim.outputs.video import RenderOptions, render_scenario
 from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, load_scenario
-from sim.studies.compare import compare
+from sim.studies.compare import compare, output_paths
 
 
 def _row(result: RunResult) -> list[str]:
@@ -51,6 +51,18 @@ def table(rows: list[list[str]]) -> str:
     ]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)
+
+
+def demo_outputs(out: Path) -> list[Path]:
+    """Every file `demo` may write into `out`, to be checked before it starts."""
+    paths = []
+    for name in BUILTIN:
+        scenario = load_scenario(name)
+        paths += [out / f"{name}-kinematic.json", out / f"{name}-figure.png"]
+        paths += [out / f"{name}-dynamic-{v}.json" for v in VARIANTS]
+        paths += [p for v in VARIANTS for p in output_paths(scenario.with_variant(v), out)]
+        paths += [out / f"{name}.mp4", out / f"{name}-still.png"]
+    return paths
 
 
 def demo(out: Path) -> dict[str, Any]:

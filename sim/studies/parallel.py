@@ -7,6 +7,7 @@ trajectory. With `scheduler` set, the same tasks go to `dask.distributed` instea
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -116,7 +117,10 @@ def map_ordered(
             results.append(function(item))
             tick(item)
         return results
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    # forkserver, not fork: a parent whose numba threads (OpenMP) are running cannot fork
+    # safely, and a child evaluating a large batch would abort.
+    context = multiprocessing.get_context("forkserver")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
         for item, result in zip(items, pool.map(function, items), strict=True):
             results.append(result)
             tick(item)

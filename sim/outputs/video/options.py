@@ -14,6 +14,8 @@ from sim.errors import OptionError
 Image = NDArray[np.uint8]  # a frame: (height, width, 3), RGB
 
 MAX_FPS = 240.0
+# [1/s]: a frame every 10 s is a slide show already; at 1e-300 fps ffmpeg was seen to fail.
+MIN_FPS = 0.1
 MIN_SIDE = 16  # [px]; smaller frames are of no use and trouble some H.264 encoders
 
 
@@ -41,8 +43,10 @@ class RenderOptions:
     quiet: bool = False
 
     def __post_init__(self) -> None:
-        if not is_positive(self.fps) or not self.fps <= MAX_FPS:
-            raise OptionError(f"fps must be a number > 0 and <= {MAX_FPS:g}, got {self.fps!r}")
+        if not is_positive(self.fps) or not MIN_FPS <= self.fps <= MAX_FPS:
+            raise OptionError(
+                f"fps must be a number > 0, from {MIN_FPS:g} to {MAX_FPS:g}, got {self.fps!r}"
+            )
         for name in ("width", "height"):
             value = getattr(self, name)
             # Only the type here: a size too small gets its own message below.

@@ -17,12 +17,12 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
+from sim.arm import END_EFFECTOR_SITE, TARGET_SITE
 from sim.common import Array
 from sim.outputs.video.encoder import Feeder
 from sim.outputs.video.options import Image, RenderOptions
 from sim.outputs.video.overlay import ALERT_RGB, MUTED_RGB, TEXT_RGB, Painter
 from sim.outputs.video.scene import VISUAL_OF
-from sim.physics.arm import END_EFFECTOR_SITE, TARGET_SITE
 from sim.scenario import Scenario
 from sim.trajectory import Contact
 

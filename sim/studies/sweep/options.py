@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from sim.common import (
     MAX_GRID,
+    MAX_RUNS,
     MAX_T_FINAL,
     MIN_RTOL,
     REACH_TOLERANCE,
@@ -65,6 +66,12 @@ class SweepOptions:
             require_positive("t_final", self.t_final, OptionError)
             require_at_most("t_final", self.t_final, MAX_T_FINAL, "s")
         require_at_most("grid", self.grid, MAX_GRID, "cells per axis")
+        require_at_most(
+            "values x (samples + 1)",
+            self.values * (self.samples + 1),
+            MAX_RUNS,
+            "runs a parameter",
+        )
         if not self.rtol >= MIN_RTOL:
             raise OptionError(f"rtol = {self.rtol:g} is tighter than the {MIN_RTOL:g} allowed")
         if self.decades > MAX_DECADES:

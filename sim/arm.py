@@ -101,6 +101,7 @@ def read_arm_properties(path: Path) -> ArmProperties:
             if mujoco.mj_name2id(model, obj, name) < 0:
                 raise ModelError(f"model {path}: missing {obj.name[6:].lower()} named '{name}'")
     _check_structure(model, path)
+    _check_memory(spec, model, path)
     elbow_body = model.jnt_bodyid[model.joint("elbow").id]
     link1 = model.geom("link1")
     # A capsule's frame is centred on its segment with z along it; link 1 lies along x.
@@ -117,6 +118,21 @@ def read_arm_properties(path: Path) -> ArmProperties:
     )
 
 
+def _check_memory(spec: mujoco.MjSpec, model: mujoco.MjModel, path: Path) -> None:
+    """No arena smaller than MuJoCo's own choice: an overflow is an mju_error, which in
+    the compiled loop would end the process instead of raising."""
+    if spec.memory == -1:
+        return
+    default = spec.copy()
+    default.memory = -1
+    needed = default.compile().narena
+    if model.narena < needed:
+        raise ModelError(
+            f"model {path}: <size memory> gives an arena of {model.narena} bytes; allowed: "
+            f"at least MuJoCo's default for this model, {needed}"
+        )
+
+
 def _check_structure(model: mujoco.MjModel, path: Path) -> None:
     """What the controller assumes of the arm, checked on the compiled model.
 
@@ -129,6 +145,10 @@ def _check_structure(model: mujoco.MjModel, path: Path) -> None:
     def fail(what: str) -> NoReturn:
         raise ModelError(f"model {path}: {what}")
 
+    if model.nsensor:
+        fail("the arm MJCF must define no sensors: the scene adds its own distance sensors")
+    if model.npair or model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_OVERRIDE:
+        fail("contact <pair>s and the override flag are not supported: margins come from geoms")
     if model.njnt != 2 or model.nv != 2:
         fail(f"the arm must have exactly the two hinges {JOINTS}, found {model.njnt} joints")
     for name in JOINTS:
@@ -140,7 +160,17 @@ def _check_structure(model: mujoco.MjModel, path: Path) -> None:
         body = model.jnt_bodyid[joint.id]
         if not np.allclose(model.body_quat[body], (1.0, 0.0, 0.0, 0.0), atol=1e-9):
             fail(f"the body of joint {quote(name)} must not be rotated")
+    shoulder_body = model.jnt_bodyid[model.joint("shoulder").id]
     elbow_body = model.jnt_bodyid[model.joint("elbow").id]
+    if model.body_parentid[elbow_body] != shoulder_body:
+        fail("the elbow's body must be a child of the shoulder's")
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)  # at qpos0: where the shoulder sits in the world
+    if not (
+        np.allclose(data.xpos[shoulder_body], 0.0, atol=1e-9)
+        and np.allclose(data.xquat[shoulder_body], (1.0, 0.0, 0.0, 0.0), atol=1e-9)
+    ):
+        fail("the shoulder's body must sit at the world's origin, not rotated")
     offsets = (
         ("the elbow's body", model.body_pos[elbow_body]),
         ("site 'end_effector'", model.site(END_EFFECTOR_SITE).pos),
