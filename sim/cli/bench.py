@@ -27,6 +27,9 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         check_writable(args.json)
     scenario = load_scenario(args.scenario)
+    # First, as `stress` runs them: from a process whose numba threads have not started,
+    # whose worker processes fork (`sim.studies.parallel`).
+    parallel = bench_parallel(scenario)
     dynamic = {v: bench_dynamic(scenario.with_variant(v)) for v in VARIANTS}
     for result in dynamic.values():
         _print_dynamic(result)
@@ -51,7 +54,6 @@ def main(args: argparse.Namespace) -> int:
         f" fps = {video['ratio']:.2f}x; with the physics between frames "
         f"{video['with_physics_fps']:.0f} fps = {video['with_physics_ratio']:.2f}x"
     )
-    parallel = bench_parallel(scenario)
     rate = parallel["runs_per_second"]
     print(
         f"independent dynamic runs ({parallel['tasks']} of {parallel['t_final']:g} s): "

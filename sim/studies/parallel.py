@@ -8,11 +8,14 @@ trajectory. With `scheduler` set, the same tasks go to `dask.distributed` instea
 from __future__ import annotations
 
 import multiprocessing
+import multiprocessing.context
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any, TypeVar
+
+import numba
 
 from sim.common import MODELS_DIR, REACH_TOLERANCE
 from sim.errors import BackendError
@@ -117,14 +120,22 @@ def map_ordered(
             results.append(function(item))
             tick(item)
         return results
-    # forkserver, not fork: a parent whose numba threads (OpenMP) are running cannot fork
-    # safely, and a child evaluating a large batch would abort.
-    context = multiprocessing.get_context("forkserver")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=_context()) as pool:
         for item, result in zip(items, pool.map(function, items), strict=True):
             results.append(result)
             tick(item)
     return results
+
+
+def _context() -> multiprocessing.context.BaseContext:
+    """fork, fast, unless numba's threads have started in this process: a process using
+    GNU OpenMP cannot fork safely (a child evaluating a large batch aborts), so then
+    forkserver, whose workers start clean but must import the project (about a second)."""
+    try:
+        numba.threading_layer()
+    except ValueError:  # no parallel code has run here
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("forkserver")
 
 
 def _map_on_dask(
