@@ -268,3 +268,32 @@ def test_bad_sweep_input_is_one_line_exit_2_and_nothing_written(
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_map_in_chunks_on_worker_processes_is_the_map_in_one_batch(
+    scenario2: Scenario,
+) -> None:
+    """Chunks on 2 processes give the one-batch map's JSON exactly, also after this
+    process ran numba's OpenMP threads (a forked worker then aborts on its first large
+    batch: "fork() called from a process already using GNU OpenMP"; they start by
+    forkserver instead)."""
+    import json
+
+    import numba
+
+    from controller import forward_kinematics
+    from sim.studies.sweep import roa
+
+    options = SweepOptions(grid=75, t_final=5.0)  # about 1,100 starts: chunks over 512
+    one = roa_map(scenario2, options)
+    q = np.tile(np.radians([[60.0, -120.0]]), (1000, 1))  # a batch of 1000: threads start
+    c = scenario2.controller()
+    c.evaluate(forward_kinematics(c.geometry, q), q, np.zeros_like(q))
+    assert numba.threading_layer() in ("omp", "tbb", "workqueue")
+    original = roa.CHUNK
+    roa.CHUNK = 600  # two chunks, each batch large enough for the law's parallel kernel
+    try:
+        chunked = roa_map(scenario2, options, workers=2)
+    finally:
+        roa.CHUNK = original
+    assert json.dumps(roa_summary(chunked)) == json.dumps(roa_summary(one))

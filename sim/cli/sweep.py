@@ -42,9 +42,12 @@ def add_parser(subparsers: Any) -> None:
         help="dynamic: the map's cells as MuJoCo runs, beside the kinematic map (a physics map)",
     )
     p.add_argument(
-        "--workers", type=at_least(1), help="dynamic: local worker processes (default: cores)"
+        "--workers",
+        type=at_least(1),
+        help="map: local worker processes (dynamic default: cores; kinematic: 1, whose law "
+        "uses every core)",
     )
-    p.add_argument("--scheduler", help="dynamic: a Dask scheduler to run on, tcp://HOST:PORT")
+    p.add_argument("--scheduler", help="map: a Dask scheduler to run on, tcp://HOST:PORT")
     p.add_argument(
         "--grid",
         type=at_least(1),
@@ -142,10 +145,10 @@ def main(args: argparse.Namespace) -> int:
     )
     if args.mode == "dynamic":
         return _physics(scenario, options, folder / f"{stem}-physics", args)
-    if args.workers is not None or args.scheduler is not None:
-        raise OptionError(
-            "--workers, --scheduler: for --mode dynamic only (the batch uses every core)"
-        )
+    if (args.workers is not None or args.scheduler is not None) and (
+        args.bench or args.only == "params"
+    ):
+        raise OptionError("--workers, --scheduler: for the map only (not --bench, --only params)")
     if args.bench:
         path = folder / f"{stem}-bench.json"
         check_writable(path)
@@ -166,7 +169,7 @@ def main(args: argparse.Namespace) -> int:
     if "roa" in outputs:
         inside = int(roa_grid(scenario, options.grid)[2].sum())
         with _bar(inside + 1, f"{scenario.name} map") as bar:
-            m = roa_map(scenario, options, bar)
+            m = roa_map(scenario, options, bar, args.workers or 1, args.scheduler)
         png, js = outputs["roa"]
         summary = roa_summary(m)
         write_json(js, summary)

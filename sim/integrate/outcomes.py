@@ -86,6 +86,33 @@ class BatchResult:
         """Number of trajectories per outcome, every outcome listed."""
         return outcome_counts(self.outcome)
 
+    @classmethod
+    def joined(cls, parts: list[BatchResult]) -> BatchResult:
+        """The results of batches run one after another, as one (same options, names)."""
+        first = parts[0]
+        arrays = (
+            "outcome",
+            "time_to_reach",
+            "t_end",
+            "final",
+            "distance",
+            "min_W",
+            "steps",
+            "rejected",
+            "settled",
+        )
+        joined = {name: np.concatenate([getattr(p, name) for p in parts]) for name in arrays}
+        trajectories = None
+        if first.trajectories is not None:
+            trajectories = np.concatenate([p.trajectories for p in parts])
+        return cls(
+            **joined,
+            names=first.names,
+            options=first.options,
+            times=first.times,
+            trajectories=trajectories,
+        )
+
     def outcome_names(self) -> list[str]:
         """The outcome of each trajectory by name."""
         return [OUTCOMES[i] for i in self.outcome]

@@ -10,10 +10,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller import LyapunovController
-from sim.common import Array, BoolArray
+from sim.common import MODELS_DIR, Array, BoolArray
 from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.integrate.outcomes import LEFT_DOMAIN, OUTCOMES, TRAPPED, BatchResult, outcome_counts
-from sim.scenario import Scenario
+from sim.scenario import Scenario, parse_scenario
+from sim.studies.parallel import map_ordered
 from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain, initial_state
 from sim.studies.sweep.header import summary_header
 from sim.studies.sweep.options import Progress, SweepOptions
@@ -67,23 +68,69 @@ def roa_grid(scenario: Scenario, grid: int) -> tuple[Array, Array, BoolArray]:
     return theta1, theta2, inside.reshape(len(theta1), len(theta2))
 
 
-def roa_map(scenario: Scenario, options: SweepOptions, progress: Progress | None = None) -> RoaMap:
+# Starts a worker integrates at once when a map is distributed: each trajectory is
+# integrated on its own, so the chunks give the whole batch's numbers bit for bit.
+CHUNK = 4096
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """Starts at rest of one scenario, as plain data for a worker.
+
+    Attributes:
+        document: `Scenario.resolved()`.
+        source: Where the scenario came from.
+        q: Joint angles of the starts (n, 2) [rad].
+        options: The sweep's options.
+    """
+
+    document: dict[str, Any]
+    source: str
+    q: Array
+    options: SweepOptions
+
+
+def integrate_chunk(chunk: Chunk) -> BatchResult:
+    """The batched runs of a chunk's starts."""
+    scenario = parse_scenario(chunk.document, MODELS_DIR.parent / chunk.source)
+    x0 = states_at_rest(scenario.geometry, chunk.q)
+    return integrate_batch(scenario.controller(), x0, chunk.options.batch_options(scenario))
+
+
+def roa_map(
+    scenario: Scenario,
+    options: SweepOptions,
+    progress: Progress | None = None,
+    workers: int | None = 1,
+    scheduler: str | None = None,
+) -> RoaMap:
     """Integrate from rest at every grid cell inside the domain, and the scenario's start.
 
     Args:
         scenario: The scenario (its variant decides the domain).
         options: Grid size, end time, tolerances.
         progress: Called with the number of runs just finished.
+        workers: Local worker processes, each integrating `CHUNK` starts at a time; 1
+            (the default) runs here, the law using every core.
+        scheduler: Address of a Dask scheduler (tcp://HOST:PORT) to run the chunks on.
 
     Returns:
-        The map.
+        The map, the same whoever ran it.
     """
     controller = scenario.controller()
     theta1, theta2, inside = roa_grid(scenario, options.grid)
     q = grid_configurations(theta1, theta2)[inside.ravel()]
-    x0 = states_at_rest(scenario.geometry, q)
     batch = options.batch_options(scenario)
-    result = integrate_batch(controller, x0, batch, progress)
+    if workers == 1 and scheduler is None:
+        result = integrate_batch(controller, states_at_rest(scenario.geometry, q), batch, progress)
+    else:
+        document, source = scenario.resolved(), str(scenario.source)
+        chunks = [
+            Chunk(document, source, q[i : i + CHUNK], options) for i in range(0, len(q), CHUNK)
+        ]
+        tick = progress or (lambda _n: None)
+        parts = map_ordered(integrate_chunk, chunks, workers, scheduler, lambda c: tick(len(c.q)))
+        result = BatchResult.joined(parts)
     own = integrate_batch(controller, initial_state(scenario)[None], batch, progress)
     return RoaMap(scenario, theta1, theta2, inside, result, own)
 
