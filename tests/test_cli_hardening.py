@@ -106,6 +106,19 @@ def _mutate(document: dict[str, Any], path: tuple[str, ...], how: str, value: An
         parent[path[-1] + "x"] = parent.pop(path[-1])
 
 
+def _mutated(
+    original: dict[str, Any], mutations: list[tuple[tuple[str, ...], str, Any]]
+) -> dict[str, Any]:
+    """A copy of `original` with each mutation applied where its parent still exists."""
+    document = copy.deepcopy(original)
+    for path, how, value in mutations:
+        try:
+            _mutate(document, path, how, value)
+        except (KeyError, TypeError, AttributeError):
+            pass  # an earlier mutation removed or replaced the parent table
+    return document
+
+
 # derandomize: the same 80 cases on every run, so that CI cannot fail by luck.
 @settings(
     max_examples=80,
@@ -118,12 +131,7 @@ def test_a_mutated_scenario_is_refused_cleanly_or_runs_without_nan(
     mutations: list[tuple[tuple[str, ...], str, Any]],
 ) -> None:
     """Only SimError ever escapes the loader; what it accepts integrates without NaN."""
-    document = copy.deepcopy(SCENARIO2)
-    for path, how, value in mutations:
-        try:
-            _mutate(document, path, how, value)
-        except (KeyError, TypeError, AttributeError):
-            pass  # an earlier mutation removed or replaced the parent table
+    document = _mutated(SCENARIO2, mutations)
     try:
         scenario = parse_scenario(document, SOURCE)
     except SimError as err:
@@ -191,12 +199,7 @@ def test_a_mutated_report_is_refused_cleanly_or_reruns(
     """--from-report of a hand-edited report: only SimError escapes, in one line."""
     from sim.runner import rerun
 
-    document = copy.deepcopy(REPORT)
-    for path, how, value in mutations:
-        try:
-            _mutate(document, path, how, value)
-        except (KeyError, TypeError, AttributeError):
-            pass  # an earlier mutation removed or replaced the parent table
+    document = _mutated(REPORT, mutations)
     try:
         result = rerun(document)
     except SimError as err:
