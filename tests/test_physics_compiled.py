@@ -124,3 +124,17 @@ def test_on_another_mujoco_the_bindings_loop_runs_and_says_so_once(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "declared for MuJoCo 4.0.1" in err, err
     np.testing.assert_array_equal(fast.q, slow[0].q)
+
+
+def test_a_run_longer_than_one_compiled_call_is_the_python_loops(
+    scenario2: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Past STEPS_PER_CALL steps the compiled loop hands back and resumes: no step lost."""
+    s = scenario2.with_variant("clearance")
+    t_final = (compiled.STEPS_PER_CALL + 500) * s.dt
+    fast = simulate_dynamic(s, s.controller(), t_final, DynamicOptions())
+    monkeypatch.setattr(loop, "COMPILED", False)
+    slow = simulate_dynamic(s, s.controller(), t_final, DynamicOptions())
+    assert fast.stop is None and len(fast.t) == round(t_final / 0.01) + 1
+    for name in ("t", "q", "w", "V", "W", "tau", "clearance"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
