@@ -80,3 +80,38 @@ def test_a_physics_map_refuses_what_it_does_not_make(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("error: "), err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_during_a_physics_map_leaves_no_output(tmp_path: Path) -> None:
+    """SIGINT while the MuJoCo runs go on: exit 130, one line, no file in the folder."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    argv = [
+        sys.executable,
+        "-m",
+        "sim",
+        "sweep",
+        "scenario2",
+        "--mode",
+        "dynamic",
+        "--grid",
+        "20",
+        "--workers",
+        "2",
+        "--out",
+        str(tmp_path),
+    ]
+    process = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(4.0)  # the kinematic map is done, the MuJoCo runs are under way
+        assert process.poll() is None, "the sweep ended before it could be interrupted"
+        process.send_signal(signal.SIGINT)
+        _, err = process.communicate(timeout=120)
+    finally:
+        process.kill()
+    assert process.returncode == 130, err
+    assert "Traceback" not in err and err.rstrip().endswith("interrupted"), err
+    assert list(tmp_path.iterdir()) == []
