@@ -41,8 +41,18 @@ def grid_configurations(theta1: Array, theta2: Array) -> Array:
     return np.column_stack((T1.ravel(), T2.ravel()))
 
 
+# Configurations checked at once: a map of 1000 x 1000 cells is checked a block at a time,
+# so that its avoidance gradients never all sit in memory together.
+BLOCK = 65_536
+
+
 def in_domain(scenario: Scenario, controller: LyapunovController, q: Array) -> BoolArray:
     """Which configurations q (m, 2), at rest, are inside D(V) and the rectangle."""
+    blocks = [_in_domain(scenario, controller, q[i : i + BLOCK]) for i in range(0, len(q), BLOCK)]
+    return np.concatenate(blocks) if blocks else np.zeros(0, dtype=bool)
+
+
+def _in_domain(scenario: Scenario, controller: LyapunovController, q: Array) -> BoolArray:
     x = states_at_rest(scenario.geometry, q)
     inside = np.ones(len(q), dtype=bool)
     if controller.names:
