@@ -115,3 +115,39 @@ def test_ctrl_c_during_a_physics_map_leaves_no_output(tmp_path: Path) -> None:
     assert process.returncode == 130, err
     assert "Traceback" not in err and err.rstrip().endswith("interrupted"), err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_cell_mujoco_fails_on_is_reported_and_the_others_kept(
+    scenario2: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A ModelError in one cell: that cell `failed` with its error, every other one runs."""
+    from sim.errors import ModelError
+    from sim.studies.sweep import physics
+
+    real = physics.run_cell
+    calls = []
+
+    def fail_second(scenario: Scenario, t_final: float, tolerance: float) -> dict[str, object]:
+        calls.append(1)
+        if len(calls) == 2:
+            raise ModelError("MuJoCo failed during the run: mj_stackAlloc: out of memory")
+        return real(scenario, t_final, tolerance)
+
+    monkeypatch.setattr(physics, "run_cell", fail_second)
+    m = physics_map(scenario2.with_variant("clearance"), 5, 0.5, 0.01, workers=1)
+    summary = physics_summary(m)
+    assert summary["counts"]["failed"] == 1 and len(m.runs) == int(m.inside.sum()) > 2
+    assert summary["errors"] == [{"cell": 1, "error": str(m.runs[1]["error"])}]
+    assert "out of memory" in summary["errors"][0]["error"]
+
+
+def test_a_worker_that_dies_is_one_line_not_a_traceback() -> None:
+    """A worker process ended from inside (as MuJoCo's fatal error ends it): BackendError."""
+    import os
+
+    from sim.errors import BackendError
+    from sim.studies.parallel import map_ordered
+
+    with pytest.raises(BackendError, match="a worker process died") as caught:
+        map_ordered(os._exit, [3, 3], workers=2)
+    assert "\n" not in str(caught.value)

@@ -12,6 +12,7 @@ import multiprocessing.context
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -120,10 +121,15 @@ def map_ordered(
             results.append(function(item))
             tick(item)
         return results
-    with ProcessPoolExecutor(max_workers=workers, mp_context=_context()) as pool:
-        for item, result in zip(items, pool.map(function, items), strict=True):
-            results.append(result)
-            tick(item)
+    try:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=_context()) as pool:
+            for item, result in zip(items, pool.map(function, items), strict=True):
+                results.append(result)
+                tick(item)
+    except BrokenProcessPool as err:  # a worker killed (MuJoCo's fatal error ends it)
+        raise BackendError(
+            f"a worker process died after {len(results)} of {len(items)} items: {err}"
+        ) from None
     return results
 
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from controller import forward_kinematics
 from sim.common import MODELS_DIR, Array, BoolArray
-from sim.errors import InitialContact
+from sim.errors import InitialContact, ModelError
 from sim.outputs.report import project_path, versions
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.scenario import Scenario, parse_scenario
@@ -143,9 +143,16 @@ class Chunk:
 
 
 def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
-    """The runs of a chunk's cells, in order."""
+    """The runs of a chunk's cells, in order; a cell MuJoCo fails on is `failed`, with the
+    error, and the others are kept."""
     scenario = parse_scenario(chunk.document, MODELS_DIR.parent / chunk.source)
-    return [run_cell(at_rest(scenario, q), chunk.t_final, chunk.tolerance) for q in chunk.cells]
+    runs = []
+    for q in chunk.cells:
+        try:
+            runs.append(run_cell(at_rest(scenario, q), chunk.t_final, chunk.tolerance))
+        except ModelError as err:
+            runs.append({"outcome": "failed", "error": str(err), "final_distance": None})
+    return runs
 
 
 def physics_map(
@@ -231,10 +238,15 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
         "crossed_by_W": dict(sorted(crossed.items())),
         # How near its nearest obstacle or margin each outcome's starts are [m or rad].
         "initial_min_W_median": {
-            o: float(np.median([r["initial_min_W"] for r in runs if r["outcome"] == o]))
+            o: float(np.median(near))
             for o in OUTCOMES
-            if any(r["outcome"] == o for r in runs)
+            if (
+                near := [
+                    r["initial_min_W"] for r in runs if r["outcome"] == o and "initial_min_W" in r
+                ]
+            )
         },
+        "errors": [{"cell": i, "error": r["error"]} for i, r in enumerate(runs) if "error" in r],
         "outcome_grid": {
             "legend": dict(zip(LETTERS, OUTCOMES, strict=True)) | {".": "outside D(V)"},
             "rows": "theta1 ascending (one row each); columns: theta2 ascending",
