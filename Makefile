@@ -25,6 +25,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m sim bench --json renders/bench.json
 	$(PY) -m sim sweep scenario2 --bench
+	$(PY) -m sim sweep scenario2 --avoidance clearance --mode dynamic --grid 50 --bench
 
 # Physics maps: every cell of a 50 x 50 map of Scenario 2 as a 40 s MuJoCo run, both
 # variants (a few minutes on 2 cores), beside the kinematic map of the same cells.

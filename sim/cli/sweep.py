@@ -198,8 +198,10 @@ def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -
     from sim.studies.sweep.physics import physics_map, physics_summary
     from sim.studies.sweep.physics_figure import physics_figure
 
-    if args.bench or args.only == "params":
-        raise OptionError("--mode dynamic makes the map only: no --bench, no --only params")
+    if args.only == "params":
+        raise OptionError("--mode dynamic makes the map only: no --only params")
+    if args.bench:
+        return _physics_bench(scenario, options, stem.with_name(stem.name + "-bench.json"), args)
     png, js = stem.with_suffix(".png"), stem.with_suffix(".json")
     for path in (png, js):
         check_writable(path)
@@ -217,6 +219,34 @@ def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -
     counts = ", ".join(f"{k} {v}" for k, v in summary["counts"].items() if v)
     print(f"{scenario.name} ({scenario.variant}) on MuJoCo: {inside} starts: {counts}")
     print(f"{png}, {js.name}: physics map")
+    return 0
+
+
+def _physics_bench(scenario: Scenario, options: SweepOptions, path: Path, args: Any) -> int:
+    """The physics map's benchmark (issue 12's targets), printed met or missed."""
+    from sim.outputs.files import check_writable, write_json
+    from sim.studies.sweep.bench import bench_physics
+
+    check_writable(path)
+    t_final = 10.0 if args.t_final is None else args.t_final
+    r = bench_physics(scenario, options.grid, t_final, args.workers or 2)
+    write_json(path, r)
+    wall = r["wall_s"]
+    print(
+        f"{r['scenario']} ({r['avoidance']}) physics map, {r['cells']} cells, t = 0..{t_final:g}"
+        f" s, {r['steps']} physics steps; floor {r['floor_s']:.1f} s (bare mj_step "
+        f"{r['bare_mj_step_us']:.2f} us on {r['workers']} workers); wall {wall['1']:.1f} s on 1,"
+        f" {wall[str(r['workers'])]:.1f} s on {r['workers']}, {wall['dask']:.1f} s on Dask"
+    )
+    for name, value, limit, bound in (
+        ("map over the physics floor", r["over_floor"], 1.3, "at most"),
+        ("scaling efficiency", r["scaling_efficiency"], 0.9, "at least"),
+    ):
+        met = value <= limit if bound == "at most" else value >= limit
+        verdict = "met" if met else f"MISSED by {100 * abs(value / limit - 1):.0f} %"
+        print(f"target {name}: {bound} {limit:g}: {verdict} ({value:.3g})")
+    print(f"Dask LocalCluster over the local pool: {r['dask_over_local']:.2f}x")
+    print(f"{path}: benchmark report")
     return 0
 
 

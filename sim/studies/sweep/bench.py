@@ -176,3 +176,58 @@ def _cpus() -> int:
 
 def _load() -> float:
     return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+
+
+def bench_physics(
+    scenario: Scenario, grid: int = 50, t_final: float = 10.0, workers: int = 2
+) -> dict[str, Any]:
+    """A physics map timed against its floor, on 1 and `workers` processes and on Dask.
+
+    The floor is the map's physics steps (each run's own, early stops included) times a
+    bare `mj_step` (a Python loop replaying the scenario's own torques, `bench_dynamic`),
+    divided by the workers: what the map would cost if the control law, inverse dynamics
+    and everything else were free.
+
+    Returns:
+        Cells, steps, the bare step [us], the floor and the wall times [s], the ratio of
+        the map on `workers` processes to the floor, the scaling efficiency from 1 to
+        `workers` processes, and the Dask LocalCluster's wall time over the local pool's.
+    """
+    import distributed
+
+    from sim.studies.bench import bench_dynamic
+    from sim.studies.sweep.physics import physics_map
+
+    tolerance = SweepOptions().tolerance
+    bare_us = bench_dynamic(scenario, t_final=2.0, repeats=3)["us_per_step"]["bare_mj_step"]
+    wall: dict[str, float] = {}
+    for n in (1, workers):
+        start = time.perf_counter()
+        mapped = physics_map(scenario, grid, t_final, tolerance, workers=n)
+        wall[str(n)] = time.perf_counter() - start
+    cluster = distributed.LocalCluster(
+        n_workers=workers, threads_per_worker=1, dashboard_address=None
+    )
+    with cluster:  # started before the clock; a local pool's start-up is inside its time
+        start = time.perf_counter()
+        physics_map(scenario, grid, t_final, tolerance, scheduler=cluster.scheduler_address)
+        wall["dask"] = time.perf_counter() - start
+    steps = sum(int(r["steps"]) for r in mapped.runs)
+    floor = steps * bare_us * 1e-6 / workers
+    return {
+        "scenario": scenario.name,
+        "avoidance": scenario.variant,
+        "grid": grid,
+        "cells": len(mapped.runs),
+        "t_final": t_final,
+        "workers": workers,
+        "steps": steps,
+        "bare_mj_step_us": round(bare_us, 3),
+        "floor_s": round(floor, 3),
+        "wall_s": {k: round(v, 3) for k, v in wall.items()},
+        "over_floor": round(wall[str(workers)] / floor, 3),
+        "scaling_efficiency": round(wall["1"] / (workers * wall[str(workers)]), 3),
+        "dask_over_local": round(wall["dask"] / wall[str(workers)], 3),
+        "counts": mapped.counts(),
+        "machine": {"cpus": _cpus(), "load_1min": round(_load(), 2)},
+    }

@@ -104,9 +104,11 @@ def run_cell(scenario: Scenario, t_final: float, tolerance: float) -> dict[str, 
             "first_contact": first,
             "final_distance": None,
             "initial_min_W": nearest,
+            "steps": 0,
         }
     distance = float(tr.distance((scenario.target.x, scenario.target.y))[-1])
-    out: dict[str, Any] = {"final_distance": distance, "initial_min_W": nearest}
+    steps = round(float(tr.t[-1]) / scenario.dt)  # the physics steps the run took
+    out: dict[str, Any] = {"final_distance": distance, "initial_min_W": nearest, "steps": steps}
     if tr.contact_episodes:  # the first contact decides, even if a stop follows it
         episode = tr.contact_episodes[0]
         pair = f"{episode.geom1}|{episode.geom2}"
