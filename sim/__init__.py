@@ -6,7 +6,7 @@ law itself is in `controller`. A short session:
     from sim import load_scenario, run
     scenario = load_scenario("scenario2")
     result = run(scenario, mode="dynamic")
-    print(result.report["final"]["distance"], result.report["contact_count"])
+    print(result.report.summary.final.distance, result.report.summary.physics.contact_count)
 """
 
 import importlib
