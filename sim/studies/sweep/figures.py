@@ -3,6 +3,7 @@ workspace) and the parameter sweeps (time to reach and clearance against each va
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -23,35 +24,14 @@ OUTSIDE_COLOUR = "0.92"
 def roa_figure(m: RoaMap) -> Any:
     """Outcome and time-to-reach maps over (theta1, theta2), and the workspace view."""
     import matplotlib.pyplot as plt
-    from matplotlib.colors import ListedColormap
-    from matplotlib.patches import Patch
 
     from sim.outputs.figure import draw_workspace
 
     s = m.scenario
     fig, axes = plt.subplots(1, 3, figsize=(16, 5.6), layout="constrained")
     extent = (*np.degrees(edges(m.theta2)), *np.degrees(edges(m.theta1)))
-    grid = m.outcome_grid().astype(float) + 1  # 0 outside, 1 + outcome inside
-    cmap = ListedColormap([OUTSIDE_COLOUR, *COLOURS])
     ax = axes[0]
-    ax.imshow(
-        grid,
-        origin="lower",
-        extent=extent,
-        cmap=cmap,
-        vmin=-0.5,
-        vmax=len(COLOURS) + 0.5,
-        aspect="auto",
-        interpolation="nearest",
-    )
-    counts = m.result.counts()
-    handles = [
-        Patch(color=c, label=f"{o} ({counts[o]})")
-        for o, c in zip(OUTCOMES, COLOURS, strict=True)
-        if counts[o]
-    ]
-    handles.append(Patch(color=OUTSIDE_COLOUR, label="outside D(V)"))
-    ax.legend(handles=handles, loc="upper right", fontsize=8)
+    outcome_panel(ax, m.outcome_grid(), COLOURS, OUTCOMES, m.result.counts(), extent, 8)
     ax.set_title(f"outcome at t = {m.result.options.t_final:g} s, from rest")
     ax = axes[1]
     times = np.ma.masked_invalid(m.time_grid())
@@ -93,6 +73,39 @@ def roa_figure(m: RoaMap) -> Any:
         f"initial configurations at rest"
     )
     return fig
+
+
+def outcome_panel(
+    ax: Any,
+    grid: np.ndarray,
+    colours: Sequence[str],
+    names: Sequence[str],
+    counts: dict[str, int],
+    extent: tuple[float, ...],
+    fontsize: float,
+) -> None:
+    """Cells coloured by outcome (grid of indices into `names`, -1 outside D(V)), and a
+    legend of the outcomes that occur with their counts."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    ax.imshow(
+        np.asarray(grid, float) + 1,  # 0 outside, 1 + outcome inside
+        origin="lower",
+        extent=extent,
+        cmap=ListedColormap([OUTSIDE_COLOUR, *colours]),
+        vmin=-0.5,
+        vmax=len(colours) + 0.5,
+        aspect="auto",
+        interpolation="nearest",
+    )
+    handles = [
+        Patch(color=c, label=f"{n} ({counts[n]})")
+        for n, c in zip(names, colours, strict=True)
+        if counts[n]
+    ]
+    handles.append(Patch(color=OUTSIDE_COLOUR, label="outside D(V)"))
+    ax.legend(handles=handles, loc="upper right", fontsize=fontsize)
 
 
 def edges(centres: Array) -> tuple[float, float]:

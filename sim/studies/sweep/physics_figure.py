@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from sim.integrate.outcomes import OUTCOMES as KINEMATIC_OUTCOMES
-from sim.studies.sweep.figures import COLOURS, OUTSIDE_COLOUR, edges, mark_states
+from sim.studies.sweep.figures import COLOURS, edges, mark_states, outcome_panel
 from sim.studies.sweep.physics import OUTCOMES, PhysicsMap
 from sim.studies.sweep.roa import RoaMap
 
@@ -28,8 +28,6 @@ VERDICTS = (
 def physics_figure(kinematic: RoaMap, physics: PhysicsMap) -> Any:
     """Three panels over (theta1, theta2): kinematic outcome, physics outcome, verdicts."""
     import matplotlib.pyplot as plt
-    from matplotlib.colors import ListedColormap
-    from matplotlib.patches import Patch
 
     s = physics.scenario
     fig, axes = plt.subplots(1, 3, figsize=(17, 5.6), layout="constrained")
@@ -57,23 +55,7 @@ def physics_figure(kinematic: RoaMap, physics: PhysicsMap) -> Any:
         ),
     )
     for ax, (grid, colours, names, counts, title) in zip(axes, panels, strict=True):
-        ax.imshow(
-            np.asarray(grid, float) + 1,
-            origin="lower",
-            extent=extent,
-            cmap=ListedColormap([OUTSIDE_COLOUR, *colours]),
-            vmin=-0.5,
-            vmax=len(colours) + 0.5,
-            aspect="auto",
-            interpolation="nearest",
-        )
-        handles = [
-            Patch(color=c, label=f"{n} ({counts[n]})")
-            for n, c in zip(names, colours, strict=True)
-            if counts[n]
-        ]
-        handles.append(Patch(color=OUTSIDE_COLOUR, label="outside D(V)"))
-        ax.legend(handles=handles, loc="upper right", fontsize=7)
+        outcome_panel(ax, grid, colours, names, counts, extent, 7)
         ax.set_title(f"{title}, t = 0..{physics.t_final:g} s")
         mark_states(ax, s)
         ax.axvline(0.0, color="k", lw=0.6, ls=":")
