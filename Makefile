@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench maps clean
+.PHONY: demo test bench maps stress clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -28,10 +28,20 @@ bench: $(STAMP)
 	$(PY) -m sim sweep scenario2 --avoidance clearance --mode dynamic --grid 50 --bench
 
 # Physics maps: every cell of a 50 x 50 map of Scenario 2 as a 40 s MuJoCo run, both
-# variants (a few minutes on 2 cores), beside the kinematic map of the same cells.
+# variants and the trapped example (about 3 minutes on 2 cores), beside the kinematic
+# map of the same cells.
 maps: $(STAMP)
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50 --avoidance clearance
+	$(PY) -m sim sweep models/examples/scenario2-trapped.toml --mode dynamic --grid 50
+
+# Physics under stress: each axis from the scenarios' own starts, then torque limit x
+# noise crossed over 21 starts of Scenario 2, 40 s runs (about 3 minutes on 2 cores).
+stress: $(STAMP)
+	$(PY) -m sim stress scenario1 --t-final 20 --tolerance 0.05 --quiet
+	$(PY) -m sim stress scenario2 --avoidance clearance --quiet
+	$(PY) -m sim stress scenario2 --avoidance clearance --quiet --starts 20 --t-final 40 \
+		--cross torque_limit=2000,5000,10000,20000 --cross noise=0,1e-5,1e-4
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache *.egg-info

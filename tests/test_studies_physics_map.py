@@ -11,14 +11,16 @@ import pytest
 
 from sim import Scenario
 from sim.cli import main
+from sim.studies.cells import run_cell, starting_at
 from sim.studies.sweep.options import SweepOptions
-from sim.studies.sweep.physics import at_rest, physics_map, physics_summary, run_cell
+from sim.studies.sweep.physics import physics_map, physics_summary
 from sim.studies.sweep.roa import roa_map
 
 
 def test_a_start_far_from_every_wall_reaches_the_target_on_mujoco(scenario2: Scenario) -> None:
     """Elbow down, mid-rectangle: reached on the thick arm, no contact, no stop."""
-    run = run_cell(at_rest(scenario2, (math.radians(30.0), math.radians(100.0))), 40.0, 0.01)
+    start = starting_at(scenario2, (math.radians(30.0), math.radians(100.0)), (0.0, 0.0))
+    run = run_cell(start, 40.0, 0.01)
     assert run["outcome"] == "reached" and "first_contact" not in run and "stop" not in run
     assert run["final_distance"] < 0.01
 
@@ -121,18 +123,21 @@ def test_a_cell_mujoco_fails_on_is_reported_and_the_others_kept(
 ) -> None:
     """A ModelError in one cell: that cell `failed` with its error, every other one runs."""
     from sim.errors import ModelError
-    from sim.studies.sweep import physics
+    from sim.physics.stress import Stress
+    from sim.studies import cells
 
-    real = physics.run_cell
+    real = cells.run_cell
     calls = []
 
-    def fail_second(scenario: Scenario, t_final: float, tolerance: float) -> dict[str, object]:
+    def fail_second(
+        scenario: Scenario, t_final: float, tolerance: float, stress: Stress
+    ) -> dict[str, object]:
         calls.append(1)
         if len(calls) == 2:
             raise ModelError("MuJoCo failed during the run: mj_stackAlloc: out of memory")
-        return real(scenario, t_final, tolerance)
+        return real(scenario, t_final, tolerance, stress)
 
-    monkeypatch.setattr(physics, "run_cell", fail_second)
+    monkeypatch.setattr(cells, "run_cell", fail_second)
     m = physics_map(scenario2.with_variant("clearance"), 5, 0.5, 0.01, workers=1)
     summary = physics_summary(m)
     assert summary["counts"]["failed"] == 1 and len(m.runs) == int(m.inside.sum()) > 2

@@ -11,7 +11,7 @@ from sim import Scenario, run
 from sim.cli import main
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
-from sim.studies.parallel import Task, run_tasks
+from sim.studies.cells import Cell, own_cell, run_cells
 
 
 def test_too_tight_a_torque_limit_changes_the_outcome_and_the_report_says_so(
@@ -56,22 +56,22 @@ def test_a_mass_error_leaves_a_steady_offset_under_gravity(scenario1: Scenario) 
     assert heavy.summary.final.distance > exact + 0.005
 
 
-def _tasks(scenario: Scenario) -> list[Task]:
+def _cells(scenario: Scenario) -> list[Cell]:
     return [
-        Task.of(scenario, 0.3, Stress(torque_limit=(limit, limit))) for limit in (300.0, 3000.0)
-    ] + [Task.of(scenario, 0.3, Stress(noise=(1e-4, 1e-3), seed=3))]
+        own_cell(scenario, Stress(torque_limit=(limit, limit))) for limit in (300.0, 3000.0)
+    ] + [own_cell(scenario, Stress(noise=(1e-4, 1e-3), seed=3))]
 
 
 def test_the_dask_path_gives_the_results_of_the_local_pool(scenario2: Scenario) -> None:
-    """The same tasks on a LocalCluster started here and on a 2-process pool agree exactly."""
+    """The same runs on a LocalCluster started here and on a 2-process pool agree exactly."""
     import distributed
 
-    tasks = _tasks(scenario2.with_variant("clearance"))
-    local = run_tasks(tasks, workers=2)
+    s = scenario2.with_variant("clearance")
+    local = run_cells(s, _cells(s), 0.3, 0.01, workers=2, chunk=1)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as c:
-        remote = run_tasks(tasks, scheduler=c.scheduler_address)
+        remote = run_cells(s, _cells(s), 0.3, 0.01, scheduler=c.scheduler_address, chunk=1)
     assert remote == local
-    assert [r["outcome"] for r in local] == ["left_domain", "not_reached", "not_reached"]
+    assert [r["outcome"] for r in local] == ["contact", "saturated", "moving"]
 
 
 def test_an_unreachable_scheduler_is_one_line_and_exit_2(

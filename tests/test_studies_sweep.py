@@ -297,3 +297,44 @@ def test_a_map_in_chunks_on_worker_processes_is_the_map_in_one_batch(
     finally:
         roa.CHUNK = original
     assert json.dumps(roa_summary(chunked)) == json.dumps(roa_summary(one))
+
+
+def test_a_chunk_that_raises_is_reported_with_its_starts_and_the_others_kept(
+    scenario2: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """One chunk's integration raises (on a Dask cluster of threads, which sees the
+    patch): its 8 starts are `failed` and listed with the error; every other start has
+    the outcome of a map where nothing failed."""
+    import distributed
+
+    from sim.studies.sweep import roa
+
+    options = SweepOptions(grid=10, t_final=2.0)
+    whole = roa_map(scenario2, options)
+    q = whole.configurations()
+    assert len(q) > 16
+    real = roa.integrate_batch
+
+    def fail_on_second_chunk(controller, x0, *rest):  # type: ignore[no-untyped-def]
+        if np.any(np.all(x0[:, 2:4] == q[8], axis=1)):
+            raise FloatingPointError("overflow encountered in multiply")
+        return real(controller, x0, *rest)
+
+    monkeypatch.setattr(roa, "integrate_batch", fail_on_second_chunk)
+    monkeypatch.setattr(roa, "CHUNK", 8)
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
+    ) as cluster:
+        m = roa_map(scenario2, options, scheduler=cluster.scheduler_address)
+    summary = roa_summary(m)
+    assert summary["failed_chunks"] == [
+        {
+            "starts": [8, 15],
+            "theta_deg": np.degrees(q[[8, 15]]).round(4).tolist(),
+            "error": "FloatingPointError: overflow encountered in multiply",
+        }
+    ]
+    failed = m.result.outcome == FAILED
+    assert np.flatnonzero(failed).tolist() == list(range(8, 16))
+    assert np.array_equal(m.result.outcome[~failed], whole.result.outcome[~failed])
+    assert summary["counts"]["failed"] == 8 and "failed_chunks" not in roa_summary(whole)

@@ -1,8 +1,10 @@
-"""`python -m sim stress`: dynamic runs along the stress axes, in parallel."""
+"""`python -m sim stress`: dynamic runs along the stress axes (ladders from the
+scenario's own start), or crossed axes over a sample of starts (`--cross`), in parallel."""
 
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
 from sim.cli.args import add_scenario, at_least, output_folder, positive_float, scenario_of
@@ -18,7 +20,21 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--t-final", type=positive_float, default=10.0, help="end time [s] (10)")
     p.add_argument("--axis", help="one of torque_limit, mass_scale, noise, control_every")
     p.add_argument("--values", help="comma-separated values for --axis")
-    p.add_argument("--seed", type=at_least(0), default=0, help="seed of the measurement noise")
+    p.add_argument(
+        "--cross",
+        action="append",
+        metavar="AXIS=V1,V2,...",
+        help="instead: a grid of crossed axes (give it once or twice), writes stress-grid-*",
+    )
+    p.add_argument(
+        "--starts",
+        type=at_least(0),
+        default=20,
+        help="--cross: seeded starts at rest in D(V) besides the scenario's own (20)",
+    )
+    p.add_argument(
+        "--seed", type=at_least(0), default=0, help="seed of the measurement noise (and starts)"
+    )
     p.add_argument(
         "--tolerance",
         type=positive_float,
@@ -34,12 +50,17 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    """Sweep, write the summary and its plot, print a line per axis; 0 on success."""
+    """Sweep, write the summary and its plot, print a line per axis or point; 0 on success."""
     from tqdm import tqdm
 
+    from sim.errors import OptionError
     from sim.outputs.files import check_writable
     from sim.studies.stress import restrict, stress_paths, stress_sweep, write_stress
 
+    if args.cross:
+        if args.axis is not None or args.values is not None:
+            raise OptionError("--cross replaces --axis and --values: give one or the other")
+        return _grid(args)
     axes = restrict(args.axis, args.values)
     scenario = scenario_of(args)
     for path in stress_paths(scenario.name, scenario.variant, args.out):
@@ -59,5 +80,43 @@ def main(args: argparse.Namespace) -> int:
     for axis, rows in summary["axes"].items():
         cells = ", ".join(f"{r['value']:g}: {r['outcome']}" for r in rows)
         print(f"{axis}: {cells}")
+    print(f"wrote {json_path} and {png_path}")
+    return 0
+
+
+def _grid(args: argparse.Namespace) -> int:
+    """The crossed axes over the starts: counts per point, written and printed."""
+    from tqdm import tqdm
+
+    from sim.outputs.files import check_writable
+    from sim.studies.stress_grid import (
+        crossed_axes,
+        stress_grid,
+        stress_grid_paths,
+        write_stress_grid,
+    )
+
+    axes = crossed_axes(args.cross)
+    scenario = scenario_of(args)
+    for path in stress_grid_paths(scenario.name, scenario.variant, args.out):
+        check_writable(path)
+    total = math.prod(map(len, axes.values())) * (args.starts + 1)
+    with tqdm(total=total, disable=args.quiet, unit="run") as bar:
+        summary = stress_grid(
+            scenario,
+            axes,
+            args.starts,
+            args.t_final,
+            args.seed,
+            args.tolerance,
+            args.workers,
+            args.scheduler,
+            bar.update,
+        )
+    json_path, png_path = write_stress_grid(summary, args.out)
+    for point in summary["points"]:
+        where = ", ".join(f"{axis} {value:g}" for axis, value in point["values"].items())
+        counts = ", ".join(f"{o} {n}" for o, n in point["counts"].items() if n)
+        print(f"{where}: {counts}")
     print(f"wrote {json_path} and {png_path}")
     return 0

@@ -275,8 +275,14 @@ def _roa_line(s: dict[str, Any]) -> str:
         f"from the target; smallest W there {t['smallest_W_there']}"
         for t in s["traps"][:3]
     )
-    return f"{s['scenario']} ({s['avoidance']}): {s['grid']['inside']} states: {counts}" + (
-        f"\n  traps: {traps}" if traps else "\n  no traps"
+    failed = "".join(
+        f"\n  chunk of starts {c['starts'][0]}..{c['starts'][1]} failed: {c['error']}"
+        for c in s.get("failed_chunks", [])
+    )
+    return (
+        f"{s['scenario']} ({s['avoidance']}): {s['grid']['inside']} states: {counts}"
+        + (f"\n  traps: {traps}" if traps else "\n  no traps")
+        + failed
     )
 
 

@@ -113,6 +113,28 @@ class BatchResult:
             trajectories=trajectories,
         )
 
+    @classmethod
+    def failed(cls, x0: Array, names: tuple[str, ...], options: BatchOptions) -> BatchResult:
+        """Runs that could not be integrated (their chunk raised): `failed` at their start
+        states x0 (n, 6), with no time to reach, distance or W."""
+        n, grid = len(x0), options.grid()
+        trajectories = np.full((n, len(grid), 6), np.nan) if options.keep_trajectories else None
+        return cls(
+            outcome=np.full(n, FAILED, dtype=np.int8),
+            time_to_reach=np.full(n, np.nan),
+            t_end=np.zeros(n),
+            final=np.array(x0, dtype=float),
+            distance=np.full(n, np.nan),
+            min_W=np.full((n, len(names)), np.nan),
+            steps=np.zeros(n, dtype=np.int64),
+            rejected=np.zeros(n, dtype=np.int64),
+            settled=np.zeros(n, dtype=bool),
+            names=names,
+            options=options,
+            times=grid,
+            trajectories=trajectories,
+        )
+
     def outcome_names(self) -> list[str]:
         """The outcome of each trajectory by name."""
         return [OUTCOMES[i] for i in self.outcome]

@@ -20,7 +20,7 @@ import numpy as np
 
 from controller import forward_kinematics
 from controller.compiled import affine_one, fk_one, law
-from sim.common import Array
+from sim.common import REACH_TOLERANCE, Array
 from sim.errors import OptionError
 from sim.physics import compiled, loop
 from sim.physics.inverse import InverseDynamics
@@ -191,16 +191,13 @@ def bench_parallel(scenario: Scenario, tasks: int = 8, t_final: float = 2.0) -> 
         Runs per second per worker count and the scaling efficiency rate_2 / (2 rate_1).
     """
     from sim.physics.stress import Stress
-    from sim.studies.parallel import Task, run_tasks
+    from sim.studies.cells import own_cell, run_cells
 
-    batch = [
-        Task.of(scenario, t_final, Stress(mass_scale=float(m)))
-        for m in np.linspace(0.9, 1.1, tasks)
-    ]
+    cells = [own_cell(scenario, Stress(mass_scale=float(m))) for m in np.linspace(0.9, 1.1, tasks)]
     rate = {}
     for workers in (1, 2):
         start = time.perf_counter()
-        run_tasks(batch, workers=workers)
+        run_cells(scenario, cells, t_final, REACH_TOLERANCE, workers, chunk=1)
         rate[workers] = tasks / (time.perf_counter() - start)
     return {
         "tasks": tasks,

@@ -3,11 +3,14 @@
 Four axes, each a `Stress` field swept over a ladder of values while the others stay
 ideal: torque limits (saturating motors), model mismatch (the controller's inverse
 dynamics with masses off by a factor), measurement noise on q and omega (seeded), and a
-coarser control rate (the controller updated every k physics steps).
+coarser control rate (the controller updated every k physics steps). Every point runs the
+scenario's own start on the runner the physics maps use (`sim.studies.cells`), judged the
+same way; `sim.studies.stress_grid` crosses the axes over many starts.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +27,7 @@ from sim.outputs.files import write_json
 from sim.outputs.report import versions
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
-from sim.studies.parallel import Task, run_tasks
+from sim.studies.cells import JUDGED, own_cell, run_cells
 
 # Default ladders. Noise on omega is 10x that on q: rates are differentiated positions.
 AXES: dict[str, tuple[float, ...]] = {
@@ -41,19 +44,27 @@ AXIS_UNITS = {
 }
 
 
-def stress_of(axis: str, value: float, seed: int) -> Stress:
-    """The `Stress` of one point of an axis."""
-    if axis == "torque_limit":
-        return Stress(torque_limit=(value, value))
-    if axis == "mass_scale":
-        return Stress(mass_scale=value)
-    if axis == "noise":
-        return Stress(noise=(value, 10 * value), seed=seed)
-    if axis == "control_every":
-        if value != int(value):
-            raise SimError(f"control_every values must be whole numbers, got {value}")
-        return Stress(control_every=int(value))
-    raise SimError(f"stress axis '{axis}' unknown; allowed: {', '.join(AXES)}")
+def stress_at(point: dict[str, float], seed: int) -> Stress:
+    """The `Stress` with each axis of `point` at its value and the others ideal.
+
+    Raises:
+        SimError: An axis is unknown, or a control_every value is not whole.
+    """
+    fields: dict[str, Any] = {}
+    for axis, value in point.items():
+        if axis == "torque_limit":
+            fields["torque_limit"] = (value, value)
+        elif axis == "mass_scale":
+            fields["mass_scale"] = value
+        elif axis == "noise":
+            fields |= {"noise": (value, 10 * value), "seed": seed}
+        elif axis == "control_every":
+            if value != int(value):
+                raise SimError(f"control_every values must be whole numbers, got {value}")
+            fields["control_every"] = int(value)
+        else:
+            raise SimError(f"stress axis '{axis}' unknown; allowed: {', '.join(AXES)}")
+    return Stress(**fields)
 
 
 def stress_sweep(
@@ -68,18 +79,25 @@ def stress_sweep(
 ) -> dict[str, Any]:
     """Run every point of every axis; return the summaries, by axis, in value order."""
     points = [(axis, value) for axis, values in axes.items() for value in values]
-    tasks = [Task.of(scenario, t_final, stress_of(a, v, seed), tolerance) for a, v in points]
-    results = run_tasks(tasks, workers=workers, scheduler=scheduler, progress=progress)
+    cells = [own_cell(scenario, stress_at({a: v}, seed)) for a, v in points]
+    results = run_cells(scenario, cells, t_final, tolerance, workers, scheduler, progress, 1)
     by_axis: dict[str, list[dict[str, Any]]] = {axis: [] for axis in axes}
-    for (axis, value), result in zip(points, results, strict=True):
-        by_axis[axis].append({"value": value, **result})
+    for (axis, value), cell, result in zip(points, cells, results, strict=True):
+        by_axis[axis].append({"value": value, "stress": cell.stress.as_json(), **result})
+    return {**stress_header(scenario, t_final, tolerance, seed), "axes": by_axis}
+
+
+def stress_header(
+    scenario: Scenario, t_final: float, tolerance: float, seed: int
+) -> dict[str, Any]:
+    """What every stress summary starts with: the scenario, the run and how it is judged."""
     return {
         "scenario": scenario.name,
         "avoidance": scenario.variant,
         "t_final": t_final,
         "tolerance": tolerance,
         "seed": seed,
-        "axes": by_axis,
+        "judged": JUDGED,
         "versions": versions(),
     }
 
@@ -92,13 +110,13 @@ def plot_stress(summary: dict[str, Any], path: Path) -> None:
         values = [r["value"] for r in rows]
         ax.semilogy(
             values,
-            [max(r["final_distance"], 1e-9) for r in rows],
+            [_floor(r["final_distance"], 1e-9) for r in rows],
             "o-",
             label="final distance [m]",
         )
         ax.semilogy(
             values,
-            [max(r["min_clearance"], 1e-6) for r in rows],
+            [_floor(r.get("min_clearance"), 1e-6) for r in rows],
             "s--",
             label="smallest clearance [m]",
         )
@@ -113,6 +131,11 @@ def plot_stress(summary: dict[str, Any], path: Path) -> None:
     np.atleast_1d(grid)[0].legend(fontsize=8)
     fig.suptitle(f"{summary['scenario']}, {summary['avoidance']} avoidance: physics under stress")
     save_figure(fig, path)
+
+
+def _floor(value: float | None, low: float) -> float:
+    """A value for a log axis: at least `low`; NaN (no point) where there is none."""
+    return math.nan if value is None else max(value, low)
 
 
 def write_stress(summary: dict[str, Any], out: Path) -> tuple[Path, Path]:
@@ -138,7 +161,7 @@ def parse_values(axis: str, text: str) -> tuple[float, ...]:
     if not all(is_number(v) for v in values):
         raise SimError(f"--values must be finite numbers, got '{text}'")
     for value in values:
-        stress_of(axis, value, 0)
+        stress_at({axis: value}, 0)
     return values
 
 

@@ -1,44 +1,26 @@
 """Physics maps: the region-of-attraction grid run on MuJoCo, one dynamic run a cell.
 
 Each inside cell of the kinematic map (`sim.studies.sweep.roa`) starts at rest on the
-thick, massive arm and runs the closed loop (`sim.physics.loop.simulate_dynamic`, the
-compiled loop) to t_final. Each run ends in one outcome:
-
-- `contact`: an arm geom touched an obstacle (first contact: time, pair, depth), at the
-  start already if the thick link sits in a wall there; a stop after it is recorded too;
-- `crossed`: a W_i reached 0 in discrete time, with no contact before (which, and when);
-- `failed`: MuJoCo warned or the state turned non-finite;
-- otherwise, at t_final: `reached` (within the tolerance, as the stress runs judge),
-  `trapped` (at rest elsewhere: |w_j| below `REST_SPEED`) or `moving`.
-
-Cells run in chunks on local worker processes or a Dask cluster (`map_ordered`, the
-runner the stress sweeps use); the results are gathered in cell order, so the summary
+thick, massive arm and runs the closed loop to t_final, judged in one outcome by the
+runner the stress sweeps share (`sim.studies.cells`: reached, trapped, moving, contact,
+saturated, crossed or failed). The results are gathered in cell order, so the summary
 does not depend on who ran it.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from controller import forward_kinematics
-from sim.common import MODELS_DIR, Array, BoolArray
-from sim.errors import InitialContact, ModelError
+from sim.common import Array, BoolArray
 from sim.outputs.report import project_path, versions
-from sim.physics.loop import DynamicOptions, simulate_dynamic
-from sim.scenario import Scenario, parse_scenario
-from sim.studies.parallel import map_ordered
+from sim.scenario import Scenario
+from sim.studies.cells import JUDGED, LETTERS, OUTCOMES, REST_SPEED, Cell, run_cells
 from sim.studies.sweep.domain import grid_configurations
 from sim.studies.sweep.options import Progress
 from sim.studies.sweep.roa import RoaMap, roa_grid
-
-OUTCOMES = ("reached", "trapped", "moving", "contact", "crossed", "failed")
-REST_SPEED = 1e-3  # [rad/s]: the kinematic map's rest criterion, `BatchOptions.rest_speed`
-CHUNK = 16  # cells a worker runs before it reports back (the progress bar's step)
 
 
 @dataclass(frozen=True)
@@ -75,88 +57,6 @@ class PhysicsMap:
         return {o: found.count(o) for o in OUTCOMES}
 
 
-def at_rest(scenario: Scenario, q: Sequence[float]) -> Scenario:
-    """`scenario` starting at rest at joint angles q [rad], x1, x2 = FK(q)."""
-    theta = (float(q[0]), float(q[1]))
-    return replace(
-        scenario,
-        theta0=theta,
-        theta0_deg=(math.degrees(theta[0]), math.degrees(theta[1])),
-        omega0=(0.0, 0.0),
-        omega0_deg=(0.0, 0.0),
-        ee0=None,
-    )
-
-
-def run_cell(scenario: Scenario, t_final: float, tolerance: float) -> dict[str, Any]:
-    """One MuJoCo run of `scenario` and its outcome (see the module docstring)."""
-    controller = scenario.controller()
-    q0 = np.array(scenario.theta0)
-    nearest = float(
-        np.min(controller.avoidance_values(forward_kinematics(scenario.geometry, q0), q0))
-    )
-    try:
-        tr = simulate_dynamic(scenario, controller, t_final, DynamicOptions(dt=scenario.dt))
-    except InitialContact as touching:
-        first = {"t": 0.0, "pair": f"{touching.geom1}|{touching.geom2}", "depth": touching.depth}
-        return {
-            "outcome": "contact",
-            "first_contact": first,
-            "final_distance": None,
-            "initial_min_W": nearest,
-            "steps": 0,
-        }
-    distance = float(tr.distance((scenario.target.x, scenario.target.y))[-1])
-    steps = round(float(tr.t[-1]) / scenario.dt)  # the physics steps the run took
-    out: dict[str, Any] = {"final_distance": distance, "initial_min_W": nearest, "steps": steps}
-    if tr.contact_episodes:  # the first contact decides, even if a stop follows it
-        episode = tr.contact_episodes[0]
-        pair = f"{episode.geom1}|{episode.geom2}"
-        out["outcome"] = "contact"
-        out["first_contact"] = {"t": episode.start, "pair": pair, "depth": episode.max_depth}
-    if tr.stop is not None:
-        out.setdefault("outcome", "crossed" if tr.stop.left_domain else "failed")
-        out["stop"] = {"kind": tr.stop.kind, "t": round(tr.stop.time, 9)}
-        if tr.stop.function is not None:
-            out["stop"]["function"] = tr.stop.function
-    if "outcome" not in out:
-        rest = bool(np.all(np.abs(tr.w[-1]) < REST_SPEED))
-        out["outcome"] = "reached" if distance < tolerance else "trapped" if rest else "moving"
-    return out
-
-
-@dataclass(frozen=True)
-class Chunk:
-    """Cells of one scenario to run in one process, as plain data.
-
-    Attributes:
-        document: `Scenario.resolved()`.
-        source: Where the scenario came from (relative paths resolve beside it).
-        cells: Joint angles of each start at rest [rad].
-        t_final: End of every run [s].
-        tolerance: Distance to the target that counts as reached [m].
-    """
-
-    document: dict[str, Any]
-    source: str
-    cells: tuple[tuple[float, float], ...]
-    t_final: float
-    tolerance: float
-
-
-def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
-    """The runs of a chunk's cells, in order; a cell MuJoCo fails on is `failed`, with the
-    error, and the others are kept."""
-    scenario = parse_scenario(chunk.document, MODELS_DIR.parent / chunk.source)
-    runs = []
-    for q in chunk.cells:
-        try:
-            runs.append(run_cell(at_rest(scenario, q), chunk.t_final, chunk.tolerance))
-        except ModelError as err:
-            runs.append({"outcome": "failed", "error": str(err), "final_distance": None})
-    return runs
-
-
 def physics_map(
     scenario: Scenario,
     grid: int,
@@ -181,20 +81,11 @@ def physics_map(
         The map, the same whoever ran it.
     """
     theta1, theta2, inside = roa_grid(scenario, grid)
-    cells = [(float(a), float(b)) for a, b in grid_configurations(theta1, theta2)[inside.ravel()]]
-    document, source = scenario.resolved(), str(scenario.source)
-    chunks = [
-        Chunk(document, source, tuple(cells[i : i + CHUNK]), t_final, tolerance)
-        for i in range(0, len(cells), CHUNK)
+    cells = [
+        Cell((float(a), float(b))) for a, b in grid_configurations(theta1, theta2)[inside.ravel()]
     ]
-    tick = progress or (lambda _n: None)
-    results = map_ordered(run_chunk, chunks, workers, scheduler, lambda c: tick(len(c.cells)))
-    runs = [run for chunk in results for run in chunk]
+    runs = run_cells(scenario, cells, t_final, tolerance, workers, scheduler, progress)
     return PhysicsMap(scenario, theta1, theta2, inside, t_final, tolerance, runs)
-
-
-# One letter per outcome for the grid of the summary, as the kinematic map's "RTMLF".
-LETTERS = "RTMCXF"
 
 
 def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str, Any]:
@@ -222,9 +113,7 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
         "criteria": {
             "reach_tolerance": m.tolerance,
             "rest_speed": REST_SPEED,
-            "judged": "contact: an arm geom touched an obstacle (first contact decides); "
-            "crossed: a W_i <= 0 at a step; failed: MuJoCo warned or non-finite; else at "
-            "t_final: reached within reach_tolerance, trapped at rest, else moving",
+            "judged": JUDGED,
         },
         "grid": {
             "theta1_deg": np.degrees([m.theta1[0], m.theta1[-1]]).round(6).tolist(),

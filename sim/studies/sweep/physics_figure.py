@@ -8,13 +8,22 @@ from typing import Any
 import numpy as np
 
 from sim.integrate.outcomes import OUTCOMES as KINEMATIC_OUTCOMES
+from sim.studies.cells import OUTCOMES
 from sim.studies.sweep.figures import COLOURS, edges, mark_states, outcome_panel
-from sim.studies.sweep.physics import OUTCOMES, PhysicsMap
+from sim.studies.sweep.physics import PhysicsMap
 from sim.studies.sweep.roa import RoaMap
 
 # Physics outcomes: the kinematic map's colours for the shared ones, then contact (red
-# for touching), crossed and failed.
-PHYSICS_COLOURS = ("tab:green", "tab:red", "tab:orange", "crimson", "tab:purple", "black")
+# for touching), saturated, crossed and failed.
+PHYSICS_COLOURS = (
+    "tab:green",
+    "tab:red",
+    "tab:orange",
+    "crimson",
+    "gold",
+    "tab:purple",
+    "black",
+)
 AGREE, KINEMATIC_ONLY, PHYSICS_ONLY, NEITHER = range(4)
 VERDICT_COLOURS = ("#cfe8cf", "crimson", "tab:blue", "0.6")
 VERDICTS = (

@@ -34,6 +34,8 @@ class RoaMap:
         inside: Which cells are inside the domain (n1, n2).
         result: The runs of the inside cells, in row-major (theta1, theta2) order.
         own: The run of the scenario's own initial state.
+        errors: Chunks that raised, each with the first and last of its starts (indices
+            into `result`) and the error; their starts are `failed`, the others kept.
     """
 
     scenario: Scenario
@@ -42,6 +44,7 @@ class RoaMap:
     inside: BoolArray
     result: BatchResult
     own: BatchResult
+    errors: tuple[dict[str, Any], ...] = ()
 
     def outcome_grid(self) -> NDArray[np.int8]:
         """Outcome index per cell (n1, n2); -1 outside the domain."""
@@ -90,11 +93,15 @@ class Chunk:
     options: SweepOptions
 
 
-def integrate_chunk(chunk: Chunk) -> BatchResult:
-    """The batched runs of a chunk's starts."""
+def integrate_chunk(chunk: Chunk, progress: Progress | None = None) -> BatchResult | str:
+    """The batched runs of a chunk's starts, or the error they raised, in one line."""
     scenario = parse_scenario(chunk.document, MODELS_DIR.parent / chunk.source)
     x0 = states_at_rest(scenario.geometry, chunk.q)
-    return integrate_batch(scenario.controller(), x0, chunk.options.batch_options(scenario))
+    batch = chunk.options.batch_options(scenario)
+    try:
+        return integrate_batch(scenario.controller(), x0, batch, progress)
+    except Exception as err:  # reported with the chunk's starts; the other chunks are kept
+        return f"{type(err).__name__}: {err}".splitlines()[0]
 
 
 def roa_map(
@@ -121,18 +128,27 @@ def roa_map(
     theta1, theta2, inside = roa_grid(scenario, options.grid)
     q = grid_configurations(theta1, theta2)[inside.ravel()]
     batch = options.batch_options(scenario)
+    # One chunk of everything when run here: the law then spreads it over every core.
+    size = max(len(q), 1) if workers == 1 and scheduler is None else CHUNK
+    document, source = scenario.resolved(), str(scenario.source)
+    chunks = [Chunk(document, source, q[i : i + size], options) for i in range(0, len(q), size)]
     if workers == 1 and scheduler is None:
-        result = integrate_batch(controller, states_at_rest(scenario.geometry, q), batch, progress)
+        parts = [integrate_chunk(chunk, progress) for chunk in chunks]
     else:
-        document, source = scenario.resolved(), str(scenario.source)
-        chunks = [
-            Chunk(document, source, q[i : i + CHUNK], options) for i in range(0, len(q), CHUNK)
-        ]
         tick = progress or (lambda _n: None)
         parts = map_ordered(integrate_chunk, chunks, workers, scheduler, lambda c: tick(len(c.q)))
-        result = BatchResult.joined(parts)
+    names, results, errors = controller.names, [], []
+    for chunk, part, first in zip(chunks, parts, range(0, len(q), size), strict=True):
+        if isinstance(part, str):
+            last = first + len(chunk.q) - 1
+            theta = np.degrees(chunk.q[[0, -1]]).round(4).tolist()
+            errors.append({"starts": [first, last], "theta_deg": theta, "error": part})
+            part = BatchResult.failed(states_at_rest(scenario.geometry, chunk.q), names, batch)
+        results.append(part)
+    empty = BatchResult.failed(states_at_rest(scenario.geometry, q), names, batch)
+    result = BatchResult.joined(results) if results else empty
     own = integrate_batch(controller, initial_state(scenario)[None], batch, progress)
-    return RoaMap(scenario, theta1, theta2, inside, result, own)
+    return RoaMap(scenario, theta1, theta2, inside, result, own, tuple(errors))
 
 
 def trap_sites(result: BatchResult, controller: LyapunovController) -> list[dict[str, Any]]:
@@ -166,7 +182,8 @@ def trap_sites(result: BatchResult, controller: LyapunovController) -> list[dict
 
 
 def roa_summary(m: RoaMap) -> dict[str, Any]:
-    """The JSON summary of a map: counts per outcome and branch, traps, the grid itself."""
+    """The JSON summary of a map: counts per outcome and branch, traps, the grid itself,
+    and `failed_chunks` (starts and error) when a chunk raised."""
     r, grid = m.result, m.outcome_grid()
     q = m.configurations()
     letters = "RTMLF"
@@ -203,6 +220,8 @@ def roa_summary(m: RoaMap) -> dict[str, Any]:
             },
         }
     )
+    if m.errors:  # only then: a map whose chunks all ran has no such entry
+        summary["failed_chunks"] = list(m.errors)
     return summary
 
 

@@ -1,0 +1,214 @@
+"""Judged runs: one MuJoCo run from a start under a stress, ended in one outcome, and
+many of them in chunks on local worker processes or a Dask cluster.
+
+The physics maps (every cell of the map's grid, ideal loop), the stress ladders (the
+scenario's own start, one stress axis at a time) and the stress grids (stress axes
+crossed, over a sample of starts) are all lists of `Cell`s run here. Each run is the
+compiled closed loop (`sim.physics.loop.simulate_dynamic`) to t_final, and ends in one
+outcome:
+
+- `contact`: an arm geom touched an obstacle (first contact: time, pair, depth), at the
+  start already if the thick link sits in a wall there; a stop after it is recorded too;
+- `failed`: MuJoCo warned or the state turned non-finite (or MuJoCo refused the run);
+- `saturated`: a torque limit was hit and the run did not reach the target (it crossed
+  a barrier, or ended trapped or moving), the stop recorded;
+- `crossed`: a W_i reached 0 in discrete time, with no contact before (which, and when);
+- otherwise, at t_final: `reached` (within the tolerance), `trapped` (at rest elsewhere:
+  |w_j| below `REST_SPEED`) or `moving`.
+
+Cells are gathered in order, so the results do not depend on who ran them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from controller import forward_kinematics
+from sim.common import MODELS_DIR
+from sim.errors import InitialContact, ModelError
+from sim.outputs.report import Summary
+from sim.physics.loop import DynamicOptions, simulate_dynamic
+from sim.physics.stress import Stress
+from sim.scenario import Scenario, parse_scenario
+from sim.studies.parallel import map_ordered
+
+OUTCOMES = ("reached", "trapped", "moving", "contact", "saturated", "crossed", "failed")
+REST_SPEED = 1e-3  # [rad/s]: the kinematic map's rest criterion, `BatchOptions.rest_speed`
+LETTERS = "RTMCSXF"  # one letter per outcome, for the grids of the JSON summaries
+IDEAL = Stress()  # the loop as the paper has it: no limit, exact model, no noise
+CHUNK = 16  # cells a worker runs before it reports back (the progress bar's step)
+JUDGED = (
+    "contact: an arm geom touched an obstacle (first contact decides); failed: MuJoCo "
+    "warned, refused or went non-finite; saturated: a torque limit was hit and the run "
+    "crossed a barrier or did not reach; crossed: a W_i <= 0 at a step; else at t_final: "
+    "reached within reach_tolerance, trapped at rest, else moving"
+)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One run to make: where it starts and what the loop suffers.
+
+    Attributes:
+        q: Joint angles at the start [rad].
+        w: Joint rates at the start [rad/s].
+        stress: Torque limits, model mismatch, noise, control rate of the run.
+    """
+
+    q: tuple[float, float]
+    w: tuple[float, float] = (0.0, 0.0)
+    stress: Stress = IDEAL
+
+
+def starting_at(scenario: Scenario, q: Sequence[float], w: Sequence[float]) -> Scenario:
+    """`scenario` starting at joint angles q [rad] and rates w [rad/s], x = FK(q)."""
+    theta, omega = (float(q[0]), float(q[1])), (float(w[0]), float(w[1]))
+    return replace(
+        scenario,
+        theta0=theta,
+        theta0_deg=(math.degrees(theta[0]), math.degrees(theta[1])),
+        omega0=omega,
+        omega0_deg=(math.degrees(omega[0]), math.degrees(omega[1])),
+        ee0=None,
+    )
+
+
+def own_cell(scenario: Scenario, stress: Stress = IDEAL) -> Cell:
+    """The cell of the scenario's own start."""
+    return Cell(scenario.theta0, scenario.omega0, stress)
+
+
+def run_cell(
+    scenario: Scenario, t_final: float, tolerance: float, stress: Stress = IDEAL
+) -> dict[str, Any]:
+    """One MuJoCo run of `scenario` from its start, and its outcome (module docstring).
+
+    Returns:
+        outcome; final_distance [m] (None when the run could not start); initial_min_W,
+        the smallest W_i at the start [m or rad]; steps, the physics steps taken; and
+        for a run that started: time_to_reach per tolerance, min_clearance over every
+        pair [m], contact_count, saturated_steps and max_abs_torque [N m]; first_contact
+        and stop when there were any.
+    """
+    controller = scenario.controller()
+    q0 = np.array(scenario.theta0)
+    nearest = float(
+        np.min(controller.avoidance_values(forward_kinematics(scenario.geometry, q0), q0))
+    )
+    options = DynamicOptions(dt=scenario.dt, stress=stress)
+    try:
+        tr = simulate_dynamic(scenario, controller, t_final, options)
+    except InitialContact as touching:
+        first = {"t": 0.0, "pair": f"{touching.geom1}|{touching.geom2}", "depth": touching.depth}
+        return {
+            "outcome": "contact",
+            "first_contact": first,
+            "final_distance": None,
+            "initial_min_W": nearest,
+            "steps": 0,
+        }
+    summary = Summary.of(tr, (scenario.target.x, scenario.target.y))
+    physics = summary.physics
+    assert physics is not None  # a dynamic run
+    distance = summary.final.distance
+    out: dict[str, Any] = {
+        "final_distance": distance,
+        "initial_min_W": nearest,
+        "steps": round(float(tr.t[-1]) / scenario.dt),
+        "time_to_reach": summary.time_to_reach,
+        "min_clearance": min(physics.min_clearance.values(), default=None),
+        "contact_count": len(physics.contacts),
+        "saturated_steps": physics.saturated_steps,
+        "max_abs_torque": physics.max_abs_torque,
+    }
+    if tr.contact_episodes:  # the first contact decides, even if a stop follows it
+        episode = tr.contact_episodes[0]
+        pair = f"{episode.geom1}|{episode.geom2}"
+        out["outcome"] = "contact"
+        out["first_contact"] = {"t": episode.start, "pair": pair, "depth": episode.max_depth}
+    if tr.stop is not None:
+        out["stop"] = {"kind": tr.stop.kind, "t": round(tr.stop.time, 9)}
+        if tr.stop.function is not None:
+            out["stop"]["function"] = tr.stop.function
+        verdict = "crossed" if tr.stop.left_domain else "failed"
+    elif distance < tolerance:
+        verdict = "reached"
+    else:
+        verdict = "trapped" if bool(np.all(np.abs(tr.w[-1]) < REST_SPEED)) else "moving"
+    if verdict in ("crossed", "trapped", "moving") and physics.saturated_steps > 0:
+        verdict = "saturated"
+    out.setdefault("outcome", verdict)
+    return out
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """Cells of one scenario to run in one process, as plain data.
+
+    Attributes:
+        document: `Scenario.resolved()`.
+        source: Where the scenario came from (relative paths resolve beside it).
+        cells: The runs to make.
+        t_final: End of every run [s].
+        tolerance: Distance to the target that counts as reached [m].
+    """
+
+    document: dict[str, Any]
+    source: str
+    cells: tuple[Cell, ...]
+    t_final: float
+    tolerance: float
+
+
+def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
+    """The runs of a chunk's cells, in order; a cell MuJoCo fails on is `failed`, with the
+    error, and the others are kept."""
+    scenario = parse_scenario(chunk.document, MODELS_DIR.parent / chunk.source)
+    runs = []
+    for cell in chunk.cells:
+        try:
+            start = starting_at(scenario, cell.q, cell.w)
+            runs.append(run_cell(start, chunk.t_final, chunk.tolerance, cell.stress))
+        except ModelError as err:
+            runs.append({"outcome": "failed", "error": str(err), "final_distance": None})
+    return runs
+
+
+def run_cells(
+    scenario: Scenario,
+    cells: Sequence[Cell],
+    t_final: float,
+    tolerance: float,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[int], object] | None = None,
+    chunk: int = CHUNK,
+) -> list[dict[str, Any]]:
+    """Every cell's run, in chunks on local processes or a Dask cluster, in cell order.
+
+    Args:
+        scenario: What each cell runs (its start replaced by the cell's).
+        cells: The runs.
+        t_final: End of every run [s].
+        tolerance: Distance to the target that counts as reached [m].
+        workers: Local worker processes (default: the machine's cores; 1: this one).
+        scheduler: Address of a Dask scheduler (tcp://HOST:PORT) to run the chunks on.
+        progress: Called with the number of cells just finished.
+        chunk: Cells a worker runs at a time (a few dozen runs want 1, to spread them).
+
+    Raises:
+        BackendError: A worker died or the scheduler cannot be reached.
+    """
+    document, source = scenario.resolved(), str(scenario.source)
+    chunks = [
+        Chunk(document, source, tuple(cells[i : i + chunk]), t_final, tolerance)
+        for i in range(0, len(cells), chunk)
+    ]
+    tick = progress or (lambda _n: None)
+    results = map_ordered(run_chunk, chunks, workers, scheduler, lambda c: tick(len(c.cells)))
+    return [run for chunk in results for run in chunk]

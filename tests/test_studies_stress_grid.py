@@ -1,0 +1,91 @@
+"""Stress grids: crossed stress axes over a sample of starts, on the physics maps' runner."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from sim import Scenario
+from sim.cli import main
+from sim.studies.stress import stress_sweep
+from sim.studies.stress_grid import crossed_axes, stress_grid
+
+
+def test_a_grid_runs_every_crossed_point_from_every_start(scenario2: Scenario) -> None:
+    """2 torque limits x 2 noise levels, 3 starts each: 4 points, each with 3 outcomes,
+    its stress carrying both axes."""
+    s = scenario2.with_variant("clearance")
+    axes = crossed_axes(["torque_limit=2000,20000", "noise=0,1e-4"])
+    summary = stress_grid(s, axes, 2, 0.5, 0, 0.01, workers=2)
+    assert [p["values"] for p in summary["points"]] == [
+        {"torque_limit": t, "noise": n} for t in (2000.0, 20000.0) for n in (0.0, 1e-4)
+    ]
+    for point in summary["points"]:
+        assert sum(point["counts"].values()) == len(point["outcomes"]) == 3
+        assert point["stress"]["torque_limit"] == [point["values"]["torque_limit"]] * 2
+        assert point["stress"]["noise"] == [
+            point["values"]["noise"],
+            10 * point["values"]["noise"],
+        ]
+
+
+def test_the_grid_and_the_ladder_judge_the_own_start_alike(scenario2: Scenario) -> None:
+    """One runner: the grid's own-start run at 2000 N m is the ladder's, outcome and
+    final distance; and it is a contact (link 2 into the right wall), not a success."""
+    s = scenario2.with_variant("clearance")
+    grid = stress_grid(s, crossed_axes(["torque_limit=2000"]), 0, 0.5, 0, 0.01, workers=1)
+    ladder = stress_sweep(s, {"torque_limit": (2000.0,)}, 0.5, workers=1)
+    rung = ladder["axes"]["torque_limit"][0]
+    assert grid["points"][0]["own_start"] == {
+        "outcome": rung["outcome"],
+        "final_distance": rung["final_distance"],
+    }
+    assert rung["outcome"] == "contact" and rung["first_contact"]["pair"] == "link2|right_wall"
+
+
+def test_only_a_run_with_a_torque_limit_is_judged_saturated(scenario2: Scenario) -> None:
+    """Without a limit no run is `saturated`; with 1000 N m some first swing is."""
+    s = scenario2.with_variant("clearance")
+    axes = crossed_axes(["mass_scale=1", "noise=0"])
+    free = stress_grid(s, axes, 4, 0.3, 1, 0.01, workers=1)["points"][0]
+    tight = stress_grid(s, crossed_axes(["torque_limit=1000"]), 4, 0.3, 1, 0.01, workers=1)
+    assert free["counts"]["saturated"] == 0
+    point = tight["points"][0]
+    assert point["counts"]["saturated"] >= 1
+
+
+def test_the_grid_command_writes_its_summary_and_table(tmp_path: Path) -> None:
+    """`stress --cross` writes stress-grid-*.json (strict JSON) and its PNG."""
+    argv = ["stress", "scenario1", "--cross", "control_every=1,5", "--starts", "1"]
+    argv += ["--t-final", "0.2", "--workers", "1", "--out", str(tmp_path), "--quiet"]
+    assert main(argv) == 0
+    summary = json.loads((tmp_path / "stress-grid-scenario1-paper.json").read_text())
+    assert summary["starts"]["count"] == 2 and len(summary["points"]) == 2
+    assert (tmp_path / "stress-grid-scenario1-paper.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [
+        (["--cross", "torque_limit"], "--cross must be AXIS=V1,V2"),
+        (["--cross", "gravity=1"], "stress axis 'gravity' unknown"),
+        (["--cross", "noise=1e-5", "--cross", "noise=1e-4"], "names 'noise' twice"),
+        (
+            ["--cross", "noise=0", "--cross", "mass_scale=1", "--cross", "control_every=1"],
+            "1 to 2 axes",
+        ),
+        (["--cross", "noise=0", "--axis", "noise"], "--cross replaces --axis"),
+        (["--cross", "control_every=1.5"], "whole numbers"),
+        (["--cross", "torque_limit=1,2", "--starts", "1000000"], "points x starts"),
+    ],
+)
+def test_a_bad_grid_is_one_line_and_exit_2(
+    argv: list[str], named: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Malformed, unknown, repeated or too many axes, and too many runs: refused first."""
+    assert main(["stress", "scenario1", *argv, "--out", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and named in err, err
+    assert list(tmp_path.iterdir()) == []
