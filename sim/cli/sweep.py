@@ -246,6 +246,12 @@ def _physics_bench(scenario: Scenario, options: SweepOptions, path: Path, args: 
         verdict = "met" if met else f"MISSED by {100 * abs(value / limit - 1):.0f} %"
         print(f"target {name}: {bound} {limit:g}: {verdict} ({value:.3g})")
     print(f"Dask LocalCluster over the local pool: {r['dask_over_local']:.2f}x")
+    b = r["mujoco_batch"]
+    print(
+        f"the other way, one mujoco.batch.Batch on {b['threads']} threads (law vectorised, no "
+        f"contact reads: a lower bound): {b['wall_s']:.1f} s for {b['steps']} steps (the map: "
+        f"{r['steps']}), {b['over_local']:.2f}x the local pool"
+    )
     print(f"{path}: benchmark report")
     return 0
 

@@ -1,5 +1,6 @@
-"""The benchmark of the batched integrator: a map of many states at rest timed against
-per-trajectory LSODA runs of a sample of them, with outcome agreement and memory."""
+"""The benchmarks of the maps: the batched integrator's map of many states at rest timed
+against per-trajectory LSODA runs of a sample of them (outcome agreement, memory), and
+the physics map timed against its floor, its scaling, Dask and `mujoco.batch.Batch`."""
 
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ from sim.integrate.kinematic import ATOL, RTOL
 from sim.integrate.outcomes import OUTCOMES
 from sim.integrate.reference import integrate_reference
 from sim.scenario import Scenario
+from sim.studies.sweep.batch_way import batch_way
 from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain
 from sim.studies.sweep.options import Progress, SweepOptions
 
@@ -191,7 +193,9 @@ def bench_physics(
     Returns:
         Cells, steps, the bare step [us], the floor and the wall times [s], the ratio of
         the map on `workers` processes to the floor, the scaling efficiency from 1 to
-        `workers` processes, and the Dask LocalCluster's wall time over the local pool's.
+        `workers` processes, the Dask LocalCluster's wall time over the local pool's, and
+        the other way (`batch_way`: one `mujoco.batch.Batch` on `workers` threads) with
+        its steps and its time over the local pool's.
     """
     import distributed
 
@@ -214,6 +218,8 @@ def bench_physics(
         wall["dask"] = time.perf_counter() - start
     steps = sum(int(r["steps"]) for r in mapped.runs)
     floor = steps * bare_us * 1e-6 / workers
+    q0 = grid_configurations(mapped.theta1, mapped.theta2)[mapped.inside.ravel()]
+    other = batch_way(scenario, q0, t_final, workers)
     return {
         "scenario": scenario.name,
         "avoidance": scenario.variant,
@@ -228,6 +234,13 @@ def bench_physics(
         "over_floor": round(wall[str(workers)] / floor, 3),
         "scaling_efficiency": round(wall["1"] / (workers * wall[str(workers)]), 3),
         "dask_over_local": round(wall["dask"] / wall[str(workers)], 3),
+        "mujoco_batch": {
+            "threads": workers,
+            "steps": other["steps"],
+            "wall_s": round(other["wall_s"], 3),
+            "law_s": round(other["law_s"], 3),
+            "over_local": round(other["wall_s"] / wall[str(workers)], 3),
+        },
         "counts": mapped.counts(),
         "machine": {"cpus": _cpus(), "load_1min": round(_load(), 2)},
     }
