@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from controller import ArmGeometry, LyapunovController, end_effector_jacobian, forward_kinematics
+from controller import ArmGeometry, end_effector_jacobian, forward_kinematics
+from controller.law import ControlLaw
 from sim.common import MAX_SAMPLES, OUTPUT_STEP, Array, require_at_most
 from sim.stop import Stop
 from sim.trajectory import Trajectory
@@ -25,7 +26,7 @@ RTOL = 1e-10
 ATOL = 1e-12
 
 
-def closed_loop_rhs(controller: LyapunovController, x: Array) -> Array:
+def closed_loop_rhs(controller: ControlLaw, x: Array) -> Array:
     """x' of system (4) under u = -alpha w - G, for states (..., 6)."""
     p, q, w = x[..., 0:2], x[..., 2:4], x[..., 4:6]
     u = controller.evaluate(p, q, w).u
@@ -34,7 +35,7 @@ def closed_loop_rhs(controller: LyapunovController, x: Array) -> Array:
 
 
 def simulate_kinematic(
-    controller: LyapunovController,
+    controller: ControlLaw,
     x0: Array,
     t_final: float,
     output_step: float = OUTPUT_STEP,
@@ -116,7 +117,7 @@ def fk_residual(trajectory: Trajectory, geometry: ArmGeometry) -> Array:
 
 
 def simulate_semi_implicit_euler(
-    controller: LyapunovController,
+    controller: ControlLaw,
     q0: Array,
     w0: Array,
     dt: float,

@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from controller import LyapunovController, forward_kinematics
+from controller import forward_kinematics
+from controller.law import ControlLaw
 from sim.arm import one_line, quiet_warnings
 from sim.common import (
     INTEGRATORS,
@@ -109,7 +110,7 @@ Observer = Callable[[mujoco.MjModel, mujoco.MjData, list[Contact]], None]
 
 def simulate_dynamic(
     scenario: Scenario,
-    controller: LyapunovController,
+    controller: ControlLaw,
     t_final: float,
     options: DynamicOptions,
     observer: Observer | None = None,
@@ -177,7 +178,7 @@ def _notice_once(line: str) -> None:
 class _Setup:
     """What both loops start from."""
 
-    controller: LyapunovController
+    controller: ControlLaw
     options: DynamicOptions
     model: mujoco.MjModel
     data: mujoco.MjData
@@ -193,7 +194,7 @@ class _Setup:
     def of(
         cls,
         scenario: Scenario,
-        controller: LyapunovController,
+        controller: ControlLaw,
         t_final: float,
         options: DynamicOptions,
     ) -> _Setup:
@@ -463,7 +464,7 @@ def _trajectory(
 
 
 def _command(
-    controller: LyapunovController,
+    controller: ControlLaw,
     inverse: InverseDynamics,
     q: Array,
     w: Array,

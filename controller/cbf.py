@@ -1,0 +1,252 @@
+"""A control-barrier-function QP safety filter: the second control law.
+
+Nominal control, an attractor with gains of its own (the paper's law with every
+beta = 0 when K_d = alpha and K_p = 1):
+
+    u_nom = -K_d w - K_p J(q)^T (p - p*)
+
+Barriers: the avoidance functions W_i as h_i(q) = W_i(FK(q), q), of relative degree two
+in the joint accelerations u (q'' = u):
+
+    h_i'  = a_i . w,              a_i = J^T dW_i/dp + dW_i/dq
+    h_i'' = a_i . u + c_i,        c_i = w^T (d^2 h_i / dq^2) w
+
+For an affine W_i = A_i . phi(p, q) + c (`controller.avoidance.AffineAvoidance`) the
+curvature term is exact: with s = w1 + w2,
+
+    d^2 p[w, w]      = -(l1 (cos q1, sin q1) w1^2 + l2 (cos q12, sin q12) s^2)
+    d^2 (cos q1)[w]  = -cos q1 w1^2,   d^2 (sin q1)[w] = -sin q1 w1^2,
+
+and the q_j and |q_j| features have none (|q_j| is smooth where W > 0 needs it).
+
+Exponential CBF condition (Nguyen and Sreenath, 2016), linear in u:
+
+    a_i . u + c_i + k1 a_i . w + k0 h_i >= 0.
+
+With k0, k1 > 0 and k1^2 >= 4 k0 the roots of s^2 + k1 s + k0 are real and negative,
+so h_i >= 0 holds for all time from h_i(0) >= 0, h_i'(0) + r h_i(0) >= 0 (r the smaller
+root's magnitude) in continuous time.
+
+Torque limits, when the caller hands in the arm's dynamics: tau = M(q) u + b(q, w) with
+|tau_j| <= tau_max_j, two rows each, linear in u. M and b come from the caller (MuJoCo,
+in `sim`), so this module knows nothing of MuJoCo.
+
+QP: min |u - u_nom|^2 subject to the rows, solved by DAQP (a dual active-set solver).
+If it is infeasible with the torque rows, the torque rows are dropped and the QP solved
+again (the motors then clip what they cannot give); `QpSolution.relaxed` says so. If it
+is infeasible without them (barriers that contradict each other), u is u_nom and
+`QpSolution.feasible` is False: never silent, the caller reports it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import daqp
+import numpy as np
+
+from controller.avoidance import AffineAvoidance, affine_values
+from controller.kinematics import end_effector_jacobian
+from controller.lyapunov import ControlOutput
+from controller.params import ArmGeometry, ParameterError, Target, require_positive
+from controller.types import Array
+
+# DAQP's exit flags: 1 optimal, 2 soft optimal, -1 infeasible (its documentation).
+_SOLVED = (1, 2)
+
+
+@dataclass(frozen=True)
+class CbfGains:
+    """Gains of the CBF law.
+
+    Attributes:
+        kp: Stiffness of the nominal attractor, per joint [1/s^2 per m of task error].
+        kd: Damping of the nominal attractor, per joint [1/s].
+        k0: Barrier gain on h [1/s^2].
+        k1: Barrier gain on h' [1/s]; k1^2 >= 4 k0 (real, negative roots).
+    """
+
+    kp: tuple[float, float]
+    kd: tuple[float, float]
+    k0: float
+    k1: float
+
+    def __post_init__(self) -> None:
+        for name, value in (
+            ("kp", self.kp[0]),
+            ("kp", self.kp[1]),
+            ("kd", self.kd[0]),
+            ("kd", self.kd[1]),
+            ("k0", self.k0),
+            ("k1", self.k1),
+        ):
+            require_positive(f"CBF gain {name}", value)
+        if self.k1**2 < 4 * self.k0:
+            raise ParameterError(
+                f"CBF gains need k1^2 >= 4 k0 (real roots), got k0 = {self.k0}, k1 = {self.k1}"
+            )
+
+
+@dataclass(frozen=True)
+class TorqueBounds:
+    """The arm's dynamics at one state, for the torque rows of the QP.
+
+    Attributes:
+        M: Joint-space inertia (2, 2) [kg m^2].
+        b: Bias forces, Coriolis, centrifugal and gravity (2,) [N m].
+        limit: Largest |tau_j| of each motor (2,) [N m].
+    """
+
+    M: Array
+    b: Array
+    limit: Array
+
+
+@dataclass(frozen=True)
+class QpSolution:
+    """The filter's answer at one state.
+
+    Attributes:
+        u: Joint accelerations (2,) [rad/s^2].
+        u_nom: The nominal control (2,) [rad/s^2].
+        h: Barrier values (k,).
+        rows: The constraint rows G u >= g as (G (m, 2), g (m,)), barriers first.
+        multipliers: Lagrange multipliers of the rows (m,), >= 0.
+        feasible: Whether the QP had a solution (else u = u_nom).
+        relaxed: Whether the torque rows were dropped to find one.
+    """
+
+    u: Array
+    u_nom: Array
+    h: Array
+    rows: tuple[Array, Array]
+    multipliers: Array
+    feasible: bool
+    relaxed: bool
+
+
+@dataclass(frozen=True)
+class CbfFilter:
+    """The CBF-QP law u(p, q, w) for affine avoidance functions.
+
+    Attributes:
+        geometry: Link lengths.
+        target: Planar target p*.
+        gains: Nominal and barrier gains.
+        barriers: The avoidance functions W_i used as h_i.
+    """
+
+    geometry: ArmGeometry
+    target: Target
+    gains: CbfGains
+    barriers: tuple[AffineAvoidance, ...]
+    _A: Array = field(init=False, repr=False, compare=False)
+    _offset: Array = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for f in self.barriers:
+            if type(f) is not AffineAvoidance:
+                raise ParameterError(
+                    f"the CBF law needs affine avoidance functions; '{f.name}' is not one"
+                )
+        A = np.array([f.coefficients for f in self.barriers], dtype=np.float64).reshape(-1, 8)
+        object.__setattr__(self, "_A", A)
+        object.__setattr__(self, "_offset", np.array([f.offset for f in self.barriers], float))
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Names of the barriers, in order."""
+        return tuple(f.name for f in self.barriers)
+
+    def affine_table(self) -> None:
+        """None: the QP runs in Python, so the physics loop takes its Python path."""
+        return None
+
+    def solve(
+        self, p: Array, q: Array, w: Array, torque: TorqueBounds | None = None
+    ) -> QpSolution:
+        """The filtered control at one state (p, q, w (2,) each), with torque rows if given."""
+        u_nom = self.nominal(p, q, w)
+        h, a, c = self.barrier_terms(p, q, w)
+        k0, k1 = self.gains.k0, self.gains.k1
+        G, g = a, -(c + k1 * (a @ w) + k0 * h)
+        if torque is not None:
+            # |M u + b| <= limit as -M u >= b - limit and M u >= -limit - b.
+            G_all = np.vstack((G, -torque.M, torque.M))
+            g_all = np.concatenate((g, torque.b - torque.limit, -torque.limit - torque.b))
+            solved = _qp(u_nom, G_all, g_all)
+            if solved is not None:
+                return QpSolution(solved[0], u_nom, h, (G_all, g_all), solved[1], True, False)
+        solved = _qp(u_nom, G, g)
+        if solved is None:
+            return QpSolution(u_nom, u_nom, h, (G, g), np.zeros(len(g)), False, False)
+        return QpSolution(solved[0], u_nom, h, (G, g), solved[1], True, torque is not None)
+
+    def nominal(self, p: Array, q: Array, w: Array) -> Array:
+        """u_nom = -K_d w - K_p J^T (p - p*) [rad/s^2]."""
+        J = end_effector_jacobian(self.geometry, p, q)
+        e = p - np.array((self.target.x, self.target.y))
+        return -np.array(self.gains.kd) * w - np.array(self.gains.kp) * (J.T @ e)
+
+    def barrier_terms(self, p: Array, q: Array, w: Array) -> tuple[Array, Array, Array]:
+        """h (k,), a = dh/dq (k, 2) and c = w^T H w (k,) at one state (module docstring)."""
+        A = self._A
+        value = affine_values(A, self._offset, p, q)
+        J = end_effector_jacobian(self.geometry, p, q)
+        a = value.grad_p @ J + value.grad_q
+        l1, l2 = self.geometry.l1, self.geometry.l2
+        q12, s = q[0] + q[1], w[0] + w[1]
+        pp = -(l1 * np.array((math.cos(q[0]), math.sin(q[0]))) * w[0] ** 2)
+        pp = pp - l2 * np.array((math.cos(q12), math.sin(q12))) * s**2
+        c = A[:, 0:2] @ pp - (A[:, 6] * math.cos(q[0]) + A[:, 7] * math.sin(q[0])) * w[0] ** 2
+        return value.value, a, c
+
+    def avoidance_values(self, p: Array, q: Array) -> Array:
+        """h_i = W_i at the given states (..., k)."""
+        return affine_values(self._A, self._offset, p, q).value
+
+    def evaluate(self, p: Array, q: Array, w: Array) -> ControlOutput:
+        """u at each state (..., 2), without torque rows, as `LyapunovController.evaluate`.
+
+        V is the nominal attractor's energy 1/2 |p - p*|^2 + 1/2 |w|^2 (a measure of
+        progress, not a Lyapunov function of the filtered loop); G = -(u + K_d w).
+        """
+        shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1], w.shape[:-1])
+        P, Q, Wd = (np.broadcast_to(a, (*shape, 2)).reshape(-1, 2) for a in (p, q, w))
+        u, h = np.empty((len(P), 2)), np.empty((len(P), len(self.barriers)))
+        for i in range(len(P)):
+            solution = self.solve(P[i], Q[i], Wd[i])
+            u[i], h[i] = solution.u, solution.h
+        e = P - np.array((self.target.x, self.target.y))
+        V = 0.5 * np.sum(e**2, axis=-1) + 0.5 * np.sum(Wd**2, axis=-1)
+        G = -(u + np.array(self.gains.kd) * Wd)
+        k = len(self.barriers)
+        return ControlOutput(
+            u=u.reshape(*shape, 2),
+            G=G.reshape(*shape, 2),
+            V=V.reshape(shape),
+            W=h.reshape(*shape, k),
+        )
+
+
+def _qp(u_nom: Array, G: Array, g: Array) -> tuple[Array, Array] | None:
+    """argmin |u - u_nom|^2 s.t. G u >= g, and its multipliers; None if infeasible.
+
+    When u_nom satisfies every row it is the minimiser, returned as it is with no
+    multiplier (no solver call: the filter is inactive). Otherwise DAQP solves
+    min 1/2 x'Hx + f'x s.t. bl <= A x <= bu, here H = 2 I and f = -2 u_nom.
+    """
+    if np.all(G @ u_nom >= g):
+        return u_nom.copy(), np.zeros(len(g))
+    H = 2.0 * np.eye(2)
+    f = -2.0 * u_nom
+    A = np.ascontiguousarray(G, dtype=np.float64)
+    bupper = np.full(len(g), 1e30)
+    blower = np.ascontiguousarray(g, dtype=np.float64)
+    sense = np.zeros(len(g), dtype=np.int32)
+    x, _, exitflag, info = daqp.solve(H, f, A, bupper, blower, sense)
+    if exitflag not in _SOLVED:
+        return None
+    # DAQP's lambda is signed by which bound is active: the lower bound gives lambda < 0.
+    return np.asarray(x, dtype=np.float64), np.maximum(-np.asarray(info["lam"]), 0.0)
