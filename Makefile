@@ -36,7 +36,7 @@ maps: $(STAMP)
 	$(PY) -m sim sweep models/examples/scenario2-trapped.toml --mode dynamic --grid 50
 
 # Physics under stress: each axis from the scenarios' own starts, then torque limit x
-# noise crossed over 21 starts of Scenario 2, 40 s runs (about 3 minutes on 2 cores).
+# noise crossed over 21 starts of Scenario 2, 40 s runs (a few minutes on 2 cores).
 stress: $(STAMP)
 	$(PY) -m sim stress scenario1 --t-final 20 --tolerance 0.05 --quiet
 	$(PY) -m sim stress scenario2 --avoidance clearance --quiet

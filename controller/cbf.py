@@ -52,8 +52,13 @@ from controller.lyapunov import ControlOutput
 from controller.params import ArmGeometry, ParameterError, Target, require_positive
 from controller.types import Array
 
-# DAQP's exit flags: 1 optimal, 2 soft optimal, -1 infeasible (its documentation).
-_SOLVED = (1, 2)
+# DAQP's exit flags: 1 optimal, 2 soft optimal, -1 infeasible; any other is a failure of
+# the solver (cycling, iteration limit, ...), not a property of the QP.
+_SOLVED, _INFEASIBLE = (1, 2), -1
+
+
+class QpError(RuntimeError):
+    """DAQP stopped without an answer for a reason other than infeasibility."""
 
 
 @dataclass(frozen=True)
@@ -233,6 +238,9 @@ class CbfFilter:
 def _qp(u_nom: Array, G: Array, g: Array) -> tuple[Array, Array] | None:
     """argmin |u - u_nom|^2 s.t. G u >= g, and its multipliers; None if infeasible.
 
+    Raises:
+        QpError: DAQP failed for another reason (its exit flag says which).
+
     When u_nom satisfies every row it is the minimiser, returned as it is with no
     multiplier (no solver call: the filter is inactive). Otherwise DAQP solves
     min 1/2 x'Hx + f'x s.t. bl <= A x <= bu, here H = 2 I and f = -2 u_nom.
@@ -246,7 +254,9 @@ def _qp(u_nom: Array, G: Array, g: Array) -> tuple[Array, Array] | None:
     blower = np.ascontiguousarray(g, dtype=np.float64)
     sense = np.zeros(len(g), dtype=np.int32)
     x, _, exitflag, info = daqp.solve(H, f, A, bupper, blower, sense)
-    if exitflag not in _SOLVED:
+    if exitflag == _INFEASIBLE:
         return None
+    if exitflag not in _SOLVED:
+        raise QpError(f"DAQP stopped with exit flag {exitflag} on a QP of {len(g)} rows")
     # DAQP's lambda is signed by which bound is active: the lower bound gives lambda < 0.
     return np.asarray(x, dtype=np.float64), np.maximum(-np.asarray(info["lam"]), 0.0)

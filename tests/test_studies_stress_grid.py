@@ -45,15 +45,15 @@ def test_the_grid_and_the_ladder_judge_the_own_start_alike(scenario2: Scenario) 
     assert rung["outcome"] == "contact" and rung["first_contact"]["pair"] == "link2|right_wall"
 
 
-def test_only_a_run_with_a_torque_limit_is_judged_saturated(scenario2: Scenario) -> None:
-    """Without a limit no run is `saturated`; with 1000 N m some first swing is."""
+def test_a_tight_torque_limit_saturates_where_the_ideal_loop_does_not(scenario2: Scenario) -> None:
+    """With 1000 N m some first swing saturates; the same starts on the ideal loop (the
+    grid's baseline) have no `saturated` run."""
     s = scenario2.with_variant("clearance")
-    axes = crossed_axes(["mass_scale=1", "noise=0"])
-    free = stress_grid(s, axes, 4, 0.3, 1, 0.01, workers=1)["points"][0]
     tight = stress_grid(s, crossed_axes(["torque_limit=1000"]), 4, 0.3, 1, 0.01, workers=1)
-    assert free["counts"]["saturated"] == 0
-    point = tight["points"][0]
-    assert point["counts"]["saturated"] >= 1
+    assert tight["points"][0]["counts"]["saturated"] >= 1
+    assert tight["ideal"]["counts"]["saturated"] == 0
+    assert tight["ideal"]["stress"]["torque_limit"] is None
+    assert sum(tight["ideal"]["counts"].values()) == 5 == len(tight["starts"]["initial_min_W"])
 
 
 def test_the_grid_command_writes_its_summary_and_table(tmp_path: Path) -> None:
@@ -78,6 +78,7 @@ def test_the_grid_command_writes_its_summary_and_table(tmp_path: Path) -> None:
         ),
         (["--cross", "noise=0", "--axis", "noise"], "--cross replaces --axis"),
         (["--cross", "control_every=1.5"], "whole numbers"),
+        (["--cross", "torque_limit=abc"], "--cross torque_limit must be numbers"),
         (["--cross", "torque_limit=1,2", "--starts", "1000000"], "points x starts"),
     ],
 )
@@ -85,7 +86,7 @@ def test_a_bad_grid_is_one_line_and_exit_2(
     argv: list[str], named: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """Malformed, unknown, repeated or too many axes, and too many runs: refused first."""
-    assert main(["stress", "scenario1", *argv, "--out", str(tmp_path), "--quiet"]) == 2
+    assert main(["stress", "scenario1", *argv, "--out", str(tmp_path)]) == 2  # bar on
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and named in err, err
     assert list(tmp_path.iterdir()) == []

@@ -88,6 +88,7 @@ def _grid(args: argparse.Namespace) -> int:
     """The crossed axes over the starts: counts per point, written and printed."""
     from tqdm import tqdm
 
+    from sim.common import MAX_RUNS, require_at_most
     from sim.outputs.files import check_writable
     from sim.studies.stress_grid import (
         crossed_axes,
@@ -100,7 +101,8 @@ def _grid(args: argparse.Namespace) -> int:
     scenario = scenario_of(args)
     for path in stress_grid_paths(scenario.name, scenario.variant, args.out):
         check_writable(path)
-    total = math.prod(map(len, axes.values())) * (args.starts + 1)
+    total = (math.prod(map(len, axes.values())) + 1) * (args.starts + 1)  # + the ideal loop
+    require_at_most("points x starts", total, MAX_RUNS, "runs")  # before the bar opens
     with tqdm(total=total, disable=args.quiet, unit="run") as bar:
         summary = stress_grid(
             scenario,

@@ -27,7 +27,7 @@ ATOL = 1e-12
 
 
 def closed_loop_rhs(controller: ControlLaw, x: Array) -> Array:
-    """x' of system (4) under u = -alpha w - G, for states (..., 6)."""
+    """x' of system (4) under the law's u (-alpha w - G for the paper's), states (..., 6)."""
     p, q, w = x[..., 0:2], x[..., 2:4], x[..., 4:6]
     u = controller.evaluate(p, q, w).u
     p_dot = np.einsum("...ij,...j->...i", end_effector_jacobian(controller.geometry, p, q), w)

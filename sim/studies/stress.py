@@ -152,14 +152,15 @@ def stress_paths(name: str, variant: str, out: Path) -> tuple[Path, Path]:
     return out / f"{stem}.json", out / f"{stem}.png"
 
 
-def parse_values(axis: str, text: str) -> tuple[float, ...]:
-    """'1,2,5' as the values of an axis, each checked by building its Stress."""
+def parse_values(axis: str, text: str, flag: str = "--values") -> tuple[float, ...]:
+    """'1,2,5' as the values of an axis (given by option `flag`), each checked by building
+    its Stress."""
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise SimError(f"--values must be numbers separated by commas, got '{text}'") from None
+        raise SimError(f"{flag} must be numbers separated by commas, got '{text}'") from None
     if not all(is_number(v) for v in values):
-        raise SimError(f"--values must be finite numbers, got '{text}'")
+        raise SimError(f"{flag} must be finite numbers, got '{text}'")
     for value in values:
         stress_at({axis: value}, 0)
     return values

@@ -5,7 +5,7 @@ Where the stress ladders (`sim.studies.stress`) ask how far one axis can go from
 scenario's own start, a grid asks how two kinds of trouble combine, and over many starts:
 the starts are the scenario's own and `samples` seeded configurations at rest inside
 D(V) (`sim.studies.sweep.domain.random_configurations`). Each point gets its counts per
-outcome, one letter per start, and which W_i the runs that stopped crossed.
+outcome, one letter per start, and the W_i at which its runs stopped.
 """
 
 from __future__ import annotations
@@ -21,8 +21,9 @@ from sim.common import MAX_RUNS, require_at_most
 from sim.errors import OptionError
 from sim.outputs.figure import save_figure
 from sim.outputs.files import write_json
+from sim.physics.stress import Stress
 from sim.scenario import Scenario
-from sim.studies.cells import LETTERS, OUTCOMES, Cell, own_cell, run_cells
+from sim.studies.cells import IDEAL, LETTERS, OUTCOMES, Cell, own_cell, run_cells
 from sim.studies.stress import AXES, AXIS_UNITS, parse_values, stress_at, stress_header
 from sim.studies.sweep.domain import random_configurations
 
@@ -45,7 +46,7 @@ def crossed_axes(specs: list[str]) -> dict[str, tuple[float, ...]]:
             raise OptionError(f"stress axis '{axis}' unknown; allowed: {', '.join(AXES)}")
         if axis in axes:
             raise OptionError(f"--cross names '{axis}' twice")
-        axes[axis] = parse_values(axis, values)
+        axes[axis] = parse_values(axis, values, f"--cross {axis}")
     if not 1 <= len(axes) <= MAX_CROSSED:
         raise OptionError(f"--cross takes 1 to {MAX_CROSSED} axes, got {len(axes)}")
     return axes
@@ -57,17 +58,17 @@ def grid_cells(
     """The grid's points, its cells (point major, then start) and starts per point.
 
     The starts are the scenario's own, then `samples` seeded ones at rest in D(V); the
-    noise of every run is seeded with `seed` too.
+    noise of every run is seeded with `seed` too. After the points' cells come the same
+    starts on the ideal loop: the baseline that says what each stress costs.
 
     Raises:
         OptionError: More runs than `MAX_RUNS`.
     """
     points = [dict(zip(axes, values, strict=True)) for values in itertools.product(*axes.values())]
-    require_at_most("points x starts", len(points) * (samples + 1), MAX_RUNS, "runs")
+    require_at_most("points x starts", (len(points) + 1) * (samples + 1), MAX_RUNS, "runs")
     q = random_configurations(scenario, scenario.controller(), samples, seed)
     cells = []
-    for point in points:
-        stress = stress_at(point, seed)
+    for stress in [*(stress_at(point, seed) for point in points), IDEAL]:
         cells.append(own_cell(scenario, stress))
         cells.extend(Cell((float(a), float(b)), (0.0, 0.0), stress) for a, b in q)
     return points, cells, samples + 1
@@ -102,24 +103,9 @@ def stress_grid(
     """
     points, cells, per_point = grid_cells(scenario, axes, samples, seed)
     runs = run_cells(scenario, cells, t_final, tolerance, workers, scheduler, progress)
-    rows = []
-    for k, point in enumerate(points):
-        mine = runs[k * per_point : (k + 1) * per_point]
-        found = [r["outcome"] for r in mine]
-        final = [r["final_distance"] for r in mine if r["final_distance"] is not None]
-        crossed = [r["stop"]["function"] for r in mine if "function" in r.get("stop", {})]
-        rows.append(
-            {
-                "values": point,
-                "stress": cells[k * per_point].stress.as_json(),
-                "counts": {o: found.count(o) for o in OUTCOMES},
-                "outcomes": "".join(LETTERS[OUTCOMES.index(o)] for o in found),
-                "own_start": {"outcome": found[0], "final_distance": mine[0]["final_distance"]},
-                "median_final_distance": float(np.median(final)) if final else None,
-                "crossed_by_W": {name: crossed.count(name) for name in sorted(set(crossed))},
-                "errors": [r["error"] for r in mine if "error" in r],
-            }
-        )
+    blocks = [(runs[k : k + per_point], cells[k].stress) for k in range(0, len(runs), per_point)]
+    rows = [{"values": point, **_block(*b)} for point, b in zip(points, blocks, strict=False)]
+    ideal = blocks[-1][0]
     starts = [(c.q, c.w) for c in cells[:per_point]]
     return {
         "kind": "stress-grid",
@@ -130,8 +116,30 @@ def stress_grid(
             "count": per_point,
             "first": "the scenario's own start; the others at rest, seeded, inside D(V)",
             "theta_deg": [np.degrees(q).round(4).tolist() for q, _ in starts],
+            "initial_min_W": [r["initial_min_W"] for r in ideal],
+            "ideal_peak_torque": [
+                max(r["max_abs_torque"]) if r.get("max_abs_torque") else None for r in ideal
+            ],
         },
+        "ideal": _block(*blocks[-1]),
         "points": rows,
+    }
+
+
+def _block(mine: list[dict[str, Any]], stress: Stress) -> dict[str, Any]:
+    """The summary of one point's runs under `stress`, one per start."""
+    found = [r["outcome"] for r in mine]
+    final = [r["final_distance"] for r in mine if r["final_distance"] is not None]
+    stopped = [r["stop"]["function"] for r in mine if "function" in r.get("stop", {})]
+    return {
+        "stress": stress.as_json(),
+        "counts": {o: found.count(o) for o in OUTCOMES},
+        "outcomes": "".join(LETTERS[OUTCOMES.index(o)] for o in found),
+        "own_start": {"outcome": found[0], "final_distance": mine[0]["final_distance"]},
+        "median_final_distance": float(np.median(final)) if final else None,
+        # Where runs stopped, whatever their outcome (a contact's run stops too).
+        "stopped_by_W": {name: stopped.count(name) for name in sorted(set(stopped))},
+        "errors": [r["error"] for r in mine if "error" in r],
     }
 
 

@@ -6,8 +6,10 @@ on all of them in one call.
 contact-free model, tau = M(q) u + b(q, w), from the bound `M` (MuJoCo's compressed
 lower triangle: M00, M10, M11 for this chain) and `qfrc_bias`, current after each
 `step(stage=mjSTAGE_VEL)` of a persistent batch. A run leaves the batch where the
-compiled loop stops it (some W_i <= 0, or a non-finite law), so both ways take the same
-physics steps. What this way leaves out, and the compiled loop does not: reading
+compiled loop stops it (some W_i <= 0, or a non-finite law), so where no start is in
+contact at t = 0 (the compiled runner does not step those) and MuJoCo does not warn,
+both ways take the same physics steps (checked on the benchmarked map). What this way
+leaves out, and the compiled loop does not: reading
 contacts, sampling the trajectory and the MuJoCo warning checks. Its time is therefore
 a lower bound of what a full implementation on `Batch` would cost.
 """
