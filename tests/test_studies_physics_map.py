@@ -155,3 +155,18 @@ def test_a_worker_that_dies_is_one_line_not_a_traceback() -> None:
     with pytest.raises(BackendError, match="a worker process died") as caught:
         map_ordered(os._exit, [3, 3], workers=2)
     assert "\n" not in str(caught.value)
+
+
+def test_scheduler_local_starts_a_cluster_and_gives_the_same_json(
+    scenario2: Scenario, tmp_path: Path
+) -> None:
+    """`--scheduler local` (a LocalCluster started for the command) and the local pool
+    write the same physics map, byte for byte."""
+    argv = ["sweep", "scenario2", "--mode", "dynamic", "--grid", "4", "--t-final", "0.5"]
+    for name, extra in (("pool", ["--workers", "2"]), ("cluster", ["--scheduler", "local"])):
+        (tmp_path / name).mkdir()
+        assert main([*argv, *extra, "--out", str(tmp_path / name)]) == 0
+    written = [
+        (tmp_path / n / "sweep-scenario2-physics.json").read_bytes() for n in ("pool", "cluster")
+    ]
+    assert written[0] == written[1]

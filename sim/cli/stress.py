@@ -42,7 +42,10 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         help=f"final distance that counts as reached [m] ({REACH_TOLERANCE:g})",
     )
     p.add_argument("--workers", type=at_least(1), help="local worker processes (default: cores)")
-    p.add_argument("--scheduler", help="Dask scheduler address, tcp://HOST:PORT")
+    p.add_argument(
+        "--scheduler",
+        help="Dask scheduler address, tcp://HOST:PORT, or 'local' to start a LocalCluster here",
+    )
     p.add_argument(
         "--out", type=output_folder, default=RENDERS, help="output folder (default renders/)"
     )

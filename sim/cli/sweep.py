@@ -47,7 +47,11 @@ def add_parser(subparsers: Any) -> None:
         help="map: local worker processes (dynamic default: cores; kinematic: 1, whose law "
         "uses every core)",
     )
-    p.add_argument("--scheduler", help="map: a Dask scheduler to run on, tcp://HOST:PORT")
+    p.add_argument(
+        "--scheduler",
+        help="map: a Dask scheduler to run on, tcp://HOST:PORT, or 'local' to start a "
+        "LocalCluster here (of --workers processes)",
+    )
     p.add_argument(
         "--grid",
         type=at_least(1),
@@ -169,7 +173,8 @@ def main(args: argparse.Namespace) -> int:
     if "roa" in outputs:
         inside = int(roa_grid(scenario, options.grid)[2].sum())
         with _bar(inside + 1, f"{scenario.name} map") as bar:
-            m = roa_map(scenario, options, bar, args.workers or 1, args.scheduler)
+            workers = args.workers or (1 if args.scheduler is None else None)
+            m = roa_map(scenario, options, bar, workers, args.scheduler)
         png, js = outputs["roa"]
         summary = roa_summary(m)
         write_json(js, summary)

@@ -19,6 +19,7 @@ import numba
 
 from sim.errors import BackendError
 
+LOCAL = "local"  # --scheduler local: a Dask LocalCluster started for the one command
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -39,16 +40,19 @@ def map_ordered(
         function: A module-level function (it travels to the workers by name).
         items: Its arguments, plain data.
         workers: Local worker processes (default: the machine's cores); 1 runs here.
-        scheduler: Address of a Dask scheduler (tcp://HOST:PORT); the items go there.
+        scheduler: Address of a Dask scheduler (tcp://HOST:PORT), or `LOCAL` to start a
+            `LocalCluster` of `workers` single-threaded processes here; the items go there.
         done: Called with each item once its result is in (a progress bar).
 
     Raises:
         BackendError: The scheduler cannot be reached.
     """
     tick = done or (lambda _item: None)
+    workers = workers or os.cpu_count() or 1
+    if scheduler == LOCAL:
+        return _map_on_local_cluster(function, items, workers, tick)
     if scheduler is not None:
         return _map_on_dask(function, items, scheduler, tick)
-    workers = workers or os.cpu_count() or 1
     results: list[R] = []
     if workers == 1:
         for item in items:
@@ -76,6 +80,23 @@ def _context() -> multiprocessing.context.BaseContext:
     except ValueError:  # no parallel code has run here
         return multiprocessing.get_context("fork")
     return multiprocessing.get_context("forkserver")
+
+
+def _map_on_local_cluster(
+    function: Callable[[T], R], items: list[T], workers: int, tick: Callable[[T], object]
+) -> list[R]:
+    """The items on a `LocalCluster` started here, closed when they are done."""
+    import logging
+
+    from distributed import LocalCluster
+
+    with LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    ) as cluster:
+        return _map_on_dask(function, items, cluster.scheduler_address, tick)
 
 
 def _map_on_dask(
