@@ -307,20 +307,21 @@ def test_a_chunk_that_raises_is_reported_with_its_starts_and_the_others_kept(
     the outcome of a map where nothing failed."""
     import distributed
 
+    from sim.integrate import batch
     from sim.studies.sweep import roa
 
     options = SweepOptions(grid=10, t_final=2.0)
     whole = roa_map(scenario2, options)
     q = whole.configurations()
     assert len(q) > 16
-    real = roa.integrate_batch
+    real = batch.integrate_batch
 
     def fail_on_second_chunk(controller, x0, *rest):  # type: ignore[no-untyped-def]
         if np.any(np.all(x0[:, 2:4] == q[8], axis=1)):
             raise FloatingPointError("overflow encountered in multiply")
         return real(controller, x0, *rest)
 
-    monkeypatch.setattr(roa, "integrate_batch", fail_on_second_chunk)
+    monkeypatch.setattr(batch, "integrate_batch", fail_on_second_chunk)
     monkeypatch.setattr(roa, "CHUNK", 8)
     with distributed.LocalCluster(
         n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
@@ -338,3 +339,49 @@ def test_a_chunk_that_raises_is_reported_with_its_starts_and_the_others_kept(
     assert np.flatnonzero(failed).tolist() == list(range(8, 16))
     assert np.array_equal(m.result.outcome[~failed], whole.result.outcome[~failed])
     assert summary["counts"]["failed"] == 8 and "failed_chunks" not in roa_summary(whole)
+
+
+def test_parameter_sweeps_on_worker_processes_are_the_sweeps_in_one_process(
+    scenario2: Scenario, tmp_path: Path
+) -> None:
+    """--workers 2 sends each (parameter, value) batch to a process: the same JSON."""
+    argv = ["sweep", "scenario2", "--only", "params", "--param", "alpha1", "--param"]
+    argv += ["ee_right_wall", "--values", "3", "--samples", "2", "--t-final", "2"]
+    for name, extra in (("one", []), ("two", ["--workers", "2"])):
+        (tmp_path / name).mkdir()
+        assert main([*argv, *extra, "--out", str(tmp_path / name)]) == 0
+    one, two = (tmp_path / n / "sweep-scenario2-params.json" for n in ("one", "two"))
+    assert one.read_bytes() == two.read_bytes()
+
+
+def test_a_parameter_value_whose_batch_raises_is_failed_and_listed(
+    scenario2: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """One alpha1 value's batch raises: its runs are `failed`, the summary lists it under
+    failed_values, and the other values ran."""
+    from sim.integrate import batch
+    from sim.studies.sweep.claims import params_summary
+    from sim.studies.sweep.params import parameter_sweeps, sweep_starts
+
+    options = SweepOptions(values=3, samples=2, t_final=1.0)
+    real = batch.integrate_batch
+
+    def fail_at_the_largest_alpha(controller, x0, *rest):  # type: ignore[no-untyped-def]
+        if controller.gains.alpha1 > 500.0:  # the last of 10, 100, 1000
+            raise MemoryError("out of memory")
+        return real(controller, x0, *rest)
+
+    monkeypatch.setattr(batch, "integrate_batch", fail_at_the_largest_alpha)
+    starts = sweep_starts(scenario2, options)
+    (sweep,) = parameter_sweeps(scenario2, ("alpha1",), starts, options)
+    assert [e["error"] for e in sweep.errors] == ["MemoryError: out of memory"]
+    assert np.all(sweep.runs[-1].outcome == FAILED)
+    assert not np.any(sweep.runs[0].outcome == FAILED)
+    summary = params_summary(scenario2, [sweep], starts, options)
+    assert summary["failed_values"] == [
+        {
+            "parameter": "alpha1",
+            "value": float(sweep.values[-1]),
+            "error": "MemoryError: out of memory",
+        }
+    ]

@@ -18,7 +18,7 @@ from sim.studies.sweep.bench import bench_sweep
 from sim.studies.sweep.claims import params_summary
 from sim.studies.sweep.figures import params_figure, roa_figure
 from sim.studies.sweep.options import Progress, SweepOptions
-from sim.studies.sweep.params import check_parameters, parameter_sweep, sweep_starts
+from sim.studies.sweep.params import check_parameters, parameter_sweeps, sweep_starts
 from sim.studies.sweep.roa import roa_grid, roa_map, roa_summary
 
 KINDS = ("roa", "params")
@@ -149,10 +149,8 @@ def main(args: argparse.Namespace) -> int:
     )
     if args.mode == "dynamic":
         return _physics(scenario, options, folder / f"{stem}-physics", args)
-    if (args.workers is not None or args.scheduler is not None) and (
-        args.bench or args.only == "params"
-    ):
-        raise OptionError("--workers, --scheduler: for the map only (not --bench, --only params)")
+    if (args.workers is not None or args.scheduler is not None) and args.bench:
+        raise OptionError("--workers, --scheduler: for the map and the sweeps, not --bench")
     if args.bench:
         path = folder / f"{stem}-bench.json"
         check_writable(path)
@@ -186,7 +184,10 @@ def main(args: argparse.Namespace) -> int:
         require_at_most("parameters x values x starts", total, MAX_RUNS, "runs")
         starts = sweep_starts(scenario, options)
         with _bar(total, f"{scenario.name} sweeps") as bar:
-            sweeps = [parameter_sweep(scenario, p, starts, options, bar) for p in params]
+            workers = args.workers or (1 if args.scheduler is None else None)
+            sweeps = parameter_sweeps(
+                scenario, params, starts, options, bar, workers, args.scheduler
+            )
         png, js = outputs["params"]
         summary = params_summary(scenario, sweeps, starts, options)
         write_json(js, summary)

@@ -98,6 +98,26 @@ class BatchState:
         )
 
 
+def integrate_or_error(
+    controller: LyapunovController,
+    x0: Array,
+    options: BatchOptions,
+    progress: Callable[[int], object] | None = None,
+) -> BatchResult | str:
+    """`integrate_batch`, or the error it raised as one line.
+
+    For a chunk of a distributed sweep: its starts are then reported `failed` with the
+    error, and the other chunks kept. A `SimError` (bad input, the user's to fix) is
+    raised as it is.
+    """
+    try:
+        return integrate_batch(controller, x0, options, progress)
+    except SimError:
+        raise
+    except Exception as err:  # reported with the chunk's starts; the other chunks are kept
+        return f"{type(err).__name__}: {err}".splitlines()[0]
+
+
 def states_at_rest(geometry: ArmGeometry, q: Array) -> Array:
     """Initial states (n, 6) at rest at joint angles q (n, 2) [rad]: x = (FK(q), q, 0, 0)."""
     q = np.asarray(q, dtype=float).reshape(-1, 2)

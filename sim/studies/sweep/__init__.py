@@ -24,7 +24,7 @@ One concept per module:
 - `options`: what a sweep covers and how its runs are integrated (`SweepOptions`);
 - `domain`: the configurations it starts from (joint box, grid, D(V), random samples);
 - `roa`: the region-of-attraction map, its traps and its summary;
-- `params`: the parameter sweeps (`parameter_sweep`, `ParameterSweep`);
+- `params`: the parameter sweeps (`parameter_sweeps`, `ParameterSweep`);
 - `claims`: the trends that test the paper's claims, and the sweeps' summary;
 - `header`: what every summary starts with (scenario, solver, criteria, versions);
 - `figures`: the PNG of the map and of the sweeps;

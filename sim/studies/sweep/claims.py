@@ -88,6 +88,9 @@ def params_summary(
             "claims": _claims(parameters),
         }
     )
+    failed = [{"parameter": sw.name, **e} for sw in sweeps for e in sw.errors]
+    if failed:  # only then: sweeps whose batches all ran have no such entry
+        summary["failed_values"] = failed
     return summary
 
 

@@ -4,16 +4,19 @@ nominal value, the same starts run for each value (`ParameterSweep`)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from controller import Gains
-from sim.common import Array, BoolArray
+from sim.common import MODELS_DIR, Array, BoolArray
 from sim.errors import OptionError
-from sim.integrate.batch import integrate_batch, states_at_rest
+from sim.integrate.batch import integrate_or_error, states_at_rest
+from sim.integrate.options import BatchOptions
 from sim.integrate.outcomes import MOVING, BatchResult
-from sim.scenario import Scenario
+from sim.scenario import Scenario, parse_scenario
+from sim.studies.parallel import map_ordered
 from sim.studies.sweep.domain import initial_state, random_configurations
 from sim.studies.sweep.options import Progress, SweepOptions
 
@@ -82,6 +85,8 @@ class ParameterSweep:
         W0: Avoidance functions at each start (runs, k); beta does not change them.
         W_end: Avoidance functions at the end of each run at the nominal value (runs, k).
         column: Index of the associated W_i of a beta, None for an alpha.
+        errors: Values whose batch raised, each {"value", "error"}; their runs are
+            `failed` at their starts.
     """
 
     name: str
@@ -91,6 +96,7 @@ class ParameterSweep:
     W0: Array
     W_end: Array
     column: int | None
+    errors: tuple[dict[str, Any], ...] = ()
 
     @property
     def nominal_index(self) -> int:
@@ -146,29 +152,86 @@ class ParameterSweep:
         return W[:, 0], median_rows(relative)
 
 
-def parameter_sweep(
+def parameter_sweeps(
     scenario: Scenario,
-    name: str,
+    names: tuple[str, ...],
     starts: Array,
     options: SweepOptions,
     progress: Progress | None = None,
-) -> ParameterSweep:
-    """Run `starts` (m, 6) once for each value of parameter `name`."""
-    nominal = nominal_value(scenario, name)
-    values = parameter_values(nominal, options)
+    workers: int | None = 1,
+    scheduler: str | None = None,
+) -> list[ParameterSweep]:
+    """Run `starts` (m, 6) once for each value of each parameter in `names`.
+
+    With `workers` other than 1 or a `scheduler`, every (parameter, value) batch is one
+    chunk on `map_ordered` (local processes or Dask), all of them at once; the runs are
+    the same bit for bit. A value whose batch raises is kept as `failed` runs and listed
+    in its sweep's `errors`.
+    """
     batch = options.batch_options(scenario)
-    runs = tuple(
-        integrate_batch(
-            with_parameter(scenario, name, float(v)).controller(), starts, batch, progress
+    values = {name: parameter_values(nominal_value(scenario, name), options) for name in names}
+    document, source = scenario.resolved(), str(scenario.source)
+    chunks = [
+        ValueChunk(document, source, name, float(v), starts, batch)
+        for name in names
+        for v in values[name]
+    ]
+    if workers == 1 and scheduler is None:
+        parts = [integrate_value(chunk, progress) for chunk in chunks]
+    else:
+        tick = progress or (lambda _n: None)
+        parts = map_ordered(
+            integrate_value, chunks, workers, scheduler, lambda _c: tick(len(starts))
         )
-        for v in values
-    )
     controller = scenario.controller()
     W0 = controller.avoidance_values(starts[:, 0:2], starts[:, 2:4])
-    end = runs[_closest(values, nominal)].final
-    W_end = controller.avoidance_values(end[:, 0:2], end[:, 2:4])
-    column = None if name in ALPHAS else controller.names.index(name)
-    return ParameterSweep(name, nominal, values, runs, W0, W_end, column)
+    sweeps, k = [], 0
+    for name in names:
+        runs, errors = [], []
+        for value, part in zip(values[name], parts[k : k + len(values[name])], strict=True):
+            if isinstance(part, str):
+                errors.append({"value": float(value), "error": part})
+                part = BatchResult.failed(starts, controller.names, batch)
+            runs.append(part)
+        k += len(values[name])
+        nominal = nominal_value(scenario, name)
+        end = runs[_closest(values[name], nominal)].final
+        W_end = controller.avoidance_values(end[:, 0:2], end[:, 2:4])
+        column = None if name in ALPHAS else controller.names.index(name)
+        sweeps.append(
+            ParameterSweep(
+                name, nominal, values[name], tuple(runs), W0, W_end, column, tuple(errors)
+            )
+        )
+    return sweeps
+
+
+@dataclass(frozen=True)
+class ValueChunk:
+    """The starts of one parameter value, as plain data for a worker.
+
+    Attributes:
+        document: `Scenario.resolved()`.
+        source: Where the scenario came from.
+        name: The parameter.
+        value: Its value.
+        starts: Initial states (m, 6).
+        batch: The integrator's options.
+    """
+
+    document: dict[str, Any]
+    source: str
+    name: str
+    value: float
+    starts: Array
+    batch: BatchOptions
+
+
+def integrate_value(chunk: ValueChunk, progress: Progress | None = None) -> BatchResult | str:
+    """The runs of a chunk's starts with its parameter value, or their error in one line."""
+    scenario = parse_scenario(chunk.document, MODELS_DIR.parent / chunk.source)
+    controller = with_parameter(scenario, chunk.name, chunk.value).controller()
+    return integrate_or_error(controller, chunk.starts, chunk.batch, progress)
 
 
 def _closest(values: Array, nominal: float) -> int:

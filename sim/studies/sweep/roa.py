@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from controller import LyapunovController
 from sim.common import MODELS_DIR, Array, BoolArray
-from sim.integrate.batch import integrate_batch, states_at_rest
+from sim.integrate.batch import integrate_batch, integrate_or_error, states_at_rest
 from sim.integrate.outcomes import LEFT_DOMAIN, OUTCOMES, TRAPPED, BatchResult, outcome_counts
 from sim.scenario import Scenario, parse_scenario
 from sim.studies.parallel import map_ordered
@@ -97,11 +97,9 @@ def integrate_chunk(chunk: Chunk, progress: Progress | None = None) -> BatchResu
     """The batched runs of a chunk's starts, or the error they raised, in one line."""
     scenario = parse_scenario(chunk.document, MODELS_DIR.parent / chunk.source)
     x0 = states_at_rest(scenario.geometry, chunk.q)
-    batch = chunk.options.batch_options(scenario)
-    try:
-        return integrate_batch(scenario.controller(), x0, batch, progress)
-    except Exception as err:  # reported with the chunk's starts; the other chunks are kept
-        return f"{type(err).__name__}: {err}".splitlines()[0]
+    return integrate_or_error(
+        scenario.controller(), x0, chunk.options.batch_options(scenario), progress
+    )
 
 
 def roa_map(
