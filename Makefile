@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench maps stress clean
+.PHONY: demo test bench maps stress laws clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m sim bench --json renders/bench.json
+	$(PY) -m sim bench --laws --json renders/bench-laws.json
 	$(PY) -m sim sweep scenario2 --bench
 	$(PY) -m sim sweep scenario2 --avoidance clearance --mode dynamic --grid 50 --bench
 
@@ -42,6 +43,11 @@ stress: $(STAMP)
 	$(PY) -m sim stress scenario2 --avoidance clearance --quiet
 	$(PY) -m sim stress scenario2 --avoidance clearance --quiet --starts 20 --t-final 40 \
 		--cross torque_limit=2000,5000,10000,20000 --cross noise=0,1e-5,1e-4
+
+# The two control laws on the same physics (ideal, torque limits, noise), both scenarios.
+laws: $(STAMP)
+	$(PY) -m sim compare-laws scenario2 --avoidance clearance --quiet
+	$(PY) -m sim compare-laws scenario1 --quiet
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache *.egg-info

@@ -27,7 +27,8 @@ from controller.kinematics import (
     forward_kinematics,
     inverse_kinematics,
 )
-from controller.lyapunov import AvoidanceTerm, ControlOutput, LyapunovController
+from controller.law import ControlLaw, ControlOutput
+from controller.lyapunov import AvoidanceTerm, LyapunovController
 from controller.params import ArmGeometry, Gains, ParameterError, Rectangle, Target
 
 __all__ = [
@@ -36,6 +37,7 @@ __all__ = [
     "AvoidanceFunction",
     "AvoidanceTerm",
     "AvoidanceValue",
+    "ControlLaw",
     "ControlOutput",
     "Gains",
     "LyapunovController",

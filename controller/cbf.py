@@ -48,13 +48,14 @@ import numpy as np
 
 from controller.avoidance import AffineAvoidance, affine_values
 from controller.kinematics import end_effector_jacobian
-from controller.lyapunov import ControlOutput
+from controller.law import Command, ControlOutput, TorqueBounds
 from controller.params import ArmGeometry, ParameterError, Target, require_positive
 from controller.types import Array
 
 # DAQP's exit flags: 1 optimal, 2 soft optimal, -1 infeasible; any other is a failure of
 # the solver (cycling, iteration limit, ...), not a property of the QP.
 _SOLVED, _INFEASIBLE = (1, 2), -1
+TORQUE_INSIDE = 1e-4  # [N m]: a hundred times DAQP's primal tolerance (1e-6)
 
 
 class QpError(RuntimeError):
@@ -91,21 +92,6 @@ class CbfGains:
             raise ParameterError(
                 f"CBF gains need k1^2 >= 4 k0 (real roots), got k0 = {self.k0}, k1 = {self.k1}"
             )
-
-
-@dataclass(frozen=True)
-class TorqueBounds:
-    """The arm's dynamics at one state, for the torque rows of the QP.
-
-    Attributes:
-        M: Joint-space inertia (2, 2) [kg m^2].
-        b: Bias forces, Coriolis, centrifugal and gravity (2,) [N m].
-        limit: Largest |tau_j| of each motor (2,) [N m].
-    """
-
-    M: Array
-    b: Array
-    limit: Array
 
 
 @dataclass(frozen=True)
@@ -164,9 +150,22 @@ class CbfFilter:
         """Names of the barriers, in order."""
         return tuple(f.name for f in self.barriers)
 
+    @property
+    def uses_dynamics(self) -> bool:
+        """True: under a torque limit the QP takes the arm's M and b (torque rows)."""
+        return True
+
     def affine_table(self) -> None:
         """None: the QP runs in Python, so the physics loop takes its Python path."""
         return None
+
+    def command(self, p: Array, q: Array, w: Array, torque: TorqueBounds | None) -> Command:
+        """`solve` as a `Command`: the note says when the torque rows were dropped or the
+        QP had no answer."""
+        s = self.solve(p, q, w, torque)
+        if not s.feasible:
+            return Command(s.u, "infeasible: barriers contradict, u = u_nom")
+        return Command(s.u, "relaxed: torque rows dropped" if s.relaxed else None)
 
     def solve(
         self, p: Array, q: Array, w: Array, torque: TorqueBounds | None = None
@@ -177,9 +176,12 @@ class CbfFilter:
         k0, k1 = self.gains.k0, self.gains.k1
         G, g = a, -(c + k1 * (a @ w) + k0 * h)
         if torque is not None:
-            # |M u + b| <= limit as -M u >= b - limit and M u >= -limit - b.
+            # |M u + b| <= limit as -M u >= b - limit and M u >= -limit - b, aimed
+            # TORQUE_INSIDE within the limit so that the solver's tolerance never makes
+            # the motors clip its answer.
+            limit = torque.limit - TORQUE_INSIDE
             G_all = np.vstack((G, -torque.M, torque.M))
-            g_all = np.concatenate((g, torque.b - torque.limit, -torque.limit - torque.b))
+            g_all = np.concatenate((g, torque.b - limit, -limit - torque.b))
             solved = _qp(u_nom, G_all, g_all)
             if solved is not None:
                 return QpSolution(solved[0], u_nom, h, (G_all, g_all), solved[1], True, False)

@@ -3,16 +3,62 @@
 A law maps states (p, q, w) to joint accelerations u and reports the avoidance values it
 watches (the W_i, or the barriers h_i), which the loops use to stop a run that crosses
 one. `LyapunovController` (the paper's law) and `CbfFilter` (the CBF-QP safety filter)
-are the two.
+are the two. A law that `uses_dynamics` takes the arm's M(q), b(q, w) and torque limits
+at each control update (`command`); the caller (MuJoCo, in `sim`) computes them.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Protocol
 
-from controller.lyapunov import ControlOutput
 from controller.params import ArmGeometry
 from controller.types import Array
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Everything the controller computed at a batch of states.
+
+    Attributes:
+        u: Commanded joint accelerations (..., 2) [rad/s^2].
+        G: The gradient term (..., 2), u = -alpha * w - G.
+        V: Lyapunov function (...,).
+        W: Avoidance function values (..., k), in the controller's term order.
+    """
+
+    u: Array
+    G: Array
+    V: Array
+    W: Array
+
+
+@dataclass(frozen=True)
+class TorqueBounds:
+    """The arm's dynamics at one state, for a law that respects torque limits.
+
+    Attributes:
+        M: Joint-space inertia in motor units (2, 2): tau = M u + b [N m per rad/s^2].
+        b: Bias forces, Coriolis, centrifugal and gravity, in motor units (2,) [N m].
+        limit: Largest |tau_j| of each motor (2,) [N m].
+    """
+
+    M: Array
+    b: Array
+    limit: Array
+
+
+@dataclass(frozen=True)
+class Command:
+    """A law's answer at one control update.
+
+    Attributes:
+        u: Joint accelerations (2,) [rad/s^2].
+        note: None, or what the law had to give up to answer (for the run's report).
+    """
+
+    u: Array
+    note: str | None = None
 
 
 class ControlLaw(Protocol):
@@ -28,12 +74,21 @@ class ControlLaw(Protocol):
         """Names of the avoidance values in `ControlOutput.W`, in order."""
         ...
 
+    @property
+    def uses_dynamics(self) -> bool:
+        """Whether `command` wants the arm's dynamics (`TorqueBounds`) under a limit."""
+        ...
+
     def avoidance_values(self, p: Array, q: Array) -> Array:
         """The avoidance values at p, q (..., 2) each (..., k)."""
         ...
 
     def evaluate(self, p: Array, q: Array, w: Array) -> ControlOutput:
         """u, G, V and W at states p, q, w (..., 2) each."""
+        ...
+
+    def command(self, p: Array, q: Array, w: Array, torque: TorqueBounds | None) -> Command:
+        """u at one state (2,) each, within the torque bounds if the law takes them."""
         ...
 
     def affine_table(self) -> tuple[Array, Array, Array, Array] | None:

@@ -30,6 +30,7 @@ from controller.avoidance import (
     GroupEvaluator,
 )
 from controller.compiled import PARALLEL_FROM, law_rows, law_rows_parallel
+from controller.law import Command, ControlOutput
 from controller.params import ArmGeometry, Gains, ParameterError, Target, require_positive
 from controller.types import Array
 
@@ -48,23 +49,6 @@ class AvoidanceTerm:
 
     def __post_init__(self) -> None:
         require_positive(f"beta of {self.function.name}", self.beta)
-
-
-@dataclass(frozen=True)
-class ControlOutput:
-    """Everything the controller computed at a batch of states.
-
-    Attributes:
-        u: Commanded joint accelerations (..., 2) [rad/s^2].
-        G: The gradient term (..., 2), u = -alpha * w - G.
-        V: Lyapunov function (...,).
-        W: Avoidance function values (..., k), in the controller's term order.
-    """
-
-    u: Array
-    G: Array
-    V: Array
-    W: Array
 
 
 @dataclass(frozen=True)
@@ -164,6 +148,15 @@ class LyapunovController:
     def avoidance_values(self, p: Array, q: Array) -> Array:
         """W_i at the given states (..., k)."""
         return self.avoidance(p, q).value
+
+    @property
+    def uses_dynamics(self) -> bool:
+        """False: the paper's law asks what it asks; the motors clip at a limit."""
+        return False
+
+    def command(self, p: Array, q: Array, w: Array, torque: object = None) -> Command:
+        """u at one state (2,) each, as `evaluate` gives it (`torque` is not used)."""
+        return Command(self.evaluate(p, q, w).u)
 
     def evaluate(self, p: Array, q: Array, w: Array) -> ControlOutput:
         """u, G, V and the W_i at end-effector positions p, joint angles q and rates w.

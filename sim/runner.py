@@ -124,7 +124,7 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
     if s.mode == "dynamic" and s.dt > s.output_step:
         raise OptionError(f"dt = {s.dt} must not exceed the output step {s.output_step}")
     require_at_most("t_final / output step", s.t_final / s.output_step, MAX_SAMPLES, "samples")
-    controller = scenario.controller()
+    controller = scenario.control_law()
     residual = None
     if s.mode == "kinematic":
         x0 = scenario.initial_state(s.fk_start)
@@ -152,6 +152,7 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
         source=project_path(scenario.source),
         mode=s.mode,
         avoidance=scenario.variant,
+        law=scenario.law_description(),
         t_final=s.t_final,
         target=(scenario.target.x, scenario.target.y),
         method=method,

@@ -100,6 +100,8 @@ class Trajectory:
         clearance_names: "ARM_GEOM|OBSTACLE_GEOM" of each column of `clearance`.
         min_clearance: Smallest signed distance per pair over every step [m].
         saturated_steps: Steps at which a motor could not give the torque asked for.
+        law_notes: What the law had to give up (a CBF QP without its torque rows, or with
+            no answer), each with its number of control updates and the first time [s].
     """
 
     t: Array
@@ -118,6 +120,7 @@ class Trajectory:
     clearance_names: tuple[str, ...] = ()
     min_clearance: dict[str, float] = field(default_factory=dict)
     saturated_steps: int = 0
+    law_notes: dict[str, tuple[int, float]] = field(default_factory=dict)
 
     def distance(self, target: tuple[float, float]) -> Array:
         """End-effector distance to the target at each sample [m]."""

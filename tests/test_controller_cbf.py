@@ -7,20 +7,20 @@ import math
 import numpy as np
 import pytest
 
-from controller import AffineAvoidance, forward_kinematics
-from controller.cbf import CbfFilter, CbfGains, TorqueBounds
+from controller import forward_kinematics
+from controller.cbf import CbfFilter, CbfGains
+from controller.law import TorqueBounds
 from controller.params import ParameterError
 from sim import Scenario
 from sim.integrate.kinematic import simulate_kinematic
 from sim.studies.sweep.domain import random_configurations
 
-GAINS = CbfGains(kp=(1.0, 1.0), kd=(100.0, 100.0), k0=25.0, k1=10.0)
-
 
 def _filter(scenario: Scenario) -> CbfFilter:
-    terms = scenario.controller().terms
-    barriers = tuple(t.function for t in terms if isinstance(t.function, AffineAvoidance))
-    return CbfFilter(scenario.geometry, scenario.target, GAINS, barriers)
+    """The scenario's CBF law: its W_i as barriers, the gains of its [law.cbf]."""
+    law = scenario.with_law("cbf").control_law()
+    assert isinstance(law, CbfFilter)
+    return law
 
 
 def _random_states(scenario: Scenario, n: int, seed: int) -> list[tuple[np.ndarray, ...]]:
@@ -32,13 +32,13 @@ def _random_states(scenario: Scenario, n: int, seed: int) -> list[tuple[np.ndarr
 
 
 def test_far_from_every_obstacle_the_filter_is_inactive(scenario2: Scenario) -> None:
-    """At rest, elbow down, every h_i at least 0.48 (m or rad) away: u is u_nom exactly
-    and no multiplier is active."""
+    """At rest, elbow down, every h_i at least 0.57 (m or rad) away and the pull towards
+    the target moderate: u is u_nom exactly and no multiplier is active."""
     cbf = _filter(scenario2.with_variant("clearance"))
-    for degrees in ((30.0, 90.0), (40.0, 70.0)):
+    for degrees in ((36.5, 61.5), (39.5, 54.2)):
         q = np.radians(degrees)
         solution = cbf.solve(forward_kinematics(cbf.geometry, q), q, np.zeros(2))
-        assert np.min(solution.h) > 0.48
+        assert np.min(solution.h) > 0.57
         assert np.array_equal(solution.u, solution.u_nom)
         assert np.all(solution.multipliers == 0.0) and solution.feasible
 
@@ -111,3 +111,52 @@ def test_gains_whose_barrier_polynomial_oscillates_are_refused() -> None:
     """k1^2 < 4 k0 (complex roots, h may overshoot below 0): a ParameterError."""
     with pytest.raises(ParameterError, match="k1\\^2 >= 4 k0"):
         CbfGains(kp=(1.0, 1.0), kd=(1.0, 1.0), k0=100.0, k1=1.0)
+
+
+@pytest.mark.parametrize("name", ["scenario1", "scenario2"])
+def test_on_mujoco_the_filter_keeps_the_thick_arm_off_every_wall_and_reaches(
+    name: str, scenario1: Scenario, scenario2: Scenario
+) -> None:
+    """Clearance margins, the scenario's own start, 20 s on MuJoCo under the CBF law:
+    no contact, every clearance positive, within 0.01 m of the target, no stop."""
+    from sim import run
+
+    scenario = {"scenario1": scenario1, "scenario2": scenario2}[name]
+    result = run(scenario.with_variant("clearance").with_law("cbf"), "dynamic", t_final=20.0)
+    summary = result.report.summary
+    assert summary.physics is not None and summary.physics.contact_count == 0
+    assert min(summary.physics.min_clearance.values()) > 0.0
+    assert summary.stop is None and summary.final.distance < 0.01
+
+
+def test_at_500_n_m_the_filter_crosses_no_barrier_where_the_papers_law_does(
+    scenario2: Scenario,
+) -> None:
+    """Scenario 2, clearance, both motors limited to 500 N m: the paper's law is carried
+    across W4 into the right wall; the CBF law crosses nothing and touches nothing."""
+    from sim import run
+    from sim.physics.stress import Stress
+
+    s = scenario2.with_variant("clearance")
+    limit = Stress(torque_limit=(500.0, 500.0))
+    paper = run(s, "dynamic", t_final=3.0, stress=limit).report.summary
+    cbf = run(s.with_law("cbf"), "dynamic", t_final=3.0, stress=limit).report.summary
+    assert paper.stop is not None and paper.stop.function == "ee_right_wall"
+    assert cbf.stop is None and cbf.physics is not None and cbf.physics.contact_count == 0
+    assert max(cbf.physics.max_abs_torque or [0.0]) <= 500.0
+
+
+def test_the_torque_rows_hold_the_motors_within_a_limit_that_binds(scenario1: Scenario) -> None:
+    """Scenario 1 asks the CBF law for 1726 N m; at 200 N m the QP's torque rows keep every
+    command within the limit (no step saturates) and the arm still reaches 0.05 m."""
+    from sim import run
+    from sim.physics.stress import Stress
+
+    s = scenario1.with_law("cbf")
+    free = run(s, "dynamic", t_final=10.0).report.summary
+    held = run(s, "dynamic", t_final=10.0, stress=Stress(torque_limit=(200.0, 200.0)))
+    summary = held.report.summary
+    assert free.physics is not None and max(free.physics.max_abs_torque or [0.0]) > 1000.0
+    assert summary.physics is not None and summary.physics.saturated_steps == 0
+    assert max(summary.physics.max_abs_torque or [0.0]) <= 200.0
+    assert summary.time_to_reach["0.05"] is not None and summary.physics.law_notes == {}

@@ -145,3 +145,18 @@ def test_the_arm_geoms_are_capsules_in_the_collision_group() -> None:
         assert (collision.group[0], visual.group[0]) == (3, 2)
         np.testing.assert_allclose(collision.size, visual.size)
         assert visual.contype[0] == visual.conaffinity[0] == 0
+
+
+def test_m_u_plus_b_is_what_mj_inverse_gives(scenario2: Scenario) -> None:
+    """`InverseDynamics.dynamics` (M and b for the CBF's torque rows) agrees with
+    `torques` (mj_inverse) at seeded states, to 1e-12 relative."""
+    from sim.physics.loop import DynamicOptions, prepare
+
+    model, _ = prepare(scenario2, DynamicOptions())
+    inverse = InverseDynamics(model)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q, w, u = rng.normal(size=2), rng.normal(size=2), 100.0 * rng.normal(size=2)
+        M, b = inverse.dynamics(q, w)
+        tau = inverse.torques(q, w, u)
+        np.testing.assert_allclose(M @ u + b, tau, rtol=1e-12, atol=1e-12 * np.abs(tau).max())

@@ -43,3 +43,13 @@ def test_the_batch_way_takes_the_physics_maps_steps(scenario2: Scenario) -> None
     steps = [int(r["steps"]) for r in m.runs]
     assert min(steps) < 500 == max(steps)  # some stop early, some run to the end
     assert other["steps"] == sum(steps)
+
+
+def test_the_laws_benchmark_times_both_laws_on_the_physics_loop(scenario2: Scenario) -> None:
+    """`bench --laws` on a short run: every variant timed, and the filter, a QP a step in
+    Python, costs more per step than the paper's compiled loop."""
+    from sim.studies.bench import bench_laws
+
+    r = bench_laws(scenario2.with_variant("clearance"), t_final=0.2, repeats=1)
+    assert r["steps"] == 200 and all(v > 0 for v in r["us_per_step"].values())
+    assert r["us_per_step"]["cbf"] > r["us_per_step"]["lyapunov_compiled"]

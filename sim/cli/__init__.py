@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from controller import ParameterError
-from sim.cli import bench, compare, demo, figure, render, run, stress, sweep
+from sim.cli import bench, compare, compare_laws, demo, figure, render, run, stress, sweep
 from sim.errors import RunFailed, SimError
 
 # In the order `--help` lists them.
@@ -26,6 +26,7 @@ COMMANDS = {
     "run": run,
     "figure": figure,
     "compare": compare,
+    "compare-laws": compare_laws,
     "stress": stress,
     "demo": demo,
     "bench": bench,

@@ -12,7 +12,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from sim.common import VARIANTS
+from sim.common import LAWS, VARIANTS
+from sim.errors import OptionError
 
 if TYPE_CHECKING:
     from sim.physics.stress import Stress
@@ -90,12 +91,32 @@ def add_scenario(p: argparse.ArgumentParser, optional: bool = False) -> None:
     )
 
 
+def add_law(p: argparse.ArgumentParser) -> None:
+    """--law, for the commands that run either law (dynamic runs, renders, stress)."""
+    p.add_argument(
+        "--law",
+        choices=LAWS,
+        help="control law: the paper's (lyapunov) or the CBF-QP filter (cbf); default: "
+        "the scenario file's [law], lyapunov in the built-ins",
+    )
+    p.set_defaults(either_law=True)
+
+
 def scenario_of(args: argparse.Namespace) -> Scenario:
-    """The scenario that SCENARIO and --avoidance (`add_scenario`) name."""
+    """The scenario that SCENARIO, --avoidance (`add_scenario`) and --law name."""
     from sim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    return scenario.with_variant(args.avoidance) if args.avoidance else scenario
+    if args.avoidance:
+        scenario = scenario.with_variant(args.avoidance)
+    law = getattr(args, "law", None)
+    scenario = scenario.with_law(law) if law else scenario
+    if scenario.law != "lyapunov" and not getattr(args, "either_law", False):
+        raise OptionError(
+            f"this command runs the paper's law only, and {scenario.name} names law "
+            f"'{scenario.law}'; run, render, stress and compare-laws run either"
+        )
+    return scenario
 
 
 def check_outputs(

@@ -14,6 +14,11 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     )
     p.add_argument("scenario", nargs="?", default="scenario2", help="default scenario2")
     p.add_argument("--json", type=Path, help="write the figures here too")
+    p.add_argument(
+        "--laws",
+        action="store_true",
+        help="instead: the CBF law's cost per step against the paper's law (clearance variant)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -27,6 +32,8 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         check_writable(args.json)
     scenario = load_scenario(args.scenario)
+    if args.laws:
+        return _laws(scenario.with_variant("clearance"), args.json)
     # First, as `stress` runs them: from a process whose numba threads have not started,
     # whose worker processes fork (`sim.studies.parallel`).
     parallel = bench_parallel(scenario)
@@ -63,6 +70,35 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         document = {"dynamic": dynamic, "startup": startup, "render": video, "parallel": parallel}
         write_json(args.json, document)
+    return 0
+
+
+def _laws(scenario: Any, json_path: Path | None) -> int:
+    """The CBF law's cost per step against the paper's law, printed (and written)."""
+    from sim.outputs.files import write_json
+    from sim.studies.bench import bench_laws
+
+    r = bench_laws(scenario)
+    us = r["us_per_step"]
+    print(
+        f"control laws on the physics loop, {r['scenario']} ({r['avoidance']}), {r['steps']} "
+        "steps (fastest of 3, same process)"
+    )
+    for key, label in (
+        ("lyapunov_compiled", "paper's law, compiled loop"),
+        ("lyapunov_python", "paper's law, loop through the bindings"),
+        ("cbf", "CBF law (Python loop, QP per step)"),
+        ("cbf_500_N_m", "CBF law, 500 N m: torque rows, M and b"),
+        ("cbf_command", "CBF command alone, one state"),
+    ):
+        ratio = us[key] / us["lyapunov_compiled"]
+        print(f"  {label:40} {us[key]:8.2f} us/step  {ratio:6.2f}x")
+    print(
+        f"CBF law over the paper's: {r['cbf_over_lyapunov_compiled']:.1f}x its compiled loop, "
+        f"{r['cbf_over_lyapunov_python']:.2f}x the same loop through the bindings"
+    )
+    if json_path is not None:
+        write_json(json_path, r)
     return 0
 
 

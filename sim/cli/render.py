@@ -7,7 +7,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from sim.cli.args import add_scenario, check_outputs, scenario_of
+from sim.cli.args import add_law, add_scenario, check_outputs, scenario_of
 from sim.common import RENDERS
 from sim.outputs.video import RenderOptions, render_scenario
 
@@ -26,6 +26,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     """Add the `render` sub-command."""
     p = subparsers.add_parser("render", help="an MP4 video of a dynamic run (headless)")
     add_scenario(p)
+    add_law(p)
     p.add_argument("--out", type=Path, help="MP4 path (default renders/SCENARIO.mp4)")
     p.add_argument("--fps", type=float, default=30.0, help="video frame rate [1/s] (default 30)")
     p.add_argument(

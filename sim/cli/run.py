@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from sim.cli.args import (
+    add_law,
     add_scenario,
     add_stress,
     check_outputs,
@@ -24,6 +25,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     """Add the `run` sub-command."""
     p = subparsers.add_parser("run", help="run a scenario and report on it")
     add_scenario(p, optional=True)
+    add_law(p)
     p.add_argument(
         "--from-report", type=Path, help="run again what this JSON run report describes"
     )
@@ -123,7 +125,8 @@ def summary_text(report: RunReport) -> str:
     s = report.summary
     fmt = {k: "not reached" if v is None else f"{v:g} s" for k, v in s.time_to_reach.items()}
     lines = [
-        f"{report.scenario} ({report.mode}, {report.avoidance} avoidance), t = 0..{s.t_end:g} s",
+        f"{report.scenario} ({report.mode}, {report.avoidance} avoidance, {report.law['name']} "
+        f"law), t = 0..{s.t_end:g} s",
         f"  final distance to target {s.final.distance:.3g} m; reached within "
         + ", ".join(f"{k} m: {v}" for k, v in fmt.items()),
     ]

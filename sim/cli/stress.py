@@ -7,7 +7,14 @@ import argparse
 import math
 from typing import Any
 
-from sim.cli.args import add_scenario, at_least, output_folder, positive_float, scenario_of
+from sim.cli.args import (
+    add_law,
+    add_scenario,
+    at_least,
+    output_folder,
+    positive_float,
+    scenario_of,
+)
 from sim.common import REACH_TOLERANCE, RENDERS
 
 
@@ -17,6 +24,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         "stress", help="dynamic runs under torque limits, mismatch, noise, rate"
     )
     add_scenario(p)
+    add_law(p)
     p.add_argument("--t-final", type=positive_float, default=10.0, help="end time [s] (10)")
     p.add_argument("--axis", help="one of torque_limit, mass_scale, noise, control_every")
     p.add_argument("--values", help="comma-separated values for --axis")

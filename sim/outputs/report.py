@@ -99,6 +99,7 @@ class PhysicsSummary:
         min_clearance: Smallest signed distance per "ARM_GEOM|OBSTACLE_GEOM" pair [m].
         saturated_steps: Steps at which a motor could not give the torque asked for.
         max_abs_torque: Largest |tau| of each motor [N m], None if none was applied.
+        law_notes: What the law gave up, with its control updates and first time [s].
     """
 
     contacts: list[Contact]
@@ -106,6 +107,7 @@ class PhysicsSummary:
     min_clearance: dict[str, float]
     saturated_steps: int
     max_abs_torque: list[float] | None
+    law_notes: dict[str, tuple[int, float]]
 
     @property
     def contact_count(self) -> int:
@@ -133,6 +135,9 @@ class PhysicsSummary:
             "min_clearance": dict(self.min_clearance),
             "saturated_steps": self.saturated_steps,
             "max_abs_torque": self.max_abs_torque,
+            "law_notes": {
+                note: {"updates": n, "first_t": _t(t)} for note, (n, t) in self.law_notes.items()
+            },
         }
 
 
@@ -183,6 +188,7 @@ class Summary:
                 saturated_steps=tr.saturated_steps,
                 # A run stopped at its first step applied no torque at all.
                 max_abs_torque=np.max(np.abs(finite), axis=0).tolist() if len(finite) else None,
+                law_notes=dict(tr.law_notes),
             )
         return cls(
             t_end=_t(tr.t[-1]),
@@ -256,6 +262,7 @@ class RunReport:
         source: Scenario file, relative to the project when inside it.
         mode: "kinematic" or "dynamic".
         avoidance: The avoidance variant.
+        law: Which control law ran, with its parameters.
         t_final: Requested end time [s].
         target: Planar target [m].
         method: How it was integrated: the solver (kinematic; stored as "solver") or the
@@ -274,6 +281,7 @@ class RunReport:
     source: str
     mode: Mode
     avoidance: Variant
+    law: dict[str, Any]
     t_final: float
     target: tuple[float, float]
     method: dict[str, Any]
@@ -292,6 +300,7 @@ class RunReport:
             "source": self.source,
             "mode": self.mode,
             "avoidance": self.avoidance,
+            "law": dict(self.law),
             "t_final": self.t_final,
             "target": list(self.target),
             "solver" if self.mode == "kinematic" else "physics": dict(self.method),

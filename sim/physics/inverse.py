@@ -45,6 +45,23 @@ class InverseDynamics:
         self.dofs = model.jnt_dofadr[joints]
         self.gear = model.actuator_gear[:, 0].copy()
 
+    def dynamics(self, qpos: Array, qvel: Array) -> tuple[Array, Array]:
+        """M(q) and b(q, w) of tau = M u + b in motor units, on the controller's model.
+
+        mj_inverse at qacc = 0 gives b = qfrc_bias - qfrc_passive (what holds the arm at
+        zero acceleration) and computes the inertia, which mj_fullM expands; both are
+        taken at the motors' dofs and divided by their gear, as `torques` maps them.
+        """
+        d = self.data
+        d.qpos[:] = qpos
+        d.qvel[:] = qvel
+        d.qacc[:] = 0.0
+        mujoco.mj_inverse(self.model, d)
+        full = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, d, full)
+        rows = full[np.ix_(self.dofs, self.dofs)] / self.gear[:, None]
+        return rows, d.qfrc_inverse[self.dofs] / self.gear
+
     def torques(self, qpos: Array, qvel: Array, qacc: Array) -> Array:
         """ctrl such that the motors' generalized force equals qfrc_inverse.
 

@@ -11,13 +11,13 @@ from __future__ import annotations
 import copy
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
 
 from controller import forward_kinematics
-from controller.law import ControlLaw
+from controller.law import ControlLaw, TorqueBounds
 from sim.arm import one_line, quiet_warnings
 from sim.common import (
     INTEGRATORS,
@@ -264,6 +264,7 @@ def _python_steps(s: _Setup, observer: Observer | None) -> Trajectory:
     contacts: list[Contact] = []
     min_W = np.full(len(controller.names), np.inf)
     min_clearance = np.full(len(s.queries.clearance_names), np.inf)
+    notes: dict[str, tuple[int, float]] = {}  # what the law gave up: (updates, first t)
     stop = None
     for k in range(s.n_steps + 1):
         # Positions and velocities at t_k: collisions and distance sensors of this state.
@@ -282,7 +283,10 @@ def _python_steps(s: _Setup, observer: Observer | None) -> Trajectory:
         stop = why_stop(controller.names, out.W, float(out.V), data, warnings=k % s.stride == 0)
         if stop is None and k % control_every == 0:
             noise = None if s.noise is None else s.noise[k // control_every]
-            tau = _command(controller, s.inverse, q, w, out.u, noise)
+            tau, note = _command(controller, s.inverse, q, w, out.u, noise, s.limit)
+            if note is not None:
+                count, first = notes.get(note, (0, k * s.options.dt))
+                notes[note] = (count + 1, first)
             if s.limit is not None:
                 saturating = bool(np.any(np.abs(tau) > s.limit))
                 tau = np.clip(tau, -s.limit, s.limit)  # what the motors apply
@@ -299,9 +303,10 @@ def _python_steps(s: _Setup, observer: Observer | None) -> Trajectory:
         else:
             mujoco.mj_step2(model, data)
     t, p, q, w, V, W, tau_s, clearance_s = (np.array(c) for c in zip(*samples, strict=True))
-    return _trajectory(
+    trajectory = _trajectory(
         s, t, p, q, w, V, W, tau_s, clearance_s, stop, contacts, min_W, min_clearance, saturated
     )
+    return replace(trajectory, law_notes=notes)
 
 
 def _simulate_compiled(
@@ -470,11 +475,18 @@ def _command(
     w: Array,
     u: Array,
     noise: Array | None,
-) -> Array:
-    """Motor torques the controller asks for, from the state it measures."""
-    if noise is None:
-        return inverse.torques(q, w, u)
-    q_m = q + noise[0:2]
-    w_m = w + noise[2:4]
-    u_m = controller.evaluate(forward_kinematics(controller.geometry, q_m), q_m, w_m).u
-    return inverse.torques(q_m, w_m, u_m)
+    limit: Array | None,
+) -> tuple[Array, str | None]:
+    """Motor torques the controller asks for, from the state it measures, and the law's
+    note. A law that `uses_dynamics` gets M and b of its model of the arm under a limit."""
+    bounded = limit is not None and controller.uses_dynamics
+    if noise is None and not bounded:
+        return inverse.torques(q, w, u), None
+    q_m, w_m = (q, w) if noise is None else (q + noise[0:2], w + noise[2:4])
+    torque = None
+    if bounded:
+        M, b = inverse.dynamics(q_m, w_m)
+        torque = TorqueBounds(M, b, limit)  # type: ignore[arg-type]
+    p_m = forward_kinematics(controller.geometry, q_m)
+    command = controller.command(p_m, q_m, w_m, torque)
+    return inverse.torques(q_m, w_m, command.u), command.note

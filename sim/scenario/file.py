@@ -18,6 +18,8 @@ from controller import (
     Rectangle,
     Target,
 )
+from controller.cbf import CbfGains
+from controller.params import ParameterError
 from sim.arm import read_arm_properties
 from sim.common import (
     MODELS_DIR,
@@ -42,7 +44,9 @@ _SCHEMA: dict[str, Any] = {
     "beta": dict,
     "avoidance": {"variant": str, "safety_margin": float, "clearance_beta": dict},
     "physics": {"dt": float, "gravity": bool},
+    "law": {"name": str, "cbf": dict},
 }
+_CBF_KEYS = {"kp": list, "kd": list, "k0": float, "k1": float}
 _REQUIRED = ("arm", "target", "initial", "gains", "beta")
 
 
@@ -181,6 +185,8 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         raise ScenarioError(f"{src}: physics.gravity must be true or false, got {gravity!r}")
 
     t_final = _number(data.get("t_final", 40.0), "t_final", src, positive=True)
+    law_t = _table(data, "law", src)
+    law, cbf = law_t.get("name", "lyapunov"), _cbf_gains(law_t.get("cbf"), src)
 
     beta_t = data["beta"]
     if not isinstance(beta_t, dict) or not beta_t:
@@ -217,7 +223,29 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         t_final=t_final,
         dt=dt,
         gravity=gravity,
+        law=law,
+        cbf=cbf,
     )
+
+
+def _cbf_gains(table: Any, src: str) -> CbfGains | None:
+    """[law.cbf] as the CBF law's gains; None (the defaults) when the file has none."""
+    if table is None:
+        return None
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{src}: law.cbf must be a table ([law.cbf]), got {table!r}")
+    check_keys(table, _CBF_KEYS, "law.cbf.", src)
+    for key in _CBF_KEYS:
+        _require(table, key, "law.cbf", src)
+    try:
+        return CbfGains(
+            kp=_pair(table["kp"], "law.cbf.kp", src),
+            kd=_pair(table["kd"], "law.cbf.kd", src),
+            k0=_number(table["k0"], "law.cbf.k0", src),
+            k1=_number(table["k1"], "law.cbf.k1", src),
+        )
+    except ParameterError as err:
+        raise ScenarioError(f"{src}: law.cbf: {err}") from None
 
 
 def _betas(table: dict[str, Any], where: str, src: str) -> tuple[tuple[str, float], ...]:

@@ -20,6 +20,7 @@ import numpy as np
 from controller import (
     ArmGeometry,
     AvoidanceTerm,
+    ControlLaw,
     Gains,
     LyapunovController,
     Margins,
@@ -30,9 +31,11 @@ from controller import (
     inverse_kinematics,
     paper_avoidance_functions,
 )
+from controller.cbf import CbfFilter, CbfGains
 from controller.kinematics import elbow_position
 from sim.arm import ArmProperties
 from sim.common import (
+    LAWS,
     MAX_GAIN,
     MAX_NAME,
     MAX_RATE,
@@ -40,6 +43,7 @@ from sim.common import (
     MAX_T_FINAL,
     MODELS_DIR,
     VARIANTS,
+    Law,
     Variant,
     is_number,
     quote,
@@ -47,6 +51,10 @@ from sim.common import (
     require_positive,
 )
 from sim.errors import OptionError, OutsideDomain, ScenarioError
+
+# K_p = 10, K_d = 30 reach the target about as fast as the paper's law in both scenarios
+# (README, "Two laws"); k0 = 25 [1/s^2], k1 = 10 [1/s]: a double root at -5 1/s.
+CBF_DEFAULT = CbfGains(kp=(10.0, 10.0), kd=(30.0, 30.0), k0=25.0, k1=10.0)
 
 
 @dataclass(frozen=True)
@@ -98,6 +106,8 @@ class Scenario:
     t_final: float
     dt: float
     gravity: bool
+    law: Law = "lyapunov"
+    cbf: CbfGains | None = None
 
     def __post_init__(self) -> None:
         validate(self, f"scenario {self.source}")
@@ -125,6 +135,29 @@ class Scenario:
         functions = paper_avoidance_functions(self.geometry, self.rectangle, self.margins())
         terms = tuple(AvoidanceTerm(functions[name], b) for name, b in self.betas().items())
         return LyapunovController(self.geometry, self.target, self.gains, terms)
+
+    def cbf_gains(self) -> CbfGains:
+        """The CBF law's gains: the file's [law.cbf], or `CBF_DEFAULT`."""
+        return CBF_DEFAULT if self.cbf is None else self.cbf
+
+    def control_law(self) -> ControlLaw:
+        """The law the scenario runs: the paper's, or the CBF filter on the same W_i."""
+        controller = self.controller()
+        if self.law == "lyapunov":
+            return controller
+        barriers = tuple(t.function for t in controller.terms)
+        return CbfFilter(self.geometry, self.target, self.cbf_gains(), barriers)  # type: ignore[arg-type]
+
+    def law_description(self) -> dict[str, Any]:
+        """Which law runs, with its parameters, as reports state it."""
+        if self.law == "lyapunov":
+            return {"name": "lyapunov", "alpha": [self.gains.alpha1, self.gains.alpha2]}
+        g = self.cbf_gains()
+        return {"name": "cbf", "kp": list(g.kp), "kd": list(g.kd), "k0": g.k0, "k1": g.k1}
+
+    def with_law(self, law: Law) -> Scenario:
+        """The same scenario run by another law, validated again."""
+        return replace(self, law=law)
 
     def initial_state(self, fk_start: bool) -> np.ndarray:
         """x(0) = (x1, x2, theta1, theta2, omega1, omega2) of system (4) (6,)."""
@@ -157,6 +190,7 @@ class Scenario:
                 "clearance_beta": dict(self.clearance_beta),
             },
             "physics": {"dt": self.dt, "gravity": self.gravity},
+            "law": {"name": self.law, "cbf": _cbf_document(self.cbf_gains())},
         }
         if self.rectangle is not None:
             document["rectangle"] = {"a": self.rectangle.a, "b": self.rectangle.b}
@@ -167,6 +201,10 @@ class Scenario:
     def with_variant(self, variant: Variant) -> Scenario:
         """The same scenario with another avoidance variant, validated again."""
         return replace(self, variant=variant)
+
+
+def _cbf_document(g: CbfGains) -> dict[str, Any]:
+    return {"kp": list(g.kp), "kd": list(g.kd), "k0": g.k0, "k1": g.k1}
 
 
 def _model_reference(model_path: Path) -> str:
@@ -204,6 +242,8 @@ def validate(s: Scenario, src: str) -> None:
         raise ScenarioError(
             f"{src}: name {s.name!r} must be letters, digits, '_', '-' or '.' (it names files)"
         )
+    if s.law not in LAWS:
+        raise ScenarioError(f"{src}: law.name must be one of {LAWS}, got {s.law!r}")
     if s.variant not in VARIANTS:
         raise ScenarioError(
             f"{src}: avoidance.variant must be one of {VARIANTS}, got {s.variant!r}"

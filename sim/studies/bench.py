@@ -20,12 +20,14 @@ import numpy as np
 
 from controller import forward_kinematics
 from controller.compiled import affine_one, fk_one, law
+from controller.law import ControlLaw
 from sim.common import REACH_TOLERANCE, Array
 from sim.errors import OptionError
 from sim.physics import compiled, loop
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 from sim.physics.scene import KEYFRAME
+from sim.physics.stress import Stress
 from sim.scenario import Scenario
 
 
@@ -104,11 +106,7 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
         simulate_dynamic(scenario, controller, t_final, options)
 
     def closed_loop_python() -> None:
-        loop.COMPILED = False
-        try:
-            simulate_dynamic(scenario, controller, t_final, options)
-        finally:
-            loop.COMPILED = True
+        _on_python_loop(scenario, controller, t_final, options)
 
     def control_law() -> None:
         _law_each(states, gains, A, c, beta, geometry.l1, geometry.l2)
@@ -160,6 +158,68 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
     }
 
 
+def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> dict[str, Any]:
+    """Cost per physics step of the CBF law against the paper's law, whole runs.
+
+    The paper's law on the compiled loop (what runs it) and through the bindings (the
+    Python loop, which the CBF law takes: its QP runs in Python); the CBF law ideal and
+    with a 500 N m limit (then M and b from MuJoCo and the torque rows at every step);
+    and the QP's `solve` alone at the states of the ideal run.
+
+    Returns:
+        Microseconds per step of each and the ratios to the paper's law's two loops.
+    """
+    options = DynamicOptions(dt=scenario.dt)
+    paper = scenario.with_law("lyapunov").control_law()
+    cbf_scenario = scenario.with_law("cbf")
+    cbf = cbf_scenario.control_law()
+    limited = DynamicOptions(dt=scenario.dt, stress=Stress(torque_limit=(500.0, 500.0)))
+    n = round(t_final / options.dt)
+    sample = simulate_dynamic(cbf_scenario, cbf, t_final, options)
+    states = np.concatenate((sample.q, sample.w), axis=1)
+
+    def paper_python() -> None:
+        _on_python_loop(scenario, paper, t_final, options)
+
+    def qp_solve() -> None:
+        for x in states:
+            cbf.command(forward_kinematics(cbf.geometry, x[:2]), x[:2], x[2:], None)
+
+    runs = {
+        "lyapunov_compiled": lambda: _ignore(simulate_dynamic(scenario, paper, t_final, options)),
+        "lyapunov_python": paper_python,
+        "cbf": lambda: _ignore(simulate_dynamic(cbf_scenario, cbf, t_final, options)),
+        "cbf_500_N_m": lambda: _ignore(simulate_dynamic(cbf_scenario, cbf, t_final, limited)),
+        "cbf_command": qp_solve,
+    }
+    best = _fastest(runs, repeats)
+    us = {name: 1e6 * seconds / n for name, seconds in best.items()}
+    us["cbf_command"] = 1e6 * best["cbf_command"] / len(states)
+    return {
+        "scenario": scenario.name,
+        "avoidance": scenario.variant,
+        "steps": n,
+        "us_per_step": us,
+        "cbf_over_lyapunov_compiled": us["cbf"] / us["lyapunov_compiled"],
+        "cbf_over_lyapunov_python": us["cbf"] / us["lyapunov_python"],
+    }
+
+
+def _on_python_loop(
+    scenario: Scenario, law: ControlLaw, t_final: float, options: DynamicOptions
+) -> None:
+    """A whole run on the loop through the bindings, as a user's own avoidance takes it."""
+    loop.COMPILED = False
+    try:
+        simulate_dynamic(scenario, law, t_final, options)
+    finally:
+        loop.COMPILED = True
+
+
+def _ignore(_: object) -> None:
+    """A timed call's result, dropped."""
+
+
 def bench_startup(scenario: str = "scenario2", repeats: int = 3) -> dict[str, Any]:
     """Wall time of `python -m sim run SCENARIO --mode dynamic`, start-up included.
 
@@ -190,7 +250,6 @@ def bench_parallel(scenario: Scenario, tasks: int = 8, t_final: float = 2.0) -> 
     Returns:
         Runs per second per worker count and the scaling efficiency rate_2 / (2 rate_1).
     """
-    from sim.physics.stress import Stress
     from sim.studies.cells import own_cell, run_cells
 
     cells = [own_cell(scenario, Stress(mass_scale=float(m))) for m in np.linspace(0.9, 1.1, tasks)]

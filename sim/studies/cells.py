@@ -102,7 +102,7 @@ def run_cell(
     )
     options = DynamicOptions(dt=scenario.dt, stress=stress)
     try:
-        tr = simulate_dynamic(scenario, controller, t_final, options)
+        tr = simulate_dynamic(scenario, scenario.control_law(), t_final, options)
     except InitialContact as touching:
         first = {"t": 0.0, "pair": f"{touching.geom1}|{touching.geom2}", "depth": touching.depth}
         return {

@@ -94,6 +94,7 @@ def stress_header(
     return {
         "scenario": scenario.name,
         "avoidance": scenario.variant,
+        "law": scenario.law_description(),
         "t_final": t_final,
         "tolerance": tolerance,
         "seed": seed,

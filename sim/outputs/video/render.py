@@ -111,7 +111,7 @@ def render_run(
                 )
                 start = time.perf_counter()
                 trajectory = simulate_dynamic(
-                    scenario, scenario.controller(), t_final, dynamic, observer=recorder
+                    scenario, scenario.control_law(), t_final, dynamic, observer=recorder
                 )
                 flush = time.perf_counter()
             end = time.perf_counter()  # the encoder has finished the file

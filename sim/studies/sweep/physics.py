@@ -108,6 +108,7 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
         "scenario": s.name,
         "source": project_path(s.source),
         "avoidance": s.variant,
+        "law": s.law_description(),
         "t_final": m.t_final,
         "physics": {"dt": s.dt, "integrator": "euler", "gravity": s.gravity},
         "criteria": {

@@ -1,0 +1,49 @@
+"""`python -m sim compare-laws`: the paper's law and the CBF-QP filter on MuJoCo."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from sim.cli.args import add_scenario, output_folder, positive_float, scenario_of
+from sim.common import RENDERS
+
+
+def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
+    """Add the `compare-laws` sub-command."""
+    p = subparsers.add_parser(
+        "compare-laws",
+        help="both control laws on the same physics: ideal, torque limits, noise",
+    )
+    add_scenario(p)
+    p.set_defaults(either_law=True)  # it runs both, whatever the file names
+    p.add_argument("--t-final", type=positive_float, help="end time [s] (the scenario's)")
+    p.add_argument(
+        "--out", type=output_folder, default=RENDERS, help="output folder (default renders/)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run both laws under every condition, write JSON, markdown and PNG; 0 on success."""
+    from tqdm import tqdm
+
+    from sim.outputs.files import check_writable
+    from sim.studies.compare_laws import (
+        CONDITIONS,
+        compare_laws,
+        laws_paths,
+        markdown_table,
+        write_laws,
+    )
+
+    scenario = scenario_of(args)
+    for path in laws_paths(scenario, args.out):
+        check_writable(path)  # before the runs, not after them
+    t_final = scenario.t_final if args.t_final is None else args.t_final
+    with tqdm(total=2 * len(CONDITIONS), disable=args.quiet, unit="run") as bar:
+        summary, ideal = compare_laws(scenario, t_final, bar.update)
+    paths = write_laws(scenario, summary, ideal, args.out)
+    print(markdown_table(summary), end="")
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0

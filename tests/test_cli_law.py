@@ -1,0 +1,71 @@
+"""Choosing the control law: the scenario file's [law], --law, and where either runs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from sim import Scenario
+from sim.cli import main
+from sim.common import MODELS_DIR
+from sim.scenario import parse_scenario
+
+
+def test_a_report_says_which_law_ran_with_its_parameters(tmp_path: Path) -> None:
+    """run --law cbf: the report's law is cbf with the file's gains; without, lyapunov."""
+    for law, expected in (("cbf", "cbf"), (None, "lyapunov")):
+        out = tmp_path / f"{law}.json"
+        argv = ["run", "scenario2", "--mode", "dynamic", "--t-final", "0.2", "--json", str(out)]
+        assert main(argv + (["--law", law] if law else [])) == 0
+        report = json.loads(out.read_text())
+        assert report["law"]["name"] == expected
+        assert report["scenario_resolved"]["law"]["name"] == expected
+    assert report["law"] == {"name": "lyapunov", "alpha": [100.0, 100.0]}
+    cbf = json.loads((tmp_path / "cbf.json").read_text())["law"]
+    assert cbf == {"name": "cbf", "kp": [10.0, 10.0], "kd": [30.0, 30.0], "k0": 25.0, "k1": 10.0}
+
+
+def test_the_resolved_scenario_keeps_the_law_and_its_gains(scenario2: Scenario) -> None:
+    """What a worker rebuilds from `resolved()` runs the same law with the same gains."""
+    s = scenario2.with_law("cbf")
+    again = parse_scenario(s.resolved(), MODELS_DIR / "scenario2.toml")
+    assert again == s and again.control_law() == s.control_law()
+
+
+@pytest.mark.parametrize(
+    ("law_table", "named"),
+    [
+        ('[law]\nname = "pid"\n', "law.name must be one of"),
+        ("[law.cbf]\nkp = [1.0, 1.0]\nkd = [1.0, 1.0]\nk0 = 100.0\nk1 = 1.0\n", "k1^2 >= 4 k0"),
+        ("[law.cbf]\nkp = [1.0, 1.0]\nkd = [1.0, 1.0]\nk0 = 1.0\nk1 = 3.0\nk2 = 1.0\n", "k2"),
+        ("[law.cbf]\nkp = [1.0, 1.0]\n", "missing field 'law.cbf.kd'"),
+        ("[law.cbf]\nkp = [-1.0, 1.0]\nkd = [1.0, 1.0]\nk0 = 1.0\nk1 = 3.0\n", "kp"),
+    ],
+)
+def test_a_bad_law_table_is_one_line_and_exit_2(
+    law_table: str, named: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An unknown law, gains whose barrier overshoots, an unknown or missing key."""
+    text = (MODELS_DIR / "scenario1.toml").read_text()
+    text = text[: text.index("[law]")] + law_table
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert main(["run", str(path), "--mode", "dynamic", "--t-final", "0.1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and named in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
+
+
+def test_a_command_of_the_papers_law_only_refuses_a_cbf_scenario(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`sweep` on a file whose [law] names cbf: one line naming the commands that run it."""
+    text = (MODELS_DIR / "scenario1.toml").read_text().replace('name = "lyapunov"', 'name = "cbf"')
+    path = tmp_path / "cbf.toml"
+    path.write_text(text)
+    assert main(["sweep", str(path), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "runs the paper's law only" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cbf.toml"]
