@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench maps stress laws clean
+.PHONY: demo test bench maps sweeps stress laws clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -29,12 +29,20 @@ bench: $(STAMP)
 	$(PY) -m sim sweep scenario2 --avoidance clearance --mode dynamic --grid 50 --bench
 
 # Physics maps: every cell of a 50 x 50 map of Scenario 2 as a 40 s MuJoCo run, both
-# variants and the trapped example (about 3 minutes on 2 cores), beside the kinematic
-# map of the same cells.
+# variants and the trapped example (about 3 minutes on 2 cores), and the CBF law's (a QP
+# a step in Python: about 15 minutes more), beside the kinematic map of the same cells.
 maps: $(STAMP)
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50 --avoidance clearance
 	$(PY) -m sim sweep models/examples/scenario2-trapped.toml --mode dynamic --grid 50
+	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50 --avoidance clearance --law cbf
+
+# The kinematic maps and parameter sweeps (a few minutes on 2 cores).
+sweeps: $(STAMP)
+	$(PY) -m sim sweep scenario1
+	$(PY) -m sim sweep scenario2
+	$(PY) -m sim sweep scenario2 --avoidance clearance
+	$(PY) -m sim sweep models/examples/scenario2-trapped.toml --only roa
 
 # Physics under stress: each axis from the scenarios' own starts, then torque limit x
 # noise crossed over 21 starts of Scenario 2, 40 s runs (a few minutes on 2 cores).
@@ -48,6 +56,7 @@ stress: $(STAMP)
 laws: $(STAMP)
 	$(PY) -m sim compare-laws scenario2 --avoidance clearance --quiet
 	$(PY) -m sim compare-laws scenario1 --quiet
+	$(PY) -m sim compare scenario2 --avoidance clearance --law cbf --no-convergence
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache *.egg-info

@@ -19,13 +19,13 @@ curvature term is exact: with s = w1 + w2,
 
 and the q_j and |q_j| features have none (|q_j| is smooth where W > 0 needs it).
 
-Exponential CBF condition (Nguyen and Sreenath, 2016), linear in u:
+Exponential CBF condition (Nguyen and Sreenath, 2016), linear in u, on h_i - H_FLOOR:
 
-    a_i . u + c_i + k1 a_i . w + k0 h_i >= 0.
+    a_i . u + c_i + k1 a_i . w + k0 (h_i - H_FLOOR) >= 0.
 
 With k0, k1 > 0 and k1^2 >= 4 k0 the roots of s^2 + k1 s + k0 are real and negative,
-so h_i >= 0 holds for all time from h_i(0) >= 0, h_i'(0) + r h_i(0) >= 0 (r the smaller
-root's magnitude) in continuous time.
+so h_i >= H_FLOOR holds for all time from h_i(0) >= H_FLOOR, h_i'(0) + r (h_i(0) -
+H_FLOOR) >= 0 (r the smaller root's magnitude) in continuous time.
 
 Torque limits, when the caller hands in the arm's dynamics: tau = M(q) u + b(q, w) with
 |tau_j| <= tau_max_j, two rows each, linear in u. M and b come from the caller (MuJoCo,
@@ -55,6 +55,10 @@ from controller.types import Array
 # DAQP's exit flags: 1 optimal, 2 soft optimal, -1 infeasible; any other is a failure of
 # the solver (cycling, iteration limit, ...), not a property of the QP.
 _SOLVED, _INFEASIBLE = (1, 2), -1
+# The rows keep h_i >= H_FLOOR rather than >= 0: the filter rides a barrier it may reach,
+# and at h = 0 the solver's and the integrator's tolerances would put it a hair below,
+# which the loops stop as a crossing (10 starts of Scenario 2's map did, before).
+H_FLOOR = 1e-6  # [m or rad]
 TORQUE_INSIDE = 1e-4  # [N m]: a hundred times DAQP's primal tolerance (1e-6)
 
 
@@ -174,7 +178,7 @@ class CbfFilter:
         u_nom = self.nominal(p, q, w)
         h, a, c = self.barrier_terms(p, q, w)
         k0, k1 = self.gains.k0, self.gains.k1
-        G, g = a, -(c + k1 * (a @ w) + k0 * h)
+        G, g = a, -(c + k1 * (a @ w) + k0 * (h - H_FLOOR))
         if torque is not None:
             # |M u + b| <= limit as -M u >= b - limit and M u >= -limit - b, aimed
             # TORQUE_INSIDE within the limit so that the solver's tolerance never makes

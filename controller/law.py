@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
-from controller.params import ArmGeometry
+from controller.params import ArmGeometry, Target
 from controller.types import Array
 
 
@@ -67,6 +67,11 @@ class ControlLaw(Protocol):
     @property
     def geometry(self) -> ArmGeometry:
         """Link lengths the law computes with."""
+        ...
+
+    @property
+    def target(self) -> Target:
+        """The end-effector target p*."""
         ...
 
     @property

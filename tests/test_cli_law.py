@@ -58,14 +58,28 @@ def test_a_bad_law_table_is_one_line_and_exit_2(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
 
 
-def test_a_command_of_the_papers_law_only_refuses_a_cbf_scenario(
+def test_a_cbf_map_is_integrated_start_by_start_and_judged(scenario2: Scenario) -> None:
+    """The filter's kinematic map: each inside cell an outcome, the same on 1 and 2
+    workers, no start crossing a barrier, and the summary naming the law and the rule."""
+    from sim.studies.sweep.options import SweepOptions
+    from sim.studies.sweep.roa import roa_map, roa_summary
+
+    s = scenario2.with_variant("clearance").with_law("cbf")
+    options = SweepOptions(grid=6, t_final=3.0)
+    one, two = roa_map(s, options), roa_map(s, options, workers=2)
+    assert json.dumps(roa_summary(one)) == json.dumps(roa_summary(two))
+    summary = roa_summary(one)
+    assert sum(summary["counts"].values()) == int(one.inside.sum()) > 0
+    assert summary["counts"]["left_domain"] == 0 and summary["law"]["name"] == "cbf"
+    assert summary["solver"]["method"] == "LSODA" and "one start at a time" in str(summary)
+
+
+def test_the_parameter_sweeps_refuse_the_cbf_law(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """`sweep` on a file whose [law] names cbf: one line naming the commands that run it."""
-    text = (MODELS_DIR / "scenario1.toml").read_text().replace('name = "lyapunov"', 'name = "cbf"')
-    path = tmp_path / "cbf.toml"
-    path.write_text(text)
-    assert main(["sweep", str(path), "--out", str(tmp_path)]) == 2
+    """They vary the paper's alpha and beta: with --law cbf, one line, exit 2."""
+    argv = ["sweep", "scenario2", "--law", "cbf", "--only", "params", "--out", str(tmp_path)]
+    assert main(argv) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "runs the paper's law only" in err, err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["cbf.toml"]
+    assert err.count("\n") == 1 and "--law cbf maps only" in err, err
+    assert list(tmp_path.iterdir()) == []

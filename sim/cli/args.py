@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from sim.common import LAWS, VARIANTS
-from sim.errors import OptionError
 
 if TYPE_CHECKING:
     from sim.physics.stress import Stress
@@ -92,14 +91,13 @@ def add_scenario(p: argparse.ArgumentParser, optional: bool = False) -> None:
 
 
 def add_law(p: argparse.ArgumentParser) -> None:
-    """--law, for the commands that run either law (dynamic runs, renders, stress)."""
+    """--law, for the commands that run either law (all but `bench` and `demo`)."""
     p.add_argument(
         "--law",
         choices=LAWS,
         help="control law: the paper's (lyapunov) or the CBF-QP filter (cbf); default: "
         "the scenario file's [law], lyapunov in the built-ins",
     )
-    p.set_defaults(either_law=True)
 
 
 def scenario_of(args: argparse.Namespace) -> Scenario:
@@ -110,13 +108,7 @@ def scenario_of(args: argparse.Namespace) -> Scenario:
     if args.avoidance:
         scenario = scenario.with_variant(args.avoidance)
     law = getattr(args, "law", None)
-    scenario = scenario.with_law(law) if law else scenario
-    if scenario.law != "lyapunov" and not getattr(args, "either_law", False):
-        raise OptionError(
-            f"this command runs the paper's law only, and {scenario.name} names law "
-            f"'{scenario.law}'; run, render, stress and compare-laws run either"
-        )
-    return scenario
+    return scenario.with_law(law) if law else scenario
 
 
 def check_outputs(

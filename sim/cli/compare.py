@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from sim.cli.args import add_scenario, output_folder, positive_float, scenario_of
+from sim.cli.args import add_law, add_scenario, output_folder, positive_float, scenario_of
 from sim.common import RENDERS
 
 
@@ -15,6 +15,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         "compare", help="kinematic against dynamic: plots, report, convergence"
     )
     add_scenario(p)
+    add_law(p)
     p.add_argument(
         "--out", type=output_folder, default=RENDERS, help="output folder (default renders/)"
     )

@@ -16,7 +16,6 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         help="both control laws on the same physics: ideal, torque limits, noise",
     )
     add_scenario(p)
-    p.set_defaults(either_law=True)  # it runs both, whatever the file names
     p.add_argument("--t-final", type=positive_float, help="end time [s] (the scenario's)")
     p.add_argument(
         "--out", type=output_folder, default=RENDERS, help="output folder (default renders/)"

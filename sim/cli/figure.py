@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from sim.cli.args import add_scenario, check_outputs, positive_float, scenario_of
+from sim.cli.args import add_law, add_scenario, check_outputs, positive_float, scenario_of
 from sim.common import MODES, RENDERS
 from sim.errors import OptionError
 
@@ -15,6 +15,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     """Add the `figure` sub-command."""
     p = subparsers.add_parser("figure", help="the paper-style figure of a run (PNG)")
     add_scenario(p)
+    add_law(p)
     p.add_argument("--mode", choices=MODES, default="kinematic")
     p.add_argument("--t-final", type=positive_float, help="end time [s] (default 40)")
     p.add_argument("--fk-start", action="store_true", help="kinematic: start at FK(theta)")
@@ -29,7 +30,8 @@ def main(args: argparse.Namespace) -> int:
     if args.mode == "dynamic" and args.fk_start:
         raise OptionError("--fk-start: for --mode kinematic only (dynamic runs start at FK)")
     scenario = scenario_of(args)
-    out = args.out or RENDERS / f"{scenario.name}-figure.png"
+    law = "" if scenario.law == "lyapunov" else f"-{scenario.law}"
+    out = args.out or RENDERS / f"{scenario.name}{law}-figure.png"
     check_outputs({"--out": out}, scenario)
     result = run(scenario, args.mode, t_final=args.t_final, fk_start=args.fk_start)
     save_figure(arm_figure(scenario, result.trajectory, result.mode), out)

@@ -10,7 +10,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from sim.cli.args import add_scenario, at_least, positive_float, scenario_of
+from sim.cli.args import add_law, add_scenario, at_least, positive_float, scenario_of
 from sim.common import MAX_RUNS, MODES, RENDERS, require_at_most
 from sim.errors import OptionError
 from sim.scenario import Scenario
@@ -34,6 +34,7 @@ def add_parser(subparsers: Any) -> None:
         "SWEEP-params.png/.json in --out.",
     )
     add_scenario(p)
+    add_law(p)
     p.add_argument("--only", choices=KINDS, help="only the map (roa) or only the sweeps (params)")
     p.add_argument(
         "--mode",
@@ -147,6 +148,14 @@ def main(args: argparse.Namespace) -> int:
     stem = f"sweep-{scenario.name}" + (
         "" if scenario.variant == "paper" else f"-{scenario.variant}"
     )
+    if scenario.law != "lyapunov":
+        stem += f"-{scenario.law}"
+        if args.bench or args.only == "params":
+            raise OptionError(
+                "--law cbf maps only: the parameter sweeps vary the paper's alpha and beta, "
+                "and the benchmark times the paper's batched integrator"
+            )
+        args.only = "roa"
     if args.mode == "dynamic":
         return _physics(scenario, options, folder / f"{stem}-physics", args)
     if (args.workers is not None or args.scheduler is not None) and args.bench:

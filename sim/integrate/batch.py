@@ -23,9 +23,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller import ArmGeometry, LyapunovController, forward_kinematics
+from controller.law import ControlLaw
 from sim.common import Array
 from sim.errors import SimError
 from sim.integrate.ark import hermite, step
+from sim.integrate.each import integrate_each
 from sim.integrate.kinematic import DOMAIN_EDGE
 from sim.integrate.options import BatchOptions
 from sim.integrate.outcomes import FAILED, LEFT_DOMAIN, REACHED, BatchResult, judge
@@ -99,19 +101,23 @@ class BatchState:
 
 
 def integrate_or_error(
-    controller: LyapunovController,
+    law: ControlLaw,
     x0: Array,
     options: BatchOptions,
     progress: Callable[[int], object] | None = None,
 ) -> BatchResult | str:
-    """`integrate_batch`, or the error it raised as one line.
+    """The runs from x0 (n, 6), or the error they raised as one line.
 
-    For a chunk of a distributed sweep: its starts are then reported `failed` with the
-    error, and the other chunks kept. A `SimError` (bad input, the user's to fix) is
-    raised as it is.
+    The paper's law by `integrate_batch`; any other law one start at a time
+    (`sim.integrate.each`). For a chunk of a distributed sweep: its starts are then
+    reported `failed` with the error, and the other chunks kept. A `SimError` (bad
+    input, the user's to fix) is raised as it is.
     """
     try:
-        return integrate_batch(controller, x0, options, progress)
+        if isinstance(law, LyapunovController):
+            return integrate_batch(law, x0, options, progress)
+        target = (law.target.x, law.target.y)
+        return integrate_each(law, x0, target, options, progress)
     except SimError:
         raise
     except Exception as err:  # reported with the chunk's starts; the other chunks are kept

@@ -72,8 +72,10 @@ def ee_deviation(a: Trajectory, b: Trajectory) -> Array:
 
 
 def output_stem(scenario: Scenario) -> str:
-    """File name stem of a comparison's outputs: compare-NAME-VARIANT."""
-    return f"compare-{scenario.name}-{scenario.variant}"
+    """File name stem of a comparison's outputs: compare-NAME-VARIANT[-LAW] (the paper's
+    law has no suffix)."""
+    law = "" if scenario.law == "lyapunov" else f"-{scenario.law}"
+    return f"compare-{scenario.name}-{scenario.variant}{law}"
 
 
 def output_paths(scenario: Scenario, out: Path) -> list[Path]:
@@ -105,7 +107,7 @@ def run_pair(
         RunFailed: A run stopped early.
         OptionError: `dynamic` is not sampled on this comparison's grid.
     """
-    controller = scenario.controller()
+    controller = scenario.control_law()
     x0 = scenario.initial_state(fk_start=True)
     kinematic = simulate_kinematic(controller, x0, t_final, output_step)
     if dynamic is None:
@@ -141,7 +143,7 @@ def convergence(
     A dt at which the discrete-time run leaves D(V) has no deviation (None) but its
     reason in `stops`; the order is fitted over the others.
     """
-    controller = scenario.controller()
+    controller = scenario.control_law()
     x0 = scenario.initial_state(fk_start=True)
     reference = simulate_kinematic(controller, x0, t_final, LADDER_OUTPUT_STEP)
     table: dict[str, dict[str, Any]] = {}
@@ -185,6 +187,7 @@ def comparison_report(scenario: Scenario, pair: Pair, dt: float) -> dict[str, An
     return {
         "scenario": scenario.name,
         "avoidance": scenario.variant,
+        "law": scenario.law_description(),
         "t_final": float(dyn.t[-1]),
         "dt": dt,
         "integrator": "euler",

@@ -5,30 +5,39 @@ from __future__ import annotations
 
 from typing import Any
 
+from sim.integrate.each import JUDGED as EACH_JUDGED
 from sim.integrate.options import BatchOptions
 from sim.outputs.report import project_path, versions
 from sim.scenario import Scenario
 
+BATCH_JUDGED = (
+    "slow: |w_j| < rest_speed; reached: within reach_tolerance, slow, H = dG/dq positive "
+    "definite and p - J H^-1 G within reach_tolerance; trapped: outside, slow, H positive "
+    "definite, |H^-1 G| < rest_angle; else moving"
+)
+
 
 def summary_header(scenario: Scenario, kind: str, batch: BatchOptions) -> dict[str, Any]:
     """The summary's kind, the scenario and its parameters, solver, criteria and versions."""
+    method, judged = batch.method, BATCH_JUDGED
+    if scenario.law != "lyapunov":  # integrated one start at a time (`sim.integrate.each`)
+        method, judged = "LSODA", EACH_JUDGED
     return {
         "kind": kind,
         "scenario": scenario.name,
         "source": project_path(scenario.source),
         "avoidance": scenario.variant,
+        "law": scenario.law_description(),
         "target": [scenario.target.x, scenario.target.y],
         "gains": [scenario.gains.alpha1, scenario.gains.alpha2],
         "beta": scenario.betas(),
         "t_final": batch.t_final,
-        "solver": {"method": batch.method, "rtol": batch.rtol, "atol": batch.atol},
+        "solver": {"method": method, "rtol": batch.rtol, "atol": batch.atol},
         "criteria": {
             "reach_tolerance": batch.reach_tolerance,
             "rest_speed": batch.rest_speed,
             "rest_angle": batch.rest_angle,
-            "judged": "slow: |w_j| < rest_speed; reached: within reach_tolerance, slow, "
-            "H = dG/dq positive definite and p - J H^-1 G within reach_tolerance; trapped: "
-            "outside, slow, H positive definite, |H^-1 G| < rest_angle; else moving",
+            "judged": judged,
             "V_settle": batch.V_settle,
             "output_step": batch.output_step,
         },

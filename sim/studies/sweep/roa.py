@@ -11,7 +11,8 @@ from numpy.typing import NDArray
 
 from controller import LyapunovController
 from sim.common import MODELS_DIR, Array, BoolArray
-from sim.integrate.batch import integrate_batch, integrate_or_error, states_at_rest
+from sim.errors import RunFailed
+from sim.integrate.batch import integrate_or_error, states_at_rest
 from sim.integrate.outcomes import LEFT_DOMAIN, OUTCOMES, TRAPPED, BatchResult, outcome_counts
 from sim.scenario import Scenario, parse_scenario
 from sim.studies.parallel import map_ordered
@@ -98,7 +99,7 @@ def integrate_chunk(chunk: Chunk, progress: Progress | None = None) -> BatchResu
     scenario = parse_scenario(chunk.document, MODELS_DIR.parent / chunk.source)
     x0 = states_at_rest(scenario.geometry, chunk.q)
     return integrate_or_error(
-        scenario.controller(), x0, chunk.options.batch_options(scenario), progress
+        scenario.control_law(), x0, chunk.options.batch_options(scenario), progress
     )
 
 
@@ -145,7 +146,11 @@ def roa_map(
         results.append(part)
     empty = BatchResult.failed(states_at_rest(scenario.geometry, q), names, batch)
     result = BatchResult.joined(results) if results else empty
-    own = integrate_batch(controller, initial_state(scenario)[None], batch, progress)
+    own = integrate_or_error(
+        scenario.control_law(), initial_state(scenario)[None], batch, progress
+    )
+    if isinstance(own, str):
+        raise RunFailed(f"{scenario.name}: the run from the scenario's own start failed: {own}")
     return RoaMap(scenario, theta1, theta2, inside, result, own, tuple(errors))
 
 
