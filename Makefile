@@ -30,7 +30,7 @@ bench: $(STAMP)
 
 # Physics maps: every cell of a 50 x 50 map of Scenario 2 as a 40 s MuJoCo run, both
 # variants and the trapped example (about 3 minutes on 2 cores), and the CBF law's (a QP
-# a step in Python: about 15 minutes more), beside the kinematic map of the same cells.
+# a step in Python: about 20 minutes more), beside the kinematic map of the same cells.
 maps: $(STAMP)
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50 --avoidance clearance

@@ -241,3 +241,42 @@ def test_render_options_name_the_option_that_is_wrong() -> None:
     ):
         with pytest.raises(SimError, match=name):
             RenderOptions(**kwargs)
+
+
+def test_the_readme_shows_the_committed_previews_as_stated() -> None:
+    """Each scenario's preview decodes to 120 frames of 320x240 (12 s at 10 fps), within
+    2 MiB, and the README shows it and links its MP4."""
+    from PIL import Image
+
+    from sim.common import ROOT
+    from sim.outputs.video.preview import (
+        MAX_PREVIEW_BYTES,
+        PREVIEW_FPS,
+        PREVIEW_SECONDS,
+        PREVIEW_WIDTH,
+    )
+
+    readme = (ROOT / "README.md").read_text()
+    for name in ("scenario1", "scenario2"):
+        path = ROOT / "renders" / f"{name}-preview.gif"
+        with Image.open(path) as gif:
+            assert gif.n_frames == round(PREVIEW_FPS * PREVIEW_SECONDS) == 120
+            assert gif.size == (PREVIEW_WIDTH, 240)
+            assert gif.info["loop"] == 0
+        assert 0 < path.stat().st_size <= MAX_PREVIEW_BYTES
+        assert f"](renders/{name}-preview.gif)" in readme and f"(renders/{name}.mp4)" in readme
+
+
+def test_a_preview_too_large_is_refused_and_not_written(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Above the size a README can carry: OutputError naming the size, no file left."""
+    from sim.common import ROOT
+    from sim.errors import OutputError
+    from sim.outputs.video import preview
+
+    monkeypatch.setattr(preview, "MAX_PREVIEW_BYTES", 1000)
+    out = tmp_path / "p.gif"
+    with pytest.raises(OutputError, match="allowed: 1000"):
+        preview.write_preview(ROOT / "renders" / "scenario1.mp4", out, seconds=1.0)
+    assert list(tmp_path.iterdir()) == []

@@ -35,9 +35,12 @@ def main(args: argparse.Namespace) -> int:
             f"same scheme {report['same_scheme_max_deviation']:.3g} m"
         )
     for video in result["videos"].values():
+        preview = video["preview"]
         print(
             f"video {video['path']}: {video['frames']} frames, "
-            f"contacts shown in {video['contact_frames']}"
+            f"contacts shown in {video['contact_frames']}; preview {preview['path']}: "
+            f"{preview['frames']} frames, {preview['size'][0]}x{preview['size'][1]} at "
+            f"{preview['fps']} fps, {preview['bytes']} bytes"
         )
     print(table(result["rows"]))
     print(f"outputs in {args.out}")

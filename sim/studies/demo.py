@@ -9,6 +9,7 @@ from sim.common import VARIANTS
 from sim.outputs.figure import arm_figure, save_figure
 from sim.outputs.files import write_json
 from sim.outputs.video import RenderOptions, render_scenario
+from sim.outputs.video.preview import write_preview
 from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, load_scenario
 from sim.studies.compare import compare, output_paths
@@ -61,7 +62,7 @@ def demo_outputs(out: Path) -> list[Path]:
         paths += [out / f"{name}-kinematic.json", out / f"{name}-figure.png"]
         paths += [out / f"{name}-dynamic-{v}.json" for v in VARIANTS]
         paths += [p for v in VARIANTS for p in output_paths(scenario.with_variant(v), out)]
-        paths += [out / f"{name}.mp4", out / f"{name}-still.png"]
+        paths += [out / f"{name}.mp4", out / f"{name}-still.png", out / f"{name}-preview.gif"]
     return paths
 
 
@@ -71,7 +72,8 @@ def demo(out: Path) -> dict[str, Any]:
     Per scenario: the kinematic run and its paper-style figure, dynamic runs with both
     avoidance variants, the kinematic-against-dynamic comparison of each dynamic
     variant that reaches its end (on the dynamic run just made, not a second one), and
-    a video of the dynamic run (paper variant) with a still from it.
+    a video of the dynamic run (paper variant) with a still from it and its animated
+    preview for the README.
     """
     rows = []
     comparisons: dict[str, Any] = {}
@@ -95,4 +97,5 @@ def demo(out: Path) -> dict[str, Any]:
                 comparisons[f"{name}-{variant}"] = compare(s, out, dynamic=dynamic.trajectory)
         stills = {STILL_AT[name]: out / f"{name}-still.png"}
         videos[name] = render_scenario(scenario, out / f"{name}.mp4", RenderOptions(), stills)
+        videos[name]["preview"] = write_preview(out / f"{name}.mp4", out / f"{name}-preview.gif")
     return {"rows": rows, "comparisons": comparisons, "videos": videos}

@@ -16,6 +16,7 @@ Modules:
     recorder: The observer that takes the frames at the video's rate.
     render: `render_scenario`: the run, the MP4 and stills.
     bench: `bench_render`, the pipeline against bare renders.
+    preview: `write_preview`, a rendered MP4 as the README's small looping GIF.
 """
 
 from sim.outputs.video.bench import bench_render

@@ -1,0 +1,73 @@
+"""Animated previews for the README: a rendered MP4 as a small looping GIF.
+
+The frames are the video's own (taken from the physics loop's observer at the video's
+rate), every k-th of them at the preview's lower rate, resized, and written as a GIF by
+Pillow (matplotlib's dependency), atomically. A GIF plays inline wherever a README is
+shown; the full MP4 is linked beside it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim.errors import OutputError
+from sim.outputs.files import atomic_path
+from sim.outputs.video.encoder import use_project_ffmpeg
+
+PREVIEW_WIDTH = 320  # [px]; the height keeps the video's aspect ratio
+PREVIEW_FPS = 10  # [frames/s]
+PREVIEW_SECONDS = 12.0  # [s] of the video (not of simulated time) a preview shows
+MAX_PREVIEW_BYTES = 2 * 1024 * 1024  # what a README can carry per preview
+
+
+def write_preview(
+    video: Path,
+    out: Path,
+    width: int = PREVIEW_WIDTH,
+    fps: int = PREVIEW_FPS,
+    seconds: float = PREVIEW_SECONDS,
+) -> dict[str, Any]:
+    """The first `seconds` of `video` as a GIF at `fps` and `width`, looping.
+
+    Returns:
+        path, frames, size [px] (width, height), fps [1/s] and bytes.
+
+    Raises:
+        OutputError: The GIF would exceed `MAX_PREVIEW_BYTES` (nothing is written).
+    """
+    import mediapy
+    from PIL import Image
+
+    use_project_ffmpeg()
+    frames = mediapy.read_video(video)
+    if frames.metadata is None:
+        raise OutputError(f"video {video} has no frame rate to take a preview at")
+    source_fps = float(frames.metadata.fps)
+    end = min(len(frames), round(seconds * source_fps))
+    picks = np.arange(0, end, source_fps / fps).astype(int)
+    height = round(width * frames.shape[1] / frames.shape[2])
+    images = [
+        Image.fromarray(frames[i]).resize((width, height), Image.Resampling.LANCZOS) for i in picks
+    ]
+    with atomic_path(out) as tmp:
+        images[0].save(
+            tmp,
+            save_all=True,
+            append_images=images[1:],
+            duration=round(1000 / fps),
+            loop=0,
+            optimize=True,
+        )
+        size = tmp.stat().st_size
+        if size > MAX_PREVIEW_BYTES:
+            raise OutputError(f"preview {out} would be {size} bytes; allowed: {MAX_PREVIEW_BYTES}")
+    return {
+        "path": str(out),
+        "frames": len(images),
+        "size": [width, height],
+        "fps": fps,
+        "bytes": size,
+    }
