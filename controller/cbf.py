@@ -217,6 +217,14 @@ class CbfFilter:
         """h_i = W_i at the given states (..., k)."""
         return affine_values(self._A, self._offset, p, q).value
 
+    def watch(self, p: Array, q: Array, w: Array) -> ControlOutput:
+        """V (the nominal energy, as `evaluate`) and the h_i at one state, u and G NaN: no
+        QP, since the loop takes u from `command`."""
+        e = p - np.array((self.target.x, self.target.y))
+        V = np.array(0.5 * (e @ e) + 0.5 * (w @ w))
+        nan = np.full(2, np.nan)
+        return ControlOutput(u=nan, G=nan, V=V, W=self.avoidance_values(p, q))
+
     def evaluate(self, p: Array, q: Array, w: Array) -> ControlOutput:
         """u at each state (..., 2), without torque rows, as `LyapunovController.evaluate`.
 

@@ -92,6 +92,11 @@ class ControlLaw(Protocol):
         """u, G, V and W at states p, q, w (..., 2) each."""
         ...
 
+    def watch(self, p: Array, q: Array, w: Array) -> ControlOutput:
+        """V and W at one state, what the loop watches; u too from a law that computes
+        them together, NaN from one that `uses_dynamics` (its u comes from `command`)."""
+        ...
+
     def command(self, p: Array, q: Array, w: Array, torque: TorqueBounds | None) -> Command:
         """u at one state (2,) each, within the torque bounds if the law takes them."""
         ...

@@ -154,6 +154,10 @@ class LyapunovController:
         """False: the paper's law asks what it asks; the motors clip at a limit."""
         return False
 
+    def watch(self, p: Array, q: Array, w: Array) -> ControlOutput:
+        """`evaluate`: the paper's law computes u, V and W together."""
+        return self.evaluate(p, q, w)
+
     def command(self, p: Array, q: Array, w: Array, torque: object = None) -> Command:
         """u at one state (2,) each, as `evaluate` gives it (`torque` is not used)."""
         return Command(self.evaluate(p, q, w).u)

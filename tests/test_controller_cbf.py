@@ -143,7 +143,7 @@ def test_at_500_n_m_the_filter_crosses_no_barrier_where_the_papers_law_does(
     cbf = run(s.with_law("cbf"), "dynamic", t_final=3.0, stress=limit).report.summary
     assert paper.stop is not None and paper.stop.function == "ee_right_wall"
     assert cbf.stop is None and cbf.physics is not None and cbf.physics.contact_count == 0
-    assert max(cbf.physics.max_abs_torque or [0.0]) <= 500.0
+    assert cbf.physics.saturated_steps == 0  # asked within the limit, not clipped to it
 
 
 def test_the_torque_rows_hold_the_motors_within_a_limit_that_binds(scenario1: Scenario) -> None:

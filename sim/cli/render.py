@@ -57,7 +57,8 @@ def main(args: argparse.Namespace) -> int:
     out = args.out
     if out is None:
         RENDERS.mkdir(exist_ok=True)
-        out = RENDERS / f"{scenario.name}.mp4"
+        law = "" if scenario.law == "lyapunov" else f"-{scenario.law}"
+        out = RENDERS / f"{scenario.name}{law}.mp4"
     check_outputs({"--out": out}, scenario)
     summary = render_scenario(scenario, out, options)
     width, height = summary["size"]

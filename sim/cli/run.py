@@ -84,6 +84,7 @@ _RUN_FLAGS = {
     "dt": None,
     "integrator": "euler",
     "fk_start": False,
+    "law": None,
 }
 _STRESS_FLAGS = {
     "torque_limit": None,
@@ -149,6 +150,8 @@ def summary_text(report: RunReport) -> str:
             f"  contacts {d.contact_count}; smallest clearance {pair} {clearance:.4g} m; "
             f"peak torques {peak}"
         )
+        for note, (updates, first) in d.law_notes.items():
+            lines.append(f"  the law {note}: {updates} control updates, first at t = {first:g} s")
     if s.stop is not None:
         lines.append(f"  STOPPED: {s.stop}")
     return "\n".join(lines)

@@ -74,7 +74,7 @@ def main(args: argparse.Namespace) -> int:
         return _grid(args)
     axes = restrict(args.axis, args.values)
     scenario = scenario_of(args)
-    for path in stress_paths(scenario.name, scenario.variant, args.out):
+    for path in stress_paths(scenario.name, scenario.variant, scenario.law, args.out):
         check_writable(path)  # before the sweep, not after it
     with tqdm(total=sum(map(len, axes.values())), disable=args.quiet, unit="run") as bar:
         summary = stress_sweep(
@@ -110,7 +110,7 @@ def _grid(args: argparse.Namespace) -> int:
 
     axes = crossed_axes(args.cross)
     scenario = scenario_of(args)
-    for path in stress_grid_paths(scenario.name, scenario.variant, args.out):
+    for path in stress_grid_paths(scenario.name, scenario.variant, scenario.law, args.out):
         check_writable(path)
     total = (math.prod(map(len, axes.values())) + 1) * (args.starts + 1)  # + the ideal loop
     require_at_most("points x starts", total, MAX_RUNS, "runs")  # before the bar opens

@@ -277,7 +277,8 @@ def _python_steps(s: _Setup, observer: Observer | None) -> Trajectory:
         np.minimum(min_clearance, clearance, out=min_clearance)
         q, w = data.qpos.copy(), data.qvel.copy()
         p = forward_kinematics(geometry, q)
-        out = controller.evaluate(p, q, w)
+        # V and W of this state (and u, from a law that computes them together).
+        out = controller.watch(p, q, w)
         np.minimum(min_W, out.W, out=min_W)
         # MuJoCo's warning counters only grow: checking at each sample misses none.
         stop = why_stop(controller.names, out.W, float(out.V), data, warnings=k % s.stride == 0)
@@ -478,9 +479,10 @@ def _command(
     limit: Array | None,
 ) -> tuple[Array, str | None]:
     """Motor torques the controller asks for, from the state it measures, and the law's
-    note. A law that `uses_dynamics` gets M and b of its model of the arm under a limit."""
+    note. A law that `uses_dynamics` answers through `command`, so that what it gives up is
+    always reported, and gets M and b of its model of the arm under a limit."""
     bounded = limit is not None and controller.uses_dynamics
-    if noise is None and not bounded:
+    if noise is None and not controller.uses_dynamics:
         return inverse.torques(q, w, u), None
     q_m, w_m = (q, w) if noise is None else (q + noise[0:2], w + noise[2:4])
     torque = None

@@ -26,7 +26,7 @@ from sim.common import (
     is_number,
 )
 from sim.errors import ScenarioError
-from sim.scenario.model import Scenario, check_keys
+from sim.scenario.model import CBF_DEFAULT, Scenario, check_keys
 
 BUILTIN = ("scenario1", "scenario2")
 # How far a scenario's printed initial (x1, x2) may sit from FK of its angles [m]:
@@ -187,6 +187,7 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
     t_final = _number(data.get("t_final", 40.0), "t_final", src, positive=True)
     law_t = _table(data, "law", src)
     law, cbf = law_t.get("name", "lyapunov"), _cbf_gains(law_t.get("cbf"), src)
+    cbf = CBF_DEFAULT if cbf is None else cbf
 
     beta_t = data["beta"]
     if not isinstance(beta_t, dict) or not beta_t:

@@ -107,7 +107,7 @@ class Scenario:
     dt: float
     gravity: bool
     law: Law = "lyapunov"
-    cbf: CbfGains | None = None
+    cbf: CbfGains = CBF_DEFAULT
 
     def __post_init__(self) -> None:
         validate(self, f"scenario {self.source}")
@@ -138,7 +138,7 @@ class Scenario:
 
     def cbf_gains(self) -> CbfGains:
         """The CBF law's gains: the file's [law.cbf], or `CBF_DEFAULT`."""
-        return CBF_DEFAULT if self.cbf is None else self.cbf
+        return self.cbf
 
     def control_law(self) -> ControlLaw:
         """The law the scenario runs: the paper's, or the CBF filter on the same W_i."""
@@ -261,6 +261,7 @@ def validate(s: Scenario, src: str) -> None:
         ("t_final", s.t_final, MAX_T_FINAL, "s"),
         ("t_final / physics.dt", s.t_final / s.dt, MAX_STEPS, "physics steps"),
         ("gains.alpha", max(s.gains.alpha1, s.gains.alpha2), MAX_GAIN, "1/s"),
+        ("the largest law.cbf gain", max(*s.cbf.kp, *s.cbf.kd, s.cbf.k0, s.cbf.k1), MAX_GAIN, ""),
         ("the largest beta", largest_beta, MAX_GAIN, ""),
         ("initial.omega_deg", max(map(abs, s.omega0_deg)), MAX_RATE, "deg/s"),
     )

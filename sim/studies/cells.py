@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from controller import forward_kinematics
+from controller.cbf import QpError
 from sim.common import MODELS_DIR
 from sim.errors import InitialContact, ModelError
 from sim.outputs.report import Summary
@@ -174,7 +175,7 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
         try:
             start = starting_at(scenario, cell.q, cell.w)
             runs.append(run_cell(start, chunk.t_final, chunk.tolerance, cell.stress))
-        except ModelError as err:
+        except (ModelError, QpError) as err:  # this cell failed; the others run on
             runs.append({"outcome": "failed", "error": str(err), "final_distance": None})
     return runs
 

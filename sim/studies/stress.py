@@ -141,15 +141,18 @@ def _floor(value: float | None, low: float) -> float:
 
 def write_stress(summary: dict[str, Any], out: Path) -> tuple[Path, Path]:
     """`stress-NAME-VARIANT.json` and `.png` in `out`."""
-    json_path, png_path = stress_paths(summary["scenario"], summary["avoidance"], out)
+    json_path, png_path = stress_paths(
+        summary["scenario"], summary["avoidance"], summary["law"]["name"], out
+    )
     write_json(json_path, summary)
     plot_stress(summary, png_path)
     return json_path, png_path
 
 
-def stress_paths(name: str, variant: str, out: Path) -> tuple[Path, Path]:
-    """Where a stress sweep of scenario `name`, `variant`, writes its JSON and PNG."""
-    stem = f"stress-{name}-{variant}"
+def stress_paths(name: str, variant: str, law: str, out: Path) -> tuple[Path, Path]:
+    """Where a stress sweep of scenario `name`, `variant`, `law` writes its JSON and PNG
+    (the paper's law has no suffix)."""
+    stem = f"stress-{name}-{variant}" + ("" if law == "lyapunov" else f"-{law}")
     return out / f"{stem}.json", out / f"{stem}.png"
 
 

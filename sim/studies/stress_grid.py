@@ -182,15 +182,17 @@ def plot_stress_grid(summary: dict[str, Any], path: Path) -> None:
     save_figure(fig, path)
 
 
-def stress_grid_paths(name: str, variant: str, out: Path) -> tuple[Path, Path]:
+def stress_grid_paths(name: str, variant: str, law: str, out: Path) -> tuple[Path, Path]:
     """Where a stress grid of scenario `name`, `variant`, writes its JSON and PNG."""
-    stem = f"stress-grid-{name}-{variant}"
+    stem = f"stress-grid-{name}-{variant}" + ("" if law == "lyapunov" else f"-{law}")
     return out / f"{stem}.json", out / f"{stem}.png"
 
 
 def write_stress_grid(summary: dict[str, Any], out: Path) -> tuple[Path, Path]:
     """`stress-grid-NAME-VARIANT.json` and `.png` in `out`."""
-    json_path, png_path = stress_grid_paths(summary["scenario"], summary["avoidance"], out)
+    json_path, png_path = stress_grid_paths(
+        summary["scenario"], summary["avoidance"], summary["law"]["name"], out
+    )
     write_json(json_path, summary)
     plot_stress_grid(summary, png_path)
     return json_path, png_path
