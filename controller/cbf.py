@@ -175,8 +175,9 @@ class CbfFilter:
         self, p: Array, q: Array, w: Array, torque: TorqueBounds | None = None
     ) -> QpSolution:
         """The filtered control at one state (p, q, w (2,) each), with torque rows if given."""
-        u_nom = self.nominal(p, q, w)
-        h, a, c = self.barrier_terms(p, q, w)
+        J = end_effector_jacobian(self.geometry, p, q)  # one Jacobian for both
+        u_nom = self.nominal(p, q, w, J)
+        h, a, c = self.barrier_terms(p, q, w, J)
         k0, k1 = self.gains.k0, self.gains.k1
         G, g = a, -(c + k1 * (a @ w) + k0 * (h - H_FLOOR))
         if torque is not None:
@@ -194,17 +195,20 @@ class CbfFilter:
             return QpSolution(u_nom, u_nom, h, (G, g), np.zeros(len(g)), False, False)
         return QpSolution(solved[0], u_nom, h, (G, g), solved[1], True, torque is not None)
 
-    def nominal(self, p: Array, q: Array, w: Array) -> Array:
-        """u_nom = -K_d w - K_p J^T (p - p*) [rad/s^2]."""
-        J = end_effector_jacobian(self.geometry, p, q)
+    def nominal(self, p: Array, q: Array, w: Array, J: Array | None = None) -> Array:
+        """u_nom = -K_d w - K_p J^T (p - p*) [rad/s^2]; J = dp/dq if the caller has it."""
+        J = end_effector_jacobian(self.geometry, p, q) if J is None else J
         e = p - np.array((self.target.x, self.target.y))
         return -np.array(self.gains.kd) * w - np.array(self.gains.kp) * (J.T @ e)
 
-    def barrier_terms(self, p: Array, q: Array, w: Array) -> tuple[Array, Array, Array]:
-        """h (k,), a = dh/dq (k, 2) and c = w^T H w (k,) at one state (module docstring)."""
+    def barrier_terms(
+        self, p: Array, q: Array, w: Array, J: Array | None = None
+    ) -> tuple[Array, Array, Array]:
+        """h (k,), a = dh/dq (k, 2) and c = w^T H w (k,) at one state (module docstring);
+        J = dp/dq if the caller has it."""
         A = self._A
         value = affine_values(A, self._offset, p, q)
-        J = end_effector_jacobian(self.geometry, p, q)
+        J = end_effector_jacobian(self.geometry, p, q) if J is None else J
         a = value.grad_p @ J + value.grad_q
         l1, l2 = self.geometry.l1, self.geometry.l2
         q12, s = q[0] + q[1], w[0] + w[1]
@@ -220,10 +224,13 @@ class CbfFilter:
     def watch(self, p: Array, q: Array, w: Array) -> ControlOutput:
         """V (the nominal energy, as `evaluate`) and the h_i at one state, u and G NaN: no
         QP, since the loop takes u from `command`."""
-        e = p - np.array((self.target.x, self.target.y))
-        V = np.array(0.5 * (e @ e) + 0.5 * (w @ w))
         nan = np.full(2, np.nan)
-        return ControlOutput(u=nan, G=nan, V=V, W=self.avoidance_values(p, q))
+        return ControlOutput(u=nan, G=nan, V=self.energy(p, w), W=self.avoidance_values(p, q))
+
+    def energy(self, p: Array, w: Array) -> Array:
+        """The nominal attractor's energy 1/2 |p - p*|^2 + 1/2 |w|^2 at states (..., 2)."""
+        e = p - np.array((self.target.x, self.target.y))
+        return 0.5 * np.sum(e**2, axis=-1) + 0.5 * np.sum(w**2, axis=-1)
 
     def evaluate(self, p: Array, q: Array, w: Array) -> ControlOutput:
         """u at each state (..., 2), without torque rows, as `LyapunovController.evaluate`.
@@ -237,8 +244,7 @@ class CbfFilter:
         for i in range(len(P)):
             solution = self.solve(P[i], Q[i], Wd[i])
             u[i], h[i] = solution.u, solution.h
-        e = P - np.array((self.target.x, self.target.y))
-        V = 0.5 * np.sum(e**2, axis=-1) + 0.5 * np.sum(Wd**2, axis=-1)
+        V = self.energy(P, Wd)
         G = -(u + np.array(self.gains.kd) * Wd)
         k = len(self.barriers)
         return ControlOutput(
