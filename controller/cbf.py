@@ -35,11 +35,16 @@ QP: min |u - u_nom|^2 subject to the rows, solved by DAQP (a dual active-set sol
 If it is infeasible with the torque rows, the torque rows are dropped and the QP solved
 again (the motors then clip what they cannot give); `QpSolution.relaxed` says so. If it
 is infeasible without them (barriers that contradict each other), u is u_nom and
-`QpSolution.feasible` is False: never silent, the caller reports it.
+`QpSolution.feasible` is False: never silent, the caller reports it. Either way
+`QpSolution.conflict` names a smallest set of rows with no common u, barriers by name and
+torque rows as "tau1 <= 500" or "tau2 >= -500". The rows are half-planes of u in R^2, so
+by Helly's theorem some three of them (or fewer) already contradict; the search tries
+every set of one, two, then three rows (a few hundred small QPs, only at such a step).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -60,6 +65,7 @@ _SOLVED, _INFEASIBLE = (1, 2), -1
 # which the loops stop as a crossing (10 starts of Scenario 2's map did, before).
 H_FLOOR = 1e-6  # [m or rad]
 TORQUE_INSIDE = 1e-4  # [N m]: a hundred times DAQP's primal tolerance (1e-6)
+_H = 2.0 * np.eye(2)  # the Hessian of |u - u_nom|^2 (DAQP reads it, never writes it)
 
 
 class QpError(RuntimeError):
@@ -110,6 +116,8 @@ class QpSolution:
         multipliers: Lagrange multipliers of the rows (m,), >= 0.
         feasible: Whether the QP had a solution (else u = u_nom).
         relaxed: Whether the torque rows were dropped to find one.
+        conflict: A smallest set of rows that cannot all hold (module docstring), ()
+            when the QP was solved with every row.
     """
 
     u: Array
@@ -119,6 +127,7 @@ class QpSolution:
     multipliers: Array
     feasible: bool
     relaxed: bool
+    conflict: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -167,9 +176,12 @@ class CbfFilter:
         """`solve` as a `Command`: the note says when the torque rows were dropped or the
         QP had no answer."""
         s = self.solve(p, q, w, torque)
+        rows = ", ".join(s.conflict)
         if not s.feasible:
-            return Command(s.u, "infeasible: barriers contradict, u = u_nom")
-        return Command(s.u, "relaxed: torque rows dropped" if s.relaxed else None)
+            return Command(s.u, f"infeasible: {rows} contradict, u = u_nom")
+        if s.relaxed:
+            return Command(s.u, f"relaxed: {rows} contradict, torque rows dropped")
+        return Command(s.u)
 
     def solve(
         self, p: Array, q: Array, w: Array, torque: TorqueBounds | None = None
@@ -180,6 +192,7 @@ class CbfFilter:
         h, a, c = self.barrier_terms(p, q, w, J)
         k0, k1 = self.gains.k0, self.gains.k1
         G, g = a, -(c + k1 * (a @ w) + k0 * (h - H_FLOOR))
+        conflict: tuple[str, ...] = ()
         if torque is not None:
             # |M u + b| <= limit as -M u >= b - limit and M u >= -limit - b, aimed
             # TORQUE_INSIDE within the limit so that the solver's tolerance never makes
@@ -187,13 +200,21 @@ class CbfFilter:
             limit = torque.limit - TORQUE_INSIDE
             G_all = np.vstack((G, -torque.M, torque.M))
             g_all = np.concatenate((g, torque.b - limit, -limit - torque.b))
-            solved = _qp(u_nom, G_all, g_all)
+            solved = solve_qp(u_nom, G_all, g_all)
             if solved is not None:
                 return QpSolution(solved[0], u_nom, h, (G_all, g_all), solved[1], True, False)
-        solved = _qp(u_nom, G, g)
+            names = (
+                *self.names,
+                *(f"tau{j + 1} <= {t:g}" for j, t in enumerate(torque.limit)),
+                *(f"tau{j + 1} >= {-t:g}" for j, t in enumerate(torque.limit)),
+            )
+            conflict = tuple(names[i] for i in _contradicting(u_nom, G_all, g_all))
+        solved = solve_qp(u_nom, G, g)
         if solved is None:
-            return QpSolution(u_nom, u_nom, h, (G, g), np.zeros(len(g)), False, False)
-        return QpSolution(solved[0], u_nom, h, (G, g), solved[1], True, torque is not None)
+            conflict = tuple(self.names[i] for i in _contradicting(u_nom, G, g))
+            return QpSolution(u_nom, u_nom, h, (G, g), np.zeros(len(g)), False, False, conflict)
+        relaxed = torque is not None
+        return QpSolution(solved[0], u_nom, h, (G, g), solved[1], True, relaxed, conflict)
 
     def nominal(self, p: Array, q: Array, w: Array, J: Array | None = None) -> Array:
         """u_nom = -K_d w - K_p J^T (p - p*) [rad/s^2]; J = dp/dq if the caller has it."""
@@ -255,7 +276,18 @@ class CbfFilter:
         )
 
 
-def _qp(u_nom: Array, G: Array, g: Array) -> tuple[Array, Array] | None:
+def _contradicting(u_nom: Array, G: Array, g: Array) -> tuple[int, ...]:
+    """A smallest set of rows of G u >= g with no common u (at most three: Helly's
+    theorem in R^2), or every row if rounding hides one."""
+    for size in (1, 2, 3):
+        for rows in itertools.combinations(range(len(g)), size):
+            index = list(rows)
+            if solve_qp(u_nom, G[index], g[index]) is None:
+                return rows
+    return tuple(range(len(g)))
+
+
+def solve_qp(u_nom: Array, G: Array, g: Array) -> tuple[Array, Array] | None:
     """argmin |u - u_nom|^2 s.t. G u >= g, and its multipliers; None if infeasible.
 
     Raises:
@@ -263,17 +295,14 @@ def _qp(u_nom: Array, G: Array, g: Array) -> tuple[Array, Array] | None:
 
     When u_nom satisfies every row it is the minimiser, returned as it is with no
     multiplier (no solver call: the filter is inactive). Otherwise DAQP solves
-    min 1/2 x'Hx + f'x s.t. bl <= A x <= bu, here H = 2 I and f = -2 u_nom.
+    min 1/2 x'Hx + f'x s.t. bl <= A x <= bu, here H = 2 I, f = -2 u_nom, bl = g, bu = inf.
     """
-    if np.all(G @ u_nom >= g):
+    if (G @ u_nom >= g).all():
         return u_nom.copy(), np.zeros(len(g))
-    H = 2.0 * np.eye(2)
-    f = -2.0 * u_nom
     A = np.ascontiguousarray(G, dtype=np.float64)
-    bupper = np.full(len(g), 1e30)
-    blower = np.ascontiguousarray(g, dtype=np.float64)
-    sense = np.zeros(len(g), dtype=np.int32)
-    x, _, exitflag, info = daqp.solve(H, f, A, bupper, blower, sense)
+    lower = np.ascontiguousarray(g, dtype=np.float64)
+    upper, sense = np.full(len(g), 1e30), np.zeros(len(g), dtype=np.int32)
+    x, _, exitflag, info = daqp.solve(_H, -2.0 * u_nom, A, upper, lower, sense)
     if exitflag == _INFEASIBLE:
         return None
     if exitflag not in _SOLVED:

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from controller import forward_kinematics
+from controller.avoidance import AffineAvoidance
 from controller.cbf import CbfFilter, CbfGains
 from controller.law import TorqueBounds
-from controller.params import ParameterError
+from controller.params import ArmGeometry, ParameterError, Target
 from sim import Scenario
 from sim.integrate.kinematic import simulate_kinematic
 from sim.studies.sweep.domain import random_configurations
@@ -107,6 +108,57 @@ def test_every_barrier_stays_nonnegative_on_the_kinematic_model(
         assert float(np.min(tr.W)) >= -1e-9
 
 
+def test_a_relaxed_qp_names_a_smallest_set_of_rows_that_contradict(scenario2: Scenario) -> None:
+    """The scenario's start, turning at 3 rad/s toward the roof, with motors of 1 N m: the
+    QP with torque rows is infeasible; the named rows (a barrier and torque bounds, at most
+    three) have no common u, while dropping any one of them leaves a feasible set."""
+    from controller.cbf import solve_qp
+
+    cbf = _filter(scenario2.with_variant("clearance"))
+    q, w = np.array(scenario2.theta0), np.array([-3.0, -3.0])
+    p = forward_kinematics(cbf.geometry, q)
+    torque = TorqueBounds(np.diag([15.0, 3.0]), np.zeros(2), np.array([1.0, 1.0]))
+    s = cbf.solve(p, q, w, torque)
+    assert s.feasible and s.relaxed and 1 <= len(s.conflict) <= 3
+    assert any(n in cbf.names for n in s.conflict)
+    assert any(n.startswith("tau") for n in s.conflict)
+    full = cbf.solve(p, q, w, TorqueBounds(torque.M, torque.b, np.array([1e9, 1e9])))
+    G, g = full.rows
+    order = [*cbf.names, "tau1 <= 1", "tau2 <= 1", "tau1 >= -1", "tau2 >= -1"]
+    rows = [order.index(n) for n in s.conflict]
+    limit = 1.0 - 1e-4  # TORQUE_INSIDE
+    g_tight = np.concatenate((g[: len(cbf.names)], torque.b - limit, -limit - torque.b))
+    assert solve_qp(s.u_nom, G[rows], g_tight[rows]) is None
+    for left_out in range(len(rows)):
+        kept = rows[:left_out] + rows[left_out + 1 :]
+        assert solve_qp(s.u_nom, G[kept], g_tight[kept]) is not None
+    note = cbf.command(p, q, w, torque).note
+    assert note == f"relaxed: {', '.join(s.conflict)} contradict, torque rows dropped"
+
+
+def test_an_infeasible_qp_names_a_smallest_set_of_barriers_that_contradict() -> None:
+    """Barriers q1 >= 0.2 and q1 <= 0.1 have no common safe set: among them and a distant
+    floor, the search names exactly those two, and u falls back to u_nom."""
+
+    def barrier(name: str, coefficients: tuple[float, ...], offset: float) -> AffineAvoidance:
+        return AffineAvoidance(name, name, coefficients, offset)  # type: ignore[arg-type]
+
+    zero = (0.0,) * 8
+    floor = barrier("floor", (0.0, 1.0, *zero[2:]), 10.0)
+    above = barrier("q1_above", (0.0, 0.0, 1.0, *zero[3:]), -0.2)
+    below = barrier("q1_below", (0.0, 0.0, -1.0, *zero[3:]), 0.1)
+    cbf = CbfFilter(
+        ArmGeometry(1.0, 1.0),
+        Target(1.0, 0.5),
+        CbfGains((1.0, 1.0), (2.0, 2.0), 1.0, 2.0),
+        (floor, above, below),
+    )
+    q, w = np.array([0.15, 0.3]), np.zeros(2)
+    s = cbf.solve(forward_kinematics(cbf.geometry, q), q, w)
+    assert not s.feasible and s.conflict == ("q1_above", "q1_below")
+    np.testing.assert_array_equal(s.u, s.u_nom)
+
+
 def test_gains_whose_barrier_polynomial_oscillates_are_refused() -> None:
     """k1^2 < 4 k0 (complex roots, h may overshoot below 0): a ParameterError."""
     with pytest.raises(ParameterError, match="k1\\^2 >= 4 k0"):
@@ -160,3 +212,18 @@ def test_the_torque_rows_hold_the_motors_within_a_limit_that_binds(scenario1: Sc
     assert summary.physics is not None and summary.physics.saturated_steps == 0
     assert max(summary.physics.max_abs_torque or [0.0]) <= 200.0
     assert summary.time_to_reach["0.05"] is not None and summary.physics.law_notes == {}
+
+
+def test_quadprog_and_proxqp_find_daqps_answers_to_the_filters_qps(scenario2: Scenario) -> None:
+    """The QPs the filter solves in 3 s of Scenario 2 at 500 N m (14 rows, u_nom breaking
+    one): quadprog gives DAQP's u to 1e-9 (relative), PROXQP to its looser 1e-3."""
+    from sim.studies import qp_solvers
+
+    scenario = scenario2.with_variant("clearance").with_law("cbf")
+    qps = qp_solvers.filter_qps(scenario, 3.0, 500.0)
+    answers = qp_solvers.solve_all(qps)
+    scale = 1.0 + np.abs(answers["daqp"])
+    assert len(qps) >= 20 and qps[0].G.shape == (14, 2)
+    assert np.all(np.abs(answers["quadprog"] - answers["daqp"]) <= 1e-9 * scale)
+    assert np.all(np.abs(answers["proxqp"] - answers["daqp"]) <= 1e-3 * scale)
+    np.testing.assert_array_equal(answers["daqp_in_law"], answers["daqp"])

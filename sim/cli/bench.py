@@ -75,9 +75,16 @@ def main(args: argparse.Namespace) -> int:
 
 def _laws(scenario: Any, json_path: Path | None) -> int:
     """The CBF law's cost per step against the paper's law, printed (and written)."""
+    from sim.errors import OptionError
     from sim.outputs.files import write_json
     from sim.studies.bench import bench_laws
+    from sim.studies.qp_solvers import missing_solvers
 
+    if missing := missing_solvers():
+        raise OptionError(
+            f"bench --laws compares QP solvers and needs {', '.join(missing)}; allowed: "
+            "with the development dependencies installed (pip install -e '.[dev]')"
+        )
     r = bench_laws(scenario)
     us = r["us_per_step"]
     print(
@@ -97,6 +104,15 @@ def _laws(scenario: Any, json_path: Path | None) -> int:
         f"CBF law over the paper's: {r['cbf_over_lyapunov_compiled']:.1f}x its compiled loop, "
         f"{r['cbf_over_lyapunov_python']:.2f}x the same loop through the bindings"
     )
+    qp = r["qp_solvers"]
+    print(
+        f"the filter's QPs at {qp['torque_limit']:g} N m where u_nom breaks a row: {qp['qps']} "
+        f"of 2 variables and {qp['rows']} rows, each solver called directly"
+    )
+    for name, us_qp in qp["us_per_qp"].items():
+        ratio = us_qp / qp["us_per_qp"]["daqp"]
+        distance = qp["max_distance_to_daqp"][name]
+        print(f"  {name:12} {us_qp:7.2f} us/QP {ratio:6.2f}x, largest |u - u_daqp| {distance:.1e}")
     if json_path is not None:
         write_json(json_path, r)
     return 0

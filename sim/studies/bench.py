@@ -29,6 +29,7 @@ from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 from sim.physics.scene import KEYFRAME
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
+from sim.studies import qp_solvers
 
 
 def _fastest(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, float]:
@@ -164,10 +165,12 @@ def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> d
     The paper's law on the compiled loop (what runs it) and through the bindings (the
     Python loop, which the CBF law takes: its QP runs in Python); the CBF law ideal and
     with a 500 N m limit (then M and b from MuJoCo and the torque rows at every step);
-    and the QP's `solve` alone at the states of the ideal run.
+    the QP's `solve` alone at the states of the ideal run; and the QPs the filter solves
+    under the limit, by each of `sim.studies.qp_solvers.SOLVERS`.
 
     Returns:
-        Microseconds per step of each and the ratios to the paper's law's two loops.
+        Microseconds per step of each and the ratios to the paper's law's two loops; for
+        the solvers, microseconds per QP and their largest distance to DAQP's answer.
     """
     options = DynamicOptions(dt=scenario.dt)
     paper = scenario.with_law("lyapunov").control_law()
@@ -202,6 +205,31 @@ def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> d
         "us_per_step": us,
         "cbf_over_lyapunov_compiled": us["cbf"] / us["lyapunov_compiled"],
         "cbf_over_lyapunov_python": us["cbf"] / us["lyapunov_python"],
+        "qp_solvers": _bench_solvers(cbf_scenario, t_final, 500.0, repeats),
+    }
+
+
+def _bench_solvers(
+    scenario: Scenario, t_final: float, torque_limit: float, repeats: int
+) -> dict[str, Any]:
+    """Each solver over the filter's QPs of one run (`qp_solvers.filter_qps`)."""
+    qps = qp_solvers.filter_qps(scenario, t_final, torque_limit)
+    answers = qp_solvers.solve_all(qps)
+
+    def each(solver: qp_solvers.Solver) -> Callable[[], None]:
+        forms = [solver.form(qp) for qp in qps]
+        return lambda: _ignore([solver.call(*form) for form in forms])
+
+    best = _fastest({name: each(s) for name, s in qp_solvers.SOLVERS.items()}, repeats)
+    return {
+        "torque_limit": torque_limit,
+        "qps": len(qps),
+        "rows": int(qps[0].G.shape[0]) if qps else 0,
+        "us_per_qp": {name: 1e6 * seconds / max(len(qps), 1) for name, seconds in best.items()},
+        "max_distance_to_daqp": {
+            name: float(np.max(np.abs(u - answers["daqp"]), initial=0.0))
+            for name, u in answers.items()
+        },
     }
 
 

@@ -93,8 +93,8 @@ def run_cell(
         outcome; final_distance [m] (None when the run could not start); initial_min_W,
         the smallest W_i at the start [m or rad]; steps, the physics steps taken; and
         for a run that started: time_to_reach per tolerance, min_clearance over every
-        pair [m], contact_count, saturated_steps and max_abs_torque [N m]; first_contact
-        and stop when there were any.
+        pair [m], contact_count, saturated_steps and max_abs_torque [N m]; first_contact,
+        stop and law_notes (what the law gave up: updates, first time) when there were any.
     """
     controller = scenario.controller()
     q0 = np.array(scenario.theta0)
@@ -127,6 +127,8 @@ def run_cell(
         "saturated_steps": physics.saturated_steps,
         "max_abs_torque": physics.max_abs_torque,
     }
+    if physics.law_notes:
+        out["law_notes"] = physics.to_json()["law_notes"]
     if tr.contact_episodes:  # the first contact decides, even if a stop follows it
         episode = tr.contact_episodes[0]
         pair = f"{episode.geom1}|{episode.geom2}"

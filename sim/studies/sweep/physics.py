@@ -95,7 +95,10 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
     grid = m.outcome_grid()
     pairs: dict[str, int] = {}
     crossed: dict[str, int] = {}
+    noted: dict[str, int] = {}  # cells whose law gave something up, per note
     for r in runs:
+        for note in r.get("law_notes", {}):
+            noted[note] = noted.get(note, 0) + 1
         if "first_contact" in r:
             pair = r["first_contact"]["pair"]
             pairs[pair] = pairs.get(pair, 0) + 1
@@ -128,6 +131,7 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
             {"min": min(contact_times), "max": max(contact_times)} if contact_times else None
         ),
         "crossed_by_W": dict(sorted(crossed.items())),
+        "cells_with_law_notes": dict(sorted(noted.items())),
         # How near its nearest obstacle or margin each outcome's starts are [m or rad].
         "initial_min_W_median": {
             o: float(np.median(near))
