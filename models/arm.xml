@@ -15,6 +15,10 @@
   - link 1: capsule of radius 0.02 from 0.6 to 3 along its axis; link 2: capsule of radius
     0.02 from the elbow to the end-effector. Visual geoms (group 2) have the same shapes as
     the collision geoms (group 3), so what a render shows is what collides.
+  - backdrop: a checkered plane at z = -0.3, behind the plane of motion and the walls
+    (which reach z = -0.2), visual only (group 2, no contact, no mass): what a top view
+    looks down at, so that a frame is never a black void. The skybox shows past its edge
+    in a perspective view.
   - collision filtering: arm geoms (contype 1, conaffinity 2) collide only with obstacle
     geoms (contype 2, conaffinity 1), never with each other; link 1 is a child of the
     housing's body, so parent filtering keeps it from colliding with its own mount.
@@ -34,12 +38,21 @@
 
   <visual>
     <global offwidth="1920" offheight="1080"/>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.25 0.25 0.25" specular="0 0 0"/>
   </visual>
 
   <asset>
-    <material name="link" rgba="0.25 0.45 0.8 1"/>
-    <material name="housing" rgba="0.45 0.45 0.5 1"/>
-    <material name="joint" rgba="0.15 0.15 0.2 1"/>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.68 0.82"
+             rgb2="0.08 0.1 0.14" width="512" height="3072"/>
+    <texture name="checker" type="2d" builtin="checker" rgb1="0.84 0.85 0.87"
+             rgb2="0.78 0.8 0.82" mark="edge" markrgb="0.7 0.72 0.76" width="300"
+             height="300"/>
+    <!-- 0.5 m squares: a scale bar in every frame. -->
+    <material name="backdrop" texture="checker" texrepeat="24 24" reflectance="0"/>
+    <material name="link" rgba="0.12 0.3 0.75 1" specular="0.3" shininess="0.5"/>
+    <material name="housing" rgba="0.35 0.36 0.4 1" specular="0.2"/>
+    <material name="joint" rgba="0.1 0.1 0.14 1"/>
+    <material name="wall" rgba="0.72 0.6 0.45 1" specular="0.1"/>
   </asset>
 
   <default>
@@ -61,7 +74,12 @@
   </default>
 
   <worldbody>
-    <light name="top" pos="1.5 2.5 10" dir="0 0 -1" directional="true"/>
+    <!-- From above and a little to the left and below, so that a wall's sides and top
+         are lit differently in a perspective view. -->
+    <light name="top" pos="-2 -1 10" dir="0.2 0.1 -1" directional="true" diffuse="0.55 0.55 0.55"
+           specular="0.1 0.1 0.1" castshadow="false"/>
+    <geom name="backdrop" type="plane" size="12 12 0.1" pos="1.5 2.5 -0.3" material="backdrop"
+          contype="0" conaffinity="0" group="2"/>
     <site name="target" type="sphere" size="0.06" rgba="0.1 0.75 0.2 1" pos="2.2 5.2 0"
           group="1"/>
     <body name="base" pos="0 0 0">

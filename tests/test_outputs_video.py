@@ -102,13 +102,16 @@ def test_the_overlay_text_changes_with_time(
 def test_a_still_is_the_frame_of_its_time_without_the_video_losses(
     short_render: tuple[dict[str, Any], Any],
 ) -> None:
-    """The PNG asked for at t = 1.2 s is frame 6, as sent to the encoder (so sharper)."""
+    """The PNG asked for at t = 1.2 s is frame 6, as sent to the encoder: on the pixels
+    the motion changes, it is nearer frame 6 than any other, by a clear margin."""
     summary, video = short_render
     still = mediapy.read_image(Path(summary["path"]).with_name("still.png"))
     assert still.shape == (120, 160, 3)
-    errors = [np.abs(still.astype(float) - frame).mean() for frame in video]
+    frames = video.astype(float)
+    moving = frames.std(axis=0).max(axis=2) > 20  # the static floor only carries codec noise
+    errors = [np.abs(still.astype(float) - frame)[moving].mean() for frame in frames]
     assert int(np.argmin(errors)) == 6
-    assert errors[6] < 3.0
+    assert errors[6] < 0.85 * sorted(errors)[1]
 
 
 def test_the_package_selects_egl_and_ffmpeg_itself(tmp_path: Path) -> None:

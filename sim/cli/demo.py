@@ -42,6 +42,12 @@ def main(args: argparse.Namespace) -> int:
             f"{preview['frames']} frames, {preview['size'][0]}x{preview['size'][1]} at "
             f"{preview['fps']} fps, {preview['bytes']} bytes"
         )
+    pair = result["side_by_side"]
+    print(
+        f"video {pair['path']}: {pair['frames']} frames, paper and clearance side by side, "
+        f"contacts shown in {pair['panels'][0]['contact_frames']} and "
+        f"{pair['panels'][1]['contact_frames']}"
+    )
     print(table(result["rows"]))
     print(f"outputs in {args.out}")
     return 0

@@ -7,9 +7,14 @@ import re
 from pathlib import Path
 from typing import Any
 
-from sim.cli.args import add_law, add_scenario, check_outputs, scenario_of
-from sim.common import RENDERS
+from sim.cli.args import add_law, add_scenario, check_outputs, number_pair, scenario_of
+from sim.common import LAWS, RENDERS, VARIANTS
+from sim.errors import OptionError
 from sim.outputs.video import RenderOptions, render_scenario
+from sim.outputs.video.framing import CAMERAS
+from sim.scenario import Scenario
+
+PANELS = (*VARIANTS, *LAWS)  # what --compare may put side by side
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -32,28 +37,47 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument(
         "--size",
         type=_size,
-        default=(640, 480),
         metavar="WxH",
-        help="frame size [px], both even (default 640x480)",
+        help="frame size [px], both even (default 640x480; 1280x480 with --compare)",
     )
     p.add_argument(
         "--speed", type=float, default=1.0, help="simulated seconds per video second (default 1)"
     )
     p.add_argument("--t-final", type=float, help="end time [s] (default: the scenario's)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--camera", choices=CAMERAS, default="top", help="view (default top)")
+    p.add_argument(
+        "--ghost", action="store_true", help="the kinematic solution as a translucent arm"
+    )
+    p.add_argument(
+        "--torque-limit", type=number_pair(), metavar="T[,T2]", help="motor saturation [N m]"
+    )
+    p.add_argument(
+        "--compare",
+        metavar="A,B",
+        help=f"two runs side by side, each one of {', '.join(PANELS)} (a variant or a law "
+        "of the scenario)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
-    """`python -m sim render`: 0 when the run reached t_final, 1 when it stopped early."""
+    """`python -m sim render`: 0 when the runs reached t_final, 1 when one stopped early."""
+    default_size = (1280, 480) if args.compare else (640, 480)
+    width, height = args.size or default_size
     options = RenderOptions(
         fps=args.fps,
-        width=args.size[0],
-        height=args.size[1],
+        width=width,
+        height=height,
         speed=args.speed,
         t_final=args.t_final,
         quiet=args.quiet,
+        camera=args.camera,
+        ghost=args.ghost,
+        torque_limit=args.torque_limit,
     )
     scenario = scenario_of(args)
+    if args.compare:
+        return _side_by_side(scenario, _panels(args.compare), args.out, options)
     out = args.out
     if out is None:
         RENDERS.mkdir(exist_ok=True)
@@ -61,12 +85,52 @@ def main(args: argparse.Namespace) -> int:
         out = RENDERS / f"{scenario.name}{law}.mp4"
     check_outputs({"--out": out}, scenario)
     summary = render_scenario(scenario, out, options)
+    _print(out, summary)
+    return 0 if summary["stop"] is None else 1
+
+
+def _panels(text: str) -> tuple[str, str]:
+    """'A,B' as two of `PANELS`."""
+    names = tuple(v.strip() for v in text.split(","))
+    if len(names) != 2 or any(n not in PANELS for n in names):
+        raise OptionError(f"--compare takes two of {', '.join(PANELS)} as A,B, got '{text}'")
+    return names[0], names[1]
+
+
+def _panel(scenario: Scenario, name: str) -> Scenario:
+    """The scenario with one variant or law changed."""
+    return scenario.with_law(name) if name in LAWS else scenario.with_variant(name)  # type: ignore[arg-type]
+
+
+def _side_by_side(
+    scenario: Scenario, names: tuple[str, str], out: Path | None, options: RenderOptions
+) -> int:
+    """Two runs in one video (`sim.outputs.video.side_by_side`)."""
+    from sim.outputs.video.side_by_side import render_side_by_side
+
+    if out is None:
+        RENDERS.mkdir(exist_ok=True)
+        out = RENDERS / f"{scenario.name}-compare-{names[0]}-{names[1]}.mp4"
+    check_outputs({"--out": out}, scenario)
+    summary = render_side_by_side([_panel(scenario, n) for n in names], out, options)
     width, height = summary["size"]
     print(
         f"{out}: {summary['frames']} frames {width}x{height} at {summary['fps']:g} fps, "
+        f"{names[0]} left, {names[1]} right"
+    )
+    for name, panel in zip(names, summary["panels"], strict=True):
+        _print(Path(f"  {name}"), panel)
+    return 0 if all(p["stop"] is None for p in summary["panels"]) else 1
+
+
+def _print(label: Path, summary: dict[str, Any]) -> None:
+    width, height = summary["size"]
+    print(
+        f"{label}: {summary['frames']} frames {width}x{height} at {summary['fps']:g} fps, "
         f"t = 0..{summary['t_simulated']:g} s simulated, contacts {summary['contact_count']} "
         f"(shown in {summary['contact_frames']} frames)"
     )
+    if summary["ghost_offset_px"] is not None:
+        print(f"  ghost: at most {max(summary['ghost_offset_px']):.1f} px from the arm")
     if summary["stop"]:
         print(f"  STOPPED: {summary['stop']}")
-    return 0 if summary["stop"] is None else 1

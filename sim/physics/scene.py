@@ -42,7 +42,7 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
                 default=obstacle,
                 type=mujoco.mjtGeom.mjGEOM_BOX,
                 size=[half[0], half[1], WALL_DEPTH],
-                rgba=[0.75, 0.72, 0.65, 1.0],
+                rgba=[0.72, 0.6, 0.45, 1.0],
                 group=2,
             )
     for arm_geom, obstacle_geom in arm_obstacle_pairs(scenario):

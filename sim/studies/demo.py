@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -10,6 +11,7 @@ from sim.outputs.figure import arm_figure, save_figure
 from sim.outputs.files import write_json
 from sim.outputs.video import RenderOptions, render_scenario
 from sim.outputs.video.preview import write_preview
+from sim.outputs.video.side_by_side import render_side_by_side
 from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, load_scenario
 from sim.studies.compare import compare, output_paths
@@ -37,6 +39,8 @@ def _row(result: RunResult) -> list[str]:
 # When each video's still is taken [s]: mid-swing in Scenario 1, during link 1's
 # contact with the left wall in Scenario 2.
 STILL_AT = {"scenario1": 7.0, "scenario2": 1.2}
+VIDEO = RenderOptions(ghost=True)  # 640x480 at 30 fps, top view, the kinematic ghost
+SIDE_BY_SIDE = "scenario2-compare-paper-clearance.mp4"
 
 HEADER = [
     "scenario", "mode", "avoidance", "d(10) [m]", "d(15) [m]", "reach 0.05 [s]",
@@ -63,7 +67,7 @@ def demo_outputs(out: Path) -> list[Path]:
         paths += [out / f"{name}-dynamic-{v}.json" for v in VARIANTS]
         paths += [p for v in VARIANTS for p in output_paths(scenario.with_variant(v), out)]
         paths += [out / f"{name}.mp4", out / f"{name}-still.png", out / f"{name}-preview.gif"]
-    return paths
+    return [*paths, out / SIDE_BY_SIDE]
 
 
 def demo(out: Path) -> dict[str, Any]:
@@ -72,8 +76,9 @@ def demo(out: Path) -> dict[str, Any]:
     Per scenario: the kinematic run and its paper-style figure, dynamic runs with both
     avoidance variants, the kinematic-against-dynamic comparison of each dynamic
     variant that reaches its end (on the dynamic run just made, not a second one), and
-    a video of the dynamic run (paper variant) with a still from it and its animated
-    preview for the README.
+    a video of the dynamic run (paper variant, the kinematic ghost beside it) with a
+    still from it and its animated preview for the README; then Scenario 2's two
+    variants side by side.
     """
     rows = []
     comparisons: dict[str, Any] = {}
@@ -96,6 +101,16 @@ def demo(out: Path) -> dict[str, Any]:
             if dynamic.ok and not duplicate:
                 comparisons[f"{name}-{variant}"] = compare(s, out, dynamic=dynamic.trajectory)
         stills = {STILL_AT[name]: out / f"{name}-still.png"}
-        videos[name] = render_scenario(scenario, out / f"{name}.mp4", RenderOptions(), stills)
-        videos[name]["preview"] = write_preview(out / f"{name}.mp4", out / f"{name}-preview.gif")
-    return {"rows": rows, "comparisons": comparisons, "videos": videos}
+        video = render_scenario(scenario, out / f"{name}.mp4", VIDEO, stills)
+        videos[name] = video | {
+            "preview": write_preview(Path(video["path"]), out / f"{name}-preview.gif")
+        }
+    scenario2 = load_scenario("scenario2")
+    panels = [scenario2.with_variant(v) for v in ("paper", "clearance")]
+    side_by_side = render_side_by_side(panels, out / SIDE_BY_SIDE, replace(VIDEO, width=1280))
+    return {
+        "rows": rows,
+        "comparisons": comparisons,
+        "videos": videos,
+        "side_by_side": side_by_side,
+    }

@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 from sim.common import is_positive, require_positive
 from sim.errors import OptionError
+from sim.outputs.video.framing import CAMERAS, Camera
 
 Image = NDArray[np.uint8]  # a frame: (height, width, 3), RGB
 
@@ -17,6 +18,8 @@ MAX_FPS = 240.0
 # [1/s]: a frame every 10 s is a slide show already; at 1e-300 fps ffmpeg was seen to fail.
 MIN_FPS = 0.1
 MIN_SIDE = 16  # [px]; smaller frames are of no use and trouble some H.264 encoders
+HUD_ROWS = 8  # title, time, distance, clearance, two torques, contact (two lines)
+HUD_COLUMNS = 22  # "tau1   1234/5000 N m" and the like; longer lines are cut
 
 
 @dataclass(frozen=True)
@@ -30,6 +33,9 @@ class RenderOptions:
         speed: Simulated seconds per video second.
         t_final: End of the run [s]; the scenario's when None.
         quiet: No progress bar.
+        camera: "top" (looking down at the plane of motion) or "perspective".
+        ghost: Draw the kinematic model's arm, translucent, beside the physics arm.
+        torque_limit: Saturation of the motors (shoulder, elbow) [N m], or None.
 
     Raises:
         OptionError: An option is outside what is allowed (one line naming it).
@@ -41,8 +47,13 @@ class RenderOptions:
     speed: float = 1.0
     t_final: float | None = None
     quiet: bool = False
+    camera: Camera = "top"
+    ghost: bool = False
+    torque_limit: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
+        if self.camera not in CAMERAS:
+            raise OptionError(f"camera must be one of {', '.join(CAMERAS)}, got {self.camera!r}")
         if not is_positive(self.fps) or not MIN_FPS <= self.fps <= MAX_FPS:
             raise OptionError(
                 f"fps must be a number > 0, from {MIN_FPS:g} to {MAX_FPS:g}, got {self.fps!r}"
@@ -62,6 +73,19 @@ class RenderOptions:
         require_positive("speed", self.speed, OptionError)
         if self.t_final is not None and not is_positive(self.t_final):
             raise OptionError(f"t_final must be a finite number > 0 [s], got {self.t_final!r}")
+
+
+def hud_font(height: int) -> tuple[int, tuple[int, int], int]:
+    """The text box's font size, cell (height, width) and padding [px] in frames of
+    `height` [px]: the font scales with the frame."""
+    px = max(8, round(height / 36))
+    return px, (math.ceil(1.3 * px), math.ceil(0.62 * px)), max(2, px // 3)
+
+
+def hud_size(height: int) -> tuple[int, int]:
+    """(height, width) of the text box of `HUD_ROWS` x `HUD_COLUMNS` characters [px]."""
+    _, cell, pad = hud_font(height)
+    return HUD_ROWS * cell[0] + 2 * pad, HUD_COLUMNS * cell[1] + 2 * pad
 
 
 def frame_count(t_end: float, fps: float, speed: float, dt: float) -> int:

@@ -1,9 +1,10 @@
 """What is painted over MuJoCo's render of each frame, and the painter that makes a frame.
 
-The geoms in contact turn red in the scene itself; the end-effector's trail, a ring
-around the target and a text box (time, distance to the target, contacts) are painted
-onto the image: the camera's projection places them, pixel layers hold the trail and
-ring, and a glyph atlas draws the text.
+The geoms in contact turn red in the scene itself, and the kinematic ghost, when there
+is one, is drawn into it; the end-effector's trail, a ring around the target and a text
+box (time, distance to the target, clearance, torques, contacts) are painted onto the
+image: the camera's projection places them, pixel layers hold the trail and ring, and a
+glyph atlas draws the text.
 """
 
 from __future__ import annotations
@@ -13,9 +14,11 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
+from numpy.typing import NDArray
 
 from sim.common import Array
-from sim.outputs.video.options import Image
+from sim.outputs.video.ghost import Ghost
+from sim.outputs.video.options import HUD_COLUMNS, HUD_ROWS, Image, hud_font
 from sim.outputs.video.scene import CAMERA, fixed_camera
 from sim.scenario import Scenario
 
@@ -37,14 +40,15 @@ class Projection:
         mujoco.mj_kinematics(model, data)  # the camera is fixed: any pose places it
         mujoco.mj_camlight(model, data)
         cam = model.camera(CAMERA).id
-        self._pos = data.cam_xpos[cam].copy()
-        self._rot = data.cam_xmat[cam].reshape(3, 3).copy()
+        self.camera_id = cam
+        self.pos = data.cam_xpos[cam].copy()
+        self.rot = data.cam_xmat[cam].reshape(3, 3).copy()
         self._focal = 0.5 * height / math.tan(math.radians(model.cam_fovy[cam]) / 2)
         self._centre = np.array((width / 2, height / 2))
 
     def pixels(self, points: Array) -> Array:
         """Pixel coordinates (n, 2) of world points (n, 3): x right, y down [px]."""
-        local = (points - self._pos) @ self._rot  # rows of R^T (p - pos): camera frame
+        local = (points - self.pos) @ self.rot  # rows of R^T (p - pos): camera frame
         depth = -local[:, 2]  # the camera looks along its -z
         return (
             self._centre + self._focal * np.stack((local[:, 0], -local[:, 1]), 1) / depth[:, None]
@@ -52,7 +56,7 @@ class Projection:
 
     def metres_per_pixel(self, point: Array) -> float:
         """Size of one pixel at a world point [m]."""
-        return float(-((point - self._pos) @ self._rot)[2] / self._focal)
+        return float(-((point - self.pos) @ self.rot)[2] / self._focal)
 
 
 class Layer:
@@ -127,9 +131,7 @@ class TextBox:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        px = max(8, round(height / 36))  # font size [px]
-        self.cell = (math.ceil(1.3 * px), math.ceil(0.62 * px))  # (height, width) [px]
-        self.pad = max(2, px // 3)  # [px]
+        px, self.cell, self.pad = hud_font(height)
         self.columns = columns
         self.box = (rows * self.cell[0] + 2 * self.pad, columns * self.cell[1] + 2 * self.pad)
         chars = [chr(c) for c in range(32, 127)]
@@ -174,8 +176,12 @@ class TextBox:
 class Painter:
     """A frame of the run: MuJoCo's render, contact highlight, target, trail and text."""
 
-    def __init__(self, renderer: mujoco.Renderer, scenario: Scenario) -> None:
+    def __init__(
+        self, renderer: mujoco.Renderer, scenario: Scenario, ghost: Ghost | None = None
+    ) -> None:
+        """A painter of `renderer`'s frames of `scenario`, with the kinematic `ghost`."""
         model = renderer.model
+        self.ghost = ghost
         self.renderer = renderer
         self.camera = fixed_camera(model)
         width, height = renderer.width, renderer.height
@@ -188,7 +194,7 @@ class Painter:
         angle = np.linspace(0, 2 * np.pi, 65)
         centre = self.projection.pixels(target[None])[0]
         self.marker.polyline(centre + ring * np.stack((np.cos(angle), np.sin(angle)), 1))
-        self.text = TextBox(height, rows=5, columns=18)
+        self.text = TextBox(height, rows=HUD_ROWS, columns=HUD_COLUMNS)
         self.geom_ids = {model.geom(i).name: i for i in range(model.ngeom)}
 
     def frame(
@@ -197,8 +203,9 @@ class Painter:
         touching: set[int],
         lines: list[tuple[str, RGB]],
     ) -> Image:
-        """Render `data`, geoms `touching` in red; the image is reused by the next frame."""
-        self.renderer.update_scene(data, camera=self.camera)
+        """Render `data`, geoms `touching` in red, the ghost at `data.time`; the image is
+        reused by the next frame."""
+        self._scene(data)
         if touching:
             scene = self.renderer.scene
             for i in range(scene.ngeom):
@@ -210,3 +217,25 @@ class Painter:
         self.trail.paint(self.image)
         self.text.draw(self.image, lines)
         return self.image
+
+    def geoms_seen(self, data: mujoco.MjData) -> NDArray[np.int32]:
+        """The model geom drawn at each pixel of `data`'s frame (height, width), -1 where
+        none is (the sky, or a ghost's user geom): what a frame shows, for its checks."""
+        self._scene(data)
+        self.renderer.enable_segmentation_rendering()
+        try:
+            seen = self.renderer.render()
+        finally:
+            self.renderer.disable_segmentation_rendering()
+        return np.where(seen[..., 1] == mujoco.mjtObj.mjOBJ_GEOM, seen[..., 0], -1)
+
+    def _scene(self, data: mujoco.MjData) -> None:
+        """MuJoCo's scene of `data` from the display camera, with the ghost."""
+        # The physics' MjData carries the camera pose of the physics' model; the display
+        # model's framing (`render_model`) replaces it here, before the scene is made.
+        cam = self.projection.camera_id
+        data.cam_xpos[cam] = self.projection.pos
+        data.cam_xmat[cam] = self.projection.rot.reshape(-1)
+        self.renderer.update_scene(data, camera=self.camera)
+        if self.ghost is not None:
+            self.ghost.draw(self.renderer.scene, data.time)

@@ -1,8 +1,11 @@
 """The observer that takes the frames, called by the physics loop at every step.
 
-Between frames it collects the end-effector's trail and the contacts (a contact between
-two frames shows in the next one); whenever simulated time crosses the next frame time
-i * speed / fps, it paints a frame and hands it to the encoder.
+Between frames it collects the end-effector's trail, the contacts (a contact between
+two frames shows in the next one) and the smallest clearance so far; whenever simulated
+time crosses the next frame time i * speed / fps, it paints a frame with its text box
+(time, distance to the target, smallest clearance, each motor's |tau| against its limit,
+contacts) and hands it to the encoder. With a ghost it also measures, per frame, how far
+apart the ghost's and the physics arm's elbow and end-effector are in the image [px].
 """
 
 from __future__ import annotations
@@ -11,20 +14,29 @@ import copy
 import math
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
 from tqdm import tqdm
 
-from sim.arm import END_EFFECTOR_SITE, TARGET_SITE
+from sim.arm import END_EFFECTOR_SITE, JOINTS, TARGET_SITE
 from sim.common import Array
-from sim.outputs.video.encoder import Feeder
 from sim.outputs.video.options import Image, RenderOptions
-from sim.outputs.video.overlay import ALERT_RGB, MUTED_RGB, TEXT_RGB, Painter
+from sim.outputs.video.overlay import ALERT_RGB, MUTED_RGB, RGB, TEXT_RGB, Painter
 from sim.outputs.video.scene import VISUAL_OF
 from sim.scenario import Scenario
 from sim.trajectory import Contact
+
+GEOMDIST = mujoco.mjtSensor.mjSENS_GEOMDIST  # the scene's clearance sensors
+
+
+class Sink(Protocol):
+    """Where the frames go, one at a time: the encoder, or a panel of a side-by-side."""
+
+    def add_image(self, image: Image) -> None:
+        """Take a frame (height, width, 3); the caller reuses the image's buffer."""
+        ...
 
 
 class Recorder:
@@ -33,7 +45,7 @@ class Recorder:
     def __init__(
         self,
         painter: Painter,
-        writer: Feeder,
+        writer: Sink,
         scenario: Scenario,
         options: RenderOptions,
         n_frames: int,
@@ -45,7 +57,7 @@ class Recorder:
 
         Args:
             painter: Paints each frame.
-            writer: The encoder's feeder, which the frames go to.
+            writer: Where the frames go (the encoder's feeder, or a panel).
             scenario: The run's scenario (title, target, timestep).
             options: Frame rate [1/s] and speed of the video.
             n_frames: Frames to take.
@@ -61,11 +73,22 @@ class Recorder:
         self.snapshots = snapshots
         self.stills = stills
         self.still_images: dict[Path, Image] = {}
-        self.title = f"{scenario.name} {scenario.variant}"
+        law = "" if scenario.law == "lyapunov" else f" {scenario.law}"
+        self.title = f"{scenario.name} {scenario.variant}{law}"
         self.target = np.array((scenario.target.x, scenario.target.y))
         self.half_dt = scenario.dt / 2
         model = painter.renderer.model
         self.ee = model.site(END_EFFECTOR_SITE).id
+        self.elbow = model.jnt_bodyid[model.joint(JOINTS[1]).id]  # its origin is the elbow
+        distance = [i for i in range(model.nsensor) if model.sensor_type[i] == GEOMDIST]
+        self.clearance_at = model.sensor_adr[distance]
+        self.clearance = math.inf  # smallest signed distance of any pair so far [m]
+        # The run's limit (set on the physics' model only), else the MJCF's own.
+        limited = model.actuator_ctrllimited.astype(bool)
+        self.limits = np.where(limited, model.actuator_ctrlrange[:, 1], np.inf)
+        if options.torque_limit is not None:
+            self.limits = np.array(options.torque_limit, dtype=float)
+        self.ghost_px: list[float] = []
         # A trail point per half pixel of motion: smooth curves, no needless points.
         target = model.site(TARGET_SITE).pos
         self.min_step = 0.5 * painter.projection.metres_per_pixel(np.array(target))
@@ -86,6 +109,8 @@ class Recorder:
         if self.last is None or math.dist(ee[:2], self.last[:2]) >= self.min_step:
             self.last = ee.copy()
             self.pending.append(self.last)
+        if len(self.clearance_at):
+            self.clearance = min(self.clearance, float(np.min(data.sensordata[self.clearance_at])))
         if contacts:
             # Contacts between two frames show in the next one: none can go unseen.
             ids = self.painter.geom_ids
@@ -105,20 +130,9 @@ class Recorder:
         if len(self.pending) > 1 or self.frames == 0:
             painter.trail.polyline(painter.projection.pixels(np.array(self.pending)))
             self.pending = self.pending[-1:]  # the next stretch starts where this one ends
-        ee = data.site_xpos[self.ee]
-        distance = math.hypot(ee[0] - self.target[0], ee[1] - self.target[1])
-        speed = f" x{self.options.speed:g}" if self.options.speed != 1 else ""
-        # Short lines: the box must not hide the walls at the sizes people render.
-        lines = [
-            (self.title, MUTED_RGB),
-            (f"t = {data.time:.2f} s{speed}", TEXT_RGB),
-            (f"to target {distance:.4f} m", TEXT_RGB),
-        ]
-        if self.touching:
-            arm, obstacle = self.touch_label
-            lines += [(f"CONTACT {arm}", ALERT_RGB), (obstacle, ALERT_RGB)]
-        else:
-            lines += [(f"contacts {self.contact_count}", TEXT_RGB)]
+        lines = self.hud_lines(data)
+        if painter.ghost is not None:
+            self.ghost_px.append(self._ghost_offset(data))
         image = painter.frame(data, self.touching, lines)
         self.writer.add_image(image)
         if self.touching:
@@ -131,3 +145,46 @@ class Recorder:
             self.still_images[self.stills[self.frames]] = image.copy()
         self.frames += 1
         self.progress.update(1)
+
+    def hud_lines(self, data: mujoco.MjData) -> list[tuple[str, RGB]]:
+        """The text box's lines (text, colour) for the frame of `data`: title, time,
+        distance to the target, smallest clearance so far, |tau| of each motor (against
+        its limit), contacts."""
+        ee = data.site_xpos[self.ee]
+        distance = math.hypot(ee[0] - self.target[0], ee[1] - self.target[1])
+        speed = f" x{self.options.speed:g}" if self.options.speed != 1 else ""
+        clearance = "-" if math.isinf(self.clearance) else f"{self.clearance:.4f} m"
+        # Short lines: the box must not hide the walls at the sizes people render.
+        lines = [
+            (self.title, MUTED_RGB),
+            (f"t = {data.time:.2f} s{speed}", TEXT_RGB),
+            (f"to target {distance:.4f} m", TEXT_RGB),
+            (f"clearance {clearance}", ALERT_RGB if self.clearance < 0 else TEXT_RGB),
+            *self._torque_lines(data),
+        ]
+        if self.touching:
+            arm, obstacle = self.touch_label
+            return [*lines, (f"CONTACT {arm}", ALERT_RGB), (obstacle, ALERT_RGB)]
+        return [*lines, (f"contacts {self.contact_count}", TEXT_RGB)]
+
+    def _torque_lines(self, data: mujoco.MjData) -> list[tuple[str, RGB]]:
+        """|tau| of each motor as applied (after any clipping), against its limit."""
+        lines = []
+        for j, (tau, limit) in enumerate(zip(data.actuator_force, self.limits, strict=True)):
+            if math.isinf(limit):
+                lines.append((f"tau{j + 1} {abs(tau):7.0f} N m", TEXT_RGB))
+            else:
+                at_limit = abs(tau) >= limit * (1 - 1e-9)
+                text = f"tau{j + 1} {abs(tau):5.0f}/{limit:.0f} N m"
+                lines.append((text, ALERT_RGB if at_limit else TEXT_RGB))
+        return lines
+
+    def _ghost_offset(self, data: mujoco.MjData) -> float:
+        """Largest image distance between the ghost's and the arm's elbow or
+        end-effector in this frame [px]."""
+        ghost = self.painter.ghost
+        assert ghost is not None
+        arm = np.array([data.xpos[self.elbow], data.site_xpos[self.ee]])
+        pixels = self.painter.projection.pixels
+        apart = pixels(ghost.joints(data.time)[1:]) - pixels(arm)
+        return float(np.max(np.hypot(apart[:, 0], apart[:, 1])))

@@ -8,22 +8,27 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import mujoco
+import numpy as np
 from tqdm import tqdm
 
-from sim.common import MAX_FRAMES, MAX_T_FINAL, OUTPUT_STEP, require_at_most
+from sim.common import MAX_FRAMES, MAX_T_FINAL, OUTPUT_STEP, Array, require_at_most
 from sim.errors import OutputError
 from sim.outputs.files import atomic_path, check_writable
 from sim.outputs.video.encoder import encoder
+from sim.outputs.video.ghost import Ghost, reach_points
 from sim.outputs.video.options import Image, RenderOptions, frame_count
 from sim.outputs.video.overlay import Painter
-from sim.outputs.video.recorder import Recorder
+from sim.outputs.video.recorder import Recorder, Sink
 from sim.outputs.video.scene import open_renderer, render_model
 from sim.physics.loop import DynamicOptions, simulate_dynamic
+from sim.physics.stress import Stress
 from sim.scenario import Scenario
+from sim.trajectory import Trajectory
 
 
 def render_scenario(
@@ -44,9 +49,11 @@ def render_scenario(
     Returns:
         path, frames, size [px], fps [1/s], speed, t_simulated [s], contact_count (active
         contacts over all steps, as in the run report), contact_frames (frames showing a
-        contact), stop (why the run ended early, or None), wall_s (wall-clock time of the
-        whole loop, physics included) and frames_s (of taking the frames: rendering,
-        painting, encoding, the encoder's flush) [s].
+        contact), contact_intervals ([start, end] of each contact episode [s]), stop (why
+        the run ended early, or None), wall_s (wall-clock time of the whole loop, physics
+        included) and frames_s (of taking the frames: rendering, painting, encoding, the
+        encoder's flush) [s], ghost_offset_px (per frame, the largest image distance
+        between the ghost's and the arm's elbow or end-effector [px]; None without one).
 
     Raises:
         OptionError: A size beyond the model's offscreen buffer.
@@ -81,57 +88,153 @@ def render_run(
     check_writable(out)
     if out.suffix.lower() != ".mp4":
         raise OutputError(f"output {out} must end in .mp4")
-    t_final = scenario.t_final if options.t_final is None else options.t_final
-    # The trajectory is only summarised: sample it about every OUTPUT_STEP, on the step grid.
-    dynamic = DynamicOptions(
-        dt=scenario.dt, output_step=scenario.dt * max(1, round(OUTPUT_STEP / scenario.dt))
-    )
-    t_end = round(t_final / dynamic.dt) * dynamic.dt
-    require_at_most("t_final", t_final, MAX_T_FINAL, "s")
-    frames = t_end * options.fps / options.speed
-    require_at_most("t_final x fps / speed", frames, MAX_FRAMES, "frames")
-    n_frames = frame_count(t_end, options.fps, options.speed, dynamic.dt)
+    plan = Plan.of(scenario, options)
     still_frames = {}
     for t, path in (stills or {}).items():
         path = Path(path)
         check_writable(path)
-        if path.suffix.lower() != ".png" or not 0 <= t <= t_end:
-            raise OutputError(f"still {path} at t = {t} s: must be a .png within 0..{t_end:g} s")
-        still_frames[min(n_frames - 1, round(t * options.fps / options.speed))] = path
+        if path.suffix.lower() != ".png" or not 0 <= t <= plan.t_end:
+            raise OutputError(
+                f"still {path} at t = {t} s: must be a .png within 0..{plan.t_end:g} s"
+            )
+        still_frames[min(plan.n_frames - 1, round(t * options.fps / options.speed))] = path
+    with atomic_path(out) as tmp:
+        with encoder(tmp, options) as writer:
+            take = film(scenario, options, plan, writer, renderer, snapshots, still_frames)
+            flush = time.perf_counter()
+        end = time.perf_counter()  # the encoder has finished the file
+    _write_stills(take.recorder.still_images)
+    return take.summary(out, options, end - flush)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The frames of a run's video.
+
+    Attributes:
+        t_final: End of the run [s].
+        t_end: t_final on the physics step grid [s].
+        n_frames: Frames the video has if the run reaches t_end.
+        dynamic: The physics loop's options (its trajectory is only summarised: sampled
+            about every OUTPUT_STEP, on the step grid).
+    """
+
+    t_final: float
+    t_end: float
+    n_frames: int
+    dynamic: DynamicOptions
+
+    @classmethod
+    def of(cls, scenario: Scenario, options: RenderOptions) -> Plan:
+        """The plan of `scenario` under `options`, its length checked against the limits."""
+        t_final = scenario.t_final if options.t_final is None else options.t_final
+        dynamic = DynamicOptions(
+            dt=scenario.dt,
+            output_step=scenario.dt * max(1, round(OUTPUT_STEP / scenario.dt)),
+            stress=Stress(torque_limit=options.torque_limit),
+        )
+        t_end = round(t_final / dynamic.dt) * dynamic.dt
+        require_at_most("t_final", t_final, MAX_T_FINAL, "s")
+        frames = t_end * options.fps / options.speed
+        require_at_most("t_final x fps / speed", frames, MAX_FRAMES, "frames")
+        n_frames = frame_count(t_end, options.fps, options.speed, dynamic.dt)
+        return cls(t_final, t_end, n_frames, dynamic)
+
+
+@dataclass(frozen=True)
+class Take:
+    """A run filmed: its observer (frames, contacts, ghost offsets) and its trajectory.
+
+    Attributes:
+        recorder: The observer that took the frames.
+        trajectory: The run.
+        wall_s: Wall-clock time of the whole loop, physics and frames [s].
+        ghost: Whether a kinematic ghost was drawn.
+    """
+
+    recorder: Recorder
+    trajectory: Trajectory
+    wall_s: float
+    ghost: bool
+
+    def summary(self, out: Path, options: RenderOptions, flush_s: float) -> dict[str, Any]:
+        """What `render_scenario` returns; `flush_s` the encoder's flush after the loop [s]."""
+        trajectory, recorder = self.trajectory, self.recorder
+        return {
+            "path": str(out),
+            "frames": recorder.frames,
+            "size": [options.width, options.height],
+            "fps": options.fps,
+            "speed": options.speed,
+            "t_simulated": float(trajectory.t[-1]),
+            "contact_count": len(trajectory.contacts),
+            "contact_frames": recorder.contact_frames,
+            "contact_intervals": [[e.start, e.end] for e in trajectory.contact_episodes],
+            "stop": None if trajectory.stop is None else str(trajectory.stop),
+            "wall_s": self.wall_s + flush_s,
+            "frames_s": recorder.frame_s + flush_s,
+            "ghost_offset_px": recorder.ghost_px if self.ghost else None,
+        }
+
+
+def film(
+    scenario: Scenario,
+    options: RenderOptions,
+    plan: Plan,
+    sink: Sink,
+    renderer: mujoco.Renderer | None = None,
+    snapshots: list[mujoco.MjData] | None = None,
+    stills: dict[int, Path] | None = None,
+    reached: Array | None = None,
+) -> Take:
+    """Run `scenario` on MuJoCo with the frame-taking observer, frames to `sink`.
+
+    Args:
+        scenario: What to run.
+        options: Frame rate, size, speed, camera, ghost and progress bar.
+        plan: The frames to take (`Plan.of(scenario, options)`).
+        sink: Takes each frame (`add_image`), the encoder or a side-by-side panel.
+        renderer: An open renderer of `render_model(scenario, options)` at the options'
+            size, left open; None to open one and close it at the end.
+        snapshots: Where to append a copy of MjData at each frame, or None.
+        stills: PNG paths of frames to keep as images, by frame index.
+        reached: Joint positions (n, 2) [m] the camera frames when the scenario has no
+            rectangle; None to take them from a first run of the scenario (and ghost).
+    """
+    ghost = (
+        Ghost.of(scenario, plan.t_final, options.speed / options.fps) if options.ghost else None
+    )
     owned = renderer is None
     if renderer is None:
-        renderer = open_renderer(render_model(scenario, options), options.width, options.height)
+        if reached is None and scenario.rectangle is None:
+            reached = reach_of(scenario, plan, ghost)
+        model = render_model(scenario, options, reached)
+        renderer = open_renderer(model, options.width, options.height)
     try:
-        painter = Painter(renderer, scenario)
-        bar = tqdm(total=n_frames, unit="frame", desc=scenario.name, disable=options.quiet)
-        with bar, atomic_path(out) as tmp:
-            with encoder(tmp, options) as writer:
-                recorder = Recorder(
-                    painter, writer, scenario, options, n_frames, bar, snapshots, still_frames
-                )
-                start = time.perf_counter()
-                trajectory = simulate_dynamic(
-                    scenario, scenario.control_law(), t_final, dynamic, observer=recorder
-                )
-                flush = time.perf_counter()
-            end = time.perf_counter()  # the encoder has finished the file
+        painter = Painter(renderer, scenario, ghost)
+        bar = tqdm(total=plan.n_frames, unit="frame", desc=scenario.name, disable=options.quiet)
+        with bar:
+            recorder = Recorder(
+                painter, sink, scenario, options, plan.n_frames, bar, snapshots, stills or {}
+            )
+            start = time.perf_counter()
+            trajectory = simulate_dynamic(
+                scenario, scenario.control_law(), plan.t_final, plan.dynamic, observer=recorder
+            )
+            wall = time.perf_counter() - start
     finally:
         if owned:
             renderer.close()
-    _write_stills(recorder.still_images)
-    return {
-        "path": str(out),
-        "frames": recorder.frames,
-        "size": [options.width, options.height],
-        "fps": options.fps,
-        "speed": options.speed,
-        "t_simulated": float(trajectory.t[-1]),
-        "contact_count": len(trajectory.contacts),
-        "contact_frames": recorder.contact_frames,
-        "stop": None if trajectory.stop is None else str(trajectory.stop),
-        "wall_s": end - start,
-        "frames_s": recorder.frame_s + end - flush,
-    }
+    return Take(recorder, trajectory, wall, ghost is not None)
+
+
+def reach_of(scenario: Scenario, plan: Plan, ghost: Ghost | None) -> Array:
+    """Elbow and end-effector positions (n, 2) [m] over a run of `scenario` made first,
+    without frames, and of its ghost: the reach a camera must frame (the frames then come
+    from the rendered run itself)."""
+    tr = simulate_dynamic(scenario, scenario.control_law(), plan.t_final, plan.dynamic)
+    points = reach_points(scenario.geometry, tr.q)
+    return points if ghost is None else np.concatenate((points, ghost.reached()))
 
 
 def _write_stills(images: dict[Path, Image]) -> None:

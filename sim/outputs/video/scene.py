@@ -11,25 +11,31 @@ import warnings
 
 import mujoco
 
+from sim.common import Array
 from sim.errors import BackendError, OptionError
 from sim.outputs.video.encoder import first_line
-from sim.outputs.video.options import RenderOptions
+from sim.outputs.video.framing import place_camera, scenario_extent
+from sim.outputs.video.options import RenderOptions, hud_size
 from sim.physics.scene import build_model
 from sim.scenario import Scenario
 
 CAMERA = "workspace"  # the fixed camera every frame is taken from
 # Visual geom that shows each collision geom (the collision geoms are in a hidden group).
 VISUAL_OF = {"link1": "link1_visual", "link2": "link2_visual"}
+HUD_GAP = 4  # [px] between the text box and what the camera frames
+MAX_RESERVED = 0.4  # of the width: in a narrow frame the box covers the scene instead
 
 
-def render_model(scenario: Scenario, options: RenderOptions) -> mujoco.MjModel:
-    """The scenario's scene compiled for display, checked against the requested size.
+def render_model(
+    scenario: Scenario, options: RenderOptions, reached: Array | None = None
+) -> mujoco.MjModel:
+    """The scenario's scene compiled for display, its camera framing the run.
 
     It is the same scene the physics runs on (same geoms, bodies and sites, so the
-    physics' MjData renders with it); only its lighting differs: toned down, so that the
-    walls, lit straight from above and by the headlight, do not burn out to white, and
-    without shadows, which nothing in this scene receives (there is no floor under the
-    arm) but whose shadow-map pass made each frame take three times as long.
+    physics' MjData renders with it); only the camera `CAMERA` moves, to frame the
+    rectangle or, without one, the joints' positions `reached` (n, 2) [m] of the runs
+    shown (`sim.outputs.video.framing`), and shadows are off: the software renderer's
+    shadow-map pass costs more than the rest of the frame.
 
     Raises:
         OptionError: The size exceeds the model's offscreen buffer.
@@ -42,12 +48,11 @@ def render_model(scenario: Scenario, options: RenderOptions) -> mujoco.MjModel:
             f"{buffer[0]}x{buffer[1]} (<visual><global offwidth offheight> in "
             f"{scenario.model_path.name})"
         )
-    model.vis.headlight.ambient[:] = 0.3
-    model.vis.headlight.diffuse[:] = 0.2
-    model.vis.headlight.specular[:] = 0.0
-    model.light_diffuse[:] *= 0.6
-    model.light_specular[:] = 0.1
     model.light_castshadow[:] = 0
+    extent = scenario_extent(scenario, reached)
+    reserved = (hud_size(options.height)[1] + HUD_GAP) / options.width
+    aspect = options.width / options.height
+    place_camera(model, CAMERA, extent, options.camera, aspect, min(reserved, MAX_RESERVED))
     return model
 
 

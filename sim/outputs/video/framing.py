@@ -1,0 +1,137 @@
+"""What the video's camera frames, and from where: the top view or a perspective view.
+
+The region to frame is a box in the plane of motion: the rectangle with its walls when
+the scenario has one, else the reach the run actually used (the arm's joints over a run,
+the target and the shoulder housing), with a margin. The camera is a pinhole of fixed
+vertical field of view `FOVY`, placed at the distance at which that box, widened to the
+frame's aspect, fills the frame:
+
+    half_height = (1 + MARGIN) max(h_y, h_x / (aspect (1 - f))),  d = half_height / tan(FOVY / 2)
+
+with f the fraction of the width the text box takes.
+
+The top view looks down -z from (c_x, c_y, d), the image's up along +y (up against
+gravity); a strip on the left of the frame is left to the text box, the box framed in the
+rest. The perspective view looks at the same centre from `PERSPECTIVE_TURN` to the
+right and `PERSPECTIVE_RISE` above, `PERSPECTIVE_BACK` times farther, so that the
+foreshortened box still fits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import mujoco
+import numpy as np
+
+from sim.common import Array
+from sim.physics.scene import WALL_THICKNESS
+from sim.scenario import Scenario
+
+Camera = Literal["top", "perspective"]
+CAMERAS: tuple[Camera, ...] = ("top", "perspective")
+FOVY = 30.0  # [deg]: a long lens, so that the top view is nearly orthographic
+MARGIN = 0.06  # of the half-height, around what is framed
+HOUSING_RADIUS = 0.5  # [m], the shoulder housing of models/arm.xml, always in view
+PERSPECTIVE_TURN = math.radians(30.0)  # about the vertical (+y) axis
+PERSPECTIVE_RISE = math.radians(20.0)  # above the plane of the arm's base
+PERSPECTIVE_BACK = 1.25
+
+
+@dataclass(frozen=True)
+class Extent:
+    """An axis-aligned box in the plane of motion [m].
+
+    Attributes:
+        x: (min, max) along x [m].
+        y: (min, max) along y [m].
+    """
+
+    x: tuple[float, float]
+    y: tuple[float, float]
+
+    @classmethod
+    def around(cls, points: Array) -> Extent:
+        """The smallest box holding points (n, 2 or 3) [m]."""
+        lo, hi = np.min(points[:, :2], axis=0), np.max(points[:, :2], axis=0)
+        return cls((float(lo[0]), float(hi[0])), (float(lo[1]), float(hi[1])))
+
+    def union(self, other: Extent) -> Extent:
+        """The smallest box holding both."""
+        return Extent(
+            (min(self.x[0], other.x[0]), max(self.x[1], other.x[1])),
+            (min(self.y[0], other.y[0]), max(self.y[1], other.y[1])),
+        )
+
+
+def scenario_extent(scenario: Scenario, reached: Array | None = None) -> Extent:
+    """What to frame: the rectangle and its walls, else the joints' positions `reached`
+    (n, 2) [m] over the runs shown with the target and the housing (the whole disc of
+    reach when None)."""
+    if scenario.rectangle is not None:
+        t = WALL_THICKNESS
+        a, b = scenario.rectangle.a, scenario.rectangle.b
+        return Extent((-t, a + t), (-t, b + t))
+    r = HOUSING_RADIUS
+    housing = Extent((-r, r), (-r, r))
+    if reached is None:
+        reach = scenario.geometry.reach
+        return housing.union(Extent((-reach, reach), (-reach, reach)))
+    target = np.array([[scenario.target.x, scenario.target.y]])
+    return housing.union(Extent.around(np.concatenate((reached[:, :2], target))))
+
+
+def place_camera(
+    model: mujoco.MjModel,
+    camera: str,
+    extent: Extent,
+    kind: Camera,
+    aspect: float,
+    reserved_left: float = 0.0,
+) -> None:
+    """Set the pose and field of view of `model`'s camera `camera` to frame `extent` in a
+    frame of width / height `aspect` (module docstring), in the part of the frame right
+    of a `reserved_left` fraction of its width, which the text box covers."""
+    cx, cy = (extent.x[0] + extent.x[1]) / 2, (extent.y[0] + extent.y[1]) / 2
+    hx, hy = (extent.x[1] - extent.x[0]) / 2, (extent.y[1] - extent.y[0]) / 2
+    half = (1 + MARGIN) * max(hy, hx / (aspect * (1 - reserved_left)))
+    distance = half / math.tan(math.radians(FOVY) / 2)
+    centre = np.array((cx, cy, 0.0))
+    if kind == "top":
+        back = np.array((0.0, 0.0, 1.0))
+    else:
+        distance *= PERSPECTIVE_BACK
+        back = np.array(
+            (
+                math.sin(PERSPECTIVE_TURN) * math.cos(PERSPECTIVE_RISE),
+                math.sin(PERSPECTIVE_RISE),
+                math.cos(PERSPECTIVE_TURN) * math.cos(PERSPECTIVE_RISE),
+            )
+        )
+    quat = _looking_at(back)
+    # Sliding the camera left along its own x axis puts the framed box right of centre,
+    # by the half of the reserved width: half * aspect is half the frame's width [m].
+    right = np.cross(np.array((0.0, 1.0, 0.0)), back)
+    right /= np.linalg.norm(right)
+    eye = centre + distance * back - reserved_left * half * aspect * right
+    cam = model.camera(camera).id
+    model.cam_pos[cam] = eye
+    model.cam_quat[cam] = quat
+    model.cam_fovy[cam] = FOVY
+
+
+def _looking_at(back: Array) -> Array:
+    """The quaternion of a MuJoCo camera looking along -`back` (a unit vector), +y up.
+
+    A camera looks along its -z with +y up in the image: z = back, x = up x z / |.|,
+    y = z x x, the rotation's columns.
+    """
+    z = back
+    x = np.cross(np.array((0.0, 1.0, 0.0)), z)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, np.stack((x, y, z), axis=1).reshape(-1))
+    return quat
