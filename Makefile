@@ -16,7 +16,13 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(PY) -m sim demo
 
+# The viewer's test opens a window in a virtual X server: Xvfb and Mesa's software GL,
+# installed here where apt-get runs as root (a fresh CI machine); never a failure.
 test: $(STAMP)
+	@command -v Xvfb >/dev/null || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null \
+		&& apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install \
+		-y -qq --no-install-recommends xvfb libgl1 libglx-mesa0 libgl1-mesa-dri x11-utils \
+		>/dev/null; } || echo "Xvfb not found and not installable: the viewer test will be skipped"
 	$(PY) -m ruff check .
 	$(PY) -m ruff format --check .
 	$(PY) -m mypy

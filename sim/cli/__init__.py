@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from controller import ParameterError
-from sim.cli import bench, compare, compare_laws, demo, figure, render, run, stress, sweep
+from sim.cli import bench, compare, compare_laws, demo, figure, render, run, stress, sweep, view
 from sim.errors import RunFailed, SimError
 
 # In the order `--help` lists them.
@@ -31,6 +31,7 @@ COMMANDS = {
     "demo": demo,
     "bench": bench,
     "render": render,
+    "view": view,
     "sweep": sweep,
 }
 

@@ -38,15 +38,18 @@ def main(args: argparse.Namespace) -> int:
         preview = video["preview"]
         print(
             f"video {video['path']}: {video['frames']} frames, "
-            f"contacts shown in {video['contact_frames']}; preview {preview['path']}: "
+            f"contacts shown in {video['contact_frames']}, the ghost at most "
+            f"{max(video['ghost_offset_px']):.1f} px from the arm; preview {preview['path']}: "
             f"{preview['frames']} frames, {preview['size'][0]}x{preview['size'][1]} at "
             f"{preview['fps']} fps, {preview['bytes']} bytes"
         )
     pair = result["side_by_side"]
+    left, right = pair["panels"]
     print(
         f"video {pair['path']}: {pair['frames']} frames, paper and clearance side by side, "
-        f"contacts shown in {pair['panels'][0]['contact_frames']} and "
-        f"{pair['panels'][1]['contact_frames']}"
+        f"contacts shown in {left['contact_frames']} and {right['contact_frames']}, the "
+        f"ghosts at most {max(left['ghost_offset_px']):.1f} and "
+        f"{max(right['ghost_offset_px']):.1f} px from the arms"
     )
     print(table(result["rows"]))
     print(f"outputs in {args.out}")

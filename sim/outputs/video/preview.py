@@ -4,6 +4,12 @@ The frames are the video's own (taken from the physics loop's observer at the vi
 rate), every k-th of them at the preview's lower rate, resized, and written as a GIF by
 Pillow (matplotlib's dependency), atomically. A GIF plays inline wherever a README is
 shown; the full MP4 is linked beside it.
+
+Every frame is mapped, without dithering, onto one palette of `PREVIEW_COLOURS` made
+from a few frames spread over the preview: the still parts of the scene (the backdrop,
+the walls) then keep the same palette index from frame to frame, which GIF's frame
+differencing stores once, where dithering each frame on its own palette makes them
+flicker and costs several times the bytes.
 """
 
 from __future__ import annotations
@@ -21,6 +27,8 @@ PREVIEW_WIDTH = 320  # [px]; the height keeps the video's aspect ratio
 PREVIEW_FPS = 10  # [frames/s]
 PREVIEW_SECONDS = 12.0  # [s] of the video (not of simulated time) a preview shows
 MAX_PREVIEW_BYTES = 2 * 1024 * 1024  # what a README can carry per preview
+PREVIEW_COLOURS = 96
+PALETTE_FRAMES = 6  # frames, evenly spread, that the palette is made from
 
 
 def write_preview(
@@ -52,6 +60,10 @@ def write_preview(
     images = [
         Image.fromarray(frames[i]).resize((width, height), Image.Resampling.LANCZOS) for i in picks
     ]
+    spread = np.linspace(0, len(images) - 1, min(PALETTE_FRAMES, len(images))).astype(int)
+    mosaic = Image.fromarray(np.concatenate([np.asarray(images[i]) for i in spread]))
+    palette = mosaic.quantize(PREVIEW_COLOURS, dither=Image.Dither.NONE)
+    images = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
     with atomic_path(out) as tmp:
         images[0].save(
             tmp,

@@ -1,0 +1,396 @@
+"""The closed loop live in MuJoCo's passive viewer: `python -m sim view` (`sim.cli.view`).
+
+The physics is `sim.physics.loop.simulate_dynamic`'s: MuJoCo integrates the controller's
+torques, and the observer here only watches. About 60 times a wall-clock second it adds
+the end-effector's new trail points to the viewer's `user_scn` as capsules, shows the
+state and sleeps so that wall-clock time tracks simulated time / speed. The viewer draws
+the contacts (points and force arrows) and the target site itself.
+
+The viewer is handed a display copy of the scene (its own MjModel and MjData), into
+which the observer copies the state before each sync: `Handle.sync` writes the GUI's
+input (reset, keyframes, joint and control sliders, mouse perturbations, physics
+options) into the MjModel and MjData it was given, and none of that may reach the run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import threading
+import time
+import warnings
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import mujoco
+import numpy as np
+
+from sim.arm import END_EFFECTOR_SITE
+from sim.common import OUTPUT_STEP, Array
+from sim.errors import BackendError
+from sim.physics.loop import DynamicOptions, simulate_dynamic
+from sim.physics.scene import KEYFRAME, build_model
+from sim.scenario import Scenario
+from sim.trajectory import Contact
+
+SYNC_RATE = 60.0  # viewer syncs per wall-clock second [1/s]: a monitor's refresh
+MAX_LAG = 0.1  # [s] behind schedule beyond which pacing starts afresh (as MuJoCo's simulate)
+TRAIL_STEP = 0.005  # [m] end-effector motion between trail points, at first
+TRAIL_RADIUS = 0.012  # [m] of the trail's capsules: thinner than the links (0.02 m)
+TRAIL_RGBA = np.array((1.0, 0.65, 0.16, 1.0), np.float32)  # of the trail: the videos' colour
+# Trail capsules at most. The viewer draws every user geom in every frame, in software
+# GL on machines without a GPU; a long run would otherwise grow the scene without bound.
+MAX_TRAIL = 2000
+# Contact markers [m]. MuJoCo scales its defaults by the scene's mean size (about 4 m for
+# these walls), which would make each marker a metre wide over links 0.02 m thick.
+FORCE_SCALE = 2e-3  # [m/N] length of a force arrow: Scenario 2's wall contact, ~300 N: 0.6 m
+FORCE_WIDTH = 0.03
+CONTACT_WIDTH = 0.08
+CONTACT_HEIGHT = 0.02
+CONTACT_FLAGS = (mujoco.mjtVisFlag.mjVIS_CONTACTPOINT, mujoco.mjtVisFlag.mjVIS_CONTACTFORCE)
+CAMERA = "workspace"  # the scene's fixed camera (`sim.physics.scene`), which the videos use
+TARGET_GROUP = 1  # the site group of the target (and of the end-effector)
+# What is copied to the display: time, positions, velocities, controls, applied forces.
+INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
+CLOSE_TIMEOUT = 5.0  # [s] to wait for each of the viewer's threads to end after close
+DISPLAY_HINT = "allowed: run it on a desktop, or under a virtual X server (xvfb-run)"
+
+
+class NoDisplay(BackendError):
+    """No window can be opened: no display, or GLFW cannot use it."""
+
+
+class WindowClosed(Exception):
+    """The user closed the viewer's window; the run ends there.
+
+    Attributes:
+        t: Simulated time of the last state shown [s].
+    """
+
+    def __init__(self, t: float) -> None:
+        super().__init__(f"the window was closed at t = {t:.3f} s")
+        self.t = t
+
+
+class Viewer(Protocol):
+    """What the observer uses of `mujoco.viewer.Handle` (a test passes a fake)."""
+
+    @property
+    def user_scn(self) -> mujoco.MjvScene: ...
+    @property
+    def cam(self) -> mujoco.MjvCamera: ...
+    @property
+    def opt(self) -> mujoco.MjvOption: ...
+    def lock(self) -> contextlib.AbstractContextManager[Any]: ...
+    def is_running(self) -> bool: ...
+    def sync(self) -> None: ...
+    def close(self) -> None: ...
+
+
+Launcher = Callable[[mujoco.MjModel, mujoco.MjData], Viewer]
+
+
+def check_display() -> None:
+    """Make sure GLFW can open a window here, before the viewer tries.
+
+    `mujoco.viewer.launch_passive` opens its window on a thread of its own and waits for
+    it without a timeout: a failure there leaves the caller waiting for ever, so the
+    failure must be found here, where it can be one line. The probe is a hidden window,
+    opened and closed again. GLFW stays initialised after a probe that succeeds (the
+    viewer's own `glfw.init` is then a no-op): closing its connection to the X server
+    would make an Xvfb that has no other client reset itself, and the viewer's
+    connection, a moment later, would fail.
+
+    Raises:
+        NoDisplay: No display variable, no GLFW library, or no window on that display.
+    """
+    display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    if not display:
+        raise NoDisplay(f"view needs a display: DISPLAY is not set; {DISPLAY_HINT}")
+    try:
+        import glfw
+    except (ImportError, OSError) as err:
+        raise NoDisplay(f"view needs GLFW: {err}; {DISPLAY_HINT}") from None
+    with warnings.catch_warnings():  # GLFW warns of each failure; the line below says it
+        warnings.simplefilter("ignore")
+        window = None
+        if glfw.init():
+            glfw.window_hint(glfw.VISIBLE, glfw.FALSE)
+            window = glfw.create_window(16, 16, "probe", None, None)
+            glfw.default_window_hints()  # the hints are global: the viewer's must be visible
+        if window:
+            glfw.destroy_window(window)
+            return
+        _, description = glfw.get_error()
+        glfw.terminate()
+    # bytes at run time, though the stubs say str: fsdecode takes either
+    detail = os.fsdecode(description) if description else "GLFW failed"
+    raise NoDisplay(
+        f"view needs a display: cannot open a window on {display} ({detail}); {DISPLAY_HINT}"
+    )
+
+
+def passive_viewer(model: mujoco.MjModel, data: mujoco.MjData) -> Viewer:
+    """MuJoCo's passive viewer of `model` and `data`, once a window is known to open.
+
+    Raises:
+        NoDisplay: No window can be opened (see `check_display`).
+    """
+    check_display()
+    try:
+        import mujoco.viewer
+    except (ImportError, RuntimeError) as err:  # RuntimeError: no GLFW library handle
+        raise NoDisplay(f"view needs GLFW: {err}; {DISPLAY_HINT}") from None
+    before = set(threading.enumerate())
+    # The panels would cover most of a small window; Tab and Shift-Tab bring them back.
+    handle = mujoco.viewer.launch_passive(model, data, show_left_ui=False, show_right_ui=False)
+    return _Window(handle, set(threading.enumerate()) - before)
+
+
+class _Window:
+    """A passive viewer's handle whose `close` also waits for the viewer's threads.
+
+    `Handle.close` only asks the render thread to stop. A process that exits before it
+    has (a daemon thread) tears GLFW down under it: a GLXBadDrawable X error from its
+    last buffer swap, or a segmentation fault.
+    """
+
+    def __init__(self, handle: Any, threads: set[threading.Thread]) -> None:
+        self.handle, self.threads = handle, threads
+
+    @property
+    def user_scn(self) -> mujoco.MjvScene:
+        return self.handle.user_scn
+
+    @property
+    def cam(self) -> mujoco.MjvCamera:
+        return self.handle.cam
+
+    @property
+    def opt(self) -> mujoco.MjvOption:
+        return self.handle.opt
+
+    def lock(self) -> contextlib.AbstractContextManager[Any]:
+        return self.handle.lock()
+
+    def is_running(self) -> bool:
+        return bool(self.handle.is_running())
+
+    def sync(self) -> None:
+        self.handle.sync()
+
+    def close(self) -> None:
+        self.handle.close()
+        for thread in self.threads:
+            thread.join(CLOSE_TIMEOUT)
+
+
+class LiveView:
+    """The observer: trail and pacing at every step, a sync every 1/60 s of wall time."""
+
+    def __init__(
+        self,
+        viewer: Viewer,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        speed: float,
+        clock: Callable[[], float] = time.perf_counter,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        """An observer that has shown nothing yet.
+
+        Args:
+            viewer: The viewer's handle.
+            model: The display copy of the scene the viewer was launched with.
+            data: Its MjData, which the run's state is copied into before each sync.
+            speed: Simulated seconds per wall-clock second.
+            clock: Wall-clock time [s].
+            sleep: Waits the given wall-clock time [s].
+        """
+        self.viewer, self.shown_model, self.shown = viewer, model, data
+        self.speed, self.clock, self.sleep = speed, clock, sleep
+        self.ee = model.site(END_EFFECTOR_SITE).id
+        self.sync_dt = speed / SYNC_RATE  # simulated time between syncs [s]
+        self.half_dt = model.opt.timestep / 2
+        self.state = np.zeros(mujoco.mj_stateSize(model, INTEGRATION))
+        self.max_trail = min(MAX_TRAIL, viewer.user_scn.maxgeom)
+        self.trail_step = TRAIL_STEP
+        self.points: list[Array] = []
+        self.drawn = 0  # trail capsules already in user_scn
+        self.thinned = 0  # times the trail was thinned to half its points
+        self.anchor: tuple[float, float] | None = None  # (simulated, wall) time [s] of pacing
+        self.restarts = 0  # times the run fell MAX_LAG behind and pacing started afresh
+        self.slept = 0.0  # [s]
+        self.started: float | None = None  # wall-clock time of the first sync [s]
+        self.t = 0.0  # simulated time of the latest step [s]
+        self.steps = self.syncs = self.contact_count = 0
+        self.next_sync = 0.0  # [s] simulated
+
+    def __call__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, contacts: list[Contact]
+    ) -> None:
+        """Note the step's end-effector position; show the state when a sync is due.
+
+        Raises:
+            WindowClosed: The user closed the window.
+        """
+        self.steps += 1
+        self.t = data.time
+        self.contact_count += len(contacts)
+        ee = data.site_xpos[self.ee]
+        if not self.points or math.dist(ee[:2], self.points[-1][:2]) >= self.trail_step:
+            self.points.append(ee.copy())
+            if len(self.points) > self.max_trail + 1:
+                self._thin()
+        if data.time >= self.next_sync - self.half_dt:
+            self._show(model, data)
+            self.next_sync = (math.floor((data.time + self.half_dt) / self.sync_dt) + 1) * (
+                self.sync_dt
+            )
+
+    def _thin(self) -> None:
+        """Every other point kept, and points twice as far apart from now on.
+
+        Dropping the oldest points instead would erase where the arm came from, which is
+        what a trail is for; at half the resolution the whole path stays.
+        """
+        kept = self.points[::2]
+        if kept[-1] is not self.points[-1]:
+            kept.append(self.points[-1])  # the trail ends at the end-effector
+        self.points = kept
+        self.trail_step *= 2
+        self.drawn = 0
+        self.thinned += 1
+
+    def _show(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        if not self.viewer.is_running():
+            raise WindowClosed(data.time)
+        scene = self.viewer.user_scn
+        capsule = mujoco.mjtGeom.mjGEOM_CAPSULE
+        for i in range(self.drawn, len(self.points) - 1):
+            geom = scene.geoms[i]
+            mujoco.mjv_initGeom(
+                geom, capsule, np.zeros(3), np.zeros(3), np.eye(3).ravel(), TRAIL_RGBA
+            )
+            mujoco.mjv_connector(geom, capsule, TRAIL_RADIUS, self.points[i], self.points[i + 1])
+        self.drawn = max(0, len(self.points) - 1)
+        scene.ngeom = self.drawn
+        mujoco.mj_getState(model, data, self.state, INTEGRATION)
+        mujoco.mj_setState(self.shown_model, self.shown, self.state, INTEGRATION)
+        mujoco.mj_forward(self.shown_model, self.shown)  # contacts and forces, for the viewer
+        self._pace(data.time)
+        self.viewer.sync()
+        self.syncs += 1
+
+    def _pace(self, t: float) -> None:
+        """Wait until wall-clock time is due for simulated time `t` [s]."""
+        now = self.clock()
+        if self.anchor is None:
+            self.started = now
+        else:
+            due = self.anchor[1] + (t - self.anchor[0]) / self.speed
+            if now - due <= MAX_LAG:
+                if due > now:
+                    self.sleep(due - now)
+                    self.slept += due - now
+                return
+            # Physics and drawing slower than asked: going on from here beats rushing
+            # through the next stretch to catch up.
+            self.restarts += 1
+        self.anchor = (t, now)
+
+
+def view_scenario(
+    scenario: Scenario,
+    speed: float = 1.0,
+    t_final: float | None = None,
+    launch: Launcher = passive_viewer,
+    clock: Callable[[], float] = time.perf_counter,
+    sleep: Callable[[float], None] = time.sleep,
+) -> dict[str, Any]:
+    """Run `scenario` in dynamic mode, shown live in a viewer, until t_final or the
+    window closes.
+
+    Args:
+        scenario: What to run (its avoidance variant and law included).
+        speed: Simulated seconds per wall-clock second (1: real time).
+        t_final: End time [s]; None for the scenario's.
+        launch: Opens the viewer on a model and data (MuJoCo's passive viewer).
+        clock: Wall-clock time [s].
+        sleep: Waits the given wall-clock time [s].
+
+    Returns:
+        t_simulated (the last step's time) [s], steps (physics steps watched), syncs,
+        trail_points, trail_thinned (times the trail was halved to stay within
+        MAX_TRAIL), restarts (times pacing fell MAX_LAG behind), contact_count (active
+        contacts over all steps), stop (why the run ended early, or None), closed_at
+        (simulated time the window was closed [s], or None), wall_s (from the first
+        sync, when pacing starts, to the end) and slept_s (of it, asleep) [s].
+
+    Raises:
+        NoDisplay: No window can be opened.
+    """
+    t_final = scenario.t_final if t_final is None else t_final
+    dynamic = DynamicOptions(
+        dt=scenario.dt, output_step=scenario.dt * max(1, round(OUTPUT_STEP / scenario.dt))
+    )
+    model = build_model(scenario)
+    _size_contacts(model)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key(KEYFRAME).id)
+    viewer = launch(model, data)
+    try:
+        _set_up(viewer, model)
+        live = LiveView(viewer, model, data, speed, clock, sleep)
+        stop, closed_at = None, None
+        try:
+            trajectory = simulate_dynamic(
+                scenario, scenario.control_law(), t_final, dynamic, observer=live
+            )
+            stop = None if trajectory.stop is None else str(trajectory.stop)
+        except WindowClosed as closed:
+            closed_at = closed.t
+        wall = 0.0 if live.started is None else clock() - live.started
+    finally:
+        viewer.close()
+    return {
+        "t_simulated": live.t,
+        "steps": live.steps,
+        "syncs": live.syncs,
+        "trail_points": len(live.points),
+        "trail_thinned": live.thinned,
+        "restarts": live.restarts,
+        "contact_count": live.contact_count,
+        "stop": stop,
+        "closed_at": closed_at,
+        "wall_s": wall,
+        "slept_s": live.slept,
+    }
+
+
+def _set_up(viewer: Viewer, model: mujoco.MjModel) -> None:
+    """Contacts and the target shown; the camera above the plane, as the videos' camera."""
+    camera = model.camera(CAMERA)
+    with viewer.lock():
+        for flag in CONTACT_FLAGS:
+            viewer.opt.flags[flag] = 1
+        viewer.opt.sitegroup[TARGET_GROUP] = 1
+        cam = viewer.cam
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        height = float(camera.pos[2])
+        cam.lookat[:] = (camera.pos[0], camera.pos[1], 0.0)
+        # The same half-height framed at the viewer's own field of view.
+        half = height * math.tan(math.radians(camera.fovy[0]) / 2)
+        cam.distance = half / math.tan(math.radians(model.vis.global_.fovy) / 2)
+        cam.azimuth, cam.elevation = 90.0, -90.0  # looking down -z, x to the right
+
+
+def _size_contacts(model: mujoco.MjModel) -> None:
+    """Contact points and force arrows sized in metres (see FORCE_SCALE)."""
+    model.vis.map.force = FORCE_SCALE * model.stat.meanmass  # MuJoCo divides by meanmass
+    scale = model.vis.scale
+    size = model.stat.meansize
+    scale.forcewidth = FORCE_WIDTH / size
+    scale.contactwidth = CONTACT_WIDTH / size
+    scale.contactheight = CONTACT_HEIGHT / size
