@@ -58,11 +58,13 @@ stress: $(STAMP)
 	$(PY) -m sim stress scenario2 --avoidance clearance --quiet --starts 20 --t-final 40 \
 		--cross torque_limit=2000,5000,10000,20000 --cross noise=0,1e-5,1e-4
 
-# The two control laws on the same physics (ideal, torque limits, noise), both scenarios.
+# The two control laws on the same physics (ideal, torque limits, noise), both scenarios,
+# and a video of both side by side.
 laws: $(STAMP)
 	$(PY) -m sim compare-laws scenario2 --avoidance clearance --quiet
 	$(PY) -m sim compare-laws scenario1 --quiet
 	$(PY) -m sim compare scenario2 --avoidance clearance --law cbf --no-convergence
+	$(PY) -m sim render scenario2 --avoidance clearance --compare lyapunov,cbf --ghost --quiet
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache *.egg-info

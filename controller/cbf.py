@@ -65,7 +65,8 @@ _SOLVED, _INFEASIBLE = (1, 2), -1
 # which the loops stop as a crossing (10 starts of Scenario 2's map did, before).
 H_FLOOR = 1e-6  # [m or rad]
 TORQUE_INSIDE = 1e-4  # [N m]: a hundred times DAQP's primal tolerance (1e-6)
-_H = 2.0 * np.eye(2)  # the Hessian of |u - u_nom|^2 (DAQP reads it, never writes it)
+HESSIAN = 2.0 * np.eye(2)  # of |u - u_nom|^2 (DAQP reads it, never writes it)
+NO_BOUND = 1e30  # DAQP's "no upper bound" on a row
 
 
 class QpError(RuntimeError):
@@ -301,8 +302,8 @@ def solve_qp(u_nom: Array, G: Array, g: Array) -> tuple[Array, Array] | None:
         return u_nom.copy(), np.zeros(len(g))
     A = np.ascontiguousarray(G, dtype=np.float64)
     lower = np.ascontiguousarray(g, dtype=np.float64)
-    upper, sense = np.full(len(g), 1e30), np.zeros(len(g), dtype=np.int32)
-    x, _, exitflag, info = daqp.solve(_H, -2.0 * u_nom, A, upper, lower, sense)
+    upper, sense = np.full(len(g), NO_BOUND), np.zeros(len(g), dtype=np.int32)
+    x, _, exitflag, info = daqp.solve(HESSIAN, -2.0 * u_nom, A, upper, lower, sense)
     if exitflag == _INFEASIBLE:
         return None
     if exitflag not in _SOLVED:

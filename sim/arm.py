@@ -33,6 +33,7 @@ class ArmProperties:
         link_radius: Largest radius of the link capsules [m].
         link1_start: Distance from the shoulder axis where link 1's geometry starts [m].
         masses: Link masses (link 1, link 2) [kg].
+        housing_radius: Radius of the shoulder housing [m] (what a camera keeps in view).
     """
 
     l1: float
@@ -40,6 +41,7 @@ class ArmProperties:
     link_radius: float
     link1_start: float
     masses: tuple[float, float]
+    housing_radius: float
 
 
 @contextlib.contextmanager
@@ -115,6 +117,7 @@ def read_arm_properties(path: Path) -> ArmProperties:
             float(model.body_mass[model.jnt_bodyid[model.joint("shoulder").id]]),
             float(model.body_mass[elbow_body]),
         ),
+        housing_radius=float(model.geom(HOUSING_GEOM).rbound[0]),
     )
 
 

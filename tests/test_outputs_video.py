@@ -92,9 +92,10 @@ def test_a_contact_turns_the_touching_geoms_red(
 def test_the_overlay_text_changes_with_time(
     short_render: tuple[dict[str, Any], Any],
 ) -> None:
-    """The top-left text box has bright text, and it differs from frame to frame."""
+    """The top-left text box has bright text, and it differs from frame to frame (the
+    time and distance lines, below the two title lines)."""
     _, video = short_render
-    box = video[:, :30, :60].astype(float)
+    box = video[:, :48, :70].astype(float)
     assert all(np.count_nonzero(b.mean(axis=2) > 150) > 30 for b in box)
     assert np.abs(box[1] - box[0]).mean() > 1.0
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +16,9 @@ from sim import Scenario
 from sim.cli import main
 from sim.outputs.video import RenderOptions
 from sim.outputs.video.framing import Extent, place_camera
-from sim.outputs.video.overlay import Painter, Projection
+from sim.outputs.video.options import HUD_COLUMNS, HUD_ROWS
+from sim.outputs.video.overlay import ALERT_RGB, TEXT_RGB, Painter, Projection
+from sim.outputs.video.recorder import Recorder
 from sim.outputs.video.render import Plan, film, reach_of, render_run
 from sim.outputs.video.scene import CAMERA, open_renderer, render_model
 from sim.outputs.video.side_by_side import render_side_by_side
@@ -72,6 +75,31 @@ def test_the_top_camera_frames_the_box_right_of_the_text_box(scenario2: Scenario
     assert 480 / 1.1 < height <= 480
 
 
+def test_the_perspective_camera_frames_the_box_right_of_the_text_box(
+    scenario2: Scenario,
+) -> None:
+    """From the side, the box's corners still project inside the frame and right of the
+    reserved strip, and its centre lands at the middle of the rest of the frame (to 5 %
+    of the width: the foreshortening moves it a little)."""
+    model = render_model(scenario2, RenderOptions(camera="perspective"))
+    extent = Extent((0.0, 3.0), (0.0, 6.0))
+    place_camera(model, CAMERA, extent, "perspective", 640 / 480, reserved_left=0.25)
+    corners = np.array([[x, y, 0.0] for x in extent.x for y in extent.y])
+    projection = Projection(model, 640, 480)
+    px = projection.pixels(corners)
+    assert np.all(px[:, 0] >= 0.25 * 640) and np.all(px[:, 0] <= 640)
+    assert np.all(px[:, 1] >= 0) and np.all(px[:, 1] <= 480)
+    centre = projection.pixels(np.array([[1.5, 3.0, 0.0]]))[0]
+    assert abs(centre[0] - (0.25 + 0.75 / 2) * 640) < 0.05 * 640
+
+
+def test_a_ghost_with_one_frame_renders(scenario1: Scenario, tmp_path: Path) -> None:
+    """A frame step longer than the run (0.1 fps, 5 s): one frame, ghost and all."""
+    options = RenderOptions(fps=0.1, width=64, height=48, t_final=5.0, quiet=True, ghost=True)
+    summary = sim.outputs.video.render_scenario(scenario1, tmp_path / "one.mp4", options)
+    assert summary["frames"] == 1 and len(summary["ghost_offset_px"]) == 1
+
+
 @pytest.fixture(scope="module")
 def ghost_offsets(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict[str, Any]]:
     """Scenario 2 to t = 2 s with the ghost, both variants, at 15 fps."""
@@ -110,52 +138,84 @@ def test_the_ghost_coincides_with_the_arm_in_the_clearance_variant(
     assert max(summary["ghost_offset_px"]) <= 2.0
 
 
+PAIR = RenderOptions(
+    fps=10.0, width=320, height=120, t_final=1.0, quiet=True, torque_limit=(500.0, 500.0)
+)
+
+
+@pytest.mark.parametrize("stopped", ["left", "right"])
 def test_a_side_by_side_video_has_both_panels_one_clock_and_the_longer_runs_frames(
-    scenario2: Scenario, tmp_path: Path
+    stopped: str, scenario2: Scenario, tmp_path: Path
 ) -> None:
-    """At 500 N m the paper's law crosses W4 at 0.038 s and the filter runs to 1 s: the
-    video has the filter's 11 frames at 10 fps, 320 px wide (two panels of 160); the left
-    half holds the stopped run's last frame while the right half moves."""
-    options = RenderOptions(
-        fps=10.0, width=320, height=120, t_final=1.0, quiet=True, torque_limit=(500.0, 500.0)
-    )
+    """At 500 N m the paper's law crosses W4 at 0.038 s (one frame) and the filter runs to
+    1 s: on either side, the video has the filter's 11 frames, 320 px wide; the stopped
+    half holds its frame, and the moving half's frame i is the filter's own frame i
+    rendered alone (nearer it than its neighbours: one clock)."""
     s = scenario2.with_variant("clearance")
-    out = tmp_path / "pair.mp4"
-    summary = render_side_by_side([s, s.with_law("cbf")], out, options)
-    left, right = summary["panels"]
-    assert left["stop"] is not None and left["frames"] == 1
-    assert right["stop"] is None and right["frames"] == 11
-    video = read_video(out)
+    paper, cbf = s, s.with_law("cbf")
+    panels = [paper, cbf] if stopped == "left" else [cbf, paper]
+    summary = render_side_by_side(panels, tmp_path / "pair.mp4", PAIR)
+    shown = dict(zip(("left", "right"), summary["panels"], strict=True))
+    moving = "right" if stopped == "left" else "left"
+    assert shown[stopped]["stop"] is not None and shown[stopped]["frames"] == 1
+    assert shown[moving]["stop"] is None and shown[moving]["frames"] == 11
+    video = read_video(tmp_path / "pair.mp4").astype(float)
     assert video.shape == (11, 120, 320, 3) and summary["frames"] == 11
-    frames = video.astype(float)
-    assert np.abs(frames[10, :, :160] - frames[3, :, :160]).mean() < 1.0
-    assert np.abs(frames[10, :, 160:] - frames[3, :, 160:]).mean() > 1.0
+    halves = {"left": slice(0, 160), "right": slice(160, 320)}
+    still, moves = video[:, :, halves[stopped]], video[:, :, halves[moving]]
+    assert np.abs(still[10] - still[3]).mean() < 1.0
+    assert np.abs(moves[10] - moves[3]).mean() > 1.0
+    alone = sim.outputs.video.render_scenario(
+        cbf, tmp_path / "alone.mp4", replace(PAIR, width=160)
+    )
+    own = read_video(Path(alone["path"])).astype(float)
+    for i in (2, 5, 8):
+        errors = [np.abs(moves[i] - own[j]).mean() for j in range(11)]
+        assert int(np.argmin(errors)) == i
 
 
 def test_the_hud_shows_clearance_and_each_motor_against_its_limit(
     scenario2: Scenario, tmp_path: Path
 ) -> None:
-    """Under a 500 N m limit, after 0.5 s of the filter: the lines name the smallest
-    clearance so far (the sensors' minimum, > 0) and |tau_j| of 500 for both motors, as
-    applied by MuJoCo at that step."""
-    options = RenderOptions(
-        fps=10.0, width=320, height=240, t_final=0.5, quiet=True, torque_limit=(500.0, 500.0)
-    )
+    """The filter under 500 N m, at t = 0.5 s: two title lines, the time, the smallest
+    clearance so far (> 0), |tau_j| as MuJoCo applied it against 500 N m, no contact;
+    every line fits the box."""
     s = scenario2.with_variant("clearance").with_law("cbf")
-    model = render_model(s, options)
+    data, recorder = _filmed(s, replace(PAIR, width=320, height=240, t_final=0.5))
+    lines = recorder.hud_lines(data)
+    texts = [text for text, _ in lines]
+    assert texts[:3] == ["scenario2", "clearance, cbf", "t = 0.50 s"]
+    assert texts[4] == f"clearance {recorder.clearance:.4f} m" and recorder.clearance > 0
+    for j in range(2):
+        assert texts[5 + j] == f"tau{j + 1} {abs(data.actuator_force[j]):5.0f}/500 N m"
+        assert lines[5 + j][1] == TEXT_RGB  # below the limit
+    assert texts[-1] == "contacts 0"
+    assert all(len(text) <= HUD_COLUMNS for text in texts) and len(lines) <= HUD_ROWS
+
+
+def test_a_motor_at_its_limit_is_shown_in_the_alert_colour(scenario2: Scenario) -> None:
+    """The paper's law asks for thousands of N m at once: at 500 N m both motors saturate
+    in the first frames, and their lines turn to the alert colour."""
+    data, recorder = _filmed(
+        scenario2.with_variant("clearance"), replace(PAIR, fps=200.0, t_final=0.03)
+    )
+    lines = recorder.hud_lines(data)
+    assert np.all(np.abs(data.actuator_force) == 500.0)
+    assert [colour for _, colour in lines[5:7]] == [ALERT_RGB, ALERT_RGB]
+    assert lines[1][0] == "clearance, lyapunov"  # the longest label of a built-in
+    assert all(len(text) <= HUD_COLUMNS for text, _ in lines)
+
+
+def _filmed(scenario: Scenario, options: RenderOptions) -> tuple[mujoco.MjData, Recorder]:
+    """The last frame's MjData of a film of `scenario`, and its recorder."""
+    model = render_model(scenario, options)
     renderer = open_renderer(model, options.width, options.height)
     snapshots: list[mujoco.MjData] = []
     try:
-        take = film(s, options, Plan.of(s, options), _Nowhere(), renderer, snapshots)
+        take = film(scenario, options, Plan.of(scenario, options), _Nowhere(), renderer, snapshots)
     finally:
         renderer.close()
-    data, recorder = snapshots[-1], take.recorder
-    texts = [text for text, _ in recorder.hud_lines(data)]
-    assert texts[0] == "scenario2 clearance cbf" and texts[1] == "t = 0.50 s"
-    assert texts[3] == f"clearance {recorder.clearance:.4f} m" and recorder.clearance > 0
-    for j in range(2):
-        assert texts[4 + j] == f"tau{j + 1} {abs(data.actuator_force[j]):5.0f}/500 N m"
-    assert texts[-1] == "contacts 0"
+    return snapshots[-1], take.recorder
 
 
 class _Nowhere:
@@ -186,3 +246,42 @@ def test_a_bad_side_by_side_or_camera_is_one_line_and_exit_code_2(
     err = capsys.readouterr().err.strip()
     assert message in err and "\n" not in err
     assert not out.exists()
+
+
+def test_the_committed_preview_keeps_the_contact_red() -> None:
+    """Scenario 2's preview: the frames of link 1's contact (t = 1.2 and 1.4 s at 10 fps)
+    hold hundreds more strongly red pixels than a frame before it (t = 0.5 s): the
+    palette keeps the overlay's colours."""
+    from PIL import Image
+
+    from sim.common import ROOT
+
+    def red(frame: int) -> int:
+        gif.seek(frame)
+        rgb = np.asarray(gif.convert("RGB")).astype(int)
+        r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+        return int(np.count_nonzero((r > 180) & (g < 80) & (b < 80)))
+
+    with Image.open(ROOT / "renders" / "scenario2-preview.gif") as gif:
+        before = red(5)
+        assert red(12) > before + 300 and red(14) > before + 300
+
+
+def test_default_video_names_say_what_differs_from_the_demos() -> None:
+    """A render's default name adds the variant, law and torque limit it does not share
+    with the demo's video, but not what the panels of a side-by-side vary."""
+    from sim.cli.render import default_name
+    from sim.scenario import load_scenario
+
+    s = load_scenario("scenario2")
+    limited = RenderOptions(torque_limit=(500.0, 500.0))
+    assert default_name(s, RenderOptions(), ()) == "scenario2.mp4"
+    assert default_name(s.with_variant("clearance"), limited, ()) == (
+        "scenario2-clearance-500Nm.mp4"
+    )
+    assert default_name(s.with_law("cbf"), RenderOptions(), ("paper", "clearance")) == (
+        "scenario2-compare-paper-clearance-cbf.mp4"
+    )
+    assert default_name(s.with_variant("clearance"), RenderOptions(), ("lyapunov", "cbf")) == (
+        "scenario2-compare-lyapunov-cbf-clearance.mp4"
+    )

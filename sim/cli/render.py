@@ -11,7 +11,7 @@ from sim.cli.args import add_law, add_scenario, check_outputs, number_pair, scen
 from sim.common import LAWS, RENDERS, VARIANTS
 from sim.errors import OptionError
 from sim.outputs.video import RenderOptions, render_scenario
-from sim.outputs.video.framing import CAMERAS
+from sim.outputs.video.options import CAMERAS
 from sim.scenario import Scenario
 
 PANELS = (*VARIANTS, *LAWS)  # what --compare may put side by side
@@ -81,8 +81,7 @@ def main(args: argparse.Namespace) -> int:
     out = args.out
     if out is None:
         RENDERS.mkdir(exist_ok=True)
-        law = "" if scenario.law == "lyapunov" else f"-{scenario.law}"
-        out = RENDERS / f"{scenario.name}{law}.mp4"
+        out = RENDERS / default_name(scenario, options, ())
     check_outputs({"--out": out}, scenario)
     summary = render_scenario(scenario, out, options)
     _print(out, summary)
@@ -110,7 +109,7 @@ def _side_by_side(
 
     if out is None:
         RENDERS.mkdir(exist_ok=True)
-        out = RENDERS / f"{scenario.name}-compare-{names[0]}-{names[1]}.mp4"
+        out = RENDERS / default_name(scenario, options, names)
     check_outputs({"--out": out}, scenario)
     summary = render_side_by_side([_panel(scenario, n) for n in names], out, options)
     width, height = summary["size"]
@@ -121,6 +120,21 @@ def _side_by_side(
     for name, panel in zip(names, summary["panels"], strict=True):
         _print(Path(f"  {name}"), panel)
     return 0 if all(p["stop"] is None for p in summary["panels"]) else 1
+
+
+def default_name(scenario: Scenario, options: RenderOptions, panels: tuple[str, ...]) -> str:
+    """The file name of a render in renders/: the scenario's, the panels of a
+    side-by-side, and what differs from the demo's video (variant, law, torque limit),
+    so that no other render overwrites a committed one."""
+    parts: list[str] = []
+    if scenario.variant != "paper" and not set(panels) & set(VARIANTS):
+        parts.append(scenario.variant)
+    if scenario.law != "lyapunov" and not set(panels) & set(LAWS):
+        parts.append(scenario.law)
+    if options.torque_limit is not None:
+        parts.append("-".join(f"{t:g}" for t in dict.fromkeys(options.torque_limit)) + "Nm")
+    compare = f"-compare-{panels[0]}-{panels[1]}" if panels else ""
+    return scenario.name + compare + "".join(f"-{p}" for p in parts) + ".mp4"
 
 
 def _print(label: Path, summary: dict[str, Any]) -> None:

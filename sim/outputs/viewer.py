@@ -370,7 +370,8 @@ def view_scenario(
 
 
 def _set_up(viewer: Viewer, model: mujoco.MjModel) -> None:
-    """Contacts and the target shown; the camera above the plane, as the videos' camera."""
+    """Contacts and the target shown; the camera above the plane, where the scene's
+    camera `workspace` looks down."""
     camera = model.camera(CAMERA)
     with viewer.lock():
         for flag in CONTACT_FLAGS:

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from controller import forward_kinematics
-from controller.cbf import CbfFilter, solve_qp
+from controller.cbf import HESSIAN, NO_BOUND, CbfFilter, solve_qp
 from controller.law import TorqueBounds
 from sim.common import Array
 from sim.errors import OptionError
@@ -36,9 +36,6 @@ from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
-
-_INF = 1e30  # "no upper bound", as DAQP and PROXQP take it
-_H = 2.0 * np.eye(2)  # the Hessian of |u - u_nom|^2
 
 
 @dataclass(frozen=True)
@@ -84,7 +81,14 @@ def filter_qps(scenario: Scenario, t_final: float, torque_limit: float) -> list[
 
 def _daqp_form(qp: FilterQp) -> tuple[Any, ...]:
     m = len(qp.g)
-    return (_H, -2.0 * qp.u_nom, qp.G.copy(), np.full(m, _INF), qp.g.copy(), np.zeros(m, np.int32))
+    return (
+        HESSIAN,
+        -2.0 * qp.u_nom,
+        qp.G.copy(),
+        np.full(m, NO_BOUND),
+        qp.g.copy(),
+        np.zeros(m, np.int32),
+    )
 
 
 def _daqp_call(*form: Any) -> Array:
@@ -94,7 +98,7 @@ def _daqp_call(*form: Any) -> Array:
 
 
 def _quadprog_form(qp: FilterQp) -> tuple[Any, ...]:
-    return (_H, 2.0 * qp.u_nom, np.ascontiguousarray(qp.G.T), qp.g.copy(), 0)
+    return (HESSIAN, 2.0 * qp.u_nom, np.ascontiguousarray(qp.G.T), qp.g.copy(), 0)
 
 
 def _quadprog_call(*form: Any) -> Array:
@@ -104,7 +108,15 @@ def _quadprog_call(*form: Any) -> Array:
 
 
 def _proxqp_form(qp: FilterQp) -> tuple[Any, ...]:
-    return (_H, -2.0 * qp.u_nom, None, None, qp.G.copy(), qp.g.copy(), np.full(len(qp.g), _INF))
+    return (
+        HESSIAN,
+        -2.0 * qp.u_nom,
+        None,
+        None,
+        qp.G.copy(),
+        qp.g.copy(),
+        np.full(len(qp.g), NO_BOUND),
+    )
 
 
 def _proxqp_call(*form: Any) -> Array:

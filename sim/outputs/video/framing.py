@@ -21,20 +21,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 import mujoco
 import numpy as np
 
 from sim.common import Array
+from sim.outputs.video.options import Camera
 from sim.physics.scene import WALL_THICKNESS
 from sim.scenario import Scenario
 
-Camera = Literal["top", "perspective"]
-CAMERAS: tuple[Camera, ...] = ("top", "perspective")
 FOVY = 30.0  # [deg]: a long lens, so that the top view is nearly orthographic
 MARGIN = 0.06  # of the half-height, around what is framed
-HOUSING_RADIUS = 0.5  # [m], the shoulder housing of models/arm.xml, always in view
 PERSPECTIVE_TURN = math.radians(30.0)  # about the vertical (+y) axis
 PERSPECTIVE_RISE = math.radians(20.0)  # above the plane of the arm's base
 PERSPECTIVE_BACK = 1.25
@@ -74,7 +71,7 @@ def scenario_extent(scenario: Scenario, reached: Array | None = None) -> Extent:
         t = WALL_THICKNESS
         a, b = scenario.rectangle.a, scenario.rectangle.b
         return Extent((-t, a + t), (-t, b + t))
-    r = HOUSING_RADIUS
+    r = scenario.arm.housing_radius
     housing = Extent((-r, r), (-r, r))
     if reached is None:
         reach = scenario.geometry.reach
@@ -111,11 +108,12 @@ def place_camera(
             )
         )
     quat = _looking_at(back)
-    # Sliding the camera left along its own x axis puts the framed box right of centre,
-    # by the half of the reserved width: half * aspect is half the frame's width [m].
-    right = np.cross(np.array((0.0, 1.0, 0.0)), back)
-    right /= np.linalg.norm(right)
-    eye = centre + distance * back - reserved_left * half * aspect * right
+    # Sliding the camera left along its own x axis puts the framed box right of centre by
+    # half the reserved width: d tan(FOVY / 2) aspect is half the frame's width at the
+    # box's centre [m] (`half` itself in the top view).
+    right = _right_of(back)
+    frame_half_width = distance * math.tan(math.radians(FOVY) / 2) * aspect
+    eye = centre + distance * back - reserved_left * frame_half_width * right
     cam = model.camera(camera).id
     model.cam_pos[cam] = eye
     model.cam_quat[cam] = quat
@@ -129,9 +127,14 @@ def _looking_at(back: Array) -> Array:
     y = z x x, the rotation's columns.
     """
     z = back
-    x = np.cross(np.array((0.0, 1.0, 0.0)), z)
-    x /= np.linalg.norm(x)
+    x = _right_of(back)
     y = np.cross(z, x)
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, np.stack((x, y, z), axis=1).reshape(-1))
     return quat
+
+
+def _right_of(back: Array) -> Array:
+    """The image's right, +y up x `back`, normalised, of a camera looking along -`back`."""
+    x = np.cross(np.array((0.0, 1.0, 0.0)), back)
+    return x / np.linalg.norm(x)

@@ -16,27 +16,28 @@ import numpy as np
 from controller import forward_kinematics
 from controller.kinematics import elbow_position
 from controller.params import ArmGeometry
+from sim.arm import ArmProperties
 from sim.common import Array
 from sim.integrate.kinematic import simulate_kinematic
 from sim.scenario import Scenario
 
 GHOST_RGBA = np.array([1.0, 1.0, 1.0, 0.45], np.float32)
 GHOST_WIDTH = 2.5  # times the link radius
-LINK_RADIUS = 0.02  # [m], the capsules of models/arm.xml
-LINK1_START = 0.6  # [m] from the shoulder axis, where link 1's capsule starts (arm.xml)
 
 
 class Ghost:
     """The kinematic arm's pose over a run, and its drawing into a scene."""
 
-    def __init__(self, geometry: ArmGeometry, t: Array, q: Array) -> None:
+    def __init__(self, arm: ArmProperties, geometry: ArmGeometry, t: Array, q: Array) -> None:
         """A ghost from samples.
 
         Args:
+            arm: The arm's link radius and where link 1 starts [m], as the MJCF has them.
             geometry: Link lengths [m].
             t: Sample times (n,) [s], ascending.
             q: Joint angles at those times (n, 2) [rad].
         """
+        self.arm = arm
         self.geometry = geometry
         self.t = t
         self.q = q
@@ -46,8 +47,11 @@ class Ghost:
         """The kinematic run of `scenario` from FK of its start (as the physics arm),
         sampled every `output_step` [s] to `t_final` [s] or to where it stopped."""
         x0 = scenario.initial_state(fk_start=True)
-        tr = simulate_kinematic(scenario.control_law(), x0, t_final, output_step)
-        return cls(scenario.geometry, tr.t, tr.q)
+        # A frame step longer than the run (one frame, at t = 0) still needs a sample at
+        # its end for the integrator to have a span.
+        step = min(output_step, t_final)
+        tr = simulate_kinematic(scenario.control_law(), x0, t_final, step)
+        return cls(scenario.arm, scenario.geometry, tr.t, tr.q)
 
     def angles(self, t: float) -> Array:
         """Joint angles at time t [s] (2,), linear between samples, held after the last."""
@@ -66,8 +70,8 @@ class Ghost:
     def draw(self, scene: mujoco.MjvScene, t: float) -> None:
         """Add the ghost at time t [s] to `scene` as user geoms (none if it is full)."""
         shoulder, elbow, ee = self.joints(t)
-        width = GHOST_WIDTH * LINK_RADIUS
-        root = shoulder + LINK1_START / self.geometry.l1 * (elbow - shoulder)
+        width = GHOST_WIDTH * self.arm.link_radius
+        root = shoulder + self.arm.link1_start / self.geometry.l1 * (elbow - shoulder)
         for start, end in ((root, elbow), (elbow, ee)):
             _add(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, width, start, end)
         _add(scene, mujoco.mjtGeom.mjGEOM_SPHERE, 1.5 * width, elbow, elbow)

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from sim.common import is_positive, require_positive
 from sim.errors import OptionError
-from sim.outputs.video.framing import CAMERAS, Camera
 
 Image = NDArray[np.uint8]  # a frame: (height, width, 3), RGB
 
@@ -18,8 +18,10 @@ MAX_FPS = 240.0
 # [1/s]: a frame every 10 s is a slide show already; at 1e-300 fps ffmpeg was seen to fail.
 MIN_FPS = 0.1
 MIN_SIDE = 16  # [px]; smaller frames are of no use and trouble some H.264 encoders
-HUD_ROWS = 8  # title, time, distance, clearance, two torques, contact (two lines)
-HUD_COLUMNS = 22  # "tau1   1234/5000 N m" and the like; longer lines are cut
+HUD_ROWS = 9  # title (two lines), time, distance, clearance, two torques, contact (two)
+HUD_COLUMNS = 22  # "tau1  1234/5000 N m", "clearance, lyapunov"; longer lines are cut
+Camera = Literal["top", "perspective"]
+CAMERAS: tuple[Camera, ...] = ("top", "perspective")
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,8 @@ Pillow (matplotlib's dependency), atomically. A GIF plays inline wherever a READ
 shown; the full MP4 is linked beside it.
 
 Every frame is mapped, without dithering, onto one palette of `PREVIEW_COLOURS` made
-from a few frames spread over the preview: the still parts of the scene (the backdrop,
+from a few frames spread over the preview and the overlay's colours (`KEPT_RGB`): the
+still parts of the scene (the backdrop,
 the walls) then keep the same palette index from frame to frame, which GIF's frame
 differencing stores once, where dithering each frame on its own palette makes them
 flicker and costs several times the bytes.
@@ -22,6 +23,7 @@ import numpy as np
 from sim.errors import OutputError
 from sim.outputs.files import atomic_path
 from sim.outputs.video.encoder import use_project_ffmpeg
+from sim.outputs.video.overlay import ALERT_RGB, RGB, TARGET_RGB, TEXT_RGB, TRAIL_RGB
 
 PREVIEW_WIDTH = 320  # [px]; the height keeps the video's aspect ratio
 PREVIEW_FPS = 10  # [frames/s]
@@ -29,6 +31,19 @@ PREVIEW_SECONDS = 12.0  # [s] of the video (not of simulated time) a preview sho
 MAX_PREVIEW_BYTES = 2 * 1024 * 1024  # what a README can carry per preview
 PREVIEW_COLOURS = 96
 PALETTE_FRAMES = 6  # frames, evenly spread, that the palette is made from
+# Colours kept in every palette whatever the frames hold: small saturated areas (a
+# contact, the target, the trail, the links) lose to the greys of the backdrop in the
+# median cut, and a contact may fall between the frames the palette is made from.
+KEPT_RGB: tuple[RGB, ...] = (
+    (235, 30, 30),  # a geom in contact (CONTACT_RGBA, lit)
+    ALERT_RGB,
+    TARGET_RGB,
+    (25, 160, 60),  # the target site, lit
+    TRAIL_RGB,
+    (40, 80, 190),  # the links' material, lit
+    TEXT_RGB,
+    (0, 0, 0),
+)
 
 
 def write_preview(
@@ -62,7 +77,10 @@ def write_preview(
     ]
     spread = np.linspace(0, len(images) - 1, min(PALETTE_FRAMES, len(images))).astype(int)
     mosaic = Image.fromarray(np.concatenate([np.asarray(images[i]) for i in spread]))
-    palette = mosaic.quantize(PREVIEW_COLOURS, dither=Image.Dither.NONE)
+    found = mosaic.quantize(PREVIEW_COLOURS - len(KEPT_RGB), dither=Image.Dither.NONE)
+    colours = np.asarray(found.getpalette() or [])[: 3 * (PREVIEW_COLOURS - len(KEPT_RGB))]
+    palette = Image.new("P", (1, 1))
+    palette.putpalette([*colours.tolist(), *(c for rgb in KEPT_RGB for c in rgb)])
     images = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
     with atomic_path(out) as tmp:
         images[0].save(

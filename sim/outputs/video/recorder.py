@@ -73,8 +73,8 @@ class Recorder:
         self.snapshots = snapshots
         self.stills = stills
         self.still_images: dict[Path, Image] = {}
-        law = "" if scenario.law == "lyapunov" else f" {scenario.law}"
-        self.title = f"{scenario.name} {scenario.variant}{law}"
+        # Two lines, so that a panel's label survives a long scenario name.
+        self.title = (scenario.name, f"{scenario.variant}, {scenario.law}")
         self.target = np.array((scenario.target.x, scenario.target.y))
         self.half_dt = scenario.dt / 2
         model = painter.renderer.model
@@ -156,7 +156,8 @@ class Recorder:
         clearance = "-" if math.isinf(self.clearance) else f"{self.clearance:.4f} m"
         # Short lines: the box must not hide the walls at the sizes people render.
         lines = [
-            (self.title, MUTED_RGB),
+            (self.title[0], MUTED_RGB),
+            (self.title[1], MUTED_RGB),
             (f"t = {data.time:.2f} s{speed}", TEXT_RGB),
             (f"to target {distance:.4f} m", TEXT_RGB),
             (f"clearance {clearance}", ALERT_RGB if self.clearance < 0 else TEXT_RGB),
@@ -175,7 +176,7 @@ class Recorder:
                 lines.append((f"tau{j + 1} {abs(tau):7.0f} N m", TEXT_RGB))
             else:
                 at_limit = abs(tau) >= limit * (1 - 1e-9)
-                text = f"tau{j + 1} {abs(tau):5.0f}/{limit:.0f} N m"
+                text = f"tau{j + 1} {abs(tau):5.0f}/{limit:g} N m"
                 lines.append((text, ALERT_RGB if at_limit else TEXT_RGB))
         return lines
 

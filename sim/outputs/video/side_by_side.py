@@ -11,6 +11,7 @@ count of the longer run. Without a rectangle both panels frame the reach of both
 
 from __future__ import annotations
 
+import shutil
 import tempfile
 import time
 from collections.abc import Sequence
@@ -103,8 +104,22 @@ def render_side_by_side(
     check_writable(out)
     if out.suffix.lower() != ".mp4":
         raise OutputError(f"output {out} must end in .mp4")
-    half = replace(options, width=options.width // 2)
+    try:
+        half = replace(options, width=options.width // 2)
+    except OptionError as err:
+        raise OptionError(
+            f"size {options.width}x{options.height} side by side, panels of "
+            f"{options.width // 2}x{options.height}: {err}"
+        ) from None
     plans = [Plan.of(s, half) for s in panels]
+    needed = plans[0].n_frames * half.width * half.height * 3
+    free = shutil.disk_usage(tempfile.gettempdir()).free
+    if needed > free:
+        raise OutputError(
+            f"the left panel's {plans[0].n_frames} raw frames need {needed / 1e9:.1f} GB in "
+            f"{tempfile.gettempdir()}, which has {free / 1e9:.1f} GB free; allowed: a shorter "
+            "run (--t-final), a lower --fps or a smaller --size"
+        )
     reached = None
     if any(s.rectangle is None for s in panels):
         # The physics arms' reach: a ghost that strays beyond it may leave the frame.

@@ -95,10 +95,10 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
     grid = m.outcome_grid()
     pairs: dict[str, int] = {}
     crossed: dict[str, int] = {}
-    noted: dict[str, int] = {}  # cells whose law gave something up, per note
+    noted: dict[str, int] = {}  # cells whose law gave something up, per kind of note
     for r in runs:
-        for note in r.get("law_notes", {}):
-            noted[note] = noted.get(note, 0) + 1
+        for kind in {note.split(":")[0] for note in r.get("law_notes", {})}:
+            noted[kind] = noted.get(kind, 0) + 1
         if "first_contact" in r:
             pair = r["first_contact"]["pair"]
             pairs[pair] = pairs.get(pair, 0) + 1
