@@ -48,6 +48,7 @@ sweeps: $(STAMP)
 	$(PY) -m sim sweep scenario1
 	$(PY) -m sim sweep scenario2
 	$(PY) -m sim sweep scenario2 --avoidance clearance
+	$(PY) -m sim sweep scenario2 --avoidance clearance --law cbf --only roa
 	$(PY) -m sim sweep models/examples/scenario2-trapped.toml --only roa
 
 # Physics under stress: each axis from the scenarios' own starts, then torque limit x
