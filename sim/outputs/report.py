@@ -114,6 +114,10 @@ class PhysicsSummary:
         """Number of contact records (not of separate contacts: see `contact_episodes`)."""
         return len(self.contacts)
 
+    def law_notes_json(self) -> dict[str, dict[str, Any]]:
+        """`law_notes` as reports store them: per note, its updates and first time [s]."""
+        return {note: {"updates": n, "first_t": _t(t)} for note, (n, t) in self.law_notes.items()}
+
     def to_json(self) -> dict[str, Any]:
         """The fields as a report stores them, at its top level."""
         return {
@@ -135,9 +139,7 @@ class PhysicsSummary:
             "min_clearance": dict(self.min_clearance),
             "saturated_steps": self.saturated_steps,
             "max_abs_torque": self.max_abs_torque,
-            "law_notes": {
-                note: {"updates": n, "first_t": _t(t)} for note, (n, t) in self.law_notes.items()
-            },
+            "law_notes": self.law_notes_json(),
         }
 
 

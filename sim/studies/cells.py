@@ -128,7 +128,7 @@ def run_cell(
         "max_abs_torque": physics.max_abs_torque,
     }
     if physics.law_notes:
-        out["law_notes"] = physics.to_json()["law_notes"]
+        out["law_notes"] = physics.law_notes_json()
     if tr.contact_episodes:  # the first contact decides, even if a stop follows it
         episode = tr.contact_episodes[0]
         pair = f"{episode.geom1}|{episode.geom2}"

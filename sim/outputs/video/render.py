@@ -85,9 +85,7 @@ def render_run(
     Returns:
         The summary `render_scenario` returns.
     """
-    check_writable(out)
-    if out.suffix.lower() != ".mp4":
-        raise OutputError(f"output {out} must end in .mp4")
+    check_mp4(out)
     plan = Plan.of(scenario, options)
     still_frames = {}
     for t, path in (stills or {}).items():
@@ -105,6 +103,17 @@ def render_run(
         end = time.perf_counter()  # the encoder has finished the file
     _write_stills(take.recorder.still_images)
     return take.summary(out, options, end - flush)
+
+
+def check_mp4(out: Path) -> None:
+    """An output path a video can be written to: writable, ending in .mp4.
+
+    Raises:
+        OutputError: It cannot be written, or is of the wrong kind.
+    """
+    check_writable(out)
+    if out.suffix.lower() != ".mp4":
+        raise OutputError(f"output {out} must end in .mp4")
 
 
 @dataclass(frozen=True)

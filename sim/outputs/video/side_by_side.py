@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 
 from sim.errors import OptionError, OutputError
-from sim.outputs.files import atomic_path, check_writable
+from sim.outputs.files import atomic_path
 from sim.outputs.video.encoder import Feeder, encoder
 from sim.outputs.video.options import Image, RenderOptions
-from sim.outputs.video.render import Plan, film, reach_of
+from sim.outputs.video.render import Plan, check_mp4, film, reach_of
 from sim.scenario import Scenario
 
 
@@ -65,7 +65,8 @@ class _Joined:
     def add_image(self, image: Image) -> None:
         """Join frame i of the right panel to frame i of the left one, to the encoder."""
         self._writer.add_image(np.concatenate((self._left[self.count], image), axis=1))
-        self._last = image.copy()
+        # The painter's buffer, not a copy: after the run's last frame nothing redraws it.
+        self._last = image
         self.count += 1
 
     def finish(self) -> None:
@@ -101,9 +102,7 @@ def render_side_by_side(
             f"size {options.width}x{options.height}: the width of a side-by-side video must "
             "be a multiple of 4 (two panels of even width)"
         )
-    check_writable(out)
-    if out.suffix.lower() != ".mp4":
-        raise OutputError(f"output {out} must end in .mp4")
+    check_mp4(out)
     try:
         half = replace(options, width=options.width // 2)
     except OptionError as err:
