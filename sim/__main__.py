@@ -1,17 +1,24 @@
-"""`python -m sim`: see `sim.cli`."""
+"""`python -m sim` and the `lyapunov-arm` console script: see `sim.cli`."""
 
 import os
 import sys
+from typing import NoReturn
 
-try:
-    from sim.cli import main
-except (ImportError, AttributeError, OSError) as err:  # MuJoCo's MUJOCO_GL backend failed
-    backend = os.environ.get("MUJOCO_GL")
-    print(
-        f"error: MuJoCo cannot load MUJOCO_GL={backend} ({type(err).__name__}: {err}); "
-        "unset MUJOCO_GL to use EGL",
-        file=sys.stderr,
-    )
-    sys.exit(2)
 
-sys.exit(main())
+def entry() -> NoReturn:
+    """Run the command line and exit with its code."""
+    try:
+        from sim.cli import main
+    except (ImportError, AttributeError, OSError) as err:  # MuJoCo's MUJOCO_GL backend failed
+        backend = os.environ.get("MUJOCO_GL")
+        print(
+            f"error: MuJoCo cannot load MUJOCO_GL={backend} ({type(err).__name__}: {err}); "
+            "unset MUJOCO_GL to use EGL",
+            file=sys.stderr,
+        )
+        sys.exit(2)
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    entry()

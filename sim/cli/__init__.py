@@ -43,9 +43,9 @@ class _Parser(argparse.ArgumentParser):
         raise SimError(f"{self.prog}: {message}")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The parser of `python -m sim` with every registered command."""
-    parser = _Parser(prog="python -m sim", description="Lyapunov arm control on MuJoCo physics")
+def build_parser(prog: str = "python -m sim") -> argparse.ArgumentParser:
+    """The parser of `python -m sim` (or `lyapunov-arm`) with every registered command."""
+    parser = _Parser(prog=prog, description="Lyapunov arm control on MuJoCo physics")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for command in COMMANDS.values():
@@ -58,6 +58,12 @@ def _one_line(message: str) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in message)
 
 
+def _prog() -> str:
+    """The name the user typed: the console script's or `python -m sim`."""
+    script = os.path.basename(sys.argv[0]) if sys.argv else ""
+    return "lyapunov-arm" if script == "lyapunov-arm" else "python -m sim"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -68,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             # results the reports state; a command's stderr is its one line or nothing.
             if not debug:
                 warnings.simplefilter("ignore", RuntimeWarning)
-            args = build_parser().parse_args(argv)
+            args = build_parser(_prog()).parse_args(argv)
             return COMMANDS[args.command].main(args)
     except (SimError, ParameterError) as err:
         if debug:
