@@ -1,20 +1,25 @@
-# `make demo` runs the main job, `make test` the lint, type check and tests.
-# Both create the virtual environment from pyproject.toml when it is missing or stale.
+# `make demo` runs the main job, `make test` the lint, type check, docs build and tests.
+# Both create the virtual environment from pyproject.toml when it is missing or stale,
+# and say how long that took apart from the job itself.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# Material for MkDocs prints a banner about MkDocs 2 on every build; it is not a warning.
+export NO_MKDOCS_2_WARNING := 1
 
-.PHONY: demo test bench maps sweeps stress laws clean
+.PHONY: demo test docs videos bench maps sweeps stress laws clean
 
 $(STAMP): pyproject.toml
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev]'
-	touch $(STAMP)
+	@start=$$(date +%s); \
+	$(PYTHON) -m venv $(VENV) && \
+	$(PY) -m pip install --quiet --upgrade pip && \
+	$(PY) -m pip install --quiet -e '.[dev]' && \
+	touch $(STAMP) && \
+	echo "virtual environment: $$(( $$(date +%s) - start )) s"
 
 demo: $(STAMP)
-	$(PY) -m sim demo
+	$(VENV)/bin/lyapunov-arm demo
 
 # The viewer's test opens a window in a virtual X server: Xvfb and Mesa's software GL,
 # installed here where apt-get runs as root (a fresh CI machine); never a failure.
@@ -23,10 +28,21 @@ test: $(STAMP)
 		&& apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install \
 		-y -qq --no-install-recommends xvfb libgl1 libglx-mesa0 libgl1-mesa-dri x11-utils \
 		>/dev/null; } || echo "Xvfb not found and not installable: the viewer test will be skipped"
-	$(PY) -m ruff check .
-	$(PY) -m ruff format --check .
-	$(PY) -m mypy
+	@start=$$(date +%s); \
+	$(PY) -m ruff check . && $(PY) -m ruff format --check . && $(PY) -m mypy && \
+	$(VENV)/bin/mkdocs build --strict --quiet --site-dir site && \
+	echo "lint, format, types and docs: $$(( $$(date +%s) - start )) s"
 	$(PY) -m pytest -q
+
+# The documentation site, into site/ (ignored by git).
+docs: $(STAMP)
+	$(VENV)/bin/mkdocs build --strict --site-dir site
+
+# The side-by-side videos: Scenario 2's two avoidance variants, and its two laws.
+videos: $(STAMP)
+	$(VENV)/bin/lyapunov-arm render scenario2 --compare paper,clearance --ghost --quiet
+	$(VENV)/bin/lyapunov-arm render scenario2 --avoidance clearance --compare lyapunov,cbf \
+		--ghost --quiet
 
 bench: $(STAMP)
 	$(PY) -m sim bench --json renders/bench.json
@@ -59,13 +75,12 @@ stress: $(STAMP)
 	$(PY) -m sim stress scenario2 --avoidance clearance --quiet --starts 20 --t-final 40 \
 		--cross torque_limit=2000,5000,10000,20000 --cross noise=0,1e-5,1e-4
 
-# The two control laws on the same physics (ideal, torque limits, noise), both scenarios,
-# and a video of both side by side.
+# The control laws on the same physics (ideal, torque limits, noise), both scenarios,
+# and the filter's kinematic-against-dynamic comparison.
 laws: $(STAMP)
 	$(PY) -m sim compare-laws scenario2 --avoidance clearance --quiet
 	$(PY) -m sim compare-laws scenario1 --quiet
 	$(PY) -m sim compare scenario2 --avoidance clearance --law cbf --no-convergence
-	$(PY) -m sim render scenario2 --avoidance clearance --compare lyapunov,cbf --ghost --quiet
 
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache *.egg-info
+	rm -rf $(VENV) site .pytest_cache .mypy_cache .ruff_cache *.egg-info

@@ -35,7 +35,7 @@ nav:
   - API reference: api.md
 
 # The figures and videos stay in renders/ (one copy in git); the hook puts them into the
-# site and turns the pages' `../renders/` links, which work on a clone, into site links.
+# site and turns the pages' links to them, one folder up as in a clone, into site links.
 hooks:
   - docs/hooks.py
 

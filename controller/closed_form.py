@@ -2,8 +2,9 @@
 
 Kept as an independent reference for the tests: written from the printed formulas, not
 from `controller.lyapunov`. State x = (x1, ..., x6) as in system (4); Scenario 1 has
-beta = (beta1, beta2), Scenario 2 beta = (beta1, ..., beta10). The correction of NOTES.md:
-G2's avoidance term is beta1/W1^2 - beta2/W2^2 (printed without the squares).
+beta = (beta1, beta2), Scenario 2 beta = (beta1, ..., beta10). The correction
+(`docs/method.md`): G2's avoidance term is beta1/W1^2 - beta2/W2^2 (printed without the
+squares).
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ With e = p - p*, F = 1/2 |e|^2 and S = sum_i beta_i / W_i,
     u     = -alpha * w - G
 
 Along system (4), p' = J w and q' = w, so dV/dt = w . (G + u) = -alpha1 w1^2 - alpha2 w2^2.
-(The paper prints V0 without the 1/2 on |w|^2; its derivative needs it: NOTES.md.)
+(The paper prints V0 without the 1/2 on |w|^2; its derivative needs it: `docs/method.md`.)
 
 The formulas are written once, in `controller.compiled` (numba); this class holds the
 parameters and hands batches of states to it. Avoidance functions that are not

@@ -23,9 +23,7 @@ def on_files(files: Files, config: Any) -> Files:
     """Add each image and video of `renders/` as a site file under `renders/`."""
     for path in sorted(RENDERS.iterdir()):
         if path.suffix in MEDIA:
-            files.append(
-                File.generated(config, f"renders/{path.name}", abs_src_path=str(path))
-            )
+            files.append(File.generated(config, f"renders/{path.name}", abs_src_path=str(path)))
     return files
 
 

@@ -40,7 +40,7 @@ REACH_TOLERANCES = (0.05, REACH_TOLERANCE)  # [m]: the times to reach a report g
 
 
 # Caps: the most one command may ask for. Beyond them a request is refused before any
-# work, in one line that gives the estimate; the README lists them.
+# work, in one line that gives the estimate; `docs/cli.md` lists them.
 MAX_T_FINAL = 1e4  # [s] of simulated time in one run
 MAX_STEPS = 10**8  # physics steps in one dynamic run (about 15 minutes compiled)
 MAX_SAMPLES = 10**7  # output samples in one run (held in memory)

@@ -248,8 +248,8 @@ def test_render_options_name_the_option_that_is_wrong() -> None:
 
 
 def test_the_readme_shows_the_committed_previews_as_stated() -> None:
-    """Each scenario's preview decodes to 120 frames of 320x240 (12 s at 10 fps), within
-    2 MiB, and the README shows it and links its MP4."""
+    """Each scenario's preview holds the committed video's first 12 s (all of a shorter
+    one) at 10 fps, 320x240, within 2 MiB, and the README shows it and links its MP4."""
     from PIL import Image
 
     from sim.common import ROOT
@@ -260,11 +260,15 @@ def test_the_readme_shows_the_committed_previews_as_stated() -> None:
         PREVIEW_WIDTH,
     )
 
+    sim.outputs.video.use_project_ffmpeg()
     readme = (ROOT / "README.md").read_text()
     for name in ("scenario1", "scenario2"):
         path = ROOT / "renders" / f"{name}-preview.gif"
+        with mediapy.VideoReader(ROOT / "renders" / f"{name}.mp4") as video:
+            frames, fps = video.num_images, video.metadata.fps
+        seconds = min(PREVIEW_SECONDS, frames / fps)
         with Image.open(path) as gif:
-            assert gif.n_frames == round(PREVIEW_FPS * PREVIEW_SECONDS) == 120
+            assert abs(gif.n_frames - seconds * PREVIEW_FPS) <= 1
             assert gif.size == (PREVIEW_WIDTH, 240)
             assert gif.info["loop"] == 0
         assert 0 < path.stat().st_size <= MAX_PREVIEW_BYTES

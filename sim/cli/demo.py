@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+import time
 from typing import Any
 
 from sim.cli.args import output_folder
@@ -24,6 +26,7 @@ def main(args: argparse.Namespace) -> int:
     from sim.outputs.files import check_writable
     from sim.studies.demo import demo, demo_outputs, table
 
+    start = time.perf_counter()
     for path in demo_outputs(args.out):
         check_writable(path)  # before the first run, not after some files are written
     result = demo(args.out)
@@ -43,14 +46,7 @@ def main(args: argparse.Namespace) -> int:
             f"{preview['frames']} frames, {preview['size'][0]}x{preview['size'][1]} at "
             f"{preview['fps']} fps, {preview['bytes']} bytes"
         )
-    pair = result["side_by_side"]
-    left, right = pair["panels"]
-    print(
-        f"video {pair['path']}: {pair['frames']} frames, paper and clearance side by side, "
-        f"contacts shown in {left['contact_frames']} and {right['contact_frames']}, the "
-        f"ghosts at most {max(left['ghost_offset_px']):.1f} and "
-        f"{max(right['ghost_offset_px']):.1f} px from the arms"
-    )
     print(table(result["rows"]))
     print(f"outputs in {args.out}")
+    print(f"demo: {time.perf_counter() - start:.0f} s on {os.cpu_count()} cores")
     return 0

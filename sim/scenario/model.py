@@ -53,7 +53,7 @@ from sim.common import (
 from sim.errors import OptionError, OutsideDomain, ScenarioError
 
 # K_p = 10, K_d = 30 reach the target about as fast as the paper's law in both scenarios
-# (README, "Two laws"); k0 = 25 [1/s^2], k1 = 10 [1/s]: a double root at -5 1/s.
+# (`docs/results.md`, the two laws); k0 = 25 [1/s^2], k1 = 10 [1/s]: a double root at -5 1/s.
 CBF_DEFAULT = CbfGains(kp=(10.0, 10.0), kd=(30.0, 30.0), k0=25.0, k1=10.0)
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +10,6 @@ from sim.outputs.figure import arm_figure, save_figure
 from sim.outputs.files import write_json
 from sim.outputs.video import RenderOptions, render_scenario
 from sim.outputs.video.preview import write_preview
-from sim.outputs.video.side_by_side import render_side_by_side
 from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, load_scenario
 from sim.studies.compare import compare, output_paths
@@ -39,8 +37,14 @@ def _row(result: RunResult) -> list[str]:
 # When each video's still is taken [s]: mid-swing in Scenario 1, during link 1's
 # contact with the left wall in Scenario 2.
 STILL_AT = {"scenario1": 7.0, "scenario2": 1.2}
-VIDEO = RenderOptions(ghost=True)  # 640x480 at 30 fps, top view, the kinematic ghost
-SIDE_BY_SIDE = "scenario2-compare-paper-clearance.mp4"
+# The videos cover the span where something happens, at 20 frames a second (the software
+# rasteriser's frames are most of the demo's time): Scenario 2's swing along the walls and
+# its settling (within 0.01 m by about 6 s), Scenario 1's slow approach at twice real time
+# (within 0.05 m by about 14 s). 640x480, top view, the kinematic ghost.
+VIDEOS = {
+    "scenario1": RenderOptions(fps=20.0, speed=2.0, t_final=16.0, ghost=True),
+    "scenario2": RenderOptions(fps=20.0, t_final=8.0, ghost=True),
+}
 
 HEADER = [
     "scenario", "mode", "avoidance", "d(10) [m]", "d(15) [m]", "reach 0.05 [s]",
@@ -67,7 +71,7 @@ def demo_outputs(out: Path) -> list[Path]:
         paths += [out / f"{name}-dynamic-{v}.json" for v in VARIANTS]
         paths += [p for v in VARIANTS for p in output_paths(scenario.with_variant(v), out)]
         paths += [out / f"{name}.mp4", out / f"{name}-still.png", out / f"{name}-preview.gif"]
-    return [*paths, out / SIDE_BY_SIDE]
+    return paths
 
 
 def demo(out: Path) -> dict[str, Any]:
@@ -77,8 +81,8 @@ def demo(out: Path) -> dict[str, Any]:
     avoidance variants, the kinematic-against-dynamic comparison of each dynamic
     variant that reaches its end (on the dynamic run just made, not a second one), and
     a video of the dynamic run (paper variant, the kinematic ghost beside it) with a
-    still from it and its animated preview for the README; then Scenario 2's two
-    variants side by side.
+    still from it and its animated preview for the README. The side-by-side videos are
+    `make videos`.
     """
     rows = []
     comparisons: dict[str, Any] = {}
@@ -101,16 +105,8 @@ def demo(out: Path) -> dict[str, Any]:
             if dynamic.ok and not duplicate:
                 comparisons[f"{name}-{variant}"] = compare(s, out, dynamic=dynamic.trajectory)
         stills = {STILL_AT[name]: out / f"{name}-still.png"}
-        video = render_scenario(scenario, out / f"{name}.mp4", VIDEO, stills)
+        video = render_scenario(scenario, out / f"{name}.mp4", VIDEOS[name], stills)
         videos[name] = video | {
             "preview": write_preview(Path(video["path"]), out / f"{name}-preview.gif")
         }
-    scenario2 = load_scenario("scenario2")
-    panels = [scenario2.with_variant(v) for v in ("paper", "clearance")]
-    side_by_side = render_side_by_side(panels, out / SIDE_BY_SIDE, replace(VIDEO, width=1280))
-    return {
-        "rows": rows,
-        "comparisons": comparisons,
-        "videos": videos,
-        "side_by_side": side_by_side,
-    }
+    return {"rows": rows, "comparisons": comparisons, "videos": videos}
