@@ -2,37 +2,152 @@
 
 from __future__ import annotations
 
+import fcntl
 import json
+import multiprocessing
+import os
+import pickle
+import subprocess
+import sys
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
-from sim import RunResult, Scenario, load_scenario, run
+if TYPE_CHECKING:  # the project is imported by the fixtures: xdist's controller runs none
+    from sim import RunResult, Scenario
+
+# Once numba's threads have run in a process, its worker pools start by forkserver
+# (sim.studies.parallel), and most of the suite's pools are started after that. The
+# server imports the project once, before it forks any worker, so that each pool's
+# workers start in milliseconds instead of each importing it (seconds apiece). The
+# workers are still fresh processes without numba's threads.
+multiprocessing.set_forkserver_preload(
+    ["__main__", "sim.studies.cells", "sim.studies.sweep.params", "sim.studies.sweep.roa"]
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+# A session's numba warm-up (tests/warm_numba.py): the file its processes hold locked
+# while they run, named to xdist's workers (which inherit the environment).
+WARM_UP_LOCK = "LYAPUNOV_ARM_TESTS_WARM_UP_LOCK"
+# The source files of the compiled functions, and the functions' names in them.
+COMPILED = {
+    "controller/compiled.py": (
+        "fk_one",
+        "affine_one",
+        "law",
+        "fk_rows",
+        "affine_rows",
+        "law_rows",
+        "law_rows_parallel",
+    ),
+    "sim/physics/compiled.py": ("advance", "replay"),
+    "sim/studies/bench.py": ("_law_each",),
+}
+_warm_up: list[subprocess.Popen[bytes]] = []
+
+
+def _cache_is_warm() -> bool:
+    """Whether numba's cache holds every compiled function, saved from today's sources
+    (its index records the source's modification time and size)."""
+    try:
+        for source, names in COMPILED.items():
+            path = ROOT / source
+            stat = path.stat()
+            for name in names:
+                (index,) = (path.parent / "__pycache__").glob(f"{path.stem}.{name}-*.nbi")
+                with index.open("rb") as handle:
+                    pickle.load(handle)  # numba's version
+                    stamp, _ = pickle.loads(handle.read())
+                if tuple(stamp) != (stat.st_mtime, stat.st_size):
+                    return False
+    except (OSError, ValueError, pickle.UnpicklingError):
+        return False
+    return True
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Where the session starts (xdist's controller, or the only process), a cold cache
+    is filled by the warm-up's processes, side by side with the workers' collection."""
+    if hasattr(config, "workerinput") or config.option.collectonly or _cache_is_warm():
+        return
+    handle, path = tempfile.mkstemp(prefix="lyapunov-arm-warm-up-")
+    try:
+        # The lock belongs to the open file, which the warm-up's processes share: it is
+        # released when the last of them ends, however it ends.
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        for part in ("physics", "law"):
+            _warm_up.append(
+                subprocess.Popen(
+                    [sys.executable, str(ROOT / "tests" / "warm_numba.py"), part],
+                    cwd=ROOT,
+                    pass_fds=(handle,),
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+            )
+    finally:
+        os.close(handle)
+    os.environ[WARM_UP_LOCK] = path
+
+
+def pytest_collection_finish(session: pytest.Session) -> None:
+    """Before the first test (in each xdist worker): wait for the warm-up to end."""
+    path = os.environ.get(WARM_UP_LOCK)
+    if path is None:
+        return
+    try:
+        handle = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        fcntl.flock(handle, fcntl.LOCK_SH)
+    finally:
+        os.close(handle)
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    for process in _warm_up:
+        process.wait()
+    path = os.environ.pop(WARM_UP_LOCK, None)
+    if path is not None and not hasattr(config, "workerinput"):
+        Path(path).unlink(missing_ok=True)
 
 
 @pytest.fixture(scope="session")
 def scenario1() -> Scenario:
+    from sim import load_scenario
+
     return load_scenario("scenario1")
 
 
 @pytest.fixture(scope="session")
 def scenario2() -> Scenario:
+    from sim import load_scenario
+
     return load_scenario("scenario2")
 
 
 @pytest.fixture(scope="session")
 def kinematic_runs(scenario1: Scenario, scenario2: Scenario) -> dict[str, RunResult]:
+    from sim import run
+
     return {s.name: run(s, "kinematic") for s in (scenario1, scenario2)}
 
 
 @pytest.fixture(scope="session")
 def dynamic_clearance_runs(scenario1: Scenario, scenario2: Scenario) -> dict[str, RunResult]:
+    from sim import run
+
     return {s.name: run(s.with_variant("clearance"), "dynamic") for s in (scenario1, scenario2)}
 
 
 @pytest.fixture(scope="session")
 def dynamic_paper_scenario2(scenario2: Scenario) -> RunResult:
+    from sim import run
+
     return run(scenario2, "dynamic")
 
 

@@ -96,16 +96,21 @@ def test_the_qp_answer_satisfies_its_kkt_conditions(
 def test_every_barrier_stays_nonnegative_on_the_kinematic_model(
     name: str, scenario1: Scenario, scenario2: Scenario
 ) -> None:
-    """From 100 seeded starts at rest in D(V), 2 s of the kinematic closed loop under the
-    filter: no W_i reaches 0 (the run would stop) and the smallest stays >= -1e-9."""
+    """From 25 seeded starts at rest in D(V), 2 s of the kinematic closed loop under the
+    filter: no W_i reaches 0 (the run would stop) and the smallest stays >= -1e-9. Among
+    them are runs the filter holds against a barrier (some W_i down to under 1 % of its
+    start), the runs that could cross one."""
     scenario = {"scenario1": scenario1, "scenario2": scenario2}[name].with_variant("clearance")
     cbf = _filter(scenario)
-    q = random_configurations(scenario, scenario.controller(), 100, seed=5)
+    q = random_configurations(scenario, scenario.controller(), 25, seed=5)
+    pressed = 0
     for qi in q:
         x0 = np.concatenate((forward_kinematics(cbf.geometry, qi), qi, np.zeros(2)))
         tr = simulate_kinematic(cbf, x0, 2.0)
         assert tr.stop is None, (qi, tr.stop)
         assert float(np.min(tr.W)) >= -1e-9
+        pressed += int(np.any(np.min(tr.W, axis=0) < 0.01 * tr.W[0]))
+    assert pressed >= 2
 
 
 def test_a_relaxed_qp_names_a_smallest_set_of_rows_that_contradict(scenario2: Scenario) -> None:
@@ -169,12 +174,14 @@ def test_gains_whose_barrier_polynomial_oscillates_are_refused() -> None:
 def test_on_mujoco_the_filter_keeps_the_thick_arm_off_every_wall_and_reaches(
     name: str, scenario1: Scenario, scenario2: Scenario
 ) -> None:
-    """Clearance margins, the scenario's own start, 20 s on MuJoCo under the CBF law:
-    no contact, every clearance positive, within 0.01 m of the target, no stop."""
+    """Clearance margins, the scenario's own start, on MuJoCo under the CBF law to 16 s and
+    10 s (3 s and more after each first comes within 0.01 m, at 13 s and 6 s): no contact,
+    every clearance positive, within 0.01 m of the target, no stop."""
     from sim import run
 
     scenario = {"scenario1": scenario1, "scenario2": scenario2}[name]
-    result = run(scenario.with_variant("clearance").with_law("cbf"), "dynamic", t_final=20.0)
+    t_final = {"scenario1": 16.0, "scenario2": 10.0}[name]
+    result = run(scenario.with_variant("clearance").with_law("cbf"), "dynamic", t_final=t_final)
     summary = result.report.summary
     assert summary.physics is not None and summary.physics.contact_count == 0
     assert min(summary.physics.min_clearance.values()) > 0.0
@@ -199,13 +206,14 @@ def test_at_500_n_m_the_filter_crosses_no_barrier_where_the_papers_law_does(
 
 
 def test_the_torque_rows_hold_the_motors_within_a_limit_that_binds(scenario1: Scenario) -> None:
-    """Scenario 1 asks the CBF law for 1726 N m; at 200 N m the QP's torque rows keep every
-    command within the limit (no step saturates) and the arm still reaches 0.05 m."""
+    """Scenario 1 asks the CBF law for 1726 N m (at its start: the first second shows it);
+    at 200 N m the QP's torque rows keep every command within the limit (no step
+    saturates) and the arm still reaches 0.05 m."""
     from sim import run
     from sim.physics.stress import Stress
 
     s = scenario1.with_law("cbf")
-    free = run(s, "dynamic", t_final=10.0).report.summary
+    free = run(s, "dynamic", t_final=1.0).report.summary
     held = run(s, "dynamic", t_final=10.0, stress=Stress(torque_limit=(200.0, 200.0)))
     summary = held.report.summary
     assert free.physics is not None and max(free.physics.max_abs_torque or [0.0]) > 1000.0

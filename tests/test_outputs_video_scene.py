@@ -39,17 +39,20 @@ def test_a_canonical_frame_is_filled_and_the_arm_spans_a_third_of_it(
 ) -> None:
     """The demo's video options (at 2 fps), the frame of its still: geoms cover at least
     95 % of the pixels (floor, walls, arm; no void), and the arm's pixels span at least a
-    third of the frame's width or height."""
+    third of the frame's width or height. The camera frames the whole run's reach; the
+    video is filmed only up to the still's frame (the frames before it are the same)."""
     scenario = {"scenario1": scenario1, "scenario2": scenario2}[name]
     options = RenderOptions(fps=2.0, quiet=True, ghost=True)
     plan = Plan.of(scenario, options)
     reached = reach_of(scenario, plan, None) if scenario.rectangle is None else None
     model = render_model(scenario, options, reached)
     renderer = open_renderer(model, options.width, options.height)
+    still = round(STILL_AT[name] * 2)
     snapshots: list[mujoco.MjData] = []
     try:
-        render_run(scenario, tmp_path / "v.mp4", options, renderer, snapshots)
-        seen = Painter(renderer, scenario).geoms_seen(snapshots[round(STILL_AT[name] * 2)])
+        up_to_still = replace(options, t_final=(still + 1) / options.fps)
+        render_run(scenario, tmp_path / "v.mp4", up_to_still, renderer, snapshots)
+        seen = Painter(renderer, scenario).geoms_seen(snapshots[still])
     finally:
         renderer.close()
     assert np.count_nonzero(seen >= 0) / seen.size >= FILLED
@@ -143,9 +146,21 @@ PAIR = RenderOptions(
 )
 
 
+@pytest.fixture(scope="module")
+def filter_alone(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    """The filter's run of the side-by-side test rendered alone, at a panel's size: the
+    frames of its video (the same for either side)."""
+    from sim.scenario import load_scenario
+
+    cbf = load_scenario("scenario2").with_variant("clearance").with_law("cbf")
+    path = tmp_path_factory.mktemp("alone") / "alone.mp4"
+    alone = sim.outputs.video.render_scenario(cbf, path, replace(PAIR, width=160))
+    return read_video(Path(alone["path"])).astype(float)
+
+
 @pytest.mark.parametrize("stopped", ["left", "right"])
 def test_a_side_by_side_video_has_both_panels_one_clock_and_the_longer_runs_frames(
-    stopped: str, scenario2: Scenario, tmp_path: Path
+    stopped: str, scenario2: Scenario, tmp_path: Path, filter_alone: Any
 ) -> None:
     """At 500 N m the paper's law crosses W4 at 0.038 s (one frame) and the filter runs to
     1 s: on either side, the video has the filter's 11 frames, 320 px wide; the stopped
@@ -165,12 +180,8 @@ def test_a_side_by_side_video_has_both_panels_one_clock_and_the_longer_runs_fram
     still, moves = video[:, :, halves[stopped]], video[:, :, halves[moving]]
     assert np.abs(still[10] - still[3]).mean() < 1.0
     assert np.abs(moves[10] - moves[3]).mean() > 1.0
-    alone = sim.outputs.video.render_scenario(
-        cbf, tmp_path / "alone.mp4", replace(PAIR, width=160)
-    )
-    own = read_video(Path(alone["path"])).astype(float)
     for i in (2, 5, 8):
-        errors = [np.abs(moves[i] - own[j]).mean() for j in range(11)]
+        errors = [np.abs(moves[i] - filter_alone[j]).mean() for j in range(11)]
         assert int(np.argmin(errors)) == i
 
 

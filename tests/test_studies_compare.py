@@ -31,15 +31,17 @@ def test_mujoco_euler_is_the_semi_implicit_euler_scheme_to_rounding(
 def test_with_contacts_the_two_part_only_at_the_first_contact(
     scenario2: Scenario, dynamic_paper_scenario2: RunResult
 ) -> None:
-    """Paper functions: agreement to 1e-9 until link 1 touches the wall, then the contact shows."""
+    """Paper functions: agreement to 1e-9 until link 1 touches the wall, then the contact
+    shows (within the 3 s stepped here: the first contact is at 1.18 s)."""
     dynamic = dynamic_paper_scenario2.trajectory
     first = dynamic.contacts[0].t
     same = simulate_semi_implicit_euler(
-        scenario2.controller(), np.array(scenario2.theta0), np.array(scenario2.omega0), 1e-3, 40.0
+        scenario2.controller(), np.array(scenario2.theta0), np.array(scenario2.omega0), 1e-3, 3.0
     )
-    deviation = ee_deviation(same, dynamic)
-    assert np.max(deviation[dynamic.t < first]) < 1e-9
-    assert np.max(deviation[dynamic.t > first + 0.1]) > 1e-3
+    deviation = ee_deviation(dynamic, same)  # on the stepped model's sample times
+    assert 0.5 < first < 2.0
+    assert np.max(deviation[same.t < first]) < 1e-9
+    assert np.max(deviation[same.t > first + 0.1]) > 1e-3
 
 
 @pytest.mark.parametrize(("name", "bound"), [("scenario1", 0.012), ("scenario2", 0.002)])
@@ -66,8 +68,14 @@ def test_the_deviation_shrinks_like_dt(scenario1: Scenario) -> None:
     assert row["max_ee_deviation"] == sorted(row["max_ee_deviation"], reverse=True)
 
 
-def test_the_report_numbers_are_those_of_the_runs(scenario2: Scenario, tmp_path: Path) -> None:
-    """Every deviation in the JSON is recomputed here from the runs themselves."""
+def test_the_report_numbers_are_those_of_the_runs(
+    scenario2: Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every deviation in the JSON is recomputed here from the runs themselves. (The
+    figures are not drawn here: the next test checks them.)"""
+    import matplotlib.pyplot as plt
+
+    monkeypatch.setattr("sim.studies.compare.save_figure", lambda fig, _path: plt.close(fig))
     s = scenario2.with_variant("clearance")
     report = compare(s, tmp_path, t_final=2.0, with_convergence=False)
     pair = run_pair(s, 2.0, s.dt)

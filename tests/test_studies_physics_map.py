@@ -43,12 +43,13 @@ def test_the_map_does_not_depend_on_the_number_of_workers(scenario2: Scenario) -
 
 
 def test_a_local_cluster_gives_the_local_pools_map_byte_for_byte(scenario2: Scenario) -> None:
-    """The same small map on 2 local processes and on a Dask LocalCluster: the same JSON."""
+    """The same small map on 2 local processes and on a Dask LocalCluster (of one worker
+    process): the same JSON."""
     import distributed
 
     s = scenario2.with_variant("clearance")
     local = physics_map(s, 5, 1.0, 0.01, workers=2)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as c:
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as c:
         remote = physics_map(s, 5, 1.0, 0.01, scheduler=c.scheduler_address)
     assert json.dumps(physics_summary(remote)) == json.dumps(physics_summary(local))
 
@@ -83,31 +84,41 @@ def test_a_physics_map_refuses_what_it_does_not_make(
     assert list(tmp_path.iterdir()) == []
 
 
+def _a_child_is_busy(pid: int) -> bool:
+    """Whether a child process of `pid` has run for 0.05 s of CPU time (from /proc: Linux).
+
+    A pool's workers are forked before any work is handed to them, so a busy one means the
+    parent is past its forks (a signal during one is lost in fork's handlers) and a run is
+    under way."""
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:  # ended meanwhile
+            continue
+        if int(fields[1]) == pid and int(fields[11]) + int(fields[12]) >= 5:
+            return True
+    return False
+
+
 def test_ctrl_c_during_a_physics_map_leaves_no_output(tmp_path: Path) -> None:
-    """SIGINT while the MuJoCo runs go on: exit 130, one line, no file in the folder."""
+    """SIGINT while the MuJoCo runs go on: exit 130, one line, no file in the folder.
+
+    The signal goes once a worker process is running cells (the kinematic map is done, the
+    MuJoCo runs are under way), however fast the machine; the map is small, so that the
+    runs already handed to the workers end soon after."""
     import signal
     import subprocess
     import sys
     import time
 
-    argv = [
-        sys.executable,
-        "-m",
-        "sim",
-        "sweep",
-        "scenario2",
-        "--mode",
-        "dynamic",
-        "--grid",
-        "20",
-        "--workers",
-        "2",
-        "--out",
-        str(tmp_path),
-    ]
+    argv = [sys.executable, "-m", "sim", "sweep", "scenario2", "--mode", "dynamic"]
+    argv += ["--grid", "8", "--t-final", "1", "--workers", "2", "--out", str(tmp_path)]
     process = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(4.0)  # the kinematic map is done, the MuJoCo runs are under way
+        while process.poll() is None and not _a_child_is_busy(process.pid):
+            time.sleep(0.01)
         assert process.poll() is None, "the sweep ended before it could be interrupted"
         process.send_signal(signal.SIGINT)
         _, err = process.communicate(timeout=120)
@@ -158,12 +169,17 @@ def test_a_worker_that_dies_is_one_line_not_a_traceback() -> None:
 
 
 def test_scheduler_local_starts_a_cluster_and_gives_the_same_json(
-    scenario2: Scenario, tmp_path: Path
+    scenario2: Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """`--scheduler local` (a LocalCluster started for the command) and the local pool
-    write the same physics map, byte for byte."""
+    """`--scheduler local` (a LocalCluster started for the command, here of one worker
+    process) and the local pool write the same physics map, byte for byte. (The figure,
+    drawn from the same maps, is not drawn here.)"""
+    import matplotlib.pyplot as plt
+
+    monkeypatch.setattr("sim.outputs.figure.save_figure", lambda fig, _path: plt.close(fig))
     argv = ["sweep", "scenario2", "--mode", "dynamic", "--grid", "4", "--t-final", "0.5"]
-    for name, extra in (("pool", ["--workers", "2"]), ("cluster", ["--scheduler", "local"])):
+    cluster = ["--scheduler", "local", "--workers", "1"]
+    for name, extra in (("pool", ["--workers", "2"]), ("cluster", cluster)):
         (tmp_path / name).mkdir()
         assert main([*argv, *extra, "--out", str(tmp_path / name)]) == 0
     written = [

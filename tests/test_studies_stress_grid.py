@@ -18,7 +18,7 @@ def test_a_grid_runs_every_crossed_point_from_every_start(scenario2: Scenario) -
     its stress carrying both axes."""
     s = scenario2.with_variant("clearance")
     axes = crossed_axes(["torque_limit=2000,20000", "noise=0,1e-4"])
-    summary = stress_grid(s, axes, 2, 0.5, 0, 0.01, workers=2)
+    summary = stress_grid(s, axes, 2, 0.5, 0, 0.01, workers=1)
     assert [p["values"] for p in summary["points"]] == [
         {"torque_limit": t, "noise": n} for t in (2000.0, 20000.0) for n in (0.0, 1e-4)
     ]

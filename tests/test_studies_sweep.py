@@ -225,7 +225,7 @@ def test_a_trend_ignores_changes_below_one_percent_and_below_the_output_grid() -
     assert trend(x, np.full(5, np.inf))["trend"] == "undetermined"
 
 
-SMALL = ["--grid", "6", "--t-final", "2", "--values", "2", "--samples", "1", "--param", "alpha1"]
+SMALL = ["--grid", "6", "--t-final", "0.5", "--values", "2", "--samples", "1", "--param", "alpha1"]
 
 
 def test_the_sweep_command_writes_both_sweeps_and_repeats_exactly(tmp_path: Path) -> None:
@@ -342,11 +342,16 @@ def test_a_chunk_that_raises_is_reported_with_its_starts_and_the_others_kept(
 
 
 def test_parameter_sweeps_on_worker_processes_are_the_sweeps_in_one_process(
-    scenario2: Scenario, tmp_path: Path
+    scenario2: Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """--workers 2 sends each (parameter, value) batch to a process: the same JSON."""
+    """--workers 2 sends each (parameter, value) batch to a process: the same JSON. (The
+    figure, drawn from the same sweeps, is not drawn here: the sweep command's own test
+    checks it.)"""
+    import matplotlib.pyplot as plt
+
+    monkeypatch.setattr("sim.outputs.figure.save_figure", lambda fig, _path: plt.close(fig))
     argv = ["sweep", "scenario2", "--only", "params", "--param", "alpha1", "--param"]
-    argv += ["ee_right_wall", "--values", "3", "--samples", "2", "--t-final", "2"]
+    argv += ["ee_right_wall", "--values", "3", "--samples", "2", "--t-final", "0.5"]
     for name, extra in (("one", []), ("two", ["--workers", "2"])):
         (tmp_path / name).mkdir()
         assert main([*argv, *extra, "--out", str(tmp_path / name)]) == 0

@@ -1,0 +1,66 @@
+"""Fill numba's on-disk cache with what the suite compiles: `python tests/warm_numba.py
+PART`, PART one of `PARTS`.
+
+On a fresh clone every process of a session (each pytest-xdist worker, each command or
+worker process a test starts before the cache holds a function) would compile the same
+functions again, a dozen seconds each. The conftest starts one process per part when the
+session starts, the two side by side, and the tests run once they have ended: each
+function is then compiled once, by one process, and loaded by all the others. The
+parts split the functions between them, so that no two processes compile and save the
+same function at once.
+
+A warm cache is only read. A call that fails here is not reported: it fails again in the
+test that makes it, with its traceback there.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+
+def physics() -> None:
+    """The compiled physics loop (with the law's one-state kernels inside it) and the
+    benchmark's two kernels, each on a step or a state."""
+    from sim import load_scenario, run
+    from sim.physics import compiled
+    from sim.physics.loop import DynamicOptions, prepare
+    from sim.studies.bench import _law_each
+
+    scenario = load_scenario("scenario2").with_variant("clearance")
+    run(scenario, "dynamic", t_final=0.01)
+    model, data = prepare(scenario, DynamicOptions())
+    addresses = np.array([model._address, data._address], np.uint64)
+    compiled.replay(addresses, data.ctrl, np.zeros((1, 2)))
+    controller = scenario.controller()
+    table = controller.affine_table()
+    assert table is not None
+    A, c, beta, gains = table
+    states = np.array([[1.0, 1.0, 0.0, 0.0]])
+    _law_each(states, gains, A, c, beta, controller.geometry.l1, controller.geometry.l2)
+
+
+def law() -> None:
+    """The law and the avoidance functions on rows of states, in one block and in parallel
+    blocks, from contiguous arrays (read-only once broadcast) and from column slices of
+    states (copied): the kinds of arrays the runs, the batched integrator and the maps
+    give them."""
+    from sim import load_scenario
+    from sim.integrate.batch import states_at_rest
+    from sim.studies.sweep.domain import random_configurations
+
+    scenario = load_scenario("scenario2")
+    controller = scenario.controller()
+    for n in (4, 600):  # under and over PARALLEL_FROM (512)
+        x = states_at_rest(scenario.geometry, random_configurations(scenario, controller, n, 0))
+        p, q, w = x[:, 0:2], x[:, 2:4], x[:, 4:6]
+        for args in ((p, q, w), (p.copy(), q.copy(), w.copy()), (p.copy(), q, w)):
+            controller.evaluate(*args)
+            controller.avoidance_values(*args[:2])
+
+
+PARTS = {"physics": physics, "law": law}
+
+if __name__ == "__main__":
+    PARTS[sys.argv[1]]()
