@@ -31,6 +31,7 @@ nav:
   - Results: results.md
   - Videos and the viewer: videos.md
   - Performance: performance.md
+  - Write your own law: write-your-own-law.md
   - Development: development.md
   - API reference: api.md
 
@@ -61,4 +62,7 @@ markdown_extensions:
   - toc:
       permalink: true
   - pymdownx.superfences
+  - pymdownx.snippets:  # a page quotes a file of the repository as it is
+      base_path: [.]
+      check_paths: true
   - pymdownx.highlight

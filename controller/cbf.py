@@ -173,7 +173,9 @@ class CbfFilter:
         """None: the QP runs in Python, so the physics loop takes its Python path."""
         return None
 
-    def command(self, p: Array, q: Array, w: Array, torque: TorqueBounds | None) -> Command:
+    def command(
+        self, p: Array, q: Array, w: Array, torque: TorqueBounds | None, t: float = 0.0
+    ) -> Command:
         """`solve` as a `Command`: the note says when the torque rows were dropped or the
         QP had no answer."""
         s = self.solve(p, q, w, torque)
@@ -243,7 +245,7 @@ class CbfFilter:
         """h_i = W_i at the given states (..., k)."""
         return affine_values(self._A, self._offset, p, q).value
 
-    def watch(self, p: Array, q: Array, w: Array) -> ControlOutput:
+    def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
         """V (the nominal energy, as `evaluate`) and the h_i at one state, u and G NaN: no
         QP, since the loop takes u from `command`."""
         nan = np.full(2, np.nan)
@@ -254,7 +256,7 @@ class CbfFilter:
         e = p - np.array((self.target.x, self.target.y))
         return 0.5 * np.sum(e**2, axis=-1) + 0.5 * np.sum(w**2, axis=-1)
 
-    def evaluate(self, p: Array, q: Array, w: Array) -> ControlOutput:
+    def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
         """u at each state (..., 2), without torque rows, as `LyapunovController.evaluate`.
 
         V is the nominal attractor's energy 1/2 |p - p*|^2 + 1/2 |w|^2 (a measure of

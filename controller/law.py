@@ -88,16 +88,19 @@ class ControlLaw(Protocol):
         """The avoidance values at p, q (..., 2) each (..., k)."""
         ...
 
-    def evaluate(self, p: Array, q: Array, w: Array) -> ControlOutput:
-        """u, G, V and W at states p, q, w (..., 2) each."""
+    def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
+        """u, G, V and W at states p, q, w (..., 2) each, at time t [s] (one, or one per
+        state; the built-in laws are autonomous and ignore it, a user's law may not be)."""
         ...
 
-    def watch(self, p: Array, q: Array, w: Array) -> ControlOutput:
+    def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
         """V and W at one state, what the loop watches; u too from a law that computes
         them together, NaN from one that `uses_dynamics` (its u comes from `command`)."""
         ...
 
-    def command(self, p: Array, q: Array, w: Array, torque: TorqueBounds | None) -> Command:
+    def command(
+        self, p: Array, q: Array, w: Array, torque: TorqueBounds | None, t: float = 0.0
+    ) -> Command:
         """u at one state (2,) each, within the torque bounds if the law takes them."""
         ...
 

@@ -154,15 +154,17 @@ class LyapunovController:
         """False: the paper's law asks what it asks; the motors clip at a limit."""
         return False
 
-    def watch(self, p: Array, q: Array, w: Array) -> ControlOutput:
+    def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
         """`evaluate`: the paper's law computes u, V and W together."""
         return self.evaluate(p, q, w)
 
-    def command(self, p: Array, q: Array, w: Array, torque: object = None) -> Command:
+    def command(
+        self, p: Array, q: Array, w: Array, torque: object = None, t: float = 0.0
+    ) -> Command:
         """u at one state (2,) each, as `evaluate` gives it (`torque` is not used)."""
         return Command(self.evaluate(p, q, w).u)
 
-    def evaluate(self, p: Array, q: Array, w: Array) -> ControlOutput:
+    def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
         """u, G, V and the W_i at end-effector positions p, joint angles q and rates w.
 
         Only meaningful inside D(V), where every W_i > 0; the caller checks `W`.

@@ -27,8 +27,6 @@ Variant = Literal["paper", "clearance"]
 MODES: tuple[Mode, ...] = get_args(Mode)
 INTEGRATORS: tuple[Integrator, ...] = get_args(Integrator)
 VARIANTS: tuple[Variant, ...] = get_args(Variant)
-Law = Literal["lyapunov", "cbf"]  # the paper's law, or the CBF-QP safety filter
-LAWS: tuple[Law, ...] = get_args(Law)
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS_DIR = ROOT / "models"

@@ -127,10 +127,12 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
     controller = scenario.control_law()
     residual = None
     if s.mode == "kinematic":
-        x0 = scenario.initial_state(s.fk_start)
+        # A law from a file sees (q, w) only: its end-effector is FK(q) from the start.
+        fk_start = s.fk_start or scenario.law_file is not None
+        x0 = scenario.initial_state(fk_start)
         trajectory = simulate_kinematic(controller, x0, s.t_final, s.output_step)
         method: dict[str, Any] = {"method": METHOD, "rtol": RTOL, "atol": ATOL}
-        ee_source = "fk" if s.fk_start or scenario.ee0 is None else "scenario"
+        ee_source = "fk" if fk_start or scenario.ee0 is None else "scenario"
         distance = fk_residual(trajectory, scenario.geometry)
         residual = {
             "initial": float(distance[0]),

@@ -40,14 +40,18 @@ def test_the_resolved_scenario_keeps_the_law_and_its_gains(scenario2: Scenario) 
         ('[law]\nname = "pid"\n', "law.name must be one of"),
         ("[law.cbf]\nkp = [1.0, 1.0]\nkd = [1.0, 1.0]\nk0 = 100.0\nk1 = 1.0\n", "k1^2 >= 4 k0"),
         ("[law.cbf]\nkp = [1.0, 1.0]\nkd = [1.0, 1.0]\nk0 = 1.0\nk1 = 3.0\nk2 = 1.0\n", "k2"),
-        ("[law.cbf]\nkp = [1.0, 1.0]\n", "missing field 'law.cbf.kd'"),
+        ('[law.cbf]\nkd = "fast"\n', "law.cbf.kd must be a list of 2 numbers"),
+        ("[law.cbf]\nk0 = true\n", "law.cbf.k0 must be a number"),
+        ('[law]\nname = "cbf"\n[law.params]\nk = 1.0\n', "law.params is the table of a law"),
         ("[law.cbf]\nkp = [-1.0, 1.0]\nkd = [1.0, 1.0]\nk0 = 1.0\nk1 = 3.0\n", "kp"),
     ],
 )
 def test_a_bad_law_table_is_one_line_and_exit_2(
     law_table: str, named: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """An unknown law, gains whose barrier overshoots, an unknown or missing key."""
+    """An unknown law, gains whose barrier overshoots, an unknown key, a value of the
+    wrong kind, a user law's table beside a built-in law (a key left out takes the
+    law's default)."""
     text = (MODELS_DIR / "scenario1.toml").read_text()
     text = text[: text.index("[law]")] + law_table
     path = tmp_path / "bad.toml"

@@ -22,6 +22,17 @@ FORBIDDEN = {
     "sim.integrate": ("sim.physics", "sim.studies", "sim.outputs", "sim.cli", "mujoco"),
     "sim.outputs": ("sim.studies", "sim.cli", "sim.runner"),
     "sim.studies": ("sim.cli",),
+    "sim.laws": (
+        "sim.scenario",
+        "sim.physics",
+        "sim.integrate",
+        "sim.studies",
+        "sim.outputs",
+        "sim.cli",
+        "sim.runner",
+        "mujoco",
+        "scipy",
+    ),
 }
 
 

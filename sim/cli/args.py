@@ -12,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from sim.common import LAWS, VARIANTS
+from sim.common import VARIANTS
 
 if TYPE_CHECKING:
     from sim.physics.stress import Stress
@@ -90,13 +90,28 @@ def add_scenario(p: argparse.ArgumentParser, optional: bool = False) -> None:
     )
 
 
+def law_name(text: str) -> str:
+    """--law: a registered law's name, or FILE.py:ClassName (a user's law)."""
+    from sim.laws import is_file_law, law_names
+
+    if text in law_names() or is_file_law(text):
+        return text
+    raise argparse.ArgumentTypeError(
+        f"unknown law {text!r}; allowed: {', '.join(law_names())}, or FILE.py:ClassName"
+    )
+
+
 def add_law(p: argparse.ArgumentParser) -> None:
-    """--law, for the commands that run either law (all but `bench` and `demo`)."""
+    """--law, for the commands that run a law (all but `bench` and `demo`)."""
+    from sim.laws import law_entry, law_names
+
+    laws = "; ".join(f"{n}: {law_entry(n).description}" for n in law_names())
     p.add_argument(
         "--law",
-        choices=LAWS,
-        help="control law: the paper's (lyapunov) or the CBF-QP filter (cbf); default: "
-        "the scenario file's [law], lyapunov in the built-ins",
+        type=law_name,
+        metavar="NAME|FILE.py:CLASS",
+        help=f"control law ({laws}; or a class of yours in a file); default: the scenario "
+        "file's [law], lyapunov in the built-ins",
     )
 
 

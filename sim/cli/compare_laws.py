@@ -1,11 +1,11 @@
-"""`python -m sim compare-laws`: the paper's law and the CBF-QP filter on MuJoCo."""
+"""`python -m sim compare-laws`: every registered law (and one of yours) on MuJoCo."""
 
 from __future__ import annotations
 
 import argparse
 from typing import Any
 
-from sim.cli.args import add_scenario, output_folder, positive_float, scenario_of
+from sim.cli.args import add_law, add_scenario, output_folder, positive_float, scenario_of
 from sim.common import RENDERS
 
 
@@ -13,9 +13,10 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     """Add the `compare-laws` sub-command."""
     p = subparsers.add_parser(
         "compare-laws",
-        help="both control laws on the same physics: ideal, torque limits, noise",
+        help="every control law on the same physics: ideal, torque limits, noise",
     )
     add_scenario(p)
+    add_law(p)  # a law from a file joins the registered ones; a registered name changes nothing
     p.add_argument("--t-final", type=positive_float, help="end time [s] (the scenario's)")
     p.add_argument(
         "--out", type=output_folder, default=RENDERS, help="output folder (default renders/)"
@@ -24,9 +25,10 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    """Run both laws under every condition, write JSON, markdown and PNG; 0 on success."""
+    """Run every law under every condition, write JSON, markdown and PNG; 0 on success."""
     from tqdm import tqdm
 
+    from sim.laws import law_names
     from sim.outputs.files import check_writable
     from sim.studies.compare_laws import (
         CONDITIONS,
@@ -40,7 +42,8 @@ def main(args: argparse.Namespace) -> int:
     for path in laws_paths(scenario, args.out):
         check_writable(path)  # before the runs, not after them
     t_final = scenario.t_final if args.t_final is None else args.t_final
-    with tqdm(total=2 * len(CONDITIONS), disable=args.quiet, unit="run") as bar:
+    laws = len(law_names()) + (scenario.law_file is not None)
+    with tqdm(total=laws * len(CONDITIONS), disable=args.quiet, unit="run") as bar:
         summary, ideal = compare_laws(scenario, t_final, bar.update)
     paths = write_laws(scenario, summary, ideal, args.out)
     print(markdown_table(summary), end="")

@@ -30,7 +30,7 @@ def main(args: argparse.Namespace) -> int:
     if args.mode == "dynamic" and args.fk_start:
         raise OptionError("--fk-start: for --mode kinematic only (dynamic runs start at FK)")
     scenario = scenario_of(args)
-    law = "" if scenario.law == "lyapunov" else f"-{scenario.law}"
+    law = "" if scenario.law == "lyapunov" else f"-{scenario.law_label}"
     out = args.out or RENDERS / f"{scenario.name}{law}-figure.png"
     check_outputs({"--out": out}, scenario)
     result = run(scenario, args.mode, t_final=args.t_final, fk_start=args.fk_start)

@@ -8,13 +8,12 @@ from pathlib import Path
 from typing import Any
 
 from sim.cli.args import add_law, add_scenario, check_outputs, number_pair, scenario_of
-from sim.common import LAWS, RENDERS, VARIANTS
+from sim.common import RENDERS, VARIANTS
 from sim.errors import OptionError
+from sim.laws import law_names
 from sim.outputs.video import RenderOptions, render_scenario
 from sim.outputs.video.options import CAMERAS
 from sim.scenario import Scenario
-
-PANELS = (*VARIANTS, *LAWS)  # what --compare may put side by side
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -55,7 +54,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument(
         "--compare",
         metavar="A,B",
-        help=f"two runs side by side, each one of {', '.join(PANELS)} (a variant or a law "
+        help=f"two runs side by side, each one of {', '.join(panels())} (a variant or a law "
         "of the scenario)",
     )
 
@@ -88,17 +87,22 @@ def main(args: argparse.Namespace) -> int:
     return 0 if summary["stop"] is None else 1
 
 
+def panels() -> tuple[str, ...]:
+    """What --compare may put side by side: the variants and the registered laws."""
+    return (*VARIANTS, *law_names())
+
+
 def _panels(text: str) -> tuple[str, str]:
-    """'A,B' as two of `PANELS`."""
+    """'A,B' as two of `panels()`."""
     names = tuple(v.strip() for v in text.split(","))
-    if len(names) != 2 or any(n not in PANELS for n in names):
-        raise OptionError(f"--compare takes two of {', '.join(PANELS)} as A,B, got '{text}'")
+    if len(names) != 2 or any(n not in panels() for n in names):
+        raise OptionError(f"--compare takes two of {', '.join(panels())} as A,B, got '{text}'")
     return names[0], names[1]
 
 
 def _panel(scenario: Scenario, name: str) -> Scenario:
     """The scenario with one variant or law changed."""
-    return scenario.with_law(name) if name in LAWS else scenario.with_variant(name)  # type: ignore[arg-type]
+    return scenario.with_law(name) if name in law_names() else scenario.with_variant(name)  # type: ignore[arg-type]
 
 
 def _side_by_side(
@@ -129,8 +133,8 @@ def default_name(scenario: Scenario, options: RenderOptions, panels: tuple[str, 
     parts: list[str] = []
     if scenario.variant != "paper" and not set(panels) & set(VARIANTS):
         parts.append(scenario.variant)
-    if scenario.law != "lyapunov" and not set(panels) & set(LAWS):
-        parts.append(scenario.law)
+    if scenario.law != "lyapunov" and not set(panels) & set(law_names()):
+        parts.append(scenario.law_label)
     if options.torque_limit is not None:
         parts.append("-".join(f"{t:g}" for t in dict.fromkeys(options.torque_limit)) + "Nm")
     compare = f"-compare-{panels[0]}-{panels[1]}" if panels else ""

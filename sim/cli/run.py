@@ -139,8 +139,9 @@ def summary_text(report: RunReport) -> str:
         f"  V {V.initial:.4g} -> {V.final:.3g}, "
         + ("nonincreasing" if V.monotone else f"ROSE by up to {V.largest_increase:.3g}")
     )
-    name, value = min(s.min_W.items(), key=lambda kv: kv[1])
-    lines.append(f"  smallest avoidance function: {name} = {value:.4g}")
+    if s.min_W:  # a law from a file may keep no barriers of its own
+        name, value = min(s.min_W.items(), key=lambda kv: kv[1])
+        lines.append(f"  smallest avoidance function: {name} = {value:.4g}")
     if s.physics is not None:
         d = s.physics
         pair, clearance = min(d.min_clearance.items(), key=lambda kv: kv[1])

@@ -74,7 +74,7 @@ def main(args: argparse.Namespace) -> int:
         return _grid(args)
     axes = restrict(args.axis, args.values)
     scenario = scenario_of(args)
-    for path in stress_paths(scenario.name, scenario.variant, scenario.law, args.out):
+    for path in stress_paths(scenario.name, scenario.variant, scenario.law_label, args.out):
         check_writable(path)  # before the sweep, not after it
     with tqdm(total=sum(map(len, axes.values())), disable=args.quiet, unit="run") as bar:
         summary = stress_sweep(
@@ -87,7 +87,7 @@ def main(args: argparse.Namespace) -> int:
             scheduler=args.scheduler,
             progress=bar.update,
         )
-    json_path, png_path = write_stress(summary, args.out)
+    json_path, png_path = write_stress(summary, scenario.law_label, args.out)
     for axis, rows in summary["axes"].items():
         cells = ", ".join(f"{r['value']:g}: {r['outcome']}" for r in rows)
         print(f"{axis}: {cells}")
@@ -110,7 +110,7 @@ def _grid(args: argparse.Namespace) -> int:
 
     axes = crossed_axes(args.cross)
     scenario = scenario_of(args)
-    for path in stress_grid_paths(scenario.name, scenario.variant, scenario.law, args.out):
+    for path in stress_grid_paths(scenario.name, scenario.variant, scenario.law_label, args.out):
         check_writable(path)
     total = (math.prod(map(len, axes.values())) + 1) * (args.starts + 1)  # + the ideal loop
     require_at_most("points x starts", total, MAX_RUNS, "runs")  # before the bar opens
@@ -126,7 +126,7 @@ def _grid(args: argparse.Namespace) -> int:
             args.scheduler,
             bar.update,
         )
-    json_path, png_path = write_stress_grid(summary, args.out)
+    json_path, png_path = write_stress_grid(summary, scenario.law_label, args.out)
     for point in summary["points"]:
         where = ", ".join(f"{axis} {value:g}" for axis, value in point["values"].items())
         counts = ", ".join(f"{o} {n}" for o, n in point["counts"].items() if n)

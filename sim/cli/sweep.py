@@ -149,11 +149,11 @@ def main(args: argparse.Namespace) -> int:
         "" if scenario.variant == "paper" else f"-{scenario.variant}"
     )
     if scenario.law != "lyapunov":
-        stem += f"-{scenario.law}"
+        stem += f"-{scenario.law_label}"
         if args.bench or args.only == "params":
             raise OptionError(
-                "--law cbf maps only: the parameter sweeps vary the paper's alpha and beta, "
-                "and the benchmark times the paper's batched integrator"
+                f"--law {scenario.law_label} maps only: the parameter sweeps vary the "
+                "paper's alpha and beta, and the benchmark times the paper's batched integrator"
             )
         args.only = "roa"
     if args.mode == "dynamic":

@@ -26,10 +26,11 @@ RTOL = 1e-10
 ATOL = 1e-12
 
 
-def closed_loop_rhs(controller: ControlLaw, x: Array) -> Array:
-    """x' of system (4) under the law's u (-alpha w - G for the paper's), states (..., 6)."""
+def closed_loop_rhs(controller: ControlLaw, x: Array, t: float = 0.0) -> Array:
+    """x' of system (4) under the law's u (-alpha w - G for the paper's), states (..., 6)
+    at time t [s]."""
     p, q, w = x[..., 0:2], x[..., 2:4], x[..., 4:6]
-    u = controller.evaluate(p, q, w).u
+    u = controller.evaluate(p, q, w, t).u
     p_dot = np.einsum("...ij,...j->...i", end_effector_jacobian(controller.geometry, p, q), w)
     return np.concatenate((p_dot, w, u), axis=-1)
 
@@ -59,8 +60,8 @@ def simulate_kinematic(
     require_at_most("t_final / output step", t_final / output_step, MAX_SAMPLES, "samples")
     names = controller.names
 
-    def rhs(_t: float, x: Array) -> Array:
-        return closed_loop_rhs(controller, x)
+    def rhs(t: float, x: Array) -> Array:
+        return closed_loop_rhs(controller, x, t)
 
     def leaves_domain(_t: float, x: Array) -> float:
         if not names:
@@ -96,7 +97,7 @@ def simulate_kinematic(
         stop = Stop("crossed", t_hit, message, function=name)
     x = solution.y.T
     p, q, w = x[:, 0:2], x[:, 2:4], x[:, 4:6]
-    out = controller.evaluate(p, q, w)
+    out = controller.evaluate(p, q, w, solution.t)
     return Trajectory(
         t=solution.t,
         p=p,

@@ -278,13 +278,14 @@ def _python_steps(s: _Setup, observer: Observer | None) -> Trajectory:
         q, w = data.qpos.copy(), data.qvel.copy()
         p = forward_kinematics(geometry, q)
         # V and W of this state (and u, from a law that computes them together).
-        out = controller.watch(p, q, w)
+        out = controller.watch(p, q, w, t=k * s.options.dt)
         np.minimum(min_W, out.W, out=min_W)
         # MuJoCo's warning counters only grow: checking at each sample misses none.
         stop = why_stop(controller.names, out.W, float(out.V), data, warnings=k % s.stride == 0)
         if stop is None and k % control_every == 0:
             noise = None if s.noise is None else s.noise[k // control_every]
-            tau, note = _command(controller, s.inverse, q, w, out.u, noise, s.limit)
+            t_k = k * s.options.dt
+            tau, note = _command(controller, s.inverse, q, w, out.u, noise, s.limit, t_k)
             if note is not None:
                 count, first = notes.get(note, (0, k * s.options.dt))
                 notes[note] = (count + 1, first)
@@ -477,6 +478,7 @@ def _command(
     u: Array,
     noise: Array | None,
     limit: Array | None,
+    t: float,
 ) -> tuple[Array, str | None]:
     """Motor torques the controller asks for, from the state it measures, and the law's
     note. A law that `uses_dynamics` answers through `command`, so that what it gives up is
@@ -490,5 +492,5 @@ def _command(
         M, b = inverse.dynamics(q_m, w_m)
         torque = TorqueBounds(M, b, limit)  # type: ignore[arg-type]
     p_m = forward_kinematics(controller.geometry, q_m)
-    command = controller.command(p_m, q_m, w_m, torque)
+    command = controller.command(p_m, q_m, w_m, torque, t=t)
     return inverse.torques(q_m, w_m, command.u), command.note

@@ -18,17 +18,24 @@ from controller import (
     Rectangle,
     Target,
 )
-from controller.cbf import CbfGains
-from controller.params import ParameterError
 from sim.arm import read_arm_properties
 from sim.common import (
     MODELS_DIR,
     is_number,
 )
 from sim.errors import ScenarioError
-from sim.scenario.model import CBF_DEFAULT, Scenario, check_keys
+from sim.laws import is_file_law, law_entry, law_names
+from sim.laws.from_file import LawFile
+from sim.scenario.model import Scenario, check_keys
 
 BUILTIN = ("scenario1", "scenario2")
+
+
+def law_tables() -> tuple[str, ...]:
+    """The registered laws with a table `[law.NAME]` of their own."""
+    return tuple(n for n in law_names() if law_entry(n).params is not None)
+
+
 # How far a scenario's printed initial (x1, x2) may sit from FK of its angles [m]:
 # Table V rounds FK(7 pi/18, -2 pi/3) = (2.9544, 0.5209) to two decimals.
 _SCHEMA: dict[str, Any] = {
@@ -44,9 +51,8 @@ _SCHEMA: dict[str, Any] = {
     "beta": dict,
     "avoidance": {"variant": str, "safety_margin": float, "clearance_beta": dict},
     "physics": {"dt": float, "gravity": bool},
-    "law": {"name": str, "cbf": dict},
+    "law": {"name": str, "params": dict, "sha256": str},  # and each law's [law.NAME]
 }
-_CBF_KEYS = {"kp": list, "kd": list, "k0": float, "k1": float}
 _REQUIRED = ("arm", "target", "initial", "gains", "beta")
 
 
@@ -107,6 +113,8 @@ def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:
     if not isinstance(table, dict):
         raise ScenarioError(f"{src}: '{key}' must be a table ([{key}]), got {table!r}")
     schema = _SCHEMA[key]
+    if key == "law":  # the registry may have grown since import
+        schema = {**schema, **dict.fromkeys(law_tables(), dict)}
     if isinstance(schema, dict):
         check_keys(table, schema, f"{key}.", src)
     return table
@@ -186,8 +194,21 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
 
     t_final = _number(data.get("t_final", 40.0), "t_final", src, positive=True)
     law_t = _table(data, "law", src)
-    law, cbf = law_t.get("name", "lyapunov"), _cbf_gains(law_t.get("cbf"), src)
-    cbf = CBF_DEFAULT if cbf is None else cbf
+    law = law_t.get("name", "lyapunov")
+    if not isinstance(law, str):
+        raise ScenarioError(f"{src}: law.name must be a string, got {law!r}")
+    law_params = tuple(
+        (name, law_entry(name).parse(law_t.get(name), src)) for name in law_tables()
+    )
+    law_file = None
+    if is_file_law(law):
+        law_file = LawFile.of(law, path.parent, law_t.get("sha256"))
+    user_params = law_t.get("params", {})
+    if not isinstance(user_params, dict) or (user_params and law_file is None):
+        raise ScenarioError(
+            f"{src}: law.params is the table of a law from a file ([law.params]); "
+            f"allowed with law.name = 'FILE.py:ClassName'"
+        )
 
     beta_t = data["beta"]
     if not isinstance(beta_t, dict) or not beta_t:
@@ -225,28 +246,10 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         dt=dt,
         gravity=gravity,
         law=law,
-        cbf=cbf,
+        law_params=law_params,
+        law_file=law_file,
+        user_params=user_params,
     )
-
-
-def _cbf_gains(table: Any, src: str) -> CbfGains | None:
-    """[law.cbf] as the CBF law's gains; None (the defaults) when the file has none."""
-    if table is None:
-        return None
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{src}: law.cbf must be a table ([law.cbf]), got {table!r}")
-    check_keys(table, _CBF_KEYS, "law.cbf.", src)
-    for key in _CBF_KEYS:
-        _require(table, key, "law.cbf", src)
-    try:
-        return CbfGains(
-            kp=_pair(table["kp"], "law.cbf.kp", src),
-            kd=_pair(table["kd"], "law.cbf.kd", src),
-            k0=_number(table["k0"], "law.cbf.k0", src),
-            k1=_number(table["k1"], "law.cbf.k1", src),
-        )
-    except ParameterError as err:
-        raise ScenarioError(f"{src}: law.cbf: {err}") from None
 
 
 def _betas(table: dict[str, Any], where: str, src: str) -> tuple[tuple[str, float], ...]:

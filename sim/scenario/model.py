@@ -11,7 +11,7 @@ from __future__ import annotations
 import difflib
 import math
 import re
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -31,11 +31,9 @@ from controller import (
     inverse_kinematics,
     paper_avoidance_functions,
 )
-from controller.cbf import CbfFilter, CbfGains
 from controller.kinematics import elbow_position
 from sim.arm import ArmProperties
 from sim.common import (
-    LAWS,
     MAX_GAIN,
     MAX_NAME,
     MAX_RATE,
@@ -43,18 +41,15 @@ from sim.common import (
     MAX_T_FINAL,
     MODELS_DIR,
     VARIANTS,
-    Law,
     Variant,
     is_number,
     quote,
     require_at_most,
     require_positive,
 )
-from sim.errors import OptionError, OutsideDomain, ScenarioError
-
-# K_p = 10, K_d = 30 reach the target about as fast as the paper's law in both scenarios
-# (`docs/results.md`, the two laws); k0 = 25 [1/s^2], k1 = 10 [1/s]: a double root at -5 1/s.
-CBF_DEFAULT = CbfGains(kp=(10.0, 10.0), kd=(30.0, 30.0), k0=25.0, k1=10.0)
+from sim.errors import OptionError, OutsideDomain, RunFailed, ScenarioError
+from sim.laws import LawSetup, is_file_law, law_entry, law_names
+from sim.laws.from_file import LawFile
 
 
 @dataclass(frozen=True)
@@ -83,6 +78,11 @@ class Scenario:
         t_final: Default end of a run [s].
         dt: Physics timestep of dynamic runs [s].
         gravity: Whether gravity (-9.81 m/s^2 along -y) acts in dynamic runs.
+        law: The law that runs: a registered name (`sim.laws`) or `PATH.py:ClassName`.
+        law_params: The parameters of every registered law with a table of its own, by
+            name (a file's `[law.NAME]`, or the law's defaults).
+        law_file: The file of a law `PATH.py:ClassName`, read and hashed; else None.
+        user_params: A file law's own table `[law.params]`, as given.
     """
 
     name: str
@@ -106,8 +106,10 @@ class Scenario:
     t_final: float
     dt: float
     gravity: bool
-    law: Law = "lyapunov"
-    cbf: CbfGains = CBF_DEFAULT
+    law: str = "lyapunov"
+    law_params: tuple[tuple[str, Any], ...] = ()
+    law_file: LawFile | None = None
+    user_params: dict[str, Any] = field(default_factory=dict, hash=False)
 
     def __post_init__(self) -> None:
         validate(self, f"scenario {self.source}")
@@ -136,28 +138,59 @@ class Scenario:
         terms = tuple(AvoidanceTerm(functions[name], b) for name, b in self.betas().items())
         return LyapunovController(self.geometry, self.target, self.gains, terms)
 
-    def cbf_gains(self) -> CbfGains:
-        """The CBF law's gains: the file's [law.cbf], or `CBF_DEFAULT`."""
-        return self.cbf
+    def params_of(self, law: str) -> Any:
+        """The parameters of a registered law: the file's table, or its defaults."""
+        return dict(self.law_params).get(law, law_entry(law).default)
+
+    @property
+    def law_label(self) -> str:
+        """The law as output names and titles give it: its registered name, or a file
+        law's class name."""
+        return self.law if self.law_file is None else self.law_file.class_name
+
+    @property
+    def batched(self) -> bool:
+        """Whether the batched kinematic integrator runs the scenario's law."""
+        return self.law_file is None and law_entry(self.law).batched
+
+    def law_setup(self) -> LawSetup:
+        """The scenario as a law sees it (`sim.laws.LawSetup`)."""
+        terms = self.controller().terms
+        return LawSetup(
+            geometry=self.geometry,
+            target=self.target,
+            theta0=self.theta0,
+            omega0=self.omega0,
+            rectangle=self.rectangle,
+            alpha=self.gains,
+            avoidance=tuple(t.function for t in terms),
+            betas=tuple(t.beta for t in terms),
+            params=self.user_params if self.law_file else self.params_of(self.law),
+        )
 
     def control_law(self) -> ControlLaw:
-        """The law the scenario runs: the paper's, or the CBF filter on the same W_i."""
-        controller = self.controller()
-        if self.law == "lyapunov":
-            return controller
-        barriers = tuple(t.function for t in controller.terms)
-        return CbfFilter(self.geometry, self.target, self.cbf_gains(), barriers)  # type: ignore[arg-type]
+        """The law the scenario runs, built by its registry entry or from its file."""
+        if self.law_file is not None:
+            return self.law_file.build(self.law_setup())
+        return law_entry(self.law).build(self.law_setup())
 
     def law_description(self) -> dict[str, Any]:
         """Which law runs, with its parameters, as reports state it."""
+        if self.law_file is not None:
+            f = self.law_file
+            return {"name": self.law, "sha256": f.sha256, "params": self.user_params}
         if self.law == "lyapunov":
             return {"name": "lyapunov", "alpha": [self.gains.alpha1, self.gains.alpha2]}
-        g = self.cbf_gains()
-        return {"name": "cbf", "kp": list(g.kp), "kd": list(g.kd), "k0": g.k0, "k1": g.k1}
+        entry = law_entry(self.law)
+        return {"name": self.law, **entry.document(self.params_of(self.law))}
 
-    def with_law(self, law: Law) -> Scenario:
-        """The same scenario run by another law, validated again."""
-        return replace(self, law=law)
+    def with_law(self, law: str, base: Path | None = None) -> Scenario:
+        """The same scenario run by another law (a registered name, or `PATH.py:Class`
+        with PATH relative to `base`, the working folder by default), validated again."""
+        if is_file_law(law):
+            found = LawFile.of(law, Path.cwd() if base is None else base)
+            return replace(self, law=law, law_file=found)
+        return replace(self, law=law, law_file=None)
 
     def initial_state(self, fk_start: bool) -> np.ndarray:
         """x(0) = (x1, x2, theta1, theta2, omega1, omega2) of system (4) (6,)."""
@@ -190,7 +223,7 @@ class Scenario:
                 "clearance_beta": dict(self.clearance_beta),
             },
             "physics": {"dt": self.dt, "gravity": self.gravity},
-            "law": {"name": self.law, "cbf": _cbf_document(self.cbf_gains())},
+            "law": self._law_document(),
         }
         if self.rectangle is not None:
             document["rectangle"] = {"a": self.rectangle.a, "b": self.rectangle.b}
@@ -198,13 +231,23 @@ class Scenario:
             document["initial"]["ee"] = list(self.ee0)
         return document
 
+    def _law_document(self) -> dict[str, Any]:
+        """`[law]` of the resolved scenario: the name and every registered law's table;
+        a file law by its absolute path, its hash and its own table."""
+        document: dict[str, Any] = {"name": self.law}
+        if self.law_file is not None:
+            document.update(
+                name=self.law_file.spec, sha256=self.law_file.sha256, params=self.user_params
+            )
+        for name in law_names():
+            entry = law_entry(name)
+            if entry.params is not None:
+                document[name] = entry.document(self.params_of(name))
+        return document
+
     def with_variant(self, variant: Variant) -> Scenario:
         """The same scenario with another avoidance variant, validated again."""
         return replace(self, variant=variant)
-
-
-def _cbf_document(g: CbfGains) -> dict[str, Any]:
-    return {"kp": list(g.kp), "kd": list(g.kd), "k0": g.k0, "k1": g.k1}
 
 
 def _model_reference(model_path: Path) -> str:
@@ -242,8 +285,11 @@ def validate(s: Scenario, src: str) -> None:
         raise ScenarioError(
             f"{src}: name {s.name!r} must be letters, digits, '_', '-' or '.' (it names files)"
         )
-    if s.law not in LAWS:
-        raise ScenarioError(f"{src}: law.name must be one of {LAWS}, got {s.law!r}")
+    if not is_file_law(s.law) and s.law not in law_names():
+        allowed = ", ".join(law_names())
+        raise ScenarioError(
+            f"{src}: law.name must be one of {allowed} or FILE.py:ClassName, got {s.law!r}"
+        )
     if s.variant not in VARIANTS:
         raise ScenarioError(
             f"{src}: avoidance.variant must be one of {VARIANTS}, got {s.variant!r}"
@@ -261,7 +307,10 @@ def validate(s: Scenario, src: str) -> None:
         ("t_final", s.t_final, MAX_T_FINAL, "s"),
         ("t_final / physics.dt", s.t_final / s.dt, MAX_STEPS, "physics steps"),
         ("gains.alpha", max(s.gains.alpha1, s.gains.alpha2), MAX_GAIN, "1/s"),
-        ("the largest law.cbf gain", max(*s.cbf.kp, *s.cbf.kd, s.cbf.k0, s.cbf.k1), MAX_GAIN, ""),
+        *(
+            (f"the largest {law_entry(n).table} gain", max(law_entry(n).numbers(p)), MAX_GAIN, "")
+            for n, p in s.law_params
+        ),
         ("the largest beta", largest_beta, MAX_GAIN, ""),
         ("initial.omega_deg", max(map(abs, s.omega0_deg)), MAX_RATE, "deg/s"),
     )
@@ -273,11 +322,11 @@ def validate(s: Scenario, src: str) -> None:
     if not isinstance(s.gravity, bool):
         raise ScenarioError(f"{src}: physics.gravity must be true or false, got {s.gravity!r}")
     pairs = (("l1", s.geometry.l1, s.arm.l1), ("l2", s.geometry.l2, s.arm.l2))
-    for field, value, in_model in pairs:
+    for length, value, in_model in pairs:
         if abs(value - in_model) > 1e-9:
             raise ScenarioError(
-                f"{src}: arm.{field} = {value} but the model {s.model_path.name} has "
-                f"{field} = {in_model}; the two must agree"
+                f"{src}: arm.{length} = {value} but the model {s.model_path.name} has "
+                f"{length} = {in_model}; the two must agree"
             )
     available = paper_avoidance_functions(s.geometry, s.rectangle)
     check_keys(dict(s.beta), dict.fromkeys(available), "beta.", src)
@@ -322,7 +371,20 @@ def _check_domain(s: Scenario, src: str) -> None:
                 f"{src}: the law at the initial state at {start} is not finite "
                 f"(u = {out.u.tolist()}, V = {float(out.V)}); allowed: a start where it is"
             )
+    if s.law_file is not None:
+        _check_file_law(s, fk, src)
     _check_target(s, controller, src)
+
+
+def _check_file_law(s: Scenario, fk: np.ndarray, src: str) -> None:
+    """A law from a file answers at the initial state, before any run starts."""
+    q0, w0 = np.array(s.theta0), np.array(s.omega0)
+    law = s.control_law()
+    try:
+        law.watch(fk, q0, w0, t=0.0)
+        law.command(fk, q0, w0, None, t=0.0)
+    except RunFailed as err:
+        raise ScenarioError(f"{src}: at the initial state: {err}") from None
 
 
 def _check_target(s: Scenario, controller: LyapunovController, src: str) -> None:

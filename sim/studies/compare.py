@@ -74,7 +74,7 @@ def ee_deviation(a: Trajectory, b: Trajectory) -> Array:
 def output_stem(scenario: Scenario) -> str:
     """File name stem of a comparison's outputs: compare-NAME-VARIANT[-LAW] (the paper's
     law has no suffix)."""
-    law = "" if scenario.law == "lyapunov" else f"-{scenario.law}"
+    law = "" if scenario.law == "lyapunov" else f"-{scenario.law_label}"
     return f"compare-{scenario.name}-{scenario.variant}{law}"
 
 

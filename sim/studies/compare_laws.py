@@ -1,11 +1,11 @@
-"""The two laws on the same physics: the paper's Lyapunov law and the CBF-QP filter,
-from the same start, on the same MuJoCo arm, ideal, under torque limits and under
-measurement noise.
+"""The laws on the same physics: every registered law (`sim.laws`), and a user's own
+from a file when the scenario runs one, from the same start, on the same MuJoCo arm,
+ideal, under torque limits and under measurement noise.
 
-Each condition is one dynamic run per law (`sim.runner.run`), and each row says what the
-issue asks of the comparison: the times to reach 0.05 and 0.01 m, the smallest
-clearance (per pair in the JSON), contacts, the peak and the RMS torque of each motor
-(RMS over the trajectory's samples), and the barrier a run crossed, if one.
+Each condition is one dynamic run per law (`sim.runner.run`), and each row gives the
+times to reach 0.05 and 0.01 m, the smallest clearance (per pair in the JSON), contacts,
+the peak and the RMS torque of each motor (RMS over the trajectory's samples), and the
+barrier a run crossed, if one.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.common import LAWS
+from sim.laws import law_names
 from sim.outputs.figure import draw_workspace, save_figure
 from sim.outputs.files import write_json, write_text
 from sim.outputs.report import versions
@@ -24,7 +24,7 @@ from sim.runner import RunResult, run
 from sim.scenario import Scenario
 from sim.trajectory import Trajectory
 
-# The issue's torque limits [N m] and a noise of 1e-4 rad on q (1e-3 rad/s on omega).
+# Torque limits [N m], and a noise of 1e-4 rad on q (1e-3 rad/s on omega).
 CONDITIONS: tuple[tuple[str, Stress], ...] = (
     ("ideal", Stress()),
     *((f"{t:g} N m", Stress(torque_limit=(t, t))) for t in (200.0, 500.0, 2000.0, 5000.0)),
@@ -35,11 +35,14 @@ CONDITIONS: tuple[tuple[str, Stress], ...] = (
 def compare_laws(
     scenario: Scenario, t_final: float, progress: Any = None
 ) -> tuple[dict[str, Any], dict[str, Trajectory]]:
-    """Both laws under every condition; the summary and the ideal runs' trajectories."""
+    """Every registered law (and the scenario's own, if it is a law from a file) under
+    every condition; the summary and the ideal runs' trajectories."""
     rows: list[dict[str, Any]] = []
     ideal: dict[str, Trajectory] = {}
-    for law in LAWS:
-        s = scenario.with_law(law)
+    scenarios = {law: scenario.with_law(law) for law in law_names()}
+    if scenario.law_file is not None:
+        scenarios[scenario.law_label] = scenario
+    for law, s in scenarios.items():
         for label, stress in CONDITIONS:
             result = run(s, "dynamic", t_final=t_final, stress=stress)
             rows.append({"law": law, "condition": label, **_row(result)})
@@ -51,7 +54,7 @@ def compare_laws(
         "scenario": scenario.name,
         "avoidance": scenario.variant,
         "t_final": t_final,
-        "laws": {law: scenario.with_law(law).law_description() for law in LAWS},
+        "laws": {law: s.law_description() for law, s in scenarios.items()},
         "conditions": {label: stress.as_json() for label, stress in CONDITIONS},
         "rows": rows,
         "versions": versions(),
@@ -124,7 +127,8 @@ def laws_figure(scenario: Scenario, ideal: dict[str, Trajectory]) -> Any:
 
 def laws_paths(scenario: Scenario, out: Path) -> tuple[Path, Path, Path]:
     """Where the comparison of the laws writes its JSON, markdown and PNG."""
-    stem = out / f"compare-laws-{scenario.name}-{scenario.variant}"
+    own = "" if scenario.law_file is None else f"-{scenario.law_label}"
+    stem = out / f"compare-laws-{scenario.name}-{scenario.variant}{own}"
     return stem.with_suffix(".json"), stem.with_suffix(".md"), stem.with_suffix(".png")
 
 

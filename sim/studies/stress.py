@@ -139,11 +139,9 @@ def _floor(value: float | None, low: float) -> float:
     return math.nan if value is None else max(value, low)
 
 
-def write_stress(summary: dict[str, Any], out: Path) -> tuple[Path, Path]:
-    """`stress-NAME-VARIANT.json` and `.png` in `out`."""
-    json_path, png_path = stress_paths(
-        summary["scenario"], summary["avoidance"], summary["law"]["name"], out
-    )
+def write_stress(summary: dict[str, Any], law: str, out: Path) -> tuple[Path, Path]:
+    """`stress-NAME-VARIANT[-LAW].json` and `.png` in `out`, `law` as names give it."""
+    json_path, png_path = stress_paths(summary["scenario"], summary["avoidance"], law, out)
     write_json(json_path, summary)
     plot_stress(summary, png_path)
     return json_path, png_path

@@ -188,11 +188,9 @@ def stress_grid_paths(name: str, variant: str, law: str, out: Path) -> tuple[Pat
     return out / f"{stem}.json", out / f"{stem}.png"
 
 
-def write_stress_grid(summary: dict[str, Any], out: Path) -> tuple[Path, Path]:
-    """`stress-grid-NAME-VARIANT.json` and `.png` in `out`."""
-    json_path, png_path = stress_grid_paths(
-        summary["scenario"], summary["avoidance"], summary["law"]["name"], out
-    )
+def write_stress_grid(summary: dict[str, Any], law: str, out: Path) -> tuple[Path, Path]:
+    """`stress-grid-NAME-VARIANT[-LAW].json` and `.png` in `out`, `law` as names give it."""
+    json_path, png_path = stress_grid_paths(summary["scenario"], summary["avoidance"], law, out)
     write_json(json_path, summary)
     plot_stress_grid(summary, png_path)
     return json_path, png_path

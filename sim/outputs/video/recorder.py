@@ -74,7 +74,7 @@ class Recorder:
         self.stills = stills
         self.still_images: dict[Path, Image] = {}
         # Two lines, so that a panel's label survives a long scenario name.
-        self.title = (scenario.name, f"{scenario.variant}, {scenario.law}")
+        self.title = (scenario.name, f"{scenario.variant}, {scenario.law_label}")
         self.target = np.array((scenario.target.x, scenario.target.y))
         self.half_dt = scenario.dt / 2
         model = painter.renderer.model

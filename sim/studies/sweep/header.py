@@ -20,7 +20,7 @@ BATCH_JUDGED = (
 def summary_header(scenario: Scenario, kind: str, batch: BatchOptions) -> dict[str, Any]:
     """The summary's kind, the scenario and its parameters, solver, criteria and versions."""
     method, judged = batch.method, BATCH_JUDGED
-    if scenario.law != "lyapunov":  # integrated one start at a time (`sim.integrate.each`)
+    if not scenario.batched:  # integrated one start at a time (`sim.integrate.each`)
         method, judged = "LSODA", EACH_JUDGED
     return {
         "kind": kind,

@@ -1,0 +1,223 @@
+"""A user's control law from a Python file: `--law FILE.py:ClassName`.
+
+The class is written against a small protocol (`docs/write-your-own-law.md`):
+
+    class MyLaw:
+        def __init__(self, setup):            # a `LawSetup`; setup.params is [law.params]
+            ...
+        def acceleration(self, t, q, w):      # joint accelerations (n,) [rad/s^2]
+            ...                               # for q [rad], w [rad/s] (n,), time t [s]
+
+and optionally `barrier_names` (a tuple of names) with `barriers(self, t, q, w)` (their
+values, kept positive: a run stops where one reaches 0 and the reports list them), and
+`uses_dynamics = True` with `acceleration(self, t, q, w, dynamics)`, which then gets the
+arm's M(q), b(q, w) and the torque limits (`controller.law.TorqueBounds`) at each update
+on MuJoCo under a torque limit, and None otherwise (always on the kinematic model).
+
+The file is read once, hashed (SHA-256) and executed from those bytes, so the hash a
+report records is that of the code that ran; a report names the file and its hash, and
+a rerun from it refuses a file that changed. On Dask workers the law is loaded again
+from its path and checked against the hash: the path and the hash travel, not the class.
+
+A law from a file has no Lyapunov function of its own: its runs report as V the energy
+1/2 |p - p*|^2 + 1/2 |w|^2, and stop on its own `barriers` (or a non-finite state).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import types
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controller import ArmGeometry, Target, forward_kinematics
+from controller.law import Command, ControlOutput, TorqueBounds
+from sim.common import Array, quote
+from sim.errors import RunFailed, ScenarioError
+from sim.laws.registry import LawSetup
+
+MAX_LAW_FILE = 1_000_000  # [bytes]: a law is code a person wrote, not data
+_LOADED: dict[tuple[Path, str], dict[str, Any]] = {}  # (path, sha256) -> module namespace
+
+
+@dataclass(frozen=True)
+class LawFile:
+    """`FILE.py:ClassName`, resolved: the file, the class and the file's SHA-256.
+
+    Attributes:
+        path: The file, absolute.
+        class_name: The class it defines.
+        sha256: SHA-256 of the file's bytes when it was read.
+    """
+
+    path: Path
+    class_name: str
+    sha256: str
+
+    @classmethod
+    def of(cls, spec: str, base: Path, expect_sha256: str | None = None) -> LawFile:
+        """The law `spec` names, its path relative to `base`; one line if the file cannot
+        be read, is not a regular file, is too large, or differs from `expect_sha256`."""
+        name, _, class_name = spec.rpartition(":")
+        path = (base / name).resolve()
+        label = f"law file {quote(name)}"
+        if not path.is_file():
+            what = "is not a regular file" if path.exists() else "does not exist"
+            raise ScenarioError(f"{label} {what} (resolved: {path})")
+        try:
+            data = path.read_bytes()[: MAX_LAW_FILE + 1]
+        except OSError as err:
+            raise ScenarioError(f"{label} cannot be read: {err.strerror}") from None
+        if len(data) > MAX_LAW_FILE:
+            raise ScenarioError(f"{label} is larger than {MAX_LAW_FILE} bytes; allowed: less")
+        digest = hashlib.sha256(data).hexdigest()
+        if expect_sha256 is not None and digest != expect_sha256:
+            raise ScenarioError(
+                f"{label} changed since the report was written (sha256 {digest[:12]}..., "
+                f"the report has {expect_sha256[:12]}...); allowed: the file the report ran"
+            )
+        _LOADED.setdefault((path, digest), _execute(path, data, label))
+        return cls(path, class_name, digest)
+
+    @property
+    def spec(self) -> str:
+        """`PATH:ClassName` with the absolute path (what a resolved scenario writes)."""
+        return f"{self.path}:{self.class_name}"
+
+    def build(self, setup: LawSetup) -> FileLaw:
+        """The user's law for this setup, wrapped for the loops."""
+        label = f"law file {self.path.name}"
+        if (self.path, self.sha256) not in _LOADED:  # a worker process: read it again
+            LawFile.of(str(self.path), Path("/"), self.sha256)
+        user_class: Any = _LOADED[(self.path, self.sha256)].get(self.class_name)
+        if not inspect.isclass(user_class):
+            raise ScenarioError(f"{label} defines no class {quote(self.class_name)}")
+        if not callable(getattr(user_class, "acceleration", None)):
+            raise ScenarioError(
+                f"{label}: class {self.class_name} has no method acceleration(self, t, q, w)"
+            )
+        factory: Any = user_class  # the user's class, whatever its signature says
+        try:
+            law = factory(setup)
+        except Exception as err:  # the user's code: any failure is one line
+            raise ScenarioError(
+                f"{label}: {self.class_name}(setup) raised {type(err).__name__}: {err}"
+            ) from None
+        return FileLaw(setup.geometry, setup.target, law, f"{self.path.name}:{self.class_name}")
+
+
+def _execute(path: Path, data: bytes, label: str) -> dict[str, Any]:
+    """Run the file's code as a module of its own; one line for any failure."""
+    module = types.ModuleType(f"lyapunov_arm_law_{hashlib.sha256(data).hexdigest()[:12]}")
+    module.__file__ = str(path)
+    try:
+        exec(compile(data, str(path), "exec"), module.__dict__)
+    except Exception as err:  # the user's code: a syntax error, an import that fails
+        raise ScenarioError(f"{label} fails to load: {type(err).__name__}: {err}") from None
+    return module.__dict__
+
+
+@dataclass(frozen=True)
+class FileLaw:
+    """A user's law as the loops take a law (`controller.law.ControlLaw`).
+
+    Attributes:
+        geometry: Link lengths [m].
+        target: The end-effector target [m].
+        law: The user's object.
+        label: `FILE.py:ClassName`, for messages.
+    """
+
+    geometry: ArmGeometry
+    target: Target
+    law: Any
+    label: str
+    _names: tuple[str, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        names = tuple(getattr(self.law, "barrier_names", ()))
+        if not all(isinstance(n, str) and n for n in names):
+            raise ScenarioError(f"{self.label}: barrier_names must be a tuple of names")
+        object.__setattr__(self, "_names", names)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The law's own barriers, by name (`barrier_names`), or none."""
+        return self._names
+
+    @property
+    def uses_dynamics(self) -> bool:
+        """Whether the user's law asks for M, b and the torque limits."""
+        return bool(getattr(self.law, "uses_dynamics", False))
+
+    def affine_table(self) -> None:
+        """None: numba cannot call the user's code, so the loops take the Python path."""
+        return None
+
+    def avoidance_values(self, p: Array, q: Array, t: float = 0.0) -> Array:
+        """The law's barriers at q (2,) (zero rates), or an empty array."""
+        return self._barriers(t, q, np.zeros_like(q))
+
+    def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
+        """u (for a law without dynamics), the energy V and the barriers at one state."""
+        u = np.full(2, np.nan) if self.uses_dynamics else self._acceleration(t, q, w, None)
+        V = np.array(self._energy(q, w))
+        return ControlOutput(u, np.full(2, np.nan), V, self._barriers(t, q, w))
+
+    def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
+        """`watch` at each state of a batch (..., 2), at one time or one per state [s]."""
+        lead = q.shape[:-1]
+        times = np.broadcast_to(np.asarray(t, dtype=float), lead).reshape(-1)
+        states = zip(p.reshape(-1, 2), q.reshape(-1, 2), w.reshape(-1, 2), times, strict=True)
+        flat = [self.watch(pi, qi, wi, float(ti)) for pi, qi, wi, ti in states]
+        return ControlOutput(
+            np.array([o.u for o in flat]).reshape(*lead, 2),
+            np.array([o.G for o in flat]).reshape(*lead, 2),
+            np.array([o.V for o in flat]).reshape(lead),
+            np.array([o.W for o in flat]).reshape(*lead, len(self.names)),
+        )
+
+    def command(
+        self, p: Array, q: Array, w: Array, torque: TorqueBounds | None, t: float = 0.0
+    ) -> Command:
+        """The user's acceleration at one state, with the dynamics if it asks for them."""
+        return Command(self._acceleration(t, q, w, torque))
+
+    def _acceleration(self, t: float, q: Array, w: Array, torque: TorqueBounds | None) -> Array:
+        args = (t, q.copy(), w.copy(), torque) if self.uses_dynamics else (t, q.copy(), w.copy())
+        try:
+            u = np.asarray(self.law.acceleration(*args), dtype=float)
+        except Exception as err:  # the user's code
+            raise RunFailed(
+                f"{self.label}: acceleration raised {type(err).__name__}: {err} at t = {t:.4f} s"
+            ) from None
+        if u.shape != (2,):
+            raise RunFailed(
+                f"{self.label}: acceleration returned shape {u.shape} at t = {t:.4f} s; "
+                "allowed: (2,), one per joint [rad/s^2]"
+            )
+        if not np.all(np.isfinite(u)):
+            raise RunFailed(
+                f"{self.label}: acceleration returned {u.tolist()} at t = {t:.4f} s; "
+                "allowed: finite values"
+            )
+        return u
+
+    def _barriers(self, t: float, q: Array, w: Array) -> Array:
+        if not self.names:
+            return np.zeros(0)
+        values = np.asarray(self.law.barriers(t, q.copy(), w.copy()), dtype=float)
+        if values.shape != (len(self.names),):
+            raise RunFailed(
+                f"{self.label}: barriers returned shape {values.shape}; allowed: "
+                f"({len(self.names)},), one per name in barrier_names"
+            )
+        return values
+
+    def _energy(self, q: Array, w: Array) -> float:
+        e = forward_kinematics(self.geometry, q) - np.array((self.target.x, self.target.y))
+        return 0.5 * float(e @ e) + 0.5 * float(w @ w)

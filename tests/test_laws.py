@@ -1,0 +1,179 @@
+"""Laws as plug-ins: the registry, and a user's law from a file through every command."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim import Scenario
+from sim.cli import main
+from sim.common import MODELS_DIR
+from sim.laws import law_entry, law_names
+
+HOLD = '''
+import numpy as np
+
+class Hold:
+    """A PD that holds the start posture: u = kp (q0 - q) - kd w."""
+
+    def __init__(self, setup):
+        self.q0 = np.array(setup.theta0)
+        self.kp = setup.params.get("kp", 25.0)
+
+    def acceleration(self, t, q, w):
+        return self.kp * (self.q0 - q) - 10.0 * w
+'''
+
+RETURN = "return self.kp * (self.q0 - q) - 10.0 * w"
+
+
+def write_law(folder: Path, body: str = HOLD, name: str = "hold.py") -> Path:
+    path = folder / name
+    path.write_text(body)
+    return path
+
+
+@pytest.mark.parametrize("name", law_names())
+def test_every_registered_law_has_a_table_a_description_and_runs_on_mujoco(
+    name: str, scenario2: Scenario
+) -> None:
+    """Half a second of Scenario 2 (clearance margins) on MuJoCo: no stop, no contact,
+    and the report names the law with the parameters of its table."""
+    from sim import run
+
+    entry = law_entry(name)
+    assert entry.table and entry.description
+    result = run(scenario2.with_variant("clearance").with_law(name), "dynamic", t_final=0.5)
+    summary = result.report.summary
+    assert summary.stop is None and summary.physics is not None
+    assert summary.physics.contact_count == 0
+    assert result.report.law["name"] == name
+    assert set(entry.document(scenario2.params_of(name))) <= set(result.report.law)
+
+
+def test_a_law_from_a_file_runs_on_mujoco_and_its_report_names_it_and_its_hash(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The PD holds Scenario 1's start posture on MuJoCo against gravity; the report
+    names the file and records its SHA-256, and a rerun from it is the same run."""
+    law = write_law(tmp_path)
+    report = tmp_path / "run.json"
+    spec = f"{law}:Hold"
+    argv = ["run", "scenario1", "--mode", "dynamic", "--law", spec, "--t-final", "2"]
+    assert main([*argv, "--json", str(report)]) == 0
+    document = json.loads(report.read_text())
+    assert document["law"]["name"] == spec
+    assert document["law"]["sha256"] == hashlib.sha256(law.read_bytes()).hexdigest()
+    q_end = np.array(document["final"]["q"])
+    assert np.allclose(q_end, np.radians([90.0, 120.0]), atol=0.02)  # held, not fallen
+    again = tmp_path / "again.json"
+    assert main(["run", "--from-report", str(report), "--json", str(again)]) == 0
+    assert again.read_bytes() == report.read_bytes()
+    capsys.readouterr()
+
+
+def test_a_rerun_refuses_a_law_file_that_changed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    law = write_law(tmp_path)
+    report = tmp_path / "run.json"
+    argv = ["run", "scenario1", "--law", f"{law}:Hold", "--t-final", "0.5"]
+    assert main([*argv, "--json", str(report)]) == 0
+    law.write_text(HOLD.replace("10.0 * w", "11.0 * w"))
+    capsys.readouterr()
+    assert main(["run", "--from-report", str(report), "--json", str(tmp_path / "x.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "changed since the report" in err
+    assert not (tmp_path / "x.json").exists()
+
+
+def test_a_law_from_a_file_renders_and_maps(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`render` writes its video; a 3 x 3 physics map on a worker process loads the law
+    again from its path and judges every cell."""
+    spec = f"{write_law(tmp_path)}:Hold"
+    video = tmp_path / "hold.mp4"
+    render = ["render", "scenario1", "--law", spec, "--t-final", "0.5", "--fps", "4"]
+    assert main([*render, "--quiet", "--out", str(video)]) == 0
+    assert video.stat().st_size > 0
+    sweep = ["sweep", "scenario1", "--law", spec, "--mode", "dynamic", "--grid", "3"]
+    assert main([*sweep, "--t-final", "0.3", "--workers", "1", "--out", str(tmp_path)]) == 0
+    physics = json.loads((tmp_path / "sweep-scenario1-Hold-physics.json").read_text())
+    assert physics["law"]["name"] == spec and sum(physics["counts"].values()) > 0
+    capsys.readouterr()
+
+
+def test_the_documented_example_law_reaches_scenario_1_on_mujoco() -> None:
+    """`models/examples/joint_pd.py`, the docs' worked example, by its scenario file."""
+    from sim import load_scenario, run
+
+    scenario = load_scenario(str(MODELS_DIR / "examples" / "scenario1-joint-pd.toml"))
+    assert scenario.law_file is not None and scenario.user_params == {"kp": 4.0, "kd": 4.0}
+    summary = run(scenario, "dynamic", t_final=6.0).report.summary
+    assert summary.stop is None and summary.final.distance < 0.01
+    assert summary.physics is not None and summary.physics.contact_count == 0
+
+
+BAD_LAWS = {
+    "a file that does not exist": (None, "Hold", "does not exist", 2),
+    "no such class": (HOLD, "Missing", "defines no class 'Missing'", 2),
+    "a class without acceleration": (
+        "class Hold:\n    def __init__(self, setup): pass\n",
+        "Hold",
+        "has no method acceleration",
+        2,
+    ),
+    "code that does not load": ("import nowhere_to_be_found\n", "Hold", "fails to load", 2),
+    "a constructor that raises": (
+        HOLD.replace("self.q0 =", "raise ValueError('no gains'); self.q0 ="),
+        "Hold",
+        "raised ValueError: no gains",
+        2,
+    ),
+    "the wrong shape at the start": (
+        HOLD.replace(RETURN, "return [0.0, 0.0, 0.0]"),
+        "Hold",
+        "returned shape (3,)",
+        2,
+    ),
+    "a non-finite value at the start": (
+        HOLD.replace(RETURN, "return np.nan * q"),
+        "Hold",
+        "allowed: finite values",
+        2,
+    ),
+    "a non-finite value later in the run": (
+        HOLD.replace(RETURN, "return (np.nan if t > 0.05 else 0.0) * q"),
+        "Hold",
+        "at t = 0.0510 s; allowed: finite values",
+        1,
+    ),
+}
+
+
+@pytest.mark.parametrize("case", BAD_LAWS)
+def test_a_bad_law_file_is_one_line_naming_it_and_nothing_written(
+    case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    body, cls, named, code = BAD_LAWS[case]
+    law = tmp_path / "law.py" if body is None else write_law(tmp_path, body, "law.py")
+    out = tmp_path / "out"
+    out.mkdir()
+    argv = ["run", "scenario1", "--mode", "dynamic", "--law", f"{law}:{cls}", "--t-final", "1"]
+    assert main([*argv, "--json", str(out / "r.json")]) == code
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "law.py" in err and named in err, err
+    assert list(out.iterdir()) == []
+
+
+def test_an_unknown_law_name_is_one_line_naming_the_allowed_ones(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["run", "scenario1", "--law", "pid"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and all(name in err for name in law_names())
