@@ -28,6 +28,7 @@ from controller.params import ArmGeometry, ParameterError, Rectangle, require_fi
 from controller.types import Array
 
 FEATURES = ("p_x", "p_y", "q1", "q2", "|q1|", "|q2|", "cos q1", "sin q1")
+UNITS = ("m", "rad")  # what an avoidance function is measured in
 
 
 @dataclass(frozen=True)
@@ -50,10 +51,15 @@ class AvoidanceFunction(ABC):
 
     Subclasses have a `name` (a short key used in scenario files and reports) and a
     `description` (what the paper calls the obstacle), and implement `evaluate`.
+
+    Attributes:
+        unit: [m] or [rad]: what W is measured in ("m" or "rad"), so that a law with a
+            distance per function (the potential field's influence distance) knows which.
     """
 
     name: str
     description: str
+    unit: str = "m"
 
     @abstractmethod
     def evaluate(self, p: Array, q: Array) -> AvoidanceValue:
@@ -95,18 +101,24 @@ class AffineAvoidance(AvoidanceFunction):
         description: The obstacle in words.
         coefficients: a, one per feature.
         offset: c.
+        unit: [m] or [rad]: what W is measured in, "m" (positions) or "rad" (angles).
     """
 
     name: str
     description: str
     coefficients: tuple[float, float, float, float, float, float, float, float]
     offset: float
+    unit: str = "m"
 
     def __post_init__(self) -> None:
         if len(self.coefficients) != len(FEATURES):
             raise ParameterError(f"{self.name}: need {len(FEATURES)} coefficients")
         for value in (*self.coefficients, self.offset):
             require_finite(f"coefficient of {self.name}", value)
+        if self.unit not in UNITS:
+            raise ParameterError(
+                f"{self.name}: unit must be one of {', '.join(UNITS)}, got {self.unit!r}"
+            )
 
     def evaluate(self, p: Array, q: Array) -> AvoidanceValue:
         return AffineAvoidance.group_evaluator([self])(p, q)
@@ -132,9 +144,11 @@ def affine_values(A: Array, c: Array, p: Array, q: Array) -> AvoidanceValue:
     return AvoidanceValue(W.reshape(*shape, k), GP.reshape(*shape, k, 2), GQ.reshape(*shape, k, 2))
 
 
-def _affine(name: str, description: str, offset: float, **coefficient: float) -> AffineAvoidance:
+def _affine(
+    name: str, description: str, offset: float, unit: str = "m", **coefficient: float
+) -> AffineAvoidance:
     a = tuple(coefficient.get(f, 0.0) for f in ("px", "py", "q1", "q2", "aq1", "aq2", "c1", "s1"))
-    return AffineAvoidance(name, description, a, offset)  # type: ignore[arg-type]
+    return AffineAvoidance(name, description, a, offset, unit)  # type: ignore[arg-type]
 
 
 def end_effector_half_plane(
@@ -155,14 +169,14 @@ def joint_bound(
     name: str, description: str, joint: int, sign: float, offset: float
 ) -> AffineAvoidance:
     """W = s q_j + c: a lower (s = +1) or upper (s = -1) bound on one joint angle [rad]."""
-    return _affine(name, description, offset, **{("q1", "q2")[joint]: sign})
+    return _affine(name, description, offset, "rad", **{("q1", "q2")[joint]: sign})
 
 
 def abs_joint_bound(
     name: str, description: str, joint: int, sign: float, offset: float
 ) -> AffineAvoidance:
     """W = s |q_j| + c: the singular configurations q2 = 0 (s = 1, c = 0), +-pi [rad]."""
-    return _affine(name, description, offset, **{("aq1", "aq2")[joint]: sign})
+    return _affine(name, description, offset, "rad", **{("aq1", "aq2")[joint]: sign})
 
 
 @dataclass(frozen=True)

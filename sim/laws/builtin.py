@@ -3,11 +3,14 @@
 - `lyapunov`: the paper's law, u = -alpha w - G (`controller.lyapunov`); its parameters
   are the scenario's own `[gains] alpha` and `[beta]`.
 - `cbf`: a CBF-QP safety filter on the same W_i (`controller.cbf`), gains `[law.cbf]`.
+- `apf`: Khatib's artificial potential field on the same W_i (`controller.apf`), gains
+  `[law.apf]`.
 """
 
 from __future__ import annotations
 
 from controller import AvoidanceTerm, LyapunovController
+from controller.apf import APF_DEFAULT, ApfGains, PotentialFieldLaw
 from controller.cbf import CbfFilter, CbfGains
 from controller.law import ControlLaw
 from sim.laws.registry import LawEntry, LawSetup, register
@@ -21,6 +24,10 @@ def _lyapunov(s: LawSetup) -> ControlLaw:
 def _cbf(s: LawSetup) -> ControlLaw:
     # CbfFilter refuses avoidance functions that are not affine, in one line.
     return CbfFilter(s.geometry, s.target, s.params, s.avoidance)  # type: ignore[arg-type]
+
+
+def _apf(s: LawSetup) -> ControlLaw:
+    return PotentialFieldLaw(s.geometry, s.target, s.params, s.avoidance)
 
 
 # K_p = 10, K_d = 30 reach the target about as fast as the paper's law in both scenarios
@@ -46,5 +53,15 @@ register(
         params=CbfGains,
         default=CBF_DEFAULT,
         build=_cbf,
+    )
+)
+register(
+    LawEntry(
+        name="apf",
+        description="Khatib's artificial potential field on the same W_i (gains: [law.apf])",
+        table="law.apf",
+        params=ApfGains,
+        default=APF_DEFAULT,
+        build=_apf,
     )
 )

@@ -1,0 +1,340 @@
+"""Khatib's artificial potential field as an acceleration law: the third control law.
+
+The end-effector is pulled to p* by an attractive potential and pushed off each obstacle
+by a repulsive one that acts only within an influence distance rho_i of it (O. Khatib,
+"Real-time obstacle avoidance for manipulators and mobile robots", 1986). With
+e = p - p*, the avoidance functions W_i(p, q) of `controller.avoidance` as the distances
+to the obstacles, and rho_i = rho_m or rho_rad by the unit of W_i (metres for the
+half-planes of the end-effector and the elbow, radians for the joint bounds):
+
+    U_att   = 1/2 kp |e|^2
+    U_rep,i = 1/2 eta (1/W_i - 1/rho_i)^2   if W_i < rho_i,  0 otherwise
+    U       = U_att + sum_i U_rep,i                    (the potential, on W_i > 0)
+
+U_rep,i and its gradient vanish at W_i = rho_i, so U is continuously differentiable
+(its curvature jumps there). The points each W_i watches move with the joints, so the
+chain rule through p' = J(p, q) w and q' = w maps the gradients to the joints:
+
+    a_i = J(p, q)^T dW_i/dp + dW_i/dq
+    G   = kp J^T e - sum_{i: W_i < rho_i} eta (1/W_i - 1/rho_i) / W_i^2 a_i
+    u   = -kd w - G
+
+kp is a tuple (kp1, kp2) for the same shape of gains as the CBF law's: kp_j multiplies
+the joint-space component (J^T e)_j, and the two must be equal, since diag(kp) J^T e is
+the gradient of a function only then (its curl is (kp1 - kp2) d^2(1/2 |e|^2)/dq1 dq2,
+not zero in general). kd_j damps joint j. With V = U + 1/2 |w|^2, along the kinematic
+closed loop p' = J w, q' = w, w' = u,
+
+    dV/dt = w . (G + u) = -kd1 w1^2 - kd2 w2^2  <= 0   exactly.
+
+What that guarantees, in continuous time: V never rises, and U_rep,i grows without bound
+as W_i -> 0+, so (with eta > 0) no W_i reaches 0: U_rep,i <= V(0) keeps
+W_i >= 1 / (1/rho_i + sqrt(2 V(0) / eta)). By LaSalle's principle w -> 0 and the state
+settles where G = 0, a critical point of U. What it does not guarantee:
+- reaching p*: a critical point may be a local minimum of U away from p* (the pull and a
+  push cancel: a trap), or the pull may vanish at a singular configuration of J; where
+  an influence region covers p*, the minimum sits off p*, pushed away from the obstacle;
+- safety in discrete time: there is no Lyapunov certificate against crossing in
+  discrete time. The push grows as 1/W^3, so near a barrier the loop is stiff: a
+  sampled loop (MuJoCo's 1 ms steps) that meets it fast can overshoot, be thrown back
+  faster than it came, or jump it; the loops watch W and stop a run that crosses;
+- torques within a limit: u is asked for regardless, and the repulsion is unbounded.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+
+from controller.avoidance import (
+    UNITS,
+    AffineAvoidance,
+    AvoidanceFunction,
+    AvoidanceValue,
+    GroupEvaluator,
+)
+from controller.compiled import affine_one
+from controller.law import Command, ControlOutput
+from controller.params import ArmGeometry, ParameterError, Target, require_finite
+from controller.types import Array
+
+MAX_GAIN = 1e6  # as `sim.common.MAX_GAIN`: far beyond any scenario, short of overflow
+
+
+@dataclass(frozen=True)
+class ApfGains:
+    """Gains of the potential-field law.
+
+    Attributes:
+        kp: Attractive stiffness (kp1, kp2) [1/s^2]: kp_j multiplies (J^T (p - p*))_j;
+            kp1 = kp2 (the module docstring says why).
+        kd: Damping per joint (kd1, kd2) [1/s].
+        eta: Repulsive gain >= 0 [m^2/s^2 or rad^2/s^2, by the unit of W]; 0 turns the
+            repulsion off.
+        rho_m: Influence distance of the avoidance functions measured in metres [m].
+        rho_rad: Influence distance of those measured in radians [rad].
+    """
+
+    kp: tuple[float, float]
+    kd: tuple[float, float]
+    eta: float
+    rho_m: float
+    rho_rad: float
+
+    def __post_init__(self) -> None:
+        for name, values in (("kp", self.kp), ("kd", self.kd)):
+            if not isinstance(values, tuple) or len(values) != 2:
+                raise ParameterError(f"APF gain {name} must be a pair, got {values!r}")
+            for value in values:
+                _require_gain(f"APF gain {name}", value, positive=True)
+        if self.kp[0] != self.kp[1]:
+            raise ParameterError(
+                f"APF gain kp must be equal for both joints (kp1 = kp2, so that kp J^T e is "
+                f"a gradient), got {list(self.kp)}"
+            )
+        _require_gain("APF gain eta", self.eta, positive=False)
+        _require_gain("APF gain rho_m", self.rho_m, positive=True)
+        _require_gain("APF gain rho_rad", self.rho_rad, positive=True)
+
+    def rho(self, unit: str) -> float:
+        """The influence distance of an avoidance function measured in `unit` [m or rad]."""
+        return self.rho_m if unit == "m" else self.rho_rad
+
+
+def _require_gain(name: str, value: float, positive: bool) -> None:
+    """A finite number, > 0 (or >= 0 when not `positive`), at most MAX_GAIN."""
+    require_finite(name, value)
+    if value < 0.0 or (positive and value == 0.0):
+        raise ParameterError(f"{name} must be {'> 0' if positive else '>= 0'}, got {value!r}")
+    if value > MAX_GAIN:
+        raise ParameterError(f"{name} must be at most {MAX_GAIN:g}, got {value!r}")
+
+
+# Both scenarios on MuJoCo with the clearance margins reach 0.01 m of the target without
+# contact (tests/test_controller_apf.py): Scenario 1 in about 11 s, Scenario 2 in about
+# 1.1 s. Scenario 2 sets the gains: at its target link 1 is 0.0135 rad inside its bound
+# off the left wall, and where link 2 swings up past horizontal, W(ee_right_wall) < 0.05
+# m and W(link1_left_wall) < 0.017 rad at once.
+# - rho_rad = 0.012 < 0.0135: the target lies outside every influence region, so U's
+#   minimum is p* itself (rho_rad = 0.02 leaves the arm 0.012 m off it, 0.3 0.078 m);
+# - eta = 3e-4: the pull gets through that gap (eta = 0.01 with kp = 5 traps the arm
+#   there, 2.7 m from the target);
+# - kd1 = 60 > kd2 = 20: link 1 meets its thin barrier slowly; at kd = (20, 20) it
+#   arrives at 5 rad/s and the stiff 1/W^3 push, in 1 ms steps, throws it back faster
+#   than it came, across the right wall. kd2 = 20 speeds up Scenario 1, whose slow mode
+#   is overdamped: 11 s to 0.01 m, 15 s at kd = (60, 30).
+# Around them (kp 8..12 with kd1 50..70 and kd2 17..23; eta 3e-4..3e-3 with rho_m
+# 0.05..0.2 and rho_rad 0.01..0.013) every combination tried reached as well.
+APF_DEFAULT = ApfGains(kp=(10.0, 10.0), kd=(60.0, 20.0), eta=3e-4, rho_m=0.1, rho_rad=0.012)
+
+
+@dataclass(frozen=True)
+class PotentialFieldLaw:
+    """The potential-field law u(p, q, w) for any avoidance functions.
+
+    Attributes:
+        geometry: Link lengths.
+        target: Planar target p*.
+        gains: Attraction, damping, repulsion and influence distances.
+        functions: The avoidance functions W_i, each with its `unit` ("m" or "rad").
+    """
+
+    geometry: ArmGeometry
+    target: Target
+    gains: ApfGains
+    functions: tuple[AvoidanceFunction, ...]
+    _groups: tuple[GroupEvaluator, ...] = field(init=False, repr=False, compare=False)
+    _order: Array | None = field(init=False, repr=False, compare=False)
+    _rho: Array = field(init=False, repr=False, compare=False)
+    _settings: Array = field(init=False, repr=False, compare=False)
+    _table: tuple[Array, Array] | None = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        names = [f.name for f in self.functions]
+        if len(set(names)) != len(names):
+            raise ParameterError(f"avoidance function names must be unique, got {names}")
+        units = [getattr(f, "unit", "m") for f in self.functions]
+        for f, unit in zip(self.functions, units, strict=True):
+            if unit not in UNITS:
+                raise ParameterError(
+                    f"{f.name}: unit must be one of {', '.join(UNITS)}, got {unit!r}"
+                )
+        # Functions of one class evaluate together; _order puts them back in order.
+        by_class: dict[type[AvoidanceFunction], list[int]] = {}
+        for i, f in enumerate(self.functions):
+            by_class.setdefault(type(f), []).append(i)
+        groups = tuple(
+            cls.group_evaluator([self.functions[i] for i in indices])
+            for cls, indices in by_class.items()
+        )
+        grouped = [i for indices in by_class.values() for i in indices]
+        order = None if grouped == list(range(len(grouped))) else np.argsort(grouped)
+        g = self.gains
+        settings = (self.target.x, self.target.y, *g.kp, *g.kd, g.eta, self.geometry.l2)
+        # A subclass may override `evaluate`: only the class itself is its coefficients.
+        affine = [f for f in self.functions if type(f) is AffineAvoidance]
+        table = None
+        if len(affine) == len(self.functions):
+            A = np.array([f.coefficients for f in affine], dtype=np.float64).reshape(-1, 8)
+            table = (A, np.array([f.offset for f in affine], dtype=np.float64))
+        object.__setattr__(self, "_groups", groups)
+        object.__setattr__(self, "_order", order)
+        object.__setattr__(self, "_rho", np.array([g.rho(u) for u in units], np.float64))
+        object.__setattr__(self, "_settings", np.array(settings, dtype=np.float64))
+        object.__setattr__(self, "_table", table)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Names of the avoidance functions, in order."""
+        return tuple(f.name for f in self.functions)
+
+    @property
+    def uses_dynamics(self) -> bool:
+        """False: the law asks what it asks; the motors clip at a limit."""
+        return False
+
+    def affine_table(self) -> None:
+        """None: the law runs in Python, so the physics loop takes its Python path."""
+        return None
+
+    def avoidance(self, p: Array, q: Array) -> AvoidanceValue:
+        """W_i and their gradients at p, q (..., 2), in order (..., k)."""
+        if not self.functions:
+            shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1])
+            return AvoidanceValue(np.zeros((*shape, 0)), *(np.zeros((*shape, 0, 2)),) * 2)
+        parts = [evaluate(p, q) for evaluate in self._groups]
+        if len(parts) == 1:
+            value = parts[0]
+        else:
+            value = AvoidanceValue(
+                np.concatenate([v.value for v in parts], axis=-1),
+                np.concatenate([v.grad_p for v in parts], axis=-2),
+                np.concatenate([v.grad_q for v in parts], axis=-2),
+            )
+        if self._order is None:
+            return value
+        o = self._order
+        return AvoidanceValue(
+            value.value[..., o], value.grad_p[..., o, :], value.grad_q[..., o, :]
+        )
+
+    def avoidance_values(self, p: Array, q: Array) -> Array:
+        """W_i at the given states (..., k)."""
+        return self.avoidance(p, q).value
+
+    def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
+        """u, G, V and the W_i at end-effector positions p, joint angles q and rates w.
+
+        Only meaningful inside D(V), where every W_i > 0; the caller checks `W`.
+
+        Args:
+            p: End-effector position (..., 2) [m].
+            q: Joint angles (..., 2) [rad].
+            w: Joint rates (..., 2) [rad/s].
+            t: Time [s], not used: the law is autonomous.
+
+        Returns:
+            u [rad/s^2], G = -(u + kd w), V = U_att + sum U_rep + 1/2 |w|^2 and the W_i.
+        """
+        shape = p.shape[:-1]  # broadcast_shapes costs more than the law on one state
+        if not p.shape == q.shape == w.shape:
+            shape = np.broadcast_shapes(shape, q.shape[:-1], w.shape[:-1])
+        P, Q, Wd = (_rows(a, shape) for a in (p, q, w))
+        n, k = P.shape[0], len(self.functions)
+        W, GP, GQ = np.empty((n, k)), np.empty((n, k, 2)), np.empty((n, k, 2))
+        table = self._table
+        if table is None:  # a user's avoidance function: evaluated by NumPy, then the law
+            av = self.avoidance(P, Q)
+            W[:], GP[:], GQ[:] = av.value, av.grad_p, av.grad_q
+            A, c = _NO_AFFINE
+        else:
+            A, c = table
+        out, V = np.empty((n, 4)), np.empty(n)
+        apf_rows(P, Q, Wd, self._settings, self._rho, A, c, table is not None, W, GP, GQ, out, V)
+        return ControlOutput(
+            u=out[:, 0:2].reshape(*shape, 2),
+            G=out[:, 2:4].reshape(*shape, 2),
+            V=V.reshape(shape),
+            W=W.reshape(*shape, k),
+        )
+
+    def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
+        """`evaluate`: the law computes u, V and W together."""
+        return self.evaluate(p, q, w)
+
+    def command(
+        self, p: Array, q: Array, w: Array, torque: object = None, t: float = 0.0
+    ) -> Command:
+        """u at one state (2,) each, as `evaluate` gives it (`torque`, `t` not used)."""
+        return Command(self.evaluate(p, q, w).u)
+
+
+_NO_AFFINE = (np.zeros((0, 8)), np.zeros(0))
+
+
+def _rows(a: Array, shape: tuple[int, ...]) -> Array:
+    """`a` (..., 2) broadcast to `shape` and flattened to contiguous rows (n, 2)."""
+    if a.shape != (*shape, 2):
+        a = np.broadcast_to(a, (*shape, 2))
+    return np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 2)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def apf_rows(
+    P: Array,
+    Q: Array,
+    Wd: Array,
+    settings: Array,
+    rho: Array,
+    A: Array,
+    c: Array,
+    affine: bool,
+    W: Array,
+    GP: Array,
+    GQ: Array,
+    out: Array,
+    V: Array,
+) -> None:
+    """The law of the module docstring at n states (P, Q, Wd: joint rates, each (n, 2)).
+
+    With `affine`, W, GP = dW/dp and GQ = dW/dq (n, k) and (n, k, 2) are computed here
+    from A, c (`controller.compiled.affine_one`); otherwise they are read (the caller
+    evaluated its own functions). NumPy's error model: W = 0 gives inf, not an error.
+
+    Args:
+        settings: (target x [m], target y [m], kp1, kp2 [1/s^2], kd1, kd2 [1/s], eta,
+            l2 [m]).
+        rho: Influence distance of each function (k,) [m or rad].
+        out: Out: (u1, u2) [rad/s^2], then (G1, G2), per state (n, 4).
+        V: Out: V per state (n,).
+    """
+    tx, ty, kp1, kp2, kd1, kd2, eta, l2 = settings[:8]
+    for j in range(P.shape[0]):
+        p0, p1, q0, q1, w0, w1 = P[j, 0], P[j, 1], Q[j, 0], Q[j, 1], Wd[j, 0], Wd[j, 1]
+        if affine:
+            affine_one(A, c, p0, p1, q0, q1, W[j], GP[j], GQ[j])
+        # J = [[-p_y, j01], [p_x, j11]], the paper's J(p, q).
+        j01, j11 = -l2 * math.sin(q0 + q1), l2 * math.cos(q0 + q1)
+        e0, e1 = p0 - tx, p1 - ty
+        attraction1 = kp1 * (-p1 * e0 + p0 * e1)
+        attraction2 = kp2 * (j01 * e0 + j11 * e1)
+        repulsion1 = repulsion2 = excess2 = 0.0
+        for i in range(rho.shape[0]):
+            value = W[j, i]
+            if value < rho[i]:
+                excess = 1.0 / value - 1.0 / rho[i]
+                excess2 += excess * excess
+                push = eta * excess / (value * value)  # -dU_rep/dW
+                gp0, gp1 = GP[j, i, 0], GP[j, i, 1]
+                repulsion1 += push * (-p1 * gp0 + p0 * gp1 + GQ[j, i, 0])
+                repulsion2 += push * (j01 * gp0 + j11 * gp1 + GQ[j, i, 1])
+        # Grouped so that with nothing pushing, u is the attractor alone to the last bit.
+        out[j, 0] = (-kd1 * w0 - attraction1) + repulsion1
+        out[j, 1] = (-kd2 * w1 - attraction2) + repulsion2
+        out[j, 2] = attraction1 - repulsion1
+        out[j, 3] = attraction2 - repulsion2
+        U = 0.5 * kp1 * (e0 * e0 + e1 * e1) + 0.5 * eta * excess2
+        V[j] = U + 0.5 * (w0 * w0 + w1 * w1)
