@@ -75,8 +75,8 @@ stress: $(STAMP)
 	$(PY) -m sim stress scenario2 --avoidance clearance --quiet --starts 20 --t-final 40 \
 		--cross torque_limit=2000,5000,10000,20000 --cross noise=0,1e-5,1e-4
 
-# The control laws on the same physics (ideal, torque limits, noise), both scenarios,
-# and the filter's kinematic-against-dynamic comparison.
+# Every registered law on the same physics (ideal, torque limits, noise), both scenarios,
+# and the CBF filter's kinematic-against-dynamic comparison.
 laws: $(STAMP)
 	$(PY) -m sim compare-laws scenario2 --avoidance clearance --quiet
 	$(PY) -m sim compare-laws scenario1 --quiet
