@@ -87,7 +87,7 @@ def test_a_rerun_refuses_a_law_file_that_changed(
     capsys.readouterr()
     assert main(["run", "--from-report", str(report), "--json", str(tmp_path / "x.json")]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "changed since the report" in err
+    assert err.count("\n") == 1 and "changed since" in err
     assert not (tmp_path / "x.json").exists()
 
 
@@ -177,3 +177,87 @@ def test_an_unknown_law_name_is_one_line_naming_the_allowed_ones(
     assert main(["run", "scenario1", "--law", "pid"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and all(name in err for name in law_names())
+
+
+MORE = """
+import numpy as np
+
+class Dyn:
+    uses_dynamics = True
+
+    def __init__(self, setup):
+        self.q0 = np.array(setup.theta0)
+
+    def acceleration(self, t, q, w, dynamics):
+        return 25.0 * (self.q0 - q) - 10.0 * w
+
+
+class Once:
+    def __init__(self, setup):
+        self.q0, self.last = np.array(setup.theta0), -1.0
+
+    def acceleration(self, t, q, w):
+        if not t > self.last:
+            raise RuntimeError(f"called twice at t = {t}")
+        self.last = t
+        return 25.0 * (self.q0 - q) - 10.0 * w
+
+
+class Deadline:
+    barrier_names = ("before_half_a_second",)
+
+    def __init__(self, setup):
+        pass
+
+    def acceleration(self, t, q, w):
+        return np.zeros(2)
+
+    def barriers(self, t, q, w):
+        return [0.5 - t]
+
+
+class BadBarrier(Deadline):
+    def barriers(self, t, q, w):
+        raise KeyError("wall")
+"""
+
+
+@pytest.mark.parametrize("mode", ["kinematic", "dynamic"])
+def test_a_law_that_asks_for_the_dynamics_gets_none_without_a_limit_and_runs(
+    mode: str, tmp_path: Path
+) -> None:
+    from sim import load_scenario, run
+
+    scenario = load_scenario("scenario1").with_law(f"{write_law(tmp_path, MORE)}:Dyn")
+    summary = run(scenario, mode, t_final=0.5).report.summary
+    assert summary.stop is None and np.all(np.isfinite(summary.final.q))
+
+
+def test_on_mujoco_the_law_is_asked_once_per_control_update_and_in_time(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Under noise and a held control: `Once` raises if asked twice at one time."""
+    spec = f"{write_law(tmp_path, MORE)}:Once"
+    argv = ["run", "scenario1", "--mode", "dynamic", "--law", spec, "--t-final", "0.3"]
+    assert main([*argv, "--noise", "1e-3", "--control-every", "3"]) == 0, capsys.readouterr()
+
+
+@pytest.mark.parametrize("mode", ["kinematic", "dynamic"])
+def test_a_barrier_of_time_stops_the_run_where_it_reaches_zero(
+    mode: str, tmp_path: Path
+) -> None:
+    from sim import load_scenario, run
+
+    scenario = load_scenario("scenario1").with_law(f"{write_law(tmp_path, MORE)}:Deadline")
+    stop = run(scenario, mode, t_final=2.0).report.summary.stop
+    assert stop is not None and stop.function == "before_half_a_second"
+    assert stop.time == pytest.approx(0.5, abs=0.011)
+
+
+def test_a_barrier_that_raises_is_one_line_naming_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec = f"{write_law(tmp_path, MORE, 'law.py')}:BadBarrier"
+    assert main(["run", "scenario1", "--mode", "dynamic", "--law", spec]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "law.py" in err and "barriers raised KeyError" in err

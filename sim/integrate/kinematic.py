@@ -63,10 +63,12 @@ def simulate_kinematic(
     def rhs(t: float, x: Array) -> Array:
         return closed_loop_rhs(controller, x, t)
 
-    def leaves_domain(_t: float, x: Array) -> float:
+    def leaves_domain(t: float, x: Array) -> float:
         if not names:
             return 1.0
-        return float(np.min(controller.avoidance_values(x[0:2], x[2:4]))) - DOMAIN_EDGE
+        # What the law watches at this state and time (a user's barriers may use both).
+        W = controller.watch(x[0:2], x[2:4], x[4:6], t).W
+        return float(np.min(W)) - DOMAIN_EDGE
 
     leaves_domain.terminal = True  # type: ignore[attr-defined]
     leaves_domain.direction = -1  # type: ignore[attr-defined]
@@ -91,7 +93,7 @@ def simulate_kinematic(
     elif solution.status == 1:
         t_hit = float(solution.t_events[0][0])
         x_hit = solution.y_events[0][0]
-        W_hit = controller.avoidance_values(x_hit[0:2], x_hit[2:4])
+        W_hit = controller.watch(x_hit[0:2], x_hit[2:4], x_hit[4:6], t_hit).W
         name = names[int(np.argmin(W_hit))]
         message = f"W {name} reached 0 at t = {t_hit:.6f} s: state left D(V)"
         stop = Stop("crossed", t_hit, message, function=name)
@@ -156,12 +158,12 @@ def simulate_semi_implicit_euler(
             ws.append(w)
         if k == n:
             break
-        u = controller.evaluate(forward_kinematics(controller.geometry, q), q, w).u
+        u = controller.evaluate(forward_kinematics(controller.geometry, q), q, w, k * dt).u
         w = w + dt * u
         q = q + dt * w
     q_s, w_s = np.array(qs), np.array(ws)
     p_s = forward_kinematics(controller.geometry, q_s)
-    out = controller.evaluate(p_s, q_s, w_s)
+    out = controller.evaluate(p_s, q_s, w_s, np.array(t))
     return Trajectory(
         t=np.array(t),
         p=p_s,

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import hashlib
 import inspect
+import sys
 import types
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -69,7 +70,8 @@ class LawFile:
             what = "is not a regular file" if path.exists() else "does not exist"
             raise ScenarioError(f"{label} {what} (resolved: {path})")
         try:
-            data = path.read_bytes()[: MAX_LAW_FILE + 1]
+            with path.open("rb") as file:
+                data = file.read(MAX_LAW_FILE + 1)
         except OSError as err:
             raise ScenarioError(f"{label} cannot be read: {err.strerror}") from None
         if len(data) > MAX_LAW_FILE:
@@ -77,10 +79,11 @@ class LawFile:
         digest = hashlib.sha256(data).hexdigest()
         if expect_sha256 is not None and digest != expect_sha256:
             raise ScenarioError(
-                f"{label} changed since the report was written (sha256 {digest[:12]}..., "
-                f"the report has {expect_sha256[:12]}...); allowed: the file the report ran"
+                f"{label} is not the file the run names (sha256 {digest[:12]}..., expected "
+                f"{expect_sha256[:12]}...): it changed since; allowed: the file as it was"
             )
-        _LOADED.setdefault((path, digest), _execute(path, data, label))
+        if (path, digest) not in _LOADED:  # executed once per process and content
+            _LOADED[(path, digest)] = _execute(path, data, label)
         return cls(path, class_name, digest)
 
     @property
@@ -103,7 +106,7 @@ class LawFile:
         factory: Any = user_class  # the user's class, whatever its signature says
         try:
             law = factory(setup)
-        except Exception as err:  # the user's code: any failure is one line
+        except (Exception, SystemExit) as err:  # the user's code: any failure is one line
             raise ScenarioError(
                 f"{label}: {self.class_name}(setup) raised {type(err).__name__}: {err}"
             ) from None
@@ -114,9 +117,12 @@ def _execute(path: Path, data: bytes, label: str) -> dict[str, Any]:
     """Run the file's code as a module of its own; one line for any failure."""
     module = types.ModuleType(f"lyapunov_arm_law_{hashlib.sha256(data).hexdigest()[:12]}")
     module.__file__ = str(path)
+    # In sys.modules as an imported module is: dataclasses and typing look it up there.
+    sys.modules[module.__name__] = module
     try:
         exec(compile(data, str(path), "exec"), module.__dict__)
-    except Exception as err:  # the user's code: a syntax error, an import that fails
+    except (Exception, SystemExit) as err:  # the user's code: a syntax error, an import
+        del sys.modules[module.__name__]
         raise ScenarioError(f"{label} fails to load: {type(err).__name__}: {err}") from None
     return module.__dict__
 
@@ -124,6 +130,11 @@ def _execute(path: Path, data: bytes, label: str) -> dict[str, Any]:
 @dataclass(frozen=True)
 class FileLaw:
     """A user's law as the loops take a law (`controller.law.ControlLaw`).
+
+    The loops ask a law for u only through `command`, once per control update (so a law
+    with state, an integrator or a filter, sees each update once); `watch` gives the
+    energy and the barriers without calling it. On the kinematic model `evaluate` calls
+    it with the dynamics None.
 
     Attributes:
         geometry: Link lengths [m].
@@ -139,10 +150,15 @@ class FileLaw:
     _names: tuple[str, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        names = tuple(getattr(self.law, "barrier_names", ()))
-        if not all(isinstance(n, str) and n for n in names):
-            raise ScenarioError(f"{self.label}: barrier_names must be a tuple of names")
-        object.__setattr__(self, "_names", names)
+        names = getattr(self.law, "barrier_names", ())
+        valid = isinstance(names, tuple | list) and all(isinstance(n, str) and n for n in names)
+        if not valid or len(set(names)) != len(names):
+            raise ScenarioError(
+                f"{self.label}: barrier_names must be a tuple of distinct names, got {names!r}"
+            )
+        if names and not callable(getattr(self.law, "barriers", None)):
+            raise ScenarioError(f"{self.label}: barrier_names without a method barriers(t, q, w)")
+        object.__setattr__(self, "_names", tuple(names))
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -151,7 +167,13 @@ class FileLaw:
 
     @property
     def uses_dynamics(self) -> bool:
-        """Whether the user's law asks for M, b and the torque limits."""
+        """True: u comes from `command` alone (with M, b and the limits under a torque
+        limit, for a user's law that asks for them with `uses_dynamics = True`)."""
+        return True
+
+    @property
+    def wants_dynamics(self) -> bool:
+        """Whether the user's `acceleration` takes the dynamics as a fourth argument."""
         return bool(getattr(self.law, "uses_dynamics", False))
 
     def affine_table(self) -> None:
@@ -163,22 +185,25 @@ class FileLaw:
         return self._barriers(t, q, np.zeros_like(q))
 
     def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
-        """u (for a law without dynamics), the energy V and the barriers at one state."""
-        u = np.full(2, np.nan) if self.uses_dynamics else self._acceleration(t, q, w, None)
+        """The energy V and the barriers at one state; u is NaN (it comes from `command`)."""
         V = np.array(self._energy(q, w))
-        return ControlOutput(u, np.full(2, np.nan), V, self._barriers(t, q, w))
+        return ControlOutput(np.full(2, np.nan), np.full(2, np.nan), V, self._barriers(t, q, w))
 
     def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
-        """`watch` at each state of a batch (..., 2), at one time or one per state [s]."""
+        """u, V and the barriers at each state of a batch (..., 2), at one time or one per
+        state [s]: the kinematic model's right-hand side (the dynamics None)."""
         lead = q.shape[:-1]
         times = np.broadcast_to(np.asarray(t, dtype=float), lead).reshape(-1)
-        states = zip(p.reshape(-1, 2), q.reshape(-1, 2), w.reshape(-1, 2), times, strict=True)
-        flat = [self.watch(pi, qi, wi, float(ti)) for pi, qi, wi, ti in states]
+        u, V, W = [], [], []
+        for qi, wi, ti in zip(q.reshape(-1, 2), w.reshape(-1, 2), times, strict=True):
+            u.append(self._acceleration(float(ti), qi, wi, None))
+            V.append(self._energy(qi, wi))
+            W.append(self._barriers(float(ti), qi, wi))
         return ControlOutput(
-            np.array([o.u for o in flat]).reshape(*lead, 2),
-            np.array([o.G for o in flat]).reshape(*lead, 2),
-            np.array([o.V for o in flat]).reshape(lead),
-            np.array([o.W for o in flat]).reshape(*lead, len(self.names)),
+            np.array(u).reshape(*lead, 2),
+            np.full((*lead, 2), np.nan),
+            np.array(V).reshape(lead),
+            np.array(W).reshape(*lead, len(self.names)),
         )
 
     def command(
@@ -188,35 +213,44 @@ class FileLaw:
         return Command(self._acceleration(t, q, w, torque))
 
     def _acceleration(self, t: float, q: Array, w: Array, torque: TorqueBounds | None) -> Array:
-        args = (t, q.copy(), w.copy(), torque) if self.uses_dynamics else (t, q.copy(), w.copy())
-        try:
-            u = np.asarray(self.law.acceleration(*args), dtype=float)
-        except Exception as err:  # the user's code
-            raise RunFailed(
-                f"{self.label}: acceleration raised {type(err).__name__}: {err} at t = {t:.4f} s"
-            ) from None
+        dynamics = (torque,) if self.wants_dynamics else ()
+        u = self._call("acceleration", t, t, q.copy(), w.copy(), *dynamics)
         if u.shape != (2,):
             raise RunFailed(
                 f"{self.label}: acceleration returned shape {u.shape} at t = {t:.4f} s; "
                 "allowed: (2,), one per joint [rad/s^2]"
             )
-        if not np.all(np.isfinite(u)):
-            raise RunFailed(
-                f"{self.label}: acceleration returned {u.tolist()} at t = {t:.4f} s; "
-                "allowed: finite values"
-            )
+        self._check_finite("acceleration", u, t)
         return u
 
     def _barriers(self, t: float, q: Array, w: Array) -> Array:
         if not self.names:
             return np.zeros(0)
-        values = np.asarray(self.law.barriers(t, q.copy(), w.copy()), dtype=float)
+        values = self._call("barriers", t, t, q.copy(), w.copy())
         if values.shape != (len(self.names),):
             raise RunFailed(
-                f"{self.label}: barriers returned shape {values.shape}; allowed: "
-                f"({len(self.names)},), one per name in barrier_names"
+                f"{self.label}: barriers returned shape {values.shape} at t = {t:.4f} s; "
+                f"allowed: ({len(self.names)},), one per name in barrier_names"
             )
+        self._check_finite("barriers", values, t)
         return values
+
+    def _call(self, method: str, t: float, *args: Any) -> Array:
+        """The user's method, its answer as floats; any failure one line with the time."""
+        try:
+            answer = getattr(self.law, method)(*args)
+            return np.asarray(answer, dtype=float)
+        except (Exception, SystemExit) as err:  # the user's code: a bug is one line
+            raise RunFailed(
+                f"{self.label}: {method} raised {type(err).__name__}: {err} at t = {t:.4f} s"
+            ) from None
+
+    def _check_finite(self, method: str, values: Array, t: float) -> None:
+        if not np.all(np.isfinite(values)):
+            raise RunFailed(
+                f"{self.label}: {method} returned {values.tolist()} at t = {t:.4f} s; "
+                "allowed: finite values"
+            )
 
     def _energy(self, q: Array, w: Array) -> float:
         e = forward_kinematics(self.geometry, q) - np.array((self.target.x, self.target.y))

@@ -7,6 +7,7 @@ the paper's values exactly.
 
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 from pathlib import Path
@@ -204,11 +205,17 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
     if is_file_law(law):
         law_file = LawFile.of(law, path.parent, law_t.get("sha256"))
     user_params = law_t.get("params", {})
-    if not isinstance(user_params, dict) or (user_params and law_file is None):
+    if not isinstance(user_params, dict):
+        raise ScenarioError(f"{src}: law.params must be a table ([law.params])")
+    if user_params and law_file is None:
         raise ScenarioError(
             f"{src}: law.params is the table of a law from a file ([law.params]); "
             f"allowed with law.name = 'FILE.py:ClassName'"
         )
+    try:  # reports write it: numbers, strings, booleans, lists and tables only
+        json.dumps(user_params, allow_nan=False)
+    except (TypeError, ValueError) as err:
+        raise ScenarioError(f"{src}: law.params must hold plain values ({err})") from None
 
     beta_t = data["beta"]
     if not isinstance(beta_t, dict) or not beta_t:

@@ -8,6 +8,7 @@ from a file.
 
 from __future__ import annotations
 
+import copy
 import difflib
 import math
 import re
@@ -165,7 +166,8 @@ class Scenario:
             alpha=self.gains,
             avoidance=tuple(t.function for t in terms),
             betas=tuple(t.beta for t in terms),
-            params=self.user_params if self.law_file else self.params_of(self.law),
+            # A copy for each law built: a user's law may change what it is handed.
+            params=copy.deepcopy(self.user_params) if self.law_file else self.params_of(self.law),
         )
 
     def control_law(self) -> ControlLaw:
@@ -178,7 +180,7 @@ class Scenario:
         """Which law runs, with its parameters, as reports state it."""
         if self.law_file is not None:
             f = self.law_file
-            return {"name": self.law, "sha256": f.sha256, "params": self.user_params}
+            return {"name": f.spec, "sha256": f.sha256, "params": self.user_params}
         if self.law == "lyapunov":
             return {"name": "lyapunov", "alpha": [self.gains.alpha1, self.gains.alpha2]}
         entry = law_entry(self.law)
@@ -190,7 +192,7 @@ class Scenario:
         if is_file_law(law):
             found = LawFile.of(law, Path.cwd() if base is None else base)
             return replace(self, law=law, law_file=found)
-        return replace(self, law=law, law_file=None)
+        return replace(self, law=law, law_file=None, user_params={})
 
     def initial_state(self, fk_start: bool) -> np.ndarray:
         """x(0) = (x1, x2, theta1, theta2, omega1, omega2) of system (4) (6,)."""
@@ -289,6 +291,13 @@ def validate(s: Scenario, src: str) -> None:
         allowed = ", ".join(law_names())
         raise ScenarioError(
             f"{src}: law.name must be one of {allowed} or FILE.py:ClassName, got {s.law!r}"
+        )
+    if (s.law_file is not None) != is_file_law(s.law):
+        raise ScenarioError(f"{src}: law {s.law!r} and its file disagree")
+    if s.law_file is not None and s.law_file.class_name in law_names():
+        raise ScenarioError(
+            f"{src}: law class {s.law_file.class_name!r} takes a registered law's name "
+            "(outputs are named after it); allowed: another name"
         )
     if s.variant not in VARIANTS:
         raise ScenarioError(
