@@ -243,9 +243,7 @@ def test_on_mujoco_the_law_is_asked_once_per_control_update_and_in_time(
 
 
 @pytest.mark.parametrize("mode", ["kinematic", "dynamic"])
-def test_a_barrier_of_time_stops_the_run_where_it_reaches_zero(
-    mode: str, tmp_path: Path
-) -> None:
+def test_a_barrier_of_time_stops_the_run_where_it_reaches_zero(mode: str, tmp_path: Path) -> None:
     from sim import load_scenario, run
 
     scenario = load_scenario("scenario1").with_law(f"{write_law(tmp_path, MORE)}:Deadline")
