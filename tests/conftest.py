@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import json
 import multiprocessing
 import os
@@ -43,6 +44,7 @@ COMPILED = {
         "law_rows",
         "law_rows_parallel",
     ),
+    "controller/apf.py": ("apf_rows",),
     "sim/physics/compiled.py": ("advance", "replay"),
     "sim/studies/bench.py": ("_law_each",),
 }
@@ -51,17 +53,18 @@ _warm_up: list[subprocess.Popen[bytes]] = []
 
 def _cache_is_warm() -> bool:
     """Whether numba's cache holds every compiled function, saved from today's sources
-    (its index records the source's modification time and size)."""
+    (its index records the source's SHA-256, or in older numbas its time and size)."""
     try:
         for source, names in COMPILED.items():
             path = ROOT / source
             stat = path.stat()
+            stamps = (hashlib.sha256(path.read_bytes()).digest(), (stat.st_mtime, stat.st_size))
             for name in names:
                 (index,) = (path.parent / "__pycache__").glob(f"{path.stem}.{name}-*.nbi")
                 with index.open("rb") as handle:
                     pickle.load(handle)  # numba's version
                     stamp, _ = pickle.loads(handle.read())
-                if tuple(stamp) != (stat.st_mtime, stat.st_size):
+                if stamp not in stamps:
                     return False
     except (OSError, ValueError, pickle.UnpicklingError):
         return False

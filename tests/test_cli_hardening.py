@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import math
 import tomllib
@@ -172,18 +173,22 @@ def test_ctrl_c_during_a_render_leaves_the_previous_video_and_no_part(tmp_path: 
     assert sorted(p.name for p in tmp_path.iterdir()) == ["video.mp4"]
 
 
+@functools.cache
 def _report() -> dict[str, Any]:
-    """A real run report: a short dynamic run of scenario 1, as `--json` writes it."""
+    """A real run report: a short dynamic run of scenario 1, as `--json` writes it. Made
+    when first drawn from, not when the module is collected (on a cold cache the run
+    compiles the physics loop, in every xdist worker at once)."""
     from sim.scenario import load_scenario
 
     return run(load_scenario("scenario1"), "dynamic", t_final=0.05).report.to_json()
 
 
-REPORT = _report()
-REPORT_PATHS = [p for p in _paths(REPORT) if p[0] in ("settings", "scenario_resolved", "source")]
-REPORT_MUTATION = st.tuples(
-    st.sampled_from(REPORT_PATHS), st.sampled_from(["set", "delete", "rename"]), VALUES
-)
+def _report_mutation() -> st.SearchStrategy[tuple[tuple[str, ...], str, Any]]:
+    paths = [p for p in _paths(_report()) if p[0] in ("settings", "scenario_resolved", "source")]
+    return st.tuples(st.sampled_from(paths), st.sampled_from(["set", "delete", "rename"]), VALUES)
+
+
+REPORT_MUTATION = st.deferred(_report_mutation)
 
 
 @settings(
@@ -199,7 +204,7 @@ def test_a_mutated_report_is_refused_cleanly_or_reruns(
     """--from-report of a hand-edited report: only SimError escapes, in one line."""
     from sim.runner import rerun
 
-    document = _mutated(REPORT, mutations)
+    document = _mutated(_report(), mutations)
     try:
         result = rerun(document)
     except SimError as err:

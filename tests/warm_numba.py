@@ -42,10 +42,10 @@ def physics() -> None:
 
 
 def law() -> None:
-    """The law and the avoidance functions on rows of states, in one block and in parallel
-    blocks, from contiguous arrays (read-only once broadcast) and from column slices of
-    states (copied): the kinds of arrays the runs, the batched integrator and the maps
-    give them."""
+    """The paper's law and the avoidance functions on rows of states, in one block and in
+    parallel blocks, from contiguous arrays (read-only once broadcast) and from column
+    slices of states (copied): the kinds of arrays the runs, the batched integrator and
+    the maps give them; and the potential-field law's rows."""
     from sim import load_scenario
     from sim.integrate.batch import states_at_rest
     from sim.studies.sweep.domain import random_configurations
@@ -58,6 +58,7 @@ def law() -> None:
         for args in ((p, q, w), (p.copy(), q.copy(), w.copy()), (p.copy(), q, w)):
             controller.evaluate(*args)
             controller.avoidance_values(*args[:2])
+    scenario.with_law("apf").control_law().evaluate(p, q, w)
 
 
 PARTS = {"physics": physics, "law": law}
