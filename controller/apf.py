@@ -55,6 +55,7 @@ from controller.avoidance import (
     AvoidanceFunction,
     AvoidanceValue,
     GroupEvaluator,
+    evaluate_groups,
 )
 from controller.compiled import affine_one
 from controller.law import Command, ControlOutput
@@ -205,21 +206,7 @@ class PotentialFieldLaw:
         if not self.functions:
             shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1])
             return AvoidanceValue(np.zeros((*shape, 0)), *(np.zeros((*shape, 0, 2)),) * 2)
-        parts = [evaluate(p, q) for evaluate in self._groups]
-        if len(parts) == 1:
-            value = parts[0]
-        else:
-            value = AvoidanceValue(
-                np.concatenate([v.value for v in parts], axis=-1),
-                np.concatenate([v.grad_p for v in parts], axis=-2),
-                np.concatenate([v.grad_q for v in parts], axis=-2),
-            )
-        if self._order is None:
-            return value
-        o = self._order
-        return AvoidanceValue(
-            value.value[..., o], value.grad_p[..., o, :], value.grad_q[..., o, :]
-        )
+        return evaluate_groups(self._groups, self._order, p, q)
 
     def avoidance_values(self, p: Array, q: Array) -> Array:
         """W_i at the given states (..., k)."""

@@ -262,3 +262,24 @@ def paper_avoidance_functions(
             ),
         ]
     return {f.name: f for f in functions}
+
+
+def evaluate_groups(
+    groups: Sequence[GroupEvaluator], order: Array | None, p: Array, q: Array
+) -> AvoidanceValue:
+    """The values of groups of avoidance functions at p, q, stacked and put back in the
+    order of the functions (`order` indexes the stacked ones; None: already in order)."""
+    parts = [evaluate(p, q) for evaluate in groups]
+    if len(parts) == 1:
+        value = parts[0]
+    else:
+        value = AvoidanceValue(
+            np.concatenate([v.value for v in parts], axis=-1),
+            np.concatenate([v.grad_p for v in parts], axis=-2),
+            np.concatenate([v.grad_q for v in parts], axis=-2),
+        )
+    if order is None:
+        return value
+    return AvoidanceValue(
+        value.value[..., order], value.grad_p[..., order, :], value.grad_q[..., order, :]
+    )

@@ -28,6 +28,7 @@ from controller.avoidance import (
     AvoidanceFunction,
     AvoidanceValue,
     GroupEvaluator,
+    evaluate_groups,
 )
 from controller.compiled import PARALLEL_FROM, law_rows, law_rows_parallel
 from controller.law import Command, ControlOutput
@@ -129,21 +130,7 @@ class LyapunovController:
 
     def avoidance(self, p: Array, q: Array) -> AvoidanceValue:
         """W_i and their gradients at the given states, in term order (..., k)."""
-        parts = [evaluate(p, q) for evaluate in self._groups]
-        if len(parts) == 1:
-            value = parts[0]
-        else:
-            value = AvoidanceValue(
-                np.concatenate([v.value for v in parts], axis=-1),
-                np.concatenate([v.grad_p for v in parts], axis=-2),
-                np.concatenate([v.grad_q for v in parts], axis=-2),
-            )
-        if self._order is None:
-            return value
-        o = self._order
-        return AvoidanceValue(
-            value.value[..., o], value.grad_p[..., o, :], value.grad_q[..., o, :]
-        )
+        return evaluate_groups(self._groups, self._order, p, q)
 
     def avoidance_values(self, p: Array, q: Array) -> Array:
         """W_i at the given states (..., k)."""
