@@ -130,6 +130,7 @@ def test_a_run_longer_than_one_compiled_call_is_the_python_loops(
     scenario2: Scenario, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Past STEPS_PER_CALL steps the compiled loop hands back and resumes: no step lost."""
+    monkeypatch.setattr(compiled, "STEPS_PER_CALL", 1000)
     s = scenario2.with_variant("clearance")
     t_final = (compiled.STEPS_PER_CALL + 500) * s.dt
     fast = simulate_dynamic(s, s.controller(), t_final, DynamicOptions())

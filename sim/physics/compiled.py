@@ -47,7 +47,8 @@ CONTACT_WATCH = 1e-3
 
 DONE, PAUSE, STOP, WARN = 0, 1, 2, 3
 # Steps the compiled loop runs before it hands back to Python anyway, so that Ctrl-C is
-# seen within a second or so (Python checks for signals only between calls).
+# seen within a second or so (Python checks for signals only between calls). Passed to
+# `advance` in its flags, not read as a global, which numba would freeze into the cache.
 STEPS_PER_CALL = 100_000
 
 # Indices of the integer state `ints` that `advance` reads and updates.
@@ -135,7 +136,8 @@ def advance(
         c: Affine avoidance offsets (k,).
         beta: Control parameters (k,).
         settings: (dt [s], l1 [m], l2 [m], contact watch threshold [m]).
-        flags: (n_steps, stride, control_every, rk4, limited, noisy, pause_each_step).
+        flags: (n_steps, stride, control_every, rk4, limited, noisy, pause_each_step,
+            steps_per_call).
         limit: Torque limits (2,) [N m], used when limited.
         noise: Measurement noise per control update (updates, 4): on q, then on omega.
         ints: Loop state, updated: K (next step), SAMPLES (recorded), SATURATED (steps),
@@ -154,7 +156,7 @@ def advance(
 
     Returns:
         DONE (k reached n_steps, sampled), PAUSE (with STEP1_DONE set: Python records
-        contacts or observes, then calls again; without it: `STEPS_PER_CALL` steps ran,
+        contacts or observes, then calls again; without it: flags[7] steps ran,
         call again), STOP (W_i <= 0 or V not finite at step K,
         not sampled) or WARN (MuJoCo warned, at a sample step, not sampled).
     """
@@ -163,7 +165,7 @@ def advance(
     n_steps, stride, control_every = flags[0], flags[1], flags[2]
     rk4, limited, noisy, pause_each_step = flags[3] != 0, flags[4] != 0, flags[5] != 0, flags[6]
     k = ints[K]
-    stop_at = k + STEPS_PER_CALL
+    stop_at = k + flags[7]
     while True:
         if ints[STEP1_DONE] == 0 and k >= stop_at:
             ints[K] = k

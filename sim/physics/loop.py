@@ -343,6 +343,7 @@ def _simulate_compiled(
             s.limit is not None,
             s.noise is not None,
             observer is not None,
+            compiled.STEPS_PER_CALL,
         ),
         np.int64,
     )
