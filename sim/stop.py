@@ -39,6 +39,6 @@ class Stop:
         return self.message
 
     @property
-    def left_domain(self) -> bool:
+    def crossed(self) -> bool:
         """True when the state left D(V), rather than the run failing."""
         return self.kind == "crossed"

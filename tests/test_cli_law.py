@@ -74,7 +74,7 @@ def test_a_cbf_map_is_integrated_start_by_start_and_judged(scenario2: Scenario) 
     assert json.dumps(roa_summary(one)) == json.dumps(roa_summary(two))
     summary = roa_summary(one)
     assert sum(summary["counts"].values()) == int(one.inside.sum()) > 0
-    assert summary["counts"]["left_domain"] == 0 and summary["law"]["name"] == "cbf"
+    assert summary["counts"]["crossed"] == 0 and summary["law"]["name"] == "cbf"
     assert summary["solver"]["method"] == "LSODA" and "one start at a time" in str(summary)
 
 

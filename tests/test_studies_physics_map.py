@@ -11,6 +11,7 @@ import pytest
 
 from sim import Scenario
 from sim.cli import main
+from sim.outcome import OUTCOMES
 from sim.studies.cells import run_cell, starting_at
 from sim.studies.sweep.options import SweepOptions
 from sim.studies.sweep.physics import physics_map, physics_summary
@@ -57,14 +58,18 @@ def test_a_local_cluster_gives_the_local_pools_map_byte_for_byte(scenario2: Scen
 def test_the_kinematic_and_physics_verdicts_are_compared_cell_by_cell(
     scenario2: Scenario,
 ) -> None:
-    """Every inside cell appears once in kinematic_to_physics; the own start's region
-    (link 1 near the left wall) gives contacts only on MuJoCo."""
+    """Every inside cell appears once in kinematic_to_physics, both sides named in the one
+    vocabulary; the own start's region (link 1 near the left wall) gives contacts only on
+    MuJoCo."""
     options = SweepOptions(grid=8, t_final=3.0)
     kinematic = roa_map(scenario2, options)
     physics = physics_map(scenario2, 8, 3.0, 0.01, workers=1)
     summary = physics_summary(physics, kinematic)
     assert sum(summary["kinematic_to_physics"].values()) == int(physics.inside.sum())
-    assert summary["counts"]["contact"] > 0 and kinematic.result.counts()["left_domain"] == 0
+    pairs = [key.split(" -> ") for key in summary["kinematic_to_physics"]]
+    assert {o for pair in pairs for o in pair} <= set(OUTCOMES)
+    assert set(kinematic.result.counts()) <= set(summary["counts"]) == set(OUTCOMES)
+    assert summary["counts"]["contact"] > 0 and kinematic.result.counts()["crossed"] == 0
 
 
 @pytest.mark.parametrize(

@@ -16,12 +16,13 @@ from sim import Scenario
 from sim.cli import main
 from sim.errors import SimError
 from sim.integrate.batch import integrate_batch, states_at_rest
-from sim.integrate.kinematic import closed_loop_rhs, simulate_kinematic
+from sim.integrate.each import integrate_each
+from sim.integrate.kinematic import ATOL, RTOL, closed_loop_rhs, simulate_kinematic
 from sim.integrate.options import BatchOptions
-from sim.integrate.outcomes import FAILED, LEFT_DOMAIN, MOVING, OUTCOMES, REACHED, TRAPPED
-from sim.integrate.reference import integrate_reference
+from sim.integrate.outcomes import CROSSED, FAILED, MOVING, REACHED, TRAPPED
 from sim.integrate.rhs import evaluate as _evaluate
 from sim.integrate.tableau import METHODS
+from sim.outcome import KINEMATIC_OUTCOMES
 from sim.studies.sweep.claims import trend
 from sim.studies.sweep.domain import (
     in_domain,
@@ -101,7 +102,7 @@ def test_batched_outcomes_and_times_agree_with_the_per_trajectory_reference(
     x0 = _starts(trap_scenario)
     options = SweepOptions().batch_options(trap_scenario)
     batched = integrate_batch(c, x0, options)
-    reference = integrate_reference(c, x0, options)
+    reference = integrate_each(c, x0, options, tolerances=(RTOL, ATOL))
     np.testing.assert_array_equal(batched.outcome, reference.outcome)
     assert {REACHED, TRAPPED} <= set(reference.outcome.tolist())
     np.testing.assert_allclose(batched.time_to_reach, reference.time_to_reach, atol=0.051)
@@ -144,12 +145,12 @@ def test_a_run_through_a_wall_it_cannot_feel_leaves_the_domain_and_stops(
     c = replace(scenario2.controller(), terms=terms)
     x0 = initial_state(scenario2)[None]
     result = integrate_batch(c, x0, BatchOptions(t_final=20.0))
-    assert result.outcome_names() == ["left_domain"]
+    assert result.outcome_names() == ["crossed"]
     assert result.t_end[0] < 20.0
     assert 0.0 < result.min_W[0, -1] < 1e-6
     assert result.final[0, 1] < 5.0
-    reference = integrate_reference(c, x0, BatchOptions(t_final=20.0))
-    assert reference.outcome[0] == LEFT_DOMAIN
+    reference = integrate_each(c, x0, BatchOptions(t_final=20.0), tolerances=(RTOL, ATOL))
+    assert reference.outcome[0] == CROSSED
     assert result.t_end[0] == pytest.approx(reference.t_end[0], abs=1e-3)
 
 
@@ -166,7 +167,7 @@ def test_a_run_that_exhausts_its_steps_has_failed(scenario2: Scenario) -> None:
     options = BatchOptions(t_final=5.0, max_steps=3)
     result = integrate_batch(scenario2.controller(), initial_state(scenario2)[None], options)
     assert result.outcome[0] == FAILED
-    assert result.counts() == dict.fromkeys(OUTCOMES, 0) | {"failed": 1}
+    assert result.counts() == dict.fromkeys(KINEMATIC_OUTCOMES, 0) | {"failed": 1}
 
 
 def test_an_initial_state_outside_the_domain_is_refused(scenario2: Scenario) -> None:

@@ -27,77 +27,15 @@ from controller.law import ControlLaw
 from sim.common import Array
 from sim.errors import SimError
 from sim.integrate.ark import hermite, step
+from sim.integrate.batch_state import RUNNING, BatchState
 from sim.integrate.each import integrate_each
 from sim.integrate.kinematic import DOMAIN_EDGE
 from sim.integrate.options import BatchOptions
-from sim.integrate.outcomes import FAILED, LEFT_DOMAIN, REACHED, BatchResult, judge
+from sim.integrate.outcomes import CROSSED, FAILED, REACHED, BatchResult, judge
 from sim.integrate.rhs import Eval, evaluate, min_W
 from sim.integrate.tableau import METHODS, Tableau
 
 Index = NDArray[np.intp]
-
-_RUNNING = -1  # the status of a run not yet finished: no index into `OUTCOMES`
-
-
-class BatchState:
-    """Mutable per-trajectory bookkeeping of one batch (n trajectories, k avoidance functions).
-
-    Args:
-        x0: Initial states (n, 6).
-        k: Number of avoidance functions.
-        grid: The output grid [s].
-        keep: Keep every state on the output grid.
-    """
-
-    def __init__(self, x0: Array, k: int, grid: Array, keep: bool) -> None:
-        n = len(x0)
-        self.x = x0.copy()
-        self.f = np.zeros_like(x0)
-        self.G = np.zeros((n, 2))
-        self.V = np.zeros(n)
-        self.t = np.zeros(n)
-        self.h = np.zeros(n)
-        self.status = np.full(n, _RUNNING, dtype=np.int8)
-        self.started = np.zeros(n, dtype=bool)
-        self.last_outside = np.full(n, -1, dtype=np.int64)  # grid index, -1: never
-        self.min_W = np.full((n, k), np.inf)
-        self.steps = np.zeros(n, dtype=np.int64)
-        self.rejected = np.zeros(n, dtype=np.int64)
-        self.settled = np.zeros(n, dtype=bool)
-        self.samples = np.full((n, len(grid), 6), np.nan) if keep else None
-
-    def result(
-        self, names: tuple[str, ...], opts: BatchOptions, grid: Array, target: Array
-    ) -> BatchResult:
-        """The summaries of the finished runs.
-
-        Args:
-            names: Avoidance function names.
-            opts: What the batch was integrated with.
-            grid: The output grid [s].
-            target: The end-effector target (2,) [m].
-
-        Returns:
-            Per-trajectory summaries.
-        """
-        reached = self.status == REACHED
-        first_inside = np.minimum(self.last_outside + 1, len(grid) - 1)
-        time_to_reach = np.where(reached, grid[first_inside], np.nan)
-        return BatchResult(
-            outcome=self.status.astype(np.int8),
-            time_to_reach=time_to_reach,
-            t_end=self.t.copy(),
-            final=self.x.copy(),
-            distance=np.hypot(*(self.x[:, 0:2] - target).T),
-            min_W=self.min_W,
-            steps=self.steps,
-            rejected=self.rejected,
-            settled=self.settled,
-            names=names,
-            options=opts,
-            times=grid,
-            trajectories=self.samples,
-        )
 
 
 def integrate_or_error(
@@ -116,8 +54,7 @@ def integrate_or_error(
     try:
         if isinstance(law, LyapunovController):
             return integrate_batch(law, x0, options, progress)
-        target = (law.target.x, law.target.y)
-        return integrate_each(law, x0, target, options, progress)
+        return integrate_each(law, x0, options, progress)
     except SimError:
         raise
     except Exception as err:  # reported with the chunk's starts; the other chunks are kept
@@ -166,7 +103,7 @@ def integrate_batch(
     target = np.array((controller.target.x, controller.target.y))
     while True:
         done = _start_more(controller, st, opts, grid, target)
-        run = np.flatnonzero(st.started & (st.status == _RUNNING))
+        run = np.flatnonzero(st.started & (st.status == RUNNING))
         if run.size:
             done += _advance(controller, tableau, st, run, opts, grid, target, alpha)
         if progress is not None and done:
@@ -185,7 +122,7 @@ def _start_more(
 ) -> int:
     """Start waiting runs when fewer than half a batch are running; returns how many of
     them are finished at once (already settled)."""
-    running = int(np.count_nonzero(st.started & (st.status == _RUNNING)))
+    running = int(np.count_nonzero(st.started & (st.status == RUNNING)))
     if running > opts.batch_size // 2 or st.started.all():
         return 0
     new = np.flatnonzero(~st.started)[: opts.batch_size - running]
@@ -207,7 +144,7 @@ def _start_more(
         h0 = np.where((d0 > 1e-5) & (d1 > 1e-5), 0.01 * d0 / d1, 1e-6)
     st.h[new] = np.clip(h0, 1e-6, opts.h_max)
     _settle(controller, st, new, ev, x, opts)
-    return int(np.count_nonzero(st.status[new] != _RUNNING))
+    return int(np.count_nonzero(st.status[new] != RUNNING))
 
 
 def _settle(
@@ -258,8 +195,8 @@ def _advance(
         st.steps[acc] += 1
         _settle(controller, st, acc, end, x1, opts)
         left = min_W(end.W) < DOMAIN_EDGE
-        st.status[acc[left]] = LEFT_DOMAIN
-        finished = (st.status[acc] == _RUNNING) & (t1 >= opts.t_final)
+        st.status[acc[left]] = CROSSED
+        finished = (st.status[acc] == RUNNING) & (t1 >= opts.t_final)
         # Outcome of the runs that got to t_final: reached, trapped or moving.
         st.status[acc[finished]] = judge(controller, st.x[acc[finished]], end.G[finished], opts)
     st.rejected[run[~ok]] += 1
@@ -271,15 +208,15 @@ def _advance(
     factor = np.where(ok, factor, np.minimum(factor, 0.9))
     factor = np.where(np.isinf(attempt.error), 0.25, factor)
     st.h[run] = np.minimum(h * factor, opts.h_max)
-    still = st.status[run] == _RUNNING
+    still = st.status[run] == RUNNING
     tiny = still & (st.h[run] < opts.h_min)
     # A step of h_min that still crosses W = 0 puts the state on the wall to within what
     # the solver can resolve: the run has left D(V). Any other collapse is a failure.
-    st.status[run[tiny & attempt.crossed]] = LEFT_DOMAIN
+    st.status[run[tiny & attempt.crossed]] = CROSSED
     st.status[run[tiny & ~attempt.crossed]] = FAILED
-    too_long = (st.status[run] == _RUNNING) & (st.steps[run] + st.rejected[run] >= opts.max_steps)
+    too_long = (st.status[run] == RUNNING) & (st.steps[run] + st.rejected[run] >= opts.max_steps)
     st.status[run[too_long]] = FAILED
-    return int(np.count_nonzero(st.status[run] != _RUNNING))
+    return int(np.count_nonzero(st.status[run] != RUNNING))
 
 
 def _sample(

@@ -1,17 +1,20 @@
-"""Kinematic runs of any control law one start at a time, summarised as a batch.
+"""Kinematic runs one start at a time by LSODA, summarised as a batch.
 
 The batched integrator (`sim.integrate.batch`) is built around the paper's compiled
-law; a law without it (the CBF-QP filter, whose QP runs in Python) integrates each start
-by LSODA (`sim.integrate.kinematic.simulate_kinematic`, at the batch options' rtol and
-atol) and is judged from its end, more simply than the batched runs are:
+law. A law without it (the CBF-QP filter, the potential field, a user's law) integrates
+each start by LSODA here (`sim.integrate.kinematic.simulate_kinematic`); the same loop at
+the project's tight tolerances is the reference the batched integrator is measured
+against, for the paper's law. Each run is sampled on the batch's output grid and ends in
+one of the kinematic outcomes (`sim.outcome`):
 
-- left_domain: the run stopped where a W_i reached 0;
-- failed: the solver failed;
-- reached: within reach_tolerance of the target at t_final (as the physics maps judge);
-- trapped: elsewhere with |w_j| < rest_speed;
-- moving: neither.
+- crossed: the run stopped where a W_i reached 0; failed: the solver failed;
+- otherwise at t_final, for the paper's law by the batch's own judge (`judge`: at rest
+  by a minimum of its potential); for any other law, which has no potential to judge by,
+  reached within reach_tolerance of the target (as the physics maps judge), trapped
+  elsewhere with |w_j| < rest_speed, else moving.
 
-`min_W` is the smallest of each W_i over the run's samples (the output grid).
+`min_W` is the smallest of each W_i over the run's samples (the output grid); a stopped
+run ends at its stop's time, in its last sampled state.
 """
 
 from __future__ import annotations
@@ -20,15 +23,17 @@ from collections.abc import Callable
 
 import numpy as np
 
+from controller import LyapunovController
 from controller.law import ControlLaw
 from sim.common import Array
+from sim.integrate.batch_state import BatchState
 from sim.integrate.kinematic import simulate_kinematic
 from sim.integrate.options import BatchOptions
-from sim.integrate.outcomes import FAILED, LEFT_DOMAIN, MOVING, REACHED, TRAPPED, BatchResult
-from sim.trajectory import time_to_reach
+from sim.integrate.outcomes import CROSSED, FAILED, MOVING, REACHED, TRAPPED, BatchResult, judge
+from sim.integrate.rhs import evaluate
 
 JUDGED = (
-    "one start at a time by LSODA; left_domain: stopped at a W_i = 0; failed: the solver "
+    "one start at a time by LSODA; crossed: stopped at a W_i = 0; failed: the solver "
     "failed; else at t_final: reached within reach_tolerance, trapped with |w_j| < "
     "rest_speed elsewhere, else moving"
 )
@@ -37,58 +42,48 @@ JUDGED = (
 def integrate_each(
     law: ControlLaw,
     x0: Array,
-    target: tuple[float, float],
     options: BatchOptions,
     progress: Callable[[int], object] | None = None,
+    tolerances: tuple[float, float] | None = None,
 ) -> BatchResult:
     """Integrate the kinematic closed loop from each state x0 (n, 6) and judge the runs.
 
     Args:
         law: The control law.
         x0: Initial states (n, 6): (x1, x2, theta1, theta2, omega1, omega2).
-        target: The end-effector target [m].
-        options: t_final, tolerances, output step and thresholds.
+        options: t_final, output step and thresholds, and LSODA's rtol and atol unless
+            `tolerances` are given.
         progress: Called with 1 after each run.
+        tolerances: LSODA's (rtol, atol) instead of the options' (the reference runs at
+            `sim.integrate.kinematic`'s tight RTOL, ATOL).
 
     Returns:
-        Per-trajectory summaries, as `integrate_batch` gives them (no step counts).
+        Per-trajectory summaries, as `integrate_batch` gives them (steps and rejected are
+        0: LSODA does not report them).
     """
-    n, k = len(x0), len(law.names)
-    outcome = np.full(n, FAILED, dtype=np.int8)
-    reach, t_end = np.full(n, np.nan), np.zeros(n)
-    final, distance = np.array(x0, dtype=float), np.full(n, np.nan)
-    lowest = np.full((n, k), np.nan)
+    x0 = np.asarray(x0, dtype=float).reshape(-1, 6)
+    grid = options.grid()
+    st = BatchState(x0, len(law.names), grid, options.keep_trajectories)
+    target = np.array((law.target.x, law.target.y))
+    rtol, atol = tolerances or (options.rtol, options.atol)
+    st.started[:] = True
     for i, x in enumerate(x0):
-        tr = simulate_kinematic(
-            law, x, options.t_final, options.output_step, options.rtol, options.atol
-        )
-        d = np.hypot(tr.p[:, 0] - target[0], tr.p[:, 1] - target[1])
-        final[i] = np.concatenate((tr.p[-1], tr.q[-1], tr.w[-1]))
-        t_end[i], distance[i] = tr.t[-1], d[-1]
-        if k:
-            lowest[i] = tr.W.min(axis=0)
-        slow = bool(np.all(np.abs(tr.w[-1]) < options.rest_speed))
+        tr = simulate_kinematic(law, x, options.t_final, options.output_step, rtol, atol)
+        xs = np.concatenate((tr.p, tr.q, tr.w), axis=1)
+        st.x[i], st.t[i] = xs[-1], float(tr.t[-1]) if tr.stop is None else tr.stop.time
+        st.min_W[i] = tr.W.min(axis=0)
+        outside = np.flatnonzero(tr.distance((target[0], target[1])) > options.reach_tolerance)
+        st.last_outside[i] = outside[-1] if outside.size else -1
+        if st.samples is not None:
+            st.samples[i, : len(xs)] = xs
         if tr.stop is not None:
-            outcome[i] = LEFT_DOMAIN if tr.stop.left_domain else FAILED
-        elif d[-1] < options.reach_tolerance:
-            outcome[i] = REACHED
-            reached = time_to_reach(tr.t, d, options.reach_tolerance)
-            reach[i] = np.nan if reached is None else reached
+            st.status[i] = CROSSED if tr.stop.crossed else FAILED
+        elif isinstance(law, LyapunovController):
+            st.status[i] = judge(law, xs[-1:], evaluate(law, xs[-1:]).G, options)[0]
+        elif np.hypot(*(xs[-1, 0:2] - target)) < options.reach_tolerance:
+            st.status[i] = REACHED
         else:
-            outcome[i] = TRAPPED if slow else MOVING
+            st.status[i] = TRAPPED if np.all(np.abs(xs[-1, 4:6]) < options.rest_speed) else MOVING
         if progress is not None:
             progress(1)
-    return BatchResult(
-        outcome=outcome,
-        time_to_reach=reach,
-        t_end=t_end,
-        final=final,
-        distance=distance,
-        min_W=lowest,
-        steps=np.zeros(n, dtype=np.int64),
-        rejected=np.zeros(n, dtype=np.int64),
-        settled=np.zeros(n, dtype=bool),
-        names=law.names,
-        options=options,
-        times=options.grid(),
-    )
+    return st.result(law.names, options, grid, target)

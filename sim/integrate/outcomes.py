@@ -1,12 +1,14 @@
-"""How a kinematic run ended (`OUTCOMES`), judged from its end state, and the summaries
-of a batch of runs (`BatchResult`).
+"""How a kinematic run ended, judged from its end state, and the summaries of a batch of
+runs (`BatchResult`).
 
-Outcome of a run, from its state at t_final:
+The outcomes are the project's one vocabulary (`sim.outcome`), as indices into
+`sim.outcome.OUTCOMES` so that a batch keeps them in an int8 array. A kinematic run has
+these, from its state at t_final:
 
 - reached: within `reach_tolerance` of the target and at rest;
 - trapped: at rest elsewhere: by a local minimum of the potential that is not the target;
 - moving: neither;
-- left_domain: some W_i fell below `sim.integrate.kinematic.DOMAIN_EDGE` (the run stops there);
+- crossed: some W_i fell below `sim.integrate.kinematic.DOMAIN_EDGE` (the run stops there);
 - failed: the step size fell below `h_min` or the run took more than `max_steps` steps.
 
 How a run ends is judged from its last state (`judge`). It is slow when |w_j| <
@@ -34,14 +36,14 @@ from controller import LyapunovController, end_effector_jacobian
 from sim.common import Array, BoolArray
 from sim.integrate.curvature import curvature, eigen
 from sim.integrate.options import BatchOptions
+from sim.outcome import KINEMATIC_OUTCOMES, OUTCOMES
 
-OUTCOMES = ("reached", "trapped", "moving", "left_domain", "failed")
-REACHED, TRAPPED, MOVING, LEFT_DOMAIN, FAILED = range(len(OUTCOMES))
+REACHED, TRAPPED, MOVING, CROSSED, FAILED = (OUTCOMES.index(o) for o in KINEMATIC_OUTCOMES)
 
 
 def outcome_counts(outcome: NDArray[np.int8]) -> dict[str, int]:
-    """Number of runs per outcome, every outcome listed, of indices into `OUTCOMES` (n,)."""
-    return {name: int(np.sum(outcome == i)) for i, name in enumerate(OUTCOMES)}
+    """Number of runs per kinematic outcome, each listed, of indices into `OUTCOMES` (n,)."""
+    return {name: int(np.sum(outcome == OUTCOMES.index(name))) for name in KINEMATIC_OUTCOMES}
 
 
 @dataclass(frozen=True)
@@ -49,7 +51,7 @@ class BatchResult:
     """Per-trajectory summaries of a batch (n trajectories, k avoidance functions).
 
     Attributes:
-        outcome: Index into `OUTCOMES` (n,).
+        outcome: Index into `sim.outcome.OUTCOMES` (n,).
         time_to_reach: First output-grid time after which the distance stays within
             the tolerance; NaN unless reached [s] (n,).
         t_end: Time the run stopped: t_final, or earlier when settled, left D(V) or

@@ -5,16 +5,9 @@ The physics maps (every cell of the map's grid, ideal loop), the stress ladders 
 scenario's own start, one stress axis at a time) and the stress grids (stress axes
 crossed, over a sample of starts) are all lists of `Cell`s run here. Each run is the
 compiled closed loop (`sim.physics.loop.simulate_dynamic`) to t_final, and ends in one
-outcome:
-
-- `contact`: an arm geom touched an obstacle (first contact: time, pair, depth), at the
-  start already if the thick link sits in a wall there; a stop after it is recorded too;
-- `failed`: MuJoCo warned or the state turned non-finite (or MuJoCo refused the run);
-- `saturated`: a torque limit was hit and the run did not reach the target (it crossed
-  a barrier, or ended trapped or moving), the stop recorded;
-- `crossed`: a W_i reached 0 in discrete time, with no contact before (which, and when);
-- otherwise, at t_final: `reached` (within the tolerance), `trapped` (at rest elsewhere:
-  |w_j| below `REST_SPEED`) or `moving`.
+of the project's outcomes, by its priority rule (`sim.outcome`): the first contact
+decides (at the start already if the thick link sits in a wall there; a stop after it is
+recorded too); a stop that is not a crossing is `failed`, as is a run MuJoCo refused.
 
 Cells are gathered in order, so the results do not depend on who ran them.
 """
@@ -32,15 +25,14 @@ from controller import forward_kinematics
 from controller.cbf import QpError
 from sim.common import MODELS_DIR
 from sim.errors import InitialContact, ModelError
+from sim.outcome import EndState, decide
 from sim.outputs.report import Summary
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
 from sim.scenario import Scenario, parse_scenario
 from sim.studies.parallel import map_ordered
 
-OUTCOMES = ("reached", "trapped", "moving", "contact", "saturated", "crossed", "failed")
 REST_SPEED = 1e-3  # [rad/s]: the kinematic map's rest criterion, `BatchOptions.rest_speed`
-LETTERS = "RTMCSXF"  # one letter per outcome, for the grids of the JSON summaries
 IDEAL = Stress()  # the loop as the paper has it: no limit, exact model, no noise
 CHUNK = 16  # cells a worker runs before it reports back (the progress bar's step)
 JUDGED = (
@@ -138,14 +130,10 @@ def run_cell(
         out["stop"] = {"kind": tr.stop.kind, "t": round(tr.stop.time, 9)}
         if tr.stop.function is not None:
             out["stop"]["function"] = tr.stop.function
-        verdict = "crossed" if tr.stop.left_domain else "failed"
-    elif distance < tolerance:
-        verdict = "reached"
-    else:
-        verdict = "trapped" if bool(np.all(np.abs(tr.w[-1]) < REST_SPEED)) else "moving"
-    if verdict in ("crossed", "trapped", "moving") and physics.saturated_steps > 0:
-        verdict = "saturated"
-    out.setdefault("outcome", verdict)
+    end: EndState = "reached" if distance < tolerance else "moving"
+    if end == "moving" and bool(np.all(np.abs(tr.w[-1]) < REST_SPEED)):
+        end = "trapped"
+    out["outcome"] = decide(end, tr.stop, bool(tr.contact_episodes), physics.saturated_steps > 0)
     return out
 
 

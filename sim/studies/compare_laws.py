@@ -78,7 +78,7 @@ def _row(result: RunResult) -> dict[str, Any]:
         "peak_torque": report["max_abs_torque"],
         "rms_torque": np.sqrt(np.mean(applied**2, axis=0)).tolist() if len(applied) else None,
         "saturated_steps": report["saturated_steps"],
-        "crossed": stop.function if stop is not None and stop.left_domain else None,
+        "crossed": stop.function if stop is not None and stop.crossed else None,
         "stop": None if stop is None else str(stop),
         "law_notes": report["law_notes"],
     }

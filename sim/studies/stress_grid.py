@@ -19,11 +19,12 @@ import numpy as np
 
 from sim.common import MAX_RUNS, require_at_most
 from sim.errors import OptionError
+from sim.outcome import LETTERS, OUTCOMES, legend
 from sim.outputs.figure import save_figure
 from sim.outputs.files import write_json
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
-from sim.studies.cells import IDEAL, LETTERS, OUTCOMES, Cell, own_cell, run_cells
+from sim.studies.cells import IDEAL, Cell, own_cell, run_cells
 from sim.studies.stress import AXES, AXIS_UNITS, parse_values, stress_at, stress_header
 from sim.studies.sweep.domain import random_configurations
 
@@ -111,7 +112,7 @@ def stress_grid(
         "kind": "stress-grid",
         **stress_header(scenario, t_final, tolerance, seed),
         "axes": {axis: list(values) for axis, values in axes.items()},
-        "legend": dict(zip(LETTERS, OUTCOMES, strict=True)),
+        "legend": legend(),
         "starts": {
             "count": per_point,
             "first": "the scenario's own start; the others at rest, seeded, inside D(V)",
@@ -134,7 +135,7 @@ def _block(mine: list[dict[str, Any]], stress: Stress) -> dict[str, Any]:
     return {
         "stress": stress.as_json(),
         "counts": {o: found.count(o) for o in OUTCOMES},
-        "outcomes": "".join(LETTERS[OUTCOMES.index(o)] for o in found),
+        "outcomes": "".join(LETTERS[o] for o in found),
         "own_start": {"outcome": found[0], "final_distance": mine[0]["final_distance"]},
         "median_final_distance": float(np.median(final)) if final else None,
         # Where runs stopped, whatever their outcome (a contact's run stops too).

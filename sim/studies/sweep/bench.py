@@ -19,9 +19,9 @@ import numpy as np
 from controller import LyapunovController
 from sim.common import Array
 from sim.integrate.batch import integrate_batch, states_at_rest
+from sim.integrate.each import integrate_each
 from sim.integrate.kinematic import ATOL, RTOL
-from sim.integrate.outcomes import OUTCOMES
-from sim.integrate.reference import integrate_reference
+from sim.outcome import OUTCOMES
 from sim.scenario import Scenario
 from sim.studies.sweep.batch_way import batch_way
 from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain
@@ -49,7 +49,7 @@ def bench_sweep(
     The map's grid is the smallest n x n whose inside cells number at least `points`;
     `points` of them, evenly spread, are integrated by `integrate_batch` (wall clock,
     peak resident memory of the process after it). A seeded sample of `sample` of those
-    is then run one by one by `integrate_reference` twice: at the batch's own tolerances
+    is then run one by one by `integrate_each` twice: at the batch's own tolerances
     (the per-start `solve_ivp` loop a user would write: the speed-up is against this) and
     at the project's tight ones (rtol 1e-10, atol 1e-12: the outcomes the map must
     agree with), each with a terminal event at W_i = DOMAIN_EDGE; and by the batch again
@@ -82,11 +82,11 @@ def bench_sweep(
     matched_tolerances = (batch.rtol, batch.atol)
     with bars(len(pick), "per-trajectory LSODA, same tolerance") as bar:
         start = time.perf_counter()
-        matched = integrate_reference(controller, x0[pick], batch, bar, matched_tolerances)
+        matched = integrate_each(controller, x0[pick], batch, bar, matched_tolerances)
         matched_wall = time.perf_counter() - start
     with bars(len(pick), "per-trajectory LSODA, tight") as bar:
         start = time.perf_counter()
-        reference = integrate_reference(controller, x0[pick], batch, bar)
+        reference = integrate_each(controller, x0[pick], batch, bar, (RTOL, ATOL))
         ref_wall = time.perf_counter() - start
     start = time.perf_counter()
     again = integrate_batch(controller, x0[pick], replace(batch, settle=False))

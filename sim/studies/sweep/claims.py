@@ -8,7 +8,8 @@ from typing import Any
 import numpy as np
 
 from sim.common import Array
-from sim.integrate.outcomes import OUTCOMES, REACHED
+from sim.integrate.outcomes import REACHED
+from sim.outcome import OUTCOMES
 from sim.scenario import Scenario
 from sim.studies.sweep.header import summary_header
 from sim.studies.sweep.options import SweepOptions

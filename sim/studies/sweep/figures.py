@@ -10,14 +10,24 @@ import numpy as np
 
 from controller import elbow_position, forward_kinematics
 from sim.common import Array
-from sim.integrate.outcomes import OUTCOMES, TRAPPED
+from sim.integrate.outcomes import TRAPPED
+from sim.outcome import OUTCOMES
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import target_configurations
 from sim.studies.sweep.params import ParameterSweep
 from sim.studies.sweep.roa import RoaMap, trap_sites
 
-# Outcome colours of the maps, in the order of `OUTCOMES`.
-COLOURS = ("tab:green", "tab:red", "tab:orange", "tab:purple", "black")
+# One colour per outcome on every map, kinematic or physical (red for touching).
+COLOURS = {
+    "reached": "tab:green",
+    "trapped": "tab:red",
+    "moving": "tab:orange",
+    "contact": "crimson",
+    "saturated": "gold",
+    "crossed": "tab:purple",
+    "failed": "black",
+}
+OUTCOME_COLOURS = tuple(COLOURS[o] for o in OUTCOMES)
 OUTSIDE_COLOUR = "0.92"
 
 
@@ -31,7 +41,7 @@ def roa_figure(m: RoaMap) -> Any:
     fig, axes = plt.subplots(1, 3, figsize=(16, 5.6), layout="constrained")
     extent = (*np.degrees(edges(m.theta2)), *np.degrees(edges(m.theta1)))
     ax = axes[0]
-    outcome_panel(ax, m.outcome_grid(), COLOURS, OUTCOMES, m.result.counts(), extent, 8)
+    outcome_panel(ax, m.outcome_grid(), OUTCOME_COLOURS, OUTCOMES, m.result.counts(), extent, 8)
     ax.set_title(f"outcome at t = {m.result.options.t_final:g} s, from rest")
     ax = axes[1]
     times = np.ma.masked_invalid(m.time_grid())
@@ -85,7 +95,7 @@ def outcome_panel(
     fontsize: float,
 ) -> None:
     """Cells coloured by outcome (grid of indices into `names`, -1 outside D(V)), and a
-    legend of the outcomes that occur with their counts."""
+    legend of the outcomes that occur with their counts (a name not counted is absent)."""
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
@@ -102,7 +112,7 @@ def outcome_panel(
     handles = [
         Patch(color=c, label=f"{n} ({counts[n]})")
         for n, c in zip(names, colours, strict=True)
-        if counts[n]
+        if counts.get(n)
     ]
     handles.append(Patch(color=OUTSIDE_COLOUR, label="outside D(V)"))
     ax.legend(handles=handles, loc="upper right", fontsize=fontsize)
@@ -133,7 +143,7 @@ def _workspace_panel(ax: Any, m: RoaMap) -> None:
     s, r = m.scenario, m.result
     q = m.configurations()
     ee = forward_kinematics(s.geometry, q)
-    for i, (name, colour) in enumerate(zip(OUTCOMES, COLOURS, strict=True)):
+    for i, (name, colour) in enumerate(zip(OUTCOMES, OUTCOME_COLOURS, strict=True)):
         sel = r.outcome == i
         if sel.any():
             ax.scatter(

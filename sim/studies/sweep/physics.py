@@ -15,9 +15,10 @@ from typing import Any
 import numpy as np
 
 from sim.common import Array, BoolArray
+from sim.outcome import LETTERS, OUTCOMES, legend
 from sim.outputs.report import project_path, versions
 from sim.scenario import Scenario
-from sim.studies.cells import JUDGED, LETTERS, OUTCOMES, REST_SPEED, Cell, run_cells
+from sim.studies.cells import JUDGED, REST_SPEED, Cell, run_cells
 from sim.studies.sweep.domain import grid_configurations
 from sim.studies.sweep.options import Progress
 from sim.studies.sweep.roa import RoaMap, roa_grid
@@ -144,9 +145,11 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
         },
         "errors": [{"cell": i, "error": r["error"]} for i, r in enumerate(runs) if "error" in r],
         "outcome_grid": {
-            "legend": dict(zip(LETTERS, OUTCOMES, strict=True)) | {".": "outside D(V)"},
+            "legend": legend() | {".": "outside D(V)"},
             "rows": "theta1 ascending (one row each); columns: theta2 ascending",
-            "cells": ["".join("." if v < 0 else LETTERS[v] for v in row) for row in grid],
+            "cells": [
+                "".join("." if v < 0 else LETTERS[OUTCOMES[v]] for v in row) for row in grid
+            ],
         },
         "versions": versions(),
     }

@@ -7,23 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from sim.integrate.outcomes import OUTCOMES as KINEMATIC_OUTCOMES
-from sim.studies.cells import OUTCOMES
-from sim.studies.sweep.figures import COLOURS, edges, mark_states, outcome_panel
+from sim.outcome import OUTCOMES
+from sim.studies.sweep.figures import OUTCOME_COLOURS, edges, mark_states, outcome_panel
 from sim.studies.sweep.physics import PhysicsMap
 from sim.studies.sweep.roa import RoaMap
 
-# Physics outcomes: the kinematic map's colours for the shared ones, then contact (red
-# for touching), saturated, crossed and failed.
-PHYSICS_COLOURS = (
-    "tab:green",
-    "tab:red",
-    "tab:orange",
-    "crimson",
-    "gold",
-    "tab:purple",
-    "black",
-)
 AGREE, KINEMATIC_ONLY, PHYSICS_ONLY, NEITHER = range(4)
 VERDICT_COLOURS = ("#cfe8cf", "crimson", "tab:blue", "0.6")
 VERDICTS = (
@@ -43,7 +31,7 @@ def physics_figure(kinematic: RoaMap, physics: PhysicsMap) -> Any:
     extent = (*np.degrees(edges(physics.theta2)), *np.degrees(edges(physics.theta1)))
     k_grid, p_grid = kinematic.outcome_grid(), physics.outcome_grid()
     k_counts, p_counts = kinematic.result.counts(), physics.counts()
-    reached_k = k_grid == KINEMATIC_OUTCOMES.index("reached")
+    reached_k = k_grid == OUTCOMES.index("reached")
     reached_p = p_grid == OUTCOMES.index("reached")
     verdict = np.select(
         [reached_k & reached_p, reached_k & ~reached_p, ~reached_k & reached_p],
@@ -53,8 +41,8 @@ def physics_figure(kinematic: RoaMap, physics: PhysicsMap) -> Any:
     verdict[~physics.inside] = -1
     v_counts = [int(np.sum(verdict == v)) for v in range(4)]
     panels = (
-        (k_grid, COLOURS, KINEMATIC_OUTCOMES, k_counts, "kinematic model (system (4))"),
-        (p_grid, PHYSICS_COLOURS, OUTCOMES, p_counts, "MuJoCo: thick links, masses, dt = 1 ms"),
+        (k_grid, OUTCOME_COLOURS, OUTCOMES, k_counts, "kinematic model (system (4))"),
+        (p_grid, OUTCOME_COLOURS, OUTCOMES, p_counts, "MuJoCo: thick links, masses, dt = 1 ms"),
         (
             verdict,
             VERDICT_COLOURS,

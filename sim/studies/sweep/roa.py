@@ -13,7 +13,8 @@ from controller import LyapunovController
 from sim.common import MODELS_DIR, Array, BoolArray
 from sim.errors import RunFailed
 from sim.integrate.batch import integrate_or_error, states_at_rest
-from sim.integrate.outcomes import LEFT_DOMAIN, OUTCOMES, TRAPPED, BatchResult, outcome_counts
+from sim.integrate.outcomes import CROSSED, TRAPPED, BatchResult, outcome_counts
+from sim.outcome import KINEMATIC_OUTCOMES, LETTERS, OUTCOMES, legend
 from sim.scenario import Scenario, parse_scenario
 from sim.studies.parallel import map_ordered
 from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain, initial_state
@@ -189,8 +190,7 @@ def roa_summary(m: RoaMap) -> dict[str, Any]:
     and `failed_chunks` (starts and error) when a chunk raised."""
     r, grid = m.result, m.outcome_grid()
     q = m.configurations()
-    letters = "RTMLF"
-    rows = ["".join("." if v < 0 else letters[v] for v in row) for row in grid]
+    rows = ["".join("." if v < 0 else LETTERS[OUTCOMES[v]] for v in row) for row in grid]
     summary = summary_header(m.scenario, "roa", r.options)
     summary.update(
         {
@@ -209,7 +209,7 @@ def roa_summary(m: RoaMap) -> dict[str, Any]:
             "time_to_reach": _stats(r.time_to_reach),
             "settled_early": int(r.settled.sum()),
             "traps": trap_sites(r, m.scenario.controller()),
-            "left_domain_by_W": _left_by_W(r),
+            "crossed_by_W": _left_by_W(r),
             "initial_state": {
                 "theta_deg": np.degrees(m.scenario.theta0).round(6).tolist(),
                 "omega_deg": np.degrees(m.scenario.omega0).round(6).tolist(),
@@ -217,7 +217,7 @@ def roa_summary(m: RoaMap) -> dict[str, Any]:
                 **_run_summary(m.own, 0),
             },
             "outcome_grid": {
-                "legend": dict(zip(letters, OUTCOMES, strict=True)) | {".": "outside D(V)"},
+                "legend": legend(KINEMATIC_OUTCOMES) | {".": "outside D(V)"},
                 "rows": "theta1 ascending (one row each); columns: theta2 ascending",
                 "cells": rows,
             },
@@ -254,6 +254,6 @@ def _run_summary(result: BatchResult, i: int) -> dict[str, Any]:
 
 
 def _left_by_W(r: BatchResult) -> dict[str, int]:
-    left = np.flatnonzero(r.outcome == LEFT_DOMAIN)
+    left = np.flatnonzero(r.outcome == CROSSED)
     names = [r.names[int(np.argmin(r.min_W[i]))] for i in left]
     return {name: names.count(name) for name in sorted(set(names))}
