@@ -17,6 +17,11 @@ from typing import TYPE_CHECKING
 
 import pytest
 
+# The rendering backend that `sim` picks when it is imported first; a test module that
+# imports mujoco before sim (isort puts it first) would otherwise fix MuJoCo's default
+# GL for that whole worker, and every render after it fails to make an EGL context.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 if TYPE_CHECKING:  # the project is imported by the fixtures: xdist's controller runs none
     from sim import RunResult, Scenario
 

@@ -1,4 +1,5 @@
-"""The compiled closed loop: the same physics as a plain loop through the bindings."""
+"""The closed loop (`compiled.advance`): the same physics as a plain loop through the
+bindings, whether the law is evaluated compiled or in Python, compiled or interpreted."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 
 import sim.physics.loop as loop
-from controller import AvoidanceTerm, forward_kinematics
+from controller import AvoidanceTerm, LyapunovController, forward_kinematics
 from helpers import BlindRoof
 from sim import Scenario
 from sim.cli import main
@@ -46,13 +47,14 @@ def plain_loop(scenario: Scenario, t_final: float) -> tuple[np.ndarray, list[Con
 
 @pytest.fixture
 def compiled_only(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Fail if a run falls back to the Python loop."""
+    """Fail if a run evaluates the law in Python or interprets the loop."""
 
-    def refuse(*_args: object) -> None:
-        raise AssertionError("the Python loop ran")
+    def refuse(*_args: object, **_kwargs: object) -> None:
+        raise AssertionError("the law or the loop ran in Python")
 
     assert compiled.available()
-    monkeypatch.setattr(loop, "_simulate_python", refuse)
+    monkeypatch.setattr(LyapunovController, "watch", refuse)
+    monkeypatch.setattr(compiled, "interpreted", refuse)
 
 
 @pytest.mark.parametrize("variant", ["clearance", "paper"])
@@ -68,10 +70,11 @@ def test_the_compiled_loop_is_the_plain_python_loop(
     assert len(contacts) == (341 if variant == "paper" else 0)
 
 
-def test_the_python_loop_gives_the_compiled_loop_bit_for_bit_under_stress(
+def test_the_law_evaluated_in_python_gives_the_compiled_laws_run_bit_for_bit_under_stress(
     scenario2: Scenario, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Noise, held control and a torque limit: both loops, the same numbers and stop."""
+    """Noise, held control and a torque limit: the law compiled in the loop and the law
+    handed to Python at each step, the same numbers and stop."""
     s = scenario2.with_variant("clearance")
     options = DynamicOptions(
         stress=Stress(torque_limit=(8000.0, 8000.0), noise=(1e-4, 1e-3), seed=3, control_every=2)
@@ -86,8 +89,8 @@ def test_the_python_loop_gives_the_compiled_loop_bit_for_bit_under_stress(
     assert fast.min_W == slow.min_W and fast.min_clearance == slow.min_clearance
 
 
-def test_a_users_own_avoidance_function_runs_on_the_python_loop(scenario2: Scenario) -> None:
-    """A non-affine W cannot be compiled: the bindings' loop runs it, to the same physics."""
+def test_a_users_own_avoidance_function_is_evaluated_in_python(scenario2: Scenario) -> None:
+    """A non-affine W cannot be compiled: the loop hands each step's law to Python."""
     s = scenario2.with_variant("clearance")
     controller = s.controller()
     roof = replace(controller, terms=(*controller.terms, AvoidanceTerm(BlindRoof(), 1e-3)))
@@ -112,10 +115,11 @@ def test_a_mujoco_error_is_one_line_before_the_compiled_loop_runs(
     assert not out.exists()
 
 
-def test_on_another_mujoco_the_bindings_loop_runs_and_says_so_once(
+def test_on_another_mujoco_the_loop_is_interpreted_and_says_so_once(
     scenario2: Scenario, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """An undeclared MuJoCo version: one line of notice, then the same numbers, slower."""
+    """An undeclared MuJoCo version: one line of notice, then the loop's own code run by
+    the interpreter through the bindings: the same numbers, slower."""
     s = scenario2.with_variant("clearance")
     fast = simulate_dynamic(s, s.controller(), 0.5, DynamicOptions())
     monkeypatch.setattr(compiled, "available", lambda: False)
@@ -123,10 +127,11 @@ def test_on_another_mujoco_the_bindings_loop_runs_and_says_so_once(
     slow = [simulate_dynamic(s, s.controller(), 0.5, DynamicOptions()) for _ in range(2)]
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "declared for MuJoCo 4.0.1" in err, err
-    np.testing.assert_array_equal(fast.q, slow[0].q)
+    for name in ("q", "w", "V", "W", "tau", "clearance"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow[0], name), err_msg=name)
 
 
-def test_a_run_longer_than_one_compiled_call_is_the_python_loops(
+def test_a_run_longer_than_one_compiled_call_loses_no_step(
     scenario2: Scenario, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Past STEPS_PER_CALL steps the compiled loop hands back and resumes: no step lost."""

@@ -1,16 +1,21 @@
 """The closed loop compiled: physics steps, the law and inverse dynamics in one numba loop.
 
-`advance` runs the steps of `sim.physics.loop` without returning to Python: mj_step1,
-the compiled law (`controller.compiled.law`), qacc = u on the controller's own data,
-mj_inverse, ctrl = qfrc_inverse / gear (clipped to the torque limits), mj_step2 (mj_step
-for RK4). It calls MuJoCo's C functions by their symbol names (numba `ExternalFunction`s over
+`advance` is the loop's semantics, written once for every law: mj_step1, the law's W, V
+and stops, the measured state under noise, u, qacc = u on the controller's own data,
+mj_inverse, ctrl = qfrc_inverse / gear (clipped to the torque limits, held between
+control updates), the samples, mj_step2 (mj_step for RK4). A law with an affine table is
+evaluated inside it (`controller.compiled.law`); any other law is evaluated by Python at
+two hand-backs per step, so that it runs the same steps, not a copy of them.
+
+`advance` calls MuJoCo's C functions by their symbol names (numba `ExternalFunction`s over
 the library the bindings ship, loaded with llvmlite); MjData's arrays (qpos, qvel,
 ctrl, sensordata, the warning counters, the controller data's qacc and qfrc_inverse)
 are NumPy views of the structs, which the compiled code reads and writes directly.
 
 It hands back to Python (`PAUSE`) whenever something only the bindings can record
 happens: a distance sensor reads within `CONTACT_WATCH` of contact (Python reads
-MjData.contact), or an observer wants every step (renders); and it stops at a barrier
+MjData.contact), an observer wants every step (renders), or a law is evaluated in Python
+(`PAUSE` for W and V, `COMMAND` for u); and it stops at a barrier
 crossing, a non-finite state (`STOP`) or a MuJoCo warning (`WARN`), which Python turns
 into a `Stop`. Samples, smallest W and clearances, held torques and saturation are
 recorded in arrays the caller owns.
@@ -19,7 +24,9 @@ Two hazards of calling the C library directly: nothing checks the signatures, an
 `mju_error` inside a compiled call ends the process instead of raising
 `mujoco.FatalError`. So the compiled path is declared only for the MuJoCo versions in
 `SUPPORTED_MUJOCO` (whose signatures of the four functions were checked), and the caller
-takes one step of the same model through the bindings first (`sim.physics.loop`).
+takes one step of the same model through the bindings first (`sim.physics.loop`). On any
+other version the same code runs in the interpreter, MuJoCo called through the bindings
+(`interpreted`).
 """
 
 from __future__ import annotations
@@ -27,6 +34,8 @@ from __future__ import annotations
 import glob
 import math
 import os
+from collections.abc import Callable
+from types import FunctionType
 
 import llvmlite.binding as llvm
 import mujoco
@@ -45,14 +54,17 @@ SUPPORTED_MUJOCO = ("4.0.1",)
 # contact equals the smallest sensor reading to 1e-6 relative), so 1 mm is ample.
 CONTACT_WATCH = 1e-3
 
-DONE, PAUSE, STOP, WARN = 0, 1, 2, 3
+DONE, PAUSE, STOP, WARN, COMMAND = 0, 1, 2, 3, 4
 # Steps the compiled loop runs before it hands back to Python anyway, so that Ctrl-C is
 # seen within a second or so (Python checks for signals only between calls). Passed to
 # `advance` in its flags, not read as a global, which numba would freeze into the cache.
 STEPS_PER_CALL = 100_000
 
 # Indices of the integer state `ints` that `advance` reads and updates.
-K, SAMPLES, SATURATED, STEP1_DONE, SATURATING = 0, 1, 2, 3, 4
+K, SAMPLES, SATURATED, PHASE, SATURATING = 0, 1, 2, 3, 4
+# Where step K stands: mj_step1 not yet called; called and handed to Python; its
+# measured state handed to Python for u.
+STEPPING, OBSERVED, COMMANDED = 0, 1, 2
 
 
 def _load_library() -> bool:
@@ -118,6 +130,19 @@ def advance(
 ) -> int:
     """Steps k = ints[K] .. n_steps of the closed loop, until done or Python must act.
 
+    The loop's semantics, for every law: at each step, the state after mj_step1; W and
+    V of that true state (a stop if some W_i <= 0 or V is not finite; a MuJoCo warning
+    checked at sample steps); at each control update, the measured state (the true one
+    plus its row of `noise`), u of the law at it, qacc = u on the controller's data,
+    mj_inverse, the torques clipped to the limits and held until the next update; the
+    sample; mj_step2 (mj_step for RK4).
+
+    A compiled law (flags[8] = 0) is evaluated here from its affine table. For a law
+    numba cannot call (flags[8] = 1) Python evaluates it, at two hand-backs: after
+    mj_step1 (`PAUSE`, phase OBSERVED) it writes W (k,) and V (scratch[5]) of the true
+    state; at a control update (`COMMAND`, phase COMMANDED) it reads the measured state
+    from iqpos, iqvel and writes u to out[0:2]. Either way it calls again.
+
     Args:
         addresses: Plant model, plant data, controller model, controller data (4,).
         qpos: Plant joint angles (2,) [rad] (a view of MjData).
@@ -131,89 +156,98 @@ def advance(
         iqfrc: Controller data's qfrc_inverse (nv,).
         dofs: DOF of each motor's joint (2,).
         gear: Each motor's gear (2,).
-        table: (target x, target y, alpha1, alpha2, l2) of the law.
-        A: Affine avoidance coefficients (k, 8).
+        table: (target x, target y, alpha1, alpha2, l2) of a compiled law.
+        A: Affine avoidance coefficients (k, 8) of a compiled law.
         c: Affine avoidance offsets (k,).
         beta: Control parameters (k,).
         settings: (dt [s], l1 [m], l2 [m], contact watch threshold [m]).
         flags: (n_steps, stride, control_every, rk4, limited, noisy, pause_each_step,
-            steps_per_call).
+            steps_per_call, law_in_python).
         limit: Torque limits (2,) [N m], used when limited.
         noise: Measurement noise per control update (updates, 4): on q, then on omega.
         ints: Loop state, updated: K (next step), SAMPLES (recorded), SATURATED (steps),
-            STEP1_DONE (Python has handled this step's positions), SATURATING.
+            PHASE (where step K stands: STEPPING, OBSERVED, COMMANDED), SATURATING.
         tau: Torques held over the steps (2,) [N m], updated.
         min_W: Smallest W per function so far (k,), updated.
         min_clearance: Smallest clearance per pair so far (m,), updated.
-        scratch: Work space (>= 6,).
+        scratch: Work space (>= 6,); scratch[5] holds V.
         W: Work space and, on return, W at step K (k,).
         gp: Work space (k, 2).
         gq: Work space (k, 2).
-        out: Work space and, on return, (u, G) at step K (4,); scratch[0] holds V.
+        out: Work space and, on return, (u, G) at step K (4,).
         samples: Out: per sample (t, p, q, w, V, tau) (rows, 10).
         sample_W: Out: W per sample (rows, k).
         sample_clearance: Out: clearance per sample (rows, m).
 
     Returns:
-        DONE (k reached n_steps, sampled), PAUSE (with STEP1_DONE set: Python records
-        contacts or observes, then calls again; without it: flags[7] steps ran,
-        call again), STOP (W_i <= 0 or V not finite at step K,
-        not sampled) or WARN (MuJoCo warned, at a sample step, not sampled).
+        DONE (k reached n_steps, sampled), PAUSE (in phase OBSERVED: Python records
+        contacts, observes, evaluates a Python law, then calls again; in phase STEPPING:
+        flags[7] steps ran, call again), COMMAND (a Python law's u is due), STOP
+        (W_i <= 0 or V not finite at step K, not sampled) or WARN (MuJoCo warned, at a
+        sample step, not sampled).
     """
     m, d, mi, di = addresses[0], addresses[1], addresses[2], addresses[3]
     dt, l1, l2, watch = settings[0], settings[1], settings[2], settings[3]
     n_steps, stride, control_every = flags[0], flags[1], flags[2]
     rk4, limited, noisy, pause_each_step = flags[3] != 0, flags[4] != 0, flags[5] != 0, flags[6]
+    in_python = flags[8] != 0
     k = ints[K]
     stop_at = k + flags[7]
     while True:
-        if ints[STEP1_DONE] == 0 and k >= stop_at:
-            ints[K] = k
-            return PAUSE
-        if ints[STEP1_DONE] == 0:
+        phase = ints[PHASE]
+        if phase == STEPPING:
+            if k >= stop_at:
+                ints[K] = k
+                return PAUSE
             _step1(m, d)
             nearest = np.inf
             for i in range(sensordata.shape[0]):
                 nearest = min(nearest, sensordata[i])
             if pause_each_step != 0 or nearest < watch:
                 ints[K] = k
-                ints[STEP1_DONE] = 1
+                ints[PHASE] = OBSERVED
                 return PAUSE
-        ints[STEP1_DONE] = 0
-        for i in range(sensordata.shape[0]):
-            min_clearance[i] = min(min_clearance[i], sensordata[i])
         q0, q1, w0, w1 = qpos[0], qpos[1], qvel[0], qvel[1]
         fk_one(l1, l2, q0, q1, scratch)
         p0, p1 = scratch[0], scratch[1]
-        affine_one(A, c, p0, p1, q0, q1, W, gp, gq)
-        V = law(p0, p1, q0, q1, w0, w1, table, beta, W, gp, gq, out)
-        smallest = np.inf
-        for i in range(W.shape[0]):
-            min_W[i] = min(min_W[i], W[i])
-            smallest = min(smallest, W[i])
-        scratch[5] = V
-        ints[K] = k
-        if not (smallest > 0 and math.isfinite(V)):
-            return STOP
-        if k % stride == 0:
-            for i in range(warnings.shape[0]):
-                if warnings[i] != 0:
-                    return WARN
-        if k % control_every == 0:
-            u0, u1 = out[0], out[1]
-            mq0, mq1, mw0, mw1 = q0, q1, w0, w1
-            if noisy:
-                row = k // control_every
-                mq0 += noise[row, 0]
-                mq1 += noise[row, 1]
-                mw0 += noise[row, 2]
-                mw1 += noise[row, 3]
-                fk_one(l1, l2, mq0, mq1, scratch)
-                affine_one(A, c, scratch[0], scratch[1], mq0, mq1, W, gp, gq)
-                law(scratch[0], scratch[1], mq0, mq1, mw0, mw1, table, beta, W, gp, gq, out)
-                u0, u1 = out[0], out[1]
-            iqpos[0], iqpos[1], iqvel[0], iqvel[1] = mq0, mq1, mw0, mw1
-            iqacc[0], iqacc[1] = u0, u1
+        control = k % control_every == 0
+        if phase != COMMANDED:
+            for i in range(sensordata.shape[0]):
+                min_clearance[i] = min(min_clearance[i], sensordata[i])
+            if not in_python:
+                affine_one(A, c, p0, p1, q0, q1, W, gp, gq)
+                scratch[5] = law(p0, p1, q0, q1, w0, w1, table, beta, W, gp, gq, out)
+            smallest = np.inf
+            for i in range(W.shape[0]):
+                min_W[i] = min(min_W[i], W[i])
+                smallest = min(smallest, W[i])
+            ints[K] = k
+            ints[PHASE] = STEPPING
+            if not (smallest > 0 and math.isfinite(scratch[5])):
+                return STOP
+            if k % stride == 0:
+                for i in range(warnings.shape[0]):
+                    if warnings[i] != 0:
+                        return WARN
+            if control:
+                mq0, mq1, mw0, mw1 = q0, q1, w0, w1
+                if noisy:
+                    row = k // control_every
+                    mq0 += noise[row, 0]
+                    mq1 += noise[row, 1]
+                    mw0 += noise[row, 2]
+                    mw1 += noise[row, 3]
+                iqpos[0], iqpos[1], iqvel[0], iqvel[1] = mq0, mq1, mw0, mw1
+                if in_python:
+                    ints[PHASE] = COMMANDED
+                    return COMMAND
+                if noisy:  # the law at the measured state; W sampled at the true one below
+                    fk_one(l1, l2, mq0, mq1, scratch)
+                    affine_one(A, c, scratch[0], scratch[1], mq0, mq1, W, gp, gq)
+                    law(scratch[0], scratch[1], mq0, mq1, mw0, mw1, table, beta, W, gp, gq, out)
+        ints[PHASE] = STEPPING
+        if control:
+            iqacc[0], iqacc[1] = out[0], out[1]
             _inverse(mi, di)
             for j in range(2):
                 tau[j] = iqfrc[dofs[j]] / gear[j]
@@ -224,11 +258,14 @@ def advance(
                     tau[j] = min(max(tau[j], -limit[j]), limit[j])
         if k % stride == 0 or k == n_steps:
             row = ints[SAMPLES]
-            values = (k * dt, p0, p1, q0, q1, w0, w1, V, tau[0], tau[1])
+            values = (k * dt, p0, p1, q0, q1, w0, w1, scratch[5], tau[0], tau[1])
             for i in range(10):
                 samples[row, i] = values[i]
-            # W at the true state: the noisy branch reused W for the measured one.
-            affine_one(A, c, p0, p1, q0, q1, sample_W[row], gp, gq)
+            if in_python:
+                for i in range(W.shape[0]):
+                    sample_W[row, i] = W[i]
+            else:  # W at the true state: a noisy update reused W for the measured one
+                affine_one(A, c, p0, p1, q0, q1, sample_W[row], gp, gq)
             for i in range(sensordata.shape[0]):
                 sample_clearance[row, i] = sensordata[i]
             ints[SAMPLES] = row + 1
@@ -241,6 +278,26 @@ def advance(
         else:
             _step2(m, d)
         k += 1
+
+
+def interpreted(
+    models: dict[int, mujoco.MjModel], datas: dict[int, mujoco.MjData]
+) -> Callable[..., int]:
+    """`advance`'s own code run by the interpreter, its MuJoCo calls made through the
+    bindings (`models` and `datas` by address): the loop where the compiled one may not
+    run (a MuJoCo version it is not declared for), slower, with the same steps."""
+
+    def bound(f: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> Callable[[int, int], None]:
+        return lambda m, d: f(models[m], datas[d])
+
+    source = advance.py_func
+    calls = {
+        "_step1": bound(mujoco.mj_step1),
+        "_step2": bound(mujoco.mj_step2),
+        "_step": bound(mujoco.mj_step),
+        "_inverse": bound(mujoco.mj_inverse),
+    }
+    return FunctionType(source.__code__, {**source.__globals__, **calls}, source.__name__)
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -124,9 +124,10 @@ def simulate_dynamic(
     barrier), if the state turns non-finite or if MuJoCo warns. W, V and the stop are
     those of the true state, whatever noise the controller sees.
 
-    The loop runs compiled (`sim.physics.compiled`) when the law's avoidance functions
-    are all affine and the installed MuJoCo is one the compiled path is declared for;
-    otherwise, in Python through the bindings, with the same steps.
+    The steps are those of `sim.physics.compiled.advance` for every law: a law whose
+    avoidance functions are all affine is evaluated inside the compiled loop, any other
+    law (the CBF filter, the potential field, a user's) by Python at each step. On a
+    MuJoCo version the compiled loop is not declared for, the same code is interpreted.
 
     Args:
         scenario: Scene and initial state.
@@ -150,19 +151,21 @@ def simulate_dynamic(
     with quiet_warnings():
         setup = _Setup.of(scenario, controller, t_final, options)
         table = controller.affine_table() if COMPILED else None
-        if table is not None and not compiled.available():
+        if not compiled.available():
             _notice_once(
                 f"note: the compiled loop is declared for MuJoCo "
                 f"{', '.join(compiled.SUPPORTED_MUJOCO)}, not {mujoco.__version__}; "
-                "running the loop through the bindings (slower, the same physics)"
+                "running its steps in the interpreter through the bindings (slower, the "
+                "same physics)"
             )
-            table = None
-        if table is None:
-            return _simulate_python(setup, observer)
-        return _simulate_compiled(setup, table, observer)
+        try:
+            return _simulate(setup, table, observer)
+        except mujoco.FatalError as err:
+            raise ModelError(f"MuJoCo failed during the run: {one_line(err)}") from None
 
 
-# Whether dynamic runs may take the compiled loop (tests compare the two paths).
+# Whether a law with an affine table is evaluated compiled, in the loop, or in Python
+# like any other law (tests compare the two).
 COMPILED = True
 _NOTICES: set[str] = set()
 
@@ -222,8 +225,8 @@ def noise_table(stress: Stress, updates: int) -> Array | None:
     """The measurement noise of each control update: on q (2) then on omega (2).
 
     Drawn at once from the seeded generator, in the order a draw per update would take
-    (`rng.normal(0, s, 2)` is `s * rng.standard_normal(2)`), so that the compiled loop
-    and the Python loop see the same noise; None without noise.
+    (`rng.normal(0, s, 2)` is `s * rng.standard_normal(2)`), so that a law compiled
+    and a law evaluated in Python see the same noise; None without noise.
     """
     if not any(stress.noise):
         return None
@@ -247,76 +250,19 @@ def _rehearse(
         raise ModelError(f"model {scenario.model_path}: MuJoCo failed: {one_line(err)}") from None
 
 
-def _simulate_python(s: _Setup, observer: Observer | None) -> Trajectory:
-    try:
-        return _python_steps(s, observer)
-    except mujoco.FatalError as err:
-        raise ModelError(f"MuJoCo failed during the run: {one_line(err)}") from None
-
-
-def _python_steps(s: _Setup, observer: Observer | None) -> Trajectory:
-    model, data, controller = s.model, s.data, s.controller
-    geometry = controller.geometry
-    control_every = s.options.stress.control_every
-    saturated, saturating = 0, False
-    tau = np.zeros(2)
-    samples: list[tuple[float, Array, Array, Array, float, Array, Array, Array]] = []
-    contacts: list[Contact] = []
-    min_W = np.full(len(controller.names), np.inf)
-    min_clearance = np.full(len(s.queries.clearance_names), np.inf)
-    notes: dict[str, tuple[int, float]] = {}  # what the law gave up: (updates, first t)
-    stop = None
-    for k in range(s.n_steps + 1):
-        # Positions and velocities at t_k: collisions and distance sensors of this state.
-        mujoco.mj_step1(model, data)
-        now = s.queries.contacts(data)
-        contacts += now
-        if observer is not None:
-            observer(model, data, now)
-        clearance = s.queries.clearances(data)
-        np.minimum(min_clearance, clearance, out=min_clearance)
-        q, w = data.qpos.copy(), data.qvel.copy()
-        p = forward_kinematics(geometry, q)
-        # V and W of this state (and u, from a law that computes them together).
-        out = controller.watch(p, q, w, t=k * s.options.dt)
-        np.minimum(min_W, out.W, out=min_W)
-        # MuJoCo's warning counters only grow: checking at each sample misses none.
-        stop = why_stop(controller.names, out.W, float(out.V), data, warnings=k % s.stride == 0)
-        if stop is None and k % control_every == 0:
-            noise = None if s.noise is None else s.noise[k // control_every]
-            t_k = k * s.options.dt
-            tau, note = _command(controller, s.inverse, q, w, out.u, noise, s.limit, t_k)
-            if note is not None:
-                count, first = notes.get(note, (0, k * s.options.dt))
-                notes[note] = (count + 1, first)
-            if s.limit is not None:
-                saturating = bool(np.any(np.abs(tau) > s.limit))
-                tau = np.clip(tau, -s.limit, s.limit)  # what the motors apply
-        elif stop is not None:
-            tau = np.full(2, np.nan)
-        if k % s.stride == 0 or stop is not None or k == s.n_steps:
-            samples.append((k * s.options.dt, p, q, w, float(out.V), out.W, tau, clearance))
-        if stop is not None or k == s.n_steps:
-            break
-        saturated += saturating
-        data.ctrl[:] = tau
-        if s.rk4:  # mj_step2 would fall back to Euler; RK4 needs the whole step
-            mujoco.mj_step(model, data)
-        else:
-            mujoco.mj_step2(model, data)
-    t, p, q, w, V, W, tau_s, clearance_s = (np.array(c) for c in zip(*samples, strict=True))
-    trajectory = _trajectory(
-        s, t, p, q, w, V, W, tau_s, clearance_s, stop, contacts, min_W, min_clearance, saturated
-    )
-    return replace(trajectory, law_notes=notes)
-
-
-def _simulate_compiled(
-    s: _Setup, table: tuple[Array, Array, Array, Array], observer: Observer | None
+def _simulate(
+    s: _Setup, table: tuple[Array, Array, Array, Array] | None, observer: Observer | None
 ) -> Trajectory:
+    """The steps of `compiled.advance`, and what only Python can do at its hand-backs:
+    read contacts, call the observer, and evaluate a law that has no affine table."""
     model, data, inverse, controller = s.model, s.data, s.inverse, s.controller
-    A, c, beta, law_table = table
     k, m = len(controller.names), len(s.queries.clearance_names)
+    if table is None:  # evaluated in Python; advance is given empty tables
+        table = (np.zeros((k, 8)), np.zeros(k), np.zeros(k), np.zeros(5))
+        in_python = True
+    else:
+        in_python = False
+    A, c, beta, law_table = table
     rows = s.n_steps // s.stride + 2
     samples = np.zeros((rows, 10))
     sample_W = np.zeros((rows, k))
@@ -342,16 +288,25 @@ def _simulate_compiled(
             s.rk4,
             s.limit is not None,
             s.noise is not None,
-            observer is not None,
+            observer is not None or in_python,
             compiled.STEPS_PER_CALL,
+            in_python,
         ),
         np.int64,
     )
     limit = np.zeros(2) if s.limit is None else s.limit
     noise = np.zeros((1, 4)) if s.noise is None else s.noise
+    advance: Callable[..., int] = compiled.advance
+    if not compiled.available():
+        advance = compiled.interpreted(
+            {model._address: model, inverse.model._address: inverse.model},
+            {data._address: data, inverse.data._address: inverse.data},
+        )
     contacts: list[Contact] = []
+    notes: dict[str, tuple[int, float]] = {}  # what the law gave up: (updates, first t)
+    u_watched: Array | None = None
     while True:
-        code = compiled.advance(
+        code = advance(
             addresses,
             data.qpos,
             data.qvel,
@@ -385,14 +340,31 @@ def _simulate_compiled(
             sample_W,
             sample_clearance,
         )
+        t_k = float(ints[compiled.K]) * s.options.dt
+        if code == compiled.COMMAND:
+            if u_watched is not None:  # the law at the true state, as watched
+                out[0:2] = u_watched
+                continue
+            q_m, w_m = inverse.data.qpos.copy(), inverse.data.qvel.copy()
+            out[0:2], note = _command(controller, inverse, q_m, w_m, s.limit, t_k)
+            if note is not None:
+                count, first = notes.get(note, (0, t_k))
+                notes[note] = (count + 1, first)
+            continue
         if code != compiled.PAUSE:
             break
-        if not ints[compiled.STEP1_DONE]:
+        if ints[compiled.PHASE] != compiled.OBSERVED:
             continue  # a long run handing back so that Ctrl-C is seen
         now = s.queries.contacts(data)
         contacts += now
         if observer is not None:
             observer(model, data, now)
+        if in_python:
+            q, w = data.qpos.copy(), data.qvel.copy()
+            watched = controller.watch(forward_kinematics(controller.geometry, q), q, w, t=t_k)
+            W[:], scratch[5] = watched.W, watched.V
+            if s.noise is None and not controller.uses_dynamics:
+                u_watched = watched.u
     stop = None
     n = int(ints[compiled.SAMPLES])
     if code in (compiled.STOP, compiled.WARN):
@@ -414,7 +386,7 @@ def _simulate_compiled(
         sample_clearance[n] = s.queries.clearances(data)
         n += 1
     rec = samples[:n]
-    return _trajectory(
+    trajectory = _trajectory(
         s,
         rec[:, 0],
         rec[:, 1:3],
@@ -430,6 +402,7 @@ def _simulate_compiled(
         min_clearance,
         int(ints[compiled.SATURATED]),
     )
+    return replace(trajectory, law_notes=notes)
 
 
 def _trajectory(
@@ -476,22 +449,14 @@ def _command(
     inverse: InverseDynamics,
     q: Array,
     w: Array,
-    u: Array,
-    noise: Array | None,
     limit: Array | None,
     t: float,
 ) -> tuple[Array, str | None]:
-    """Motor torques the controller asks for, from the state it measures, and the law's
-    note. A law that `uses_dynamics` answers through `command`, so that what it gives up is
-    always reported, and gets M and b of its model of the arm under a limit."""
-    bounded = limit is not None and controller.uses_dynamics
-    if noise is None and not controller.uses_dynamics:
-        return inverse.torques(q, w, u), None
-    q_m, w_m = (q, w) if noise is None else (q + noise[0:2], w + noise[2:4])
+    """u of a law evaluated in Python at the state it measures [rad/s^2], and its note.
+    A law that `uses_dynamics` gets M and b of its model of the arm under a limit."""
     torque = None
-    if bounded:
-        M, b = inverse.dynamics(q_m, w_m)
-        torque = TorqueBounds(M, b, limit)  # type: ignore[arg-type]
-    p_m = forward_kinematics(controller.geometry, q_m)
-    command = controller.command(p_m, q_m, w_m, torque, t=t)
-    return inverse.torques(q_m, w_m, command.u), command.note
+    if limit is not None and controller.uses_dynamics:
+        M, b = inverse.dynamics(q, w)
+        torque = TorqueBounds(M, b, limit)
+    command = controller.command(forward_kinematics(controller.geometry, q), q, w, torque, t=t)
+    return command.u, command.note

@@ -107,7 +107,7 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
         simulate_dynamic(scenario, controller, t_final, options)
 
     def closed_loop_python() -> None:
-        _on_python_loop(scenario, controller, t_final, options)
+        _law_in_python(scenario, controller, t_final, options)
 
     def control_law() -> None:
         _law_each(states, gains, A, c, beta, geometry.l1, geometry.l2)
@@ -162,8 +162,8 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
 def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> dict[str, Any]:
     """Cost per physics step of the CBF law against the paper's law, whole runs.
 
-    The paper's law on the compiled loop (what runs it) and through the bindings (the
-    Python loop, which the CBF law takes: its QP runs in Python); the CBF law ideal and
+    The paper's law evaluated compiled (what runs it) and in Python at each step (as the
+    CBF law is: its QP runs in Python); the CBF law ideal and
     with a 500 N m limit (then M and b from MuJoCo and the torque rows at every step);
     the QP's `solve` alone at the states of the ideal run; and the QPs the filter solves
     under the limit, by each of `sim.studies.qp_solvers.SOLVERS`.
@@ -182,7 +182,7 @@ def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> d
     states = np.concatenate((sample.q, sample.w), axis=1)
 
     def paper_python() -> None:
-        _on_python_loop(scenario, paper, t_final, options)
+        _law_in_python(scenario, paper, t_final, options)
 
     def qp_solve() -> None:
         for x in states:
@@ -233,10 +233,11 @@ def _bench_solvers(
     }
 
 
-def _on_python_loop(
+def _law_in_python(
     scenario: Scenario, law: ControlLaw, t_final: float, options: DynamicOptions
 ) -> None:
-    """A whole run on the loop through the bindings, as a user's own avoidance takes it."""
+    """A whole run with the law evaluated in Python at each step, as a user's own
+    avoidance function is."""
     loop.COMPILED = False
     try:
         simulate_dynamic(scenario, law, t_final, options)
