@@ -7,7 +7,7 @@ time apart from the sentence a user reads, so that no caller parses the sentence
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, get_args
+from typing import Any, Literal, get_args
 
 StopKind = Literal["crossed", "nonfinite", "warning", "solver"]
 STOP_KINDS: tuple[StopKind, ...] = get_args(StopKind)
@@ -37,6 +37,14 @@ class Stop:
 
     def __str__(self) -> str:
         return self.message
+
+    def to_json(self) -> dict[str, Any]:
+        """The stop as every report, map and stress summary writes it: kind, time [s]
+        (to 1 ns), the function that reached 0 (a crossing), and the sentence."""
+        out: dict[str, Any] = {"kind": self.kind, "t": round(self.time, 9)}
+        if self.function is not None:
+            out["function"] = self.function
+        return out | {"message": self.message}
 
     @property
     def crossed(self) -> bool:

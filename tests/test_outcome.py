@@ -55,5 +55,5 @@ def test_the_same_start_judged_kinematically_and_on_mujoco_has_the_same_outcome_
     options = BatchOptions(t_final=10.0, reach_tolerance=0.05)
     batched = integrate_batch(s.controller(), x0, options).outcome_names()
     each = integrate_each(s.controller(), x0, options).outcome_names()
-    physics = run_cell(s, 10.0, 0.05)["outcome"]
+    physics = run_cell(s, 10.0, 0.05).outcome
     assert batched == each == [physics] == ["reached"]

@@ -40,7 +40,7 @@ def test_the_batch_way_takes_the_physics_maps_steps(scenario2: Scenario) -> None
     m = physics_map(s, 8, 0.5, 0.01, workers=1)
     q0 = grid_configurations(m.theta1, m.theta2)[m.inside.ravel()]
     other = batch_way(s, q0, 0.5, threads=1)
-    steps = [int(r["steps"]) for r in m.runs]
+    steps = [r.steps for r in m.runs]
     assert min(steps) < 500 == max(steps)  # some stop early, some run to the end
     assert other["steps"] == sum(steps)
 

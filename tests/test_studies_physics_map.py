@@ -22,16 +22,16 @@ def test_a_start_far_from_every_wall_reaches_the_target_on_mujoco(scenario2: Sce
     """Elbow down, mid-rectangle: reached on the thick arm, no contact, no stop."""
     start = starting_at(scenario2, (math.radians(30.0), math.radians(100.0)), (0.0, 0.0))
     run = run_cell(start, 40.0, 0.01)
-    assert run["outcome"] == "reached" and "first_contact" not in run and "stop" not in run
-    assert run["final_distance"] < 0.01
+    assert run.outcome == "reached" and run.first_contact is None and run.stop is None
+    assert run.final_distance is not None and run.final_distance < 0.01
 
 
 def test_scenario_2s_own_start_touches_the_left_wall_on_mujoco(scenario2: Scenario) -> None:
     """The paper variant's thick link 1 grazes the left wall (the dynamic run's 341 records)."""
     run = run_cell(replace(scenario2, ee0=None), 3.0, 0.01)
-    assert run["outcome"] == "contact"
-    assert run["first_contact"]["pair"] == "link1|left_wall"
-    assert 1.1 < run["first_contact"]["t"] < 1.3 and run["first_contact"]["depth"] > 0
+    assert run.outcome == "contact" and run.first_contact is not None
+    assert run.first_contact.pair == "link1|left_wall"
+    assert 1.1 < run.first_contact.t < 1.3 and run.first_contact.depth > 0
 
 
 def test_the_map_does_not_depend_on_the_number_of_workers(scenario2: Scenario) -> None:
@@ -147,7 +147,7 @@ def test_a_cell_mujoco_fails_on_is_reported_and_the_others_kept(
 
     def fail_second(
         scenario: Scenario, t_final: float, tolerance: float, stress: Stress
-    ) -> dict[str, object]:
+    ) -> cells.CellRun:
         calls.append(1)
         if len(calls) == 2:
             raise ModelError("MuJoCo failed during the run: mj_stackAlloc: out of memory")
@@ -157,7 +157,7 @@ def test_a_cell_mujoco_fails_on_is_reported_and_the_others_kept(
     m = physics_map(scenario2.with_variant("clearance"), 5, 0.5, 0.01, workers=1)
     summary = physics_summary(m)
     assert summary["counts"]["failed"] == 1 and len(m.runs) == int(m.inside.sum()) > 2
-    assert summary["errors"] == [{"cell": 1, "error": str(m.runs[1]["error"])}]
+    assert summary["errors"] == [{"cell": 1, "error": str(m.runs[1].error)}]
     assert "out of memory" in summary["errors"][0]["error"]
 
 

@@ -24,7 +24,7 @@ def test_too_tight_a_torque_limit_changes_the_outcome_and_the_report_says_so(
     tight = tight.report.to_json()
     assert ideal["stop"] is None and ideal["saturated_steps"] == 0
     assert tight["saturated_steps"] > 0
-    assert tight["stop"] is not None and "left D(V)" in tight["stop"]
+    assert tight["stop"]["kind"] == "crossed" and "left D(V)" in tight["stop"]["message"]
     assert max(tight["max_abs_torque"]) <= 500.0
     assert tight["physics"]["torque_limit"] == [500.0, 500.0]
 
@@ -71,7 +71,7 @@ def test_the_dask_path_gives_the_results_of_the_local_pool(scenario2: Scenario) 
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as c:
         remote = run_cells(s, _cells(s), 0.3, 0.01, scheduler=c.scheduler_address, chunk=1)
     assert remote == local
-    assert [r["outcome"] for r in local] == ["contact", "saturated", "moving"]
+    assert [r.outcome for r in local] == ["contact", "saturated", "moving"]
 
 
 def test_an_unreachable_scheduler_is_one_line_and_exit_2(

@@ -151,4 +151,4 @@ def _print(label: Path, summary: dict[str, Any]) -> None:
     if summary["ghost_offset_px"] is not None:
         print(f"  ghost: at most {max(summary['ghost_offset_px']):.1f} px from the arm")
     if summary["stop"]:
-        print(f"  STOPPED: {summary['stop']}")
+        print(f"  STOPPED: {summary['stop']['message']}")

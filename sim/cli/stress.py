@@ -77,7 +77,7 @@ def main(args: argparse.Namespace) -> int:
     for path in stress_paths(scenario.name, scenario.variant, scenario.law_label, args.out):
         check_writable(path)  # before the sweep, not after it
     with tqdm(total=sum(map(len, axes.values())), disable=args.quiet, unit="run") as bar:
-        summary = stress_sweep(
+        sweep = stress_sweep(
             scenario,
             axes,
             args.t_final,
@@ -87,9 +87,9 @@ def main(args: argparse.Namespace) -> int:
             scheduler=args.scheduler,
             progress=bar.update,
         )
-    json_path, png_path = write_stress(summary, scenario.law_label, args.out)
-    for axis, rows in summary["axes"].items():
-        cells = ", ".join(f"{r['value']:g}: {r['outcome']}" for r in rows)
+    json_path, png_path = write_stress(sweep, scenario.law_label, args.out)
+    for axis, points in sweep.axes.items():
+        cells = ", ".join(f"{p.value:g}: {p.run.outcome}" for p in points)
         print(f"{axis}: {cells}")
     print(f"wrote {json_path} and {png_path}")
     return 0
@@ -115,7 +115,7 @@ def _grid(args: argparse.Namespace) -> int:
     total = (math.prod(map(len, axes.values())) + 1) * (args.starts + 1)  # + the ideal loop
     require_at_most("points x starts", total, MAX_RUNS, "runs")  # before the bar opens
     with tqdm(total=total, disable=args.quiet, unit="run") as bar:
-        summary = stress_grid(
+        grid = stress_grid(
             scenario,
             axes,
             args.starts,
@@ -126,10 +126,10 @@ def _grid(args: argparse.Namespace) -> int:
             args.scheduler,
             bar.update,
         )
-    json_path, png_path = write_stress_grid(summary, scenario.law_label, args.out)
-    for point in summary["points"]:
-        where = ", ".join(f"{axis} {value:g}" for axis, value in point["values"].items())
-        counts = ", ".join(f"{o} {n}" for o, n in point["counts"].items() if n)
+    json_path, png_path = write_stress_grid(grid, scenario.law_label, args.out)
+    for values, runs in grid.points:
+        where = ", ".join(f"{axis} {value:g}" for axis, value in values.items())
+        counts = ", ".join(f"{o} {n}" for o, n in runs.counts().items() if n)
         print(f"{where}: {counts}")
     print(f"wrote {json_path} and {png_path}")
     return 0

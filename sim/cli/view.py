@@ -45,5 +45,5 @@ def main(args: argparse.Namespace) -> int:
             f"the physics ran slower than x{args.speed:g}"
         )
     if summary["stop"]:
-        print(f"  STOPPED: {summary['stop']}")
+        print(f"  STOPPED: {summary['stop']['message']}")
     return 0 if summary["stop"] is None else 1

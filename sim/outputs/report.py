@@ -231,7 +231,7 @@ class Summary:
                 "largest_increase": self.V.largest_increase,
                 "monotone": self.V.monotone,
             },
-            "stop": None if self.stop is None else str(self.stop),
+            "stop": None if self.stop is None else self.stop.to_json(),
         }
         if self.physics is not None:
             out.update(self.physics.to_json())

@@ -348,7 +348,7 @@ def view_scenario(
             trajectory = simulate_dynamic(
                 scenario, scenario.control_law(), t_final, dynamic, observer=live
             )
-            stop = None if trajectory.stop is None else str(trajectory.stop)
+            stop = None if trajectory.stop is None else trajectory.stop.to_json()
         except WindowClosed as closed:
             closed_at = closed.t
         wall = 0.0 if live.started is None else clock() - live.started

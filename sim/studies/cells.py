@@ -25,11 +25,12 @@ from controller import forward_kinematics
 from controller.cbf import QpError
 from sim.common import MODELS_DIR
 from sim.errors import InitialContact, ModelError
-from sim.outcome import EndState, decide
+from sim.outcome import EndState, Outcome, decide
 from sim.outputs.report import Summary
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
 from sim.scenario import Scenario, parse_scenario
+from sim.stop import Stop
 from sim.studies.parallel import map_ordered
 
 REST_SPEED = 1e-3  # [rad/s]: the kinematic map's rest criterion, `BatchOptions.rest_speed`
@@ -76,18 +77,72 @@ def own_cell(scenario: Scenario, stress: Stress = IDEAL) -> Cell:
     return Cell(scenario.theta0, scenario.omega0, stress)
 
 
+@dataclass(frozen=True)
+class FirstContact:
+    """The first contact of a run.
+
+    Attributes:
+        t: When it began [s].
+        pair: "ARM_GEOM|OBSTACLE_GEOM".
+        depth: Its deepest penetration [m].
+    """
+
+    t: float
+    pair: str
+    depth: float
+
+    def to_json(self) -> dict[str, Any]:
+        return {"t": self.t, "pair": self.pair, "depth": self.depth}
+
+
+@dataclass(frozen=True)
+class CellRun:
+    """One judged MuJoCo run (module docstring).
+
+    Attributes:
+        outcome: How it ended (`sim.outcome.OUTCOMES`).
+        final_distance: End-effector distance to the target at the end [m]; None when
+            the run could not start.
+        initial_min_W: The smallest W_i at the start [m or rad]; None when MuJoCo refused.
+        steps: Physics steps taken.
+        time_to_reach: Per tolerance ("0.05"), the time the distance stays within it [s].
+        min_clearance: Smallest signed distance over every arm-obstacle pair [m].
+        contact_count: Contact records (one per step and pair).
+        saturated_steps: Steps at which a motor could not give the torque asked for.
+        max_abs_torque: Largest |tau| of each motor [N m], None if none was applied.
+        first_contact: The first contact, if any.
+        stop: Why the run stopped early, if it did.
+        law_notes: What the law gave up (per note: updates, first time [s]).
+        error: Why MuJoCo or the law refused the run (then `failed`).
+    """
+
+    outcome: Outcome
+    final_distance: float | None
+    initial_min_W: float | None = None
+    steps: int = 0
+    time_to_reach: dict[str, float | None] | None = None
+    min_clearance: float | None = None
+    contact_count: int | None = None
+    saturated_steps: int | None = None
+    max_abs_torque: list[float] | None = None
+    first_contact: FirstContact | None = None
+    stop: Stop | None = None
+    law_notes: dict[str, dict[str, Any]] | None = None
+    error: str | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """The run as the summaries write it: the fields it has, none that it lacks."""
+        out: dict[str, Any] = {}
+        for name, value in vars(self).items():
+            if value is not None:
+                out[name] = value.to_json() if hasattr(value, "to_json") else value
+        return out
+
+
 def run_cell(
     scenario: Scenario, t_final: float, tolerance: float, stress: Stress = IDEAL
-) -> dict[str, Any]:
-    """One MuJoCo run of `scenario` from its start, and its outcome (module docstring).
-
-    Returns:
-        outcome; final_distance [m] (None when the run could not start); initial_min_W,
-        the smallest W_i at the start [m or rad]; steps, the physics steps taken; and
-        for a run that started: time_to_reach per tolerance, min_clearance over every
-        pair [m], contact_count, saturated_steps and max_abs_torque [N m]; first_contact,
-        stop and law_notes (what the law gave up: updates, first time) when there were any.
-    """
+) -> CellRun:
+    """One MuJoCo run of `scenario` from its start, and its outcome (module docstring)."""
     controller = scenario.controller()
     q0 = np.array(scenario.theta0)
     nearest = float(
@@ -97,44 +152,36 @@ def run_cell(
     try:
         tr = simulate_dynamic(scenario, scenario.control_law(), t_final, options)
     except InitialContact as touching:
-        first = {"t": 0.0, "pair": f"{touching.geom1}|{touching.geom2}", "depth": touching.depth}
-        return {
-            "outcome": "contact",
-            "first_contact": first,
-            "final_distance": None,
-            "initial_min_W": nearest,
-            "steps": 0,
-        }
+        pair = f"{touching.geom1}|{touching.geom2}"
+        return CellRun(
+            "contact", None, nearest, first_contact=FirstContact(0.0, pair, touching.depth)
+        )
     summary = Summary.of(tr, (scenario.target.x, scenario.target.y))
     physics = summary.physics
     assert physics is not None  # a dynamic run
     distance = summary.final.distance
-    out: dict[str, Any] = {
-        "final_distance": distance,
-        "initial_min_W": nearest,
-        "steps": round(float(tr.t[-1]) / scenario.dt),
-        "time_to_reach": summary.time_to_reach,
-        "min_clearance": min(physics.min_clearance.values(), default=None),
-        "contact_count": len(physics.contacts),
-        "saturated_steps": physics.saturated_steps,
-        "max_abs_torque": physics.max_abs_torque,
-    }
-    if physics.law_notes:
-        out["law_notes"] = physics.law_notes_json()
+    first = None
     if tr.contact_episodes:  # the first contact decides, even if a stop follows it
         episode = tr.contact_episodes[0]
         pair = f"{episode.geom1}|{episode.geom2}"
-        out["outcome"] = "contact"
-        out["first_contact"] = {"t": episode.start, "pair": pair, "depth": episode.max_depth}
-    if tr.stop is not None:
-        out["stop"] = {"kind": tr.stop.kind, "t": round(tr.stop.time, 9)}
-        if tr.stop.function is not None:
-            out["stop"]["function"] = tr.stop.function
+        first = FirstContact(episode.start, pair, episode.max_depth)
     end: EndState = "reached" if distance < tolerance else "moving"
     if end == "moving" and bool(np.all(np.abs(tr.w[-1]) < REST_SPEED)):
         end = "trapped"
-    out["outcome"] = decide(end, tr.stop, bool(tr.contact_episodes), physics.saturated_steps > 0)
-    return out
+    return CellRun(
+        outcome=decide(end, tr.stop, first is not None, physics.saturated_steps > 0),
+        final_distance=distance,
+        initial_min_W=nearest,
+        steps=round(float(tr.t[-1]) / scenario.dt),
+        time_to_reach=summary.time_to_reach,
+        min_clearance=min(physics.min_clearance.values(), default=None),
+        contact_count=len(physics.contacts),
+        saturated_steps=physics.saturated_steps,
+        max_abs_torque=physics.max_abs_torque,
+        first_contact=first,
+        stop=tr.stop,
+        law_notes=physics.law_notes_json() or None,
+    )
 
 
 @dataclass(frozen=True)
@@ -156,7 +203,7 @@ class Chunk:
     tolerance: float
 
 
-def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
+def run_chunk(chunk: Chunk) -> list[CellRun]:
     """The runs of a chunk's cells, in order; a cell MuJoCo fails on is `failed`, with the
     error, and the others are kept."""
     scenario = parse_scenario(chunk.document, MODELS_DIR.parent / chunk.source)
@@ -166,7 +213,7 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
             start = starting_at(scenario, cell.q, cell.w)
             runs.append(run_cell(start, chunk.t_final, chunk.tolerance, cell.stress))
         except (ModelError, QpError) as err:  # this cell failed; the others run on
-            runs.append({"outcome": "failed", "error": str(err), "final_distance": None})
+            runs.append(CellRun("failed", None, error=str(err)))
     return runs
 
 
@@ -179,7 +226,7 @@ def run_cells(
     scheduler: str | None = None,
     progress: Callable[[int], object] | None = None,
     chunk: int = CHUNK,
-) -> list[dict[str, Any]]:
+) -> list[CellRun]:
     """Every cell's run, in chunks on local processes or a Dask cluster, in cell order.
 
     Args:

@@ -149,11 +149,11 @@ def convergence(
     table: dict[str, dict[str, Any]] = {}
     for integrator in integrators:
         deviations: list[float | None] = []
-        stops: list[str | None] = []
+        stops: list[dict[str, Any] | None] = []
         for dt in dts:
             options = DynamicOptions(dt=dt, integrator=integrator, output_step=LADDER_OUTPUT_STEP)
             dynamic = simulate_dynamic(scenario, controller, t_final, options)
-            stops.append(None if dynamic.stop is None else str(dynamic.stop))
+            stops.append(None if dynamic.stop is None else dynamic.stop.to_json())
             if dynamic.stop is None:
                 deviation = ee_deviation(reference, dynamic)
                 deviations.append(float(np.max(deviation[dynamic.t >= SETTLE])))

@@ -63,24 +63,25 @@ def compare_laws(
 
 
 def _row(result: RunResult) -> dict[str, Any]:
-    """One run's measures (module docstring)."""
-    report = result.report.to_json()
+    """One run's measures (module docstring), read from its typed summary."""
+    summary = result.report.summary
+    physics = summary.physics
+    assert physics is not None and result.trajectory.tau is not None  # a dynamic run
     tau = result.trajectory.tau
-    assert tau is not None  # a dynamic run
     applied = tau[np.all(np.isfinite(tau), axis=1)]
-    stop = result.trajectory.stop
+    stop = summary.stop
     return {
-        "time_to_reach": report["time_to_reach"],
-        "final_distance": report["final"]["distance"],
-        "smallest_clearance": min(report["min_clearance"].values()),
-        "min_clearance": report["min_clearance"],
-        "contact_count": report["contact_count"],
-        "peak_torque": report["max_abs_torque"],
+        "time_to_reach": dict(summary.time_to_reach),
+        "final_distance": summary.final.distance,
+        "smallest_clearance": min(physics.min_clearance.values()),
+        "min_clearance": dict(physics.min_clearance),
+        "contact_count": physics.contact_count,
+        "peak_torque": physics.max_abs_torque,
         "rms_torque": np.sqrt(np.mean(applied**2, axis=0)).tolist() if len(applied) else None,
-        "saturated_steps": report["saturated_steps"],
+        "saturated_steps": physics.saturated_steps,
         "crossed": stop.function if stop is not None and stop.crossed else None,
-        "stop": None if stop is None else str(stop),
-        "law_notes": report["law_notes"],
+        "stop": None if stop is None else stop.to_json(),
+        "law_notes": physics.law_notes_json(),
     }
 
 

@@ -11,6 +11,7 @@ same way; `sim.studies.stress_grid` crosses the axes over many starts.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +28,7 @@ from sim.outputs.files import write_json
 from sim.outputs.report import versions
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
-from sim.studies.cells import JUDGED, own_cell, run_cells
+from sim.studies.cells import JUDGED, CellRun, own_cell, run_cells
 
 # Default ladders. Noise on omega is 10x that on q: rates are differentiated positions.
 AXES: dict[str, tuple[float, ...]] = {
@@ -67,6 +68,80 @@ def stress_at(point: dict[str, float], seed: int) -> Stress:
     return Stress(**fields)
 
 
+@dataclass(frozen=True)
+class StressHeader:
+    """What every stress summary starts with: the scenario, the run and how it is judged.
+
+    Attributes:
+        scenario: Scenario name.
+        avoidance: The avoidance variant.
+        law: The law's description (`Scenario.law_description`).
+        t_final: End of every run [s].
+        tolerance: Distance to the target that counts as reached [m].
+        seed: Seed of the measurement noise (and of a grid's starts).
+    """
+
+    scenario: str
+    avoidance: str
+    law: dict[str, Any]
+    t_final: float
+    tolerance: float
+    seed: int
+
+    @classmethod
+    def of(cls, scenario: Scenario, t_final: float, tolerance: float, seed: int) -> StressHeader:
+        return cls(
+            scenario.name, scenario.variant, scenario.law_description(), t_final, tolerance, seed
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario,
+            "avoidance": self.avoidance,
+            "law": self.law,
+            "t_final": self.t_final,
+            "tolerance": self.tolerance,
+            "seed": self.seed,
+            "judged": JUDGED,
+            "versions": versions(),
+        }
+
+
+@dataclass(frozen=True)
+class StressPoint:
+    """One value of one axis and the run from the scenario's own start under it.
+
+    Attributes:
+        value: The axis' value (its unit in `AXIS_UNITS`).
+        stress: The whole stress of the run.
+        run: The judged run.
+    """
+
+    value: float
+    stress: Stress
+    run: CellRun
+
+    def to_json(self) -> dict[str, Any]:
+        return {"value": self.value, "stress": self.stress.as_json(), **self.run.to_json()}
+
+
+@dataclass(frozen=True)
+class StressSweep:
+    """The stress ladders: each axis' points in value order.
+
+    Attributes:
+        header: The scenario, the runs and how they are judged.
+        axes: Per axis, its points.
+    """
+
+    header: StressHeader
+    axes: dict[str, list[StressPoint]]
+
+    def to_json(self) -> dict[str, Any]:
+        axes = {axis: [p.to_json() for p in points] for axis, points in self.axes.items()}
+        return {**self.header.to_json(), "axes": axes}
+
+
 def stress_sweep(
     scenario: Scenario,
     axes: dict[str, tuple[float, ...]],
@@ -76,61 +151,46 @@ def stress_sweep(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Any = None,
-) -> dict[str, Any]:
-    """Run every point of every axis; return the summaries, by axis, in value order."""
+) -> StressSweep:
+    """Run every point of every axis; the points by axis, in value order."""
     points = [(axis, value) for axis, values in axes.items() for value in values]
     cells = [own_cell(scenario, stress_at({a: v}, seed)) for a, v in points]
     results = run_cells(scenario, cells, t_final, tolerance, workers, scheduler, progress, 1)
-    by_axis: dict[str, list[dict[str, Any]]] = {axis: [] for axis in axes}
+    by_axis: dict[str, list[StressPoint]] = {axis: [] for axis in axes}
     for (axis, value), cell, result in zip(points, cells, results, strict=True):
-        by_axis[axis].append({"value": value, "stress": cell.stress.as_json(), **result})
-    return {**stress_header(scenario, t_final, tolerance, seed), "axes": by_axis}
+        by_axis[axis].append(StressPoint(value, cell.stress, result))
+    return StressSweep(StressHeader.of(scenario, t_final, tolerance, seed), by_axis)
 
 
-def stress_header(
-    scenario: Scenario, t_final: float, tolerance: float, seed: int
-) -> dict[str, Any]:
-    """What every stress summary starts with: the scenario, the run and how it is judged."""
-    return {
-        "scenario": scenario.name,
-        "avoidance": scenario.variant,
-        "law": scenario.law_description(),
-        "t_final": t_final,
-        "tolerance": tolerance,
-        "seed": seed,
-        "judged": JUDGED,
-        "versions": versions(),
-    }
-
-
-def plot_stress(summary: dict[str, Any], path: Path) -> None:
+def plot_stress(sweep: StressSweep, path: Path) -> None:
     """Final distance and smallest clearance against each axis; failures marked."""
-    axes = summary["axes"]
+    axes = sweep.axes
     fig, grid = plt.subplots(1, len(axes), figsize=(4.2 * len(axes), 3.8), layout="constrained")
-    for ax, (axis, rows) in zip(np.atleast_1d(grid), axes.items(), strict=True):
-        values = [r["value"] for r in rows]
+    for ax, (axis, points) in zip(np.atleast_1d(grid), axes.items(), strict=True):
+        values = [p.value for p in points]
         ax.semilogy(
             values,
-            [_floor(r["final_distance"], 1e-9) for r in rows],
+            [_floor(p.run.final_distance, 1e-9) for p in points],
             "o-",
             label="final distance [m]",
         )
         ax.semilogy(
             values,
-            [_floor(r.get("min_clearance"), 1e-6) for r in rows],
+            [_floor(p.run.min_clearance, 1e-6) for p in points],
             "s--",
             label="smallest clearance [m]",
         )
-        for r in rows:
-            if r["outcome"] != "reached":
-                ax.axvline(r["value"], color="tab:red", alpha=0.25, lw=6)
+        for p in points:
+            if p.run.outcome != "reached":
+                ax.axvline(p.value, color="tab:red", alpha=0.25, lw=6)
         if axis != "mass_scale":
             ax.set_xscale("log")
         ax.set_xlabel(AXIS_UNITS[axis])
         ax.set_title(f"{axis} (red: not reached)")
         ax.grid(alpha=0.3, which="both")
     np.atleast_1d(grid)[0].legend(fontsize=8)
-    fig.suptitle(f"{summary['scenario']}, {summary['avoidance']} avoidance: physics under stress")
+    h = sweep.header
+    fig.suptitle(f"{h.scenario}, {h.avoidance} avoidance: physics under stress")
     save_figure(fig, path)
 
 
@@ -139,11 +199,11 @@ def _floor(value: float | None, low: float) -> float:
     return math.nan if value is None else max(value, low)
 
 
-def write_stress(summary: dict[str, Any], law: str, out: Path) -> tuple[Path, Path]:
+def write_stress(sweep: StressSweep, law: str, out: Path) -> tuple[Path, Path]:
     """`stress-NAME-VARIANT[-LAW].json` and `.png` in `out`, `law` as names give it."""
-    json_path, png_path = stress_paths(summary["scenario"], summary["avoidance"], law, out)
-    write_json(json_path, summary)
-    plot_stress(summary, png_path)
+    json_path, png_path = stress_paths(sweep.header.scenario, sweep.header.avoidance, law, out)
+    write_json(json_path, sweep.to_json())
+    plot_stress(sweep, png_path)
     return json_path, png_path
 
 

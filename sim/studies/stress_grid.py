@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,8 +25,8 @@ from sim.outputs.figure import save_figure
 from sim.outputs.files import write_json
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
-from sim.studies.cells import IDEAL, Cell, own_cell, run_cells
-from sim.studies.stress import AXES, AXIS_UNITS, parse_values, stress_at, stress_header
+from sim.studies.cells import IDEAL, Cell, CellRun, own_cell, run_cells
+from sim.studies.stress import AXES, AXIS_UNITS, StressHeader, parse_values, stress_at
 from sim.studies.sweep.domain import random_configurations
 
 MAX_CROSSED = 2  # axes a grid crosses: its figure is a table of rows and columns
@@ -75,6 +76,77 @@ def grid_cells(
     return points, cells, samples + 1
 
 
+@dataclass(frozen=True)
+class PointRuns:
+    """The runs of one point of the grid (one per start) under one stress.
+
+    Attributes:
+        stress: The point's stress.
+        runs: One judged run per start, the scenario's own first.
+    """
+
+    stress: Stress
+    runs: list[CellRun]
+
+    def counts(self) -> dict[str, int]:
+        """Runs per outcome, every outcome listed."""
+        found = [r.outcome for r in self.runs]
+        return {o: found.count(o) for o in OUTCOMES}
+
+    def to_json(self) -> dict[str, Any]:
+        final = [r.final_distance for r in self.runs if r.final_distance is not None]
+        # Where runs stopped, whatever their outcome (a contact's run stops too).
+        stopped = [r.stop.function for r in self.runs if r.stop and r.stop.function]
+        own = self.runs[0]
+        return {
+            "stress": self.stress.as_json(),
+            "counts": self.counts(),
+            "outcomes": "".join(LETTERS[r.outcome] for r in self.runs),
+            "own_start": {"outcome": own.outcome, "final_distance": own.final_distance},
+            "median_final_distance": float(np.median(final)) if final else None,
+            "stopped_by_W": {name: stopped.count(name) for name in sorted(set(stopped))},
+            "errors": [r.error for r in self.runs if r.error is not None],
+        }
+
+
+@dataclass(frozen=True)
+class StressGrid:
+    """Stress axes crossed over a sample of starts.
+
+    Attributes:
+        header: The scenario, the runs and how they are judged.
+        axes: Values of each crossed axis.
+        starts: (q [rad], w [rad/s]) of each start, the scenario's own first.
+        points: Per point of the grid, row-major in `axes`: its values and runs.
+        ideal: The same starts on the ideal loop, the baseline.
+    """
+
+    header: StressHeader
+    axes: dict[str, tuple[float, ...]]
+    starts: list[tuple[tuple[float, float], tuple[float, float]]]
+    points: list[tuple[dict[str, float], PointRuns]]
+    ideal: PointRuns
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "kind": "stress-grid",
+            **self.header.to_json(),
+            "axes": {axis: list(values) for axis, values in self.axes.items()},
+            "legend": legend(),
+            "starts": {
+                "count": len(self.starts),
+                "first": "the scenario's own start; the others at rest, seeded, inside D(V)",
+                "theta_deg": [np.degrees(q).round(4).tolist() for q, _ in self.starts],
+                "initial_min_W": [r.initial_min_W for r in self.ideal.runs],
+                "ideal_peak_torque": [
+                    max(r.max_abs_torque) if r.max_abs_torque else None for r in self.ideal.runs
+                ],
+            },
+            "ideal": self.ideal.to_json(),
+            "points": [{"values": values, **runs.to_json()} for values, runs in self.points],
+        }
+
+
 def stress_grid(
     scenario: Scenario,
     axes: dict[str, tuple[float, ...]],
@@ -85,8 +157,8 @@ def stress_grid(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Callable[[int], object] | None = None,
-) -> dict[str, Any]:
-    """Run every point of the crossed axes from every start; the JSON summary.
+) -> StressGrid:
+    """Run every point of the crossed axes from every start.
 
     Args:
         scenario: What each run simulates.
@@ -100,84 +172,53 @@ def stress_grid(
         progress: Called with the number of runs just finished.
 
     Returns:
-        Points in row-major order of `axes`, each with its stress, counts and letters.
+        Points in row-major order of `axes`, each with its runs, and the ideal baseline.
     """
     points, cells, per_point = grid_cells(scenario, axes, samples, seed)
     runs = run_cells(scenario, cells, t_final, tolerance, workers, scheduler, progress)
-    blocks = [(runs[k : k + per_point], cells[k].stress) for k in range(0, len(runs), per_point)]
-    rows = [{"values": point, **_block(*b)} for point, b in zip(points, blocks, strict=False)]
-    ideal = blocks[-1][0]
-    starts = [(c.q, c.w) for c in cells[:per_point]]
-    return {
-        "kind": "stress-grid",
-        **stress_header(scenario, t_final, tolerance, seed),
-        "axes": {axis: list(values) for axis, values in axes.items()},
-        "legend": legend(),
-        "starts": {
-            "count": per_point,
-            "first": "the scenario's own start; the others at rest, seeded, inside D(V)",
-            "theta_deg": [np.degrees(q).round(4).tolist() for q, _ in starts],
-            "initial_min_W": [r["initial_min_W"] for r in ideal],
-            "ideal_peak_torque": [
-                max(r["max_abs_torque"]) if r.get("max_abs_torque") else None for r in ideal
-            ],
-        },
-        "ideal": _block(*blocks[-1]),
-        "points": rows,
-    }
+    blocks = [
+        PointRuns(cells[k].stress, runs[k : k + per_point]) for k in range(0, len(runs), per_point)
+    ]
+    return StressGrid(
+        header=StressHeader.of(scenario, t_final, tolerance, seed),
+        axes=axes,
+        starts=[(c.q, c.w) for c in cells[:per_point]],
+        points=list(zip(points, blocks, strict=False)),
+        ideal=blocks[-1],
+    )
 
 
-def _block(mine: list[dict[str, Any]], stress: Stress) -> dict[str, Any]:
-    """The summary of one point's runs under `stress`, one per start."""
-    found = [r["outcome"] for r in mine]
-    final = [r["final_distance"] for r in mine if r["final_distance"] is not None]
-    stopped = [r["stop"]["function"] for r in mine if "function" in r.get("stop", {})]
-    return {
-        "stress": stress.as_json(),
-        "counts": {o: found.count(o) for o in OUTCOMES},
-        "outcomes": "".join(LETTERS[o] for o in found),
-        "own_start": {"outcome": found[0], "final_distance": mine[0]["final_distance"]},
-        "median_final_distance": float(np.median(final)) if final else None,
-        # Where runs stopped, whatever their outcome (a contact's run stops too).
-        "stopped_by_W": {name: stopped.count(name) for name in sorted(set(stopped))},
-        "errors": [r["error"] for r in mine if "error" in r],
-    }
-
-
-def plot_stress_grid(summary: dict[str, Any], path: Path) -> None:
+def plot_stress_grid(grid: StressGrid, path: Path) -> None:
     """A table over the crossed axes: share of starts reached, and what the others did."""
     import matplotlib.pyplot as plt
 
-    names = list(summary["axes"])
-    first = summary["axes"][names[0]]
-    second = summary["axes"][names[1]] if len(names) > 1 else [None]
-    share = np.array(
-        [p["counts"]["reached"] / summary["starts"]["count"] for p in summary["points"]]
-    ).reshape(len(first), len(second))
+    names = list(grid.axes)
+    first = grid.axes[names[0]]
+    second = grid.axes[names[1]] if len(names) > 1 else (None,)
+    count = len(grid.starts)
+    counts = [runs.counts() for _, runs in grid.points]
+    share = np.array([c["reached"] / count for c in counts]).reshape(len(first), len(second))
     fig, ax = plt.subplots(
         figsize=(2.2 + 1.9 * len(second), 1.6 + 0.9 * len(first)), layout="constrained"
     )
     image = ax.imshow(share, cmap="RdYlGn", vmin=0.0, vmax=1.0, origin="lower", aspect="auto")
-    for k, point in enumerate(summary["points"]):
+    for k, point in enumerate(counts):
         i, j = divmod(k, len(second))
-        others = sorted(
-            ((n, o) for o, n in point["counts"].items() if o != "reached" and n),
-            reverse=True,
-        )
-        lines = [f"reached {point['counts']['reached']}/{summary['starts']['count']}"]
+        others = sorted(((n, o) for o, n in point.items() if o != "reached" and n), reverse=True)
+        lines = [f"reached {point['reached']}/{count}"]
         lines += [f"{o} {n}" for n, o in others[:2]]
         ax.text(j, i, "\n".join(lines), ha="center", va="center", fontsize=8)
     ax.set_yticks(range(len(first)), [f"{v:g}" for v in first])
     ax.set_ylabel(AXIS_UNITS[names[0]])
     if len(names) > 1:
-        ax.set_xticks(range(len(second)), [f"{v:g}" for v in second])
+        ax.set_xticks(range(len(second)), [f"{v:g}" for v in grid.axes[names[1]]])
         ax.set_xlabel(AXIS_UNITS[names[1]])
     else:
         ax.set_xticks([])
     fig.colorbar(image, ax=ax, label="share of starts reached")
+    h = grid.header
     ax.set_title(
-        f"{summary['scenario']} ({summary['avoidance']}): {summary['starts']['count']} starts "
-        f"a point, t = 0..{summary['t_final']:g} s",
+        f"{h.scenario} ({h.avoidance}): {count} starts a point, t = 0..{h.t_final:g} s",
         fontsize=10,
     )
     save_figure(fig, path)
@@ -189,9 +230,10 @@ def stress_grid_paths(name: str, variant: str, law: str, out: Path) -> tuple[Pat
     return out / f"{stem}.json", out / f"{stem}.png"
 
 
-def write_stress_grid(summary: dict[str, Any], law: str, out: Path) -> tuple[Path, Path]:
+def write_stress_grid(grid: StressGrid, law: str, out: Path) -> tuple[Path, Path]:
     """`stress-grid-NAME-VARIANT[-LAW].json` and `.png` in `out`, `law` as names give it."""
-    json_path, png_path = stress_grid_paths(summary["scenario"], summary["avoidance"], law, out)
-    write_json(json_path, summary)
-    plot_stress_grid(summary, png_path)
+    h = grid.header
+    json_path, png_path = stress_grid_paths(h.scenario, h.avoidance, law, out)
+    write_json(json_path, grid.to_json())
+    plot_stress_grid(grid, png_path)
     return json_path, png_path

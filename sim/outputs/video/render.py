@@ -179,7 +179,7 @@ class Take:
             "contact_count": len(trajectory.contacts),
             "contact_frames": recorder.contact_frames,
             "contact_intervals": [[e.start, e.end] for e in trajectory.contact_episodes],
-            "stop": None if trajectory.stop is None else str(trajectory.stop),
+            "stop": None if trajectory.stop is None else trajectory.stop.to_json(),
             "wall_s": self.wall_s + flush_s,
             "frames_s": recorder.frame_s + flush_s,
             "ghost_offset_px": recorder.ghost_px if self.ghost else None,

@@ -216,7 +216,7 @@ def bench_physics(
         start = time.perf_counter()
         physics_map(scenario, grid, t_final, tolerance, scheduler=cluster.scheduler_address)
         wall["dask"] = time.perf_counter() - start
-    steps = sum(int(r.get("steps", 0)) for r in mapped.runs)  # a failed cell took none
+    steps = sum(r.steps for r in mapped.runs)  # a failed cell took none
     floor = steps * bare_us * 1e-6 / workers
     q0 = grid_configurations(mapped.theta1, mapped.theta2)[mapped.inside.ravel()]
     other = batch_way(scenario, q0, t_final, workers)

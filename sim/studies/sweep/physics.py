@@ -18,7 +18,7 @@ from sim.common import Array, BoolArray
 from sim.outcome import LETTERS, OUTCOMES, legend
 from sim.outputs.report import project_path, versions
 from sim.scenario import Scenario
-from sim.studies.cells import JUDGED, REST_SPEED, Cell, run_cells
+from sim.studies.cells import JUDGED, REST_SPEED, Cell, CellRun, run_cells
 from sim.studies.sweep.domain import grid_configurations
 from sim.studies.sweep.options import Progress
 from sim.studies.sweep.roa import RoaMap, roa_grid
@@ -44,17 +44,17 @@ class PhysicsMap:
     inside: BoolArray
     t_final: float
     tolerance: float
-    runs: list[dict[str, Any]]
+    runs: list[CellRun]
 
     def outcome_grid(self) -> np.ndarray:
         """Outcome index per cell (n1, n2) into `OUTCOMES`; -1 outside the domain."""
         grid = np.full(self.inside.shape, -1, dtype=np.int8)
-        grid[self.inside] = [OUTCOMES.index(r["outcome"]) for r in self.runs]
+        grid[self.inside] = [OUTCOMES.index(r.outcome) for r in self.runs]
         return grid
 
     def counts(self) -> dict[str, int]:
         """Runs per outcome, every outcome listed."""
-        found = [r["outcome"] for r in self.runs]
+        found = [r.outcome for r in self.runs]
         return {o: found.count(o) for o in OUTCOMES}
 
 
@@ -98,15 +98,14 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
     crossed: dict[str, int] = {}
     noted: dict[str, int] = {}  # cells whose law gave something up, per kind of note
     for r in runs:
-        for kind in {note.split(":")[0] for note in r.get("law_notes", {})}:
+        for kind in {note.split(":")[0] for note in r.law_notes or {}}:
             noted[kind] = noted.get(kind, 0) + 1
-        if "first_contact" in r:
-            pair = r["first_contact"]["pair"]
-            pairs[pair] = pairs.get(pair, 0) + 1
-        if r["outcome"] == "crossed":
-            name = r["stop"].get("function", "?")
+        if r.first_contact is not None:
+            pairs[r.first_contact.pair] = pairs.get(r.first_contact.pair, 0) + 1
+        if r.outcome == "crossed":
+            name = (r.stop.function if r.stop else None) or "?"
             crossed[name] = crossed.get(name, 0) + 1
-    contact_times = [r["first_contact"]["t"] for r in runs if "first_contact" in r]
+    contact_times = [r.first_contact.t for r in runs if r.first_contact is not None]
     summary: dict[str, Any] = {
         "kind": "physics",
         "scenario": s.name,
@@ -139,11 +138,11 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
             for o in OUTCOMES
             if (
                 near := [
-                    r["initial_min_W"] for r in runs if r["outcome"] == o and "initial_min_W" in r
+                    r.initial_min_W for r in runs if r.outcome == o and r.initial_min_W is not None
                 ]
             )
         },
-        "errors": [{"cell": i, "error": r["error"]} for i, r in enumerate(runs) if "error" in r],
+        "errors": [{"cell": i, "error": r.error} for i, r in enumerate(runs) if r.error],
         "outcome_grid": {
             "legend": legend() | {".": "outside D(V)"},
             "rows": "theta1 ascending (one row each); columns: theta2 ascending",
@@ -156,7 +155,7 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
     if kinematic is not None:
         verdicts: dict[str, int] = {}
         for k, p in zip(kinematic.result.outcome_names(), runs, strict=True):
-            key = f"{k} -> {p['outcome']}"
+            key = f"{k} -> {p.outcome}"
             verdicts[key] = verdicts.get(key, 0) + 1
         summary["kinematic_to_physics"] = dict(sorted(verdicts.items()))
         summary["kinematic_counts"] = kinematic.result.counts()
