@@ -51,7 +51,7 @@ COMPILED = {
     ),
     "controller/apf.py": ("apf_rows",),
     "sim/physics/compiled.py": ("advance", "replay"),
-    "sim/studies/bench.py": ("_law_each",),
+    "sim/bench/physics.py": ("_law_each",),
 }
 _warm_up: list[subprocess.Popen[bytes]] = []
 

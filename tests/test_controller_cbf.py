@@ -225,7 +225,7 @@ def test_the_torque_rows_hold_the_motors_within_a_limit_that_binds(scenario1: Sc
 def test_quadprog_and_proxqp_find_daqps_answers_to_the_filters_qps(scenario2: Scenario) -> None:
     """The QPs the filter solves in 3 s of Scenario 2 at 500 N m (14 rows, u_nom breaking
     one): quadprog gives DAQP's u to 1e-9 (relative), PROXQP to its looser 1e-3."""
-    from sim.studies import qp_solvers
+    from sim.bench import qp_solvers
 
     scenario = scenario2.with_variant("clearance").with_law("cbf")
     qps = qp_solvers.filter_qps(scenario, 3.0, 500.0)

@@ -18,10 +18,18 @@ MAX_LINES = 500
 # Folder -> project modules (prefixes) and outside packages it must not import.
 FORBIDDEN = {
     "controller": ("sim", "mujoco", "scipy", "matplotlib", "argparse"),
-    "sim.physics": ("sim.integrate", "sim.studies", "sim.outputs", "sim.cli", "sim.runner"),
+    "sim.physics": (
+        "sim.integrate",
+        "sim.studies",
+        "sim.outputs",
+        "sim.cli",
+        "sim.runner",
+        "sim.bench",
+    ),
     "sim.integrate": ("sim.physics", "sim.studies", "sim.outputs", "sim.cli", "mujoco"),
-    "sim.outputs": ("sim.studies", "sim.cli", "sim.runner"),
-    "sim.studies": ("sim.cli",),
+    "sim.outputs": ("sim.studies", "sim.cli", "sim.runner", "sim.bench"),
+    "sim.studies": ("sim.cli", "sim.bench"),
+    "sim.bench": ("sim.cli",),
     "sim.laws": (
         "sim.scenario",
         "sim.physics",

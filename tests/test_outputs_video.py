@@ -19,8 +19,9 @@ import pytest
 import sim.outputs.video
 import sim.outputs.video.overlay
 from sim import Scenario, SimError
+from sim.bench.render import bench_render
 from sim.cli import main
-from sim.outputs.video import RenderOptions, bench_render, frame_count, render_scenario
+from sim.outputs.video import RenderOptions, frame_count, render_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 # Scenario 2's paper variant touches the left wall with link 1 between t = 1.18 and 1.52 s.

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import pytest
 
 from sim import Scenario
-from sim.studies.bench import bench_dynamic
+from sim.bench.physics import bench_dynamic
 
 
 @pytest.mark.parametrize("variant", ["clearance", "paper"])
@@ -32,7 +35,7 @@ def test_the_dynamic_benchmark_replays_the_closed_loop_and_times_every_part(
 def test_the_batch_way_takes_the_physics_maps_steps(scenario2: Scenario) -> None:
     """`mujoco.batch.Batch` with tau = M u + bias stops each start where the compiled
     loop does: the same physics steps in all, on a small map with early stops."""
-    from sim.studies.sweep.batch_way import batch_way
+    from sim.bench.batch_way import batch_way
     from sim.studies.sweep.domain import grid_configurations
     from sim.studies.sweep.physics import physics_map
 
@@ -48,8 +51,53 @@ def test_the_batch_way_takes_the_physics_maps_steps(scenario2: Scenario) -> None
 def test_the_laws_benchmark_times_both_laws_on_the_physics_loop(scenario2: Scenario) -> None:
     """`bench --laws` on a short run: every variant timed, and the filter, a QP a step in
     Python, costs more per step than the paper's compiled loop."""
-    from sim.studies.bench import bench_laws
+    from sim.bench.physics import bench_laws
 
     r = bench_laws(scenario2.with_variant("clearance"), t_final=0.2, repeats=1)
     assert r["steps"] == 200 and all(v > 0 for v in r["us_per_step"].values())
     assert r["us_per_step"]["cbf"] > r["us_per_step"]["lyapunov_compiled"]
+
+
+@pytest.mark.parametrize(
+    ("value", "line"),
+    [
+        (1.2, "target closed loop, paper: at most 1.5x bare: met (1.2x bare)"),
+        (3.0, "target closed loop, paper: at most 1.5x bare: MISSED by 100 % (3x bare)"),
+    ],
+)
+def test_a_target_says_met_or_by_how_much_it_missed(value: float, line: str) -> None:
+    from sim.bench.targets import TARGETS
+
+    assert TARGETS["closed_loop_paper"].verdict(value) == line
+
+
+def test_the_map_benchmark_prints_its_targets_and_writes_its_figures(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`bench --map` on 20 states and a sample of 2: three target lines, the JSON."""
+    from sim.cli import main
+
+    out = tmp_path / "map.json"
+    argv = ["bench", "scenario2", "--map", "--points", "20", "--sample", "2", "--json", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0] for line in printed if line.startswith("target")] == [
+        "target 10,000-start map",
+        "target speed-up over same-tolerance LSODA",
+        "target outcome agreement",
+    ]
+    assert json.loads(out.read_text())["sample"]["points"] == 2
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["bench", "--avoidance", "clearance"], ["bench", "--map", "--physics-map"]],
+)
+def test_a_benchmark_flag_it_does_not_use_is_one_line_and_exit_2(
+    argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sim.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("error: "), err

@@ -72,17 +72,11 @@ def test_the_kinematic_and_physics_verdicts_are_compared_cell_by_cell(
     assert summary["counts"]["contact"] > 0 and kinematic.result.counts()["crossed"] == 0
 
 
-@pytest.mark.parametrize(
-    "argv",
-    [
-        ["sweep", "scenario2", "--mode", "dynamic", "--only", "params"],
-        ["sweep", "scenario2", "--bench", "--workers", "2"],
-    ],
-)
 def test_a_physics_map_refuses_what_it_does_not_make(
-    argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """--only params with --mode dynamic, --workers for the benchmark: one line, exit 2."""
+    """--only params with --mode dynamic: one line, exit 2."""
+    argv = ["sweep", "scenario2", "--mode", "dynamic", "--only", "params"]
     assert main([*argv, "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("error: "), err

@@ -24,9 +24,9 @@ def physics() -> None:
     """The compiled physics loop (with the law's one-state kernels inside it) and the
     benchmark's two kernels, each on a step or a state."""
     from sim import load_scenario, run
+    from sim.bench.physics import _law_each
     from sim.physics import compiled
     from sim.physics.loop import DynamicOptions, prepare
-    from sim.studies.bench import _law_each
 
     scenario = load_scenario("scenario2").with_variant("clearance")
     run(scenario, "dynamic", t_final=0.01)

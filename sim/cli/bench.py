@@ -1,4 +1,5 @@
-"""`python -m sim bench`: the benchmarks, each a ratio measured side by side."""
+"""`python -m sim bench`: the benchmarks (`sim.bench`), each a ratio measured side by
+side, printed with their targets met or missed."""
 
 from __future__ import annotations
 
@@ -6,34 +7,79 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from sim.cli.args import at_least, positive_float
+from sim.errors import OptionError
+
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     """Add the `bench` sub-command."""
     p = subparsers.add_parser(
-        "bench", help="cost per step of the closed loop against bare mj_step"
+        "bench", help="the benchmarks: the physics loop, the laws, the maps, with targets"
     )
     p.add_argument("scenario", nargs="?", default="scenario2", help="default scenario2")
     p.add_argument("--json", type=Path, help="write the figures here too")
-    p.add_argument(
+    what = p.add_mutually_exclusive_group()
+    what.add_argument(
         "--laws",
         action="store_true",
         help="instead: the CBF law's cost per step against the paper's law (clearance variant)",
+    )
+    what.add_argument(
+        "--map",
+        action="store_true",
+        help="instead: a batched kinematic map against per-start solve_ivp runs",
+    )
+    what.add_argument(
+        "--physics-map",
+        action="store_true",
+        help="instead: a physics map against its floor, its scaling, Dask, mujoco.batch",
+    )
+    p.add_argument(
+        "--avoidance",
+        choices=("paper", "clearance"),
+        help="--map, --physics-map: the variant (default the scenario's)",
+    )
+    p.add_argument(
+        "--points", type=at_least(1), default=10_000, help="--map: states (default 10000)"
+    )
+    p.add_argument(
+        "--sample",
+        type=at_least(1),
+        default=200,
+        help="--map: states run one by one for the reference (default 200)",
+    )
+    p.add_argument("--seed", type=at_least(0), default=0, help="--map: of the sample")
+    p.add_argument("--grid", type=at_least(1), default=50, help="--physics-map: cells per axis")
+    p.add_argument(
+        "--t-final", type=positive_float, default=10.0, help="--physics-map: run length [s]"
+    )
+    p.add_argument(
+        "--workers", type=at_least(1), default=2, help="--physics-map: processes (default 2)"
     )
 
 
 def main(args: argparse.Namespace) -> int:
     """Measure and print; 0 on success."""
+    from sim.bench.physics import bench_dynamic, bench_parallel, bench_startup
+    from sim.bench.render import bench_render
+    from sim.bench.targets import TARGETS
     from sim.common import VARIANTS
     from sim.outputs.files import check_writable, write_json
-    from sim.outputs.video import bench_render
     from sim.scenario import load_scenario
-    from sim.studies.bench import bench_dynamic, bench_parallel, bench_startup
 
     if args.json:
         check_writable(args.json)
     scenario = load_scenario(args.scenario)
+    if args.avoidance is not None:
+        if not (args.map or args.physics_map):
+            raise OptionError("--avoidance: for --map and --physics-map only")
+        scenario = scenario.with_variant(args.avoidance)
     if args.laws:
         return _laws(scenario.with_variant("clearance"), args.json)
+    if args.map:
+        return _map(scenario, args)
+    if args.physics_map:
+        return _physics_map(scenario, args)
     # First, as `stress` runs them: from a process whose numba threads have not started,
     # whose worker processes fork (`sim.studies.parallel`).
     parallel = bench_parallel(scenario)
@@ -46,14 +92,14 @@ def main(args: argparse.Namespace) -> int:
         f"{startup['cold_s']:.2f} s cold (every compiled function compiled)"
     )
     clearance, paper = dynamic["clearance"], dynamic["paper"]
-    for line in (
-        _target("closed loop, clearance", clearance["closed_loop_over_bare"], 1.5, "x bare"),
-        _target("closed loop, paper", paper["closed_loop_over_bare"], 1.5, "x bare"),
-        _target("control law, one state", clearance["us_per_step"]["control_law"], 1.0, " us"),
-        _target("control law, batch", clearance["us_per_step"]["control_law_batch"], 0.2, " us"),
-        _target("run --mode dynamic, warm", startup["warm_s"], 1.5, " s"),
+    for key, value in (
+        ("closed_loop_clearance", clearance["closed_loop_over_bare"]),
+        ("closed_loop_paper", paper["closed_loop_over_bare"]),
+        ("control_law", clearance["us_per_step"]["control_law"]),
+        ("control_law_batch", clearance["us_per_step"]["control_law_batch"]),
+        ("run_warm", startup["warm_s"]),
     ):
-        print(line)
+        print(TARGETS[key].verdict(value))
     video = bench_render(scenario)
     print(
         f"render {video['width']}x{video['height']}, {video['frames']} frames: bare renders "
@@ -75,10 +121,9 @@ def main(args: argparse.Namespace) -> int:
 
 def _laws(scenario: Any, json_path: Path | None) -> int:
     """The CBF law's cost per step against the paper's law, printed (and written)."""
-    from sim.errors import OptionError
+    from sim.bench.physics import bench_laws
+    from sim.bench.qp_solvers import missing_solvers
     from sim.outputs.files import write_json
-    from sim.studies.bench import bench_laws
-    from sim.studies.qp_solvers import missing_solvers
 
     if missing := missing_solvers():
         raise OptionError(
@@ -93,8 +138,8 @@ def _laws(scenario: Any, json_path: Path | None) -> int:
     )
     for key, label in (
         ("lyapunov_compiled", "paper's law, compiled loop"),
-        ("lyapunov_python", "paper's law, loop through the bindings"),
-        ("cbf", "CBF law (Python loop, QP per step)"),
+        ("lyapunov_python", "paper's law, evaluated in Python"),
+        ("cbf", "CBF law (in Python, QP per step)"),
         ("cbf_500_N_m", "CBF law, 500 N m: torque rows, M and b"),
         ("cbf_command", "CBF command alone, one state"),
     ):
@@ -102,7 +147,7 @@ def _laws(scenario: Any, json_path: Path | None) -> int:
         print(f"  {label:40} {us[key]:8.2f} us/step  {ratio:6.2f}x")
     print(
         f"CBF law over the paper's: {r['cbf_over_lyapunov_compiled']:.1f}x its compiled loop, "
-        f"{r['cbf_over_lyapunov_python']:.2f}x the same loop through the bindings"
+        f"{r['cbf_over_lyapunov_python']:.2f}x the paper's law evaluated in Python"
     )
     qp = r["qp_solvers"]
     print(
@@ -118,10 +163,67 @@ def _laws(scenario: Any, json_path: Path | None) -> int:
     return 0
 
 
-def _target(name: str, value: float, limit: float, unit: str) -> str:
-    """'target NAME: at most LIMIT: met (VALUE)' or 'MISSED by X %'."""
-    verdict = "met" if value <= limit else f"MISSED by {100 * (value / limit - 1):.0f} %"
-    return f"target {name}: at most {limit:g}{unit}: {verdict} ({value:.3g}{unit})"
+def _map(scenario: Any, args: argparse.Namespace) -> int:
+    """The batched kinematic map against per-start LSODA, printed (and written)."""
+    from sim.bench.maps import bench_sweep
+    from sim.bench.targets import TARGETS
+    from sim.outputs.files import write_json
+
+    if not scenario.batched:
+        raise OptionError(
+            f"bench --map times the paper's batched integrator; --law {scenario.law_label} "
+            "integrates one start at a time"
+        )
+    r = bench_sweep(scenario, args.points, args.sample, args.seed)
+    m, s = r["map"], r["sample"]
+    tight = r["speedup_per_trajectory_against_tight"]
+    print(
+        f"{r['scenario']} ({r['avoidance']}): map of {m['points']} in {m['wall_s']:.1f} s "
+        f"({m['per_trajectory_ms']:.2f} ms each, peak RSS {m['peak_rss_MiB']:.0f} MiB); "
+        f"per-start LSODA at the same tolerance {s['matched_reference_per_trajectory_ms']:.1f}"
+        f" ms each: {r['speedup_per_trajectory']:.0f}x per trajectory (tight LSODA "
+        f"{s['reference_per_trajectory_ms']:.0f} ms: {tight:.0f}x);"
+        f" outcomes agree with the tight reference on "
+        f"{100 * s['outcome_agreement']:.1f}% of {s['points']}"
+    )
+    for key, value in (
+        ("map_10k", m["per_trajectory_ms"] * 10),  # [s] for 10,000 starts at this rate
+        ("map_speedup", r["speedup_per_trajectory"]),
+        ("map_agreement", 100 * s["outcome_agreement"]),
+    ):
+        print(TARGETS[key].verdict(value))
+    if args.json is not None:
+        write_json(args.json, r)
+    return 0
+
+
+def _physics_map(scenario: Any, args: argparse.Namespace) -> int:
+    """A physics map against its floor, its scaling and the other ways, printed."""
+    from sim.bench.maps import bench_physics
+    from sim.bench.targets import TARGETS
+    from sim.outputs.files import write_json
+
+    r = bench_physics(scenario, args.grid, args.t_final, args.workers)
+    wall = r["wall_s"]
+    print(
+        f"{r['scenario']} ({r['avoidance']}) physics map, {r['cells']} cells, t = 0.."
+        f"{args.t_final:g} s, {r['steps']} physics steps; floor {r['floor_s']:.1f} s (bare "
+        f"mj_step {r['bare_mj_step_us']:.2f} us on {r['workers']} workers); wall "
+        f"{wall['1']:.1f} s on 1, {wall[str(r['workers'])]:.1f} s on {r['workers']}, "
+        f"{wall['dask']:.1f} s on Dask"
+    )
+    print(TARGETS["physics_map_over_floor"].verdict(r["over_floor"]))
+    print(TARGETS["physics_map_scaling"].verdict(r["scaling_efficiency"]))
+    print(f"Dask LocalCluster over the local pool: {r['dask_over_local']:.2f}x")
+    b = r["mujoco_batch"]
+    print(
+        f"the other way, one mujoco.batch.Batch on {b['threads']} threads (law vectorised, no "
+        f"contact reads: a lower bound): {b['wall_s']:.1f} s for {b['steps']} steps (the map: "
+        f"{r['steps']}), {b['over_local']:.2f}x the local pool"
+    )
+    if args.json is not None:
+        write_json(args.json, r)
+    return 0
 
 
 def _print_dynamic(result: dict[str, Any]) -> None:

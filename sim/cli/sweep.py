@@ -1,5 +1,5 @@
-"""`python -m sim sweep`: the region-of-attraction map, the parameter sweeps and their
-benchmark (`sim.studies.sweep`), with progress bars on stderr and a line of findings each."""
+"""`python -m sim sweep`: the region-of-attraction map and the parameter sweeps
+(`sim.studies.sweep`), with progress bars on stderr and a line of findings each."""
 
 from __future__ import annotations
 
@@ -14,7 +14,6 @@ from sim.cli.args import add_law, add_scenario, at_least, positive_float, scenar
 from sim.common import MAX_RUNS, MODES, RENDERS, require_at_most
 from sim.errors import OptionError
 from sim.scenario import Scenario
-from sim.studies.sweep.bench import bench_sweep
 from sim.studies.sweep.claims import params_summary
 from sim.studies.sweep.figures import params_figure, roa_figure
 from sim.studies.sweep.options import Progress, SweepOptions
@@ -107,23 +106,6 @@ def add_parser(subparsers: Any) -> None:
         help=f"seed of the random initial states (default {SweepOptions.seed})",
     )
     p.add_argument("--out", type=Path, help="output folder (default renders/)")
-    p.add_argument(
-        "--bench",
-        action="store_true",
-        help="instead: time a batched map against per-trajectory solve_ivp runs",
-    )
-    p.add_argument(
-        "--bench-points",
-        type=at_least(1),
-        default=10_000,
-        help="states in the benchmark map (default 10000)",
-    )
-    p.add_argument(
-        "--bench-sample",
-        type=at_least(1),
-        default=200,
-        help="states run one by one for the reference (default 200)",
-    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -150,28 +132,14 @@ def main(args: argparse.Namespace) -> int:
     )
     if scenario.law != "lyapunov":
         stem += f"-{scenario.law_label}"
-        if args.bench or args.only == "params":
+        if args.only == "params":
             raise OptionError(
                 f"--law {scenario.law_label} maps only: the parameter sweeps vary the "
-                "paper's alpha and beta, and the benchmark times the paper's batched integrator"
+                "paper's alpha and beta"
             )
         args.only = "roa"
     if args.mode == "dynamic":
         return _physics(scenario, options, folder / f"{stem}-physics", args)
-    if (args.workers is not None or args.scheduler is not None) and args.bench:
-        raise OptionError("--workers, --scheduler: for the map and the sweeps, not --bench")
-    if args.bench:
-        path = folder / f"{stem}-bench.json"
-        check_writable(path)
-        report = bench_sweep(
-            scenario, args.bench_points, args.bench_sample, args.seed, options, _bar
-        )
-        write_json(path, report)
-        print(_bench_line(report))
-        for line in _bench_targets(report):
-            print(line)
-        print(f"{path}: benchmark report")
-        return 0
     kinds = (args.only,) if args.only else KINDS
     outputs = _outputs(folder, stem, kinds)
     for png, js in outputs.values():
@@ -215,8 +183,6 @@ def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -
 
     if args.only == "params":
         raise OptionError("--mode dynamic makes the map only: no --only params")
-    if args.bench:
-        return _physics_bench(scenario, options, stem.with_name(stem.name + "-bench.json"), args)
     png, js = stem.with_suffix(".png"), stem.with_suffix(".json")
     for path in (png, js):
         check_writable(path)
@@ -234,40 +200,6 @@ def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -
     counts = ", ".join(f"{k} {v}" for k, v in summary["counts"].items() if v)
     print(f"{scenario.name} ({scenario.variant}) on MuJoCo: {inside} starts: {counts}")
     print(f"{png}, {js.name}: physics map")
-    return 0
-
-
-def _physics_bench(scenario: Scenario, options: SweepOptions, path: Path, args: Any) -> int:
-    """The physics map's benchmark (issue 12's targets), printed met or missed."""
-    from sim.outputs.files import check_writable, write_json
-    from sim.studies.sweep.bench import bench_physics
-
-    check_writable(path)
-    t_final = 10.0 if args.t_final is None else args.t_final
-    r = bench_physics(scenario, options.grid, t_final, args.workers or 2)
-    write_json(path, r)
-    wall = r["wall_s"]
-    print(
-        f"{r['scenario']} ({r['avoidance']}) physics map, {r['cells']} cells, t = 0..{t_final:g}"
-        f" s, {r['steps']} physics steps; floor {r['floor_s']:.1f} s (bare mj_step "
-        f"{r['bare_mj_step_us']:.2f} us on {r['workers']} workers); wall {wall['1']:.1f} s on 1,"
-        f" {wall[str(r['workers'])]:.1f} s on {r['workers']}, {wall['dask']:.1f} s on Dask"
-    )
-    for name, value, limit, bound in (
-        ("map over the physics floor", r["over_floor"], 1.3, "at most"),
-        ("scaling efficiency", r["scaling_efficiency"], 0.9, "at least"),
-    ):
-        met = value <= limit if bound == "at most" else value >= limit
-        verdict = "met" if met else f"MISSED by {100 * abs(value / limit - 1):.0f} %"
-        print(f"target {name}: {bound} {limit:g}: {verdict} ({value:.3g})")
-    print(f"Dask LocalCluster over the local pool: {r['dask_over_local']:.2f}x")
-    b = r["mujoco_batch"]
-    print(
-        f"the other way, one mujoco.batch.Batch on {b['threads']} threads (law vectorised, no "
-        f"contact reads: a lower bound): {b['wall_s']:.1f} s for {b['steps']} steps (the map: "
-        f"{r['steps']}), {b['over_local']:.2f}x the local pool"
-    )
-    print(f"{path}: benchmark report")
     return 0
 
 
@@ -314,40 +246,3 @@ def _params_line(s: dict[str, Any]) -> str:
         trends = ", ".join(f"{k}: {', '.join(v)}" for k, v in c["pooled"].items())
         lines.append(f"  {c['claim']}\n    {trends}")
     return "\n".join(lines)
-
-
-def _bench_targets(r: dict[str, Any]) -> list[str]:
-    """The benchmark's targets (issue 11), each met or missed by how much."""
-    per_10k = r["map"]["per_trajectory_ms"] * 10  # [s] for 10,000 starts at this rate
-    checks = (
-        ("10,000-start map", per_10k, 3.0, "at most", " s"),
-        (
-            "speed-up over same-tolerance LSODA",
-            r["speedup_per_trajectory"],
-            100.0,
-            "at least",
-            "x",
-        ),
-        ("outcome agreement", 100 * r["sample"]["outcome_agreement"], 99.0, "at least", " %"),
-    )
-    lines = []
-    for name, value, limit, bound, unit in checks:
-        met = value <= limit if bound == "at most" else value >= limit
-        verdict = "met" if met else f"MISSED by {100 * abs(value / limit - 1):.0f} %"
-        lines.append(f"target {name}: {bound} {limit:g}{unit}: {verdict} ({value:.3g}{unit})")
-    return lines
-
-
-def _bench_line(r: dict[str, Any]) -> str:
-    """The benchmark's timings, speed-up and agreement in one line."""
-    m, s = r["map"], r["sample"]
-    tight = r["speedup_per_trajectory_against_tight"]
-    return (
-        f"{r['scenario']} ({r['avoidance']}): map of {m['points']} in {m['wall_s']:.1f} s "
-        f"({m['per_trajectory_ms']:.2f} ms each, peak RSS {m['peak_rss_MiB']:.0f} MiB); "
-        f"per-start LSODA at the same tolerance {s['matched_reference_per_trajectory_ms']:.1f}"
-        f" ms each: {r['speedup_per_trajectory']:.0f}x per trajectory (tight LSODA "
-        f"{s['reference_per_trajectory_ms']:.0f} ms: {tight:.0f}x);"
-        f" outcomes agree with the tight reference on "
-        f"{100 * s['outcome_agreement']:.1f}% of {s['points']}"
-    )

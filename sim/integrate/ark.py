@@ -18,7 +18,7 @@ nothing of the system, only which part the method treats implicitly; any M keeps
 method's order. Measured against the LSODA reference (rtol 1e-10) this was, per
 trajectory, the fastest of the methods tried at matching outcomes (explicit
 Dormand-Prince 5(4): stability-bound steps; one stacked solve_ivp BDF with a
-block-diagonal jac_sparsity: one step size for all): `sim.studies.sweep.bench.bench_sweep`.
+block-diagonal jac_sparsity: one step size for all): `sim.bench.maps.bench_sweep`.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Studies made of many runs: compare, sweep/, stress, parallel, bench and demo.
+"""Studies made of many runs: compare, sweep/, stress, parallel and demo.
 
 May import everything below them (runner, physics, integrate, outputs); nothing of the
 command line.

@@ -19,13 +19,11 @@ Modules:
     recorder: The observer that takes the frames at the video's rate.
     render: `render_scenario`: the run, the MP4 and stills (`film`: one run filmed).
     side_by_side: `render_side_by_side`, two runs in one video with one clock.
-    bench: `bench_render`, the pipeline against bare renders.
     preview: `write_preview`, a rendered MP4 as the README's small looping GIF.
 """
 
-from sim.outputs.video.bench import bench_render
 from sim.outputs.video.encoder import use_project_ffmpeg
 from sim.outputs.video.options import RenderOptions, frame_count
 from sim.outputs.video.render import render_scenario
 
-__all__ = ["RenderOptions", "bench_render", "frame_count", "render_scenario", "use_project_ffmpeg"]
+__all__ = ["RenderOptions", "frame_count", "render_scenario", "use_project_ffmpeg"]

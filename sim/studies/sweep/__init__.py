@@ -28,5 +28,4 @@ One concept per module:
 - `claims`: the trends that test the paper's claims, and the sweeps' summary;
 - `header`: what every summary starts with (scenario, solver, criteria, versions);
 - `figures`: the PNG of the map and of the sweeps;
-- `bench`: the batched map timed against per-trajectory LSODA runs.
 """

@@ -21,6 +21,7 @@ import numpy as np
 from controller import forward_kinematics
 from controller.compiled import affine_one, fk_one, law
 from controller.law import ControlLaw
+from sim.bench import qp_solvers
 from sim.common import REACH_TOLERANCE, Array
 from sim.errors import OptionError
 from sim.physics import compiled, loop
@@ -29,7 +30,6 @@ from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 from sim.physics.scene import KEYFRAME
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
-from sim.studies import qp_solvers
 
 
 def _fastest(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, float]:
@@ -166,7 +166,7 @@ def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> d
     CBF law is: its QP runs in Python); the CBF law ideal and
     with a 500 N m limit (then M and b from MuJoCo and the torque rows at every step);
     the QP's `solve` alone at the states of the ideal run; and the QPs the filter solves
-    under the limit, by each of `sim.studies.qp_solvers.SOLVERS`.
+    under the limit, by each of `sim.bench.qp_solvers.SOLVERS`.
 
     Returns:
         Microseconds per step of each and the ratios to the paper's law's two loops; for

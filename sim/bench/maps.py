@@ -17,13 +17,13 @@ from typing import Any
 import numpy as np
 
 from controller import LyapunovController
+from sim.bench.batch_way import batch_way
 from sim.common import Array
 from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.integrate.each import integrate_each
 from sim.integrate.kinematic import ATOL, RTOL
 from sim.outcome import OUTCOMES
 from sim.scenario import Scenario
-from sim.studies.sweep.batch_way import batch_way
 from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain
 from sim.studies.sweep.options import Progress, SweepOptions
 
@@ -199,7 +199,7 @@ def bench_physics(
     """
     import distributed
 
-    from sim.studies.bench import bench_dynamic
+    from sim.bench.physics import bench_dynamic
     from sim.studies.sweep.physics import physics_map
 
     tolerance = SweepOptions().tolerance

@@ -1,0 +1,51 @@
+"""What each benchmark figure should reach, in one table, and how a figure is judged."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+
+@dataclass(frozen=True)
+class Target:
+    """A bound on one benchmark figure.
+
+    Attributes:
+        name: What is bounded, as the verdict line names it.
+        bound: "at most" or "at least".
+        limit: The bound, in `unit`.
+        unit: The figure's unit as printed after it ("x", " us", " s", " %", "").
+    """
+
+    name: str
+    bound: Literal["at most", "at least"]
+    limit: float
+    unit: str = ""
+
+    def met(self, value: float) -> bool:
+        """Whether `value` is within the bound."""
+        return value <= self.limit if self.bound == "at most" else value >= self.limit
+
+    def verdict(self, value: float) -> str:
+        """'target NAME: at most LIMIT: met (VALUE)' or '... MISSED by X % (VALUE)'."""
+        miss = f"MISSED by {100 * abs(value / self.limit - 1):.0f} %"
+        judged = "met" if self.met(value) else miss
+        return (
+            f"target {self.name}: {self.bound} {self.limit:g}{self.unit}: {judged} "
+            f"({value:.3g}{self.unit})"
+        )
+
+
+# Every target, by the key its benchmark reports the figure under.
+TARGETS = {
+    "closed_loop_clearance": Target("closed loop, clearance", "at most", 1.5, "x bare"),
+    "closed_loop_paper": Target("closed loop, paper", "at most", 1.5, "x bare"),
+    "control_law": Target("control law, one state", "at most", 1.0, " us"),
+    "control_law_batch": Target("control law, batch", "at most", 0.2, " us"),
+    "run_warm": Target("run --mode dynamic, warm", "at most", 1.5, " s"),
+    "map_10k": Target("10,000-start map", "at most", 3.0, " s"),
+    "map_speedup": Target("speed-up over same-tolerance LSODA", "at least", 100.0, "x"),
+    "map_agreement": Target("outcome agreement", "at least", 99.0, " %"),
+    "physics_map_over_floor": Target("map over the physics floor", "at most", 1.3),
+    "physics_map_scaling": Target("scaling efficiency", "at least", 0.9),
+}
