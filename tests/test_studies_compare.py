@@ -63,9 +63,9 @@ def test_the_deviation_shrinks_like_dt(scenario1: Scenario) -> None:
     """Over dt = 4, 2, 1, 0.5 ms the observed order of convergence is between 0.8 and 1.2."""
     table = convergence(scenario1, integrators=("euler",), t_final=5.0)
     row = table["euler"]
-    assert all(d is not None for d in row["max_ee_deviation"])
-    assert 0.8 < row["order"] < 1.2
-    assert row["max_ee_deviation"] == sorted(row["max_ee_deviation"], reverse=True)
+    assert all(d is not None for d in row.max_ee_deviation)
+    assert row.order is not None and 0.8 < row.order < 1.2
+    assert row.max_ee_deviation == sorted(row.max_ee_deviation, reverse=True)
 
 
 def test_the_report_numbers_are_those_of_the_runs(
@@ -80,14 +80,14 @@ def test_the_report_numbers_are_those_of_the_runs(
     report = compare(s, tmp_path, t_final=2.0, with_convergence=False)
     pair = run_pair(s, 2.0, s.dt)
     deviation = ee_deviation(pair.kinematic, pair.dynamic)
-    assert report["max_ee_deviation"] == float(deviation.max())
-    assert report["rms_ee_deviation"] == float(np.sqrt(np.mean(deviation**2)))
-    assert report["same_scheme_max_deviation"] == float(
+    assert report.max_ee_deviation == float(deviation.max())
+    assert report.rms_ee_deviation == float(np.sqrt(np.mean(deviation**2)))
+    assert report.same_scheme_max_deviation == float(
         ee_deviation(pair.same_scheme, pair.dynamic).max()
     )
-    assert report["contact_count"] == len(pair.dynamic.contacts)
+    assert report.contact_count == len(pair.dynamic.contacts)
     assert json.loads((tmp_path / "compare-scenario2-clearance.json").read_text()) == json.loads(
-        json.dumps(report)
+        json.dumps(report.to_json())
     )
     assert "| same-scheme deviation" in (tmp_path / "compare-scenario2-clearance.md").read_text()
 

@@ -30,14 +30,13 @@ def main(args: argparse.Namespace) -> int:
     for path in demo_outputs(args.out):
         check_writable(path)  # before the first run, not after some files are written
     result = demo(args.out)
-    for name, report in result["comparisons"].items():
-        late = report["max_ee_deviation_after_settle"]
+    for name, c in result.comparisons.items():
         print(
-            f"compare {name}: max deviation {report['max_ee_deviation']:.3g} m "
-            f"({late:.3g} m after t = {report['settle_time']} s), "
-            f"same scheme {report['same_scheme_max_deviation']:.3g} m"
+            f"compare {name}: max deviation {c.max_ee_deviation:.3g} m "
+            f"({c.max_ee_deviation_after_settle:.3g} m after t = {c.settle_time} s), "
+            f"same scheme {c.same_scheme_max_deviation:.3g} m"
         )
-    for video in result["videos"].values():
+    for video in result.videos.values():
         preview = video["preview"]
         print(
             f"video {video['path']}: {video['frames']} frames, "
@@ -46,7 +45,7 @@ def main(args: argparse.Namespace) -> int:
             f"{preview['frames']} frames, {preview['size'][0]}x{preview['size'][1]} at "
             f"{preview['fps']} fps, {preview['bytes']} bytes"
         )
-    print(table(result["rows"]))
+    print(table(result.rows))
     print(f"outputs in {args.out}")
     print(f"demo: {time.perf_counter() - start:.0f} s on {os.cpu_count()} cores")
     return 0

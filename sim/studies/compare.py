@@ -14,7 +14,7 @@ semi-implicit Euler discretisation of the kinematic closed loop; so
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +39,7 @@ from sim.outputs.files import write_json, write_text
 from sim.outputs.report import Summary, versions
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.scenario import Scenario
+from sim.stop import Stop
 from sim.trajectory import Trajectory
 
 LADDER = (4e-3, 2e-3, 1e-3, 5e-4)  # [s]
@@ -132,12 +133,38 @@ def observed_order(dts: Array, errors: Array) -> float:
     return float(np.polyfit(np.log(dts), np.log(errors), 1)[0])
 
 
+@dataclass(frozen=True)
+class ConvergenceRow:
+    """One integrator down the ladder of dt.
+
+    Attributes:
+        dt: The ladder [s].
+        max_ee_deviation: Max |p_dyn - p_kin| for t >= SETTLE per dt [m]; None where the
+            run stopped.
+        stops: Why the run at each dt stopped, or None.
+        order: The slope of log deviation against log dt, None with fewer than two.
+    """
+
+    dt: tuple[float, ...]
+    max_ee_deviation: list[float | None]
+    stops: list[Stop | None]
+    order: float | None
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "dt": list(self.dt),
+            "max_ee_deviation": self.max_ee_deviation,
+            "stops": [None if s is None else s.to_json() for s in self.stops],
+            "order": self.order,
+        }
+
+
 def convergence(
     scenario: Scenario,
     integrators: tuple[Integrator, ...] = INTEGRATORS,
     dts: tuple[float, ...] = LADDER,
     t_final: float = LADDER_T_FINAL,
-) -> dict[str, dict[str, Any]]:
+) -> dict[str, ConvergenceRow]:
     """Max end-effector deviation (t >= SETTLE) from the continuous solution per dt.
 
     A dt at which the discrete-time run leaves D(V) has no deviation (None) but its
@@ -146,34 +173,119 @@ def convergence(
     controller = scenario.control_law()
     x0 = scenario.initial_state(fk_start=True)
     reference = simulate_kinematic(controller, x0, t_final, LADDER_OUTPUT_STEP)
-    table: dict[str, dict[str, Any]] = {}
+    table: dict[str, ConvergenceRow] = {}
     for integrator in integrators:
         deviations: list[float | None] = []
-        stops: list[dict[str, Any] | None] = []
+        stops: list[Stop | None] = []
         for dt in dts:
             options = DynamicOptions(dt=dt, integrator=integrator, output_step=LADDER_OUTPUT_STEP)
             dynamic = simulate_dynamic(scenario, controller, t_final, options)
-            stops.append(None if dynamic.stop is None else dynamic.stop.to_json())
+            stops.append(dynamic.stop)
             if dynamic.stop is None:
                 deviation = ee_deviation(reference, dynamic)
                 deviations.append(float(np.max(deviation[dynamic.t >= SETTLE])))
             else:
                 deviations.append(None)
         kept = [(dt, d) for dt, d in zip(dts, deviations, strict=True) if d is not None]
-        table[integrator] = {
-            "dt": list(dts),
-            "max_ee_deviation": deviations,
-            "stops": stops,
-            "order": (
-                observed_order(np.array([k[0] for k in kept]), np.array([k[1] for k in kept]))
-                if len(kept) >= 2
-                else None
-            ),
-        }
+        order = None
+        if len(kept) >= 2:
+            order = observed_order(np.array([k[0] for k in kept]), np.array([k[1] for k in kept]))
+        table[integrator] = ConvergenceRow(dts, deviations, stops, order)
     return table
 
 
-def comparison_report(scenario: Scenario, pair: Pair, dt: float) -> dict[str, Any]:
+@dataclass(frozen=True)
+class Comparison:
+    """The numbers of a comparison, all computed from the runs (lengths [m], times [s]).
+
+    Attributes:
+        scenario: Scenario name.
+        avoidance: The avoidance variant.
+        law: The law's description.
+        t_final: End of the dynamic run.
+        dt: Physics timestep.
+        initial_ee: Where both runs start, FK(theta0).
+        max_ee_deviation: Max |p_dyn - p_kin| over the run.
+        max_ee_deviation_after_settle: The same for t >= `settle_time`.
+        settle_time: `SETTLE`.
+        rms_ee_deviation: RMS of |p_dyn - p_kin|.
+        max_joint_deviation: Max |q_dyn - q_kin| [rad].
+        same_scheme_max_deviation: Max |p_dyn - p_euler| (the kinematic model stepped by
+            semi-implicit Euler at dt).
+        same_scheme_max_deviation_before_contact: The same before the first contact;
+            None when the run starts in contact.
+        first_contact_t: When the first contact began, None without contact.
+        final_distance: To the target at the end, per mode.
+        time_to_reach: Per mode, per tolerance.
+        contact_count: Contact records of the dynamic run.
+        min_clearance: The smallest clearance of the dynamic run.
+        min_clearance_pair: Its pair.
+        max_abs_torque: Largest |tau| per motor [N m].
+        convergence: Per integrator, the deviation down the ladder of dt, if run.
+        convergence_t_final: The ladder's run length, if run.
+        figures: The figures written, by file name.
+    """
+
+    scenario: str
+    avoidance: str
+    law: dict[str, Any]
+    t_final: float
+    dt: float
+    initial_ee: list[float]
+    max_ee_deviation: float
+    max_ee_deviation_after_settle: float
+    settle_time: float
+    rms_ee_deviation: float
+    max_joint_deviation: float
+    same_scheme_max_deviation: float
+    same_scheme_max_deviation_before_contact: float | None
+    first_contact_t: float | None
+    final_distance: dict[str, float]
+    time_to_reach: dict[str, dict[str, float | None]]
+    contact_count: int
+    min_clearance: float
+    min_clearance_pair: str
+    max_abs_torque: list[float] | None
+    convergence: dict[str, ConvergenceRow] | None = None
+    convergence_t_final: float | None = None
+    figures: tuple[str, ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        """The report `compare` writes (`compare-NAME-VARIANT[-LAW].json`)."""
+        out: dict[str, Any] = {
+            "scenario": self.scenario,
+            "avoidance": self.avoidance,
+            "law": self.law,
+            "t_final": self.t_final,
+            "dt": self.dt,
+            "integrator": "euler",
+        }
+        for name in (
+            "initial_ee",
+            "max_ee_deviation",
+            "max_ee_deviation_after_settle",
+            "settle_time",
+            "rms_ee_deviation",
+            "max_joint_deviation",
+            "same_scheme_max_deviation",
+            "same_scheme_max_deviation_before_contact",
+            "first_contact_t",
+            "final_distance",
+            "time_to_reach",
+            "contact_count",
+            "min_clearance",
+            "min_clearance_pair",
+            "max_abs_torque",
+        ):
+            out[name] = getattr(self, name)
+        out["versions"] = versions()
+        if self.convergence is not None:
+            out["convergence"] = {i: row.to_json() for i, row in self.convergence.items()}
+            out["convergence_t_final"] = self.convergence_t_final
+        return out | {"figures": list(self.figures)}
+
+
+def comparison_report(scenario: Scenario, pair: Pair, dt: float) -> Comparison:
     """The numbers of a comparison, all computed from the runs."""
     target = (scenario.target.x, scenario.target.y)
     kin, dyn = pair.kinematic, pair.dynamic
@@ -184,39 +296,34 @@ def comparison_report(scenario: Scenario, pair: Pair, dt: float) -> dict[str, An
     assert dyn_s.physics is not None  # the MuJoCo run
     clearance = dyn_s.physics.min_clearance
     first_contact = dyn.contacts[0].t if dyn.contacts else None
-    return {
-        "scenario": scenario.name,
-        "avoidance": scenario.variant,
-        "law": scenario.law_description(),
-        "t_final": float(dyn.t[-1]),
-        "dt": dt,
-        "integrator": "euler",
-        "initial_ee": dyn.p[0].tolist(),
-        "max_ee_deviation": float(deviation.max()),
-        "max_ee_deviation_after_settle": float(deviation[dyn.t >= SETTLE].max()),
-        "settle_time": SETTLE,
-        "rms_ee_deviation": float(np.sqrt(np.mean(deviation**2))),
-        "max_joint_deviation": float(np.max(np.abs(kin.q[index] - dyn.q))),
-        "same_scheme_max_deviation": float(same.max()),
-        "same_scheme_max_deviation_before_contact": (
+    return Comparison(
+        scenario=scenario.name,
+        avoidance=scenario.variant,
+        law=scenario.law_description(),
+        t_final=float(dyn.t[-1]),
+        dt=dt,
+        initial_ee=dyn.p[0].tolist(),
+        max_ee_deviation=float(deviation.max()),
+        max_ee_deviation_after_settle=float(deviation[dyn.t >= SETTLE].max()),
+        settle_time=SETTLE,
+        rms_ee_deviation=float(np.sqrt(np.mean(deviation**2))),
+        max_joint_deviation=float(np.max(np.abs(kin.q[index] - dyn.q))),
+        same_scheme_max_deviation=float(same.max()),
+        same_scheme_max_deviation_before_contact=(
             float(same.max())
             if first_contact is None
             else float(same[dyn.t < first_contact].max())
             if first_contact > 0
             else None
         ),
-        "first_contact_t": first_contact,
-        "final_distance": {
-            "kinematic": kin_s.final.distance,
-            "dynamic": dyn_s.final.distance,
-        },
-        "time_to_reach": {"kinematic": kin_s.time_to_reach, "dynamic": dyn_s.time_to_reach},
-        "contact_count": dyn_s.physics.contact_count,
-        "min_clearance": min(clearance.values()),
-        "min_clearance_pair": min(clearance, key=clearance.__getitem__),
-        "max_abs_torque": dyn_s.physics.max_abs_torque,
-        "versions": versions(),
-    }
+        first_contact_t=first_contact,
+        final_distance={"kinematic": kin_s.final.distance, "dynamic": dyn_s.final.distance},
+        time_to_reach={"kinematic": kin_s.time_to_reach, "dynamic": dyn_s.time_to_reach},
+        contact_count=dyn_s.physics.contact_count,
+        min_clearance=min(clearance.values()),
+        min_clearance_pair=min(clearance, key=clearance.__getitem__),
+        max_abs_torque=dyn_s.physics.max_abs_torque,
+    )
 
 
 def plot_comparison(scenario: Scenario, pair: Pair, out: Path) -> list[Path]:
@@ -322,16 +429,16 @@ def plot_comparison(scenario: Scenario, pair: Pair, out: Path) -> list[Path]:
     return paths
 
 
-def plot_convergence(scenario: Scenario, table: dict[str, dict[str, Any]], path: Path) -> None:
+def plot_convergence(scenario: Scenario, table: dict[str, ConvergenceRow], path: Path) -> None:
     """Deviation from the continuous solution against dt, per integrator, log-log."""
     fig, ax = plt.subplots(figsize=(6, 4.2), layout="constrained")
     for integrator, row in table.items():
-        kept = [(dt, d) for dt, d in zip(row["dt"], row["max_ee_deviation"], strict=True) if d]
-        order = "n/a" if row["order"] is None else f"{row['order']:.2f}"
+        kept = [(dt, d) for dt, d in zip(row.dt, row.max_ee_deviation, strict=True) if d]
+        order = "n/a" if row.order is None else f"{row.order:.2f}"
         if kept:  # every dt of the ladder may have left D(V)
             ax.loglog(*zip(*kept, strict=True), "o-", label=f"{integrator} (order {order})")
     dts = np.array(LADDER)
-    kept_all = [d for row in table.values() for d in row["max_ee_deviation"][::-1] if d]
+    kept_all = [d for row in table.values() for d in row.max_ee_deviation[::-1] if d]
     if kept_all:  # a slope-1 guide through the finest deviation measured
         ax.loglog(dts, kept_all[0] * dts / dts[-1], "k:", label="slope 1")
     ax.set_xlabel("dt [s]")
@@ -350,29 +457,28 @@ def _seconds(value: float | None) -> str:
     return "none" if value is None else f"{value:.3f} s"
 
 
-def markdown_summary(report: dict[str, Any]) -> str:
-    """A short human summary of a comparison report."""
-    r = report
-    final, torque = r["final_distance"], r["max_abs_torque"]
+def markdown_summary(r: Comparison) -> str:
+    """A short human summary of a comparison."""
+    final, torque = r.final_distance, r.max_abs_torque or [math.nan, math.nan]
     rows = [
-        ("max end-effector deviation", f"{r['max_ee_deviation']:.3g} m"),
+        ("max end-effector deviation", f"{r.max_ee_deviation:.3g} m"),
         (
-            f"max deviation after t = {r['settle_time']} s",
-            f"{r['max_ee_deviation_after_settle']:.3g} m",
+            f"max deviation after t = {r.settle_time} s",
+            f"{r.max_ee_deviation_after_settle:.3g} m",
         ),
-        ("RMS deviation", f"{r['rms_ee_deviation']:.3g} m"),
-        ("max joint-angle deviation", f"{r['max_joint_deviation']:.3g} rad"),
+        ("RMS deviation", f"{r.rms_ee_deviation:.3g} m"),
+        ("max joint-angle deviation", f"{r.max_joint_deviation:.3g} rad"),
         (
             "same-scheme deviation (MuJoCo - semi-implicit Euler)",
-            f"{r['same_scheme_max_deviation']:.3g} m",
+            f"{r.same_scheme_max_deviation:.3g} m",
         ),
         (
             "same-scheme deviation before the first contact",
-            _metres(r["same_scheme_max_deviation_before_contact"]),
+            _metres(r.same_scheme_max_deviation_before_contact),
         ),
-        ("first contact", _seconds(r["first_contact_t"])),
-        ("contacts", str(r["contact_count"])),
-        ("smallest clearance", f"{r['min_clearance']:.4g} m ({r['min_clearance_pair']})"),
+        ("first contact", _seconds(r.first_contact_t)),
+        ("contacts", str(r.contact_count)),
+        ("smallest clearance", f"{r.min_clearance:.4g} m ({r.min_clearance_pair})"),
         ("peak torques", f"{torque[0]:.4g}, {torque[1]:.4g} N m"),
         (
             "final distance kinematic / dynamic",
@@ -380,28 +486,28 @@ def markdown_summary(report: dict[str, Any]) -> str:
         ),
     ]
     for mode in ("kinematic", "dynamic"):
-        reach = r["time_to_reach"][mode]
+        reach = r.time_to_reach[mode]
         text = ", ".join(f"{k} m: {'-' if v is None else f'{v:g} s'}" for k, v in reach.items())
         rows.append((f"time to reach ({mode})", text))
     lines = [
-        f"# {r['scenario']}: kinematic against dynamic ({r['avoidance']} avoidance)",
+        f"# {r.scenario}: kinematic against dynamic ({r.avoidance} avoidance)",
         "",
-        f"Both runs start at x1, x2 = FK(theta0) = {[round(v, 4) for v in r['initial_ee']]}; "
-        f"dynamic: MuJoCo Euler, dt = {r['dt']} s, t = 0..{r['t_final']:g} s.",
+        f"Both runs start at x1, x2 = FK(theta0) = {[round(v, 4) for v in r.initial_ee]}; "
+        f"dynamic: MuJoCo Euler, dt = {r.dt} s, t = 0..{r.t_final:g} s.",
         "",
         "| measure | value |",
         "| --- | --- |",
         *(f"| {name} | {value} |" for name, value in rows),
     ]
-    if "convergence" in r:
-        lines += ["", f"Deviation from the continuous solution for t >= {r['settle_time']} s:", ""]
+    if r.convergence is not None:
+        lines += ["", f"Deviation from the continuous solution for t >= {r.settle_time} s:", ""]
         lines += ["| integrator | " + " | ".join(f"dt = {dt:g}" for dt in LADDER) + " | order |"]
         lines += ["| --- " * (len(LADDER) + 2) + "|"]
-        for integrator, row in r["convergence"].items():
+        for integrator, row in r.convergence.items():
             cells = " | ".join(
-                "left D(V)" if v is None else f"{v:.3g}" for v in row["max_ee_deviation"]
+                "left D(V)" if v is None else f"{v:.3g}" for v in row.max_ee_deviation
             )
-            order = "-" if row["order"] is None else f"{row['order']:.2f}"
+            order = "-" if row.order is None else f"{row.order:.2f}"
             lines.append(f"| {integrator} | {cells} | {order} |")
     return "\n".join(lines) + "\n"
 
@@ -412,7 +518,7 @@ def compare(
     t_final: float | None = None,
     with_convergence: bool = True,
     dynamic: Trajectory | None = None,
-) -> dict[str, Any]:
+) -> Comparison:
     """Run both modes, write the figures, `compare-NAME-VARIANT.json` and `.md`.
 
     `dynamic` is a MuJoCo run of the scenario the caller has made already (see
@@ -429,14 +535,14 @@ def compare(
     report = comparison_report(scenario, pair, scenario.dt)
     figures = plot_comparison(scenario, pair, out)
     if with_convergence:
-        table = convergence(scenario, t_final=min(t_final, LADDER_T_FINAL))
-        report["convergence"] = table
-        report["convergence_t_final"] = min(t_final, LADDER_T_FINAL)
+        ladder_t_final = min(t_final, LADDER_T_FINAL)
+        table = convergence(scenario, t_final=ladder_t_final)
+        report = replace(report, convergence=table, convergence_t_final=ladder_t_final)
         figures.append(out / f"{output_stem(scenario)}-convergence.png")
         plot_convergence(scenario, table, figures[-1])
-    report["figures"] = [p.name for p in figures]
-    write_json(out / f"{output_stem(scenario)}.json", report)
+    report = replace(report, figures=tuple(p.name for p in figures))
+    write_json(out / f"{output_stem(scenario)}.json", report.to_json())
     write_text(out / f"{output_stem(scenario)}.md", markdown_summary(report))
-    if not math.isfinite(report["max_ee_deviation"]):
+    if not math.isfinite(report.max_ee_deviation):
         raise RunFailed(f"{scenario.name}: the comparison produced a non-finite deviation")
     return report

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +13,7 @@ from sim.outputs.video import RenderOptions, render_scenario
 from sim.outputs.video.preview import write_preview
 from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, load_scenario
-from sim.studies.compare import compare, output_paths
+from sim.studies.compare import Comparison, compare, output_paths
 
 
 def _row(result: RunResult) -> list[str]:
@@ -74,8 +75,23 @@ def demo_outputs(out: Path) -> list[Path]:
     return paths
 
 
-def demo(out: Path) -> dict[str, Any]:
-    """Run everything, write it to `out`, and return the summary rows.
+@dataclass(frozen=True)
+class DemoResult:
+    """What the demo made.
+
+    Attributes:
+        rows: One row of the summary table per run (`table`).
+        comparisons: Per "NAME-VARIANT", the kinematic-against-dynamic comparison.
+        videos: Per scenario, its video's summary with its preview's (`preview`).
+    """
+
+    rows: list[list[str]]
+    comparisons: dict[str, Comparison]
+    videos: dict[str, dict[str, Any]]
+
+
+def demo(out: Path) -> DemoResult:
+    """Run everything, write it to `out`, and return what was made.
 
     Per scenario: the kinematic run and its paper-style figure, dynamic runs with both
     avoidance variants, the kinematic-against-dynamic comparison of each dynamic
@@ -85,7 +101,7 @@ def demo(out: Path) -> dict[str, Any]:
     `make videos`.
     """
     rows = []
-    comparisons: dict[str, Any] = {}
+    comparisons: dict[str, Comparison] = {}
     videos: dict[str, Any] = {}
     for name in BUILTIN:
         scenario = load_scenario(name)
@@ -109,4 +125,4 @@ def demo(out: Path) -> dict[str, Any]:
         videos[name] = video | {
             "preview": write_preview(Path(video["path"]), out / f"{name}-preview.gif")
         }
-    return {"rows": rows, "comparisons": comparisons, "videos": videos}
+    return DemoResult(rows, comparisons, videos)
