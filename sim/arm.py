@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import math
+import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NoReturn
+from xml.etree import ElementTree
 
 import mujoco
 import numpy as np
 
-from sim.common import quote
+from sim.common import quote, read_regular, read_text
 from sim.errors import ModelError
 
 # Names the code relies on; `tests/test_physics_scene.py` checks the model has each of them.
@@ -21,6 +24,7 @@ ARM_GEOMS = ("link1", "link2")
 HOUSING_GEOM = "shoulder_housing"
 END_EFFECTOR_SITE = "end_effector"
 TARGET_SITE = "target"
+MAX_INCLUDES = 100  # files an arm MJCF may include, at any depth
 
 
 @dataclass(frozen=True)
@@ -67,12 +71,79 @@ def one_line(err: BaseException) -> str:
     return "; ".join(lines) or type(err).__name__
 
 
-def load_arm_spec(path: Path) -> mujoco.MjSpec:
-    """Parse an arm MJCF, naming the file in the error if MuJoCo rejects it."""
+@dataclass(frozen=True)
+class ModelFiles:
+    """An arm MJCF and every file it `<include>`s, read before MuJoCo sees them.
+
+    MuJoCo is handed these bytes, never the paths, so that what it loads is what was
+    checked (regular files, each within `MAX_INPUT_FILE`) and what the report hashes.
+
+    Attributes:
+        path: The MJCF.
+        xml: Its text.
+        include: Each `<include file>` as written -> the bytes of that file.
+        paths: The MJCF and the included files on disk (inputs no output may replace).
+    """
+
+    path: Path
+    xml: str
+    include: dict[str, bytes]
+    paths: tuple[Path, ...]
+
+    def sha256(self) -> str:
+        """SHA-256 of the MJCF itself."""
+        return hashlib.sha256(self.xml.encode()).hexdigest()
+
+    def include_sha256(self) -> dict[str, str]:
+        """SHA-256 of each included file, by its name in the MJCF."""
+        return {name: hashlib.sha256(data).hexdigest() for name, data in self.include.items()}
+
+
+def read_model_files(path: Path) -> ModelFiles:
+    """The MJCF at `path` and its includes (MuJoCo resolves an include's name, at any
+    depth, against the folder of the top file); one line if one cannot be read."""
+    xml = read_text(path, f"model {path}", ModelError)
+    include: dict[str, bytes] = {}
+    paths = [path]
+    pending = _includes(xml.encode())
+    while pending:
+        name = pending.pop(0)
+        if name in include:
+            continue
+        if len(include) >= MAX_INCLUDES:
+            raise ModelError(
+                f"model {path} includes more than {MAX_INCLUDES} files; "
+                f"allowed: at most {MAX_INCLUDES}"
+            )
+        included = path.parent / name
+        label = f"model {path}: included file {quote(name)}"
+        include[name] = read_regular(included, label, error=ModelError)
+        paths.append(included)
+        pending += _includes(include[name])
+    return ModelFiles(path, xml, include, tuple(paths))
+
+
+def _includes(xml: bytes) -> list[str]:
+    """The `file` of every `<include>` in an MJCF text; none in one that does not parse
+    (MuJoCo then says what is wrong with it)."""
     try:
-        return mujoco.MjSpec.from_file(str(path))
+        root = ElementTree.fromstring(xml)
+    except ElementTree.ParseError:
+        return []
+    return [e.attrib["file"] for e in root.iter("include") if "file" in e.attrib]
+
+
+def load_arm_spec(path: Path) -> mujoco.MjSpec:
+    """Parse an arm MJCF from its files' bytes (`read_model_files`), naming the file in
+    the error if MuJoCo rejects it."""
+    files = read_model_files(path)
+    try:
+        spec = mujoco.MjSpec.from_string(files.xml, include=files.include)
     except (ValueError, OSError) as err:
         raise ModelError(f"model {path}: MuJoCo cannot load it: {one_line(err)}") from None
+    # Meshes and textures from files are found beside the MJCF, as from_file finds them.
+    spec.modelfiledir = str(path.parent) + os.sep
+    return spec
 
 
 def read_arm_properties(path: Path) -> ArmProperties:

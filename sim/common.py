@@ -8,6 +8,8 @@ line takes its `choices` from the `Literal` types here (`typing.get_args`).
 from __future__ import annotations
 
 import math
+import os
+import stat
 from pathlib import Path
 from typing import Literal, get_args
 
@@ -50,6 +52,7 @@ MIN_RTOL = 1e-12  # the tightest relative tolerance the integrators are asked to
 MAX_GAIN = 1e6  # alpha [1/s] and beta: far beyond every scenario, short of overflow
 MAX_RATE = 3600.0  # [deg/s] initial joint rate
 MAX_NAME = 100  # characters of a scenario name, which names output files
+MAX_INPUT_FILE = 10**7  # [bytes] of a scenario file, a report, an MJCF or one of its includes
 
 
 def is_number(value: object) -> bool:
@@ -86,6 +89,40 @@ def require_at_most(what: str, count: float, cap: float, unit: str) -> None:
     """OptionError, with the estimate, when a request's size `count` exceeds `cap`."""
     if not count <= cap:
         raise OptionError(f"{what}: {count:.3g} {unit}; allowed: at most {cap:.3g}")
+
+
+def read_regular(
+    path: Path, label: str, cap: int = MAX_INPUT_FILE, error: type[Exception] = SimError
+) -> bytes:
+    """The bytes of the regular file `path`, at most `cap` of them, or `error` in one line.
+
+    Opened without blocking, so that a FIFO or a device is refused rather than read
+    forever; `label` names the file in the message ("scenario file x.toml").
+    """
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except FileNotFoundError:
+        raise error(f"{label} not found") from None
+    except OSError as err:
+        raise error(f"{label} cannot be read: {err.strerror}") from None
+    with os.fdopen(fd, "rb") as handle:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise error(f"{label} is not a regular file; allowed: a regular file")
+        try:
+            data = handle.read(cap + 1)
+        except OSError as err:
+            raise error(f"{label} cannot be read: {err.strerror}") from None
+    if len(data) > cap:
+        raise error(f"{label} is larger than {cap} bytes; allowed: at most {cap}")
+    return data
+
+
+def read_text(path: Path, label: str, error: type[Exception] = SimError) -> str:
+    """`read_regular`, decoded as UTF-8."""
+    try:
+        return read_regular(path, label, error=error).decode()
+    except UnicodeDecodeError as err:
+        raise error(f"{label} cannot be read: {err}") from None
 
 
 def quote(text: str) -> str:

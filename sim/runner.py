@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from sim.arm import read_model_files
 from sim.common import (
     INTEGRATORS,
     MAX_SAMPLES,
@@ -149,6 +149,7 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
             **stress.as_json(),
         }
         ee_source = "fk"
+    files = read_model_files(scenario.model_path)
     report = RunReport(
         scenario=scenario.name,
         source=project_path(scenario.source),
@@ -168,8 +169,9 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
         fk_residual=residual,
         settings=s,
         scenario_resolved=scenario.resolved(),
-        model_sha256=hashlib.sha256(scenario.model_path.read_bytes()).hexdigest(),
+        model_sha256=files.sha256(),
         versions=versions(),
+        model_includes_sha256=files.include_sha256(),
     )
     return RunResult(scenario, s.mode, trajectory, report)
 
@@ -178,7 +180,18 @@ def rerun(report: dict[str, Any]) -> RunResult:
     """Run again what a JSON run report describes, from the report alone.
 
     Raises:
-        ScenarioError: The report lacks what a rerun needs, or its model file has changed.
+        ScenarioError: The report lacks what a rerun needs, or its model files have changed.
+        OptionError: Its settings are not valid.
+    """
+    return run_settings(*rerun_plan(report))
+
+
+def rerun_plan(report: dict[str, Any]) -> tuple[Scenario, RunSettings]:
+    """The scenario and settings a JSON run report describes (what `rerun` runs), its
+    model and every file that includes checked against the hashes the report records.
+
+    Raises:
+        ScenarioError: The report lacks what a rerun needs, or its model files have changed.
         OptionError: Its settings are not valid.
     """
     try:
@@ -193,6 +206,11 @@ def rerun(report: dict[str, Any]) -> RunResult:
         raise ScenarioError(
             f"not a run report of this project: missing or bad field {err}"
         ) from None
-    if hashlib.sha256(scenario.model_path.read_bytes()).hexdigest() != report.get("model_sha256"):
-        raise ScenarioError(f"model {scenario.model_path} has changed since the report was made")
-    return run_settings(scenario, RunSettings.from_json(settings))
+    files = read_model_files(scenario.model_path)
+    recorded = (report.get("model_sha256"), report.get("model_includes_sha256", {}))
+    if (files.sha256(), files.include_sha256()) != recorded:
+        raise ScenarioError(
+            f"model {scenario.model_path} or a file it includes has changed since the report "
+            "was made"
+        )
+    return scenario, RunSettings.from_json(settings)

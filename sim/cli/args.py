@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -127,19 +127,30 @@ def scenario_of(args: argparse.Namespace) -> Scenario:
 
 
 def check_outputs(
-    outputs: dict[str, Path | None], scenario: Scenario | None = None, report: Path | None = None
+    outputs: Mapping[str, Path | None] | Iterable[Path],
+    scenario: Scenario | None = None,
+    report: Path | None = None,
 ) -> None:
-    """Every output writable, and none another output or an input of the run.
+    """Every output writable, and none another output or an input of the command.
 
-    The inputs are the scenario file and its arm MJCF (or the report a run repeats).
+    The inputs are every file the command reads: the scenario file, its arm MJCF and each
+    file that includes, a law's file, and the report a run repeats. `outputs` maps a flag
+    to its path, or is the paths of a study's outputs.
     """
+    from sim.arm import read_model_files
     from sim.outputs.files import check_distinct, check_writable
 
-    inputs: dict[str, Path | None] = {"report": report}
+    pairs = outputs.items() if isinstance(outputs, Mapping) else (("output", p) for p in outputs)
+    named = list(pairs)
+    inputs: list[tuple[str, Path | None]] = [("report", report)]
     if scenario is not None:
-        inputs |= {"scenario file": scenario.source, "arm model": scenario.model_path}
-    check_distinct(outputs, inputs)
-    for path in outputs.values():
+        model = read_model_files(scenario.model_path)
+        inputs += [("scenario file", scenario.source), ("arm model", model.path)]
+        inputs += [(f"file {p.name} the arm model includes", p) for p in model.paths[1:]]
+        if scenario.law_file is not None:
+            inputs.append(("law file", scenario.law_file.path))
+    check_distinct(named, inputs)
+    for _, path in named:
         if path is not None:
             check_writable(path)
 

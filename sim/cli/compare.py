@@ -7,6 +7,7 @@ from typing import Any
 
 from sim.cli.args import add_law, add_scenario, output_folder, positive_float, scenario_of
 from sim.common import RENDERS
+from sim.outputs.files import all_or_nothing
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -23,14 +24,14 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--no-convergence", action="store_true", help="skip the dt ladder (faster)")
 
 
+@all_or_nothing()
 def main(args: argparse.Namespace) -> int:
     """Compare and print the markdown summary; 0 on success."""
-    from sim.outputs.files import check_writable
+    from sim.cli.args import check_outputs
     from sim.studies.compare import compare, markdown_summary, output_paths
 
     scenario = scenario_of(args)
-    for path in output_paths(scenario, args.out):
-        check_writable(path)  # before the runs, not after them
+    check_outputs(output_paths(scenario, args.out), scenario)  # before the runs
     report = compare(
         scenario, args.out, t_final=args.t_final, with_convergence=not args.no_convergence
     )

@@ -7,6 +7,7 @@ from typing import Any
 
 from sim.cli.args import add_law, add_scenario, output_folder, positive_float, scenario_of
 from sim.common import RENDERS
+from sim.outputs.files import all_or_nothing
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -24,12 +25,13 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+@all_or_nothing()
 def main(args: argparse.Namespace) -> int:
     """Run every law under every condition, write JSON, markdown and PNG; 0 on success."""
     from tqdm import tqdm
 
+    from sim.cli.args import check_outputs
     from sim.laws import law_names
-    from sim.outputs.files import check_writable
     from sim.studies.compare_laws import (
         CONDITIONS,
         compare_laws,
@@ -39,8 +41,7 @@ def main(args: argparse.Namespace) -> int:
     )
 
     scenario = scenario_of(args)
-    for path in laws_paths(scenario, args.out):
-        check_writable(path)  # before the runs, not after them
+    check_outputs(laws_paths(scenario, args.out), scenario)  # before the runs
     t_final = scenario.t_final if args.t_final is None else args.t_final
     laws = len(law_names()) + (scenario.law_file is not None)
     with tqdm(total=laws * len(CONDITIONS), disable=args.quiet, unit="run") as bar:

@@ -16,8 +16,9 @@ from sim.cli.args import (
     scenario_of,
     stress_of,
 )
-from sim.common import INTEGRATORS, MODES
+from sim.common import INTEGRATORS, MODES, read_regular
 from sim.errors import OptionError, ScenarioError
+from sim.outputs.files import all_or_nothing
 from sim.outputs.report import RunReport
 
 
@@ -45,18 +46,20 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     add_stress(p)
 
 
+@all_or_nothing()
 def main(args: argparse.Namespace) -> int:
     """Run, print the summary, write the files; 0 when the run reached its end, else 1."""
     from sim.outputs.files import trajectory_csv, write_json, write_text
-    from sim.runner import rerun, run
+    from sim.runner import rerun_plan, run, run_settings
 
     if (args.scenario is None) == (args.from_report is None):
         raise OptionError("run: give either SCENARIO or --from-report PATH, not both or neither")
     _check_flags(args)
     outputs = {"--json": args.json, "--trajectory": args.trajectory}
     if args.from_report is not None:
-        check_outputs(outputs, report=args.from_report)
-        result = rerun(_read_report(args.from_report))
+        scenario, settings = rerun_plan(_read_report(args.from_report))
+        check_outputs(outputs, scenario, report=args.from_report)
+        result = run_settings(scenario, settings)
     else:
         scenario = scenario_of(args)
         check_outputs(outputs, scenario)
@@ -160,10 +163,8 @@ def summary_text(report: RunReport) -> str:
 
 def _read_report(path: Path) -> dict[str, Any]:
     try:
-        report = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ScenarioError(f"report {path} not found") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        report = json.loads(read_regular(path, f"report {path}", error=ScenarioError))
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
         raise ScenarioError(f"report {path} is not readable JSON: {err}") from None
     except RecursionError:
         raise ScenarioError(f"report {path} is nested too deeply to be a run report") from None

@@ -11,11 +11,13 @@ from sim.cli.args import (
     add_law,
     add_scenario,
     at_least,
+    check_outputs,
     output_folder,
     positive_float,
     scenario_of,
 )
 from sim.common import REACH_TOLERANCE, RENDERS
+from sim.outputs.files import all_or_nothing
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -60,12 +62,12 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+@all_or_nothing()
 def main(args: argparse.Namespace) -> int:
     """Sweep, write the summary and its plot, print a line per axis or point; 0 on success."""
     from tqdm import tqdm
 
     from sim.errors import OptionError
-    from sim.outputs.files import check_writable
     from sim.studies.stress import restrict, stress_paths, stress_sweep, write_stress
 
     if args.cross:
@@ -74,8 +76,8 @@ def main(args: argparse.Namespace) -> int:
         return _grid(args)
     axes = restrict(args.axis, args.values)
     scenario = scenario_of(args)
-    for path in stress_paths(scenario.name, scenario.variant, scenario.law_label, args.out):
-        check_writable(path)  # before the sweep, not after it
+    paths = stress_paths(scenario.name, scenario.variant, scenario.law_label, args.out)
+    check_outputs(paths, scenario)  # before the sweep, not after it
     with tqdm(total=sum(map(len, axes.values())), disable=args.quiet, unit="run") as bar:
         summary = stress_sweep(
             scenario,
@@ -100,7 +102,6 @@ def _grid(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from sim.common import MAX_RUNS, require_at_most
-    from sim.outputs.files import check_writable
     from sim.studies.stress_grid import (
         crossed_axes,
         stress_grid,
@@ -110,8 +111,8 @@ def _grid(args: argparse.Namespace) -> int:
 
     axes = crossed_axes(args.cross)
     scenario = scenario_of(args)
-    for path in stress_grid_paths(scenario.name, scenario.variant, scenario.law_label, args.out):
-        check_writable(path)
+    paths = stress_grid_paths(scenario.name, scenario.variant, scenario.law_label, args.out)
+    check_outputs(paths, scenario)
     total = (math.prod(map(len, axes.values())) + 1) * (args.starts + 1)  # + the ideal loop
     require_at_most("points x starts", total, MAX_RUNS, "runs")  # before the bar opens
     with tqdm(total=total, disable=args.quiet, unit="run") as bar:

@@ -10,9 +10,17 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from sim.cli.args import add_law, add_scenario, at_least, positive_float, scenario_of
+from sim.cli.args import (
+    add_law,
+    add_scenario,
+    at_least,
+    check_outputs,
+    positive_float,
+    scenario_of,
+)
 from sim.common import MAX_RUNS, MODES, RENDERS, require_at_most
 from sim.errors import OptionError
+from sim.outputs.files import all_or_nothing
 from sim.scenario import Scenario
 from sim.studies.sweep.bench import bench_sweep
 from sim.studies.sweep.claims import params_summary
@@ -126,10 +134,11 @@ def add_parser(subparsers: Any) -> None:
     )
 
 
+@all_or_nothing()
 def main(args: argparse.Namespace) -> int:
     """Run `python -m sim sweep`; returns the exit code."""
     from sim.outputs.figure import save_figure
-    from sim.outputs.files import check_writable, write_json
+    from sim.outputs.files import write_json
 
     scenario = scenario_of(args)
     options = SweepOptions(
@@ -162,7 +171,7 @@ def main(args: argparse.Namespace) -> int:
         raise OptionError("--workers, --scheduler: for the map and the sweeps, not --bench")
     if args.bench:
         path = folder / f"{stem}-bench.json"
-        check_writable(path)
+        check_outputs([path], scenario)
         report = bench_sweep(
             scenario, args.bench_points, args.bench_sample, args.seed, options, _bar
         )
@@ -174,9 +183,7 @@ def main(args: argparse.Namespace) -> int:
         return 0
     kinds = (args.only,) if args.only else KINDS
     outputs = _outputs(folder, stem, kinds)
-    for png, js in outputs.values():
-        check_writable(png)
-        check_writable(js)
+    check_outputs([path for pair in outputs.values() for path in pair], scenario)
     if "roa" in outputs:
         inside = int(roa_grid(scenario, options.grid)[2].sum())
         with _bar(inside + 1, f"{scenario.name} map") as bar:
@@ -209,7 +216,7 @@ def main(args: argparse.Namespace) -> int:
 def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -> int:
     """The physics map: the kinematic map and the MuJoCo runs of the same cells."""
     from sim.outputs.figure import save_figure
-    from sim.outputs.files import check_writable, write_json
+    from sim.outputs.files import write_json
     from sim.studies.sweep.physics import physics_map, physics_summary
     from sim.studies.sweep.physics_figure import physics_figure
 
@@ -218,8 +225,7 @@ def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -
     if args.bench:
         return _physics_bench(scenario, options, stem.with_name(stem.name + "-bench.json"), args)
     png, js = stem.with_suffix(".png"), stem.with_suffix(".json")
-    for path in (png, js):
-        check_writable(path)
+    check_outputs([png, js], scenario)
     inside = int(roa_grid(scenario, options.grid)[2].sum())
     with _bar(inside + 1, f"{scenario.name} kinematic map") as bar:
         kinematic = roa_map(scenario, options, bar)
@@ -239,10 +245,10 @@ def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -
 
 def _physics_bench(scenario: Scenario, options: SweepOptions, path: Path, args: Any) -> int:
     """The physics map's benchmark (issue 12's targets), printed met or missed."""
-    from sim.outputs.files import check_writable, write_json
+    from sim.outputs.files import write_json
     from sim.studies.sweep.bench import bench_physics
 
-    check_writable(path)
+    check_outputs([path], scenario)
     t_final = 10.0 if args.t_final is None else args.t_final
     r = bench_physics(scenario, options.grid, t_final, args.workers or 2)
     write_json(path, r)

@@ -37,7 +37,7 @@ import numpy as np
 
 from controller import ArmGeometry, Target, forward_kinematics
 from controller.law import Command, ControlOutput, TorqueBounds
-from sim.common import Array, quote
+from sim.common import Array, quote, read_regular
 from sim.errors import RunFailed, ScenarioError
 from sim.laws.registry import LawSetup
 
@@ -66,16 +66,9 @@ class LawFile:
         name, _, class_name = spec.rpartition(":")
         path = (base / name).resolve()
         label = f"law file {quote(name)}"
-        if not path.is_file():
-            what = "is not a regular file" if path.exists() else "does not exist"
-            raise ScenarioError(f"{label} {what} (resolved: {path})")
-        try:
-            with path.open("rb") as file:
-                data = file.read(MAX_LAW_FILE + 1)
-        except OSError as err:
-            raise ScenarioError(f"{label} cannot be read: {err.strerror}") from None
-        if len(data) > MAX_LAW_FILE:
-            raise ScenarioError(f"{label} is larger than {MAX_LAW_FILE} bytes; allowed: less")
+        if not path.exists():
+            raise ScenarioError(f"{label} does not exist (resolved: {path})")
+        data = read_regular(path, label, MAX_LAW_FILE, ScenarioError)
         digest = hashlib.sha256(data).hexdigest()
         if expect_sha256 is not None and digest != expect_sha256:
             raise ScenarioError(

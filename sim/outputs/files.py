@@ -2,7 +2,8 @@
 writes through a path (ffmpeg).
 
 Every output goes to a temporary file beside its target and is renamed into place, so an
-interrupted write (an exception, Ctrl-C) leaves the previous file, or none, never a part.
+interrupted write (an exception, Ctrl-C) leaves the previous file, or none, never a part;
+inside `all_or_nothing`, the renames wait until every output of the block is written.
 """
 
 from __future__ import annotations
@@ -57,21 +58,28 @@ def check_writable(path: Path) -> None:
         ) from None
 
 
-def check_distinct(outputs: dict[str, Path | None], inputs: dict[str, Path | None]) -> None:
-    """No output may be another output or an input of the same run.
+def check_distinct(
+    outputs: list[tuple[str, Path | None]], inputs: list[tuple[str, Path | None]]
+) -> None:
+    """No output may be another output or an input of the same command: paths compared
+    with symbolic links and `..` resolved, and an existing file by its inode (a hard link).
 
     Args:
-        outputs: Flag -> output path (None when not given).
-        inputs: What -> input path (None when there is none).
+        outputs: (flag or "output", path) pairs, the path None when not given.
+        inputs: (what, path) pairs, the path None when there is none.
 
     Raises:
         OutputError: Two of them are the same file.
     """
-    seen: dict[Path, str] = {}
-    for role, path in [*inputs.items(), *outputs.items()]:
+    seen: dict[object, str] = {}
+    for role, path in [*inputs, *outputs]:
         if path is None:
             continue
-        key = path.resolve()
+        try:
+            status = path.stat()
+            key: object = (status.st_dev, status.st_ino)
+        except OSError:
+            key = path.resolve()
         if key in seen:
             raise OutputError(
                 f"{role} {quote(str(path))} is also the {seen[key]}; an output must be a "
@@ -108,15 +116,45 @@ def atomic_path(path: Path) -> Iterator[Path]:
         umask = os.umask(0)
         os.umask(umask)
         tmp.chmod(0o666 & ~umask)
-        os.replace(tmp, path)
+        if _PENDING:
+            _PENDING[-1].append((tmp, path))
+        else:
+            os.replace(tmp, path)
     except OSError as err:  # a full disk, an output that cannot be replaced
         tmp.unlink(missing_ok=True)
-        raise OutputError(
-            f"output {quote(str(path))} cannot be written: {err.strerror or err}"
-        ) from None
+        raise _unwritable(path, err) from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _unwritable(path: Path, err: OSError) -> OutputError:
+    return OutputError(f"output {quote(str(path))} cannot be written: {err.strerror or err}")
+
+
+# The files of each open `all_or_nothing` block: (temporary file, its target).
+_PENDING: list[list[tuple[Path, Path]]] = []
+
+
+@contextlib.contextmanager
+def all_or_nothing() -> Iterator[None]:
+    """Every file `atomic_path` writes inside the block waits beside its target and is
+    renamed into place when the block ends without an error, else removed: a command
+    with several outputs writes all of them or none. Also a decorator (of a command's
+    `main`)."""
+    pending: list[tuple[Path, Path]] = []
+    _PENDING.append(pending)
+    try:
+        yield
+        for tmp, path in pending:
+            try:
+                os.replace(tmp, path)
+            except OSError as err:
+                raise _unwritable(path, err) from None
+    finally:
+        _PENDING.remove(pending)
+        for tmp, _ in pending:
+            tmp.unlink(missing_ok=True)
 
 
 def write_atomic(path: Path, write: Callable[[BinaryIO], object]) -> None:

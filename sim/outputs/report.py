@@ -5,7 +5,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -277,6 +277,8 @@ class RunReport:
         scenario_resolved: The scenario as a document, every default filled in.
         model_sha256: SHA-256 of the arm MJCF.
         versions: Versions that decide the numbers.
+        model_includes_sha256: SHA-256 of each file the MJCF includes, by its name there
+            (written only when it includes some).
     """
 
     scenario: str
@@ -294,6 +296,7 @@ class RunReport:
     scenario_resolved: dict[str, Any]
     model_sha256: str
     versions: dict[str, str]
+    model_includes_sha256: dict[str, str] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """The report as JSON values, keys in the order the files have them."""
@@ -314,5 +317,7 @@ class RunReport:
         out["settings"] = self.settings.to_json()
         out["scenario_resolved"] = self.scenario_resolved
         out["model_sha256"] = self.model_sha256
+        if self.model_includes_sha256:
+            out["model_includes_sha256"] = dict(self.model_includes_sha256)
         out["versions"] = dict(self.versions)
         return out

@@ -23,6 +23,7 @@ from sim.arm import read_arm_properties
 from sim.common import (
     MODELS_DIR,
     is_number,
+    read_text,
 )
 from sim.errors import ScenarioError
 from sim.laws import is_file_law, law_entry, law_names
@@ -77,12 +78,7 @@ def load_scenario(name_or_path: str) -> Scenario:
         ScenarioError: A one-line message naming the file, the field and what is allowed.
     """
     path = resolve(name_or_path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"scenario file {path} not found") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ScenarioError(f"scenario file {path} cannot be read: {err}") from None
+    text = read_text(path, f"scenario file {path}", ScenarioError)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -7,10 +7,13 @@ a trajectory. With `scheduler` set, the same items go to `dask.distributed` inst
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import multiprocessing.context
 import os
-from collections.abc import Callable
+import signal
+import tempfile
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import TypeVar
@@ -59,16 +62,58 @@ def map_ordered(
             results.append(function(item))
             tick(item)
         return results
+    pool = ProcessPoolExecutor(
+        max_workers=workers, mp_context=_context(), initializer=_leave_signals_to_the_parent
+    )
     try:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=_context()) as pool:
-            for item, result in zip(items, pool.map(function, items), strict=True):
-                results.append(result)
-                tick(item)
-    except BrokenProcessPool as err:  # a worker killed (MuJoCo's fatal error ends it)
-        raise BackendError(
-            f"a worker process died after {len(results)} of {len(items)} items: {err}"
-        ) from None
+        # Every worker starts in `map`; blocked across the forks, a signal to the
+        # process group cannot reach a worker before it has set its handlers.
+        with _signals_blocked():
+            answers = pool.map(function, items)
+        for item, result in zip(items, answers, strict=True):
+            results.append(result)
+            tick(item)
+    except BaseException as err:
+        _stop(pool)
+        if isinstance(err, BrokenProcessPool):  # a worker killed (MuJoCo's fatal error)
+            raise BackendError(
+                f"a worker process died after {len(results)} of {len(items)} items: {err}"
+            ) from None
+        raise
+    pool.shutdown()
     return results
+
+
+_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+def _leave_signals_to_the_parent() -> None:
+    """A worker ignores Ctrl-C, SIGTERM and SIGHUP sent to its process group: the parent
+    takes them, and ends the workers itself (`_stop`)."""
+    for each in _SIGNALS:
+        signal.signal(each, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
+
+
+@contextlib.contextmanager
+def _signals_blocked() -> Iterator[None]:
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """The pool closed without waiting on work nobody will read: queued items cancelled,
+    the workers killed (they ignore the signals that end a command), then reaped."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.kill()
+    for process in processes:
+        process.join()
+    pool.shutdown(wait=True)
 
 
 def _context() -> multiprocessing.context.BaseContext:
@@ -88,14 +133,21 @@ def _map_on_local_cluster(
     """The items on a `LocalCluster` started here, closed when they are done."""
     import logging
 
+    import dask
     from distributed import LocalCluster
 
-    with LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-    ) as cluster:
+    # Dask's scratch folders go into a folder of this command's, removed however it ends.
+    with (
+        tempfile.TemporaryDirectory(prefix="lyapunov-arm-dask-") as scratch,
+        dask.config.set({"temporary-directory": scratch}),
+        LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+            local_directory=scratch,
+        ) as cluster,
+    ):
         return _map_on_dask(function, items, cluster.scheduler_address, tick)
 
 

@@ -1,0 +1,326 @@
+"""Issue 25, classes 1, 2, 4 and 9: no output replaces an input, several outputs are
+written all or none, only regular files within the cap are read, and a report covers
+every file its model loads.
+
+Each case builds its files in a fresh folder and runs the command line in this process:
+exit code 2, one line on stderr naming the problem, no traceback, and every file in the
+folder (the inputs among them) byte-identical afterwards.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from sim.cli import main
+from sim.common import MAX_INPUT_FILE, MODELS_DIR
+
+SCENARIO1 = (MODELS_DIR / "scenario1.toml").read_text()
+ARM = (MODELS_DIR / "arm.xml").read_text()
+# What the copies of the arm include: a number an edit changes.
+INCLUDED = "<mujoco><custom><numeric name='inc' data='0'/></custom></mujoco>\n"
+
+Setup = Callable[[Path], None]
+
+
+def scenario(name: str = "s.toml", called: str = "x", model: str = "arm.xml") -> Setup:
+    """Scenario 1 named `called` at DIR/`name`, on DIR/`model`, a copy of arm.xml that
+    includes DIR/inc.xml."""
+
+    def make(folder: Path) -> None:
+        text = SCENARIO1.replace('name = "scenario1"', f'name = "{called}"', 1)
+        (folder / name).write_text(text.replace('model = "arm.xml"', f'model = "{model}"'))
+        (folder / model).write_text(_including(ARM))
+        (folder / "inc.xml").write_text(INCLUDED)
+
+    return make
+
+
+def _including(arm: str) -> str:
+    head, sep, tail = arm.partition("<compiler")
+    return head + '<include file="inc.xml"/>\n  ' + sep + tail
+
+
+def then(*steps: Setup) -> Setup:
+    def make(folder: Path) -> None:
+        for step in steps:
+            step(folder)
+
+    return make
+
+
+def a_report(folder: Path) -> None:
+    """DIR/r.json: the report of a short kinematic run of DIR/s.toml."""
+    assert (
+        main(["run", str(folder / "s.toml"), "--t-final", "0.5", "--json", str(folder / "r.json")])
+        == 0
+    )
+
+
+def link(name: str, to: str, hard: bool = False) -> Setup:
+    def make(folder: Path) -> None:
+        (os.link if hard else os.symlink)(folder / to, folder / name)
+
+    return make
+
+
+def fifo(name: str) -> Setup:
+    return lambda folder: os.mkfifo(folder / name)
+
+
+def sparse(name: str, size: int) -> Setup:
+    def make(folder: Path) -> None:
+        with (folder / name).open("wb") as handle:
+            handle.truncate(size)
+
+    return make
+
+
+def law_file(folder: Path) -> None:
+    shutil.copy(MODELS_DIR / "examples" / "joint_pd.py", folder / "law.py")
+
+
+def edit(name: str, old: str, new: str) -> Setup:
+    def make(folder: Path) -> None:
+        path = folder / name
+        text = path.read_text()
+        assert old in text, old
+        path.write_text(text.replace(old, new, 1))
+
+    return make
+
+
+RUN = ["run", "{dir}/s.toml", "--t-final", "0.5"]
+# class -> case -> (set-up, argv with {dir}, what the line names)
+CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
+    "1 an output never replaces an input": {
+        "compare-laws onto a scenario named like its table": (
+            scenario("compare-laws-x-paper.md"),
+            ["compare-laws", "{dir}/compare-laws-x-paper.md", "--out", "{dir}", "--quiet"],
+            "is also the scenario file",
+        ),
+        "a stress grid onto its scenario": (
+            scenario("stress-grid-x-paper.json"),
+            ["stress", "{dir}/stress-grid-x-paper.json", "--cross", "noise=0.1", "--out", "{dir}"],
+            "is also the scenario file",
+        ),
+        "a stress ladder onto its scenario": (
+            scenario("stress-x-paper.png"),
+            ["stress", "{dir}/stress-x-paper.png", "--axis", "noise", "--out", "{dir}"],
+            "is also the scenario file",
+        ),
+        "a map onto its scenario": (
+            scenario("sweep-x-roa.json"),
+            ["sweep", "{dir}/sweep-x-roa.json", "--only", "roa", "--grid", "2", "--out", "{dir}"],
+            "is also the scenario file",
+        ),
+        "a rerun's --json onto the model the report names": (
+            then(scenario(), a_report),
+            ["run", "--from-report", "{dir}/r.json", "--json", "{dir}/arm.xml"],
+            "is also the arm model",
+        ),
+        "--json onto a file the model includes": (
+            scenario(),
+            [*RUN, "--json", "{dir}/inc.xml"],
+            "the arm model includes",
+        ),
+        "--json through a symbolic link to the scenario": (
+            then(scenario(), link("link.json", "s.toml")),
+            [*RUN, "--json", "{dir}/link.json"],
+            "is also the scenario file",
+        ),
+        "--trajectory through .. onto the model": (
+            scenario(),
+            [*RUN, "--trajectory", "{dir}/../{name}/arm.xml"],
+            "is also the arm model",
+        ),
+        "--json onto a hard link of the law file": (
+            then(scenario(), law_file, link("hard.json", "law.py", hard=True)),
+            [
+                *RUN,
+                "--mode",
+                "dynamic",
+                "--law",
+                "{dir}/law.py:JointPD",
+                "--json",
+                "{dir}/hard.json",
+            ],
+            "is also the law file",
+        ),
+    },
+    "4 only regular files within the cap": {
+        "a scenario that is a FIFO": (
+            fifo("f.toml"),
+            ["run", "{dir}/f.toml"],
+            "not a regular file",
+        ),
+        "a scenario that is /dev/zero": (
+            lambda _f: None,
+            ["run", "/dev/zero"],
+            "not a regular file",
+        ),
+        "a report that is a FIFO": (
+            fifo("r.fifo"),  # not *.json, which the suite's strict check reads after each test
+            ["run", "--from-report", "{dir}/r.fifo"],
+            "not a regular file",
+        ),
+        "a report that is /dev/zero": (
+            lambda _f: None,
+            ["run", "--from-report", "/dev/zero"],
+            "not a regular file",
+        ),
+        "a model that includes a FIFO": (
+            then(scenario(), lambda f: os.unlink(f / "inc.xml"), fifo("inc.xml")),
+            RUN,
+            "included file 'inc.xml' is not a regular file",
+        ),
+        "a scenario over the cap": (
+            sparse("big.toml", MAX_INPUT_FILE + 1),
+            ["run", "{dir}/big.toml"],
+            f"larger than {MAX_INPUT_FILE} bytes",
+        ),
+        "an include over the cap": (
+            then(scenario(), sparse("inc.xml", MAX_INPUT_FILE + 1)),
+            RUN,
+            f"larger than {MAX_INPUT_FILE} bytes",
+        ),
+        "an include that is missing": (
+            then(scenario(), lambda f: os.unlink(f / "inc.xml")),
+            RUN,
+            "included file 'inc.xml' not found",
+        ),
+    },
+    "9 a report covers every file its model loads": {
+        "an include changed since the report": (
+            then(scenario(), a_report, edit("inc.xml", "data='0'", "data='50'")),
+            ["run", "--from-report", "{dir}/r.json"],
+            "or a file it includes has changed",
+        ),
+        "the model changed since the report": (
+            then(scenario(), a_report, edit("arm.xml", "two_link_arm", "an_arm")),
+            ["run", "--from-report", "{dir}/r.json"],
+            "has changed since the report",
+        ),
+        "an include's hash removed from the report": (
+            then(scenario(), a_report, edit("r.json", '"model_includes_sha256"', '"x"')),
+            ["run", "--from-report", "{dir}/r.json"],
+            "has changed since the report",
+        ),
+    },
+}
+FLAT = [(cls, name) for cls, cases in CASES.items() for name in cases]
+
+
+def _snapshot(folder: Path) -> dict[str, bytes | str]:
+    """Every entry's bytes (a FIFO or a link by what it is, never read)."""
+    return {
+        str(p.relative_to(folder)): (
+            f"link to {os.readlink(p)}"
+            if p.is_symlink()
+            else p.read_bytes()
+            if p.is_file()
+            else "not a file"
+        )
+        for p in sorted(folder.rglob("*"))
+    }
+
+
+@pytest.mark.parametrize(("cls", "name"), FLAT, ids=[f"{c}: {n}" for c, n in FLAT])
+def test_a_refused_input_or_output_is_one_line_exit_2_and_changes_no_file(
+    cls: str, name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    setup, argv, named = CASES[cls][name]
+    setup(tmp_path)
+    capsys.readouterr()
+    before = _snapshot(tmp_path)
+    args = [a.replace("{dir}", str(tmp_path)).replace("{name}", tmp_path.name) for a in argv]
+    code = main(args)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.count("\n") == 1 and err.startswith("error: "), err
+    assert "Traceback" not in err and named in err, err
+    assert _snapshot(tmp_path) == before
+
+
+def test_a_report_names_the_hash_of_each_file_its_model_includes(tmp_path: Path) -> None:
+    scenario()(tmp_path)
+    a_report(tmp_path)
+    report = json.loads((tmp_path / "r.json").read_text())
+    assert list(report["model_includes_sha256"]) == ["inc.xml"]
+    assert main(["run", "--from-report", str(tmp_path / "r.json")]) == 0
+
+
+def _full_disk(monkeypatch: pytest.MonkeyPatch, suffix: str) -> None:
+    """Writing any file ending in `suffix` fails as on a full disk."""
+    import sim.outputs.figure
+    import sim.outputs.files
+
+    original = sim.outputs.files.write_atomic
+
+    def write_atomic(path: Path, write: Callable[..., object]) -> None:
+        def fill(handle: object) -> None:
+            if path.suffix == suffix:
+                raise OSError(errno.ENOSPC, "No space left on device")
+            write(handle)
+
+        original(path, fill)
+
+    monkeypatch.setattr(sim.outputs.files, "write_atomic", write_atomic)
+    monkeypatch.setattr(sim.outputs.figure, "write_atomic", write_atomic)
+
+
+ALL_OR_NOTHING = {
+    "run: the CSV after the JSON": (
+        [*RUN, "--json", "{dir}/r.json", "--trajectory", "{dir}/r.csv"],
+        ".csv",
+    ),
+    "run: the JSON, the CSV fine": (
+        [*RUN, "--json", "{dir}/r.json", "--trajectory", "{dir}/r.csv"],
+        ".json",
+    ),
+    "a map: the figure after the JSON": (
+        ["sweep", "{dir}/s.toml", "--only", "roa", "--grid", "2", "--out", "{dir}"],
+        ".png",
+    ),
+    "a stress ladder: the figure after the JSON": (
+        [
+            "stress",
+            "{dir}/s.toml",
+            "--axis",
+            "noise",
+            "--values",
+            "0.1",
+            "--t-final",
+            "0.05",
+            "--workers",
+            "1",
+            "--out",
+            "{dir}",
+            "--quiet",
+        ],
+        ".png",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(ALL_OR_NOTHING))
+def test_a_command_that_fails_on_one_output_writes_none(
+    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Class 2: exit 2 means nothing written, not the outputs before the one that failed."""
+    argv, suffix = ALL_OR_NOTHING[case]
+    scenario()(tmp_path)
+    before = _snapshot(tmp_path)
+    _full_disk(monkeypatch, suffix)
+    capsys.readouterr()
+    code = main([a.replace("{dir}", str(tmp_path)) for a in argv])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.count("\n") == 1 and "No space left on device" in err, err
+    assert _snapshot(tmp_path) == before
