@@ -52,6 +52,7 @@ MIN_RTOL = 1e-12  # the tightest relative tolerance the integrators are asked to
 MAX_GAIN = 1e6  # alpha [1/s] and beta: far beyond every scenario, short of overflow
 MAX_RATE = 3600.0  # [deg/s] initial joint rate
 MAX_NAME = 100  # characters of a scenario name, which names output files
+MAX_VIEW_WALL = 86400.0  # [s] of wall-clock time one `view` may take, t_final / speed
 MAX_INPUT_FILE = 10**7  # [bytes] of a scenario file, a report, an MJCF or one of its includes
 
 
@@ -88,7 +89,10 @@ def require_positive(name: str, value: object, error: type[Exception] = SimError
 def require_at_most(what: str, count: float, cap: float, unit: str) -> None:
     """OptionError, with the estimate, when a request's size `count` exceeds `cap`."""
     if not count <= cap:
-        raise OptionError(f"{what}: {count:.3g} {unit}; allowed: at most {cap:.3g}")
+        shown = f"{count:.3g}"
+        if float(shown) <= cap:  # rounded, it would look allowed: show it as given
+            shown = repr(count)
+        raise OptionError(f"{what}: {shown} {unit}; allowed: at most {cap:.3g}")
 
 
 def read_regular(

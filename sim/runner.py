@@ -11,6 +11,7 @@ from sim.arm import read_model_files
 from sim.common import (
     INTEGRATORS,
     MAX_SAMPLES,
+    MAX_STEPS,
     MAX_T_FINAL,
     MODELS_DIR,
     MODES,
@@ -123,6 +124,8 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
         )
     if s.mode == "dynamic" and s.dt > s.output_step:
         raise OptionError(f"dt = {s.dt} must not exceed the output step {s.output_step}")
+    if s.mode == "dynamic":  # before the steps per output sample are counted (inf for 5e-324)
+        require_at_most("t_final / dt", s.t_final / s.dt, MAX_STEPS, "physics steps")
     require_at_most("t_final / output step", s.t_final / s.output_step, MAX_SAMPLES, "samples")
     controller = scenario.control_law()
     residual = None

@@ -1,6 +1,7 @@
-"""Issue 25, classes 1, 2, 4 and 9: no output replaces an input, several outputs are
-written all or none, only regular files within the cap are read, and a report covers
-every file its model loads.
+"""Issue 25, classes 1, 2, 4, 6, 8 and 9: no output replaces an input, several outputs
+are written all or none, only regular files within the cap are read, numbers beyond a
+cap are refused as given, no progress bar off a terminal, and a report covers every file
+its model loads.
 
 Each case builds its files in a fresh folder and runs the command line in this process:
 exit code 2, one line on stderr naming the problem, no traceback, and every file in the
@@ -194,6 +195,35 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             then(scenario(), lambda f: os.unlink(f / "inc.xml")),
             RUN,
             "included file 'inc.xml' not found",
+        ),
+    },
+    "6 numbers": {
+        "a timestep of 5e-324 on the command line": (
+            lambda _f: None,
+            ["run", "scenario2", "--mode", "dynamic", "--dt", "5e-324"],
+            "t_final / dt: inf physics steps",
+        ),
+        "a viewer at 1e-9 times real time": (
+            lambda _f: None,
+            ["view", "scenario2", "--speed", "1e-9"],
+            "t_final / speed: 4e+10 s of wall time",
+        ),
+        "a viewer at 1e-300 times real time": (
+            lambda _f: None,
+            ["view", "scenario2", "--speed", "1e-300"],
+            "s of wall time",
+        ),
+        "a value just above its cap, shown as given": (
+            lambda _f: None,
+            ["sweep", "scenario2", "--grid", "1001", "--out", "{dir}"],
+            "grid: 1001 cells",
+        ),
+    },
+    "8 one line": {
+        "compare-laws past the longest run, stderr no terminal": (
+            lambda _f: None,
+            ["compare-laws", "scenario2", "--t-final", "10001", "--out", "{dir}"],
+            "t_final",
         ),
     },
     "9 a report covers every file its model loads": {

@@ -44,7 +44,9 @@ def main(args: argparse.Namespace) -> int:
     check_outputs(laws_paths(scenario, args.out), scenario)  # before the runs
     t_final = scenario.t_final if args.t_final is None else args.t_final
     laws = len(law_names()) + (scenario.law_file is not None)
-    with tqdm(total=laws * len(CONDITIONS), disable=args.quiet, unit="run") as bar:
+    with tqdm(
+        total=laws * len(CONDITIONS), disable=args.quiet or None, unit="run", leave=False
+    ) as bar:
         summary, ideal = compare_laws(scenario, t_final, bar.update)
     paths = write_laws(scenario, summary, ideal, args.out)
     print(markdown_table(summary), end="")

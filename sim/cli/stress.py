@@ -78,7 +78,9 @@ def main(args: argparse.Namespace) -> int:
     scenario = scenario_of(args)
     paths = stress_paths(scenario.name, scenario.variant, scenario.law_label, args.out)
     check_outputs(paths, scenario)  # before the sweep, not after it
-    with tqdm(total=sum(map(len, axes.values())), disable=args.quiet, unit="run") as bar:
+    with tqdm(
+        total=sum(map(len, axes.values())), disable=args.quiet or None, unit="run", leave=False
+    ) as bar:
         summary = stress_sweep(
             scenario,
             axes,
@@ -115,7 +117,7 @@ def _grid(args: argparse.Namespace) -> int:
     check_outputs(paths, scenario)
     total = (math.prod(map(len, axes.values())) + 1) * (args.starts + 1)  # + the ideal loop
     require_at_most("points x starts", total, MAX_RUNS, "runs")  # before the bar opens
-    with tqdm(total=total, disable=args.quiet, unit="run") as bar:
+    with tqdm(total=total, disable=args.quiet or None, unit="run", leave=False) as bar:
         summary = stress_grid(
             scenario,
             axes,

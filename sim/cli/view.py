@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 from sim.cli.args import add_law, add_scenario, positive_float, scenario_of
+from sim.common import MAX_VIEW_WALL, require_at_most
 from sim.outputs.viewer import MAX_LAG, view_scenario
 
 
@@ -29,6 +30,8 @@ def main(args: argparse.Namespace) -> int:
     """`python -m sim view`: 0 when the run reached t_final or the window was closed, 1
     when the run stopped early; 2 without a display."""
     scenario = scenario_of(args)
+    t_final = scenario.t_final if args.t_final is None else args.t_final
+    require_at_most("t_final / speed", t_final / args.speed, MAX_VIEW_WALL, "s of wall time")
     summary = view_scenario(scenario, speed=args.speed, t_final=args.t_final)
     if summary["closed_at"] is not None:
         print(f"the window was closed at t = {summary['closed_at']:.3f} s")

@@ -221,7 +221,14 @@ def film(
         renderer = open_renderer(model, options.width, options.height)
     try:
         painter = Painter(renderer, scenario, ghost)
-        bar = tqdm(total=plan.n_frames, unit="frame", desc=scenario.name, disable=options.quiet)
+        # Drawn only on a terminal (None), and cleared when it closes, an error too.
+        bar = tqdm(
+            total=plan.n_frames,
+            unit="frame",
+            desc=scenario.name,
+            disable=options.quiet or None,
+            leave=False,
+        )
         with bar:
             recorder = Recorder(
                 painter, sink, scenario, options, plan.n_frames, bar, snapshots, stills or {}

@@ -1,0 +1,84 @@
+"""Issue 25, class 3: SIGTERM and SIGHUP end a command as Ctrl-C does, and a second
+signal during the clean-up neither hangs it nor cuts it short.
+
+Each command starts in a session of its own; the signal goes to that process group, and
+only that group's processes are looked at, never the test runner's own workers.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+
+def _group(pgid: int) -> list[int]:
+    """The live processes of process group `pgid` (zombies are dead: left out)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[2]) == pgid and fields[0] != "Z":
+                found.append(int(entry.name))
+    return found
+
+
+SWEEP = ["sweep", "scenario2", "--mode", "dynamic", "--grid", "3", "--workers", "2"]
+# case -> (argv after `python -m sim`, processes the group has when the work is under
+# way, the signals sent one after the other)
+CASES = {
+    "SIGTERM during a render": (
+        ["render", "scenario2", "--size", "64x48", "--quiet", "--out", "{dir}/video.mp4"],
+        2,  # python and ffmpeg
+        (signal.SIGTERM,),
+    ),
+    "SIGHUP during a physics map on two workers": (
+        [*SWEEP, "--out", "{dir}"],
+        3,
+        (signal.SIGHUP,),
+    ),
+    "Ctrl-C twice during a physics map on two workers": (
+        [*SWEEP, "--out", "{dir}"],
+        3,
+        (signal.SIGINT, signal.SIGINT),
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_a_signal_ends_the_command_with_no_file_and_no_process_left(
+    case: str, tmp_path: Path
+) -> None:
+    argv, under_way, signals = CASES[case]
+    (tmp_path / "video.mp4").write_bytes(b"the previous video")
+    process = subprocess.Popen(
+        [sys.executable, "-m", "sim", *(a.replace("{dir}", str(tmp_path)) for a in argv)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        while len(_group(process.pid)) < under_way and process.poll() is None:
+            time.sleep(0.02)
+        assert process.poll() is None, "the command ended before it could be signalled"
+        for each in signals:
+            os.killpg(process.pid, each)
+            time.sleep(0.05)
+        _, err = process.communicate()
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == 128 + signals[0], err
+    assert err == "interrupted\n", err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["video.mp4"]
+    assert (tmp_path / "video.mp4").read_bytes() == b"the previous video"
+    assert _group(process.pid) == []
