@@ -10,9 +10,17 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from sim.cli.args import add_law, add_scenario, at_least, positive_float, scenario_of
+from sim.cli.args import (
+    add_law,
+    add_scenario,
+    at_least,
+    check_outputs,
+    positive_float,
+    scenario_of,
+)
 from sim.common import MAX_RUNS, MODES, RENDERS, require_at_most
 from sim.errors import OptionError
+from sim.outputs.files import all_or_nothing
 from sim.scenario import Scenario
 from sim.studies.sweep.claims import params_summary
 from sim.studies.sweep.figures import params_figure, roa_figure
@@ -108,10 +116,11 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--out", type=Path, help="output folder (default renders/)")
 
 
+@all_or_nothing()
 def main(args: argparse.Namespace) -> int:
     """Run `python -m sim sweep`; returns the exit code."""
     from sim.outputs.figure import save_figure
-    from sim.outputs.files import check_writable, write_json
+    from sim.outputs.files import write_json
 
     scenario = scenario_of(args)
     options = SweepOptions(
@@ -142,9 +151,7 @@ def main(args: argparse.Namespace) -> int:
         return _physics(scenario, options, folder / f"{stem}-physics", args)
     kinds = (args.only,) if args.only else KINDS
     outputs = _outputs(folder, stem, kinds)
-    for png, js in outputs.values():
-        check_writable(png)
-        check_writable(js)
+    check_outputs([path for pair in outputs.values() for path in pair], scenario)
     if "roa" in outputs:
         inside = int(roa_grid(scenario, options.grid)[2].sum())
         with _bar(inside + 1, f"{scenario.name} map") as bar:
@@ -177,15 +184,14 @@ def main(args: argparse.Namespace) -> int:
 def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -> int:
     """The physics map: the kinematic map and the MuJoCo runs of the same cells."""
     from sim.outputs.figure import save_figure
-    from sim.outputs.files import check_writable, write_json
+    from sim.outputs.files import write_json
     from sim.studies.sweep.physics import physics_map, physics_summary
     from sim.studies.sweep.physics_figure import physics_figure
 
     if args.only == "params":
         raise OptionError("--mode dynamic makes the map only: no --only params")
     png, js = stem.with_suffix(".png"), stem.with_suffix(".json")
-    for path in (png, js):
-        check_writable(path)
+    check_outputs([png, js], scenario)
     inside = int(roa_grid(scenario, options.grid)[2].sum())
     with _bar(inside + 1, f"{scenario.name} kinematic map") as bar:
         kinematic = roa_map(scenario, options, bar)
