@@ -12,7 +12,8 @@ import pytest
 from sim import RunResult, Scenario
 from sim.cli import main
 from sim.integrate.kinematic import simulate_kinematic, simulate_semi_implicit_euler
-from sim.studies.compare import compare, convergence, ee_deviation, run_pair
+from sim.studies.compare import compare
+from sim.studies.comparison import convergence, ee_deviation, run_pair
 
 
 def test_mujoco_euler_is_the_semi_implicit_euler_scheme_to_rounding(

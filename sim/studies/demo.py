@@ -13,7 +13,8 @@ from sim.outputs.video import RenderOptions, render_scenario
 from sim.outputs.video.preview import write_preview
 from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, load_scenario
-from sim.studies.compare import Comparison, compare, output_paths
+from sim.studies.compare import compare, output_paths
+from sim.studies.comparison import Comparison
 
 
 def _row(result: RunResult) -> list[str]:
