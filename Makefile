@@ -47,9 +47,9 @@ videos: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m sim bench --json renders/bench.json
 	$(PY) -m sim bench --laws --json renders/bench-laws.json
-	$(PY) -m sim bench --map --json renders/sweep-scenario2-bench.json
+	$(PY) -m sim bench --map --json renders/scenario2-paper-lyapunov-bench-map.json
 	$(PY) -m sim bench --physics-map --avoidance clearance --grid 50 \
-		--json renders/sweep-scenario2-clearance-physics-bench.json
+		--json renders/scenario2-clearance-lyapunov-bench-physics-map.json
 
 # Physics maps: every cell of a 50 x 50 map of Scenario 2 as a 40 s MuJoCo run, both
 # variants and the trapped example (about 3 minutes on 2 cores), and the CBF law's (a QP

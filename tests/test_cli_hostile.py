@@ -136,7 +136,7 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             "folder",
         ),
         "stress output is a directory, found before the sweep": (
-            a_directory("stress-scenario2-paper.json"),
+            a_directory("scenario2-paper-lyapunov-stress-mass_scale.json"),
             ["stress", "scenario2", "--axis", "mass_scale", "--out", "{dir}", "--quiet"],
             "directory",
         ),
@@ -146,12 +146,12 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             "bytes",
         ),
         "demo output is a directory, found before the first run": (
-            a_directory("scenario1-figure.png"),
+            a_directory("scenario1-paper-lyapunov-figure.png"),
             ["demo", "--out", "{dir}"],
             "directory",
         ),
         "compare output is a directory, found before the runs": (
-            a_directory("compare-scenario1-paper.md"),
+            a_directory("scenario1-paper-lyapunov-compare-noladder.md"),
             ["compare", "scenario1", "--out", "{dir}", "--no-convergence"],
             "directory",
         ),

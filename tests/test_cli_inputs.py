@@ -102,23 +102,46 @@ RUN = ["run", "{dir}/s.toml", "--t-final", "0.5"]
 CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
     "1 an output never replaces an input": {
         "compare-laws onto a scenario named like its table": (
-            scenario("compare-laws-x-paper.md"),
-            ["compare-laws", "{dir}/compare-laws-x-paper.md", "--out", "{dir}", "--quiet"],
+            scenario("x-paper-laws-compare.md"),
+            ["compare-laws", "{dir}/x-paper-laws-compare.md", "--out", "{dir}", "--quiet"],
             "is also the scenario file",
         ),
         "a stress grid onto its scenario": (
-            scenario("stress-grid-x-paper.json"),
-            ["stress", "{dir}/stress-grid-x-paper.json", "--cross", "noise=0.1", "--out", "{dir}"],
+            scenario("x-paper-lyapunov-stress-grid-noise0.1.json"),
+            [
+                "stress",
+                "{dir}/x-paper-lyapunov-stress-grid-noise0.1.json",
+                "--cross",
+                "noise=0.1",
+                "--out",
+                "{dir}",
+            ],
             "is also the scenario file",
         ),
         "a stress ladder onto its scenario": (
-            scenario("stress-x-paper.png"),
-            ["stress", "{dir}/stress-x-paper.png", "--axis", "noise", "--out", "{dir}"],
+            scenario("x-paper-lyapunov-stress-noise.png"),
+            [
+                "stress",
+                "{dir}/x-paper-lyapunov-stress-noise.png",
+                "--axis",
+                "noise",
+                "--out",
+                "{dir}",
+            ],
             "is also the scenario file",
         ),
         "a map onto its scenario": (
-            scenario("sweep-x-roa.json"),
-            ["sweep", "{dir}/sweep-x-roa.json", "--only", "roa", "--grid", "2", "--out", "{dir}"],
+            scenario("x-paper-lyapunov-roa-grid2.json"),
+            [
+                "sweep",
+                "{dir}/x-paper-lyapunov-roa-grid2.json",
+                "--only",
+                "roa",
+                "--grid",
+                "2",
+                "--out",
+                "{dir}",
+            ],
             "is also the scenario file",
         ),
         "a rerun's --json onto the model the report names": (

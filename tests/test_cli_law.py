@@ -90,10 +90,11 @@ def test_the_parameter_sweeps_refuse_the_cbf_law(
 
 
 def test_the_filters_outputs_never_take_the_papers_file_names(tmp_path: Path) -> None:
-    """stress --law cbf writes stress-NAME-VARIANT-cbf.*, beside the paper's names."""
+    """stress --law cbf writes NAME-VARIANT-cbf-stress-*, beside the paper's names."""
     argv = ["stress", "scenario1", "--axis", "control_every", "--values", "1"]
     argv += ["--t-final", "0.1", "--workers", "1", "--quiet", "--out", str(tmp_path)]
     assert main([*argv, "--law", "cbf"]) == 0
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["stress-scenario1-paper-cbf.json", "stress-scenario1-paper-cbf.png"]
+    stem = "scenario1-paper-cbf-stress-control_every1-t0.1s"
+    assert names == [f"{stem}.json", f"{stem}.png"]
     assert json.loads((tmp_path / names[0]).read_text())["law"]["name"] == "cbf"

@@ -103,7 +103,7 @@ def test_a_law_from_a_file_renders_and_maps(
     assert video.stat().st_size > 0
     sweep = ["sweep", "scenario1", "--law", spec, "--mode", "dynamic", "--grid", "3"]
     assert main([*sweep, "--t-final", "0.3", "--workers", "1", "--out", str(tmp_path)]) == 0
-    physics = json.loads((tmp_path / "sweep-scenario1-Hold-physics.json").read_text())
+    physics = json.loads((tmp_path / "scenario1-paper-Hold-physics-grid3-t0.3s.json").read_text())
     assert physics["law"]["name"] == spec and sum(physics["counts"].values()) > 0
     capsys.readouterr()
 

@@ -193,7 +193,7 @@ def test_an_interrupted_render_leaves_the_previous_file_and_no_part(
     scenario2: Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Ctrl-C in the middle: the old MP4 is untouched and no temporary file is left."""
-    out = tmp_path / "scenario2.mp4"
+    out = tmp_path / "scenario2-paper-lyapunov-demo.mp4"
     out.write_bytes(b"previous render")
     frame = sim.outputs.video.overlay.Painter.frame
     taken = []
@@ -208,7 +208,7 @@ def test_an_interrupted_render_leaves_the_previous_file_and_no_part(
     with pytest.raises(KeyboardInterrupt):
         render_scenario(scenario2, out, SHORT)
     assert out.read_bytes() == b"previous render"
-    assert [p.name for p in tmp_path.iterdir()] == ["scenario2.mp4"]
+    assert [p.name for p in tmp_path.iterdir()] == ["scenario2-paper-lyapunov-demo.mp4"]
 
 
 def test_an_encoder_that_fails_is_one_line_and_leaves_no_file(
@@ -263,7 +263,8 @@ def test_the_readme_shows_the_committed_previews_as_stated() -> None:
 
     sim.outputs.video.use_project_ffmpeg()
     readme = (ROOT / "README.md").read_text()
-    for name in ("scenario1", "scenario2"):
+    for scenario in ("scenario1", "scenario2"):
+        name = f"{scenario}-paper-lyapunov-demo"
         path = ROOT / "renders" / f"{name}-preview.gif"
         with mediapy.VideoReader(ROOT / "renders" / f"{name}.mp4") as video:
             frames, fps = video.num_images, video.metadata.fps
@@ -287,5 +288,6 @@ def test_a_preview_too_large_is_refused_and_not_written(
     monkeypatch.setattr(preview, "MAX_PREVIEW_BYTES", 1000)
     out = tmp_path / "p.gif"
     with pytest.raises(OutputError, match="allowed: 1000"):
-        preview.write_preview(ROOT / "renders" / "scenario1.mp4", out, seconds=1.0)
+        video = ROOT / "renders" / "scenario1-paper-lyapunov-demo.mp4"
+        preview.write_preview(video, out, seconds=1.0)
     assert list(tmp_path.iterdir()) == []

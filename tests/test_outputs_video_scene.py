@@ -273,26 +273,30 @@ def test_the_committed_preview_keeps_the_contact_red() -> None:
         r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
         return int(np.count_nonzero((r > 180) & (g < 80) & (b < 80)))
 
-    with Image.open(ROOT / "renders" / "scenario2-preview.gif") as gif:
+    with Image.open(ROOT / "renders" / "scenario2-paper-lyapunov-demo-preview.gif") as gif:
         before = red(5)
         assert red(12) > before + 300 and red(14) > before + 300
 
 
-def test_default_video_names_say_what_differs_from_the_demos() -> None:
-    """A render's default name adds the variant, law and torque limit it does not share
-    with the demo's video, but not what the panels of a side-by-side vary."""
+def test_a_default_video_name_says_each_option_that_changed_the_video() -> None:
+    """NAME-VARIANT-LAW-video, the panels of a side-by-side joined by + in the place they
+    vary, then each option that is not render's default; never the demo's name."""
     from sim.cli.render import default_name
     from sim.scenario import load_scenario
 
     s = load_scenario("scenario2")
     limited = RenderOptions(torque_limit=(500.0, 500.0))
-    assert default_name(s, RenderOptions(), ()) == "scenario2.mp4"
+    pair = RenderOptions(width=1280)
+    assert default_name(s, RenderOptions(), ()) == "scenario2-paper-lyapunov-video.mp4"
     assert default_name(s.with_variant("clearance"), limited, ()) == (
-        "scenario2-clearance-500Nm.mp4"
+        "scenario2-clearance-lyapunov-video-500Nm.mp4"
     )
-    assert default_name(s.with_law("cbf"), RenderOptions(), ("paper", "clearance")) == (
-        "scenario2-compare-paper-clearance-cbf.mp4"
+    assert default_name(s, RenderOptions(camera="perspective", fps=10.0), ()) == (
+        "scenario2-paper-lyapunov-video-perspective-fps10.mp4"
     )
-    assert default_name(s.with_variant("clearance"), RenderOptions(), ("lyapunov", "cbf")) == (
-        "scenario2-compare-lyapunov-cbf-clearance.mp4"
+    assert default_name(s.with_law("cbf"), pair, ("paper", "clearance")) == (
+        "scenario2-paper+clearance-cbf-video.mp4"
+    )
+    assert default_name(s.with_variant("clearance"), pair, ("lyapunov", "cbf")) == (
+        "scenario2-clearance-lyapunov+cbf-video.mp4"
     )

@@ -87,10 +87,9 @@ def test_the_report_numbers_are_those_of_the_runs(
         ee_deviation(pair.same_scheme, pair.dynamic).max()
     )
     assert report.contact_count == len(pair.dynamic.contacts)
-    assert json.loads((tmp_path / "compare-scenario2-clearance.json").read_text()) == json.loads(
-        json.dumps(report.to_json())
-    )
-    assert "| same-scheme deviation" in (tmp_path / "compare-scenario2-clearance.md").read_text()
+    written = tmp_path / "scenario2-clearance-lyapunov-compare-t2s-noladder.json"
+    assert json.loads(written.read_text()) == json.loads(json.dumps(report.to_json()))
+    assert "| same-scheme deviation" in written.with_suffix(".md").read_text()
 
 
 def test_the_plots_are_written_and_not_blank(tmp_path: Path) -> None:
@@ -101,7 +100,8 @@ def test_the_plots_are_written_and_not_blank(tmp_path: Path) -> None:
         )
         == 0
     )
-    report = json.loads((tmp_path / "compare-scenario1-paper.json").read_text())
+    written = tmp_path / "scenario1-paper-lyapunov-compare-t2s-noladder.json"
+    report = json.loads(written.read_text())
     assert len(report["figures"]) == 5
     for name in report["figures"]:
         image = matplotlib.image.imread(tmp_path / name)
@@ -132,4 +132,4 @@ def test_a_comparison_whose_run_fails_says_so_and_exits_1(
     )
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "the dynamic run stopped" in err and "left D(V)" in err
-    assert not list(tmp_path.glob("compare-*.json"))
+    assert not list(tmp_path.glob("*.json"))

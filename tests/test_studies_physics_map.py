@@ -182,6 +182,7 @@ def test_scheduler_local_starts_a_cluster_and_gives_the_same_json(
         (tmp_path / name).mkdir()
         assert main([*argv, *extra, "--out", str(tmp_path / name)]) == 0
     written = [
-        (tmp_path / n / "sweep-scenario2-physics.json").read_bytes() for n in ("pool", "cluster")
+        (tmp_path / n / "scenario2-paper-lyapunov-physics-grid4-t0.5s.json").read_bytes()
+        for n in ("pool", "cluster")
     ]
     assert written[0] == written[1]

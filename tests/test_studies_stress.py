@@ -125,5 +125,6 @@ def test_the_stress_command_writes_its_summary_and_plot(tmp_path: Path) -> None:
         "0.2",
     ]
     assert main([*argv, "--workers", "1", "--out", str(tmp_path), "--quiet"]) == 0
-    assert (tmp_path / "stress-scenario1-paper.json").exists()
-    assert (tmp_path / "stress-scenario1-paper.png").stat().st_size > 10_000
+    stem = tmp_path / "scenario1-paper-lyapunov-stress-control_every1,4-t0.2s"
+    assert Path(f"{stem}.json").exists()
+    assert Path(f"{stem}.png").stat().st_size > 10_000

@@ -56,13 +56,15 @@ def test_a_tight_torque_limit_saturates_where_the_ideal_loop_does_not(scenario2:
 
 
 def test_the_grid_command_writes_its_summary_and_table(tmp_path: Path) -> None:
-    """`stress --cross` writes stress-grid-*.json (strict JSON) and its PNG."""
+    """`stress --cross` writes NAME-VARIANT-LAW-stress-grid-*.json (strict JSON) and its
+    PNG, the crossed axis and each option that is not the default in the name."""
     argv = ["stress", "scenario1", "--cross", "control_every=1,5", "--starts", "1"]
     argv += ["--t-final", "0.2", "--workers", "1", "--out", str(tmp_path), "--quiet"]
     assert main(argv) == 0
-    summary = json.loads((tmp_path / "stress-grid-scenario1-paper.json").read_text())
+    stem = "scenario1-paper-lyapunov-stress-grid-control_every1,5-starts1-t0.2s"
+    summary = json.loads((tmp_path / f"{stem}.json").read_text())
     assert summary["starts"]["count"] == 2 and len(summary["points"]) == 2
-    assert (tmp_path / "stress-grid-scenario1-paper.png").stat().st_size > 10_000
+    assert (tmp_path / f"{stem}.png").stat().st_size > 10_000
 
 
 @pytest.mark.parametrize(

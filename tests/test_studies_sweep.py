@@ -230,21 +230,24 @@ SMALL = ["--grid", "6", "--t-final", "0.5", "--values", "2", "--samples", "1", "
 
 
 def test_the_sweep_command_writes_both_sweeps_and_repeats_exactly(tmp_path: Path) -> None:
-    """PNG and JSON of the map and of the sweeps; the same inputs give the same files."""
+    """PNG and JSON of the map and of the sweeps, named with the options that changed them;
+    the same inputs give the same files."""
     outputs = {}
     for run in ("a", "b"):
         out = tmp_path / run
         out.mkdir()
         assert main(["sweep", "scenario2", *SMALL, "--out", str(out)]) == 0
         outputs[run] = {p.name: p.read_bytes() for p in sorted(out.iterdir())}
+    params_stem = "scenario2-paper-lyapunov-params-t0.5s-alpha1-values2-samples1"
+    roa_stem = "scenario2-paper-lyapunov-roa-grid6-t0.5s"
     assert sorted(outputs["a"]) == [
-        "sweep-scenario2-params.json",
-        "sweep-scenario2-params.png",
-        "sweep-scenario2-roa.json",
-        "sweep-scenario2-roa.png",
+        f"{params_stem}.json",
+        f"{params_stem}.png",
+        f"{roa_stem}.json",
+        f"{roa_stem}.png",
     ]
     assert outputs["a"] == outputs["b"]
-    params = json.loads(outputs["a"]["sweep-scenario2-params.json"])
+    params = json.loads(outputs["a"][f"{params_stem}.json"])
     assert list(params["parameters"]) == ["alpha1"]
     assert params["starts"]["seed"] == 0
 
@@ -356,7 +359,8 @@ def test_parameter_sweeps_on_worker_processes_are_the_sweeps_in_one_process(
     for name, extra in (("one", []), ("two", ["--workers", "2"])):
         (tmp_path / name).mkdir()
         assert main([*argv, *extra, "--out", str(tmp_path / name)]) == 0
-    one, two = (tmp_path / n / "sweep-scenario2-params.json" for n in ("one", "two"))
+    name = "scenario2-paper-lyapunov-params-t0.5s-alpha1+ee_right_wall-values3-samples2.json"
+    one, two = (tmp_path / n / name for n in ("one", "two"))
     assert one.read_bytes() == two.read_bytes()
 
 

@@ -31,7 +31,8 @@ def main(args: argparse.Namespace) -> int:
     from sim.studies.compare import compare, markdown_summary, output_paths
 
     scenario = scenario_of(args)
-    check_outputs(output_paths(scenario, args.out), scenario)  # before the runs
+    paths = output_paths(scenario, args.out, args.t_final, not args.no_convergence)
+    check_outputs(paths, scenario)  # before the runs
     report = compare(
         scenario, args.out, t_final=args.t_final, with_convergence=not args.no_convergence
     )

@@ -9,6 +9,7 @@ from typing import Any
 from sim.cli.args import add_law, add_scenario, check_outputs, positive_float, scenario_of
 from sim.common import MODES, RENDERS
 from sim.errors import OptionError
+from sim.outputs.names import number, output_stem
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -19,7 +20,9 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--mode", choices=MODES, default="kinematic")
     p.add_argument("--t-final", type=positive_float, help="end time [s] (default 40)")
     p.add_argument("--fk-start", action="store_true", help="kinematic: start at FK(theta)")
-    p.add_argument("--out", type=Path, help="PNG path (default renders/SCENARIO-figure.png)")
+    p.add_argument(
+        "--out", type=Path, help="PNG path (default renders/NAME-VARIANT-LAW-figure[-OPTIONS].png)"
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -30,8 +33,14 @@ def main(args: argparse.Namespace) -> int:
     if args.mode == "dynamic" and args.fk_start:
         raise OptionError("--fk-start: for --mode kinematic only (dynamic runs start at FK)")
     scenario = scenario_of(args)
-    law = "" if scenario.law == "lyapunov" else f"-{scenario.law_label}"
-    out = args.out or RENDERS / f"{scenario.name}{law}-figure.png"
+    # The name's options (`sim.outputs.names`): the mode, the end time, an FK start.
+    t_final = args.t_final
+    tokens = (
+        "" if args.mode == "kinematic" else args.mode,
+        "" if t_final in (None, scenario.t_final) else number(t_final or 0.0, "s", "t"),
+        "fkstart" if args.fk_start else "",
+    )
+    out = args.out or RENDERS / f"{output_stem(scenario, 'figure', *tokens)}.png"
     check_outputs({"--out": out}, scenario)
     result = run(scenario, args.mode, t_final=args.t_final, fk_start=args.fk_start)
     save_figure(arm_figure(scenario, result.trajectory, result.mode), out)

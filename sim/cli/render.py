@@ -11,6 +11,7 @@ from sim.cli.args import add_law, add_scenario, check_outputs, number_pair, scen
 from sim.common import RENDERS, VARIANTS
 from sim.errors import OptionError
 from sim.laws import law_names
+from sim.outputs.names import join, number
 from sim.outputs.video import RenderOptions, render_scenario
 from sim.outputs.video.options import CAMERAS
 from sim.scenario import Scenario
@@ -31,7 +32,9 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     p = subparsers.add_parser("render", help="an MP4 video of a dynamic run (headless)")
     add_scenario(p)
     add_law(p)
-    p.add_argument("--out", type=Path, help="MP4 path (default renders/SCENARIO.mp4)")
+    p.add_argument(
+        "--out", type=Path, help="MP4 path (default renders/NAME-VARIANT-LAW-video[-OPTIONS].mp4)"
+    )
     p.add_argument("--fps", type=float, default=30.0, help="video frame rate [1/s] (default 30)")
     p.add_argument(
         "--size",
@@ -127,18 +130,28 @@ def _side_by_side(
 
 
 def default_name(scenario: Scenario, options: RenderOptions, panels: tuple[str, ...]) -> str:
-    """The file name of a render in renders/: the scenario's, the panels of a
-    side-by-side, and what differs from the demo's video (variant, law, torque limit),
-    so that no other render overwrites a committed one."""
-    parts: list[str] = []
-    if scenario.variant != "paper" and not set(panels) & set(VARIANTS):
-        parts.append(scenario.variant)
-    if scenario.law != "lyapunov" and not set(panels) & set(law_names()):
-        parts.append(scenario.law_label)
-    if options.torque_limit is not None:
-        parts.append("-".join(f"{t:g}" for t in dict.fromkeys(options.torque_limit)) + "Nm")
-    compare = f"-compare-{panels[0]}-{panels[1]}" if panels else ""
-    return scenario.name + compare + "".join(f"-{p}" for p in parts) + ".mp4"
+    """The file name of a render in renders/ (`sim.outputs.names`): NAME-VARIANT-LAW-video,
+    the two panels of a side-by-side joined by `+` where the variant or the law goes, then
+    each option that differs from `render`'s defaults: the camera, the ghost, the frame
+    rate, the frame size, the speed, the end time, the torque limit."""
+    name, variant, law = scenario.name, str(scenario.variant), scenario.law_label
+    if panels:
+        joined = "+".join(panels)
+        variant, law = (joined, law) if set(panels) <= set(VARIANTS) else (variant, joined)
+    d = RenderOptions()
+    size = (2 * d.width, d.height) if panels else (d.width, d.height)
+    t_final = options.t_final
+    limit = options.torque_limit
+    tokens = (
+        "" if options.camera == d.camera else options.camera,
+        "ghost" if options.ghost else "",
+        "" if options.fps == d.fps else number(options.fps, label="fps"),
+        "" if (options.width, options.height) == size else f"{options.width}x{options.height}",
+        "" if options.speed == d.speed else number(options.speed, label="speed"),
+        "" if t_final in (None, scenario.t_final) else number(t_final or 0.0, "s", "t"),
+        "" if limit is None else ",".join(f"{v:g}" for v in dict.fromkeys(limit)) + "Nm",
+    )
+    return join(name, variant, law, "video", *tokens) + ".mp4"
 
 
 def _print(label: Path, summary: dict[str, Any]) -> None:

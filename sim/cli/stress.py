@@ -18,6 +18,19 @@ from sim.cli.args import (
 )
 from sim.common import REACH_TOLERANCE, RENDERS
 from sim.outputs.files import all_or_nothing
+from sim.outputs.names import number
+
+T_FINAL, STARTS = 10.0, 20  # the defaults of --t-final [s] and --starts
+
+
+def _changed(args: argparse.Namespace) -> list[str]:
+    """The name's tokens of the options that change a stress study's content from the
+    defaults (`sim.outputs.names`): end time, tolerance, seed."""
+    return [
+        "" if args.t_final == T_FINAL else number(args.t_final, "s", "t"),
+        "" if args.tolerance == REACH_TOLERANCE else number(args.tolerance, label="tol"),
+        "" if args.seed == 0 else number(args.seed, label="seed"),
+    ]
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -27,20 +40,22 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     )
     add_scenario(p)
     add_law(p)
-    p.add_argument("--t-final", type=positive_float, default=10.0, help="end time [s] (10)")
+    p.add_argument(
+        "--t-final", type=positive_float, default=T_FINAL, help=f"end time [s] ({T_FINAL:g})"
+    )
     p.add_argument("--axis", help="one of torque_limit, mass_scale, noise, control_every")
     p.add_argument("--values", help="comma-separated values for --axis")
     p.add_argument(
         "--cross",
         action="append",
         metavar="AXIS=V1,V2,...",
-        help="instead: a grid of crossed axes (give it once or twice), writes stress-grid-*",
+        help="instead: a grid of crossed axes (once or twice): NAME-VARIANT-LAW-stress-grid*",
     )
     p.add_argument(
         "--starts",
         type=at_least(0),
-        default=20,
-        help="--cross: seeded starts at rest in D(V) besides the scenario's own (20)",
+        default=STARTS,
+        help=f"--cross: seeded starts at rest in D(V) besides the scenario's own ({STARTS})",
     )
     p.add_argument(
         "--seed", type=at_least(0), default=0, help="seed of the measurement noise (and starts)"
@@ -76,7 +91,8 @@ def main(args: argparse.Namespace) -> int:
         return _grid(args)
     axes = restrict(args.axis, args.values)
     scenario = scenario_of(args)
-    paths = stress_paths(scenario.name, scenario.variant, scenario.law_label, args.out)
+    only = [] if args.axis is None else [args.axis + (args.values or "")]
+    paths = stress_paths(scenario, args.out, *only, *_changed(args))
     check_outputs(paths, scenario)  # before the sweep, not after it
     with tqdm(
         total=sum(map(len, axes.values())), disable=args.quiet or None, unit="run", leave=False
@@ -91,11 +107,11 @@ def main(args: argparse.Namespace) -> int:
             scheduler=args.scheduler,
             progress=bar.update,
         )
-    json_path, png_path = write_stress(sweep, scenario.law_label, args.out)
+    write_stress(sweep, paths)
     for axis, points in sweep.axes.items():
         cells = ", ".join(f"{p.value:g}: {p.run.outcome}" for p in points)
         print(f"{axis}: {cells}")
-    print(f"wrote {json_path} and {png_path}")
+    print(f"wrote {paths[0]} and {paths[1]}")
     return 0
 
 
@@ -113,7 +129,9 @@ def _grid(args: argparse.Namespace) -> int:
 
     axes = crossed_axes(args.cross)
     scenario = scenario_of(args)
-    paths = stress_grid_paths(scenario.name, scenario.variant, scenario.law_label, args.out)
+    starts = "" if args.starts == STARTS else number(args.starts, label="starts")
+    crossed = [f"{axis}{','.join(f'{v:g}' for v in values)}" for axis, values in axes.items()]
+    paths = stress_grid_paths(scenario, args.out, *crossed, starts, *_changed(args))
     check_outputs(paths, scenario)
     total = (math.prod(map(len, axes.values())) + 1) * (args.starts + 1)  # + the ideal loop
     require_at_most("points x starts", total, MAX_RUNS, "runs")  # before the bar opens
@@ -129,10 +147,10 @@ def _grid(args: argparse.Namespace) -> int:
             args.scheduler,
             bar.update,
         )
-    json_path, png_path = write_stress_grid(grid, scenario.law_label, args.out)
+    write_stress_grid(grid, paths)
     for values, runs in grid.points:
         where = ", ".join(f"{axis} {value:g}" for axis, value in values.items())
         counts = ", ".join(f"{o} {n}" for o, n in runs.counts().items() if n)
         print(f"{where}: {counts}")
-    print(f"wrote {json_path} and {png_path}")
+    print(f"wrote {paths[0]} and {paths[1]}")
     return 0

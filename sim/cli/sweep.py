@@ -21,6 +21,7 @@ from sim.cli.args import (
 from sim.common import MAX_RUNS, MODES, RENDERS, require_at_most
 from sim.errors import OptionError
 from sim.outputs.files import all_or_nothing
+from sim.outputs.names import number, output_stem
 from sim.scenario import Scenario
 from sim.studies.sweep.claims import params_summary
 from sim.studies.sweep.figures import params_figure, roa_figure
@@ -136,11 +137,7 @@ def main(args: argparse.Namespace) -> int:
     )
     params = check_parameters(scenario, options.params)
     folder = args.out if args.out is not None else RENDERS
-    stem = f"sweep-{scenario.name}" + (
-        "" if scenario.variant == "paper" else f"-{scenario.variant}"
-    )
     if scenario.law != "lyapunov":
-        stem += f"-{scenario.law_label}"
         if args.only == "params":
             raise OptionError(
                 f"--law {scenario.law_label} maps only: the parameter sweeps vary the "
@@ -148,9 +145,10 @@ def main(args: argparse.Namespace) -> int:
             )
         args.only = "roa"
     if args.mode == "dynamic":
-        return _physics(scenario, options, folder / f"{stem}-physics", args)
+        return _physics(scenario, options, folder / _stem(scenario, options, "physics"), args)
     kinds = (args.only,) if args.only else KINDS
-    outputs = _outputs(folder, stem, kinds)
+    stems = {k: folder / _stem(scenario, options, k) for k in kinds}
+    outputs = {k: (Path(f"{stem}.png"), Path(f"{stem}.json")) for k, stem in stems.items()}
     check_outputs([path for pair in outputs.values() for path in pair], scenario)
     if "roa" in outputs:
         inside = int(roa_grid(scenario, options.grid)[2].sum())
@@ -190,7 +188,7 @@ def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -
 
     if args.only == "params":
         raise OptionError("--mode dynamic makes the map only: no --only params")
-    png, js = stem.with_suffix(".png"), stem.with_suffix(".json")
+    png, js = Path(f"{stem}.png"), Path(f"{stem}.json")  # a token may hold a dot
     check_outputs([png, js], scenario)
     inside = int(roa_grid(scenario, options.grid)[2].sum())
     with _bar(inside + 1, f"{scenario.name} kinematic map") as bar:
@@ -209,9 +207,27 @@ def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -
     return 0
 
 
-def _outputs(folder: Path, stem: str, kinds: tuple[str, ...]) -> dict[str, tuple[Path, Path]]:
-    """The PNG and JSON paths of each kind of output."""
-    return {k: (folder / f"{stem}-{k}.png", folder / f"{stem}-{k}.json") for k in kinds}
+def _stem(scenario: Scenario, options: SweepOptions, kind: str) -> str:
+    """NAME-VARIANT-LAW-KIND and the options that change a sweep's content from the
+    defaults (`sim.outputs.names`): the map's grid, end time, tolerance and rtol, and
+    for the parameter sweeps what they sweep."""
+    d = SweepOptions()
+    t_final = options.t_final
+    tokens = [
+        "" if options.grid == d.grid or kind == "params" else number(options.grid, label="grid"),
+        "" if t_final in (None, scenario.t_final) else number(t_final or 0.0, "s", "t"),
+        "" if options.tolerance == d.tolerance else number(options.tolerance, label="tol"),
+        "" if options.rtol == d.rtol or kind == "physics" else number(options.rtol, label="rtol"),
+    ]
+    if kind == "params":
+        tokens += [
+            "+".join(options.params),
+            "" if options.values == d.values else number(options.values, label="values"),
+            "" if options.decades == d.decades else number(options.decades, label="decades"),
+            "" if options.samples == d.samples else number(options.samples, label="samples"),
+            "" if options.seed == d.seed else number(options.seed, label="seed"),
+        ]
+    return output_stem(scenario, kind, *tokens)
 
 
 @contextmanager

@@ -32,6 +32,7 @@ from sim.common import (
 from sim.errors import RunFailed, SimError
 from sim.outputs.figure import draw_workspace, save_figure
 from sim.outputs.files import write_json, write_text
+from sim.outputs.names import number, output_stem
 from sim.scenario import Scenario
 from sim.studies.comparison import (
     LADDER,
@@ -48,24 +49,31 @@ from sim.studies.comparison import (
 from sim.trajectory import Trajectory
 
 
-def output_stem(scenario: Scenario) -> str:
-    """File name stem of a comparison's outputs: compare-NAME-VARIANT[-LAW] (the paper's
-    law has no suffix)."""
-    law = "" if scenario.law == "lyapunov" else f"-{scenario.law_label}"
-    return f"compare-{scenario.name}-{scenario.variant}{law}"
+def compare_stem(scenario: Scenario, t_final: float | None = None, ladder: bool = True) -> str:
+    """File name stem of a comparison's outputs (`sim.outputs.names`):
+    NAME-VARIANT-LAW-compare, then `tT s` for another end time than the scenario's and
+    `noladder` without the dt ladder; its figures add their kind after `compare`."""
+    other_end = t_final is not None and t_final != scenario.t_final
+    return output_stem(
+        scenario,
+        "compare",
+        number(t_final, "s", "t") if other_end and t_final is not None else "",
+        "" if ladder else "noladder",
+    )
 
 
-def output_paths(scenario: Scenario, out: Path) -> list[Path]:
+def output_paths(
+    scenario: Scenario, out: Path, t_final: float | None = None, ladder: bool = True
+) -> list[Path]:
     """Every file a comparison of `scenario` writes into `out`."""
-    stem = output_stem(scenario)
+    stem = compare_stem(scenario, t_final, ladder)
     figures = ("paths", "deviation", "joints", "lyapunov", "margins", "convergence")
     return [out / f"{stem}.json", out / f"{stem}.md", *(out / f"{stem}-{f}.png" for f in figures)]
 
 
-def plot_comparison(scenario: Scenario, pair: Pair, out: Path) -> list[Path]:
+def plot_comparison(scenario: Scenario, pair: Pair, out: Path, name: str) -> list[Path]:
     """The comparison figures, as PNGs in `out`; returns their paths."""
     kin, dyn, same = pair.kinematic, pair.dynamic, pair.same_scheme
-    name = output_stem(scenario)
     paths = []
 
     fig, ax = plt.subplots(figsize=(6.4, 6.4), layout="constrained")
@@ -255,7 +263,7 @@ def compare(
     with_convergence: bool = True,
     dynamic: Trajectory | None = None,
 ) -> Comparison:
-    """Run both modes, write the figures, `compare-NAME-VARIANT.json` and `.md`.
+    """Run both modes, write the figures, `NAME-VARIANT-LAW-compare.json` and `.md`.
 
     `dynamic` is a MuJoCo run of the scenario the caller has made already (see
     `run_pair`); `make demo` hands over the one it has just reported on.
@@ -263,22 +271,23 @@ def compare(
     Raises:
         RunFailed: A run stopped early (left D(V), solver failure, MuJoCo warning).
     """
+    stem = compare_stem(scenario, t_final, with_convergence)
     t_final = scenario.t_final if t_final is None else t_final
     if not t_final > SETTLE:
         raise SimError(f"compare needs t_final > {SETTLE} s (the settling time), got {t_final}")
     require_at_most("t_final", t_final, MAX_T_FINAL, "s")
     pair = run_pair(scenario, t_final, scenario.dt, dynamic=dynamic)
     report = comparison_report(scenario, pair, scenario.dt)
-    figures = plot_comparison(scenario, pair, out)
+    figures = plot_comparison(scenario, pair, out, stem)
     if with_convergence:
         ladder_t_final = min(t_final, LADDER_T_FINAL)
         table = convergence(scenario, t_final=ladder_t_final)
         report = replace(report, convergence=table, convergence_t_final=ladder_t_final)
-        figures.append(out / f"{output_stem(scenario)}-convergence.png")
+        figures.append(out / f"{stem}-convergence.png")
         plot_convergence(scenario, table, figures[-1])
     report = replace(report, figures=tuple(p.name for p in figures))
-    write_json(out / f"{output_stem(scenario)}.json", report.to_json())
-    write_text(out / f"{output_stem(scenario)}.md", markdown_summary(report))
+    write_json(out / f"{stem}.json", report.to_json())
+    write_text(out / f"{stem}.md", markdown_summary(report))
     if not math.isfinite(report.max_ee_deviation):
         raise RunFailed(f"{scenario.name}: the comparison produced a non-finite deviation")
     return report

@@ -18,6 +18,7 @@ import numpy as np
 from sim.laws import law_names
 from sim.outputs.figure import draw_workspace, save_figure
 from sim.outputs.files import write_json, write_text
+from sim.outputs.names import join, number
 from sim.outputs.report import versions
 from sim.physics.stress import Stress
 from sim.runner import RunResult, run
@@ -126,18 +127,24 @@ def laws_figure(scenario: Scenario, ideal: dict[str, Trajectory]) -> Any:
     return fig
 
 
-def laws_paths(scenario: Scenario, out: Path) -> tuple[Path, Path, Path]:
-    """Where the comparison of the laws writes its JSON, markdown and PNG."""
-    own = "" if scenario.law_file is None else f"-{scenario.law_label}"
-    stem = out / f"compare-laws-{scenario.name}-{scenario.variant}{own}"
-    return stem.with_suffix(".json"), stem.with_suffix(".md"), stem.with_suffix(".png")
+def laws_paths(
+    scenario: Scenario, out: Path, t_final: float | None = None
+) -> tuple[Path, Path, Path]:
+    """Where the comparison of the laws writes its JSON, markdown and PNG: the law part
+    of the name is `laws` (with `+CLASS` for a law from a file), then `tT s` for another
+    end time than the scenario's (`sim.outputs.names`)."""
+    laws = "laws" if scenario.law_file is None else f"laws+{scenario.law_label}"
+    other_end = t_final is not None and t_final != scenario.t_final
+    end = number(t_final, "s", "t") if other_end and t_final is not None else ""
+    stem = join(scenario.name, scenario.variant, laws, "compare", end)
+    return out / f"{stem}.json", out / f"{stem}.md", out / f"{stem}.png"
 
 
 def write_laws(
     scenario: Scenario, summary: dict[str, Any], ideal: dict[str, Trajectory], out: Path
 ) -> tuple[Path, Path, Path]:
     """The three files of `laws_paths`."""
-    json_path, md_path, png_path = laws_paths(scenario, out)
+    json_path, md_path, png_path = laws_paths(scenario, out, summary["t_final"])
     write_json(json_path, summary)
     write_text(md_path, markdown_table(summary))
     save_figure(laws_figure(scenario, ideal), png_path)

@@ -215,7 +215,7 @@ class Comparison:
     figures: tuple[str, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        """The report `compare` writes (`compare-NAME-VARIANT[-LAW].json`)."""
+        """The report `compare` writes (`NAME-VARIANT-LAW-compare.json`)."""
         out: dict[str, Any] = {
             "scenario": self.scenario,
             "avoidance": self.avoidance,

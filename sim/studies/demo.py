@@ -9,10 +9,11 @@ from typing import Any
 from sim.common import VARIANTS
 from sim.outputs.figure import arm_figure, save_figure
 from sim.outputs.files import write_json
+from sim.outputs.names import output_stem
 from sim.outputs.video import RenderOptions, render_scenario
 from sim.outputs.video.preview import write_preview
 from sim.runner import RunResult, run
-from sim.scenario import BUILTIN, load_scenario
+from sim.scenario import BUILTIN, Scenario, load_scenario
 from sim.studies.compare import compare, output_paths
 from sim.studies.comparison import Comparison
 
@@ -64,15 +65,29 @@ def table(rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
+def _names(scenario: Scenario, out: Path) -> dict[str, Path]:
+    """The demo's files of one scenario but its comparisons' (`sim.outputs.names`): the
+    kinematic report and figure, a dynamic report per variant, the video, its still and
+    its preview (`demo`: the demo's own span and frame rate, not `render`'s)."""
+    paths = {
+        "kinematic": out / f"{output_stem(scenario, 'kinematic')}.json",
+        "figure": out / f"{output_stem(scenario, 'figure')}.png",
+        "video": out / f"{output_stem(scenario, 'demo')}.mp4",
+        "still": out / f"{output_stem(scenario, 'demo', 'still')}.png",
+        "preview": out / f"{output_stem(scenario, 'demo', 'preview')}.gif",
+    }
+    for v in VARIANTS:
+        paths[f"dynamic-{v}"] = out / f"{output_stem(scenario.with_variant(v), 'dynamic')}.json"
+    return paths
+
+
 def demo_outputs(out: Path) -> list[Path]:
     """Every file `demo` may write into `out`, to be checked before it starts."""
-    paths = []
+    paths: list[Path] = []
     for name in BUILTIN:
         scenario = load_scenario(name)
-        paths += [out / f"{name}-kinematic.json", out / f"{name}-figure.png"]
-        paths += [out / f"{name}-dynamic-{v}.json" for v in VARIANTS]
+        paths += _names(scenario, out).values()
         paths += [p for v in VARIANTS for p in output_paths(scenario.with_variant(v), out)]
-        paths += [out / f"{name}.mp4", out / f"{name}-still.png", out / f"{name}-preview.gif"]
     return paths
 
 
@@ -106,24 +121,21 @@ def demo(out: Path) -> DemoResult:
     videos: dict[str, Any] = {}
     for name in BUILTIN:
         scenario = load_scenario(name)
+        paths = _names(scenario, out)
         kinematic = run(scenario, "kinematic")
-        write_json(out / f"{name}-kinematic.json", kinematic.report.to_json())
-        save_figure(
-            arm_figure(scenario, kinematic.trajectory, "kinematic"), out / f"{name}-figure.png"
-        )
+        write_json(paths["kinematic"], kinematic.report.to_json())
+        save_figure(arm_figure(scenario, kinematic.trajectory, "kinematic"), paths["figure"])
         rows.append(_row(kinematic))
         for variant in VARIANTS:
             s = scenario.with_variant(variant)
             dynamic = run(s, "dynamic")
-            write_json(out / f"{name}-dynamic-{variant}.json", dynamic.report.to_json())
+            write_json(paths[f"dynamic-{variant}"], dynamic.report.to_json())
             rows.append(_row(dynamic))
             # Without walls both variants are one controller: compare it once.
             duplicate = variant == "clearance" and s.controller() == scenario.controller()
             if dynamic.ok and not duplicate:
                 comparisons[f"{name}-{variant}"] = compare(s, out, dynamic=dynamic.trajectory)
-        stills = {STILL_AT[name]: out / f"{name}-still.png"}
-        video = render_scenario(scenario, out / f"{name}.mp4", VIDEOS[name], stills)
-        videos[name] = video | {
-            "preview": write_preview(Path(video["path"]), out / f"{name}-preview.gif")
-        }
+        stills = {STILL_AT[name]: paths["still"]}
+        video = render_scenario(scenario, paths["video"], VIDEOS[name], stills)
+        videos[name] = video | {"preview": write_preview(Path(video["path"]), paths["preview"])}
     return DemoResult(rows, comparisons, videos)

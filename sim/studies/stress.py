@@ -25,6 +25,7 @@ from sim.common import REACH_TOLERANCE, is_number
 from sim.errors import SimError
 from sim.outputs.figure import save_figure
 from sim.outputs.files import write_json
+from sim.outputs.names import output_stem
 from sim.outputs.report import versions
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
@@ -199,18 +200,16 @@ def _floor(value: float | None, low: float) -> float:
     return math.nan if value is None else max(value, low)
 
 
-def write_stress(sweep: StressSweep, law: str, out: Path) -> tuple[Path, Path]:
-    """`stress-NAME-VARIANT[-LAW].json` and `.png` in `out`, `law` as names give it."""
-    json_path, png_path = stress_paths(sweep.header.scenario, sweep.header.avoidance, law, out)
-    write_json(json_path, sweep.to_json())
-    plot_stress(sweep, png_path)
-    return json_path, png_path
+def write_stress(sweep: StressSweep, paths: tuple[Path, Path]) -> None:
+    """The sweep's JSON and PNG, at `stress_paths`."""
+    write_json(paths[0], sweep.to_json())
+    plot_stress(sweep, paths[1])
 
 
-def stress_paths(name: str, variant: str, law: str, out: Path) -> tuple[Path, Path]:
-    """Where a stress sweep of scenario `name`, `variant`, `law` writes its JSON and PNG
-    (the paper's law has no suffix)."""
-    stem = f"stress-{name}-{variant}" + ("" if law == "lyapunov" else f"-{law}")
+def stress_paths(scenario: Scenario, out: Path, *options: str) -> tuple[Path, Path]:
+    """Where a stress sweep of `scenario` writes its JSON and PNG: NAME-VARIANT-LAW-stress
+    and the options that changed it (`sim.outputs.names`)."""
+    stem = output_stem(scenario, "stress", *options)
     return out / f"{stem}.json", out / f"{stem}.png"
 
 

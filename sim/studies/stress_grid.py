@@ -23,6 +23,7 @@ from sim.errors import OptionError
 from sim.outcome import LETTERS, OUTCOMES, legend
 from sim.outputs.figure import save_figure
 from sim.outputs.files import write_json
+from sim.outputs.names import output_stem
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
 from sim.studies.cells import IDEAL, Cell, CellRun, own_cell, run_cells
@@ -224,16 +225,14 @@ def plot_stress_grid(grid: StressGrid, path: Path) -> None:
     save_figure(fig, path)
 
 
-def stress_grid_paths(name: str, variant: str, law: str, out: Path) -> tuple[Path, Path]:
-    """Where a stress grid of scenario `name`, `variant`, writes its JSON and PNG."""
-    stem = f"stress-grid-{name}-{variant}" + ("" if law == "lyapunov" else f"-{law}")
+def stress_grid_paths(scenario: Scenario, out: Path, *options: str) -> tuple[Path, Path]:
+    """Where a stress grid of `scenario` writes its JSON and PNG: NAME-VARIANT-LAW-
+    stress-grid and the options that changed it (`sim.outputs.names`)."""
+    stem = output_stem(scenario, "stress-grid", *options)
     return out / f"{stem}.json", out / f"{stem}.png"
 
 
-def write_stress_grid(grid: StressGrid, law: str, out: Path) -> tuple[Path, Path]:
-    """`stress-grid-NAME-VARIANT[-LAW].json` and `.png` in `out`, `law` as names give it."""
-    h = grid.header
-    json_path, png_path = stress_grid_paths(h.scenario, h.avoidance, law, out)
-    write_json(json_path, grid.to_json())
-    plot_stress_grid(grid, png_path)
-    return json_path, png_path
+def write_stress_grid(grid: StressGrid, paths: tuple[Path, Path]) -> None:
+    """The grid's JSON and PNG, at `stress_grid_paths`."""
+    write_json(paths[0], grid.to_json())
+    plot_stress_grid(grid, paths[1])
