@@ -47,8 +47,8 @@ def main(args: argparse.Namespace) -> int:
     with tqdm(
         total=laws * len(CONDITIONS), disable=args.quiet or None, unit="run", leave=False
     ) as bar:
-        summary, ideal = compare_laws(scenario, t_final, bar.update)
-    paths = write_laws(scenario, summary, ideal, args.out)
-    print(markdown_table(summary), end="")
+        comparison = compare_laws(scenario, t_final, bar.update)
+    paths = write_laws(scenario, comparison, args.out)
+    print(markdown_table(comparison), end="")
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0

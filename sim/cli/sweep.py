@@ -137,7 +137,7 @@ def main(args: argparse.Namespace) -> int:
     )
     params = check_parameters(scenario, options.params)
     folder = args.out if args.out is not None else RENDERS
-    if scenario.law != "lyapunov":
+    if not scenario.batched:  # its maps integrate each start; the sweeps vary alpha and beta
         if args.only == "params":
             raise OptionError(
                 f"--law {scenario.law_label} maps only: the parameter sweeps vary the "

@@ -10,6 +10,7 @@ barrier a run crossed, if one.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +24,7 @@ from sim.outputs.report import versions
 from sim.physics.stress import Stress
 from sim.runner import RunResult, run
 from sim.scenario import Scenario
+from sim.stop import Stop
 from sim.trajectory import Trajectory
 
 # Torque limits [N m], and a noise of 1e-4 rad on q (1e-3 rad/s on omega).
@@ -33,12 +35,100 @@ CONDITIONS: tuple[tuple[str, Stress], ...] = (
 )
 
 
-def compare_laws(
-    scenario: Scenario, t_final: float, progress: Any = None
-) -> tuple[dict[str, Any], dict[str, Trajectory]]:
+@dataclass(frozen=True)
+class LawRow:
+    """One law under one condition (lengths [m], times [s], torques [N m]).
+
+    Attributes:
+        law: The law's registered name or a file law's class name.
+        condition: One of `CONDITIONS`' labels.
+        time_to_reach: Per tolerance ("0.05", "0.01"), or None.
+        final_distance: To the target at the end.
+        smallest_clearance: Over every arm-obstacle pair.
+        min_clearance: Per pair.
+        contact_count: Contact records.
+        peak_torque: Largest |tau| per motor, None if none was applied.
+        rms_torque: RMS of tau per motor over the samples, None if none was applied.
+        saturated_steps: Steps at which a motor could not give the torque asked for.
+        stop: Why the run stopped early, if it did.
+        law_notes: What the law gave up (per note: updates, first time).
+    """
+
+    law: str
+    condition: str
+    time_to_reach: dict[str, float | None]
+    final_distance: float
+    smallest_clearance: float
+    min_clearance: dict[str, float]
+    contact_count: int
+    peak_torque: list[float] | None
+    rms_torque: list[float] | None
+    saturated_steps: int
+    stop: Stop | None
+    law_notes: dict[str, dict[str, Any]]
+
+    @property
+    def crossed(self) -> str | None:
+        """The avoidance function a crossing stopped the run at."""
+        return self.stop.function if self.stop is not None and self.stop.crossed else None
+
+    def to_json(self) -> dict[str, Any]:
+        out = {name: getattr(self, name) for name in _FIELDS}
+        out["crossed"] = self.crossed
+        out["stop"] = None if self.stop is None else self.stop.to_json()
+        return out | {"law_notes": self.law_notes}
+
+
+_FIELDS = (
+    "law",
+    "condition",
+    "time_to_reach",
+    "final_distance",
+    "smallest_clearance",
+    "min_clearance",
+    "contact_count",
+    "peak_torque",
+    "rms_torque",
+    "saturated_steps",
+)
+
+
+@dataclass(frozen=True)
+class LawsComparison:
+    """Every law under every condition, from the scenario's start.
+
+    Attributes:
+        scenario: Scenario name.
+        avoidance: The avoidance variant.
+        t_final: End of every run [s].
+        laws: Per law, its description.
+        rows: Per law, per condition, its measures.
+        ideal: Per law, the trajectory of its ideal run (drawn, not written).
+    """
+
+    scenario: str
+    avoidance: str
+    t_final: float
+    laws: dict[str, dict[str, Any]]
+    rows: list[LawRow]
+    ideal: dict[str, Trajectory]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario,
+            "avoidance": self.avoidance,
+            "t_final": self.t_final,
+            "laws": self.laws,
+            "conditions": {label: stress.as_json() for label, stress in CONDITIONS},
+            "rows": [r.to_json() for r in self.rows],
+            "versions": versions(),
+        }
+
+
+def compare_laws(scenario: Scenario, t_final: float, progress: Any = None) -> LawsComparison:
     """Every registered law (and the scenario's own, if it is a law from a file) under
-    every condition; the summary and the ideal runs' trajectories."""
-    rows: list[dict[str, Any]] = []
+    every condition."""
+    rows: list[LawRow] = []
     ideal: dict[str, Trajectory] = {}
     scenarios = {law: scenario.with_law(law) for law in law_names()}
     if scenario.law_file is not None:
@@ -46,63 +136,55 @@ def compare_laws(
     for law, s in scenarios.items():
         for label, stress in CONDITIONS:
             result = run(s, "dynamic", t_final=t_final, stress=stress)
-            rows.append({"law": law, "condition": label, **_row(result)})
+            rows.append(_row(law, label, result))
             if stress == Stress():
                 ideal[law] = result.trajectory
             if progress is not None:
                 progress(1)
-    summary: dict[str, Any] = {
-        "scenario": scenario.name,
-        "avoidance": scenario.variant,
-        "t_final": t_final,
-        "laws": {law: s.law_description() for law, s in scenarios.items()},
-        "conditions": {label: stress.as_json() for label, stress in CONDITIONS},
-        "rows": rows,
-        "versions": versions(),
-    }
-    return summary, ideal
+    laws = {law: s.law_description() for law, s in scenarios.items()}
+    return LawsComparison(scenario.name, scenario.variant, t_final, laws, rows, ideal)
 
 
-def _row(result: RunResult) -> dict[str, Any]:
+def _row(law: str, condition: str, result: RunResult) -> LawRow:
     """One run's measures (module docstring), read from its typed summary."""
     summary = result.report.summary
     physics = summary.physics
     assert physics is not None and result.trajectory.tau is not None  # a dynamic run
     tau = result.trajectory.tau
     applied = tau[np.all(np.isfinite(tau), axis=1)]
-    stop = summary.stop
-    return {
-        "time_to_reach": dict(summary.time_to_reach),
-        "final_distance": summary.final.distance,
-        "smallest_clearance": min(physics.min_clearance.values()),
-        "min_clearance": dict(physics.min_clearance),
-        "contact_count": physics.contact_count,
-        "peak_torque": physics.max_abs_torque,
-        "rms_torque": np.sqrt(np.mean(applied**2, axis=0)).tolist() if len(applied) else None,
-        "saturated_steps": physics.saturated_steps,
-        "crossed": stop.function if stop is not None and stop.crossed else None,
-        "stop": None if stop is None else stop.to_json(),
-        "law_notes": physics.law_notes_json(),
-    }
+    return LawRow(
+        law=law,
+        condition=condition,
+        time_to_reach=dict(summary.time_to_reach),
+        final_distance=summary.final.distance,
+        smallest_clearance=min(physics.min_clearance.values()),
+        min_clearance=dict(physics.min_clearance),
+        contact_count=physics.contact_count,
+        peak_torque=physics.max_abs_torque,
+        rms_torque=np.sqrt(np.mean(applied**2, axis=0)).tolist() if len(applied) else None,
+        saturated_steps=physics.saturated_steps,
+        stop=summary.stop,
+        law_notes=physics.law_notes_json(),
+    )
 
 
-def markdown_table(summary: dict[str, Any]) -> str:
+def markdown_table(c: LawsComparison) -> str:
     """The rows as a markdown table, law by law."""
     head = (
-        f"{summary['scenario']} ({summary['avoidance']} avoidance), t = 0..{summary['t_final']:g}"
+        f"{c.scenario} ({c.avoidance} avoidance), t = 0..{c.t_final:g}"
         " s, on MuJoCo\n\n| law | condition | reach 0.05 m [s] | reach 0.01 m [s] | final "
         "distance [m] | smallest clearance [m] | contacts | peak torque [N m] | RMS torque "
         "[N m] | crossed |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n"
     )
     lines = []
-    for r in summary["rows"]:
-        reach = [("-" if v is None else f"{v:g}") for v in r["time_to_reach"].values()]
-        peak = "-" if r["peak_torque"] is None else ", ".join(f"{v:.0f}" for v in r["peak_torque"])
-        rms = "-" if r["rms_torque"] is None else ", ".join(f"{v:.0f}" for v in r["rms_torque"])
+    for r in c.rows:
+        reach = [("-" if v is None else f"{v:g}") for v in r.time_to_reach.values()]
+        peak = "-" if r.peak_torque is None else ", ".join(f"{v:.0f}" for v in r.peak_torque)
+        rms = "-" if r.rms_torque is None else ", ".join(f"{v:.0f}" for v in r.rms_torque)
         lines.append(
-            f"| {r['law']} | {r['condition']} | {reach[0]} | {reach[1]} | "
-            f"{r['final_distance']:.3g} | {r['smallest_clearance']:.4f} | {r['contact_count']} "
-            f"| {peak} | {rms} | {r['crossed'] or '-'} |"
+            f"| {r.law} | {r.condition} | {reach[0]} | {reach[1]} | "
+            f"{r.final_distance:.3g} | {r.smallest_clearance:.4f} | {r.contact_count} "
+            f"| {peak} | {rms} | {r.crossed or '-'} |"
         )
     return head + "\n".join(lines) + "\n"
 
@@ -140,12 +222,10 @@ def laws_paths(
     return out / f"{stem}.json", out / f"{stem}.md", out / f"{stem}.png"
 
 
-def write_laws(
-    scenario: Scenario, summary: dict[str, Any], ideal: dict[str, Trajectory], out: Path
-) -> tuple[Path, Path, Path]:
+def write_laws(scenario: Scenario, c: LawsComparison, out: Path) -> tuple[Path, Path, Path]:
     """The three files of `laws_paths`."""
-    json_path, md_path, png_path = laws_paths(scenario, out, summary["t_final"])
-    write_json(json_path, summary)
-    write_text(md_path, markdown_table(summary))
-    save_figure(laws_figure(scenario, ideal), png_path)
+    json_path, md_path, png_path = laws_paths(scenario, out, c.t_final)
+    write_json(json_path, c.to_json())
+    write_text(md_path, markdown_table(c))
+    save_figure(laws_figure(scenario, c.ideal), png_path)
     return json_path, md_path, png_path
