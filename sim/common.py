@@ -53,6 +53,9 @@ MAX_GAIN = 1e6  # alpha [1/s] and beta: far beyond every scenario, short of over
 MAX_RATE = 3600.0  # [deg/s] initial joint rate
 MAX_NAME = 100  # characters of a scenario name, which names output files
 MAX_VIEW_WALL = 86400.0  # [s] of wall-clock time one `view` may take, t_final / speed
+# Worker processes a command may start per core: beyond a few, each only adds its memory
+# and start-up time (`--workers`).
+MAX_WORKERS_PER_CORE = 4
 MAX_INPUT_FILE = 10**7  # [bytes] of a scenario file, a report, an MJCF or one of its includes
 
 

@@ -106,6 +106,8 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
     s = settings
     if s.mode not in MODES:
         raise OptionError(f"mode '{s.mode}' unknown; allowed: {', '.join(MODES)}")
+    if s.mode == "dynamic" and s.fk_start:  # as the command line refuses --fk-start with it
+        raise OptionError("fk_start is for a kinematic run; a dynamic run always starts at FK")
     if s.mode == "kinematic" and s.stress is not None:
         raise OptionError(
             "torque limits, mass scale, noise and control rate are for --mode dynamic"

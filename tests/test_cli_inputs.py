@@ -97,7 +97,30 @@ def edit(name: str, old: str, new: str) -> Setup:
     return make
 
 
+def a_dynamic_report(folder: Path) -> None:
+    """DIR/r.json: the report of a short dynamic run of DIR/s.toml under a torque limit."""
+    argv = ["run", str(folder / "s.toml"), "--mode", "dynamic", "--t-final", "0.05"]
+    assert main([*argv, "--torque-limit", "900", "--json", str(folder / "r.json")]) == 0
+
+
+def settings(**changes: object) -> Setup:
+    """DIR/r.json with `changes` made to its settings (the stress's by `stress.KEY`)."""
+
+    def make(folder: Path) -> None:
+        path = folder / "r.json"
+        report = json.loads(path.read_text())
+        for key, value in changes.items():
+            table, _, name = key.rpartition(".")
+            (report["settings"][table] if table else report["settings"])[name] = value
+        path.write_text(json.dumps(report))
+
+    return make
+
+
 RUN = ["run", "{dir}/s.toml", "--t-final", "0.5"]
+RENDER = ["render", "scenario2", "--out", "{dir}/v.mp4", "--compare"]
+STRESS = ["stress", "scenario2", "--out", "{dir}"]
+SWEEP = ["sweep", "scenario2", "--grid", "2", "--out", "{dir}"]
 # class -> case -> (set-up, argv with {dir}, what the line names)
 CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
     "1 an output never replaces an input": {
@@ -217,6 +240,95 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             lambda _f: None,
             ["sweep", "scenario2", "--grid", "1001", "--out", "{dir}"],
             "grid: 1001 cells",
+        ),
+    },
+    "7 a flag is refused where it would do nothing or not what it says": {
+        "--compare ''": (lambda _f: None, [*RENDER, ""], "--compare takes two of"),
+        "--compare with one variant twice": (
+            lambda _f: None,
+            [*RENDER, "paper,paper"],
+            "the same run twice",
+        ),
+        "--compare with one law twice": (lambda _f: None, [*RENDER, "cbf, cbf"], "the same run"),
+        "--compare of variants with --avoidance": (
+            lambda _f: None,
+            [*RENDER, "paper,clearance", "--avoidance", "clearance"],
+            "--avoidance cannot be given with it",
+        ),
+        "--compare of laws with --law": (
+            lambda _f: None,
+            [*RENDER, "lyapunov,cbf", "--law", "apf"],
+            "--law cannot be given with it",
+        ),
+        "--starts with --axis": (
+            lambda _f: None,
+            [*STRESS, "--axis", "noise", "--starts", "3"],
+            "--starts is for --cross only",
+        ),
+        "--cross with one point twice": (
+            lambda _f: None,
+            [*STRESS, "--cross", "noise=1e-3,0.001"],
+            "--cross noise must be different values",
+        ),
+        "--values with one point twice": (
+            lambda _f: None,
+            [*STRESS, "--axis", "noise", "--values", "0,0"],
+            "--values must be different values",
+        ),
+        "a map of another law with --param": (
+            lambda _f: None,
+            [*SWEEP, "--law", "cbf", "--param", "alpha1"],
+            "--param: for the parameter sweeps; --law cbf maps only",
+        ),
+        "a map of another law with --values": (
+            lambda _f: None,
+            [*SWEEP, "--law", "cbf", "--values", "3"],
+            "--values: for the parameter sweeps",
+        ),
+        "a physics map with --samples": (
+            lambda _f: None,
+            [*SWEEP, "--mode", "dynamic", "--samples", "2"],
+            "--mode dynamic makes the map only",
+        ),
+        "--only roa with --decades": (
+            lambda _f: None,
+            [*SWEEP, "--only", "roa", "--decades", "2"],
+            "which --only roa leaves out",
+        ),
+        "--from-report with --avoidance": (
+            then(scenario(), a_report),
+            ["run", "--from-report", "{dir}/r.json", "--avoidance", "clearance"],
+            "--avoidance cannot be given with it",
+        ),
+        "a report whose torque limit has three values": (
+            then(scenario(), a_dynamic_report, settings(**{"stress.torque_limit": [1, 2, 3]})),
+            ["run", "--from-report", "{dir}/r.json"],
+            "torque_limit must be two numbers",
+        ),
+        "a report of a dynamic run from fk_start": (
+            then(scenario(), a_dynamic_report, settings(fk_start=True)),
+            ["run", "--from-report", "{dir}/r.json"],
+            "fk_start is for a kinematic run",
+        ),
+        "--workers beyond a few per core": (
+            lambda _f: None,
+            [*STRESS, "--cross", "noise=0.1", "--starts", "10000", "--workers", "100000"],
+            f"allowed: at most {4 * (os.cpu_count() or 1)}",
+        ),
+        "--workers beyond the runs of a ladder": (
+            lambda _f: None,
+            [*STRESS, "--axis", "noise", "--values", "0.1,0.2", "--workers", "3"],
+            "is more than the 2 runs of this command",
+        ),
+        "--workers beyond the cells of a physics map": (
+            lambda _f: None,
+            [*SWEEP, "--mode", "dynamic", "--workers", "5"],
+            "runs of this command; allowed: at most",
+        ),
+        "--workers with a scheduler's address": (
+            lambda _f: None,
+            [*STRESS, "--axis", "noise", "--scheduler", "tcp://127.0.0.1:9", "--workers", "1"],
+            "runs the work on its own workers",
         ),
     },
     "8 one line": {

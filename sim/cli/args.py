@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from sim.common import VARIANTS
+from sim.common import MAX_WORKERS_PER_CORE, VARIANTS
 
 if TYPE_CHECKING:
     from sim.physics.stress import Stress
@@ -196,3 +197,30 @@ def stress_of(args: argparse.Namespace) -> Stress | None:
         control_every=args.control_every,
     )
     return None if stress == Stress() else stress
+
+
+def check_workers(workers: int | None, scheduler: str | None, runs: int) -> None:
+    """--workers, when given: at most `MAX_WORKERS_PER_CORE` times the machine's cores
+    and no more than the command's runs (a process with nothing to do only costs its
+    start), and not with a scheduler's address, whose own workers run everything.
+
+    Raises:
+        OptionError: Any of these.
+    """
+    from sim.errors import OptionError
+    from sim.studies.parallel import LOCAL
+
+    if workers is None:
+        return
+    if scheduler not in (None, LOCAL):
+        raise OptionError(
+            f"--workers {workers}: the scheduler at {scheduler} runs the work on its own "
+            "workers; give --workers with --scheduler local or without --scheduler"
+        )
+    cores = os.cpu_count() or 1
+    cap, why = min(
+        (MAX_WORKERS_PER_CORE * cores, f"{MAX_WORKERS_PER_CORE} x the {cores} cores"),
+        (runs, f"the {runs} runs of this command"),
+    )
+    if workers > cap:
+        raise OptionError(f"--workers {workers} is more than {why}; allowed: at most {cap}")

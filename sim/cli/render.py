@@ -61,7 +61,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """`python -m sim render`: 0 when the runs reached t_final, 1 when one stopped early."""
-    default_size = (1280, 480) if args.compare else (640, 480)
+    default_size = (1280, 480) if args.compare is not None else (640, 480)
     width, height = args.size or default_size
     options = RenderOptions(
         fps=args.fps,
@@ -75,8 +75,8 @@ def main(args: argparse.Namespace) -> int:
         torque_limit=args.torque_limit,
     )
     scenario = scenario_of(args)
-    if args.compare:
-        return _side_by_side(scenario, _panels(args.compare), args.out, options)
+    if args.compare is not None:  # '' too: refused by `_panels`, not one video in silence
+        return _side_by_side(scenario, _panels(args), args.out, options)
     out = args.out
     if out is None:
         RENDERS.mkdir(exist_ok=True)
@@ -92,11 +92,20 @@ def panels() -> tuple[str, ...]:
     return (*VARIANTS, *law_names())
 
 
-def _panels(text: str) -> tuple[str, str]:
-    """'A,B' as two of `panels()`."""
+def _panels(args: argparse.Namespace) -> tuple[str, str]:
+    """--compare 'A,B' as two different of `panels()`; the flag that sets what the panels
+    differ in (--avoidance for variants, --law for laws) would be overridden: refused."""
+    text = args.compare
     names = tuple(v.strip() for v in text.split(","))
     if len(names) != 2 or any(n not in panels() for n in names):
         raise OptionError(f"--compare takes two of {', '.join(panels())} as A,B, got '{text}'")
+    if names[0] == names[1]:
+        raise OptionError(f"--compare {text}: the same run twice; give two different panels")
+    for flag, choices in (("--avoidance", VARIANTS), ("--law", law_names())):
+        if getattr(args, flag[2:]) is not None and set(names) & set(choices):
+            raise OptionError(
+                f"--compare {text} sets each panel's {flag[2:]}; {flag} cannot be given with it"
+            )
     return names[0], names[1]
 
 

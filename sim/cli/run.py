@@ -88,6 +88,7 @@ _RUN_FLAGS = {
     "integrator": "euler",
     "fk_start": False,
     "law": None,
+    "avoidance": None,
 }
 _STRESS_FLAGS = {
     "torque_limit": None,

@@ -12,12 +12,15 @@ from sim.cli.args import (
     add_scenario,
     at_least,
     check_outputs,
+    check_workers,
     output_folder,
     positive_float,
     scenario_of,
 )
 from sim.common import REACH_TOLERANCE, RENDERS
 from sim.outputs.files import all_or_nothing
+
+STARTS = 20  # seeded starts of a grid (--cross) besides the scenario's own
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -39,8 +42,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument(
         "--starts",
         type=at_least(0),
-        default=20,
-        help="--cross: seeded starts at rest in D(V) besides the scenario's own (20)",
+        help=f"--cross: seeded starts at rest in D(V) besides the scenario's own ({STARTS})",
     )
     p.add_argument(
         "--seed", type=at_least(0), default=0, help="seed of the measurement noise (and starts)"
@@ -73,14 +75,16 @@ def main(args: argparse.Namespace) -> int:
     if args.cross:
         if args.axis is not None or args.values is not None:
             raise OptionError("--cross replaces --axis and --values: give one or the other")
-        return _grid(args)
+        return _grid(args, STARTS if args.starts is None else args.starts)
+    if args.starts is not None:  # the ladders run from the scenario's own start only
+        raise OptionError("--starts is for --cross only: the axes run from the scenario's start")
     axes = restrict(args.axis, args.values)
     scenario = scenario_of(args)
     paths = stress_paths(scenario.name, scenario.variant, scenario.law_label, args.out)
     check_outputs(paths, scenario)  # before the sweep, not after it
-    with tqdm(
-        total=sum(map(len, axes.values())), disable=args.quiet or None, unit="run", leave=False
-    ) as bar:
+    runs = sum(map(len, axes.values()))
+    check_workers(args.workers, args.scheduler, runs)
+    with tqdm(total=runs, disable=args.quiet or None, unit="run", leave=False) as bar:
         sweep = stress_sweep(
             scenario,
             axes,
@@ -99,7 +103,7 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _grid(args: argparse.Namespace) -> int:
+def _grid(args: argparse.Namespace, starts: int) -> int:
     """The crossed axes over the starts: counts per point, written and printed."""
     from tqdm import tqdm
 
@@ -115,13 +119,14 @@ def _grid(args: argparse.Namespace) -> int:
     scenario = scenario_of(args)
     paths = stress_grid_paths(scenario.name, scenario.variant, scenario.law_label, args.out)
     check_outputs(paths, scenario)
-    total = (math.prod(map(len, axes.values())) + 1) * (args.starts + 1)  # + the ideal loop
+    total = (math.prod(map(len, axes.values())) + 1) * (starts + 1)  # + the ideal loop
     require_at_most("points x starts", total, MAX_RUNS, "runs")  # before the bar opens
+    check_workers(args.workers, args.scheduler, total)
     with tqdm(total=total, disable=args.quiet or None, unit="run", leave=False) as bar:
         grid = stress_grid(
             scenario,
             axes,
-            args.starts,
+            starts,
             args.t_final,
             args.seed,
             args.tolerance,

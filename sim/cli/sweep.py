@@ -15,6 +15,7 @@ from sim.cli.args import (
     add_scenario,
     at_least,
     check_outputs,
+    check_workers,
     positive_float,
     scenario_of,
 )
@@ -29,6 +30,8 @@ from sim.studies.sweep.params import check_parameters, parameter_sweeps, sweep_s
 from sim.studies.sweep.roa import roa_grid, roa_map, roa_summary
 
 KINDS = ("roa", "params")
+# Flags of the parameter sweeps alone, None when not given: refused where none runs.
+PARAMS_ONLY = ("param", "values", "decades", "samples")
 
 
 def add_parser(subparsers: Any) -> None:
@@ -84,7 +87,6 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--param",
         action="append",
-        default=[],
         metavar="NAME",
         help="parameter to sweep (alpha1, alpha2 or an avoidance function name for "
         "its beta); repeat for more; default all",
@@ -92,19 +94,16 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--values",
         type=at_least(1),
-        default=SweepOptions.values,
         help=f"values per parameter (default {SweepOptions.values})",
     )
     p.add_argument(
         "--decades",
         type=positive_float,
-        default=SweepOptions.decades,
         help=f"sweep nominal x 10^[-D, D] (default {SweepOptions.decades:g})",
     )
     p.add_argument(
         "--samples",
         type=at_least(0),
-        default=SweepOptions.samples,
         help=f"random initial states per parameter value (default {SweepOptions.samples})",
     )
     p.add_argument(
@@ -123,16 +122,16 @@ def main(args: argparse.Namespace) -> int:
     from sim.outputs.files import write_json
 
     scenario = scenario_of(args)
+    given = {name: getattr(args, name) for name in PARAMS_ONLY if getattr(args, name) is not None}
+    _check_params_only(args, scenario, given)
     options = SweepOptions(
         grid=args.grid,
         t_final=args.t_final,
         tolerance=args.tolerance,
         rtol=args.rtol,
-        values=args.values,
-        decades=args.decades,
-        samples=args.samples,
         seed=args.seed,
-        params=tuple(args.param),
+        **{name: value for name, value in given.items() if name != "param"},
+        params=tuple(given.get("param", ())),
     )
     params = check_parameters(scenario, options.params)
     folder = args.out if args.out is not None else RENDERS
@@ -152,8 +151,12 @@ def main(args: argparse.Namespace) -> int:
     kinds = (args.only,) if args.only else KINDS
     outputs = _outputs(folder, stem, kinds)
     check_outputs([path for pair in outputs.values() for path in pair], scenario)
+    # Every run of the command counted before the first: the map's and the sweeps'.
+    inside = int(roa_grid(scenario, options.grid)[2].sum()) if "roa" in outputs else 0
+    total = len(params) * options.values * (options.samples + 1) if "params" in outputs else 0
+    require_at_most("parameters x values x starts", total, MAX_RUNS, "runs")
+    check_workers(args.workers, args.scheduler, inside + total)
     if "roa" in outputs:
-        inside = int(roa_grid(scenario, options.grid)[2].sum())
         with _bar(inside + 1, f"{scenario.name} map") as bar:
             workers = args.workers or (1 if args.scheduler is None else None)
             m = roa_map(scenario, options, bar, workers, args.scheduler)
@@ -164,8 +167,6 @@ def main(args: argparse.Namespace) -> int:
         print(_roa_line(summary))
         print(f"{png}, {js.name}: region-of-attraction map")
     if "params" in outputs:
-        total = len(params) * options.values * (options.samples + 1)
-        require_at_most("parameters x values x starts", total, MAX_RUNS, "runs")
         starts = sweep_starts(scenario, options)
         with _bar(total, f"{scenario.name} sweeps") as bar:
             workers = args.workers or (1 if args.scheduler is None else None)
@@ -181,6 +182,22 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_params_only(args: Any, scenario: Scenario, given: dict[str, Any]) -> None:
+    """A flag of the parameter sweeps given to a command that runs none is refused, not
+    dropped in silence."""
+    if not given:
+        return
+    flags = ", ".join(f"--{name}" for name in given)
+    if args.mode == "dynamic":
+        raise OptionError(f"{flags}: for the parameter sweeps; --mode dynamic makes the map only")
+    if scenario.law != "lyapunov":
+        raise OptionError(
+            f"{flags}: for the parameter sweeps; --law {scenario.law_label} maps only"
+        )
+    if args.only == "roa":
+        raise OptionError(f"{flags}: for the parameter sweeps, which --only roa leaves out")
+
+
 def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -> int:
     """The physics map: the kinematic map and the MuJoCo runs of the same cells."""
     from sim.outputs.figure import save_figure
@@ -193,6 +210,7 @@ def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -
     png, js = stem.with_suffix(".png"), stem.with_suffix(".json")
     check_outputs([png, js], scenario)
     inside = int(roa_grid(scenario, options.grid)[2].sum())
+    check_workers(args.workers, args.scheduler, inside)
     with _bar(inside + 1, f"{scenario.name} kinematic map") as bar:
         kinematic = roa_map(scenario, options, bar)
     t_final = kinematic.result.options.t_final

@@ -61,11 +61,18 @@ class Stress:
         try:
             limit = data["torque_limit"]
             return cls(
-                torque_limit=None if limit is None else (float(limit[0]), float(limit[1])),
+                torque_limit=None if limit is None else _pair("torque_limit", limit),
                 mass_scale=float(data["mass_scale"]),
-                noise=(float(data["noise"][0]), float(data["noise"][1])),
+                noise=_pair("noise", data["noise"]),
                 seed=data["seed"],
                 control_every=data["control_every"],
             )
         except (KeyError, TypeError, ValueError, IndexError) as err:
             raise OptionError(f"stress settings are not valid: {err!r}") from None
+
+
+def _pair(name: str, value: Any) -> tuple[float, float]:
+    """A stored pair as two numbers; any other length is refused, not cut to two."""
+    if not (isinstance(value, list | tuple) and len(value) == 2):
+        raise OptionError(f"stress setting {name} must be two numbers, got {value!r}")
+    return float(value[0]), float(value[1])

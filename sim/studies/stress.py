@@ -223,6 +223,8 @@ def parse_values(axis: str, text: str, flag: str = "--values") -> tuple[float, .
         raise SimError(f"{flag} must be numbers separated by commas, got '{text}'") from None
     if not all(is_number(v) for v in values):
         raise SimError(f"{flag} must be finite numbers, got '{text}'")
+    if len(set(values)) < len(values):  # the same runs twice: a point of the grid repeated
+        raise SimError(f"{flag} must be different values, got '{text}'")
     for value in values:
         stress_at({axis: value}, 0)
     return values
