@@ -466,3 +466,40 @@ def test_a_command_that_fails_on_one_output_writes_none(
     assert code == 2, err
     assert err.count("\n") == 1 and "No space left on device" in err, err
     assert _snapshot(tmp_path) == before
+
+
+# case -> (the outputs there before, the output whose rename into place fails)
+RENAMES = {
+    "the second rename, both outputs there before": (("r.json", "r.csv"), "r.csv"),
+    "the second rename, the first output new": (("r.csv",), "r.csv"),
+    "the first rename": (("r.json", "r.csv"), "r.json"),
+}
+
+
+@pytest.mark.parametrize("case", list(RENAMES))
+def test_a_rename_that_fails_puts_back_every_output_renamed_before_it(
+    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Class 2, the renames: all or nothing holds after the first output is in place."""
+    there, failing = RENAMES[case]
+    scenario()(tmp_path)
+    for name in there:
+        (tmp_path / name).write_text(f"the previous {name}")
+    before = _snapshot(tmp_path)
+    replace = os.replace
+
+    def refuse(source: str | Path, target: str | Path) -> None:
+        if Path(target).name == failing and Path(source).name.startswith(f".{failing}."):
+            raise OSError(errno.EIO, "Input/output error")
+        replace(source, target)
+
+    monkeypatch.setattr(os, "replace", refuse)
+    capsys.readouterr()
+    code = main(
+        [a.replace("{dir}", str(tmp_path)) for a in RUN]
+        + ["--json", str(tmp_path / "r.json"), "--trajectory", str(tmp_path / "r.csv")]
+    )
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.count("\n") == 1 and "Input/output error" in err, err
+    assert _snapshot(tmp_path) == before

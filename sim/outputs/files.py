@@ -140,21 +140,58 @@ _PENDING: list[list[tuple[Path, Path]]] = []
 def all_or_nothing() -> Iterator[None]:
     """Every file `atomic_path` writes inside the block waits beside its target and is
     renamed into place when the block ends without an error, else removed: a command
-    with several outputs writes all of them or none. Also a decorator (of a command's
-    `main`)."""
+    with several outputs writes all of them or none, also when a rename fails after
+    others succeeded (those get their previous files back). Also a decorator (of a
+    command's `main`)."""
     pending: list[tuple[Path, Path]] = []
     _PENDING.append(pending)
+    # The outputs renamed into place so far, each with its previous file set aside (None
+    # when there was none): a rename that fails puts every one of them back.
+    placed: list[tuple[Path, Path | None]] = []
     try:
         yield
         for tmp, path in pending:
             try:
+                previous = _set_aside(path)
+                placed.append((path, previous))
                 os.replace(tmp, path)
             except OSError as err:
+                _put_back(placed)
                 raise _unwritable(path, err) from None
     finally:
         _PENDING.remove(pending)
         for tmp, _ in pending:
             tmp.unlink(missing_ok=True)
+        for _, previous in placed:
+            if previous is not None:
+                previous.unlink(missing_ok=True)
+
+
+def _set_aside(path: Path) -> Path | None:
+    """The file at `path`, if any, also under a hidden name beside it until the block's
+    renames are done: a hard link, so that `path` never goes missing meanwhile, or where
+    the file system has none (FAT), the file moved there."""
+    if not os.path.lexists(path):
+        return None
+    folder = path.parent if str(path.parent) else Path(".")
+    fd, name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".previous")
+    os.close(fd)
+    os.unlink(name)
+    try:
+        os.link(path, name, follow_symlinks=False)  # a link output stays a link
+    except OSError:
+        os.replace(path, name)
+    return Path(name)
+
+
+def _put_back(placed: list[tuple[Path, Path | None]]) -> None:
+    """Each output of `placed` back to its previous file, or removed if it had none."""
+    for path, previous in reversed(placed):
+        with contextlib.suppress(OSError):  # the rest is put back even if one cannot be
+            if previous is None:
+                path.unlink(missing_ok=True)
+            else:
+                os.replace(previous, path)
 
 
 def write_atomic(path: Path, write: Callable[[BinaryIO], object]) -> None:
