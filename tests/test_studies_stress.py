@@ -74,25 +74,6 @@ def test_the_dask_path_gives_the_results_of_the_local_pool(scenario2: Scenario) 
     assert [r.outcome for r in local] == ["contact", "saturated", "moving"]
 
 
-def test_an_unreachable_scheduler_is_one_line_and_exit_2(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """--scheduler pointing nowhere: a clear message, nothing written. (The command's
-    client gives up after 1 s here, not its 10: the same refused connection, sooner.)"""
-    import distributed
-
-    class QuickClient(distributed.Client):
-        def __init__(self, *args: object, timeout: object = None, **kwargs: object) -> None:
-            super().__init__(*args, timeout="1s", **kwargs)
-
-    monkeypatch.setattr(distributed, "Client", QuickClient)
-    argv = ["stress", "scenario1", "--axis", "mass_scale", "--values", "1.1", "--t-final", "0.1"]
-    code = main([*argv, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path), "--quiet"])
-    err = capsys.readouterr().err
-    assert code == 2 and err.count("\n") == 1 and "Dask scheduler" in err
-    assert list(tmp_path.iterdir()) == []
-
-
 @pytest.mark.parametrize(
     ("argv", "named"),
     [

@@ -23,6 +23,9 @@ import numba
 from sim.errors import BackendError
 
 LOCAL = "local"  # --scheduler local: a Dask LocalCluster started for the one command
+# [s] to reach a scheduler and hear it answer as one, all of it: connecting, Dask's
+# handshake and a first request.
+SCHEDULER_TIMEOUT = 10.0
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -55,6 +58,7 @@ def map_ordered(
     if scheduler == LOCAL:
         return _map_on_local_cluster(function, items, workers, tick)
     if scheduler is not None:
+        _check_scheduler(scheduler, SCHEDULER_TIMEOUT)
         return _map_on_dask(function, items, scheduler, tick)
     results: list[R] = []
     if workers == 1:
@@ -149,6 +153,44 @@ def _map_on_local_cluster(
         ) as cluster,
     ):
         return _map_on_dask(function, items, cluster.scheduler_address, tick)
+
+
+def _check_scheduler(scheduler: str, timeout: float) -> None:
+    """A Dask scheduler answers at `scheduler` within `timeout`, else one line.
+
+    Dask's own connect timeout leaves out the handshake after the connection (an HTTP
+    server kept it waiting for minutes), and it reads a stranger's bytes as frame lengths
+    (a MemoryError of exbibytes): so the whole exchange runs under one deadline, and any
+    failure of it is the address's.
+
+    Raises:
+        BackendError: No Dask scheduler answered in time.
+    """
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def identity() -> object:
+        comm = await connect(scheduler)  # retried on refusal until the deadline below
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    try:
+        answer = asyncio.run(asyncio.wait_for(identity(), timeout))
+    except TimeoutError:
+        reason = f"no answer within {timeout:g} s"
+    except (OSError, ValueError) as err:  # refused, unresolvable, not an address
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+    except Exception as err:  # whatever a stranger's bytes make of Dask's reader
+        reason = f"it does not speak Dask's protocol ({type(err).__name__})"
+    else:
+        if isinstance(answer, dict) and answer.get("type") == "Scheduler":
+            return
+        reason = "what answers there is not a Dask scheduler"
+    raise BackendError(f"cannot reach the Dask scheduler at {scheduler}: {reason}")
 
 
 def _map_on_dask(
