@@ -108,6 +108,7 @@ def _grid(args: argparse.Namespace, starts: int) -> int:
     from tqdm import tqdm
 
     from sim.common import MAX_RUNS, require_at_most
+    from sim.studies.cells import law_note_counts
     from sim.studies.stress_grid import (
         crossed_axes,
         stress_grid,
@@ -138,6 +139,7 @@ def _grid(args: argparse.Namespace, starts: int) -> int:
     for values, runs in grid.points:
         where = ", ".join(f"{axis} {value:g}" for axis, value in values.items())
         counts = ", ".join(f"{o} {n}" for o, n in runs.counts().items() if n)
-        print(f"{where}: {counts}")
+        notes = ", ".join(f"{kind} {n}" for kind, n in law_note_counts(runs.runs).items())
+        print(f"{where}: {counts}" + (f"; runs with law notes: {notes}" if notes else ""))
     print(f"wrote {json_path} and {png_path}")
     return 0

@@ -15,7 +15,7 @@ Cells are gathered in order, so the results do not depend on who ran them.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -182,6 +182,16 @@ def run_cell(
         stop=tr.stop,
         law_notes=physics.law_notes_json() or None,
     )
+
+
+def law_note_counts(runs: Iterable[CellRun]) -> dict[str, int]:
+    """Runs whose law gave something up, per kind of note (its text before the colon:
+    a relaxed or an infeasible QP), each run counted once a kind, sorted by kind."""
+    noted: dict[str, int] = {}
+    for run in runs:
+        for kind in {note.split(":")[0] for note in run.law_notes or {}}:
+            noted[kind] = noted.get(kind, 0) + 1
+    return dict(sorted(noted.items()))
 
 
 @dataclass(frozen=True)

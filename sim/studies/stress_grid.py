@@ -25,7 +25,7 @@ from sim.outputs.figure import save_figure
 from sim.outputs.files import write_json
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
-from sim.studies.cells import IDEAL, Cell, CellRun, own_cell, run_cells
+from sim.studies.cells import IDEAL, Cell, CellRun, law_note_counts, own_cell, run_cells
 from sim.studies.stress import AXES, AXIS_UNITS, StressHeader, parse_values, stress_at
 from sim.studies.sweep.domain import random_configurations
 
@@ -105,6 +105,7 @@ class PointRuns:
             "own_start": {"outcome": own.outcome, "final_distance": own.final_distance},
             "median_final_distance": float(np.median(final)) if final else None,
             "stopped_by_W": {name: stopped.count(name) for name in sorted(set(stopped))},
+            "runs_with_law_notes": law_note_counts(self.runs),
             "errors": [r.error for r in self.runs if r.error is not None],
         }
 

@@ -18,7 +18,7 @@ from sim.common import Array, BoolArray
 from sim.outcome import LETTERS, OUTCOMES, legend
 from sim.outputs.report import project_path, versions
 from sim.scenario import Scenario
-from sim.studies.cells import JUDGED, REST_SPEED, Cell, CellRun, run_cells
+from sim.studies.cells import JUDGED, REST_SPEED, Cell, CellRun, law_note_counts, run_cells
 from sim.studies.sweep.domain import grid_configurations
 from sim.studies.sweep.options import Progress
 from sim.studies.sweep.roa import RoaMap, roa_grid
@@ -96,10 +96,7 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
     grid = m.outcome_grid()
     pairs: dict[str, int] = {}
     crossed: dict[str, int] = {}
-    noted: dict[str, int] = {}  # cells whose law gave something up, per kind of note
     for r in runs:
-        for kind in {note.split(":")[0] for note in r.law_notes or {}}:
-            noted[kind] = noted.get(kind, 0) + 1
         if r.first_contact is not None:
             pairs[r.first_contact.pair] = pairs.get(r.first_contact.pair, 0) + 1
         if r.outcome == "crossed":
@@ -131,7 +128,7 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
             {"min": min(contact_times), "max": max(contact_times)} if contact_times else None
         ),
         "crossed_by_W": dict(sorted(crossed.items())),
-        "cells_with_law_notes": dict(sorted(noted.items())),
+        "cells_with_law_notes": law_note_counts(runs),
         # How near its nearest obstacle or margin each outcome's starts are [m or rad].
         "initial_min_W_median": {
             o: float(np.median(near))
