@@ -13,6 +13,7 @@ import multiprocessing.context
 import os
 import signal
 import tempfile
+import warnings
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -131,6 +132,39 @@ def _context() -> multiprocessing.context.BaseContext:
     return multiprocessing.get_context("forkserver")
 
 
+@contextlib.contextmanager
+def _resource_tracker_silenced() -> Iterator[None]:
+    """multiprocessing's resource tracker, which the cluster's processes share, started
+    with its stderr on /dev/null, and so restarted if it dies (a user's `kill -9`): the
+    restarted one is told to forget semaphores it never knew, a traceback each (40 lines
+    of a run that ends well), and the restart itself warns. Neither is the command's to
+    say. While the tracker is checked or started, which holds its lock for a moment, this
+    process's stderr goes to /dev/null too."""
+    from multiprocessing import resource_tracker
+
+    tracker = resource_tracker._resource_tracker
+    original = tracker.ensure_running
+
+    def ensure_running() -> None:
+        saved = os.dup(2)
+        null = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(null, 2)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # "relaunching": said above
+                original()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            os.close(null)
+
+    tracker.ensure_running = ensure_running  # type: ignore[method-assign]
+    try:
+        yield
+    finally:
+        del tracker.ensure_running  # the class's again
+
+
 def _map_on_local_cluster(
     function: Callable[[T], R], items: list[T], workers: int, tick: Callable[[T], object]
 ) -> list[R]:
@@ -142,6 +176,7 @@ def _map_on_local_cluster(
 
     # Dask's scratch folders go into a folder of this command's, removed however it ends.
     with (
+        _resource_tracker_silenced(),
         tempfile.TemporaryDirectory(prefix="lyapunov-arm-dask-") as scratch,
         dask.config.set({"temporary-directory": scratch}),
         LocalCluster(
