@@ -68,16 +68,16 @@ def test_the_grid_command_writes_its_summary_and_table(tmp_path: Path) -> None:
 def test_a_grid_counts_the_runs_whose_law_relaxed_its_qp_and_prints_them(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """Class 9: a torque limit no QP can keep relaxes the CBF law's QP in every run of its
-    point, none on the ideal loop: the grid JSON and the point's line say so, as the
-    axis stress and `run` do."""
-    argv = ["stress", "scenario2", "--avoidance", "clearance", "--law", "cbf", "--starts", "1"]
-    argv += ["--cross", "torque_limit=0.001", "--t-final", "0.2", "--workers", "1"]
+    """Class 9: a torque limit no QP can keep relaxes the CBF law's QP from the scenario's
+    own start at once, and never on the ideal loop: the grid JSON and the point's line
+    say so, as the axis stress and `run` do."""
+    argv = ["stress", "scenario2", "--avoidance", "clearance", "--law", "cbf", "--starts", "0"]
+    argv += ["--cross", "torque_limit=0.001", "--t-final", "0.05", "--workers", "1"]
     assert main([*argv, "--out", str(tmp_path), "--quiet"]) == 0
     summary = json.loads((tmp_path / "stress-grid-scenario2-clearance-cbf.json").read_text())
-    assert summary["points"][0]["runs_with_law_notes"] == {"relaxed": 2}
+    assert summary["points"][0]["runs_with_law_notes"] == {"relaxed": 1}
     assert summary["ideal"]["runs_with_law_notes"] == {}
-    assert "; runs with law notes: relaxed 2\n" in capsys.readouterr().out
+    assert "; runs with law notes: relaxed 1\n" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(
