@@ -12,6 +12,7 @@ from sim.cli.args import (
     add_scenario,
     at_least,
     check_outputs,
+    check_workers,
     output_folder,
     positive_float,
     scenario_of,
@@ -20,7 +21,7 @@ from sim.common import REACH_TOLERANCE, RENDERS
 from sim.outputs.files import all_or_nothing
 from sim.outputs.names import number
 
-T_FINAL, STARTS = 10.0, 20  # the defaults of --t-final [s] and --starts
+T_FINAL = 10.0  # the default of --t-final [s]
 
 
 def _changed(args: argparse.Namespace) -> list[str]:
@@ -31,6 +32,9 @@ def _changed(args: argparse.Namespace) -> list[str]:
         "" if args.tolerance == REACH_TOLERANCE else number(args.tolerance, label="tol"),
         "" if args.seed == 0 else number(args.seed, label="seed"),
     ]
+
+
+STARTS = 20  # seeded starts of a grid (--cross) besides the scenario's own
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -54,7 +58,6 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument(
         "--starts",
         type=at_least(0),
-        default=STARTS,
         help=f"--cross: seeded starts at rest in D(V) besides the scenario's own ({STARTS})",
     )
     p.add_argument(
@@ -88,15 +91,17 @@ def main(args: argparse.Namespace) -> int:
     if args.cross:
         if args.axis is not None or args.values is not None:
             raise OptionError("--cross replaces --axis and --values: give one or the other")
-        return _grid(args)
+        return _grid(args, STARTS if args.starts is None else args.starts)
+    if args.starts is not None:  # the ladders run from the scenario's own start only
+        raise OptionError("--starts is for --cross only: the axes run from the scenario's start")
     axes = restrict(args.axis, args.values)
     scenario = scenario_of(args)
     only = [] if args.axis is None else [args.axis + (args.values or "")]
     paths = stress_paths(scenario, args.out, *only, *_changed(args))
     check_outputs(paths, scenario)  # before the sweep, not after it
-    with tqdm(
-        total=sum(map(len, axes.values())), disable=args.quiet or None, unit="run", leave=False
-    ) as bar:
+    runs = sum(map(len, axes.values()))
+    check_workers(args.workers, args.scheduler, runs)
+    with tqdm(total=runs, disable=args.quiet or None, unit="run", leave=False) as bar:
         sweep = stress_sweep(
             scenario,
             axes,
@@ -115,11 +120,12 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _grid(args: argparse.Namespace) -> int:
+def _grid(args: argparse.Namespace, starts: int) -> int:
     """The crossed axes over the starts: counts per point, written and printed."""
     from tqdm import tqdm
 
     from sim.common import MAX_RUNS, require_at_most
+    from sim.studies.cells import law_note_counts
     from sim.studies.stress_grid import (
         crossed_axes,
         stress_grid,
@@ -129,17 +135,18 @@ def _grid(args: argparse.Namespace) -> int:
 
     axes = crossed_axes(args.cross)
     scenario = scenario_of(args)
-    starts = "" if args.starts == STARTS else number(args.starts, label="starts")
+    given = "" if starts == STARTS else number(starts, label="starts")
     crossed = [f"{axis}{','.join(f'{v:g}' for v in values)}" for axis, values in axes.items()]
-    paths = stress_grid_paths(scenario, args.out, *crossed, starts, *_changed(args))
+    paths = stress_grid_paths(scenario, args.out, *crossed, given, *_changed(args))
     check_outputs(paths, scenario)
-    total = (math.prod(map(len, axes.values())) + 1) * (args.starts + 1)  # + the ideal loop
+    total = (math.prod(map(len, axes.values())) + 1) * (starts + 1)  # + the ideal loop
     require_at_most("points x starts", total, MAX_RUNS, "runs")  # before the bar opens
+    check_workers(args.workers, args.scheduler, total)
     with tqdm(total=total, disable=args.quiet or None, unit="run", leave=False) as bar:
         grid = stress_grid(
             scenario,
             axes,
-            args.starts,
+            starts,
             args.t_final,
             args.seed,
             args.tolerance,
@@ -151,6 +158,7 @@ def _grid(args: argparse.Namespace) -> int:
     for values, runs in grid.points:
         where = ", ".join(f"{axis} {value:g}" for axis, value in values.items())
         counts = ", ".join(f"{o} {n}" for o, n in runs.counts().items() if n)
-        print(f"{where}: {counts}")
+        notes = ", ".join(f"{kind} {n}" for kind, n in law_note_counts(runs.runs).items())
+        print(f"{where}: {counts}" + (f"; runs with law notes: {notes}" if notes else ""))
     print(f"wrote {paths[0]} and {paths[1]}")
     return 0

@@ -13,6 +13,7 @@ import multiprocessing.context
 import os
 import signal
 import tempfile
+import warnings
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -23,6 +24,9 @@ import numba
 from sim.errors import BackendError
 
 LOCAL = "local"  # --scheduler local: a Dask LocalCluster started for the one command
+# [s] to reach a scheduler and hear it answer as one, all of it: connecting, Dask's
+# handshake and a first request.
+SCHEDULER_TIMEOUT = 10.0
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -55,6 +59,7 @@ def map_ordered(
     if scheduler == LOCAL:
         return _map_on_local_cluster(function, items, workers, tick)
     if scheduler is not None:
+        _check_scheduler(scheduler, SCHEDULER_TIMEOUT)
         return _map_on_dask(function, items, scheduler, tick)
     results: list[R] = []
     if workers == 1:
@@ -127,6 +132,39 @@ def _context() -> multiprocessing.context.BaseContext:
     return multiprocessing.get_context("forkserver")
 
 
+@contextlib.contextmanager
+def _resource_tracker_silenced() -> Iterator[None]:
+    """multiprocessing's resource tracker, which the cluster's processes share, started
+    with its stderr on /dev/null, and so restarted if it dies (a user's `kill -9`): the
+    restarted one is told to forget semaphores it never knew, a traceback each (40 lines
+    of a run that ends well), and the restart itself warns. Neither is the command's to
+    say. While the tracker is checked or started, which holds its lock for a moment, this
+    process's stderr goes to /dev/null too."""
+    from multiprocessing import resource_tracker
+
+    tracker = resource_tracker._resource_tracker
+    original = tracker.ensure_running
+
+    def ensure_running() -> None:
+        saved = os.dup(2)
+        null = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(null, 2)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # "relaunching": said above
+                original()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            os.close(null)
+
+    tracker.ensure_running = ensure_running  # type: ignore[method-assign]
+    try:
+        yield
+    finally:
+        del tracker.ensure_running  # the class's again
+
+
 def _map_on_local_cluster(
     function: Callable[[T], R], items: list[T], workers: int, tick: Callable[[T], object]
 ) -> list[R]:
@@ -138,6 +176,7 @@ def _map_on_local_cluster(
 
     # Dask's scratch folders go into a folder of this command's, removed however it ends.
     with (
+        _resource_tracker_silenced(),
         tempfile.TemporaryDirectory(prefix="lyapunov-arm-dask-") as scratch,
         dask.config.set({"temporary-directory": scratch}),
         LocalCluster(
@@ -149,6 +188,44 @@ def _map_on_local_cluster(
         ) as cluster,
     ):
         return _map_on_dask(function, items, cluster.scheduler_address, tick)
+
+
+def _check_scheduler(scheduler: str, timeout: float) -> None:
+    """A Dask scheduler answers at `scheduler` within `timeout`, else one line.
+
+    Dask's own connect timeout leaves out the handshake after the connection (an HTTP
+    server kept it waiting for minutes), and it reads a stranger's bytes as frame lengths
+    (a MemoryError of exbibytes): so the whole exchange runs under one deadline, and any
+    failure of it is the address's.
+
+    Raises:
+        BackendError: No Dask scheduler answered in time.
+    """
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def identity() -> object:
+        comm = await connect(scheduler)  # retried on refusal until the deadline below
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    try:
+        answer = asyncio.run(asyncio.wait_for(identity(), timeout))
+    except TimeoutError:
+        reason = f"no answer within {timeout:g} s"
+    except (OSError, ValueError) as err:  # refused, unresolvable, not an address
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+    except Exception as err:  # whatever a stranger's bytes make of Dask's reader
+        reason = f"it does not speak Dask's protocol ({type(err).__name__})"
+    else:
+        if isinstance(answer, dict) and answer.get("type") == "Scheduler":
+            return
+        reason = "what answers there is not a Dask scheduler"
+    raise BackendError(f"cannot reach the Dask scheduler at {scheduler}: {reason}")
 
 
 def _map_on_dask(
