@@ -76,7 +76,8 @@ def test_a_grid_counts_the_runs_whose_law_relaxed_its_qp_and_prints_them(
     argv = ["stress", "scenario2", "--avoidance", "clearance", "--law", "cbf", "--starts", "0"]
     argv += ["--cross", "torque_limit=0.001", "--t-final", "0.05", "--workers", "1"]
     assert main([*argv, "--out", str(tmp_path), "--quiet"]) == 0
-    summary = json.loads((tmp_path / "stress-grid-scenario2-clearance-cbf.json").read_text())
+    name = "scenario2-clearance-cbf-stress-grid-torque_limit0.001-starts0-t0.05s.json"
+    summary = json.loads((tmp_path / name).read_text())
     assert summary["points"][0]["runs_with_law_notes"] == {"relaxed": 1}
     assert summary["ideal"]["runs_with_law_notes"] == {}
     assert "; runs with law notes: relaxed 1\n" in capsys.readouterr().out
