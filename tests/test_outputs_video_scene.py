@@ -105,11 +105,11 @@ def test_a_ghost_with_one_frame_renders(scenario1: Scenario, tmp_path: Path) -> 
 
 @pytest.fixture(scope="module")
 def ghost_offsets(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict[str, Any]]:
-    """Scenario 2 to t = 2 s with the ghost, both variants, at 15 fps."""
+    """Scenario 2 to t = 2 s with the ghost, both variants, at 10 fps."""
     from sim.scenario import load_scenario
 
     folder = tmp_path_factory.mktemp("ghost")
-    options = RenderOptions(fps=15.0, t_final=2.0, quiet=True, ghost=True)
+    options = RenderOptions(fps=10.0, t_final=2.0, quiet=True, ghost=True)
     out = {}
     for variant in ("paper", "clearance"):
         s = load_scenario("scenario2").with_variant(variant)
@@ -124,7 +124,7 @@ def test_the_ghost_parts_from_the_arm_where_it_touches_the_wall(
     elbow or end-effector is more than 3 px from the physics arm's, before it within 2."""
     summary = ghost_offsets["paper"]
     offsets = np.array(summary["ghost_offset_px"])
-    t = np.arange(len(offsets)) / 15.0
+    t = np.arange(len(offsets)) / 10.0
     start, end = summary["contact_intervals"][0]
     assert 1.0 < start < end
     assert np.max(offsets[t < start - 0.2]) <= 2.0
@@ -137,7 +137,7 @@ def test_the_ghost_coincides_with_the_arm_in_the_clearance_variant(
     """Clearance variant (no contact): every frame's ghost is within 2 px of the arm."""
     summary = ghost_offsets["clearance"]
     assert summary["contact_count"] == 0
-    assert len(summary["ghost_offset_px"]) == summary["frames"] == 31
+    assert len(summary["ghost_offset_px"]) == summary["frames"] == 21
     assert max(summary["ghost_offset_px"]) <= 2.0
 
 

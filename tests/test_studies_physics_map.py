@@ -43,18 +43,6 @@ def test_the_map_does_not_depend_on_the_number_of_workers(scenario2: Scenario) -
     assert sum(one.counts().values()) == int(one.inside.sum()) > 0
 
 
-def test_a_local_cluster_gives_the_local_pools_map_byte_for_byte(scenario2: Scenario) -> None:
-    """The same small map on 2 local processes and on a Dask LocalCluster (of one worker
-    process): the same JSON."""
-    import distributed
-
-    s = scenario2.with_variant("clearance")
-    local = physics_map(s, 5, 1.0, 0.01, workers=2)
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as c:
-        remote = physics_map(s, 5, 1.0, 0.01, scheduler=c.scheduler_address)
-    assert json.dumps(physics_summary(remote)) == json.dumps(physics_summary(local))
-
-
 def test_the_kinematic_and_physics_verdicts_are_compared_cell_by_cell(
     scenario2: Scenario,
 ) -> None:

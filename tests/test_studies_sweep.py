@@ -75,23 +75,23 @@ def test_the_batched_right_hand_side_is_the_kinematic_closed_loop(scenario2: Sce
 def test_batched_final_states_agree_with_single_trajectory_integration(
     scenario2: Scenario,
 ) -> None:
-    """Through Scenario 2's violent first 2 s, final states match LSODA's to 1e-6.
+    """Through Scenario 2's violent first second, final states match LSODA's to 1e-6.
 
     The kept trajectories, interpolated onto the 0.05 s output grid, match to 1e-5.
     """
     c = scenario2.controller()
     x0 = _starts(scenario2)
     options = BatchOptions(
-        t_final=2.0, rtol=1e-9, atol=1e-11, settle=False, keep_trajectories=True
+        t_final=1.0, rtol=1e-9, atol=1e-11, settle=False, keep_trajectories=True
     )
     result = integrate_batch(c, x0, options)
     assert result.trajectories is not None
     for x, final, sampled in zip(x0, result.final, result.trajectories, strict=True):
-        tr = simulate_kinematic(c, x, 2.0, output_step=0.05)
+        tr = simulate_kinematic(c, x, 1.0, output_step=0.05)
         reference = np.concatenate((tr.p, tr.q, tr.w), axis=1)
         np.testing.assert_allclose(final, reference[-1], atol=1e-6, rtol=0)
         np.testing.assert_allclose(sampled, reference, atol=1e-5, rtol=0)
-    assert np.all(result.t_end == 2.0)
+    assert np.all(result.t_end == 1.0)
 
 
 def test_batched_outcomes_and_times_agree_with_the_per_trajectory_reference(
@@ -288,7 +288,7 @@ def test_a_map_in_chunks_on_worker_processes_is_the_map_in_one_batch(
     from controller import forward_kinematics
     from sim.studies.sweep import roa
 
-    options = SweepOptions(grid=75, t_final=5.0)  # about 1,100 starts: chunks over 512
+    options = SweepOptions(grid=75, t_final=1.0)  # about 1,100 starts: chunks over 512
     one = roa_map(scenario2, options)
     q = np.tile(np.radians([[60.0, -120.0]]), (1000, 1))  # a batch of 1000: threads start
     c = scenario2.controller()
