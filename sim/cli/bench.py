@@ -236,7 +236,7 @@ def _print_dynamic(result: dict[str, Any]) -> None:
     for key, label in (
         ("bare_mj_step_compiled", "bare mj_step, compiled loop"),
         ("closed_loop", "closed loop, compiled (whole run)"),
-        ("closed_loop_python", "closed loop, bindings (whole run)"),
+        ("closed_loop_python", "closed loop, law in Python (whole run)"),
         ("control_law", "control law, one state, compiled"),
         ("control_law_call", "control law, one state, a call"),
         ("mj_inverse", "mj_inverse"),
