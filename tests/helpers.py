@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+
 import numpy as np
 
 from controller import AvoidanceFunction, AvoidanceValue
@@ -21,3 +23,12 @@ class BlindRoof(AvoidanceFunction):
         value = (5.0 - p[..., 1])[..., None]
         zero = np.zeros((*p.shape[:-1], 1, 2))
         return AvoidanceValue(value, zero, zero)
+
+
+def default_signals() -> None:
+    """`preexec_fn` of a command a test signals: SIGINT, SIGTERM and SIGHUP at their
+    defaults, as a user's shell leaves them, whatever the test runner inherited (a job
+    started in the background of a non-interactive shell ignores SIGINT, and a command
+    keeps a signal its parent ignored)."""
+    for number in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(number, signal.SIG_DFL)

@@ -15,6 +15,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from helpers import default_signals
 from sim import SimError, run
 from sim.cli import main
 from sim.common import MODELS_DIR
@@ -156,7 +157,10 @@ def test_ctrl_c_during_a_render_leaves_the_previous_video_and_no_part(tmp_path: 
     out.write_bytes(b"the previous video")
     argv = [sys.executable, "-m", "sim", "render", "scenario2", "--size", "64x48"]
     process = subprocess.Popen(
-        [*argv, "--out", str(out), "--quiet"], stderr=subprocess.PIPE, text=True
+        [*argv, "--out", str(out), "--quiet"],
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=default_signals,
     )
     try:
         # Interrupt once the render has opened its temporary file.

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import pytest
 
+from helpers import default_signals
+
 
 def _group(pgid: int) -> list[int]:
     """The live processes of process group `pgid` (zombies are dead: left out)."""
@@ -65,6 +67,7 @@ def test_a_signal_ends_the_command_with_no_file_and_no_process_left(
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        preexec_fn=default_signals,
     )
     try:
         while len(_group(process.pid)) < under_way and process.poll() is None:

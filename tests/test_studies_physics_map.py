@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from helpers import default_signals
 from sim import Scenario
 from sim.cli import main
 from sim.outcome import OUTCOMES
@@ -102,7 +103,7 @@ def test_ctrl_c_during_a_physics_map_leaves_no_output(tmp_path: Path) -> None:
 
     argv = [sys.executable, "-m", "sim", "sweep", "scenario2", "--mode", "dynamic"]
     argv += ["--grid", "8", "--t-final", "1", "--workers", "2", "--out", str(tmp_path)]
-    process = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, preexec_fn=default_signals)
     try:
         while process.poll() is None and not _a_child_is_busy(process.pid):
             time.sleep(0.01)
