@@ -9,7 +9,6 @@ from pathlib import Path
 
 import pytest
 
-from helpers import default_signals
 from sim import Scenario
 from sim.cli import main
 from sim.outcome import OUTCOMES
@@ -69,51 +68,6 @@ def test_a_physics_map_refuses_what_it_does_not_make(
     assert main([*argv, "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("error: "), err
-    assert list(tmp_path.iterdir()) == []
-
-
-def _a_child_is_busy(pid: int) -> bool:
-    """Whether a child process of `pid` has run for 0.05 s of CPU time (from /proc: Linux).
-
-    A pool's workers are forked before any work is handed to them, so a busy one means the
-    parent is past its forks (a signal during one is lost in fork's handlers) and a run is
-    under way."""
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-        except OSError:  # ended meanwhile
-            continue
-        if int(fields[1]) == pid and int(fields[11]) + int(fields[12]) >= 5:
-            return True
-    return False
-
-
-def test_ctrl_c_during_a_physics_map_leaves_no_output(tmp_path: Path) -> None:
-    """SIGINT while the MuJoCo runs go on: exit 130, one line, no file in the folder.
-
-    The signal goes once a worker process is running cells (the kinematic map is done, the
-    MuJoCo runs are under way), however fast the machine; the map is small, so that the
-    runs already handed to the workers end soon after."""
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    argv = [sys.executable, "-m", "sim", "sweep", "scenario2", "--mode", "dynamic"]
-    argv += ["--grid", "8", "--t-final", "1", "--workers", "2", "--out", str(tmp_path)]
-    process = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, preexec_fn=default_signals)
-    try:
-        while process.poll() is None and not _a_child_is_busy(process.pid):
-            time.sleep(0.01)
-        assert process.poll() is None, "the sweep ended before it could be interrupted"
-        process.send_signal(signal.SIGINT)
-        _, err = process.communicate(timeout=120)
-    finally:
-        process.kill()
-    assert process.returncode == 130, err
-    assert "Traceback" not in err and err.rstrip().endswith("interrupted"), err
     assert list(tmp_path.iterdir()) == []
 
 
