@@ -227,15 +227,16 @@ def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -
 
 def _stem(scenario: Scenario, options: SweepOptions, kind: str) -> str:
     """NAME-VARIANT-LAW-KIND and the options that change a sweep's content from the
-    defaults (`sim.outputs.names`): the map's grid, end time, tolerance and rtol, and
-    for the parameter sweeps what they sweep."""
+    defaults (`sim.outputs.names`): the map's grid, end time, tolerance and the kinematic
+    runs' rtol (a physics map holds its kinematic map's verdicts too), and for the
+    parameter sweeps what they sweep."""
     d = SweepOptions()
     t_final = options.t_final
     tokens = [
         "" if options.grid == d.grid or kind == "params" else number(options.grid, label="grid"),
         "" if t_final in (None, scenario.t_final) else number(t_final or 0.0, "s", "t"),
         "" if options.tolerance == d.tolerance else number(options.tolerance, label="tol"),
-        "" if options.rtol == d.rtol or kind == "physics" else number(options.rtol, label="rtol"),
+        "" if options.rtol == d.rtol else number(options.rtol, label="rtol"),
     ]
     if kind == "params":
         tokens += [
