@@ -24,7 +24,18 @@ ARM_GEOMS = ("link1", "link2")
 HOUSING_GEOM = "shoulder_housing"
 END_EFFECTOR_SITE = "end_effector"
 TARGET_SITE = "target"
-MAX_INCLUDES = 100  # files an arm MJCF may include, at any depth
+MAX_INCLUDES = 100  # files an arm MJCF may include (at any depth) or load as assets
+# The attributes that name a file MuJoCo would load as an asset, per element, and the
+# <compiler> attribute of the folder it is found in.
+ASSET_FILES = {
+    "mesh": (("file",), "meshdir"),
+    "skin": (("file",), "meshdir"),
+    "hfield": (("file",), "meshdir"),
+    "texture": (
+        ("file", "fileright", "fileleft", "fileup", "filedown", "filefront", "fileback"),
+        "texturedir",
+    ),
+}
 
 
 @dataclass(frozen=True)
@@ -73,7 +84,8 @@ def one_line(err: BaseException) -> str:
 
 @dataclass(frozen=True)
 class ModelFiles:
-    """An arm MJCF and every file it `<include>`s, read before MuJoCo sees them.
+    """An arm MJCF, every file it `<include>`s and every mesh, skin, height field and
+    texture file it names, read before MuJoCo sees them.
 
     MuJoCo is handed these bytes, never the paths, so that what it loads is what was
     checked (regular files, each within `MAX_INPUT_FILE`) and what the report hashes.
@@ -82,12 +94,15 @@ class ModelFiles:
         path: The MJCF.
         xml: Its text.
         include: Each `<include file>` as written -> the bytes of that file.
-        paths: The MJCF and the included files on disk (inputs no output may replace).
+        assets: Each asset file as written -> its bytes.
+        paths: The MJCF, the included and the asset files on disk (inputs no output may
+            replace).
     """
 
     path: Path
     xml: str
     include: dict[str, bytes]
+    assets: dict[str, bytes]
     paths: tuple[Path, ...]
 
     def sha256(self) -> str:
@@ -96,7 +111,8 @@ class ModelFiles:
 
     def include_sha256(self) -> dict[str, str]:
         """SHA-256 of each included file, by its name in the MJCF."""
-        return {name: hashlib.sha256(data).hexdigest() for name, data in self.include.items()}
+        files = self.include | self.assets
+        return {name: hashlib.sha256(data).hexdigest() for name, data in files.items()}
 
 
 def read_model_files(path: Path) -> ModelFiles:
@@ -110,27 +126,73 @@ def read_model_files(path: Path) -> ModelFiles:
         name = pending.pop(0)
         if name in include:
             continue
-        if len(include) >= MAX_INCLUDES:
-            raise ModelError(
-                f"model {path} includes more than {MAX_INCLUDES} files; "
-                f"allowed: at most {MAX_INCLUDES}"
-            )
+        _check_count(path, len(include))
         included = path.parent / name
         label = f"model {path}: included file {quote(name)}"
         include[name] = read_regular(included, label, error=ModelError)
         paths.append(included)
         pending += _includes(include[name])
-    return ModelFiles(path, xml, include, tuple(paths))
+    assets: dict[str, bytes] = {}
+    folders = _folders([xml.encode(), *include.values()])
+    for text in [xml.encode(), *include.values()]:
+        for name, folder in _asset_files(text, folders):
+            if name in assets:
+                continue
+            _check_count(path, len(include) + len(assets))
+            file = path.parent / folder / name
+            label = f"model {path}: asset file {quote(name)}"
+            assets[name] = read_regular(file, label, error=ModelError)
+            paths.append(file)
+    return ModelFiles(path, xml, include, assets, tuple(paths))
+
+
+def _check_count(path: Path, read: int) -> None:
+    if read >= MAX_INCLUDES:
+        raise ModelError(
+            f"model {path} includes or loads more than {MAX_INCLUDES} files; "
+            f"allowed: at most {MAX_INCLUDES}"
+        )
+
+
+def _parsed(xml: bytes) -> ElementTree.Element | None:
+    """The MJCF's tree; None for one that does not parse (MuJoCo then says what is wrong)."""
+    try:
+        return ElementTree.fromstring(xml)
+    except ElementTree.ParseError:
+        return None
+
+
+def _folders(texts: list[bytes]) -> dict[str, str]:
+    """The <compiler> meshdir and texturedir of the model's files (empty: beside it)."""
+    found = {"meshdir": "", "texturedir": ""}
+    for text in texts:
+        root = _parsed(text)
+        for compiler in [] if root is None else root.iter("compiler"):
+            found |= {k: v for k, v in compiler.attrib.items() if k in found}
+    return found
+
+
+def _asset_files(xml: bytes, folders: dict[str, str]) -> list[tuple[str, str]]:
+    """(file as written, its folder) of every asset file an MJCF text names."""
+    root = _parsed(xml)
+    out = []
+    for tag, (attributes, folder) in ASSET_FILES.items():
+        for element in [] if root is None else root.iter(tag):
+            out += [
+                (element.attrib[a], folders[folder]) for a in attributes if a in element.attrib
+            ]
+    return out
 
 
 def _includes(xml: bytes) -> list[str]:
     """The `file` of every `<include>` in an MJCF text; none in one that does not parse
     (MuJoCo then says what is wrong with it)."""
-    try:
-        root = ElementTree.fromstring(xml)
-    except ElementTree.ParseError:
-        return []
-    return [e.attrib["file"] for e in root.iter("include") if "file" in e.attrib]
+    root = _parsed(xml)
+    return (
+        []
+        if root is None
+        else [e.attrib["file"] for e in root.iter("include") if "file" in e.attrib]
+    )
 
 
 def load_arm_spec(path: Path) -> mujoco.MjSpec:
@@ -138,10 +200,11 @@ def load_arm_spec(path: Path) -> mujoco.MjSpec:
     the error if MuJoCo rejects it."""
     files = read_model_files(path)
     try:
-        spec = mujoco.MjSpec.from_string(files.xml, include=files.include)
+        spec = mujoco.MjSpec.from_string(files.xml, include=files.include, assets=files.assets)
     except (ValueError, OSError) as err:
         raise ModelError(f"model {path}: MuJoCo cannot load it: {one_line(err)}") from None
-    # Meshes and textures from files are found beside the MJCF, as from_file finds them.
+    # Asset files are handed over above; a kind this reader does not know is still found
+    # beside the MJCF, as from_file finds it.
     spec.modelfiledir = str(path.parent) + os.sep
     return spec
 

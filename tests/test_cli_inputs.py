@@ -48,6 +48,19 @@ def _including(arm: str) -> str:
     return head + '<include file="inc.xml"/>\n  ' + sep + tail
 
 
+# A cube MuJoCo loads from a file: the copies of the arm name it in inc.xml.
+CUBE = "".join(f"v {x} {y} {z}\n" for x in (0, 0.1) for y in (0, 0.1) for z in (0, 0.1))
+CUBE += "f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n"
+
+
+def with_mesh(folder: Path) -> None:
+    """DIR/inc.xml also names the mesh file DIR/m.obj (a cube)."""
+    text = (folder / "inc.xml").read_text()
+    asset = "<asset><mesh name='m' file='m.obj'/></asset>"
+    (folder / "inc.xml").write_text(text.replace("<custom>", asset + "<custom>"))
+    (folder / "m.obj").write_text(CUBE)
+
+
 def then(*steps: Setup) -> Setup:
     def make(folder: Path) -> None:
         for step in steps:
@@ -232,6 +245,11 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             ["run", "{dir}/big.toml"],
             f"larger than {MAX_INPUT_FILE} bytes",
         ),
+        "a model whose mesh file is a FIFO": (
+            then(scenario(), with_mesh, lambda f: os.unlink(f / "m.obj"), fifo("m.obj")),
+            RUN,
+            "asset file 'm.obj' is not a regular file",
+        ),
         "an include over the cap": (
             then(scenario(), sparse("inc.xml", MAX_INPUT_FILE + 1)),
             RUN,
@@ -367,6 +385,11 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             ["run", "--from-report", "{dir}/r.json"],
             "or a file it includes has changed",
         ),
+        "a mesh file changed since the report": (
+            then(scenario(), with_mesh, a_report, edit("m.obj", "v 0 0 0", "v 0 0 0.01")),
+            ["run", "--from-report", "{dir}/r.json"],
+            "or a file it includes has changed",
+        ),
         "the model changed since the report": (
             then(scenario(), a_report, edit("arm.xml", "two_link_arm", "an_arm")),
             ["run", "--from-report", "{dir}/r.json"],
@@ -414,10 +437,11 @@ def test_a_refused_input_or_output_is_one_line_exit_2_and_changes_no_file(
 
 
 def test_a_report_names_the_hash_of_each_file_its_model_includes(tmp_path: Path) -> None:
-    scenario()(tmp_path)
+    """The included MJCF and the mesh file it names, each by its name there."""
+    then(scenario(), with_mesh)(tmp_path)
     a_report(tmp_path)
     report = json.loads((tmp_path / "r.json").read_text())
-    assert list(report["model_includes_sha256"]) == ["inc.xml"]
+    assert list(report["model_includes_sha256"]) == ["inc.xml", "m.obj"]
     assert main(["run", "--from-report", str(tmp_path / "r.json")]) == 0
 
 
