@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import os
 import signal
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
 from controller import AvoidanceFunction, AvoidanceValue
+from sim.common import MODELS_DIR
 
 
 class BlindRoof(AvoidanceFunction):
@@ -32,3 +36,47 @@ def default_signals() -> None:
     keeps a signal its parent ignored)."""
     for number in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(number, signal.SIG_DFL)
+
+
+SCENARIO1 = (MODELS_DIR / "scenario1.toml").read_text()
+ARM = (MODELS_DIR / "arm.xml").read_text()
+# What the copies of the arm include: a number an edit changes.
+INCLUDED = "<mujoco><custom><numeric name='inc' data='0'/></custom></mujoco>\n"
+
+Setup = Callable[[Path], None]
+
+
+def scenario(name: str = "s.toml", called: str = "x", model: str = "arm.xml") -> Setup:
+    """Scenario 1 named `called` at DIR/`name`, on DIR/`model`, a copy of arm.xml that
+    includes DIR/inc.xml."""
+
+    def make(folder: Path) -> None:
+        text = SCENARIO1.replace('name = "scenario1"', f'name = "{called}"', 1)
+        (folder / name).write_text(text.replace('model = "arm.xml"', f'model = "{model}"'))
+        (folder / model).write_text(_including(ARM))
+        (folder / "inc.xml").write_text(INCLUDED)
+
+    return make
+
+
+# The short run of the scenario `scenario` writes, its folder as {dir}.
+RUN = ["run", "{dir}/s.toml", "--t-final", "0.5"]
+
+
+def _including(arm: str) -> str:
+    head, sep, tail = arm.partition("<compiler")
+    return head + '<include file="inc.xml"/>\n  ' + sep + tail
+
+
+def folder_snapshot(folder: Path) -> dict[str, bytes | str]:
+    """Every entry's bytes (a FIFO or a link by what it is, never read)."""
+    return {
+        str(p.relative_to(folder)): (
+            f"link to {os.readlink(p)}"
+            if p.is_symlink()
+            else p.read_bytes()
+            if p.is_file()
+            else "not a file"
+        )
+        for p in sorted(folder.rglob("*"))
+    }

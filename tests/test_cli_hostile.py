@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from helpers import folder_snapshot
 from sim.cli import main
 from sim.common import MODELS_DIR
 
@@ -418,13 +419,6 @@ def _deep(folder: Path) -> str:
     return str(path)
 
 
-def _snapshot(folder: Path) -> dict[str, bytes | None]:
-    return {
-        str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else None)
-        for p in sorted(folder.rglob("*"))
-    }
-
-
 FLAT = [(cls, name) for cls, cases in CASES.items() for name in cases]
 
 
@@ -436,7 +430,7 @@ def test_a_hostile_input_is_one_line_exit_2_and_writes_nothing(
     setup, argv, named = CASES[cls][name]
     paths = setup(tmp_path)
     capsys.readouterr()
-    before = _snapshot(tmp_path)
+    before = folder_snapshot(tmp_path)
     args = [
         a.replace("{dir}", str(tmp_path)).replace("{0}", paths[0] if paths else "") for a in argv
     ]
@@ -445,7 +439,7 @@ def test_a_hostile_input_is_one_line_exit_2_and_writes_nothing(
     assert code == 2, err
     assert err.count("\n") == 1 and err.startswith("error: "), err
     assert named in err, err
-    assert _snapshot(tmp_path) == before
+    assert folder_snapshot(tmp_path) == before
 
 
 def test_every_class_has_at_least_three_cases() -> None:

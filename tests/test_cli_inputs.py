@@ -1,7 +1,7 @@
-"""Issue 25, classes 1, 2, 4, 6, 8 and 9: no output replaces an input, several outputs
-are written all or none, only regular files within the cap are read, numbers beyond a
-cap are refused as given, no progress bar off a terminal, and a report covers every file
-its model loads.
+"""Issue 25, classes 1, 4, 6, 7, 8 and 9: no output replaces an input, only regular files
+within the cap are read, numbers beyond a cap are refused as given, flags that would do
+nothing are refused, no progress bar off a terminal, and a report covers every file its
+model loads. (Class 2, all or nothing: `test_cli_all_or_nothing.py`.)
 
 Each case builds its files in a fresh folder and runs the command line in this process:
 exit code 2, one line on stderr naming the problem, no traceback, and every file in the
@@ -10,43 +10,16 @@ folder (the inputs among them) byte-identical afterwards.
 
 from __future__ import annotations
 
-import errno
 import json
 import os
 import shutil
-from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
+from helpers import RUN, Setup, folder_snapshot, scenario
 from sim.cli import main
 from sim.common import MAX_INPUT_FILE, MODELS_DIR
-
-SCENARIO1 = (MODELS_DIR / "scenario1.toml").read_text()
-ARM = (MODELS_DIR / "arm.xml").read_text()
-# What the copies of the arm include: a number an edit changes.
-INCLUDED = "<mujoco><custom><numeric name='inc' data='0'/></custom></mujoco>\n"
-
-Setup = Callable[[Path], None]
-
-
-def scenario(name: str = "s.toml", called: str = "x", model: str = "arm.xml") -> Setup:
-    """Scenario 1 named `called` at DIR/`name`, on DIR/`model`, a copy of arm.xml that
-    includes DIR/inc.xml."""
-
-    def make(folder: Path) -> None:
-        text = SCENARIO1.replace('name = "scenario1"', f'name = "{called}"', 1)
-        (folder / name).write_text(text.replace('model = "arm.xml"', f'model = "{model}"'))
-        (folder / model).write_text(_including(ARM))
-        (folder / "inc.xml").write_text(INCLUDED)
-
-    return make
-
-
-def _including(arm: str) -> str:
-    head, sep, tail = arm.partition("<compiler")
-    return head + '<include file="inc.xml"/>\n  ' + sep + tail
-
 
 # A cube MuJoCo loads from a file: the copies of the arm name it in inc.xml.
 CUBE = "".join(f"v {x} {y} {z}\n" for x in (0, 0.1) for y in (0, 0.1) for z in (0, 0.1))
@@ -130,7 +103,6 @@ def settings(**changes: object) -> Setup:
     return make
 
 
-RUN = ["run", "{dir}/s.toml", "--t-final", "0.5"]
 RENDER = ["render", "scenario2", "--out", "{dir}/v.mp4", "--compare"]
 STRESS = ["stress", "scenario2", "--out", "{dir}"]
 SWEEP = ["sweep", "scenario2", "--grid", "2", "--out", "{dir}"]
@@ -405,20 +377,6 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
 FLAT = [(cls, name) for cls, cases in CASES.items() for name in cases]
 
 
-def _snapshot(folder: Path) -> dict[str, bytes | str]:
-    """Every entry's bytes (a FIFO or a link by what it is, never read)."""
-    return {
-        str(p.relative_to(folder)): (
-            f"link to {os.readlink(p)}"
-            if p.is_symlink()
-            else p.read_bytes()
-            if p.is_file()
-            else "not a file"
-        )
-        for p in sorted(folder.rglob("*"))
-    }
-
-
 @pytest.mark.parametrize(("cls", "name"), FLAT, ids=[f"{c}: {n}" for c, n in FLAT])
 def test_a_refused_input_or_output_is_one_line_exit_2_and_changes_no_file(
     cls: str, name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -426,14 +384,14 @@ def test_a_refused_input_or_output_is_one_line_exit_2_and_changes_no_file(
     setup, argv, named = CASES[cls][name]
     setup(tmp_path)
     capsys.readouterr()
-    before = _snapshot(tmp_path)
+    before = folder_snapshot(tmp_path)
     args = [a.replace("{dir}", str(tmp_path)).replace("{name}", tmp_path.name) for a in argv]
     code = main(args)
     err = capsys.readouterr().err
     assert code == 2, err
     assert err.count("\n") == 1 and err.startswith("error: "), err
     assert "Traceback" not in err and named in err, err
-    assert _snapshot(tmp_path) == before
+    assert folder_snapshot(tmp_path) == before
 
 
 def test_a_report_names_the_hash_of_each_file_its_model_includes(tmp_path: Path) -> None:
@@ -443,110 +401,3 @@ def test_a_report_names_the_hash_of_each_file_its_model_includes(tmp_path: Path)
     report = json.loads((tmp_path / "r.json").read_text())
     assert list(report["model_includes_sha256"]) == ["inc.xml", "m.obj"]
     assert main(["run", "--from-report", str(tmp_path / "r.json")]) == 0
-
-
-def _full_disk(monkeypatch: pytest.MonkeyPatch, suffix: str) -> None:
-    """Writing any file ending in `suffix` fails as on a full disk."""
-    import sim.outputs.figure
-    import sim.outputs.files
-
-    original = sim.outputs.files.write_atomic
-
-    def write_atomic(path: Path, write: Callable[..., object]) -> None:
-        def fill(handle: object) -> None:
-            if path.suffix == suffix:
-                raise OSError(errno.ENOSPC, "No space left on device")
-            write(handle)
-
-        original(path, fill)
-
-    monkeypatch.setattr(sim.outputs.files, "write_atomic", write_atomic)
-    monkeypatch.setattr(sim.outputs.figure, "write_atomic", write_atomic)
-
-
-ALL_OR_NOTHING = {
-    "run: the CSV after the JSON": (
-        [*RUN, "--json", "{dir}/r.json", "--trajectory", "{dir}/r.csv"],
-        ".csv",
-    ),
-    "run: the JSON, the CSV fine": (
-        [*RUN, "--json", "{dir}/r.json", "--trajectory", "{dir}/r.csv"],
-        ".json",
-    ),
-    "a map: the figure after the JSON": (
-        ["sweep", "{dir}/s.toml", "--only", "roa", "--grid", "2", "--out", "{dir}"],
-        ".png",
-    ),
-    "a stress ladder: the figure after the JSON": (
-        [
-            "stress",
-            "{dir}/s.toml",
-            "--axis",
-            "noise",
-            "--values",
-            "0.1",
-            "--t-final",
-            "0.05",
-            "--workers",
-            "1",
-            "--out",
-            "{dir}",
-            "--quiet",
-        ],
-        ".png",
-    ),
-}
-
-
-@pytest.mark.parametrize("case", list(ALL_OR_NOTHING))
-def test_a_command_that_fails_on_one_output_writes_none(
-    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
-    """Class 2: exit 2 means nothing written, not the outputs before the one that failed."""
-    argv, suffix = ALL_OR_NOTHING[case]
-    scenario()(tmp_path)
-    before = _snapshot(tmp_path)
-    _full_disk(monkeypatch, suffix)
-    capsys.readouterr()
-    code = main([a.replace("{dir}", str(tmp_path)) for a in argv])
-    err = capsys.readouterr().err
-    assert code == 2, err
-    assert err.count("\n") == 1 and "No space left on device" in err, err
-    assert _snapshot(tmp_path) == before
-
-
-# case -> (the outputs there before, the output whose rename into place fails)
-RENAMES = {
-    "the second rename, both outputs there before": (("r.json", "r.csv"), "r.csv"),
-    "the second rename, the first output new": (("r.csv",), "r.csv"),
-    "the first rename": (("r.json", "r.csv"), "r.json"),
-}
-
-
-@pytest.mark.parametrize("case", list(RENAMES))
-def test_a_rename_that_fails_puts_back_every_output_renamed_before_it(
-    case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
-    """Class 2, the renames: all or nothing holds after the first output is in place."""
-    there, failing = RENAMES[case]
-    scenario()(tmp_path)
-    for name in there:
-        (tmp_path / name).write_text(f"the previous {name}")
-    before = _snapshot(tmp_path)
-    replace = os.replace
-
-    def refuse(source: str | Path, target: str | Path) -> None:
-        if Path(target).name == failing and Path(source).name.startswith(f".{failing}."):
-            raise OSError(errno.EIO, "Input/output error")
-        replace(source, target)
-
-    monkeypatch.setattr(os, "replace", refuse)
-    capsys.readouterr()
-    code = main(
-        [a.replace("{dir}", str(tmp_path)) for a in RUN]
-        + ["--json", str(tmp_path / "r.json"), "--trajectory", str(tmp_path / "r.csv")]
-    )
-    err = capsys.readouterr().err
-    assert code == 2, err
-    assert err.count("\n") == 1 and "Input/output error" in err, err
-    assert _snapshot(tmp_path) == before
