@@ -9,7 +9,7 @@ from typing import Any
 from sim.cli.args import add_law, add_scenario, check_outputs, positive_float, scenario_of
 from sim.common import MODES, RENDERS
 from sim.errors import OptionError
-from sim.outputs.names import number, output_stem
+from sim.outputs.names import end_time, output_stem
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -34,10 +34,9 @@ def main(args: argparse.Namespace) -> int:
         raise OptionError("--fk-start: for --mode kinematic only (dynamic runs start at FK)")
     scenario = scenario_of(args)
     # The name's options (`sim.outputs.names`): the mode, the end time, an FK start.
-    t_final = args.t_final
     tokens = (
         "" if args.mode == "kinematic" else args.mode,
-        "" if t_final in (None, scenario.t_final) else number(t_final or 0.0, "s", "t"),
+        end_time(scenario, args.t_final),
         "fkstart" if args.fk_start else "",
     )
     out = args.out or RENDERS / f"{output_stem(scenario, 'figure', *tokens)}.png"

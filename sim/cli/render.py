@@ -11,7 +11,7 @@ from sim.cli.args import add_law, add_scenario, check_outputs, number_pair, scen
 from sim.common import RENDERS, VARIANTS
 from sim.errors import OptionError
 from sim.laws import law_names
-from sim.outputs.names import join, number
+from sim.outputs.names import end_time, join, number
 from sim.outputs.video import RenderOptions, render_scenario
 from sim.outputs.video.options import CAMERAS
 from sim.scenario import Scenario
@@ -149,7 +149,6 @@ def default_name(scenario: Scenario, options: RenderOptions, panels: tuple[str, 
         variant, law = (joined, law) if set(panels) <= set(VARIANTS) else (variant, joined)
     d = RenderOptions()
     size = (2 * d.width, d.height) if panels else (d.width, d.height)
-    t_final = options.t_final
     limit = options.torque_limit
     tokens = (
         "" if options.camera == d.camera else options.camera,
@@ -157,7 +156,7 @@ def default_name(scenario: Scenario, options: RenderOptions, panels: tuple[str, 
         "" if options.fps == d.fps else number(options.fps, label="fps"),
         "" if (options.width, options.height) == size else f"{options.width}x{options.height}",
         "" if options.speed == d.speed else number(options.speed, label="speed"),
-        "" if t_final in (None, scenario.t_final) else number(t_final or 0.0, "s", "t"),
+        end_time(scenario, options.t_final),
         "" if limit is None else ",".join(f"{v:g}" for v in dict.fromkeys(limit)) + "Nm",
     )
     return join(name, variant, law, "video", *tokens) + ".mp4"

@@ -22,7 +22,7 @@ from sim.cli.args import (
 from sim.common import MAX_RUNS, MODES, RENDERS, require_at_most
 from sim.errors import OptionError
 from sim.outputs.files import all_or_nothing
-from sim.outputs.names import number, output_stem
+from sim.outputs.names import end_time, number, output_stem
 from sim.scenario import Scenario
 from sim.studies.sweep.claims import params_summary
 from sim.studies.sweep.figures import params_figure, roa_figure
@@ -231,10 +231,9 @@ def _stem(scenario: Scenario, options: SweepOptions, kind: str) -> str:
     runs' rtol (a physics map holds its kinematic map's verdicts too), and for the
     parameter sweeps what they sweep."""
     d = SweepOptions()
-    t_final = options.t_final
     tokens = [
         "" if options.grid == d.grid or kind == "params" else number(options.grid, label="grid"),
-        "" if t_final in (None, scenario.t_final) else number(t_final or 0.0, "s", "t"),
+        end_time(scenario, options.t_final),
         "" if options.tolerance == d.tolerance else number(options.tolerance, label="tol"),
         "" if options.rtol == d.rtol else number(options.rtol, label="rtol"),
     ]

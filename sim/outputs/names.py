@@ -34,6 +34,12 @@ def join(name: str, variant: str, law: str, what: str, *options: str) -> str:
     return "-".join((name, variant, law, what, *(o for o in options if o)))
 
 
+def end_time(scenario: Scenario, t_final: float | None) -> str:
+    """The token of an end time other than the scenario file's (`t16s`); empty for None
+    or the file's own."""
+    return "" if t_final is None or t_final == scenario.t_final else number(t_final, "s", "t")
+
+
 def number(value: float, unit: str = "", label: str = "") -> str:
     """An option's token: LABEL, the value (`g` format), its UNIT: `fps20`, `500Nm`."""
     return f"{label}{value:g}{unit}"

@@ -32,7 +32,7 @@ from sim.common import (
 from sim.errors import RunFailed, SimError
 from sim.outputs.figure import draw_workspace, save_figure
 from sim.outputs.files import write_json, write_text
-from sim.outputs.names import number, output_stem
+from sim.outputs.names import end_time, output_stem
 from sim.scenario import Scenario
 from sim.studies.comparison import (
     LADDER,
@@ -51,14 +51,10 @@ from sim.trajectory import Trajectory
 
 def compare_stem(scenario: Scenario, t_final: float | None = None, ladder: bool = True) -> str:
     """File name stem of a comparison's outputs (`sim.outputs.names`):
-    NAME-VARIANT-LAW-compare, then `tT s` for another end time than the scenario's and
+    NAME-VARIANT-LAW-compare, then `tTs` for another end time than the scenario's and
     `noladder` without the dt ladder; its figures add their kind after `compare`."""
-    other_end = t_final is not None and t_final != scenario.t_final
     return output_stem(
-        scenario,
-        "compare",
-        number(t_final, "s", "t") if other_end and t_final is not None else "",
-        "" if ladder else "noladder",
+        scenario, "compare", end_time(scenario, t_final), "" if ladder else "noladder"
     )
 
 

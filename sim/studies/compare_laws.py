@@ -19,7 +19,7 @@ import numpy as np
 from sim.laws import law_names
 from sim.outputs.figure import draw_workspace, save_figure
 from sim.outputs.files import write_json, write_text
-from sim.outputs.names import join, number
+from sim.outputs.names import end_time, join
 from sim.outputs.report import versions
 from sim.physics.stress import Stress
 from sim.runner import RunResult, run
@@ -213,12 +213,10 @@ def laws_paths(
     scenario: Scenario, out: Path, t_final: float | None = None
 ) -> tuple[Path, Path, Path]:
     """Where the comparison of the laws writes its JSON, markdown and PNG: the law part
-    of the name is `laws` (with `+CLASS` for a law from a file), then `tT s` for another
+    of the name is `laws` (with `+CLASS` for a law from a file), then `tTs` for another
     end time than the scenario's (`sim.outputs.names`)."""
     laws = "laws" if scenario.law_file is None else f"laws+{scenario.law_label}"
-    other_end = t_final is not None and t_final != scenario.t_final
-    end = number(t_final, "s", "t") if other_end and t_final is not None else ""
-    stem = join(scenario.name, scenario.variant, laws, "compare", end)
+    stem = join(scenario.name, scenario.variant, laws, "compare", end_time(scenario, t_final))
     return out / f"{stem}.json", out / f"{stem}.md", out / f"{stem}.png"
 
 
