@@ -174,7 +174,7 @@ class PotentialFieldLaw:
         grouped = [i for indices in by_class.values() for i in indices]
         order = None if grouped == list(range(len(grouped))) else np.argsort(grouped)
         g = self.gains
-        settings = (self.target.x, self.target.y, *g.kp, *g.kd, g.eta, self.geometry.l2)
+        settings = (self.target.x, self.target.y, *g.kp, *g.kd, g.eta, self.geometry.lengths[1])
         # A subclass may override `evaluate`: only the class itself is its coefficients.
         affine = [f for f in self.functions if type(f) is AffineAvoidance]
         table = None

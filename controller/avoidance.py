@@ -232,7 +232,7 @@ def paper_avoidance_functions(
         ),
     ]
     if rectangle is not None:
-        a, b, e, k, l1 = rectangle.a, rectangle.b, m.end_effector, m.elbow, geometry.l1
+        a, b, e, k, l1 = rectangle.a, rectangle.b, m.end_effector, m.elbow, geometry.lengths[0]
         functions += [
             end_effector_half_plane(
                 "ee_left_wall", "W3 = x1: end-effector, left wall", (1, 0), -e

@@ -234,7 +234,7 @@ class CbfFilter:
         value = affine_values(A, self._offset, p, q)
         J = end_effector_jacobian(self.geometry, p, q) if J is None else J
         a = value.grad_p @ J + value.grad_q
-        l1, l2 = self.geometry.l1, self.geometry.l2
+        l1, l2 = self.geometry.lengths
         q12, s = q[0] + q[1], w[0] + w[1]
         pp = -(l1 * np.array((math.cos(q[0]), math.sin(q[0]))) * w[0] ** 2)
         pp = pp - l2 * np.array((math.cos(q12), math.sin(q12))) * s**2

@@ -29,14 +29,15 @@ def forward_kinematics(geometry: ArmGeometry, q: Array) -> Array:
     """
     Q = np.ascontiguousarray(q, dtype=np.float64).reshape(-1, 2)
     P = np.empty_like(Q)
-    fk_rows(geometry.l1, geometry.l2, Q, P)  # the code the compiled loop uses
+    l1, l2 = geometry.lengths
+    fk_rows(l1, l2, Q, P)  # the code the compiled loop uses
     return P.reshape(np.shape(q))
 
 
 def elbow_position(geometry: ArmGeometry, q: Array) -> Array:
     """Elbow position e = l1 (cos q1, sin q1) (..., 2) [m]."""
     q1 = q[..., 0]
-    return np.stack((geometry.l1 * np.cos(q1), geometry.l1 * np.sin(q1)), axis=-1)
+    return np.stack((geometry.lengths[0] * np.cos(q1), geometry.lengths[0] * np.sin(q1)), axis=-1)
 
 
 def end_effector_jacobian(geometry: ArmGeometry, p: Array, q: Array) -> Array:
@@ -61,9 +62,9 @@ def end_effector_jacobian(geometry: ArmGeometry, p: Array, q: Array) -> Array:
     q12 = q[..., 0] + q[..., 1]
     J = np.empty((*q.shape, 2))
     J[..., 0, 0] = -p[..., 1]
-    J[..., 0, 1] = -geometry.l2 * np.sin(q12)
+    J[..., 0, 1] = -geometry.lengths[1] * np.sin(q12)
     J[..., 1, 0] = p[..., 0]
-    J[..., 1, 1] = geometry.l2 * np.cos(q12)
+    J[..., 1, 1] = geometry.lengths[1] * np.cos(q12)
     return J
 
 
@@ -82,7 +83,7 @@ def inverse_kinematics(geometry: ArmGeometry, p: Array) -> Array:
     Returns:
         (q1, q2) of the elbow-up (q2 <= 0) and elbow-down (q2 >= 0) branches (2, 2) [rad].
     """
-    l1, l2 = geometry.l1, geometry.l2
+    l1, l2 = geometry.lengths
     x, y = float(p[0]), float(p[1])
     cos2 = min(1.0, max(-1.0, (x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)))
     solutions = []

@@ -92,12 +92,12 @@ class LyapunovController:
         object.__setattr__(self, "_groups", groups)
         object.__setattr__(self, "_order", order)
         object.__setattr__(self, "_beta", np.array([t.beta for t in self.terms], dtype=np.float64))
-        object.__setattr__(self, "_alpha", np.array((self.gains.alpha1, self.gains.alpha2)))
+        object.__setattr__(self, "_alpha", np.array(self.gains.alpha))
         object.__setattr__(self, "_target", np.array((self.target.x, self.target.y)))
         object.__setattr__(
             self,
             "_gains",
-            np.array((*self._target, *self._alpha, self.geometry.l2), dtype=np.float64),
+            np.array((*self._target, *self._alpha, self.geometry.lengths[1]), dtype=np.float64),
         )
         object.__setattr__(self, "_table", self._affine_arrays())
 

@@ -26,31 +26,52 @@ def require_finite(name: str, value: float) -> None:
         raise ParameterError(f"{name} must be finite, got {value!r}")
 
 
+MAX_LINKS = 12  # the most links an arm may have (a scenario with more is refused)
+
+
+def require_per_joint(name: str, values: tuple[float, ...]) -> None:
+    """Raise `ParameterError` unless `values` is a tuple of 2 to `MAX_LINKS` numbers > 0."""
+    if not isinstance(values, tuple):
+        raise ParameterError(f"{name} must be a tuple of numbers, got {values!r}")
+    if not 2 <= len(values) <= MAX_LINKS:
+        raise ParameterError(
+            f"{name} must have 2 to {MAX_LINKS} values (one per joint), got {len(values)}"
+        )
+    for k, value in enumerate(values, start=1):
+        require_positive(f"{name}[{k}]", value)
+
+
 @dataclass(frozen=True)
 class ArmGeometry:
-    """Link lengths of the two-link planar arm, shoulder at the origin.
+    """Link lengths of a planar arm of n revolute joints, shoulder at the origin.
 
     Attributes:
-        l1: Length of link 1, shoulder to elbow [m].
-        l2: Length of link 2, elbow to end-effector [m].
+        lengths: (l1, ..., ln): joint axis k to joint axis k + 1, the last to the
+            end-effector [m]; 2 <= n <= `MAX_LINKS`.
     """
 
-    l1: float
-    l2: float
+    lengths: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        require_positive("l1", self.l1)
-        require_positive("l2", self.l2)
+        require_per_joint("arm lengths", self.lengths)
+
+    @property
+    def joints(self) -> int:
+        """Number of joints n."""
+        return len(self.lengths)
 
     @property
     def reach(self) -> float:
-        """Largest shoulder-to-end-effector distance, l1 + l2 [m]."""
-        return self.l1 + self.l2
+        """Largest shoulder-to-end-effector distance, l1 + ... + ln [m]."""
+        return sum(self.lengths)
 
     @property
     def inner_reach(self) -> float:
-        """Smallest shoulder-to-end-effector distance, |l1 - l2| [m]."""
-        return abs(self.l1 - self.l2)
+        """Smallest shoulder-to-end-effector distance [m]: the longest link less all the
+        others, or 0 when the others can fold back onto it (|l1 - l2| for two links)."""
+        k = self.lengths.index(max(self.lengths))
+        others = self.lengths[:k] + self.lengths[k + 1 :]
+        return max(0.0, self.lengths[k] - sum(others))
 
 
 @dataclass(frozen=True)
@@ -84,11 +105,9 @@ class Rectangle:
 
 @dataclass(frozen=True)
 class Gains:
-    """Convergence parameters alpha_1, alpha_2 [1/s] of u = -alpha * w - G."""
+    """Convergence parameters (alpha_1, ..., alpha_n) [1/s] of u = -alpha * w - G."""
 
-    alpha1: float
-    alpha2: float
+    alpha: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        require_positive("alpha1", self.alpha1)
-        require_positive("alpha2", self.alpha2)
+        require_per_joint("alpha", self.alpha)

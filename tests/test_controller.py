@@ -25,7 +25,7 @@ from controller.closed_form import scenario1_G, scenario2_G
 from sim.integrate.kinematic import closed_loop_rhs
 from sim.scenario import Scenario
 
-GEOMETRY = ArmGeometry(3.0, 3.0)
+GEOMETRY = ArmGeometry((3.0, 3.0))
 RECTANGLE = Rectangle(3.2, 5.5)
 
 
@@ -120,7 +120,7 @@ def test_dV_dt_along_the_closed_loop_is_minus_alpha_w_squared(
         return c.evaluate(states[:, 0:2], states[:, 2:4], states[:, 4:6]).V
 
     dV = (V(x + h * f) - V(x - h * f)) / (2 * h)
-    expected = -c.gains.alpha1 * x[:, 4] ** 2 - c.gains.alpha2 * x[:, 5] ** 2
+    expected = -c.gains.alpha[0] * x[:, 4] ** 2 - c.gains.alpha[1] * x[:, 5] ** 2
     np.testing.assert_allclose(dV, expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
 
 
@@ -191,7 +191,7 @@ def test_a_user_defined_avoidance_function_keeps_dV_dt_exact() -> None:
         AvoidanceTerm(disc, 0.5),
         AvoidanceTerm(walls["ee_roof"], 1.0),
     )
-    c = LyapunovController(GEOMETRY, Target(2.2, 5.2), Gains(10.0, 20.0), terms)
+    c = LyapunovController(GEOMETRY, Target(2.2, 5.2), Gains((10.0, 20.0)), terms)
     x = random_states(c, 100, seed=8, keep_off=0.05)
     f = closed_loop_rhs(c, x)
     h = 1e-6
@@ -209,10 +209,10 @@ def test_a_user_defined_avoidance_function_keeps_dV_dt_exact() -> None:
 @pytest.mark.parametrize(
     "make",
     [
-        lambda: ArmGeometry(0.0, 3.0),
-        lambda: ArmGeometry(3.0, float("nan")),
-        lambda: Gains(-1.0, 1.0),
-        lambda: Gains(1.0, float("inf")),
+        lambda: ArmGeometry((0.0, 3.0)),
+        lambda: ArmGeometry((3.0, float("nan"))),
+        lambda: Gains((-1.0, 1.0)),
+        lambda: Gains((1.0, float("inf"))),
         lambda: Rectangle(3.2, 0.0),
         lambda: Target(float("nan"), 1.0),
         lambda: Margins(-0.1),

@@ -172,7 +172,7 @@ class Disc(AvoidanceFunction):
 def test_a_user_avoidance_function_among_the_papers_keeps_G_the_gradient() -> None:
     """A disc between two affine walls (NumPy's path, the order of W kept): G matches
     central differences of U, W its functions in order, a batch row by row."""
-    geometry = ArmGeometry(3.0, 3.0)
+    geometry = ArmGeometry((3.0, 3.0))
     walls = paper_avoidance_functions(geometry, Rectangle(3.2, 5.5), Margins())
     functions = (walls["singular_zero"], Disc(), walls["ee_roof"])
     law = PotentialFieldLaw(geometry, Target(2.2, 5.2), WIDE, functions)
@@ -199,7 +199,7 @@ def test_a_user_avoidance_function_among_the_papers_keeps_G_the_gradient() -> No
 def test_each_avoidance_function_says_whether_it_is_measured_in_metres_or_radians() -> None:
     """Half-planes of the end-effector and elbow in metres, joint bounds in radians; a
     user's function in metres unless it says otherwise; any other unit is refused."""
-    functions = paper_avoidance_functions(ArmGeometry(3.0, 3.0), Rectangle(3.2, 5.5))
+    functions = paper_avoidance_functions(ArmGeometry((3.0, 3.0)), Rectangle(3.2, 5.5))
     for name, f in functions.items():
         expected = "m" if name.startswith(("ee_", "elbow_")) else "rad"
         assert f.unit == expected, name

@@ -153,7 +153,7 @@ def test_an_infeasible_qp_names_a_smallest_set_of_barriers_that_contradict() -> 
     above = barrier("q1_above", (0.0, 0.0, 1.0, *zero[3:]), -0.2)
     below = barrier("q1_below", (0.0, 0.0, -1.0, *zero[3:]), 0.1)
     cbf = CbfFilter(
-        ArmGeometry(1.0, 1.0),
+        ArmGeometry((1.0, 1.0)),
         Target(1.0, 0.5),
         CbfGains((1.0, 1.0), (2.0, 2.0), 1.0, 2.0),
         (floor, above, below),

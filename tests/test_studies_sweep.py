@@ -210,7 +210,7 @@ def test_a_swept_beta_changes_only_that_term_of_the_variant_in_use(scenario2: Sc
         betas = {t.function.name: t.beta for t in with_parameter(s, name, 7.0).controller().terms}
         assert betas == s.betas() | {name: 7.0}
     gains = with_parameter(s, "alpha2", 3.0).gains
-    assert (gains.alpha1, gains.alpha2) == (s.gains.alpha1, 3.0)
+    assert gains.alpha == (s.gains.alpha[0], 3.0)
     with pytest.raises(SimError, match=r"unknown parameter 'beta9'.*allowed: alpha1, alpha2"):
         check_parameters(s, ("beta9",))
 
@@ -377,7 +377,7 @@ def test_a_parameter_value_whose_batch_raises_is_failed_and_listed(
     real = batch.integrate_batch
 
     def fail_at_the_largest_alpha(controller, x0, *rest):  # type: ignore[no-untyped-def]
-        if controller.gains.alpha1 > 500.0:  # the last of 10, 100, 1000
+        if controller.gains.alpha[0] > 500.0:  # the last of 10, 100, 1000
             raise MemoryError("out of memory")
         return real(controller, x0, *rest)
 

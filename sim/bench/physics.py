@@ -110,7 +110,7 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
         _law_in_python(scenario, controller, t_final, options)
 
     def control_law() -> None:
-        _law_each(states, gains, A, c, beta, geometry.l1, geometry.l2)
+        _law_each(states, gains, A, c, beta, *geometry.lengths)
 
     def control_law_call() -> None:
         for x in states[:: max(1, n // 2000)]:

@@ -97,7 +97,7 @@ def integrate_batch(
         bad = int(np.flatnonzero(~(min_W(W0) > DOMAIN_EDGE))[0])
         raise SimError(f"initial state {bad} lies outside D(V): some W_i <= {DOMAIN_EDGE}")
     tableau = METHODS[opts.method]
-    alpha = np.array((controller.gains.alpha1, controller.gains.alpha2))
+    alpha = np.array(controller.gains.alpha)
     grid = opts.grid()
     st = BatchState(x0, k, grid, opts.keep_trajectories)
     target = np.array((controller.target.x, controller.target.y))

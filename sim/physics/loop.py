@@ -279,7 +279,7 @@ def _simulate(
     # A contact is active below its margin minus gap (`includemargin`); the largest
     # margin bounds that from above.
     watch = float(np.max(model.geom_margin, initial=0.0)) + compiled.CONTACT_WATCH
-    settings = np.array((s.options.dt, controller.geometry.l1, controller.geometry.l2, watch))
+    settings = np.array((s.options.dt, *controller.geometry.lengths, watch))
     flags = np.array(
         (
             s.n_steps,

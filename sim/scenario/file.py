@@ -150,8 +150,10 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
 
     arm_t = _table(data, "arm", src)
     geometry = ArmGeometry(
-        _number(_require(arm_t, "l1", "arm", src), "arm.l1", src, positive=True),
-        _number(_require(arm_t, "l2", "arm", src), "arm.l2", src, positive=True),
+        tuple(
+            _number(_require(arm_t, key, "arm", src), f"arm.{key}", src, positive=True)
+            for key in ("l1", "l2")
+        )
     )
 
     rectangle = None
@@ -240,7 +242,7 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         theta0_deg=theta_deg,
         omega0_deg=omega_deg,
         ee0=ee0,
-        gains=Gains(*alpha),
+        gains=Gains(tuple(alpha)),
         beta=beta,
         clearance_beta=clearance_beta,
         variant=variant,

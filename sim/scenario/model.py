@@ -182,7 +182,7 @@ class Scenario:
             f = self.law_file
             return {"name": f.spec, "sha256": f.sha256, "params": self.user_params}
         if self.law == "lyapunov":
-            return {"name": "lyapunov", "alpha": [self.gains.alpha1, self.gains.alpha2]}
+            return {"name": "lyapunov", "alpha": list(self.gains.alpha)}
         entry = law_entry(self.law)
         return {"name": self.law, **entry.document(self.params_of(self.law))}
 
@@ -214,10 +214,10 @@ class Scenario:
             "description": self.description,
             "model": _model_reference(self.model_path),
             "t_final": self.t_final,
-            "arm": {"l1": self.geometry.l1, "l2": self.geometry.l2},
+            "arm": dict(zip(("l1", "l2"), self.geometry.lengths, strict=True)),
             "target": {"x": self.target.x, "y": self.target.y},
             "initial": {"theta_deg": list(self.theta0_deg), "omega_deg": list(self.omega0_deg)},
-            "gains": {"alpha": [self.gains.alpha1, self.gains.alpha2]},
+            "gains": {"alpha": list(self.gains.alpha)},
             "beta": dict(self.beta),
             "avoidance": {
                 "variant": self.variant,
@@ -315,7 +315,7 @@ def validate(s: Scenario, src: str) -> None:
     limits = (
         ("t_final", s.t_final, MAX_T_FINAL, "s"),
         ("t_final / physics.dt", s.t_final / s.dt, MAX_STEPS, "physics steps"),
-        ("gains.alpha", max(s.gains.alpha1, s.gains.alpha2), MAX_GAIN, "1/s"),
+        ("gains.alpha", max(s.gains.alpha), MAX_GAIN, "1/s"),
         *(
             (f"the largest {law_entry(n).table} gain", max(law_entry(n).numbers(p)), MAX_GAIN, "")
             for n, p in s.law_params
@@ -330,7 +330,7 @@ def validate(s: Scenario, src: str) -> None:
             raise ScenarioError(str(err)) from None
     if not isinstance(s.gravity, bool):
         raise ScenarioError(f"{src}: physics.gravity must be true or false, got {s.gravity!r}")
-    pairs = (("l1", s.geometry.l1, s.arm.l1), ("l2", s.geometry.l2, s.arm.l2))
+    pairs = zip(("l1", "l2"), s.geometry.lengths, (s.arm.l1, s.arm.l2), strict=True)
     for length, value, in_model in pairs:
         if abs(value - in_model) > 1e-9:
             raise ScenarioError(

@@ -120,7 +120,7 @@ def plot_comparison(scenario: Scenario, pair: Pair, out: Path, name: str) -> lis
     paths.append(out / f"{name}-joints.png")
     save_figure(fig, paths[-1])
 
-    alpha = np.array((scenario.gains.alpha1, scenario.gains.alpha2))
+    alpha = np.array(scenario.gains.alpha)
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4.2), layout="constrained")
     ax1.semilogy(kin.t, kin.V, color="tab:blue", lw=2.5, alpha=0.6, label="kinematic")
     ax1.semilogy(dyn.t, dyn.V, "--", color="tab:red", lw=1.2, label="dynamic")

@@ -71,7 +71,7 @@ class Ghost:
         """Add the ghost at time t [s] to `scene` as user geoms (none if it is full)."""
         shoulder, elbow, ee = self.joints(t)
         width = GHOST_WIDTH * self.arm.link_radius
-        root = shoulder + self.arm.link1_start / self.geometry.l1 * (elbow - shoulder)
+        root = shoulder + self.arm.link1_start / self.geometry.lengths[0] * (elbow - shoulder)
         for start, end in ((root, elbow), (elbow, ee)):
             _add(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, width, start, end)
         _add(scene, mujoco.mjtGeom.mjGEOM_SPHERE, 1.5 * width, elbow, elbow)

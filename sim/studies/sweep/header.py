@@ -29,7 +29,7 @@ def summary_header(scenario: Scenario, kind: str, batch: BatchOptions) -> dict[s
         "avoidance": scenario.variant,
         "law": scenario.law_description(),
         "target": [scenario.target.x, scenario.target.y],
-        "gains": [scenario.gains.alpha1, scenario.gains.alpha2],
+        "gains": list(scenario.gains.alpha),
         "beta": scenario.betas(),
         "t_final": batch.t_final,
         "solver": {"method": method, "rtol": batch.rtol, "atol": batch.atol},

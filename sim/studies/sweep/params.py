@@ -20,14 +20,18 @@ from sim.studies.parallel import map_ordered
 from sim.studies.sweep.domain import initial_state, random_configurations
 from sim.studies.sweep.options import Progress, SweepOptions
 
-ALPHAS = ("alpha1", "alpha2")
 # A run approaches obstacle i when its smallest W_i is this fraction below its initial W_i.
 APPROACH = 1e-3
 
 
+def alpha_names(scenario: Scenario) -> tuple[str, ...]:
+    """alpha1, ..., alphan: the gain of each joint, by the name a sweep gives it."""
+    return tuple(f"alpha{k}" for k in range(1, len(scenario.gains.alpha) + 1))
+
+
 def parameter_names(scenario: Scenario) -> tuple[str, ...]:
-    """Sweepable parameters: alpha1, alpha2 and the beta of each avoidance function."""
-    return (*ALPHAS, *scenario.betas())
+    """Sweepable parameters: each joint's alpha and the beta of each avoidance function."""
+    return (*alpha_names(scenario), *scenario.betas())
 
 
 def check_parameters(scenario: Scenario, names: tuple[str, ...]) -> tuple[str, ...]:
@@ -48,17 +52,19 @@ def check_parameters(scenario: Scenario, names: tuple[str, ...]) -> tuple[str, .
 
 def nominal_value(scenario: Scenario, name: str) -> float:
     """The scenario's value of an alpha or a beta."""
-    if name in ALPHAS:
-        return float(getattr(scenario.gains, name))
+    alphas = alpha_names(scenario)
+    if name in alphas:
+        return scenario.gains.alpha[alphas.index(name)]
     return float(scenario.betas()[name])
 
 
 def with_parameter(scenario: Scenario, name: str, value: float) -> Scenario:
     """The scenario with one alpha or beta (of its variant) set to `value`."""
-    if name in ALPHAS:
-        gains = {"alpha1": scenario.gains.alpha1, "alpha2": scenario.gains.alpha2}
-        gains[name] = value
-        return replace(scenario, gains=Gains(**gains))
+    alphas = alpha_names(scenario)
+    if name in alphas:
+        alpha = list(scenario.gains.alpha)
+        alpha[alphas.index(name)] = value
+        return replace(scenario, gains=Gains(tuple(alpha)))
     if scenario.variant == "clearance" and name in dict(scenario.clearance_beta):
         table = dict(scenario.clearance_beta) | {name: value}
         return replace(scenario, clearance_beta=tuple(table.items()))
@@ -197,7 +203,7 @@ def parameter_sweeps(
         nominal = nominal_value(scenario, name)
         end = runs[_closest(values[name], nominal)].final
         W_end = controller.avoidance_values(end[:, 0:2], end[:, 2:4])
-        column = None if name in ALPHAS else controller.names.index(name)
+        column = None if name in alpha_names(scenario) else controller.names.index(name)
         sweeps.append(
             ParameterSweep(
                 name, nominal, values[name], tuple(runs), W0, W_end, column, tuple(errors)
