@@ -218,12 +218,12 @@ def test_a_swept_beta_changes_only_that_term_of_the_variant_in_use(scenario2: Sc
 def test_a_trend_ignores_changes_below_one_percent_and_below_the_output_grid() -> None:
     """Flat under 1 % of the measure; a dip of one 0.05 s grid step keeps it increasing."""
     x = np.logspace(-1, 1, 5)
-    assert trend(x, np.array([1.0, 1.001, 0.999, 1.002, 1.0]))["trend"] == "flat"
+    assert trend(x, np.array([1.0, 1.001, 0.999, 1.002, 1.0])).trend == "flat"
     times = np.array([6.05, 6.0, 6.8, 9.15, np.inf])  # inf: not reached by t_final
-    assert trend(x, times, resolution=0.05)["trend"] == "increasing"
-    assert trend(x, times)["trend"] == "mixed"
-    assert trend(x, np.array([3.0, 2.0, np.nan, 1.0, 0.5]))["trend"] == "decreasing"
-    assert trend(x, np.full(5, np.inf))["trend"] == "undetermined"
+    assert trend(x, times, resolution=0.05).trend == "increasing"
+    assert trend(x, times).trend == "mixed"
+    assert trend(x, np.array([3.0, 2.0, np.nan, 1.0, 0.5])).trend == "decreasing"
+    assert trend(x, np.full(5, np.inf)).trend == "undetermined"
 
 
 SMALL = ["--grid", "6", "--t-final", "0.5", "--values", "2", "--samples", "1", "--param", "alpha1"]
@@ -384,7 +384,7 @@ def test_a_parameter_value_whose_batch_raises_is_failed_and_listed(
     monkeypatch.setattr(batch, "integrate_batch", fail_at_the_largest_alpha)
     starts = sweep_starts(scenario2, options)
     (sweep,) = parameter_sweeps(scenario2, ("alpha1",), starts, options)
-    assert [e["error"] for e in sweep.errors] == ["MemoryError: out of memory"]
+    assert [e.error for e in sweep.errors] == ["MemoryError: out of memory"]
     assert np.all(sweep.runs[-1].outcome == FAILED)
     assert not np.any(sweep.runs[0].outcome == FAILED)
     summary = params_summary(scenario2, [sweep], starts, options)

@@ -24,11 +24,11 @@ from sim.errors import OptionError
 from sim.outputs.files import all_or_nothing
 from sim.outputs.names import end_time, number, output_stem
 from sim.scenario import Scenario
-from sim.studies.sweep.claims import params_summary
+from sim.studies.sweep.claims import Claim, claims, params_summary
 from sim.studies.sweep.figures import params_figure, roa_figure
 from sim.studies.sweep.options import Progress, SweepOptions
 from sim.studies.sweep.params import check_parameters, parameter_sweeps, sweep_starts
-from sim.studies.sweep.roa import roa_grid, roa_map, roa_summary
+from sim.studies.sweep.roa import RoaMap, roa_grid, roa_map, roa_summary
 
 KINDS = ("roa", "params")
 # Flags of the parameter sweeps alone, None when not given: refused where none runs.
@@ -159,10 +159,9 @@ def main(args: argparse.Namespace) -> int:
             workers = args.workers or (1 if args.scheduler is None else None)
             m = roa_map(scenario, options, bar, workers, args.scheduler)
         png, js = outputs["roa"]
-        summary = roa_summary(m)
-        write_json(js, summary)
+        write_json(js, roa_summary(m))
         save_figure(roa_figure(m), png)
-        print(_roa_line(summary))
+        print(_roa_line(m))
         print(f"{png}, {js.name}: region-of-attraction map")
     if "params" in outputs:
         starts = sweep_starts(scenario, options)
@@ -172,10 +171,9 @@ def main(args: argparse.Namespace) -> int:
                 scenario, params, starts, options, bar, workers, args.scheduler
             )
         png, js = outputs["params"]
-        summary = params_summary(scenario, sweeps, starts, options)
-        write_json(js, summary)
+        write_json(js, params_summary(scenario, sweeps, starts, options))
         save_figure(params_figure(scenario, sweeps), png)
-        print(_params_line(summary))
+        print(_params_line(scenario, claims(sweeps)))
         print(f"{png}, {js.name}: parameter sweeps")
     return 0
 
@@ -216,10 +214,9 @@ def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -
         physics = physics_map(
             scenario, options.grid, t_final, options.tolerance, args.workers, bar, args.scheduler
         )
-    summary = physics_summary(physics, kinematic)
-    write_json(js, summary)
+    write_json(js, physics_summary(physics, kinematic))
     save_figure(physics_figure(kinematic, physics), png)
-    counts = ", ".join(f"{k} {v}" for k, v in summary["counts"].items() if v)
+    counts = ", ".join(f"{k} {v}" for k, v in physics.counts().items() if v)
     print(f"{scenario.name} ({scenario.variant}) on MuJoCo: {inside} starts: {counts}")
     print(f"{png}, {js.name}: physics map")
     return 0
@@ -260,29 +257,29 @@ def _bar(total: int, label: str) -> Iterator[Progress]:
         bar.close()
 
 
-def _roa_line(s: dict[str, Any]) -> str:
+def _roa_line(m: RoaMap) -> str:
     """The map's counts per outcome and its three largest traps."""
-    counts = ", ".join(f"{k} {v}" for k, v in s["counts"].items() if v)
+    counts = ", ".join(f"{k} {v}" for k, v in m.result.counts().items() if v)
     traps = "; ".join(
-        f"{t['count']} at theta {t['theta_deg']} deg, ee {t['ee']}, {t['distance']:.3g} m "
-        f"from the target; smallest W there {t['smallest_W_there']}"
-        for t in s["traps"][:3]
+        f"{t.count} at theta {t.theta_deg} deg, ee {t.ee}, {t.distance:.3g} m "
+        f"from the target; smallest W there {t.smallest_W_there}"
+        for t in m.traps()[:3]
     )
     failed = "".join(
-        f"\n  chunk of starts {c['starts'][0]}..{c['starts'][1]} failed: {c['error']}"
-        for c in s.get("failed_chunks", [])
+        f"\n  chunk of starts {c.first}..{c.last} failed: {c.error}" for c in m.errors
     )
     return (
-        f"{s['scenario']} ({s['avoidance']}): {s['grid']['inside']} states: {counts}"
+        f"{m.scenario.name} ({m.scenario.variant}): {int(m.inside.sum())} states: {counts}"
         + (f"\n  traps: {traps}" if traps else "\n  no traps")
         + failed
     )
 
 
-def _params_line(s: dict[str, Any]) -> str:
+def _params_line(scenario: Scenario, found: list[Claim]) -> str:
     """Each claim and the parameters by the trend of their pooled measure."""
-    lines = [f"{s['scenario']} ({s['avoidance']}) parameter sweeps (trend of the pooled measure):"]
-    for c in s["claims"].values():
-        trends = ", ".join(f"{k}: {', '.join(v)}" for k, v in c["pooled"].items())
-        lines.append(f"  {c['claim']}\n    {trends}")
+    head = f"{scenario.name} ({scenario.variant}) parameter sweeps"
+    lines = [f"{head} (trend of the pooled measure):"]
+    for c in found:
+        trends = ", ".join(f"{k}: {', '.join(v)}" for k, v in c.pooled.items())
+        lines.append(f"  {c.text}\n    {trends}")
     return "\n".join(lines)

@@ -3,7 +3,8 @@ parameter (`trend`), and the sweeps' JSON summary with a verdict per claim."""
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Literal
 
 import numpy as np
 
@@ -19,8 +20,56 @@ from sim.studies.sweep.params import ParameterSweep, median_rows
 # flat: beta_i then makes no difference worth the name to that clearance.
 FLAT = 0.01
 
+TrendName = Literal["increasing", "decreasing", "flat", "mixed", "undetermined"]
 
-def trend(x: Array, y: Array, resolution: float = 0.0) -> dict[str, Any]:
+
+@dataclass(frozen=True)
+class Trend:
+    """How a measure changes as its parameter grows.
+
+    Attributes:
+        trend: increasing, decreasing, flat, mixed or undetermined.
+        rank_correlation: Spearman's rank correlation, None where undefined.
+        last_over_first: The measure at the last value over that at the first, None
+            where either is not finite or the first is 0.
+    """
+
+    trend: TrendName
+    rank_correlation: float | None = None
+    last_over_first: float | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """The trend as a claim of the summary lists it."""
+        return {
+            "trend": self.trend,
+            "rank_correlation": self.rank_correlation,
+            "last_over_first": self.last_over_first,
+        }
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One of the paper's claims, and the swept parameters grouped by the trend of their
+    measure, for the scenario's own start (`own`) and pooled over the runs (`pooled`).
+
+    Attributes:
+        kind: "alpha" or "beta": the parameters it is about.
+        text: The claim.
+        own: Trend -> the parameters whose own-start measure has it.
+        pooled: Trend -> the parameters whose pooled measure has it.
+    """
+
+    kind: str
+    text: str
+    own: dict[str, list[str]]
+    pooled: dict[str, list[str]]
+
+    def to_json(self) -> dict[str, Any]:
+        """The claim as the summary's `claims` lists it."""
+        return {"claim": self.text, "own": self.own, "pooled": self.pooled}
+
+
+def trend(x: Array, y: Array, resolution: float = 0.0) -> Trend:
     """How y changes as x grows: increasing, decreasing, flat, mixed or undetermined.
 
     +inf (not reached by t_final) counts as later than every time; NaN (trapped) is left
@@ -40,32 +89,28 @@ def trend(x: Array, y: Array, resolution: float = 0.0) -> dict[str, Any]:
 
     ok = ~np.isnan(y)
     y_ok = y[ok]
-    out: dict[str, Any] = {"trend": "undetermined", "rank_correlation": None}
-    out["last_over_first"] = None
     if y_ok.size < 2:
-        return out
+        return Trend("undetermined")
     finite = y_ok[np.isfinite(y_ok)]
     if finite.size == 0:  # e.g. nothing reached by t_final: no time to compare
-        return out
+        return Trend("undetermined")
     top = float(np.max(np.abs(finite)))
     y_ok = np.where(np.isinf(y_ok), 2 * top + 1, y_ok)
     first, last = y_ok[0], y_ok[-1]
+    ratio = None
     if np.isfinite(y[ok][0]) and np.isfinite(y[ok][-1]) and first:
-        out["last_over_first"] = round(float(last / first), 4)
+        ratio = round(float(last / first), 4)
     if np.ptp(y_ok) <= FLAT * max(top, 1e-300):
-        out["trend"] = "flat"
-        return out
+        return Trend("flat", None, ratio)
     eps = max(resolution, 1e-6 * top) * (1 + 1e-9)
     diff = np.diff(y_ok)
+    name: TrendName = "mixed"
     if np.all(diff >= -eps):
-        out["trend"] = "increasing"
+        name = "increasing"
     elif np.all(diff <= eps):
-        out["trend"] = "decreasing"
-    else:
-        out["trend"] = "mixed"
+        name = "decreasing"
     rho = spearmanr(x[ok], y_ok).statistic if y_ok.size >= 3 else np.nan
-    out["rank_correlation"] = None if np.isnan(rho) else round(float(rho), 4)
-    return out
+    return Trend(name, None if np.isnan(rho) else round(float(rho), 4), ratio)
 
 
 def params_summary(
@@ -86,10 +131,14 @@ def params_summary(
                 "samples_theta_deg": np.degrees(starts[1:, 2:4]).round(4).tolist(),
             },
             "parameters": parameters,
-            "claims": _claims(parameters),
+            "claims": {claim.kind: claim.to_json() for claim in claims(sweeps)},
         }
     )
-    failed = [{"parameter": sw.name, **e} for sw in sweeps for e in sw.errors]
+    failed = [
+        {"parameter": sw.name, "value": e.value, "error": e.error}
+        for sw in sweeps
+        for e in sw.errors
+    ]
     if failed:  # only then: sweeps whose batches all ran have no such entry
         summary["failed_values"] = failed
     return summary
@@ -105,7 +154,7 @@ def _sweep_summary(sw: ParameterSweep) -> dict[str, Any]:
     smallest = sw.min_W()
     own, pooled = sw.measure()
     out: dict[str, Any] = {
-        "kind": "alpha" if sw.column is None else "beta",
+        "kind": sw.kind,
         "nominal": sw.nominal,
         "values": [float(v) for v in sw.values],
         "own": {
@@ -121,7 +170,6 @@ def _sweep_summary(sw: ParameterSweep) -> dict[str, Any]:
             "median_smallest_W": _floats(median_rows(smallest)),
         },
     }
-    resolution = sw.runs[0].options.output_step if sw.column is None else 0.0
     if sw.column is None:
         measure = "time to reach [s] (not reached by t_final: later than any)"
     else:
@@ -133,28 +181,40 @@ def _sweep_summary(sw: ParameterSweep) -> dict[str, Any]:
         out["own"]["approaches"] = bool(sw.approaching()[0])
         out["all_runs"]["approaching"] = int(sw.approaching().sum())
         out["all_runs"]["median_relative_min_W"] = _floats(pooled)
+    own_trend, pooled_trend = trends(sw)
     out["claim"] = {
         "measure": measure,
-        "own": trend(sw.values, own, resolution),
-        "pooled": trend(sw.values, pooled, resolution),
+        "own": own_trend.to_json(),
+        "pooled": pooled_trend.to_json(),
     }
     return out
 
 
-def _claims(parameters: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """Which swept parameters bear out the paper's claim for their kind, by trend."""
-    claims: dict[str, Any] = {}
-    for kind, text in (
-        ("beta", "larger beta_i, greater repulsion: the smallest W_i grows with beta_i"),
-        ("alpha", "larger alpha_j, slower trajectory: the time to reach grows with alpha_j"),
-    ):
-        chosen = {k: v["claim"] for k, v in parameters.items() if v["kind"] == kind}
+def trends(sw: ParameterSweep) -> tuple[Trend, Trend]:
+    """The trend of a sweep's measure for the scenario's own start and pooled over the
+    runs (`ParameterSweep.measure`)."""
+    resolution = sw.runs[0].options.output_step if sw.column is None else 0.0
+    own, pooled = sw.measure()
+    return trend(sw.values, own, resolution), trend(sw.values, pooled, resolution)
+
+
+CLAIMS = (
+    ("beta", "larger beta_i, greater repulsion: the smallest W_i grows with beta_i"),
+    ("alpha", "larger alpha_j, slower trajectory: the time to reach grows with alpha_j"),
+)
+
+
+def claims(sweeps: list[ParameterSweep]) -> list[Claim]:
+    """Which swept parameters bear out the paper's claim for their kind, by trend; a
+    claim none of whose parameters was swept is left out."""
+    out = []
+    for kind, text in CLAIMS:
+        chosen = [sw for sw in sweeps if sw.kind == kind]
         if not chosen:
             continue
-        claims[kind] = {"claim": text}
-        for which in ("own", "pooled"):
-            by_trend: dict[str, list[str]] = {}
-            for name, claim in chosen.items():
-                by_trend.setdefault(claim[which]["trend"], []).append(name)
-            claims[kind][which] = by_trend
-    return claims
+        by_trend: tuple[dict[str, list[str]], dict[str, list[str]]] = ({}, {})
+        for sw in chosen:
+            for grouped, found in zip(by_trend, trends(sw), strict=True):
+                grouped.setdefault(found.trend, []).append(sw.name)
+        out.append(Claim(kind, text, *by_trend))
+    return out

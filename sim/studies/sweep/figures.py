@@ -15,7 +15,7 @@ from sim.outcome import OUTCOMES
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import target_configurations
 from sim.studies.sweep.params import ParameterSweep
-from sim.studies.sweep.roa import RoaMap, trap_sites
+from sim.studies.sweep.roa import RoaMap
 
 # One colour per outcome on every map, kinematic or physical (red for touching).
 COLOURS = {
@@ -155,8 +155,8 @@ def _workspace_panel(ax: Any, m: RoaMap) -> None:
                 lw=0,
                 label=f"start of {name}",
             )
-    for k, site in enumerate(trap_sites(r, s.controller())[:5]):
-        qt = np.radians(site["theta_deg"])
+    for k, site in enumerate(m.traps()[:5]):
+        qt = np.radians(site.theta_deg)
         elbow = elbow_position(s.geometry, qt)
         tip = forward_kinematics(s.geometry, qt)
         ax.plot(
@@ -166,7 +166,7 @@ def _workspace_panel(ax: Any, m: RoaMap) -> None:
             color="darkred",
             lw=2,
             ms=4,
-            label=f"trapped here ({site['count']})" if k == 0 else None,
+            label=f"trapped here ({site.count})" if k == 0 else None,
         )
     ax.set_title("initial end-effector positions; trapped arms")
 

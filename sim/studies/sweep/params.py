@@ -80,6 +80,19 @@ def parameter_values(nominal: float, options: SweepOptions) -> Array:
 
 
 @dataclass(frozen=True)
+class FailedValue:
+    """A parameter value whose batch of runs raised.
+
+    Attributes:
+        value: The parameter's value.
+        error: The error, in one line.
+    """
+
+    value: float
+    error: str
+
+
+@dataclass(frozen=True)
 class ParameterSweep:
     """Runs of the same starts for each value of one parameter.
 
@@ -91,8 +104,7 @@ class ParameterSweep:
         W0: Avoidance functions at each start (runs, k); beta does not change them.
         W_end: Avoidance functions at the end of each run at the nominal value (runs, k).
         column: Index of the associated W_i of a beta, None for an alpha.
-        errors: Values whose batch raised, each {"value", "error"}; their runs are
-            `failed` at their starts.
+        errors: Values whose batch raised; their runs are `failed` at their starts.
     """
 
     name: str
@@ -102,7 +114,12 @@ class ParameterSweep:
     W0: Array
     W_end: Array
     column: int | None
-    errors: tuple[dict[str, Any], ...] = ()
+    errors: tuple[FailedValue, ...] = ()
+
+    @property
+    def kind(self) -> str:
+        """"alpha" or "beta": which of the law's parameters this sweep varies."""
+        return "alpha" if self.column is None else "beta"
 
     @property
     def nominal_index(self) -> int:
@@ -196,7 +213,7 @@ def parameter_sweeps(
         runs, errors = [], []
         for value, part in zip(values[name], parts[k : k + len(values[name])], strict=True):
             if isinstance(part, str):
-                errors.append({"value": float(value), "error": part})
+                errors.append(FailedValue(float(value), part))
                 part = BatchResult.failed(starts, controller.names, batch)
             runs.append(part)
         k += len(values[name])

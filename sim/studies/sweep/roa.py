@@ -26,6 +26,58 @@ TRAP_RESOLUTION = 1e-2
 
 
 @dataclass(frozen=True)
+class FailedChunk:
+    """A chunk of a map's starts whose integration raised; its starts are `failed`.
+
+    Attributes:
+        first: Index of its first start in the map's runs.
+        last: Index of its last start.
+        theta_deg: Joint angles of its first and last start [deg].
+        error: The error, in one line.
+    """
+
+    first: int
+    last: int
+    theta_deg: list[list[float]]
+    error: str
+
+    def to_json(self) -> dict[str, Any]:
+        """The chunk as the summary's `failed_chunks` lists it."""
+        starts = [self.first, self.last]
+        return {"starts": starts, "theta_deg": self.theta_deg, "error": self.error}
+
+
+@dataclass(frozen=True)
+class Trap:
+    """Trapped runs whose final configurations fall in one cell of `TRAP_RESOLUTION`.
+
+    Attributes:
+        count: How many runs end there.
+        theta_deg: Their mean final joint angles [deg].
+        ee: Their mean final end-effector position [m].
+        distance: Their mean distance to the target [m].
+        smallest_W_there: The three smallest avoidance functions at the mean final state,
+            by name (the obstacle the arm is stuck against) [m or rad].
+    """
+
+    count: int
+    theta_deg: list[float]
+    ee: list[float]
+    distance: float
+    smallest_W_there: dict[str, float]
+
+    def to_json(self) -> dict[str, Any]:
+        """The trap as the summary's `traps` lists it."""
+        return {
+            "count": self.count,
+            "theta_deg": self.theta_deg,
+            "ee": self.ee,
+            "distance": self.distance,
+            "smallest_W_there": self.smallest_W_there,
+        }
+
+
+@dataclass(frozen=True)
 class RoaMap:
     """Outcomes of runs from rest on a grid of configurations.
 
@@ -36,8 +88,7 @@ class RoaMap:
         inside: Which cells are inside the domain (n1, n2).
         result: The runs of the inside cells, in row-major (theta1, theta2) order.
         own: The run of the scenario's own initial state.
-        errors: Chunks that raised, each with the first and last of its starts (indices
-            into `result`) and the error; their starts are `failed`, the others kept.
+        errors: Chunks that raised; their starts are `failed`, the others kept.
     """
 
     scenario: Scenario
@@ -46,7 +97,7 @@ class RoaMap:
     inside: BoolArray
     result: BatchResult
     own: BatchResult
-    errors: tuple[dict[str, Any], ...] = ()
+    errors: tuple[FailedChunk, ...] = ()
 
     def outcome_grid(self) -> NDArray[np.int8]:
         """Outcome index per cell (n1, n2); -1 outside the domain."""
@@ -63,6 +114,10 @@ class RoaMap:
     def configurations(self) -> Array:
         """Configurations of the inside cells (m, 2), in the order of `result` [rad]."""
         return grid_configurations(self.theta1, self.theta2)[self.inside.ravel()]
+
+    def traps(self) -> list[Trap]:
+        """Where the trapped runs end, most frequent first (`trap_sites`)."""
+        return trap_sites(self.result, self.scenario.controller())
 
 
 def roa_grid(scenario: Scenario, grid: int) -> tuple[Array, Array, BoolArray]:
@@ -142,7 +197,7 @@ def roa_map(
         if isinstance(part, str):
             last = first + len(chunk.q) - 1
             theta = np.degrees(chunk.q[[0, -1]]).round(4).tolist()
-            errors.append({"starts": [first, last], "theta_deg": theta, "error": part})
+            errors.append(FailedChunk(first, last, theta, part))
             part = BatchResult.failed(states_at_rest(scenario.geometry, chunk.q), names, batch)
         results.append(part)
     empty = BatchResult.failed(states_at_rest(scenario.geometry, q), names, batch)
@@ -155,7 +210,7 @@ def roa_map(
     return RoaMap(scenario, theta1, theta2, inside, result, own, tuple(errors))
 
 
-def trap_sites(result: BatchResult, controller: LyapunovController) -> list[dict[str, Any]]:
+def trap_sites(result: BatchResult, controller: LyapunovController) -> list[Trap]:
     """Distinct final configurations of the trapped runs, most frequent first.
 
     Final configurations in one cell of a `TRAP_RESOLUTION` grid are one trap. Each gets
@@ -174,13 +229,13 @@ def trap_sites(result: BatchResult, controller: LyapunovController) -> list[dict
         W = controller.avoidance_values(x[0:2], x[2:4]) if result.names else np.zeros(0)
         closest = np.argsort(W, kind="stable")[:3]
         sites.append(
-            {
-                "count": int(count[site]),
-                "theta_deg": np.degrees(x[2:4]).round(3).tolist(),
-                "ee": x[0:2].round(4).tolist(),
-                "distance": round(float(result.distance[members].mean()), 4),
-                "smallest_W_there": {result.names[i]: round(float(W[i]), 5) for i in closest},
-            }
+            Trap(
+                count=int(count[site]),
+                theta_deg=np.degrees(x[2:4]).round(3).tolist(),
+                ee=x[0:2].round(4).tolist(),
+                distance=round(float(result.distance[members].mean()), 4),
+                smallest_W_there={result.names[i]: round(float(W[i]), 5) for i in closest},
+            )
         )
     return sites
 
@@ -208,7 +263,7 @@ def roa_summary(m: RoaMap) -> dict[str, Any]:
             },
             "time_to_reach": _stats(r.time_to_reach),
             "settled_early": int(r.settled.sum()),
-            "traps": trap_sites(r, m.scenario.controller()),
+            "traps": [trap.to_json() for trap in m.traps()],
             "crossed_by_W": _left_by_W(r),
             "initial_state": {
                 "theta_deg": np.degrees(m.scenario.theta0).round(6).tolist(),
@@ -224,7 +279,7 @@ def roa_summary(m: RoaMap) -> dict[str, Any]:
         }
     )
     if m.errors:  # only then: a map whose chunks all ran has no such entry
-        summary["failed_chunks"] = list(m.errors)
+        summary["failed_chunks"] = [chunk.to_json() for chunk in m.errors]
     return summary
 
 
