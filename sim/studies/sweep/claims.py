@@ -3,7 +3,7 @@ parameter (`trend`), and the sweeps' JSON summary with a verdict per claim."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -40,11 +40,7 @@ class Trend:
 
     def to_json(self) -> dict[str, Any]:
         """The trend as a claim of the summary lists it."""
-        return {
-            "trend": self.trend,
-            "rank_correlation": self.rank_correlation,
-            "last_over_first": self.last_over_first,
-        }
+        return asdict(self)
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@ they end in, and the map's JSON summary."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -68,13 +68,7 @@ class Trap:
 
     def to_json(self) -> dict[str, Any]:
         """The trap as the summary's `traps` lists it."""
-        return {
-            "count": self.count,
-            "theta_deg": self.theta_deg,
-            "ee": self.ee,
-            "distance": self.distance,
-            "smallest_W_there": self.smallest_W_there,
-        }
+        return asdict(self)
 
 
 @dataclass(frozen=True)
