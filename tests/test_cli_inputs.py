@@ -263,6 +263,11 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             "the same run twice",
         ),
         "--compare with one law twice": (lambda _f: None, [*RENDER, "cbf, cbf"], "the same run"),
+        "--compare with a variant and a law": (
+            lambda _f: None,
+            [*RENDER, "paper,cbf"],
+            "give two variants (paper, clearance) or two laws",
+        ),
         "--compare of variants with --avoidance": (
             lambda _f: None,
             [*RENDER, "paper,clearance", "--avoidance", "clearance"],

@@ -60,9 +60,9 @@ def test_a_short_render_decodes_with_the_expected_frames_size_and_rate(
 ) -> None:
     """mediapy reads back one frame per 0.2 s of simulated time, 160x120, at 10 fps."""
     summary, video = short_render
-    assert summary["frames"] == 8
-    assert summary["t_simulated"] == pytest.approx(1.4)
-    assert summary["stop"] is None
+    assert summary.frames == 8
+    assert summary.t_simulated == pytest.approx(1.4)
+    assert summary.stop is None
     assert video.shape == (8, 120, 160, 3)
     assert video.metadata.fps == pytest.approx(10.0)
 
@@ -83,8 +83,8 @@ def test_a_contact_turns_the_touching_geoms_red(
 ) -> None:
     """The frames at t = 1.2 and 1.4 s show link 1 on the left wall, both red."""
     summary, video = short_render
-    assert summary["contact_count"] > 0
-    assert summary["contact_frames"] == 2
+    assert summary.contact_count > 0
+    assert summary.contact_frames == 2
     quiet = max(red_pixels(frame) for frame in video[:6])
     for frame in video[6:]:
         assert red_pixels(frame) > quiet + 50
@@ -107,7 +107,7 @@ def test_a_still_is_the_frame_of_its_time_without_the_video_losses(
     """The PNG asked for at t = 1.2 s is frame 6, as sent to the encoder: on the pixels
     the motion changes, it is nearer frame 6 than any other, by a clear margin."""
     summary, video = short_render
-    still = mediapy.read_image(Path(summary["path"]).with_name("still.png"))
+    still = mediapy.read_image(Path(summary.path).with_name("still.png"))
     assert still.shape == (120, 160, 3)
     frames = video.astype(float)
     moving = frames.std(axis=0).max(axis=2) > 20  # the static floor only carries codec noise

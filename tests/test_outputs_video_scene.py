@@ -100,7 +100,7 @@ def test_a_ghost_with_one_frame_renders(scenario1: Scenario, tmp_path: Path) -> 
     """A frame step longer than the run (0.1 fps, 5 s): one frame, ghost and all."""
     options = RenderOptions(fps=0.1, width=64, height=48, t_final=5.0, quiet=True, ghost=True)
     summary = sim.outputs.video.render_scenario(scenario1, tmp_path / "one.mp4", options)
-    assert summary["frames"] == 1 and len(summary["ghost_offset_px"]) == 1
+    assert summary.frames == 1 and len(summary.ghost_offset_px) == 1
 
 
 @pytest.fixture(scope="module")
@@ -123,9 +123,9 @@ def test_the_ghost_parts_from_the_arm_where_it_touches_the_wall(
     """Paper variant: in the frames of link 1's contact with the left wall the ghost's
     elbow or end-effector is more than 3 px from the physics arm's, before it within 2."""
     summary = ghost_offsets["paper"]
-    offsets = np.array(summary["ghost_offset_px"])
+    offsets = np.array(summary.ghost_offset_px)
     t = np.arange(len(offsets)) / 10.0
-    start, end = summary["contact_intervals"][0]
+    start, end = summary.contact_intervals[0]
     assert 1.0 < start < end
     assert np.max(offsets[t < start - 0.2]) <= 2.0
     assert np.max(offsets[(t >= start) & (t <= end)]) > 3.0
@@ -136,9 +136,9 @@ def test_the_ghost_coincides_with_the_arm_in_the_clearance_variant(
 ) -> None:
     """Clearance variant (no contact): every frame's ghost is within 2 px of the arm."""
     summary = ghost_offsets["clearance"]
-    assert summary["contact_count"] == 0
-    assert len(summary["ghost_offset_px"]) == summary["frames"] == 21
-    assert max(summary["ghost_offset_px"]) <= 2.0
+    assert summary.contact_count == 0
+    assert len(summary.ghost_offset_px) == summary.frames == 21
+    assert max(summary.ghost_offset_px) <= 2.0
 
 
 PAIR = RenderOptions(
@@ -155,7 +155,7 @@ def filter_alone(tmp_path_factory: pytest.TempPathFactory) -> Any:
     cbf = load_scenario("scenario2").with_variant("clearance").with_law("cbf")
     path = tmp_path_factory.mktemp("alone") / "alone.mp4"
     alone = sim.outputs.video.render_scenario(cbf, path, replace(PAIR, width=160))
-    return read_video(Path(alone["path"])).astype(float)
+    return read_video(Path(alone.path)).astype(float)
 
 
 @pytest.mark.parametrize("stopped", ["left", "right"])
@@ -170,12 +170,12 @@ def test_a_side_by_side_video_has_both_panels_one_clock_and_the_longer_runs_fram
     paper, cbf = s, s.with_law("cbf")
     panels = [paper, cbf] if stopped == "left" else [cbf, paper]
     summary = render_side_by_side(panels, tmp_path / "pair.mp4", PAIR)
-    shown = dict(zip(("left", "right"), summary["panels"], strict=True))
+    shown = dict(zip(("left", "right"), summary.panels, strict=True))
     moving = "right" if stopped == "left" else "left"
-    assert shown[stopped]["stop"] is not None and shown[stopped]["frames"] == 1
-    assert shown[moving]["stop"] is None and shown[moving]["frames"] == 11
+    assert shown[stopped].stop is not None and shown[stopped].frames == 1
+    assert shown[moving].stop is None and shown[moving].frames == 11
     video = read_video(tmp_path / "pair.mp4").astype(float)
-    assert video.shape == (11, 120, 320, 3) and summary["frames"] == 11
+    assert video.shape == (11, 120, 320, 3) and summary.frames == 11
     halves = {"left": slice(0, 160), "right": slice(160, 320)}
     still, moves = video[:, :, halves[stopped]], video[:, :, halves[moving]]
     assert np.abs(still[10] - still[3]).mean() < 1.0

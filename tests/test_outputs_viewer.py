@@ -117,14 +117,14 @@ def test_wall_time_tracks_simulated_time_over_speed(scenario1: Scenario, speed: 
     wall = np.array(walls) - walls[0]
     # the fake clock advances 1e-4 s per reading; a reading or two lie between pace and sync
     assert np.max(np.abs(wall - shown_t / speed)) < 5e-4
-    assert summary["restarts"] == 0 and clock.sleeps == summary["syncs"] - 1
+    assert summary.restarts == 0 and clock.sleeps == summary.syncs - 1
     # a sync every speed / 60 s of simulated time: 60 a wall-clock second
-    assert summary["syncs"] == round(t_final * 60 / speed) + 1
+    assert summary.syncs == round(t_final * 60 / speed) + 1
     assert np.allclose(np.diff(shown_t), speed / 60, atol=scenario1.dt)
-    assert summary["wall_s"] == pytest.approx(t_final / speed, abs=1e-3)
-    assert summary["steps"] == round(t_final / scenario1.dt) + 1
-    assert summary["t_simulated"] == pytest.approx(t_final)
-    assert summary["stop"] is None and summary["closed_at"] is None and viewer.closed
+    assert summary.wall_s == pytest.approx(t_final / speed, abs=1e-3)
+    assert summary.steps == round(t_final / scenario1.dt) + 1
+    assert summary.t_simulated == pytest.approx(t_final)
+    assert summary.stop is None and summary.closed_at is None and viewer.closed
 
 
 def test_a_run_slower_than_asked_is_shown_without_rushing_to_catch_up(
@@ -133,7 +133,7 @@ def test_a_run_slower_than_asked_is_shown_without_rushing_to_catch_up(
     """Physics behind schedule by more than MAX_LAG: no sleep, pacing restarts each sync."""
     summary, _, clock, _ = _fake_run(scenario1, 1.0, 0.5, cost=2 * live.MAX_LAG)
     assert clock.sleeps == 0
-    assert summary["restarts"] == summary["syncs"] - 1 > 0
+    assert summary.restarts == summary.syncs - 1 > 0
 
 
 def test_the_viewer_shows_contacts_the_target_and_a_top_down_camera(
@@ -156,8 +156,8 @@ def test_the_trail_is_capsules_in_user_scn_and_stays_within_its_bound(
     monkeypatch.setattr(live, "MAX_TRAIL", 40)
     summary, viewer, _, _ = _fake_run(scenario1, 4.0, 3.0)
     counts = [s["ngeom"] for s in viewer.shown]
-    assert max(counts) <= 40 and counts[-1] == summary["trail_points"] - 1
-    assert summary["trail_thinned"] >= 1
+    assert max(counts) <= 40 and counts[-1] == summary.trail_points - 1
+    assert summary.trail_thinned >= 1
     assert all(s["types"] <= {mujoco.mjtGeom.mjGEOM_CAPSULE} for s in viewer.shown)
     # The first capsule still starts at the end-effector's initial position.
     model = viewer.model
@@ -187,8 +187,8 @@ def test_closing_the_window_ends_the_run_at_that_time(scenario1: Scenario) -> No
     """is_running false at the 6th sync: the run ends there, closed_at its time, no error."""
     summary, viewer, _, _ = _fake_run(scenario1, 1.0, 2.0, open_syncs=5)
     assert len(viewer.shown) == 5
-    assert summary["closed_at"] == pytest.approx(5 / 60, abs=scenario1.dt)
-    assert summary["t_simulated"] == summary["closed_at"] and viewer.closed
+    assert summary.closed_at == pytest.approx(5 / 60, abs=scenario1.dt)
+    assert summary.t_simulated == summary.closed_at and viewer.closed
 
 
 def test_view_refuses_a_speed_that_is_not_positive(capsys: pytest.CaptureFixture[str]) -> None:

@@ -61,8 +61,8 @@ def bench_render(
                 snapshots: list[mujoco.MjData] = []
                 out = Path(folder) / "bench.mp4"
                 summary = render_run(scenario, out, options, renderer, snapshots)
-                pipeline = min(pipeline, summary["frames_s"])
-                whole = min(whole, summary["wall_s"])
+                pipeline = min(pipeline, summary.frames_s)
+                whole = min(whole, summary.wall_s)
                 start = time.perf_counter()
                 for data in snapshots:
                     renderer.update_scene(data, camera=camera)

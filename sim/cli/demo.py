@@ -36,14 +36,16 @@ def main(args: argparse.Namespace) -> int:
             f"({c.max_ee_deviation_after_settle:.3g} m after t = {c.settle_time} s), "
             f"same scheme {c.same_scheme_max_deviation:.3g} m"
         )
-    for video in result.videos.values():
-        preview = video["preview"]
+    for video, preview in result.videos.values():
+        offsets = video.ghost_offset_px
+        ghost = (
+            "" if offsets is None else f", the ghost at most {max(offsets):.1f} px from the arm"
+        )
         print(
-            f"video {video['path']}: {video['frames']} frames, "
-            f"contacts shown in {video['contact_frames']}, the ghost at most "
-            f"{max(video['ghost_offset_px']):.1f} px from the arm; preview {preview['path']}: "
-            f"{preview['frames']} frames, {preview['size'][0]}x{preview['size'][1]} at "
-            f"{preview['fps']} fps, {preview['bytes']} bytes"
+            f"video {video.path}: {video.frames} frames, "
+            f"contacts shown in {video.contact_frames}{ghost}; preview {preview.path}: "
+            f"{preview.frames} frames, {preview.size[0]}x{preview.size[1]} at "
+            f"{preview.fps} fps, {preview.bytes} bytes"
         )
     print(table(result.rows))
     print(f"outputs in {args.out}")

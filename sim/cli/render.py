@@ -14,6 +14,7 @@ from sim.laws import law_names
 from sim.outputs.names import end_time, join, number
 from sim.outputs.video import RenderOptions, render_scenario
 from sim.outputs.video.options import CAMERAS
+from sim.outputs.video.render import VideoSummary
 from sim.scenario import Scenario
 
 
@@ -87,7 +88,7 @@ def main(args: argparse.Namespace) -> int:
     check_outputs({"--out": out}, scenario)
     summary = render_scenario(scenario, out, options)
     _print(out, summary)
-    return 0 if summary["stop"] is None else 1
+    return 0 if summary.stop is None else 1
 
 
 def panels() -> tuple[str, ...]:
@@ -104,6 +105,11 @@ def _panels(args: argparse.Namespace) -> tuple[str, str]:
         raise OptionError(f"--compare takes two of {', '.join(panels())} as A,B, got '{text}'")
     if names[0] == names[1]:
         raise OptionError(f"--compare {text}: the same run twice; give two different panels")
+    if len({n in VARIANTS for n in names}) == 2:
+        raise OptionError(
+            f"--compare {text}: two panels differ in one thing, give two variants "
+            f"({', '.join(VARIANTS)}) or two laws ({', '.join(law_names())})"
+        )
     for flag, choices in (("--avoidance", VARIANTS), ("--law", law_names())):
         if getattr(args, flag[2:]) is not None and set(names) & set(choices):
             raise OptionError(
@@ -128,14 +134,14 @@ def _side_by_side(
         out = RENDERS / default_name(scenario, options, names)
     check_outputs({"--out": out}, scenario)
     summary = render_side_by_side([_panel(scenario, n) for n in names], out, options)
-    width, height = summary["size"]
+    width, height = summary.size
     print(
-        f"{out}: {summary['frames']} frames {width}x{height} at {summary['fps']:g} fps, "
+        f"{out}: {summary.frames} frames {width}x{height} at {options.fps:g} fps, "
         f"{names[0]} left, {names[1]} right"
     )
-    for name, panel in zip(names, summary["panels"], strict=True):
+    for name, panel in zip(names, summary.panels, strict=True):
         _print(Path(f"  {name}"), panel)
-    return 0 if all(p["stop"] is None for p in summary["panels"]) else 1
+    return 0 if all(p.stop is None for p in summary.panels) else 1
 
 
 def default_name(scenario: Scenario, options: RenderOptions, panels: tuple[str, ...]) -> str:
@@ -162,14 +168,14 @@ def default_name(scenario: Scenario, options: RenderOptions, panels: tuple[str, 
     return join(name, variant, law, "video", *tokens) + ".mp4"
 
 
-def _print(label: Path, summary: dict[str, Any]) -> None:
-    width, height = summary["size"]
+def _print(label: Path, summary: VideoSummary) -> None:
+    width, height = summary.size
     print(
-        f"{label}: {summary['frames']} frames {width}x{height} at {summary['fps']:g} fps, "
-        f"t = 0..{summary['t_simulated']:g} s simulated, contacts {summary['contact_count']} "
-        f"(shown in {summary['contact_frames']} frames)"
+        f"{label}: {summary.frames} frames {width}x{height} at {summary.fps:g} fps, "
+        f"t = 0..{summary.t_simulated:g} s simulated, contacts {summary.contact_count} "
+        f"(shown in {summary.contact_frames} frames)"
     )
-    if summary["ghost_offset_px"] is not None:
-        print(f"  ghost: at most {max(summary['ghost_offset_px']):.1f} px from the arm")
-    if summary["stop"]:
-        print(f"  STOPPED: {summary['stop']['message']}")
+    if summary.ghost_offset_px is not None:
+        print(f"  ghost: at most {max(summary.ghost_offset_px):.1f} px from the arm")
+    if summary.stop is not None:
+        print(f"  STOPPED: {summary.stop.message}")

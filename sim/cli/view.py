@@ -33,20 +33,20 @@ def main(args: argparse.Namespace) -> int:
     t_final = scenario.t_final if args.t_final is None else args.t_final
     require_at_most("t_final / speed", t_final / args.speed, MAX_VIEW_WALL, "s of wall time")
     summary = view_scenario(scenario, speed=args.speed, t_final=args.t_final)
-    if summary["closed_at"] is not None:
-        print(f"the window was closed at t = {summary['closed_at']:.3f} s")
+    if summary.closed_at is not None:
+        print(f"the window was closed at t = {summary.closed_at:.3f} s")
         return 0
     print(
-        f"{scenario.name}: t = 0..{summary['t_simulated']:g} s simulated in "
-        f"{summary['wall_s']:.2f} s at x{args.speed:g}, {summary['steps']} physics steps, "
-        f"{summary['syncs']} syncs, {summary['trail_points']} trail points, "
-        f"contacts {summary['contact_count']}"
+        f"{scenario.name}: t = 0..{summary.t_simulated:g} s simulated in "
+        f"{summary.wall_s:.2f} s at x{args.speed:g}, {summary.steps} physics steps, "
+        f"{summary.syncs} syncs, {summary.trail_points} trail points, "
+        f"contacts {summary.contact_count}"
     )
-    if summary["restarts"]:
+    if summary.restarts:
         print(
-            f"  behind schedule {summary['restarts']} times by over {MAX_LAG:g} s: "
+            f"  behind schedule {summary.restarts} times by over {MAX_LAG:g} s: "
             f"the physics ran slower than x{args.speed:g}"
         )
-    if summary["stop"]:
-        print(f"  STOPPED: {summary['stop']['message']}")
-    return 0 if summary["stop"] is None else 1
+    if summary.stop is not None:
+        print(f"  STOPPED: {summary.stop.message}")
+    return 0 if summary.stop is None else 1

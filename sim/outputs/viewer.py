@@ -21,6 +21,7 @@ import threading
 import time
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import mujoco
@@ -32,6 +33,7 @@ from sim.errors import BackendError
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.scene import KEYFRAME, build_model
 from sim.scenario import Scenario
+from sim.stop import Stop
 from sim.trajectory import Contact
 
 SYNC_RATE = 60.0  # viewer syncs per wall-clock second [1/s]: a monitor's refresh
@@ -301,6 +303,37 @@ class LiveView:
         self.anchor = (t, now)
 
 
+@dataclass(frozen=True)
+class ViewSummary:
+    """A live run in the viewer.
+
+    Attributes:
+        t_simulated: The last step's time [s].
+        steps: Physics steps watched.
+        syncs: Times the window was updated.
+        trail_points: Points of the trail at the end.
+        trail_thinned: Times the trail was halved to stay within `MAX_TRAIL`.
+        restarts: Times pacing fell `MAX_LAG` behind and started again.
+        contact_count: Physics steps with a contact.
+        stop: Why the run ended early, or None.
+        closed_at: Simulated time at which the window was closed [s], or None.
+        wall_s: From the first sync, when pacing starts, to the end [s].
+        slept_s: Of it, asleep [s].
+    """
+
+    t_simulated: float
+    steps: int
+    syncs: int
+    trail_points: int
+    trail_thinned: int
+    restarts: int
+    contact_count: int
+    stop: Stop | None
+    closed_at: float | None
+    wall_s: float
+    slept_s: float
+
+
 def view_scenario(
     scenario: Scenario,
     speed: float = 1.0,
@@ -308,7 +341,7 @@ def view_scenario(
     launch: Launcher = passive_viewer,
     clock: Callable[[], float] = time.perf_counter,
     sleep: Callable[[float], None] = time.sleep,
-) -> dict[str, Any]:
+) -> ViewSummary:
     """Run `scenario` in dynamic mode, shown live in a viewer, until t_final or the
     window closes.
 
@@ -321,12 +354,7 @@ def view_scenario(
         sleep: Waits the given wall-clock time [s].
 
     Returns:
-        t_simulated (the last step's time) [s], steps (physics steps watched), syncs,
-        trail_points, trail_thinned (times the trail was halved to stay within
-        MAX_TRAIL), restarts (times pacing fell MAX_LAG behind), contact_count (active
-        contacts over all steps), stop (why the run ended early, or None), closed_at
-        (simulated time the window was closed [s], or None), wall_s (from the first
-        sync, when pacing starts, to the end) and slept_s (of it, asleep) [s].
+        What was shown and how it was paced.
 
     Raises:
         NoDisplay: No window can be opened.
@@ -348,25 +376,25 @@ def view_scenario(
             trajectory = simulate_dynamic(
                 scenario, scenario.control_law(), t_final, dynamic, observer=live
             )
-            stop = None if trajectory.stop is None else trajectory.stop.to_json()
+            stop = trajectory.stop
         except WindowClosed as closed:
             closed_at = closed.t
         wall = 0.0 if live.started is None else clock() - live.started
     finally:
         viewer.close()
-    return {
-        "t_simulated": live.t,
-        "steps": live.steps,
-        "syncs": live.syncs,
-        "trail_points": len(live.points),
-        "trail_thinned": live.thinned,
-        "restarts": live.restarts,
-        "contact_count": live.contact_count,
-        "stop": stop,
-        "closed_at": closed_at,
-        "wall_s": wall,
-        "slept_s": live.slept,
-    }
+    return ViewSummary(
+        t_simulated=live.t,
+        steps=live.steps,
+        syncs=live.syncs,
+        trail_points=len(live.points),
+        trail_thinned=live.thinned,
+        restarts=live.restarts,
+        contact_count=live.contact_count,
+        stop=stop,
+        closed_at=closed_at,
+        wall_s=wall,
+        slept_s=live.slept,
+    )
 
 
 def _set_up(viewer: Viewer, model: mujoco.MjModel) -> None:

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from sim.common import VARIANTS
 from sim.outputs.figure import arm_figure, save_figure
 from sim.outputs.files import write_json
 from sim.outputs.names import output_stem
 from sim.outputs.video import RenderOptions, render_scenario
-from sim.outputs.video.preview import write_preview
+from sim.outputs.video.preview import PreviewSummary, write_preview
+from sim.outputs.video.render import VideoSummary
 from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, Scenario, load_scenario
 from sim.studies.compare import compare, output_paths
@@ -98,12 +98,12 @@ class DemoResult:
     Attributes:
         rows: One row of the summary table per run (`table`).
         comparisons: Per "NAME-VARIANT", the kinematic-against-dynamic comparison.
-        videos: Per scenario, its video's summary with its preview's (`preview`).
+        videos: Per scenario, its video and the video's animated preview.
     """
 
     rows: list[list[str]]
     comparisons: dict[str, Comparison]
-    videos: dict[str, dict[str, Any]]
+    videos: dict[str, tuple[VideoSummary, PreviewSummary]]
 
 
 def demo(out: Path) -> DemoResult:
@@ -118,7 +118,7 @@ def demo(out: Path) -> DemoResult:
     """
     rows = []
     comparisons: dict[str, Comparison] = {}
-    videos: dict[str, Any] = {}
+    videos = {}
     for name in BUILTIN:
         scenario = load_scenario(name)
         paths = _names(scenario, out)
@@ -137,5 +137,5 @@ def demo(out: Path) -> DemoResult:
                 comparisons[f"{name}-{variant}"] = compare(s, out, dynamic=dynamic.trajectory)
         stills = {STILL_AT[name]: paths["still"]}
         video = render_scenario(scenario, paths["video"], VIDEOS[name], stills)
-        videos[name] = video | {"preview": write_preview(Path(video["path"]), paths["preview"])}
+        videos[name] = (video, write_preview(video.path, paths["preview"]))
     return DemoResult(rows, comparisons, videos)

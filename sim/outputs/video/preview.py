@@ -15,8 +15,8 @@ flicker and costs several times the bytes.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -46,17 +46,36 @@ KEPT_RGB: tuple[RGB, ...] = (
 )
 
 
+@dataclass(frozen=True)
+class PreviewSummary:
+    """An animated preview.
+
+    Attributes:
+        path: The GIF.
+        frames: Its frames.
+        size: (width, height) [px].
+        fps: Its frame rate [1/s].
+        bytes: Its size on disk.
+    """
+
+    path: Path
+    frames: int
+    size: tuple[int, int]
+    fps: int
+    bytes: int
+
+
 def write_preview(
     video: Path,
     out: Path,
     width: int = PREVIEW_WIDTH,
     fps: int = PREVIEW_FPS,
     seconds: float = PREVIEW_SECONDS,
-) -> dict[str, Any]:
+) -> PreviewSummary:
     """The first `seconds` of `video` as a GIF at `fps` and `width`, looping.
 
     Returns:
-        path, frames, size [px] (width, height), fps [1/s] and bytes.
+        What was written.
 
     Raises:
         OutputError: The GIF would exceed `MAX_PREVIEW_BYTES` (nothing is written).
@@ -94,10 +113,4 @@ def write_preview(
         size = tmp.stat().st_size
         if size > MAX_PREVIEW_BYTES:
             raise OutputError(f"preview {out} would be {size} bytes; allowed: {MAX_PREVIEW_BYTES}")
-    return {
-        "path": str(out),
-        "frames": len(images),
-        "size": [width, height],
-        "fps": fps,
-        "bytes": size,
-    }
+    return PreviewSummary(out, len(images), (width, height), fps, size)

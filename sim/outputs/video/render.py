@@ -10,7 +10,6 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import mujoco
 import numpy as np
@@ -28,6 +27,7 @@ from sim.outputs.video.scene import open_renderer, render_model
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
+from sim.stop import Stop
 from sim.trajectory import Trajectory
 
 
@@ -36,7 +36,7 @@ def render_scenario(
     out: Path,
     options: RenderOptions | None = None,
     stills: Mapping[float, Path] | None = None,
-) -> dict[str, Any]:
+) -> VideoSummary:
     """Render a dynamic run of `scenario` to an MP4 file.
 
     Args:
@@ -47,13 +47,8 @@ def render_scenario(
             the frame nearest that time, exactly as it went to the encoder.
 
     Returns:
-        path, frames, size [px], fps [1/s], speed, t_simulated [s], contact_count (active
-        contacts over all steps, as in the run report), contact_frames (frames showing a
-        contact), contact_intervals ([start, end] of each contact episode [s]), stop (why
-        the run ended early, or None), wall_s (wall-clock time of the whole loop, physics
-        included) and frames_s (of taking the frames: rendering, painting, encoding, the
-        encoder's flush) [s], ghost_offset_px (per frame, the largest image distance
-        between the ghost's and the arm's elbow or end-effector [px]; None without one).
+        What the video shows and what it took; its ghost offset is, per frame, the
+        largest image distance between the ghost's and the arm's elbow or end-effector.
 
     Raises:
         OptionError: A size beyond the model's offscreen buffer.
@@ -70,7 +65,7 @@ def render_run(
     renderer: mujoco.Renderer | None = None,
     snapshots: list[mujoco.MjData] | None = None,
     stills: Mapping[float, Path] | None = None,
-) -> dict[str, Any]:
+) -> VideoSummary:
     """`render_scenario`, on a renderer of the caller's if given, keeping MjData if asked.
 
     Args:
@@ -166,24 +161,60 @@ class Take:
     wall_s: float
     ghost: bool
 
-    def summary(self, out: Path, options: RenderOptions, flush_s: float) -> dict[str, Any]:
+    def summary(self, out: Path, options: RenderOptions, flush_s: float) -> VideoSummary:
         """What `render_scenario` returns; `flush_s` the encoder's flush after the loop [s]."""
         trajectory, recorder = self.trajectory, self.recorder
-        return {
-            "path": str(out),
-            "frames": recorder.frames,
-            "size": [options.width, options.height],
-            "fps": options.fps,
-            "speed": options.speed,
-            "t_simulated": float(trajectory.t[-1]),
-            "contact_count": len(trajectory.contacts),
-            "contact_frames": recorder.contact_frames,
-            "contact_intervals": [[e.start, e.end] for e in trajectory.contact_episodes],
-            "stop": None if trajectory.stop is None else trajectory.stop.to_json(),
-            "wall_s": self.wall_s + flush_s,
-            "frames_s": recorder.frame_s + flush_s,
-            "ghost_offset_px": recorder.ghost_px if self.ghost else None,
-        }
+        return VideoSummary(
+            path=out,
+            frames=recorder.frames,
+            size=(options.width, options.height),
+            fps=options.fps,
+            speed=options.speed,
+            t_simulated=float(trajectory.t[-1]),
+            contact_count=len(trajectory.contacts),
+            contact_frames=recorder.contact_frames,
+            contact_intervals=[(e.start, e.end) for e in trajectory.contact_episodes],
+            stop=trajectory.stop,
+            wall_s=self.wall_s + flush_s,
+            frames_s=recorder.frame_s + flush_s,
+            ghost_offset_px=recorder.ghost_px if self.ghost else None,
+        )
+
+
+@dataclass(frozen=True)
+class VideoSummary:
+    """A rendered video: what it shows and what it took.
+
+    Attributes:
+        path: The MP4.
+        frames: Frames written.
+        size: (width, height) [px].
+        fps: Frame rate [1/s].
+        speed: Simulated seconds per video second.
+        t_simulated: Where the run ended [s].
+        contact_count: Physics steps with a contact.
+        contact_frames: Frames that show one.
+        contact_intervals: (start, end) of each contact episode [s].
+        stop: Why the run stopped early, or None.
+        wall_s: Wall-clock time of the loop, physics and frames, and the encoder's flush [s].
+        frames_s: Of that, the frames' share: render, trail, text, encoding [s].
+        ghost_offset_px: Per frame, how far the kinematic ghost is from the arm [px]; None
+            without a ghost.
+    """
+
+    path: Path
+    frames: int
+    size: tuple[int, int]
+    fps: float
+    speed: float
+    t_simulated: float
+    contact_count: int
+    contact_frames: int
+    contact_intervals: list[tuple[float, float]]
+    stop: Stop | None
+    wall_s: float
+    frames_s: float
+    ghost_offset_px: list[float] | None
 
 
 def film(

@@ -15,7 +15,7 @@ import shutil
 import tempfile
 import time
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +25,7 @@ from sim.errors import OptionError, OutputError
 from sim.outputs.files import atomic_path
 from sim.outputs.video.encoder import Feeder, encoder
 from sim.outputs.video.options import Image, RenderOptions
-from sim.outputs.video.render import Plan, check_mp4, film, reach_of
+from sim.outputs.video.render import Plan, VideoSummary, check_mp4, film, reach_of
 from sim.scenario import Scenario
 
 
@@ -78,7 +78,7 @@ class _Joined:
 
 def render_side_by_side(
     panels: Sequence[Scenario], out: Path, options: RenderOptions
-) -> dict[str, Any]:
+) -> SideBySideSummary:
     """Render two runs side by side into one MP4 (module docstring).
 
     Args:
@@ -88,8 +88,7 @@ def render_side_by_side(
             speed, camera, ghost and progress bar.
 
     Returns:
-        path, frames, size [px], fps [1/s], speed, and per panel (left, right) its
-        summary as `render_scenario` gives it (frames, contacts, stop, ghost offsets...).
+        The whole video, and each panel's summary as `render_scenario` gives it.
 
     Raises:
         OptionError: Not two panels, or a width that does not split into two even halves.
@@ -135,11 +134,22 @@ def render_side_by_side(
                 joined.finish()
                 flush = time.perf_counter()
             flush_s = time.perf_counter() - flush
-    return {
-        "path": str(out),
-        "frames": joined.count,
-        "size": [options.width, options.height],
-        "fps": options.fps,
-        "speed": options.speed,
-        "panels": [first.summary(out, half, 0.0), second.summary(out, half, flush_s)],
-    }
+    panels_made = (first.summary(out, half, 0.0), second.summary(out, half, flush_s))
+    return SideBySideSummary(out, joined.count, (options.width, options.height), panels_made)
+
+
+@dataclass(frozen=True)
+class SideBySideSummary:
+    """A side-by-side video.
+
+    Attributes:
+        path: The MP4.
+        frames: Frames written.
+        size: The whole frame's (width, height) [px].
+        panels: The left and the right run's summaries, each of its own half.
+    """
+
+    path: Path
+    frames: int
+    size: tuple[int, int]
+    panels: tuple[VideoSummary, VideoSummary]

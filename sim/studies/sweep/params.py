@@ -118,7 +118,7 @@ class ParameterSweep:
 
     @property
     def kind(self) -> str:
-        """"alpha" or "beta": which of the law's parameters this sweep varies."""
+        """ "alpha" or "beta": which of the law's parameters this sweep varies."""
         return "alpha" if self.column is None else "beta"
 
     @property
