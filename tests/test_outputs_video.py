@@ -230,9 +230,9 @@ def test_an_encoder_that_fails_is_one_line_and_leaves_no_file(
 def test_the_benchmark_reports_both_rates_in_the_same_units(scenario2: Scenario) -> None:
     """bench_render gives finite, positive frame rates and their ratio for a few frames."""
     result = bench_render(scenario2, frames=3, width=32, height=24)
-    assert result["frames"] == 3
+    assert result.frames == 3
     for key in ("bare_fps", "pipeline_fps", "ratio", "with_physics_fps", "with_physics_ratio"):
-        assert math.isfinite(result[key]) and result[key] > 0
+        assert math.isfinite(getattr(result, key)) and getattr(result, key) > 0
 
 
 def test_render_options_name_the_option_that_is_wrong() -> None:

@@ -17,9 +17,9 @@ def test_the_dynamic_benchmark_replays_the_closed_loop_and_times_every_part(
 ) -> None:
     """Both bare loops retrace the closed loop (else it raises); every figure is > 0."""
     result = bench_dynamic(scenario2.with_variant(variant), t_final=2.0, repeats=1)
-    assert result["steps"] == 2000
-    assert result["contact_steps"] == (341 if variant == "paper" else 0)
-    assert set(result["us_per_step"]) == {
+    assert result.steps == 2000
+    assert result.contact_steps == (341 if variant == "paper" else 0)
+    assert set(result.us_per_step) == {
         "bare_mj_step",
         "bare_mj_step_compiled",
         "closed_loop",
@@ -29,7 +29,7 @@ def test_the_dynamic_benchmark_replays_the_closed_loop_and_times_every_part(
         "mj_inverse",
         "control_law_batch",
     }
-    assert all(v > 0 for v in result["us_per_step"].values())
+    assert all(v > 0 for v in result.us_per_step.values())
 
 
 def test_the_batch_way_takes_the_physics_maps_steps(scenario2: Scenario) -> None:
@@ -45,7 +45,7 @@ def test_the_batch_way_takes_the_physics_maps_steps(scenario2: Scenario) -> None
     other = batch_way(s, q0, 0.5, threads=1)
     steps = [r.steps for r in m.runs]
     assert min(steps) < 500 == max(steps)  # some stop early, some run to the end
-    assert other["steps"] == sum(steps)
+    assert other.steps == sum(steps)
 
 
 def test_the_laws_benchmark_times_both_laws_on_the_physics_loop(scenario2: Scenario) -> None:
@@ -54,8 +54,8 @@ def test_the_laws_benchmark_times_both_laws_on_the_physics_loop(scenario2: Scena
     from sim.bench.physics import bench_laws
 
     r = bench_laws(scenario2.with_variant("clearance"), t_final=0.2, repeats=1)
-    assert r["steps"] == 200 and all(v > 0 for v in r["us_per_step"].values())
-    assert r["us_per_step"]["cbf"] > r["us_per_step"]["lyapunov_compiled"]
+    assert r.steps == 200 and all(v > 0 for v in r.us_per_step.values())
+    assert r.us_per_step["cbf"] > r.us_per_step["lyapunov_compiled"]
 
 
 @pytest.mark.parametrize(
@@ -91,7 +91,11 @@ def test_the_map_benchmark_prints_its_targets_and_writes_its_figures(
 
 @pytest.mark.parametrize(
     "argv",
-    [["bench", "--avoidance", "clearance"], ["bench", "--map", "--physics-map"]],
+    [
+        ["bench", "--avoidance", "clearance"],
+        ["bench", "--map", "--physics-map"],
+        ["bench", "--physics-map", "--grid", "3", "--workers", "1000"],
+    ],
 )
 def test_a_benchmark_flag_it_does_not_use_is_one_line_and_exit_2(
     argv: list[str], capsys: pytest.CaptureFixture[str]

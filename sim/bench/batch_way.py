@@ -23,17 +23,17 @@ import mujoco.batch
 import numpy as np
 
 from controller import forward_kinematics
+from sim.bench.results import BatchTiming
 from sim.common import Array
 from sim.physics.loop import DynamicOptions, prepare
 from sim.scenario import Scenario
 
 
-def batch_way(scenario: Scenario, q0: Array, t_final: float, threads: int) -> dict[str, float]:
+def batch_way(scenario: Scenario, q0: Array, t_final: float, threads: int) -> BatchTiming:
     """Step every start (at rest at q0 (n, 2) [rad]) to t_final on one `Batch`.
 
     Returns:
-        wall_s, the time of the loop [s]; steps, the simulation-steps taken; law_s, the
-        part spent in the law [s].
+        The loop's wall time, the steps taken and the part spent in the law.
     """
     model, _ = prepare(scenario, DynamicOptions(dt=scenario.dt))
     controller = scenario.controller()
@@ -63,4 +63,4 @@ def batch_way(scenario: Scenario, q0: Array, t_final: float, threads: int) -> di
         ctrl[active, 1] = (m[:, 1] * u[:, 0] + m[:, 2] * u[:, 1] + b[:, 1]) / gear[1]
         batch.step(ids=active, stage=velocity)
         steps += len(active)
-    return {"wall_s": time.perf_counter() - start, "steps": steps, "law_s": law}
+    return BatchTiming(time.perf_counter() - start, steps, law)

@@ -12,12 +12,22 @@ import time
 from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
 
 from controller import LyapunovController
 from sim.bench.batch_way import batch_way
+from sim.bench.results import (
+    BatchedTolerances,
+    BatchWay,
+    Disagreement,
+    Machine,
+    MapBench,
+    MapTiming,
+    PhysicsMapBench,
+    SampleTiming,
+    Tolerances,
+)
 from sim.common import Array
 from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.integrate.each import integrate_each
@@ -43,7 +53,7 @@ def bench_sweep(
     seed: int = 0,
     options: SweepOptions | None = None,
     bars: Bars = _no_bars,
-) -> dict[str, Any]:
+) -> MapBench:
     """Time a batched map of `points` states at rest against per-trajectory LSODA runs.
 
     The map's grid is the smallest n x n whose inside cells number at least `points`;
@@ -98,56 +108,52 @@ def bench_sweep(
     per_map = map_wall / len(x0)
     per_ref = ref_wall / len(pick)
     per_matched = matched_wall / len(pick)
-    return {
-        "scenario": scenario.name,
-        "avoidance": scenario.variant,
-        "t_final": batch.t_final,
-        "batched": {
-            "method": batch.method,
-            "rtol": batch.rtol,
-            "atol": batch.atol,
-            "settle": batch.settle,
-        },
-        "reference": {"method": "LSODA", "rtol": RTOL, "atol": ATOL},
-        "matched_reference": {"method": "LSODA", "rtol": batch.rtol, "atol": batch.atol},
-        "map": {
-            "points": len(x0),
-            "wall_s": round(map_wall, 3),
-            "per_trajectory_ms": round(1e3 * per_map, 4),
-            "counts": mapped.counts(),
-            "steps_mean": round(float(mapped.steps.mean()), 1),
-            "peak_rss_MiB": round(peak_rss / 2**20, 1),
-        },
-        "sample": {
-            "points": len(pick),
-            "seed": seed,
-            "reference_wall_s": round(ref_wall, 3),
-            "reference_per_trajectory_ms": round(1e3 * per_ref, 3),
-            "matched_reference_wall_s": round(matched_wall, 3),
-            "matched_reference_per_trajectory_ms": round(1e3 * per_matched, 3),
-            "matched_reference_outcome_agreement": round(
+    disagreements = [
+        Disagreement(
+            np.degrees(q[pick[i]]).round(4).tolist(),
+            OUTCOMES[mapped.outcome[pick[i]]],
+            OUTCOMES[reference.outcome[i]],
+        )
+        for i in np.flatnonzero(~agree)
+    ]
+    return MapBench(
+        scenario=scenario.name,
+        avoidance=scenario.variant,
+        t_final=batch.t_final,
+        batched=BatchedTolerances(batch.method, batch.rtol, batch.atol, batch.settle),
+        reference=Tolerances("LSODA", RTOL, ATOL),
+        matched_reference=Tolerances("LSODA", batch.rtol, batch.atol),
+        map=MapTiming(
+            points=len(x0),
+            wall_s=round(map_wall, 3),
+            per_trajectory_ms=round(1e3 * per_map, 4),
+            counts=mapped.counts(),
+            steps_mean=round(float(mapped.steps.mean()), 1),
+            peak_rss_MiB=round(peak_rss / 2**20, 1),
+        ),
+        sample=SampleTiming(
+            points=len(pick),
+            seed=seed,
+            reference_wall_s=round(ref_wall, 3),
+            reference_per_trajectory_ms=round(1e3 * per_ref, 3),
+            matched_reference_wall_s=round(matched_wall, 3),
+            matched_reference_per_trajectory_ms=round(1e3 * per_matched, 3),
+            matched_reference_outcome_agreement=round(
                 float((matched.outcome == reference.outcome).mean()), 4
             ),
-            "batched_alone_wall_s": round(sample_wall, 3),
-            "reference_counts": reference.counts(),
-            "outcome_agreement": round(float(agree.mean()), 4),
-            "disagreements": [
-                {
-                    "theta_deg": np.degrees(q[pick[i]]).round(4).tolist(),
-                    "batched": OUTCOMES[mapped.outcome[pick[i]]],
-                    "reference": OUTCOMES[reference.outcome[i]],
-                }
-                for i in np.flatnonzero(~agree)
-            ],
-            "time_to_reach_max_diff_s": round(float(ttr_diff.max()), 4) if ttr_diff.size else None,
-            "final_state_max_diff": float(final_diff.max()),
-            "final_state_median_diff": float(np.median(final_diff)),
-        },
-        "speedup_per_trajectory": round(per_matched / per_map, 1),
-        "speedup_sample_alone": round(matched_wall / sample_wall, 1),
-        "speedup_per_trajectory_against_tight": round(per_ref / per_map, 1),
-        "machine": {"cpus": _cpus(), "load_1min": round(_load(), 2)},
-    }
+            batched_alone_wall_s=round(sample_wall, 3),
+            reference_counts=reference.counts(),
+            outcome_agreement=round(float(agree.mean()), 4),
+            disagreements=disagreements,
+            time_to_reach_max_diff_s=round(float(ttr_diff.max()), 4) if ttr_diff.size else None,
+            final_state_max_diff=float(final_diff.max()),
+            final_state_median_diff=float(np.median(final_diff)),
+        ),
+        speedup_per_trajectory=round(per_matched / per_map, 1),
+        speedup_sample_alone=round(matched_wall / sample_wall, 1),
+        speedup_per_trajectory_against_tight=round(per_ref / per_map, 1),
+        machine=_machine(),
+    )
 
 
 def _bench_configurations(
@@ -170,19 +176,16 @@ def _peak_rss_bytes() -> int:
     return int(peak) * (1 if sys.platform == "darwin" else 1024)
 
 
-def _cpus() -> int:
-    return (
-        len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    )
-
-
-def _load() -> float:
-    return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+def _machine() -> Machine:
+    """The CPUs this process may use and the 1-minute load now."""
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return Machine(cpus or 1, round(load, 2))
 
 
 def bench_physics(
     scenario: Scenario, grid: int = 50, t_final: float = 10.0, workers: int = 2
-) -> dict[str, Any]:
+) -> PhysicsMapBench:
     """A physics map timed against its floor, on 1 and `workers` processes and on Dask.
 
     The floor is the map's physics steps (each run's own, early stops included) times a
@@ -203,7 +206,7 @@ def bench_physics(
     from sim.studies.sweep.physics import physics_map
 
     tolerance = SweepOptions().tolerance
-    bare_us = bench_dynamic(scenario, t_final=2.0, repeats=3)["us_per_step"]["bare_mj_step"]
+    bare_us = bench_dynamic(scenario, t_final=2.0, repeats=3).us_per_step["bare_mj_step"]
     wall: dict[str, float] = {}
     for n in (1, workers):
         start = time.perf_counter()
@@ -220,27 +223,28 @@ def bench_physics(
     floor = steps * bare_us * 1e-6 / workers
     q0 = grid_configurations(mapped.theta1, mapped.theta2)[mapped.inside.ravel()]
     other = batch_way(scenario, q0, t_final, workers)
-    return {
-        "scenario": scenario.name,
-        "avoidance": scenario.variant,
-        "grid": grid,
-        "cells": len(mapped.runs),
-        "t_final": t_final,
-        "workers": workers,
-        "steps": steps,
-        "bare_mj_step_us": round(bare_us, 3),
-        "floor_s": round(floor, 3),
-        "wall_s": {k: round(v, 3) for k, v in wall.items()},
-        "over_floor": round(wall[str(workers)] / floor, 3),
-        "scaling_efficiency": round(wall["1"] / (workers * wall[str(workers)]), 3),
-        "dask_over_local": round(wall["dask"] / wall[str(workers)], 3),
-        "mujoco_batch": {
-            "threads": workers,
-            "steps": other["steps"],
-            "wall_s": round(other["wall_s"], 3),
-            "law_s": round(other["law_s"], 3),
-            "over_local": round(other["wall_s"] / wall[str(workers)], 3),
-        },
-        "counts": mapped.counts(),
-        "machine": {"cpus": _cpus(), "load_1min": round(_load(), 2)},
-    }
+    local = wall[str(workers)]
+    return PhysicsMapBench(
+        scenario=scenario.name,
+        avoidance=scenario.variant,
+        grid=grid,
+        cells=len(mapped.runs),
+        t_final=t_final,
+        workers=workers,
+        steps=steps,
+        bare_mj_step_us=round(bare_us, 3),
+        floor_s=round(floor, 3),
+        wall_s={k: round(v, 3) for k, v in wall.items()},
+        over_floor=round(local / floor, 3),
+        scaling_efficiency=round(wall["1"] / (workers * local), 3),
+        dask_over_local=round(wall["dask"] / local, 3),
+        mujoco_batch=BatchWay(
+            threads=workers,
+            steps=other.steps,
+            wall_s=round(other.wall_s, 3),
+            law_s=round(other.law_s, 3),
+            over_local=round(other.wall_s / local, 3),
+        ),
+        counts=mapped.counts(),
+        machine=_machine(),
+    )

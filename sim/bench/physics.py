@@ -12,7 +12,6 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from typing import Any
 
 import mujoco
 import numba
@@ -22,6 +21,13 @@ from controller import forward_kinematics
 from controller.compiled import affine_one, fk_one, law
 from controller.law import ControlLaw
 from sim.bench import qp_solvers
+from sim.bench.results import (
+    DynamicBench,
+    LawsBench,
+    ParallelBench,
+    SolversBench,
+    StartupBench,
+)
 from sim.common import REACH_TOLERANCE, Array
 from sim.errors import OptionError
 from sim.physics import compiled, loop
@@ -58,7 +64,7 @@ def _law_each(
     return total
 
 
-def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> dict[str, Any]:
+def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> DynamicBench:
     """Per-step cost of the closed loop and of its parts, against bare mj_step.
 
     The bare loops replay the closed loop's own torques open loop, so that they step
@@ -145,21 +151,21 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
     us = {name: 1e6 * seconds / n for name, seconds in best.items()}
     us["control_law_call"] = 1e6 * best["control_law_call"] / len(states[:: max(1, n // 2000)])
     us["control_law_batch"] = 1e6 * best["control_law_batch"] / len(batch)
-    return {
-        "scenario": scenario.name,
-        "avoidance": scenario.variant,
-        "steps": n,
-        "contact_steps": len(reference.contacts),
-        "us_per_step": us,
-        "closed_loop_over_bare": us["closed_loop"] / us["bare_mj_step"],
-        "closed_loop_over_compiled_bare": us["closed_loop"] / us["bare_mj_step_compiled"],
-        "control_law_over_bare": us["control_law"] / us["bare_mj_step"],
-        "batched_control_law_over_bare": us["control_law_batch"] / us["bare_mj_step"],
-        "batch_size": len(batch),
-    }
+    return DynamicBench(
+        scenario=scenario.name,
+        avoidance=scenario.variant,
+        steps=n,
+        contact_steps=len(reference.contacts),
+        us_per_step=us,
+        closed_loop_over_bare=us["closed_loop"] / us["bare_mj_step"],
+        closed_loop_over_compiled_bare=us["closed_loop"] / us["bare_mj_step_compiled"],
+        control_law_over_bare=us["control_law"] / us["bare_mj_step"],
+        batched_control_law_over_bare=us["control_law_batch"] / us["bare_mj_step"],
+        batch_size=len(batch),
+    )
 
 
-def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> dict[str, Any]:
+def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> LawsBench:
     """Cost per physics step of the CBF law against the paper's law, whole runs.
 
     The paper's law evaluated compiled (what runs it) and in Python at each step (as the
@@ -198,20 +204,20 @@ def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> d
     best = _fastest(runs, repeats)
     us = {name: 1e6 * seconds / n for name, seconds in best.items()}
     us["cbf_command"] = 1e6 * best["cbf_command"] / len(states)
-    return {
-        "scenario": scenario.name,
-        "avoidance": scenario.variant,
-        "steps": n,
-        "us_per_step": us,
-        "cbf_over_lyapunov_compiled": us["cbf"] / us["lyapunov_compiled"],
-        "cbf_over_lyapunov_python": us["cbf"] / us["lyapunov_python"],
-        "qp_solvers": _bench_solvers(cbf_scenario, t_final, 500.0, repeats),
-    }
+    return LawsBench(
+        scenario=scenario.name,
+        avoidance=scenario.variant,
+        steps=n,
+        us_per_step=us,
+        cbf_over_lyapunov_compiled=us["cbf"] / us["lyapunov_compiled"],
+        cbf_over_lyapunov_python=us["cbf"] / us["lyapunov_python"],
+        qp_solvers=_bench_solvers(cbf_scenario, t_final, 500.0, repeats),
+    )
 
 
 def _bench_solvers(
     scenario: Scenario, t_final: float, torque_limit: float, repeats: int
-) -> dict[str, Any]:
+) -> SolversBench:
     """Each solver over the filter's QPs of one run (`qp_solvers.filter_qps`)."""
     qps = qp_solvers.filter_qps(scenario, t_final, torque_limit)
     answers = qp_solvers.solve_all(qps)
@@ -221,16 +227,16 @@ def _bench_solvers(
         return lambda: _ignore([solver.call(*form) for form in forms])
 
     best = _fastest({name: each(s) for name, s in qp_solvers.SOLVERS.items()}, repeats)
-    return {
-        "torque_limit": torque_limit,
-        "qps": len(qps),
-        "rows": int(qps[0].G.shape[0]) if qps else 0,
-        "us_per_qp": {name: 1e6 * seconds / max(len(qps), 1) for name, seconds in best.items()},
-        "max_distance_to_daqp": {
+    return SolversBench(
+        torque_limit=torque_limit,
+        qps=len(qps),
+        rows=int(qps[0].G.shape[0]) if qps else 0,
+        us_per_qp={name: 1e6 * seconds / max(len(qps), 1) for name, seconds in best.items()},
+        max_distance_to_daqp={
             name: float(np.max(np.abs(u - answers["daqp"]), initial=0.0))
             for name, u in answers.items()
         },
-    }
+    )
 
 
 def _law_in_python(
@@ -249,7 +255,7 @@ def _ignore(_: object) -> None:
     """A timed call's result, dropped."""
 
 
-def bench_startup(scenario: str = "scenario2", repeats: int = 3) -> dict[str, Any]:
+def bench_startup(scenario: str = "scenario2", repeats: int = 3) -> StartupBench:
     """Wall time of `python -m sim run SCENARIO --mode dynamic`, start-up included.
 
     Cold: numba's cache in an empty folder, so every compiled function is compiled;
@@ -265,10 +271,10 @@ def bench_startup(scenario: str = "scenario2", repeats: int = 3) -> dict[str, An
     with tempfile.TemporaryDirectory() as empty:
         cold = wall({**os.environ, "NUMBA_CACHE_DIR": empty})
     warm = min(wall(dict(os.environ)) for _ in range(max(1, repeats)))
-    return {"command": "python " + " ".join(argv[1:]), "cold_s": cold, "warm_s": warm}
+    return StartupBench("python " + " ".join(argv[1:]), cold, warm)
 
 
-def bench_parallel(scenario: Scenario, tasks: int = 8, t_final: float = 2.0) -> dict[str, Any]:
+def bench_parallel(scenario: Scenario, tasks: int = 8, t_final: float = 2.0) -> ParallelBench:
     """Throughput of independent dynamic runs on 1 and 2 local worker processes.
 
     Args:
@@ -287,9 +293,5 @@ def bench_parallel(scenario: Scenario, tasks: int = 8, t_final: float = 2.0) -> 
         start = time.perf_counter()
         run_cells(scenario, cells, t_final, REACH_TOLERANCE, workers, chunk=1)
         rate[workers] = tasks / (time.perf_counter() - start)
-    return {
-        "tasks": tasks,
-        "t_final": t_final,
-        "runs_per_second": {str(k): v for k, v in rate.items()},
-        "scaling_efficiency": rate[2] / (2 * rate[1]),
-    }
+    runs_per_second = {str(k): v for k, v in rate.items()}
+    return ParallelBench(tasks, t_final, runs_per_second, rate[2] / (2 * rate[1]))

@@ -6,11 +6,11 @@ import math
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
 
 import mujoco
 import numpy as np
 
+from sim.bench.results import RenderBench
 from sim.outputs.video.options import RenderOptions
 from sim.outputs.video.render import render_run
 from sim.outputs.video.scene import fixed_camera, open_renderer, render_model
@@ -19,7 +19,7 @@ from sim.scenario import Scenario
 
 def bench_render(
     scenario: Scenario, frames: int = 60, width: int = 640, height: int = 480, repeats: int = 3
-) -> dict[str, Any]:
+) -> RenderBench:
     """Frames per second of the render pipeline against bare renders of the same frames.
 
     The pipeline renders a run and keeps a copy of MjData at each frame (not timed); the
@@ -36,10 +36,8 @@ def bench_render(
         repeats: Passes of each kind.
 
     Returns:
-        frames, width, height; bare_fps, pipeline_fps [1/s] and ratio (pipeline time over
-        bare time: render, trail, text and encoding, the target is at most 1.3); and
-        with_physics_fps, with_physics_ratio, the same with the simulation between frames
-        counted too (the wall-clock rate of `python -m sim render`).
+        The rates and their ratios; with the simulation between frames counted too, the
+        wall-clock rate of `python -m sim render`.
     """
     fps = 30.0
     options = RenderOptions(
@@ -71,13 +69,13 @@ def bench_render(
     finally:
         renderer.close()
     n = len(snapshots)
-    return {
-        "frames": n,
-        "width": width,
-        "height": height,
-        "bare_fps": n / bare,
-        "pipeline_fps": n / pipeline,
-        "ratio": pipeline / bare,
-        "with_physics_fps": n / whole,
-        "with_physics_ratio": whole / bare,
-    }
+    return RenderBench(
+        frames=n,
+        width=width,
+        height=height,
+        bare_fps=n / bare,
+        pipeline_fps=n / pipeline,
+        ratio=pipeline / bare,
+        with_physics_fps=n / whole,
+        with_physics_ratio=whole / bare,
+    )

@@ -7,7 +7,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from sim.cli.args import at_least, positive_float
+from sim.bench.results import DynamicBench
+from sim.cli.args import at_least, check_workers, positive_float
 from sim.errors import OptionError
 
 
@@ -88,33 +89,38 @@ def main(args: argparse.Namespace) -> int:
         _print_dynamic(result)
     startup = bench_startup(args.scenario)
     print(
-        f"{startup['command']}: {startup['warm_s']:.2f} s wall with numba's cache warm, "
-        f"{startup['cold_s']:.2f} s cold (every compiled function compiled)"
+        f"{startup.command}: {startup.warm_s:.2f} s wall with numba's cache warm, "
+        f"{startup.cold_s:.2f} s cold (every compiled function compiled)"
     )
     clearance, paper = dynamic["clearance"], dynamic["paper"]
     for key, value in (
-        ("closed_loop_clearance", clearance["closed_loop_over_bare"]),
-        ("closed_loop_paper", paper["closed_loop_over_bare"]),
-        ("control_law", clearance["us_per_step"]["control_law"]),
-        ("control_law_batch", clearance["us_per_step"]["control_law_batch"]),
-        ("run_warm", startup["warm_s"]),
+        ("closed_loop_clearance", clearance.closed_loop_over_bare),
+        ("closed_loop_paper", paper.closed_loop_over_bare),
+        ("control_law", clearance.us_per_step["control_law"]),
+        ("control_law_batch", clearance.us_per_step["control_law_batch"]),
+        ("run_warm", startup.warm_s),
     ):
         print(TARGETS[key].verdict(value))
     video = bench_render(scenario)
     print(
-        f"render {video['width']}x{video['height']}, {video['frames']} frames: bare renders "
-        f"{video['bare_fps']:.0f} fps, pipeline (trail, text, encode) {video['pipeline_fps']:.0f}"
-        f" fps = {video['ratio']:.2f}x; with the physics between frames "
-        f"{video['with_physics_fps']:.0f} fps = {video['with_physics_ratio']:.2f}x"
+        f"render {video.width}x{video.height}, {video.frames} frames: bare renders "
+        f"{video.bare_fps:.0f} fps, pipeline (trail, text, encode) {video.pipeline_fps:.0f}"
+        f" fps = {video.ratio:.2f}x; with the physics between frames "
+        f"{video.with_physics_fps:.0f} fps = {video.with_physics_ratio:.2f}x"
     )
-    rate = parallel["runs_per_second"]
+    rate = parallel.runs_per_second
     print(
-        f"independent dynamic runs ({parallel['tasks']} of {parallel['t_final']:g} s): "
+        f"independent dynamic runs ({parallel.tasks} of {parallel.t_final:g} s): "
         f"{rate['1']:.2f} runs/s on 1 worker, {rate['2']:.2f} on 2, "
-        f"scaling efficiency {parallel['scaling_efficiency']:.2f}"
+        f"scaling efficiency {parallel.scaling_efficiency:.2f}"
     )
     if args.json:
-        document = {"dynamic": dynamic, "startup": startup, "render": video, "parallel": parallel}
+        document = {
+            "dynamic": {v: result.to_json() for v, result in dynamic.items()},
+            "startup": startup.to_json(),
+            "render": video.to_json(),
+            "parallel": parallel.to_json(),
+        }
         write_json(args.json, document)
     return 0
 
@@ -131,9 +137,9 @@ def _laws(scenario: Any, json_path: Path | None) -> int:
             "with the development dependencies installed (pip install -e '.[dev]')"
         )
     r = bench_laws(scenario)
-    us = r["us_per_step"]
+    us = r.us_per_step
     print(
-        f"control laws on the physics loop, {r['scenario']} ({r['avoidance']}), {r['steps']} "
+        f"control laws on the physics loop, {r.scenario} ({r.avoidance}), {r.steps} "
         "steps (fastest of 3, same process)"
     )
     for key, label in (
@@ -146,20 +152,20 @@ def _laws(scenario: Any, json_path: Path | None) -> int:
         ratio = us[key] / us["lyapunov_compiled"]
         print(f"  {label:40} {us[key]:8.2f} us/step  {ratio:6.2f}x")
     print(
-        f"CBF law over the paper's: {r['cbf_over_lyapunov_compiled']:.1f}x its compiled loop, "
-        f"{r['cbf_over_lyapunov_python']:.2f}x the paper's law evaluated in Python"
+        f"CBF law over the paper's: {r.cbf_over_lyapunov_compiled:.1f}x its compiled loop, "
+        f"{r.cbf_over_lyapunov_python:.2f}x the paper's law evaluated in Python"
     )
-    qp = r["qp_solvers"]
+    qp = r.qp_solvers
     print(
-        f"the filter's QPs at {qp['torque_limit']:g} N m where u_nom breaks a row: {qp['qps']} "
-        f"of 2 variables and {qp['rows']} rows, each solver called directly"
+        f"the filter's QPs at {qp.torque_limit:g} N m where u_nom breaks a row: {qp.qps} "
+        f"of 2 variables and {qp.rows} rows, each solver called directly"
     )
-    for name, us_qp in qp["us_per_qp"].items():
-        ratio = us_qp / qp["us_per_qp"]["daqp"]
-        distance = qp["max_distance_to_daqp"][name]
+    for name, us_qp in qp.us_per_qp.items():
+        ratio = us_qp / qp.us_per_qp["daqp"]
+        distance = qp.max_distance_to_daqp[name]
         print(f"  {name:12} {us_qp:7.2f} us/QP {ratio:6.2f}x, largest |u - u_daqp| {distance:.1e}")
     if json_path is not None:
-        write_json(json_path, r)
+        write_json(json_path, r.to_json())
     return 0
 
 
@@ -175,25 +181,25 @@ def _map(scenario: Any, args: argparse.Namespace) -> int:
             "integrates one start at a time"
         )
     r = bench_sweep(scenario, args.points, args.sample, args.seed)
-    m, s = r["map"], r["sample"]
-    tight = r["speedup_per_trajectory_against_tight"]
+    m, s = r.map, r.sample
+    tight = r.speedup_per_trajectory_against_tight
     print(
-        f"{r['scenario']} ({r['avoidance']}): map of {m['points']} in {m['wall_s']:.1f} s "
-        f"({m['per_trajectory_ms']:.2f} ms each, peak RSS {m['peak_rss_MiB']:.0f} MiB); "
-        f"per-start LSODA at the same tolerance {s['matched_reference_per_trajectory_ms']:.1f}"
-        f" ms each: {r['speedup_per_trajectory']:.0f}x per trajectory (tight LSODA "
-        f"{s['reference_per_trajectory_ms']:.0f} ms: {tight:.0f}x);"
+        f"{r.scenario} ({r.avoidance}): map of {m.points} in {m.wall_s:.1f} s "
+        f"({m.per_trajectory_ms:.2f} ms each, peak RSS {m.peak_rss_MiB:.0f} MiB); "
+        f"per-start LSODA at the same tolerance {s.matched_reference_per_trajectory_ms:.1f}"
+        f" ms each: {r.speedup_per_trajectory:.0f}x per trajectory (tight LSODA "
+        f"{s.reference_per_trajectory_ms:.0f} ms: {tight:.0f}x);"
         f" outcomes agree with the tight reference on "
-        f"{100 * s['outcome_agreement']:.1f}% of {s['points']}"
+        f"{100 * s.outcome_agreement:.1f}% of {s.points}"
     )
     for key, value in (
-        ("map_10k", m["per_trajectory_ms"] * 10),  # [s] for 10,000 starts at this rate
-        ("map_speedup", r["speedup_per_trajectory"]),
-        ("map_agreement", 100 * s["outcome_agreement"]),
+        ("map_10k", m.per_trajectory_ms * 10),  # [s] for 10,000 starts at this rate
+        ("map_speedup", r.speedup_per_trajectory),
+        ("map_agreement", 100 * s.outcome_agreement),
     ):
         print(TARGETS[key].verdict(value))
     if args.json is not None:
-        write_json(args.json, r)
+        write_json(args.json, r.to_json())
     return 0
 
 
@@ -202,35 +208,37 @@ def _physics_map(scenario: Any, args: argparse.Namespace) -> int:
     from sim.bench.maps import bench_physics
     from sim.bench.targets import TARGETS
     from sim.outputs.files import write_json
+    from sim.studies.sweep.roa import roa_grid
 
+    check_workers(args.workers, None, int(roa_grid(scenario, args.grid)[2].sum()))
     r = bench_physics(scenario, args.grid, args.t_final, args.workers)
-    wall = r["wall_s"]
+    wall = r.wall_s
     print(
-        f"{r['scenario']} ({r['avoidance']}) physics map, {r['cells']} cells, t = 0.."
-        f"{args.t_final:g} s, {r['steps']} physics steps; floor {r['floor_s']:.1f} s (bare "
-        f"mj_step {r['bare_mj_step_us']:.2f} us on {r['workers']} workers); wall "
-        f"{wall['1']:.1f} s on 1, {wall[str(r['workers'])]:.1f} s on {r['workers']}, "
+        f"{r.scenario} ({r.avoidance}) physics map, {r.cells} cells, t = 0.."
+        f"{args.t_final:g} s, {r.steps} physics steps; floor {r.floor_s:.1f} s (bare "
+        f"mj_step {r.bare_mj_step_us:.2f} us on {r.workers} workers); wall "
+        f"{wall['1']:.1f} s on 1, {wall[str(r.workers)]:.1f} s on {r.workers}, "
         f"{wall['dask']:.1f} s on Dask"
     )
-    print(TARGETS["physics_map_over_floor"].verdict(r["over_floor"]))
-    print(TARGETS["physics_map_scaling"].verdict(r["scaling_efficiency"]))
-    print(f"Dask LocalCluster over the local pool: {r['dask_over_local']:.2f}x")
-    b = r["mujoco_batch"]
+    print(TARGETS["physics_map_over_floor"].verdict(r.over_floor))
+    print(TARGETS["physics_map_scaling"].verdict(r.scaling_efficiency))
+    print(f"Dask LocalCluster over the local pool: {r.dask_over_local:.2f}x")
+    b = r.mujoco_batch
     print(
-        f"the other way, one mujoco.batch.Batch on {b['threads']} threads (law vectorised, no "
-        f"contact reads: a lower bound): {b['wall_s']:.1f} s for {b['steps']} steps (the map: "
-        f"{r['steps']}), {b['over_local']:.2f}x the local pool"
+        f"the other way, one mujoco.batch.Batch on {b.threads} threads (law vectorised, no "
+        f"contact reads: a lower bound): {b.wall_s:.1f} s for {b.steps} steps (the map: "
+        f"{r.steps}), {b.over_local:.2f}x the local pool"
     )
     if args.json is not None:
-        write_json(args.json, r)
+        write_json(args.json, r.to_json())
     return 0
 
 
-def _print_dynamic(result: dict[str, Any]) -> None:
-    us = result["us_per_step"]
+def _print_dynamic(result: DynamicBench) -> None:
+    us = result.us_per_step
     print(
-        f"dynamic loop, {result['scenario']} ({result['avoidance']}), {result['steps']} steps, "
-        f"{result['contact_steps']} in contact (fastest of 3, same process)"
+        f"dynamic loop, {result.scenario} ({result.avoidance}), {result.steps} steps, "
+        f"{result.contact_steps} in contact (fastest of 3, same process)"
     )
     print(f"  bare mj_step, Python loop         {us['bare_mj_step']:8.2f} us/step   1.00x")
     for key, label in (
@@ -240,7 +248,7 @@ def _print_dynamic(result: dict[str, Any]) -> None:
         ("control_law", "control law, one state, compiled"),
         ("control_law_call", "control law, one state, a call"),
         ("mj_inverse", "mj_inverse"),
-        ("control_law_batch", f"control law, batch of {result['batch_size']}"),
+        ("control_law_batch", f"control law, batch of {result.batch_size}"),
     ):
         unit = "state" if "law" in key else "step "
         print(f"  {label:33} {us[key]:8.2f} us/{unit}  {us[key] / us['bare_mj_step']:5.2f}x")
