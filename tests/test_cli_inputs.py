@@ -303,6 +303,11 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             [*SWEEP, "--law", "cbf", "--values", "3"],
             "--values: for the parameter sweeps",
         ),
+        "a map alone with --seed": (
+            lambda _f: None,
+            [*SWEEP, "--only", "roa", "--seed", "3"],
+            "--seed: for the parameter sweeps, which --only roa leaves out",
+        ),
         "a physics map with --samples": (
             lambda _f: None,
             [*SWEEP, "--mode", "dynamic", "--samples", "2"],

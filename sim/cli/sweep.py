@@ -32,7 +32,7 @@ from sim.studies.sweep.roa import RoaMap, roa_grid, roa_map, roa_summary
 
 KINDS = ("roa", "params")
 # Flags of the parameter sweeps alone, None when not given: refused where none runs.
-PARAMS_ONLY = ("param", "values", "decades", "samples")
+PARAMS_ONLY = ("param", "values", "decades", "samples", "seed")
 
 
 def add_parser(subparsers: Any) -> None:
@@ -110,8 +110,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--seed",
         type=at_least(0),
-        default=SweepOptions.seed,
-        help=f"seed of the random initial states (default {SweepOptions.seed})",
+        help=f"seed of the sweeps' random initial states (default {SweepOptions.seed})",
     )
     p.add_argument("--out", type=Path, help="output folder (default renders/)")
 
@@ -130,7 +129,6 @@ def main(args: argparse.Namespace) -> int:
         t_final=args.t_final,
         tolerance=args.tolerance,
         rtol=args.rtol,
-        seed=args.seed,
         **{name: value for name, value in given.items() if name != "param"},
         params=tuple(given.get("param", ())),
     )
