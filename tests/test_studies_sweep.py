@@ -286,7 +286,7 @@ def test_a_map_in_chunks_on_worker_processes_is_the_map_in_one_batch(
     import numba
 
     from controller import forward_kinematics
-    from sim.studies.sweep import roa
+    from sim.studies.sweep import starts
 
     options = SweepOptions(grid=75, t_final=1.0)  # about 1,100 starts: chunks over 512
     one = roa_map(scenario2, options)
@@ -294,12 +294,12 @@ def test_a_map_in_chunks_on_worker_processes_is_the_map_in_one_batch(
     c = scenario2.controller()
     c.evaluate(forward_kinematics(c.geometry, q), q, np.zeros_like(q))
     assert numba.threading_layer() in ("omp", "tbb", "workqueue")
-    original = roa.CHUNK
-    roa.CHUNK = 600  # two chunks, each batch large enough for the law's parallel kernel
+    original = starts.CHUNK
+    starts.CHUNK = 600  # two chunks, each batch large enough for the law's parallel kernel
     try:
         chunked = roa_map(scenario2, options, workers=2)
     finally:
-        roa.CHUNK = original
+        starts.CHUNK = original
     assert json.dumps(roa_summary(chunked)) == json.dumps(roa_summary(one))
 
 
@@ -312,7 +312,7 @@ def test_a_chunk_that_raises_is_reported_with_its_starts_and_the_others_kept(
     import distributed
 
     from sim.integrate import batch
-    from sim.studies.sweep import roa
+    from sim.studies.sweep import starts
 
     options = SweepOptions(grid=10, t_final=2.0)
     whole = roa_map(scenario2, options)
@@ -326,7 +326,7 @@ def test_a_chunk_that_raises_is_reported_with_its_starts_and_the_others_kept(
         return real(controller, x0, *rest)
 
     monkeypatch.setattr(batch, "integrate_batch", fail_on_second_chunk)
-    monkeypatch.setattr(roa, "CHUNK", 8)
+    monkeypatch.setattr(starts, "CHUNK", 8)
     with distributed.LocalCluster(
         n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
     ) as cluster:

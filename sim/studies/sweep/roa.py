@@ -10,41 +10,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller import LyapunovController
-from sim.common import MODELS_DIR, Array, BoolArray
+from sim.common import Array, BoolArray
 from sim.errors import RunFailed
-from sim.integrate.batch import integrate_or_error, states_at_rest
+from sim.integrate.batch import integrate_or_error
 from sim.integrate.outcomes import CROSSED, TRAPPED, BatchResult, outcome_counts
 from sim.outcome import KINEMATIC_OUTCOMES, LETTERS, OUTCOMES, legend
-from sim.scenario import Scenario, parse_scenario
-from sim.studies.parallel import map_ordered
+from sim.scenario import Scenario
 from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain, initial_state
 from sim.studies.sweep.header import summary_header
 from sim.studies.sweep.options import Progress, SweepOptions
+from sim.studies.sweep.starts import FailedChunk, integrate_starts
 
 # Final configurations of trapped runs closer than this are one trap [rad].
 TRAP_RESOLUTION = 1e-2
-
-
-@dataclass(frozen=True)
-class FailedChunk:
-    """A chunk of a map's starts whose integration raised; its starts are `failed`.
-
-    Attributes:
-        first: Index of its first start in the map's runs.
-        last: Index of its last start.
-        theta_deg: Joint angles of its first and last start [deg].
-        error: The error, in one line.
-    """
-
-    first: int
-    last: int
-    theta_deg: list[list[float]]
-    error: str
-
-    def to_json(self) -> dict[str, Any]:
-        """The chunk as the summary's `failed_chunks` lists it."""
-        starts = [self.first, self.last]
-        return {"starts": starts, "theta_deg": self.theta_deg, "error": self.error}
 
 
 @dataclass(frozen=True)
@@ -122,37 +100,6 @@ def roa_grid(scenario: Scenario, grid: int) -> tuple[Array, Array, BoolArray]:
     return theta1, theta2, inside.reshape(len(theta1), len(theta2))
 
 
-# Starts a worker integrates at once when a map is distributed: each trajectory is
-# integrated on its own, so the chunks give the whole batch's numbers bit for bit.
-CHUNK = 4096
-
-
-@dataclass(frozen=True)
-class Chunk:
-    """Starts at rest of one scenario, as plain data for a worker.
-
-    Attributes:
-        document: `Scenario.resolved()`.
-        source: Where the scenario came from.
-        q: Joint angles of the starts (n, 2) [rad].
-        options: The sweep's options.
-    """
-
-    document: dict[str, Any]
-    source: str
-    q: Array
-    options: SweepOptions
-
-
-def integrate_chunk(chunk: Chunk, progress: Progress | None = None) -> BatchResult | str:
-    """The batched runs of a chunk's starts, or the error they raised, in one line."""
-    scenario = parse_scenario(chunk.document, MODELS_DIR.parent / chunk.source)
-    x0 = states_at_rest(scenario.geometry, chunk.q)
-    return integrate_or_error(
-        scenario.control_law(), x0, chunk.options.batch_options(scenario), progress
-    )
-
-
 def roa_map(
     scenario: Scenario,
     options: SweepOptions,
@@ -173,35 +120,16 @@ def roa_map(
     Returns:
         The map, the same whoever ran it.
     """
-    controller = scenario.controller()
     theta1, theta2, inside = roa_grid(scenario, options.grid)
     q = grid_configurations(theta1, theta2)[inside.ravel()]
+    result, errors = integrate_starts(scenario, q, options, progress, workers, scheduler)
     batch = options.batch_options(scenario)
-    # One chunk of everything when run here: the law then spreads it over every core.
-    size = max(len(q), 1) if workers == 1 and scheduler is None else CHUNK
-    document, source = scenario.resolved(), str(scenario.source)
-    chunks = [Chunk(document, source, q[i : i + size], options) for i in range(0, len(q), size)]
-    if workers == 1 and scheduler is None:
-        parts = [integrate_chunk(chunk, progress) for chunk in chunks]
-    else:
-        tick = progress or (lambda _n: None)
-        parts = map_ordered(integrate_chunk, chunks, workers, scheduler, lambda c: tick(len(c.q)))
-    names, results, errors = controller.names, [], []
-    for chunk, part, first in zip(chunks, parts, range(0, len(q), size), strict=True):
-        if isinstance(part, str):
-            last = first + len(chunk.q) - 1
-            theta = np.degrees(chunk.q[[0, -1]]).round(4).tolist()
-            errors.append(FailedChunk(first, last, theta, part))
-            part = BatchResult.failed(states_at_rest(scenario.geometry, chunk.q), names, batch)
-        results.append(part)
-    empty = BatchResult.failed(states_at_rest(scenario.geometry, q), names, batch)
-    result = BatchResult.joined(results) if results else empty
     own = integrate_or_error(
         scenario.control_law(), initial_state(scenario)[None], batch, progress
     )
     if isinstance(own, str):
         raise RunFailed(f"{scenario.name}: the run from the scenario's own start failed: {own}")
-    return RoaMap(scenario, theta1, theta2, inside, result, own, tuple(errors))
+    return RoaMap(scenario, theta1, theta2, inside, result, own, errors)
 
 
 def trap_sites(result: BatchResult, controller: LyapunovController) -> list[Trap]:
