@@ -9,7 +9,9 @@ from __future__ import annotations
 import argparse
 import math
 import os
-from collections.abc import Callable, Iterable, Mapping
+import sys
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -224,3 +226,15 @@ def check_workers(workers: int | None, scheduler: str | None, runs: int) -> None
     )
     if workers > cap:
         raise OptionError(f"--workers {workers} is more than {why}; allowed: at most {cap}")
+
+
+@contextmanager
+def progress_bar(total: int, label: str) -> Iterator[Callable[[int], object]]:
+    """A tqdm progress bar on stderr (off when stderr is not a terminal)."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=label, unit="run", disable=None, file=sys.stderr, leave=False)
+    try:
+        yield bar.update
+    finally:
+        bar.close()

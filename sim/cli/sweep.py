@@ -4,9 +4,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -17,16 +14,17 @@ from sim.cli.args import (
     check_outputs,
     check_workers,
     positive_float,
+    progress_bar,
     scenario_of,
 )
+from sim.cli.sweep_maps import physics_map_command, sampled_map_command, sweep_stem
 from sim.common import MAX_RUNS, MODES, RENDERS, require_at_most
 from sim.errors import OptionError
 from sim.outputs.files import all_or_nothing
-from sim.outputs.names import end_time, number, output_stem
 from sim.scenario import Scenario
 from sim.studies.sweep.claims import Claim, claims, params_summary
 from sim.studies.sweep.figures import params_figure, roa_figure
-from sim.studies.sweep.options import Progress, SweepOptions
+from sim.studies.sweep.options import SweepOptions
 from sim.studies.sweep.params import check_parameters, parameter_sweeps, sweep_starts
 from sim.studies.sweep.roa import RoaMap, roa_grid, roa_map, roa_summary
 
@@ -67,8 +65,15 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--grid",
         type=at_least(1),
-        default=SweepOptions.grid,
         help=f"cells per axis of the map (default {SweepOptions.grid})",
+    )
+    p.add_argument(
+        "--sample",
+        type=at_least(1),
+        metavar="N",
+        help="instead of the grid map: N starts at rest drawn uniformly over the joint box "
+        "(seeded by --seed), those inside D(V) run, each outcome's share with its 95 %% "
+        "Wilson interval (JSON)",
     )
     p.add_argument(
         "--t-final", type=positive_float, help="end of each run [s] (default: the scenario's)"
@@ -123,9 +128,11 @@ def main(args: argparse.Namespace) -> int:
 
     scenario = scenario_of(args)
     given = {name: getattr(args, name) for name in PARAMS_ONLY if getattr(args, name) is not None}
+    if args.sample is not None:
+        return sampled_map_command(scenario, given, args)
     _check_params_only(args, scenario, given)
     options = SweepOptions(
-        grid=args.grid,
+        grid=SweepOptions.grid if args.grid is None else args.grid,
         t_final=args.t_final,
         tolerance=args.tolerance,
         rtol=args.rtol,
@@ -142,9 +149,11 @@ def main(args: argparse.Namespace) -> int:
             )
         args.only = "roa"
     if args.mode == "dynamic":
-        return _physics(scenario, options, folder / _stem(scenario, options, "physics"), args)
+        return physics_map_command(
+            scenario, options, folder / sweep_stem(scenario, options, "physics"), args
+        )
     kinds = (args.only,) if args.only else KINDS
-    stems = {k: folder / _stem(scenario, options, k) for k in kinds}
+    stems = {k: folder / sweep_stem(scenario, options, k) for k in kinds}
     outputs = {k: (Path(f"{stem}.png"), Path(f"{stem}.json")) for k, stem in stems.items()}
     check_outputs([path for pair in outputs.values() for path in pair], scenario)
     # Every run of the command counted before the first: the map's and the sweeps'.
@@ -153,7 +162,7 @@ def main(args: argparse.Namespace) -> int:
     require_at_most("parameters x values x starts", total, MAX_RUNS, "runs")
     check_workers(args.workers, args.scheduler, inside + total)
     if "roa" in outputs:
-        with _bar(inside + 1, f"{scenario.name} map") as bar:
+        with progress_bar(inside + 1, f"{scenario.name} map") as bar:
             workers = args.workers or (1 if args.scheduler is None else None)
             m = roa_map(scenario, options, bar, workers, args.scheduler)
         png, js = outputs["roa"]
@@ -163,7 +172,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"{png}, {js.name}: region-of-attraction map")
     if "params" in outputs:
         starts = sweep_starts(scenario, options)
-        with _bar(total, f"{scenario.name} sweeps") as bar:
+        with progress_bar(total, f"{scenario.name} sweeps") as bar:
             workers = args.workers or (1 if args.scheduler is None else None)
             sweeps = parameter_sweeps(
                 scenario, params, starts, options, bar, workers, args.scheduler
@@ -190,69 +199,6 @@ def _check_params_only(args: Any, scenario: Scenario, given: dict[str, Any]) -> 
         )
     if args.only == "roa":
         raise OptionError(f"{flags}: for the parameter sweeps, which --only roa leaves out")
-
-
-def _physics(scenario: Scenario, options: SweepOptions, stem: Path, args: Any) -> int:
-    """The physics map: the kinematic map and the MuJoCo runs of the same cells."""
-    from sim.outputs.figure import save_figure
-    from sim.outputs.files import write_json
-    from sim.studies.sweep.physics import physics_map, physics_summary
-    from sim.studies.sweep.physics_figure import physics_figure
-
-    if args.only == "params":
-        raise OptionError("--mode dynamic makes the map only: no --only params")
-    png, js = Path(f"{stem}.png"), Path(f"{stem}.json")  # a token may hold a dot
-    check_outputs([png, js], scenario)
-    inside = int(roa_grid(scenario, options.grid)[2].sum())
-    check_workers(args.workers, args.scheduler, inside)
-    with _bar(inside + 1, f"{scenario.name} kinematic map") as bar:
-        kinematic = roa_map(scenario, options, bar)
-    t_final = kinematic.result.options.t_final
-    with _bar(inside, f"{scenario.name} MuJoCo runs") as bar:
-        physics = physics_map(
-            scenario, options.grid, t_final, options.tolerance, args.workers, bar, args.scheduler
-        )
-    write_json(js, physics_summary(physics, kinematic))
-    save_figure(physics_figure(kinematic, physics), png)
-    counts = ", ".join(f"{k} {v}" for k, v in physics.counts().items() if v)
-    print(f"{scenario.name} ({scenario.variant}) on MuJoCo: {inside} starts: {counts}")
-    print(f"{png}, {js.name}: physics map")
-    return 0
-
-
-def _stem(scenario: Scenario, options: SweepOptions, kind: str) -> str:
-    """NAME-VARIANT-LAW-KIND and the options that change a sweep's content from the
-    defaults (`sim.outputs.names`): the map's grid, end time, tolerance and the kinematic
-    runs' rtol (a physics map holds its kinematic map's verdicts too), and for the
-    parameter sweeps what they sweep."""
-    d = SweepOptions()
-    tokens = [
-        "" if options.grid == d.grid or kind == "params" else number(options.grid, label="grid"),
-        end_time(scenario, options.t_final),
-        "" if options.tolerance == d.tolerance else number(options.tolerance, label="tol"),
-        "" if options.rtol == d.rtol else number(options.rtol, label="rtol"),
-    ]
-    if kind == "params":
-        tokens += [
-            "+".join(options.params),
-            "" if options.values == d.values else number(options.values, label="values"),
-            "" if options.decades == d.decades else number(options.decades, label="decades"),
-            "" if options.samples == d.samples else number(options.samples, label="samples"),
-            "" if options.seed == d.seed else number(options.seed, label="seed"),
-        ]
-    return output_stem(scenario, kind, *tokens)
-
-
-@contextmanager
-def _bar(total: int, label: str) -> Iterator[Progress]:
-    """A tqdm progress bar on stderr (off when stderr is not a terminal)."""
-    from tqdm import tqdm
-
-    bar = tqdm(total=total, desc=label, unit="run", disable=None, file=sys.stderr, leave=False)
-    try:
-        yield bar.update
-    finally:
-        bar.close()
 
 
 def _roa_line(m: RoaMap) -> str:

@@ -8,7 +8,8 @@
   in the place they vary (`paper+clearance`, `lyapunov+cbf`);
 - WHAT: what the file is: `kinematic` or `dynamic` (a run report), `figure`, `video`,
   `demo` (the demo's video, its `-still` and `-preview`), `compare` (and a figure of it:
-  `compare-paths`, ...), `roa`, `params`, `physics`, `stress`, `stress-grid`,
+  `compare-paths`, ...), `roa`, `params`, `physics`, `sample`, `physics-sample`, `stress`,
+  `stress-grid`,
   `bench-map`, `bench-physics-map`;
 - OPTION: each option that makes the content differ from the command's defaults, in
   the command's fixed order (a camera, a torque limit, a frame rate, ...).

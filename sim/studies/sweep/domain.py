@@ -4,6 +4,7 @@ seeded random samples, and the scenario's own initial state and target configura
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -67,31 +68,71 @@ def _in_domain(scenario: Scenario, controller: LyapunovController, q: Array) -> 
     return inside
 
 
-def random_configurations(
-    scenario: Scenario, controller: LyapunovController, count: int, seed: int
-) -> Array:
-    """`count` configurations (count, 2) uniform over `joint_box` within the domain [rad].
+# A draw of starts gives up after this many candidates per start asked for.
+MAX_DRAWS_PER_START = 100
 
-    Drawn in rounds of 4 count + 64 candidates by rejection, from one seeded generator, so
-    the same seed gives the same configurations.
 
-    Raises:
-        ScenarioError: The domain is too small to find them (under 1 in 10^4 of the box).
+@dataclass(frozen=True)
+class Draw:
+    """Configurations drawn uniformly over `joint_box`, those inside the domain kept.
+
+    Attributes:
+        q: The kept configurations (m, joints) in the order drawn [rad]; m <= requested.
+        requested: How many were asked for.
+        drawn: Candidates drawn to find them.
+        seed: The generator's seed.
+    """
+
+    q: Array
+    requested: int
+    drawn: int
+    seed: int
+
+    @property
+    def acceptance(self) -> float:
+        """Share of the candidates inside the domain (of those drawn before the last
+        round's surplus was cut: a lower bound when the draw stopped early)."""
+        return len(self.q) / self.drawn if self.drawn else 0.0
+
+
+def draw_starts(scenario: Scenario, controller: LyapunovController, count: int, seed: int) -> Draw:
+    """Up to `count` configurations uniform over `joint_box` within the domain.
+
+    Drawn by rejection in rounds of 4 count + 64 candidates from one seeded generator
+    (the same seed gives the same configurations), until `count` are found or
+    `MAX_DRAWS_PER_START` x count candidates are drawn.
     """
     rng = np.random.default_rng(seed)
-    (a1, b1), (a2, b2) = joint_box(scenario)
+    box = joint_box(scenario)
     found: list[Array] = []
-    total, drawn = 0, 0
-    while total < count:
-        m = 4 * count + 64
-        q = np.column_stack((rng.uniform(a1, b1, m), rng.uniform(a2, b2, m)))
+    total, drawn, budget = 0, 0, MAX_DRAWS_PER_START * count
+    while total < count and drawn < budget:
+        m = min(4 * count + 64, budget - drawn)
+        q = np.column_stack([rng.uniform(low, high, m) for low, high in box])
         q = q[in_domain(scenario, controller, q)]
         found.append(q)
         total += len(q)
         drawn += m
-        if drawn > 10_000 * (count + 1) and total < count:
-            raise ScenarioError(f"{scenario.name}: D(V) is too small to sample {count} states")
-    return np.concatenate(found)[:count] if found else np.zeros((0, 2))
+    q = np.concatenate(found)[:count] if found else np.zeros((0, len(box)))
+    return Draw(q, count, drawn, seed)
+
+
+def random_configurations(
+    scenario: Scenario, controller: LyapunovController, count: int, seed: int
+) -> Array:
+    """`count` configurations (count, 2) uniform over `joint_box` within the domain [rad]
+    (`draw_starts`).
+
+    Raises:
+        ScenarioError: Fewer found in `MAX_DRAWS_PER_START` x count candidates.
+    """
+    draw = draw_starts(scenario, controller, count, seed)
+    if len(draw.q) < count:
+        raise ScenarioError(
+            f"{scenario.name}: D(V) is too small to sample {count} states: "
+            f"{len(draw.q)} of {draw.drawn} drawn over the joint box are inside"
+        )
+    return draw.q
 
 
 def initial_state(scenario: Scenario) -> Array:

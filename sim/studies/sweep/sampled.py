@@ -1,0 +1,177 @@
+"""The sampled map: starts at rest drawn uniformly over the joint box, those inside D(V)
+kept, run kinematically (and on MuJoCo), each outcome's share with its 95 % Wilson
+interval.
+
+A grid map shows where each outcome lies in a plane through the start space; a sample
+covers the whole joint box, however many joints the arm has, at the price of saying only
+how often each outcome happens. With k of n runs ending in an outcome, the Wilson score
+interval of its share p = k / n at z = 1.96 is
+
+    (p + z^2 / 2n -+ z sqrt(p (1 - p) / n + z^2 / 4n^2)) / (1 + z^2 / n),
+
+which, unlike p -+ z sqrt(p (1 - p) / n), stays inside [0, 1] and is not empty when an
+outcome never or always happens.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from sim.errors import ScenarioError
+from sim.integrate.outcomes import BatchResult
+from sim.outcome import KINEMATIC_OUTCOMES, OUTCOMES
+from sim.scenario import Scenario
+from sim.studies.cells import JUDGED, Cell, CellRun, run_cells
+from sim.studies.sweep.domain import Draw, draw_starts, joint_box
+from sim.studies.sweep.header import summary_header
+from sim.studies.sweep.options import Progress, SweepOptions
+from sim.studies.sweep.starts import FailedChunk, integrate_starts
+
+Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
+
+
+def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """The Wilson score interval of the share k / n (module docstring); (0, 1) for n = 0."""
+    if n == 0:
+        return 0.0, 1.0
+    p, z2 = k / n, z * z
+    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
+    half = z * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+@dataclass(frozen=True)
+class Share:
+    """How often one outcome happened among a sample's runs.
+
+    Attributes:
+        count: Runs with the outcome.
+        share: count / runs.
+        wilson95: Its 95 % Wilson score interval (low, high).
+    """
+
+    count: int
+    share: float
+    wilson95: tuple[float, float]
+
+    @classmethod
+    def of(cls, count: int, runs: int) -> Share:
+        """The share of `count` in `runs`, rounded to 6 digits."""
+        low, high = wilson(count, runs)
+        share = count / runs if runs else 0.0
+        return cls(count, round(share, 6), (round(low, 6), round(high, 6)))
+
+
+def shares(found: list[str], outcomes: tuple[str, ...]) -> dict[str, Share]:
+    """Each of `outcomes`' share of the runs whose outcomes are `found`."""
+    return {o: Share.of(found.count(o), len(found)) for o in outcomes}
+
+
+@dataclass(frozen=True)
+class SampledMap:
+    """A sample of starts at rest and their runs.
+
+    Attributes:
+        scenario: What was run.
+        draw: The starts and how they were drawn.
+        options: End time and tolerances of the runs.
+        kinematic: The kinematic runs, in the order of `draw.q`.
+        errors: Chunks of kinematic runs that raised (their starts `failed`).
+        physics: The MuJoCo runs of the same starts, or None for a kinematic sample.
+    """
+
+    scenario: Scenario
+    draw: Draw
+    options: SweepOptions
+    kinematic: BatchResult
+    errors: tuple[FailedChunk, ...]
+    physics: list[CellRun] | None = None
+
+    def kinematic_shares(self) -> dict[str, Share]:
+        """Each kinematic outcome's share."""
+        return shares(self.kinematic.outcome_names(), KINEMATIC_OUTCOMES)
+
+    def physics_shares(self) -> dict[str, Share] | None:
+        """Each outcome's share on MuJoCo; None for a kinematic sample."""
+        if self.physics is None:
+            return None
+        return shares([r.outcome for r in self.physics], OUTCOMES)
+
+    def to_json(self) -> dict[str, Any]:
+        """The sample's JSON summary: how it was drawn, each outcome's share and interval,
+        and on MuJoCo each kinematic verdict's physics outcome."""
+        batch = self.options.batch_options(self.scenario)
+        kind = "sample" if self.physics is None else "physics-sample"
+        summary = summary_header(self.scenario, kind, batch)
+        d = self.draw
+        summary["sample"] = {
+            "requested": d.requested,
+            "drawn": d.drawn,
+            "accepted": len(d.q),
+            "acceptance_rate": round(d.acceptance, 6),
+            "seed": d.seed,
+            "box_deg": np.degrees(joint_box(self.scenario)).round(6).tolist(),
+            "points": "uniform over the joint box, at rest, kept inside D(V): x = (FK(q), q, 0)",
+        }
+        summary["kinematic"] = {o: asdict(s) for o, s in self.kinematic_shares().items()}
+        if self.physics is not None:
+            found = self.physics_shares() or {}
+            summary["physics"] = {o: asdict(s) for o, s in found.items()}
+            summary["physics_judged"] = JUDGED
+            verdicts: dict[str, int] = {}
+            for k, p in zip(self.kinematic.outcome_names(), self.physics, strict=True):
+                verdicts[f"{k} -> {p.outcome}"] = verdicts.get(f"{k} -> {p.outcome}", 0) + 1
+            summary["kinematic_to_physics"] = dict(sorted(verdicts.items()))
+            summary["physics_errors"] = [
+                {"start": i, "error": r.error} for i, r in enumerate(self.physics) if r.error
+            ]
+        if self.errors:
+            summary["failed_chunks"] = [chunk.to_json() for chunk in self.errors]
+        return summary
+
+
+def sampled_map(
+    scenario: Scenario,
+    count: int,
+    options: SweepOptions,
+    physics: bool = False,
+    workers: int | None = 1,
+    scheduler: str | None = None,
+    progress: Progress | None = None,
+) -> SampledMap:
+    """Draw `count` starts (seeded by `options.seed`) and run them.
+
+    Args:
+        scenario: The scenario (its variant decides the domain).
+        count: Starts asked for; at most `MAX_DRAWS_PER_START` x count are drawn.
+        options: End time, tolerances, seed.
+        physics: Also run every start on MuJoCo.
+        workers: Local worker processes (1: this one; None: the cores); with `physics`,
+            those of the MuJoCo runs, the kinematic ones running here.
+        scheduler: Address of a Dask scheduler (tcp://HOST:PORT) to run on.
+        progress: Called with the number of runs just finished.
+
+    Raises:
+        ScenarioError: No start drawn is inside the domain.
+    """
+    draw = draw_starts(scenario, scenario.controller(), count, options.seed)
+    if len(draw.q) == 0:
+        raise ScenarioError(
+            f"{scenario.name}: none of {draw.drawn} starts drawn over the joint box is "
+            "inside D(V); allowed: a scenario whose domain holds starts at rest"
+        )
+    # Beside MuJoCo runs the kinematic ones are cheap: here (the law on every core).
+    here = 1 if physics else workers
+    kinematic, errors = integrate_starts(scenario, draw.q, options, progress, here, scheduler)
+    runs = None
+    if physics:
+        batch = options.batch_options(scenario)
+        cells = [Cell(tuple(float(v) for v in q)) for q in draw.q]  # type: ignore[arg-type]
+        runs = run_cells(
+            scenario, cells, batch.t_final, options.tolerance, workers, scheduler, progress
+        )
+    return SampledMap(scenario, draw, options, kinematic, errors, runs)
