@@ -1,4 +1,4 @@
-"""Lyapunov acceleration control of a two-link planar arm (pure NumPy).
+"""Lyapunov acceleration control of a planar arm of n links (NumPy and numba).
 
 The package implements the controller of Vanualailai & Sharma, "Moving a Robot Arm: An
 Interesting Application of the Direct Method of Lyapunov", in the generic form
@@ -6,7 +6,7 @@ Interesting Application of the Direct Method of Lyapunov", in the generic form
     V = 1/2 |p - p*|^2 + 1/2 |w|^2 + F(p) * sum_i beta_i / W_i(p, q),
     G = J(p, q)^T dV/dp + dV/dq,            u = -alpha * w - G,
 
-so that dV/dt = -alpha_1 w_1^2 - alpha_2 w_2^2 along the kinematic system (4) for any
+so that dV/dt = -sum_k alpha_k w_k^2 along the kinematic system (4) for any
 set of avoidance functions W_i. It knows nothing of MuJoCo: `sim` owns the physics.
 """
 
@@ -16,9 +16,10 @@ from controller.avoidance import (
     AvoidanceValue,
     Margins,
     abs_joint_bound,
-    elbow_half_plane,
     end_effector_half_plane,
+    feature_names,
     joint_bound,
+    link_end_half_plane,
     paper_avoidance_functions,
 )
 from controller.kinematics import (
@@ -26,6 +27,7 @@ from controller.kinematics import (
     end_effector_jacobian,
     forward_kinematics,
     inverse_kinematics,
+    link_ends,
 )
 from controller.law import ControlLaw, ControlOutput
 from controller.lyapunov import AvoidanceTerm, LyapunovController
@@ -46,12 +48,14 @@ __all__ = [
     "Rectangle",
     "Target",
     "abs_joint_bound",
-    "elbow_half_plane",
     "elbow_position",
     "end_effector_half_plane",
     "end_effector_jacobian",
+    "feature_names",
     "forward_kinematics",
     "inverse_kinematics",
     "joint_bound",
+    "link_end_half_plane",
+    "link_ends",
     "paper_avoidance_functions",
 ]

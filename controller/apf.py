@@ -19,13 +19,13 @@ chain rule through p' = J(p, q) w and q' = w maps the gradients to the joints:
     G   = kp J^T e - sum_{i: W_i < rho_i} eta (1/W_i - 1/rho_i) / W_i^2 a_i
     u   = -kd w - G
 
-kp is a tuple (kp1, kp2) for the same shape of gains as the CBF law's: kp_j multiplies
-the joint-space component (J^T e)_j, and the two must be equal, since diag(kp) J^T e is
-the gradient of a function only then (its curl is (kp1 - kp2) d^2(1/2 |e|^2)/dq1 dq2,
-not zero in general). kd_j damps joint j. With V = U + 1/2 |w|^2, along the kinematic
-closed loop p' = J w, q' = w, w' = u,
+kp is a tuple (kp_1, ..., kp_n), one per joint, for the same shape of gains as the CBF
+law's: kp_j multiplies the joint-space component (J^T e)_j, and all must be equal, since
+diag(kp) J^T e is the gradient of a function only then (its curl has the terms
+(kp_i - kp_j) d^2(1/2 |e|^2)/dq_i dq_j, not zero in general). kd_j damps joint j. With
+V = U + 1/2 |w|^2, along the kinematic closed loop p' = J w, q' = w, w' = u,
 
-    dV/dt = w . (G + u) = -kd1 w1^2 - kd2 w2^2  <= 0   exactly.
+    dV/dt = w . (G + u) = -sum_j kd_j w_j^2  <= 0   exactly.
 
 What that guarantees, in continuous time: V never rises, and U_rep,i grows without bound
 as W_i -> 0+, so (with eta > 0) no W_i reaches 0: U_rep,i <= V(0) keeps
@@ -43,7 +43,6 @@ settles where G = 0, a critical point of U. What it does not guarantee:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numba
@@ -55,11 +54,13 @@ from controller.avoidance import (
     AvoidanceFunction,
     AvoidanceValue,
     GroupEvaluator,
+    affine_arrays,
     evaluate_groups,
 )
-from controller.compiled import affine_one
+from controller.compiled import affine_one, angles_one, feature_count, jacobian_one
+from controller.kinematics import rows
 from controller.law import Command, ControlOutput
-from controller.params import ArmGeometry, ParameterError, Target, require_finite
+from controller.params import MAX_LINKS, ArmGeometry, ParameterError, Target, require_finite
 from controller.types import Array
 
 MAX_GAIN = 1e6  # as `sim.common.MAX_GAIN`: far beyond any scenario, short of overflow
@@ -70,31 +71,39 @@ class ApfGains:
     """Gains of the potential-field law.
 
     Attributes:
-        kp: Attractive stiffness (kp1, kp2) [1/s^2]: kp_j multiplies (J^T (p - p*))_j;
-            kp1 = kp2 (the module docstring says why).
-        kd: Damping per joint (kd1, kd2) [1/s].
+        kp: Attractive stiffness, one per joint [1/s^2]: kp_j multiplies
+            (J^T (p - p*))_j; all equal (the module docstring says why).
+        kd: Damping, one per joint [1/s].
         eta: Repulsive gain >= 0 [m^2/s^2 or rad^2/s^2, by the unit of W]; 0 turns the
             repulsion off.
         rho_m: Influence distance of the avoidance functions measured in metres [m].
         rho_rad: Influence distance of those measured in radians [rad].
     """
 
-    kp: tuple[float, float]
-    kd: tuple[float, float]
+    kp: tuple[float, ...]
+    kd: tuple[float, ...]
     eta: float
     rho_m: float
     rho_rad: float
 
     def __post_init__(self) -> None:
         for name, values in (("kp", self.kp), ("kd", self.kd)):
-            if not isinstance(values, tuple) or len(values) != 2:
-                raise ParameterError(f"APF gain {name} must be a pair, got {values!r}")
+            if not isinstance(values, tuple) or not 2 <= len(values) <= MAX_LINKS:
+                raise ParameterError(
+                    f"APF gain {name} must be a tuple of one value per joint (2 to "
+                    f"{MAX_LINKS}), got {values!r}"
+                )
             for value in values:
                 _require_gain(f"APF gain {name}", value, positive=True)
-        if self.kp[0] != self.kp[1]:
+        if len(self.kp) != len(self.kd):
             raise ParameterError(
-                f"APF gain kp must be equal for both joints (kp1 = kp2, so that kp J^T e is "
-                f"a gradient), got {list(self.kp)}"
+                f"APF gains kp and kd need one value per joint each, got {len(self.kp)} "
+                f"and {len(self.kd)}"
+            )
+        if len(set(self.kp)) != 1:
+            raise ParameterError(
+                f"APF gain kp must be equal for every joint (so that kp J^T e is a "
+                f"gradient), got {list(self.kp)}"
             )
         _require_gain("APF gain eta", self.eta, positive=False)
         _require_gain("APF gain rho_m", self.rho_m, positive=True)
@@ -173,14 +182,24 @@ class PotentialFieldLaw:
         )
         grouped = [i for indices in by_class.values() for i in indices]
         order = None if grouped == list(range(len(grouped))) else np.argsort(grouped)
-        g = self.gains
-        settings = (self.target.x, self.target.y, *g.kp, *g.kd, g.eta, self.geometry.lengths[1])
+        g, n = self.gains, self.geometry.joints
+        if len(g.kp) != n:
+            raise ParameterError(
+                f"APF gains kp, kd need one value per joint ({n}), got {len(g.kp)}"
+            )
+        for f in self.functions:
+            if isinstance(f, AffineAvoidance) and f.joints != n:
+                raise ParameterError(
+                    f"avoidance function {f.name} is of an arm of {f.joints} joints, the "
+                    f"arm has {n}"
+                )
+        settings = (self.target.x, self.target.y, *g.kp, *g.kd, g.eta, *self.geometry.lengths)
         # A subclass may override `evaluate`: only the class itself is its coefficients.
         affine = [f for f in self.functions if type(f) is AffineAvoidance]
         table = None
         if len(affine) == len(self.functions):
-            A = np.array([f.coefficients for f in affine], dtype=np.float64).reshape(-1, 8)
-            table = (A, np.array([f.offset for f in affine], dtype=np.float64))
+            A, offset = affine_arrays(affine)
+            table = (A.reshape(-1, feature_count(n)), offset)
         object.__setattr__(self, "_groups", groups)
         object.__setattr__(self, "_order", order)
         object.__setattr__(self, "_rho", np.array([g.rho(u) for u in units], np.float64))
@@ -202,10 +221,13 @@ class PotentialFieldLaw:
         return None
 
     def avoidance(self, p: Array, q: Array) -> AvoidanceValue:
-        """W_i and their gradients at p, q (..., 2), in order (..., k)."""
+        """W_i and their gradients at p (..., 2), q (..., n), in order (..., k)."""
         if not self.functions:
             shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1])
-            return AvoidanceValue(np.zeros((*shape, 0)), *(np.zeros((*shape, 0, 2)),) * 2)
+            n = self.geometry.joints
+            return AvoidanceValue(
+                np.zeros((*shape, 0)), np.zeros((*shape, 0, 2)), np.zeros((*shape, 0, n))
+            )
         return evaluate_groups(self._groups, self._order, p, q)
 
     def avoidance_values(self, p: Array, q: Array) -> Array:
@@ -219,31 +241,32 @@ class PotentialFieldLaw:
 
         Args:
             p: End-effector position (..., 2) [m].
-            q: Joint angles (..., 2) [rad].
-            w: Joint rates (..., 2) [rad/s].
+            q: Joint angles (..., n) [rad].
+            w: Joint rates (..., n) [rad/s].
             t: Time [s], not used: the law is autonomous.
 
         Returns:
             u [rad/s^2], G = -(u + kd w), V = U_att + sum U_rep + 1/2 |w|^2 and the W_i.
         """
         shape = p.shape[:-1]  # broadcast_shapes costs more than the law on one state
-        if not p.shape == q.shape == w.shape:
+        if not p.shape[:-1] == q.shape[:-1] == w.shape[:-1]:
             shape = np.broadcast_shapes(shape, q.shape[:-1], w.shape[:-1])
-        P, Q, Wd = (_rows(a, shape) for a in (p, q, w))
-        n, k = P.shape[0], len(self.functions)
-        W, GP, GQ = np.empty((n, k)), np.empty((n, k, 2)), np.empty((n, k, 2))
+        n = self.geometry.joints
+        P, Q, Wd = rows(p, shape, 2), rows(q, shape, n), rows(w, shape, n)
+        r, k = P.shape[0], len(self.functions)
+        W, GP, GQ = np.empty((r, k)), np.empty((r, k, 2)), np.empty((r, k, n))
         table = self._table
         if table is None:  # a user's avoidance function: evaluated by NumPy, then the law
             av = self.avoidance(P, Q)
             W[:], GP[:], GQ[:] = av.value, av.grad_p, av.grad_q
-            A, c = _NO_AFFINE
+            A, c = np.zeros((0, feature_count(n))), np.zeros(0)
         else:
             A, c = table
-        out, V = np.empty((n, 4)), np.empty(n)
+        out, V = np.empty((r, 2 * n)), np.empty(r)
         apf_rows(P, Q, Wd, self._settings, self._rho, A, c, table is not None, W, GP, GQ, out, V)
         return ControlOutput(
-            u=out[:, 0:2].reshape(*shape, 2),
-            G=out[:, 2:4].reshape(*shape, 2),
+            u=out[:, :n].reshape(*shape, n),
+            G=out[:, n:].reshape(*shape, n),
             V=V.reshape(shape),
             W=W.reshape(*shape, k),
         )
@@ -255,18 +278,9 @@ class PotentialFieldLaw:
     def command(
         self, p: Array, q: Array, w: Array, torque: object = None, t: float = 0.0
     ) -> Command:
-        """u at one state (2,) each, as `evaluate` gives it (`torque`, `t` not used)."""
+        """u at one state (p (2,), q and w (n,)), as `evaluate` gives it (`torque`, `t`
+        not used)."""
         return Command(self.evaluate(p, q, w).u)
-
-
-_NO_AFFINE = (np.zeros((0, 8)), np.zeros(0))
-
-
-def _rows(a: Array, shape: tuple[int, ...]) -> Array:
-    """`a` (..., 2) broadcast to `shape` and flattened to contiguous rows (n, 2)."""
-    if a.shape != (*shape, 2):
-        a = np.broadcast_to(a, (*shape, 2))
-    return np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 2)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -285,30 +299,37 @@ def apf_rows(
     out: Array,
     V: Array,
 ) -> None:
-    """The law of the module docstring at n states (P, Q, Wd: joint rates, each (n, 2)).
+    """The law of the module docstring at r states (P (r, 2), Q and Wd: joint angles and
+    rates (r, n)).
 
-    With `affine`, W, GP = dW/dp and GQ = dW/dq (n, k) and (n, k, 2) are computed here
-    from A, c (`controller.compiled.affine_one`); otherwise they are read (the caller
-    evaluated its own functions). NumPy's error model: W = 0 gives inf, not an error.
+    With `affine`, W, GP = dW/dp and GQ = dW/dq (r, k), (r, k, 2) and (r, k, n) are
+    computed here from A, c (`controller.compiled.affine_one`); otherwise they are read
+    (the caller evaluated its own functions). NumPy's error model: W = 0 gives inf, not
+    an error.
 
     Args:
-        settings: (target x [m], target y [m], kp1, kp2 [1/s^2], kd1, kd2 [1/s], eta,
-            l2 [m]).
+        settings: (target x [m], target y [m], kp_1..kp_n [1/s^2], kd_1..kd_n [1/s], eta,
+            l_1..l_n [m]).
         rho: Influence distance of each function (k,) [m or rad].
-        out: Out: (u1, u2) [rad/s^2], then (G1, G2), per state (n, 4).
-        V: Out: V per state (n,).
+        out: Out: (u_1..u_n) [rad/s^2], then (G_1..G_n), per state (r, 2n).
+        V: Out: V per state (r,).
     """
-    tx, ty, kp1, kp2, kd1, kd2, eta, l2 = settings[:8]
+    n = Q.shape[1]
+    tx, ty, eta = settings[0], settings[1], settings[2 + 2 * n]
+    kp, kd, lengths = settings[2 : 2 + n], settings[2 + n : 2 + 2 * n], settings[3 + 2 * n :]
+    trig, J = np.empty((n, 2)), np.empty((2, n))
+    attraction, repulsion = np.empty(n), np.empty(n)
     for j in range(P.shape[0]):
-        p0, p1, q0, q1, w0, w1 = P[j, 0], P[j, 1], Q[j, 0], Q[j, 1], Wd[j, 0], Wd[j, 1]
+        p, q, w = P[j], Q[j], Wd[j]
+        angles_one(q, trig)
         if affine:
-            affine_one(A, c, p0, p1, q0, q1, W[j], GP[j], GQ[j])
-        # J = [[-p_y, j01], [p_x, j11]], the paper's J(p, q).
-        j01, j11 = -l2 * math.sin(q0 + q1), l2 * math.cos(q0 + q1)
-        e0, e1 = p0 - tx, p1 - ty
-        attraction1 = kp1 * (-p1 * e0 + p0 * e1)
-        attraction2 = kp2 * (j01 * e0 + j11 * e1)
-        repulsion1 = repulsion2 = excess2 = 0.0
+            affine_one(A, c, p, q, trig, W[j], GP[j], GQ[j])
+        jacobian_one(p, lengths, trig, J)  # the paper's J(p, q)
+        e0, e1 = p[0] - tx, p[1] - ty
+        for m in range(n):
+            attraction[m] = kp[m] * (J[0, m] * e0 + J[1, m] * e1)
+            repulsion[m] = 0.0
+        excess2 = 0.0
         for i in range(rho.shape[0]):
             value = W[j, i]
             if value < rho[i]:
@@ -316,12 +337,13 @@ def apf_rows(
                 excess2 += excess * excess
                 push = eta * excess / (value * value)  # -dU_rep/dW
                 gp0, gp1 = GP[j, i, 0], GP[j, i, 1]
-                repulsion1 += push * (-p1 * gp0 + p0 * gp1 + GQ[j, i, 0])
-                repulsion2 += push * (j01 * gp0 + j11 * gp1 + GQ[j, i, 1])
-        # Grouped so that with nothing pushing, u is the attractor alone to the last bit.
-        out[j, 0] = (-kd1 * w0 - attraction1) + repulsion1
-        out[j, 1] = (-kd2 * w1 - attraction2) + repulsion2
-        out[j, 2] = attraction1 - repulsion1
-        out[j, 3] = attraction2 - repulsion2
-        U = 0.5 * kp1 * (e0 * e0 + e1 * e1) + 0.5 * eta * excess2
-        V[j] = U + 0.5 * (w0 * w0 + w1 * w1)
+                for m in range(n):
+                    repulsion[m] += push * (J[0, m] * gp0 + J[1, m] * gp1 + GQ[j, i, m])
+        rates = 0.0
+        for m in range(n):
+            # Grouped so that with nothing pushing, u is the attractor alone to the last bit.
+            out[j, m] = (-kd[m] * w[m] - attraction[m]) + repulsion[m]
+            out[j, n + m] = attraction[m] - repulsion[m]
+            rates += w[m] * w[m]
+        U = 0.5 * kp[0] * (e0 * e0 + e1 * e1) + 0.5 * eta * excess2
+        V[j] = U + 0.5 * rates

@@ -12,12 +12,13 @@ in the joint accelerations u (q'' = u):
     h_i'' = a_i . u + c_i,        c_i = w^T (d^2 h_i / dq^2) w
 
 For an affine W_i = A_i . phi(p, q) + c (`controller.avoidance.AffineAvoidance`) the
-curvature term is exact: with s = w1 + w2,
+curvature term is exact: with phi_j = q_1 + ... + q_j and its rate s_j = w_1 + ... + w_j,
 
-    d^2 p[w, w]      = -(l1 (cos q1, sin q1) w1^2 + l2 (cos q12, sin q12) s^2)
-    d^2 (cos q1)[w]  = -cos q1 w1^2,   d^2 (sin q1)[w] = -sin q1 w1^2,
+    d^2 p[w, w]           = -sum_j l_j (cos phi_j, sin phi_j) s_j^2
+    d^2 (cos phi_j)[w, w] = -cos phi_j s_j^2,   d^2 (sin phi_j)[w, w] = -sin phi_j s_j^2,
 
-and the q_j and |q_j| features have none (|q_j| is smooth where W > 0 needs it).
+and the q_j and |q_j| features have none (|q_j| is smooth where W > 0 needs it). For
+two links, s_1 = w1 and s_2 = w1 + w2.
 
 Exponential CBF condition (Nguyen and Sreenath, 2016), linear in u, on h_i - H_FLOOR:
 
@@ -37,9 +38,12 @@ again (the motors then clip what they cannot give); `QpSolution.relaxed` says so
 is infeasible without them (barriers that contradict each other), u is u_nom and
 `QpSolution.feasible` is False: never silent, the caller reports it. Either way
 `QpSolution.conflict` names a smallest set of rows with no common u, barriers by name and
-torque rows as "tau1 <= 500" or "tau2 >= -500". The rows are half-planes of u in R^2, so
-by Helly's theorem some three of them (or fewer) already contradict; the search tries
-every set of one, two, then three rows (a few hundred small QPs, only at such a step).
+torque rows as "tau1 <= 500" or "tau2 >= -500". The rows are half-spaces of u in R^n, so
+by Helly's theorem some n + 1 of them (or fewer) already contradict; the search tries
+every set of one, two, then three rows (a few hundred small QPs, only at such a step),
+which for two links finds a smallest set. For more links, where no set of three
+contradicts, the deletion filter drops each row in turn that the rest still contradict
+without: an irreducible set (at most n + 1 rows), not always a smallest one.
 """
 
 from __future__ import annotations
@@ -51,10 +55,17 @@ from dataclasses import dataclass, field
 import daqp
 import numpy as np
 
-from controller.avoidance import AffineAvoidance, affine_values
-from controller.kinematics import end_effector_jacobian
+from controller.avoidance import AffineAvoidance, affine_arrays, affine_values
+from controller.compiled import feature_count
+from controller.kinematics import end_effector_jacobian, rows
 from controller.law import Command, ControlOutput, TorqueBounds
-from controller.params import ArmGeometry, ParameterError, Target, require_positive
+from controller.params import (
+    ArmGeometry,
+    ParameterError,
+    Target,
+    require_per_joint,
+    require_positive,
+)
 from controller.types import Array
 
 # DAQP's exit flags: 1 optimal, 2 soft optimal, -1 infeasible; any other is a failure of
@@ -65,8 +76,12 @@ _SOLVED, _INFEASIBLE = (1, 2), -1
 # which the loops stop as a crossing (10 starts of Scenario 2's map did, before).
 H_FLOOR = 1e-6  # [m or rad]
 TORQUE_INSIDE = 1e-4  # [N m]: a hundred times DAQP's primal tolerance (1e-6)
-HESSIAN = 2.0 * np.eye(2)  # of |u - u_nom|^2 (DAQP reads it, never writes it)
 NO_BOUND = 1e30  # DAQP's "no upper bound" on a row
+
+
+def hessian(n: int) -> Array:
+    """The Hessian 2 I (n, n) of |u - u_nom|^2 over n joint accelerations."""
+    return 2.0 * np.eye(n)
 
 
 class QpError(RuntimeError):
@@ -78,26 +93,26 @@ class CbfGains:
     """Gains of the CBF law.
 
     Attributes:
-        kp: Stiffness of the nominal attractor, per joint [1/s^2 per m of task error].
-        kd: Damping of the nominal attractor, per joint [1/s].
+        kp: Stiffness of the nominal attractor, one per joint [1/s^2 per m of task error].
+        kd: Damping of the nominal attractor, one per joint [1/s].
         k0: Barrier gain on h [1/s^2].
         k1: Barrier gain on h' [1/s]; k1^2 >= 4 k0 (real, negative roots).
     """
 
-    kp: tuple[float, float]
-    kd: tuple[float, float]
+    kp: tuple[float, ...]
+    kd: tuple[float, ...]
     k0: float
     k1: float
 
     def __post_init__(self) -> None:
-        for name, value in (
-            ("kp", self.kp[0]),
-            ("kp", self.kp[1]),
-            ("kd", self.kd[0]),
-            ("kd", self.kd[1]),
-            ("k0", self.k0),
-            ("k1", self.k1),
-        ):
+        require_per_joint("CBF gain kp", self.kp)
+        require_per_joint("CBF gain kd", self.kd)
+        if len(self.kp) != len(self.kd):
+            raise ParameterError(
+                f"CBF gains kp and kd need one value per joint each, got {len(self.kp)} "
+                f"and {len(self.kd)}"
+            )
+        for name, value in (("k0", self.k0), ("k1", self.k1)):
             require_positive(f"CBF gain {name}", value)
         if self.k1**2 < 4 * self.k0:
             raise ParameterError(
@@ -110,10 +125,10 @@ class QpSolution:
     """The filter's answer at one state.
 
     Attributes:
-        u: Joint accelerations (2,) [rad/s^2].
-        u_nom: The nominal control (2,) [rad/s^2].
+        u: Joint accelerations (n,) [rad/s^2].
+        u_nom: The nominal control (n,) [rad/s^2].
         h: Barrier values (k,).
-        rows: The constraint rows G u >= g as (G (m, 2), g (m,)), barriers first.
+        rows: The constraint rows G u >= g as (G (m, n), g (m,)), barriers first.
         multipliers: Lagrange multipliers of the rows (m,), >= 0.
         feasible: Whether the QP had a solution (else u = u_nom).
         relaxed: Whether the torque rows were dropped to find one.
@@ -150,14 +165,23 @@ class CbfFilter:
     _offset: Array = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        n = self.geometry.joints
         for f in self.barriers:
             if type(f) is not AffineAvoidance:
                 raise ParameterError(
                     f"the CBF law needs affine avoidance functions; '{f.name}' is not one"
                 )
-        A = np.array([f.coefficients for f in self.barriers], dtype=np.float64).reshape(-1, 8)
-        object.__setattr__(self, "_A", A)
-        object.__setattr__(self, "_offset", np.array([f.offset for f in self.barriers], float))
+            if f.joints != n:
+                raise ParameterError(
+                    f"barrier {f.name} is of an arm of {f.joints} joints, the arm has {n}"
+                )
+        if len(self.gains.kp) != n:
+            raise ParameterError(
+                f"CBF gains kp, kd need one value per joint ({n}), got {len(self.gains.kp)}"
+            )
+        A, offset = affine_arrays(self.barriers)
+        object.__setattr__(self, "_A", A.reshape(-1, feature_count(n)))
+        object.__setattr__(self, "_offset", offset)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -189,7 +213,8 @@ class CbfFilter:
     def solve(
         self, p: Array, q: Array, w: Array, torque: TorqueBounds | None = None
     ) -> QpSolution:
-        """The filtered control at one state (p, q, w (2,) each), with torque rows if given."""
+        """The filtered control at one state (p (2,), q and w (n,)), with torque rows if
+        given."""
         J = end_effector_jacobian(self.geometry, p, q)  # one Jacobian for both
         u_nom = self.nominal(p, q, w, J)
         h, a, c = self.barrier_terms(p, q, w, J)
@@ -228,17 +253,24 @@ class CbfFilter:
     def barrier_terms(
         self, p: Array, q: Array, w: Array, J: Array | None = None
     ) -> tuple[Array, Array, Array]:
-        """h (k,), a = dh/dq (k, 2) and c = w^T H w (k,) at one state (module docstring);
+        """h (k,), a = dh/dq (k, n) and c = w^T H w (k,) at one state (module docstring);
         J = dp/dq if the caller has it."""
-        A = self._A
+        A, n = self._A, self.geometry.joints
         value = affine_values(A, self._offset, p, q)
         J = end_effector_jacobian(self.geometry, p, q) if J is None else J
         a = value.grad_p @ J + value.grad_q
-        l1, l2 = self.geometry.lengths
-        q12, s = q[0] + q[1], w[0] + w[1]
-        pp = -(l1 * np.array((math.cos(q[0]), math.sin(q[0]))) * w[0] ** 2)
-        pp = pp - l2 * np.array((math.cos(q12), math.sin(q12))) * s**2
-        c = A[:, 0:2] @ pp - (A[:, 6] * math.cos(q[0]) + A[:, 7] * math.sin(q[0])) * w[0] ** 2
+        pp = np.zeros(2)
+        trig = 2 + 2 * n  # the column of cos phi_1
+        curvature = np.zeros(len(A))
+        phi = s = 0.0
+        for j, length in enumerate(self.geometry.lengths):
+            phi, s = (q[0], w[0]) if j == 0 else (phi + q[j], s + w[j])
+            u_j = np.array((math.cos(phi), math.sin(phi)))
+            pp = -(length * u_j * s**2) if j == 0 else pp - length * u_j * s**2
+            if j < n - 1:  # the cos and sin features stop at link n - 1
+                bend = (A[:, trig + 2 * j] * u_j[0] + A[:, trig + 2 * j + 1] * u_j[1]) * s**2
+                curvature = bend if j == 0 else curvature + bend
+        c = A[:, 0:2] @ pp - curvature
         return value.value, a, c
 
     def avoidance_values(self, p: Array, q: Array) -> Array:
@@ -248,23 +280,26 @@ class CbfFilter:
     def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
         """V (the nominal energy, as `evaluate`) and the h_i at one state, u and G NaN: no
         QP, since the loop takes u from `command`."""
-        nan = np.full(2, np.nan)
+        nan = np.full(self.geometry.joints, np.nan)
         return ControlOutput(u=nan, G=nan, V=self.energy(p, w), W=self.avoidance_values(p, q))
 
     def energy(self, p: Array, w: Array) -> Array:
-        """The nominal attractor's energy 1/2 |p - p*|^2 + 1/2 |w|^2 at states (..., 2)."""
+        """The nominal attractor's energy 1/2 |p - p*|^2 + 1/2 |w|^2 at p (..., 2) and
+        w (..., n)."""
         e = p - np.array((self.target.x, self.target.y))
         return 0.5 * np.sum(e**2, axis=-1) + 0.5 * np.sum(w**2, axis=-1)
 
     def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
-        """u at each state (..., 2), without torque rows, as `LyapunovController.evaluate`.
+        """u at each state (p (..., 2), q and w (..., n)), without torque rows, as
+        `LyapunovController.evaluate`.
 
         V is the nominal attractor's energy 1/2 |p - p*|^2 + 1/2 |w|^2 (a measure of
         progress, not a Lyapunov function of the filtered loop); G = -(u + K_d w).
         """
         shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1], w.shape[:-1])
-        P, Q, Wd = (np.broadcast_to(a, (*shape, 2)).reshape(-1, 2) for a in (p, q, w))
-        u, h = np.empty((len(P), 2)), np.empty((len(P), len(self.barriers)))
+        n = self.geometry.joints
+        P, Q, Wd = rows(p, shape, 2), rows(q, shape, n), rows(w, shape, n)
+        u, h = np.empty((len(P), n)), np.empty((len(P), len(self.barriers)))
         for i in range(len(P)):
             solution = self.solve(P[i], Q[i], Wd[i])
             u[i], h[i] = solution.u, solution.h
@@ -272,22 +307,29 @@ class CbfFilter:
         G = -(u + np.array(self.gains.kd) * Wd)
         k = len(self.barriers)
         return ControlOutput(
-            u=u.reshape(*shape, 2),
-            G=G.reshape(*shape, 2),
+            u=u.reshape(*shape, n),
+            G=G.reshape(*shape, n),
             V=V.reshape(shape),
             W=h.reshape(*shape, k),
         )
 
 
 def _contradicting(u_nom: Array, G: Array, g: Array) -> tuple[int, ...]:
-    """A smallest set of rows of G u >= g with no common u (at most three: Helly's
-    theorem in R^2), or every row if rounding hides one."""
+    """A set of rows of G u >= g with no common u (module docstring): a smallest among
+    sets of up to three (for two joints a smallest, by Helly's theorem in R^2), else an
+    irreducible one by the deletion filter, or every row if rounding hides one."""
     for size in (1, 2, 3):
-        for rows in itertools.combinations(range(len(g)), size):
-            index = list(rows)
+        for subset in itertools.combinations(range(len(g)), size):
+            index = list(subset)
             if solve_qp(u_nom, G[index], g[index]) is None:
-                return rows
-    return tuple(range(len(g)))
+                return subset
+    kept = list(range(len(g)))
+    if solve_qp(u_nom, G, g) is None:
+        for i in range(len(g)):
+            rest = [j for j in kept if j != i]
+            if solve_qp(u_nom, G[rest], g[rest]) is None:
+                kept = rest
+    return tuple(kept)
 
 
 def solve_qp(u_nom: Array, G: Array, g: Array) -> tuple[Array, Array] | None:
@@ -305,7 +347,7 @@ def solve_qp(u_nom: Array, G: Array, g: Array) -> tuple[Array, Array] | None:
     A = np.ascontiguousarray(G, dtype=np.float64)
     lower = np.ascontiguousarray(g, dtype=np.float64)
     upper, sense = np.full(len(g), NO_BOUND), np.zeros(len(g), dtype=np.int32)
-    x, _, exitflag, info = daqp.solve(HESSIAN, -2.0 * u_nom, A, upper, lower, sense)
+    x, _, exitflag, info = daqp.solve(hessian(len(u_nom)), -2.0 * u_nom, A, upper, lower, sense)
     if exitflag == _INFEASIBLE:
         return None
     if exitflag not in _SOLVED:

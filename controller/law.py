@@ -21,8 +21,8 @@ class ControlOutput:
     """Everything the controller computed at a batch of states.
 
     Attributes:
-        u: Commanded joint accelerations (..., 2) [rad/s^2].
-        G: The gradient term (..., 2), u = -alpha * w - G.
+        u: Commanded joint accelerations (..., n) [rad/s^2].
+        G: The gradient term (..., n), u = -alpha * w - G.
         V: Lyapunov function (...,).
         W: Avoidance function values (..., k), in the controller's term order.
     """
@@ -38,9 +38,9 @@ class TorqueBounds:
     """The arm's dynamics at one state, for a law that respects torque limits.
 
     Attributes:
-        M: Joint-space inertia in motor units (2, 2): tau = M u + b [N m per rad/s^2].
-        b: Bias forces, Coriolis, centrifugal and gravity, in motor units (2,) [N m].
-        limit: Largest |tau_j| of each motor (2,) [N m].
+        M: Joint-space inertia in motor units (n, n): tau = M u + b [N m per rad/s^2].
+        b: Bias forces, Coriolis, centrifugal and gravity, in motor units (n,) [N m].
+        limit: Largest |tau_j| of each motor (n,) [N m].
     """
 
     M: Array
@@ -53,7 +53,7 @@ class Command:
     """A law's answer at one control update.
 
     Attributes:
-        u: Joint accelerations (2,) [rad/s^2].
+        u: Joint accelerations (n,) [rad/s^2].
         note: None, or what the law had to give up to answer (for the run's report).
     """
 
@@ -85,11 +85,11 @@ class ControlLaw(Protocol):
         ...
 
     def avoidance_values(self, p: Array, q: Array) -> Array:
-        """The avoidance values at p, q (..., 2) each (..., k)."""
+        """The avoidance values at p (..., 2), q (..., n) (..., k)."""
         ...
 
     def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
-        """u, G, V and W at states p, q, w (..., 2) each, at time t [s] (one, or one per
+        """u, G, V and W at states p (..., 2), q, w (..., n), at time t [s] (one, or one per
         state; the built-in laws are autonomous and ignore it, a user's law may not be)."""
         ...
 
@@ -101,7 +101,8 @@ class ControlLaw(Protocol):
     def command(
         self, p: Array, q: Array, w: Array, torque: TorqueBounds | None, t: float = 0.0
     ) -> Command:
-        """u at one state (2,) each, within the torque bounds if the law takes them."""
+        """u at one state (p (2,), q and w (n,)), within the torque bounds if the law
+        takes them."""
         ...
 
     def affine_table(self) -> tuple[Array, Array, Array, Array] | None:

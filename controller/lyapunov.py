@@ -8,7 +8,8 @@ With e = p - p*, F = 1/2 |e|^2 and S = sum_i beta_i / W_i,
     G     = J(p, q)^T dV/dp + dV/dq
     u     = -alpha * w - G
 
-Along system (4), p' = J w and q' = w, so dV/dt = w . (G + u) = -alpha1 w1^2 - alpha2 w2^2.
+Along system (4), p' = J w and q' = w, so dV/dt = w . (G + u) = -sum_k alpha_k w_k^2,
+for an arm of any number n of joints (q, w and u have n components).
 (The paper prints V0 without the 1/2 on |w|^2; its derivative needs it: `docs/method.md`.)
 
 The formulas are written once, in `controller.compiled` (numba); this class holds the
@@ -28,9 +29,11 @@ from controller.avoidance import (
     AvoidanceFunction,
     AvoidanceValue,
     GroupEvaluator,
+    affine_arrays,
     evaluate_groups,
 )
-from controller.compiled import PARALLEL_FROM, law_rows, law_rows_parallel
+from controller.compiled import PARALLEL_FROM, feature_count, law_rows, law_rows_parallel
+from controller.kinematics import rows
 from controller.law import Command, ControlOutput
 from controller.params import ArmGeometry, Gains, ParameterError, Target, require_positive
 from controller.types import Array
@@ -79,6 +82,18 @@ class LyapunovController:
         names = [t.function.name for t in self.terms]
         if len(set(names)) != len(names):
             raise ParameterError(f"avoidance function names must be unique, got {names}")
+        n = self.geometry.joints
+        if len(self.gains.alpha) != n:
+            raise ParameterError(
+                f"alpha must have one value per joint ({n}), got {len(self.gains.alpha)}"
+            )
+        for term in self.terms:
+            f = term.function
+            if isinstance(f, AffineAvoidance) and f.joints != n:
+                raise ParameterError(
+                    f"avoidance function {f.name} is of an arm of {f.joints} joints, the "
+                    f"arm has {n}"
+                )
         # Terms of one class evaluate together; _order puts the results back in term order.
         by_class: dict[type[AvoidanceFunction], list[int]] = {}
         for i, term in enumerate(self.terms):
@@ -97,7 +112,7 @@ class LyapunovController:
         object.__setattr__(
             self,
             "_gains",
-            np.array((*self._target, *self._alpha, self.geometry.lengths[1]), dtype=np.float64),
+            np.array((*self._target, *self._alpha, *self.geometry.lengths), dtype=np.float64),
         )
         object.__setattr__(self, "_table", self._affine_arrays())
 
@@ -110,8 +125,9 @@ class LyapunovController:
         """The law as arrays for compiled code, when every avoidance function is affine.
 
         Returns:
-            A (k, 8) and c (k,) of the functions in term order, beta (k,) and
-            (target x, target y, alpha1, alpha2, l2); None when some function is not an
+            A (k, 4n) and c (k,) of the functions in term order, beta (k,) and
+            (target x, target y, alpha_1..alpha_n, l_1..l_n), the `gains` of
+            `controller.compiled.law`; None when some function is not an
             `AffineAvoidance` (a user's subclass), which only the NumPy path evaluates.
         """
         if self._table is None:
@@ -124,9 +140,7 @@ class LyapunovController:
         affine = [f for f in functions if type(f) is AffineAvoidance]
         if len(affine) != len(functions):
             return None
-        A: Array = np.array([f.coefficients for f in affine], dtype=np.float64).reshape(-1, 8)
-        c: Array = np.array([f.offset for f in affine], dtype=np.float64)
-        return A, c
+        return affine_arrays(affine)
 
     def avoidance(self, p: Array, q: Array) -> AvoidanceValue:
         """W_i and their gradients at the given states, in term order (..., k)."""
@@ -148,7 +162,8 @@ class LyapunovController:
     def command(
         self, p: Array, q: Array, w: Array, torque: object = None, t: float = 0.0
     ) -> Command:
-        """u at one state (2,) each, as `evaluate` gives it (`torque` is not used)."""
+        """u at one state (p (2,), q and w (n,)), as `evaluate` gives it (`torque` is not
+        used)."""
         return Command(self.evaluate(p, q, w).u)
 
     def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
@@ -158,40 +173,33 @@ class LyapunovController:
 
         Args:
             p: End-effector position (..., 2) [m].
-            q: Joint angles (..., 2) [rad].
-            w: Joint rates (..., 2) [rad/s].
+            q: Joint angles (..., n) [rad].
+            w: Joint rates (..., n) [rad/s].
 
         Returns:
             The control and the quantities it was computed from.
         """
         shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1], w.shape[:-1])
-        P, Q, Wd = (_rows(a, shape) for a in (p, q, w))
-        n, k = P.shape[0], len(self.terms)
-        W, GP, GQ = np.empty((n, k)), np.empty((n, k, 2)), np.empty((n, k, 2))
+        n = self.geometry.joints
+        P, Q, Wd = rows(p, shape, 2), rows(q, shape, n), rows(w, shape, n)
+        r, k = P.shape[0], len(self.terms)
+        W, GP, GQ = np.empty((r, k)), np.empty((r, k, 2)), np.empty((r, k, n))
         table = self._table
         if table is None:  # a user's avoidance function: evaluated by NumPy, then the law
             av = self.avoidance(P, Q)
             W[:], GP[:], GQ[:] = av.value, av.grad_p, av.grad_q
-            A, c = _NO_AFFINE
+            A, c = np.zeros((0, feature_count(n))), np.zeros(0)
         else:
             A, c = table[0], table[1]
-        out, V = np.empty((n, 4)), np.empty(n)
+        out, V = np.empty((r, 2 * n)), np.empty(r)
         args = (P, Q, Wd, self._gains, self._beta, A, c, table is not None, W, GP, GQ, out, V)
-        if n >= PARALLEL_FROM:
+        if r >= PARALLEL_FROM:
             law_rows_parallel(*args, numba.get_num_threads())
         else:
             law_rows(*args)
         return ControlOutput(
-            u=out[:, 0:2].reshape(*shape, 2),
-            G=out[:, 2:4].reshape(*shape, 2),
+            u=out[:, :n].reshape(*shape, n),
+            G=out[:, n:].reshape(*shape, n),
             V=V.reshape(shape),
             W=W.reshape(*shape, k),
         )
-
-
-_NO_AFFINE = (np.zeros((0, 8)), np.zeros(0))
-
-
-def _rows(a: Array, shape: tuple[int, ...]) -> Array:
-    """`a` (..., 2) broadcast to `shape` and flattened to contiguous rows (n, 2)."""
-    return np.ascontiguousarray(np.broadcast_to(a, (*shape, 2)), dtype=np.float64).reshape(-1, 2)

@@ -41,10 +41,13 @@ WARM_UP_LOCK = "LYAPUNOV_ARM_TESTS_WARM_UP_LOCK"
 # The source files of the compiled functions, and the functions' names in them.
 COMPILED = {
     "controller/compiled.py": (
-        "fk_one",
+        "angles_one",
+        "ends_one",
+        "jacobian_one",
         "affine_one",
         "law",
-        "fk_rows",
+        "ends_rows",
+        "jacobian_rows",
         "affine_rows",
         "law_rows",
         "law_rows_parallel",

@@ -69,7 +69,7 @@ def test_the_compiled_law_on_one_state_and_on_batches_is_the_closed_form(
     scenario2: Scenario, n: int
 ) -> None:
     """`controller.compiled.law`, one state at a time or a parallel batch, is (G3, G4)."""
-    from controller.compiled import PARALLEL_FROM, affine_one, law
+    from controller.compiled import PARALLEL_FROM, affine_one, angles_one, law
 
     c = scenario2.controller()
     x = random_states(c, 500, seed=8)
@@ -82,9 +82,12 @@ def test_the_compiled_law_on_one_state_and_on_batches_is_the_closed_form(
     k = len(beta)
     one = np.empty((len(x), 2))
     W, gp, gq, out = np.empty(k), np.empty((k, 2)), np.empty((k, 2)), np.empty(4)
-    for i, (p0, p1, q0, q1, w0, w1) in enumerate(x):
-        affine_one(A, c_, p0, p1, q0, q1, W, gp, gq)
-        law(p0, p1, q0, q1, w0, w1, gains, beta, W, gp, gq, out)
+    trig, J = np.empty((2, 2)), np.empty((2, 2))
+    for i, state in enumerate(x):
+        p, q, w = state[0:2], state[2:4], state[4:6]
+        angles_one(q, trig)
+        affine_one(A, c_, p, q, trig, W, gp, gq)
+        law(p, q, w, gains, beta, trig, W, gp, gq, J, out)
         one[i] = out[2:4]
     batch = c.evaluate(x[:, 0:2], x[:, 2:4], x[:, 4:6]).G  # parallel from PARALLEL_FROM on
     assert (len(x) >= PARALLEL_FROM) == (n == 4000)

@@ -38,7 +38,7 @@ def physics() -> None:
     assert table is not None
     A, c, beta, gains = table
     states = np.array([[1.0, 1.0, 0.0, 0.0]])
-    _law_each(states, gains, A, c, beta, *controller.geometry.lengths)
+    _law_each(states, gains, A, c, beta, np.array(controller.geometry.lengths))
 
 
 def law() -> None:

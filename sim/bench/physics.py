@@ -19,7 +19,7 @@ import numba
 import numpy as np
 
 from controller import forward_kinematics
-from controller.compiled import affine_one, fk_one, law
+from controller.compiled import affine_one, angles_one, ends_one, law
 from controller.law import ControlLaw
 from sim.bench import qp_solvers
 from sim.common import REACH_TOLERANCE, Array
@@ -44,17 +44,19 @@ def _fastest(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, flo
 
 @numba.njit(cache=True, error_model="numpy")
 def _law_each(
-    states: Array, table: Array, A: Array, c: Array, beta: Array, l1: float, l2: float
+    states: Array, table: Array, A: Array, c: Array, beta: Array, lengths: Array
 ) -> float:
-    """The compiled law at each state (n, 4) in turn, as the physics loop calls it."""
-    k = beta.shape[0]
-    W, gp, gq = np.empty(k), np.empty((k, 2)), np.empty((k, 2))
-    out, p = np.empty(4), np.empty(2)
+    """The compiled law at each state (q, w) (r, 2n) in turn, as the physics loop calls it."""
+    k, n = beta.shape[0], lengths.shape[0]
+    W, gp, gq = np.empty(k), np.empty((k, 2)), np.empty((k, n))
+    out, trig, ends, J = np.empty(2 * n), np.empty((n, 2)), np.empty((n, 2)), np.empty((2, n))
     total = 0.0
     for x in states:
-        fk_one(l1, l2, x[0], x[1], p)
-        affine_one(A, c, p[0], p[1], x[0], x[1], W, gp, gq)
-        total += law(p[0], p[1], x[0], x[1], x[2], x[3], table, beta, W, gp, gq, out)
+        q, w = x[:n], x[n:]
+        angles_one(q, trig)
+        ends_one(lengths, trig, ends)
+        affine_one(A, c, ends[n - 1], q, trig, W, gp, gq)
+        total += law(ends[n - 1], q, w, table, beta, trig, W, gp, gq, J, out)
     return total
 
 
@@ -110,7 +112,7 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
         _law_in_python(scenario, controller, t_final, options)
 
     def control_law() -> None:
-        _law_each(states, gains, A, c, beta, *geometry.lengths)
+        _law_each(states, gains, A, c, beta, np.array(geometry.lengths))
 
     def control_law_call() -> None:
         for x in states[:: max(1, n // 2000)]:

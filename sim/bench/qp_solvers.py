@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from controller import forward_kinematics
-from controller.cbf import HESSIAN, NO_BOUND, CbfFilter, solve_qp
+from controller.cbf import NO_BOUND, CbfFilter, hessian, solve_qp
 from controller.law import TorqueBounds
 from sim.common import Array
 from sim.errors import OptionError
@@ -82,7 +82,7 @@ def filter_qps(scenario: Scenario, t_final: float, torque_limit: float) -> list[
 def _daqp_form(qp: FilterQp) -> tuple[Any, ...]:
     m = len(qp.g)
     return (
-        HESSIAN,
+        hessian(len(qp.u_nom)),
         -2.0 * qp.u_nom,
         qp.G.copy(),
         np.full(m, NO_BOUND),
@@ -98,7 +98,7 @@ def _daqp_call(*form: Any) -> Array:
 
 
 def _quadprog_form(qp: FilterQp) -> tuple[Any, ...]:
-    return (HESSIAN, 2.0 * qp.u_nom, np.ascontiguousarray(qp.G.T), qp.g.copy(), 0)
+    return (hessian(len(qp.u_nom)), 2.0 * qp.u_nom, np.ascontiguousarray(qp.G.T), qp.g.copy(), 0)
 
 
 def _quadprog_call(*form: Any) -> Array:
@@ -109,7 +109,7 @@ def _quadprog_call(*form: Any) -> Array:
 
 def _proxqp_form(qp: FilterQp) -> tuple[Any, ...]:
     return (
-        HESSIAN,
+        hessian(len(qp.u_nom)),
         -2.0 * qp.u_nom,
         None,
         None,

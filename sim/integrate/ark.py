@@ -12,7 +12,7 @@ with M the loop's Jacobian in simplified form (`Split`: the damping, q' = w, p' 
 and the curvature of G, frozen at x_n), the stiff linear part is taken implicitly and
 the rest explicitly by Kennedy & Carpenter's ARK3(2)4L[2]SA (Appl. Numer. Math. 44 (2003)
 139-181; `sim.integrate.tableau`). M is block triangular, so an implicit stage costs one
-2 x 2 solve per trajectory, and the curvature two extra evaluations per step. f_E is the
+n x n solve per trajectory (n joints), and the curvature n extra evaluations per step. f_E is the
 full right-hand side (the control law of `controller`) minus f_I, so the split changes
 nothing of the system, only which part the method treats implicitly; any M keeps the
 method's order. Measured against the LSODA reference (rtol 1e-10) this was, per
@@ -29,7 +29,8 @@ import numpy as np
 
 from controller import LyapunovController, end_effector_jacobian
 from sim.common import Array, BoolArray
-from sim.integrate.curvature import curvature, eigen
+from sim.integrate.curvature import curvature, eigen, solve_rows
+from sim.integrate.kinematic import split_state
 from sim.integrate.options import BatchOptions
 from sim.integrate.rhs import Eval, evaluate, min_W
 from sim.integrate.tableau import Tableau
@@ -39,9 +40,9 @@ class Step(NamedTuple):
     """One step attempt of each trajectory.
 
     Attributes:
-        x1: The state at the end of the step (n, 6).
-        error: Scaled RMS error per trajectory; inf where the step is invalid (n,).
-        crossed: Some W_i <= 0 at a stage or at x1 (n,).
+        x1: The state at the end of the step (r, 2 + 2 n).
+        error: Scaled RMS error per trajectory; inf where the step is invalid (r,).
+        crossed: Some W_i <= 0 at a stage or at x1 (r,).
         end: The loop at x1.
     """
 
@@ -63,44 +64,45 @@ class Split:
     symmetric part with negative curvature dropped (a saddle's unstable direction is
     not stiff and is better taken explicitly). Any M gives an additive method its order;
     M only decides what is damped implicitly. (I - c M) Y = R solves by substitution and
-    one 2 x 2 system per trajectory: ((1 + c alpha) I + c^2 H) Y_w = R_w - c H R_q, then
+    one n x n system per trajectory: ((1 + c alpha) I + c^2 H) Y_w = R_w - c H R_q, then
     Y_q = R_q + c Y_w and Y_p = R_p + c J_n Y_w.
     """
 
     def __init__(self, controller: LyapunovController, x0: Array, G0: Array, alpha: Array) -> None:
-        p, q = x0[:, 0:2], x0[:, 2:4]
+        p, q, _ = split_state(x0)
         self.J = end_effector_jacobian(controller.geometry, p, q)
         self.alpha = alpha
         self.H = _stiffness(controller, p, q, self.J, G0)
 
     def apply(self, Y: Array) -> Array:
-        """M Y (n, 6) for Y = x - x_n."""
-        dq, dw = Y[:, 2:4], Y[:, 4:6]
+        """M Y (r, 2 + 2 n) for Y = x - x_n."""
+        _, dq, dw = split_state(Y)
         dp_dot = (self.J * dw[:, None, :]).sum(axis=-1)
         dw_dot = -self.alpha * dw - (self.H * dq[:, None, :]).sum(axis=-1)
         return np.concatenate((dp_dot, dw, dw_dot), axis=1)
 
     def solve(self, R: Array, c: Array) -> Array:
-        """Y with (I - c M) Y = R, for per-trajectory c (n, 1) [s]."""
-        rp, rq, rw = R[:, 0:2], R[:, 2:4], R[:, 4:6]
+        """Y with (I - c M) Y = R, for per-trajectory c (r, 1) [s]."""
+        rp, rq, rw = split_state(R)
         A = (c * c)[:, :, None] * self.H
-        A[:, 0, 0] += 1.0 + c[:, 0] * self.alpha[0]
-        A[:, 1, 1] += 1.0 + c[:, 0] * self.alpha[1]
+        for k in range(len(self.alpha)):
+            A[:, k, k] += 1.0 + c[:, 0] * self.alpha[k]
         b = rw - c * (self.H * rq[:, None, :]).sum(axis=-1)
-        det = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
-        w0 = (A[:, 1, 1] * b[:, 0] - A[:, 0, 1] * b[:, 1]) / det
-        w1 = (A[:, 0, 0] * b[:, 1] - A[:, 1, 0] * b[:, 0]) / det
-        dw = np.stack((w0, w1), axis=1)
+        dw = solve_rows(A, b)
         dp = rp + c * (self.J * dw[:, None, :]).sum(axis=-1)
         return np.concatenate((dp, rq + c * dw, dw), axis=1)
 
 
 def _stiffness(controller: LyapunovController, p: Array, q: Array, J: Array, G0: Array) -> Array:
-    """`curvature` with negative curvature dropped, 0 where unknown (n, 2, 2)."""
-    lam, v, u = eigen(curvature(controller, p, q, J, G0))
+    """`curvature` with negative curvature dropped, 0 where unknown (r, n, n):
+    sum_i max(lambda_i, 0) v_i v_i^T over its eigenpairs."""
+    lam, vectors = eigen(curvature(controller, p, q, J, G0))
     lam = np.maximum(lam, 0.0)
+    v = vectors[:, :, 0]
     H = lam[:, 0, None, None] * v[:, :, None] * v[:, None, :]
-    H += lam[:, 1, None, None] * u[:, :, None] * u[:, None, :]
+    for i in range(1, lam.shape[1]):
+        v = vectors[:, :, i]
+        H += lam[:, i, None, None] * v[:, :, None] * v[:, None, :]
     return np.where(np.isfinite(H), H, 0.0)
 
 
@@ -114,16 +116,16 @@ def step(
     h: Array,
     options: BatchOptions,
 ) -> Step:
-    """One step of the pair from x0 (n, 6) with per-trajectory steps h (n,) [s].
+    """One step of the pair from x0 (r, 2 + 2 n) with per-trajectory steps h (r,) [s].
 
     Args:
         controller: The control law.
         tableau: The additive pair.
-        alpha: The damping gains (alpha1, alpha2) [1/s].
-        x0: States at the start of the step (n, 6).
-        f0: x' at x0 (n, 6).
-        G0: G at x0 (n, 2) [rad/s^2].
-        h: Step sizes (n,) [s].
+        alpha: The damping gains (alpha_1..alpha_n) [1/s].
+        x0: States at the start of the step (r, 2 + 2 n).
+        f0: x' at x0 (r, 2 + 2 n).
+        G0: G at x0 (r, n) [rad/s^2].
+        h: Step sizes (r,) [s].
         options: The tolerances of the error estimate.
 
     Returns:
@@ -162,7 +164,7 @@ def step(
     scale = options.atol + options.rtol * np.maximum(np.abs(x0), np.abs(x1))
     # An error dw in a rate is damped away at the rate alpha and so moves the joint by
     # about dw / alpha: the rates are held to alpha times the tolerance of the angles.
-    scale[:, 4:6] *= np.maximum(alpha, 1.0)
+    scale[:, -len(alpha) :] *= np.maximum(alpha, 1.0)  # the rates, the state's last n
     with np.errstate(invalid="ignore", over="ignore"):
         error = np.sqrt(np.mean((difference / scale) ** 2, axis=1))
     error = np.where(valid & np.isfinite(error), error, np.inf)
@@ -170,18 +172,18 @@ def step(
 
 
 def hermite(x0: Array, f0: Array, x1: Array, f1: Array, h: Array, s: Array) -> Array:
-    """Cubic Hermite interpolant on a step, at fractions s in [0, 1] of it (n, 6).
+    """Cubic Hermite interpolant on a step, at fractions s in [0, 1] of it (r, 2 + 2 n).
 
     Args:
-        x0: States at the start of the step (n, 6).
-        f0: x' at x0 (n, 6).
-        x1: States at its end (n, 6).
-        f1: x' at x1 (n, 6).
-        h: Step sizes (n,) [s].
-        s: Fractions of the step (n,).
+        x0: States at the start of the step (r, 2 + 2 n).
+        f0: x' at x0 (r, 2 + 2 n).
+        x1: States at its end (r, 2 + 2 n).
+        f1: x' at x1 (r, 2 + 2 n).
+        h: Step sizes (r,) [s].
+        s: Fractions of the step (r,).
 
     Returns:
-        The interpolated states (n, 6).
+        The interpolated states (r, 2 + 2 n).
     """
     s = s[:, None]
     hh = h[:, None]

@@ -1,7 +1,7 @@
 """Many kinematic closed-loop runs at once, with one outcome per run.
 
 System (4) under u = -alpha w - G (`sim.integrate.kinematic`) is integrated for a batch
-of initial states (n, 6) by a vectorised Runge-Kutta method (`sim.integrate.ark`: the
+of initial states (r, 2 + 2 n) by a vectorised Runge-Kutta method (`sim.integrate.ark`: the
 additive pair ARK3(2)4L[2]SA, its stiff part implicit) in which every trajectory has its
 own time, step size and error control, so a trajectory in a violent transient near a
 wall takes small steps without holding back the others, and one that has finished
@@ -29,7 +29,7 @@ from sim.errors import SimError
 from sim.integrate.ark import hermite, step
 from sim.integrate.batch_state import RUNNING, BatchState
 from sim.integrate.each import integrate_each
-from sim.integrate.kinematic import DOMAIN_EDGE
+from sim.integrate.kinematic import DOMAIN_EDGE, state_width
 from sim.integrate.options import BatchOptions
 from sim.integrate.outcomes import CROSSED, FAILED, REACHED, BatchResult, judge
 from sim.integrate.rhs import Eval, evaluate, min_W
@@ -44,7 +44,7 @@ def integrate_or_error(
     options: BatchOptions,
     progress: Callable[[int], object] | None = None,
 ) -> BatchResult | str:
-    """The runs from x0 (n, 6), or the error they raised as one line.
+    """The runs from x0 (r, 2 + 2 n), or the error they raised as one line.
 
     The paper's law by `integrate_batch`; any other law one start at a time
     (`sim.integrate.each`). For a chunk of a distributed sweep: its starts are then
@@ -62,8 +62,9 @@ def integrate_or_error(
 
 
 def states_at_rest(geometry: ArmGeometry, q: Array) -> Array:
-    """Initial states (n, 6) at rest at joint angles q (n, 2) [rad]: x = (FK(q), q, 0, 0)."""
-    q = np.asarray(q, dtype=float).reshape(-1, 2)
+    """Initial states (r, 2 + 2 n) at rest at joint angles q (r, n) [rad]:
+    x = (FK(q), q, 0)."""
+    q = np.asarray(q, dtype=float).reshape(-1, geometry.joints)
     return np.concatenate((forward_kinematics(geometry, q), q, np.zeros_like(q)), axis=1)
 
 
@@ -77,7 +78,7 @@ def integrate_batch(
 
     Args:
         controller: The control law, shared by all runs.
-        x0: Initial states (n, 6): (x1, x2, theta1, theta2, omega1, omega2).
+        x0: Initial states (r, 2 + 2 n): (p, q, w) (`sim.integrate.kinematic`).
         options: Tolerances, thresholds and output; defaults when None.
         progress: Called with the number of runs that have just finished.
 
@@ -85,12 +86,13 @@ def integrate_batch(
         Per-trajectory summaries (and the sampled trajectories when asked for).
 
     Raises:
-        SimError: An initial state is not a finite (n, 6) array inside D(V).
+        SimError: An initial state is not a finite (r, 2 + 2 n) array inside D(V).
     """
     opts = options or BatchOptions()
     x0 = np.asarray(x0, dtype=float)
-    if x0.ndim != 2 or x0.shape[1] != 6 or not np.all(np.isfinite(x0)):
-        raise SimError(f"initial states must be a finite (n, 6) array, got shape {x0.shape}")
+    width = state_width(controller.geometry.joints)
+    if x0.ndim != 2 or x0.shape[1] != width or not np.all(np.isfinite(x0)):
+        raise SimError(f"initial states must be a finite (r, {width}) array, got shape {x0.shape}")
     n, k = len(x0), len(controller.names)
     W0 = evaluate(controller, x0).W if n else np.zeros((0, k))
     if n and not np.all(min_W(W0) > DOMAIN_EDGE):
@@ -99,7 +101,7 @@ def integrate_batch(
     tableau = METHODS[opts.method]
     alpha = np.array(controller.gains.alpha)
     grid = opts.grid()
-    st = BatchState(x0, k, grid, opts.keep_trajectories)
+    st = BatchState(x0, k, controller.geometry.joints, grid, opts.keep_trajectories)
     target = np.array((controller.target.x, controller.target.y))
     while True:
         done = _start_more(controller, st, opts, grid, target)

@@ -13,20 +13,22 @@ RUNNING = -1  # the status of a run not yet finished: no index into `sim.outcome
 
 
 class BatchState:
-    """Mutable per-trajectory bookkeeping of one batch (n trajectories, k avoidance functions).
+    """Mutable per-trajectory bookkeeping of one batch (r trajectories, k avoidance
+    functions, an arm of n joints).
 
     Args:
-        x0: Initial states (n, 6).
+        x0: Initial states (r, 2 + 2 n).
         k: Number of avoidance functions.
+        joints: Number of joints n.
         grid: The output grid [s].
         keep: Keep every state on the output grid.
     """
 
-    def __init__(self, x0: Array, k: int, grid: Array, keep: bool) -> None:
+    def __init__(self, x0: Array, k: int, joints: int, grid: Array, keep: bool) -> None:
         n = len(x0)
         self.x = x0.copy()
         self.f = np.zeros_like(x0)
-        self.G = np.zeros((n, 2))
+        self.G = np.zeros((n, joints))
         self.V = np.zeros(n)
         self.t = np.zeros(n)
         self.h = np.zeros(n)
@@ -37,7 +39,7 @@ class BatchState:
         self.steps = np.zeros(n, dtype=np.int64)
         self.rejected = np.zeros(n, dtype=np.int64)
         self.settled = np.zeros(n, dtype=bool)
-        self.samples = np.full((n, len(grid), 6), np.nan) if keep else None
+        self.samples = np.full((n, len(grid), x0.shape[1]), np.nan) if keep else None
 
     def result(
         self, names: tuple[str, ...], opts: BatchOptions, grid: Array, target: Array

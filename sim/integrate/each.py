@@ -27,7 +27,7 @@ from controller import LyapunovController
 from controller.law import ControlLaw
 from sim.common import Array
 from sim.integrate.batch_state import BatchState
-from sim.integrate.kinematic import simulate_kinematic
+from sim.integrate.kinematic import simulate_kinematic, split_state, state_width
 from sim.integrate.options import BatchOptions
 from sim.integrate.outcomes import CROSSED, FAILED, MOVING, REACHED, TRAPPED, BatchResult, judge
 from sim.integrate.rhs import evaluate
@@ -46,11 +46,12 @@ def integrate_each(
     progress: Callable[[int], object] | None = None,
     tolerances: tuple[float, float] | None = None,
 ) -> BatchResult:
-    """Integrate the kinematic closed loop from each state x0 (n, 6) and judge the runs.
+    """Integrate the kinematic closed loop from each state x0 (r, 2 + 2 n) and judge the
+    runs.
 
     Args:
         law: The control law.
-        x0: Initial states (n, 6): (x1, x2, theta1, theta2, omega1, omega2).
+        x0: Initial states (r, 2 + 2 n): (p, q, w) (`sim.integrate.kinematic`).
         options: t_final, output step and thresholds, and LSODA's rtol and atol unless
             `tolerances` are given.
         progress: Called with 1 after each run.
@@ -61,9 +62,10 @@ def integrate_each(
         Per-trajectory summaries, as `integrate_batch` gives them (steps and rejected are
         0: LSODA does not report them).
     """
-    x0 = np.asarray(x0, dtype=float).reshape(-1, 6)
+    joints = law.geometry.joints
+    x0 = np.asarray(x0, dtype=float).reshape(-1, state_width(joints))
     grid = options.grid()
-    st = BatchState(x0, len(law.names), grid, options.keep_trajectories)
+    st = BatchState(x0, len(law.names), joints, grid, options.keep_trajectories)
     target = np.array((law.target.x, law.target.y))
     rtol, atol = tolerances or (options.rtol, options.atol)
     st.started[:] = True
@@ -83,7 +85,8 @@ def integrate_each(
         elif np.hypot(*(xs[-1, 0:2] - target)) < options.reach_tolerance:
             st.status[i] = REACHED
         else:
-            st.status[i] = TRAPPED if np.all(np.abs(xs[-1, 4:6]) < options.rest_speed) else MOVING
+            slow = np.all(np.abs(split_state(xs[-1])[2]) < options.rest_speed)
+            st.status[i] = TRAPPED if slow else MOVING
         if progress is not None:
             progress(1)
     return st.result(law.names, options, grid, target)

@@ -1,7 +1,10 @@
 """The paper's kinematic closed loop, system (4) with u from the controller, by SciPy.
 
-State x = (x1, x2, theta1, theta2, omega1, omega2): the paper integrates the end-effector
-position as a state of its own, x1' = -x2 w1 - l2 sin(theta1 + theta2) w2 and so on.
+State x = (p, q, w) of 2 + 2 n values for an arm of n joints: the end-effector position
+p = (x1, x2), the joint angles q = (theta_1..theta_n) and the rates w = (omega_1..
+omega_n); for two links the paper's (x1, ..., x6). The paper integrates the end-effector
+position as a state of its own, p' = J(p, q) w (x1' = -x2 w1 - l2 sin(theta1 + theta2) w2
+and so on for two links), q' = w, w' = u.
 """
 
 from __future__ import annotations
@@ -26,10 +29,21 @@ RTOL = 1e-10
 ATOL = 1e-12
 
 
+def state_width(joints: int) -> int:
+    """Number of values of a state of system (4) for an arm of `joints` joints, 2 + 2 n."""
+    return 2 + 2 * joints
+
+
+def split_state(x: Array) -> tuple[Array, Array, Array]:
+    """The parts (p (..., 2), q (..., n), w (..., n)) of states x (..., 2 + 2 n), as views."""
+    n = (x.shape[-1] - 2) // 2
+    return x[..., 0:2], x[..., 2 : 2 + n], x[..., 2 + n : 2 + 2 * n]
+
+
 def closed_loop_rhs(controller: ControlLaw, x: Array, t: float = 0.0) -> Array:
-    """x' of system (4) under the law's u (-alpha w - G for the paper's), states (..., 6)
-    at time t [s]."""
-    p, q, w = x[..., 0:2], x[..., 2:4], x[..., 4:6]
+    """x' of system (4) under the law's u (-alpha w - G for the paper's), states
+    (..., 2 + 2 n) at time t [s]."""
+    p, q, w = split_state(x)
     u = controller.evaluate(p, q, w, t).u
     p_dot = np.einsum("...ij,...j->...i", end_effector_jacobian(controller.geometry, p, q), w)
     return np.concatenate((p_dot, w, u), axis=-1)
@@ -47,7 +61,7 @@ def simulate_kinematic(
 
     Args:
         controller: The control law.
-        x0: Initial state (6,).
+        x0: Initial state (2 + 2 n,).
         t_final: End time [s].
         output_step: Sampling step of the returned trajectory [s].
         rtol: LSODA's relative tolerance (the project's runs use RTOL).
@@ -67,7 +81,7 @@ def simulate_kinematic(
         if not names:
             return 1.0
         # What the law watches at this state and time (a user's barriers may use both).
-        W = controller.watch(x[0:2], x[2:4], x[4:6], t).W
+        W = controller.watch(*split_state(x), t).W
         return float(np.min(W)) - DOMAIN_EDGE
 
     leaves_domain.terminal = True  # type: ignore[attr-defined]
@@ -93,12 +107,11 @@ def simulate_kinematic(
     elif solution.status == 1:
         t_hit = float(solution.t_events[0][0])
         x_hit = solution.y_events[0][0]
-        W_hit = controller.watch(x_hit[0:2], x_hit[2:4], x_hit[4:6], t_hit).W
+        W_hit = controller.watch(*split_state(x_hit), t_hit).W
         name = names[int(np.argmin(W_hit))]
         message = f"W {name} reached 0 at t = {t_hit:.6f} s: state left D(V)"
         stop = Stop("crossed", t_hit, message, function=name)
-    x = solution.y.T
-    p, q, w = x[:, 0:2], x[:, 2:4], x[:, 4:6]
+    p, q, w = split_state(solution.y.T)
     out = controller.evaluate(p, q, w, solution.t)
     return Trajectory(
         t=solution.t,
@@ -114,7 +127,7 @@ def simulate_kinematic(
 
 
 def fk_residual(trajectory: Trajectory, geometry: ArmGeometry) -> Array:
-    """|(x1, x2) - FK(theta1, theta2)| at each sample [m]."""
+    """|(x1, x2) - FK(theta)| at each sample [m]."""
     fk = forward_kinematics(geometry, trajectory.q)
     return np.hypot(*(trajectory.p - fk).T)
 
@@ -138,8 +151,8 @@ def simulate_semi_implicit_euler(
 
     Args:
         controller: The control law.
-        q0: Initial angles (2,) [rad].
-        w0: Initial rates (2,) [rad/s].
+        q0: Initial angles (n,) [rad].
+        w0: Initial rates (n,) [rad/s].
         dt: Step [s].
         t_final: End time [s].
         output_step: Sampling step [s]; every round(output_step / dt) steps.

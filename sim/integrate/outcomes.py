@@ -12,7 +12,7 @@ these, from its state at t_final:
 - failed: the step size fell below `h_min` or the run took more than `max_steps` steps.
 
 How a run ends is judged from its last state (`judge`). It is slow when |w_j| <
-rest_speed for both joints. Slow is not yet stopped: the overdamped loop creeps at
+rest_speed for every joint. Slow is not yet stopped: the overdamped loop creeps at
 w = -G / alpha with u close to 0 (so neither small w nor small u proves rest), and
 Scenario 1 is still 0.023 m from its target at t = 40 s with |w| < 5e-4. So the curvature
 H = dG/dq along the motion (the potential's Hessian in the joint angles, by forward
@@ -34,7 +34,8 @@ from numpy.typing import NDArray
 
 from controller import LyapunovController, end_effector_jacobian
 from sim.common import Array, BoolArray
-from sim.integrate.curvature import curvature, eigen
+from sim.integrate.curvature import curvature, eigen, solve_rows
+from sim.integrate.kinematic import split_state
 from sim.integrate.options import BatchOptions
 from sim.outcome import KINEMATIC_OUTCOMES, OUTCOMES
 
@@ -56,7 +57,7 @@ class BatchResult:
             the tolerance; NaN unless reached [s] (n,).
         t_end: Time the run stopped: t_final, or earlier when settled, left D(V) or
             failed [s] (n,).
-        final: State at t_end (n, 6).
+        final: State at t_end (n, 2 + 2 joints).
         distance: End-effector distance to the target at t_end [m] (n,).
         min_W: Smallest value of each W_i at the start and the ends of accepted steps
             (n, k).
@@ -66,7 +67,8 @@ class BatchResult:
         names: Avoidance function names, the columns of `min_W`.
         options: What the batch was integrated with.
         times: The output grid [s].
-        trajectories: States on the output grid, NaN after t_end (n, len(times), 6),
+        trajectories: States on the output grid, NaN after t_end (n, len(times),
+            2 + 2 joints),
             when asked for.
     """
 
@@ -118,9 +120,10 @@ class BatchResult:
     @classmethod
     def failed(cls, x0: Array, names: tuple[str, ...], options: BatchOptions) -> BatchResult:
         """Runs that could not be integrated (their chunk raised): `failed` at their start
-        states x0 (n, 6), with no time to reach, distance or W."""
-        n, grid = len(x0), options.grid()
-        trajectories = np.full((n, len(grid), 6), np.nan) if options.keep_trajectories else None
+        states x0 (n, 2 + 2 joints), with no time to reach, distance or W."""
+        n, grid, width = len(x0), options.grid(), np.shape(x0)[1]
+        keep = options.keep_trajectories
+        trajectories = np.full((n, len(grid), width), np.nan) if keep else None
         return cls(
             outcome=np.full(n, FAILED, dtype=np.int8),
             time_to_reach=np.full(n, np.nan),
@@ -145,7 +148,8 @@ class BatchResult:
 def judge(
     controller: LyapunovController, x: Array, G: Array, opts: BatchOptions
 ) -> NDArray[np.int8]:
-    """REACHED, TRAPPED or MOVING for states (n, 6) at their end: the module docstring's tests.
+    """REACHED, TRAPPED or MOVING for states (r, 2 + 2 n) at their end: the module
+    docstring's tests.
 
     Slow: |w_j| < rest_speed. Then H, the Newton step dq = H^-1 G to the critical point of
     the potential nearby, and where it puts the end-effector, p - J dq. Reached: within the
@@ -155,30 +159,24 @@ def judge(
 
     Args:
         controller: The control law.
-        x: End states (n, 6).
-        G: The gradient term at them (n, 2) [rad/s^2].
+        x: End states (r, 2 + 2 n).
+        G: The gradient term at them (r, n) [rad/s^2].
         opts: The thresholds.
 
     Returns:
         An index into `OUTCOMES` per state (n,).
     """
     judged = np.full(len(x), MOVING, dtype=np.int8)
-    slow = np.flatnonzero(np.all(np.abs(x[:, 4:6]) < opts.rest_speed, axis=1))
+    slow = np.flatnonzero(np.all(np.abs(split_state(x)[2]) < opts.rest_speed, axis=1))
     if slow.size == 0:
         return judged
-    p, q, G = x[slow, 0:2], x[slow, 2:4], G[slow]
+    p, q, _ = split_state(x[slow])
+    G = G[slow]
     J = end_effector_jacobian(controller.geometry, p, q)
     H = curvature(controller, p, q, J, G)
-    minimum = eigen(H)[0][:, 1] > 0.0
-    det = H[:, 0, 0] * H[:, 1, 1] - H[:, 0, 1] * H[:, 1, 0]
+    minimum = eigen(H)[0][:, -1] > 0.0  # the smallest eigenvalue
     with np.errstate(divide="ignore", invalid="ignore"):
-        dq = np.stack(
-            (
-                (H[:, 1, 1] * G[:, 0] - H[:, 0, 1] * G[:, 1]) / det,
-                (H[:, 0, 0] * G[:, 1] - H[:, 1, 0] * G[:, 0]) / det,
-            ),
-            axis=1,
-        )
+        dq = solve_rows(H, G)
         settles_at = p - (J * dq[:, None, :]).sum(axis=-1)
         target = (controller.target.x, controller.target.y)
         tol = opts.reach_tolerance

@@ -43,7 +43,7 @@ import numba
 import numpy as np
 from numba import types
 
-from controller.compiled import affine_one, fk_one, law
+from controller.compiled import affine_one, angles_one, ends_one, law
 from sim.common import Array
 
 # MuJoCo versions whose mj_step1, mj_step2, mj_step and mj_inverse were checked to be
@@ -120,6 +120,9 @@ def advance(
     min_W: Array,
     min_clearance: Array,
     scratch: Array,
+    trig: Array,
+    ends: Array,
+    J: Array,
     W: Array,
     gp: Array,
     gq: Array,
@@ -130,52 +133,57 @@ def advance(
 ) -> int:
     """Steps k = ints[K] .. n_steps of the closed loop, until done or Python must act.
 
-    The loop's semantics, for every law: at each step, the state after mj_step1; W and
-    V of that true state (a stop if some W_i <= 0 or V is not finite; a MuJoCo warning
-    checked at sample steps); at each control update, the measured state (the true one
-    plus its row of `noise`), u of the law at it, qacc = u on the controller's data,
-    mj_inverse, the torques clipped to the limits and held until the next update; the
-    sample; mj_step2 (mj_step for RK4).
+    The loop's semantics, for every law and an arm of any number n of joints: at each
+    step, the state after mj_step1; W and V of that true state (a stop if some W_i <= 0
+    or V is not finite; a MuJoCo warning checked at sample steps); at each control
+    update, the measured state (the true one plus its row of `noise`), u of the law at
+    it, qacc = u on the controller's data, mj_inverse, the torques clipped to the limits
+    and held until the next update; the sample; mj_step2 (mj_step for RK4).
 
     A compiled law (flags[8] = 0) is evaluated here from its affine table. For a law
     numba cannot call (flags[8] = 1) Python evaluates it, at two hand-backs: after
-    mj_step1 (`PAUSE`, phase OBSERVED) it writes W (k,) and V (scratch[5]) of the true
+    mj_step1 (`PAUSE`, phase OBSERVED) it writes W (k,) and V (scratch[2]) of the true
     state; at a control update (`COMMAND`, phase COMMANDED) it reads the measured state
-    from iqpos, iqvel and writes u to out[0:2]. Either way it calls again.
+    from iqpos, iqvel and writes u to out[0:n]. Either way it calls again.
 
     Args:
         addresses: Plant model, plant data, controller model, controller data (4,).
-        qpos: Plant joint angles (2,) [rad] (a view of MjData).
-        qvel: Plant joint rates (2,) [rad/s].
-        ctrl: Plant motor commands (2,).
+        qpos: Plant joint angles (n,) [rad] (a view of MjData).
+        qvel: Plant joint rates (n,) [rad/s].
+        ctrl: Plant motor commands (n,).
         sensordata: Distance sensors, one per arm-obstacle pair (m,) [m].
         warnings: MuJoCo's warning counters (number of each warning).
-        iqpos: Controller data's qpos (2,).
-        iqvel: Controller data's qvel (2,).
-        iqacc: Controller data's qacc (2,).
+        iqpos: Controller data's qpos (n,): the measured angles at a control update.
+        iqvel: Controller data's qvel (n,): the measured rates.
+        iqacc: Controller data's qacc (n,).
         iqfrc: Controller data's qfrc_inverse (nv,).
-        dofs: DOF of each motor's joint (2,).
-        gear: Each motor's gear (2,).
-        table: (target x, target y, alpha1, alpha2, l2) of a compiled law.
-        A: Affine avoidance coefficients (k, 8) of a compiled law.
+        dofs: DOF of each motor's joint (n,).
+        gear: Each motor's gear (n,).
+        table: (target x, target y, alpha (n), lengths (n)) of a compiled law.
+        A: Affine avoidance coefficients (k, 4n) of a compiled law.
         c: Affine avoidance offsets (k,).
         beta: Control parameters (k,).
-        settings: (dt [s], l1 [m], l2 [m], contact watch threshold [m]).
+        settings: (dt [s], contact watch threshold [m], l_1..l_n [m]).
         flags: (n_steps, stride, control_every, rk4, limited, noisy, pause_each_step,
             steps_per_call, law_in_python).
-        limit: Torque limits (2,) [N m], used when limited.
-        noise: Measurement noise per control update (updates, 4): on q, then on omega.
+        limit: Torque limits (n,) [N m], used when limited.
+        noise: Measurement noise per control update (updates, 2n): on q, then on omega.
         ints: Loop state, updated: K (next step), SAMPLES (recorded), SATURATED (steps),
             PHASE (where step K stands: STEPPING, OBSERVED, COMMANDED), SATURATING.
-        tau: Torques held over the steps (2,) [N m], updated.
+        tau: Torques held over the steps (n,) [N m], updated.
         min_W: Smallest W per function so far (k,), updated.
         min_clearance: Smallest clearance per pair so far (m,), updated.
-        scratch: Work space (>= 6,); scratch[5] holds V.
+        scratch: On return, the true end-effector p (scratch[0:2]) and V (scratch[2])
+            at step K (3,).
+        trig: Work space: cosines and sines of the links' angles, true and measured
+            (2, n, 2).
+        ends: Work space: the links' far ends (n, 2).
+        J: Work space: the law's Jacobian (2, n).
         W: Work space and, on return, W at step K (k,).
         gp: Work space (k, 2).
-        gq: Work space (k, 2).
-        out: Work space and, on return, (u, G) at step K (4,).
-        samples: Out: per sample (t, p, q, w, V, tau) (rows, 10).
+        gq: Work space (k, n).
+        out: Work space and, on return, (u, G) at step K (2n,).
+        samples: Out: per sample (t, p, q, w, V, tau) (rows, 4 + 3n).
         sample_W: Out: W per sample (rows, k).
         sample_clearance: Out: clearance per sample (rows, m).
 
@@ -187,10 +195,12 @@ def advance(
         sample step, not sampled).
     """
     m, d, mi, di = addresses[0], addresses[1], addresses[2], addresses[3]
-    dt, l1, l2, watch = settings[0], settings[1], settings[2], settings[3]
+    n = qpos.shape[0]
+    dt, watch, lengths = settings[0], settings[1], settings[2 : 2 + n]
     n_steps, stride, control_every = flags[0], flags[1], flags[2]
     rk4, limited, noisy, pause_each_step = flags[3] != 0, flags[4] != 0, flags[5] != 0, flags[6]
     in_python = flags[8] != 0
+    p, true_trig, measured_trig = scratch[0:2], trig[0], trig[1]
     k = ints[K]
     stop_at = k + flags[7]
     while True:
@@ -207,72 +217,79 @@ def advance(
                 ints[K] = k
                 ints[PHASE] = OBSERVED
                 return PAUSE
-        q0, q1, w0, w1 = qpos[0], qpos[1], qvel[0], qvel[1]
-        fk_one(l1, l2, q0, q1, scratch)
-        p0, p1 = scratch[0], scratch[1]
+        angles_one(qpos, true_trig)
+        ends_one(lengths, true_trig, ends)
+        p[0], p[1] = ends[n - 1, 0], ends[n - 1, 1]
         control = k % control_every == 0
         if phase != COMMANDED:
             for i in range(sensordata.shape[0]):
                 min_clearance[i] = min(min_clearance[i], sensordata[i])
             if not in_python:
-                affine_one(A, c, p0, p1, q0, q1, W, gp, gq)
-                scratch[5] = law(p0, p1, q0, q1, w0, w1, table, beta, W, gp, gq, out)
+                affine_one(A, c, p, qpos, true_trig, W, gp, gq)
+                scratch[2] = law(p, qpos, qvel, table, beta, true_trig, W, gp, gq, J, out)
             smallest = np.inf
             for i in range(W.shape[0]):
                 min_W[i] = min(min_W[i], W[i])
                 smallest = min(smallest, W[i])
             ints[K] = k
             ints[PHASE] = STEPPING
-            if not (smallest > 0 and math.isfinite(scratch[5])):
+            if not (smallest > 0 and math.isfinite(scratch[2])):
                 return STOP
             if k % stride == 0:
                 for i in range(warnings.shape[0]):
                     if warnings[i] != 0:
                         return WARN
             if control:
-                mq0, mq1, mw0, mw1 = q0, q1, w0, w1
+                for j in range(n):
+                    iqpos[j], iqvel[j] = qpos[j], qvel[j]
                 if noisy:
                     row = k // control_every
-                    mq0 += noise[row, 0]
-                    mq1 += noise[row, 1]
-                    mw0 += noise[row, 2]
-                    mw1 += noise[row, 3]
-                iqpos[0], iqpos[1], iqvel[0], iqvel[1] = mq0, mq1, mw0, mw1
+                    for j in range(n):
+                        iqpos[j] += noise[row, j]
+                        iqvel[j] += noise[row, n + j]
                 if in_python:
                     ints[PHASE] = COMMANDED
                     return COMMAND
                 if noisy:  # the law at the measured state; W sampled at the true one below
-                    fk_one(l1, l2, mq0, mq1, scratch)
-                    affine_one(A, c, scratch[0], scratch[1], mq0, mq1, W, gp, gq)
-                    law(scratch[0], scratch[1], mq0, mq1, mw0, mw1, table, beta, W, gp, gq, out)
+                    angles_one(iqpos, measured_trig)
+                    ends_one(lengths, measured_trig, ends)
+                    measured_p = ends[n - 1]
+                    affine_one(A, c, measured_p, iqpos, measured_trig, W, gp, gq)
+                    law(measured_p, iqpos, iqvel, table, beta, measured_trig, W, gp, gq, J, out)
         ints[PHASE] = STEPPING
         if control:
-            iqacc[0], iqacc[1] = out[0], out[1]
+            for j in range(n):
+                iqacc[j] = out[j]
             _inverse(mi, di)
-            for j in range(2):
+            saturating = False
+            for j in range(n):
                 tau[j] = iqfrc[dofs[j]] / gear[j]
-            if limited:
-                saturating = abs(tau[0]) > limit[0] or abs(tau[1]) > limit[1]
-                ints[SATURATING] = 1 if saturating else 0
-                for j in range(2):
+                if limited:
+                    saturating = saturating or abs(tau[j]) > limit[j]
                     tau[j] = min(max(tau[j], -limit[j]), limit[j])
+            if limited:
+                ints[SATURATING] = 1 if saturating else 0
         if k % stride == 0 or k == n_steps:
             row = ints[SAMPLES]
-            values = (k * dt, p0, p1, q0, q1, w0, w1, scratch[5], tau[0], tau[1])
-            for i in range(10):
-                samples[row, i] = values[i]
+            samples[row, 0], samples[row, 1], samples[row, 2] = k * dt, p[0], p[1]
+            for j in range(n):
+                samples[row, 3 + j] = qpos[j]
+                samples[row, 3 + n + j] = qvel[j]
+                samples[row, 4 + 2 * n + j] = tau[j]
+            samples[row, 3 + 2 * n] = scratch[2]
             if in_python:
                 for i in range(W.shape[0]):
                     sample_W[row, i] = W[i]
             else:  # W at the true state: a noisy update reused W for the measured one
-                affine_one(A, c, p0, p1, q0, q1, sample_W[row], gp, gq)
+                affine_one(A, c, p, qpos, true_trig, sample_W[row], gp, gq)
             for i in range(sensordata.shape[0]):
                 sample_clearance[row, i] = sensordata[i]
             ints[SAMPLES] = row + 1
         if k == n_steps:
             return DONE
         ints[SATURATED] += ints[SATURATING]
-        ctrl[0], ctrl[1] = tau[0], tau[1]
+        for j in range(n):
+            ctrl[j] = tau[j]
         if rk4:  # mj_step2 would fall back to Euler; RK4 needs the whole step
             _step(m, d)
         else:
@@ -302,8 +319,9 @@ def interpreted(
 
 @numba.njit(cache=True, error_model="numpy")
 def replay(addresses: np.ndarray, ctrl: Array, torques: Array) -> None:
-    """mj_step with the given torques (n, 2), open loop: the benchmark's compiled floor."""
+    """mj_step with the given torques (steps, n), open loop: the benchmark's compiled floor."""
     m, d = addresses[0], addresses[1]
     for k in range(torques.shape[0]):
-        ctrl[0], ctrl[1] = torques[k, 0], torques[k, 1]
+        for j in range(torques.shape[1]):
+            ctrl[j] = torques[k, j]
         _step(m, d)

@@ -217,21 +217,23 @@ class _Setup:
             stride=max(1, round(options.output_step / options.dt)),
             rk4=model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4,
             limit=None if stress.torque_limit is None else np.array(stress.torque_limit),
-            noise=noise_table(stress, n_steps // stress.control_every + 1),
+            noise=noise_table(
+                stress, n_steps // stress.control_every + 1, controller.geometry.joints
+            ),
         )
 
 
-def noise_table(stress: Stress, updates: int) -> Array | None:
-    """The measurement noise of each control update: on q (2) then on omega (2).
+def noise_table(stress: Stress, updates: int, joints: int) -> Array | None:
+    """The measurement noise of each control update: on q (n) then on omega (n).
 
     Drawn at once from the seeded generator, in the order a draw per update would take
-    (`rng.normal(0, s, 2)` is `s * rng.standard_normal(2)`), so that a law compiled
+    (`rng.normal(0, s, n)` is `s * rng.standard_normal(n)`), so that a law compiled
     and a law evaluated in Python see the same noise; None without noise.
     """
     if not any(stress.noise):
         return None
-    z = np.random.default_rng(stress.seed).standard_normal((updates, 4))
-    return z * np.repeat(np.array(stress.noise), 2)
+    z = np.random.default_rng(stress.seed).standard_normal((updates, 2 * joints))
+    return z * np.repeat(np.array(stress.noise), joints)
 
 
 def _rehearse(
@@ -257,19 +259,26 @@ def _simulate(
     read contacts, call the observer, and evaluate a law that has no affine table."""
     model, data, inverse, controller = s.model, s.data, s.inverse, s.controller
     k, m = len(controller.names), len(s.queries.clearance_names)
+    n = controller.geometry.joints
+    if model.nq != n or model.nv != n or model.nu != n:
+        raise ModelError(
+            f"the model has {model.nq} positions, {model.nv} dofs and {model.nu} motors; "
+            f"the law's arm has {n} joints, one hinge and one motor each"
+        )
     if table is None:  # evaluated in Python; advance is given empty tables
-        table = (np.zeros((k, 8)), np.zeros(k), np.zeros(k), np.zeros(5))
+        table = (np.zeros((k, 4 * n)), np.zeros(k), np.zeros(k), np.zeros(2 + 2 * n))
         in_python = True
     else:
         in_python = False
     A, c, beta, law_table = table
     rows = s.n_steps // s.stride + 2
-    samples = np.zeros((rows, 10))
+    samples = np.zeros((rows, 4 + 3 * n))  # t, p, q, w, V, tau
     sample_W = np.zeros((rows, k))
     sample_clearance = np.zeros((rows, m))
     ints = np.zeros(5, np.int64)
-    tau, scratch, out = np.zeros(2), np.zeros(6), np.zeros(4)
-    W, gp, gq = np.zeros(k), np.zeros((k, 2)), np.zeros((k, 2))
+    tau, scratch, out = np.zeros(n), np.zeros(3), np.zeros(2 * n)
+    trig, ends, J = np.zeros((2, n, 2)), np.zeros((n, 2)), np.zeros((2, n))
+    W, gp, gq = np.zeros(k), np.zeros((k, 2)), np.zeros((k, n))
     min_W, min_clearance = np.full(k, np.inf), np.full(m, np.inf)
     stress = s.options.stress
     addresses = np.array(
@@ -279,7 +288,7 @@ def _simulate(
     # A contact is active below its margin minus gap (`includemargin`); the largest
     # margin bounds that from above.
     watch = float(np.max(model.geom_margin, initial=0.0)) + compiled.CONTACT_WATCH
-    settings = np.array((s.options.dt, *controller.geometry.lengths, watch))
+    settings = np.array((s.options.dt, watch, *controller.geometry.lengths))
     flags = np.array(
         (
             s.n_steps,
@@ -294,8 +303,8 @@ def _simulate(
         ),
         np.int64,
     )
-    limit = np.zeros(2) if s.limit is None else s.limit
-    noise = np.zeros((1, 4)) if s.noise is None else s.noise
+    limit = np.zeros(n) if s.limit is None else s.limit
+    noise = np.zeros((1, 2 * n)) if s.noise is None else s.noise
     advance: Callable[..., int] = compiled.advance
     if not compiled.available():
         advance = compiled.interpreted(
@@ -332,6 +341,9 @@ def _simulate(
             min_W,
             min_clearance,
             scratch,
+            trig,
+            ends,
+            J,
             W,
             gp,
             gq,
@@ -343,10 +355,10 @@ def _simulate(
         t_k = float(ints[compiled.K]) * s.options.dt
         if code == compiled.COMMAND:
             if u_watched is not None:  # the law at the true state, as watched
-                out[0:2] = u_watched
+                out[:n] = u_watched
                 continue
             q_m, w_m = inverse.data.qpos.copy(), inverse.data.qvel.copy()
-            out[0:2], note = _command(controller, inverse, q_m, w_m, s.limit, t_k)
+            out[:n], note = _command(controller, inverse, q_m, w_m, s.limit, t_k)
             if note is not None:
                 count, first = notes.get(note, (0, t_k))
                 notes[note] = (count + 1, first)
@@ -362,40 +374,29 @@ def _simulate(
         if in_python:
             q, w = data.qpos.copy(), data.qvel.copy()
             watched = controller.watch(forward_kinematics(controller.geometry, q), q, w, t=t_k)
-            W[:], scratch[5] = watched.W, watched.V
+            W[:], scratch[2] = watched.W, watched.V
             if s.noise is None and not controller.uses_dynamics:
                 u_watched = watched.u
     stop = None
-    n = int(ints[compiled.SAMPLES])
+    count = int(ints[compiled.SAMPLES])
     if code in (compiled.STOP, compiled.WARN):
-        stop = why_stop(controller.names, W, float(scratch[5]), data, warnings=True)
-        q, w = data.qpos, data.qvel
-        samples[n] = (
-            ints[compiled.K] * s.options.dt,
-            scratch[0],
-            scratch[1],
-            q[0],
-            q[1],
-            w[0],
-            w[1],
-            scratch[5],
-            np.nan,
-            np.nan,
-        )
-        sample_W[n] = W
-        sample_clearance[n] = s.queries.clearances(data)
-        n += 1
-    rec = samples[:n]
+        stop = why_stop(controller.names, W, float(scratch[2]), data, warnings=True)
+        t_stop = ints[compiled.K] * s.options.dt
+        samples[count] = (t_stop, *scratch[0:2], *data.qpos, *data.qvel, scratch[2], *tau * np.nan)
+        sample_W[count] = W
+        sample_clearance[count] = s.queries.clearances(data)
+        count += 1
+    rec = samples[:count]
     trajectory = _trajectory(
         s,
         rec[:, 0],
         rec[:, 1:3],
-        rec[:, 3:5],
-        rec[:, 5:7],
-        rec[:, 7],
-        sample_W[:n],
-        rec[:, 8:10],
-        sample_clearance[:n],
+        rec[:, 3 : 3 + n],
+        rec[:, 3 + n : 3 + 2 * n],
+        rec[:, 3 + 2 * n],
+        sample_W[:count],
+        rec[:, 4 + 2 * n :],
+        sample_clearance[:count],
         stop,
         contacts,
         min_W,
