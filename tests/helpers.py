@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from controller import AvoidanceFunction, AvoidanceValue
+from controller import AvoidanceFunction, AvoidanceValue, forward_kinematics
+from controller.cbf import CbfFilter
 from sim.common import MODELS_DIR
 
 
@@ -27,6 +28,24 @@ class BlindRoof(AvoidanceFunction):
         value = (5.0 - p[..., 1])[..., None]
         zero = np.zeros((*p.shape[:-1], 1, 2))
         return AvoidanceValue(value, zero, zero)
+
+
+def assert_barrier_terms_are_derivatives(
+    cbf: CbfFilter, states: list[tuple[np.ndarray, ...]]
+) -> None:
+    """The filter's a = dh/dq and c = w^T H w at each state (p, q, w) against the first
+    and second central differences of h(q + s w), h(q) = W(FK(q), q)."""
+
+    def h(q: np.ndarray) -> np.ndarray:
+        return cbf.barrier_terms(forward_kinematics(cbf.geometry, q), q, np.zeros_like(q))[0]
+
+    eps = 1e-5
+    for p, q, w in states:
+        _, a, c = cbf.barrier_terms(p, q, w)
+        along = (h(q + eps * w) - h(q - eps * w)) / (2 * eps)
+        curvature = (h(q + eps * w) - 2 * h(q) + h(q - eps * w)) / eps**2
+        np.testing.assert_allclose(a @ w, along, rtol=1e-7, atol=1e-8)
+        np.testing.assert_allclose(c, curvature, rtol=1e-4, atol=1e-4)
 
 
 def default_signals() -> None:

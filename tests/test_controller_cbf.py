@@ -12,6 +12,7 @@ from controller.avoidance import AffineAvoidance
 from controller.cbf import CbfFilter, CbfGains
 from controller.law import TorqueBounds
 from controller.params import ArmGeometry, ParameterError, Target
+from helpers import assert_barrier_terms_are_derivatives
 from sim import Scenario
 from sim.integrate.kinematic import simulate_kinematic
 from sim.studies.sweep.domain import random_configurations
@@ -48,19 +49,7 @@ def test_the_barrier_terms_are_the_derivatives_of_h_along_the_motion(
     scenario2: Scenario,
 ) -> None:
     """a = dh/dq and c = w^T H w against central differences of h(q + t w), seeded."""
-    cbf = _filter(scenario2)
-    geometry = cbf.geometry
-
-    def h(q: np.ndarray) -> np.ndarray:
-        return cbf.barrier_terms(forward_kinematics(geometry, q), q, np.zeros(2))[0]
-
-    for p, q, w in _random_states(scenario2, 20, seed=7):
-        _, a, c = cbf.barrier_terms(p, q, w)
-        eps = 1e-5
-        along = (h(q + eps * w) - h(q - eps * w)) / (2 * eps)
-        curvature = (h(q + eps * w) - 2 * h(q) + h(q - eps * w)) / eps**2
-        np.testing.assert_allclose(a @ w, along, rtol=1e-7, atol=1e-8)
-        np.testing.assert_allclose(c, curvature, rtol=1e-4, atol=1e-4)
+    assert_barrier_terms_are_derivatives(_filter(scenario2), _random_states(scenario2, 20, seed=7))
 
 
 @pytest.mark.parametrize("with_torque", [False, True])
