@@ -337,19 +337,19 @@ def paper_avoidance_functions(
     two = n == 2
     functions: list[AvoidanceFunction] = []
     for k in range(2, n + 1):
-        zero, pi = ("singular_zero", "singular_pi") if two else (f"zero_{k}", f"pi_{k}")
+        suffix, (w1, w2) = ("", ("W1 = ", "W2 = ")) if two else (f"_{k}", ("", ""))
         functions += [
             abs_joint_bound(
-                zero if two else f"singular_{zero}",
-                f"{'W1 = ' if two else ''}|theta{k}|: singular theta{k} = 0",
+                f"singular_zero{suffix}",
+                f"{w1}|theta{k}|: singular theta{k} = 0",
                 k - 1,
                 1.0,
                 0.0,
                 n,
             ),
             abs_joint_bound(
-                pi if two else f"singular_{pi}",
-                f"{'W2 = ' if two else ''}pi - |theta{k}|: singular theta{k} = +-pi",
+                f"singular_pi{suffix}",
+                f"{w2}pi - |theta{k}|: singular theta{k} = +-pi",
                 k - 1,
                 -1.0,
                 math.pi,
@@ -369,11 +369,12 @@ def paper_avoidance_functions(
                 n,
             )
         )
+    w7, w8 = ("W7 = ", "W8 = ") if two else ("", "")
     functions += [
-        joint_bound("link1_floor", "W7 = theta1: link 1, floor", 0, 1.0, -m.link1_angle, n),
+        joint_bound("link1_floor", f"{w7}theta1: link 1, floor", 0, 1.0, -m.link1_angle, n),
         joint_bound(
             "link1_left_wall",
-            "W8 = pi/2 - theta1: link 1, left wall",
+            f"{w8}pi/2 - theta1: link 1, left wall",
             0,
             -1.0,
             math.pi / 2 - m.link1_angle,
