@@ -15,12 +15,14 @@ from xml.etree import ElementTree
 import mujoco
 import numpy as np
 
+from controller import ParameterError
+from controller.params import MAX_LINKS, require_finite, require_per_joint, require_positive
 from sim.common import quote, read_regular, read_text
-from sim.errors import ModelError
+from sim.errors import ModelError, ScenarioError
 
-# Names the code relies on; `tests/test_physics_scene.py` checks the model has each of them.
-JOINTS = ("shoulder", "elbow")
-ARM_GEOMS = ("link1", "link2")
+# Names the code relies on; `tests/test_physics_scene.py` checks the models have each of them.
+# A given MJCF names its hinges as it likes (models/arm.xml: shoulder, elbow; a generated
+# one: joint1..jointn), each motor after its hinge, and its link k's collision geom `linkK`.
 HOUSING_GEOM = "shoulder_housing"
 END_EFFECTOR_SITE = "end_effector"
 TARGET_SITE = "target"
@@ -38,25 +40,67 @@ ASSET_FILES = {
 }
 
 
+def link_geom(k: int) -> str:
+    """The collision geom of link `k` (1 at the shoulder): `link1`, `link2`, ..."""
+    return f"link{k}"
+
+
 @dataclass(frozen=True)
 class ArmProperties:
-    """What the kinematic controller must know of the physical arm.
+    """What the controller and the scene must know of the physical arm, link 1 first.
 
     Attributes:
-        l1: Shoulder axis to elbow axis [m].
-        l2: Elbow axis to the end-effector site [m].
-        link_radius: Largest radius of the link capsules [m].
+        lengths: (l1, ..., ln): hinge k's axis to hinge k + 1's, the last to the
+            `end_effector` site [m].
+        radii: Radius of each link's collision geom [m].
+        masses: Mass of each link's body [kg].
         link1_start: Distance from the shoulder axis where link 1's geometry starts [m].
-        masses: Link masses (link 1, link 2) [kg].
         housing_radius: Radius of the shoulder housing [m] (what a camera keeps in view).
     """
 
-    l1: float
-    l2: float
-    link_radius: float
+    lengths: tuple[float, ...]
+    radii: tuple[float, ...]
+    masses: tuple[float, ...]
     link1_start: float
-    masses: tuple[float, float]
     housing_radius: float
+
+    def __post_init__(self) -> None:
+        for name, values in (
+            ("link lengths", self.lengths),
+            ("link radii", self.radii),
+            ("link masses", self.masses),
+        ):
+            require_per_joint(name, values)
+        if not len(self.lengths) == len(self.radii) == len(self.masses):
+            raise ParameterError(
+                f"{len(self.lengths)} link lengths, {len(self.radii)} radii and "
+                f"{len(self.masses)} masses; allowed: one of each per link"
+            )
+        require_finite("link 1's start", self.link1_start)
+        require_positive("housing radius", self.housing_radius)
+
+    @property
+    def links(self) -> int:
+        """Number of links n (and of hinges)."""
+        return len(self.lengths)
+
+    @property
+    def link_radius(self) -> float:
+        """Largest radius of the link capsules [m]."""
+        return max(self.radii)
+
+    @property
+    def link_geoms(self) -> tuple[str, ...]:
+        """The links' collision geoms, link 1 first."""
+        return tuple(link_geom(k) for k in range(1, self.links + 1))
+
+
+def link_count_error(label: str, hinges: int, links: int) -> ScenarioError:
+    """The one line for a model whose hinges are not as many as the scenario's lengths."""
+    return ScenarioError(
+        f"{label} has {hinges} joints but the scenario's arm gives {links} lengths; "
+        "allowed: one hinge per length"
+    )
 
 
 @contextlib.contextmanager
@@ -89,9 +133,12 @@ class ModelFiles:
 
     MuJoCo is handed these bytes, never the paths, so that what it loads is what was
     checked (regular files, each within `MAX_INPUT_FILE`) and what the report hashes.
+    A generated arm (`sim.arm_model`) has no file: MuJoCo compiles its spec, and `xml` is
+    the text `MjSpec.to_xml` writes of it, which only the report's hash reads (it rounds
+    to 6 digits; the report's scenario holds the exact lengths).
 
     Attributes:
-        path: The MJCF.
+        path: The MJCF; None for a generated arm.
         xml: Its text.
         include: Each `<include file>` as written -> the bytes of that file.
         assets: Each asset file as written -> its bytes.
@@ -99,7 +146,7 @@ class ModelFiles:
             replace).
     """
 
-    path: Path
+    path: Path | None
     xml: str
     include: dict[str, bytes]
     assets: dict[str, bytes]
@@ -209,53 +256,63 @@ def load_arm_spec(path: Path) -> mujoco.MjSpec:
     return spec
 
 
-def read_arm_properties(path: Path) -> ArmProperties:
-    """Read lengths, thickness and masses off a compiled arm model.
+def read_arm_properties(path: Path, links: int | None = None) -> ArmProperties:
+    """Read lengths, thickness and masses off a compiled arm MJCF (`arm_properties`).
 
     Args:
         path: MJCF file of the arm.
-
-    Returns:
-        The arm's properties.
+        links: The number of lengths the caller has for it; None: any (2 to `MAX_LINKS`).
 
     Raises:
-        SimError: The file does not load or lacks an element the code refers to.
+        SimError: The file does not load, is not the chain the code relies on, or has
+            another number of hinges than `links` (ScenarioError).
     """
-    spec = load_arm_spec(path)
+    return arm_properties(load_arm_spec(path), f"model {path}", links)
+
+
+def arm_properties(spec: mujoco.MjSpec, label: str, links: int | None = None) -> ArmProperties:
+    """Read lengths, thickness and masses off an arm's spec, compiled and checked.
+
+    The hinges are read in kinematic-tree order, shoulder first (`_check_structure`
+    says what the chain must be); link k is the hinge's geom `linkK`, its length the
+    distance to the next hinge's axis, the last to the `end_effector` site.
+
+    Args:
+        spec: The arm (a given MJCF, or a generated one).
+        label: How messages name it: "model PATH".
+        links: The number of lengths the caller has for it; None: any.
+
+    Raises:
+        SimError: MuJoCo does not compile it, it is not the chain the code relies on, or
+            it has another number of hinges than `links` (ScenarioError).
+    """
     try:
         model = spec.compile()
     except ValueError as err:
-        raise ModelError(f"model {path}: MuJoCo cannot compile it: {one_line(err)}") from None
-    names = {
-        mujoco.mjtObj.mjOBJ_JOINT: JOINTS,
-        mujoco.mjtObj.mjOBJ_GEOM: (*ARM_GEOMS, HOUSING_GEOM),
-        mujoco.mjtObj.mjOBJ_SITE: (END_EFFECTOR_SITE, TARGET_SITE),
-        mujoco.mjtObj.mjOBJ_ACTUATOR: JOINTS,
-    }
-    for obj, required in names.items():
-        for name in required:
-            if mujoco.mj_name2id(model, obj, name) < 0:
-                raise ModelError(f"model {path}: missing {obj.name[6:].lower()} named '{name}'")
-    _check_structure(model, path)
-    _check_memory(spec, model, path)
-    elbow_body = model.jnt_bodyid[model.joint("elbow").id]
-    link1 = model.geom("link1")
-    # A capsule's frame is centred on its segment with z along it; link 1 lies along x.
-    link1_start = float(link1.pos[0] - link1.size[1])
-    return ArmProperties(
-        l1=float(model.body_pos[elbow_body][0]),
-        l2=float(model.site("end_effector").pos[0]),
-        link_radius=float(max(model.geom(g).size[0] for g in ARM_GEOMS)),
-        link1_start=link1_start,
-        masses=(
-            float(model.body_mass[model.jnt_bodyid[model.joint("shoulder").id]]),
-            float(model.body_mass[elbow_body]),
-        ),
-        housing_radius=float(model.geom(HOUSING_GEOM).rbound[0]),
-    )
+        raise ModelError(f"{label}: MuJoCo cannot compile it: {one_line(err)}") from None
+    if links is not None and model.njnt != links:
+        raise link_count_error(label, model.njnt, links)
+    _check_structure(model, label)
+    _check_memory(spec, model, label)
+    bodies = model.jnt_bodyid
+    link1 = model.geom(link_geom(1))
+    try:
+        return ArmProperties(
+            lengths=(
+                *(float(model.body_pos[b][0]) for b in bodies[1:]),
+                float(model.site(END_EFFECTOR_SITE).pos[0]),
+            ),
+            radii=tuple(float(model.geom(link_geom(k + 1)).size[0]) for k in range(model.njnt)),
+            masses=tuple(float(model.body_mass[b]) for b in bodies),
+            # A capsule's frame is centred on its segment with z along it; link 1 lies along x.
+            link1_start=float(link1.pos[0] - link1.size[1]),
+            housing_radius=float(model.geom(HOUSING_GEOM).rbound[0]),
+        )
+    except ParameterError as err:
+        raise ModelError(f"{label}: {err}") from None
 
 
-def _check_memory(spec: mujoco.MjSpec, model: mujoco.MjModel, path: Path) -> None:
+def _check_memory(spec: mujoco.MjSpec, model: mujoco.MjModel, label: str) -> None:
     """No arena smaller than MuJoCo's own choice: an overflow is an mju_error, which in
     the compiled loop would end the process instead of raising."""
     if spec.memory == -1:
@@ -265,63 +322,84 @@ def _check_memory(spec: mujoco.MjSpec, model: mujoco.MjModel, path: Path) -> Non
     needed = default.compile().narena
     if model.narena < needed:
         raise ModelError(
-            f"model {path}: <size memory> gives an arena of {model.narena} bytes; allowed: "
+            f"{label}: <size memory> gives an arena of {model.narena} bytes; allowed: "
             f"at least MuJoCo's default for this model, {needed}"
         )
 
 
-def _check_structure(model: mujoco.MjModel, path: Path) -> None:
+def _check_structure(model: mujoco.MjModel, label: str) -> None:
     """What the controller assumes of the arm, checked on the compiled model.
 
-    Exactly the two hinges `shoulder` and `elbow`, both about +z in frames not rotated
-    against the world's (the plane of the paper); the elbow's body at (l1, 0, 0) from the
-    shoulder's and the end-effector at (l2, 0, 0) from the elbow's; one motor per joint,
-    on that joint, with a finite nonzero gear.
+    A serial chain of 2 to `MAX_LINKS` hinges, each about +z in a frame not rotated
+    against the world's (the paper's plane), each on its own body, a child of the
+    previous hinge's, the first at the world's origin; hinge k + 1's body at (l_k, 0, 0)
+    from hinge k's, the `end_effector` site at (l_n, 0, 0) on the last; link k's geom on
+    hinge k's body; one motor per hinge, named after it, on it, with a finite nonzero
+    gear.
     """
 
     def fail(what: str) -> NoReturn:
-        raise ModelError(f"model {path}: {what}")
+        raise ModelError(f"{label}: {what}")
 
     if model.nsensor:
         fail("the arm MJCF must define no sensors: the scene adds its own distance sensors")
     if model.npair or model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_OVERRIDE:
         fail("contact <pair>s and the override flag are not supported: margins come from geoms")
-    if model.njnt != 2 or model.nv != 2:
-        fail(f"the arm must have exactly the two hinges {JOINTS}, found {model.njnt} joints")
-    for name in JOINTS:
-        joint = model.joint(name)
-        if joint.type[0] != mujoco.mjtJoint.mjJNT_HINGE:
+    n = model.njnt
+    if not (2 <= n <= MAX_LINKS and model.nv == n):
+        fail(f"the arm must be a chain of 2 to {MAX_LINKS} hinges, found {n} joints")
+    joints = [model.joint(j).name for j in range(n)]
+    if not all(joints):
+        fail("every hinge needs a name: its motor is named after it")
+    names = {
+        mujoco.mjtObj.mjOBJ_GEOM: (*(link_geom(k + 1) for k in range(n)), HOUSING_GEOM),
+        mujoco.mjtObj.mjOBJ_SITE: (END_EFFECTOR_SITE, TARGET_SITE),
+        mujoco.mjtObj.mjOBJ_ACTUATOR: joints,
+    }
+    for obj, required in names.items():
+        for name in required:
+            if mujoco.mj_name2id(model, obj, name) < 0:
+                fail(f"missing {obj.name[6:].lower()} named {quote(name)}")
+    bodies = model.jnt_bodyid
+    for j, name in enumerate(joints):
+        if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
             fail(f"joint {quote(name)} must be a hinge")
-        if not np.allclose(joint.axis, (0.0, 0.0, 1.0), atol=1e-9):
-            fail(f"joint {quote(name)} must turn about +z, its axis is {joint.axis.tolist()}")
-        body = model.jnt_bodyid[joint.id]
-        if not np.allclose(model.body_quat[body], (1.0, 0.0, 0.0, 0.0), atol=1e-9):
+        if not np.allclose(model.jnt_axis[j], (0.0, 0.0, 1.0), atol=1e-9):
+            fail(
+                f"joint {quote(name)} must turn about +z, its axis is {model.jnt_axis[j].tolist()}"
+            )
+        if not np.allclose(model.body_quat[bodies[j]], (1.0, 0.0, 0.0, 0.0), atol=1e-9):
             fail(f"the body of joint {quote(name)} must not be rotated")
-    shoulder_body = model.jnt_bodyid[model.joint("shoulder").id]
-    elbow_body = model.jnt_bodyid[model.joint("elbow").id]
-    if model.body_parentid[elbow_body] != shoulder_body:
-        fail("the elbow's body must be a child of the shoulder's")
+        if j and model.body_parentid[bodies[j]] != bodies[j - 1]:
+            fail(
+                f"the body of joint {quote(name)} must be a child of that of "
+                f"{quote(joints[j - 1])}"
+            )
+        if model.geom_bodyid[model.geom(link_geom(j + 1)).id] != bodies[j]:
+            fail(f"geom {quote(link_geom(j + 1))} must be on the body of joint {quote(name)}")
+    end_effector = model.site(END_EFFECTOR_SITE)
+    if end_effector.bodyid[0] != bodies[-1]:
+        fail(f"site {quote(END_EFFECTOR_SITE)} must be on the body of joint {quote(joints[-1])}")
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)  # at qpos0: where the shoulder sits in the world
     if not (
-        np.allclose(data.xpos[shoulder_body], 0.0, atol=1e-9)
-        and np.allclose(data.xquat[shoulder_body], (1.0, 0.0, 0.0, 0.0), atol=1e-9)
+        np.allclose(data.xpos[bodies[0]], 0.0, atol=1e-9)
+        and np.allclose(data.xquat[bodies[0]], (1.0, 0.0, 0.0, 0.0), atol=1e-9)
     ):
         fail("the shoulder's body must sit at the world's origin, not rotated")
-    offsets = (
-        ("the elbow's body", model.body_pos[elbow_body]),
-        ("site 'end_effector'", model.site(END_EFFECTOR_SITE).pos),
-    )
+    offsets = [
+        (f"the body of joint {quote(name)}", model.body_pos[b])
+        for name, b in zip(joints[1:], bodies[1:], strict=True)
+    ]
+    offsets.append((f"site {quote(END_EFFECTOR_SITE)}", end_effector.pos))
     for what, pos in offsets:
         if not (pos[0] > 0 and abs(pos[1]) < 1e-9 and abs(pos[2]) < 1e-9):
             fail(f"{what} must lie on its link's x axis, at (l, 0, 0); it is at {pos.tolist()}")
-    if model.nu != 2:
-        fail(f"the arm must have one motor per joint (2), found {model.nu} actuators")
-    for name in JOINTS:
+    if model.nu != n:
+        fail(f"the arm must have one motor per joint ({n}), found {model.nu} actuators")
+    for j, name in enumerate(joints):
         actuator = model.actuator(name)
-        if actuator.trntype[0] != mujoco.mjtTrn.mjTRN_JOINT or (
-            actuator.trnid[0] != model.joint(name).id
-        ):
+        if actuator.trntype[0] != mujoco.mjtTrn.mjTRN_JOINT or actuator.trnid[0] != j:
             fail(f"actuator {quote(name)} must drive joint {quote(name)}")
         gear = float(actuator.gear[0])
         if not (math.isfinite(gear) and abs(gear) > 1e-9):

@@ -7,7 +7,6 @@ from typing import Any
 
 import numpy as np
 
-from sim.arm import read_model_files
 from sim.common import (
     INTEGRATORS,
     MAX_SAMPLES,
@@ -154,7 +153,7 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
             **stress.as_json(),
         }
         ee_source = "fk"
-    files = read_model_files(scenario.model_path)
+    files = scenario.model_files()
     report = RunReport(
         scenario=scenario.name,
         source=project_path(scenario.source),
@@ -211,11 +210,10 @@ def rerun_plan(report: dict[str, Any]) -> tuple[Scenario, RunSettings]:
         raise ScenarioError(
             f"not a run report of this project: missing or bad field {err}"
         ) from None
-    files = read_model_files(scenario.model_path)
+    files = scenario.model_files()
     recorded = (report.get("model_sha256"), report.get("model_includes_sha256", {}))
     if (files.sha256(), files.include_sha256()) != recorded:
         raise ScenarioError(
-            f"model {scenario.model_path} or a file it includes has changed since the report "
-            "was made"
+            f"{scenario.model_label} or a file it includes has changed since the report was made"
         )
     return scenario, RunSettings.from_json(settings)

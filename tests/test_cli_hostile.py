@@ -166,7 +166,7 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
                 '<site name="end_effector"',
             ),
             ["run", "{0}", "--mode", "dynamic", "--t-final", "0.1"],
-            "exactly the two hinges",
+            "has 3 joints",
         ),
         "a motor with gear 0": (
             with_model(

@@ -10,7 +10,7 @@ import pytest
 
 from controller import forward_kinematics
 from sim import Scenario
-from sim.arm import ARM_GEOMS, read_arm_properties
+from sim.arm import read_arm_properties
 from sim.common import MODELS_DIR
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare
@@ -36,7 +36,8 @@ def test_every_element_of_the_arm_model_has_a_name() -> None:
 def test_the_model_states_its_properties_as_the_header_comment_says() -> None:
     """l1 = l2 = 3, capsules of radius 0.02, link 1 from 0.6, 1 kg rods, Izz = m l^2 / 12."""
     arm = read_arm_properties(ARM_XML)
-    assert (arm.l1, arm.l2, arm.link_radius, arm.link1_start) == pytest.approx((3, 3, 0.02, 0.6))
+    assert arm.lengths == (3.0, 3.0) and arm.radii == (0.02, 0.02)
+    assert arm.link1_start == pytest.approx(0.6)
     assert arm.masses == (1.0, 1.0)
     model = mujoco.MjModel.from_xml_path(str(ARM_XML))
     for body in ("upper_arm", "forearm"):
@@ -139,7 +140,7 @@ def test_inverse_dynamics_torques_reproduce_the_commanded_acceleration(
 def test_the_arm_geoms_are_capsules_in_the_collision_group() -> None:
     """Collision geoms are capsules (group 3) with visual twins of the same shape (group 2)."""
     model = mujoco.MjModel.from_xml_path(str(ARM_XML))
-    for name in ARM_GEOMS:
+    for name in ("link1", "link2"):
         collision, visual = model.geom(name), model.geom(f"{name}_visual")
         assert collision.type[0] == visual.type[0] == mujoco.mjtGeom.mjGEOM_CAPSULE
         assert (collision.group[0], visual.group[0]) == (3, 2)

@@ -138,14 +138,13 @@ def check_outputs(
     file that includes, a law's file, and the report a run repeats. `outputs` maps a flag
     to its path, or is the paths of a study's outputs.
     """
-    from sim.arm import read_model_files
     from sim.outputs.files import check_distinct, check_writable
 
     pairs = outputs.items() if isinstance(outputs, Mapping) else (("output", p) for p in outputs)
     named = list(pairs)
     inputs: list[tuple[str, Path | None]] = [("report", report)]
     if scenario is not None:
-        model = read_model_files(scenario.model_path)
+        model = scenario.model_files()
         inputs += [("scenario file", scenario.source), ("arm model", model.path)]
         inputs += [(f"file {p.name} the arm model includes", p) for p in model.paths[1:]]
         if scenario.law_file is not None:

@@ -10,7 +10,6 @@ from dataclasses import dataclass
 
 import mujoco
 
-from sim.arm import ARM_GEOMS
 from sim.common import Array
 from sim.physics.scene import obstacle_names
 from sim.scenario import Scenario
@@ -19,7 +18,8 @@ from sim.trajectory import Contact
 
 @dataclass(frozen=True)
 class GeomQueries:
-    """Contacts and clearances between arm geoms and obstacle geoms of a compiled scene."""
+    """Contacts and clearances of the arm geoms of a compiled scene: with obstacle geoms,
+    and with each other where the model lets links collide (a generated arm does)."""
 
     arm_ids: frozenset[int]
     obstacle_ids: frozenset[int]
@@ -28,14 +28,14 @@ class GeomQueries:
 
     @classmethod
     def of(cls, model: mujoco.MjModel, scenario: Scenario) -> GeomQueries:
-        arm = frozenset(model.geom(g).id for g in ARM_GEOMS)
+        arm = frozenset(model.geom(g).id for g in scenario.arm.link_geoms)
         obstacles = frozenset(model.geom(g).id for g in obstacle_names(scenario))
         clearance = tuple(model.sensor(i).name for i in range(model.nsensor))
         names = {i: model.geom(i).name for i in arm | obstacles}
         return cls(arm, obstacles, clearance, names)
 
     def contacts(self, data: mujoco.MjData) -> list[Contact]:
-        """Active arm-obstacle contacts now.
+        """Active arm-obstacle and arm-arm contacts now.
 
         A contact MuJoCo lists is active when its distance is below its margin minus gap
         (`includemargin`); with a margin set, farther ones are listed but exert no force.
@@ -47,7 +47,8 @@ class GeomQueries:
             g1, g2 = int(c.geom1), int(c.geom2)
             if g2 in self.arm_ids:
                 g1, g2 = g2, g1
-            if g1 in self.arm_ids and g2 in self.obstacle_ids and c.dist < c.includemargin:
+            touches = g2 in self.obstacle_ids or g2 in self.arm_ids
+            if g1 in self.arm_ids and touches and c.dist < c.includemargin:
                 found.append(Contact(float(data.time), self.names[g1], self.names[g2], -c.dist))
         return found
 

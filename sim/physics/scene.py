@@ -5,7 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from sim.arm import ARM_GEOMS, HOUSING_GEOM, TARGET_SITE, load_arm_spec, one_line
+from sim.arm import HOUSING_GEOM, TARGET_SITE, link_geom, load_arm_spec, one_line
+from sim.arm_model import ArmDesign
 from sim.errors import ModelError
 from sim.scenario import Scenario
 
@@ -26,9 +27,16 @@ def wall_boxes(a: float, b: float) -> dict[str, tuple[tuple[float, float], tuple
     }
 
 
+def arm_spec(scenario: Scenario) -> mujoco.MjSpec:
+    """The scenario's arm alone: its MJCF, or the arm generated from its lengths."""
+    if scenario.model_path is None:
+        return ArmDesign.of(scenario.arm).spec()
+    return load_arm_spec(scenario.model_path)
+
+
 def build_spec(scenario: Scenario) -> mujoco.MjSpec:
     """The scenario's scene as an editable spec (see `build_model`)."""
-    spec = load_arm_spec(scenario.model_path)
+    spec = arm_spec(scenario)
     spec.option.timestep = scenario.dt
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
     spec.option.gravity = [0.0, -9.81 if scenario.gravity else 0.0, 0.0]
@@ -45,14 +53,14 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
                 rgba=[0.72, 0.6, 0.45, 1.0],
                 group=2,
             )
-    for arm_geom, obstacle_geom in arm_obstacle_pairs(scenario):
+    for arm_geom, other_geom in [*arm_obstacle_pairs(scenario), *crossing_pairs(spec, scenario)]:
         spec.add_sensor(
-            name=f"{arm_geom}|{obstacle_geom}",
+            name=f"{arm_geom}|{other_geom}",
             type=mujoco.mjtSensor.mjSENS_GEOMDIST,
             objtype=mujoco.mjtObj.mjOBJ_GEOM,
             objname=arm_geom,
             reftype=mujoco.mjtObj.mjOBJ_GEOM,
-            refname=obstacle_geom,
+            refname=other_geom,
             cutoff=CLEARANCE_CUTOFF,
         )
     extent = _view_extent(scenario)
@@ -81,26 +89,45 @@ def obstacle_names(scenario: Scenario) -> tuple[str, ...]:
 
 
 def arm_obstacle_pairs(scenario: Scenario) -> list[tuple[str, str]]:
-    """(arm geom, obstacle geom) pairs that can collide.
+    """(arm geom, obstacle geom) pairs that can collide, for every link.
 
     Link 1 is mounted in the housing (parent filtering), so that pair is left out.
     """
     return [
         (arm, obstacle)
-        for arm in ARM_GEOMS
+        for arm in scenario.arm.link_geoms
         for obstacle in obstacle_names(scenario)
-        if (arm, obstacle) != ("link1", HOUSING_GEOM)
+        if (arm, obstacle) != (link_geom(1), HOUSING_GEOM)
+    ]
+
+
+def crossing_pairs(spec: mujoco.MjSpec, scenario: Scenario) -> list[tuple[str, str]]:
+    """(link geom, link geom) pairs that can collide: links that are not adjacent and
+    whose contype and conaffinity bits meet (a generated arm's do; models/arm.xml has no
+    such pair).
+
+    Adjacent links share a hinge, where their capsules always overlap; MuJoCo's parent
+    filtering never tests them. The sensors of these pairs make the compiled loop hand a
+    step to Python near a crossing, as near a wall, so that its contact is reported.
+    """
+    links = [spec.geom(name) for name in scenario.arm.link_geoms]
+    return [
+        (a.name, b.name)
+        for i, a in enumerate(links)
+        for b in links[i + 2 :]
+        if a.contype & b.conaffinity or b.contype & a.conaffinity
     ]
 
 
 def build_model(scenario: Scenario) -> mujoco.MjModel:
     """Compile the scene: arm, walls as static boxes, target site, keyframe `initial`.
 
-    Distance sensors named "ARM_GEOM|OBSTACLE_GEOM" measure each pair's signed distance.
+    Distance sensors named "ARM_GEOM|OBSTACLE_GEOM" measure each pair's signed distance,
+    then those named "LINK_GEOM|LINK_GEOM" each pair of links that can cross.
     """
     try:
         return build_spec(scenario).compile()
     except ValueError as err:
         raise ModelError(
-            f"model {scenario.model_path}: scene does not compile: {one_line(err)}"
+            f"{scenario.model_label}: scene does not compile: {one_line(err)}"
         ) from None

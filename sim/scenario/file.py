@@ -16,10 +16,13 @@ from typing import Any
 from controller import (
     ArmGeometry,
     Gains,
+    ParameterError,
     Rectangle,
     Target,
 )
-from sim.arm import read_arm_properties
+from controller.params import MAX_LINKS
+from sim.arm import ArmProperties, read_arm_properties
+from sim.arm_model import LINK_MASS, LINK_RADIUS, ArmDesign
 from sim.common import (
     MODELS_DIR,
     is_number,
@@ -45,7 +48,7 @@ _SCHEMA: dict[str, Any] = {
     "description": str,
     "model": str,
     "t_final": float,
-    "arm": {"l1": float, "l2": float},
+    "arm": {"lengths": list, "l1": float, "l2": float, "radius": float, "masses": list},
     "rectangle": {"a": float, "b": float},
     "target": {"x": float, "y": float},
     "initial": {"theta_deg": list, "omega_deg": list, "ee": list},
@@ -145,16 +148,14 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         if key in data and not isinstance(data[key], str):
             raise ScenarioError(f"{src}: '{key}' must be a string, got {data[key]!r}")
 
-    model_path = _model_path(data.get("model", "arm.xml"), path)
-    arm = read_arm_properties(model_path)
-
     arm_t = _table(data, "arm", src)
-    geometry = ArmGeometry(
-        tuple(
-            _number(_require(arm_t, key, "arm", src), f"arm.{key}", src, positive=True)
-            for key in ("l1", "l2")
+    geometry = ArmGeometry(_lengths(arm_t, src))
+    model_path, arm = _arm(data, arm_t, geometry.lengths, path, src)
+    if geometry.joints != 2:
+        raise ScenarioError(
+            f"{src}: arm.lengths gives {geometry.joints} links, and the law, the initial "
+            "state and the gains take two joints until the n-link law lands; allowed: 2 links"
         )
-    )
 
     rectangle = None
     if "rectangle" in data:
@@ -262,6 +263,69 @@ def _betas(table: dict[str, Any], where: str, src: str) -> tuple[tuple[str, floa
         (name, _number(value, f"{where}.{name}", src, positive=True))
         for name, value in table.items()
     )
+
+
+def _lengths(arm_t: dict[str, Any], src: str) -> tuple[float, ...]:
+    """The link lengths of `[arm]`: `lengths`, or the two-link spelling `l1`, `l2` [m]."""
+    if "lengths" not in arm_t:
+        if "l1" not in arm_t and "l2" not in arm_t:
+            raise ScenarioError(
+                f"{src}: missing field 'arm.lengths' (or, for two links, 'arm.l1' and 'arm.l2')"
+            )
+        return tuple(
+            _number(_require(arm_t, key, "arm", src), f"arm.{key}", src, positive=True)
+            for key in ("l1", "l2")
+        )
+    if "l1" in arm_t or "l2" in arm_t:
+        raise ScenarioError(
+            f"{src}: arm.lengths and arm.l1, arm.l2 given; allowed: one of the two"
+        )
+    value = arm_t["lengths"]
+    if not isinstance(value, list) or not 2 <= len(value) <= MAX_LINKS:
+        got = f"{len(value)} values" if isinstance(value, list) else repr(value)
+        raise ScenarioError(
+            f"{src}: arm.lengths must be a list of 2 to {MAX_LINKS} link lengths [m], got {got}"
+        )
+    return tuple(_number(v, f"arm.lengths[{i}]", src, positive=True) for i, v in enumerate(value))
+
+
+def _arm(
+    data: dict[str, Any],
+    arm_t: dict[str, Any],
+    lengths: tuple[float, ...],
+    path: Path,
+    src: str,
+) -> tuple[Path | None, ArmProperties]:
+    """The arm's MJCF (None: generated) and its properties: the file `model` names, read
+    for as many hinges as `lengths`; without one, an arm generated from `[arm]`."""
+    if "model" in data:
+        for key in ("radius", "masses"):
+            if key in arm_t:
+                raise ScenarioError(
+                    f"{src}: arm.{key} is an input of a generated arm, and 'model' names "
+                    f"an MJCF, which gives its own; allowed: one of the two"
+                )
+        model_path = _model_path(data["model"], path)
+        return model_path, read_arm_properties(model_path, len(lengths))
+    radius = _number(arm_t.get("radius", LINK_RADIUS), "arm.radius", src, positive=True)
+    masses = arm_t.get("masses", [LINK_MASS] * len(lengths))
+    if not isinstance(masses, list) or len(masses) != len(lengths):
+        got = f"{len(masses)} values" if isinstance(masses, list) else repr(masses)
+        raise ScenarioError(
+            f"{src}: arm.masses must be a list of {len(lengths)} masses [kg], one per "
+            f"link, got {got}"
+        )
+    try:
+        design = ArmDesign(
+            lengths,
+            radius,
+            tuple(
+                _number(m, f"arm.masses[{i}]", src, positive=True) for i, m in enumerate(masses)
+            ),
+        )
+    except ParameterError as err:
+        raise ScenarioError(f"{src}: arm: {err}") from None
+    return None, design.properties()
 
 
 def _model_path(value: str, scenario_path: Path) -> Path:

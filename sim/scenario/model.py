@@ -33,7 +33,8 @@ from controller import (
     paper_avoidance_functions,
 )
 from controller.kinematics import elbow_position
-from sim.arm import ArmProperties
+from sim.arm import ArmProperties, ModelFiles, link_count_error, read_model_files
+from sim.arm_model import ArmDesign
 from sim.common import (
     MAX_GAIN,
     MAX_NAME,
@@ -61,8 +62,8 @@ class Scenario:
         name: Short name, used for output files.
         description: One line for humans.
         source: The file it was read from.
-        model_path: The arm MJCF.
-        arm: Physical properties read from the MJCF.
+        model_path: The arm MJCF; None: the arm is generated from `arm` (`sim.arm_model`).
+        arm: Physical properties read from the (given or generated) MJCF.
         geometry: Link lengths (equal to the MJCF's).
         rectangle: Walls, or None.
         target: Planar target.
@@ -89,7 +90,7 @@ class Scenario:
     name: str
     description: str
     source: Path
-    model_path: Path
+    model_path: Path | None
     arm: ArmProperties
     geometry: ArmGeometry
     rectangle: Rectangle | None
@@ -114,6 +115,19 @@ class Scenario:
 
     def __post_init__(self) -> None:
         validate(self, f"scenario {self.source}")
+
+    @property
+    def model_label(self) -> str:
+        """How messages name the arm model: "model PATH", or the generated arm."""
+        if self.model_path is None:
+            return ArmDesign.of(self.arm).label
+        return f"model {self.model_path}"
+
+    def model_files(self) -> ModelFiles:
+        """The arm MJCF and its includes as read now (a generated arm's text)."""
+        if self.model_path is None:
+            return ArmDesign.of(self.arm).files()
+        return read_model_files(self.model_path)
 
     def margins(self) -> Margins:
         """Margins of the selected variant: zero for "paper", from the MJCF for "clearance"."""
@@ -212,9 +226,9 @@ class Scenario:
         document: dict[str, Any] = {
             "name": self.name,
             "description": self.description,
-            "model": _model_reference(self.model_path),
+            **({} if self.model_path is None else {"model": _model_reference(self.model_path)}),
             "t_final": self.t_final,
-            "arm": dict(zip(("l1", "l2"), self.geometry.lengths, strict=True)),
+            "arm": self._arm_document(),
             "target": {"x": self.target.x, "y": self.target.y},
             "initial": {"theta_deg": list(self.theta0_deg), "omega_deg": list(self.omega0_deg)},
             "gains": {"alpha": list(self.gains.alpha)},
@@ -232,6 +246,19 @@ class Scenario:
         if self.ee0 is not None:
             document["initial"]["ee"] = list(self.ee0)
         return document
+
+    def _arm_document(self) -> dict[str, Any]:
+        """`[arm]` of the resolved scenario: a generated arm's every input; a given
+        model's lengths, in the two-link spelling for two (as every committed report)."""
+        if self.model_path is None:
+            return {
+                "lengths": list(self.arm.lengths),
+                "radius": self.arm.link_radius,
+                "masses": list(self.arm.masses),
+            }
+        if self.geometry.joints == 2:
+            return dict(zip(("l1", "l2"), self.geometry.lengths, strict=True))
+        return {"lengths": list(self.geometry.lengths)}
 
     def _law_document(self) -> dict[str, Any]:
         """`[law]` of the resolved scenario: the name and every registered law's table;
@@ -330,12 +357,15 @@ def validate(s: Scenario, src: str) -> None:
             raise ScenarioError(str(err)) from None
     if not isinstance(s.gravity, bool):
         raise ScenarioError(f"{src}: physics.gravity must be true or false, got {s.gravity!r}")
-    pairs = zip(("l1", "l2"), s.geometry.lengths, (s.arm.l1, s.arm.l2), strict=True)
-    for length, value, in_model in pairs:
+    if s.arm.links != s.geometry.joints:
+        raise link_count_error(f"{src}: {s.model_label}", s.arm.links, s.geometry.joints)
+    pairs = zip(s.geometry.lengths, s.arm.lengths, strict=True)
+    for k, (value, in_model) in enumerate(pairs, start=1):
         if abs(value - in_model) > 1e-9:
+            key = f"l{k}" if s.geometry.joints == 2 else f"lengths[{k - 1}]"
             raise ScenarioError(
-                f"{src}: arm.{length} = {value} but the model {s.model_path.name} has "
-                f"{length} = {in_model}; the two must agree"
+                f"{src}: arm.{key} = {value} but {s.model_label} has l{k} = {in_model}; "
+                "the two must agree"
             )
     available = paper_avoidance_functions(s.geometry, s.rectangle)
     check_keys(dict(s.beta), dict.fromkeys(available), "beta.", src)

@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
-from sim.arm import END_EFFECTOR_SITE, JOINTS, TARGET_SITE
+from sim.arm import END_EFFECTOR_SITE, TARGET_SITE
 from sim.common import Array
 from sim.outputs.video.options import Image, RenderOptions
 from sim.outputs.video.overlay import ALERT_RGB, MUTED_RGB, RGB, TEXT_RGB, Painter
@@ -79,7 +79,7 @@ class Recorder:
         self.half_dt = scenario.dt / 2
         model = painter.renderer.model
         self.ee = model.site(END_EFFECTOR_SITE).id
-        self.elbow = model.jnt_bodyid[model.joint(JOINTS[1]).id]  # its origin is the elbow
+        self.elbow = model.jnt_bodyid[1]  # the second hinge's body: its origin is the elbow
         distance = [i for i in range(model.nsensor) if model.sensor_type[i] == GEOMDIST]
         self.clearance_at = model.sensor_adr[distance]
         self.clearance = math.inf  # smallest signed distance of any pair so far [m]

@@ -46,7 +46,7 @@ def render_model(
         raise OptionError(
             f"size {options.width}x{options.height} exceeds the model's offscreen buffer "
             f"{buffer[0]}x{buffer[1]} (<visual><global offwidth offheight> in "
-            f"{scenario.model_path.name})"
+            f"{scenario.model_label})"
         )
     model.light_castshadow[:] = 0
     extent = scenario_extent(scenario, reached)
