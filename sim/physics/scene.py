@@ -53,7 +53,10 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
                 rgba=[0.72, 0.6, 0.45, 1.0],
                 group=2,
             )
-    for arm_geom, other_geom in [*arm_obstacle_pairs(scenario), *crossing_pairs(spec, scenario)]:
+    for arm_geom, other_geom in [
+        *arm_obstacle_pairs(scenario),
+        *crossing_pairs(spec, scenario.arm.link_geoms),
+    ]:
         spec.add_sensor(
             name=f"{arm_geom}|{other_geom}",
             type=mujoco.mjtSensor.mjSENS_GEOMDIST,
@@ -101,16 +104,16 @@ def arm_obstacle_pairs(scenario: Scenario) -> list[tuple[str, str]]:
     ]
 
 
-def crossing_pairs(spec: mujoco.MjSpec, scenario: Scenario) -> list[tuple[str, str]]:
-    """(link geom, link geom) pairs that can collide: links that are not adjacent and
-    whose contype and conaffinity bits meet (a generated arm's do; models/arm.xml has no
-    such pair).
+def crossing_pairs(spec: mujoco.MjSpec, link_geoms: tuple[str, ...]) -> list[tuple[str, str]]:
+    """(link geom, link geom) pairs of an arm's spec that can collide (`link_geoms`
+    shoulder first): links that are not adjacent and whose contype and conaffinity bits
+    meet (a generated arm's do; models/arm.xml has no such pair).
 
     Adjacent links share a hinge, where their capsules always overlap; MuJoCo's parent
     filtering never tests them. The sensors of these pairs make the compiled loop hand a
     step to Python near a crossing, as near a wall, so that its contact is reported.
     """
-    links = [spec.geom(name) for name in scenario.arm.link_geoms]
+    links = [spec.geom(name) for name in link_geoms]
     return [
         (a.name, b.name)
         for i, a in enumerate(links)
