@@ -98,7 +98,7 @@ def test_a_scenario_without_a_model_runs_on_an_arm_generated_from_its_lengths(
         ({"l1": 3.0, "l2": 3.0, "masses": [1.0]}, False, r"arm.masses must be a list of 2 "),
         ({"l1": 3.0, "l2": 3.0, "masses": [1.0, -1.0]}, False, r"arm.masses\[1\] must be > 0"),
         ({"lengths": [2.0] * 3, "radius": 1.5}, False, r"radius 1.5 m is too thick"),
-        ({"lengths": [2.0] * 3}, False, r"arm.lengths gives 3 links.*allowed: 2 links"),
+        ({"lengths": [2.0] * 3}, False, r"initial.theta_deg must be a list of 3 numbers \(one per"),
         ({"l1": 3.0, "l2": 3.0, "radius": 0.03}, True, r"arm.radius is an input of a gener"),
         ({"lengths": [3.0] * 3}, True, r"arm.xml has 2 joints but the scenario's arm gives 3"),
         ({"lengths": [3.0, 2.5]}, True, r"arm.l2 = 2.5 but model .*arm.xml has l2 = 3.0"),
@@ -109,8 +109,8 @@ def test_a_bad_arm_table_is_one_line_naming_the_field_and_what_is_allowed(
 ) -> None:
     """One link, none, thirteen, a non-number, non-positive or non-finite lengths, both
     spellings, a radius or masses that do not fit, a generator input beside a model, a
-    model whose hinges disagree in count or length: a ScenarioError of one line. Three
-    links stop after the generated model is built and checked."""
+    model whose hinges disagree in count or length, three links with a start of two
+    joints: a ScenarioError of one line."""
     document = (
         {**scenario2.resolved(), "arm": arm} if keep_model else _without_model(scenario2, arm)
     )

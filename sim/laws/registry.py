@@ -40,8 +40,8 @@ class LawSetup:
 
     geometry: ArmGeometry
     target: Target
-    theta0: tuple[float, float]
-    omega0: tuple[float, float]
+    theta0: tuple[float, ...]
+    omega0: tuple[float, ...]
     rectangle: Rectangle | None
     alpha: Gains
     avoidance: tuple[AvoidanceFunction, ...]

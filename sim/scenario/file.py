@@ -58,7 +58,7 @@ _SCHEMA: dict[str, Any] = {
     "physics": {"dt": float, "gravity": bool},
     "law": {"name": str, "params": dict, "sha256": str},  # and each law's [law.NAME]
 }
-_REQUIRED = ("arm", "target", "initial", "gains", "beta")
+_REQUIRED = ("arm", "target", "initial", "gains")
 
 
 def resolve(name_or_path: str) -> Path:
@@ -102,10 +102,13 @@ def _number(value: Any, field: str, src: str, positive: bool = False) -> float:
     return float(value)
 
 
-def _pair(value: Any, field: str, src: str) -> tuple[float, float]:
-    if not isinstance(value, list) or len(value) != 2:
-        raise ScenarioError(f"{src}: {field} must be a list of two numbers, got {value!r}")
-    return (_number(value[0], f"{field}[0]", src), _number(value[1], f"{field}[1]", src))
+def _numbers(value: Any, count: int, field: str, src: str, what: str) -> tuple[float, ...]:
+    """A list of `count` numbers, `what` saying what they are (one per joint, ...)."""
+    if not isinstance(value, list) or len(value) != count:
+        raise ScenarioError(
+            f"{src}: {field} must be a list of {count} numbers ({what}), got {value!r}"
+        )
+    return tuple(_number(v, f"{field}[{i}]", src) for i, v in enumerate(value))
 
 
 def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:
@@ -151,11 +154,7 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
     arm_t = _table(data, "arm", src)
     geometry = ArmGeometry(_lengths(arm_t, src))
     model_path, arm = _arm(data, arm_t, geometry.lengths, path, src)
-    if geometry.joints != 2:
-        raise ScenarioError(
-            f"{src}: arm.lengths gives {geometry.joints} links, and the law, the initial "
-            "state and the gains take two joints until the n-link law lands; allowed: 2 links"
-        )
+    n = geometry.joints
 
     rectangle = None
     if "rectangle" in data:
@@ -172,12 +171,16 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
     )
 
     init_t = _table(data, "initial", src)
-    theta_deg = _pair(_require(init_t, "theta_deg", "initial", src), "initial.theta_deg", src)
-    omega_deg = _pair(init_t.get("omega_deg", [0.0, 0.0]), "initial.omega_deg", src)
-    ee0 = _pair(init_t["ee"], "initial.ee", src) if "ee" in init_t else None
+    joints = f"one per joint of the {n}"
+    theta = _require(init_t, "theta_deg", "initial", src)
+    theta_deg = _numbers(theta, n, "initial.theta_deg", src, joints)
+    omega_deg = _numbers(init_t.get("omega_deg", [0.0] * n), n, "initial.omega_deg", src, joints)
+    ee0 = None
+    if "ee" in init_t:
+        ee0 = _numbers(init_t["ee"], 2, "initial.ee", src, "the end-effector's x, y [m]")
 
     gains_t = _table(data, "gains", src)
-    alpha = _pair(_require(gains_t, "alpha", "gains", src), "gains.alpha", src)
+    alpha = _numbers(_require(gains_t, "alpha", "gains", src), n, "gains.alpha", src, joints)
     for i, value in enumerate(alpha):
         if value <= 0:
             raise ScenarioError(f"{src}: gains.alpha[{i}] must be > 0, got {value!r}")
@@ -216,11 +219,9 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
     except (TypeError, ValueError) as err:
         raise ScenarioError(f"{src}: law.params must hold plain values ({err})") from None
 
-    beta_t = data["beta"]
-    if not isinstance(beta_t, dict) or not beta_t:
-        raise ScenarioError(
-            f"{src}: [beta] must be a table with a beta for each avoidance function to use"
-        )
+    beta_t = data.get("beta", {})
+    if not isinstance(beta_t, dict):
+        raise ScenarioError(f"{src}: [beta] must be a table of betas by avoidance function")
     beta = _betas(beta_t, "beta", src)
     clearance_t = avoid_t.get("clearance_beta", {})
     if not isinstance(clearance_t, dict):
@@ -238,11 +239,11 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         geometry=geometry,
         rectangle=rectangle,
         target=target,
-        theta0=(math.radians(theta_deg[0]), math.radians(theta_deg[1])),
-        omega0=(math.radians(omega_deg[0]), math.radians(omega_deg[1])),
+        theta0=tuple(math.radians(v) for v in theta_deg),
+        omega0=tuple(math.radians(v) for v in omega_deg),
         theta0_deg=theta_deg,
         omega0_deg=omega_deg,
-        ee0=ee0,
+        ee0=None if ee0 is None else (ee0[0], ee0[1]),
         gains=Gains(tuple(alpha)),
         beta=beta,
         clearance_beta=clearance_beta,

@@ -32,7 +32,7 @@ from controller import (
     inverse_kinematics,
     paper_avoidance_functions,
 )
-from controller.kinematics import elbow_position
+from controller.kinematics import link_ends
 from sim.arm import ArmProperties, ModelFiles, link_count_error, read_model_files
 from sim.arm_model import ArmDesign
 from sim.common import (
@@ -52,6 +52,8 @@ from sim.common import (
 from sim.errors import OptionError, OutsideDomain, RunFailed, ScenarioError
 from sim.laws import LawSetup, is_file_law, law_entry, law_names
 from sim.laws.from_file import LawFile
+
+DEFAULT_BETA = 1.0  # the beta of an avoidance function that [beta] does not name
 
 
 @dataclass(frozen=True)
@@ -95,10 +97,10 @@ class Scenario:
     geometry: ArmGeometry
     rectangle: Rectangle | None
     target: Target
-    theta0: tuple[float, float]
-    omega0: tuple[float, float]
-    theta0_deg: tuple[float, float]
-    omega0_deg: tuple[float, float]
+    theta0: tuple[float, ...]
+    omega0: tuple[float, ...]
+    theta0_deg: tuple[float, ...]
+    omega0_deg: tuple[float, ...]
     ee0: tuple[float, float] | None
     gains: Gains
     beta: tuple[tuple[str, float], ...]
@@ -141,8 +143,11 @@ class Scenario:
         )
 
     def betas(self) -> dict[str, float]:
-        """Beta per avoidance function name for the selected variant."""
-        betas = dict(self.beta)
+        """Beta per avoidance function name for the selected variant: those of [beta] in
+        its order, then every other function of the arm's set at `DEFAULT_BETA`; the
+        clearance variant's own betas replace either."""
+        names = paper_avoidance_functions(self.geometry, self.rectangle)
+        betas = dict(self.beta) | {n: DEFAULT_BETA for n in names if n not in dict(self.beta)}
         if self.variant == "clearance":
             betas.update(self.clearance_beta)
         return betas
@@ -367,9 +372,9 @@ def validate(s: Scenario, src: str) -> None:
                 f"{src}: arm.{key} = {value} but {s.model_label} has l{k} = {in_model}; "
                 "the two must agree"
             )
-    available = paper_avoidance_functions(s.geometry, s.rectangle)
-    check_keys(dict(s.beta), dict.fromkeys(available), "beta.", src)
-    check_keys(dict(s.clearance_beta), dict(s.beta), "avoidance.clearance_beta.", src)
+    available = dict.fromkeys(paper_avoidance_functions(s.geometry, s.rectangle))
+    check_keys(dict(s.beta), available, "beta.", src)
+    check_keys(dict(s.clearance_beta), available, "avoidance.clearance_beta.", src)
     _check_domain(s, src)
 
 
@@ -384,7 +389,13 @@ def _check_domain(s: Scenario, src: str) -> None:
         )
     if s.rectangle is not None:
         a, b = s.rectangle.a, s.rectangle.b
-        for label, point in (("end-effector", fk), ("elbow", elbow_position(geometry, q0))):
+        ends = link_ends(geometry, q0)
+        labels = (
+            ["elbow", "end-effector"]
+            if geometry.joints == 2
+            else [f"far end of link {k}" for k in range(1, geometry.joints)] + ["end-effector"]
+        )
+        for label, point in zip(labels, ends, strict=True):
             if not (0 < point[0] < a and 0 < point[1] < b):
                 raise OutsideDomain(
                     f"{src}: initial {label} ({point[0]:.4f}, {point[1]:.4f}) is outside "
@@ -435,9 +446,25 @@ def _check_target(s: Scenario, controller: LyapunovController, src: str) -> None
             f"{src}: target ({p[0]}, {p[1]}) is {r:.4f} m from the shoulder; reachable "
             f"without a singular configuration: {g.inner_reach} < distance < {g.reach}"
         )
+    if g.joints > 2:  # a redundant arm has no finite set of postures to check: the point
+        _check_target_point(s, p, src)
+        return
     best = max(float(np.min(controller.avoidance_values(p, q))) for q in inverse_kinematics(g, p))
     if not best > 0:
         raise OutsideDomain(
             f"{src}: target ({p[0]}, {p[1]}) lies outside D(V) of the {s.variant} variant "
             "for both elbow branches (inside an obstacle or its margin)"
+        )
+
+
+def _check_target_point(s: Scenario, p: np.ndarray, src: str) -> None:
+    """The target of a redundant arm must lie inside the rectangle by the end-effector's
+    margin (its avoidance functions depend on the point alone)."""
+    if s.rectangle is None:
+        return
+    m, a, b = s.margins().end_effector, s.rectangle.a, s.rectangle.b
+    if not (m < p[0] < a - m and m < p[1] < b - m):
+        raise OutsideDomain(
+            f"{src}: target ({p[0]}, {p[1]}) is not inside the rectangle 0 < x < {a}, "
+            f"0 < y < {b} by the end-effector's margin {m:g} m ({s.variant} variant)"
         )

@@ -50,24 +50,29 @@ class Cell:
 
     Attributes:
         q: Joint angles at the start [rad].
-        w: Joint rates at the start [rad/s].
+        w: Joint rates at the start [rad/s]; None: at rest.
         stress: Torque limits, model mismatch, noise, control rate of the run.
     """
 
-    q: tuple[float, float]
-    w: tuple[float, float] = (0.0, 0.0)
+    q: tuple[float, ...]
+    w: tuple[float, ...] | None = None
     stress: Stress = IDEAL
+
+    @property
+    def rates(self) -> tuple[float, ...]:
+        """The joint rates at the start: `w`, or zeros at rest [rad/s]."""
+        return self.w if self.w is not None else (0.0,) * len(self.q)
 
 
 def starting_at(scenario: Scenario, q: Sequence[float], w: Sequence[float]) -> Scenario:
     """`scenario` starting at joint angles q [rad] and rates w [rad/s], x = FK(q)."""
-    theta, omega = (float(q[0]), float(q[1])), (float(w[0]), float(w[1]))
+    theta, omega = tuple(float(v) for v in q), tuple(float(v) for v in w)
     return replace(
         scenario,
         theta0=theta,
-        theta0_deg=(math.degrees(theta[0]), math.degrees(theta[1])),
+        theta0_deg=tuple(math.degrees(v) for v in theta),
         omega0=omega,
-        omega0_deg=(math.degrees(omega[0]), math.degrees(omega[1])),
+        omega0_deg=tuple(math.degrees(v) for v in omega),
         ee0=None,
     )
 
@@ -220,7 +225,7 @@ def run_chunk(chunk: Chunk) -> list[CellRun]:
     runs = []
     for cell in chunk.cells:
         try:
-            start = starting_at(scenario, cell.q, cell.w)
+            start = starting_at(scenario, cell.q, cell.rates)
             runs.append(run_cell(start, chunk.t_final, chunk.tolerance, cell.stress))
         except (ModelError, QpError) as err:  # this cell failed; the others run on
             runs.append(CellRun("failed", None, error=str(err)))

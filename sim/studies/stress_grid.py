@@ -73,7 +73,7 @@ def grid_cells(
     cells = []
     for stress in [*(stress_at(point, seed) for point in points), IDEAL]:
         cells.append(own_cell(scenario, stress))
-        cells.extend(Cell((float(a), float(b)), (0.0, 0.0), stress) for a, b in q)
+        cells.extend(Cell(tuple(map(float, qk)), stress=stress) for qk in q)
     return points, cells, samples + 1
 
 
@@ -125,7 +125,7 @@ class StressGrid:
 
     header: StressHeader
     axes: dict[str, tuple[float, ...]]
-    starts: list[tuple[tuple[float, float], tuple[float, float]]]
+    starts: list[tuple[tuple[float, ...], tuple[float, ...]]]
     points: list[tuple[dict[str, float], PointRuns]]
     ideal: PointRuns
 
@@ -184,7 +184,7 @@ def stress_grid(
     return StressGrid(
         header=StressHeader.of(scenario, t_final, tolerance, seed),
         axes=axes,
-        starts=[(c.q, c.w) for c in cells[:per_point]],
+        starts=[(c.q, c.rates) for c in cells[:per_point]],
         points=list(zip(points, blocks, strict=False)),
         ideal=blocks[-1],
     )

@@ -83,7 +83,7 @@ def physics_map(
     """
     theta1, theta2, inside = roa_grid(scenario, grid)
     cells = [
-        Cell((float(a), float(b))) for a, b in grid_configurations(theta1, theta2)[inside.ravel()]
+        Cell(tuple(map(float, q))) for q in grid_configurations(theta1, theta2)[inside.ravel()]
     ]
     runs = run_cells(scenario, cells, t_final, tolerance, workers, scheduler, progress)
     return PhysicsMap(scenario, theta1, theta2, inside, t_final, tolerance, runs)

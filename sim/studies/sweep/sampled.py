@@ -170,7 +170,7 @@ def sampled_map(
     runs = None
     if physics:
         batch = options.batch_options(scenario)
-        cells = [Cell(tuple(float(v) for v in q)) for q in draw.q]  # type: ignore[arg-type]
+        cells = [Cell(tuple(map(float, q))) for q in draw.q]
         runs = run_cells(
             scenario, cells, batch.t_final, options.tolerance, workers, scheduler, progress
         )
