@@ -98,7 +98,7 @@ def test_a_scenario_without_a_model_runs_on_an_arm_generated_from_its_lengths(
         ({"l1": 3.0, "l2": 3.0, "masses": [1.0]}, False, r"arm.masses must be a list of 2 "),
         ({"l1": 3.0, "l2": 3.0, "masses": [1.0, -1.0]}, False, r"arm.masses\[1\] must be > 0"),
         ({"lengths": [2.0] * 3, "radius": 1.5}, False, r"radius 1.5 m is too thick"),
-        ({"lengths": [2.0] * 3}, False, r"initial.theta_deg must be a list of 3 numbers \(one per"),
+        ({"lengths": [2.0] * 3}, False, r"initial.theta_deg must be a list of 3 numbers \(one"),
         ({"l1": 3.0, "l2": 3.0, "radius": 0.03}, True, r"arm.radius is an input of a gener"),
         ({"lengths": [3.0] * 3}, True, r"arm.xml has 2 joints but the scenario's arm gives 3"),
         ({"lengths": [3.0, 2.5]}, True, r"arm.l2 = 2.5 but model .*arm.xml has l2 = 3.0"),
