@@ -82,15 +82,8 @@ def test_without_the_right_wall_function_the_end_effector_hits_the_right_wall(
     scenario2: Scenario,
 ) -> None:
     """Switch W4 off: the first swing carries link 2 into the right wall, and it is seen."""
-
-    def without_w4(betas: tuple[tuple[str, float], ...]) -> tuple[tuple[str, float], ...]:
-        return tuple((n, b) for n, b in betas if n != "ee_right_wall")
-
-    blind = replace(
-        scenario2,
-        beta=without_w4(scenario2.beta),
-        clearance_beta=without_w4(scenario2.clearance_beta),
-    )
+    blind = replace(scenario2, without=("ee_right_wall",))
+    assert "ee_right_wall" not in blind.controller().names
     report = run(blind, "dynamic", t_final=1.5).report.to_json()
     assert report["contact_count"] > 0
     assert "link2|right_wall" in {f"{c['geom1']}|{c['geom2']}" for c in report["contacts"]}

@@ -54,7 +54,7 @@ _SCHEMA: dict[str, Any] = {
     "initial": {"theta_deg": list, "omega_deg": list, "ee": list},
     "gains": {"alpha": list},
     "beta": dict,
-    "avoidance": {"variant": str, "safety_margin": float, "clearance_beta": dict},
+    "avoidance": {"variant": str, "safety_margin": float, "clearance_beta": dict, "without": list},
     "physics": {"dt": float, "gravity": bool},
     "law": {"name": str, "params": dict, "sha256": str},  # and each law's [law.NAME]
 }
@@ -229,6 +229,11 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
             f"{src}: avoidance.clearance_beta must be a table, got {clearance_t!r}"
         )
     clearance_beta = _betas(clearance_t, "avoidance.clearance_beta", src)
+    without = avoid_t.get("without", [])
+    if not isinstance(without, list) or not all(isinstance(n, str) for n in without):
+        raise ScenarioError(
+            f"{src}: avoidance.without must be a list of avoidance function names, got {without!r}"
+        )
 
     return Scenario(
         name=str(data.get("name", path.stem)),
@@ -256,6 +261,7 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         law_params=law_params,
         law_file=law_file,
         user_params=user_params,
+        without=tuple(without),
     )
 
 

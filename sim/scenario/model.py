@@ -75,8 +75,11 @@ class Scenario:
         omega0_deg: omega0 as written in the file [deg/s].
         ee0: Initial (x1, x2) as printed in the file, or None to start at FK(theta0) [m].
         gains: alpha.
-        beta: Control parameter per avoidance function name.
+        beta: Control parameter per avoidance function name (the others get
+            `DEFAULT_BETA`).
         clearance_beta: Betas that replace those of `beta` in the clearance variant.
+        without: Avoidance functions left out of the law: neither repelled from nor
+            watched (to see what one of them prevents).
         variant: "paper" (the literal W_i) or "clearance" (thickness-aware margins).
         safety_margin: Gap kept by the clearance variant beyond the link radius [m].
         t_final: Default end of a run [s].
@@ -114,6 +117,7 @@ class Scenario:
     law_params: tuple[tuple[str, Any], ...] = ()
     law_file: LawFile | None = None
     user_params: dict[str, Any] = field(default_factory=dict, hash=False)
+    without: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         validate(self, f"scenario {self.source}")
@@ -145,12 +149,12 @@ class Scenario:
     def betas(self) -> dict[str, float]:
         """Beta per avoidance function name for the selected variant: those of [beta] in
         its order, then every other function of the arm's set at `DEFAULT_BETA`; the
-        clearance variant's own betas replace either."""
+        clearance variant's own betas replace either; those `without` names left out."""
         names = paper_avoidance_functions(self.geometry, self.rectangle)
         betas = dict(self.beta) | {n: DEFAULT_BETA for n in names if n not in dict(self.beta)}
         if self.variant == "clearance":
             betas.update(self.clearance_beta)
-        return betas
+        return {n: b for n, b in betas.items() if n not in self.without}
 
     def controller(self) -> LyapunovController:
         """The Lyapunov controller this scenario describes."""
@@ -242,6 +246,7 @@ class Scenario:
                 "variant": self.variant,
                 "safety_margin": self.safety_margin,
                 "clearance_beta": dict(self.clearance_beta),
+                **({"without": list(self.without)} if self.without else {}),
             },
             "physics": {"dt": self.dt, "gravity": self.gravity},
             "law": self._law_document(),
@@ -375,6 +380,7 @@ def validate(s: Scenario, src: str) -> None:
     available = dict.fromkeys(paper_avoidance_functions(s.geometry, s.rectangle))
     check_keys(dict(s.beta), available, "beta.", src)
     check_keys(dict(s.clearance_beta), available, "avoidance.clearance_beta.", src)
+    check_keys(dict.fromkeys(s.without), available, "avoidance.without: ", src)
     _check_domain(s, src)
 
 
