@@ -12,6 +12,7 @@ import numpy as np
 from controller import AvoidanceFunction, AvoidanceValue, forward_kinematics
 from controller.cbf import CbfFilter
 from sim.common import MODELS_DIR
+from sim.scenario import Scenario, parse_scenario
 
 
 class BlindRoof(AvoidanceFunction):
@@ -99,3 +100,22 @@ def folder_snapshot(folder: Path) -> dict[str, bytes | str]:
         )
         for p in sorted(folder.rglob("*"))
     }
+
+
+# A three-link arm of 2 + 2 + 2 m in Scenario 2's room, reaching for a target low in it.
+THREE_LINKS = {
+    "name": "three",
+    "description": "a generated three-link arm in Scenario 2's room",
+    "t_final": 40.0,
+    "arm": {"lengths": [2.0, 2.0, 2.0]},
+    "rectangle": {"a": 3.2, "b": 5.5},
+    "target": {"x": 1.0, "y": 1.0},
+    "initial": {"theta_deg": [80.0, -60.0, -100.0]},
+    "gains": {"alpha": [100.0, 100.0, 100.0]},
+}
+
+
+def three_links(room: bool = True) -> Scenario:
+    """The generated three-link arm of `THREE_LINKS`, in its room or without one."""
+    document = {k: v for k, v in THREE_LINKS.items() if room or k != "rectangle"}
+    return parse_scenario(document, MODELS_DIR / "three.toml")

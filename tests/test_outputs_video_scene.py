@@ -12,15 +12,17 @@ import numpy as np
 import pytest
 
 import sim.outputs.video
+from helpers import THREE_LINKS, three_links
 from sim import Scenario
 from sim.cli import main
 from sim.outputs.video import RenderOptions
 from sim.outputs.video.framing import Extent, place_camera
-from sim.outputs.video.options import HUD_COLUMNS, HUD_ROWS
+from sim.outputs.video.ghost import Ghost
+from sim.outputs.video.options import HUD_COLUMNS, MOTOR_ROWS, hud_rows, hud_width
 from sim.outputs.video.overlay import ALERT_RGB, TEXT_RGB, Painter, Projection
 from sim.outputs.video.recorder import Recorder
-from sim.outputs.video.render import Plan, film, reach_of, render_run
-from sim.outputs.video.scene import CAMERA, open_renderer, render_model
+from sim.outputs.video.render import Plan, Take, film, reach_of, render_run
+from sim.outputs.video.scene import CAMERA, HUD_GAP, open_renderer, render_model
 from sim.outputs.video.side_by_side import render_side_by_side
 from sim.studies.demo import STILL_AT
 
@@ -201,7 +203,7 @@ def test_the_hud_shows_clearance_and_each_motor_against_its_limit(
         assert texts[5 + j] == f"tau{j + 1} {abs(data.actuator_force[j]):5.0f}/500 N m"
         assert lines[5 + j][1] == TEXT_RGB  # below the limit
     assert texts[-1] == "contacts 0"
-    assert all(len(text) <= HUD_COLUMNS for text in texts) and len(lines) <= HUD_ROWS
+    assert all(len(text) <= HUD_COLUMNS for text in texts) and len(lines) <= hud_rows(2)
 
 
 def test_a_motor_at_its_limit_is_shown_in_the_alert_colour(scenario2: Scenario) -> None:
@@ -300,3 +302,123 @@ def test_a_default_video_name_says_each_option_that_changed_the_video() -> None:
     assert default_name(s.with_variant("clearance"), pair, ("lyapunov", "cbf")) == (
         "scenario2-clearance-lyapunov+cbf-video.mp4"
     )
+
+
+THREE = RenderOptions(fps=5.0, width=320, height=240, t_final=1.0, quiet=True, ghost=True)
+
+
+@pytest.fixture(scope="module", params=["room", "open"])
+def three_link_film(request: pytest.FixtureRequest) -> tuple[Scenario, Take, list[mujoco.MjData]]:
+    """The generated three-link arm filmed for 1 s with the ghost, 6 frames of 320x240,
+    in Scenario 2's room and without a room: its take and each frame's MjData."""
+    scenario = three_links(room=request.param == "room")
+    snapshots: list[mujoco.MjData] = []
+    take = film(scenario, THREE, Plan.of(scenario, THREE), _Nowhere(), snapshots=snapshots)
+    return scenario, take, snapshots
+
+
+def test_a_three_link_ghost_stays_on_the_arm_where_the_physics_follows_the_kinematics(
+    three_link_film: tuple[Scenario, Take, list[mujoco.MjData]],
+) -> None:
+    """No contact: in every frame each of the ghost's link ends (two joints and the
+    end-effector) is within 2 px of the physics arm's."""
+    _, take, snapshots = three_link_film
+    assert len(snapshots) == len(take.recorder.ghost_px) == 6
+    assert take.recorder.contact_count == 0
+    assert max(take.recorder.ghost_px) <= 2.0
+
+
+def test_the_three_link_ghost_draws_a_capsule_per_link_and_a_sphere_per_joint(
+    three_link_film: tuple[Scenario, Take, list[mujoco.MjData]],
+) -> None:
+    """In the last frame: three capsules, each from where the physics arm's link starts
+    to where it ends (link 1 off the shoulder axis by the MJCF's start), to 1 cm, and a
+    sphere on each of the two joints between links."""
+    scenario, take, snapshots = three_link_film
+    ghost, data = take.recorder.painter.ghost, snapshots[-1]
+    assert isinstance(ghost, Ghost)
+    model = take.recorder.painter.renderer.model
+    scene = mujoco.MjvScene(model, maxgeom=10)
+    ghost.draw(scene, data.time)
+    ends = np.concatenate(
+        (data.xpos[model.jnt_bodyid[1:]], data.site_xpos[take.recorder.ee][None])
+    )
+    root = scenario.arm.link1_start / scenario.geometry.lengths[0] * ends[0]
+    starts = np.concatenate((root[None], ends[:-1]))
+    geoms = [scene.geoms[i] for i in range(scene.ngeom)]
+    capsules = [g for g in geoms if g.type == mujoco.mjtGeom.mjGEOM_CAPSULE]
+    spheres = [g for g in geoms if g.type == mujoco.mjtGeom.mjGEOM_SPHERE]
+    assert len(capsules) == 3 and len(spheres) == 2
+    for capsule, start, end in zip(capsules, starts, ends, strict=True):
+        half = capsule.mat.reshape(3, 3)[:, 2] * capsule.size[2]  # a connector runs along z
+        drawn = sorted(
+            (capsule.pos - half, capsule.pos + half), key=lambda e: np.linalg.norm(e - start)
+        )
+        assert np.linalg.norm(drawn[0] - start) < 0.01 and np.linalg.norm(drawn[1] - end) < 0.01
+    for sphere, joint in zip(spheres, ends[:-1], strict=True):
+        assert np.linalg.norm(sphere.pos - joint) < 0.01
+
+
+def test_the_camera_keeps_every_link_end_of_a_three_link_arm_in_the_frame(
+    three_link_film: tuple[Scenario, Take, list[mujoco.MjData]],
+) -> None:
+    """In every frame the shoulder and the three link ends of the arm and of its ghost
+    project inside the frame, right of the text box; without a room the arm's reach
+    spans at least 60 % of the frame's height or of the width beside the text box."""
+    scenario, take, snapshots = three_link_film
+    recorder = take.recorder
+    model, ghost = recorder.painter.renderer.model, recorder.painter.ghost
+    assert ghost is not None
+    points = []
+    for data in snapshots:
+        # Each hinge's body starts at its joint: the shoulder, then the far end of link k.
+        points += [data.xpos[model.jnt_bodyid], data.site_xpos[recorder.ee][None]]
+        points.append(ghost.joints(data.time))
+    px = recorder.painter.projection.pixels(np.concatenate(points))
+    left = hud_width(THREE.height) + HUD_GAP
+    assert np.all(px[:, 0] >= left) and np.all(px[:, 0] <= THREE.width)
+    assert np.all(px[:, 1] >= 0) and np.all(px[:, 1] <= THREE.height)
+    if scenario.rectangle is None:
+        span = np.ptp(px, axis=0) / (THREE.width - left, THREE.height)
+        assert max(span) >= 0.6, span
+
+
+def test_the_text_box_shows_every_motor_of_a_three_link_arm(
+    three_link_film: tuple[Scenario, Take, list[mujoco.MjData]],
+) -> None:
+    """A line per motor, tau1..tau3 as MuJoCo applied them, and every line fits the box
+    of a three-motor arm."""
+    _, take, snapshots = three_link_film
+    data = snapshots[-1]
+    lines = take.recorder.hud_lines(data)
+    texts = [text for text, _ in lines]
+    assert texts[5:8] == [f"tau{j + 1} {abs(data.actuator_force[j]):7.0f} N m" for j in range(3)]
+    assert texts[-1] == "contacts 0" and len(lines) <= hud_rows(3)
+    assert all(len(text) <= HUD_COLUMNS for text in texts)
+
+
+def test_the_torques_of_an_arm_of_more_motors_than_rows_are_two_lines(tmp_path: Path) -> None:
+    """Six motors, more than `MOTOR_ROWS`: the text box holds the motor of the largest
+    |tau| and how many of the six are at a limit (none: no limit), and fits its rows."""
+    from sim.scenario import parse_scenario
+
+    document = {k: v for k, v in THREE_LINKS.items() if k != "rectangle"}
+    document |= {
+        "arm": {"lengths": [1.0] * 6},
+        "target": {"x": 2.0, "y": 2.0},
+        "initial": {"theta_deg": [80.0, -30.0, -30.0, -30.0, -30.0, -30.0]},
+        "gains": {"alpha": [100.0] * 6},
+    }
+    six = parse_scenario(document, tmp_path / "six.toml")
+    data, recorder = _filmed(
+        six, RenderOptions(fps=10.0, width=64, height=48, t_final=0.1, quiet=True)
+    )
+    lines = recorder.hud_lines(data)
+    tau = np.abs(data.actuator_force)
+    j = int(np.argmax(tau))
+    assert len(tau) == 6 > MOTOR_ROWS
+    assert [text for text, _ in lines[5:7]] == [
+        f"tau{j + 1} {tau[j]:7.0f} N m",
+        "max of 6; 0 at limit",
+    ]
+    assert lines[7][0] == "contacts 0" and len(lines) == 8 <= hud_rows(6)

@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from controller import elbow_position
+from controller import link_ends
 from sim.common import Mode
 from sim.outputs.files import write_atomic
 from sim.scenario import Scenario
@@ -36,7 +36,7 @@ def draw_workspace(ax: Axes, scenario: Scenario) -> None:
 
 
 def arm_figure(scenario: Scenario, tr: Trajectory, mode: Mode) -> Figure:
-    """The end-effector path with the two links drawn every `LINK_EVERY` seconds.
+    """The end-effector path with the n links drawn every `LINK_EVERY` seconds.
 
     Args:
         scenario: The scenario run (walls, target, variant).
@@ -47,11 +47,13 @@ def arm_figure(scenario: Scenario, tr: Trajectory, mode: Mode) -> Figure:
     draw_workspace(ax, scenario)
     picks = np.unique(np.searchsorted(tr.t, np.arange(0.0, tr.t[-1] + 1e-9, LINK_EVERY)))
     picks = picks[picks < len(tr.t)]
-    elbows = elbow_position(scenario.geometry, tr.q[picks])
-    for k, (i, elbow) in enumerate(zip(picks, elbows, strict=True)):
+    # The links between joints from FK, the last one to the end-effector the path shows
+    # (system (4) carries p as a state of its own, which may start off FK(q)).
+    joints = link_ends(scenario.geometry, tr.q[picks])[:, :-1]
+    for k, (i, inner) in enumerate(zip(picks, joints, strict=True)):
         shade = 0.3 + 0.6 * k / max(1, len(picks) - 1)
-        xs = [0.0, elbow[0], tr.p[i, 0]]
-        ys = [0.0, elbow[1], tr.p[i, 1]]
+        xs = [0.0, *inner[:, 0], tr.p[i, 0]]
+        ys = [0.0, *inner[:, 1], tr.p[i, 1]]
         ax.plot(
             xs,
             ys,

@@ -1,10 +1,10 @@
 """What the video's camera frames, and from where: the top view or a perspective view.
 
 The region to frame is a box in the plane of motion: the rectangle with its walls when
-the scenario has one, else the reach the run actually used (the arm's joints over a run,
-the target and the shoulder housing), with a margin. The camera is a pinhole of fixed
-vertical field of view `FOVY`, placed at the distance at which that box, widened to the
-frame's aspect, fills the frame:
+the scenario has one, else the reach the run actually used (the far end of each of the
+n links over a run, the target and the shoulder housing), with a margin. The camera is a
+pinhole of fixed vertical field of view `FOVY`, placed at the distance at which that box,
+widened to the frame's aspect, fills the frame:
 
     half_height = (1 + MARGIN) max(h_y, h_x / (aspect (1 - f))),  d = half_height / tan(FOVY / 2)
 
@@ -64,9 +64,9 @@ class Extent:
 
 
 def scenario_extent(scenario: Scenario, reached: Array | None = None) -> Extent:
-    """What to frame: the rectangle and its walls, else the joints' positions `reached`
-    (n, 2) [m] over the runs shown with the target and the housing (the whole disc of
-    reach when None)."""
+    """What to frame: the rectangle and its walls, else the link ends `reached` (m, 2) [m]
+    over the runs shown with the target and the housing (when None, the whole disc of
+    reach: the sum of the link lengths)."""
     if scenario.rectangle is not None:
         t = WALL_THICKNESS
         a, b = scenario.rectangle.a, scenario.rectangle.b

@@ -3,9 +3,10 @@
 The ghost is the continuous kinematic model (system (4), `simulate_kinematic`) from the
 same start, sampled at the video's frame times, so that the deviation `python -m sim
 compare` measures can be seen: where the physics arm is pushed off its path (a contact),
-the two part. It is drawn into MuJoCo's scene as user geoms after `update_scene`,
-capsules along the links and a sphere at the elbow, `GHOST_WIDTH` times the links'
-radius so that where the two coincide it reads as a halo around the physics arm.
+the two part. It is drawn into MuJoCo's scene as user geoms after `update_scene`, a
+capsule along each of the n links and a sphere at each joint between two links,
+`GHOST_WIDTH` times the links' radius so that where the two coincide it reads as a halo
+around the physics arm.
 """
 
 from __future__ import annotations
@@ -13,8 +14,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from controller import forward_kinematics
-from controller.kinematics import elbow_position
+from controller import link_ends
 from controller.params import ArmGeometry
 from sim.arm import ArmProperties
 from sim.common import Array
@@ -33,9 +33,9 @@ class Ghost:
 
         Args:
             arm: The arm's link radius and where link 1 starts [m], as the MJCF has them.
-            geometry: Link lengths [m].
-            t: Sample times (n,) [s], ascending.
-            q: Joint angles at those times (n, 2) [rad].
+            geometry: Link lengths [m] of the n links.
+            t: Sample times (m,) [s], ascending.
+            q: Joint angles at those times (m, n) [rad].
         """
         self.arm = arm
         self.geometry = geometry
@@ -54,32 +54,36 @@ class Ghost:
         return cls(scenario.arm, scenario.geometry, tr.t, tr.q)
 
     def angles(self, t: float) -> Array:
-        """Joint angles at time t [s] (2,), linear between samples, held after the last."""
-        return np.array([np.interp(t, self.t, self.q[:, j]) for j in range(2)])
+        """Joint angles at time t [s] (n,), linear between samples, held after the last."""
+        return np.array([np.interp(t, self.t, column) for column in self.q.T])
 
     def joints(self, t: float) -> Array:
-        """Shoulder, elbow and end-effector at time t (3, 3) [m], in the plane z = 0."""
-        points = np.zeros((3, 3))
-        points[1:, :2] = reach_points(self.geometry, self.angles(t)[None])
+        """The shoulder, then the far end of each link (the last is the end-effector), at
+        time t (n + 1, 3) [m], in the plane z = 0."""
+        points = np.zeros((self.geometry.joints + 1, 3))
+        points[1:, :2] = link_ends(self.geometry, self.angles(t))
         return points
 
     def reached(self) -> Array:
-        """Elbow and end-effector at every sample (2n, 2) [m]: what a camera must frame."""
+        """Every link's far end at every sample (m n, 2) [m]: what a camera must frame."""
         return reach_points(self.geometry, self.q)
 
     def draw(self, scene: mujoco.MjvScene, t: float) -> None:
         """Add the ghost at time t [s] to `scene` as user geoms (none if it is full)."""
-        shoulder, elbow, ee = self.joints(t)
+        points = self.joints(t)
         width = GHOST_WIDTH * self.arm.link_radius
-        root = shoulder + self.arm.link1_start / self.geometry.lengths[0] * (elbow - shoulder)
-        for start, end in ((root, elbow), (elbow, ee)):
+        # Link 1's geometry starts off the shoulder axis, as the physics arm's does.
+        fraction = self.arm.link1_start / self.geometry.lengths[0]
+        starts = [points[0] + fraction * (points[1] - points[0]), *points[1:-1]]
+        for start, end in zip(starts, points[1:], strict=True):
             _add(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, width, start, end)
-        _add(scene, mujoco.mjtGeom.mjGEOM_SPHERE, 1.5 * width, elbow, elbow)
+        for joint in points[1:-1]:
+            _add(scene, mujoco.mjtGeom.mjGEOM_SPHERE, 1.5 * width, joint, joint)
 
 
 def reach_points(geometry: ArmGeometry, q: Array) -> Array:
-    """Elbows, then end-effectors, of joint angles q (n, 2): (2n, 2) [m]."""
-    return np.concatenate((elbow_position(geometry, q), forward_kinematics(geometry, q)))
+    """Every link's far end of joint angles q (m, n): (m n, 2) [m]."""
+    return link_ends(geometry, q).reshape(-1, 2)
 
 
 def _add(scene: mujoco.MjvScene, kind: int, width: float, start: Array, end: Array) -> None:

@@ -18,8 +18,10 @@ MAX_FPS = 240.0
 # [1/s]: a frame every 10 s is a slide show already; at 1e-300 fps ffmpeg was seen to fail.
 MIN_FPS = 0.1
 MIN_SIDE = 16  # [px]; smaller frames are of no use and trouble some H.264 encoders
-HUD_ROWS = 9  # title (two lines), time, distance, clearance, two torques, contact (two)
 HUD_COLUMNS = 22  # "tau1  1234/5000 N m", "clearance, lyapunov"; longer lines are cut
+# A line per motor up to this many; more would crowd the frame, so the torques of a
+# longer arm are two lines: the motor nearest its limit, and how many are at theirs.
+MOTOR_ROWS = 5
 Camera = Literal["top", "perspective"]
 CAMERAS: tuple[Camera, ...] = ("top", "perspective")
 
@@ -84,10 +86,16 @@ def hud_font(height: int) -> tuple[int, tuple[int, int], int]:
     return px, (math.ceil(1.3 * px), math.ceil(0.62 * px)), max(2, px // 3)
 
 
-def hud_size(height: int) -> tuple[int, int]:
-    """(height, width) of the text box of `HUD_ROWS` x `HUD_COLUMNS` characters [px]."""
+def hud_rows(joints: int) -> int:
+    """Lines of the text box of an arm of `joints` motors: the title (two lines), time,
+    distance, clearance, the torques (`MOTOR_ROWS`) and the contact (two lines)."""
+    return 7 + (joints if joints <= MOTOR_ROWS else 2)
+
+
+def hud_width(height: int) -> int:
+    """Width of the text box of `HUD_COLUMNS` characters in frames of `height` [px]."""
     _, cell, pad = hud_font(height)
-    return HUD_ROWS * cell[0] + 2 * pad, HUD_COLUMNS * cell[1] + 2 * pad
+    return HUD_COLUMNS * cell[1] + 2 * pad
 
 
 def frame_count(t_end: float, fps: float, speed: float, dt: float) -> int:

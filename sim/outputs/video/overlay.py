@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from sim.common import Array
 from sim.outputs.video.ghost import Ghost
-from sim.outputs.video.options import HUD_COLUMNS, HUD_ROWS, Image, hud_font
+from sim.outputs.video.options import HUD_COLUMNS, Image, hud_font, hud_rows
 from sim.outputs.video.scene import CAMERA, fixed_camera
 from sim.scenario import Scenario
 
@@ -194,7 +194,7 @@ class Painter:
         angle = np.linspace(0, 2 * np.pi, 65)
         centre = self.projection.pixels(target[None])[0]
         self.marker.polyline(centre + ring * np.stack((np.cos(angle), np.sin(angle)), 1))
-        self.text = TextBox(height, rows=HUD_ROWS, columns=HUD_COLUMNS)
+        self.text = TextBox(height, rows=hud_rows(scenario.geometry.joints), columns=HUD_COLUMNS)
         self.geom_ids = {model.geom(i).name: i for i in range(model.ngeom)}
 
     def frame(

@@ -5,7 +5,7 @@ two frames shows in the next one) and the smallest clearance so far; whenever si
 time crosses the next frame time i * speed / fps, it paints a frame with its text box
 (time, distance to the target, smallest clearance, each motor's |tau| against its limit,
 contacts) and hands it to the encoder. With a ghost it also measures, per frame, how far
-apart the ghost's and the physics arm's elbow and end-effector are in the image [px].
+apart the ghost's and the physics arm's joints and end-effector are in the image [px].
 """
 
 from __future__ import annotations
@@ -22,9 +22,9 @@ from tqdm import tqdm
 
 from sim.arm import END_EFFECTOR_SITE, TARGET_SITE
 from sim.common import Array
-from sim.outputs.video.options import Image, RenderOptions
+from sim.outputs.video.options import MOTOR_ROWS, Image, RenderOptions
 from sim.outputs.video.overlay import ALERT_RGB, MUTED_RGB, RGB, TEXT_RGB, Painter
-from sim.outputs.video.scene import VISUAL_OF
+from sim.outputs.video.scene import shown_geom
 from sim.scenario import Scenario
 from sim.trajectory import Contact
 
@@ -79,7 +79,8 @@ class Recorder:
         self.half_dt = scenario.dt / 2
         model = painter.renderer.model
         self.ee = model.site(END_EFFECTOR_SITE).id
-        self.elbow = model.jnt_bodyid[1]  # the second hinge's body: its origin is the elbow
+        # The bodies of hinges 2..n: their origins are the far ends of links 1..n-1.
+        self.joint_bodies = model.jnt_bodyid[1:]
         distance = [i for i in range(model.nsensor) if model.sensor_type[i] == GEOMDIST]
         self.clearance_at = model.sensor_adr[distance]
         self.clearance = math.inf  # smallest signed distance of any pair so far [m]
@@ -115,7 +116,7 @@ class Recorder:
             # Contacts between two frames show in the next one: none can go unseen.
             ids = self.painter.geom_ids
             for c in contacts:
-                self.touching.update((ids[VISUAL_OF.get(c.geom1, c.geom1)], ids[c.geom2]))
+                self.touching.update((shown_geom(ids, c.geom1), shown_geom(ids, c.geom2)))
             self.contact_count += len(contacts)
             self.touch_label = (contacts[-1].geom1, contacts[-1].geom2)
         while (
@@ -169,23 +170,33 @@ class Recorder:
         return [*lines, (f"contacts {self.contact_count}", TEXT_RGB)]
 
     def _torque_lines(self, data: mujoco.MjData) -> list[tuple[str, RGB]]:
-        """|tau| of each motor as applied (after any clipping), against its limit."""
-        lines = []
-        for j, (tau, limit) in enumerate(zip(data.actuator_force, self.limits, strict=True)):
-            if math.isinf(limit):
-                lines.append((f"tau{j + 1} {abs(tau):7.0f} N m", TEXT_RGB))
-            else:
-                at_limit = abs(tau) >= limit * (1 - 1e-9)
-                text = f"tau{j + 1} {abs(tau):5.0f}/{limit:g} N m"
-                lines.append((text, ALERT_RGB if at_limit else TEXT_RGB))
-        return lines
+        """|tau| of each motor as applied (after any clipping), against its limit; past
+        `MOTOR_ROWS` motors, the one nearest its limit (the largest |tau| when none has
+        one) and how many are at their limit."""
+        tau = np.abs(data.actuator_force)
+        at_limit = tau >= self.limits * (1 - 1e-9)
+        if len(tau) <= MOTOR_ROWS:
+            return [self._motor_line(j, tau, at_limit) for j in range(len(tau))]
+        share = tau / self.limits  # 0 for a motor without a limit
+        j = int(np.argmax(share if np.any(share > 0) else tau))
+        count = int(np.count_nonzero(at_limit))
+        summary = (f"max of {len(tau)}; {count} at limit", ALERT_RGB if count else TEXT_RGB)
+        return [self._motor_line(j, tau, at_limit), summary]
+
+    def _motor_line(self, j: int, tau: Array, at_limit: Array) -> tuple[str, RGB]:
+        """Motor j's line: |tau_j| (`tau`, every motor's) [N m] against its limit, in the
+        alert colour where it is `at_limit`."""
+        limit = self.limits[j]
+        if math.isinf(limit):
+            return f"tau{j + 1} {tau[j]:7.0f} N m", TEXT_RGB
+        return f"tau{j + 1} {tau[j]:5.0f}/{limit:g} N m", ALERT_RGB if at_limit[j] else TEXT_RGB
 
     def _ghost_offset(self, data: mujoco.MjData) -> float:
-        """Largest image distance between the ghost's and the arm's elbow or
-        end-effector in this frame [px]."""
+        """Largest image distance between the ghost's and the arm's joints between links
+        or end-effector in this frame [px]."""
         ghost = self.painter.ghost
         assert ghost is not None
-        arm = np.array([data.xpos[self.elbow], data.site_xpos[self.ee]])
+        arm = np.concatenate((data.xpos[self.joint_bodies], data.site_xpos[self.ee][None]))
         pixels = self.painter.projection.pixels
         apart = pixels(ghost.joints(data.time)[1:]) - pixels(arm)
         return float(np.max(np.hypot(apart[:, 0], apart[:, 1])))

@@ -48,7 +48,8 @@ def render_scenario(
 
     Returns:
         What the video shows and what it took; its ghost offset is, per frame, the
-        largest image distance between the ghost's and the arm's elbow or end-effector.
+        largest image distance between the ghost's and the arm's joints (between links)
+        or end-effectors.
 
     Raises:
         OptionError: A size beyond the model's offscreen buffer.
@@ -238,7 +239,7 @@ def film(
             size, left open; None to open one and close it at the end.
         snapshots: Where to append a copy of MjData at each frame, or None.
         stills: PNG paths of frames to keep as images, by frame index.
-        reached: Joint positions (n, 2) [m] the camera frames when the scenario has no
+        reached: Link ends (m, 2) [m] the camera frames when the scenario has no
             rectangle; None to take them from a first run of the scenario (and ghost).
     """
     ghost = (
@@ -276,9 +277,9 @@ def film(
 
 
 def reach_of(scenario: Scenario, plan: Plan, ghost: Ghost | None) -> Array:
-    """Elbow and end-effector positions (n, 2) [m] over a run of `scenario` made first,
-    without frames, and of its ghost: the reach a camera must frame (the frames then come
-    from the rendered run itself)."""
+    """The far end of every link (m, 2) [m] over a run of `scenario` made first, without
+    frames, and of its ghost: the reach a camera must frame (the frames then come from
+    the rendered run itself)."""
     tr = simulate_dynamic(scenario, scenario.control_law(), plan.t_final, plan.dynamic)
     points = reach_points(scenario.geometry, tr.q)
     return points if ghost is None else np.concatenate((points, ghost.reached()))

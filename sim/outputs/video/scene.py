@@ -15,15 +15,21 @@ from sim.common import Array
 from sim.errors import BackendError, OptionError
 from sim.outputs.video.encoder import first_line
 from sim.outputs.video.framing import place_camera, scenario_extent
-from sim.outputs.video.options import RenderOptions, hud_size
+from sim.outputs.video.options import RenderOptions, hud_width
 from sim.physics.scene import build_model
 from sim.scenario import Scenario
 
 CAMERA = "workspace"  # the fixed camera every frame is taken from
-# Visual geom that shows each collision geom (the collision geoms are in a hidden group).
-VISUAL_OF = {"link1": "link1_visual", "link2": "link2_visual"}
+# A collision geom linkK (in a hidden group) is shown by its visual twin linkK_visual.
+VISUAL_SUFFIX = "_visual"
 HUD_GAP = 4  # [px] between the text box and what the camera frames
 MAX_RESERVED = 0.4  # of the width: in a narrow frame the box covers the scene instead
+
+
+def shown_geom(geom_ids: dict[str, int], name: str) -> int:
+    """The id of the geom that shows geom `name` in a frame: its visual twin where it has
+    one (every link, of any arm), else itself (the walls and the housing are visible)."""
+    return geom_ids.get(name + VISUAL_SUFFIX, geom_ids[name])
 
 
 def render_model(
@@ -33,7 +39,7 @@ def render_model(
 
     It is the same scene the physics runs on (same geoms, bodies and sites, so the
     physics' MjData renders with it); only the camera `CAMERA` moves, to frame the
-    rectangle or, without one, the joints' positions `reached` (n, 2) [m] of the runs
+    rectangle or, without one, the link ends `reached` (m, 2) [m] of the runs
     shown (`sim.outputs.video.framing`), and shadows are off: the software renderer's
     shadow-map pass costs more than the rest of the frame.
 
@@ -50,7 +56,7 @@ def render_model(
         )
     model.light_castshadow[:] = 0
     extent = scenario_extent(scenario, reached)
-    reserved = (hud_size(options.height)[1] + HUD_GAP) / options.width
+    reserved = (hud_width(options.height) + HUD_GAP) / options.width
     aspect = options.width / options.height
     place_camera(model, CAMERA, extent, options.camera, aspect, min(reserved, MAX_RESERVED))
     return model
