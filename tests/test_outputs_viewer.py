@@ -23,6 +23,8 @@ import mujoco
 import numpy as np
 import pytest
 
+from controller import link_ends
+from helpers import three_links
 from sim import Scenario
 from sim.cli import main
 from sim.outputs import viewer as live
@@ -189,6 +191,32 @@ def test_closing_the_window_ends_the_run_at_that_time(scenario1: Scenario) -> No
     assert len(viewer.shown) == 5
     assert summary.closed_at == pytest.approx(5 / 60, abs=scenario1.dt)
     assert summary.t_simulated == summary.closed_at and viewer.closed
+
+
+@pytest.mark.parametrize("room", [True, False], ids=["room", "open"])
+def test_a_three_link_arm_is_shown_whole_with_its_trail_and_framed_from_above(
+    room: bool,
+) -> None:
+    """The generated three-link arm, in Scenario 2's room and without one, 1 s at 4 x:
+    each sync shows the run's three joint angles (the last ones the physics' own), the
+    trail starts at the three-link end-effector, and the top-down view of a 4:3 window
+    holds every link end of every state shown."""
+    scenario = three_links(room)
+    _, viewer, _, _ = _fake_run(scenario, 4.0, 1.0)
+    alone = simulate_dynamic(scenario, scenario.control_law(), 1.0, DynamicOptions())
+    q = np.array([s["qpos"] for s in viewer.shown])
+    assert q.shape == (16, 3)
+    assert np.allclose(q[-1], alone.q[-1], rtol=0, atol=1e-12)
+    ends = link_ends(scenario.geometry, q).reshape(-1, 2)
+    first = viewer.user_scn.geoms[0]
+    half = first.mat.reshape(3, 3)[:, 2] * first.size[2]  # a connector runs along its z
+    assert (
+        min(np.linalg.norm(e[:2] - ends[2]) for e in (first.pos - half, first.pos + half)) < 1e-6
+    )
+    cam = viewer.cam
+    height = cam.distance * np.tan(np.radians(viewer.model.vis.global_.fovy) / 2)
+    apart = np.abs(ends - cam.lookat[:2])
+    assert np.all(apart[:, 0] <= 4 / 3 * height) and np.all(apart[:, 1] <= height)
 
 
 def test_view_refuses_a_speed_that_is_not_positive(capsys: pytest.CaptureFixture[str]) -> None:
