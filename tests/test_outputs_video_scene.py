@@ -22,7 +22,7 @@ from sim.outputs.video.options import HUD_COLUMNS, MOTOR_ROWS, hud_rows, hud_wid
 from sim.outputs.video.overlay import ALERT_RGB, TEXT_RGB, Painter, Projection
 from sim.outputs.video.recorder import Recorder
 from sim.outputs.video.render import Plan, Take, film, reach_of, render_run
-from sim.outputs.video.scene import CAMERA, HUD_GAP, open_renderer, render_model
+from sim.outputs.video.scene import CAMERA, HUD_GAP, open_renderer, render_model, shown_geom
 from sim.outputs.video.side_by_side import render_side_by_side
 from sim.studies.demo import STILL_AT
 
@@ -422,3 +422,10 @@ def test_the_torques_of_an_arm_of_more_motors_than_rows_are_two_lines(tmp_path: 
         "max of 6; 0 at limit",
     ]
     assert lines[7][0] == "contacts 0" and len(lines) == 8 <= hud_rows(6)
+
+
+def test_a_contact_reddens_the_visual_twin_of_any_link_and_an_obstacle_itself() -> None:
+    """The collision geom of link k, hidden, is shown by linkK_visual, for any k (a link
+    touching another link reddens both twins); a wall or the housing is itself."""
+    ids = {"link3": 9, "link3_visual": 8, "link12": 40, "link12_visual": 39, "roof": 12}
+    assert [shown_geom(ids, g) for g in ("link3", "link12", "roof")] == [8, 39, 12]
