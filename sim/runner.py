@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -103,6 +103,8 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
         OptionError: A setting is outside what is allowed.
     """
     s = settings
+    if s.stress is not None:  # what a report stores: one torque limit per joint
+        s = replace(s, stress=s.stress.for_joints(scenario.geometry.joints))
     if s.mode not in MODES:
         raise OptionError(f"mode '{s.mode}' unknown; allowed: {', '.join(MODES)}")
     if s.mode == "dynamic" and s.fk_start:  # as the command line refuses --fk-start with it

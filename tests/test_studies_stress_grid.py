@@ -17,7 +17,7 @@ def test_a_grid_runs_every_crossed_point_from_every_start(scenario2: Scenario) -
     """2 torque limits x 2 noise levels, 3 starts each: 4 points, each with 3 outcomes,
     its stress carrying both axes."""
     s = scenario2.with_variant("clearance")
-    axes = crossed_axes(["torque_limit=2000,20000", "noise=0,1e-4"])
+    axes = crossed_axes(["torque_limit=2000,20000", "noise=0,1e-4"], 2)
     summary = stress_grid(s, axes, 2, 0.5, 0, 0.01, workers=1).to_json()
     assert [p["values"] for p in summary["points"]] == [
         {"torque_limit": t, "noise": n} for t in (2000.0, 20000.0) for n in (0.0, 1e-4)
@@ -35,7 +35,7 @@ def test_the_grid_and_the_ladder_judge_the_own_start_alike(scenario2: Scenario) 
     """One runner: the grid's own-start run at 2000 N m is the ladder's, outcome and
     final distance; and it is a contact (link 2 into the right wall), not a success."""
     s = scenario2.with_variant("clearance")
-    grid = stress_grid(s, crossed_axes(["torque_limit=2000"]), 0, 0.5, 0, 0.01, workers=1)
+    grid = stress_grid(s, crossed_axes(["torque_limit=2000"], 2), 0, 0.5, 0, 0.01, workers=1)
     ladder = stress_sweep(s, {"torque_limit": (2000.0,)}, 0.5, workers=1)
     rung = ladder.axes["torque_limit"][0].run
     assert grid.points[0][1].runs[0] == rung
@@ -47,7 +47,7 @@ def test_a_tight_torque_limit_saturates_where_the_ideal_loop_does_not(scenario2:
     """With 1000 N m some first swing saturates; the same starts on the ideal loop (the
     grid's baseline) have no `saturated` run."""
     s = scenario2.with_variant("clearance")
-    grid = stress_grid(s, crossed_axes(["torque_limit=1000"]), 4, 0.3, 1, 0.01, workers=1)
+    grid = stress_grid(s, crossed_axes(["torque_limit=1000"], 2), 4, 0.3, 1, 0.01, workers=1)
     tight = grid.to_json()
     assert tight["points"][0]["counts"]["saturated"] >= 1
     assert tight["ideal"]["counts"]["saturated"] == 0

@@ -71,6 +71,20 @@ def number_pair(allow_zero: bool = False) -> Callable[[str], tuple[float, float]
     return pair
 
 
+def positive_numbers(text: str) -> tuple[float, ...]:
+    """'A' or 'A,B,...' as finite numbers > 0 (how many the arm takes is checked where
+    the arm is known: `sim.physics.stress.Stress.for_joints`)."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if not all(math.isfinite(v) and v > 0 for v in values) or not values:
+        raise argparse.ArgumentTypeError(
+            f"expected finite numbers > 0 separated by commas (T or T1,T2,...), got '{text}'"
+        )
+    return values
+
+
 def output_folder(text: str) -> Path:
     """An existing folder to write outputs into."""
     path = Path(text)
@@ -161,7 +175,10 @@ def add_stress(p: argparse.ArgumentParser) -> None:
     """The stress options of a dynamic run (`stress_of` reads them back)."""
     g = p.add_argument_group("physics under stress (dynamic mode)")
     g.add_argument(
-        "--torque-limit", type=number_pair(), metavar="T[,T2]", help="motor saturation [N m]"
+        "--torque-limit",
+        type=positive_numbers,
+        metavar="T[,T2,...]",
+        help="motor saturation [N m]: one for every joint, or one per joint",
     )
     g.add_argument(
         "--mass-scale",

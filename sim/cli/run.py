@@ -7,6 +7,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from sim.cli.args import (
     add_law,
     add_scenario,
@@ -19,7 +21,7 @@ from sim.cli.args import (
 from sim.common import INTEGRATORS, MODES, read_regular
 from sim.errors import OptionError, ScenarioError
 from sim.outputs.files import all_or_nothing
-from sim.outputs.report import RunReport
+from sim.outputs.report import RunReport, joint_values
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -143,6 +145,9 @@ def summary_text(report: RunReport) -> str:
         f"  V {V.initial:.4g} -> {V.final:.3g}, "
         + ("nonincreasing" if V.monotone else f"ROSE by up to {V.largest_increase:.3g}")
     )
+    if len(s.final.q) > 2:  # a redundant arm: the end-effector does not fix the posture
+        posture = joint_values(np.degrees(s.final.q), ".4g")
+        lines.append(f"  final posture theta = {posture} deg")
     if s.min_W:  # a law from a file may keep no barriers of its own
         name, value = min(s.min_W.items(), key=lambda kv: kv[1])
         lines.append(f"  smallest avoidance function: {name} = {value:.4g}")
@@ -150,7 +155,7 @@ def summary_text(report: RunReport) -> str:
         d = s.physics
         pair, clearance = min(d.min_clearance.items(), key=lambda kv: kv[1])
         tau = d.max_abs_torque
-        peak = "none applied" if tau is None else f"{tau[0]:.4g}, {tau[1]:.4g} N m"
+        peak = "none applied" if tau is None else f"{joint_values(tau, '.4g')} N m"
         lines.append(
             f"  contacts {d.contact_count}; smallest clearance {pair} {clearance:.4g} m; "
             f"peak torques {peak}"

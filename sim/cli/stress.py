@@ -48,7 +48,10 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         "--t-final", type=positive_float, default=T_FINAL, help=f"end time [s] ({T_FINAL:g})"
     )
     p.add_argument("--axis", help="one of torque_limit, mass_scale, noise, control_every")
-    p.add_argument("--values", help="comma-separated values for --axis")
+    p.add_argument(
+        "--values",
+        help="comma-separated values for --axis; a torque limit per joint as T1:T2:...",
+    )
     p.add_argument(
         "--cross",
         action="append",
@@ -86,7 +89,7 @@ def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from sim.errors import OptionError
-    from sim.studies.stress import restrict, stress_paths, stress_sweep, write_stress
+    from sim.studies.stress import restrict, stress_paths, stress_sweep, value_text, write_stress
 
     if args.cross:
         if args.axis is not None or args.values is not None:
@@ -94,8 +97,8 @@ def main(args: argparse.Namespace) -> int:
         return _grid(args, STARTS if args.starts is None else args.starts)
     if args.starts is not None:  # the ladders run from the scenario's own start only
         raise OptionError("--starts is for --cross only: the axes run from the scenario's start")
-    axes = restrict(args.axis, args.values)
     scenario = scenario_of(args)
+    axes = restrict(args.axis, args.values, scenario.geometry.joints)
     only = [] if args.axis is None else [args.axis + (args.values or "")]
     paths = stress_paths(scenario, args.out, *only, *_changed(args))
     check_outputs(paths, scenario)  # before the sweep, not after it
@@ -114,7 +117,7 @@ def main(args: argparse.Namespace) -> int:
         )
     write_stress(sweep, paths)
     for axis, points in sweep.axes.items():
-        cells = ", ".join(f"{p.value:g}: {p.run.outcome}" for p in points)
+        cells = ", ".join(f"{value_text(p.value)}: {p.run.outcome}" for p in points)
         print(f"{axis}: {cells}")
     print(f"wrote {paths[0]} and {paths[1]}")
     return 0
@@ -126,6 +129,7 @@ def _grid(args: argparse.Namespace, starts: int) -> int:
 
     from sim.common import MAX_RUNS, require_at_most
     from sim.studies.cells import law_note_counts
+    from sim.studies.stress import value_text
     from sim.studies.stress_grid import (
         crossed_axes,
         stress_grid,
@@ -133,10 +137,10 @@ def _grid(args: argparse.Namespace, starts: int) -> int:
         write_stress_grid,
     )
 
-    axes = crossed_axes(args.cross)
     scenario = scenario_of(args)
+    axes = crossed_axes(args.cross, scenario.geometry.joints)
     given = "" if starts == STARTS else number(starts, label="starts")
-    crossed = [f"{axis}{','.join(f'{v:g}' for v in values)}" for axis, values in axes.items()]
+    crossed = [f"{axis}{','.join(map(value_text, values))}" for axis, values in axes.items()]
     paths = stress_grid_paths(scenario, args.out, *crossed, given, *_changed(args))
     check_outputs(paths, scenario)
     total = (math.prod(map(len, axes.values())) + 1) * (starts + 1)  # + the ideal loop
@@ -156,7 +160,7 @@ def _grid(args: argparse.Namespace, starts: int) -> int:
         )
     write_stress_grid(grid, paths)
     for values, runs in grid.points:
-        where = ", ".join(f"{axis} {value:g}" for axis, value in values.items())
+        where = ", ".join(f"{axis} {value_text(value)}" for axis, value in values.items())
         counts = ", ".join(f"{o} {n}" for o, n in runs.counts().items() if n)
         notes = ", ".join(f"{kind} {n}" for kind, n in law_note_counts(runs.runs).items())
         print(f"{where}: {counts}" + (f"; runs with law notes: {notes}" if notes else ""))

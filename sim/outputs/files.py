@@ -248,13 +248,16 @@ def write_json(path: Path, report: dict[str, Any]) -> None:
 
 
 def trajectory_csv(trajectory: Trajectory) -> str:
-    """The trajectory as CSV text: t,x,y,theta1,theta2,omega1,omega2,V[,tau1,tau2]."""
+    """The trajectory as CSV text: t,x,y,theta1..thetan,omega1..omegan,V[,tau1..taun]."""
     tr = trajectory
+    joints = range(1, tr.q.shape[1] + 1)
     columns = [tr.t[:, None], tr.p, tr.q, tr.w, tr.V[:, None]]
-    header = "t,x,y,theta1,theta2,omega1,omega2,V"
+    names = ["t", "x", "y", *(f"theta{k}" for k in joints), *(f"omega{k}" for k in joints), "V"]
     if tr.tau is not None:
         columns.append(tr.tau)
-        header += ",tau1,tau2"
+        names += [f"tau{k}" for k in joints]
     buffer = io.StringIO()
-    np.savetxt(buffer, np.hstack(columns), delimiter=",", fmt="%.12g", header=header, comments="")
+    np.savetxt(
+        buffer, np.hstack(columns), delimiter=",", fmt="%.12g", header=",".join(names), comments=""
+    )
     return buffer.getvalue()

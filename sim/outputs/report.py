@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -48,6 +49,11 @@ def project_path(path: Path) -> str:
         return str(path.resolve().relative_to(MODELS_DIR.parent))
     except ValueError:
         return str(path)
+
+
+def joint_values(values: Iterable[float], spec: str) -> str:
+    """One number per joint, in joint order, each in format `spec`, joined by commas."""
+    return ", ".join(f"{v:{spec}}" for v in values)
 
 
 def _t(value: float) -> float:

@@ -3,7 +3,7 @@ arm's masses, measurement noise and a controller slower than the physics."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 from sim.common import MAX_STEPS, is_positive, require_at_most, require_whole
@@ -17,7 +17,8 @@ class Stress:
     """What a dynamic run may do to the ideal loop.
 
     Attributes:
-        torque_limit: Saturation of the motors (shoulder, elbow) [N m], or None.
+        torque_limit: Saturation of the motors [N m]: one value for every joint, or one
+            per joint in joint order (`for_joints` makes it one per joint); None: none.
         mass_scale: Factor on the masses and inertias of the controller's model of the
             arm; 1 is an exact model, anything else a model mismatch.
         noise: Standard deviations of the measurement noise on q [rad] and omega
@@ -27,7 +28,7 @@ class Stress:
             torques are held in between (1: every step).
     """
 
-    torque_limit: tuple[float, float] | None = None
+    torque_limit: tuple[float, ...] | None = None
     mass_scale: float = 1.0
     noise: tuple[float, float] = (0.0, 0.0)
     seed: int = 0
@@ -35,8 +36,8 @@ class Stress:
 
     def __post_init__(self) -> None:
         limit = self.torque_limit
-        if limit is not None and not (len(limit) == 2 and all(is_positive(v) for v in limit)):
-            raise OptionError(f"torque limit must be two finite numbers > 0, got {limit}")
+        if limit is not None and not (len(limit) >= 1 and all(is_positive(v) for v in limit)):
+            raise OptionError(f"torque limit must be finite numbers > 0, got {limit}")
         if not (is_positive(self.mass_scale) and self.mass_scale <= MAX_MASS_SCALE):
             raise OptionError(
                 f"mass scale must be a number in (0, {MAX_MASS_SCALE:g}], got {self.mass_scale!r}"
@@ -46,6 +47,23 @@ class Stress:
         require_whole("seed", self.seed, 0, OptionError)
         require_whole("control_every", self.control_every, 1, OptionError)
         require_at_most("control_every", self.control_every, MAX_STEPS, "physics steps")
+
+    def for_joints(self, joints: int) -> Stress:
+        """This stress for an arm of `joints` joints: a single torque limit repeated for
+        each joint, one per joint kept.
+
+        Raises:
+            OptionError: The torque limit has neither one value nor one per joint.
+        """
+        limit = self.torque_limit
+        if limit is None or len(limit) == joints:
+            return self
+        if len(limit) != 1:
+            raise OptionError(
+                f"torque limit has {len(limit)} values for an arm of {joints} joints; "
+                f"allowed: one for every joint or {joints}, one per joint"
+            )
+        return replace(self, torque_limit=limit * joints)
 
     def as_json(self) -> dict[str, Any]:
         """The fields as JSON values (pairs as lists), as a report stores them."""
@@ -61,7 +79,7 @@ class Stress:
         try:
             limit = data["torque_limit"]
             return cls(
-                torque_limit=None if limit is None else _pair("torque_limit", limit),
+                torque_limit=None if limit is None else _numbers("torque_limit", limit),
                 mass_scale=float(data["mass_scale"]),
                 noise=_pair("noise", data["noise"]),
                 seed=data["seed"],
@@ -69,6 +87,13 @@ class Stress:
             )
         except (KeyError, TypeError, ValueError, IndexError) as err:
             raise OptionError(f"stress settings are not valid: {err!r}") from None
+
+
+def _numbers(name: str, value: Any) -> tuple[float, ...]:
+    """A stored list of numbers (a torque limit per joint) as a tuple."""
+    if not (isinstance(value, list | tuple) and value):
+        raise OptionError(f"stress setting {name} must be a list of numbers, got {value!r}")
+    return tuple(float(v) for v in value)
 
 
 def _pair(name: str, value: Any) -> tuple[float, float]:

@@ -33,6 +33,7 @@ from sim.errors import RunFailed, SimError
 from sim.outputs.figure import draw_workspace, save_figure
 from sim.outputs.files import write_json, write_text
 from sim.outputs.names import end_time, output_stem
+from sim.outputs.report import joint_values
 from sim.scenario import Scenario
 from sim.studies.comparison import (
     LADDER,
@@ -47,6 +48,9 @@ from sim.studies.comparison import (
     run_pair,
 )
 from sim.trajectory import Trajectory
+
+# What the torque plot calls the first joints; a later joint is just its number.
+JOINT_ROLES = ("shoulder", "elbow")
 
 
 def compare_stem(scenario: Scenario, t_final: float | None = None, ladder: bool = True) -> str:
@@ -97,24 +101,20 @@ def plot_comparison(scenario: Scenario, pair: Pair, out: Path, name: str) -> lis
     paths.append(out / f"{name}-deviation.png")
     save_figure(fig, paths[-1])
 
-    fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True, layout="constrained")
-    for ax, (label, i, unit) in zip(
-        axes.flat,
-        (
-            ("theta1", 0, "rad"),
-            ("theta2", 1, "rad"),
-            ("omega1", 0, "rad/s"),
-            ("omega2", 1, "rad/s"),
-        ),
-        strict=True,
-    ):
-        series = (kin.q, dyn.q) if label.startswith("theta") else (kin.w, dyn.w)
-        ax.plot(kin.t, series[0][:, i], color="tab:blue", lw=2.5, alpha=0.6, label="kinematic")
-        ax.plot(dyn.t, series[1][:, i], "--", color="tab:red", lw=1.2, label="dynamic")
-        ax.set_ylabel(f"{label} [{unit}]")
-        ax.grid(alpha=0.3)
-    axes[1, 0].set_xlabel("t [s]")
-    axes[1, 1].set_xlabel("t [s]")
+    joints = kin.q.shape[1]
+    fig, axes = plt.subplots(
+        2, joints, figsize=(4.5 * joints, 6), sharex=True, layout="constrained", squeeze=False
+    )
+    for k in range(joints):
+        for row, (quantity, series, unit) in enumerate(
+            (("theta", (kin.q, dyn.q), "rad"), ("omega", (kin.w, dyn.w), "rad/s"))
+        ):
+            ax = axes[row, k]
+            ax.plot(kin.t, series[0][:, k], color="tab:blue", lw=2.5, alpha=0.6, label="kinematic")
+            ax.plot(dyn.t, series[1][:, k], "--", color="tab:red", lw=1.2, label="dynamic")
+            ax.set_ylabel(f"{quantity}{k + 1} [{unit}]")
+            ax.grid(alpha=0.3)
+        axes[1, k].set_xlabel("t [s]")
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(f"{scenario.name}: joint angles and rates")
     paths.append(out / f"{name}-joints.png")
@@ -134,7 +134,8 @@ def plot_comparison(scenario: Scenario, pair: Pair, out: Path, name: str) -> lis
         mid, np.diff(dyn.V) / np.diff(dyn.t), color="tab:red", lw=1.2, label="dV/dt (dynamic)"
     )
     w_mid = 0.5 * (dyn.w[1:] + dyn.w[:-1])
-    ax2.plot(mid, -np.sum(alpha * w_mid**2, axis=1), ":", color="k", label="-a1 w1^2 - a2 w2^2")
+    identity = "-" + " - ".join(f"a{k} w{k}^2" for k in range(1, len(alpha) + 1))
+    ax2.plot(mid, -np.sum(alpha * w_mid**2, axis=1), ":", color="k", label=identity)
     ax2.set_xlim(0, min(5.0, dyn.t[-1]))
     ax2.set_xlabel("t [s]")
     ax2.set_ylabel("dV/dt [1/s]")
@@ -146,8 +147,9 @@ def plot_comparison(scenario: Scenario, pair: Pair, out: Path, name: str) -> lis
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), layout="constrained")
     assert dyn.tau is not None and dyn.clearance is not None
-    ax1.plot(dyn.t[:-1], dyn.tau[:-1, 0], label="tau1 (shoulder)")
-    ax1.plot(dyn.t[:-1], dyn.tau[:-1, 1], label="tau2 (elbow)")
+    for k in range(dyn.tau.shape[1]):
+        role = f" ({JOINT_ROLES[k]})" if k < len(JOINT_ROLES) else ""
+        ax1.plot(dyn.t[:-1], dyn.tau[:-1, k], label=f"tau{k + 1}{role}")
     ax1.set_yscale("symlog", linthresh=10.0)
     ax1.set_xlabel("t [s]")
     ax1.set_ylabel("torque [N m]")
@@ -199,7 +201,7 @@ def _seconds(value: float | None) -> str:
 
 def markdown_summary(r: Comparison) -> str:
     """A short human summary of a comparison."""
-    final, torque = r.final_distance, r.max_abs_torque or [math.nan, math.nan]
+    final, torque = r.final_distance, r.max_abs_torque
     rows = [
         ("max end-effector deviation", f"{r.max_ee_deviation:.3g} m"),
         (
@@ -219,7 +221,10 @@ def markdown_summary(r: Comparison) -> str:
         ("first contact", _seconds(r.first_contact_t)),
         ("contacts", str(r.contact_count)),
         ("smallest clearance", f"{r.min_clearance:.4g} m ({r.min_clearance_pair})"),
-        ("peak torques", f"{torque[0]:.4g}, {torque[1]:.4g} N m"),
+        (
+            "peak torques",
+            "none applied" if torque is None else f"{joint_values(torque, '.4g')} N m",
+        ),
         (
             "final distance kinematic / dynamic",
             f"{final['kinematic']:.3g} / {final['dynamic']:.3g} m",

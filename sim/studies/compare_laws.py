@@ -20,17 +20,17 @@ from sim.laws import law_names
 from sim.outputs.figure import draw_workspace, save_figure
 from sim.outputs.files import write_json, write_text
 from sim.outputs.names import end_time, join
-from sim.outputs.report import versions
+from sim.outputs.report import joint_values, versions
 from sim.physics.stress import Stress
 from sim.runner import RunResult, run
 from sim.scenario import Scenario
 from sim.stop import Stop
 from sim.trajectory import Trajectory
 
-# Torque limits [N m], and a noise of 1e-4 rad on q (1e-3 rad/s on omega).
+# Torque limits [N m] on every motor, and a noise of 1e-4 rad on q (1e-3 rad/s on omega).
 CONDITIONS: tuple[tuple[str, Stress], ...] = (
     ("ideal", Stress()),
-    *((f"{t:g} N m", Stress(torque_limit=(t, t))) for t in (200.0, 500.0, 2000.0, 5000.0)),
+    *((f"{t:g} N m", Stress(torque_limit=(t,))) for t in (200.0, 500.0, 2000.0, 5000.0)),
     ("noise 1e-4 rad", Stress(noise=(1e-4, 1e-3), seed=0)),
 )
 
@@ -102,6 +102,8 @@ class LawsComparison:
         avoidance: The avoidance variant.
         t_final: End of every run [s].
         laws: Per law, its description.
+        conditions: Each condition's label and its stress for this arm (`CONDITIONS`, a
+            torque limit per joint).
         rows: Per law, per condition, its measures.
         ideal: Per law, the trajectory of its ideal run (drawn, not written).
     """
@@ -110,6 +112,7 @@ class LawsComparison:
     avoidance: str
     t_final: float
     laws: dict[str, dict[str, Any]]
+    conditions: tuple[tuple[str, Stress], ...]
     rows: list[LawRow]
     ideal: dict[str, Trajectory]
 
@@ -119,7 +122,7 @@ class LawsComparison:
             "avoidance": self.avoidance,
             "t_final": self.t_final,
             "laws": self.laws,
-            "conditions": {label: stress.as_json() for label, stress in CONDITIONS},
+            "conditions": {label: stress.as_json() for label, stress in self.conditions},
             "rows": [r.to_json() for r in self.rows],
             "versions": versions(),
         }
@@ -130,11 +133,14 @@ def compare_laws(scenario: Scenario, t_final: float, progress: Any = None) -> La
     every condition."""
     rows: list[LawRow] = []
     ideal: dict[str, Trajectory] = {}
+    conditions = tuple(
+        (label, stress.for_joints(scenario.geometry.joints)) for label, stress in CONDITIONS
+    )
     scenarios = {law: scenario.with_law(law) for law in law_names()}
     if scenario.law_file is not None:
         scenarios[scenario.law_label] = scenario
     for law, s in scenarios.items():
-        for label, stress in CONDITIONS:
+        for label, stress in conditions:
             result = run(s, "dynamic", t_final=t_final, stress=stress)
             rows.append(_row(law, label, result))
             if stress == Stress():
@@ -142,7 +148,7 @@ def compare_laws(scenario: Scenario, t_final: float, progress: Any = None) -> La
             if progress is not None:
                 progress(1)
     laws = {law: s.law_description() for law, s in scenarios.items()}
-    return LawsComparison(scenario.name, scenario.variant, t_final, laws, rows, ideal)
+    return LawsComparison(scenario.name, scenario.variant, t_final, laws, conditions, rows, ideal)
 
 
 def _row(law: str, condition: str, result: RunResult) -> LawRow:
@@ -179,8 +185,8 @@ def markdown_table(c: LawsComparison) -> str:
     lines = []
     for r in c.rows:
         reach = [("-" if v is None else f"{v:g}") for v in r.time_to_reach.values()]
-        peak = "-" if r.peak_torque is None else ", ".join(f"{v:.0f}" for v in r.peak_torque)
-        rms = "-" if r.rms_torque is None else ", ".join(f"{v:.0f}" for v in r.rms_torque)
+        peak = "-" if r.peak_torque is None else joint_values(r.peak_torque, ".0f")
+        rms = "-" if r.rms_torque is None else joint_values(r.rms_torque, ".0f")
         lines.append(
             f"| {r.law} | {r.condition} | {reach[0]} | {reach[1]} | "
             f"{r.final_distance:.3g} | {r.smallest_clearance:.4f} | {r.contact_count} "

@@ -33,7 +33,7 @@ from sim.studies.cells import JUDGED, CellRun, own_cell, run_cells
 
 # Default ladders. Noise on omega is 10x that on q: rates are differentiated positions.
 AXES: dict[str, tuple[float, ...]] = {
-    "torque_limit": (500.0, 1000.0, 2000.0, 5000.0, 10000.0, 20000.0),  # [N m], both motors
+    "torque_limit": (500.0, 1000.0, 2000.0, 5000.0, 10000.0, 20000.0),  # [N m], every motor
     "mass_scale": (0.5, 0.8, 0.9, 1.1, 1.25, 2.0),
     "noise": (1e-6, 1e-5, 1e-4, 1e-3),  # std on q [rad]
     "control_every": (1, 2, 5, 10, 20),
@@ -46,27 +46,42 @@ AXIS_UNITS = {
 }
 
 
-def stress_at(point: dict[str, float], seed: int) -> Stress:
-    """The `Stress` with each axis of `point` at its value and the others ideal.
+# A point of an axis: one number, or for torque_limit one per joint.
+AxisValue = float | tuple[float, ...]
+
+
+def value_text(value: AxisValue) -> str:
+    """A point of an axis as the command line writes it: `2000`, or per joint `2000:500`."""
+    return ":".join(f"{v:g}" for v in np.atleast_1d(value))
+
+
+def stress_at(point: dict[str, AxisValue], seed: int, joints: int) -> Stress:
+    """The `Stress` with each axis of `point` at its value and the others ideal, for an
+    arm of `joints` joints (one torque limit is every joint's).
 
     Raises:
-        SimError: An axis is unknown, or a control_every value is not whole.
+        SimError: An axis is unknown, a value per joint is given to an axis other than
+            torque_limit or its count is neither one nor `joints`, or a control_every
+            value is not whole.
     """
     fields: dict[str, Any] = {}
     for axis, value in point.items():
+        if axis not in AXES:
+            raise SimError(f"stress axis '{axis}' unknown; allowed: {', '.join(AXES)}")
         if axis == "torque_limit":
-            fields["torque_limit"] = (value, value)
-        elif axis == "mass_scale":
+            fields["torque_limit"] = tuple(map(float, np.atleast_1d(value)))
+            continue
+        if isinstance(value, tuple):
+            raise SimError(f"only torque_limit takes a value per joint, not {axis}: {value}")
+        if axis == "mass_scale":
             fields["mass_scale"] = value
         elif axis == "noise":
             fields |= {"noise": (value, 10 * value), "seed": seed}
-        elif axis == "control_every":
+        else:
             if value != int(value):
                 raise SimError(f"control_every values must be whole numbers, got {value}")
             fields["control_every"] = int(value)
-        else:
-            raise SimError(f"stress axis '{axis}' unknown; allowed: {', '.join(AXES)}")
-    return Stress(**fields)
+    return Stress(**fields).for_joints(joints)
 
 
 @dataclass(frozen=True)
@@ -113,12 +128,12 @@ class StressPoint:
     """One value of one axis and the run from the scenario's own start under it.
 
     Attributes:
-        value: The axis' value (its unit in `AXIS_UNITS`).
+        value: The axis' value (its unit in `AXIS_UNITS`), per joint where given so.
         stress: The whole stress of the run.
         run: The judged run.
     """
 
-    value: float
+    value: AxisValue
     stress: Stress
     run: CellRun
 
@@ -145,7 +160,7 @@ class StressSweep:
 
 def stress_sweep(
     scenario: Scenario,
-    axes: dict[str, tuple[float, ...]],
+    axes: dict[str, tuple[AxisValue, ...]],
     t_final: float,
     seed: int = 0,
     tolerance: float = REACH_TOLERANCE,
@@ -155,7 +170,8 @@ def stress_sweep(
 ) -> StressSweep:
     """Run every point of every axis; the points by axis, in value order."""
     points = [(axis, value) for axis, values in axes.items() for value in values]
-    cells = [own_cell(scenario, stress_at({a: v}, seed)) for a, v in points]
+    joints = scenario.geometry.joints
+    cells = [own_cell(scenario, stress_at({a: v}, seed, joints)) for a, v in points]
     results = run_cells(scenario, cells, t_final, tolerance, workers, scheduler, progress, 1)
     by_axis: dict[str, list[StressPoint]] = {axis: [] for axis in axes}
     for (axis, value), cell, result in zip(points, cells, results, strict=True):
@@ -164,11 +180,12 @@ def stress_sweep(
 
 
 def plot_stress(sweep: StressSweep, path: Path) -> None:
-    """Final distance and smallest clearance against each axis; failures marked."""
+    """Final distance and smallest clearance against each axis; failures marked. A point
+    of torque limits per joint stands at its largest."""
     axes = sweep.axes
     fig, grid = plt.subplots(1, len(axes), figsize=(4.2 * len(axes), 3.8), layout="constrained")
     for ax, (axis, points) in zip(np.atleast_1d(grid), axes.items(), strict=True):
-        values = [p.value for p in points]
+        values = [float(np.max(p.value)) for p in points]
         ax.semilogy(
             values,
             [_floor(p.run.final_distance, 1e-9) for p in points],
@@ -183,7 +200,7 @@ def plot_stress(sweep: StressSweep, path: Path) -> None:
         )
         for p in points:
             if p.run.outcome != "reached":
-                ax.axvline(p.value, color="tab:red", alpha=0.25, lw=6)
+                ax.axvline(float(np.max(p.value)), color="tab:red", alpha=0.25, lw=6)
         if axis != "mass_scale":
             ax.set_xscale("log")
         ax.set_xlabel(AXIS_UNITS[axis])
@@ -213,28 +230,39 @@ def stress_paths(scenario: Scenario, out: Path, *options: str) -> tuple[Path, Pa
     return out / f"{stem}.json", out / f"{stem}.png"
 
 
-def parse_values(axis: str, text: str, flag: str = "--values") -> tuple[float, ...]:
+def parse_values(
+    axis: str, text: str, joints: int, flag: str = "--values"
+) -> tuple[AxisValue, ...]:
     """'1,2,5' as the values of an axis (given by option `flag`), each checked by building
-    its Stress."""
+    its Stress for an arm of `joints` joints; a torque limit per joint is 'T1:T2:...'."""
     try:
-        values = tuple(float(v) for v in text.split(","))
+        values = tuple(_value(v) for v in text.split(","))
     except ValueError:
         raise SimError(f"{flag} must be numbers separated by commas, got '{text}'") from None
-    if not all(is_number(v) for v in values):
+    if not all(is_number(v) for value in values for v in np.atleast_1d(value)):
         raise SimError(f"{flag} must be finite numbers, got '{text}'")
     if len(set(values)) < len(values):  # the same runs twice: a point of the grid repeated
         raise SimError(f"{flag} must be different values, got '{text}'")
     for value in values:
-        stress_at({axis: value}, 0)
+        stress_at({axis: value}, 0, joints)
     return values
 
 
-def restrict(axis: str | None, values: str | None) -> dict[str, tuple[float, ...]]:
-    """The axes to sweep from the command line's --axis and --values."""
+def _value(text: str) -> AxisValue:
+    """One point's text: a number, or numbers joined by ':' (one per joint)."""
+    numbers = tuple(float(v) for v in text.split(":"))
+    return numbers[0] if len(numbers) == 1 else numbers
+
+
+def restrict(
+    axis: str | None, values: str | None, joints: int
+) -> dict[str, tuple[AxisValue, ...]]:
+    """The axes to sweep from the command line's --axis and --values, for an arm of
+    `joints` joints."""
     if axis is None:
         if values is not None:
             raise SimError("--values needs --axis")
         return dict(AXES)
     if axis not in AXES:
         raise SimError(f"stress axis '{axis}' unknown; allowed: {', '.join(AXES)}")
-    return {axis: AXES[axis] if values is None else parse_values(axis, values)}
+    return {axis: AXES[axis] if values is None else parse_values(axis, values, joints)}

@@ -27,20 +27,29 @@ from sim.outputs.names import output_stem
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
 from sim.studies.cells import IDEAL, Cell, CellRun, law_note_counts, own_cell, run_cells
-from sim.studies.stress import AXES, AXIS_UNITS, StressHeader, parse_values, stress_at
+from sim.studies.stress import (
+    AXES,
+    AXIS_UNITS,
+    AxisValue,
+    StressHeader,
+    parse_values,
+    stress_at,
+    value_text,
+)
 from sim.studies.sweep.domain import random_configurations
 
 MAX_CROSSED = 2  # axes a grid crosses: its figure is a table of rows and columns
 
 
-def crossed_axes(specs: list[str]) -> dict[str, tuple[float, ...]]:
-    """'AXIS=V1,V2,...' texts (--cross) as the grid's axes, in the order given.
+def crossed_axes(specs: list[str], joints: int) -> dict[str, tuple[AxisValue, ...]]:
+    """'AXIS=V1,V2,...' texts (--cross) as the grid's axes, in the order given, for an
+    arm of `joints` joints (a torque limit per joint is 'T1:T2:...').
 
     Raises:
         OptionError: A text is not of that form, names an unknown axis or one twice,
             or there are more than `MAX_CROSSED` axes.
     """
-    axes: dict[str, tuple[float, ...]] = {}
+    axes: dict[str, tuple[AxisValue, ...]] = {}
     for spec in specs:
         axis, sep, values = spec.partition("=")
         if not sep or not values:
@@ -49,15 +58,15 @@ def crossed_axes(specs: list[str]) -> dict[str, tuple[float, ...]]:
             raise OptionError(f"stress axis '{axis}' unknown; allowed: {', '.join(AXES)}")
         if axis in axes:
             raise OptionError(f"--cross names '{axis}' twice")
-        axes[axis] = parse_values(axis, values, f"--cross {axis}")
+        axes[axis] = parse_values(axis, values, joints, f"--cross {axis}")
     if not 1 <= len(axes) <= MAX_CROSSED:
         raise OptionError(f"--cross takes 1 to {MAX_CROSSED} axes, got {len(axes)}")
     return axes
 
 
 def grid_cells(
-    scenario: Scenario, axes: dict[str, tuple[float, ...]], samples: int, seed: int
-) -> tuple[list[dict[str, float]], list[Cell], int]:
+    scenario: Scenario, axes: dict[str, tuple[AxisValue, ...]], samples: int, seed: int
+) -> tuple[list[dict[str, AxisValue]], list[Cell], int]:
     """The grid's points, its cells (point major, then start) and starts per point.
 
     The starts are the scenario's own, then `samples` seeded ones at rest in D(V); the
@@ -71,7 +80,8 @@ def grid_cells(
     require_at_most("points x starts", (len(points) + 1) * (samples + 1), MAX_RUNS, "runs")
     q = random_configurations(scenario, scenario.controller(), samples, seed)
     cells = []
-    for stress in [*(stress_at(point, seed) for point in points), IDEAL]:
+    joints = scenario.geometry.joints
+    for stress in [*(stress_at(point, seed, joints) for point in points), IDEAL]:
         cells.append(own_cell(scenario, stress))
         cells.extend(Cell(tuple(map(float, qk)), stress=stress) for qk in q)
     return points, cells, samples + 1
@@ -124,9 +134,9 @@ class StressGrid:
     """
 
     header: StressHeader
-    axes: dict[str, tuple[float, ...]]
+    axes: dict[str, tuple[AxisValue, ...]]
     starts: list[tuple[tuple[float, ...], tuple[float, ...]]]
-    points: list[tuple[dict[str, float], PointRuns]]
+    points: list[tuple[dict[str, AxisValue], PointRuns]]
     ideal: PointRuns
 
     def to_json(self) -> dict[str, Any]:
@@ -151,7 +161,7 @@ class StressGrid:
 
 def stress_grid(
     scenario: Scenario,
-    axes: dict[str, tuple[float, ...]],
+    axes: dict[str, tuple[AxisValue, ...]],
     samples: int,
     t_final: float,
     seed: int,
@@ -210,10 +220,10 @@ def plot_stress_grid(grid: StressGrid, path: Path) -> None:
         lines = [f"reached {point['reached']}/{count}"]
         lines += [f"{o} {n}" for n, o in others[:2]]
         ax.text(j, i, "\n".join(lines), ha="center", va="center", fontsize=8)
-    ax.set_yticks(range(len(first)), [f"{v:g}" for v in first])
+    ax.set_yticks(range(len(first)), [value_text(v) for v in first])
     ax.set_ylabel(AXIS_UNITS[names[0]])
     if len(names) > 1:
-        ax.set_xticks(range(len(second)), [f"{v:g}" for v in grid.axes[names[1]]])
+        ax.set_xticks(range(len(second)), [value_text(v) for v in grid.axes[names[1]]])
         ax.set_xlabel(AXIS_UNITS[names[1]])
     else:
         ax.set_xticks([])
