@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 
 from helpers import folder_snapshot
+from sim.bench.physics import LINK_SCENARIOS, bench_dynamic
 from sim.cli import main
 from sim.physics.stress import Stress
 from sim.runner import run
-from sim.scenario import load_scenario
+from sim.scenario import Scenario, load_scenario
 from sim.studies.compare import compare
 from sim.studies.stress import parse_values, stress_at
 
@@ -141,3 +142,10 @@ def test_the_comparison_of_a_three_link_arm_covers_every_joint(three: Path) -> N
     assert f"| peak torques | {peaks} N m |" in summary
     assert all((three.parent / name).stat().st_size > 0 for name in report.figures)
 
+
+def test_the_three_link_bench_retraces_its_closed_loop_and_gives_finite_ratios() -> None:
+    scenario: Scenario = load_scenario(str(LINK_SCENARIOS[3]))
+    result = bench_dynamic(scenario, t_final=0.2, repeats=1)
+    assert result.steps == 200
+    ratios = (result.closed_loop_over_bare, result.closed_loop_over_compiled_bare)
+    assert all(math.isfinite(r) and r > 0 for r in ratios)

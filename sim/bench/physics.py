@@ -28,14 +28,14 @@ from sim.bench.results import (
     SolversBench,
     StartupBench,
 )
-from sim.common import REACH_TOLERANCE, Array
+from sim.common import MODELS_DIR, REACH_TOLERANCE, Array
 from sim.errors import OptionError
 from sim.physics import compiled, loop
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 from sim.physics.scene import KEYFRAME
 from sim.physics.stress import Stress
-from sim.scenario import Scenario
+from sim.scenario import Scenario, load_scenario
 
 
 def _fastest(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, float]:
@@ -120,18 +120,20 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
     def control_law() -> None:
         _law_each(states, gains, A, c, beta, np.array(geometry.lengths))
 
+    j = geometry.joints  # a state is (q, w), j values each
+
     def control_law_call() -> None:
         for x in states[:: max(1, n // 2000)]:
-            controller.evaluate(forward_kinematics(geometry, x[:2]), x[:2], x[2:])
+            controller.evaluate(forward_kinematics(geometry, x[:j]), x[:j], x[j:])
 
     def inverse_dynamics() -> None:
         for x, tau in zip(states, torques, strict=True):
-            inverse.torques(x[:2], x[2:], tau)
+            inverse.torques(x[:j], x[j:], tau)
 
     batch = np.repeat(states, max(1, 100_000 // n), axis=0)[:100_000]
 
     def control_law_batch() -> None:
-        controller.evaluate(forward_kinematics(geometry, batch[:, :2]), batch[:, :2], batch[:, 2:])
+        controller.evaluate(forward_kinematics(geometry, batch[:, :j]), batch[:, :j], batch[:, j:])
 
     for check in (bare, bare_compiled):
         check()
@@ -165,6 +167,22 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
         batched_control_law_over_bare=us["control_law_batch"] / us["bare_mj_step"],
         batch_size=len(batch),
     )
+
+
+# The arms of n links the physics loop is measured on (issue 22, item 3): generated
+# MJCF, in Scenario 2's room, each from a start inside its domain.
+LINK_SCENARIOS = {
+    3: MODELS_DIR / "scenario3.toml",
+    5: MODELS_DIR / "examples" / "scenario2-five-links.toml",
+}
+
+
+def bench_links(t_final: float = 10.0, repeats: int = 3) -> dict[int, DynamicBench]:
+    """`bench_dynamic` on each arm of `LINK_SCENARIOS`, by its number of links."""
+    return {
+        links: bench_dynamic(load_scenario(str(path)), t_final, repeats)
+        for links, path in LINK_SCENARIOS.items()
+    }
 
 
 def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> LawsBench:

@@ -61,7 +61,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Measure and print; 0 on success."""
-    from sim.bench.physics import bench_dynamic, bench_parallel, bench_startup
+    from sim.bench.physics import bench_dynamic, bench_links, bench_parallel, bench_startup
     from sim.bench.render import bench_render
     from sim.bench.targets import TARGETS
     from sim.common import VARIANTS
@@ -85,7 +85,8 @@ def main(args: argparse.Namespace) -> int:
     # whose worker processes fork (`sim.studies.parallel`).
     parallel = bench_parallel(scenario)
     dynamic = {v: bench_dynamic(scenario.with_variant(v)) for v in VARIANTS}
-    for result in dynamic.values():
+    links = bench_links()
+    for result in [*dynamic.values(), *links.values()]:
         _print_dynamic(result)
     startup = bench_startup(args.scenario)
     print(
@@ -96,6 +97,7 @@ def main(args: argparse.Namespace) -> int:
     for key, value in (
         ("closed_loop_clearance", clearance.closed_loop_over_bare),
         ("closed_loop_paper", paper.closed_loop_over_bare),
+        *((f"closed_loop_{n}_links", r.closed_loop_over_bare) for n, r in links.items()),
         ("control_law", clearance.us_per_step["control_law"]),
         ("control_law_batch", clearance.us_per_step["control_law_batch"]),
         ("run_warm", startup.warm_s),
@@ -117,6 +119,7 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         document = {
             "dynamic": {v: result.to_json() for v, result in dynamic.items()},
+            "links": {str(n): result.to_json() for n, result in links.items()},
             "startup": startup.to_json(),
             "render": video.to_json(),
             "parallel": parallel.to_json(),
