@@ -88,7 +88,7 @@ def test_a_bad_scenario_file_gets_one_line_exit_2_and_no_output(
 
 
 BAD_ARGUMENTS = {
-    "unknown scenario": (["run", "scenario3"], "unknown scenario 'scenario3'"),
+    "unknown scenario": (["run", "scenario4"], "unknown scenario 'scenario4'"),
     "missing file": (["run", "nowhere.toml"], "not found"),
     "bad mode": (["run", "scenario1", "--mode", "fast"], "--mode"),
     "negative t-final": (["run", "scenario1", "--t-final", "-1"], "--t-final"),

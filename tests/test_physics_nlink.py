@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from sim.common import MODELS_DIR
 from sim.scenario import load_scenario
@@ -38,3 +39,14 @@ def test_five_links_reach_scenario_2s_target_on_mujoco() -> None:
     assert s.geometry.joints == 5
     assert run.outcome == "reached" and run.first_contact is None and run.contact_count == 0
     assert run.min_clearance is not None and run.min_clearance > 0
+
+
+@pytest.mark.parametrize("law", ["cbf", "apf"])
+def test_the_other_laws_take_three_links_with_their_default_gains_per_joint(law: str) -> None:
+    """A scenario without [law.cbf] or [law.apf] gets the two-link defaults with the last
+    joint's value repeated: both reach scenario3's target on MuJoCo, no contact (within
+    0.01 m by 4.4 s and 3.1 s)."""
+    s = load_scenario(str(MODELS_DIR / "scenario3.toml")).with_variant("clearance")
+    run = run_cell(s.with_law(law), 6.0, 0.01)
+    assert len(s.params_of(law).kp) == 3
+    assert run.outcome == "reached" and run.first_contact is None

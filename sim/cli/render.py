@@ -7,7 +7,13 @@ import re
 from pathlib import Path
 from typing import Any
 
-from sim.cli.args import add_law, add_scenario, check_outputs, number_pair, scenario_of
+from sim.cli.args import (
+    add_law,
+    add_scenario,
+    check_outputs,
+    positive_numbers,
+    scenario_of,
+)
 from sim.common import RENDERS, VARIANTS
 from sim.errors import OptionError
 from sim.laws import law_names
@@ -53,7 +59,10 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         "--ghost", action="store_true", help="the kinematic solution as a translucent arm"
     )
     p.add_argument(
-        "--torque-limit", type=number_pair(), metavar="T[,T2]", help="motor saturation [N m]"
+        "--torque-limit",
+        type=positive_numbers,
+        metavar="T[,T2,...]",
+        help="motor saturation [N m]: one for every joint or one per joint",
     )
     p.add_argument(
         "--compare",

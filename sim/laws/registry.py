@@ -60,7 +60,8 @@ class LawEntry:
             the scenario itself for a law whose parameters are the paper's).
         params: A frozen dataclass of the law's parameters, validated on construction
             (tuple fields are per joint), or None for a law without a table of its own.
-        default: The parameters a scenario without the table gets.
+        default: The parameters a two-link scenario without the table gets; a longer
+            arm's repeat each per-joint value's last (`defaults`).
         build: The factory: the law for a setup.
         batched: Whether the batched kinematic integrator takes it (a map's starts all
             at once); otherwise each start is integrated on its own, by LSODA.
@@ -74,11 +75,27 @@ class LawEntry:
     build: Callable[[LawSetup], ControlLaw]
     batched: bool = False
 
-    def parse(self, table: Any, src: str) -> Any:
-        """The table `[law.NAME]` of a scenario file as parameters; the defaults fill in
-        what it leaves out. One line naming the key for anything wrong."""
-        if self.params is None or table is None:
+    def defaults(self, joints: int) -> Any:
+        """The default parameters for an arm of `joints` joints: each per-joint tuple of
+        `default` with its last value repeated for the joints it lacks."""
+        if not dataclasses.is_dataclass(self.default) or isinstance(self.default, type):
             return self.default
+        return dataclasses.replace(
+            self.default,
+            **{
+                k: v + v[-1:] * (joints - len(v))
+                for k, v in vars(self.default).items()
+                if isinstance(v, tuple)
+            },
+        )
+
+    def parse(self, table: Any, src: str, joints: int = 2) -> Any:
+        """The table `[law.NAME]` of a scenario file for an arm of `joints` joints as
+        parameters; the defaults fill in what it leaves out. One line naming the key for
+        anything wrong."""
+        default = self.defaults(joints)
+        if self.params is None or table is None:
+            return default
         where = f"{self.table}."
         if not isinstance(table, Mapping):
             raise ScenarioError(f"{src}: {self.table} must be a table ([{self.table}])")
@@ -90,8 +107,8 @@ class LawEntry:
                 )
         values = {}
         for name in fields:
-            given = table.get(name, getattr(self.default, name))
-            values[name] = _value(given, getattr(self.default, name), where + name, src)
+            given = table.get(name, getattr(default, name))
+            values[name] = _value(given, getattr(default, name), where + name, src)
         try:
             return self.params(**values)
         except (ValueError, TypeError) as err:

@@ -33,7 +33,7 @@ from sim.laws import is_file_law, law_entry, law_names
 from sim.laws.from_file import LawFile
 from sim.scenario.model import Scenario, check_keys
 
-BUILTIN = ("scenario1", "scenario2")
+BUILTIN = ("scenario1", "scenario2", "scenario3")
 
 
 def law_tables() -> tuple[str, ...]:
@@ -201,7 +201,7 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
     if not isinstance(law, str):
         raise ScenarioError(f"{src}: law.name must be a string, got {law!r}")
     law_params = tuple(
-        (name, law_entry(name).parse(law_t.get(name), src)) for name in law_tables()
+        (name, law_entry(name).parse(law_t.get(name), src, n)) for name in law_tables()
     )
     law_file = None
     if is_file_law(law):

@@ -1,4 +1,5 @@
-"""The main job (`make demo`): both paper scenarios, both modes, into `renders/`."""
+"""The main job (`make demo`): the paper's two scenarios and the three-link one, both
+modes, into `renders/`."""
 
 from __future__ import annotations
 
@@ -38,15 +39,17 @@ def _row(result: RunResult) -> list[str]:
 
 
 # When each video's still is taken [s]: mid-swing in Scenario 1, during link 1's
-# contact with the left wall in Scenario 2.
-STILL_AT = {"scenario1": 7.0, "scenario2": 1.2}
+# contact with the left wall in Scenario 2, the three links folding down in Scenario 3.
+STILL_AT = {"scenario1": 7.0, "scenario2": 1.2, "scenario3": 2.0}
 # The videos cover the span where something happens, at 20 frames a second (the software
 # rasteriser's frames are most of the demo's time): Scenario 2's swing along the walls and
 # its settling (within 0.01 m by about 6 s), Scenario 1's slow approach at twice real time
-# (within 0.05 m by about 14 s). 640x480, top view, the kinematic ghost.
+# (within 0.05 m by about 14 s), Scenario 3's fold (within 0.05 m by about 7 s). 640x480,
+# top view, the kinematic ghost.
 VIDEOS = {
     "scenario1": RenderOptions(fps=20.0, speed=2.0, t_final=16.0, ghost=True),
     "scenario2": RenderOptions(fps=20.0, t_final=8.0, ghost=True),
+    "scenario3": RenderOptions(fps=20.0, t_final=8.0, ghost=True),
 }
 
 HEADER = [

@@ -39,7 +39,8 @@ class RenderOptions:
         quiet: No progress bar.
         camera: "top" (looking down at the plane of motion) or "perspective".
         ghost: Draw the kinematic model's arm, translucent, beside the physics arm.
-        torque_limit: Saturation of the motors (shoulder, elbow) [N m], or None.
+        torque_limit: Saturation of the motors [N m]: one for all, or one per joint; or
+            None.
 
     Raises:
         OptionError: An option is outside what is allowed (one line naming it).
@@ -53,7 +54,7 @@ class RenderOptions:
     quiet: bool = False
     camera: Camera = "top"
     ghost: bool = False
-    torque_limit: tuple[float, float] | None = None
+    torque_limit: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.camera not in CAMERAS:

@@ -87,8 +87,8 @@ class Recorder:
         # The run's limit (set on the physics' model only), else the MJCF's own.
         limited = model.actuator_ctrllimited.astype(bool)
         self.limits = np.where(limited, model.actuator_ctrlrange[:, 1], np.inf)
-        if options.torque_limit is not None:
-            self.limits = np.array(options.torque_limit, dtype=float)
+        if options.torque_limit is not None:  # one for all or one per joint (`Plan.of`)
+            self.limits = np.array(np.broadcast_to(options.torque_limit, limited.shape), float)
         self.ghost_px: list[float] = []
         # A trail point per half pixel of motion: smooth curves, no needless points.
         target = model.site(TARGET_SITE).pos

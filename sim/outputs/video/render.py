@@ -136,7 +136,7 @@ class Plan:
         dynamic = DynamicOptions(
             dt=scenario.dt,
             output_step=scenario.dt * max(1, round(OUTPUT_STEP / scenario.dt)),
-            stress=Stress(torque_limit=options.torque_limit),
+            stress=Stress(torque_limit=options.torque_limit).for_joints(scenario.geometry.joints),
         )
         t_end = round(t_final / dynamic.dt) * dynamic.dt
         require_at_most("t_final", t_final, MAX_T_FINAL, "s")
