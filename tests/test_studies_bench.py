@@ -36,12 +36,11 @@ def test_the_batch_way_takes_the_physics_maps_steps(scenario2: Scenario) -> None
     """`mujoco.batch.Batch` with tau = M u + bias stops each start where the compiled
     loop does: the same physics steps in all, on a small map with early stops."""
     from sim.bench.batch_way import batch_way
-    from sim.studies.sweep.domain import grid_configurations
     from sim.studies.sweep.physics import physics_map
 
     s = scenario2.with_variant("clearance")
     m = physics_map(s, 8, 0.5, 0.01, workers=1)
-    q0 = grid_configurations(m.theta1, m.theta2)[m.inside.ravel()]
+    q0 = m.configurations()
     other = batch_way(s, q0, 0.5, threads=1)
     steps = [r.steps for r in m.runs]
     assert min(steps) < 500 == max(steps)  # some stop early, some run to the end

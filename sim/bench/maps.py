@@ -162,7 +162,7 @@ def _bench_configurations(
     """`points` inside cells, evenly spread, of the smallest square grid with enough."""
     n = max(2, math.ceil(math.sqrt(points)))
     while True:
-        q = grid_configurations(*grid_axes(scenario, n))
+        q = grid_configurations(scenario, *grid_axes(scenario, n))
         q = q[in_domain(scenario, controller, q)]
         if len(q) >= points:
             keep = np.unique(np.round(np.linspace(0, len(q) - 1, points)).astype(int))
@@ -221,7 +221,7 @@ def bench_physics(
         wall["dask"] = time.perf_counter() - start
     steps = sum(r.steps for r in mapped.runs)  # a failed cell took none
     floor = steps * bare_us * 1e-6 / workers
-    q0 = grid_configurations(mapped.theta1, mapped.theta2)[mapped.inside.ravel()]
+    q0 = mapped.configurations()
     other = batch_way(scenario, q0, t_final, workers)
     local = wall[str(workers)]
     return PhysicsMapBench(

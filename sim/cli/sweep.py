@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +24,7 @@ from sim.errors import OptionError
 from sim.outputs.files import all_or_nothing
 from sim.scenario import Scenario
 from sim.studies.sweep.claims import Claim, claims, params_summary
+from sim.studies.sweep.domain import DEFAULT_AXES, check_axes
 from sim.studies.sweep.figures import params_figure, roa_figure
 from sim.studies.sweep.options import SweepOptions
 from sim.studies.sweep.params import check_parameters, parameter_sweeps, sweep_starts
@@ -38,8 +40,9 @@ def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "sweep",
         help="region-of-attraction map and parameter sweeps (PNG + JSON)",
-        description="Batched kinematic runs: a region-of-attraction map over (theta1, "
-        "theta2) and sweeps of each alpha and beta. Writes SWEEP-roa.png/.json and "
+        description="Batched kinematic runs: a region-of-attraction map over a plane of "
+        "two joints (--axes, default theta1,theta2; the others at the scenario's start) and "
+        "sweeps of each alpha and beta. Writes SWEEP-roa.png/.json and "
         "SWEEP-params.png/.json in --out.",
     )
     add_scenario(p)
@@ -68,6 +71,13 @@ def add_parser(subparsers: Any) -> None:
         help=f"cells per axis of the map (default {SweepOptions.grid})",
     )
     p.add_argument(
+        "--axes",
+        type=joint_pair,
+        metavar="theta_i,theta_j",
+        help="the map's plane: the two joints it varies, rows then columns, every other "
+        "joint at the scenario's start (default theta1,theta2)",
+    )
+    p.add_argument(
         "--sample",
         type=at_least(1),
         metavar="N",
@@ -94,7 +104,7 @@ def add_parser(subparsers: Any) -> None:
         "--param",
         action="append",
         metavar="NAME",
-        help="parameter to sweep (alpha1, alpha2 or an avoidance function name for "
+        help="parameter to sweep (alpha1 .. alphan or an avoidance function name for "
         "its beta); repeat for more; default all",
     )
     p.add_argument(
@@ -131,8 +141,13 @@ def main(args: argparse.Namespace) -> int:
     if args.sample is not None:
         return sampled_map_command(scenario, given, args)
     _check_params_only(args, scenario, given)
+    if args.axes is not None:
+        if args.only == "params":
+            raise OptionError("--axes: for the map, which --only params leaves out")
+        check_axes(scenario, args.axes)
     options = SweepOptions(
         grid=SweepOptions.grid if args.grid is None else args.grid,
+        axes=DEFAULT_AXES if args.axes is None else args.axes,
         t_final=args.t_final,
         tolerance=args.tolerance,
         rtol=args.rtol,
@@ -157,7 +172,9 @@ def main(args: argparse.Namespace) -> int:
     outputs = {k: (Path(f"{stem}.png"), Path(f"{stem}.json")) for k, stem in stems.items()}
     check_outputs([path for pair in outputs.values() for path in pair], scenario)
     # Every run of the command counted before the first: the map's and the sweeps'.
-    inside = int(roa_grid(scenario, options.grid)[2].sum()) if "roa" in outputs else 0
+    inside = (
+        int(roa_grid(scenario, options.grid, options.axes)[2].sum()) if "roa" in outputs else 0
+    )
     total = len(params) * options.values * (options.samples + 1) if "params" in outputs else 0
     require_at_most("parameters x values x starts", total, MAX_RUNS, "runs")
     check_workers(args.workers, args.scheduler, inside + total)
@@ -183,6 +200,16 @@ def main(args: argparse.Namespace) -> int:
         print(_params_line(scenario, claims(sweeps)))
         print(f"{png}, {js.name}: parameter sweeps")
     return 0
+
+
+def joint_pair(text: str) -> tuple[int, int]:
+    """--axes: 'theta_i,theta_j', two joints numbered from 1, as 0-based indices."""
+    match = re.fullmatch(r"theta([1-9][0-9]*),theta([1-9][0-9]*)", text.strip())
+    if match is None:
+        raise argparse.ArgumentTypeError(
+            f"expected two joints theta_i,theta_j (as theta2,theta3), got '{text}'"
+        )
+    return int(match[1]) - 1, int(match[2]) - 1
 
 
 def _check_params_only(args: Any, scenario: Scenario, given: dict[str, Any]) -> None:

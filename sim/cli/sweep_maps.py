@@ -12,7 +12,7 @@ from sim.common import MAX_RUNS, RENDERS, require_at_most
 from sim.errors import OptionError
 from sim.outputs.names import end_time, number, output_stem
 from sim.scenario import Scenario
-from sim.studies.sweep.domain import Draw
+from sim.studies.sweep.domain import Draw, axis_name
 from sim.studies.sweep.options import SweepOptions
 from sim.studies.sweep.roa import roa_grid, roa_map
 from sim.studies.sweep.sampled import Share
@@ -20,12 +20,14 @@ from sim.studies.sweep.sampled import Share
 
 def sweep_stem(scenario: Scenario, options: SweepOptions, kind: str) -> str:
     """NAME-VARIANT-LAW-KIND and the options that change a sweep's content from the
-    defaults (`sim.outputs.names`): the map's grid, end time, tolerance and the kinematic
-    runs' rtol (a physics map holds its kinematic map's verdicts too), and for the
-    parameter sweeps what they sweep."""
+    defaults (`sim.outputs.names`): the map's plane (`theta2+theta3`) and grid, end
+    time, tolerance and the kinematic runs' rtol (a physics map holds its kinematic map's
+    verdicts too), and for the parameter sweeps what they sweep."""
     d = SweepOptions()
+    a_map = kind != "params"
     tokens = [
-        "" if options.grid == d.grid or kind == "params" else number(options.grid, label="grid"),
+        "+".join(map(axis_name, options.axes)) if a_map and options.axes != d.axes else "",
+        number(options.grid, label="grid") if a_map and options.grid != d.grid else "",
         end_time(scenario, options.t_final),
         "" if options.tolerance == d.tolerance else number(options.tolerance, label="tol"),
         "" if options.rtol == d.rtol else number(options.rtol, label="rtol"),
@@ -52,14 +54,21 @@ def physics_map_command(scenario: Scenario, options: SweepOptions, stem: Path, a
         raise OptionError("--mode dynamic makes the map only: no --only params")
     png, js = Path(f"{stem}.png"), Path(f"{stem}.json")  # a token may hold a dot
     check_outputs([png, js], scenario)
-    inside = int(roa_grid(scenario, options.grid)[2].sum())
+    inside = int(roa_grid(scenario, options.grid, options.axes)[2].sum())
     check_workers(args.workers, args.scheduler, inside)
     with progress_bar(inside + 1, f"{scenario.name} kinematic map") as bar:
         kinematic = roa_map(scenario, options, bar)
     t_final = kinematic.result.options.t_final
     with progress_bar(inside, f"{scenario.name} MuJoCo runs") as bar:
         physics = physics_map(
-            scenario, options.grid, t_final, options.tolerance, args.workers, bar, args.scheduler
+            scenario,
+            options.grid,
+            t_final,
+            options.tolerance,
+            args.workers,
+            bar,
+            args.scheduler,
+            options.axes,
         )
     write_json(js, physics_summary(physics, kinematic))
     save_figure(physics_figure(kinematic, physics), png)
@@ -75,7 +84,11 @@ def sampled_map_command(scenario: Scenario, given: dict[str, Any], args: Any) ->
     from sim.studies.sweep.sampled import sampled_map
 
     refused = [f"--{name}" for name in given if name != "seed"]
-    refused += [flag for flag, value in (("--grid", args.grid), ("--only", args.only)) if value]
+    refused += [
+        flag
+        for flag, value in (("--grid", args.grid), ("--only", args.only), ("--axes", args.axes))
+        if value
+    ]
     if refused:
         raise OptionError(
             f"--sample {args.sample} makes the sampled map alone; "

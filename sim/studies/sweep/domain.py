@@ -8,38 +8,70 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller import LyapunovController, elbow_position, inverse_kinematics
+from controller import LyapunovController, inverse_kinematics, link_ends
 from sim.common import Array, BoolArray
-from sim.errors import ScenarioError
+from sim.errors import OptionError, ScenarioError
 from sim.integrate.batch import states_at_rest
-from sim.integrate.kinematic import DOMAIN_EDGE
+from sim.integrate.kinematic import DOMAIN_EDGE, split_state
 from sim.scenario import Scenario
 
 
-def joint_box(scenario: Scenario) -> tuple[tuple[float, float], tuple[float, float]]:
-    """Ranges of (theta1, theta2) that can hold configurations inside D(V) [rad].
+def joint_box(scenario: Scenario) -> tuple[tuple[float, float], ...]:
+    """Range of each joint angle that can hold configurations inside D(V) [rad] (n pairs).
 
     With a rectangle at the shoulder's corner the elbow l1 (cos theta1, sin theta1) must
-    be in the first quadrant, so 0 < theta1 < pi/2; without one theta1 is free.
+    be in the first quadrant, so 0 < theta1 < pi/2; without one theta1 is free, as every
+    later joint is.
     """
     theta1 = (0.0, math.pi / 2) if scenario.rectangle is not None else (-math.pi, math.pi)
-    return theta1, (-math.pi, math.pi)
+    return theta1, *((-math.pi, math.pi),) * (scenario.geometry.joints - 1)
 
 
-def grid_axes(scenario: Scenario, n: int) -> tuple[Array, Array]:
-    """Cell centres of an n x n grid over `joint_box` (theta1, theta2) [rad].
+# The plane of (theta1, theta2): a map's axes unless asked otherwise.
+DEFAULT_AXES = (0, 1)
 
-    Cell centres keep the grid off the box's edges, and for even n off theta2 = 0.
+
+def axis_name(joint: int) -> str:
+    """The name of joint `joint` (0-based) on a map's axis: theta1, theta2, ..."""
+    return f"theta{joint + 1}"
+
+
+def check_axes(scenario: Scenario, axes: tuple[int, int]) -> None:
+    """Refuse a map's axes (0-based joints) that the arm lacks.
+
+    Raises:
+        OptionError: A joint past the arm's last.
     """
-    (a1, b1), (a2, b2) = joint_box(scenario)
+    joints = scenario.geometry.joints
+    if max(axes) >= joints:
+        raise OptionError(
+            f"--axes {','.join(map(axis_name, axes))}: {scenario.name}'s arm has {joints} "
+            f"joints; allowed: theta1 .. theta{joints}"
+        )
+
+
+def grid_axes(
+    scenario: Scenario, n: int, axes: tuple[int, int] = DEFAULT_AXES
+) -> tuple[Array, Array]:
+    """Cell centres of an n x n grid over `joint_box` of the joints `axes` [rad].
+
+    Cell centres keep the grid off the box's edges, and for even n off theta_k = 0.
+    """
+    box = joint_box(scenario)
     k = (np.arange(n) + 0.5) / n
+    (a1, b1), (a2, b2) = box[axes[0]], box[axes[1]]
     return a1 + (b1 - a1) * k, a2 + (b2 - a2) * k
 
 
-def grid_configurations(theta1: Array, theta2: Array) -> Array:
-    """Every cell (theta1[i], theta2[j]) of two grid axes (n1 n2, 2), i major [rad]."""
-    T1, T2 = np.meshgrid(theta1, theta2, indexing="ij")
-    return np.column_stack((T1.ravel(), T2.ravel()))
+def grid_configurations(
+    scenario: Scenario, first: Array, second: Array, axes: tuple[int, int] = DEFAULT_AXES
+) -> Array:
+    """Every cell (first[i], second[j]) of two grid axes as joint angles (n1 n2, n), i
+    major: the joints `axes` at the cell, every other joint at the scenario's start [rad]."""
+    A, B = np.meshgrid(first, second, indexing="ij")
+    q = np.tile(np.asarray(scenario.theta0, dtype=float), (A.size, 1))
+    q[:, axes[0]], q[:, axes[1]] = A.ravel(), B.ravel()
+    return q
 
 
 # Configurations checked at once: a map of 1000 x 1000 cells is checked a block at a time,
@@ -48,23 +80,24 @@ BLOCK = 65_536
 
 
 def in_domain(scenario: Scenario, controller: LyapunovController, q: Array) -> BoolArray:
-    """Which configurations q (m, 2), at rest, are inside D(V) and the rectangle."""
+    """Which configurations q (m, n), at rest, are inside D(V) with every link's far end
+    inside the rectangle."""
     blocks = [_in_domain(scenario, controller, q[i : i + BLOCK]) for i in range(0, len(q), BLOCK)]
     return np.concatenate(blocks) if blocks else np.zeros(0, dtype=bool)
 
 
 def _in_domain(scenario: Scenario, controller: LyapunovController, q: Array) -> BoolArray:
-    x = states_at_rest(scenario.geometry, q)
+    p, angles, _ = split_state(states_at_rest(scenario.geometry, q))
     inside = np.ones(len(q), dtype=bool)
     if controller.names:
         with np.errstate(divide="ignore", invalid="ignore"):
-            W = controller.avoidance_values(x[:, 0:2], x[:, 2:4])
+            W = controller.avoidance_values(p, angles)
         inside &= np.all(W > DOMAIN_EDGE, axis=1)
     if scenario.rectangle is not None:
         a, b = scenario.rectangle.a, scenario.rectangle.b
-        for point in (x[:, 0:2], elbow_position(scenario.geometry, q)):
-            inside &= (point[:, 0] > 0) & (point[:, 0] < a) & (point[:, 1] > 0)
-            inside &= point[:, 1] < b
+        ends = link_ends(scenario.geometry, angles)
+        x, y = ends[..., 0], ends[..., 1]
+        inside &= np.all((x > 0) & (x < a) & (y > 0) & (y < b), axis=1)
     return inside
 
 
@@ -120,7 +153,7 @@ def draw_starts(scenario: Scenario, controller: LyapunovController, count: int, 
 def random_configurations(
     scenario: Scenario, controller: LyapunovController, count: int, seed: int
 ) -> Array:
-    """`count` configurations (count, 2) uniform over `joint_box` within the domain [rad]
+    """`count` configurations (count, n) uniform over `joint_box` within the domain [rad]
     (`draw_starts`).
 
     Raises:
@@ -136,7 +169,7 @@ def random_configurations(
 
 
 def initial_state(scenario: Scenario) -> Array:
-    """The scenario's own initial state with x1, x2 = FK(theta0) (6,)."""
+    """The scenario's own initial state with x1, x2 = FK(theta0) (2 + 2 n,)."""
     return scenario.initial_state(fk_start=True)
 
 

@@ -8,12 +8,12 @@ from typing import Any
 
 import numpy as np
 
-from controller import elbow_position, forward_kinematics
+from controller import forward_kinematics, link_ends
 from sim.common import Array
 from sim.integrate.outcomes import TRAPPED
 from sim.outcome import OUTCOMES
 from sim.scenario import Scenario
-from sim.studies.sweep.domain import target_configurations
+from sim.studies.sweep.domain import axis_name, target_configurations
 from sim.studies.sweep.params import ParameterSweep
 from sim.studies.sweep.roa import RoaMap
 
@@ -32,14 +32,14 @@ OUTSIDE_COLOUR = "0.92"
 
 
 def roa_figure(m: RoaMap) -> Any:
-    """Outcome and time-to-reach maps over (theta1, theta2), and the workspace view."""
+    """Outcome and time-to-reach maps over the map's plane, and the workspace view."""
     import matplotlib.pyplot as plt
 
     from sim.outputs.figure import draw_workspace
 
     s = m.scenario
     fig, axes = plt.subplots(1, 3, figsize=(16, 5.6), layout="constrained")
-    extent = (*np.degrees(edges(m.theta2)), *np.degrees(edges(m.theta1)))
+    extent = plane_extent(m.first, m.second)
     ax = axes[0]
     outcome_panel(ax, m.outcome_grid(), OUTCOME_COLOURS, OUTCOMES, m.result.counts(), extent, 8)
     ax.set_title(f"outcome at t = {m.result.options.t_final:g} s, from rest")
@@ -68,10 +68,7 @@ def roa_figure(m: RoaMap) -> Any:
     )
     ax.set_title("time to reach (grey: not reached)")
     for ax in axes[:2]:
-        mark_states(ax, s)
-        ax.axvline(0.0, color="k", lw=0.6, ls=":")
-        ax.set_xlabel("theta2 [deg]   (< 0: elbow up, > 0: elbow down)")
-        ax.set_ylabel("theta1 [deg]")
+        plane_panel(ax, s, m.axes)
     _workspace_panel(axes[2], m)
     draw_workspace(axes[2], s)
     legend = axes[2].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7)
@@ -123,23 +120,50 @@ def edges(centres: Array) -> tuple[float, float]:
     return float(centres[0] - half), float(centres[-1] + half)
 
 
-def mark_states(ax: Any, s: Scenario) -> None:
+def plane_extent(first: Array, second: Array) -> tuple[float, ...]:
+    """imshow's extent of a map [deg]: the second joint across, the first up."""
+    return (*np.degrees(edges(second)), *np.degrees(edges(first)))
+
+
+def plane_panel(ax: Any, s: Scenario, axes: tuple[int, int]) -> None:
+    """A map panel's axis labels, its lines of the singular theta_k = 0 (k > 1), the
+    scenario's start and, on a two-link arm, the target's two configurations (a
+    redundant arm's lie on no plane of the map)."""
+    row, column = axes
     q0 = np.degrees(s.theta0)
-    ax.plot(q0[1], q0[0], "*", ms=16, mfc="white", mec="k", label="scenario initial state")
-    for i, q in enumerate(np.degrees(target_configurations(s))):
+    ax.plot(q0[column], q0[row], "*", ms=16, mfc="white", mec="k", label="scenario initial state")
+    targets = np.degrees(target_configurations(s)) if s.geometry.joints == 2 else np.zeros((0, 2))
+    for i, q in enumerate(targets):
         ax.plot(
-            q[1],
-            q[0],
+            q[column],
+            q[row],
             "P",
             ms=10,
             mfc="tab:green",
             mec="k",
             label="target configurations" if i == 0 else None,
         )
+    if column > 0:
+        ax.axvline(0.0, color="k", lw=0.6, ls=":")
+    if row > 0:
+        ax.axhline(0.0, color="k", lw=0.6, ls=":")
+    ax.set_xlabel(_axis_label(column))
+    ax.set_ylabel(_axis_label(row))
+    others = [k for k in range(s.geometry.joints) if k not in axes]
+    if others:  # the plane's place in the start space
+        at = ", ".join(f"{axis_name(k)} = {q0[k]:g}" for k in others)
+        ax.text(0.01, 0.01, f"at the start: {at} deg", transform=ax.transAxes, fontsize=7)
+
+
+def _axis_label(joint: int) -> str:
+    """theta_k [deg]; theta2's sign says which elbow branch."""
+    note = "   (< 0: elbow up, > 0: elbow down)" if joint == 1 else ""
+    return f"{axis_name(joint)} [deg]{note}"
 
 
 def _workspace_panel(ax: Any, m: RoaMap) -> None:
-    """Initial end-effector positions by outcome; trapped arms drawn where they stop."""
+    """Initial end-effector positions by outcome; trapped arms drawn where they stop,
+    every link."""
     s, r = m.scenario, m.result
     q = m.configurations()
     ee = forward_kinematics(s.geometry, q)
@@ -156,12 +180,10 @@ def _workspace_panel(ax: Any, m: RoaMap) -> None:
                 label=f"start of {name}",
             )
     for k, site in enumerate(m.traps()[:5]):
-        qt = np.radians(site.theta_deg)
-        elbow = elbow_position(s.geometry, qt)
-        tip = forward_kinematics(s.geometry, qt)
+        ends = link_ends(s.geometry, np.radians(site.theta_deg))
         ax.plot(
-            [0, elbow[0], tip[0]],
-            [0, elbow[1], tip[1]],
+            [0, *ends[:, 0]],
+            [0, *ends[:, 1]],
             "-o",
             color="darkred",
             lw=2,

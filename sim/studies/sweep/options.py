@@ -18,6 +18,7 @@ from sim.common import (
 from sim.errors import OptionError
 from sim.integrate.options import BatchOptions
 from sim.scenario import Scenario
+from sim.studies.sweep.domain import DEFAULT_AXES, axis_name
 
 # Called with the number of runs just finished (a progress bar's `update`).
 Progress = Callable[[int], object]
@@ -30,7 +31,9 @@ class SweepOptions:
     """What a sweep covers and how it is integrated.
 
     Attributes:
-        grid: Cells per axis of the (theta1, theta2) map.
+        grid: Cells per axis of the map.
+        axes: The map's plane: the two joints it varies (0-based), the others at the
+            scenario's start; (0, 1) is (theta1, theta2).
         t_final: End of every run [s]; the scenario's when None.
         tolerance: Distance to the target that counts as reached [m].
         rtol: Relative tolerance of the batched integrator (atol = rtol / 100).
@@ -46,6 +49,7 @@ class SweepOptions:
     """
 
     grid: int = 100
+    axes: tuple[int, int] = DEFAULT_AXES
     t_final: float | None = None
     tolerance: float = REACH_TOLERANCE
     rtol: float = 1e-5
@@ -66,6 +70,11 @@ class SweepOptions:
             require_positive("t_final", self.t_final, OptionError)
             require_at_most("t_final", self.t_final, MAX_T_FINAL, "s")
         require_at_most("grid", self.grid, MAX_GRID, "cells per axis")
+        names = ",".join(map(axis_name, self.axes))
+        if len(self.axes) != 2 or min(self.axes) < 0:
+            raise OptionError(f"axes {names}: expected two joints theta_i,theta_j, i, j >= 1")
+        if self.axes[0] == self.axes[1]:
+            raise OptionError(f"axes {names}: the same joint twice; allowed: two joints")
         require_at_most(
             "values x (samples + 1)",
             self.values * (self.samples + 1),

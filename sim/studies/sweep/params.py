@@ -13,6 +13,7 @@ from controller import Gains
 from sim.common import MODELS_DIR, Array, BoolArray
 from sim.errors import OptionError
 from sim.integrate.batch import integrate_or_error, states_at_rest
+from sim.integrate.kinematic import split_state
 from sim.integrate.options import BatchOptions
 from sim.integrate.outcomes import MOVING, BatchResult
 from sim.scenario import Scenario, parse_scenario
@@ -184,7 +185,7 @@ def parameter_sweeps(
     workers: int | None = 1,
     scheduler: str | None = None,
 ) -> list[ParameterSweep]:
-    """Run `starts` (m, 6) once for each value of each parameter in `names`.
+    """Run `starts` (m, 2 + 2 n) once for each value of each parameter in `names`.
 
     With `workers` other than 1 or a `scheduler`, every (parameter, value) batch is one
     chunk on `map_ordered` (local processes or Dask), all of them at once; the runs are
@@ -207,7 +208,7 @@ def parameter_sweeps(
             integrate_value, chunks, workers, scheduler, lambda _c: tick(len(starts))
         )
     controller = scenario.controller()
-    W0 = controller.avoidance_values(starts[:, 0:2], starts[:, 2:4])
+    W0 = controller.avoidance_values(*split_state(starts)[:2])
     sweeps, k = [], 0
     for name in names:
         runs, errors = [], []
@@ -219,7 +220,7 @@ def parameter_sweeps(
         k += len(values[name])
         nominal = nominal_value(scenario, name)
         end = runs[_closest(values[name], nominal)].final
-        W_end = controller.avoidance_values(end[:, 0:2], end[:, 2:4])
+        W_end = controller.avoidance_values(*split_state(end)[:2])
         column = None if name in alpha_names(scenario) else controller.names.index(name)
         sweeps.append(
             ParameterSweep(
@@ -238,7 +239,7 @@ class ValueChunk:
         source: Where the scenario came from.
         name: The parameter.
         value: Its value.
-        starts: Initial states (m, 6).
+        starts: Initial states (m, 2 + 2 n).
         batch: The integrator's options.
     """
 
@@ -263,7 +264,8 @@ def _closest(values: Array, nominal: float) -> int:
 
 
 def sweep_starts(scenario: Scenario, options: SweepOptions) -> Array:
-    """The scenario's own start, then `samples` seeded random states at rest (m, 6)."""
+    """The scenario's own start, then `samples` seeded random states at rest
+    (m, 2 + 2 n)."""
     q = random_configurations(scenario, scenario.controller(), options.samples, options.seed)
     return np.concatenate((initial_state(scenario)[None], states_at_rest(scenario.geometry, q)))
 

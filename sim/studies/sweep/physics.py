@@ -9,7 +9,7 @@ does not depend on who ran it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -19,9 +19,9 @@ from sim.outcome import LETTERS, OUTCOMES, legend
 from sim.outputs.report import project_path, versions
 from sim.scenario import Scenario
 from sim.studies.cells import JUDGED, REST_SPEED, Cell, CellRun, law_note_counts, run_cells
-from sim.studies.sweep.domain import grid_configurations
+from sim.studies.sweep.domain import DEFAULT_AXES, grid_configurations
 from sim.studies.sweep.options import Progress
-from sim.studies.sweep.roa import RoaMap, roa_grid
+from sim.studies.sweep.roa import RoaMap, plane_json, roa_grid, rows_text
 
 
 @dataclass(frozen=True)
@@ -30,17 +30,19 @@ class PhysicsMap:
 
     Attributes:
         scenario: What was run.
-        theta1: Grid axis (n1,) [rad].
-        theta2: Grid axis (n2,) [rad].
+        axes: The two joints varied (0-based), the others at the scenario's start.
+        first: Grid axis of joint axes[0] (n1,) [rad].
+        second: Grid axis of joint axes[1] (n2,) [rad].
         inside: Which cells are inside the domain (n1, n2).
         t_final: End of every run [s].
         tolerance: Distance to the target that counts as reached [m].
-        runs: One summary per inside cell, row-major (theta1, theta2) order.
+        runs: One summary per inside cell, row-major (first, second) order.
     """
 
     scenario: Scenario
-    theta1: Array
-    theta2: Array
+    axes: tuple[int, int]
+    first: Array
+    second: Array
     inside: BoolArray
     t_final: float
     tolerance: float
@@ -57,6 +59,11 @@ class PhysicsMap:
         found = [r.outcome for r in self.runs]
         return {o: found.count(o) for o in OUTCOMES}
 
+    def configurations(self) -> Array:
+        """Configurations of the inside cells (m, n), in the order of `runs` [rad]."""
+        grid = grid_configurations(self.scenario, self.first, self.second, self.axes)
+        return grid[self.inside.ravel()]
+
 
 def physics_map(
     scenario: Scenario,
@@ -66,6 +73,7 @@ def physics_map(
     workers: int | None = None,
     progress: Progress | None = None,
     scheduler: str | None = None,
+    axes: tuple[int, int] = DEFAULT_AXES,
 ) -> PhysicsMap:
     """Run every inside cell of the map's grid on MuJoCo.
 
@@ -77,16 +85,16 @@ def physics_map(
         workers: Local worker processes (default: the machine's cores; 1: this one).
         progress: Called with the number of cells just finished.
         scheduler: Address of a Dask scheduler (tcp://HOST:PORT) to run the chunks on.
+        axes: The two joints the map varies (0-based), the others at the start.
 
     Returns:
         The map, the same whoever ran it.
     """
-    theta1, theta2, inside = roa_grid(scenario, grid)
-    cells = [
-        Cell(tuple(map(float, q))) for q in grid_configurations(theta1, theta2)[inside.ravel()]
-    ]
+    first, second, inside = roa_grid(scenario, grid, axes)
+    m = PhysicsMap(scenario, axes, first, second, inside, t_final, tolerance, [])
+    cells = [Cell(tuple(map(float, q))) for q in m.configurations()]
     runs = run_cells(scenario, cells, t_final, tolerance, workers, scheduler, progress)
-    return PhysicsMap(scenario, theta1, theta2, inside, t_final, tolerance, runs)
+    return replace(m, runs=runs)
 
 
 def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str, Any]:
@@ -117,8 +125,7 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
             "judged": JUDGED,
         },
         "grid": {
-            "theta1_deg": np.degrees([m.theta1[0], m.theta1[-1]]).round(6).tolist(),
-            "theta2_deg": np.degrees([m.theta2[0], m.theta2[-1]]).round(6).tolist(),
+            **plane_json(s, m.axes, m.first, m.second),
             "cells": list(grid.shape),
             "inside": int(m.inside.sum()),
         },
@@ -142,7 +149,7 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
         "errors": [{"cell": i, "error": r.error} for i, r in enumerate(runs) if r.error],
         "outcome_grid": {
             "legend": legend() | {".": "outside D(V)"},
-            "rows": "theta1 ascending (one row each); columns: theta2 ascending",
+            "rows": rows_text(m.axes),
             "cells": [
                 "".join("." if v < 0 else LETTERS[OUTCOMES[v]] for v in row) for row in grid
             ],

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from sim.outcome import OUTCOMES
-from sim.studies.sweep.figures import OUTCOME_COLOURS, edges, mark_states, outcome_panel
+from sim.studies.sweep.figures import OUTCOME_COLOURS, outcome_panel, plane_extent, plane_panel
 from sim.studies.sweep.physics import PhysicsMap
 from sim.studies.sweep.roa import RoaMap
 
@@ -23,12 +23,12 @@ VERDICTS = (
 
 
 def physics_figure(kinematic: RoaMap, physics: PhysicsMap) -> Any:
-    """Three panels over (theta1, theta2): kinematic outcome, physics outcome, verdicts."""
+    """Three panels over the map's plane: kinematic outcome, physics outcome, verdicts."""
     import matplotlib.pyplot as plt
 
     s = physics.scenario
     fig, axes = plt.subplots(1, 3, figsize=(17, 5.6), layout="constrained")
-    extent = (*np.degrees(edges(physics.theta2)), *np.degrees(edges(physics.theta1)))
+    extent = plane_extent(physics.first, physics.second)
     k_grid, p_grid = kinematic.outcome_grid(), physics.outcome_grid()
     k_counts, p_counts = kinematic.result.counts(), physics.counts()
     reached_k = k_grid == OUTCOMES.index("reached")
@@ -54,10 +54,7 @@ def physics_figure(kinematic: RoaMap, physics: PhysicsMap) -> Any:
     for ax, (grid, colours, names, counts, title) in zip(axes, panels, strict=True):
         outcome_panel(ax, grid, colours, names, counts, extent, 7)
         ax.set_title(f"{title}, t = 0..{physics.t_final:g} s")
-        mark_states(ax, s)
-        ax.axvline(0.0, color="k", lw=0.6, ls=":")
-        ax.set_xlabel("theta2 [deg]   (< 0: elbow up, > 0: elbow down)")
-        ax.set_ylabel("theta1 [deg]")
+        plane_panel(ax, s, physics.axes)
     fig.suptitle(
         f"{s.name} ({s.variant} avoidance): the kinematic and the physical region of "
         f"attraction, {int(physics.inside.sum())} configurations at rest"

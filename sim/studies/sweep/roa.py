@@ -13,10 +13,18 @@ from controller import LyapunovController
 from sim.common import Array, BoolArray
 from sim.errors import RunFailed
 from sim.integrate.batch import integrate_or_error
+from sim.integrate.kinematic import split_state
 from sim.integrate.outcomes import CROSSED, TRAPPED, BatchResult, outcome_counts
 from sim.outcome import KINEMATIC_OUTCOMES, LETTERS, OUTCOMES, legend
 from sim.scenario import Scenario
-from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain, initial_state
+from sim.studies.sweep.domain import (
+    DEFAULT_AXES,
+    axis_name,
+    grid_axes,
+    grid_configurations,
+    in_domain,
+    initial_state,
+)
 from sim.studies.sweep.header import summary_header
 from sim.studies.sweep.options import Progress, SweepOptions
 from sim.studies.sweep.starts import FailedChunk, integrate_starts
@@ -31,7 +39,7 @@ class Trap:
 
     Attributes:
         count: How many runs end there.
-        theta_deg: Their mean final joint angles [deg].
+        theta_deg: Their mean final joint angles, every joint [deg].
         ee: Their mean final end-effector position [m].
         distance: Their mean distance to the target [m].
         smallest_W_there: The three smallest avoidance functions at the mean final state,
@@ -51,21 +59,24 @@ class Trap:
 
 @dataclass(frozen=True)
 class RoaMap:
-    """Outcomes of runs from rest on a grid of configurations.
+    """Outcomes of runs from rest on a grid of configurations: a plane through the start
+    space, two joints varied and the others at the scenario's start.
 
     Attributes:
         scenario: What was run.
-        theta1: Grid axis (n1,) [rad].
-        theta2: Grid axis (n2,) [rad].
+        axes: The two joints varied (0-based), rows and columns of the grid.
+        first: Grid axis of joint axes[0] (n1,) [rad].
+        second: Grid axis of joint axes[1] (n2,) [rad].
         inside: Which cells are inside the domain (n1, n2).
-        result: The runs of the inside cells, in row-major (theta1, theta2) order.
+        result: The runs of the inside cells, in row-major (first, second) order.
         own: The run of the scenario's own initial state.
         errors: Chunks that raised; their starts are `failed`, the others kept.
     """
 
     scenario: Scenario
-    theta1: Array
-    theta2: Array
+    axes: tuple[int, int]
+    first: Array
+    second: Array
     inside: BoolArray
     result: BatchResult
     own: BatchResult
@@ -84,20 +95,24 @@ class RoaMap:
         return grid
 
     def configurations(self) -> Array:
-        """Configurations of the inside cells (m, 2), in the order of `result` [rad]."""
-        return grid_configurations(self.theta1, self.theta2)[self.inside.ravel()]
+        """Configurations of the inside cells (m, n), in the order of `result` [rad]."""
+        grid = grid_configurations(self.scenario, self.first, self.second, self.axes)
+        return grid[self.inside.ravel()]
 
     def traps(self) -> list[Trap]:
         """Where the trapped runs end, most frequent first (`trap_sites`)."""
         return trap_sites(self.result, self.scenario.controller())
 
 
-def roa_grid(scenario: Scenario, grid: int) -> tuple[Array, Array, BoolArray]:
-    """The map's axes theta1 (n,), theta2 (n,) [rad] and which cells are inside (n, n)."""
-    theta1, theta2 = grid_axes(scenario, grid)
-    q = grid_configurations(theta1, theta2)
+def roa_grid(
+    scenario: Scenario, grid: int, axes: tuple[int, int] = DEFAULT_AXES
+) -> tuple[Array, Array, BoolArray]:
+    """The map's grid axes of the joints `axes` (n,), (n,) [rad] and which cells are
+    inside (n, n)."""
+    first, second = grid_axes(scenario, grid, axes)
+    q = grid_configurations(scenario, first, second, axes)
     inside = in_domain(scenario, scenario.controller(), q)
-    return theta1, theta2, inside.reshape(len(theta1), len(theta2))
+    return first, second, inside.reshape(len(first), len(second))
 
 
 def roa_map(
@@ -111,7 +126,7 @@ def roa_map(
 
     Args:
         scenario: The scenario (its variant decides the domain).
-        options: Grid size, end time, tolerances.
+        options: Grid size and axes, end time, tolerances.
         progress: Called with the number of runs just finished.
         workers: Local worker processes, each integrating `CHUNK` starts at a time; 1
             (the default) runs here, the law using every core.
@@ -120,8 +135,8 @@ def roa_map(
     Returns:
         The map, the same whoever ran it.
     """
-    theta1, theta2, inside = roa_grid(scenario, options.grid)
-    q = grid_configurations(theta1, theta2)[inside.ravel()]
+    first, second, inside = roa_grid(scenario, options.grid, options.axes)
+    q = grid_configurations(scenario, first, second, options.axes)[inside.ravel()]
     result, errors = integrate_starts(scenario, q, options, progress, workers, scheduler)
     batch = options.batch_options(scenario)
     own = integrate_or_error(
@@ -129,7 +144,7 @@ def roa_map(
     )
     if isinstance(own, str):
         raise RunFailed(f"{scenario.name}: the run from the scenario's own start failed: {own}")
-    return RoaMap(scenario, theta1, theta2, inside, result, own, errors)
+    return RoaMap(scenario, options.axes, first, second, inside, result, own, errors)
 
 
 def trap_sites(result: BatchResult, controller: LyapunovController) -> list[Trap]:
@@ -142,19 +157,19 @@ def trap_sites(result: BatchResult, controller: LyapunovController) -> list[Trap
     trapped = np.flatnonzero(result.outcome == TRAPPED)
     if trapped.size == 0:
         return []
-    keys = np.round(result.final[trapped, 2:4] / TRAP_RESOLUTION).astype(np.int64)
+    keys = np.round(split_state(result.final[trapped])[1] / TRAP_RESOLUTION).astype(np.int64)
     _, label, count = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
     sites = []
     for site in np.argsort(-count, kind="stable"):
         members = trapped[label.ravel() == site]
-        x = result.final[members].mean(axis=0)
-        W = controller.avoidance_values(x[0:2], x[2:4]) if result.names else np.zeros(0)
+        p, q, _ = split_state(result.final[members].mean(axis=0))
+        W = controller.avoidance_values(p, q) if result.names else np.zeros(0)
         closest = np.argsort(W, kind="stable")[:3]
         sites.append(
             Trap(
                 count=int(count[site]),
-                theta_deg=np.degrees(x[2:4]).round(3).tolist(),
-                ee=x[0:2].round(4).tolist(),
+                theta_deg=np.degrees(q).round(3).tolist(),
+                ee=p.round(4).tolist(),
                 distance=round(float(result.distance[members].mean()), 4),
                 smallest_W_there={result.names[i]: round(float(W[i]), 5) for i in closest},
             )
@@ -168,15 +183,15 @@ def roa_summary(m: RoaMap) -> dict[str, Any]:
     r, grid = m.result, m.outcome_grid()
     q = m.configurations()
     rows = ["".join("." if v < 0 else LETTERS[OUTCOMES[v]] for v in row) for row in grid]
+    rest = ", ".join(["0"] * m.scenario.geometry.joints)
     summary = summary_header(m.scenario, "roa", r.options)
     summary.update(
         {
             "grid": {
-                "theta1_deg": np.degrees([m.theta1[0], m.theta1[-1]]).round(6).tolist(),
-                "theta2_deg": np.degrees([m.theta2[0], m.theta2[-1]]).round(6).tolist(),
+                **plane_json(m.scenario, m.axes, m.first, m.second),
                 "cells": list(grid.shape),
                 "inside": int(m.inside.sum()),
-                "points": "cell centres, at rest: x = (FK(q), q, 0, 0)",
+                "points": f"cell centres, at rest: x = (FK(q), q, {rest})",
             },
             "counts": r.counts(),
             "branches": {
@@ -195,7 +210,7 @@ def roa_summary(m: RoaMap) -> dict[str, Any]:
             },
             "outcome_grid": {
                 "legend": legend(KINEMATIC_OUTCOMES) | {".": "outside D(V)"},
-                "rows": "theta1 ascending (one row each); columns: theta2 ascending",
+                "rows": rows_text(m.axes),
                 "cells": rows,
             },
         }
@@ -203,6 +218,30 @@ def roa_summary(m: RoaMap) -> dict[str, Any]:
     if m.errors:  # only then: a map whose chunks all ran has no such entry
         summary["failed_chunks"] = [chunk.to_json() for chunk in m.errors]
     return summary
+
+
+def plane_json(
+    scenario: Scenario, axes: tuple[int, int], first: Array, second: Array
+) -> dict[str, Any]:
+    """A map's plane as its summary's `grid` gives it: the first and last cell centre of
+    each varied joint [deg] and, on an arm of more joints, the others' start angles [deg]."""
+    plane: dict[str, Any] = {
+        f"{axis_name(k)}_deg": np.degrees([c[0], c[-1]]).round(6).tolist()
+        for k, c in zip(axes, (first, second), strict=True)
+    }
+    others = [k for k in range(scenario.geometry.joints) if k not in axes]
+    if others:  # only then: a map of two joints has no joint off its plane
+        plane["at_start_deg"] = {
+            axis_name(k): round(float(np.degrees(scenario.theta0[k])), 6) for k in others
+        }
+    return plane
+
+
+def rows_text(axes: tuple[int, int]) -> str:
+    """How a summary's `outcome_grid` is laid out: rows of joint axes[0], columns of
+    axes[1]."""
+    first, second = map(axis_name, axes)
+    return f"{first} ascending (one row each); columns: {second} ascending"
 
 
 def _stats(values: Array) -> dict[str, float] | None:
@@ -224,7 +263,7 @@ def _run_summary(result: BatchResult, i: int) -> dict[str, Any]:
         "outcome": OUTCOMES[result.outcome[i]],
         "time_to_reach": None if np.isnan(ttr) else round(float(ttr), 6),
         "t_end": round(float(result.t_end[i]), 6),
-        "final_theta_deg": np.degrees(result.final[i, 2:4]).round(4).tolist(),
+        "final_theta_deg": np.degrees(split_state(result.final[i])[1]).round(4).tolist(),
         "final_distance": float(result.distance[i]),
         "smallest_W": None if k < 0 else {result.names[k]: float(result.min_W[i, k])},
     }

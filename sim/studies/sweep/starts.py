@@ -51,7 +51,7 @@ class Chunk:
     Attributes:
         document: `Scenario.resolved()`.
         source: Where the scenario came from.
-        q: Joint angles of the starts (n, 2) [rad].
+        q: Joint angles of the starts (m, n) [rad].
         options: The sweep's options.
     """
 
@@ -78,7 +78,7 @@ def integrate_starts(
     workers: int | None = 1,
     scheduler: str | None = None,
 ) -> tuple[BatchResult, tuple[FailedChunk, ...]]:
-    """The kinematic runs from rest at configurations q (m, 2) [rad], in their order.
+    """The kinematic runs from rest at configurations q (m, n) [rad], in their order.
 
     Args:
         scenario: The scenario.
