@@ -259,12 +259,21 @@ def test_the_sweep_command_writes_both_sweeps_and_repeats_exactly(tmp_path: Path
         (["--seed", "-1"], "--seed: expected a whole number >= 0, got '-1'"),
         (["--param", "nope"], "unknown parameter 'nope'"),
         (["--out", "missing/folder"], "does not exist"),
+        (["--axes", "theta3,theta1"], "scenario2's arm has 2 joints; allowed: theta1 .. theta2"),
+        (["--axes", "theta2,theta2"], "the same joint twice"),
+        (["--axes", "theta2"], "expected two joints theta_i,theta_j"),
+        (["--axes", "theta0,theta1"], "expected two joints theta_i,theta_j"),
+        (["--axes", "q1,q2"], "expected two joints theta_i,theta_j"),
+        (["--axes", "theta2,theta1", "--only", "params"], "--axes: for the map"),
+        (["--axes", "theta2,theta1", "--sample", "5"], "--axes cannot be given with it"),
     ],
 )
 def test_bad_sweep_input_is_one_line_exit_2_and_nothing_written(
     arguments: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A bad grid size, seed, parameter or output folder stops the sweep before it runs."""
+    """A bad grid size, seed, parameter, output folder or map plane (a joint the arm
+    lacks, one joint twice, malformed, or given where no grid map is made) stops the sweep
+    before it runs."""
     argv = ["sweep", "scenario2", "--out", str(tmp_path), *arguments]
     if arguments[0] == "--out":
         argv = ["sweep", "scenario2", "--out", str(tmp_path / arguments[1])]

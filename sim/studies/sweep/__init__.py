@@ -4,10 +4,12 @@
 (`sim.integrate.batch`) and writes, beside each PNG, a JSON summary:
 
 - the region-of-attraction map: initial configurations at rest, x = (FK(q), q, 0), on a
-  grid of cell centres over (theta1, theta2) inside D(V) (and, where there is one, with
-  elbow and end-effector inside the rectangle), coloured by outcome and by time to reach.
+  grid of cell centres over a plane of two joints (theta1, theta2 unless asked otherwise;
+  every other joint at the scenario's start) inside D(V) (and, where there is one, with
+  every link's far end inside the rectangle), coloured by outcome and by time to reach.
   theta2 covers (-pi, pi): both branches, elbow up (theta2 < 0) and down (theta2 > 0);
-  the singular theta2 = 0 between them is outside D(V);
+  the singular theta2 = 0 between them is outside D(V); the sampled map draws its starts
+  over every joint instead;
 - parameter sweeps: each alpha_j and each beta_i of the scenario in turn multiplied by
   log-spaced factors 10^[-decades, +decades], all else nominal, for the scenario's own
   initial state (x1, x2 = FK(theta0)) and for a seeded random sample of configurations at
@@ -22,7 +24,8 @@ The outputs depend only on the inputs: no clock or random state other than `--se
 One concept per module:
 
 - `options`: what a sweep covers and how its runs are integrated (`SweepOptions`);
-- `domain`: the configurations it starts from (joint box, grid, D(V), random samples);
+- `domain`: the configurations it starts from (joint box, the map's plane and grid, D(V),
+  random samples);
 - `roa`: the region-of-attraction map, its traps and its summary;
 - `params`: the parameter sweeps (`parameter_sweeps`, `ParameterSweep`);
 - `claims`: the trends that test the paper's claims, and the sweeps' summary;

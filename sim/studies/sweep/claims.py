@@ -9,6 +9,7 @@ from typing import Any, Literal
 import numpy as np
 
 from sim.common import Array
+from sim.integrate.kinematic import split_state
 from sim.integrate.outcomes import REACHED
 from sim.outcome import OUTCOMES
 from sim.scenario import Scenario
@@ -124,7 +125,7 @@ def params_summary(
                 "own": "the scenario's theta0, omega0 with x1, x2 = FK(theta0)",
                 "samples": len(starts) - 1,
                 "seed": options.seed,
-                "samples_theta_deg": np.degrees(starts[1:, 2:4]).round(4).tolist(),
+                "samples_theta_deg": np.degrees(split_state(starts[1:])[1]).round(4).tolist(),
             },
             "parameters": parameters,
             "claims": {claim.kind: claim.to_json() for claim in claims(sweeps)},
