@@ -4,25 +4,28 @@ import os
 import sys
 from typing import NoReturn
 
+from sim.signals import end_on_signals, interrupted
+
 
 def entry() -> NoReturn:
     """Run the command line and exit with its code.
 
-    A Ctrl-C that lands outside the command's own handling (during the imports, which
-    under load take a second or more) is still `interrupted` and 130, not a death by
-    SIGINT (-2).
+    The signals that end a command end it from the start, so a Ctrl-C or SIGTERM during
+    the imports (which under load take a second or more) is `interrupted` and 128 + the
+    signal too, not a death by the signal.
     """
+    end_on_signals()
     try:
         _run()
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        sys.exit(130)
+    except KeyboardInterrupt as err:
+        sys.exit(interrupted(err))
 
 
 def _run() -> NoReturn:
     try:
         from sim.cli import main
     except (ImportError, AttributeError, OSError) as err:  # MuJoCo's MUJOCO_GL backend failed
+        _raise_the_interrupt_behind(err)
         backend = os.environ.get("MUJOCO_GL")
         print(
             f"error: MuJoCo cannot load MUJOCO_GL={backend} ({type(err).__name__}: {err}); "
@@ -31,6 +34,16 @@ def _run() -> NoReturn:
         )
         sys.exit(2)
     sys.exit(main())
+
+
+def _raise_the_interrupt_behind(err: BaseException) -> None:
+    """The signal itself, if one caused `err`: a C extension interrupted while it starts
+    (MuJoCo's, built with pybind11) fails to import with "initialization failed"."""
+    cause: BaseException | None = err
+    while cause is not None:
+        if isinstance(cause, KeyboardInterrupt):
+            raise cause from None
+        cause = cause.__cause__ or cause.__context__
 
 
 if __name__ == "__main__":

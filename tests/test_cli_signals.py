@@ -1,5 +1,5 @@
-"""Issue 25, class 3: SIGTERM and SIGHUP end a command as Ctrl-C does, and a second
-signal during the clean-up neither hangs it nor cuts it short.
+"""Issue 25, class 3: SIGTERM and SIGHUP end a command as Ctrl-C does, from its first
+moment, and a second signal during the clean-up neither hangs it nor cuts it short.
 
 Each command starts in a session of its own; the signal goes to that process group, and
 only that group's processes are looked at, never the test runner's own workers.
@@ -85,3 +85,45 @@ def test_a_signal_ends_the_command_with_no_file_and_no_process_left(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["video.mp4"]
     assert (tmp_path / "video.mp4").read_bytes() == b"the previous video"
     assert _group(process.pid) == []
+
+
+# The command's sitecustomize (PYTHONPATH): when `python -m sim` first looks for MODULE,
+# SIGNUM arrives in code run by `exec` of a string, as a Ctrl-C does that lands in a
+# dataclass's generated methods while the command line is imported.
+SIGNAL_ON_IMPORT = """
+import importlib.abc, signal, sys
+
+class SignalOnImport(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name == {module!r}:
+            exec("signal.raise_signal({signum})")
+        return None
+
+sys.meta_path.insert(0, SignalOnImport())
+"""
+
+
+@pytest.mark.parametrize(
+    ("module", "signum"),
+    [
+        ("sim.cli", signal.SIGINT),
+        # Imported by the initialisation of MuJoCo's C extension mujoco._specs, which
+        # turns the signal into an ImportError ("initialization failed").
+        ("mujoco._structs", signal.SIGTERM),
+    ],
+)
+def test_a_signal_during_the_imports_ends_the_command_as_one_during_its_work(
+    module: str, signum: int, tmp_path: Path
+) -> None:
+    (tmp_path / "sitecustomize.py").write_text(
+        SIGNAL_ON_IMPORT.format(module=module, signum=int(signum))
+    )
+    result = subprocess.run(
+        [sys.executable, "-m", "sim", "run", "scenario1", "--json", str(tmp_path / "r.json")],
+        env={**os.environ, "PYTHONPATH": str(tmp_path), "PYTHONDONTWRITEBYTECODE": "1"},
+        capture_output=True,
+        text=True,
+        preexec_fn=default_signals,
+    )
+    assert (result.returncode, result.stderr) == (128 + signum, "interrupted\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sitecustomize.py"]

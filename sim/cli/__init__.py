@@ -11,18 +11,16 @@ traceback of an unexpected error.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
-import signal
 import sys
-import threading
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from typing import NoReturn
 
 from controller import ParameterError
 from sim.cli import bench, compare, compare_laws, demo, figure, render, run, stress, sweep, view
 from sim.errors import RunFailed, SimError
+from sim.signals import interrupted, signals_end_the_command
 
 # In the order `--help` lists them.
 COMMANDS = {
@@ -67,57 +65,12 @@ def _prog() -> str:
     return "lyapunov-arm" if script == "lyapunov-arm" else "python -m sim"
 
 
-class Interrupted(KeyboardInterrupt):
-    """A signal that ends a command as Ctrl-C does (SIGINT, SIGTERM, SIGHUP)."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-_ENDING = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-
-
-def _interrupt(signum: int, _frame: object) -> None:
-    # The first signal unwinds the command, whose clean-up (temporary files removed,
-    # worker processes killed) must not be cut short by a second: that one is ignored.
-    for each in _ENDING:
-        signal.signal(each, signal.SIG_IGN)
-    raise Interrupted(signum)
-
-
-@contextlib.contextmanager
-def _signals_end_the_command() -> Iterator[None]:
-    """SIGTERM (kill, timeout, a batch system) and SIGHUP (a closed terminal) end a
-    command as Ctrl-C does: clean-up runs, exit code 128 + the signal. Only in the main
-    thread, where Python takes signals, and not a signal ignored already (`nohup`); the
-    previous handlers are restored after, unless a signal ends the process."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {
-        each: signal.signal(each, _interrupt)
-        for each in _ENDING
-        if signal.getsignal(each) is not signal.SIG_IGN
-    }
-    interrupted = False
-    try:
-        yield
-    except Interrupted:
-        interrupted = True
-        raise
-    finally:
-        for each, handler in previous.items():
-            if not interrupted:
-                signal.signal(each, handler)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     try:
-        with warnings.catch_warnings(), _signals_end_the_command():
+        with warnings.catch_warnings(), signals_end_the_command():
             # NumPy's floating-point warnings (a state outside D(V) in a sweep) are
             # results the reports state; a command's stderr is its one line or nothing.
             if not debug:
@@ -130,8 +83,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {_one_line(str(err))}", file=sys.stderr)
         return 1 if isinstance(err, RunFailed) else 2
     except KeyboardInterrupt as err:
-        print("interrupted", file=sys.stderr)
-        return 128 + getattr(err, "signum", signal.SIGINT)
+        return interrupted(err)
     except BrokenPipeError:  # the reader of stdout went away (`| head`): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
