@@ -1,6 +1,7 @@
 """Issue 25, class 5: an address that is not a Dask scheduler (nothing there, an HTTP
 server, a server answering HTTP 426, one that never answers or hangs up) is one line and
-exit code 2 within the scheduler timeout, cut short here; nothing is written.
+exit code 2 within the scheduler timeout, cut short here; nothing is written. And a
+LocalCluster started beside another one says nothing.
 
 The servers listen on the loopback address only, in threads of the test.
 """
@@ -10,6 +11,8 @@ from __future__ import annotations
 import http.server
 import socket
 import socketserver
+import subprocess
+import sys
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -107,3 +110,21 @@ def test_an_address_that_is_not_a_dask_scheduler_is_one_line_and_exit_2(
     assert err.startswith(f"error: cannot reach the Dask scheduler at {address}: "), err
     assert [p.name for p in tmp_path.iterdir()] == ["kept.json"]
     assert (tmp_path / "kept.json").read_text() == "{}"
+
+
+def test_a_local_cluster_beside_another_says_nothing_of_its_port(tmp_path: Path) -> None:
+    """Dask's scheduler serves HTTP (health, metrics) on 8787 unless told otherwise, and
+    warns on stderr when another cluster holds that port: here a socket of the test."""
+    with socket.socket() as taken:
+        try:
+            taken.bind(("127.0.0.1", 8787))
+            taken.listen()
+        except OSError:  # held already, as the test wants
+            pass
+        argv = [*STRESS, "--scheduler", "local", "--workers", "1", "--out", str(tmp_path)]
+        result = subprocess.run(
+            [sys.executable, "-m", "sim", *argv, "--quiet"],
+            capture_output=True,
+            text=True,
+        )
+    assert (result.returncode, result.stderr) == (0, "")

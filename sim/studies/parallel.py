@@ -183,6 +183,9 @@ def _map_on_local_cluster(
             n_workers=workers,
             threads_per_worker=1,
             dashboard_address=None,
+            # Its HTTP server (health and metrics, no dashboard) on a free port: on its
+            # default, 8787, another cluster's makes Dask warn on stderr.
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
             silence_logs=logging.ERROR,
             local_directory=scratch,
         ) as cluster,
