@@ -33,7 +33,8 @@ def _group(pgid: int) -> list[int]:
     return found
 
 
-SWEEP = ["sweep", "scenario2", "--mode", "dynamic", "--grid", "3", "--workers", "2"]
+MAP = ["sweep", "scenario2", "--mode", "dynamic", "--grid", "3"]
+SWEEP = [*MAP, "--workers", "2"]
 # case -> (argv after `python -m sim`, processes the group has when the work is under
 # way, the signals sent one after the other)
 CASES = {
@@ -51,6 +52,11 @@ CASES = {
         [*SWEEP, "--out", "{dir}"],
         3,
         (signal.SIGINT, signal.SIGINT),
+    ),
+    "SIGTERM during a physics map on a LocalCluster": (
+        [*MAP, "--scheduler", "local", "--workers", "1", "--out", "{dir}"],
+        3,  # python, multiprocessing's resource tracker and the Dask worker
+        (signal.SIGTERM,),
     ),
 }
 

@@ -13,6 +13,7 @@ import multiprocessing.context
 import os
 import signal
 import tempfile
+import threading
 import warnings
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -109,6 +110,34 @@ def _signals_blocked() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Ctrl-C, SIGTERM and SIGHUP that arrive in the block take effect when it is done,
+    as if they arrived then: a LocalCluster interrupted while it starts is not yet the
+    command's to close, and Dask's exit handler fails on its half-started workers (a
+    traceback). Blocked in this thread meanwhile, they never reach the threads the block
+    starts (the cluster's event loop), nor the processes those start (its workers,
+    which the command closes itself)."""
+    held: list[int] = []
+
+    def hold(signum: int, _frame: object) -> None:
+        held.append(signum)
+
+    previous = (
+        {each: signal.signal(each, hold) for each in _SIGNALS}
+        if threading.current_thread() is threading.main_thread()  # where Python takes them
+        else {}
+    )
+    try:
+        with _signals_blocked():
+            yield
+    finally:
+        for each, handler in previous.items():
+            signal.signal(each, handler)
+        if held:
+            signal.raise_signal(held[0])
+
+
 def _stop(pool: ProcessPoolExecutor) -> None:
     """The pool closed without waiting on work nobody will read: queued items cancelled,
     the workers killed (they ignore the signals that end a command), then reaped."""
@@ -170,6 +199,7 @@ def _map_on_local_cluster(
 ) -> list[R]:
     """The items on a `LocalCluster` started here, closed when they are done."""
     import logging
+    from multiprocessing import resource_tracker
 
     import dask
     from distributed import LocalCluster
@@ -179,17 +209,27 @@ def _map_on_local_cluster(
         _resource_tracker_silenced(),
         tempfile.TemporaryDirectory(prefix="lyapunov-arm-dask-") as scratch,
         dask.config.set({"temporary-directory": scratch}),
-        LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            dashboard_address=None,
-            # Its HTTP server (health and metrics, no dashboard) on a free port: on its
-            # default, 8787, another cluster's makes Dask warn on stderr.
-            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-            silence_logs=logging.ERROR,
-            local_directory=scratch,
-        ) as cluster,
+        contextlib.ExitStack() as started,
     ):
+        # Started before the signals are held: starting the tracker unblocks SIGINT and
+        # SIGTERM in the thread that does it, and the workers that thread then starts
+        # would take them.
+        resource_tracker.ensure_running()
+        # A signal during the start ends the command once the cluster is in `started`,
+        # which closes it.
+        with _signals_held():
+            cluster = started.enter_context(
+                LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    dashboard_address=None,
+                    # Its HTTP server (health and metrics, no dashboard) on a free port:
+                    # on its default, 8787, another cluster's makes Dask warn on stderr.
+                    scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                    silence_logs=logging.ERROR,
+                    local_directory=scratch,
+                )
+            )
         return _map_on_dask(function, items, cluster.scheduler_address, tick)
 
 
