@@ -15,7 +15,6 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from helpers import default_signals
 from sim import SimError, run
 from sim.cli import main
 from sim.common import MODELS_DIR
@@ -143,38 +142,6 @@ def test_a_mutated_scenario_is_refused_cleanly_or_runs_without_nan(
     tr = result.trajectory
     assert np.all(np.isfinite(tr.p)) and np.all(np.isfinite(tr.V))
     assert math.isfinite(result.report.summary.final.distance)
-
-
-def test_ctrl_c_during_a_render_leaves_the_previous_video_and_no_part(tmp_path: Path) -> None:
-    """SIGINT to a running render: exit 130, the old file untouched, no temporary left."""
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    out = tmp_path / "video.mp4"
-    out.write_bytes(b"the previous video")
-    argv = [sys.executable, "-m", "sim", "render", "scenario2", "--size", "64x48"]
-    process = subprocess.Popen(
-        [*argv, "--out", str(out), "--quiet"],
-        stderr=subprocess.PIPE,
-        text=True,
-        preexec_fn=default_signals,
-    )
-    try:
-        # Interrupt once the render has opened its temporary file.
-        while not list(tmp_path.glob(".video.mp4.*")) and process.poll() is None:
-            time.sleep(0.05)
-        assert process.poll() is None, "the render ended before it could be interrupted"
-        os.kill(process.pid, signal.SIGINT)
-        _, err = process.communicate()
-    finally:
-        process.kill()
-    assert process.returncode == 130, err
-    assert "Traceback" not in err
-    assert out.read_bytes() == b"the previous video"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["video.mp4"]
 
 
 @functools.cache

@@ -33,16 +33,14 @@ def _group(pgid: int) -> list[int]:
     return found
 
 
+RENDER = ["render", "scenario2", "--size", "64x48", "--quiet", "--out", "{dir}/video.mp4"]
 MAP = ["sweep", "scenario2", "--mode", "dynamic", "--grid", "3"]
 SWEEP = [*MAP, "--workers", "2"]
 # case -> (argv after `python -m sim`, processes the group has when the work is under
 # way, the signals sent one after the other)
 CASES = {
-    "SIGTERM during a render": (
-        ["render", "scenario2", "--size", "64x48", "--quiet", "--out", "{dir}/video.mp4"],
-        2,  # python and ffmpeg
-        (signal.SIGTERM,),
-    ),
+    "Ctrl-C during a render": (RENDER, 2, (signal.SIGINT,)),  # python and ffmpeg
+    "SIGTERM during a render": (RENDER, 2, (signal.SIGTERM,)),
     "SIGHUP during a physics map on two workers": (
         [*SWEEP, "--out", "{dir}"],
         3,
