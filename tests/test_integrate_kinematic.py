@@ -89,3 +89,40 @@ def test_a_run_that_leaves_the_domain_stops_and_says_which_W(scenario2: Scenario
     assert tr.t[-1] < 20.0
     assert np.all(tr.W[:, -1] > 0)
     assert np.max(tr.p[:, 1]) < 5.0 + 1e-9
+
+
+def test_a_redundant_arm_at_its_target_is_judged_reached() -> None:
+    """Three links from rest at (26.25, 105, -90) deg reach scenario3's target to 1e-6 m
+    by 40 s. V is flat along the arm's self-motions there, so H is only semi-definite and
+    its smallest eigenvalue is rounding of either sign (here about -1e-4 of the largest);
+    the judge asks no curvature of a redundant arm at its target."""
+    from sim.common import MODELS_DIR
+    from sim.integrate.batch import integrate_batch, states_at_rest
+    from sim.integrate.options import BatchOptions
+    from sim.integrate.outcomes import REACHED
+    from sim.scenario import load_scenario
+
+    s = load_scenario(str(MODELS_DIR / "scenario3.toml")).with_variant("clearance")
+    x0 = states_at_rest(s.geometry, np.radians([[26.25, 105.0, -90.0]]))
+    result = integrate_batch(s.controller(), x0, BatchOptions(t_final=40.0))
+    assert result.distance[0] < 1e-6
+    assert result.outcome[0] == REACHED
+
+
+def test_a_redundant_arms_posture_drifts_onto_a_barrier_once_its_hand_is_at_the_target() -> None:
+    """From rest at (9.9, 118.8, -90) deg three links reach scenario3's target, and then
+    the posture drifts along its self-motions until link 2's far end is within 1e-6 of
+    the left wall's margin: V = F (1 + S) bounds F S, not S, so the barriers lose their
+    hold as F goes to 0 (LSODA at rtol 1e-10 and MuJoCo cross W = 0 at about 28 s)."""
+    from sim.common import MODELS_DIR
+    from sim.integrate.batch import integrate_batch, states_at_rest
+    from sim.integrate.options import BatchOptions
+    from sim.scenario import load_scenario
+
+    s = load_scenario(str(MODELS_DIR / "scenario3.toml")).with_variant("clearance")
+    x0 = states_at_rest(s.geometry, np.radians([[9.9, 118.8, -90.0]]))
+    for t_final, edge in ((10.0, 1e-2), (30.0, 1e-6)):
+        result = integrate_batch(s.controller(), x0, BatchOptions(t_final=t_final, settle=False))
+        k = int(np.argmin(result.min_W[0]))
+        assert result.names[k] == "p2_left_wall" and result.distance[0] < 0.1
+        assert (result.min_W[0, k] < edge) == (t_final == 30.0)

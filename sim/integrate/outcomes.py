@@ -23,6 +23,15 @@ tolerance too; `trapped` if it is outside, slow, H positive definite and |dq| <
 rest_angle (it has stopped by a local minimum that is not the target); `moving`
 otherwise, which includes a slow state by a saddle (H indefinite): it is leaving, however
 slowly.
+
+A redundant arm (n > 2) moves its end-effector with two of its n joint directions. At the
+target F = 0, so V = 0 along the whole self-motion manifold through it: every posture
+there is a minimum, H is only semi-definite, and the sign of its curvature along the
+manifold is rounding (forward differences scaled by 1 + S). So for n > 2 `reached` asks
+no curvature, only that the state is within the tolerance, slow and settles within it;
+`trapped` asks for no direction of descent (every eigenvalue of H above -`FLAT` times
+the largest); and the Newton step is the least-squares one (H's pseudo-inverse, its
+flat directions left out).
 """
 
 from __future__ import annotations
@@ -40,6 +49,9 @@ from sim.integrate.options import BatchOptions
 from sim.outcome import KINEMATIC_OUTCOMES, OUTCOMES
 
 REACHED, TRAPPED, MOVING, CROSSED, FAILED = (OUTCOMES.index(o) for o in KINEMATIC_OUTCOMES)
+# A redundant arm's H away from the target: eigenvalues within this fraction of the
+# largest count as flat, not as descent (H comes from forward differences).
+FLAT = 1e-6
 
 
 def outcome_counts(outcome: NDArray[np.int8]) -> dict[str, int]:
@@ -174,15 +186,33 @@ def judge(
     G = G[slow]
     J = end_effector_jacobian(controller.geometry, p, q)
     H = curvature(controller, p, q, J, G)
-    minimum = eigen(H)[0][:, -1] > 0.0  # the smallest eigenvalue
+    values = eigen(H)[0]  # largest first
     with np.errstate(divide="ignore", invalid="ignore"):
-        dq = solve_rows(H, G)
+        if q.shape[1] == 2:
+            minimum = values[:, -1] > 0.0
+            dq = solve_rows(H, G)
+            at_minimum = minimum
+        else:  # semi-definite along the self-motions (module docstring)
+            minimum = values[:, -1] > -FLAT * np.abs(values[:, 0])
+            dq = _least_squares_step(H, G)
+            at_minimum = np.ones(len(slow), dtype=bool)
         settles_at = p - (J * dq[:, None, :]).sum(axis=-1)
         target = (controller.target.x, controller.target.y)
         tol = opts.reach_tolerance
         near = np.hypot(*(p - target).T) < tol
-        reached = near & minimum & (np.hypot(*(settles_at - target).T) < tol)
+        reached = near & at_minimum & (np.hypot(*(settles_at - target).T) < tol)
         trapped = ~near & minimum & (np.hypot(*dq.T) < opts.rest_angle)
     judged[slow[reached]] = REACHED
     judged[slow[trapped]] = TRAPPED
     return judged
+
+
+def _least_squares_step(H: Array, G: Array) -> Array:
+    """dq = H^+ G for each state (r, n): the pseudo-inverse's step, H's flat directions
+    (eigenvalues within `FLAT` of the largest) left out; NaN where H is not finite."""
+    dq = np.full(G.shape, np.nan)
+    finite = np.all(np.isfinite(H), axis=(1, 2)) & np.all(np.isfinite(G), axis=1)
+    if finite.any():
+        inverse = np.linalg.pinv(H[finite], rcond=FLAT, hermitian=True)
+        dq[finite] = np.einsum("rij,rj->ri", inverse, G[finite])
+    return dq

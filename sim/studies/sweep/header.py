@@ -7,6 +7,7 @@ from typing import Any
 
 from sim.integrate.each import JUDGED as EACH_JUDGED
 from sim.integrate.options import BatchOptions
+from sim.integrate.outcomes import FLAT
 from sim.outputs.report import project_path, versions
 from sim.scenario import Scenario
 
@@ -15,11 +16,19 @@ BATCH_JUDGED = (
     "definite and p - J H^-1 G within reach_tolerance; trapped: outside, slow, H positive "
     "definite, |H^-1 G| < rest_angle; else moving"
 )
+# A redundant arm's H is semi-definite along its self-motions (`sim.integrate.outcomes`).
+REDUNDANT_JUDGED = (
+    "slow: |w_j| < rest_speed; reached: within reach_tolerance, slow and p - J H^+ G "
+    "within reach_tolerance (H^+ the pseudo-inverse; no curvature asked: V = 0 along the "
+    f"self-motions at the target); trapped: outside, slow, no eigenvalue of H below -{FLAT:g} "
+    "times the largest, |H^+ G| < rest_angle; else moving"
+)
 
 
 def summary_header(scenario: Scenario, kind: str, batch: BatchOptions) -> dict[str, Any]:
     """The summary's kind, the scenario and its parameters, solver, criteria and versions."""
-    method, judged = batch.method, BATCH_JUDGED
+    method = batch.method
+    judged = BATCH_JUDGED if scenario.geometry.joints == 2 else REDUNDANT_JUDGED
     if not scenario.batched:  # integrated one start at a time (`sim.integrate.each`)
         method, judged = "LSODA", EACH_JUDGED
     return {
