@@ -66,9 +66,11 @@ def test_the_dask_path_gives_the_results_of_the_local_pool(scenario2: Scenario) 
     """The same runs on a LocalCluster started here and on a 2-process pool agree exactly."""
     import distributed
 
+    from sim.studies.parallel import FREE_PORTS
+
     s = scenario2.with_variant("clearance")
     local = run_cells(s, _cells(s), 0.3, 0.01, workers=2, chunk=1)
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as c:
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, **FREE_PORTS) as c:
         remote = run_cells(s, _cells(s), 0.3, 0.01, scheduler=c.scheduler_address, chunk=1)
     assert remote == local
     assert [r.outcome for r in local] == ["contact", "saturated", "moving"]

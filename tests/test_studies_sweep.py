@@ -321,6 +321,7 @@ def test_a_chunk_that_raises_is_reported_with_its_starts_and_the_others_kept(
     import distributed
 
     from sim.integrate import batch
+    from sim.studies.parallel import FREE_PORTS
     from sim.studies.sweep import starts
 
     options = SweepOptions(grid=10, t_final=2.0)
@@ -337,7 +338,7 @@ def test_a_chunk_that_raises_is_reported_with_its_starts_and_the_others_kept(
     monkeypatch.setattr(batch, "integrate_batch", fail_on_second_chunk)
     monkeypatch.setattr(starts, "CHUNK", 8)
     with distributed.LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
+        n_workers=1, threads_per_worker=1, processes=False, **FREE_PORTS
     ) as cluster:
         m = roa_map(scenario2, options, scheduler=cluster.scheduler_address)
     summary = roa_summary(m)

@@ -203,6 +203,7 @@ def bench_physics(
     import distributed
 
     from sim.bench.physics import bench_dynamic
+    from sim.studies.parallel import FREE_PORTS
     from sim.studies.sweep.physics import physics_map
 
     tolerance = SweepOptions().tolerance
@@ -212,9 +213,7 @@ def bench_physics(
         start = time.perf_counter()
         mapped = physics_map(scenario, grid, t_final, tolerance, workers=n)
         wall[str(n)] = time.perf_counter() - start
-    cluster = distributed.LocalCluster(
-        n_workers=workers, threads_per_worker=1, dashboard_address=None
-    )
+    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, **FREE_PORTS)
     with cluster:  # started before the clock; a local pool's start-up is inside its time
         start = time.perf_counter()
         physics_map(scenario, grid, t_final, tolerance, scheduler=cluster.scheduler_address)

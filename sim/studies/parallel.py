@@ -18,7 +18,7 @@ import warnings
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numba
 
@@ -30,6 +30,13 @@ LOCAL = "local"  # --scheduler local: a Dask LocalCluster started for the one co
 SCHEDULER_TIMEOUT = 10.0
 T = TypeVar("T")
 R = TypeVar("R")
+
+# A LocalCluster without a dashboard and its HTTP server (health and metrics) on a free
+# loopback port: on its default, 8787, another cluster's makes Dask warn on stderr.
+FREE_PORTS: dict[str, Any] = {
+    "dashboard_address": None,
+    "scheduler_kwargs": {"dashboard_address": "127.0.0.1:0"},
+}
 
 
 def map_ordered(
@@ -222,10 +229,7 @@ def _map_on_local_cluster(
                 LocalCluster(
                     n_workers=workers,
                     threads_per_worker=1,
-                    dashboard_address=None,
-                    # Its HTTP server (health and metrics, no dashboard) on a free port:
-                    # on its default, 8787, another cluster's makes Dask warn on stderr.
-                    scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                    **FREE_PORTS,
                     silence_logs=logging.ERROR,
                     local_directory=scratch,
                 )
