@@ -9,7 +9,7 @@ import pytest
 
 from sim import Scenario
 from sim.errors import OutsideDomain, ScenarioError, SimError
-from sim.scenario.file import parse_scenario
+from sim.scenario.file import load_scenario, parse_scenario
 
 
 def test_a_scenario_changed_with_replace_is_validated_again(scenario2: Scenario) -> None:
@@ -116,4 +116,27 @@ def test_a_bad_arm_table_is_one_line_naming_the_field_and_what_is_allowed(
     )
     with pytest.raises(ScenarioError, match=message) as caught:
         parse_scenario(document, scenario2.source)
+    assert "\n" not in str(caught.value)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"target": {"x": 5.0, "y": 4.5}}, r"target \(5.0, 4.5\) is 6.7268 m from the shoulder"),
+        ({"target": {"x": 0.01, "y": 2.0}}, r"not inside the rectangle .* margin 0.025 m"),
+        ({"gains": {"alpha": [100.0, 100.0]}}, r"gains.alpha must be a list of 3 numbers"),
+        ({"avoidance": {"without": ["p4_roof"]}}, r"avoidance.without: p4_roof"),
+    ],
+)
+def test_a_three_link_scenario_refuses_a_target_it_cannot_take_in_one_line(
+    change: dict[str, object], message: str
+) -> None:
+    """Scenario 3 with a target beyond its 6 m reach, one inside the clearance variant's
+    end-effector margin (x < 0.025 m), two gains for three joints, or a function it lacks
+    switched off: one line, naming what is wrong."""
+    s = load_scenario("scenario3")
+    document = s.resolved()
+    document["avoidance"] = {**document["avoidance"], "variant": "clearance"}
+    with pytest.raises(ScenarioError, match=message) as caught:
+        parse_scenario({**document, **change}, s.source)
     assert "\n" not in str(caught.value)
