@@ -11,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -131,3 +132,34 @@ def test_a_signal_during_the_imports_ends_the_command_as_one_during_its_work(
     )
     assert (result.returncode, result.stderr) == (128 + signum, "interrupted\n")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sitecustomize.py"]
+
+
+def test_the_workers_of_a_command_killed_outright_end_with_it() -> None:
+    """SIGKILL to the command alone (no clean-up runs): its pool workers, which ignore the
+    signals that end a command, are ended by the kernel as their parent goes, instead of
+    waiting on a queue for ever with the command's stderr open."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "sim", *SWEEP, "--out", tempfile.mkdtemp()],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+        preexec_fn=default_signals,
+    )
+    try:
+        while len(_group(process.pid)) < 3 and process.poll() is None:
+            time.sleep(0.02)
+        assert process.poll() is None, "the command ended before it could be killed"
+        os.kill(process.pid, signal.SIGKILL)
+        process.wait()
+        # The kernel sends the workers SIGKILL as the parent exits; they are gone once
+        # scheduled. The bound only keeps a regression from hanging the suite.
+        for _ in range(1500):
+            if not _group(process.pid):
+                break
+            time.sleep(0.02)
+        assert _group(process.pid) == []
+    finally:
+        if _group(process.pid):
+            os.killpg(process.pid, signal.SIGKILL)
+        assert process.stderr is not None
+        process.stderr.close()

@@ -8,10 +8,13 @@ a trajectory. With `scheduler` set, the same items go to `dask.distributed` inst
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import multiprocessing
 import multiprocessing.context
+import multiprocessing.process
 import os
 import signal
+import sys
 import tempfile
 import threading
 import warnings
@@ -75,37 +78,63 @@ def map_ordered(
             results.append(function(item))
             tick(item)
         return results
+    context = _context()
+    # A forked worker's parent is this process; a forkserver's, the server (which ends
+    # when this process does).
+    parent = os.getpid() if context.get_start_method() == "fork" else None
     pool = ProcessPoolExecutor(
-        max_workers=workers, mp_context=_context(), initializer=_leave_signals_to_the_parent
+        max_workers=workers,
+        mp_context=context,
+        initializer=_leave_signals_to_the_parent,
+        initargs=(parent,),
     )
+    started: list[multiprocessing.process.BaseProcess] = []
     try:
         # Every worker starts in `map`; blocked across the forks, a signal to the
         # process group cannot reach a worker before it has set its handlers.
         with _signals_blocked():
             answers = pool.map(function, items)
+            started = list((getattr(pool, "_processes", None) or {}).values())
         for item, result in zip(items, answers, strict=True):
             results.append(result)
             tick(item)
+        pool.shutdown()  # a signal while the workers wind down still ends them (`_stop`)
     except BaseException as err:
-        _stop(pool)
+        _stop(pool, started)
         if isinstance(err, BrokenProcessPool):  # a worker killed (MuJoCo's fatal error)
             raise BackendError(
                 f"a worker process died after {len(results)} of {len(items)} items: {err}"
             ) from None
         raise
-    pool.shutdown()
     return results
 
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
-def _leave_signals_to_the_parent() -> None:
+def _leave_signals_to_the_parent(parent: int | None) -> None:
     """A worker ignores Ctrl-C, SIGTERM and SIGHUP sent to its process group: the parent
-    takes them, and ends the workers itself (`_stop`)."""
+    takes them, and ends the workers itself (`_stop`). On Linux the kernel also kills it
+    when the parent is gone, so that no race between a signal and the pool's own
+    bookkeeping can leave a worker behind (one that ignores those signals, waiting on a
+    queue no one writes to, and holding the command's stderr open)."""
     for each in _SIGNALS:
         signal.signal(each, signal.SIG_IGN)
+    _die_with(parent)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
+
+
+PR_SET_PDEATHSIG = 1  # prctl(2): the signal a process gets when its parent ends
+
+
+def _die_with(parent: int | None) -> None:
+    """SIGKILL when the parent ends (Linux's prctl); elsewhere only `_stop` ends workers.
+    `parent`, when known, is checked after: it may have ended before the request."""
+    if not sys.platform.startswith("linux"):
+        return
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if parent is not None and os.getppid() != parent:
+        os._exit(1)
 
 
 @contextlib.contextmanager
@@ -145,10 +174,13 @@ def _signals_held() -> Iterator[None]:
             signal.raise_signal(held[0])
 
 
-def _stop(pool: ProcessPoolExecutor) -> None:
+def _stop(pool: ProcessPoolExecutor, started: list[multiprocessing.process.BaseProcess]) -> None:
     """The pool closed without waiting on work nobody will read: queued items cancelled,
-    the workers killed (they ignore the signals that end a command), then reaped."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())
+    the workers killed (they ignore the signals that end a command), then reaped. The
+    workers are those `started`, and any the pool still lists (its shutdown forgets
+    them)."""
+    listed = (getattr(pool, "_processes", None) or {}).values()
+    processes = list({id(p): p for p in (*started, *listed)}.values())
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         process.kill()
