@@ -52,14 +52,16 @@ bench: $(STAMP)
 		--json renders/scenario2-clearance-lyapunov-bench-physics-map.json
 
 # Physics maps: every cell of a 50 x 50 map of Scenario 2 as a 40 s MuJoCo run, both
-# variants and the trapped example (about 3 minutes on 2 cores), Scenario 3's (about 2
-# minutes more), and the CBF law's (a QP a step in Python: about 20 minutes more), beside
-# the kinematic map of the same cells.
+# variants and the trapped example (about 3 minutes on 2 cores), Scenario 3's and the
+# five-link example's (about 3 minutes more), and the CBF law's (a QP a step in Python:
+# about 20 minutes more), beside the kinematic map of the same cells.
 maps: $(STAMP)
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50 --avoidance clearance
 	$(PY) -m sim sweep models/examples/scenario2-trapped.toml --mode dynamic --grid 50
 	$(PY) -m sim sweep scenario3 --mode dynamic --grid 50 --avoidance clearance
+	$(PY) -m sim sweep models/examples/scenario2-five-links.toml --mode dynamic --grid 50 \
+		--avoidance clearance
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50 --avoidance clearance --law cbf
 
 # The kinematic maps and parameter sweeps (a few minutes on 2 cores).

@@ -126,3 +126,21 @@ def test_a_redundant_arms_posture_drifts_onto_a_barrier_once_its_hand_is_at_the_
         k = int(np.argmin(result.min_W[0]))
         assert result.names[k] == "p2_left_wall" and result.distance[0] < 0.1
         assert (result.min_W[0, k] < edge) == (t_final == 30.0)
+
+
+def test_the_judge_measures_the_newton_step_over_every_joint_of_five() -> None:
+    """A five-link start at rest is slow, so the judge takes its Newton step; |dq| is
+    over all five joints (np.hypot of five would fail, of three take the third as its
+    output). Far from the target and pulled by G it is neither reached nor trapped."""
+    from sim.common import MODELS_DIR
+    from sim.integrate.batch import states_at_rest
+    from sim.integrate.kinematic import split_state
+    from sim.integrate.options import BatchOptions
+    from sim.integrate.outcomes import MOVING, judge
+    from sim.scenario import load_scenario
+
+    s = load_scenario(str(MODELS_DIR / "examples" / "scenario2-five-links.toml"))
+    c = s.controller()
+    x = states_at_rest(s.geometry, np.array([s.theta0]))
+    p, q, w = split_state(x)
+    assert judge(c, x, c.evaluate(p, q, w).G, BatchOptions()).tolist() == [MOVING]

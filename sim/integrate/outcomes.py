@@ -201,7 +201,9 @@ def judge(
         tol = opts.reach_tolerance
         near = np.hypot(*(p - target).T) < tol
         reached = near & at_minimum & (np.hypot(*(settles_at - target).T) < tol)
-        trapped = ~near & minimum & (np.hypot(*dq.T) < opts.rest_angle)
+        # |dq| over every joint (np.hypot of more than two would take the third as `out`)
+        step = np.hypot(*dq.T) if dq.shape[1] == 2 else np.linalg.norm(dq, axis=1)
+        trapped = ~near & minimum & (step < opts.rest_angle)
     judged[slow[reached]] = REACHED
     judged[slow[trapped]] = TRAPPED
     return judged
