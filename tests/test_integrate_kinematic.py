@@ -121,17 +121,17 @@ def test_a_redundant_arms_posture_drifts_onto_a_barrier_once_its_hand_is_at_the_
 
     s = load_scenario(str(MODELS_DIR / "scenario3.toml")).with_variant("clearance")
     x0 = states_at_rest(s.geometry, np.radians([[9.9, 118.8, -90.0]]))
-    for t_final, edge in ((10.0, 1e-2), (30.0, 1e-6)):
-        result = integrate_batch(s.controller(), x0, BatchOptions(t_final=t_final, settle=False))
-        k = int(np.argmin(result.min_W[0]))
-        assert result.names[k] == "p2_left_wall" and result.distance[0] < 0.1
-        assert (result.min_W[0, k] < edge) == (t_final == 30.0)
+    early = integrate_batch(s.controller(), x0, BatchOptions(t_final=10.0, settle=False))
+    late = integrate_batch(s.controller(), x0, BatchOptions(t_final=30.0, settle=False))
+    k = late.names.index("p2_left_wall")
+    assert late.distance[0] < 1e-6 and int(np.argmin(late.min_W[0])) == k
+    assert early.min_W[0, k] > 1e-2 and late.min_W[0, k] < 1e-6
 
 
-def test_the_judge_measures_the_newton_step_over_every_joint_of_five() -> None:
-    """A five-link start at rest is slow, so the judge takes its Newton step; |dq| is
-    over all five joints (np.hypot of five would fail, of three take the third as its
-    output). Far from the target and pulled by G it is neither reached nor trapped."""
+def test_the_judge_takes_the_newton_step_of_a_five_link_state() -> None:
+    """A five-link start at rest is slow, so the judge takes its Newton step and its
+    length over the joints (np.hypot of five of them raised a TypeError). Far from the
+    target and by no minimum (H has a negative eigenvalue) it is moving."""
     from sim.common import MODELS_DIR
     from sim.integrate.batch import states_at_rest
     from sim.integrate.kinematic import split_state

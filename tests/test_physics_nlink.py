@@ -26,6 +26,7 @@ def test_scenario3s_target_is_out_of_the_paper_arms_reach_inside_the_rectangle()
     assert s.rectangle is not None
     p = np.array((s.target.x, s.target.y))
     r = float(np.hypot(*p))
+    assert r < 6.0  # within the 3 + 3 m arm's reach: its elbows exist
     along, across = p / 2, np.sqrt(9.0 - (r / 2) ** 2) * np.array((-p[1], p[0])) / r
     for elbow in (along + across, along - across):
         assert not (0 < elbow[0] < s.rectangle.a and 0 < elbow[1] < s.rectangle.b)

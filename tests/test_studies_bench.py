@@ -94,6 +94,8 @@ def test_the_map_benchmark_prints_its_targets_and_writes_its_figures(
         ["bench", "--avoidance", "clearance"],
         ["bench", "--map", "--physics-map"],
         ["bench", "--physics-map", "--grid", "3", "--workers", "1000"],
+        ["bench", "scenario3", "--physics-map", "--grid", "3"],
+        ["bench", "scenario3", "--laws"],
     ],
 )
 def test_a_benchmark_flag_it_does_not_use_is_one_line_and_exit_2(

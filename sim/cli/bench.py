@@ -75,6 +75,13 @@ def main(args: argparse.Namespace) -> int:
         if not (args.map or args.physics_map):
             raise OptionError("--avoidance: for --map and --physics-map only")
         scenario = scenario.with_variant(args.avoidance)
+    if (args.laws or args.physics_map) and scenario.geometry.joints != 2:
+        flag = "--laws" if args.laws else "--physics-map"
+        raise OptionError(
+            f"bench {flag} times a two-link arm (its QPs and its mujoco.batch way are "
+            f"written for two joints), {scenario.name} has {scenario.geometry.joints}; "
+            "allowed: a two-link scenario (the n-link loop: bench without a flag)"
+        )
     if args.laws:
         return _laws(scenario.with_variant("clearance"), args.json)
     if args.map:
