@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -103,16 +104,31 @@ def folder_snapshot(folder: Path) -> dict[str, bytes | str]:
 
 
 # A three-link arm of 2 + 2 + 2 m in Scenario 2's room, reaching for a target low in it.
-THREE_LINKS = {
-    "name": "three",
-    "description": "a generated three-link arm in Scenario 2's room",
-    "t_final": 40.0,
-    "arm": {"lengths": [2.0, 2.0, 2.0]},
-    "rectangle": {"a": 3.2, "b": 5.5},
-    "target": {"x": 1.0, "y": 1.0},
-    "initial": {"theta_deg": [80.0, -60.0, -100.0]},
-    "gains": {"alpha": [100.0, 100.0, 100.0]},
-}
+# A generated three-link arm in Scenario 2's room, as a scenario file (the commands' tests
+# write it) and as its document.
+THREE_LINKS_TOML = """
+name = "three"
+description = "a generated three-link arm in Scenario 2's room"
+t_final = 40.0
+
+[arm]
+lengths = [2.0, 2.0, 2.0]
+
+[rectangle]
+a = 3.2
+b = 5.5
+
+[target]
+x = 1.0
+y = 1.0
+
+[initial]
+theta_deg = [80.0, -60.0, -100.0]
+
+[gains]
+alpha = [100.0, 100.0, 100.0]
+"""
+THREE_LINKS = tomllib.loads(THREE_LINKS_TOML)
 
 
 def three_links(room: bool = True) -> Scenario:

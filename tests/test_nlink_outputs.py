@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import folder_snapshot
+from helpers import THREE_LINKS_TOML, folder_snapshot
 from sim.bench.physics import LINK_SCENARIOS, bench_dynamic
 from sim.cli import main
 from sim.physics.stress import Stress
@@ -20,28 +20,11 @@ from sim.scenario import Scenario, load_scenario
 from sim.studies.compare import compare
 from sim.studies.stress import parse_values, stress_at
 
-THREE = """name = "three"
-description = "Three links of 2 m in Scenario 2's room"
-t_final = 40.0
-[arm]
-lengths = [2.0, 2.0, 2.0]
-[rectangle]
-a = 3.2
-b = 5.5
-[target]
-x = 1.0
-y = 1.0
-[initial]
-theta_deg = [80.0, -60.0, -100.0]
-[gains]
-alpha = [100.0, 100.0, 100.0]
-"""
-
 
 @pytest.fixture
 def three(tmp_path: Path) -> Path:
     path = tmp_path / "three.toml"
-    path.write_text(THREE)
+    path.write_text(THREE_LINKS_TOML)
     return path
 
 

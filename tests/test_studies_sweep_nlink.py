@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from helpers import THREE_LINKS_TOML
 from sim import Scenario
 from sim.cli import main
 from sim.scenario import load_scenario
@@ -19,34 +20,11 @@ from sim.studies.sweep.domain import draw_starts, in_domain, joint_box
 from sim.studies.sweep.options import SweepOptions
 from sim.studies.sweep.roa import roa_map, roa_summary
 
-THREE_LINKS = """
-name = "three"
-description = "three links of 2 m in Scenario 2's room"
-t_final = 40.0
-
-[arm]
-lengths = [2.0, 2.0, 2.0]
-
-[rectangle]
-a = 3.2
-b = 5.5
-
-[target]
-x = 1.0
-y = 1.0
-
-[initial]
-theta_deg = [80.0, -60.0, -100.0]
-
-[gains]
-alpha = [100.0, 100.0, 100.0]
-"""
-
 
 @pytest.fixture(scope="module")
 def three_file(tmp_path_factory: pytest.TempPathFactory) -> str:
     path = tmp_path_factory.mktemp("three") / "three.toml"
-    path.write_text(THREE_LINKS)
+    path.write_text(THREE_LINKS_TOML)
     return str(path)
 
 

@@ -15,6 +15,7 @@ Cells are gathered in order, so the results do not depend on who ran them.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -187,6 +188,13 @@ def run_cell(
         stop=tr.stop,
         law_notes=physics.law_notes_json() or None,
     )
+
+
+def transitions(kinematic: Sequence[str], runs: Sequence[CellRun]) -> dict[str, int]:
+    """How often each kinematic outcome became each physics outcome for the same starts,
+    as "KINEMATIC -> PHYSICS": count, sorted by key."""
+    found = Counter(f"{k} -> {r.outcome}" for k, r in zip(kinematic, runs, strict=True))
+    return dict(sorted(found.items()))
 
 
 def law_note_counts(runs: Iterable[CellRun]) -> dict[str, int]:

@@ -18,7 +18,15 @@ from sim.common import Array, BoolArray
 from sim.outcome import LETTERS, OUTCOMES, legend
 from sim.outputs.report import project_path, versions
 from sim.scenario import Scenario
-from sim.studies.cells import JUDGED, REST_SPEED, Cell, CellRun, law_note_counts, run_cells
+from sim.studies.cells import (
+    JUDGED,
+    REST_SPEED,
+    Cell,
+    CellRun,
+    law_note_counts,
+    run_cells,
+    transitions,
+)
 from sim.studies.sweep.domain import DEFAULT_AXES, grid_configurations
 from sim.studies.sweep.options import Progress
 from sim.studies.sweep.roa import RoaMap, plane_json, roa_grid, rows_text
@@ -157,10 +165,6 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
         "versions": versions(),
     }
     if kinematic is not None:
-        verdicts: dict[str, int] = {}
-        for k, p in zip(kinematic.result.outcome_names(), runs, strict=True):
-            key = f"{k} -> {p.outcome}"
-            verdicts[key] = verdicts.get(key, 0) + 1
-        summary["kinematic_to_physics"] = dict(sorted(verdicts.items()))
+        summary["kinematic_to_physics"] = transitions(kinematic.result.outcome_names(), runs)
         summary["kinematic_counts"] = kinematic.result.counts()
     return summary

@@ -25,7 +25,7 @@ from sim.errors import ScenarioError
 from sim.integrate.outcomes import BatchResult
 from sim.outcome import KINEMATIC_OUTCOMES, OUTCOMES
 from sim.scenario import Scenario
-from sim.studies.cells import JUDGED, Cell, CellRun, run_cells
+from sim.studies.cells import JUDGED, Cell, CellRun, run_cells, transitions
 from sim.studies.sweep.domain import Draw, draw_starts, joint_box
 from sim.studies.sweep.header import summary_header
 from sim.studies.sweep.options import Progress, SweepOptions
@@ -122,10 +122,8 @@ class SampledMap:
             found = self.physics_shares() or {}
             summary["physics"] = {o: asdict(s) for o, s in found.items()}
             summary["physics_judged"] = JUDGED
-            verdicts: dict[str, int] = {}
-            for k, p in zip(self.kinematic.outcome_names(), self.physics, strict=True):
-                verdicts[f"{k} -> {p.outcome}"] = verdicts.get(f"{k} -> {p.outcome}", 0) + 1
-            summary["kinematic_to_physics"] = dict(sorted(verdicts.items()))
+            kinematic = self.kinematic.outcome_names()
+            summary["kinematic_to_physics"] = transitions(kinematic, self.physics)
             summary["physics_errors"] = [
                 {"start": i, "error": r.error} for i, r in enumerate(self.physics) if r.error
             ]
