@@ -23,7 +23,6 @@ from controller.avoidance import (
     paper_avoidance_functions,
 )
 from controller.kinematics import (
-    elbow_position,
     end_effector_jacobian,
     forward_kinematics,
     inverse_kinematics,
@@ -48,7 +47,6 @@ __all__ = [
     "Rectangle",
     "Target",
     "abs_joint_bound",
-    "elbow_position",
     "end_effector_half_plane",
     "end_effector_jacobian",
     "feature_names",

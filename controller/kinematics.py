@@ -66,11 +66,6 @@ def forward_kinematics(geometry: ArmGeometry, q: Array) -> Array:
     return link_ends(geometry, q)[..., -1, :]
 
 
-def elbow_position(geometry: ArmGeometry, q: Array) -> Array:
-    """Elbow position e = l1 (cos q1, sin q1), the far end of link 1 (..., 2) [m]."""
-    return link_ends(geometry, q)[..., 0, :]
-
-
 def end_effector_jacobian(geometry: ArmGeometry, p: Array, q: Array) -> Array:
     """dp/dq in the form of the paper's equation (2), J(p, q) (..., 2, n).
 
