@@ -57,9 +57,16 @@ from controller.avoidance import (
     affine_arrays,
     evaluate_groups,
 )
-from controller.compiled import affine_one, angles_one, feature_count, jacobian_one
+from controller.compiled import (
+    DISC_RADIUS,
+    affine_one,
+    angles_one,
+    feature_count,
+    jacobian_one,
+)
 from controller.kinematics import rows
 from controller.law import Command, ControlOutput
+from controller.obstacles import DiscAvoidance
 from controller.params import MAX_LINKS, ArmGeometry, ParameterError, Target, require_finite
 from controller.types import Array
 
@@ -112,6 +119,15 @@ class ApfGains:
     def rho(self, unit: str) -> float:
         """The influence distance of an avoidance function measured in `unit` [m or rad]."""
         return self.rho_m if unit == "m" else self.rho_rad
+
+    def level(self, f: AvoidanceFunction) -> float:
+        """Where f's influence ends, in f's own unit: `rho` for a distance or an angle;
+        for a disc's W = 1/2 (d^2 - R^2) (`controller.obstacles`), its value at a
+        clearance rho_m beyond R, 1/2 ((R + rho_m)^2 - R^2) [m^2]."""
+        if isinstance(f, DiscAvoidance):
+            R = f.row[DISC_RADIUS]
+            return 0.5 * ((R + self.rho_m) ** 2 - R**2)
+        return self.rho(getattr(f, "unit", "m"))
 
 
 def _require_gain(name: str, value: float, positive: bool) -> None:
@@ -202,7 +218,8 @@ class PotentialFieldLaw:
             table = (A.reshape(-1, feature_count(n)), offset)
         object.__setattr__(self, "_groups", groups)
         object.__setattr__(self, "_order", order)
-        object.__setattr__(self, "_rho", np.array([g.rho(u) for u in units], np.float64))
+        rho = [g.level(f) for f in self.functions]
+        object.__setattr__(self, "_rho", np.array(rho, np.float64))
         object.__setattr__(self, "_settings", np.array(settings, dtype=np.float64))
         object.__setattr__(self, "_table", table)
 
@@ -216,23 +233,23 @@ class PotentialFieldLaw:
         """False: the law asks what it asks; the motors clip at a limit."""
         return False
 
-    def affine_table(self) -> None:
+    def compiled_table(self) -> None:
         """None: the law runs in Python, so the physics loop takes its Python path."""
         return None
 
-    def avoidance(self, p: Array, q: Array) -> AvoidanceValue:
-        """W_i and their gradients at p (..., 2), q (..., n), in order (..., k)."""
+    def avoidance(self, p: Array, q: Array, t: float | Array = 0.0) -> AvoidanceValue:
+        """W_i and their gradients at p (..., 2), q (..., n) and time t, in order (..., k)."""
         if not self.functions:
             shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1])
             n = self.geometry.joints
             return AvoidanceValue(
                 np.zeros((*shape, 0)), np.zeros((*shape, 0, 2)), np.zeros((*shape, 0, n))
             )
-        return evaluate_groups(self._groups, self._order, p, q)
+        return evaluate_groups(self._groups, self._order, p, q, t)
 
-    def avoidance_values(self, p: Array, q: Array) -> Array:
-        """W_i at the given states (..., k)."""
-        return self.avoidance(p, q).value
+    def avoidance_values(self, p: Array, q: Array, t: float | Array = 0.0) -> Array:
+        """W_i at the given states and times (..., k)."""
+        return self.avoidance(p, q, t).value
 
     def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
         """u, G, V and the W_i at end-effector positions p, joint angles q and rates w.
@@ -243,21 +260,22 @@ class PotentialFieldLaw:
             p: End-effector position (..., 2) [m].
             q: Joint angles (..., n) [rad].
             w: Joint rates (..., n) [rad/s].
-            t: Time [s], not used: the law is autonomous.
+            t: Time [s], one or one per state: where moving obstacles are.
 
         Returns:
             u [rad/s^2], G = -(u + kd w), V = U_att + sum U_rep + 1/2 |w|^2 and the W_i.
         """
         shape = p.shape[:-1]  # broadcast_shapes costs more than the law on one state
-        if not p.shape[:-1] == q.shape[:-1] == w.shape[:-1]:
-            shape = np.broadcast_shapes(shape, q.shape[:-1], w.shape[:-1])
+        if not p.shape[:-1] == q.shape[:-1] == w.shape[:-1] or np.ndim(t):
+            shape = np.broadcast_shapes(shape, q.shape[:-1], w.shape[:-1], np.shape(t))
         n = self.geometry.joints
         P, Q, Wd = rows(p, shape, 2), rows(q, shape, n), rows(w, shape, n)
         r, k = P.shape[0], len(self.functions)
         W, GP, GQ = np.empty((r, k)), np.empty((r, k, 2)), np.empty((r, k, n))
         table = self._table
         if table is None:  # a user's avoidance function: evaluated by NumPy, then the law
-            av = self.avoidance(P, Q)
+            T = np.broadcast_to(np.asarray(t, np.float64), shape).reshape(-1)
+            av = self.avoidance(P, Q, T)
             W[:], GP[:], GQ[:] = av.value, av.grad_p, av.grad_q
             A, c = np.zeros((0, feature_count(n))), np.zeros(0)
         else:
@@ -273,14 +291,14 @@ class PotentialFieldLaw:
 
     def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
         """`evaluate`: the law computes u, V and W together."""
-        return self.evaluate(p, q, w)
+        return self.evaluate(p, q, w, t)
 
     def command(
         self, p: Array, q: Array, w: Array, torque: object = None, t: float = 0.0
     ) -> Command:
-        """u at one state (p (2,), q and w (n,)), as `evaluate` gives it (`torque`, `t`
-        not used)."""
-        return Command(self.evaluate(p, q, w).u)
+        """u at one state (p (2,), q and w (n,)) and time t, as `evaluate` gives it
+        (`torque` not used)."""
+        return Command(self.evaluate(p, q, w, t).u)
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -40,7 +40,7 @@ from controller.params import (
 )
 from controller.types import Array
 
-UNITS = ("m", "rad")  # what an avoidance function is measured in
+UNITS = ("m", "rad", "m^2")  # what an avoidance function is measured in (m^2: discs)
 
 
 def feature_names(n: int) -> tuple[str, ...]:
@@ -84,9 +84,15 @@ class AvoidanceFunction(ABC):
     description: str
     unit: str = "m"
 
+    @property
+    def moving(self) -> bool:
+        """Whether W depends on time (an obstacle that moves); False unless overridden."""
+        return False
+
     @abstractmethod
-    def evaluate(self, p: Array, q: Array) -> AvoidanceValue:
-        """W and its gradients at p (..., 2), q (..., n), as a group of one (k = 1)."""
+    def evaluate(self, p: Array, q: Array, t: float | Array = 0.0) -> AvoidanceValue:
+        """W and its gradients at p (..., 2), q (..., n) and time t [s] (one, or one per
+        state), as a group of one (k = 1)."""
 
     @classmethod
     def group_evaluator(cls, functions: Sequence[AvoidanceFunction]) -> GroupEvaluator:
@@ -96,13 +102,13 @@ class AvoidanceFunction(ABC):
         evaluated together (see `AffineAvoidance`) overrides this.
         """
 
-        def evaluate_all(p: Array, q: Array) -> AvoidanceValue:
-            return _stacked([f.evaluate(p, q) for f in functions])
+        def evaluate_all(p: Array, q: Array, t: float | Array = 0.0) -> AvoidanceValue:
+            return _stacked([f.evaluate(p, q, t) for f in functions])
 
         return evaluate_all
 
 
-GroupEvaluator = Callable[[Array, Array], AvoidanceValue]
+GroupEvaluator = Callable[[Array, Array, float | Array], AvoidanceValue]
 
 
 def _stacked(parts: Sequence[AvoidanceValue]) -> AvoidanceValue:
@@ -156,13 +162,17 @@ class AffineAvoidance(AvoidanceFunction):
         """Number of joints n of the arm the features are of."""
         return len(self.coefficients) // 4
 
-    def evaluate(self, p: Array, q: Array) -> AvoidanceValue:
-        return AffineAvoidance.group_evaluator([self])(p, q)
+    def evaluate(self, p: Array, q: Array, t: float | Array = 0.0) -> AvoidanceValue:
+        return AffineAvoidance.group_evaluator([self])(p, q, t)
 
     @classmethod
     def group_evaluator(cls, functions: Sequence[AvoidanceFunction]) -> GroupEvaluator:
         A, c = affine_arrays(functions)  # type: ignore[arg-type]
-        return lambda p, q: affine_values(A, c, p, q)
+
+        def evaluate_all(p: Array, q: Array, t: float | Array = 0.0) -> AvoidanceValue:
+            return affine_values(A, c, p, q)  # the affine functions do not move
+
+        return evaluate_all
 
 
 def affine_arrays(functions: Sequence[AffineAvoidance]) -> tuple[Array, Array]:
@@ -405,11 +415,16 @@ def paper_avoidance_functions(
 
 
 def evaluate_groups(
-    groups: Sequence[GroupEvaluator], order: Array | None, p: Array, q: Array
+    groups: Sequence[GroupEvaluator],
+    order: Array | None,
+    p: Array,
+    q: Array,
+    t: float | Array = 0.0,
 ) -> AvoidanceValue:
-    """The values of groups of avoidance functions at p, q, stacked and put back in the
-    order of the functions (`order` indexes the stacked ones; None: already in order)."""
-    parts = [evaluate(p, q) for evaluate in groups]
+    """The values of groups of avoidance functions at p, q and time t, stacked and put
+    back in the order of the functions (`order` indexes the stacked ones; None: already
+    in order)."""
+    parts = [evaluate(p, q, t) for evaluate in groups]
     value = parts[0] if len(parts) == 1 else _stacked(parts)
     if order is None:
         return value

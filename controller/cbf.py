@@ -193,7 +193,7 @@ class CbfFilter:
         """True: under a torque limit the QP takes the arm's M and b (torque rows)."""
         return True
 
-    def affine_table(self) -> None:
+    def compiled_table(self) -> None:
         """None: the QP runs in Python, so the physics loop takes its Python path."""
         return None
 
@@ -273,7 +273,7 @@ class CbfFilter:
         c = A[:, 0:2] @ pp - curvature
         return value.value, a, c
 
-    def avoidance_values(self, p: Array, q: Array) -> Array:
+    def avoidance_values(self, p: Array, q: Array, t: float | Array = 0.0) -> Array:
         """h_i = W_i at the given states (..., k)."""
         return affine_values(self._A, self._offset, p, q).value
 

@@ -145,6 +145,145 @@ def affine_one(
 
 
 @numba.njit(cache=True, error_model="numpy")
+def path_one(path: Array, t: float, c: Array) -> None:
+    """An obstacle's centre and its rates at time t (`controller.paths`): with path =
+    (a_x, a_y, v_x, v_y, r, omega, phase) and theta = omega t + phase,
+
+        c   = a + v t + r (cos theta, sin theta)
+        c'  = v + r omega (-sin theta, cos theta)
+        c'' = -r omega^2 (cos theta, sin theta)
+
+    Args:
+        path: The path's coefficients (7,).
+        t: Time [s].
+        c: Out: c, c', c'' (3, 2) [m, m/s, m/s^2].
+    """
+    theta = path[5] * t + path[6]
+    r, omega = path[4], path[5]
+    cos, sin = math.cos(theta), math.sin(theta)
+    c[0, 0] = path[0] + path[2] * t + r * cos
+    c[0, 1] = path[1] + path[3] * t + r * sin
+    c[1, 0] = path[2] - r * omega * sin
+    c[1, 1] = path[3] + r * omega * cos
+    c[2, 0] = -r * omega * omega * cos
+    c[2, 1] = -r * omega * omega * sin
+
+
+@numba.njit(cache=True, error_model="numpy")
+def path_rows(path: Array, T: Array, out: Array) -> None:
+    """`path_one` at times T (r,) into out (r, 3, 2)."""
+    for j in range(T.shape[0]):
+        path_one(path, T[j], out[j])
+
+
+# Columns of a disc's row in the table D of `disc_one`: the link (counted from 0), the
+# radius the link's axis must keep from the centre, then the path's seven coefficients.
+DISC_LINK, DISC_RADIUS, DISC_PATH = 0, 1, 2
+DISC_COLUMNS = 9
+
+
+@numba.njit(cache=True, error_model="numpy")
+def nearest_one(lengths: Array, ends: Array, k: int, c: Array, out: Array) -> float:
+    """The point of link k (from 0) nearest c: s* = x_k + s (x_(k+1) - x_k), with the
+    segment parameter s = (c - x_k) . d / |d|^2 clamped to [0, 1], d = x_(k+1) - x_k,
+    x_0 the shoulder; returns s.
+
+    Args:
+        lengths: Link lengths (n,) [m].
+        ends: `ends_one` of the joint angles (n, 2) [m].
+        k: The link, counted from 0.
+        c: The point (2,) [m].
+        out: Out: s* (2,) [m].
+    """
+    x0 = 0.0 if k == 0 else ends[k - 1, 0]
+    y0 = 0.0 if k == 0 else ends[k - 1, 1]
+    dx, dy = ends[k, 0] - x0, ends[k, 1] - y0
+    s = ((c[0] - x0) * dx + (c[1] - y0) * dy) / (lengths[k] * lengths[k])
+    s = min(max(s, 0.0), 1.0)
+    out[0], out[1] = x0 + s * dx, y0 + s * dy
+    return s
+
+
+@numba.njit(cache=True, error_model="numpy")
+def disc_one(
+    D: Array, lengths: Array, ends: Array, t: float, W: Array, gp: Array, gq: Array, wt: Array
+) -> None:
+    """W, its gradients and dW/dt of the discs of D at one state and time t.
+
+    For link k from x_k to x_(k+1), a disc of centre c(t) and the radius R of its row
+    (the disc's, plus the link's radius and a gap in the clearance variant), with s* the
+    point of the link nearest c (`nearest_one`) and r = c - s*:
+
+        W       = 1/2 (|r|^2 - R^2)
+        dW/dq_m = -r . perp(s* - j_m)   for the joints m <= k (j_m the joint's position,
+                                          perp(x, y) = (-y, x)), 0 beyond
+        dW/dp   = 0                     (W depends on the links, not the carried p)
+        dW/dt   = r . c'                (at fixed q)
+
+    The nearest point's own motion drops out of the derivatives (it minimises |r|, or
+    sits at an end where it does not move along the link), so W is C^1; its second
+    derivatives jump where s* reaches a link's end.
+
+    Args:
+        D: Disc rows (k, 9): link, R [m], path (`path_one`).
+        lengths: Link lengths (n,) [m].
+        ends: `ends_one` of the joint angles (n, 2) [m].
+        t: Time [s].
+        W: Out: values (k,) [m^2].
+        gp: Out: dW/dp (k, 2).
+        gq: Out: dW/dq (k, n).
+        wt: Out: dW/dt (k,).
+    """
+    n = lengths.shape[0]
+    c, near = np.empty((3, 2)), np.empty(2)
+    for i in range(D.shape[0]):
+        k = int(D[i, DISC_LINK])
+        path_one(D[i, DISC_PATH:], t, c)
+        nearest_one(lengths, ends, k, c[0], near)
+        rx, ry = c[0, 0] - near[0], c[0, 1] - near[1]
+        W[i] = 0.5 * (rx * rx + ry * ry - D[i, DISC_RADIUS] * D[i, DISC_RADIUS])
+        gp[i, 0] = gp[i, 1] = 0.0
+        for m in range(n):
+            if m > k:
+                gq[i, m] = 0.0
+                continue
+            jx = 0.0 if m == 0 else ends[m - 1, 0]
+            jy = 0.0 if m == 0 else ends[m - 1, 1]
+            gq[i, m] = -(rx * -(near[1] - jy) + ry * (near[0] - jx))
+        wt[i] = rx * c[1, 0] + ry * c[1, 1]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def avoidance_one(
+    A: Array,
+    c: Array,
+    D: Array,
+    lengths: Array,
+    p: Array,
+    q: Array,
+    t: float,
+    trig: Array,
+    ends: Array,
+    W: Array,
+    gp: Array,
+    gq: Array,
+    wt: Array,
+) -> None:
+    """Every compiled avoidance function at one state: the affine ones (`affine_one`,
+    A (ka, 4n), c (ka,)) into W[:ka], then the discs (`disc_one`, D (kd, 9)) after them.
+
+    Args:
+        ends: Work space: the links' far ends (n, 2), computed here when there are discs.
+        wt: Out: dW/dt of the discs (kd,).
+    """
+    ka = A.shape[0]
+    affine_one(A, c, p, q, trig, W[:ka], gp[:ka], gq[:ka])
+    if D.shape[0]:
+        ends_one(lengths, trig, ends)
+        disc_one(D, lengths, ends, t, W[ka:], gp[ka:], gq[ka:], wt)
+
+
+@numba.njit(cache=True, error_model="numpy")
 def law(
     p: Array,
     q: Array,
@@ -231,33 +370,50 @@ def affine_rows(A: Array, c: Array, P: Array, Q: Array, W: Array, GP: Array, GQ:
 
 
 @numba.njit(cache=True, error_model="numpy")
+def disc_rows(
+    D: Array, lengths: Array, Q: Array, T: Array, W: Array, GQ: Array, WT: Array
+) -> None:
+    """`disc_one` at r states Q (r, n), times T (r,) into W (r, k), GQ (r, k, n), WT (r, k)."""
+    n = Q.shape[1]
+    trig, ends, gp = np.empty((n, 2)), np.empty((n, 2)), np.empty((D.shape[0], 2))
+    for j in range(Q.shape[0]):
+        angles_one(Q[j], trig)
+        ends_one(lengths, trig, ends)
+        disc_one(D, lengths, ends, T[j], W[j], gp, GQ[j], WT[j])
+
+
+@numba.njit(cache=True, error_model="numpy")
 def law_rows(
     P: Array,
     Q: Array,
     Wd: Array,
+    T: Array,
     gains: Array,
     beta: Array,
     A: Array,
     c: Array,
-    affine: bool,
+    D: Array,
+    compiled: bool,
     W: Array,
     GP: Array,
     GQ: Array,
     out: Array,
     V: Array,
 ) -> None:
-    """`law` at r states (P (r, 2), Q and Wd: joint angles and rates (r, n)).
+    """`law` at r states (P (r, 2), Q and Wd: joint angles and rates (r, n), times T (r,)).
 
-    With `affine`, the avoidance values and gradients are computed here from A, c into
-    W, GP, GQ; otherwise they are read from them (the caller evaluated its own functions).
-    `out` (r, 2n) receives (u, G) and V (r,) the Lyapunov function.
+    With `compiled`, the avoidance values and gradients are computed here from A, c and
+    D (`avoidance_one`) into W, GP, GQ; otherwise they are read from them (the caller
+    evaluated its own functions). `out` (r, 2n) receives (u, G) and V (r,) the Lyapunov
+    function.
     """
     n = Q.shape[1]
-    trig, J = np.empty((n, 2)), np.empty((2, n))
+    trig, ends, J, wt = np.empty((n, 2)), np.empty((n, 2)), np.empty((2, n)), np.empty(D.shape[0])
+    lengths = gains[2 + n : 2 + 2 * n]
     for j in range(P.shape[0]):
         angles_one(Q[j], trig)
-        if affine:
-            affine_one(A, c, P[j], Q[j], trig, W[j], GP[j], GQ[j])
+        if compiled:
+            avoidance_one(A, c, D, lengths, P[j], Q[j], T[j], trig, ends, W[j], GP[j], GQ[j], wt)
         V[j] = law(P[j], Q[j], Wd[j], gains, beta, trig, W[j], GP[j], GQ[j], J, out[j])
 
 
@@ -273,11 +429,13 @@ def law_rows_parallel(
     P: Array,
     Q: Array,
     Wd: Array,
+    T: Array,
     gains: Array,
     beta: Array,
     A: Array,
     c: Array,
-    affine: bool,
+    D: Array,
+    compiled: bool,
     W: Array,
     GP: Array,
     GQ: Array,
@@ -293,11 +451,13 @@ def law_rows_parallel(
             P[lo:hi],
             Q[lo:hi],
             Wd[lo:hi],
+            T[lo:hi],
             gains,
             beta,
             A,
             c,
-            affine,
+            D,
+            compiled,
             W[lo:hi],
             GP[lo:hi],
             GQ[lo:hi],

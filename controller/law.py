@@ -61,6 +61,26 @@ class Command:
     note: str | None = None
 
 
+@dataclass(frozen=True)
+class LawTable:
+    """A law as arrays for compiled code (`controller.compiled.law_rows`, and the physics
+    loop `sim.physics.compiled.advance`), when every avoidance function is compiled.
+
+    Attributes:
+        A: Coefficients of the affine functions, first in term order (ka, 4n).
+        c: Their offsets (ka,).
+        D: Rows of the disc functions, after them (kd, 9) (`controller.compiled.disc_one`).
+        beta: Control parameters (ka + kd,).
+        gains: (target x [m], target y [m], alpha_1..alpha_n [1/s], l_1..l_n [m]).
+    """
+
+    A: Array
+    c: Array
+    D: Array
+    beta: Array
+    gains: Array
+
+
 class ControlLaw(Protocol):
     """u(p, q, w) and the avoidance values it keeps positive."""
 
@@ -84,8 +104,8 @@ class ControlLaw(Protocol):
         """Whether `command` wants the arm's dynamics (`TorqueBounds`) under a limit."""
         ...
 
-    def avoidance_values(self, p: Array, q: Array) -> Array:
-        """The avoidance values at p (..., 2), q (..., n) (..., k)."""
+    def avoidance_values(self, p: Array, q: Array, t: float | Array = 0.0) -> Array:
+        """The avoidance values at p (..., 2), q (..., n) and time t [s] (..., k)."""
         ...
 
     def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
@@ -105,6 +125,6 @@ class ControlLaw(Protocol):
         takes them."""
         ...
 
-    def affine_table(self) -> tuple[Array, Array, Array, Array] | None:
+    def compiled_table(self) -> LawTable | None:
         """The law as arrays for the compiled loop, or None for the Python loop."""
         ...

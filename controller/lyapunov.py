@@ -32,9 +32,16 @@ from controller.avoidance import (
     affine_arrays,
     evaluate_groups,
 )
-from controller.compiled import PARALLEL_FROM, feature_count, law_rows, law_rows_parallel
+from controller.compiled import (
+    DISC_COLUMNS,
+    PARALLEL_FROM,
+    feature_count,
+    law_rows,
+    law_rows_parallel,
+)
 from controller.kinematics import rows
-from controller.law import Command, ControlOutput
+from controller.law import Command, ControlOutput, LawTable
+from controller.obstacles import DiscAvoidance, disc_table
 from controller.params import ArmGeometry, Gains, ParameterError, Target, require_positive
 from controller.types import Array
 
@@ -76,7 +83,7 @@ class LyapunovController:
     _alpha: Array = field(init=False, repr=False, compare=False)
     _target: Array = field(init=False, repr=False, compare=False)
     _gains: Array = field(init=False, repr=False, compare=False)
-    _table: tuple[Array, Array] | None = field(init=False, repr=False, compare=False)
+    _table: LawTable | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         names = [t.function.name for t in self.terms]
@@ -89,7 +96,7 @@ class LyapunovController:
             )
         for term in self.terms:
             f = term.function
-            if isinstance(f, AffineAvoidance) and f.joints != n:
+            if isinstance(f, AffineAvoidance | DiscAvoidance) and f.joints != n:
                 raise ParameterError(
                     f"avoidance function {f.name} is of an arm of {f.joints} joints, the "
                     f"arm has {n}"
@@ -114,41 +121,39 @@ class LyapunovController:
             "_gains",
             np.array((*self._target, *self._alpha, *self.geometry.lengths), dtype=np.float64),
         )
-        object.__setattr__(self, "_table", self._affine_arrays())
+        object.__setattr__(self, "_table", self._compiled_table())
 
     @property
     def names(self) -> tuple[str, ...]:
         """Names of the avoidance functions, in term order."""
         return tuple(t.function.name for t in self.terms)
 
-    def affine_table(self) -> tuple[Array, Array, Array, Array] | None:
-        """The law as arrays for compiled code, when every avoidance function is affine.
+    def compiled_table(self) -> LawTable | None:
+        """The law as arrays for compiled code, when it can be compiled: every avoidance
+        function an `AffineAvoidance` or a `DiscAvoidance`, the affine ones first (as
+        `Scenario.controller` orders them); None otherwise (a user's subclass, which only
+        the NumPy path evaluates)."""
+        return self._table
 
-        Returns:
-            A (k, 4n) and c (k,) of the functions in term order, beta (k,) and
-            (target x, target y, alpha_1..alpha_n, l_1..l_n), the `gains` of
-            `controller.compiled.law`; None when some function is not an
-            `AffineAvoidance` (a user's subclass), which only the NumPy path evaluates.
-        """
-        if self._table is None:
-            return None
-        return self._table[0], self._table[1], self._beta, self._gains
-
-    def _affine_arrays(self) -> tuple[Array, Array] | None:
+    def _compiled_table(self) -> LawTable | None:
         functions = [t.function for t in self.terms]
-        # A subclass may override `evaluate`: only the class itself is its coefficients.
+        # A subclass may override `evaluate`: only the classes themselves are their tables.
         affine = [f for f in functions if type(f) is AffineAvoidance]
-        if len(affine) != len(functions):
+        discs = [f for f in functions if type(f) is DiscAvoidance]
+        if functions != [*affine, *discs]:
             return None
-        return affine_arrays(affine)
+        A, c = affine_arrays(affine)
+        A = A.reshape(-1, feature_count(self.geometry.joints))
+        D = disc_table(discs) if discs else np.zeros((0, DISC_COLUMNS))
+        return LawTable(A, c, D, self._beta, self._gains)
 
-    def avoidance(self, p: Array, q: Array) -> AvoidanceValue:
-        """W_i and their gradients at the given states, in term order (..., k)."""
-        return evaluate_groups(self._groups, self._order, p, q)
+    def avoidance(self, p: Array, q: Array, t: float | Array = 0.0) -> AvoidanceValue:
+        """W_i and their gradients at the given states and times, in term order (..., k)."""
+        return evaluate_groups(self._groups, self._order, p, q, t)
 
-    def avoidance_values(self, p: Array, q: Array) -> Array:
-        """W_i at the given states (..., k)."""
-        return self.avoidance(p, q).value
+    def avoidance_values(self, p: Array, q: Array, t: float | Array = 0.0) -> Array:
+        """W_i at the given states and times (..., k)."""
+        return self.avoidance(p, q, t).value
 
     @property
     def uses_dynamics(self) -> bool:
@@ -157,14 +162,14 @@ class LyapunovController:
 
     def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
         """`evaluate`: the paper's law computes u, V and W together."""
-        return self.evaluate(p, q, w)
+        return self.evaluate(p, q, w, t)
 
     def command(
         self, p: Array, q: Array, w: Array, torque: object = None, t: float = 0.0
     ) -> Command:
-        """u at one state (p (2,), q and w (n,)), as `evaluate` gives it (`torque` is not
-        used)."""
-        return Command(self.evaluate(p, q, w).u)
+        """u at one state (p (2,), q and w (n,)) and time t, as `evaluate` gives it
+        (`torque` is not used)."""
+        return Command(self.evaluate(p, q, w, t).u)
 
     def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
         """u, G, V and the W_i at end-effector positions p, joint angles q and rates w.
@@ -175,24 +180,27 @@ class LyapunovController:
             p: End-effector position (..., 2) [m].
             q: Joint angles (..., n) [rad].
             w: Joint rates (..., n) [rad/s].
+            t: Time [s], one or one per state: where moving obstacles are.
 
         Returns:
             The control and the quantities it was computed from.
         """
-        shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1], w.shape[:-1])
+        shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1], w.shape[:-1], np.shape(t))
         n = self.geometry.joints
         P, Q, Wd = rows(p, shape, 2), rows(q, shape, n), rows(w, shape, n)
+        T = np.ascontiguousarray(np.broadcast_to(np.asarray(t, np.float64), shape)).reshape(-1)
         r, k = P.shape[0], len(self.terms)
         W, GP, GQ = np.empty((r, k)), np.empty((r, k, 2)), np.empty((r, k, n))
         table = self._table
         if table is None:  # a user's avoidance function: evaluated by NumPy, then the law
-            av = self.avoidance(P, Q)
+            av = self.avoidance(P, Q, T)
             W[:], GP[:], GQ[:] = av.value, av.grad_p, av.grad_q
-            A, c = np.zeros((0, feature_count(n))), np.zeros(0)
+            A, c, D = np.zeros((0, feature_count(n))), np.zeros(0), np.zeros((0, DISC_COLUMNS))
         else:
-            A, c = table[0], table[1]
+            A, c, D = table.A, table.c, table.D
         out, V = np.empty((r, 2 * n)), np.empty(r)
-        args = (P, Q, Wd, self._gains, self._beta, A, c, table is not None, W, GP, GQ, out, V)
+        compiled = table is not None
+        args = (P, Q, Wd, T, self._gains, self._beta, A, c, D, compiled, W, GP, GQ, out, V)
         if r >= PARALLEL_FROM:
             law_rows_parallel(*args, numba.get_num_threads())
         else:

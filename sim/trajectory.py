@@ -102,6 +102,9 @@ class Trajectory:
         saturated_steps: Steps at which a motor could not give the torque asked for.
         law_notes: What the law had to give up (a CBF QP without its torque rows, or with
             no answer), each with its number of control updates and the first time [s].
+        mocap_names: The moving obstacles of a dynamic run, in `mocap_positions` order.
+        mocap_positions: Where MuJoCo had each moving obstacle at each sample (n, m, 2)
+            [m], dynamic runs only.
     """
 
     t: Array
@@ -121,6 +124,8 @@ class Trajectory:
     min_clearance: dict[str, float] = field(default_factory=dict)
     saturated_steps: int = 0
     law_notes: dict[str, tuple[int, float]] = field(default_factory=dict)
+    mocap_names: tuple[str, ...] = ()
+    mocap_positions: Array | None = None
 
     def distance(self, target: tuple[float, float]) -> Array:
         """End-effector distance to the target at each sample [m]."""

@@ -26,7 +26,7 @@ class BlindRoof(AvoidanceFunction):
     name = "blind_roof"
     description = "a roof at y = 5 whose repulsion the controller does not see"
 
-    def evaluate(self, p: np.ndarray, q: np.ndarray) -> AvoidanceValue:
+    def evaluate(self, p: np.ndarray, q: np.ndarray, t: float = 0.0) -> AvoidanceValue:
         value = (5.0 - p[..., 1])[..., None]
         zero = np.zeros((*p.shape[:-1], 1, 2))
         return AvoidanceValue(value, zero, zero)

@@ -76,9 +76,9 @@ def test_the_compiled_law_on_one_state_and_on_batches_is_the_closed_form(
     x = np.tile(x, (n // len(x) + 1, 1))[:n] if n >= len(x) else x[:n]
     beta_t = tuple(dict(scenario2.beta).values())
     ref = scenario2_G(x, (2.2, 5.2), 3.0, 3.0, 3.2, 5.5, beta_t)
-    table = c.affine_table()
+    table = c.compiled_table()
     assert table is not None
-    A, c_, beta, gains = table
+    A, c_, beta, gains = table.A, table.c, table.beta, table.gains
     k = len(beta)
     one = np.empty((len(x), 2))
     W, gp, gq, out = np.empty(k), np.empty((k, 2)), np.empty((k, 2)), np.empty(4)
@@ -175,7 +175,7 @@ class CircleAroundPoint:
     name = "disc"
     description = "end-effector outside a disc of radius 0.5 at (1, 4)"
 
-    def evaluate(self, p: np.ndarray, q: np.ndarray) -> AvoidanceValue:
+    def evaluate(self, p: np.ndarray, q: np.ndarray, t: float = 0.0) -> AvoidanceValue:
         d = p - (1.0, 4.0)
         value = np.einsum("...i,...i->...", d, d) - 0.25
         return AvoidanceValue(

@@ -161,7 +161,7 @@ class Disc(AvoidanceFunction):
     name = "disc"
     description = "end-effector outside a disc of radius 0.5 at (1, 4)"
 
-    def evaluate(self, p: np.ndarray, q: np.ndarray) -> AvoidanceValue:
+    def evaluate(self, p: np.ndarray, q: np.ndarray, t: float = 0.0) -> AvoidanceValue:
         d = p - (1.0, 4.0)
         value = np.einsum("...i,...i->...", d, d) - 0.25
         return AvoidanceValue(

@@ -94,7 +94,7 @@ def test_a_users_own_avoidance_function_is_evaluated_in_python(scenario2: Scenar
     s = scenario2.with_variant("clearance")
     controller = s.controller()
     roof = replace(controller, terms=(*controller.terms, AvoidanceTerm(BlindRoof(), 1e-3)))
-    assert roof.affine_table() is None
+    assert roof.compiled_table() is None
     tr = simulate_dynamic(s, roof, 0.5, DynamicOptions())
     assert tr.stop is None and "blind_roof" in tr.min_W
 

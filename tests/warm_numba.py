@@ -34,11 +34,11 @@ def physics() -> None:
     addresses = np.array([model._address, data._address], np.uint64)
     compiled.replay(addresses, data.ctrl, np.zeros((1, 2)))
     controller = scenario.controller()
-    table = controller.affine_table()
+    table = controller.compiled_table()
     assert table is not None
-    A, c, beta, gains = table
     states = np.array([[1.0, 1.0, 0.0, 0.0]])
-    _law_each(states, gains, A, c, beta, np.array(controller.geometry.lengths))
+    lengths = np.array(controller.geometry.lengths)
+    _law_each(states, table.gains, table.A, table.c, table.D, table.beta, lengths)
 
 
 def law() -> None:

@@ -18,7 +18,7 @@ import numba
 import numpy as np
 
 from controller import forward_kinematics
-from controller.compiled import affine_one, angles_one, ends_one, law
+from controller.compiled import angles_one, avoidance_one, ends_one, law
 from controller.law import ControlLaw
 from sim.bench import qp_solvers
 from sim.bench.results import (
@@ -50,18 +50,19 @@ def _fastest(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, flo
 
 @numba.njit(cache=True, error_model="numpy")
 def _law_each(
-    states: Array, table: Array, A: Array, c: Array, beta: Array, lengths: Array
+    states: Array, table: Array, A: Array, c: Array, D: Array, beta: Array, lengths: Array
 ) -> float:
-    """The compiled law at each state (q, w) (r, 2n) in turn, as the physics loop calls it."""
+    """The compiled law at each state (q, w) (r, 2n) in turn, as the physics loop calls it
+    (at t = 0)."""
     k, n = beta.shape[0], lengths.shape[0]
-    W, gp, gq = np.empty(k), np.empty((k, 2)), np.empty((k, n))
+    W, gp, gq, wt = np.empty(k), np.empty((k, 2)), np.empty((k, n)), np.empty(D.shape[0])
     out, trig, ends, J = np.empty(2 * n), np.empty((n, 2)), np.empty((n, 2)), np.empty((2, n))
     total = 0.0
     for x in states:
         q, w = x[:n], x[n:]
         angles_one(q, trig)
         ends_one(lengths, trig, ends)
-        affine_one(A, c, ends[n - 1], q, trig, W, gp, gq)
+        avoidance_one(A, c, D, lengths, ends[n - 1], q, 0.0, trig, ends, W, gp, gq, wt)
         total += law(ends[n - 1], q, w, table, beta, trig, W, gp, gq, J, out)
     return total
 
@@ -84,10 +85,9 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
     """
     options = DynamicOptions(dt=scenario.dt)
     controller = scenario.controller()
-    table = controller.affine_table()
+    table = controller.compiled_table()
     if table is None:
-        raise OptionError("the benchmark needs a law whose avoidance functions are affine")
-    A, c, beta, gains = table
+        raise OptionError("the benchmark needs a law whose avoidance functions are compiled")
     n = round(t_final / options.dt)
     reference = simulate_dynamic(
         scenario, controller, t_final, DynamicOptions(dt=options.dt, output_step=options.dt)
@@ -118,7 +118,8 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
         _law_in_python(scenario, controller, t_final, options)
 
     def control_law() -> None:
-        _law_each(states, gains, A, c, beta, np.array(geometry.lengths))
+        lengths = np.array(geometry.lengths)
+        _law_each(states, table.gains, table.A, table.c, table.D, table.beta, lengths)
 
     j = geometry.joints  # a state is (q, w), j values each
 

@@ -169,13 +169,13 @@ class FileLaw:
         """Whether the user's `acceleration` takes the dynamics as a fourth argument."""
         return bool(getattr(self.law, "uses_dynamics", False))
 
-    def affine_table(self) -> None:
+    def compiled_table(self) -> None:
         """None: numba cannot call the user's code, so the loops take the Python path."""
         return None
 
-    def avoidance_values(self, p: Array, q: Array, t: float = 0.0) -> Array:
+    def avoidance_values(self, p: Array, q: Array, t: float | Array = 0.0) -> Array:
         """The law's barriers at q (2,) (zero rates), or an empty array."""
-        return self._barriers(t, q, np.zeros_like(q))
+        return self._barriers(float(t), q, np.zeros_like(q))
 
     def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
         """The energy V and the barriers at one state; u is NaN (it comes from `command`)."""

@@ -43,7 +43,7 @@ import numba
 import numpy as np
 from numba import types
 
-from controller.compiled import affine_one, angles_one, ends_one, law
+from controller.compiled import angles_one, avoidance_one, ends_one, law, path_one
 from sim.common import Array
 
 # MuJoCo versions whose mj_step1, mj_step2, mj_step and mj_inverse were checked to be
@@ -110,7 +110,10 @@ def advance(
     table: Array,
     A: Array,
     c: Array,
+    D: Array,
     beta: Array,
+    mocap_pos: Array,
+    mocap_paths: Array,
     settings: Array,
     flags: np.ndarray,
     limit: Array,
@@ -126,21 +129,25 @@ def advance(
     W: Array,
     gp: Array,
     gq: Array,
+    wt: Array,
     out: Array,
     samples: Array,
     sample_W: Array,
     sample_clearance: Array,
+    sample_mocap: Array,
 ) -> int:
     """Steps k = ints[K] .. n_steps of the closed loop, until done or Python must act.
 
     The loop's semantics, for every law and an arm of any number n of joints: at each
-    step, the state after mj_step1; W and V of that true state (a stop if some W_i <= 0
+    step t_k = k dt, the moving obstacles (mocap bodies) put where their paths are at
+    t_k; the state after mj_step1; W and V of that true state (a stop if some W_i <= 0
     or V is not finite; a MuJoCo warning checked at sample steps); at each control
     update, the measured state (the true one plus its row of `noise`), u of the law at
     it, qacc = u on the controller's data, mj_inverse, the torques clipped to the limits
     and held until the next update; the sample; mj_step2 (mj_step for RK4).
 
-    A compiled law (flags[8] = 0) is evaluated here from its affine table. For a law
+    A compiled law (flags[8] = 0) is evaluated here from its table (affine and disc
+    functions, `controller.compiled.avoidance_one`, the discs where they are at t_k). For a law
     numba cannot call (flags[8] = 1) Python evaluates it, at two hand-backs: after
     mj_step1 (`PAUSE`, phase OBSERVED) it writes W (k,) and V (scratch[2]) of the true
     state; at a control update (`COMMAND`, phase COMMANDED) it reads the measured state
@@ -160,9 +167,12 @@ def advance(
         dofs: DOF of each motor's joint (n,).
         gear: Each motor's gear (n,).
         table: (target x, target y, alpha (n), lengths (n)) of a compiled law.
-        A: Affine avoidance coefficients (k, 4n) of a compiled law.
-        c: Affine avoidance offsets (k,).
-        beta: Control parameters (k,).
+        A: Affine avoidance coefficients (ka, 4n) of a compiled law.
+        c: Affine avoidance offsets (ka,).
+        D: Disc avoidance rows (kd, 9) of a compiled law, after the affine ones.
+        beta: Control parameters (k,), k = ka + kd.
+        mocap_pos: The plant's mocap body positions (mocaps, 3) [m] (a view of MjData).
+        mocap_paths: The path of each mocap body (mocaps, 7) (`controller.paths`).
         settings: (dt [s], contact watch threshold [m], l_1..l_n [m]).
         flags: (n_steps, stride, control_every, rk4, limited, noisy, pause_each_step,
             steps_per_call, law_in_python).
@@ -182,10 +192,12 @@ def advance(
         W: Work space and, on return, W at step K (k,).
         gp: Work space (k, 2).
         gq: Work space (k, n).
+        wt: Work space (kd,).
         out: Work space and, on return, (u, G) at step K (2n,).
         samples: Out: per sample (t, p, q, w, V, tau) (rows, 4 + 3n).
         sample_W: Out: W per sample (rows, k).
         sample_clearance: Out: clearance per sample (rows, m).
+        sample_mocap: Out: each mocap body's (x, y) per sample (rows, mocaps, 2) [m].
 
     Returns:
         DONE (k reached n_steps, sampled), PAUSE (in phase OBSERVED: Python records
@@ -201,6 +213,7 @@ def advance(
     rk4, limited, noisy, pause_each_step = flags[3] != 0, flags[4] != 0, flags[5] != 0, flags[6]
     in_python = flags[8] != 0
     p, true_trig, measured_trig = scratch[0:2], trig[0], trig[1]
+    centre = np.empty((3, 2))
     k = ints[K]
     stop_at = k + flags[7]
     while True:
@@ -209,6 +222,9 @@ def advance(
             if k >= stop_at:
                 ints[K] = k
                 return PAUSE
+            for i in range(mocap_paths.shape[0]):
+                path_one(mocap_paths[i], k * dt, centre)
+                mocap_pos[i, 0], mocap_pos[i, 1] = centre[0, 0], centre[0, 1]
             _step1(m, d)
             nearest = np.inf
             for i in range(sensordata.shape[0]):
@@ -225,7 +241,7 @@ def advance(
             for i in range(sensordata.shape[0]):
                 min_clearance[i] = min(min_clearance[i], sensordata[i])
             if not in_python:
-                affine_one(A, c, p, qpos, true_trig, W, gp, gq)
+                avoidance_one(A, c, D, lengths, p, qpos, k * dt, true_trig, ends, W, gp, gq, wt)
                 scratch[2] = law(p, qpos, qvel, table, beta, true_trig, W, gp, gq, J, out)
             smallest = np.inf
             for i in range(W.shape[0]):
@@ -254,7 +270,21 @@ def advance(
                     angles_one(iqpos, measured_trig)
                     ends_one(lengths, measured_trig, ends)
                     measured_p = ends[n - 1]
-                    affine_one(A, c, measured_p, iqpos, measured_trig, W, gp, gq)
+                    avoidance_one(
+                        A,
+                        c,
+                        D,
+                        lengths,
+                        measured_p,
+                        iqpos,
+                        k * dt,
+                        measured_trig,
+                        ends,
+                        W,
+                        gp,
+                        gq,
+                        wt,
+                    )
                     law(measured_p, iqpos, iqvel, table, beta, measured_trig, W, gp, gq, J, out)
         ints[PHASE] = STEPPING
         if control:
@@ -281,9 +311,14 @@ def advance(
                 for i in range(W.shape[0]):
                     sample_W[row, i] = W[i]
             else:  # W at the true state: a noisy update reused W for the measured one
-                affine_one(A, c, p, qpos, true_trig, sample_W[row], gp, gq)
+                avoidance_one(
+                    A, c, D, lengths, p, qpos, k * dt, true_trig, ends, sample_W[row], gp, gq, wt
+                )
             for i in range(sensordata.shape[0]):
                 sample_clearance[row, i] = sensordata[i]
+            for i in range(mocap_paths.shape[0]):
+                sample_mocap[row, i, 0] = mocap_pos[i, 0]
+                sample_mocap[row, i, 1] = mocap_pos[i, 1]
             ints[SAMPLES] = row + 1
         if k == n_steps:
             return DONE

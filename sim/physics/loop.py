@@ -17,7 +17,8 @@ import mujoco
 import numpy as np
 
 from controller import forward_kinematics
-from controller.law import ControlLaw, TorqueBounds
+from controller.compiled import DISC_COLUMNS
+from controller.law import ControlLaw, LawTable, TorqueBounds
 from sim.arm import one_line, quiet_warnings
 from sim.common import (
     INTEGRATORS,
@@ -34,7 +35,7 @@ from sim.errors import InitialContact, ModelError, OptionError
 from sim.physics import compiled
 from sim.physics.inverse import InverseDynamics
 from sim.physics.queries import GeomQueries
-from sim.physics.scene import KEYFRAME, build_model
+from sim.physics.scene import KEYFRAME, build_model, mocap_paths
 from sim.physics.stops import why_stop
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
@@ -150,7 +151,7 @@ def simulate_dynamic(
         require_at_most("noisy control updates", updates, MAX_NOISE_UPDATES, "(drawn at once)")
     with quiet_warnings():
         setup = _Setup.of(scenario, controller, t_final, options)
-        table = controller.affine_table() if COMPILED else None
+        table = controller.compiled_table() if COMPILED else None
         if not compiled.available():
             _notice_once(
                 f"note: the compiled loop is declared for MuJoCo "
@@ -192,6 +193,8 @@ class _Setup:
     rk4: bool
     limit: Array | None
     noise: Array | None
+    mocap_names: tuple[str, ...]
+    mocap_paths: Array
 
     @classmethod
     def of(
@@ -206,6 +209,7 @@ class _Setup:
         inverse = InverseDynamics(model, stress.mass_scale)
         _rehearse(model, data, inverse, scenario)
         n_steps = round(t_final / options.dt)
+        names, paths = mocap_paths(model, scenario)
         return cls(
             controller=controller,
             options=options,
@@ -220,6 +224,8 @@ class _Setup:
             noise=noise_table(
                 stress, n_steps // stress.control_every + 1, controller.geometry.joints
             ),
+            mocap_names=names,
+            mocap_paths=paths,
         )
 
 
@@ -252,9 +258,7 @@ def _rehearse(
         raise ModelError(f"model {scenario.model_path}: MuJoCo failed: {one_line(err)}") from None
 
 
-def _simulate(
-    s: _Setup, table: tuple[Array, Array, Array, Array] | None, observer: Observer | None
-) -> Trajectory:
+def _simulate(s: _Setup, table: LawTable | None, observer: Observer | None) -> Trajectory:
     """The steps of `compiled.advance`, and what only Python can do at its hand-backs:
     read contacts, call the observer, and evaluate a law that has no affine table."""
     model, data, inverse, controller = s.model, s.data, s.inverse, s.controller
@@ -265,20 +269,21 @@ def _simulate(
             f"the model has {model.nq} positions, {model.nv} dofs and {model.nu} motors; "
             f"the law's arm has {n} joints, one hinge and one motor each"
         )
+    in_python = table is None
     if table is None:  # evaluated in Python; advance is given empty tables
-        table = (np.zeros((k, 4 * n)), np.zeros(k), np.zeros(k), np.zeros(2 + 2 * n))
-        in_python = True
-    else:
-        in_python = False
-    A, c, beta, law_table = table
+        zero = np.zeros((0, DISC_COLUMNS))
+        table = LawTable(np.zeros((k, 4 * n)), np.zeros(k), zero, np.zeros(k), np.zeros(2 + 2 * n))
+    paths = s.mocap_paths
+    mocaps = paths.shape[0]
     rows = s.n_steps // s.stride + 2
     samples = np.zeros((rows, 4 + 3 * n))  # t, p, q, w, V, tau
     sample_W = np.zeros((rows, k))
     sample_clearance = np.zeros((rows, m))
+    sample_mocap = np.zeros((rows, mocaps, 2))
     ints = np.zeros(5, np.int64)
     tau, scratch, out = np.zeros(n), np.zeros(3), np.zeros(2 * n)
     trig, ends, J = np.zeros((2, n, 2)), np.zeros((n, 2)), np.zeros((2, n))
-    W, gp, gq = np.zeros(k), np.zeros((k, 2)), np.zeros((k, n))
+    W, gp, gq, wt = np.zeros(k), np.zeros((k, 2)), np.zeros((k, n)), np.zeros(len(table.D))
     min_W, min_clearance = np.full(k, np.inf), np.full(m, np.inf)
     stress = s.options.stress
     addresses = np.array(
@@ -328,10 +333,13 @@ def _simulate(
             inverse.data.qfrc_inverse,
             inverse.dofs,
             inverse.gear,
-            law_table,
-            A,
-            c,
-            beta,
+            table.gains,
+            table.A,
+            table.c,
+            table.D,
+            table.beta,
+            data.mocap_pos,
+            paths,
             settings,
             flags,
             limit,
@@ -347,10 +355,12 @@ def _simulate(
             W,
             gp,
             gq,
+            wt,
             out,
             samples,
             sample_W,
             sample_clearance,
+            sample_mocap,
         )
         t_k = float(ints[compiled.K]) * s.options.dt
         if code == compiled.COMMAND:
@@ -385,6 +395,7 @@ def _simulate(
         samples[count] = (t_stop, *scratch[0:2], *data.qpos, *data.qvel, scratch[2], *tau * np.nan)
         sample_W[count] = W
         sample_clearance[count] = s.queries.clearances(data)
+        sample_mocap[count] = data.mocap_pos[:, :2]
         count += 1
     rec = samples[:count]
     trajectory = _trajectory(
@@ -403,7 +414,12 @@ def _simulate(
         min_clearance,
         int(ints[compiled.SATURATED]),
     )
-    return replace(trajectory, law_notes=notes)
+    return replace(
+        trajectory,
+        law_notes=notes,
+        mocap_names=s.mocap_names,
+        mocap_positions=sample_mocap[:count],
+    )
 
 
 def _trajectory(

@@ -1,12 +1,19 @@
-"""The MuJoCo scene of a scenario: its arm MJCF plus walls, target and initial state."""
+"""The MuJoCo scene of a scenario: its arm MJCF plus walls, discs, target and initial state.
+
+A fixed disc is a cylinder geom of the obstacle class, its axis along z through the
+plane of motion; a moving one is the same cylinder on a mocap body, which the physics
+loop puts where its path is before every step (`sim.physics.compiled.advance`).
+"""
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
 
+from controller.obstacles import Disc
 from sim.arm import HOUSING_GEOM, TARGET_SITE, link_geom, load_arm_spec, one_line
 from sim.arm_model import ArmDesign
+from sim.common import Array
 from sim.errors import ModelError
 from sim.scenario import Scenario
 
@@ -14,6 +21,8 @@ WALL_THICKNESS = 0.1  # [m], boxes just outside the rectangle
 WALL_DEPTH = 0.2  # half-extent along z [m], well beyond the links' radius
 CLEARANCE_CUTOFF = 20.0  # distance sensors report min(distance, cutoff) [m]
 KEYFRAME = "initial"
+DISC_RGBA = (0.72, 0.6, 0.45, 1.0)  # the walls' colour: every obstacle looks alike
+MOVING_RGBA = (0.8, 0.35, 0.3, 1.0)
 
 
 def wall_boxes(a: float, b: float) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:
@@ -53,6 +62,8 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
                 rgba=[0.72, 0.6, 0.45, 1.0],
                 group=2,
             )
+    for disc in scenario.obstacles:
+        _add_disc(spec, disc, obstacle)
     for arm_geom, other_geom in [
         *arm_obstacle_pairs(scenario),
         *crossing_pairs(spec, scenario.arm.link_geoms),
@@ -76,6 +87,31 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
     return spec
 
 
+def _add_disc(spec: mujoco.MjSpec, disc: Disc, obstacle: mujoco.MjsDefault) -> None:
+    """The disc's cylinder at its t = 0 centre, on a mocap body if it moves."""
+    x, y = disc.path.position(0.0)
+    body = spec.worldbody.add_body(name=disc.name, pos=[x, y, 0.0], mocap=disc.moving)
+    body.add_geom(
+        name=disc.name,
+        default=obstacle,
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[disc.radius, WALL_DEPTH, 0.0],
+        rgba=list(MOVING_RGBA if disc.moving else DISC_RGBA),
+        group=2,
+    )
+
+
+def mocap_paths(model: mujoco.MjModel, scenario: Scenario) -> tuple[tuple[str, ...], Array]:
+    """The moving discs in the order of the model's mocap bodies, and each one's path
+    coefficients (mocaps, 7) (`controller.paths`), as the physics loop moves them."""
+    by_name = {disc.name: disc for disc in scenario.obstacles if disc.moving}
+    names = [""] * model.nmocap
+    for name in by_name:
+        names[model.body_mocapid[model.body(name).id]] = name
+    paths = np.array([by_name[n].path.coefficients for n in names], np.float64)
+    return tuple(names), paths.reshape(model.nmocap, 7)
+
+
 def _view_extent(scenario: Scenario) -> tuple[float, float, float]:
     """Centre (x, y) and half-height of the region a fixed camera should frame [m]."""
     if scenario.rectangle is not None:
@@ -86,9 +122,9 @@ def _view_extent(scenario: Scenario) -> tuple[float, float, float]:
 
 
 def obstacle_names(scenario: Scenario) -> tuple[str, ...]:
-    """Obstacle geoms of the scene: the walls, if any, and the shoulder housing."""
+    """Obstacle geoms of the scene: the walls, if any, the discs and the shoulder housing."""
     walls = tuple(wall_boxes(1.0, 1.0)) if scenario.rectangle is not None else ()
-    return (*walls, HOUSING_GEOM)
+    return (*walls, *(disc.name for disc in scenario.obstacles), HOUSING_GEOM)
 
 
 def arm_obstacle_pairs(scenario: Scenario) -> list[tuple[str, str]]:

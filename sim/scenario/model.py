@@ -32,7 +32,9 @@ from controller import (
     inverse_kinematics,
     paper_avoidance_functions,
 )
+from controller.avoidance import AvoidanceFunction
 from controller.kinematics import link_ends
+from controller.obstacles import Disc, disc_avoidance_functions
 from sim.arm import ArmProperties, ModelFiles, link_count_error, read_model_files
 from sim.arm_model import ArmDesign
 from sim.common import (
@@ -68,6 +70,7 @@ class Scenario:
         arm: Physical properties read from the (given or generated) MJCF.
         geometry: Link lengths (equal to the MJCF's).
         rectangle: Walls, or None.
+        obstacles: Discs, fixed or moving (`[[obstacle]]`), beside or instead of the walls.
         target: Planar target.
         theta0: Initial joint angles [rad].
         omega0: Initial joint rates [rad/s].
@@ -118,6 +121,7 @@ class Scenario:
     law_file: LawFile | None = None
     user_params: dict[str, Any] = field(default_factory=dict, hash=False)
     without: tuple[str, ...] = ()
+    obstacles: tuple[Disc, ...] = ()
 
     def __post_init__(self) -> None:
         validate(self, f"scenario {self.source}")
@@ -146,11 +150,21 @@ class Scenario:
             link1_angle=math.asin(min(1.0, gap / self.arm.link1_start)),
         )
 
+    def avoidance_functions(self, margins: Margins | None = None) -> dict[str, AvoidanceFunction]:
+        """Every avoidance function of the scene by name: the paper's set of the arm and
+        the rectangle, then each disc's against every link (`controller.obstacles`),
+        with `margins` (none: the paper's literal ones)."""
+        m = margins or Margins()
+        return {
+            **paper_avoidance_functions(self.geometry, self.rectangle, m),
+            **disc_avoidance_functions(self.geometry, self.obstacles, m.end_effector),
+        }
+
     def betas(self) -> dict[str, float]:
         """Beta per avoidance function name for the selected variant: those of [beta] in
-        its order, then every other function of the arm's set at `DEFAULT_BETA`; the
+        its order, then every other function of the scene at `DEFAULT_BETA`; the
         clearance variant's own betas replace either; those `without` names left out."""
-        names = paper_avoidance_functions(self.geometry, self.rectangle)
+        names = self.avoidance_functions()
         betas = dict(self.beta) | {n: DEFAULT_BETA for n in names if n not in dict(self.beta)}
         if self.variant == "clearance":
             betas.update(self.clearance_beta)
@@ -158,8 +172,12 @@ class Scenario:
 
     def controller(self) -> LyapunovController:
         """The Lyapunov controller this scenario describes."""
-        functions = paper_avoidance_functions(self.geometry, self.rectangle, self.margins())
-        terms = tuple(AvoidanceTerm(functions[name], b) for name, b in self.betas().items())
+        functions = self.avoidance_functions(self.margins())
+        # The discs' terms after the paper's, whatever [beta]'s order: the compiled table
+        # takes them so (`LyapunovController.compiled_table`).
+        discs = frozenset(disc_avoidance_functions(self.geometry, self.obstacles))
+        betas = sorted(self.betas().items(), key=lambda nb: nb[0] in discs)
+        terms = tuple(AvoidanceTerm(functions[name], b) for name, b in betas)
         return LyapunovController(self.geometry, self.target, self.gains, terms)
 
     def params_of(self, law: str) -> Any:
@@ -377,7 +395,7 @@ def validate(s: Scenario, src: str) -> None:
                 f"{src}: arm.{key} = {value} but {s.model_label} has l{k} = {in_model}; "
                 "the two must agree"
             )
-    available = dict.fromkeys(paper_avoidance_functions(s.geometry, s.rectangle))
+    available = dict.fromkeys(s.avoidance_functions())
     check_keys(dict(s.beta), available, "beta.", src)
     check_keys(dict(s.clearance_beta), available, "avoidance.clearance_beta.", src)
     check_keys(dict.fromkeys(s.without), available, "avoidance.without: ", src)
