@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from sim.common import is_positive, require_positive
 from sim.errors import OptionError
+
+if TYPE_CHECKING:
+    from sim.scenario import Scenario
 
 Image = NDArray[np.uint8]  # a frame: (height, width, 3), RGB
 
@@ -78,6 +81,11 @@ class RenderOptions:
         require_positive("speed", self.speed, OptionError)
         if self.t_final is not None and not is_positive(self.t_final):
             raise OptionError(f"t_final must be a finite number > 0 [s], got {self.t_final!r}")
+
+    def end_of(self, scenario: Scenario) -> float:
+        """Where a run of `scenario` rendered with these options ends [s]: `t_final`, else
+        the scenario's."""
+        return scenario.t_final if self.t_final is None else self.t_final
 
 
 def hud_font(height: int) -> tuple[int, tuple[int, int], int]:

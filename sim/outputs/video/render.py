@@ -132,7 +132,7 @@ class Plan:
     @classmethod
     def of(cls, scenario: Scenario, options: RenderOptions) -> Plan:
         """The plan of `scenario` under `options`, its length checked against the limits."""
-        t_final = scenario.t_final if options.t_final is None else options.t_final
+        t_final = options.end_of(scenario)
         dynamic = DynamicOptions(
             dt=scenario.dt,
             output_step=scenario.dt * max(1, round(OUTPUT_STEP / scenario.dt)),

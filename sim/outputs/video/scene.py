@@ -38,9 +38,10 @@ def render_model(
     """The scenario's scene compiled for display, its camera framing the run.
 
     It is the same scene the physics runs on (same geoms, bodies and sites, so the
-    physics' MjData renders with it); only the camera `CAMERA` moves, to frame the
-    rectangle or, without one, the link ends `reached` (m, 2) [m] of the runs
-    shown (`sim.outputs.video.framing`), and shadows are off: the software renderer's
+    physics' MjData renders with it, its moving discs where the physics put them); only
+    the camera `CAMERA` moves, to frame the rectangle or, without one, the link ends
+    `reached` (m, 2) [m] of the runs shown, and every disc's path up to the options' end
+    time (`sim.outputs.video.framing`), and shadows are off: the software renderer's
     shadow-map pass costs more than the rest of the frame.
 
     Raises:
@@ -55,7 +56,7 @@ def render_model(
             f"{scenario.model_label})"
         )
     model.light_castshadow[:] = 0
-    extent = scenario_extent(scenario, reached)
+    extent = scenario_extent(scenario, options.end_of(scenario), reached)
     reserved = (hud_width(options.height) + HUD_GAP) / options.width
     aspect = options.width / options.height
     place_camera(model, CAMERA, extent, options.camera, aspect, min(reserved, MAX_RESERVED))
