@@ -6,10 +6,13 @@ the end-effector's new trail points to the viewer's `user_scn` as capsules, show
 state and sleeps so that wall-clock time tracks simulated time / speed. The viewer draws
 the contacts (points and force arrows) and the target site itself.
 
-The viewer is handed a display copy of the scene (its own MjModel and MjData), into
-which the observer copies the state before each sync: `Handle.sync` writes the GUI's
-input (reset, keyframes, joint and control sliders, mouse perturbations, physics
-options) into the MjModel and MjData it was given, and none of that may reach the run.
+The view looks straight down on what the videos frame (`sim.outputs.video.framing`):
+the rectangle or the arm's reach, and every disc's path over the run. The viewer is
+handed a display copy of the scene (its own MjModel and MjData), into which the
+observer copies the state before each sync, the moving discs' mocap poses included:
+`Handle.sync` writes the GUI's input (reset, keyframes, joint and control sliders,
+mouse perturbations, physics options) into the MjModel and MjData it was given, and
+none of that may reach the run.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import numpy as np
 from sim.arm import END_EFFECTOR_SITE
 from sim.common import OUTPUT_STEP, Array
 from sim.errors import BackendError
+from sim.outputs.video.framing import place_camera, scenario_extent
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.scene import KEYFRAME, build_model
 from sim.scenario import Scenario
@@ -52,8 +56,10 @@ CONTACT_WIDTH = 0.08
 CONTACT_HEIGHT = 0.02
 CONTACT_FLAGS = (mujoco.mjtVisFlag.mjVIS_CONTACTPOINT, mujoco.mjtVisFlag.mjVIS_CONTACTFORCE)
 CAMERA = "workspace"  # the scene's fixed camera (`sim.physics.scene`), which the videos use
+VIEW_ASPECT = 4 / 3  # width / height of the window the view is framed for
 TARGET_GROUP = 1  # the site group of the target (and of the end-effector)
-# What is copied to the display: time, positions, velocities, controls, applied forces.
+# What is copied to the display: time, positions, velocities, controls, applied forces,
+# and the mocap bodies' poses, which put the moving discs where the physics has them.
 INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
 CLOSE_TIMEOUT = 5.0  # [s] to wait for each of the viewer's threads to end after close
 DISPLAY_HINT = "allowed: run it on a desktop, or under a virtual X server (xvfb-run)"
@@ -365,6 +371,7 @@ def view_scenario(
     )
     model = build_model(scenario)
     _size_contacts(model)
+    place_camera(model, CAMERA, scenario_extent(scenario, t_final), "top", VIEW_ASPECT)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key(KEYFRAME).id)
     viewer = launch(model, data)
@@ -398,8 +405,8 @@ def view_scenario(
 
 
 def _set_up(viewer: Viewer, model: mujoco.MjModel) -> None:
-    """Contacts and the target shown; the camera above the plane, where the scene's
-    camera `workspace` looks down."""
+    """Contacts and the target shown; the camera above the plane, where the model's
+    camera `workspace` (framed by `view_scenario`) looks down."""
     camera = model.camera(CAMERA)
     with viewer.lock():
         for flag in CONTACT_FLAGS:
