@@ -15,13 +15,14 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
 import pytest
+from test_outputs_video_obstacles import open_space, room_with_a_leaving_drone, room_with_discs
 
 from controller import link_ends
 from helpers import three_links
@@ -55,6 +56,7 @@ class FakeViewer:
             {
                 "t": self.data.time,
                 "qpos": self.data.qpos.copy(),
+                "mocap": self.data.mocap_pos[:, :2].copy(),
                 "ngeom": scene.ngeom,
                 "types": {int(scene.geoms[i].type) for i in range(scene.ngeom)},
             }
@@ -217,6 +219,38 @@ def test_a_three_link_arm_is_shown_whole_with_its_trail_and_framed_from_above(
     height = cam.distance * np.tan(np.radians(viewer.model.vis.global_.fovy) / 2)
     apart = np.abs(ends - cam.lookat[:2])
     assert np.all(apart[:, 0] <= 4 / 3 * height) and np.all(apart[:, 1] <= height)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [room_with_discs, room_with_a_leaving_drone, open_space],
+    ids=["room", "leaving", "open"],
+)
+def test_the_viewer_shows_every_disc_where_it_is_and_frames_its_whole_path(
+    make: Callable[[], Scenario],
+) -> None:
+    """1 s at 4 x: at each sync each moving disc's mocap pose in the data shown is its
+    path's c(t) at that sync's time (although the fake GUI resets that data to t = 0
+    after every sync), and the top-down view of a 4:3 window holds every disc's rim at
+    every time of the run."""
+    scenario = make()
+    _, viewer, _, _ = _fake_run(scenario, 4.0, 1.0)
+    model = viewer.model
+    moving = [d for d in scenario.obstacles if d.moving]
+    assert moving and len(viewer.shown) == 16
+    for shown in viewer.shown:
+        for disc in moving:
+            at = shown["mocap"][model.body_mocapid[model.body(disc.name).id]]
+            assert np.allclose(at, disc.path.position(shown["t"]), rtol=0, atol=1e-12)
+    cam = viewer.cam
+    height = cam.distance * np.tan(np.radians(model.vis.global_.fovy) / 2)
+    angle = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
+    rim = np.stack((np.cos(angle), np.sin(angle)), 1)
+    for disc in scenario.obstacles:
+        centres = disc.path.position(np.linspace(0.0, 1.0, 101))
+        points = (centres[:, None, :] + disc.radius * rim[None]).reshape(-1, 2)
+        apart = np.abs(points - cam.lookat[:2])
+        assert np.all(apart[:, 0] <= 4 / 3 * height) and np.all(apart[:, 1] <= height), disc.name
 
 
 def test_view_refuses_a_speed_that_is_not_positive(capsys: pytest.CaptureFixture[str]) -> None:
