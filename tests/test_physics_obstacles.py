@@ -216,6 +216,34 @@ def test_a_disc_moving_near_the_arm_is_where_its_path_says_and_never_touched(
     assert travelled == pytest.approx(5.0 * DRONE.path.speed, rel=1e-9)
 
 
+def test_on_the_kinematic_model_a_moving_discs_W_is_taken_where_the_disc_is_at_each_time(
+    scenario2: Scenario,
+) -> None:
+    """5 s of system (4) with the drone and the bird: each sample's W of every link and
+    disc the closed form at the disc's centre at the sample's time to 1e-9, all positive;
+    link 2 comes within 3 cm of the drone's R plus the margin (2.3 mm)."""
+    s = with_discs(scenario2, (DRONE, BIRD))
+    tr = run(s, "kinematic", t_final=5.0).trajectory
+    assert tr.stop is None and len(tr.t) == 501
+    R_plus = {d.name: d.radius + s.margins().end_effector for d in (DRONE, BIRD)}
+    closest = np.inf
+    for disc in (DRONE, BIRD):
+        axis = np.array(
+            [
+                link_distances(s.geometry.lengths, tr.q[j : j + 1], c)[0]
+                for j, c in enumerate(disc.path.position(tr.t))
+            ]
+        )
+        for k in (1, 2):
+            W = tr.W[:, tr.names.index(f"{disc.name}_link{k}")]
+            closed = 0.5 * (axis[:, k - 1] ** 2 - R_plus[disc.name] ** 2)
+            np.testing.assert_allclose(W, closed, rtol=0, atol=1e-9)
+            assert np.all(W > 0)
+        if disc is DRONE:
+            closest = float(np.min(axis[:, 1])) - R_plus["drone"]
+    assert 0 < closest < 0.03
+
+
 def plain_loop(
     s: Scenario, t_final: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[Contact]]:
