@@ -187,7 +187,7 @@ def affine_arrays(functions: Sequence[AffineAvoidance]) -> tuple[Array, Array]:
             f"affine avoidance functions of {sorted(joints)} joints cannot be evaluated together"
         )
     width = feature_count(joints.pop()) if joints else 0
-    A = np.array([f.coefficients for f in functions], np.float64).reshape(-1, width)
+    A = np.array([f.coefficients for f in functions], np.float64).reshape(len(functions), width)
     return A, np.array([f.offset for f in functions], np.float64)
 
 

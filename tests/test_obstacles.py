@@ -253,12 +253,6 @@ def test_along_the_closed_loop_V_changes_by_the_damping_and_the_discs_motion_alo
     assert moving > 1e-3
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="controller.avoidance.affine_arrays([]) reshapes an empty list to (-1, 0), "
-    "which NumPy refuses: a law with no affine function cannot be built",
-)
 def test_a_law_whose_only_avoidance_functions_are_discs_can_be_built() -> None:
     """An open space whose singularity functions are left out (`without`) has discs
     alone: the law is still a compiled table of no affine rows and the discs' rows."""

@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 
 from controller.obstacles import Disc
+from controller.paths import Fixed
 from sim.arm import HOUSING_GEOM, TARGET_SITE, link_geom, load_arm_spec, one_line
 from sim.arm_model import ArmDesign
 from sim.common import Array
@@ -105,11 +106,17 @@ def mocap_paths(model: mujoco.MjModel, scenario: Scenario) -> tuple[tuple[str, .
     """The moving discs in the order of the model's mocap bodies, and each one's path
     coefficients (mocaps, 7) (`controller.paths`), as the physics loop moves them."""
     by_name = {disc.name: disc for disc in scenario.obstacles if disc.moving}
-    names = [""] * model.nmocap
-    for name in by_name:
-        names[model.body_mocapid[model.body(name).id]] = name
-    paths = np.array([by_name[n].path.coefficients for n in names], np.float64)
-    return tuple(names), paths.reshape(model.nmocap, 7)
+    names, paths = [""] * model.nmocap, np.zeros((model.nmocap, 7))
+    for body in range(model.nbody):
+        i = model.body_mocapid[body]
+        if i < 0:
+            continue
+        name = model.body(body).name
+        disc = by_name.get(name)
+        # A mocap body of the arm's own MJCF is none of the scenario's: it stays put.
+        path = disc.path if disc is not None else Fixed(tuple(model.body_pos[body, :2]))
+        names[i], paths[i] = name, path.coefficients
+    return tuple(names), paths
 
 
 def _view_extent(scenario: Scenario) -> tuple[float, float, float]:
