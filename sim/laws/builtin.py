@@ -2,9 +2,10 @@
 
 - `lyapunov`: the paper's law, u = -alpha w - G (`controller.lyapunov`); its parameters
   are the scenario's own `[gains] alpha` and `[beta]`.
-- `cbf`: a CBF-QP safety filter on the same W_i (`controller.cbf`), gains `[law.cbf]`.
-- `apf`: Khatib's artificial potential field on the same W_i (`controller.apf`), gains
-  `[law.apf]`.
+- `cbf`: a CBF-QP safety filter on the same W_i (`controller.cbf`), walls and discs,
+  gains `[law.cbf]`.
+- `apf`: Khatib's artificial potential field on the same W_i (`controller.apf`), walls
+  and discs, gains `[law.apf]`.
 """
 
 from __future__ import annotations
@@ -22,8 +23,8 @@ def _lyapunov(s: LawSetup) -> ControlLaw:
 
 
 def _cbf(s: LawSetup) -> ControlLaw:
-    # CbfFilter refuses avoidance functions that are not affine, in one line.
-    return CbfFilter(s.geometry, s.target, s.params, s.avoidance)  # type: ignore[arg-type]
+    # CbfFilter refuses avoidance functions other than affine ones and discs, in one line.
+    return CbfFilter(s.geometry, s.target, s.params, s.avoidance)
 
 
 def _apf(s: LawSetup) -> ControlLaw:
