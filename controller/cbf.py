@@ -234,7 +234,9 @@ class CbfFilter:
             raise ParameterError(
                 f"CBF gains kp, kd need one value per joint ({n}), got {len(self.gains.kp)}"
             )
-        A, offset = affine_arrays(affine)
+        # affine_arrays cannot size an empty table: it learns n from the functions.
+        empty = (np.zeros((0, feature_count(n))), np.zeros(0))
+        A, offset = affine_arrays(affine) if affine else empty
         object.__setattr__(self, "_A", A.reshape(-1, feature_count(n)))
         object.__setattr__(self, "_offset", offset)
         object.__setattr__(self, "_D", disc_table(discs))

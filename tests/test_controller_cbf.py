@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -11,8 +12,9 @@ from controller import forward_kinematics
 from controller.avoidance import AffineAvoidance
 from controller.cbf import CbfFilter, CbfGains
 from controller.law import TorqueBounds
+from controller.obstacles import Disc, DiscAvoidance
 from controller.params import ArmGeometry, ParameterError, Target
-from helpers import assert_barrier_terms_are_derivatives
+from helpers import BlindRoof, assert_barrier_terms_are_derivatives
 from sim import Scenario
 from sim.integrate.kinematic import simulate_kinematic
 from sim.studies.sweep.domain import random_configurations
@@ -151,6 +153,36 @@ def test_an_infeasible_qp_names_a_smallest_set_of_barriers_that_contradict() -> 
     s = cbf.solve(forward_kinematics(cbf.geometry, q), q, w)
     assert not s.feasible and s.conflict == ("q1_above", "q1_below")
     np.testing.assert_array_equal(s.u, s.u_nom)
+
+
+class OwnAffine(AffineAvoidance):
+    """A user's subclass of the affine family: it may change `evaluate`."""
+
+
+class OwnDisc(DiscAvoidance):
+    """A user's subclass of the disc family."""
+
+
+def test_the_filter_refuses_any_function_but_affine_and_disc_ones_in_one_line(
+    scenario2: Scenario,
+) -> None:
+    """Scenario 2's walls and a pillar's rows are taken; a user's own function, and a
+    user's subclass of either family (its curvature is not the family's), are each a
+    ParameterError of one line that names it and its class."""
+    scenario = dataclasses.replace(scenario2, obstacles=(Disc.fixed("pillar", (1.8, 2.5), 0.2),))
+    law = _filter(scenario)
+    wall = next(f for f in law.barriers if isinstance(f, AffineAvoidance))
+    disc = next(f for f in law.barriers if isinstance(f, DiscAvoidance))
+    assert disc.name == "pillar_link1"
+    for own in (
+        BlindRoof(),
+        OwnAffine("own_wall", "a wall", wall.coefficients, wall.offset),
+        OwnDisc("own_disc", "a disc", disc.disc, 1, disc.lengths),
+    ):
+        with pytest.raises(ParameterError, match="affine or disc") as err:
+            CbfFilter(law.geometry, law.target, law.gains, (*law.barriers, own))
+        message = str(err.value)
+        assert own.name in message and type(own).__name__ in message and "\n" not in message
 
 
 def test_gains_whose_barrier_polynomial_oscillates_are_refused() -> None:
