@@ -1,11 +1,17 @@
 """Khatib's artificial potential field as an acceleration law: the third control law.
 
 The end-effector is pulled to p* by an attractive potential and pushed off each obstacle
-by a repulsive one that acts only within an influence distance rho_i of it (O. Khatib,
-"Real-time obstacle avoidance for manipulators and mobile robots", 1986). With
-e = p - p*, the avoidance functions W_i(p, q) of `controller.avoidance` as the distances
-to the obstacles, and rho_i = rho_m or rho_rad by the unit of W_i (metres for the
-half-planes of the end-effector and the elbow, radians for the joint bounds):
+by a repulsive one that acts only near it (O. Khatib, "Real-time obstacle avoidance for
+manipulators and mobile robots", 1986). With e = p - p*, the avoidance functions
+W_i(p, q, t) (`controller.avoidance`, `controller.obstacles`) in place of the distances
+to the obstacles, each repels below its influence level rho_i (`ApfGains.level`):
+
+- a W_i in metres (the half-planes of the end-effector and the elbow) is a distance, and
+  rho_i = rho_m; one in radians (the joint bounds) an angle, and rho_i = rho_rad;
+- a disc's W_i = 1/2 (d^2 - R^2) [m^2], d the distance of the disc's centre from the
+  link's axis (a segment) and R the disc's radius plus the link's margin, is not a
+  distance: rho_i is its value at the clearance d - R = rho_m, 1/2 ((R + rho_m)^2 - R^2),
+  so that the push off a disc starts at the same clearance as off a wall.
 
     U_att   = 1/2 kp |e|^2
     U_rep,i = 1/2 eta (1/W_i - 1/rho_i)^2   if W_i < rho_i,  0 otherwise
@@ -25,7 +31,11 @@ diag(kp) J^T e is the gradient of a function only then (its curl has the terms
 (kp_i - kp_j) d^2(1/2 |e|^2)/dq_i dq_j, not zero in general). kd_j damps joint j. With
 V = U + 1/2 |w|^2, along the kinematic closed loop p' = J w, q' = w, w' = u,
 
-    dV/dt = w . (G + u) = -sum_j kd_j w_j^2  <= 0   exactly.
+    dV/dt = w . (G + u) = -sum_j kd_j w_j^2  <= 0   exactly,
+
+with fixed obstacles. A moving disc adds dU/dt at fixed (p, q), -sum_{i: W_i < rho_i}
+eta (1/W_i - 1/rho_i) / W_i^2 dW_i/dt, positive while it comes closer, which no u
+cancels: V may then rise, and what follows holds for fixed obstacles only.
 
 What that guarantees, in continuous time: V never rises, and U_rep,i grows without bound
 as W_i -> 0+, so (with eta > 0) no W_i reaches 0: U_rep,i <= V(0) keeps
@@ -81,9 +91,10 @@ class ApfGains:
         kp: Attractive stiffness, one per joint [1/s^2]: kp_j multiplies
             (J^T (p - p*))_j; all equal (the module docstring says why).
         kd: Damping, one per joint [1/s].
-        eta: Repulsive gain >= 0 [m^2/s^2 or rad^2/s^2, by the unit of W]; 0 turns the
-            repulsion off.
-        rho_m: Influence distance of the avoidance functions measured in metres [m].
+        eta: Repulsive gain >= 0 [m^2/s^2 times W's unit squared, as U_rep ~ eta / W^2];
+            0 turns the repulsion off.
+        rho_m: Influence distance of the avoidance functions measured in metres, and the
+            clearance at which a disc's starts (`level`) [m].
         rho_rad: Influence distance of those measured in radians [rad].
     """
 
@@ -273,7 +284,7 @@ class PotentialFieldLaw:
         r, k = P.shape[0], len(self.functions)
         W, GP, GQ = np.empty((r, k)), np.empty((r, k, 2)), np.empty((r, k, n))
         table = self._table
-        if table is None:  # a user's avoidance function: evaluated by NumPy, then the law
+        if table is None:  # discs or a user's functions: evaluated by NumPy, then the law
             T = np.broadcast_to(np.asarray(t, np.float64), shape).reshape(-1)
             av = self.avoidance(P, Q, T)
             W[:], GP[:], GQ[:] = av.value, av.grad_p, av.grad_q

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from test_controller_cbf_discs import link_nearest
 
 from controller import (
     AvoidanceFunction,
@@ -21,8 +22,9 @@ from controller import (
 )
 from controller.apf import APF_DEFAULT, ApfGains, PotentialFieldLaw
 from controller.avoidance import AffineAvoidance
+from controller.obstacles import Disc, disc_avoidance_functions
 from controller.params import ArmGeometry, ParameterError, Target
-from sim import Scenario
+from sim import Scenario, run
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.trajectory import Trajectory, time_to_reach
 
@@ -154,7 +156,7 @@ def test_outside_every_influence_distance_the_law_is_the_attractor_alone(
         np.testing.assert_array_equal(out.V, V)
 
 
-class Disc(AvoidanceFunction):
+class UserDisc(AvoidanceFunction):
     """A user's obstacle, not affine: the end-effector outside a disc of radius 0.5 at
     (1, 4), W = |p - c|^2 - 0.25 [m^2, counted as m]."""
 
@@ -174,7 +176,7 @@ def test_a_user_avoidance_function_among_the_papers_keeps_G_the_gradient() -> No
     central differences of U, W its functions in order, a batch row by row."""
     geometry = ArmGeometry((3.0, 3.0))
     walls = paper_avoidance_functions(geometry, Rectangle(3.2, 5.5), Margins())
-    functions = (walls["singular_zero"], Disc(), walls["ee_roof"])
+    functions = (walls["singular_zero"], UserDisc(), walls["ee_roof"])
     law = PotentialFieldLaw(geometry, Target(2.2, 5.2), WIDE, functions)
     x = _states(law, 100, seed=4, keep_off=0.01)
     p, q, w = x[:, 0:2], x[:, 2:4], x[:, 4:6]
@@ -209,7 +211,7 @@ def test_each_avoidance_function_says_whether_it_is_measured_in_metres_or_radian
         "link1_floor",
         "link1_left_wall",
     }
-    assert Disc().unit == "m"
+    assert UserDisc().unit == "m"
     with pytest.raises(ParameterError, match="unit"):
         AffineAvoidance("x", "x", (0.0,) * 8, 1.0, "deg")
 
@@ -290,3 +292,68 @@ def test_on_mujoco_a_strong_push_traps_scenario_2_against_the_right_wall(
     assert np.all(distance[late] > 2.5) and np.ptp(distance[late]) < 1e-3
     assert np.max(np.abs(tr.w[late])) < 1e-2
     assert min(tr.min_W[n] for n in ("link1_left_wall", "ee_right_wall")) < 0.05
+
+
+def test_a_discs_push_starts_at_its_influence_level_a_clearance_of_rho_m(
+    scenario2: Scenario,
+) -> None:
+    """Scenario 2's start at rest, a disc off the middle of link 2 (clearance margins):
+    at the clearance rho_m its W is `level`; 1 mm farther the law is the attractor alone
+    to the last bit; 1 mm nearer it adds eta (1/W - 1/level) / W^2 dW/dq (rtol 1e-9)."""
+    s = scenario2.with_variant("clearance")
+    q = np.radians(s.theta0)
+    p = forward_kinematics(s.geometry, q)
+    x = np.concatenate((p, q, np.zeros(2)))[None, :]
+    phi = q[0] + q[1]
+    elbow = s.geometry.lengths[0] * np.array([math.cos(q[0]), math.sin(q[0])])
+    middle = elbow + 0.5 * s.geometry.lengths[1] * np.array([math.cos(phi), math.sin(phi)])
+    normal = np.array([math.sin(phi), -math.cos(phi)])  # away from link 1
+    R = 0.2 + s.margins().end_effector
+    u_att = _attractor(_law(s), x)[0]
+    for beyond in (0.0, 1e-3, -1e-3):
+        x_c, y_c = middle + (R + APF_DEFAULT.rho_m + beyond) * normal
+        disc = Disc.fixed("pillar", (float(x_c), float(y_c)), 0.2)
+        functions = tuple(disc_avoidance_functions(s.geometry, (disc,), R - 0.2).values())
+        law = PotentialFieldLaw(s.geometry, s.target, APF_DEFAULT, functions)
+        level = APF_DEFAULT.level(functions[1])
+        value = functions[1].evaluate(p, q).value[0]
+        np.testing.assert_allclose(level, 0.5 * ((R + 0.1) ** 2 - R**2), rtol=1e-12)
+        assert law.avoidance_values(p, q)[0] > level  # link 1 is far
+        u = law.evaluate(x[:, 0:2], x[:, 2:4], x[:, 4:6]).u
+        if beyond == 0.0:
+            np.testing.assert_allclose(value, level, rtol=1e-9)
+        elif beyond > 0.0:
+            assert value > level
+            np.testing.assert_array_equal(u, u_att)
+        else:
+            push = APF_DEFAULT.eta * (1 / value - 1 / level) / value**2
+            gradient = functions[1].evaluate(p, q).grad_q[0]
+            assert value < level and push > 0.0
+            np.testing.assert_allclose(u[0] - u_att[0], push * gradient, rtol=1e-9)
+
+
+# A pillar on link 2's path in Scenario 2, which the law blind to it runs through.
+PILLAR = Disc.fixed("pillar", (1.8, 2.5), 0.2)
+
+
+@pytest.mark.parametrize("mode", ["kinematic", "dynamic"])
+def test_the_law_repels_the_arm_from_a_pillar_on_its_path(scenario2: Scenario, mode: str) -> None:
+    """Scenario 2, clearance, 0.3 s under the default gains. Blind to the pillar (its
+    functions left out) the arm passes through it: a link's axis within R + r + delta =
+    0.225 m of its centre on the kinematic model (0.032 m, by the closed form), contacts
+    on MuJoCo. With them: no stop, every W > 0 (link 2's down to 3.9e-3 m^2), no contact
+    and a positive clearance (22 mm)."""
+    scenario = dataclasses.replace(scenario2.with_variant("clearance"), obstacles=(PILLAR,))
+    names = ("pillar_link1", "pillar_link2")
+    law = scenario.with_law("apf")
+    blind = run(dataclasses.replace(law, without=names), mode, t_final=0.3).trajectory
+    tr = run(law, mode, t_final=0.3).trajectory
+    assert tr.stop is None and min(tr.min_W[n] for n in names) > 0.0
+    assert np.min(tr.W) > 0.0
+    if mode == "dynamic":
+        assert blind.contacts and tr.contacts == []
+        assert min(v for k, v in tr.min_clearance.items() if "pillar" in k) > 0.0
+    else:
+        centres = PILLAR.path.position(blind.t)
+        reach = link_nearest(scenario.geometry.lengths, blind.q, centres)[1]
+        assert np.min(reach) < PILLAR.radius + scenario.margins().end_effector

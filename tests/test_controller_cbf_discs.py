@@ -31,15 +31,6 @@ def _filter(lengths: tuple[float, ...], discs: tuple[Disc, ...], target: Target)
     return CbfFilter(geometry, target, CbfGains((10.0,) * n, (30.0,) * n, 25.0, 10.0), barriers)
 
 
-def _segment_parameter(lengths: tuple[float, ...], q: np.ndarray, k: int, c: np.ndarray) -> float:
-    """The unclamped parameter of the point of link k (from 0) nearest c, written out here."""
-    phi = np.cumsum(q)
-    ends = np.cumsum(np.array(lengths)[:, None] * np.stack((np.cos(phi), np.sin(phi)), 1), 0)
-    start = np.zeros(2) if k == 0 else ends[k - 1]
-    d = ends[k] - start
-    return float((c - start) @ d / (d @ d))
-
-
 @pytest.mark.parametrize("path", PATHS)
 @pytest.mark.parametrize("n", [2, 3])
 def test_the_disc_rows_h_t_and_c_are_the_derivatives_of_h_along_the_motion(
@@ -63,8 +54,7 @@ def test_the_disc_rows_h_t_and_c_are_the_derivatives_of_h_along_the_motion(
             return cbf.barrier_rows(forward_kinematics(cbf.geometry, x), x, w, t + tau).h
 
         rows = cbf.barrier_rows(forward_kinematics(cbf.geometry, q), q, w, t)
-        centre = disc.path.position(t)
-        s = np.array([_segment_parameter(lengths, q, k, centre) for k in range(n)])
+        s = link_nearest(lengths, q[None], disc.path.position(t)[None])[0][0]
         kept = (np.abs(s) > 0.02) & (np.abs(s - 1.0) > 0.02)
         cases["inside"] += int(np.sum(kept & (s > 0) & (s < 1)))
         cases["start"] += int(np.sum(kept & (s < 0)))
@@ -154,17 +144,19 @@ def test_a_disc_coming_at_the_shoulder_is_named_as_the_row_no_u_can_meet() -> No
     assert law.command(p, q, w, None).note == "infeasible: drone_link1 contradict, u = u_nom"
 
 
-def _distances(lengths: tuple[float, ...], q: np.ndarray, centres: np.ndarray) -> np.ndarray:
-    """|c - s*| of every link (r, n) at joint angles q (r, n), centres (r, 2), written out
-    here from the links' ends."""
+def link_nearest(
+    lengths: tuple[float, ...], q: np.ndarray, centres: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The unclamped parameter of each link's point nearest the centre, and |c - s*| with
+    it clamped to [0, 1], (r, n) each, at joint angles q (r, n) and centres (r, 2):
+    written out here from the links' ends, apart from `controller.compiled.nearest_one`."""
     phi = np.cumsum(q, axis=1)
-    ends = np.cumsum(
-        np.array(lengths)[None, :, None] * np.stack((np.cos(phi), np.sin(phi)), -1), 1
-    )
-    starts = np.concatenate((np.zeros((len(q), 1, 2)), ends[:, :-1]), 1)
-    d, c = ends - starts, centres[:, None, :]
-    s = np.clip(np.sum((c - starts) * d, -1) / np.sum(d * d, -1), 0.0, 1.0)
-    return np.linalg.norm(c - (starts + s[..., None] * d), axis=-1)
+    links = np.array(lengths)[None, :, None] * np.stack((np.cos(phi), np.sin(phi)), -1)
+    ends = np.cumsum(links, axis=1)
+    starts, c = ends - links, centres[:, None, :]
+    s = np.sum((c - starts) * links, -1) / np.sum(links**2, -1)
+    near = starts + np.clip(s, 0.0, 1.0)[..., None] * links
+    return s, np.linalg.norm(c - near, axis=-1)
 
 
 # Each disc, and how long its run lasts: until the CBF's arm has come within 0.02 m^2
@@ -200,5 +192,5 @@ def test_the_filter_keeps_the_arm_off_a_disc_on_its_path(
         assert min(v for k, v in tr.min_clearance.items() if name in k) > 0.0
     else:
         centres = disc.path.position(blind.trajectory.t)
-        reach = _distances(scenario.geometry.lengths, blind.trajectory.q, centres)
+        reach = link_nearest(scenario.geometry.lengths, blind.trajectory.q, centres)[1]
         assert np.min(reach) < disc.radius + scenario.margins().end_effector
