@@ -9,8 +9,8 @@ Barriers: the avoidance functions W_i as h_i(q, t) = W_i(FK(q), q, t), of relati
 degree two in the joint accelerations u (q'' = u):
 
     h_i'  = a_i . w + h_t,i,      a_i = J^T dW_i/dp + dW_i/dq,   h_t,i = dW_i/dt at fixed q
-    h_i'' = a_i . u + c_i,        c_i = w^T (d^2 h_i/dq^2) w + 2 w . d/dt(dh_i/dq)
-                                        + d^2 h_i/dt^2,
+    h_i'' = a_i . u + c_i,        c_i = w^T (d^2 h_i/dq^2) w + 2 w . d(dh_i/dq)/dt
+                                        + d^2 h_i/dt^2      (d/dt at fixed q),
 
 c_i the curvature of h_i along (q + tau w, t + tau). The filter takes two families, each
 with its c_i exact: the affine functions (`controller.avoidance.AffineAvoidance`, which
@@ -35,9 +35,10 @@ Exponential CBF condition (Nguyen and Sreenath, 2016), linear in u, on h_i - H_F
 With k0, k1 > 0 and k1^2 >= 4 k0 the roots of s^2 + k1 s + k0 are real and negative,
 so h_i >= H_FLOOR holds for all time from h_i(0) >= H_FLOOR, h_i'(0) + r (h_i(0) -
 H_FLOOR) >= 0 (r the smaller root's magnitude) in continuous time, for a moving disc
-too, as long as the QP is feasible: a disc that comes at the shoulder, where a = 0 and no
-u moves link 1 away, or at rows of other barriers it contradicts, makes it infeasible,
-which the filter reports (below).
+too, as long as the QP is feasible: a disc that comes at the shoulder (where a = 0: no u
+moves link 1's point nearest it) or that drives the arm into another barrier makes it
+infeasible, which the filter reports, naming a disc's row by its function's name
+("pillar_link2") like any other (below).
 
 Torque limits, when the caller hands in the arm's dynamics: tau = M(q) u + b(q, w) with
 |tau_j| <= tau_max_j, two rows each, linear in u. M and b come from the caller (MuJoCo,

@@ -11,7 +11,9 @@ nearest c. Along the motion, with q' = w,
 c_h the curvature of h along the line (q + tau w, t + tau) with q'' = 0: the second
 derivative of tau -> h(q + tau w, t + tau) at tau = 0. W is C^1 but not C^2 (its
 Hessian jumps where s* reaches a link's end), so c_h is computed for the case of the
-nearest point at (q, t), each case in closed form. With phi_j = q_1 + ... + q_j, its rate
+nearest point at (q, t), each case in closed form. h' stays continuous where c_h jumps,
+so the exponential CBF row, an inequality on h'' wherever it exists, still keeps h
+above its floor through the switch. With phi_j = q_1 + ... + q_j, its rate
 s_j = w_1 + ... + w_j, u_j = (cos phi_j, sin phi_j) and perp(x, y) = (-y, x), the points
 of the chain move, with q'' = 0, as
 
