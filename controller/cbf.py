@@ -235,9 +235,7 @@ class CbfFilter:
             raise ParameterError(
                 f"CBF gains kp, kd need one value per joint ({n}), got {len(self.gains.kp)}"
             )
-        # affine_arrays cannot size an empty table: it learns n from the functions.
-        empty = (np.zeros((0, feature_count(n))), np.zeros(0))
-        A, offset = affine_arrays(affine) if affine else empty
+        A, offset = affine_arrays(affine)
         object.__setattr__(self, "_A", A.reshape(-1, feature_count(n)))
         object.__setattr__(self, "_offset", offset)
         object.__setattr__(self, "_D", disc_table(discs))

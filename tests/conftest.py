@@ -59,6 +59,7 @@ COMPILED = {
         "law_rows_parallel",
     ),
     "controller/apf.py": ("apf_rows",),
+    "controller/cbf_discs.py": ("disc_barriers_one",),
     "sim/physics/compiled.py": ("advance", "replay"),
     "sim/bench/physics.py": ("_law_each",),
 }

@@ -135,3 +135,39 @@ def three_links(room: bool = True) -> Scenario:
     """The generated three-link arm of `THREE_LINKS`, in its room or without one."""
     document = {k: v for k, v in THREE_LINKS.items() if room or k != "rectangle"}
     return parse_scenario(document, MODELS_DIR / "three.toml")
+
+
+def arm_points(lengths: tuple[float, ...], q: np.ndarray) -> np.ndarray:
+    """The shoulder and every link's far end (..., n + 1, 2) [m], from the absolute angles
+    q_1 + ... + q_j written out here, apart from `controller.compiled`."""
+    phi = np.cumsum(q, axis=-1)
+    steps = np.stack((np.cos(phi), np.sin(phi)), axis=-1) * np.array(lengths)[:, None]
+    ends = np.cumsum(steps, axis=-2)
+    return np.concatenate((np.zeros((*ends.shape[:-2], 1, 2)), ends), axis=-2)
+
+
+def segment_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Distance from c to the segments a-b (...,) [m]: the perpendicular one |cross| / |d|
+    where the foot of the perpendicular falls between the ends, else the nearer end's
+    (a closed form apart from the code's clamped projection)."""
+    d, e = b - a, c - a
+    along = np.sum(e * d, axis=-1)
+    length = np.hypot(d[..., 0], d[..., 1])
+    perpendicular = np.abs(d[..., 0] * e[..., 1] - d[..., 1] * e[..., 0]) / length
+    ends = np.minimum(np.linalg.norm(e, axis=-1), np.linalg.norm(c - b, axis=-1))
+    return np.where((along >= 0.0) & (along <= length**2), perpendicular, ends)
+
+
+def link_distances(lengths: tuple[float, ...], q: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Distance of each link's axis to the points c (..., 2) at joint angles q (..., n):
+    (..., n) [m]."""
+    x = arm_points(lengths, q)
+    return segment_distance(x[..., :-1, :], x[..., 1:, :], np.asarray(c)[..., None, :])
+
+
+def link_parameters(lengths: tuple[float, ...], q: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The unclamped segment parameter of each link's point nearest c (..., 2), (..., n):
+    in [0, 1] where the nearest point is inside the link."""
+    x = arm_points(lengths, q)
+    d, e = x[..., 1:, :] - x[..., :-1, :], np.asarray(c)[..., None, :] - x[..., :-1, :]
+    return np.sum(e * d, axis=-1) / np.sum(d * d, axis=-1)

@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 import pytest
-from test_controller_cbf_discs import link_nearest
 
 from controller import (
     AvoidanceFunction,
@@ -24,6 +23,7 @@ from controller.apf import APF_DEFAULT, ApfGains, PotentialFieldLaw
 from controller.avoidance import AffineAvoidance
 from controller.obstacles import Disc, disc_avoidance_functions
 from controller.params import ArmGeometry, ParameterError, Target
+from helpers import link_distances
 from sim import Scenario, run
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.trajectory import Trajectory, time_to_reach
@@ -355,5 +355,5 @@ def test_the_law_repels_the_arm_from_a_pillar_on_its_path(scenario2: Scenario, m
         assert min(v for k, v in tr.min_clearance.items() if "pillar" in k) > 0.0
     else:
         centres = PILLAR.path.position(blind.t)
-        reach = link_nearest(scenario.geometry.lengths, blind.q, centres)[1]
+        reach = link_distances(scenario.geometry.lengths, blind.q, centres)
         assert np.min(reach) < PILLAR.radius + scenario.margins().end_effector

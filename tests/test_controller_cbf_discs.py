@@ -14,6 +14,7 @@ from controller.cbf import CbfFilter, CbfGains
 from controller.obstacles import Disc, disc_avoidance_functions
 from controller.params import ArmGeometry, Target
 from controller.paths import Drift, Fixed, Orbit, Path
+from helpers import link_distances, link_parameters
 from sim import Scenario, run
 
 PATHS: dict[str, Path] = {
@@ -54,7 +55,7 @@ def test_the_disc_rows_h_t_and_c_are_the_derivatives_of_h_along_the_motion(
             return cbf.barrier_rows(forward_kinematics(cbf.geometry, x), x, w, t + tau).h
 
         rows = cbf.barrier_rows(forward_kinematics(cbf.geometry, q), q, w, t)
-        s = link_nearest(lengths, q[None], disc.path.position(t)[None])[0][0]
+        s = link_parameters(lengths, q, disc.path.position(t))
         kept = (np.abs(s) > 0.02) & (np.abs(s - 1.0) > 0.02)
         cases["inside"] += int(np.sum(kept & (s > 0) & (s < 1)))
         cases["start"] += int(np.sum(kept & (s < 0)))
@@ -144,21 +145,6 @@ def test_a_disc_coming_at_the_shoulder_is_named_as_the_row_no_u_can_meet() -> No
     assert law.command(p, q, w, None).note == "infeasible: drone_link1 contradict, u = u_nom"
 
 
-def link_nearest(
-    lengths: tuple[float, ...], q: np.ndarray, centres: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """The unclamped parameter of each link's point nearest the centre, and |c - s*| with
-    it clamped to [0, 1], (r, n) each, at joint angles q (r, n) and centres (r, 2):
-    written out here from the links' ends, apart from `controller.compiled.nearest_one`."""
-    phi = np.cumsum(q, axis=1)
-    links = np.array(lengths)[None, :, None] * np.stack((np.cos(phi), np.sin(phi)), -1)
-    ends = np.cumsum(links, axis=1)
-    starts, c = ends - links, centres[:, None, :]
-    s = np.sum((c - starts) * links, -1) / np.sum(links**2, -1)
-    near = starts + np.clip(s, 0.0, 1.0)[..., None] * links
-    return s, np.linalg.norm(c - near, axis=-1)
-
-
 # Each disc, and how long its run lasts: until the CBF's arm has come within 0.02 m^2
 # of it (the pillar's h down to 3.5e-3, the drone's to 8.4e-3), the paper's blind arm
 # long past its first contact (at 0.05 s and 1.32 s on MuJoCo).
@@ -192,5 +178,5 @@ def test_the_filter_keeps_the_arm_off_a_disc_on_its_path(
         assert min(v for k, v in tr.min_clearance.items() if name in k) > 0.0
     else:
         centres = disc.path.position(blind.trajectory.t)
-        reach = link_nearest(scenario.geometry.lengths, blind.trajectory.q, centres)[1]
+        reach = link_distances(scenario.geometry.lengths, blind.trajectory.q, centres)
         assert np.min(reach) < disc.radius + scenario.margins().end_effector

@@ -19,6 +19,7 @@ from controller import (
 )
 from controller.obstacles import Disc, DiscAvoidance, disc_avoidance_functions
 from controller.paths import Drift, Fixed, Orbit, Path
+from helpers import arm_points, segment_distance
 from sim.integrate.kinematic import closed_loop_rhs
 
 H = 1e-6  # central-difference step [rad or s]
@@ -30,32 +31,11 @@ PATHS: dict[str, Path] = {
 }
 
 
-def joints_of(lengths: tuple[float, ...], q: np.ndarray) -> np.ndarray:
-    """The shoulder and every link's far end (..., n + 1, 2), from the absolute angles
-    q_1 + ... + q_j written out here."""
-    phi = np.cumsum(q, axis=-1)
-    steps = np.stack((np.cos(phi), np.sin(phi)), axis=-1) * np.array(lengths)[:, None]
-    ends = np.cumsum(steps, axis=-2)
-    return np.concatenate((np.zeros((*ends.shape[:-2], 1, 2)), ends), axis=-2)
-
-
-def segment_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Distance from c to the segment a-b (...,): the perpendicular one |cross| / |d|
-    where the foot of the perpendicular falls between the ends, else the nearer end's."""
-    d, e = b - a, c - a
-    along = np.sum(e * d, axis=-1)
-    length = np.hypot(d[..., 0], d[..., 1])
-    perpendicular = np.abs(d[..., 0] * e[..., 1] - d[..., 1] * e[..., 0]) / length
-    to_ends = np.minimum(np.hypot(*np.moveaxis(e, -1, 0)), np.hypot(*np.moveaxis(c - b, -1, 0)))
-    inside = (along >= 0.0) & (along <= length * length)
-    return np.where(inside, perpendicular, to_ends)
-
-
 def closed_form_W(
     lengths: tuple[float, ...], link: int, q: np.ndarray, c: np.ndarray, radius: float
 ) -> np.ndarray:
     """1/2 (dist^2 - radius^2), dist from c to link `link` (from 1)."""
-    x = joints_of(lengths, q)
+    x = arm_points(lengths, q)
     return 0.5 * (segment_distance(x[..., link - 1, :], x[..., link, :], c) ** 2 - radius**2)
 
 
@@ -65,7 +45,7 @@ def placed(
     """A centre whose nearest point of the link is inside it or clamped at one end: the
     segment parameter drawn in (0.1, 0.9), (-1, -0.1) or (1.1, 2), off the axis by up to
     1 m either side."""
-    x = joints_of(lengths, q)
+    x = arm_points(lengths, q)
     a, d = x[link - 1], x[link] - x[link - 1]
     s = {
         "inside": (0.1, 0.9),
@@ -93,7 +73,7 @@ def test_a_fixed_discs_W_and_its_gradient_are_the_closed_forms_and_their_differe
         for _ in range(20):
             q = rng.uniform(-math.pi, math.pi, n)
             centre = placed(rng, lengths, link, q, case)
-            x = joints_of(lengths, q)
+            x = arm_points(lengths, q)
             dist = float(segment_distance(x[link - 1], x[link], np.array(centre)))
             radius = dist * rng.uniform(0.5, 1.5) - MARGIN  # inside or outside R + m
             if radius <= 0.0:
@@ -141,7 +121,7 @@ def test_a_moving_discs_rate_is_the_difference_of_W_in_time(n: int, kind: str) -
     disc = Disc("drone", 0.2, path)
     q = rng.uniform(-math.pi, math.pi, (300, n))
     t = rng.uniform(0.0, 10.0, 300)
-    x = joints_of(geometry.lengths, q)
+    x = arm_points(geometry.lengths, q)
     centres = path.position(t)
     for f in disc_avoidance_functions(geometry, [disc], MARGIN).values():
         W = f.evaluate(x[:, -1], q, t).value[:, 0]
@@ -197,7 +177,7 @@ def test_a_disc_function_evaluated_alone_and_in_a_group_gives_the_same_numbers()
     functions = list(disc_avoidance_functions(geometry, discs, MARGIN).values())
     rng = np.random.default_rng(5)
     q, t = rng.uniform(-3, 3, (40, 3)), rng.uniform(0, 5, 40)
-    p = joints_of(geometry.lengths, q)[:, -1]
+    p = arm_points(geometry.lengths, q)[:, -1]
     group = DiscAvoidance.group_evaluator(functions)(p, q, t)
     for i, f in enumerate(functions):
         one = f.evaluate(p, q, t)
@@ -232,7 +212,7 @@ def test_along_the_closed_loop_V_changes_by_the_damping_and_the_discs_motion_alo
     checked, moving = 0, 0.0
     while checked < 50:
         q, w, t = rng.uniform(-3, 3, n), rng.uniform(-1, 1, n), rng.uniform(0, 10)
-        p = joints_of(geometry.lengths, q)[-1] + rng.uniform(-0.01, 0.01, 2)
+        p = arm_points(geometry.lengths, q)[-1] + rng.uniform(-0.01, 0.01, 2)
         x = np.concatenate((p, q, w))
         W = law.avoidance_values(p, q, t)
         if np.min(W) < 0.05:

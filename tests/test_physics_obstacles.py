@@ -14,6 +14,7 @@ import sim.physics.loop as loop
 from controller import forward_kinematics
 from controller.obstacles import Disc, disc_avoidance_functions
 from controller.paths import Drift, Orbit
+from helpers import link_distances
 from sim import Scenario, load_scenario, run
 from sim.common import Variant
 from sim.physics import compiled
@@ -52,26 +53,6 @@ def with_discs(
         (name, BETAS[f.disc.name]) for name, f in functions.items() if f.disc.name in BETAS
     )
     return replace(s, beta=s.beta + betas, without=() if avoid else names)
-
-
-def segment_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Distance from c (2,) to the segments a-b (..., 2): perpendicular where the foot
-    falls between the ends, else the nearer end's."""
-    d, e = b - a, c - a
-    along = np.sum(e * d, axis=-1)
-    length = np.hypot(d[..., 0], d[..., 1])
-    perpendicular = np.abs(d[..., 0] * e[..., 1] - d[..., 1] * e[..., 0]) / length
-    ends = np.minimum(np.linalg.norm(a - c, axis=-1), np.linalg.norm(b - c, axis=-1))
-    return np.where((along >= 0) & (along <= length**2), perpendicular, ends)
-
-
-def link_distances(lengths: tuple[float, ...], q: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Distance of each link's axis to the point c at each sample (samples, n)."""
-    phi = np.cumsum(q, axis=1)
-    steps = np.stack((np.cos(phi), np.sin(phi)), axis=-1) * np.array(lengths)[:, None]
-    ends = np.cumsum(steps, axis=1)
-    starts = np.concatenate((np.zeros((len(q), 1, 2)), ends[:, :-1]), axis=1)
-    return segment_distance(starts, ends, c)
 
 
 def pairs(trajectory: Trajectory) -> set[str]:

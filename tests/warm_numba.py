@@ -45,7 +45,10 @@ def law() -> None:
     """The paper's law and the avoidance functions on rows of states, in one block and in
     parallel blocks, from contiguous arrays (read-only once broadcast) and from column
     slices of states (copied): the kinds of arrays the runs, the batched integrator and
-    the maps give them; and the potential-field law's rows."""
+    the maps give them; the potential-field law's rows; and the CBF law's disc rows."""
+    from dataclasses import replace
+
+    from controller.obstacles import Disc
     from sim import load_scenario
     from sim.integrate.batch import states_at_rest
     from sim.studies.sweep.domain import random_configurations
@@ -59,6 +62,8 @@ def law() -> None:
             controller.evaluate(*args)
             controller.avoidance_values(*args[:2])
     scenario.with_law("apf").control_law().evaluate(p, q, w)
+    pillar = replace(scenario, obstacles=(Disc.fixed("pillar", (1.6, 3.0), 0.25),))
+    pillar.with_law("cbf").control_law().evaluate(p[:1], q[:1], w[:1])
 
 
 PARTS = {"physics": physics, "law": law}

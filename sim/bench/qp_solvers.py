@@ -70,9 +70,10 @@ def filter_qps(scenario: Scenario, t_final: float, torque_limit: float) -> list[
     model, _ = prepare(scenario, options)
     inverse = InverseDynamics(model)
     qps = []
-    for q, w in zip(tr.q, tr.w, strict=True):
+    for t, q, w in zip(tr.t, tr.q, tr.w, strict=True):
         M, b = inverse.dynamics(q, w)
-        s = law.solve(forward_kinematics(law.geometry, q), q, w, TorqueBounds(M, b, limit))
+        p = forward_kinematics(law.geometry, q)
+        s = law.solve(p, q, w, TorqueBounds(M, b, limit), float(t))
         G, g = s.rows
         if s.feasible and not s.relaxed and not np.all(G @ s.u_nom >= g):
             qps.append(FilterQp(s.u_nom, G, g))
