@@ -25,13 +25,13 @@ from sim.arm import ArmProperties, read_arm_properties
 from sim.arm_model import LINK_MASS, LINK_RADIUS, ArmDesign
 from sim.common import (
     MODELS_DIR,
-    is_number,
     read_text,
 )
 from sim.errors import ScenarioError
 from sim.laws import is_file_law, law_entry, law_names
 from sim.laws.from_file import LawFile
-from sim.scenario.model import Scenario, check_keys
+from sim.scenario.fields import check_keys, number, numbers, require
+from sim.scenario.model import Scenario
 
 BUILTIN = ("scenario1", "scenario2", "scenario3")
 
@@ -41,8 +41,6 @@ def law_tables() -> tuple[str, ...]:
     return tuple(n for n in law_names() if law_entry(n).params is not None)
 
 
-# How far a scenario's printed initial (x1, x2) may sit from FK of its angles [m]:
-# Table V rounds FK(7 pi/18, -2 pi/3) = (2.9544, 0.5209) to two decimals.
 _SCHEMA: dict[str, Any] = {
     "name": str,
     "description": str,
@@ -89,28 +87,6 @@ def load_scenario(name_or_path: str) -> Scenario:
     return parse_scenario(data, path)
 
 
-def _number(value: Any, field: str, src: str, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ScenarioError(f"{src}: {field} must be a number, got {value!r}")
-    if not is_number(value):
-        shown = (
-            repr(value) if isinstance(value, float) else f"an integer of {len(str(value))} digits"
-        )
-        raise ScenarioError(f"{src}: {field} must be finite, got {shown}")
-    if positive and value <= 0:
-        raise ScenarioError(f"{src}: {field} must be > 0, got {value!r}")
-    return float(value)
-
-
-def _numbers(value: Any, count: int, field: str, src: str, what: str) -> tuple[float, ...]:
-    """A list of `count` numbers, `what` saying what they are (one per joint, ...)."""
-    if not isinstance(value, list) or len(value) != count:
-        raise ScenarioError(
-            f"{src}: {field} must be a list of {count} numbers ({what}), got {value!r}"
-        )
-    return tuple(_number(v, f"{field}[{i}]", src) for i, v in enumerate(value))
-
-
 def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:
     table = data.get(key, {})
     if not isinstance(table, dict):
@@ -121,12 +97,6 @@ def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:
     if isinstance(schema, dict):
         check_keys(table, schema, f"{key}.", src)
     return table
-
-
-def _require(table: dict[str, Any], key: str, where: str, src: str) -> Any:
-    if key not in table:
-        raise ScenarioError(f"{src}: missing field '{where}.{key}'")
-    return table[key]
 
 
 def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
@@ -160,42 +130,42 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
     if "rectangle" in data:
         rect_t = _table(data, "rectangle", src)
         rectangle = Rectangle(
-            _number(_require(rect_t, "a", "rectangle", src), "rectangle.a", src, positive=True),
-            _number(_require(rect_t, "b", "rectangle", src), "rectangle.b", src, positive=True),
+            number(require(rect_t, "a", "rectangle", src), "rectangle.a", src, positive=True),
+            number(require(rect_t, "b", "rectangle", src), "rectangle.b", src, positive=True),
         )
 
     target_t = _table(data, "target", src)
     target = Target(
-        _number(_require(target_t, "x", "target", src), "target.x", src),
-        _number(_require(target_t, "y", "target", src), "target.y", src),
+        number(require(target_t, "x", "target", src), "target.x", src),
+        number(require(target_t, "y", "target", src), "target.y", src),
     )
 
     init_t = _table(data, "initial", src)
     joints = f"one per joint of the {n}"
-    theta = _require(init_t, "theta_deg", "initial", src)
-    theta_deg = _numbers(theta, n, "initial.theta_deg", src, joints)
-    omega_deg = _numbers(init_t.get("omega_deg", [0.0] * n), n, "initial.omega_deg", src, joints)
+    theta = require(init_t, "theta_deg", "initial", src)
+    theta_deg = numbers(theta, n, "initial.theta_deg", src, joints)
+    omega_deg = numbers(init_t.get("omega_deg", [0.0] * n), n, "initial.omega_deg", src, joints)
     ee0 = None
     if "ee" in init_t:
-        ee0 = _numbers(init_t["ee"], 2, "initial.ee", src, "the end-effector's x, y [m]")
+        ee0 = numbers(init_t["ee"], 2, "initial.ee", src, "the end-effector's x, y [m]")
 
     gains_t = _table(data, "gains", src)
-    alpha = _numbers(_require(gains_t, "alpha", "gains", src), n, "gains.alpha", src, joints)
+    alpha = numbers(require(gains_t, "alpha", "gains", src), n, "gains.alpha", src, joints)
     for i, value in enumerate(alpha):
         if value <= 0:
             raise ScenarioError(f"{src}: gains.alpha[{i}] must be > 0, got {value!r}")
 
     avoid_t = _table(data, "avoidance", src)
     variant = avoid_t.get("variant", "paper")
-    safety = _number(avoid_t.get("safety_margin", 0.005), "avoidance.safety_margin", src)
+    safety = number(avoid_t.get("safety_margin", 0.005), "avoidance.safety_margin", src)
 
     phys_t = _table(data, "physics", src)
-    dt = _number(phys_t.get("dt", 1e-3), "physics.dt", src, positive=True)
+    dt = number(phys_t.get("dt", 1e-3), "physics.dt", src, positive=True)
     gravity = phys_t.get("gravity", True)
     if not isinstance(gravity, bool):
         raise ScenarioError(f"{src}: physics.gravity must be true or false, got {gravity!r}")
 
-    t_final = _number(data.get("t_final", 40.0), "t_final", src, positive=True)
+    t_final = number(data.get("t_final", 40.0), "t_final", src, positive=True)
     law_t = _table(data, "law", src)
     law = law_t.get("name", "lyapunov")
     if not isinstance(law, str):
@@ -267,7 +237,7 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
 
 def _betas(table: dict[str, Any], where: str, src: str) -> tuple[tuple[str, float], ...]:
     return tuple(
-        (name, _number(value, f"{where}.{name}", src, positive=True))
+        (name, number(value, f"{where}.{name}", src, positive=True))
         for name, value in table.items()
     )
 
@@ -280,7 +250,7 @@ def _lengths(arm_t: dict[str, Any], src: str) -> tuple[float, ...]:
                 f"{src}: missing field 'arm.lengths' (or, for two links, 'arm.l1' and 'arm.l2')"
             )
         return tuple(
-            _number(_require(arm_t, key, "arm", src), f"arm.{key}", src, positive=True)
+            number(require(arm_t, key, "arm", src), f"arm.{key}", src, positive=True)
             for key in ("l1", "l2")
         )
     if "l1" in arm_t or "l2" in arm_t:
@@ -293,7 +263,7 @@ def _lengths(arm_t: dict[str, Any], src: str) -> tuple[float, ...]:
         raise ScenarioError(
             f"{src}: arm.lengths must be a list of 2 to {MAX_LINKS} link lengths [m], got {got}"
         )
-    return tuple(_number(v, f"arm.lengths[{i}]", src, positive=True) for i, v in enumerate(value))
+    return tuple(number(v, f"arm.lengths[{i}]", src, positive=True) for i, v in enumerate(value))
 
 
 def _arm(
@@ -314,7 +284,7 @@ def _arm(
                 )
         model_path = _model_path(data["model"], path)
         return model_path, read_arm_properties(model_path, len(lengths))
-    radius = _number(arm_t.get("radius", LINK_RADIUS), "arm.radius", src, positive=True)
+    radius = number(arm_t.get("radius", LINK_RADIUS), "arm.radius", src, positive=True)
     masses = arm_t.get("masses", [LINK_MASS] * len(lengths))
     if not isinstance(masses, list) or len(masses) != len(lengths):
         got = f"{len(masses)} values" if isinstance(masses, list) else repr(masses)
@@ -326,9 +296,7 @@ def _arm(
         design = ArmDesign(
             lengths,
             radius,
-            tuple(
-                _number(m, f"arm.masses[{i}]", src, positive=True) for i, m in enumerate(masses)
-            ),
+            tuple(number(m, f"arm.masses[{i}]", src, positive=True) for i, m in enumerate(masses)),
         )
     except ParameterError as err:
         raise ScenarioError(f"{src}: arm: {err}") from None

@@ -9,7 +9,6 @@ from a file.
 from __future__ import annotations
 
 import copy
-import difflib
 import math
 import re
 from dataclasses import dataclass, field, replace
@@ -47,13 +46,13 @@ from sim.common import (
     VARIANTS,
     Variant,
     is_number,
-    quote,
     require_at_most,
     require_positive,
 )
 from sim.errors import OptionError, OutsideDomain, RunFailed, ScenarioError
 from sim.laws import LawSetup, is_file_law, law_entry, law_names
 from sim.laws.from_file import LawFile
+from sim.scenario.fields import check_keys
 
 DEFAULT_BETA = 1.0  # the beta of an avoidance function that [beta] does not name
 
@@ -318,17 +317,6 @@ def _model_reference(model_path: Path) -> str:
 # How far a scenario's printed initial (x1, x2) may sit from FK of its angles [m]:
 # Table V rounds FK(7 pi/18, -2 pi/3) = (2.9544, 0.5209) to two decimals.
 EE_TOLERANCE = 0.01
-
-
-def check_keys(table: dict[str, Any], schema: dict[str, Any], where: str, src: str) -> None:
-    for key in table:
-        if key not in schema:
-            close = difflib.get_close_matches(key, list(schema), n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else ""
-            allowed = ", ".join(schema)
-            raise ScenarioError(
-                f"{src}: unknown key {quote(where + key)}{hint} (allowed: {allowed})"
-            )
 
 
 def validate(s: Scenario, src: str) -> None:
