@@ -32,6 +32,7 @@ from sim.laws import is_file_law, law_entry, law_names
 from sim.laws.from_file import LawFile
 from sim.scenario.fields import check_keys, number, numbers, require
 from sim.scenario.model import Scenario
+from sim.scenario.obstacles import read_obstacles
 
 BUILTIN = ("scenario1", "scenario2", "scenario3")
 
@@ -48,6 +49,7 @@ _SCHEMA: dict[str, Any] = {
     "t_final": float,
     "arm": {"lengths": list, "l1": float, "l2": float, "radius": float, "masses": list},
     "rectangle": {"a": float, "b": float},
+    "obstacle": list,  # [[obstacle]]: its tables' keys are `sim.scenario.obstacles`'
     "target": {"x": float, "y": float},
     "initial": {"theta_deg": list, "omega_deg": list, "ee": list},
     "gains": {"alpha": list},
@@ -134,6 +136,8 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
             number(require(rect_t, "b", "rectangle", src), "rectangle.b", src, positive=True),
         )
 
+    obstacles, obstacle_betas = read_obstacles(data.get("obstacle", []), n, src)
+
     target_t = _table(data, "target", src)
     target = Target(
         number(require(target_t, "x", "target", src), "target.x", src),
@@ -193,6 +197,9 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
     if not isinstance(beta_t, dict):
         raise ScenarioError(f"{src}: [beta] must be a table of betas by avoidance function")
     beta = _betas(beta_t, "beta", src)
+    # An obstacle's `beta` is its functions' default: one [beta] names is [beta]'s.
+    named = dict(beta)
+    beta += tuple((name, b) for name, b in obstacle_betas if name not in named)
     clearance_t = avoid_t.get("clearance_beta", {})
     if not isinstance(clearance_t, dict):
         raise ScenarioError(
@@ -232,6 +239,7 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         law_file=law_file,
         user_params=user_params,
         without=tuple(without),
+        obstacles=obstacles,
     )
 
 

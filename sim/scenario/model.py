@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from controller import (
@@ -33,8 +34,8 @@ from controller import (
 )
 from controller.avoidance import AvoidanceFunction
 from controller.kinematics import link_ends
-from controller.obstacles import Disc, disc_avoidance_functions
-from sim.arm import ArmProperties, ModelFiles, link_count_error, read_model_files
+from controller.obstacles import Disc, DiscAvoidance, disc_avoidance_functions
+from sim.arm import ArmProperties, ModelFiles, link_count_error, load_arm_spec, read_model_files
 from sim.arm_model import ArmDesign
 from sim.common import (
     MAX_GAIN,
@@ -53,6 +54,7 @@ from sim.errors import OptionError, OutsideDomain, RunFailed, ScenarioError
 from sim.laws import LawSetup, is_file_law, law_entry, law_names
 from sim.laws.from_file import LawFile
 from sim.scenario.fields import check_keys
+from sim.scenario.obstacles import check_discs, check_target_clear, obstacle_table, overlap_line
 
 DEFAULT_BETA = 1.0  # the beta of an avoidance function that [beta] does not name
 
@@ -131,6 +133,12 @@ class Scenario:
         if self.model_path is None:
             return ArmDesign.of(self.arm).label
         return f"model {self.model_path}"
+
+    def arm_spec(self) -> mujoco.MjSpec:
+        """The arm alone as an editable spec: its MJCF, or the arm generated from `arm`."""
+        if self.model_path is None:
+            return ArmDesign.of(self.arm).spec()
+        return load_arm_spec(self.model_path)
 
     def model_files(self) -> ModelFiles:
         """The arm MJCF and its includes as read now (a generated arm's text)."""
@@ -270,6 +278,8 @@ class Scenario:
         }
         if self.rectangle is not None:
             document["rectangle"] = {"a": self.rectangle.a, "b": self.rectangle.b}
+        if self.obstacles:
+            document["obstacle"] = [obstacle_table(disc) for disc in self.obstacles]
         if self.ee0 is not None:
             document["initial"]["ee"] = list(self.ee0)
         return document
@@ -383,6 +393,8 @@ def validate(s: Scenario, src: str) -> None:
                 f"{src}: arm.{key} = {value} but {s.model_label} has l{k} = {in_model}; "
                 "the two must agree"
             )
+    # Before the discs' functions are keyed by name, where two of one name would be one.
+    check_discs(s.obstacles, s.arm_spec, s.model_label, src)
     available = dict.fromkeys(s.avoidance_functions())
     check_keys(dict(s.beta), available, "beta.", src)
     check_keys(dict(s.clearance_beta), available, "avoidance.clearance_beta.", src)
@@ -421,11 +433,13 @@ def _check_domain(s: Scenario, src: str) -> None:
     # comparisons and sweeps begin.
     for start, ee in (("initial.ee", s.initial_ee(fk_start=False)), ("FK(theta)", fk)):
         W0 = controller.avoidance_values(ee, q0)
-        for name, value in zip(controller.names, W0, strict=True):
+        for term, value in zip(controller.terms, W0, strict=True):
             if not value > 0:
                 raise OutsideDomain(
-                    f"{src}: initial state at {start} outside D(V) ({s.variant} variant): "
-                    f"W {name} = {value:.4g}, must be > 0"
+                    f"{src}: {overlap_line(term.function, value, s.variant)}"
+                    if isinstance(term.function, DiscAvoidance)
+                    else f"{src}: initial state at {start} outside D(V) ({s.variant} variant): "
+                    f"W {term.function.name} = {value:.4g}, must be > 0"
                 )
         out = controller.evaluate(ee, q0, np.array(s.omega0))
         if not (np.all(np.isfinite(out.u)) and np.isfinite(out.V)):
@@ -458,11 +472,15 @@ def _check_target(s: Scenario, controller: LyapunovController, src: str) -> None
             f"{src}: target ({p[0]}, {p[1]}) is {r:.4f} m from the shoulder; reachable "
             f"without a singular configuration: {g.inner_reach} < distance < {g.reach}"
         )
+    check_target_clear(s.obstacles, p, s.t_final, s.margins(), s.variant, src)
     if g.joints > 2:  # a redundant arm has no finite set of postures to check: the point
         _check_target_point(s, p, src)
         return
-    best = max(float(np.min(controller.avoidance_values(p, q))) for q in inverse_kinematics(g, p))
-    if not best > 0:
+    # Where a moving disc is at t = 0 says nothing of the posture the arm ends in;
+    # `check_target_clear` has checked its path against the target itself.
+    kept = [not t.function.moving for t in controller.terms]
+    W = [controller.avoidance_values(p, q)[kept] for q in inverse_kinematics(g, p)]
+    if not max(np.min(w, initial=np.inf) for w in W) > 0:
         raise OutsideDomain(
             f"{src}: target ({p[0]}, {p[1]}) lies outside D(V) of the {s.variant} variant "
             "for both elbow branches (inside an obstacle or its margin)"
