@@ -49,6 +49,15 @@ def with_model(old: str, new: str) -> Setup:
     return make
 
 
+PILLAR = 'kind = "disc"\nname = "pillar"\ncentre = [1.6, 3.0]\nradius = 0.25\n'
+
+
+def with_obstacles(*tables: str) -> Setup:
+    """Scenario 2 with these `[[obstacle]]` tables (TOML lines each)."""
+    text = "".join(f"[[obstacle]]\n{table}\n" for table in tables)
+    return edited("[physics]", text + "[physics]")
+
+
 def nothing(_folder: Path) -> list[str]:
     return []
 
@@ -265,6 +274,11 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             ["run", "scenario2", "--mode", "dynamic", "--control-every", "1" + "0" * 20],
             "control_every",
         ),
+        "an obstacle of radius 1e400": (
+            with_obstacles(PILLAR.replace("0.25", "1e400")),
+            ["run", "{0}"],
+            "obstacle[0].radius must be finite, got inf",
+        ),
         "a name of 250 characters": (
             edited('name = "scenario2"', f'name = "{"n" * 250}"'),
             ["run", "{0}"],
@@ -278,6 +292,12 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             "gains.alpha",
         ),
         "a beta of 1e308": (edited("ee_floor = 10.0", "ee_floor = 1e308"), ["run", "{0}"], "beta"),
+        "an orbit of a microsecond, sampled a mm apart": (
+            with_obstacles(PILLAR + "orbit = {centre = [1.6, 2.5], radius = 0.5, period = 1e-6}"),
+            ["run", "{0}"],
+            "obstacle pillar travels up to 1.26e+08 m in t_final = 40 s; allowed: at most 1000 m",
+        ),
+        "101 obstacles": (with_obstacles(*[PILLAR] * 101), ["run", "{0}"], "101 obstacles"),
         "rates of 1e308 deg/s": (
             edited("omega_deg = [2.0, 2.0]", "omega_deg = [1e308, 1e308]"),
             ["run", "{0}"],
@@ -346,6 +366,19 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             "--t-final",
         ),
         "kinematic with --dt": (nothing, ["run", "scenario1", "--dt", "0.002"], "--dt"),
+        "an obstacle with a velocity and an orbit": (
+            with_obstacles(
+                PILLAR
+                + "velocity = [0.1, 0.0]\norbit = {centre = [1.6, 2.5], radius = 0.5, period = 9}"
+            ),
+            ["run", "{0}"],
+            "obstacle[0] gives velocity and orbit; allowed: at most one of velocity, orbit",
+        ),
+        "two obstacles of one name": (
+            with_obstacles(PILLAR, PILLAR.replace("1.6", "0.5")),
+            ["run", "{0}", "--mode", "dynamic"],
+            "two obstacles are named pillar",
+        ),
         "kinematic with rk4": (
             nothing,
             ["run", "scenario1", "--integrator", "rk4"],
@@ -404,6 +437,16 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             "'phys\\tics'",
         ),
         "a scenario path with a newline": (nothing, ["run", "{dir}/no\nsuch.toml"], "not found"),
+        "an obstacle name with a newline": (
+            with_obstacles(PILLAR.replace('"pillar"', '"pil\\nlar"')),
+            ["run", "{0}"],
+            "obstacle name 'pil\\nlar' must be a letter",
+        ),
+        "[[obstacles]] for [[obstacle]]": (
+            edited("[physics]", "[[obstacles]]\n" + PILLAR + "\n[physics]"),
+            ["run", "{0}"],
+            "unknown key 'obstacles'; did you mean 'obstacle'?",
+        ),
         "a model name with a newline": (
             edited('model = "arm.xml"', 'model = "arm\\n.xml"'),
             ["run", "{0}"],

@@ -103,6 +103,7 @@ def settings(**changes: object) -> Setup:
     return make
 
 
+OBSTACLE = '[[obstacle]]\nkind = "disc"\nname = "pillar"\ncentre = [1.6, 3.0]\nradius = 0.25\n'
 RENDER = ["render", "scenario2", "--out", "{dir}/v.mp4", "--compare"]
 STRESS = ["stress", "scenario2", "--out", "{dir}"]
 SWEEP = ["sweep", "scenario2", "--grid", "2", "--out", "{dir}"]
@@ -253,6 +254,13 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
             lambda _f: None,
             ["sweep", "scenario2", "--grid", "1001", "--out", "{dir}"],
             "grid: 1001 cells",
+        ),
+        "an obstacle's beta just above its cap, shown as given": (
+            then(
+                scenario(), edit("s.toml", "[physics]", OBSTACLE + "beta = 1000000.1\n[physics]")
+            ),
+            RUN,
+            "obstacle[0].beta: 1000000.1 ; allowed: at most 1e+06",
         ),
     },
     "7 a flag is refused where it would do nothing or not what it says": {
