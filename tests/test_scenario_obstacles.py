@@ -14,7 +14,7 @@ import pytest
 from controller.kinematics import link_ends
 from controller.obstacles import Disc
 from controller.paths import PATHS, Drift, Fixed, Orbit, Path
-from sim import Scenario
+from sim import Scenario, run
 from sim.cli import main
 from sim.common import MODELS_DIR
 from sim.errors import OutsideDomain, ScenarioError
@@ -261,6 +261,17 @@ def test_a_disc_that_covers_the_target_during_the_run_is_refused_with_the_first_
 def test_a_disc_that_reaches_the_target_after_t_final_is_accepted(scenario2: Scenario) -> None:
     drift = pillar(centre=[0.2, 5.2], radius=0.2, velocity=[0.1, 0.0])
     assert with_obstacles(scenario2, drift, t_final=17.0).obstacles[0].moving
+
+
+def test_a_run_longer_than_the_scenario_is_checked_for_the_time_it_adds(
+    scenario2: Scenario,
+) -> None:
+    """The drift above covers the target at 18 s: a run to 20 s is refused before it
+    starts, though the scenario's own 17 s are clear."""
+    drift = pillar(centre=[0.2, 5.2], radius=0.2, velocity=[0.1, 0.0])
+    s = with_obstacles(scenario2, drift, t_final=17.0)
+    with pytest.raises(OutsideDomain, match=r"covers the target \(2.2, 5.2\) at t = 18"):
+        run(s, "kinematic", t_final=20.0)
 
 
 def test_a_moving_disc_where_the_arm_will_end_does_not_refuse_the_target_a_fixed_one_does(

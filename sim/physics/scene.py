@@ -12,8 +12,7 @@ import numpy as np
 
 from controller.obstacles import Disc
 from controller.paths import Fixed
-from sim.arm import HOUSING_GEOM, TARGET_SITE, link_geom, load_arm_spec, one_line
-from sim.arm_model import ArmDesign
+from sim.arm import HOUSING_GEOM, TARGET_SITE, link_geom, one_line
 from sim.common import Array
 from sim.errors import ModelError
 from sim.scenario import Scenario
@@ -37,16 +36,9 @@ def wall_boxes(a: float, b: float) -> dict[str, tuple[tuple[float, float], tuple
     }
 
 
-def arm_spec(scenario: Scenario) -> mujoco.MjSpec:
-    """The scenario's arm alone: its MJCF, or the arm generated from its lengths."""
-    if scenario.model_path is None:
-        return ArmDesign.of(scenario.arm).spec()
-    return load_arm_spec(scenario.model_path)
-
-
 def build_spec(scenario: Scenario) -> mujoco.MjSpec:
     """The scenario's scene as an editable spec (see `build_model`)."""
-    spec = arm_spec(scenario)
+    spec = scenario.arm_spec()
     spec.option.timestep = scenario.dt
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
     spec.option.gravity = [0.0, -9.81 if scenario.gravity else 0.0, 0.0]
