@@ -110,7 +110,7 @@ class ControlLaw(Protocol):
 
     def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
         """u, G, V and W at states p (..., 2), q, w (..., n), at time t [s] (one, or one per
-        state; the built-in laws are autonomous and ignore it, a user's law may not be)."""
+        state: where moving obstacles are, and what a user's time-varying law reads)."""
         ...
 
     def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
