@@ -14,19 +14,11 @@ degree two in the joint accelerations u (q'' = u):
 
 c_i the curvature of h_i along (q + tau w, t + tau). The filter takes two families, each
 with its c_i exact: the affine functions (`controller.avoidance.AffineAvoidance`, which
-do not move: h_t = 0 and c_i = w^T (d^2 h_i/dq^2) w) and the discs, fixed or moving
-(`controller.obstacles.DiscAvoidance`, whose rows are `controller.cbf_discs`'s), in any
-order and mixed. Any other function, a subclass of those included (it may change
-`evaluate`, and c_i with it), is refused with a `ParameterError` in one line.
-
-For an affine W_i = A_i . phi(p, q) + c, with phi_j = q_1 + ... + q_j and its rate
-s_j = w_1 + ... + w_j,
-
-    d^2 p[w, w]           = -sum_j l_j (cos phi_j, sin phi_j) s_j^2
-    d^2 (cos phi_j)[w, w] = -cos phi_j s_j^2,   d^2 (sin phi_j)[w, w] = -sin phi_j s_j^2,
-
-and the q_j and |q_j| features have none (|q_j| is smooth where W > 0 needs it). For
-two links, s_1 = w1 and s_2 = w1 + w2.
+do not move: h_t = 0 and c_i = w^T (d^2 h_i/dq^2) w, `controller.cbf_compiled`'s rows)
+and the discs, fixed or moving (`controller.obstacles.DiscAvoidance`, whose rows are
+`controller.cbf_discs`'s), in any order and mixed. Any other function, a subclass of
+those included (it may change `evaluate`, and c_i with it), is refused with a
+`ParameterError` in one line.
 
 Exponential CBF condition (Nguyen and Sreenath, 2016), linear in u, on h_i - H_FLOOR:
 
@@ -44,41 +36,39 @@ Torque limits, when the caller hands in the arm's dynamics: tau = M(q) u + b(q, 
 |tau_j| <= tau_max_j, two rows each, linear in u. M and b come from the caller (MuJoCo,
 in `sim`), so this module knows nothing of MuJoCo.
 
-QP: min |u - u_nom|^2 subject to the rows, solved by DAQP (a dual active-set solver).
+QP: min |u - u_nom|^2 subject to the rows, solved in compiled code, the rows too
+(`controller.cbf_compiled.cbf_one`, its solver `controller.qp`'s dual active-set method).
 If it is infeasible with the torque rows, the torque rows are dropped and the QP solved
 again (the motors then clip what they cannot give); `QpSolution.relaxed` says so. If it
 is infeasible without them (barriers that contradict each other), u is u_nom and
 `QpSolution.feasible` is False: never silent, the caller reports it. Either way
-`QpSolution.conflict` names a smallest set of rows with no common u, barriers by name and
-torque rows as "tau1 <= 500" or "tau2 >= -500". The rows are half-spaces of u in R^n, so
-by Helly's theorem some n + 1 of them (or fewer) already contradict; the search tries
-every set of one, two, then three rows (a few hundred small QPs, only at such a step),
-which for two links finds a smallest set. For more links, where no set of three
-contradicts, the deletion filter drops each row in turn that the rest still contradict
-without: an irreducible set (at most n + 1 rows), not always a smallest one.
+`QpSolution.conflict` names a smallest set of rows with no common u
+(`controller.qp.contradicting_rows`), barriers by name and torque rows as "tau1 <= 500"
+or "tau2 >= -500".
 """
 
 from __future__ import annotations
 
-import itertools
-import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-import daqp
 import numpy as np
 
-from controller.avoidance import (
-    AffineAvoidance,
-    AvoidanceFunction,
-    affine_arrays,
-    affine_values,
+from controller.avoidance import AvoidanceFunction, affine_values
+from controller.cbf_compiled import (
+    FAILED,
+    FALLBACK,
+    RELAXED,
+    SOLVED,
+    CbfTable,
+    barrier_terms_one,
+    cbf_one,
+    cbf_rows_one,
+    cbf_table,
 )
-from controller.cbf_discs import disc_barriers
-from controller.compiled import feature_count
-from controller.kinematics import end_effector_jacobian, rows
+from controller.kinematics import rows
 from controller.law import Command, ControlOutput, TorqueBounds
-from controller.obstacles import DiscAvoidance, disc_table, disc_values
+from controller.obstacles import disc_values
 from controller.params import (
     ArmGeometry,
     ParameterError,
@@ -86,26 +76,8 @@ from controller.params import (
     require_per_joint,
     require_positive,
 )
+from controller.qp import QpError, contradicting_rows
 from controller.types import Array
-
-# DAQP's exit flags: 1 optimal, 2 soft optimal, -1 infeasible; any other is a failure of
-# the solver (cycling, iteration limit, ...), not a property of the QP.
-_SOLVED, _INFEASIBLE = (1, 2), -1
-# The rows keep h_i >= H_FLOOR rather than >= 0: the filter rides a barrier it may reach,
-# and at h = 0 the solver's and the integrator's tolerances would put it a hair below,
-# which the loops stop as a crossing (10 starts of Scenario 2's map did, before).
-H_FLOOR = 1e-6  # [m, rad or m^2: h's unit]
-TORQUE_INSIDE = 1e-4  # [N m]: a hundred times DAQP's primal tolerance (1e-6)
-NO_BOUND = 1e30  # DAQP's "no upper bound" on a row
-
-
-def hessian(n: int) -> Array:
-    """The Hessian 2 I (n, n) of |u - u_nom|^2 over n joint accelerations."""
-    return 2.0 * np.eye(n)
-
-
-class QpError(RuntimeError):
-    """DAQP stopped without an answer for a reason other than infeasibility."""
 
 
 @dataclass(frozen=True)
@@ -192,56 +164,18 @@ class CbfFilter:
         gains: Nominal and barrier gains.
         barriers: The avoidance functions W_i used as h_i: `AffineAvoidance` and
             `DiscAvoidance` ones, in any order (module docstring).
+        table: The law as arrays for compiled code (`controller.cbf_compiled.cbf_one`).
     """
 
     geometry: ArmGeometry
     target: Target
     gains: CbfGains
     barriers: tuple[AvoidanceFunction, ...]
-    _A: Array = field(init=False, repr=False, compare=False)
-    _offset: Array = field(init=False, repr=False, compare=False)
-    _D: Array = field(init=False, repr=False, compare=False)
-    _lengths: Array = field(init=False, repr=False, compare=False)
-    _order: Array = field(init=False, repr=False, compare=False)
+    table: CbfTable = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        n = self.geometry.joints
-        affine: list[AffineAvoidance] = []
-        discs: list[DiscAvoidance] = []
-        grouped: tuple[list[int], list[int]] = ([], [])
-        for i, f in enumerate(self.barriers):
-            # The exact classes: a subclass may change `evaluate`, and c_i with it.
-            if type(f) is AffineAvoidance:
-                if f.joints != n:
-                    raise ParameterError(
-                        f"barrier {f.name} is of an arm of {f.joints} joints, the arm has {n}"
-                    )
-                affine.append(f)
-                grouped[0].append(i)
-            elif type(f) is DiscAvoidance:
-                if f.lengths != self.geometry.lengths:  # its rows use the filter's lengths
-                    raise ParameterError(
-                        f"barrier {f.name} is of an arm of links {f.lengths} m, the arm's "
-                        f"are {self.geometry.lengths} m"
-                    )
-                discs.append(f)
-                grouped[1].append(i)
-            else:
-                raise ParameterError(
-                    f"the CBF law needs affine or disc avoidance functions (AffineAvoidance, "
-                    f"DiscAvoidance); '{f.name}' is a {type(f).__name__}"
-                )
-        if len(self.gains.kp) != n:
-            raise ParameterError(
-                f"CBF gains kp, kd need one value per joint ({n}), got {len(self.gains.kp)}"
-            )
-        A, offset = affine_arrays(affine)
-        object.__setattr__(self, "_A", A.reshape(-1, feature_count(n)))
-        object.__setattr__(self, "_offset", offset)
-        object.__setattr__(self, "_D", disc_table(discs))
-        object.__setattr__(self, "_lengths", np.array(self.geometry.lengths, np.float64))
-        # The terms are computed affine first, then discs; _order puts them back in order.
-        object.__setattr__(self, "_order", np.argsort(np.array([*grouped[0], *grouped[1]])))
+        table = cbf_table(self.geometry, self.target, self.gains, self.barriers)
+        object.__setattr__(self, "table", table)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -254,7 +188,8 @@ class CbfFilter:
         return True
 
     def compiled_table(self) -> None:
-        """None: the QP runs in Python, so the physics loop takes its Python path."""
+        """None: the physics loop's compiled path runs the paper's law alone, so this law
+        takes its Python path (whose every step calls the compiled `solve`)."""
         return None
 
     def command(
@@ -274,109 +209,93 @@ class CbfFilter:
         self, p: Array, q: Array, w: Array, torque: TorqueBounds | None = None, t: float = 0.0
     ) -> QpSolution:
         """The filtered control at one state (p (2,), q and w (n,)) and time t [s], with
-        torque rows if given."""
-        J = end_effector_jacobian(self.geometry, p, q)  # one Jacobian for both
-        u_nom = self.nominal(p, q, w, J)
-        h, a, ht, c = self.barrier_rows(p, q, w, t, J)
-        k0, k1 = self.gains.k0, self.gains.k1
-        G, g = a, -(c + k1 * (a @ w + ht) + k0 * (h - H_FLOOR))
-        conflict: tuple[str, ...] = ()
+        torque rows if given (`controller.cbf_compiled.cbf_one`).
+
+        Raises:
+            QpError: The solver stalled (no answer), which no QP of the law has done.
+        """
+        n, k = self.geometry.joints, len(self.barriers)
+        m = k if torque is None else k + 2 * n
+        h, G, g, u_nom = np.empty(k), np.empty((m, n)), np.empty(m), np.empty(n)
+        u, lam = np.empty(n), np.empty(m)
+        status = cbf_one(self.table, p, q, w, float(t), *_dynamics(torque), h, G, g, u_nom, u, lam)
+        if status == SOLVED:
+            return QpSolution(u, u_nom, h, (G, g), lam, True, False)
+        if status == FAILED:
+            raise QpError(f"the QP solver stalled on a QP of {m} rows at t = {t:g} s")
+        if status == RELAXED:
+            conflict = self.contradicting(u_nom, G, g, torque)
+        else:  # FALLBACK: the barrier rows alone contradict
+            conflict = self.contradicting(u_nom, G[:k], g[:k], None)
+        rows = (G[:k], g[:k])
+        return QpSolution(
+            u, u_nom, h, rows, lam[:k], status != FALLBACK, status == RELAXED, conflict
+        )
+
+    def qp_rows(
+        self, p: Array, q: Array, w: Array, torque: TorqueBounds | None = None, t: float = 0.0
+    ) -> tuple[Array, Array, Array, Array]:
+        """The QP that `solve` solves at one state and time t [s]: u_nom (n,), h (k,) and
+        the rows G (m, n), g (m,), barriers first, then the torque rows if given."""
+        n, k = self.geometry.joints, len(self.barriers)
+        m = k if torque is None else k + 2 * n
+        h, G, g, u_nom = np.empty(k), np.empty((m, n)), np.empty(m), np.empty(n)
+        cbf_rows_one(self.table, p, q, w, float(t), *_dynamics(torque), h, G, g, u_nom)
+        return u_nom, h, G, g
+
+    def contradicting(
+        self, u_nom: Array, G: Array, g: Array, torque: TorqueBounds | None
+    ) -> tuple[str, ...]:
+        """Names of a smallest set of rows of an infeasible QP with no common u
+        (`controller.qp.contradicting_rows`): barriers, then torque rows if given."""
+        names = self.names
         if torque is not None:
-            # |M u + b| <= limit as -M u >= b - limit and M u >= -limit - b, aimed
-            # TORQUE_INSIDE within the limit so that the solver's tolerance never makes
-            # the motors clip its answer.
-            limit = torque.limit - TORQUE_INSIDE
-            G_all = np.vstack((G, -torque.M, torque.M))
-            g_all = np.concatenate((g, torque.b - limit, -limit - torque.b))
-            solved = solve_qp(u_nom, G_all, g_all)
-            if solved is not None:
-                return QpSolution(solved[0], u_nom, h, (G_all, g_all), solved[1], True, False)
-            names = (
-                *self.names,
-                *(f"tau{j + 1} <= {t:g}" for j, t in enumerate(torque.limit)),
-                *(f"tau{j + 1} >= {-t:g}" for j, t in enumerate(torque.limit)),
-            )
-            conflict = tuple(names[i] for i in _contradicting(u_nom, G_all, g_all))
-        solved = solve_qp(u_nom, G, g)
-        if solved is None:
-            conflict = tuple(self.names[i] for i in _contradicting(u_nom, G, g))
-            return QpSolution(u_nom, u_nom, h, (G, g), np.zeros(len(g)), False, False, conflict)
-        relaxed = torque is not None
-        return QpSolution(solved[0], u_nom, h, (G, g), solved[1], True, relaxed, conflict)
+            names += tuple(f"tau{j + 1} <= {t:g}" for j, t in enumerate(torque.limit))
+            names += tuple(f"tau{j + 1} >= {-t:g}" for j, t in enumerate(torque.limit))
+        return tuple(names[i] for i in contradicting_rows(u_nom, G, g))
 
-    def nominal(self, p: Array, q: Array, w: Array, J: Array | None = None) -> Array:
-        """u_nom = -K_d w - K_p J^T (p - p*) [rad/s^2]; J = dp/dq if the caller has it."""
-        J = end_effector_jacobian(self.geometry, p, q) if J is None else J
-        e = p - np.array((self.target.x, self.target.y))
-        return -np.array(self.gains.kd) * w - np.array(self.gains.kp) * (J.T @ e)
-
-    def barrier_rows(
-        self, p: Array, q: Array, w: Array, t: float = 0.0, J: Array | None = None
-    ) -> BarrierTerms:
+    def barrier_rows(self, p: Array, q: Array, w: Array, t: float = 0.0) -> BarrierTerms:
         """h, a = dh/dq, h_t and c of every barrier at one state (p (2,), q and w (n,))
-        and time t [s] (module docstring); J = dp/dq if the caller has it."""
-        parts = []
-        if len(self._A) or not len(self._D):  # (also the empty terms of no barrier)
-            parts.append(self._affine_rows(p, q, w, J))
-        if len(self._D):
-            parts.append(BarrierTerms(*disc_barriers(self._D, self._lengths, q, w, t)))
-        if len(parts) == 1:  # one family, in order already
-            return parts[0]
-        stacked = (np.concatenate(terms)[self._order] for terms in zip(*parts, strict=True))
-        return BarrierTerms(*stacked)
+        and time t [s] (module docstring)."""
+        n, k = self.geometry.joints, len(self.barriers)
+        h, a, ht, c = np.empty(k), np.empty((k, n)), np.empty(k), np.empty(k)
+        trig, J = np.empty((n, 2)), np.empty((2, n))
+        barrier_terms_one(self.table, p, q, w, float(t), trig, J, h, a, ht, c)
+        return BarrierTerms(h, a, ht, c)
 
     def barrier_terms(
-        self, p: Array, q: Array, w: Array, J: Array | None = None, t: float = 0.0
+        self, p: Array, q: Array, w: Array, t: float = 0.0
     ) -> tuple[Array, Array, Array]:
         """h (k,), a = dh/dq (k, n) and c (k,) of `barrier_rows`."""
-        h, a, _, c = self.barrier_rows(p, q, w, t, J)
+        h, a, _, c = self.barrier_rows(p, q, w, t)
         return h, a, c
-
-    def _affine_rows(self, p: Array, q: Array, w: Array, J: Array | None) -> BarrierTerms:
-        """The terms of the affine barriers (module docstring), h_t = 0."""
-        A, n = self._A, self.geometry.joints
-        value = affine_values(A, self._offset, p, q)
-        J = end_effector_jacobian(self.geometry, p, q) if J is None else J
-        a = value.grad_p @ J + value.grad_q
-        pp = np.zeros(2)
-        trig = 2 + 2 * n  # the column of cos phi_1
-        curvature = np.zeros(len(A))
-        phi = s = 0.0
-        for j, length in enumerate(self.geometry.lengths):
-            phi, s = (q[0], w[0]) if j == 0 else (phi + q[j], s + w[j])
-            u_j = np.array((math.cos(phi), math.sin(phi)))
-            pp = -(length * u_j * s**2) if j == 0 else pp - length * u_j * s**2
-            if j < n - 1:  # the cos and sin features stop at link n - 1
-                bend = (A[:, trig + 2 * j] * u_j[0] + A[:, trig + 2 * j + 1] * u_j[1]) * s**2
-                curvature = bend if j == 0 else curvature + bend
-        c = A[:, 0:2] @ pp - curvature
-        return BarrierTerms(value.value, a, np.zeros(len(A)), c)
 
     def avoidance_values(self, p: Array, q: Array, t: float | Array = 0.0) -> Array:
         """h_i = W_i at the given states and times (..., k)."""
         shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1], np.shape(t))
         parts = []
-        if len(self._A) or not len(self._D):
-            value = affine_values(self._A, self._offset, p, q).value
-            parts.append(np.broadcast_to(value, (*shape, len(self._A))))
-        if len(self._D):
-            parts.append(disc_values(self._D, self.geometry.lengths, q, t, shape)[0].value)
+        if len(self.table.A) or not len(self.table.D):
+            value = affine_values(self.table.A, self.table.offset, p, q).value
+            parts.append(np.broadcast_to(value, (*shape, len(self.table.A))))
+        if len(self.table.D):
+            parts.append(disc_values(self.table.D, self.geometry.lengths, q, t, shape)[0].value)
         if len(parts) == 1:
             return parts[0]
-        return np.concatenate(parts, axis=-1)[..., self._order]
+        return np.concatenate(parts, axis=-1)[..., self.table.order]
 
     def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
-        """V (the nominal energy, as `evaluate`) and the h_i at one state and time t, u
-        and G NaN: no QP, since the loop takes u from `command`."""
+        """V (the nominal energy, as `evaluate`) and the h_i at one state and time t (the
+        compiled rows' h: what `avoidance_values` gives, computed by the same functions),
+        u and G NaN: no QP, since the loop takes u from `command`."""
         nan = np.full(self.geometry.joints, np.nan)
-        W = self.avoidance_values(p, q, t)
+        W = self.barrier_rows(p, q, w, t).h
         return ControlOutput(u=nan, G=nan, V=self.energy(p, w), W=W)
 
     def energy(self, p: Array, w: Array) -> Array:
         """The nominal attractor's energy 1/2 |p - p*|^2 + 1/2 |w|^2 at p (..., 2) and
         w (..., n)."""
-        e = p - np.array((self.target.x, self.target.y))
-        return 0.5 * np.sum(e**2, axis=-1) + 0.5 * np.sum(w**2, axis=-1)
+        e = p - self.table.gains[:2]  # p*; the methods, quicker than np.sum on one state
+        return 0.5 * (e * e).sum(axis=-1) + 0.5 * (w * w).sum(axis=-1)
 
     def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
         """u at each state (p (..., 2), q and w (..., n)) and time t [s] (one, or one per
@@ -404,43 +323,9 @@ class CbfFilter:
         )
 
 
-def _contradicting(u_nom: Array, G: Array, g: Array) -> tuple[int, ...]:
-    """A set of rows of G u >= g with no common u (module docstring): a smallest among
-    sets of up to three (for two joints a smallest, by Helly's theorem in R^2), else an
-    irreducible one by the deletion filter, or every row if rounding hides one."""
-    for size in (1, 2, 3):
-        for subset in itertools.combinations(range(len(g)), size):
-            index = list(subset)
-            if solve_qp(u_nom, G[index], g[index]) is None:
-                return subset
-    kept = list(range(len(g)))
-    if solve_qp(u_nom, G, g) is None:
-        for i in range(len(g)):
-            rest = [j for j in kept if j != i]
-            if solve_qp(u_nom, G[rest], g[rest]) is None:
-                kept = rest
-    return tuple(kept)
-
-
-def solve_qp(u_nom: Array, G: Array, g: Array) -> tuple[Array, Array] | None:
-    """argmin |u - u_nom|^2 s.t. G u >= g, and its multipliers; None if infeasible.
-
-    Raises:
-        QpError: DAQP failed for another reason (its exit flag says which).
-
-    When u_nom satisfies every row it is the minimiser, returned as it is with no
-    multiplier (no solver call: the filter is inactive). Otherwise DAQP solves
-    min 1/2 x'Hx + f'x s.t. bl <= A x <= bu, here H = 2 I, f = -2 u_nom, bl = g, bu = inf.
-    """
-    if (G @ u_nom >= g).all():
-        return u_nom.copy(), np.zeros(len(g))
-    A = np.ascontiguousarray(G, dtype=np.float64)
-    lower = np.ascontiguousarray(g, dtype=np.float64)
-    upper, sense = np.full(len(g), NO_BOUND), np.zeros(len(g), dtype=np.int32)
-    x, _, exitflag, info = daqp.solve(hessian(len(u_nom)), -2.0 * u_nom, A, upper, lower, sense)
-    if exitflag == _INFEASIBLE:
-        return None
-    if exitflag not in _SOLVED:
-        raise QpError(f"DAQP stopped with exit flag {exitflag} on a QP of {len(g)} rows")
-    # DAQP's lambda is signed by which bound is active: the lower bound gives lambda < 0.
-    return np.asarray(x, dtype=np.float64), np.maximum(-np.asarray(info["lam"]), 0.0)
+def _dynamics(torque: TorqueBounds | None) -> tuple[Array, Array, Array]:
+    """M, b and the limits as the compiled law takes them: empty for no torque rows (it
+    reads M and b only with limits)."""
+    if torque is None:
+        return np.empty((0, 0)), np.empty(0), np.empty(0)
+    return torque.M, torque.b, torque.limit

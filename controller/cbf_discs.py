@@ -105,14 +105,3 @@ def disc_barriers_one(
             dvx, dvy = dvx + length * rate * uy, dvy - length * rate * ux
             dax, day = dax + length * rate * rate * ux, day + length * rate * rate * uy
         c[i] = dvx * dvx + dvy * dvy + dx * dax + dy * day
-
-
-def disc_barriers(
-    D: Array, lengths: Array, q: Array, w: Array, t: float
-) -> tuple[Array, Array, Array, Array]:
-    """h (k,), a (k, n), h_t (k,) and c_h (k,) of the disc rows D at one state and time t
-    (`disc_barriers_one`)."""
-    k, n = D.shape[0], q.shape[0]
-    h, a, ht, c = np.empty(k), np.empty((k, n)), np.empty(k), np.empty(k)
-    disc_barriers_one(D, lengths, q, w, float(t), h, a, ht, c)
-    return h, a, ht, c

@@ -60,8 +60,16 @@ COMPILED = {
     ),
     "controller/apf.py": ("apf_rows",),
     "controller/cbf_discs.py": ("disc_barriers_one",),
+    "controller/qp.py": ("_factor", "_direction", "_slack", "_most_violated", "_start", "qp_one"),
+    "controller/cbf_compiled.py": (
+        "affine_barriers_one",
+        "barrier_terms_one",
+        "cbf_rows_one",
+        "cbf_one",
+    ),
     "sim/physics/compiled.py": ("advance", "replay"),
     "sim/bench/physics.py": ("_law_each",),
+    "sim/bench/qp_solvers.py": ("cbf_each",),
 }
 _warm_up: list[subprocess.Popen[bytes]] = []
 

@@ -16,7 +16,10 @@ from controller.obstacles import Disc, DiscAvoidance
 from controller.params import ArmGeometry, ParameterError, Target
 from helpers import BlindRoof, assert_barrier_terms_are_derivatives
 from sim import Scenario
+from sim.bench.qp_solvers import daqp_filter
 from sim.integrate.kinematic import simulate_kinematic
+from sim.physics.loop import DynamicOptions, simulate_dynamic
+from sim.physics.stress import Stress
 from sim.studies.sweep.domain import random_configurations
 
 
@@ -108,7 +111,7 @@ def test_a_relaxed_qp_names_a_smallest_set_of_rows_that_contradict(scenario2: Sc
     """The scenario's start, turning at 3 rad/s toward the roof, with motors of 1 N m: the
     QP with torque rows is infeasible; the named rows (a barrier and torque bounds, at most
     three) have no common u, while dropping any one of them leaves a feasible set."""
-    from controller.cbf import solve_qp
+    from controller.qp import solve_qp
 
     cbf = _filter(scenario2.with_variant("clearance"))
     q, w = np.array(scenario2.theta0), np.array([-3.0, -3.0])
@@ -243,9 +246,12 @@ def test_the_torque_rows_hold_the_motors_within_a_limit_that_binds(scenario1: Sc
     assert summary.time_to_reach["0.05"] is not None and summary.physics.law_notes == {}
 
 
-def test_quadprog_and_proxqp_find_daqps_answers_to_the_filters_qps(scenario2: Scenario) -> None:
+def test_the_compiled_solver_quadprog_and_proxqp_find_daqps_answers_to_the_filters_qps(
+    scenario2: Scenario,
+) -> None:
     """The QPs the filter solves in 3 s of Scenario 2 at 500 N m (14 rows, u_nom breaking
-    one): quadprog gives DAQP's u to 1e-9 (relative), PROXQP to its looser 1e-3."""
+    one): the law's compiled solver and quadprog give DAQP's u to 1e-9 (relative), PROXQP
+    to its looser 1e-3, and DAQP as the law called it exactly DAQP's."""
     from sim.bench import qp_solvers
 
     scenario = scenario2.with_variant("clearance").with_law("cbf")
@@ -253,6 +259,64 @@ def test_quadprog_and_proxqp_find_daqps_answers_to_the_filters_qps(scenario2: Sc
     answers = qp_solvers.solve_all(qps)
     scale = 1.0 + np.abs(answers["daqp"])
     assert len(qps) >= 20 and qps[0].G.shape == (14, 2)
+    assert np.all(np.abs(answers["compiled"] - answers["daqp"]) <= 1e-9 * scale)
     assert np.all(np.abs(answers["quadprog"] - answers["daqp"]) <= 1e-9 * scale)
     assert np.all(np.abs(answers["proxqp"] - answers["daqp"]) <= 1e-3 * scale)
-    np.testing.assert_array_equal(answers["daqp_in_law"], answers["daqp"])
+    np.testing.assert_array_equal(answers["daqp_in_python"], answers["daqp"])
+
+
+def _pillar(scenario: Scenario) -> Scenario:
+    """A pillar on link 2's path (tests/test_controller_cbf_discs.py)."""
+    return dataclasses.replace(scenario, obstacles=(Disc.fixed("pillar", (1.8, 2.5), 0.2),))
+
+
+@pytest.mark.parametrize(
+    ("mode", "limit", "variant", "pillar"),
+    [
+        ("kinematic", None, "clearance", False),
+        ("dynamic", None, "clearance", False),
+        ("dynamic", 500.0, "clearance", False),
+        ("dynamic", None, "paper", False),  # the thick arm on the thin arm's barriers: contacts
+        ("kinematic", None, "clearance", True),
+        ("dynamic", 500.0, "clearance", True),
+    ],
+)
+def test_whole_runs_of_the_compiled_law_are_those_of_its_qp_solved_by_daqp(
+    scenario2: Scenario, mode: str, limit: float | None, variant: str, pillar: bool
+) -> None:
+    """4 s of Scenario 2 (clearance; on MuJoCo with and without motors of 500 N m; with a
+    pillar too; and the paper's margins, whose thick arm touches the walls), the law as it
+    is and as it was (`DaqpFilter`: its QP solved by DAQP through Python): the same stop,
+    law notes, saturated steps and contacts (pair, step; depth to 1e-6 m), contacts in the
+    paper variant only; angles, rates, end-effector, barriers and torques to 1e-6. The
+    runs press on barriers: u differs from u_nom at some samples."""
+    scenario = scenario2.with_variant(variant).with_law("cbf")
+    scenario = _pillar(scenario) if pillar else scenario
+    law = _filter(scenario)
+    runs = []
+    for each in (law, daqp_filter(law)):
+        if mode == "kinematic":
+            runs.append(simulate_kinematic(each, scenario.initial_state(False), 4.0))
+        else:
+            stress = Stress() if limit is None else Stress(torque_limit=(limit, limit))
+            runs.append(simulate_dynamic(scenario, each, 4.0, DynamicOptions(stress=stress)))
+    ours, theirs = runs
+    assert ours.stop == theirs.stop and ours.law_notes == theirs.law_notes
+    assert ours.saturated_steps == theirs.saturated_steps
+    assert [(c.t, c.geom1, c.geom2) for c in ours.contacts] == [
+        (c.t, c.geom1, c.geom2) for c in theirs.contacts
+    ]
+    assert bool(ours.contacts) == (variant == "paper")
+    depths = [[c.depth for c in run.contacts] for run in runs]
+    np.testing.assert_allclose(*depths, atol=1e-6)
+    np.testing.assert_array_equal(ours.t, theirs.t)
+    for name in ("p", "q", "w", "W", "tau"):
+        mine, other = getattr(ours, name), getattr(theirs, name)
+        assert (mine is None) == (other is None) == (mode == "kinematic" and name == "tau")
+        if mine is not None:
+            np.testing.assert_allclose(mine, other, rtol=1e-6, atol=1e-6, err_msg=name)
+    pressed = 0
+    for p, q, w, t in zip(ours.p, ours.q, ours.w, ours.t, strict=True):
+        s = law.solve(p, q, w, None, float(t))
+        pressed += int(not np.array_equal(s.u, s.u_nom))
+    assert pressed >= 10

@@ -45,11 +45,16 @@ def law() -> None:
     """The paper's law and the avoidance functions on rows of states, in one block and in
     parallel blocks, from contiguous arrays (read-only once broadcast) and from column
     slices of states (copied): the kinds of arrays the runs, the batched integrator and
-    the maps give them; the potential-field law's rows; and the CBF law's disc rows."""
+    the maps give them; the potential-field law's rows; and the CBF law, compiled rows
+    and QP, without and with torque rows, and the benchmark's loop of it (`cbf_each`,
+    here since it calls the law's functions: one process compiles them)."""
     from dataclasses import replace
 
+    from controller.cbf import CbfFilter
+    from controller.law import TorqueBounds
     from controller.obstacles import Disc
     from sim import load_scenario
+    from sim.bench import qp_solvers
     from sim.integrate.batch import states_at_rest
     from sim.studies.sweep.domain import random_configurations
 
@@ -63,7 +68,14 @@ def law() -> None:
             controller.avoidance_values(*args[:2])
     scenario.with_law("apf").control_law().evaluate(p, q, w)
     pillar = replace(scenario, obstacles=(Disc.fixed("pillar", (1.6, 3.0), 0.25),))
-    pillar.with_law("cbf").control_law().evaluate(p[:1], q[:1], w[:1])
+    cbf = pillar.with_law("cbf").control_law()
+    assert isinstance(cbf, CbfFilter)
+    cbf.evaluate(p[:1], q[:1], w[:1])
+    cbf.watch(p[0], q[0], w[0])
+    torque = TorqueBounds(np.eye(2), np.zeros(2), np.array([1.0, 1.0]))
+    cbf.solve(p[0], q[0], w[0], torque)
+    states = np.ascontiguousarray(x[:1, 2:])
+    qp_solvers.cbf_each(cbf.table, states, np.zeros(1), np.eye(2)[None], w[:1], torque.limit)
 
 
 PARTS = {"physics": physics, "law": law}
