@@ -12,15 +12,18 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import replace
 
 import mujoco
 import numba
 import numpy as np
 
 from controller import forward_kinematics
+from controller.cbf import CbfFilter
 from controller.compiled import angles_one, avoidance_one, ends_one, law
 from controller.law import ControlLaw
 from sim.bench import qp_solvers
+from sim.bench.maps import _machine
 from sim.bench.results import (
     DynamicBench,
     LawsBench,
@@ -187,57 +190,123 @@ def bench_links(t_final: float = 10.0, repeats: int = 3) -> dict[int, DynamicBen
 
 
 def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> LawsBench:
-    """Cost per physics step of the CBF law against the paper's law, whole runs.
+    """Cost per physics step of the CBF law against the paper's law, whole runs and each
+    law alone.
 
-    The paper's law evaluated compiled (what runs it) and in Python at each step (as the
-    CBF law is: its QP runs in Python); the CBF law ideal and
-    with a 500 N m limit (then M and b from MuJoCo and the torque rows at every step);
-    the QP's `solve` alone at the states of the ideal run; and the QPs the filter solves
-    under the limit, by each of `sim.bench.qp_solvers.SOLVERS`.
+    Whole runs: the paper's law compiled (what runs it) and evaluated in Python at each
+    step (as the CBF law is: the loop's compiled path runs the paper's law alone); the
+    CBF law, ideal and under a limit of 500 N m a motor (then M and b from MuJoCo and the
+    torque rows at every step), and the same two with its QP solved as it was, by DAQP
+    through Python (`qp_solvers.DaqpFilter`). Each law alone at the states of a run: the
+    paper's law compiled (`_law_each`), the CBF law compiled (`qp_solvers.cbf_each`,
+    without and with torque rows) and its `command` from Python; M and b from the
+    bindings (`InverseDynamics.dynamics`). Then the filter's QPs of a run by each of
+    `qp_solvers.SOLVERS`, without and with torque rows.
 
     Returns:
-        Microseconds per step of each and the ratios to the paper's law's two loops; for
-        the solvers, microseconds per QP and their largest distance to DAQP's answer.
+        Microseconds per step (or state) of each and the ratios; for the solvers,
+        microseconds per QP and their largest distance to DAQP's answer.
     """
     options = DynamicOptions(dt=scenario.dt)
     paper = scenario.with_law("lyapunov").control_law()
     cbf_scenario = scenario.with_law("cbf")
     cbf = cbf_scenario.control_law()
-    limited = DynamicOptions(dt=scenario.dt, stress=Stress(torque_limit=(500.0, 500.0)))
+    table = paper.compiled_table()
+    if not isinstance(cbf, CbfFilter) or table is None:
+        raise OptionError("bench --laws needs the paper's law compiled and the CBF law")
+    reference = qp_solvers.daqp_filter(cbf)
+    joints = cbf.geometry.joints
+    limit = np.full(joints, 500.0)
+    limited = DynamicOptions(dt=scenario.dt, stress=Stress(torque_limit=tuple(limit)))
     n = round(t_final / options.dt)
-    sample = simulate_dynamic(cbf_scenario, cbf, t_final, options)
-    states = np.concatenate((sample.q, sample.w), axis=1)
+    every = DynamicOptions(dt=options.dt, output_step=options.dt)
+    ideal = simulate_dynamic(cbf_scenario, cbf, t_final, every)
+    held = simulate_dynamic(cbf_scenario, cbf, t_final, replace(limited, output_step=options.dt))
+    if ideal.stop is not None or held.stop is not None:  # every figure is per step of n
+        raise OptionError(
+            f"bench --laws times runs that go to t = {t_final:g} s; the CBF law's run of "
+            f"{scenario.name} stops before"
+        )
+    ideal_x, held_x = (
+        np.ascontiguousarray(np.concatenate((tr.q[:n], tr.w[:n]), axis=1)) for tr in (ideal, held)
+    )
+    T_ideal, T_held = (np.ascontiguousarray(tr.t[:n]) for tr in (ideal, held))
+    inverse = InverseDynamics(prepare(cbf_scenario, limited)[0])
+    dynamics = [inverse.dynamics(x[:joints], x[joints:]) for x in held_x]
+    M = np.ascontiguousarray([d[0] for d in dynamics])
+    B = np.ascontiguousarray([d[1] for d in dynamics])
+    lengths = np.array(paper.geometry.lengths)
+    no_rows = (np.zeros((1, 0, 0)), np.zeros((1, 0)), np.zeros(0))
+
+    def whole(s: Scenario, law: ControlLaw, o: DynamicOptions) -> Callable[[], None]:
+        return lambda: _ignore(simulate_dynamic(s, law, t_final, o))
 
     def paper_python() -> None:
         _law_in_python(scenario, paper, t_final, options)
 
-    def qp_solve() -> None:
-        for x in states:
-            cbf.command(forward_kinematics(cbf.geometry, x[:2]), x[:2], x[2:], None)
+    def command() -> None:
+        for x, t in zip(ideal_x, T_ideal, strict=True):
+            q = x[:joints]
+            cbf.command(forward_kinematics(cbf.geometry, q), q, x[joints:], None, float(t))
 
+    def mj_dynamics() -> None:
+        for x in held_x:
+            inverse.dynamics(x[:joints], x[joints:])
+
+    # Compiled on first use (or loaded from the cache): not timed.
+    _law_each(ideal_x[:1], table.gains, table.A, table.c, table.D, table.beta, lengths)
+    qp_solvers.cbf_each(cbf.table, ideal_x[:1], T_ideal[:1], *no_rows)
+    qp_solvers.cbf_each(cbf.table, held_x[:1], T_held[:1], M, B, limit)
     runs = {
-        "lyapunov_compiled": lambda: _ignore(simulate_dynamic(scenario, paper, t_final, options)),
+        "lyapunov_compiled": whole(scenario, paper, options),
         "lyapunov_python": paper_python,
-        "cbf": lambda: _ignore(simulate_dynamic(cbf_scenario, cbf, t_final, options)),
-        "cbf_500_N_m": lambda: _ignore(simulate_dynamic(cbf_scenario, cbf, t_final, limited)),
-        "cbf_command": qp_solve,
+        "cbf": whole(cbf_scenario, cbf, options),
+        "cbf_500_N_m": whole(cbf_scenario, cbf, limited),
+        "cbf_daqp": whole(cbf_scenario, reference, options),
+        "cbf_daqp_500_N_m": whole(cbf_scenario, reference, limited),
+        "lyapunov_law_compiled": lambda: _ignore(
+            _law_each(ideal_x, table.gains, table.A, table.c, table.D, table.beta, lengths)
+        ),
+        "cbf_law_compiled": lambda: _ignore(
+            qp_solvers.cbf_each(cbf.table, ideal_x, T_ideal, *no_rows)
+        ),
+        "cbf_law_compiled_500_N_m": lambda: _ignore(
+            qp_solvers.cbf_each(cbf.table, held_x, T_held, M, B, limit)
+        ),
+        "cbf_command": command,
+        "mj_dynamics": mj_dynamics,
     }
-    best = _fastest(runs, repeats)
-    us = {name: 1e6 * seconds / n for name, seconds in best.items()}
-    us["cbf_command"] = 1e6 * best["cbf_command"] / len(states)
+    # Per step of the whole runs, per state of the laws alone: n of each.
+    us = {name: 1e6 * seconds / n for name, seconds in _fastest(runs, repeats).items()}
+    loop = us["lyapunov_compiled"]
+    paper_loop = loop - us["lyapunov_law_compiled"]  # the loop without its law
     return LawsBench(
         scenario=scenario.name,
         avoidance=scenario.variant,
         steps=n,
         us_per_step=us,
-        cbf_over_lyapunov_compiled=us["cbf"] / us["lyapunov_compiled"],
+        cbf_over_lyapunov_compiled={
+            "none": us["cbf"] / loop,
+            "500 N m": us["cbf_500_N_m"] / loop,
+        },
         cbf_over_lyapunov_python=us["cbf"] / us["lyapunov_python"],
-        qp_solvers=_bench_solvers(cbf_scenario, t_final, 500.0, repeats),
+        daqp_over_compiled={
+            "none": us["cbf_daqp"] / us["cbf"],
+            "500 N m": us["cbf_daqp_500_N_m"] / us["cbf_500_N_m"],
+        },
+        estimated_compiled_over_lyapunov={
+            "none": (paper_loop + us["cbf_law_compiled"]) / loop,
+            "500 N m": (paper_loop + us["cbf_law_compiled_500_N_m"] + us["mj_dynamics"]) / loop,
+        },
+        qp_solvers=[
+            _bench_solvers(cbf_scenario, t_final, torque, repeats) for torque in (None, 500.0)
+        ],
+        machine=_machine(),
     )
 
 
 def _bench_solvers(
-    scenario: Scenario, t_final: float, torque_limit: float, repeats: int
+    scenario: Scenario, t_final: float, torque_limit: float | None, repeats: int
 ) -> SolversBench:
     """Each solver over the filter's QPs of one run (`qp_solvers.filter_qps`)."""
     qps = qp_solvers.filter_qps(scenario, t_final, torque_limit)

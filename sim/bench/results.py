@@ -61,14 +61,14 @@ class SolversBench(BenchResult):
     """Each QP solver on the CBF filter's QPs of one run (`bench_laws`).
 
     Attributes:
-        torque_limit: The run's limit [N m].
+        torque_limit: The run's limit [N m], None for none (no torque rows).
         qps: QPs where the nominal u breaks a row.
         rows: Rows of each.
         us_per_qp: Per solver [us].
         max_distance_to_daqp: Per solver, the largest |u - u_daqp| [rad/s^2].
     """
 
-    torque_limit: float
+    torque_limit: float | None
     qps: int
     rows: int
     us_per_qp: dict[str, float]
@@ -83,19 +83,33 @@ class LawsBench(BenchResult):
         scenario: Its name.
         avoidance: Its variant.
         steps: Physics steps per run.
-        us_per_step: Per law and way of running it [us].
-        cbf_over_lyapunov_compiled: The CBF law over the paper's law compiled.
-        cbf_over_lyapunov_python: The CBF law over the paper's law evaluated in Python.
-        qp_solvers: The solvers on the filter's QPs.
+        us_per_step: Per law and way of running it, whole runs [us per step], and each
+            law alone at the states of a run [us per state].
+        cbf_over_lyapunov_compiled: The CBF law's run (its QP compiled, on the loop's
+            Python path) over the paper's law's compiled loop, by torque limit ("none",
+            "500 N m").
+        cbf_over_lyapunov_python: The CBF law's run over the paper's law evaluated in
+            Python, no limit.
+        daqp_over_compiled: The law as it was (DAQP through Python) over the CBF law now,
+            whole runs, by torque limit.
+        estimated_compiled_over_lyapunov: What the CBF law's closed loop would cost, over
+            the paper's, with the law inside the compiled loop: the paper's loop less its
+            law's cost per state plus the CBF law's (and, under a limit, M and b through
+            the bindings: an upper bound), by torque limit. An estimate, not a run.
+        qp_solvers: The solvers on the filter's QPs, without and with torque rows.
+        machine: Where it ran.
     """
 
     scenario: str
     avoidance: str
     steps: int
     us_per_step: dict[str, float]
-    cbf_over_lyapunov_compiled: float
+    cbf_over_lyapunov_compiled: dict[str, float]
     cbf_over_lyapunov_python: float
-    qp_solvers: SolversBench
+    daqp_over_compiled: dict[str, float]
+    estimated_compiled_over_lyapunov: dict[str, float]
+    qp_solvers: list[SolversBench]
+    machine: Machine
 
 
 @dataclass(frozen=True)

@@ -139,6 +139,7 @@ def _laws(scenario: Any, json_path: Path | None) -> int:
     """The CBF law's cost per step against the paper's law, printed (and written)."""
     from sim.bench.physics import bench_laws
     from sim.bench.qp_solvers import missing_solvers
+    from sim.bench.targets import Target
     from sim.outputs.files import write_json
 
     if missing := missing_solvers():
@@ -149,31 +150,58 @@ def _laws(scenario: Any, json_path: Path | None) -> int:
     r = bench_laws(scenario)
     us = r.us_per_step
     print(
-        f"control laws on the physics loop, {r.scenario} ({r.avoidance}), {r.steps} "
-        "steps (fastest of 3, same process)"
+        f"control laws on the physics loop, {r.scenario} ({r.avoidance}), {r.steps} steps "
+        f"(fastest of 3, same process; {r.machine.cpus} CPUs, load {r.machine.load_1min})"
     )
     for key, label in (
         ("lyapunov_compiled", "paper's law, compiled loop"),
         ("lyapunov_python", "paper's law, evaluated in Python"),
-        ("cbf", "CBF law (in Python, QP per step)"),
-        ("cbf_500_N_m", "CBF law, 500 N m: torque rows, M and b"),
-        ("cbf_command", "CBF command alone, one state"),
+        ("cbf", "CBF law, QP compiled (loop's Python path)"),
+        ("cbf_500_N_m", "  the same, 500 N m: torque rows, M and b"),
+        ("cbf_daqp", "CBF law as it was, DAQP through Python"),
+        ("cbf_daqp_500_N_m", "  the same, 500 N m"),
     ):
         ratio = us[key] / us["lyapunov_compiled"]
-        print(f"  {label:40} {us[key]:8.2f} us/step  {ratio:6.2f}x")
+        print(f"  {label:44} {us[key]:8.2f} us/step   {ratio:6.2f}x")
+    print("each law alone, at the states of a run")
+    for key, label in (
+        ("lyapunov_law_compiled", "paper's law, compiled"),
+        ("cbf_law_compiled", "CBF law, compiled (rows and QP)"),
+        ("cbf_law_compiled_500_N_m", "  the same, with torque rows"),
+        ("cbf_command", "CBF law's command, a call from Python"),
+        ("mj_dynamics", "M and b for the torque rows, bindings"),
+    ):
+        ratio = us[key] / us["lyapunov_law_compiled"]
+        print(f"  {label:44} {us[key]:8.2f} us/state  {ratio:6.2f}x")
+    daqp = r.daqp_over_compiled
     print(
-        f"CBF law over the paper's: {r.cbf_over_lyapunov_compiled:.1f}x its compiled loop, "
-        f"{r.cbf_over_lyapunov_python:.2f}x the paper's law evaluated in Python"
+        f"the compiled QP against DAQP through Python, whole runs: {daqp['none']:.2f}x "
+        f"faster, {daqp['500 N m']:.2f}x at 500 N m; over the paper's law evaluated in "
+        f"Python: {r.cbf_over_lyapunov_python:.2f}x"
     )
-    qp = r.qp_solvers
-    print(
-        f"the filter's QPs at {qp.torque_limit:g} N m where u_nom breaks a row: {qp.qps} "
-        f"of 2 variables and {qp.rows} rows, each solver called directly"
-    )
-    for name, us_qp in qp.us_per_qp.items():
-        ratio = us_qp / qp.us_per_qp["daqp"]
-        distance = qp.max_distance_to_daqp[name]
-        print(f"  {name:12} {us_qp:7.2f} us/QP {ratio:6.2f}x, largest |u - u_daqp| {distance:.1e}")
+    for limit, rows in (("none", "no torque rows"), ("500 N m", "torque rows at 500 N m")):
+        # Issue 24's target: the CBF law's closed-loop step at most twice the paper's.
+        target = Target(f"CBF law's closed loop over the paper's, {rows}", "at most", 2.0, "x")
+        print(target.verdict(r.cbf_over_lyapunov_compiled[limit]))
+        print(
+            f"  measured on the loop's Python path; missing: the CBF law inside the compiled "
+            f"loop. Estimated there (the paper's loop less its law, plus the CBF law"
+            f"{' and M, b through the bindings' if limit != 'none' else ''}): "
+            f"{r.estimated_compiled_over_lyapunov[limit]:.2f}x"
+        )
+    for qp in r.qp_solvers:
+        limit = "no limit" if qp.torque_limit is None else f"{qp.torque_limit:g} N m"
+        print(
+            f"the filter's QPs at {limit} where u_nom breaks a row: {qp.qps} of "
+            f"{qp.rows} rows, each solver called directly from Python"
+        )
+        for name, us_qp in qp.us_per_qp.items():
+            ratio = us_qp / qp.us_per_qp["daqp"]
+            distance = qp.max_distance_to_daqp[name]
+            print(
+                f"  {name:14} {us_qp:7.2f} us/QP {ratio:6.2f}x DAQP's, "
+                f"largest |u - u_daqp| {distance:.1e}"
+            )
     if json_path is not None:
         write_json(json_path, r.to_json())
     return 0
