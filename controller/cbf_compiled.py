@@ -10,8 +10,8 @@ each barrier's h_i, a_i = dh_i/dq, h_t,i and c_i, and the rows G u >= g of the Q
 the torque rows only when the caller gives limits. `cbf_one` solves the QP
 (`controller.qp.qp_one`); infeasible with the torque rows, it solves it again without
 them (RELAXED: the motors clip what they cannot give); infeasible without them, u = u_nom
-(FALLBACK). Which rows contradict is for the caller to find (`controller.qp.
-contradicting_rows`), in Python: it runs only at such a step.
+(FALLBACK). Which rows contradict is for the caller to find, in Python
+(`controller.qp.contradicting_rows`): it runs only at such a step.
 
 The affine barriers' terms are here (`affine_barriers_one`), the discs' in
 `controller.cbf_discs`; `barrier_terms_one` puts both in the law's order, as `cbf_table`
@@ -51,8 +51,8 @@ if TYPE_CHECKING:  # controller.cbf imports this module
 # which the loops stop as a crossing (10 starts of Scenario 2's map did, before).
 H_FLOOR = 1e-6  # [m, rad or m^2: h's unit]
 # The torque rows aim this far within the limit, so that the solver's tolerance never
-# makes the motors clip its answer (a million times `controller.qp.PRIMAL_TOL`, and a
-# hundred times the 1e-6 of DAQP, the law's solver before).
+# makes the motors clip its answer: far above `controller.qp.PRIMAL_TOL` (1e-10, of the
+# normalised slack), a hundred times the 1e-6 of DAQP, the law's solver before.
 TORQUE_INSIDE = 1e-4  # [N m]
 # `cbf_one`'s answers: solved with every row; solved without the torque rows; no u meets
 # the barrier rows (u = u_nom); the solver stalled (no answer: the caller raises).

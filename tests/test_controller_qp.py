@@ -14,8 +14,9 @@ from controller.cbf import CbfFilter
 from controller.law import TorqueBounds
 from controller.obstacles import Disc
 from controller.qp import solve_daqp, solve_qp
-from sim import Scenario
+from sim import Scenario, load_scenario
 from sim.bench import qp_solvers
+from sim.common import MODELS_DIR
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 
@@ -109,21 +110,36 @@ def _pillar(scenario: Scenario) -> Scenario:
 
 
 @pytest.mark.parametrize(
-    ("torque_limit", "pillar"), [(None, False), (500.0, False), (None, True), (500.0, True)]
+    ("arm", "torque_limit", "pillar", "rows"),
+    [
+        ("two links", None, False, (10, 2)),
+        ("two links", 500.0, False, (14, 2)),
+        ("two links", None, True, (12, 2)),
+        ("two links", 500.0, True, (16, 2)),
+        ("five links", 500.0, False, (38, 5)),
+    ],
 )
 def test_on_the_qps_of_real_runs_it_gives_daqps_u_and_multipliers(
-    scenario2: Scenario, torque_limit: float | None, pillar: bool
+    scenario2: Scenario,
+    arm: str,
+    torque_limit: float | None,
+    pillar: bool,
+    rows: tuple[int, int],
 ) -> None:
-    """The QPs the filter solves in 3 s of Scenario 2 (clearance), where u_nom breaks a
-    row, with and without torque rows, with and without a pillar's rows: u to 1e-9 and
-    the multipliers to 1e-6 (relative) of DAQP's; every QP has a row active."""
-    scenario = scenario2.with_variant("clearance").with_law("cbf")
+    """The QPs the filter solves in 3 s of Scenario 2 (clearance; 2 s of its five-link
+    arm), where u_nom breaks a row, with and without torque rows, with and without a
+    pillar's rows: u to 1e-9 and the multipliers to 1e-6 (relative) of DAQP's; every QP
+    has a row active."""
+    if arm == "two links":
+        scenario, t_final = scenario2.with_variant("clearance").with_law("cbf"), 3.0
+    else:
+        path = MODELS_DIR / "examples" / "scenario2-five-links.toml"
+        scenario, t_final = load_scenario(str(path)).with_law("cbf"), 2.0
     scenario = _pillar(scenario) if pillar else scenario
-    qps = qp_solvers.filter_qps(scenario, 3.0, torque_limit)
+    qps = qp_solvers.filter_qps(scenario, t_final, torque_limit)
     assert len(qps) >= 20
-    rows = 10 + 2 * pillar + (4 if torque_limit is not None else 0)
     for qp in qps:
-        assert qp.G.shape == (rows, 2)
+        assert qp.G.shape == rows
         ours, theirs = solve_qp(qp.u_nom, qp.G, qp.g), solve_daqp(qp.u_nom, qp.G, qp.g)
         assert ours is not None and theirs is not None
         np.testing.assert_array_less(np.abs(ours[0] - theirs[0]), 1e-9 * (1 + np.abs(theirs[0])))
