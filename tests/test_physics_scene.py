@@ -81,6 +81,31 @@ def test_the_rectangle_is_four_static_boxes_and_link_1_is_not_excluded(
     assert ("left_wall", "link1") in pairs
 
 
+def test_the_physics_model_is_the_scene_without_its_textures(scenario2: Scenario) -> None:
+    """prepare's model has no texture, and no material names one, where the scene that
+    renders draw with has the MJCF's skybox and checker; both have the same bodies,
+    geoms and sensors, and 0.5 s of the same torques from the keyframe, which push both
+    links into the left wall and the floor, give the same states, sensors and contacts
+    bit for bit."""
+    shown = build_model(scenario2)
+    model, data = prepare(scenario2, DynamicOptions())
+    assert shown.ntex == 2 and model.ntex == 0 and np.all(model.mat_texid == -1)
+    for size in ("nbody", "ngeom", "nsensor", "nmat", "nu"):
+        assert getattr(model, size) == getattr(shown, size), size
+    other = mujoco.MjData(shown)
+    mujoco.mj_resetDataKeyframe(shown, other, shown.key(KEYFRAME).id)
+    touched = 0
+    for _ in range(500):
+        data.ctrl[:] = other.ctrl[:] = (300.0, -50.0)
+        mujoco.mj_step(model, data)
+        mujoco.mj_step(shown, other)
+        touched += data.ncon > 0
+        for name in ("qpos", "qvel", "sensordata"):
+            np.testing.assert_array_equal(getattr(data, name), getattr(other, name), name)
+        np.testing.assert_array_equal(data.contact.dist, other.contact.dist)
+    assert touched > 0
+
+
 def test_scenario_1_has_no_walls_but_the_housing(scenario1: Scenario) -> None:
     """Without a rectangle the only obstacle is the shoulder housing."""
     assert obstacle_names(scenario1) == ("shoulder_housing",)

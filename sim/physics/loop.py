@@ -82,8 +82,9 @@ class DynamicOptions:
 
 
 def prepare(scenario: Scenario, options: DynamicOptions) -> tuple[mujoco.MjModel, mujoco.MjData]:
-    """The scene's model at the chosen dt and integrator, data at the scenario's start."""
-    model = build_model(scenario)
+    """The scene's model at the chosen dt and integrator, without textures (nothing
+    renders it), and data at the scenario's start."""
+    model = build_model(scenario, textures=False)
     model.opt.timestep = options.dt
     model.opt.integrator = MJ_INTEGRATORS[options.integrator]
     if options.stress.torque_limit is not None:

@@ -165,14 +165,28 @@ def crossing_pairs(spec: mujoco.MjSpec, link_geoms: tuple[str, ...]) -> list[tup
     ]
 
 
-def build_model(scenario: Scenario) -> mujoco.MjModel:
+def build_model(scenario: Scenario, textures: bool = True) -> mujoco.MjModel:
     """Compile the scene: arm, walls as static boxes, target site, keyframe `initial`.
 
     Distance sensors named "ARM_GEOM|OBSTACLE_GEOM" measure each pair's signed distance,
     then those named "LINK_GEOM|LINK_GEOM" each pair of links that can cross.
+
+    Args:
+        scenario: The scene's scenario.
+        textures: Whether to keep the MJCF's textures. The physics leaves them out
+            (`sim.physics.loop.prepare`): no one renders its model (the renders and the
+            viewer draw its data with a model of their own), and generating the arm
+            MJCF's skybox and checker texels is over 90 % of the compile: on 2 cores
+            some 25 ms a run, a quarter of a 10 s run's 10,000 bare steps.
     """
     try:
-        return build_spec(scenario).compile()
+        spec = build_spec(scenario)
+        if not textures:
+            for material in spec.materials:
+                material.textures = [""] * len(material.textures)
+            for texture in list(spec.textures):
+                spec.delete(texture)
+        return spec.compile()
     except ValueError as err:
         raise ModelError(
             f"{scenario.model_label}: scene does not compile: {one_line(err)}"
