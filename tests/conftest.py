@@ -60,6 +60,7 @@ COMPILED = {
     ),
     "controller/apf.py": ("apf_rows",),
     "sim/physics/compiled.py": ("advance", "replay"),
+    "sim/physics/contacts.py": ("record_contacts",),
     "sim/bench/physics.py": ("_law_each",),
 }
 _warm_up: list[subprocess.Popen[bytes]] = []

@@ -1,8 +1,11 @@
 """The closed loop (`compiled.advance`): the same physics as a plain loop through the
-bindings, whether the law is evaluated compiled or in Python, compiled or interpreted."""
+bindings, whether the law is evaluated compiled or in Python, compiled or interpreted;
+the same contact records, read by the compiled loop from MjData's memory."""
 
 from __future__ import annotations
 
+import functools
+from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 
@@ -15,25 +18,51 @@ from controller import AvoidanceTerm, LyapunovController, forward_kinematics
 from helpers import BlindRoof
 from sim import Scenario
 from sim.cli import main
-from sim.physics import compiled
+from sim.physics import compiled, contacts
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
-from sim.physics.queries import GeomQueries
+from sim.physics.scene import obstacle_names
 from sim.physics.stress import Stress
 from sim.trajectory import Contact
+
+
+def listed_contacts(model: mujoco.MjModel, data: mujoco.MjData, s: Scenario) -> list[Contact]:
+    """MjData.contact through the bindings, one by one: each active contact (dist below
+    includemargin) of an arm geom with an obstacle or another link, the arm's first."""
+    arm = {model.geom(g).id for g in s.arm.link_geoms}
+    others = arm | {model.geom(g).id for g in obstacle_names(s)}
+    found = []
+    for c in data.contact[: data.ncon]:
+        g1, g2 = (c.geom2, c.geom1) if c.geom2 in arm else (c.geom1, c.geom2)
+        if g1 in arm and g2 in others and c.dist < c.includemargin:
+            found.append(Contact(data.time, model.geom(g1).name, model.geom(g2).name, -c.dist))
+    return found
+
+
+def count_calls(monkeypatch: pytest.MonkeyPatch) -> Counter[int]:
+    """How often each code comes back from `compiled.advance` from now on."""
+    codes: Counter[int] = Counter()
+    advance = compiled.advance
+
+    def counted(*args: object) -> int:
+        code = int(advance(*args))
+        codes[code] += 1
+        return code
+
+    monkeypatch.setattr(compiled, "advance", counted)
+    return codes
 
 
 def plain_loop(scenario: Scenario, t_final: float) -> tuple[np.ndarray, list[Contact]]:
     """mj_step1, the law, mj_inverse, ctrl, mj_step2: states every 10 steps, contacts."""
     model, data = prepare(scenario, DynamicOptions())
     inverse = InverseDynamics(model)
-    queries = GeomQueries.of(model, scenario)
     controller = scenario.controller()
     n = round(t_final / scenario.dt)
     states, contacts = [], []
     for k in range(n + 1):
         mujoco.mj_step1(model, data)
-        contacts += queries.contacts(data)
+        contacts += listed_contacts(model, data, scenario)
         q, w = data.qpos.copy(), data.qvel.copy()
         u = controller.evaluate(forward_kinematics(controller.geometry, q), q, w).u
         if k % 10 == 0:
@@ -59,15 +88,83 @@ def compiled_only(monkeypatch: pytest.MonkeyPatch) -> None:
 
 @pytest.mark.parametrize("variant", ["clearance", "paper"])
 def test_the_compiled_loop_is_the_plain_python_loop(
-    scenario2: Scenario, variant: str, compiled_only: None
+    scenario2: Scenario, variant: str, compiled_only: None, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Over 2 s of Scenario 2: the same states to 1e-12 and the same contact records."""
+    """Over 2 s of Scenario 2: the same states to 1e-12 and the same contact records,
+    every one of the paper variant's 341 (link 1 on the left wall, t = 1.182..1.522 s)
+    read by the compiled loop itself, which comes back once, done."""
     s = scenario2.with_variant(variant)
-    states, contacts = plain_loop(s, 2.0)
+    states, listed = plain_loop(s, 2.0)
+    codes = count_calls(monkeypatch)
     tr = simulate_dynamic(s, s.controller(), 2.0, DynamicOptions())
+    assert codes == {compiled.DONE: 1}
     np.testing.assert_allclose(np.hstack((tr.q, tr.w)), states, rtol=0, atol=1e-12)
-    assert tr.contacts == contacts
-    assert len(contacts) == (341 if variant == "paper" else 0)
+    assert tr.contacts == listed
+    assert len(listed) == (341 if variant == "paper" else 0)
+    if variant == "paper":
+        assert {(c.geom1, c.geom2) for c in listed} == {("link1", "left_wall")}
+        assert (listed[0].t, listed[-1].t) == pytest.approx((1.182, 1.522), abs=1e-9)
+        assert 0.8e-3 < max(c.depth for c in listed) < 0.9e-3
+
+
+def test_the_contact_layout_agrees_with_the_bindings_on_this_mujoco() -> None:
+    """MuJoCo 4.0.1's mjData and mjContact are where `contacts` reads them (the check
+    run once per process, on a scene of four contacts)."""
+    assert mujoco.__version__ == contacts.LAYOUT_MUJOCO
+    assert contacts.layout_agrees()
+
+
+def test_where_the_contact_layout_disagrees_python_reads_the_same_records_and_says_so(
+    scenario2: Scenario, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The time read 8 bytes off (mjData's energy): the check fails, one line says so,
+    and the loop hands each step near the wall to Python, which records the same 341
+    contacts through the bindings."""
+    s = scenario2.with_variant("paper")
+    fast = simulate_dynamic(s, s.controller(), 2.0, DynamicOptions())
+    monkeypatch.setattr(contacts, "MJDATA_TIME", contacts.MJDATA_TIME + 8)
+    fresh = functools.cache(contacts.layout_agrees.__wrapped__)
+    monkeypatch.setattr(contacts, "layout_agrees", fresh)
+    monkeypatch.setattr(loop, "_NOTICES", set())
+    codes = count_calls(monkeypatch)
+    slow = [simulate_dynamic(s, s.controller(), 2.0, DynamicOptions()) for _ in range(2)]
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not where the compiled loop reads them" in err, err
+    assert codes[compiled.PAUSE] > 341 * 2
+    assert slow[0].contacts == slow[1].contacts == fast.contacts
+    assert len(fast.contacts) == 341
+
+
+def test_contact_records_that_fill_up_are_made_room_for_and_none_is_lost(
+    scenario2: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Room for one record at first: at each step that finds the records full, Python
+    makes room (twice as much) and records that step; the same 341 records, and 9
+    hand-backs to do it (1 to 2, 4, ..., 512)."""
+    s = scenario2.with_variant("paper")
+    fast = simulate_dynamic(s, s.controller(), 2.0, DynamicOptions())
+    monkeypatch.setattr(loop, "CONTACT_RECORDS", 1)
+    codes = count_calls(monkeypatch)
+    slow = simulate_dynamic(s, s.controller(), 2.0, DynamicOptions())
+    assert codes == {compiled.PAUSE: 9, compiled.DONE: 1}
+    assert slow.contacts == fast.contacts and len(fast.contacts) == 341
+
+
+def test_an_observer_is_given_each_steps_contacts_at_that_step(scenario2: Scenario) -> None:
+    """An observer at every step of the paper variant gets that step's contacts, at its
+    time, read through the bindings; together they are the run's 341 records."""
+    s = scenario2.with_variant("paper")
+    given: list[Contact] = []
+    steps = 0
+
+    def observe(model: mujoco.MjModel, data: mujoco.MjData, now: list[Contact]) -> None:
+        nonlocal steps
+        steps += 1
+        assert now == listed_contacts(model, data, s)
+        given.extend(now)
+
+    tr = simulate_dynamic(s, s.controller(), 2.0, DynamicOptions(), observer=observe)
+    assert steps == 2001 and given == tr.contacts and len(given) == 341
 
 
 def test_the_law_evaluated_in_python_gives_the_compiled_laws_run_bit_for_bit_under_stress(

@@ -9,6 +9,7 @@ from dataclasses import replace
 import mujoco
 import numpy as np
 import pytest
+from test_physics_compiled import count_calls, listed_contacts
 
 import sim.physics.loop as loop
 from controller import forward_kinematics
@@ -106,6 +107,24 @@ def test_without_its_functions_the_arm_runs_into_the_pillar_on_mujoco(
     assert tr.min_clearance[f"link{link}|pillar"] < -1e-3
     column = tr.clearance_names.index(f"link{link}|pillar")
     assert tr.clearance is not None and np.min(tr.clearance[:, column]) < 0
+
+
+@pytest.mark.parametrize("name", list(CROSSED))
+def test_the_compiled_loop_records_the_pillars_contacts_as_the_bindings_list_them(
+    scenarios: dict[str, Scenario], name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The same 1 s: the compiled loop reads every contact of the crossing link with
+    the pillar itself (Scenario 2: 746 records; the three-link arm: 635), coming back
+    once, done; they are those a plain loop through the bindings lists, times, pairs
+    and depths bit for bit."""
+    pillar, link = CROSSED[name]
+    s = with_discs(scenarios[name], (pillar,), avoid=False)
+    *_, listed = plain_loop(s, 1.0)
+    codes = count_calls(monkeypatch)
+    tr = simulate_dynamic(s, s.controller(), 1.0, DynamicOptions())
+    assert tr.contacts == listed and len(listed) > 100
+    assert {(c.geom1, c.geom2) for c in listed} == {(f"link{link}", "pillar")}
+    assert codes == {compiled.DONE: 1}
 
 
 @pytest.mark.parametrize("name", list(CROSSED))
@@ -260,7 +279,7 @@ def plain_loop(
         for disc, i in zip(moving, mocap, strict=True):
             data.mocap_pos[i, :2] = disc.path.position(k * s.dt)
         mujoco.mj_step1(model, data)
-        contacts += queries.contacts(data)
+        contacts += listed_contacts(model, data, s)
         q, w = data.qpos.copy(), data.qvel.copy()
         u = controller.evaluate(forward_kinematics(controller.geometry, q), q, w, k * s.dt).u
         if k % 10 == 0:

@@ -12,12 +12,14 @@ the library the bindings ship, loaded with llvmlite); MjData's arrays (qpos, qve
 ctrl, sensordata, the warning counters, the controller data's qacc and qfrc_inverse)
 are NumPy views of the structs, which the compiled code reads and writes directly.
 
-It hands back to Python (`PAUSE`) whenever something only the bindings can record
-happens: a distance sensor reads within `CONTACT_WATCH` of contact (Python reads
-MjData.contact), an observer wants every step (renders), or a law is evaluated in Python
-(`PAUSE` for W and V, `COMMAND` for u); and it stops at a barrier
-crossing, a non-finite state (`STOP`) or a MuJoCo warning (`WARN`), which Python turns
-into a `Stop`. Samples, smallest W and clearances, held torques and saturation are
+It records each step's contacts itself, from MjData's memory (`sim.physics.contacts`).
+It hands back to Python (`PAUSE`) whenever Python must act: an observer wants every step
+(renders), a law is evaluated in Python (`PAUSE` for W and V, `COMMAND` for u), the
+contact records are full (Python makes room and reads that step's), or, where the
+contact layout is not the one checked, a distance sensor reads within `CONTACT_WATCH`
+of contact (Python reads MjData.contact); and it stops at a barrier crossing, a
+non-finite state (`STOP`) or a MuJoCo warning (`WARN`), which Python turns into a
+`Stop`. Samples, contacts, smallest W and clearances, held torques and saturation are
 recorded in arrays the caller owns.
 
 Two hazards of calling the C library directly: nothing checks the signatures, and an
@@ -45,13 +47,15 @@ from numba import types
 
 from controller.compiled import angles_one, avoidance_one, ends_one, law, path_one
 from sim.common import Array
+from sim.physics.contacts import record_contacts
 
 # MuJoCo versions whose mj_step1, mj_step2, mj_step and mj_inverse were checked to be
 # void f(const mjModel*, mjData*), as the ctypes declarations below say.
 SUPPORTED_MUJOCO = ("4.0.1",)
-# A distance sensor within this of a contact's margin hands the step to Python [m]. The
-# sensors and the contacts come from the same colliders (in the paper variant the deepest
-# contact equals the smallest sensor reading to 1e-6 relative), so 1 mm is ample.
+# Where the loop cannot read contacts itself, a distance sensor within this of a
+# contact's margin hands the step to Python [m]. The sensors and the contacts come from
+# the same colliders (in the paper variant the deepest contact equals the smallest
+# sensor reading to 1e-6 relative), so 1 mm is ample.
 CONTACT_WATCH = 1e-3
 
 DONE, PAUSE, STOP, WARN, COMMAND = 0, 1, 2, 3, 4
@@ -61,7 +65,7 @@ DONE, PAUSE, STOP, WARN, COMMAND = 0, 1, 2, 3, 4
 STEPS_PER_CALL = 100_000
 
 # Indices of the integer state `ints` that `advance` reads and updates.
-K, SAMPLES, SATURATED, PHASE, SATURATING = 0, 1, 2, 3, 4
+K, SAMPLES, SATURATED, PHASE, SATURATING, CONTACTS, UNREAD = 0, 1, 2, 3, 4, 5, 6
 # Where step K stands: mj_step1 not yet called; called and handed to Python; its
 # measured state handed to Python for u.
 STEPPING, OBSERVED, COMMANDED = 0, 1, 2
@@ -101,6 +105,12 @@ def advance(
     ctrl: Array,
     sensordata: Array,
     warnings: np.ndarray,
+    contact_count: np.ndarray,
+    contact_time: Array,
+    contact_dist: Array,
+    contact_margin: Array,
+    contact_geom: np.ndarray,
+    geom_kinds: np.ndarray,
     iqpos: Array,
     iqvel: Array,
     iqacc: Array,
@@ -135,6 +145,8 @@ def advance(
     sample_W: Array,
     sample_clearance: Array,
     sample_mocap: Array,
+    contact_ids: np.ndarray,
+    contact_values: Array,
 ) -> int:
     """Steps k = ints[K] .. n_steps of the closed loop, until done or Python must act.
 
@@ -144,7 +156,8 @@ def advance(
     or V is not finite; a MuJoCo warning checked at sample steps); at each control
     update, the measured state (the true one plus its row of `noise`), u of the law at
     it, qacc = u on the controller's data, mj_inverse, the torques clipped to the limits
-    and held until the next update; the sample; mj_step2 (mj_step for RK4).
+    and held until the next update; the sample; mj_step2 (mj_step for RK4). The active
+    contacts after mj_step1 are recorded (`sim.physics.contacts.record_contacts`).
 
     A compiled law (flags[8] = 0) is evaluated here from its table (affine and disc
     functions, `controller.compiled.avoidance_one`, the discs where they are at t_k). For a law
@@ -160,6 +173,12 @@ def advance(
         ctrl: Plant motor commands (n,).
         sensordata: Distance sensors, one per arm-obstacle pair (m,) [m].
         warnings: MuJoCo's warning counters (number of each warning).
+        contact_count: MjData's number of contacts (1,) (`ContactMemory`).
+        contact_time: MjData's time (1,) [s].
+        contact_dist: Each contact's distance (capacity,) [m].
+        contact_margin: Each contact's includemargin (capacity,) [m].
+        contact_geom: Each contact's geom ids (capacity, 2).
+        geom_kinds: Each geom's bits, ARM and OBSTACLE (ngeom,).
         iqpos: Controller data's qpos (n,): the measured angles at a control update.
         iqvel: Controller data's qvel (n,): the measured rates.
         iqacc: Controller data's qacc (n,).
@@ -175,11 +194,14 @@ def advance(
         mocap_paths: The path of each mocap body (mocaps, 7) (`controller.paths`).
         settings: (dt [s], contact watch threshold [m], l_1..l_n [m]).
         flags: (n_steps, stride, control_every, rk4, limited, noisy, pause_each_step,
-            steps_per_call, law_in_python).
+            steps_per_call, law_in_python, read_contacts): without read_contacts the
+            contact views are not read, and Python reads step K's contacts at each
+            pause in phase OBSERVED.
         limit: Torque limits (n,) [N m], used when limited.
         noise: Measurement noise per control update (updates, 2n): on q, then on omega.
         ints: Loop state, updated: K (next step), SAMPLES (recorded), SATURATED (steps),
-            PHASE (where step K stands: STEPPING, OBSERVED, COMMANDED), SATURATING.
+            PHASE (where step K stands: STEPPING, OBSERVED, COMMANDED), SATURATING,
+            CONTACTS (records), UNREAD (1 when Python is to record step K's contacts).
         tau: Torques held over the steps (n,) [N m], updated.
         min_W: Smallest W per function so far (k,), updated.
         min_clearance: Smallest clearance per pair so far (m,), updated.
@@ -198,10 +220,13 @@ def advance(
         sample_W: Out: W per sample (rows, k).
         sample_clearance: Out: clearance per sample (rows, m).
         sample_mocap: Out: each mocap body's (x, y) per sample (rows, mocaps, 2) [m].
+        contact_ids: Out: per contact record (arm geom, other geom) (records, 2).
+        contact_values: Out: per contact record (time [s], depth [m]) (records, 2).
 
     Returns:
         DONE (k reached n_steps, sampled), PAUSE (in phase OBSERVED: Python records
-        contacts, observes, evaluates a Python law, then calls again; in phase STEPPING:
+        contacts if UNREAD, observes, evaluates a Python law, then calls again; in phase
+        STEPPING:
         flags[7] steps ran, call again), COMMAND (a Python law's u is due), STOP
         (W_i <= 0 or V not finite at step K, not sampled) or WARN (MuJoCo warned, at a
         sample step, not sampled).
@@ -211,7 +236,7 @@ def advance(
     dt, watch, lengths = settings[0], settings[1], settings[2 : 2 + n]
     n_steps, stride, control_every = flags[0], flags[1], flags[2]
     rk4, limited, noisy, pause_each_step = flags[3] != 0, flags[4] != 0, flags[5] != 0, flags[6]
-    in_python = flags[8] != 0
+    in_python, read_contacts = flags[8] != 0, flags[9] != 0
     p, true_trig, measured_trig = scratch[0:2], trig[0], trig[1]
     centre = np.empty((3, 2))
     k = ints[K]
@@ -226,12 +251,33 @@ def advance(
                 path_one(mocap_paths[i], k * dt, centre)
                 mocap_pos[i, 0], mocap_pos[i, 1] = centre[0, 0], centre[0, 1]
             _step1(m, d)
-            nearest = np.inf
-            for i in range(sensordata.shape[0]):
-                nearest = min(nearest, sensordata[i])
-            if pause_each_step != 0 or nearest < watch:
+            python_reads = not read_contacts  # Python records step k's contacts
+            if read_contacts:
+                listed = min(contact_count[0], contact_dist.shape[0])
+                if ints[CONTACTS] + listed <= contact_ids.shape[0]:
+                    ints[CONTACTS] = record_contacts(
+                        listed,
+                        contact_time[0],
+                        contact_dist,
+                        contact_margin,
+                        contact_geom,
+                        geom_kinds,
+                        contact_ids,
+                        contact_values,
+                        ints[CONTACTS],
+                    )
+                else:  # no room left: Python makes it and records them
+                    python_reads = True
+                for_contacts = python_reads
+            else:  # at the steps near contact
+                nearest = np.inf
+                for i in range(sensordata.shape[0]):
+                    nearest = min(nearest, sensordata[i])
+                for_contacts = nearest < watch
+            if pause_each_step != 0 or for_contacts:
                 ints[K] = k
                 ints[PHASE] = OBSERVED
+                ints[UNREAD] = 1 if python_reads else 0
                 return PAUSE
         angles_one(qpos, true_trig)
         ends_one(lengths, true_trig, ends)

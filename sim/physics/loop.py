@@ -32,7 +32,8 @@ from sim.common import (
     require_positive,
 )
 from sim.errors import InitialContact, ModelError, OptionError
-from sim.physics import compiled
+from sim.physics import compiled, contacts
+from sim.physics.contacts import ContactMemory
 from sim.physics.inverse import InverseDynamics
 from sim.physics.queries import GeomQueries
 from sim.physics.scene import KEYFRAME, build_model, mocap_paths
@@ -128,8 +129,10 @@ def simulate_dynamic(
 
     The steps are those of `sim.physics.compiled.advance` for every law: a law whose
     avoidance functions are all affine is evaluated inside the compiled loop, any other
-    law (the CBF filter, the potential field, a user's) by Python at each step. On a
-    MuJoCo version the compiled loop is not declared for, the same code is interpreted.
+    law (the CBF filter, the potential field, a user's) by Python at each step. The
+    compiled loop records the contacts itself, from MjData's memory
+    (`sim.physics.contacts`). On a MuJoCo version the compiled loop is not declared
+    for, the same code is interpreted, and Python reads the contacts near contact.
 
     Args:
         scenario: Scene and initial state.
@@ -169,6 +172,8 @@ def simulate_dynamic(
 # Whether a law with an affine table is evaluated compiled, in the loop, or in Python
 # like any other law (tests compare the two).
 COMPILED = True
+# Contact records the loop has room for at first; doubled (at least) whenever full.
+CONTACT_RECORDS = 1024
 _NOTICES: set[str] = set()
 
 
@@ -261,7 +266,8 @@ def _rehearse(
 
 def _simulate(s: _Setup, table: LawTable | None, observer: Observer | None) -> Trajectory:
     """The steps of `compiled.advance`, and what only Python can do at its hand-backs:
-    read contacts, call the observer, and evaluate a law that has no affine table."""
+    make room for contact records (and read that step's), call the observer, evaluate
+    a law that has no affine table, and read contacts where the loop cannot."""
     model, data, inverse, controller = s.model, s.data, s.inverse, s.controller
     k, m = len(controller.names), len(s.queries.clearance_names)
     n = controller.geometry.joints
@@ -281,7 +287,7 @@ def _simulate(s: _Setup, table: LawTable | None, observer: Observer | None) -> T
     sample_W = np.zeros((rows, k))
     sample_clearance = np.zeros((rows, m))
     sample_mocap = np.zeros((rows, mocaps, 2))
-    ints = np.zeros(5, np.int64)
+    ints = np.zeros(7, np.int64)
     tau, scratch, out = np.zeros(n), np.zeros(3), np.zeros(2 * n)
     trig, ends, J = np.zeros((2, n, 2)), np.zeros((n, 2)), np.zeros((2, n))
     W, gp, gq, wt = np.zeros(k), np.zeros((k, 2)), np.zeros((k, n)), np.zeros(len(table.D))
@@ -291,6 +297,10 @@ def _simulate(s: _Setup, table: LawTable | None, observer: Observer | None) -> T
         [model._address, data._address, inverse.model._address, inverse.data._address],
         np.uint64,
     )
+    read_contacts = _reads_contacts()
+    memory = ContactMemory.of(data) if read_contacts else ContactMemory.empty()
+    contact_ids = np.zeros((CONTACT_RECORDS, 2), np.int32)
+    contact_values = np.zeros((CONTACT_RECORDS, 2))
     # A contact is active below its margin minus gap (`includemargin`); the largest
     # margin bounds that from above.
     watch = float(np.max(model.geom_margin, initial=0.0)) + compiled.CONTACT_WATCH
@@ -306,6 +316,7 @@ def _simulate(s: _Setup, table: LawTable | None, observer: Observer | None) -> T
             observer is not None or in_python,
             compiled.STEPS_PER_CALL,
             in_python,
+            read_contacts,
         ),
         np.int64,
     )
@@ -317,7 +328,7 @@ def _simulate(s: _Setup, table: LawTable | None, observer: Observer | None) -> T
             {model._address: model, inverse.model._address: inverse.model},
             {data._address: data, inverse.data._address: inverse.data},
         )
-    contacts: list[Contact] = []
+    observed = 0  # contact records the observer has been given
     notes: dict[str, tuple[int, float]] = {}  # what the law gave up: (updates, first t)
     u_watched: Array | None = None
     while True:
@@ -328,6 +339,12 @@ def _simulate(s: _Setup, table: LawTable | None, observer: Observer | None) -> T
             data.ctrl,
             data.sensordata[:m],
             data.warning.number,
+            memory.ncon,
+            memory.time,
+            memory.dist,
+            memory.margin,
+            memory.geom,
+            s.queries.kinds,
             inverse.data.qpos,
             inverse.data.qvel,
             inverse.data.qacc,
@@ -362,6 +379,8 @@ def _simulate(s: _Setup, table: LawTable | None, observer: Observer | None) -> T
             sample_W,
             sample_clearance,
             sample_mocap,
+            contact_ids,
+            contact_values,
         )
         t_k = float(ints[compiled.K]) * s.options.dt
         if code == compiled.COMMAND:
@@ -378,10 +397,19 @@ def _simulate(s: _Setup, table: LawTable | None, observer: Observer | None) -> T
             break
         if ints[compiled.PHASE] != compiled.OBSERVED:
             continue  # a long run handing back so that Ctrl-C is seen
-        now = s.queries.contacts(data)
-        contacts += now
+        recorded = int(ints[compiled.CONTACTS])
+        if ints[compiled.UNREAD]:
+            if recorded + data.ncon > len(contact_ids):
+                room = max(2 * len(contact_ids), recorded + data.ncon)
+                contact_ids = _grown(contact_ids, room)
+                contact_values = _grown(contact_values, room)
+            recorded = ints[compiled.CONTACTS] = s.queries.record(
+                data, contact_ids, contact_values, recorded
+            )
         if observer is not None:
-            observer(model, data, now)
+            now = slice(observed, recorded)  # step K's: the observer sees every step
+            observer(model, data, s.queries.as_contacts(contact_ids[now], contact_values[now]))
+            observed = recorded
         if in_python:
             q, w = data.qpos.copy(), data.qvel.copy()
             watched = controller.watch(forward_kinematics(controller.geometry, q), q, w, t=t_k)
@@ -399,6 +427,8 @@ def _simulate(s: _Setup, table: LawTable | None, observer: Observer | None) -> T
         sample_mocap[count] = data.mocap_pos[:, :2]
         count += 1
     rec = samples[:count]
+    recorded = int(ints[compiled.CONTACTS])
+    records = s.queries.as_contacts(contact_ids[:recorded], contact_values[:recorded])
     trajectory = _trajectory(
         s,
         rec[:, 0],
@@ -410,7 +440,7 @@ def _simulate(s: _Setup, table: LawTable | None, observer: Observer | None) -> T
         rec[:, 4 + 2 * n :],
         sample_clearance[:count],
         stop,
-        contacts,
+        records,
         min_W,
         min_clearance,
         int(ints[compiled.SATURATED]),
@@ -421,6 +451,29 @@ def _simulate(s: _Setup, table: LawTable | None, observer: Observer | None) -> T
         mocap_names=s.mocap_names,
         mocap_positions=sample_mocap[:count],
     )
+
+
+def _reads_contacts() -> bool:
+    """Whether the compiled loop reads the contacts itself: where it runs compiled and
+    the contact layout agrees with the bindings (`contacts.layout_agrees`), which
+    should not fail on a declared MuJoCo; it says once if it does."""
+    if not compiled.available():
+        return False
+    if contacts.layout_agrees():
+        return True
+    _notice_once(
+        f"note: MuJoCo {mujoco.__version__}'s contacts are not where the compiled loop "
+        "reads them; reading them through the bindings at each step near contact "
+        "(slower, the same records)"
+    )
+    return False
+
+
+def _grown(records: np.ndarray, rows: int) -> np.ndarray:
+    """`records` with room for `rows` in all, the first ones kept."""
+    grown = np.zeros((rows, *records.shape[1:]), records.dtype)
+    grown[: len(records)] = records
+    return grown
 
 
 def _trajectory(

@@ -6,11 +6,14 @@ queries apart from the task logic.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import mujoco
+import numpy as np
 
 from sim.common import Array
+from sim.physics.contacts import ARM, OBSTACLE, record_contacts
 from sim.physics.scene import obstacle_names
 from sim.scenario import Scenario
 from sim.trajectory import Contact
@@ -34,23 +37,45 @@ class GeomQueries:
         names = {i: model.geom(i).name for i in arm | obstacles}
         return cls(arm, obstacles, clearance, names)
 
-    def contacts(self, data: mujoco.MjData) -> list[Contact]:
-        """Active arm-obstacle and arm-arm contacts now.
+    @functools.cached_property
+    def kinds(self) -> np.ndarray:
+        """Each geom's bits for `record_contacts`: ARM, OBSTACLE or none (geoms,)."""
+        kinds = np.zeros(max(self.names, default=-1) + 1, np.int8)
+        kinds[list(self.arm_ids)] |= ARM
+        kinds[list(self.obstacle_ids)] |= OBSTACLE
+        return kinds
 
-        A contact MuJoCo lists is active when its distance is below its margin minus gap
-        (`includemargin`); with a margin set, farther ones are listed but exert no force.
-        """
-        if data.ncon == 0:
-            return []
-        found = []
-        for c in data.contact[: data.ncon]:
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if g2 in self.arm_ids:
-                g1, g2 = g2, g1
-            touches = g2 in self.obstacle_ids or g2 in self.arm_ids
-            if g1 in self.arm_ids and touches and c.dist < c.includemargin:
-                found.append(Contact(float(data.time), self.names[g1], self.names[g2], -c.dist))
-        return found
+    def record(self, data: mujoco.MjData, ids: np.ndarray, values: Array, count: int) -> int:
+        """Append the active contacts now, read through the bindings, to the records
+        (`record_contacts`, which has room for `data.ncon` more); the records now."""
+        listed = data.contact
+        return int(
+            record_contacts(
+                data.ncon,
+                data.time,
+                np.ascontiguousarray(listed.dist),
+                np.ascontiguousarray(listed.includemargin),
+                np.ascontiguousarray(listed.geom),
+                self.kinds,
+                ids,
+                values,
+                count,
+            )
+        )
+
+    def contacts(self, data: mujoco.MjData) -> list[Contact]:
+        """Active arm-obstacle and arm-arm contacts now."""
+        ids, values = np.empty((data.ncon, 2), np.int32), np.empty((data.ncon, 2))
+        count = self.record(data, ids, values, 0)
+        return self.as_contacts(ids[:count], values[:count])
+
+    def as_contacts(self, ids: np.ndarray, values: Array) -> list[Contact]:
+        """Records of `record_contacts` as contacts, by geom name."""
+        names = self.names
+        return [
+            Contact(t, names[g1], names[g2], depth)
+            for (g1, g2), (t, depth) in zip(ids.tolist(), values.tolist(), strict=True)
+        ]
 
     def clearances(self, data: mujoco.MjData) -> Array:
         """Signed distance of each pair, in `clearance_names` order [m]."""

@@ -153,8 +153,9 @@ def crossing_pairs(spec: mujoco.MjSpec, link_geoms: tuple[str, ...]) -> list[tup
     meet (a generated arm's do; models/arm.xml has no such pair).
 
     Adjacent links share a hinge, where their capsules always overlap; MuJoCo's parent
-    filtering never tests them. The sensors of these pairs make the compiled loop hand a
-    step to Python near a crossing, as near a wall, so that its contact is reported.
+    filtering never tests them. Where the compiled loop cannot read contacts itself
+    (`sim.physics.contacts`), the sensors of these pairs make it hand a step to Python
+    near a crossing, as near a wall, so that its contact is reported.
     """
     links = [spec.geom(name) for name in link_geoms]
     return [
