@@ -100,11 +100,17 @@ def main(args: argparse.Namespace) -> int:
         f"{startup.command}: {startup.warm_s:.2f} s wall with numba's cache warm, "
         f"{startup.cold_s:.2f} s cold (every compiled function compiled)"
     )
-    clearance, paper = dynamic["clearance"], dynamic["paper"]
+    clearance = dynamic["clearance"]
+    loops = {
+        **{f"closed_loop_{v}": r for v, r in dynamic.items()},
+        **{f"closed_loop_{n}_links": r for n, r in links.items()},
+    }
+    for key, r in loops.items():  # each against the Python bare loop, and the limit
+        print(
+            f"{TARGETS[key].verdict(r.closed_loop_over_bare)}; "
+            f"{r.closed_loop_over_compiled_bare:.3g}x a compiled loop of bare steps (the limit)"
+        )
     for key, value in (
-        ("closed_loop_clearance", clearance.closed_loop_over_bare),
-        ("closed_loop_paper", paper.closed_loop_over_bare),
-        *((f"closed_loop_{n}_links", r.closed_loop_over_bare) for n, r in links.items()),
         ("control_law", clearance.us_per_step["control_law"]),
         ("control_law_batch", clearance.us_per_step["control_law_batch"]),
         ("run_warm", startup.warm_s),
