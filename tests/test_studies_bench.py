@@ -60,8 +60,8 @@ def test_the_laws_benchmark_times_both_laws_on_the_physics_loop(scenario2: Scena
 @pytest.mark.parametrize(
     ("value", "line"),
     [
-        (1.2, "target closed loop, paper: at most 1.5x bare: met (1.2x bare)"),
-        (3.0, "target closed loop, paper: at most 1.5x bare: MISSED by 100 % (3x bare)"),
+        (1.2, "target closed loop, paper: at most 1.3x bare: met (1.2x bare)"),
+        (2.6, "target closed loop, paper: at most 1.3x bare: MISSED by 100 % (2.6x bare)"),
     ],
 )
 def test_a_target_says_met_or_by_how_much_it_missed(value: float, line: str) -> None:

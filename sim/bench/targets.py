@@ -38,10 +38,10 @@ class Target:
 
 # Every target, by the key its benchmark reports the figure under.
 TARGETS = {
-    "closed_loop_clearance": Target("closed loop, clearance", "at most", 1.5, "x bare"),
-    "closed_loop_paper": Target("closed loop, paper", "at most", 1.5, "x bare"),
-    "closed_loop_3_links": Target("closed loop, 3 links", "at most", 1.5, "x bare"),
-    "closed_loop_5_links": Target("closed loop, 5 links", "at most", 1.5, "x bare"),
+    "closed_loop_clearance": Target("closed loop, clearance", "at most", 1.3, "x bare"),
+    "closed_loop_paper": Target("closed loop, paper", "at most", 1.3, "x bare"),
+    "closed_loop_3_links": Target("closed loop, 3 links", "at most", 1.3, "x bare"),
+    "closed_loop_5_links": Target("closed loop, 5 links", "at most", 1.3, "x bare"),
     "control_law": Target("control law, one state", "at most", 1.0, " us"),
     "control_law_batch": Target("control law, batch", "at most", 0.2, " us"),
     "run_warm": Target("run --mode dynamic, warm", "at most", 1.5, " s"),
