@@ -102,13 +102,14 @@ def main(args: argparse.Namespace) -> int:
     )
     clearance = dynamic["clearance"]
     loops = {
-        **{f"closed_loop_{v}": r for v, r in dynamic.items()},
+        "closed_loop_clearance": clearance,
+        "closed_loop_paper": dynamic["paper"],
         **{f"closed_loop_{n}_links": r for n, r in links.items()},
     }
     for key, r in loops.items():  # each against the Python bare loop, and the limit
         print(
-            f"{TARGETS[key].verdict(r.closed_loop_over_bare)}; "
-            f"{r.closed_loop_over_compiled_bare:.3g}x a compiled loop of bare steps (the limit)"
+            f"{TARGETS[key].verdict(r.closed_loop_over_bare)}; against the limit, a "
+            f"compiled loop of bare steps: {r.closed_loop_over_compiled_bare:.3g}x"
         )
     for key, value in (
         ("control_law", clearance.us_per_step["control_law"]),
