@@ -15,7 +15,8 @@ from sim.bench.physics import bench_dynamic
 def test_the_dynamic_benchmark_replays_the_closed_loop_and_times_every_part(
     scenario2: Scenario, variant: str
 ) -> None:
-    """Both bare loops retrace the closed loop (else it raises); every figure is > 0."""
+    """Both bare loops retrace the closed loop (else it raises); every figure is > 0,
+    the run's set-up (a run of one step) less than the whole run."""
     result = bench_dynamic(scenario2.with_variant(variant), t_final=2.0, repeats=1)
     assert result.steps == 2000
     assert result.contact_steps == (341 if variant == "paper" else 0)
@@ -23,6 +24,7 @@ def test_the_dynamic_benchmark_replays_the_closed_loop_and_times_every_part(
         "bare_mj_step",
         "bare_mj_step_compiled",
         "closed_loop",
+        "closed_loop_setup",
         "closed_loop_python",
         "control_law",
         "control_law_call",
@@ -30,6 +32,7 @@ def test_the_dynamic_benchmark_replays_the_closed_loop_and_times_every_part(
         "control_law_batch",
     }
     assert all(v > 0 for v in result.us_per_step.values())
+    assert result.us_per_step["closed_loop_setup"] < result.us_per_step["closed_loop"]
 
 
 def test_the_batch_way_takes_the_physics_maps_steps(scenario2: Scenario) -> None:

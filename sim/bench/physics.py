@@ -81,7 +81,8 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
         repeats: Interleaved repetitions; the fastest counts.
 
     Returns:
-        Microseconds per step of each variant and the ratios to the bare step.
+        Microseconds per step of each variant and the ratios to the bare step; the
+        closed loop's set-up (a run of one step) spread over the run's steps.
     """
     options = DynamicOptions(dt=scenario.dt)
     controller = scenario.controller()
@@ -113,6 +114,9 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
 
     def closed_loop() -> None:
         simulate_dynamic(scenario, controller, t_final, options)
+
+    def closed_loop_setup() -> None:  # a run of one step: what a run costs besides steps
+        simulate_dynamic(scenario, controller, options.dt, options)
 
     def closed_loop_python() -> None:
         _law_in_python(scenario, controller, t_final, options)
@@ -146,6 +150,7 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
         "bare_mj_step": bare,
         "bare_mj_step_compiled": bare_compiled,
         "closed_loop": closed_loop,
+        "closed_loop_setup": closed_loop_setup,
         "closed_loop_python": closed_loop_python,
         "control_law": control_law,
         "control_law_call": control_law_call,

@@ -36,7 +36,8 @@ class DynamicBench(BenchResult):
         avoidance: Its variant.
         steps: Physics steps per measured run.
         contact_steps: Of them, steps with a contact.
-        us_per_step: Each variant's cost [us per step, or per state for the law's].
+        us_per_step: Each variant's cost [us per step, or per state for the law's;
+            the closed loop's set-up spread over `steps`].
         closed_loop_over_bare: The closed loop over a Python loop of bare mj_step.
         closed_loop_over_compiled_bare: The closed loop over a compiled loop of bare steps.
         control_law_over_bare: The compiled law on one state over a bare step.

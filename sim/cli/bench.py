@@ -261,6 +261,7 @@ def _print_dynamic(result: DynamicBench) -> None:
     for key, label in (
         ("bare_mj_step_compiled", "bare mj_step, compiled loop"),
         ("closed_loop", "closed loop, compiled (whole run)"),
+        ("closed_loop_setup", "  of it, the run's set-up"),
         ("closed_loop_python", "closed loop, law in Python (whole run)"),
         ("control_law", "control law, one state, compiled"),
         ("control_law_call", "control law, one state, a call"),
