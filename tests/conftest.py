@@ -68,6 +68,7 @@ COMPILED = {
         "cbf_one",
     ),
     "sim/physics/compiled.py": ("advance", "replay"),
+    "sim/physics/contacts.py": ("record_contacts",),
     "sim/bench/physics.py": ("_law_each",),
     "sim/bench/qp_solvers.py": ("cbf_each",),
 }

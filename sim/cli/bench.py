@@ -100,11 +100,18 @@ def main(args: argparse.Namespace) -> int:
         f"{startup.command}: {startup.warm_s:.2f} s wall with numba's cache warm, "
         f"{startup.cold_s:.2f} s cold (every compiled function compiled)"
     )
-    clearance, paper = dynamic["clearance"], dynamic["paper"]
+    clearance = dynamic["clearance"]
+    loops = {
+        "closed_loop_clearance": clearance,
+        "closed_loop_paper": dynamic["paper"],
+        **{f"closed_loop_{n}_links": r for n, r in links.items()},
+    }
+    for key, r in loops.items():  # each against the Python bare loop, and the limit
+        print(
+            f"{TARGETS[key].verdict(r.closed_loop_over_bare)}; against the limit, a "
+            f"compiled loop of bare steps: {r.closed_loop_over_compiled_bare:.3g}x"
+        )
     for key, value in (
-        ("closed_loop_clearance", clearance.closed_loop_over_bare),
-        ("closed_loop_paper", paper.closed_loop_over_bare),
-        *((f"closed_loop_{n}_links", r.closed_loop_over_bare) for n, r in links.items()),
         ("control_law", clearance.us_per_step["control_law"]),
         ("control_law_batch", clearance.us_per_step["control_law_batch"]),
         ("run_warm", startup.warm_s),
@@ -282,6 +289,7 @@ def _print_dynamic(result: DynamicBench) -> None:
     for key, label in (
         ("bare_mj_step_compiled", "bare mj_step, compiled loop"),
         ("closed_loop", "closed loop, compiled (whole run)"),
+        ("closed_loop_setup", "  of it, the run's set-up"),
         ("closed_loop_python", "closed loop, law in Python (whole run)"),
         ("control_law", "control law, one state, compiled"),
         ("control_law_call", "control law, one state, a call"),
