@@ -44,10 +44,13 @@ def physics() -> None:
 def law() -> None:
     """The paper's law and the avoidance functions on rows of states, in one block and in
     parallel blocks, from contiguous arrays (read-only once broadcast) and from column
-    slices of states (copied): the kinds of arrays the runs, the batched integrator and
-    the maps give them; and the potential-field law's rows."""
+    slices of states (copied): the kinds of arrays the runs and the maps give them; the
+    potential-field law's rows; and the compiled batch integrator with its judge (one
+    compiled version for every arm and every law, a user's avoidance functions too)."""
     from sim import load_scenario
-    from sim.integrate.batch import states_at_rest
+    from sim.integrate.batch import integrate_batch, states_at_rest
+    from sim.integrate.judge import judge
+    from sim.integrate.options import BatchOptions
     from sim.studies.sweep.domain import random_configurations
 
     scenario = load_scenario("scenario2")
@@ -59,6 +62,8 @@ def law() -> None:
             controller.evaluate(*args)
             controller.avoidance_values(*args[:2])
     scenario.with_law("apf").control_law().evaluate(p, q, w)
+    integrate_batch(controller, x[:1], BatchOptions(t_final=0.1))
+    judge(controller, x[:1], controller.evaluate(p[:1], q[:1], w[:1]).G, BatchOptions())
 
 
 PARTS = {"physics": physics, "law": law}

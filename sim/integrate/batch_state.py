@@ -3,43 +3,78 @@ summaries it gives when they have finished (`BatchState.result`)."""
 
 from __future__ import annotations
 
-import numpy as np
+from typing import NamedTuple
 
-from sim.common import Array
+import numpy as np
+from numpy.typing import NDArray
+
+from sim.common import Array, BoolArray
 from sim.integrate.options import BatchOptions
 from sim.integrate.outcomes import REACHED, BatchResult
 
 RUNNING = -1  # the status of a run not yet finished: no index into `sim.outcome.OUTCOMES`
 
 
-class BatchState:
-    """Mutable per-trajectory bookkeeping of one batch (r trajectories, k avoidance
-    functions, an arm of n joints).
+class BatchState(NamedTuple):
+    """Per-trajectory bookkeeping of one batch (r trajectories, k avoidance functions,
+    an arm of n joints, m = 2 + 2n): a named tuple of arrays, as compiled code takes it
+    (`sim.integrate.runs`), each trajectory's row written by its own work alone.
 
-    Args:
-        x0: Initial states (r, 2 + 2 n).
-        k: Number of avoidance functions.
-        joints: Number of joints n.
-        grid: The output grid [s].
-        keep: Keep every state on the output grid.
+    Attributes:
+        x: The state at t (r, m).
+        f: x' there (r, m).
+        G: G there (r, n) [rad/s^2].
+        V: V there (r,).
+        t: The time reached [s] (r,).
+        h: The next step [s] (r,).
+        status: RUNNING, or an index into `sim.outcome.OUTCOMES` (r,).
+        started: Whether the run has its start evaluated (r,).
+        last_outside: The last output-grid index outside the reach tolerance, -1 if none
+            (r,).
+        min_W: The smallest value of each W_i so far (r, k).
+        steps: Accepted steps (r,).
+        rejected: Rejected steps (r,).
+        settled: Stopped early by the V criterion (r,).
+        samples: The states on the output grid, NaN until reached (r, grid, m); (r, 0, m)
+            when the trajectories are not kept.
     """
 
-    def __init__(self, x0: Array, k: int, joints: int, grid: Array, keep: bool) -> None:
+    x: Array
+    f: Array
+    G: Array
+    V: Array
+    t: Array
+    h: Array
+    status: NDArray[np.int8]
+    started: BoolArray
+    last_outside: NDArray[np.int64]
+    min_W: Array
+    steps: NDArray[np.int64]
+    rejected: NDArray[np.int64]
+    settled: BoolArray
+    samples: Array
+
+    @classmethod
+    def start(cls, x0: Array, k: int, joints: int, grid: Array, keep: bool) -> BatchState:
+        """Runs from states x0 (r, 2 + 2n) not yet started, with k avoidance functions,
+        on the output grid [s], keeping every state on it if `keep`."""
         n = len(x0)
-        self.x = x0.copy()
-        self.f = np.zeros_like(x0)
-        self.G = np.zeros((n, joints))
-        self.V = np.zeros(n)
-        self.t = np.zeros(n)
-        self.h = np.zeros(n)
-        self.status = np.full(n, RUNNING, dtype=np.int8)
-        self.started = np.zeros(n, dtype=bool)
-        self.last_outside = np.full(n, -1, dtype=np.int64)  # grid index, -1: never
-        self.min_W = np.full((n, k), np.inf)
-        self.steps = np.zeros(n, dtype=np.int64)
-        self.rejected = np.zeros(n, dtype=np.int64)
-        self.settled = np.zeros(n, dtype=bool)
-        self.samples = np.full((n, len(grid), x0.shape[1]), np.nan) if keep else None
+        return cls(
+            x=np.array(x0, dtype=np.float64),
+            f=np.zeros_like(x0, dtype=np.float64),
+            G=np.zeros((n, joints)),
+            V=np.zeros(n),
+            t=np.zeros(n),
+            h=np.zeros(n),
+            status=np.full(n, RUNNING, dtype=np.int8),
+            started=np.zeros(n, dtype=bool),
+            last_outside=np.full(n, -1, dtype=np.int64),
+            min_W=np.full((n, k), np.inf),
+            steps=np.zeros(n, dtype=np.int64),
+            rejected=np.zeros(n, dtype=np.int64),
+            settled=np.zeros(n, dtype=bool),
+            samples=np.full((n, len(grid) if keep else 0, x0.shape[1]), np.nan),
+        )
 
     def result(
         self, names: tuple[str, ...], opts: BatchOptions, grid: Array, target: Array
@@ -71,5 +106,5 @@ class BatchState:
             names=names,
             options=opts,
             times=grid,
-            trajectories=self.samples,
+            trajectories=self.samples if opts.keep_trajectories else None,
         )

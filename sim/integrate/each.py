@@ -8,10 +8,10 @@ against, for the paper's law. Each run is sampled on the batch's output grid and
 one of the kinematic outcomes (`sim.outcome`):
 
 - crossed: the run stopped where a W_i reached 0; failed: the solver failed;
-- otherwise at t_final, for the paper's law by the batch's own judge (`judge`: at rest
-  by a minimum of its potential); for any other law, which has no potential to judge by,
-  reached within reach_tolerance of the target (as the physics maps judge), trapped
-  elsewhere with |w_j| < rest_speed, else moving.
+- otherwise at t_final, for the paper's law by the batch's own judge
+  (`sim.integrate.judge`: at rest by a minimum of its potential); for any other law,
+  which has no potential to judge by, reached within reach_tolerance of the target (as
+  the physics maps judge), trapped elsewhere with |w_j| < rest_speed, else moving.
 
 `min_W` is the smallest of each W_i over the run's samples (the output grid); a stopped
 run ends at its stop's time, in its last sampled state.
@@ -27,10 +27,10 @@ from controller import LyapunovController
 from controller.law import ControlLaw
 from sim.common import Array
 from sim.integrate.batch_state import BatchState
+from sim.integrate.judge import judge
 from sim.integrate.kinematic import simulate_kinematic, split_state, state_width
 from sim.integrate.options import BatchOptions
-from sim.integrate.outcomes import CROSSED, FAILED, MOVING, REACHED, TRAPPED, BatchResult, judge
-from sim.integrate.rhs import evaluate
+from sim.integrate.outcomes import CROSSED, FAILED, MOVING, REACHED, TRAPPED, BatchResult
 
 JUDGED = (
     "one start at a time by LSODA; crossed: stopped at a W_i = 0; failed: the solver "
@@ -65,7 +65,7 @@ def integrate_each(
     joints = law.geometry.joints
     x0 = np.asarray(x0, dtype=float).reshape(-1, state_width(joints))
     grid = options.grid()
-    st = BatchState(x0, len(law.names), joints, grid, options.keep_trajectories)
+    st = BatchState.start(x0, len(law.names), joints, grid, options.keep_trajectories)
     target = np.array((law.target.x, law.target.y))
     rtol, atol = tolerances or (options.rtol, options.atol)
     st.started[:] = True
@@ -76,12 +76,13 @@ def integrate_each(
         st.min_W[i] = tr.W.min(axis=0)
         outside = np.flatnonzero(tr.distance((target[0], target[1])) > options.reach_tolerance)
         st.last_outside[i] = outside[-1] if outside.size else -1
-        if st.samples is not None:
+        if options.keep_trajectories:
             st.samples[i, : len(xs)] = xs
         if tr.stop is not None:
             st.status[i] = CROSSED if tr.stop.crossed else FAILED
         elif isinstance(law, LyapunovController):
-            st.status[i] = judge(law, xs[-1:], evaluate(law, xs[-1:]).G, options)[0]
+            G = law.evaluate(*split_state(xs[-1:]), tr.t[-1]).G
+            st.status[i] = judge(law, xs[-1:], G, options, tr.t[-1])[0]
         elif np.hypot(*(xs[-1, 0:2] - target)) < options.reach_tolerance:
             st.status[i] = REACHED
         else:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -32,8 +33,9 @@ class BatchOptions:
             state away from the target is trapped [rad].
         settle: Stop a run once V < V_settle at rest (see `sim.integrate.batch`).
         keep_trajectories: Also return every state on the output grid (memory n x grid).
-        batch_size: Trajectories stepped together; large enough to amortise NumPy's
-            per-call cost, small enough to stay in cache.
+        batch_size: Trajectories integrated per call of the compiled integrator, a
+            progress report after each; with a user's avoidance functions, the most
+            points each call of their NumPy code evaluates.
         h_max: Largest step [s].
         h_min: A step below this is a failure [s].
         max_steps: Most accepted and rejected steps of one trajectory.
@@ -68,6 +70,22 @@ class BatchOptions:
         for name in ("batch_size", "max_steps"):
             require_whole(name, getattr(self, name), 1, OptionError)
 
+    def settings(self) -> Settings:
+        """The options as the compiled integrator reads them."""
+        return Settings(
+            t_final=float(self.t_final),
+            rtol=float(self.rtol),
+            atol=float(self.atol),
+            reach_tolerance=float(self.reach_tolerance),
+            rest_speed=float(self.rest_speed),
+            rest_angle=float(self.rest_angle),
+            V_settle=float(self.V_settle),
+            settle=bool(self.settle),
+            h_max=float(self.h_max),
+            h_min=float(self.h_min),
+            max_steps=int(self.max_steps),
+        )
+
     @property
     def V_settle(self) -> float:
         """V below which distance < reach_tolerance and |w| < rest_speed for ever."""
@@ -77,3 +95,20 @@ class BatchOptions:
         """The output grid, 0 .. t_final in steps of about `output_step` [s]."""
         n = math.ceil(self.t_final / self.output_step - 1e-9)
         return np.linspace(0.0, self.t_final, n + 1)
+
+
+class Settings(NamedTuple):
+    """What the compiled integrator reads of `BatchOptions`, as numbers of fixed types
+    (one compiled version whatever types the options were given in)."""
+
+    t_final: float
+    rtol: float
+    atol: float
+    reach_tolerance: float
+    rest_speed: float
+    rest_angle: float
+    V_settle: float
+    settle: bool
+    h_max: float
+    h_min: float
+    max_steps: int

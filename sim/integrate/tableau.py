@@ -2,40 +2,40 @@
 
 An additive Runge-Kutta pair (Appl. Numer. Math. 44 (2003) 139-181): an explicit part,
 a singly diagonally implicit part with the same weights b, and an embedding of order 2
-for the error control. `sim.integrate.ark` takes a step of it.
+for the error control. `sim.integrate.imex` takes a step of it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from sim.common import Array
 
 
-@dataclass(frozen=True)
-class Tableau:
+class Tableau(NamedTuple):
     """An additive Runge-Kutta pair: explicit part, diagonally implicit part, embedding.
 
-    Over a step h from x_n, stage i solves
+    Over a step h from x_n at t_n, stage i at t_n + c_i h solves
     Z_i = x_n + h sum_{j<i} (AE_ij f_E(Z_j) + AI_ij f_I(Z_j)) + h AI_ii f_I(Z_i), and
-    x_{n+1} = x_n + h sum_j b_j x'(Z_j) (`sim.integrate.ark.Split` gives f_I).
+    x_{n+1} = x_n + h sum_j b_j x'(Z_j) (`sim.integrate.imex` gives f_I). A named tuple
+    of arrays and numbers, as the compiled step takes it.
 
     Attributes:
-        name: Key in `METHODS`.
         AE: Explicit coefficients (s, s), strictly lower triangular.
         AI: Implicit coefficients (s, s), lower triangular, AI_00 = 0.
         b: Weights of the solution (s,), shared by both parts.
         b_hat: Weights of the embedded solution (s,).
+        c: The stages' times, fractions of the step (s,): the rows' sums of AE and AI.
         embedded_order: Order of the embedding; the step size goes with its error.
     """
 
-    name: str
     AE: Array
     AI: Array
     b: Array
     b_hat: Array
+    c: Array
     embedded_order: int
 
     @property
@@ -74,8 +74,7 @@ def _ark324() -> Tableau:
             2193209047091 / 5459859503100,
         )
     )
-    return Tableau("ark324", AE, AI, b, b_hat, embedded_order=2)
+    return Tableau(AE, AI, b, b_hat, AE.sum(axis=1), embedded_order=2)
 
 
-_ARK324 = _ark324()
-METHODS: dict[str, Tableau] = {_ARK324.name: _ARK324}
+METHODS: dict[str, Tableau] = {"ark324": _ark324()}

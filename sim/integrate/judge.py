@@ -1,0 +1,129 @@
+"""How a kinematic run ended, judged from its end state, compiled (the tests are those
+of `sim.integrate.outcomes`): `judge_one` inside the integrator, `judge` on rows of
+states from Python.
+
+Slow: |w_j| < rest_speed. Then H (`sim.integrate.hessian`), the Newton step dq = H^-1 G
+to the critical point of the potential nearby, and where it puts the end-effector,
+p - J dq. Two links: reached within the tolerance, slow, H positive definite and the
+point it settles at within the tolerance too; trapped outside it, slow, H positive
+definite and |dq| < rest_angle. More links: reached asks no curvature, trapped no
+eigenvalue below -FLAT times the largest, and dq is the pseudo-inverse's step. Only
+slow states pay for H (n more evaluations).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controller import LyapunovController
+from controller.compiled import angles_one, jacobian_one
+from sim.common import Array
+from sim.integrate.closed_loop import Law, Scratch, law_of, scratch
+from sim.integrate.hessian import curvature
+from sim.integrate.imex import StepWork, step_work
+from sim.integrate.jit import compiled, internal
+from sim.integrate.linalg import norm, pseudo_inverse_step, solve, symmetric_eigen
+from sim.integrate.options import BatchOptions, Settings
+from sim.integrate.outcomes import FLAT, MOVING, REACHED, TRAPPED
+from sim.integrate.tape import Tape, drive, new_tape
+
+WAITING = -2  # no verdict yet: an evaluation's avoidance values are asked for
+
+
+@internal
+def judge_one(
+    law: Law,
+    tape: Tape,
+    row: int,
+    s: Scratch,
+    wk: StepWork,
+    opt: Settings,
+    x: Array,
+    t: float,
+    G: Array,
+) -> int:
+    """REACHED, TRAPPED or MOVING for the end state x (2 + 2n,) at time t [s], with G
+    there (n,) [rad/s^2] (module docstring); WAITING when avoidance values are asked
+    for. Uses wk's J, H, lam, vectors, b, dw, Z and R, none of the step's end."""
+    n = G.shape[0]
+    for m in range(n):
+        if not abs(x[2 + n + m]) < opt.rest_speed:
+            return MOVING
+    p, q = x[0:2], x[2 : 2 + n]
+    angles_one(q, s.trig)
+    jacobian_one(p, law.gains[2 + n : 2 + 2 * n], s.trig, wk.J)
+    if not curvature(law, tape, row, s, x, t, G, wk.J, wk.H, wk.Z, wk.R):
+        return WAITING
+    symmetric_eigen(wk.H, wk.lam, wk.vectors)
+    dq = wk.dw
+    if n == 2:
+        minimum = wk.lam[n - 1] > 0.0
+        wk.b[:] = G
+        solve(wk.H, wk.b, dq)  # Cramer's rule: H stays
+        at_minimum = minimum
+    else:  # semi-definite along the self-motions (`sim.integrate.outcomes`)
+        minimum = wk.lam[n - 1] > -FLAT * abs(wk.lam[0])
+        pseudo_inverse_step(wk.lam, wk.vectors, G, FLAT, dq)
+        at_minimum = True
+    tx, ty = law.gains[0], law.gains[1]
+    moves_x = moves_y = 0.0  # J dq, the end-effector's way to the critical point
+    for m in range(n):
+        moves_x += wk.J[0, m] * dq[m]
+        moves_y += wk.J[1, m] * dq[m]
+    settles_x, settles_y = p[0] - moves_x, p[1] - moves_y
+    tol = opt.reach_tolerance
+    near = math.hypot(p[0] - tx, p[1] - ty) < tol
+    if near and at_minimum and math.hypot(settles_x - tx, settles_y - ty) < tol:
+        return REACHED
+    if not near and minimum and norm(dq) < opt.rest_angle:
+        return TRAPPED
+    return MOVING
+
+
+@compiled
+def judge_rows(
+    law: Law, tape: Tape, opt: Settings, X: Array, T: Array, G: Array, verdict: NDArray[np.int8]
+) -> None:
+    """`judge_one` of each row of X (r, 2 + 2n) at times T (r,) with G (r, n) still
+    WAITING in verdict (r,), into it; row i of the tape is row i's."""
+    n = G.shape[1]
+    s = scratch(n, law.beta.shape[0], law.D.shape[0])
+    wk = step_work(n, law.beta.shape[0], 1)
+    for i in range(X.shape[0]):
+        if verdict[i] == WAITING:
+            s.used[0] = 0
+            verdict[i] = judge_one(law, tape, i, s, wk, opt, X[i], T[i], G[i])
+
+
+def judge(
+    controller: LyapunovController,
+    x: Array,
+    G: Array,
+    opts: BatchOptions,
+    t: float | Array = 0.0,
+) -> NDArray[np.int8]:
+    """REACHED, TRAPPED or MOVING for end states (r, 2 + 2 n) (module docstring).
+
+    Args:
+        controller: The control law.
+        x: End states (r, 2 + 2 n).
+        G: The gradient term at them (r, n) [rad/s^2].
+        opts: The thresholds.
+        t: Their time [s], one or one per state.
+
+    Returns:
+        An index into `OUTCOMES` per state (r,).
+    """
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    G = np.ascontiguousarray(G, dtype=np.float64)
+    T = np.ascontiguousarray(np.broadcast_to(np.asarray(t, np.float64), len(x)))
+    law = law_of(controller)
+    n, k = controller.geometry.joints, len(controller.names)
+    tape = new_tape(0 if law.compiled else len(x), n, n, k)
+    verdict = np.full(len(x), WAITING, dtype=np.int8)
+    settings = opts.settings()
+    drive(lambda: judge_rows(law, tape, settings, x, T, G, verdict), controller, tape)
+    return verdict

@@ -1,0 +1,92 @@
+"""The compiled batch integrator: against the NumPy one it replaces on a committed map,
+and with a user's own avoidance functions, which it evaluates through a tape."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from controller import AvoidanceTerm, LyapunovController
+from controller.avoidance import AffineAvoidance
+from sim import Scenario
+from sim.integrate.batch import integrate_batch, states_at_rest
+from sim.integrate.options import BatchOptions
+from sim.scenario import load_scenario
+from sim.studies.sweep.domain import grid_configurations, random_configurations
+from sim.studies.sweep.options import SweepOptions
+from sim.studies.sweep.roa import roa_grid
+
+ROOT = Path(__file__).resolve().parent.parent
+# A committed map with both kinds of end: 1464 starts reached, 296 trapped at the wall.
+TRAPPED_MAP = ROOT / "renders" / "scenario2-trapped-clearance-lyapunov-roa.json"
+
+
+class OwnAffine(AffineAvoidance):
+    """An affine function as a user's own subclass: the law cannot compile it."""
+
+
+def _own(controller: LyapunovController) -> LyapunovController:
+    """The controller with each avoidance function an `OwnAffine` of the same fields."""
+    terms = []
+    for term in controller.terms:
+        values = {f.name: getattr(term.function, f.name) for f in fields(term.function)}
+        terms.append(AvoidanceTerm(OwnAffine(**values), term.beta))
+    return replace(controller, terms=tuple(terms))
+
+
+def _committed_map() -> tuple[dict, Scenario, np.ndarray, BatchOptions]:
+    """The committed map's summary, scenario, starts at rest and batch options."""
+    committed = json.loads(TRAPPED_MAP.read_text())
+    scenario = load_scenario(committed["source"]).with_variant(committed["avoidance"])
+    options = SweepOptions(grid=committed["grid"]["cells"][0])
+    first, second, inside = roa_grid(scenario, options.grid, options.axes)
+    q = grid_configurations(scenario, first, second, options.axes)[inside.ravel()]
+    return (
+        committed,
+        scenario,
+        states_at_rest(scenario.geometry, q),
+        options.batch_options(scenario),
+    )
+
+
+def test_the_compiled_integrator_gives_the_numpy_integrators_committed_map() -> None:
+    """All 1760 cells of the committed trapped map, 40 s: the compiled integrator's
+    outcomes are the NumPy integrator's and the committed file's; its end states are the
+    NumPy one's to the integrator's own tolerance, its times to reach to the output
+    grid's step (on the machine that wrote this, both to the last bit)."""
+    from sim.integrate.batch_numpy import integrate_batch_numpy
+
+    committed, scenario, x0, options = _committed_map()
+    controller = scenario.controller()
+    compiled = integrate_batch(controller, x0, options)
+    reference = integrate_batch_numpy(controller, x0, options)
+    np.testing.assert_array_equal(compiled.outcome, reference.outcome)
+    assert compiled.counts() == reference.counts() == committed["counts"]
+    scale = options.atol + options.rtol * np.abs(reference.final)
+    assert np.all(np.abs(compiled.final - reference.final) <= scale)
+    np.testing.assert_allclose(
+        compiled.time_to_reach, reference.time_to_reach, rtol=0, atol=options.output_step
+    )
+
+
+def test_a_users_own_avoidance_functions_run_through_the_tape_to_the_same_runs(
+    scenario2: Scenario,
+) -> None:
+    """The paper variant's functions as a user's subclass (no compiled table): their
+    NumPy code gives the integrator its values at the points it asks for, so the runs
+    are the compiled runs, in chunks of a few starts (several tapes) as in one."""
+    controller = scenario2.controller()
+    own = _own(controller)
+    assert own.compiled_table() is None
+    q = random_configurations(scenario2, controller, 12, seed=7)
+    x0 = states_at_rest(scenario2.geometry, q)
+    options = BatchOptions(t_final=20.0)
+    compiled = integrate_batch(controller, x0, options)
+    taped = integrate_batch(own, x0, replace(options, batch_size=5))
+    assert taped.outcome_names() == compiled.outcome_names()
+    np.testing.assert_allclose(taped.final, compiled.final, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(taped.steps, compiled.steps)
+    np.testing.assert_array_equal(taped.time_to_reach, compiled.time_to_reach)
