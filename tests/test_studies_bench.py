@@ -73,7 +73,8 @@ def test_a_target_says_met_or_by_how_much_it_missed(value: float, line: str) -> 
 def test_the_map_benchmark_prints_its_targets_and_writes_its_figures(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """`bench --map` on 20 states and a sample of 2: three target lines, the JSON."""
+    """`bench --map` on 20 states and a sample of 2: four target lines, the JSON, with
+    the sample's cost with a user's own avoidance functions."""
     from sim.cli import main
 
     out = tmp_path / "map.json"
@@ -83,9 +84,12 @@ def test_the_map_benchmark_prints_its_targets_and_writes_its_figures(
     assert [line.split(":")[0] for line in printed if line.startswith("target")] == [
         "target 10,000-start map",
         "target speed-up over same-tolerance LSODA",
+        "target the same, like for like",
         "target outcome agreement",
     ]
-    assert json.loads(out.read_text())["sample"]["points"] == 2
+    figures = json.loads(out.read_text())
+    assert figures["sample"]["points"] == figures["users_functions"]["points"] == 2
+    assert figures["users_functions"]["outcomes_equal"] is True
 
 
 @pytest.mark.parametrize(

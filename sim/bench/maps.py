@@ -1,6 +1,7 @@
 """The benchmarks of the maps: the batched integrator's map of many states at rest timed
-against per-trajectory LSODA runs of a sample of them (outcome agreement, memory), and
-the physics map timed against its floor, its scaling, Dask and `mujoco.batch.Batch`."""
+against per-trajectory LSODA runs of a sample of them (outcome agreement, memory) and
+against itself with a user's own avoidance functions, and the physics map timed against
+its floor, its scaling, Dask and `mujoco.batch.Batch`."""
 
 from __future__ import annotations
 
@@ -11,11 +12,12 @@ import sys
 import time
 from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
-from dataclasses import replace
+from dataclasses import fields, replace
 
 import numpy as np
 
-from controller import LyapunovController
+from controller import AvoidanceTerm, LyapunovController
+from controller.avoidance import AffineAvoidance
 from sim.bench.batch_way import batch_way
 from sim.bench.results import (
     BatchedTolerances,
@@ -27,11 +29,13 @@ from sim.bench.results import (
     PhysicsMapBench,
     SampleTiming,
     Tolerances,
+    UsersFunctionsTiming,
 )
 from sim.common import Array
 from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.integrate.each import integrate_each
 from sim.integrate.kinematic import ATOL, RTOL
+from sim.integrate.options import BatchOptions
 from sim.outcome import OUTCOMES
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain
@@ -62,8 +66,10 @@ def bench_sweep(
     is then run one by one by `integrate_each` twice: at the batch's own tolerances
     (the per-start `solve_ivp` loop a user would write: the speed-up is against this) and
     at the project's tight ones (rtol 1e-10, atol 1e-12: the outcomes the map must
-    agree with), each with a terminal event at W_i = DOMAIN_EDGE; and by the batch again
-    on its own.
+    agree with), each with a terminal event at W_i = DOMAIN_EDGE; by the batch again on
+    its own, to t_final without settling (like for like with LSODA); and by the batch
+    with the scenario's avoidance functions as a user's own (`_users_own`), which the
+    compiled integrator has NumPy evaluate, against the same sample compiled.
 
     Args:
         scenario: The scenario.
@@ -101,6 +107,7 @@ def bench_sweep(
     start = time.perf_counter()
     again = integrate_batch(controller, x0[pick], replace(batch, settle=False))
     sample_wall = time.perf_counter() - start
+    users = _users_functions_timing(controller, x0[pick], batch)
     agree = mapped.outcome[pick] == reference.outcome
     both = np.isfinite(mapped.time_to_reach[pick]) & np.isfinite(reference.time_to_reach)
     ttr_diff = np.abs(mapped.time_to_reach[pick] - reference.time_to_reach)[both]
@@ -152,7 +159,47 @@ def bench_sweep(
         speedup_per_trajectory=round(per_matched / per_map, 1),
         speedup_sample_alone=round(matched_wall / sample_wall, 1),
         speedup_per_trajectory_against_tight=round(per_ref / per_map, 1),
+        users_functions=users,
         machine=_machine(),
+    )
+
+
+class UsersAffine(AffineAvoidance):
+    """An affine avoidance function as a user's own subclass: the same W, which the law
+    cannot compile (`LyapunovController.compiled_table` takes its classes only)."""
+
+
+def _users_own(controller: LyapunovController) -> LyapunovController:
+    """The controller with its affine avoidance functions as `UsersAffine`."""
+    terms = []
+    for term in controller.terms:
+        f = term.function
+        if type(f) is AffineAvoidance:
+            f = UsersAffine(**{field.name: getattr(f, field.name) for field in fields(f)})
+        terms.append(AvoidanceTerm(f, term.beta))
+    return replace(controller, terms=tuple(terms))
+
+
+def _users_functions_timing(
+    controller: LyapunovController, x0: Array, batch: BatchOptions
+) -> UsersFunctionsTiming:
+    """The starts x0 integrated with the controller's functions compiled and as a user's
+    own (their NumPy code asked for values by the compiled integrator), each timed."""
+    users = _users_own(controller)
+    wall = {}
+    result = {}
+    for name, law in (("compiled", controller), ("users", users)):
+        start = time.perf_counter()
+        result[name] = integrate_batch(law, x0, batch)
+        wall[name] = time.perf_counter() - start
+    compiled, own = result["compiled"], result["users"]
+    return UsersFunctionsTiming(
+        points=len(x0),
+        compiled_wall_s=round(wall["compiled"], 3),
+        users_wall_s=round(wall["users"], 3),
+        users_over_compiled=round(wall["users"] / wall["compiled"], 1),
+        outcomes_equal=bool(np.array_equal(own.outcome, compiled.outcome)),
+        final_state_max_diff=float(np.abs(own.final - compiled.final).max(initial=0.0)),
     )
 
 

@@ -234,6 +234,28 @@ class SampleTiming(BenchResult):
 
 
 @dataclass(frozen=True)
+class UsersFunctionsTiming(BenchResult):
+    """The map's sample with the scenario's avoidance functions as a user's own, which
+    NumPy evaluates at the points the compiled integrator asks for (`bench_sweep`).
+
+    Attributes:
+        points: States.
+        compiled_wall_s: The sample with the functions compiled [s].
+        users_wall_s: With them as a user's own [s].
+        users_over_compiled: The second over the first.
+        outcomes_equal: Whether the two give the same outcomes.
+        final_state_max_diff: Their largest difference of final states.
+    """
+
+    points: int
+    compiled_wall_s: float
+    users_wall_s: float
+    users_over_compiled: float
+    outcomes_equal: bool
+    final_state_max_diff: float
+
+
+@dataclass(frozen=True)
 class MapBench(BenchResult):
     """A batched kinematic map against per-start LSODA runs (`bench_sweep`).
 
@@ -248,8 +270,10 @@ class MapBench(BenchResult):
         sample: The sample's timings and agreement.
         speedup_per_trajectory: Per-start LSODA at the same tolerance over the map, per
             state.
-        speedup_sample_alone: The same on the sample alone, like for like.
+        speedup_sample_alone: The same on the sample alone, like for like: the batch
+            to t_final without settling, as LSODA runs.
         speedup_per_trajectory_against_tight: The tight reference over the map, per state.
+        users_functions: The sample with a user's own avoidance functions.
         machine: Where it ran.
     """
 
@@ -264,6 +288,7 @@ class MapBench(BenchResult):
     speedup_per_trajectory: float
     speedup_sample_alone: float
     speedup_per_trajectory_against_tight: float
+    users_functions: UsersFunctionsTiming
     machine: Machine
 
 

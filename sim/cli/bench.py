@@ -191,20 +191,32 @@ def _map(scenario: Any, args: argparse.Namespace) -> int:
             "integrates one start at a time"
         )
     r = bench_sweep(scenario, args.points, args.sample, args.seed)
-    m, s = r.map, r.sample
+    m, s, u = r.map, r.sample, r.users_functions
     tight = r.speedup_per_trajectory_against_tight
     print(
-        f"{r.scenario} ({r.avoidance}): map of {m.points} in {m.wall_s:.1f} s "
-        f"({m.per_trajectory_ms:.2f} ms each, peak RSS {m.peak_rss_MiB:.0f} MiB); "
+        f"{r.scenario} ({r.avoidance}): map of {m.points} in {m.wall_s:.2f} s "
+        f"({m.per_trajectory_ms:.3f} ms each, peak RSS {m.peak_rss_MiB:.0f} MiB); "
         f"per-start LSODA at the same tolerance {s.matched_reference_per_trajectory_ms:.1f}"
-        f" ms each: {r.speedup_per_trajectory:.0f}x per trajectory (tight LSODA "
-        f"{s.reference_per_trajectory_ms:.0f} ms: {tight:.0f}x);"
+        f" ms each: {r.speedup_per_trajectory:.0f}x per trajectory with early settling "
+        f"(tight LSODA {s.reference_per_trajectory_ms:.0f} ms: {tight:.0f}x);"
         f" outcomes agree with the tight reference on "
         f"{100 * s.outcome_agreement:.1f}% of {s.points}"
+    )
+    print(
+        f"like for like, the {s.points} to t = {r.t_final:g} s without settling: "
+        f"{s.batched_alone_wall_s:.3f} s as one batch, {s.matched_reference_wall_s:.1f} s "
+        f"by per-start LSODA: {r.speedup_sample_alone:.0f}x"
+    )
+    print(
+        f"a user's own avoidance functions (NumPy evaluating them at the points the "
+        f"compiled integrator asks for): the {u.points} in {u.users_wall_s:.3f} s, "
+        f"{u.users_over_compiled:.1f}x the compiled functions' {u.compiled_wall_s:.3f} s, "
+        f"{'the same' if u.outcomes_equal else 'OTHER'} outcomes"
     )
     for key, value in (
         ("map_10k", m.per_trajectory_ms * 10),  # [s] for 10,000 starts at this rate
         ("map_speedup", r.speedup_per_trajectory),
+        ("map_speedup_like_for_like", r.speedup_sample_alone),
         ("map_agreement", 100 * s.outcome_agreement),
     ):
         print(TARGETS[key].verdict(value))
