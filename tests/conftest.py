@@ -59,7 +59,7 @@ COMPILED = {
         "law_rows_parallel",
     ),
     "controller/apf.py": ("apf_rows",),
-    "sim/integrate/closed_loop.py": ("scratch", "read_tape", "all_positive"),
+    "sim/integrate/closed_loop.py": ("scratch", "read_tape", "all_positive", "closed_loop"),
     "sim/integrate/linalg.py": ("symmetric_eigen", "solve", "pseudo_inverse_step", "norm"),
     "sim/integrate/hessian.py": ("stiffness", "_positive"),
     "sim/integrate/imex.py": ("step_work", "hermite"),

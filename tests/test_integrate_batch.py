@@ -1,5 +1,6 @@
-"""The compiled batch integrator: against the NumPy one it replaces on a committed map,
-and with a user's own avoidance functions, which it evaluates through a tape."""
+"""The compiled batch integrator: on a committed map (which the NumPy integrator it
+replaced wrote), and with a user's own avoidance functions, which it evaluates through a
+tape."""
 
 from __future__ import annotations
 
@@ -8,12 +9,14 @@ from dataclasses import fields, replace
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from controller import AvoidanceTerm, LyapunovController
 from controller.avoidance import AffineAvoidance
 from sim import Scenario
 from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.integrate.options import BatchOptions
+from sim.outcome import OUTCOMES
 from sim.scenario import load_scenario
 from sim.studies.sweep.domain import grid_configurations, random_configurations
 from sim.studies.sweep.options import SweepOptions
@@ -52,24 +55,20 @@ def _committed_map() -> tuple[dict, Scenario, np.ndarray, BatchOptions]:
     )
 
 
-def test_the_compiled_integrator_gives_the_numpy_integrators_committed_map() -> None:
-    """All 1760 cells of the committed trapped map, 40 s: the compiled integrator's
-    outcomes are the NumPy integrator's and the committed file's; its end states are the
-    NumPy one's to the integrator's own tolerance, its times to reach to the output
-    grid's step (on the machine that wrote this, both to the last bit)."""
-    from sim.integrate.batch_numpy import integrate_batch_numpy
-
+def test_the_compiled_integrator_gives_the_committed_map() -> None:
+    """All 1760 cells of the committed trapped map, 40 s, have the committed outcomes,
+    counts and smallest and largest times to reach, as the NumPy integrator gave them
+    (before it was removed, its end states and these equal to the last bit)."""
     committed, scenario, x0, options = _committed_map()
-    controller = scenario.controller()
-    compiled = integrate_batch(controller, x0, options)
-    reference = integrate_batch_numpy(controller, x0, options)
-    np.testing.assert_array_equal(compiled.outcome, reference.outcome)
-    assert compiled.counts() == reference.counts() == committed["counts"]
-    scale = options.atol + options.rtol * np.abs(reference.final)
-    assert np.all(np.abs(compiled.final - reference.final) <= scale)
-    np.testing.assert_allclose(
-        compiled.time_to_reach, reference.time_to_reach, rtol=0, atol=options.output_step
-    )
+    result = integrate_batch(scenario.controller(), x0, options)
+    grid = committed["outcome_grid"]  # rows of letters, "." outside D(V)
+    letters = "".join(grid["cells"]).replace(".", "")
+    outcomes = np.array([OUTCOMES.index(grid["legend"][c]) for c in letters], dtype=np.int8)
+    np.testing.assert_array_equal(result.outcome, outcomes)
+    assert result.counts() == committed["counts"]
+    reached = result.time_to_reach[np.isfinite(result.time_to_reach)]
+    times = committed["time_to_reach"]
+    assert (reached.min(), reached.max()) == pytest.approx((times["min"], times["max"]))
 
 
 def test_a_users_own_avoidance_functions_run_through_the_tape_to_the_same_runs(

@@ -134,9 +134,10 @@ def test_the_judge_takes_the_newton_step_of_a_five_link_state() -> None:
     target and by no minimum (H has a negative eigenvalue) it is moving."""
     from sim.common import MODELS_DIR
     from sim.integrate.batch import states_at_rest
+    from sim.integrate.judge import judge
     from sim.integrate.kinematic import split_state
     from sim.integrate.options import BatchOptions
-    from sim.integrate.outcomes import MOVING, judge
+    from sim.integrate.outcomes import MOVING
     from sim.scenario import load_scenario
 
     s = load_scenario(str(MODELS_DIR / "examples" / "scenario2-five-links.toml"))

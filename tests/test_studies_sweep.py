@@ -20,7 +20,6 @@ from sim.integrate.each import integrate_each
 from sim.integrate.kinematic import ATOL, RTOL, closed_loop_rhs, simulate_kinematic
 from sim.integrate.options import BatchOptions
 from sim.integrate.outcomes import CROSSED, FAILED, MOVING, REACHED, TRAPPED
-from sim.integrate.rhs import evaluate as _evaluate
 from sim.integrate.tableau import METHODS
 from sim.outcome import KINEMATIC_OUTCOMES
 from sim.studies.sweep.claims import trend
@@ -64,12 +63,24 @@ def test_the_additive_pair_satisfies_its_third_order_conditions() -> None:
 
 
 def test_the_batched_right_hand_side_is_the_kinematic_closed_loop(scenario2: Scenario) -> None:
-    """The batch integrates exactly `closed_loop_rhs`, and reports the controller's W."""
+    """The batch integrates exactly `closed_loop_rhs`, and reports the controller's W,
+    G and V: its compiled closed loop at each of five states, from Python."""
+    from sim.integrate.closed_loop import closed_loop, law_of, scratch
+    from sim.integrate.tape import new_tape
+
     c = scenario2.controller()
     x = _starts(scenario2)
-    ev = _evaluate(c, x)
-    np.testing.assert_allclose(ev.xdot, closed_loop_rhs(c, x), rtol=1e-14, atol=1e-14)
-    np.testing.assert_array_equal(ev.W, c.avoidance_values(x[:, 0:2], x[:, 2:4]))
+    law, tape, s = law_of(c), new_tape(0, 1, 2, len(c.names)), scratch(2, len(c.names), 0)
+    xdot = np.empty_like(x)
+    W, out, V = np.empty((len(x), len(c.names))), np.empty((len(x), 4)), np.empty(len(x))
+    for i in range(len(x)):
+        assert closed_loop(law, tape, 0, s, x[i], 0.0, xdot[i])
+        W[i], out[i], V[i] = s.W, s.out, s.V[0]
+    np.testing.assert_allclose(xdot, closed_loop_rhs(c, x), rtol=1e-14, atol=1e-14)
+    expected = c.evaluate(x[:, 0:2], x[:, 2:4], x[:, 4:6])
+    np.testing.assert_array_equal(W, expected.W)
+    np.testing.assert_array_equal(out[:, 2:], expected.G)
+    np.testing.assert_array_equal(V, expected.V)
 
 
 def test_batched_final_states_agree_with_single_trajectory_integration(

@@ -49,8 +49,10 @@ def law() -> None:
     compiled version for every arm and every law, a user's avoidance functions too)."""
     from sim import load_scenario
     from sim.integrate.batch import integrate_batch, states_at_rest
+    from sim.integrate.closed_loop import closed_loop, law_of, scratch
     from sim.integrate.judge import judge
     from sim.integrate.options import BatchOptions
+    from sim.integrate.tape import new_tape
     from sim.studies.sweep.domain import random_configurations
 
     scenario = load_scenario("scenario2")
@@ -64,6 +66,8 @@ def law() -> None:
     scenario.with_law("apf").control_law().evaluate(p, q, w)
     integrate_batch(controller, x[:1], BatchOptions(t_final=0.1))
     judge(controller, x[:1], controller.evaluate(p[:1], q[:1], w[:1]).G, BatchOptions())
+    k = len(controller.names)  # the integrator's right-hand side called from a test
+    closed_loop(law_of(controller), new_tape(0, 1, 2, k), 0, scratch(2, k, 0), x[0], 0.0, x[1])
 
 
 PARTS = {"physics": physics, "law": law}

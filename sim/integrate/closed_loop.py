@@ -18,7 +18,7 @@ from controller import LyapunovController
 from controller.compiled import DISC_COLUMNS, angles_one, avoidance_one, feature_count
 from controller.compiled import law as lyapunov_law
 from sim.common import Array
-from sim.integrate.jit import inlined, internal
+from sim.integrate.jit import compiled, inlined, internal
 from sim.integrate.tape import Tape
 
 
@@ -86,7 +86,7 @@ class Scratch(NamedTuple):
     used: NDArray[np.int64]
 
 
-@internal
+@compiled
 def scratch(n: int, k: int, kd: int) -> Scratch:
     """A `Scratch` for an arm of n joints and k avoidance functions, kd of them discs."""
     return Scratch(

@@ -11,12 +11,12 @@ these, from its state at t_final:
 - crossed: some W_i fell below `sim.integrate.kinematic.DOMAIN_EDGE` (the run stops there);
 - failed: the step size fell below `h_min` or the run took more than `max_steps` steps.
 
-How a run ends is judged from its last state (`judge`). It is slow when |w_j| <
-rest_speed for every joint. Slow is not yet stopped: the overdamped loop creeps at
+How a run ends is judged from its last state (`sim.integrate.judge`). It is slow when
+|w_j| < rest_speed for every joint. Slow is not yet stopped: the overdamped loop creeps at
 w = -G / alpha with u close to 0 (so neither small w nor small u proves rest), and
 Scenario 1 is still 0.023 m from its target at t = 40 s with |w| < 5e-4. So the curvature
 H = dG/dq along the motion (the potential's Hessian in the joint angles, by forward
-differences: `sim.integrate.curvature`) and the Newton step dq = H^-1 G to the critical
+differences: `sim.integrate.hessian`) and the Newton step dq = H^-1 G to the critical
 point nearby say where a slow state is heading: `reached` if it is within the tolerance,
 slow, H is positive definite and the point it settles at, p - J dq, is within the
 tolerance too; `trapped` if it is outside, slow, H positive definite and |dq| <
@@ -41,10 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from controller import LyapunovController, end_effector_jacobian
 from sim.common import Array, BoolArray
-from sim.integrate.curvature import curvature, eigen, solve_rows
-from sim.integrate.kinematic import split_state
 from sim.integrate.options import BatchOptions
 from sim.outcome import KINEMATIC_OUTCOMES, OUTCOMES
 
@@ -155,66 +152,3 @@ class BatchResult:
     def outcome_names(self) -> list[str]:
         """The outcome of each trajectory by name."""
         return [OUTCOMES[i] for i in self.outcome]
-
-
-def judge(
-    controller: LyapunovController, x: Array, G: Array, opts: BatchOptions
-) -> NDArray[np.int8]:
-    """REACHED, TRAPPED or MOVING for states (r, 2 + 2 n) at their end: the module
-    docstring's tests.
-
-    Slow: |w_j| < rest_speed. Then H, the Newton step dq = H^-1 G to the critical point of
-    the potential nearby, and where it puts the end-effector, p - J dq. Reached: within the
-    tolerance, slow, H positive definite and the point it settles at within the tolerance
-    too. Trapped: outside it, slow, H positive definite and |dq| < rest_angle. Only slow
-    states pay for H (two more evaluations).
-
-    Args:
-        controller: The control law.
-        x: End states (r, 2 + 2 n).
-        G: The gradient term at them (r, n) [rad/s^2].
-        opts: The thresholds.
-
-    Returns:
-        An index into `OUTCOMES` per state (n,).
-    """
-    judged = np.full(len(x), MOVING, dtype=np.int8)
-    slow = np.flatnonzero(np.all(np.abs(split_state(x)[2]) < opts.rest_speed, axis=1))
-    if slow.size == 0:
-        return judged
-    p, q, _ = split_state(x[slow])
-    G = G[slow]
-    J = end_effector_jacobian(controller.geometry, p, q)
-    H = curvature(controller, p, q, J, G)
-    values = eigen(H)[0]  # largest first
-    with np.errstate(divide="ignore", invalid="ignore"):
-        if q.shape[1] == 2:
-            minimum = values[:, -1] > 0.0
-            dq = solve_rows(H, G)
-            at_minimum = minimum
-        else:  # semi-definite along the self-motions (module docstring)
-            minimum = values[:, -1] > -FLAT * np.abs(values[:, 0])
-            dq = _least_squares_step(H, G)
-            at_minimum = np.ones(len(slow), dtype=bool)
-        settles_at = p - (J * dq[:, None, :]).sum(axis=-1)
-        target = (controller.target.x, controller.target.y)
-        tol = opts.reach_tolerance
-        near = np.hypot(*(p - target).T) < tol
-        reached = near & at_minimum & (np.hypot(*(settles_at - target).T) < tol)
-        # |dq| over every joint (np.hypot of more than two would take the third as `out`)
-        step = np.hypot(*dq.T) if dq.shape[1] == 2 else np.linalg.norm(dq, axis=1)
-        trapped = ~near & minimum & (step < opts.rest_angle)
-    judged[slow[reached]] = REACHED
-    judged[slow[trapped]] = TRAPPED
-    return judged
-
-
-def _least_squares_step(H: Array, G: Array) -> Array:
-    """dq = H^+ G for each state (r, n): the pseudo-inverse's step, H's flat directions
-    (eigenvalues within `FLAT` of the largest) left out; NaN where H is not finite."""
-    dq = np.full(G.shape, np.nan)
-    finite = np.all(np.isfinite(H), axis=(1, 2)) & np.all(np.isfinite(G), axis=1)
-    if finite.any():
-        inverse = np.linalg.pinv(H[finite], rcond=FLAT, hermitian=True)
-        dq[finite] = np.einsum("rij,rj->ri", inverse, G[finite])
-    return dq
