@@ -22,9 +22,17 @@ import numpy as np
 
 def physics() -> None:
     """The compiled physics loop (with the law's one-state kernels inside it) and the
-    benchmark's two kernels, each on a step or a state."""
+    benchmark's two kernels, each on a step or a state; and the compiled batch
+    integrator, which has the same kernels inside it, with its judge and its right-hand
+    side called from a test (one compiled version for every arm and every law, a user's
+    avoidance functions too)."""
     from sim import load_scenario, run
     from sim.bench.physics import _law_each
+    from sim.integrate.batch import integrate_batch, states_at_rest
+    from sim.integrate.closed_loop import closed_loop, law_of, scratch
+    from sim.integrate.judge import judge
+    from sim.integrate.options import BatchOptions
+    from sim.integrate.tape import new_tape
     from sim.physics import compiled
     from sim.physics.loop import DynamicOptions, prepare
 
@@ -39,20 +47,21 @@ def physics() -> None:
     states = np.array([[1.0, 1.0, 0.0, 0.0]])
     lengths = np.array(controller.geometry.lengths)
     _law_each(states, table.gains, table.A, table.c, table.D, table.beta, lengths)
+    x = states_at_rest(scenario.geometry, np.array([scenario.theta0]))
+    integrate_batch(controller, x, BatchOptions(t_final=0.1))
+    judge(controller, x, controller.evaluate(x[:, 0:2], x[:, 2:4], x[:, 4:6]).G, BatchOptions())
+    k = len(controller.names)
+    xdot = np.empty(x.shape[1])
+    closed_loop(law_of(controller), new_tape(0, 1, 2, k), 0, scratch(2, k, 0), x[0], 0.0, xdot)
 
 
 def law() -> None:
     """The paper's law and the avoidance functions on rows of states, in one block and in
     parallel blocks, from contiguous arrays (read-only once broadcast) and from column
-    slices of states (copied): the kinds of arrays the runs and the maps give them; the
-    potential-field law's rows; and the compiled batch integrator with its judge (one
-    compiled version for every arm and every law, a user's avoidance functions too)."""
+    slices of states (copied): the kinds of arrays the runs, the batched integrator and
+    the maps give them; and the potential-field law's rows."""
     from sim import load_scenario
-    from sim.integrate.batch import integrate_batch, states_at_rest
-    from sim.integrate.closed_loop import closed_loop, law_of, scratch
-    from sim.integrate.judge import judge
-    from sim.integrate.options import BatchOptions
-    from sim.integrate.tape import new_tape
+    from sim.integrate.batch import states_at_rest
     from sim.studies.sweep.domain import random_configurations
 
     scenario = load_scenario("scenario2")
@@ -64,10 +73,6 @@ def law() -> None:
             controller.evaluate(*args)
             controller.avoidance_values(*args[:2])
     scenario.with_law("apf").control_law().evaluate(p, q, w)
-    integrate_batch(controller, x[:1], BatchOptions(t_final=0.1))
-    judge(controller, x[:1], controller.evaluate(p[:1], q[:1], w[:1]).G, BatchOptions())
-    k = len(controller.names)  # the integrator's right-hand side called from a test
-    closed_loop(law_of(controller), new_tape(0, 1, 2, k), 0, scratch(2, k, 0), x[0], 0.0, x[1])
 
 
 PARTS = {"physics": physics, "law": law}
