@@ -59,12 +59,12 @@ COMPILED = {
         "law_rows_parallel",
     ),
     "controller/apf.py": ("apf_rows",),
-    "sim/integrate/closed_loop.py": ("scratch", "read_tape", "all_positive", "closed_loop"),
-    "sim/integrate/linalg.py": ("symmetric_eigen", "solve", "pseudo_inverse_step", "norm"),
-    "sim/integrate/hessian.py": ("stiffness", "_positive"),
-    "sim/integrate/imex.py": ("step_work", "hermite"),
+    # The batch integrator's; the `inlined` ones are compiled inside their callers.
+    "sim/integrate/closed_loop.py": ("scratch", "read_tape", "closed_loop"),
+    "sim/integrate/linalg.py": ("pseudo_inverse_step", "norm"),
+    "sim/integrate/imex.py": ("step_work",),
     "sim/integrate/judge.py": ("judge_one", "judge_rows"),
-    "sim/integrate/runs.py": ("_begin", "_minimum", "_hold", "run"),
+    "sim/integrate/runs.py": ("_begin", "_hold", "run"),
     "sim/physics/compiled.py": ("advance", "replay"),
     "sim/bench/physics.py": ("_law_each",),
 }

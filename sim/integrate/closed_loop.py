@@ -164,7 +164,7 @@ def closed_loop(
     return True
 
 
-@internal
+@inlined
 def all_positive(W: Array) -> bool:
     """Every W_i > 0 (True without avoidance functions; False where one is NaN)."""
     for value in W:

@@ -14,7 +14,7 @@ import numpy as np
 
 from sim.common import Array
 from sim.integrate.closed_loop import Law, Scratch, closed_loop
-from sim.integrate.jit import inlined, internal
+from sim.integrate.jit import inlined
 from sim.integrate.linalg import symmetric_eigen
 from sim.integrate.tape import Tape
 
@@ -57,6 +57,7 @@ def curvature(
         False when an evaluation's avoidance values are asked for.
     """
     n = G0.shape[0]
+    G = s.out[n:]  # where each evaluation leaves G (read once: a read costs a reference)
     point[2 + n :] = 0.0
     for k in range(n):
         point[0] = x[0] + J[0, k] * FD_STEP
@@ -66,14 +67,14 @@ def curvature(
         if not closed_loop(law, tape, row, s, point, t, xdot):
             return False
         for m in range(n):
-            H[m, k] = (s.out[n + m] - G0[m]) / FD_STEP
+            H[m, k] = (G[m] - G0[m]) / FD_STEP
     for a in range(n):
         for b in range(a + 1, n):
             H[a, b] = H[b, a] = 0.5 * (H[a, b] + H[b, a])
     return True
 
 
-@internal
+@inlined
 def stiffness(H: Array, lam: Array, vectors: Array) -> None:
     """H with its negative curvature dropped, in place: sum_i max(lambda_i, 0) v_i v_i^T
     over its eigenpairs, 0 where unknown (a saddle's unstable direction is not stiff and
@@ -94,7 +95,7 @@ def stiffness(H: Array, lam: Array, vectors: Array) -> None:
             H[a, b] = total if np.isfinite(total) else 0.0
 
 
-@internal
+@inlined
 def _positive(value: float) -> float:
     """max(value, 0), NaN kept (as np.maximum: an unknown eigenvalue leaves H unknown)."""
     return 0.0 if value < 0.0 else value

@@ -122,37 +122,39 @@ def step_work(n: int, k: int, stages: int) -> StepWork:
 def _split_solve(wk: StepWork, alpha: Array, R: Array, c: float, Y: Array) -> None:
     """Y with (I - c M) Y = R (module docstring), for c = h a_ii [s]."""
     n = alpha.shape[0]
+    A, b, dw, H, J = wk.A, wk.b, wk.dw, wk.H, wk.J
     for a in range(n):
         total = 0.0
         for j in range(n):
-            wk.A[a, j] = (c * c) * wk.H[a, j]
-            total += wk.H[a, j] * R[2 + j]
-        wk.A[a, a] += 1.0 + c * alpha[a]
-        wk.b[a] = R[2 + n + a] - c * total
-    solve(wk.A, wk.b, wk.dw)
+            A[a, j] = (c * c) * H[a, j]
+            total += H[a, j] * R[2 + j]
+        A[a, a] += 1.0 + c * alpha[a]
+        b[a] = R[2 + n + a] - c * total
+    solve(A, b, dw)
     for i in range(2):
         total = 0.0
         for j in range(n):
-            total += wk.J[i, j] * wk.dw[j]
+            total += J[i, j] * dw[j]
         Y[i] = R[i] + c * total
     for j in range(n):
-        Y[2 + j] = R[2 + j] + c * wk.dw[j]
-        Y[2 + n + j] = wk.dw[j]
+        Y[2 + j] = R[2 + j] + c * dw[j]
+        Y[2 + n + j] = dw[j]
 
 
 @inlined
 def _split_apply(wk: StepWork, alpha: Array, Y: Array, out: Array) -> None:
     """out = M Y (m,) for Y = x - x_n."""
     n = alpha.shape[0]
+    H, J = wk.H, wk.J
     for i in range(2):
         total = 0.0
         for j in range(n):
-            total += wk.J[i, j] * Y[2 + n + j]
+            total += J[i, j] * Y[2 + n + j]
         out[i] = total
     for a in range(n):
         total = 0.0
         for j in range(n):
-            total += wk.H[a, j] * Y[2 + j]
+            total += H[a, j] * Y[2 + j]
         out[2 + a] = Y[2 + n + a]
         out[2 + n + a] = -alpha[a] * Y[2 + n + a] - total
 
@@ -200,55 +202,60 @@ def attempt(
     """
     n, m = G0.shape[0], x0.shape[0]
     alpha = law.gains[2 : 2 + n]
+    # Each array read once: in numba every read of a member takes a reference.
+    F, FI, R, Y, Z, x1, x1_hat, f1 = wk.F, wk.FI, wk.R, wk.Y, wk.Z, wk.x1, wk.x1_hat, wk.f1
+    AE, AI, b, b_hat, c = pair.AE, pair.AI, pair.b, pair.b_hat, pair.c
     angles_one(x0[2 : 2 + n], s.trig)
     jacobian_one(x0[0:2], law.gains[2 + n : 2 + 2 * n], s.trig, wk.J)
-    if not curvature(law, tape, row, s, x0, t0, G0, wk.J, wk.H, wk.Z, wk.x1):
+    if not curvature(law, tape, row, s, x0, t0, G0, wk.J, wk.H, Z, x1):
         return False, np.inf, False
     stiffness(wk.H, wk.lam, wk.vectors)
     crossed = False
-    wk.F[0] = f0
-    wk.FI[0] = 0.0  # f_I(x_n) = 0
-    for i in range(1, pair.b.shape[0]):
-        wk.R[:] = 0.0
+    F[0] = f0
+    FI[0] = 0.0  # f_I(x_n) = 0
+    for i in range(1, b.shape[0]):
+        R[:] = 0.0
         for j in range(i):
-            aE, aI = pair.AE[i, j], pair.AI[i, j]
+            aE, aI = AE[i, j], AI[i, j]
             for e in range(m):
                 if aE != 0.0:
-                    wk.R[e] += (h * aE) * (wk.F[j, e] - wk.FI[j, e])
+                    R[e] += (h * aE) * (F[j, e] - FI[j, e])
                 if aI != 0.0:
-                    wk.R[e] += (h * aI) * wk.FI[j, e]
-        _split_solve(wk, alpha, wk.R, h * pair.AI[i, i], wk.Y)
+                    R[e] += (h * aI) * FI[j, e]
+        _split_solve(wk, alpha, R, h * AI[i, i], Y)
         for e in range(m):
-            wk.Z[e] = x0[e] + wk.Y[e]
-        if not closed_loop(law, tape, row, s, wk.Z, t0 + pair.c[i] * h, wk.F[i]):
+            Z[e] = x0[e] + Y[e]
+        if not closed_loop(law, tape, row, s, Z, t0 + c[i] * h, F[i]):
             return False, np.inf, False
         crossed = crossed or not all_positive(s.W)
-        _split_apply(wk, alpha, wk.Y, wk.FI[i])
-    wk.x1[:] = x0
-    wk.x1_hat[:] = x0
-    for j in range(pair.b.shape[0]):
+        _split_apply(wk, alpha, Y, FI[i])
+    x1[:] = x0
+    x1_hat[:] = x0
+    for j in range(b.shape[0]):
         for e in range(m):
-            wk.x1[e] += (h * pair.b[j]) * wk.F[j, e]
-            wk.x1_hat[e] += (h * pair.b_hat[j]) * wk.F[j, e]
-    if not closed_loop(law, tape, row, s, wk.x1, t1, wk.f1):
+            x1[e] += (h * b[j]) * F[j, e]
+            x1_hat[e] += (h * b_hat[j]) * F[j, e]
+    if not closed_loop(law, tape, row, s, x1, t1, f1):
         return False, np.inf, False
     wk.W1[:] = s.W
     wk.G1[:] = s.out[n:]
     wk.V1[0] = s.V[0]
     crossed = crossed or not all_positive(wk.W1)
     total = 0.0
+    finite = True
     for e in range(m):
-        scale = opt.atol + opt.rtol * max(abs(x0[e]), abs(wk.x1[e]))
+        scale = opt.atol + opt.rtol * max(abs(x0[e]), abs(x1[e]))
         if e >= 2 + n:  # the rates, the state's last n
             scale *= max(alpha[e - 2 - n], 1.0)
-        total += ((wk.x1[e] - wk.x1_hat[e]) / scale) ** 2
+        total += ((x1[e] - x1_hat[e]) / scale) ** 2
+        finite = finite and np.isfinite(f1[e])
     error = math.sqrt(total / m)
-    if crossed or not (np.all(np.isfinite(wk.f1)) and np.isfinite(error)):
+    if crossed or not (finite and np.isfinite(error)):
         error = np.inf
     return True, error, crossed
 
 
-@internal
+@inlined
 def hermite(x0: Array, f0: Array, x1: Array, f1: Array, h: float, s: float, out: Array) -> None:
     """Cubic Hermite interpolant on a step of h [s], at the fraction s in [0, 1] of it,
     into out (m,), from the states x0, x1 at its ends and their rates f0, f1."""

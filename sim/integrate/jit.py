@@ -2,11 +2,11 @@
 their modules, with NumPy's error model (as `controller.compiled`: 1 / 0 is inf and a
 state beyond a wall gives inf or NaN for the code to test, not an error).
 
-Three kinds: `compiled`, called from Python; `inlined` into their callers, the steps'
-small pieces that take named tuples of arrays (a call passes every array of them, which
-costs more than the arithmetic of the piece); and `internal`, called from compiled code
-only, without the Python wrapper that would unbox those tuples (a third of the compile
-time when it was there).
+Three kinds: `compiled`, called from Python; `inlined` into their callers, the pieces
+every step calls (a call passes each array it takes, and each array of its named tuples,
+which costs more than most pieces' arithmetic: a step took 1.7 times as long with them
+called); and `internal`, called from compiled code only, without the Python wrapper
+that would unbox those tuples (a third of the compile time when it was there).
 """
 
 from __future__ import annotations

@@ -15,10 +15,10 @@ import math
 import numpy as np
 
 from sim.common import Array
-from sim.integrate.jit import internal
+from sim.integrate.jit import inlined, internal
 
 
-@internal
+@inlined
 def symmetric_eigen(H: Array, lam: Array, vectors: Array) -> None:
     """Eigenvalues of a symmetric H (n, n), largest first, and their unit eigenvectors.
 
@@ -50,7 +50,7 @@ def symmetric_eigen(H: Array, lam: Array, vectors: Array) -> None:
         vectors[:, j] = columns[:, n - 1 - j]
 
 
-@internal
+@inlined
 def solve(A: Array, b: Array, x: Array) -> None:
     """x with A x = b (n,): by Cramer's rule for n = 2, by Gaussian elimination with
     partial pivoting otherwise (A and b are overwritten then); inf or NaN where A is

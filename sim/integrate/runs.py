@@ -169,12 +169,12 @@ def _sample(
     """At each output-grid time in (t, t1] of the accepted step from trajectory i's
     committed state, on its Hermite interpolant: whether the end-effector is outside the
     reach tolerance there, and the state itself when the trajectories are kept."""
-    t0 = st.t[i]
+    t0, x0, f0, x1, f1 = st.t[i], st.x[i], st.f[i], wk.x1, wk.f1
     at = wk.Z  # free once the step is in
     lo, hi = np.searchsorted(grid, t0, side="right"), np.searchsorted(grid, t1, side="right")
     for index in range(lo, hi):
         fraction = min(max((grid[index] - t0) / h, 0.0), 1.0)
-        hermite(st.x[i], st.f[i], wk.x1, wk.f1, h, fraction, at)
+        hermite(x0, f0, x1, f1, h, fraction, at)
         if _outside(law, opt, at):
             st.last_outside[i] = max(st.last_outside[i], index)
         if st.samples.shape[1]:
@@ -187,7 +187,7 @@ def _outside(law: Law, opt: Settings, x: Array) -> bool:
     return math.hypot(x[0] - law.gains[0], x[1] - law.gains[1]) > opt.reach_tolerance
 
 
-@internal
+@inlined
 def _minimum(a: float, b: float) -> float:
     """min(a, b), NaN if either is (as np.minimum)."""
     return np.nan if np.isnan(a) or np.isnan(b) else min(a, b)
