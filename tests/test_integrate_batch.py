@@ -1,6 +1,6 @@
 """The compiled batch integrator: on a committed map (which the NumPy integrator it
-replaced wrote), and with a user's own avoidance functions, which it evaluates through a
-tape."""
+replaced wrote), with a user's own avoidance functions, which it evaluates through a
+tape, and with a moving disc, which makes the law depend on each trajectory's time."""
 
 from __future__ import annotations
 
@@ -13,12 +13,15 @@ import pytest
 
 from controller import AvoidanceTerm, LyapunovController
 from controller.avoidance import AffineAvoidance
+from controller.obstacles import Disc
+from controller.paths import Drift
 from sim import Scenario
 from sim.integrate.batch import integrate_batch, states_at_rest
+from sim.integrate.each import integrate_each
 from sim.integrate.options import BatchOptions
 from sim.outcome import OUTCOMES
 from sim.scenario import load_scenario
-from sim.studies.sweep.domain import grid_configurations, random_configurations
+from sim.studies.sweep.domain import grid_configurations, initial_state, random_configurations
 from sim.studies.sweep.options import SweepOptions
 from sim.studies.sweep.roa import roa_grid
 
@@ -89,3 +92,21 @@ def test_a_users_own_avoidance_functions_run_through_the_tape_to_the_same_runs(
     np.testing.assert_allclose(taped.final, compiled.final, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(taped.steps, compiled.steps)
     np.testing.assert_array_equal(taped.time_to_reach, compiled.time_to_reach)
+
+
+def test_a_moving_disc_is_where_its_path_puts_it_at_each_steps_own_time(
+    scenario2: Scenario,
+) -> None:
+    """A disc drifting across Scenario 2's room at 0.3 m/s, 3 s from the scenario's start
+    (link 2 passes within 0.06 m of it): the batch's final state is LSODA's, whose
+    right-hand side is given t, to 1e-6, and 0.27 m from the run with the disc held
+    where it starts: every stage and judgement sees the disc at its own time."""
+    moving = replace(scenario2, obstacles=(Disc("drone", 0.25, Drift((0.5, 4.5), (0.3, 0.0))),))
+    held = replace(scenario2, obstacles=(Disc.fixed("drone", (0.5, 4.5), 0.25),))
+    x0 = initial_state(scenario2)[None]
+    options = BatchOptions(t_final=3.0, rtol=1e-9, atol=1e-11, settle=False)
+    result = integrate_batch(moving.controller(), x0, options)
+    reference = integrate_each(moving.controller(), x0, options, tolerances=(1e-10, 1e-12))
+    np.testing.assert_allclose(result.final, reference.final, rtol=0, atol=1e-6)
+    still = integrate_batch(held.controller(), x0, options)
+    assert np.abs(result.final - still.final).max() > 0.1
