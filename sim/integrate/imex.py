@@ -258,7 +258,8 @@ def attempt(
 @inlined
 def hermite(x0: Array, f0: Array, x1: Array, f1: Array, h: float, s: float, out: Array) -> None:
     """Cubic Hermite interpolant on a step of h [s], at the fraction s in [0, 1] of it,
-    into out (m,), from the states x0, x1 at its ends and their rates f0, f1."""
+    into out, from the states x0, x1 (m,) at its ends and their rates f0, f1: the first
+    len(out) components of the state."""
     h00 = (1 + 2 * s) * (1 - s) ** 2
     h10 = s * (1 - s) ** 2
     h01 = s * s * (3 - 2 * s)

@@ -4,8 +4,8 @@ state beyond a wall gives inf or NaN for the code to test, not an error).
 
 Three kinds: `compiled`, called from Python; `inlined` into their callers, the pieces
 every step calls (a call passes each array it takes, and each array of its named tuples,
-which costs more than most pieces' arithmetic: a step took 1.7 times as long with them
-called); and `internal`, called from compiled code only, without the Python wrapper
+which costs more than most pieces' arithmetic: a step took up to twice as long with
+them called); and `internal`, called from compiled code only, without the Python wrapper
 that would unbox those tuples (a third of the compile time when it was there).
 """
 

@@ -170,14 +170,15 @@ def _sample(
     committed state, on its Hermite interpolant: whether the end-effector is outside the
     reach tolerance there, and the state itself when the trajectories are kept."""
     t0, x0, f0, x1, f1 = st.t[i], st.x[i], st.f[i], wk.x1, wk.f1
-    at = wk.Z  # free once the step is in
+    keep = st.samples.shape[1] > 0
+    at = wk.Z if keep else wk.Z[0:2]  # free once the step is in; p alone unless kept
     lo, hi = np.searchsorted(grid, t0, side="right"), np.searchsorted(grid, t1, side="right")
     for index in range(lo, hi):
         fraction = min(max((grid[index] - t0) / h, 0.0), 1.0)
         hermite(x0, f0, x1, f1, h, fraction, at)
         if _outside(law, opt, at):
             st.last_outside[i] = max(st.last_outside[i], index)
-        if st.samples.shape[1]:
+        if keep:
             st.samples[i, index] = at
 
 
