@@ -67,6 +67,12 @@ COMPILED = {
         "cbf_rows_one",
         "cbf_one",
     ),
+    # The batch integrator's; the `inlined` ones are compiled inside their callers.
+    "sim/integrate/closed_loop.py": ("scratch", "read_tape", "closed_loop"),
+    "sim/integrate/linalg.py": ("pseudo_inverse_step", "norm"),
+    "sim/integrate/imex.py": ("step_work",),
+    "sim/integrate/judge.py": ("judge_one", "judge_rows"),
+    "sim/integrate/runs.py": ("_begin", "_hold", "run"),
     "sim/physics/compiled.py": ("advance", "replay"),
     "sim/physics/contacts.py": ("record_contacts",),
     "sim/bench/physics.py": ("_law_each",),
