@@ -60,6 +60,7 @@ from controller.cbf_compiled import (
     FALLBACK,
     RELAXED,
     SOLVED,
+    CbfGains,
     CbfTable,
     barrier_terms_one,
     cbf_one,
@@ -71,45 +72,10 @@ from controller.law import Command, ControlOutput, TorqueBounds
 from controller.obstacles import disc_values
 from controller.params import (
     ArmGeometry,
-    ParameterError,
     Target,
-    require_per_joint,
-    require_positive,
 )
 from controller.qp import QpError, contradicting_rows
 from controller.types import Array
-
-
-@dataclass(frozen=True)
-class CbfGains:
-    """Gains of the CBF law.
-
-    Attributes:
-        kp: Stiffness of the nominal attractor, one per joint [1/s^2 per m of task error].
-        kd: Damping of the nominal attractor, one per joint [1/s].
-        k0: Barrier gain on h [1/s^2].
-        k1: Barrier gain on h' [1/s]; k1^2 >= 4 k0 (real, negative roots).
-    """
-
-    kp: tuple[float, ...]
-    kd: tuple[float, ...]
-    k0: float
-    k1: float
-
-    def __post_init__(self) -> None:
-        require_per_joint("CBF gain kp", self.kp)
-        require_per_joint("CBF gain kd", self.kd)
-        if len(self.kp) != len(self.kd):
-            raise ParameterError(
-                f"CBF gains kp and kd need one value per joint each, got {len(self.kp)} "
-                f"and {len(self.kd)}"
-            )
-        for name, value in (("k0", self.k0), ("k1", self.k1)):
-            require_positive(f"CBF gain {name}", value)
-        if self.k1**2 < 4 * self.k0:
-            raise ParameterError(
-                f"CBF gains need k1^2 >= 4 k0 (real roots), got k0 = {self.k0}, k1 = {self.k1}"
-            )
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,8 @@ the arm's n joints from q (n,).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, NamedTuple
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -39,12 +40,15 @@ from controller.avoidance import AffineAvoidance, AvoidanceFunction, affine_arra
 from controller.cbf_discs import disc_barriers_one
 from controller.compiled import affine_one, angles_one, feature_count, jacobian_one
 from controller.obstacles import DiscAvoidance, disc_table
-from controller.params import ArmGeometry, ParameterError, Target
+from controller.params import (
+    ArmGeometry,
+    ParameterError,
+    Target,
+    require_per_joint,
+    require_positive,
+)
 from controller.qp import INFEASIBLE, OPTIMAL, qp_one
 from controller.types import Array
-
-if TYPE_CHECKING:  # controller.cbf imports this module
-    from controller.cbf import CbfGains
 
 # The rows keep h_i >= H_FLOOR rather than >= 0: the filter rides a barrier it may reach,
 # and at h = 0 the solver's and the integrator's tolerances would put it a hair below,
@@ -57,6 +61,38 @@ TORQUE_INSIDE = 1e-4  # [N m]
 # `cbf_one`'s answers: solved with every row; solved without the torque rows; no u meets
 # the barrier rows (u = u_nom); the solver stalled (no answer: the caller raises).
 SOLVED, RELAXED, FALLBACK, FAILED = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class CbfGains:
+    """Gains of the CBF law.
+
+    Attributes:
+        kp: Stiffness of the nominal attractor, one per joint [1/s^2 per m of task error].
+        kd: Damping of the nominal attractor, one per joint [1/s].
+        k0: Barrier gain on h [1/s^2].
+        k1: Barrier gain on h' [1/s]; k1^2 >= 4 k0 (real, negative roots).
+    """
+
+    kp: tuple[float, ...]
+    kd: tuple[float, ...]
+    k0: float
+    k1: float
+
+    def __post_init__(self) -> None:
+        require_per_joint("CBF gain kp", self.kp)
+        require_per_joint("CBF gain kd", self.kd)
+        if len(self.kp) != len(self.kd):
+            raise ParameterError(
+                f"CBF gains kp and kd need one value per joint each, got {len(self.kp)} "
+                f"and {len(self.kd)}"
+            )
+        for name, value in (("k0", self.k0), ("k1", self.k1)):
+            require_positive(f"CBF gain {name}", value)
+        if self.k1**2 < 4 * self.k0:
+            raise ParameterError(
+                f"CBF gains need k1^2 >= 4 k0 (real roots), got k0 = {self.k0}, k1 = {self.k1}"
+            )
 
 
 class CbfTable(NamedTuple):

@@ -119,7 +119,7 @@ def _circles() -> list[list[str]]:
 def test_the_import_graph_reads_the_project() -> None:
     """The walk finds the modules and their edges (a broken walk would find no circle)."""
     assert {"sim.physics.loop", "sim.cli", "controller.lyapunov"} <= set(MODULES)
-    assert "sim.physics.scene" in GRAPH["sim.physics.loop"]
+    assert "sim.physics.setup" in GRAPH["sim.physics.loop"]
     assert "sim.cli.run" in GRAPH["sim.cli"]
 
 

@@ -6,7 +6,6 @@ its floor, its scaling, Dask and `mujoco.batch.Batch`."""
 from __future__ import annotations
 
 import math
-import os
 import resource
 import sys
 import time
@@ -160,7 +159,7 @@ def bench_sweep(
         speedup_sample_alone=round(matched_wall / sample_wall, 1),
         speedup_per_trajectory_against_tight=round(per_ref / per_map, 1),
         users_functions=users,
-        machine=_machine(),
+        machine=Machine.now(),
     )
 
 
@@ -221,13 +220,6 @@ def _peak_rss_bytes() -> int:
     """Peak resident set size of this process so far (Linux reports KiB)."""
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return int(peak) * (1 if sys.platform == "darwin" else 1024)
-
-
-def _machine() -> Machine:
-    """The CPUs this process may use and the 1-minute load now."""
-    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return Machine(cpus or 1, round(load, 2))
 
 
 def bench_physics(
@@ -292,5 +284,5 @@ def bench_physics(
             over_local=round(other.wall_s / local, 3),
         ),
         counts=mapped.counts(),
-        machine=_machine(),
+        machine=Machine.now(),
     )

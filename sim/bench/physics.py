@@ -23,10 +23,10 @@ from controller.cbf import CbfFilter
 from controller.compiled import angles_one, avoidance_one, ends_one, law
 from controller.law import ControlLaw
 from sim.bench import qp_solvers
-from sim.bench.maps import _machine
 from sim.bench.results import (
     DynamicBench,
     LawsBench,
+    Machine,
     ParallelBench,
     SolversBench,
     StartupBench,
@@ -306,7 +306,7 @@ def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> L
         qp_solvers=[
             _bench_solvers(cbf_scenario, t_final, torque, repeats) for torque in (None, 500.0)
         ],
-        machine=_machine(),
+        machine=Machine.now(),
     )
 
 

@@ -7,6 +7,7 @@ milliseconds); a ratio is the first time over the second, measured side by side.
 
 from __future__ import annotations
 
+import os
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -25,6 +26,14 @@ class Machine(BenchResult):
 
     cpus: int
     load_1min: float
+
+    @classmethod
+    def now(cls) -> Machine:
+        """The CPUs this process may use and the 1-minute load now."""
+        affinity = hasattr(os, "sched_getaffinity")
+        cpus = len(os.sched_getaffinity(0)) if affinity else os.cpu_count()
+        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+        return cls(cpus or 1, round(load, 2))
 
 
 @dataclass(frozen=True)

@@ -114,7 +114,10 @@ def integrate_batch(
     st = BatchState.start(x0, k, n, grid, opts.keep_trajectories)
     law, settings = law_of(controller), opts.settings()
     units = evaluations_per_unit(n, len(pair.b))
-    threads = min(numba.get_num_threads(), -(-min(len(x0), opts.batch_size) // GROUP))
+    # numba's configured count, not get_num_threads(), which would start its OpenMP
+    # threads: a process where they have run can no longer fork its pool workers.
+    configured: int = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
+    threads = min(configured, -(-min(len(x0), opts.batch_size) // GROUP))
     with ThreadPoolExecutor(threads) if threads > 1 else nullcontext() as pool:
         for first in range(0, len(x0), opts.batch_size):
             chunk = np.arange(first, min(first + opts.batch_size, len(x0)), dtype=np.int64)
