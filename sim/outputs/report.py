@@ -120,6 +120,26 @@ class PhysicsSummary:
         """Number of contact records (not of separate contacts: see `contact_episodes`)."""
         return len(self.contacts)
 
+    @property
+    def contact_count_by_obstacle(self) -> dict[str, int]:
+        """Contact records per obstacle geom (`left_wall`, `pillar`), over every arm geom
+        that touched it; obstacles never touched are left out."""
+        counts: dict[str, int] = {}
+        for c in self.contacts:
+            counts[c.geom2] = counts.get(c.geom2, 0) + 1
+        return counts
+
+    @property
+    def min_clearance_by_obstacle(self) -> dict[str, float]:
+        """Smallest signed distance per obstacle geom [m]: the minimum of `min_clearance`
+        over that obstacle's pairs ("link1|pillar" and "link2|pillar" give "pillar"; a
+        pair of links, "link1|link3", counts under its second link)."""
+        smallest: dict[str, float] = {}
+        for pair, value in self.min_clearance.items():
+            obstacle = pair.split("|", 1)[1]
+            smallest[obstacle] = min(value, smallest.get(obstacle, value))
+        return smallest
+
     def law_notes_json(self) -> dict[str, dict[str, Any]]:
         """`law_notes` as reports store them: per note, its updates and first time [s]."""
         return {note: {"updates": n, "first_t": _t(t)} for note, (n, t) in self.law_notes.items()}
@@ -143,6 +163,8 @@ class PhysicsSummary:
                 for e in self.contact_episodes
             ],
             "min_clearance": dict(self.min_clearance),
+            "min_clearance_by_obstacle": self.min_clearance_by_obstacle,
+            "contact_count_by_obstacle": self.contact_count_by_obstacle,
             "saturated_steps": self.saturated_steps,
             "max_abs_torque": self.max_abs_torque,
             "law_notes": self.law_notes_json(),
