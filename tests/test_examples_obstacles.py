@@ -5,6 +5,7 @@ obstacle its smallest clearance and its contact records."""
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from controller.obstacles import Disc
 from controller.paths import Drift, Fixed, Orbit
 from sim import load_scenario, run
 from sim.common import MODELS_DIR
+from sim.studies.demo import demo_outputs
 
 EXAMPLES = MODELS_DIR / "examples"
 
@@ -110,3 +112,19 @@ def test_in_the_open_space_v_rises_because_the_discs_move() -> None:
     for summary in (rising, steady):
         assert summary.time_to_reach["0.01"] is not None
         assert min(summary.min_W.values()) > 0
+
+
+def test_the_demo_writes_the_pillar_examples_run_and_the_crossings_two_laws(
+    tmp_path: Path,
+) -> None:
+    """`make demo` checks every file it writes before it starts: the pillar example's
+    reports, figure, video, still and preview (no comparison: Scenario 2's room has
+    them), and the crossing's side-by-side video with its preview."""
+    names = {p.name for p in demo_outputs(tmp_path)}
+    for what in ("kinematic.json", "dynamic.json", "figure.png", "demo.mp4", "demo-preview.gif"):
+        assert f"scenario2-pillar-paper-lyapunov-{what}" in names
+    assert "scenario2-pillar-clearance-lyapunov-dynamic.json" in names
+    assert not any(n.startswith("scenario2-pillar") and "compare" in n for n in names)
+    assert "scenario2-crossing-clearance-lyapunov+cbf-demo.mp4" in names
+    assert "scenario2-crossing-clearance-lyapunov+cbf-demo-preview.gif" in names
+    assert "scenario2-paper-lyapunov-compare.json" in names

@@ -1,18 +1,20 @@
-"""The main job (`make demo`): the paper's two scenarios and the three-link one, both
-modes, into `renders/`."""
+"""The main job (`make demo`): the paper's two scenarios, the three-link one and the
+pillar example, both modes, and the drone crossing the pillar example's room, into
+`renders/`."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim.common import VARIANTS
+from sim.common import MODELS_DIR, VARIANTS
 from sim.outputs.figure import arm_figure, save_figure
 from sim.outputs.files import write_json
-from sim.outputs.names import output_stem
+from sim.outputs.names import join, output_stem
 from sim.outputs.video import RenderOptions, render_scenario
 from sim.outputs.video.preview import PreviewSummary, write_preview
 from sim.outputs.video.render import VideoSummary
+from sim.outputs.video.side_by_side import SideBySideSummary, render_side_by_side
 from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, Scenario, load_scenario
 from sim.studies.compare import compare, output_paths
@@ -38,9 +40,19 @@ def _row(result: RunResult) -> list[str]:
     ]
 
 
+# The example scenarios the demo runs like the built-in ones (but for the comparisons of
+# kinematic against dynamic, which Scenario 2's room already has): the pillar on the
+# end-effector's way (`docs/obstacles.md`).
+EXAMPLES = (MODELS_DIR / "examples" / "scenario2-pillar.toml",)
+# The drone that crosses the pillar example's room, the paper's law beside the CBF law on
+# the clearance variant: the one lets it pass, the other is pushed down by it.
+CROSSING = MODELS_DIR / "examples" / "scenario2-crossing.toml"
+CROSSING_PANELS = ("lyapunov", "cbf")
+
 # When each video's still is taken [s]: mid-swing in Scenario 1, during link 1's
-# contact with the left wall in Scenario 2, the three links folding down in Scenario 3.
-STILL_AT = {"scenario1": 7.0, "scenario2": 1.2, "scenario3": 2.0}
+# contact with the left wall in Scenario 2, the three links folding down in Scenario 3,
+# link 2's tip passing the pillar in the pillar example.
+STILL_AT = {"scenario1": 7.0, "scenario2": 1.2, "scenario3": 2.0, "scenario2-pillar": 1.6}
 # The videos cover the span where something happens, at 20 frames a second (the software
 # rasteriser's frames are most of the demo's time): Scenario 2's swing along the walls and
 # its settling (within 0.01 m by about 6 s), Scenario 1's slow approach at twice real time
@@ -50,7 +62,11 @@ VIDEOS = {
     "scenario1": RenderOptions(fps=20.0, speed=2.0, t_final=16.0, ghost=True),
     "scenario2": RenderOptions(fps=20.0, t_final=8.0, ghost=True),
     "scenario3": RenderOptions(fps=20.0, t_final=8.0, ghost=True),
+    "scenario2-pillar": RenderOptions(fps=20.0, t_final=8.0, ghost=True),
 }
+# The crossing: the drone comes level with the target at t = 2.6 s and pushes the CBF
+# law's arm down the right wall until its run stops at 6.2 s. 1280x480, no ghost.
+CROSSING_VIDEO = RenderOptions(fps=20.0, width=1280, height=480, t_final=8.0)
 
 HEADER = [
     "scenario", "mode", "avoidance", "d(10) [m]", "d(15) [m]", "reach 0.05 [s]",
@@ -84,13 +100,29 @@ def _names(scenario: Scenario, out: Path) -> dict[str, Path]:
     return paths
 
 
+def _crossing_names(out: Path) -> tuple[Scenario, dict[str, Path]]:
+    """The crossing scenario on the clearance variant, and its side-by-side video's and
+    preview's paths (the law part of the name the two panels, `sim.outputs.names`)."""
+    scenario = load_scenario(str(CROSSING)).with_variant("clearance")
+    stem = join(scenario.name, scenario.variant, "+".join(CROSSING_PANELS), "demo")
+    return scenario, {"video": out / f"{stem}.mp4", "preview": out / f"{stem}-preview.gif"}
+
+
+def _scenarios() -> list[tuple[Scenario, bool]]:
+    """Each scenario the demo runs, and whether it compares its models."""
+    return [(load_scenario(name), True) for name in BUILTIN] + [
+        (load_scenario(str(path)), False) for path in EXAMPLES
+    ]
+
+
 def demo_outputs(out: Path) -> list[Path]:
     """Every file `demo` may write into `out`, to be checked before it starts."""
     paths: list[Path] = []
-    for name in BUILTIN:
-        scenario = load_scenario(name)
+    for scenario, compared in _scenarios():
         paths += _names(scenario, out).values()
-        paths += [p for v in VARIANTS for p in output_paths(scenario.with_variant(v), out)]
+        if compared:
+            paths += [p for v in VARIANTS for p in output_paths(scenario.with_variant(v), out)]
+    paths += _crossing_names(out)[1].values()
     return paths
 
 
@@ -102,11 +134,13 @@ class DemoResult:
         rows: One row of the summary table per run (`table`).
         comparisons: Per "NAME-VARIANT", the kinematic-against-dynamic comparison.
         videos: Per scenario, its video and the video's animated preview.
+        crossing: The crossing scenario's side-by-side video and its preview.
     """
 
     rows: list[list[str]]
     comparisons: dict[str, Comparison]
     videos: dict[str, tuple[VideoSummary, PreviewSummary]]
+    crossing: tuple[SideBySideSummary, PreviewSummary]
 
 
 def demo(out: Path) -> DemoResult:
@@ -114,16 +148,17 @@ def demo(out: Path) -> DemoResult:
 
     Per scenario: the kinematic run and its paper-style figure, dynamic runs with both
     avoidance variants, the kinematic-against-dynamic comparison of each dynamic
-    variant that reaches its end (on the dynamic run just made, not a second one), and
-    a video of the dynamic run (paper variant, the kinematic ghost beside it) with a
-    still from it and its animated preview for the README. The side-by-side videos are
-    `make videos`.
+    variant that reaches its end (on the dynamic run just made, not a second one; not
+    for the examples), and a video of the dynamic run (paper variant, the kinematic
+    ghost beside it) with a still from it and its animated preview for the README. Then
+    the crossing scenario's two laws side by side, with its preview. The other
+    side-by-side videos are `make videos`.
     """
     rows = []
     comparisons: dict[str, Comparison] = {}
     videos = {}
-    for name in BUILTIN:
-        scenario = load_scenario(name)
+    for scenario, compared in _scenarios():
+        name = scenario.name
         paths = _names(scenario, out)
         kinematic = run(scenario, "kinematic")
         write_json(paths["kinematic"], kinematic.report.to_json())
@@ -136,9 +171,14 @@ def demo(out: Path) -> DemoResult:
             rows.append(_row(dynamic))
             # Without walls both variants are one controller: compare it once.
             duplicate = variant == "clearance" and s.controller() == scenario.controller()
-            if dynamic.ok and not duplicate:
+            if compared and dynamic.ok and not duplicate:
                 comparisons[f"{name}-{variant}"] = compare(s, out, dynamic=dynamic.trajectory)
         stills = {STILL_AT[name]: paths["still"]}
         video = render_scenario(scenario, paths["video"], VIDEOS[name], stills)
         videos[name] = (video, write_preview(video.path, paths["preview"]))
-    return DemoResult(rows, comparisons, videos)
+    crossing, crossing_paths = _crossing_names(out)
+    panels = [crossing.with_law(law) for law in CROSSING_PANELS]
+    both = render_side_by_side(panels, crossing_paths["video"], CROSSING_VIDEO)
+    return DemoResult(
+        rows, comparisons, videos, (both, write_preview(both.path, crossing_paths["preview"]))
+    )
