@@ -53,14 +53,17 @@ bench: $(STAMP)
 
 # Physics maps: every cell of a 50 x 50 map of Scenario 2 as a 40 s MuJoCo run, both
 # variants and the trapped example (about 3 minutes on 2 cores), Scenario 3's and the
-# five-link example's (about 3 minutes more), and the CBF law's (a QP a step in Python:
-# about 20 minutes more), beside the kinematic map of the same cells.
+# five-link example's (about 3 minutes more), the pillar example's (about 3 minutes
+# more), and the CBF law's (a QP a step in Python: about 20 minutes more), beside the
+# kinematic map of the same cells.
 maps: $(STAMP)
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50 --avoidance clearance
 	$(PY) -m sim sweep models/examples/scenario2-trapped.toml --mode dynamic --grid 50
 	$(PY) -m sim sweep scenario3 --mode dynamic --grid 50 --avoidance clearance
 	$(PY) -m sim sweep models/examples/scenario2-five-links.toml --mode dynamic --grid 50 \
+		--avoidance clearance
+	$(PY) -m sim sweep models/examples/scenario2-pillar.toml --mode dynamic --grid 50 \
 		--avoidance clearance
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50 --avoidance clearance --law cbf
 
@@ -81,11 +84,26 @@ stress: $(STAMP)
 		--cross torque_limit=2000,5000,10000,20000 --cross noise=0,1e-5,1e-4
 
 # Every registered law on the same physics (ideal, torque limits, noise), both scenarios,
-# and the CBF filter's kinematic-against-dynamic comparison.
+# and the CBF filter's kinematic-against-dynamic comparison; then the obstacle examples
+# (docs/obstacles.md): each law, mode and variant, a run report each (about 3 minutes on
+# 2 cores, most of it the CBF law's QPs on MuJoCo). A run that stops early exits 1 and
+# still writes its report; any other failure stops the target.
+OBSTACLE_EXAMPLES := scenario2-pillar scenario2-crossing open-space-discs
 laws: $(STAMP)
 	$(PY) -m sim compare-laws scenario2 --avoidance clearance --quiet
 	$(PY) -m sim compare-laws scenario1 --quiet
 	$(PY) -m sim compare scenario2 --avoidance clearance --law cbf --no-convergence
+	@for name in $(OBSTACLE_EXAMPLES); do for law in lyapunov cbf apf; do \
+		for variant in paper clearance; do for mode in kinematic dynamic; do \
+		$(PY) -m sim run models/examples/$$name.toml --law $$law --avoidance $$variant \
+			--mode $$mode --json renders/$$name-$$variant-$$law-$$mode.json \
+			|| [ $$? = 1 ] || exit 1; \
+		done; done; done; done
+	@for mode in kinematic dynamic; do \
+		$(PY) -m sim run models/examples/scenario2-pillar-trapped.toml --mode $$mode \
+			--json renders/scenario2-pillar-trapped-paper-lyapunov-$$mode.json \
+			|| [ $$? = 1 ] || exit 1; \
+	done
 
 clean:
 	rm -rf $(VENV) site .pytest_cache .mypy_cache .ruff_cache *.egg-info
