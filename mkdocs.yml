@@ -29,6 +29,7 @@ nav:
   - Command line: cli.md
   - Method and the paper's slips: method.md
   - Results: results.md
+  - Obstacles: obstacles.md
   - Videos and the viewer: videos.md
   - Performance: performance.md
   - Write your own law: write-your-own-law.md

@@ -146,3 +146,68 @@ def test_the_console_script_and_python_m_sim_offer_the_same_commands() -> None:
     assert script_commands == list(COMMANDS)
     assert script_usage.startswith("usage: lyapunov-arm ")
     assert script_usage.replace("lyapunov-arm", "python -m sim") == module_usage
+
+
+OBSTACLE_TABLES = {  # the obstacles page's example tables: the discs each row reports
+    "scenario2-pillar": ("pillar",),
+    "scenario2-crossing": ("pillar", "drone"),
+    "open-space-discs": ("post", "drone", "satellite"),
+}
+
+
+def obstacle_row(
+    name: str, law: str, variant: str, mode: str, discs: tuple[str, ...]
+) -> list[str]:
+    """The cells of the obstacles page's row that the run report of `make laws` gives."""
+    import json
+
+    path = ROOT / "renders" / f"{name}-{variant}-{law}-{mode}.json"
+    report = json.loads(path.read_text())
+    stop, reach, V = report["stop"], report["time_to_reach"]["0.01"], report["V"]
+    cells = [
+        law,
+        mode,
+        variant,
+        f"{report['final']['distance']:.3g}",
+        "-" if reach is None else f"{reach:g}",
+        "ok" if stop is None else f"{stop['kind']} `{stop['function']}` at {stop['t']:g} s",
+    ]
+    if mode == "dynamic":
+        counts = report["contact_count_by_obstacle"]
+        cells.append(", ".join(f"{n} ({k})" for k, n in counts.items()) or "0")
+        by = report["min_clearance_by_obstacle"]
+        rest = {k: v for k, v in by.items() if k not in discs}
+        nearest = min(rest, key=rest.__getitem__)
+        cells.append(", ".join(f"{k} {by[k]:.4f}" for k in (*discs, nearest)))
+        cells.append(", ".join(f"{t:.0f}" for t in report["max_abs_torque"]))
+    else:
+        cells += ["", "", ""]
+    cells.append("no" if V["monotone"] else f"{V['largest_increase']:.3g}")
+    W = report["min_W"]
+    smallest = {d: min(v for k, v in W.items() if k.startswith(f"{d}_link")) for d in discs}
+    cells.append(", ".join(f"{d} {v:.3g}" for d, v in smallest.items()))
+    return cells
+
+
+def table_cells(line: str) -> list[str]:
+    return [cell.strip() for cell in line.strip().strip("|").split("|")]
+
+
+def test_the_obstacles_pages_tables_are_what_the_run_reports_say() -> None:
+    """Each example's table on docs/obstacles.md holds one row per law, variant and mode,
+    each what its committed run report (`make laws`) gives, in the order of the page."""
+    lines = (ROOT / "docs" / "obstacles.md").read_text().splitlines()
+    for name, discs in OBSTACLE_TABLES.items():
+        start = next(
+            i
+            for i, line in enumerate(lines)
+            if line.startswith(f"`models/examples/{name}.toml` (")
+        )
+        rows = [table_cells(line) for line in lines[start:] if line.startswith("| ")][2:14]
+        expected = [
+            obstacle_row(name, law, variant, mode, discs)
+            for law in ("lyapunov", "cbf", "apf")
+            for variant in ("paper", "clearance")
+            for mode in ("kinematic", "dynamic")
+        ]
+        assert rows == expected, name
