@@ -51,8 +51,8 @@ CROSSING_PANELS = ("lyapunov", "cbf")
 
 # When each video's still is taken [s]: mid-swing in Scenario 1, during link 1's
 # contact with the left wall in Scenario 2, the three links folding down in Scenario 3,
-# link 2's tip passing the pillar in the pillar example.
-STILL_AT = {"scenario1": 7.0, "scenario2": 1.2, "scenario3": 2.0, "scenario2-pillar": 1.6}
+# link 2's tip passing the pillar in the pillar example (7.9 cm from it at 0.97 s).
+STILL_AT = {"scenario1": 7.0, "scenario2": 1.2, "scenario3": 2.0, "scenario2-pillar": 1.0}
 # The videos cover the span where something happens, at 20 frames a second (the software
 # rasteriser's frames are most of the demo's time): Scenario 2's swing along the walls and
 # its settling (within 0.01 m by about 6 s), Scenario 1's slow approach at twice real time
