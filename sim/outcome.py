@@ -15,7 +15,7 @@ exactly one of `OUTCOMES`:
 
 "At rest" is |w_j| below a rest speed on both models; on the kinematic model the
 curvature of the potential also has to say that the state stopped by a minimum rather
-than creeps past a saddle (`sim.integrate.outcomes.judge`).
+than creeps past a saddle (`sim.integrate.judge.judge`).
 
 A run that is several at once takes the first of: contact, failed, saturated, crossed,
 then how it stood at t_final (reached, trapped, moving). Saturation outranks crossing and

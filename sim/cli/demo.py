@@ -47,6 +47,12 @@ def main(args: argparse.Namespace) -> int:
             f"{preview.frames} frames, {preview.size[0]}x{preview.size[1]} at "
             f"{preview.fps} fps, {preview.bytes} bytes"
         )
+    crossing, preview = result.crossing
+    print(
+        f"video {crossing.path}: {crossing.frames} frames, {crossing.size[0]}x"
+        f"{crossing.size[1]}, two laws side by side; preview {preview.path}: "
+        f"{preview.frames} frames, {preview.bytes} bytes"
+    )
     print(table(result.rows))
     print(f"outputs in {args.out}")
     print(f"demo: {time.perf_counter() - start:.0f} s on {os.cpu_count()} cores")
