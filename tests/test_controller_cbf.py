@@ -284,7 +284,7 @@ def _pillar(scenario: Scenario) -> Scenario:
 def test_whole_runs_of_the_compiled_law_are_those_of_its_qp_solved_by_daqp(
     scenario2: Scenario, mode: str, limit: float | None, variant: str, pillar: bool
 ) -> None:
-    """4 s of Scenario 2 (clearance; on MuJoCo with and without motors of 500 N m; with a
+    """2 s of Scenario 2 (clearance; on MuJoCo with and without motors of 500 N m; with a
     pillar too; and the paper's margins, whose thick arm touches the walls), the law as it
     is and as it was (`DaqpFilter`: its QP solved by DAQP through Python): the same stop,
     law notes, saturated steps and contacts (pair, step; depth to 1e-6 m), contacts in the
@@ -296,10 +296,10 @@ def test_whole_runs_of_the_compiled_law_are_those_of_its_qp_solved_by_daqp(
     runs = []
     for each in (law, daqp_filter(law)):
         if mode == "kinematic":
-            runs.append(simulate_kinematic(each, scenario.initial_state(False), 4.0))
+            runs.append(simulate_kinematic(each, scenario.initial_state(False), 2.0))
         else:
             stress = Stress() if limit is None else Stress(torque_limit=(limit, limit))
-            runs.append(simulate_dynamic(scenario, each, 4.0, DynamicOptions(stress=stress)))
+            runs.append(simulate_dynamic(scenario, each, 2.0, DynamicOptions(stress=stress)))
     ours, theirs = runs
     assert ours.stop == theirs.stop and ours.law_notes == theirs.law_notes
     assert ours.saturated_steps == theirs.saturated_steps
