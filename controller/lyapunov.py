@@ -185,11 +185,18 @@ class LyapunovController:
         Returns:
             The control and the quantities it was computed from.
         """
-        shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1], w.shape[:-1], np.shape(t))
+        # broadcast_shapes costs more than the law on one state: only where shapes differ
+        shape = p.shape[:-1]
+        if not p.shape[:-1] == q.shape[:-1] == w.shape[:-1] or np.ndim(t):
+            shape = np.broadcast_shapes(shape, q.shape[:-1], w.shape[:-1], np.shape(t))
         n = self.geometry.joints
         P, Q, Wd = rows(p, shape, 2), rows(q, shape, n), rows(w, shape, n)
-        T = np.ascontiguousarray(np.broadcast_to(np.asarray(t, np.float64), shape)).reshape(-1)
         r, k = P.shape[0], len(self.terms)
+        if np.ndim(t):
+            T = np.ascontiguousarray(np.broadcast_to(np.asarray(t, np.float64), shape))
+            T = T.reshape(-1)
+        else:
+            T = np.full(r, float(t))
         W, GP, GQ = np.empty((r, k)), np.empty((r, k, 2)), np.empty((r, k, n))
         table = self._table
         if table is None:  # a user's avoidance function: evaluated by NumPy, then the law
