@@ -66,6 +66,7 @@ from controller.cbf_compiled import (
     cbf_one,
     cbf_rows_one,
     cbf_table,
+    cbf_watch_one,
 )
 from controller.kinematics import rows
 from controller.law import Command, ControlOutput, TorqueBounds
@@ -153,10 +154,11 @@ class CbfFilter:
         """True: under a torque limit the QP takes the arm's M and b (torque rows)."""
         return True
 
-    def compiled_table(self) -> None:
-        """None: the physics loop's compiled path runs the paper's law alone, so this law
-        takes its Python path (whose every step calls the compiled `solve`)."""
-        return None
+    def compiled_table(self) -> CbfTable | None:
+        """The law's arrays: the physics loop evaluates it inside its compiled steps
+        (`controller.cbf_compiled.cbf_one`, `cbf_watch_one`); None for a subclass, which
+        may change `solve` or `watch` and so runs on the loop's Python path."""
+        return self.table if type(self) is CbfFilter else None
 
     def command(
         self, p: Array, q: Array, w: Array, torque: TorqueBounds | None, t: float = 0.0
@@ -251,11 +253,15 @@ class CbfFilter:
 
     def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
         """V (the nominal energy, as `evaluate`) and the h_i at one state and time t (the
-        compiled rows' h: what `avoidance_values` gives, computed by the same functions),
-        u and G NaN: no QP, since the loop takes u from `command`."""
-        nan = np.full(self.geometry.joints, np.nan)
-        W = self.barrier_rows(p, q, w, t).h
-        return ControlOutput(u=nan, G=nan, V=self.energy(p, w), W=W)
+        compiled rows' h: what `avoidance_values` gives, computed by the same functions;
+        `cbf_watch_one`, which the compiled loop calls too), u and G NaN: no QP, since
+        the loop takes u from `command`."""
+        n, k = self.geometry.joints, len(self.barriers)
+        h, a, ht, c = np.empty(k), np.empty((k, n)), np.empty(k), np.empty(k)
+        trig, J = np.empty((n, 2)), np.empty((2, n))
+        V = cbf_watch_one(self.table, p, q, w, float(t), trig, J, h, a, ht, c)
+        nan = np.full(n, np.nan)
+        return ControlOutput(u=nan, G=nan, V=np.asarray(V), W=h)
 
     def energy(self, p: Array, w: Array) -> Array:
         """The nominal attractor's energy 1/2 |p - p*|^2 + 1/2 |w|^2 at p (..., 2) and

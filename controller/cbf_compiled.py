@@ -253,6 +253,31 @@ def barrier_terms_one(
 
 
 @numba.njit(cache=True, error_model="numpy")
+def cbf_watch_one(
+    table: CbfTable,
+    p: Array,
+    q: Array,
+    w: Array,
+    t: float,
+    trig: Array,
+    J: Array,
+    h: Array,
+    a: Array,
+    ht: Array,
+    c: Array,
+) -> float:
+    """What a loop watches at one state and time t [s]: every barrier's h_i into h (k,)
+    (`barrier_terms_one`, whose other outputs are work space here) and the nominal
+    attractor's energy V = 1/2 |p - p*|^2 + 1/2 |w|^2, returned."""
+    barrier_terms_one(table, p, q, w, t, trig, J, h, a, ht, c)
+    e0, e1 = p[0] - table.gains[0], p[1] - table.gains[1]
+    rates = w[0] * w[0]
+    for m in range(1, w.shape[0]):  # in order from the first, as NumPy sums a few terms
+        rates += w[m] * w[m]
+    return 0.5 * (e0 * e0 + e1 * e1) + 0.5 * rates
+
+
+@numba.njit(cache=True, error_model="numpy")
 def cbf_rows_one(
     table: CbfTable,
     p: Array,

@@ -4,7 +4,8 @@ A law maps states (p, q, w) to joint accelerations u and reports the avoidance v
 watches (the W_i, or the barriers h_i), which the loops use to stop a run that crosses
 one. `LyapunovController` (the paper's law) and `CbfFilter` (the CBF-QP safety filter)
 are the two. A law that `uses_dynamics` takes the arm's M(q), b(q, w) and torque limits
-at each control update (`command`); the caller (MuJoCo, in `sim`) computes them.
+at each control update (`command`); the caller (MuJoCo, in `sim`) computes them. A law
+whose `compiled_table` is one of `CompiledTable` runs inside the compiled physics loop.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
+from controller.cbf_compiled import CbfTable
 from controller.params import ArmGeometry, Target
 from controller.types import Array
 
@@ -81,6 +83,10 @@ class LawTable:
     gains: Array
 
 
+# The laws the compiled physics loop evaluates itself, each by its table's type.
+CompiledTable = LawTable | CbfTable
+
+
 class ControlLaw(Protocol):
     """u(p, q, w) and the avoidance values it keeps positive."""
 
@@ -125,6 +131,7 @@ class ControlLaw(Protocol):
         takes them."""
         ...
 
-    def compiled_table(self) -> LawTable | None:
-        """The law as arrays for the compiled loop, or None for the Python loop."""
+    def compiled_table(self) -> CompiledTable | None:
+        """The law as arrays for the compiled loop, of a law it knows (the paper's, the
+        CBF filter's), or None: the loop evaluates the law in Python."""
         ...

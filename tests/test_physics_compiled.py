@@ -18,7 +18,7 @@ from controller import AvoidanceTerm, LyapunovController, forward_kinematics
 from helpers import BlindRoof
 from sim import Scenario
 from sim.cli import main
-from sim.physics import compiled, contacts
+from sim.physics import capi, compiled, contacts
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 from sim.physics.scene import obstacle_names
@@ -81,7 +81,7 @@ def compiled_only(monkeypatch: pytest.MonkeyPatch) -> None:
     def refuse(*_args: object, **_kwargs: object) -> None:
         raise AssertionError("the law or the loop ran in Python")
 
-    assert compiled.available()
+    assert capi.available()
     monkeypatch.setattr(LyapunovController, "watch", refuse)
     monkeypatch.setattr(compiled, "interpreted", refuse)
 
@@ -219,7 +219,7 @@ def test_on_another_mujoco_the_loop_is_interpreted_and_says_so_once(
     the interpreter through the bindings: the same numbers, slower."""
     s = scenario2.with_variant("clearance")
     fast = simulate_dynamic(s, s.controller(), 0.5, DynamicOptions())
-    monkeypatch.setattr(compiled, "available", lambda: False)
+    monkeypatch.setattr(capi, "available", lambda: False)
     monkeypatch.setattr(loop, "_NOTICES", set())
     slow = [simulate_dynamic(s, s.controller(), 0.5, DynamicOptions()) for _ in range(2)]
     err = capsys.readouterr().err

@@ -18,7 +18,7 @@ from controller.paths import Drift, Orbit
 from helpers import link_distances
 from sim import Scenario, load_scenario, run
 from sim.common import Variant
-from sim.physics import compiled
+from sim.physics import capi, compiled
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 from sim.physics.queries import GeomQueries
@@ -309,7 +309,7 @@ def test_the_interpreted_loop_moves_the_discs_as_the_compiled_one(
     with the two moving discs, the same numbers and mocap positions bit for bit."""
     s = with_discs(scenario2, (NEAR_DRONE, BIRD))
     fast = simulate_dynamic(s, s.controller(), 0.5, DynamicOptions())
-    monkeypatch.setattr(compiled, "available", lambda: False)
+    monkeypatch.setattr(capi, "available", lambda: False)
     monkeypatch.setattr(loop, "_NOTICES", set())
     slow = simulate_dynamic(s, s.controller(), 0.5, DynamicOptions())
     assert fast.mocap_names == slow.mocap_names == ("drone", "bird")

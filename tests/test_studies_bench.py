@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -50,55 +51,70 @@ def test_the_batch_way_takes_the_physics_maps_steps(scenario2: Scenario) -> None
     assert other.steps == sum(steps)
 
 
-def test_the_laws_benchmark_times_both_laws_on_the_physics_loop(scenario2: Scenario) -> None:
-    """`bench --laws` on a short run: every variant timed, the filter (the loop's Python
-    path) costs more per step than the paper's compiled loop, and its QPs, without and
-    with torque rows, get DAQP's answers from the compiled solver to 1e-9."""
+def test_the_laws_benchmark_times_both_laws_on_the_physics_loop_and_their_maps(
+    scenario2: Scenario,
+) -> None:
+    """`bench --laws` on a short run: every variant timed, its QPs, without and with torque
+    rows, get DAQP's answers from the compiled solver to 1e-9, and both laws map the same
+    cells, every run's outcome counted."""
     from sim.bench.physics import bench_laws
 
-    r = bench_laws(scenario2.with_variant("clearance"), t_final=0.2, repeats=1)
+    r = bench_laws(
+        scenario2.with_variant("clearance"),
+        t_final=0.2,
+        repeats=1,
+        grid=4,
+        map_t_final=0.05,
+        workers=1,
+    )
     assert r.steps == 200 and all(v > 0 for v in r.us_per_step.values())
     assert set(r.us_per_step) == {
         "lyapunov_compiled",
         "lyapunov_python",
         "cbf",
         "cbf_500_N_m",
-        "cbf_daqp",
-        "cbf_daqp_500_N_m",
+        "cbf_python",
+        "cbf_python_500_N_m",
         "lyapunov_law_compiled",
         "cbf_law_compiled",
         "cbf_law_compiled_500_N_m",
         "cbf_command",
         "mj_dynamics",
     }
-    assert r.us_per_step["cbf"] > r.us_per_step["lyapunov_compiled"]
+    us = r.us_per_step
+    assert r.cbf_over_lyapunov["500 N m"] == us["cbf_500_N_m"] / us["lyapunov_compiled"]
     assert [qp.torque_limit for qp in r.qp_solvers] == [None, 500.0]
     assert [qp.rows for qp in r.qp_solvers] == [10, 14]
     for qp in r.qp_solvers:
         assert qp.qps > 0 and qp.max_distance_to_daqp["compiled"] <= 1e-9
+    m = r.maps
+    assert m.cells > 0 and set(m.counts) == set(m.steps) == {"lyapunov", "cbf"}
+    for law, counts in m.counts.items():
+        assert sum(counts.values()) == m.cells and 0 < m.steps[law] <= 51 * m.cells
 
 
-def test_the_laws_benchmark_prints_the_cbf_target_with_and_without_torque_rows(
+def test_the_laws_benchmark_prints_the_cbf_targets_of_the_loop_and_the_map(
     scenario2: Scenario, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """`bench --laws` (on a run of 0.2 s): a verdict line for the CBF law's closed loop
-    with no torque limit and at 500 N m, each followed by what is missing and the estimate
-    with the law in the compiled loop."""
+    """`bench --laws` (on a run of 0.2 s and a map of 0.05 s): a verdict line for the CBF
+    law's closed loop with no torque limit and at 500 N m, and for its physics map."""
     from sim.bench import physics
     from sim.cli import main
 
     short = physics.bench_laws
-    monkeypatch.setattr(physics, "bench_laws", lambda s: short(s, t_final=0.2, repeats=1))
-    assert main(["bench", "scenario2", "--laws"]) == 0
+
+    def shorter(s: Scenario, **map_args: Any) -> Any:
+        return short(s, t_final=0.2, repeats=1, **{**map_args, "map_t_final": 0.05})
+
+    monkeypatch.setattr(physics, "bench_laws", shorter)
+    assert main(["bench", "scenario2", "--laws", "--grid", "4", "--workers", "1"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    verdicts = [i for i, line in enumerate(lines) if line.startswith("target")]
-    assert [lines[i].split(":")[0] for i in verdicts] == [
+    assert [line.split(":")[0] for line in lines if line.startswith("target")] == [
         "target CBF law's closed loop over the paper's, no torque rows",
         "target CBF law's closed loop over the paper's, torque rows at 500 N m",
+        "target CBF law's physics map over the paper's",
     ]
-    for i in verdicts:
-        assert "missing: the CBF law inside the compiled loop" in lines[i + 1]
-        assert "Estimated there" in lines[i + 1]
+    assert any(line.startswith("physics maps, 4 x 4, ") for line in lines)
 
 
 @pytest.mark.parametrize(

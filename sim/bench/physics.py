@@ -21,10 +21,11 @@ import numpy as np
 from controller import forward_kinematics
 from controller.cbf import CbfFilter
 from controller.compiled import angles_one, avoidance_one, ends_one, law
-from controller.law import ControlLaw
+from controller.law import ControlLaw, LawTable
 from sim.bench import qp_solvers
 from sim.bench.results import (
     DynamicBench,
+    LawMapsBench,
     LawsBench,
     Machine,
     ParallelBench,
@@ -39,6 +40,7 @@ from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 from sim.physics.scene import KEYFRAME
 from sim.physics.stress import Stress
 from sim.scenario import Scenario, load_scenario
+from sim.studies.sweep.options import SweepOptions
 
 
 def _fastest(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, float]:
@@ -90,8 +92,8 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
     options = DynamicOptions(dt=scenario.dt)
     controller = scenario.controller()
     table = controller.compiled_table()
-    if table is None:
-        raise OptionError("the benchmark needs a law whose avoidance functions are compiled")
+    if not isinstance(table, LawTable):
+        raise OptionError("the benchmark needs the paper's law with its functions compiled")
     n = round(t_final / options.dt)
     reference = simulate_dynamic(
         scenario, controller, t_final, DynamicOptions(dt=options.dt, output_step=options.dt)
@@ -194,32 +196,38 @@ def bench_links(t_final: float = 10.0, repeats: int = 3) -> dict[int, DynamicBen
     }
 
 
-def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> LawsBench:
-    """Cost per physics step of the CBF law against the paper's law, whole runs and each
-    law alone.
+def bench_laws(
+    scenario: Scenario,
+    t_final: float = 10.0,
+    repeats: int = 3,
+    grid: int = 50,
+    map_t_final: float = 10.0,
+    workers: int = 2,
+) -> LawsBench:
+    """Cost per physics step of the CBF law against the paper's law, whole runs, each law
+    alone and the physics maps of both.
 
-    Whole runs: the paper's law compiled (what runs it) and evaluated in Python at each
-    step (as the CBF law is: the loop's compiled path runs the paper's law alone); the
-    CBF law, ideal and under a limit of 500 N m a motor (then M and b from MuJoCo and the
-    torque rows at every step), and the same two with its QP solved as it was, by DAQP
-    through Python (`qp_solvers.DaqpFilter`). Each law alone at the states of a run: the
-    paper's law compiled (`_law_each`), the CBF law compiled (`qp_solvers.cbf_each`,
-    without and with torque rows) and its `command` from Python; M and b from the
-    bindings (`InverseDynamics.dynamics`). Then the filter's QPs of a run by each of
-    `qp_solvers.SOLVERS`, without and with torque rows.
+    Whole runs: each law inside the compiled loop (the CBF law ideal, and under a limit
+    of 500 N m a motor: then M and b from MuJoCo and the torque rows at every step) and
+    each evaluated by Python at each step of the same loop (the path of a law the loop
+    cannot compile). Each law alone at the states of a run: the paper's law compiled
+    (`_law_each`), the CBF law compiled (`qp_solvers.cbf_each`, without and with torque
+    rows) and its `command` from Python; M and b from the bindings
+    (`InverseDynamics.dynamics`). Then the filter's QPs of a run by each of
+    `qp_solvers.SOLVERS`, without and with torque rows, and the physics map of each law
+    (`bench_law_maps`).
 
     Returns:
         Microseconds per step (or state) of each and the ratios; for the solvers,
-        microseconds per QP and their largest distance to DAQP's answer.
+        microseconds per QP and their largest distance to DAQP's answer; the maps' times.
     """
     options = DynamicOptions(dt=scenario.dt)
     paper = scenario.with_law("lyapunov").control_law()
     cbf_scenario = scenario.with_law("cbf")
     cbf = cbf_scenario.control_law()
     table = paper.compiled_table()
-    if not isinstance(cbf, CbfFilter) or table is None:
+    if not isinstance(cbf, CbfFilter) or not isinstance(table, LawTable):
         raise OptionError("bench --laws needs the paper's law compiled and the CBF law")
-    reference = qp_solvers.daqp_filter(cbf)
     joints = cbf.geometry.joints
     limit = np.full(joints, 500.0)
     limited = DynamicOptions(dt=scenario.dt, stress=Stress(torque_limit=tuple(limit)))
@@ -246,8 +254,8 @@ def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> L
     def whole(s: Scenario, law: ControlLaw, o: DynamicOptions) -> Callable[[], None]:
         return lambda: _ignore(simulate_dynamic(s, law, t_final, o))
 
-    def paper_python() -> None:
-        _law_in_python(scenario, paper, t_final, options)
+    def in_python(s: Scenario, law: ControlLaw, o: DynamicOptions) -> Callable[[], None]:
+        return lambda: _law_in_python(s, law, t_final, o)
 
     def command() -> None:
         for x, t in zip(ideal_x, T_ideal, strict=True):
@@ -264,11 +272,11 @@ def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> L
     qp_solvers.cbf_each(cbf.table, held_x[:1], T_held[:1], M, B, limit)
     runs = {
         "lyapunov_compiled": whole(scenario, paper, options),
-        "lyapunov_python": paper_python,
+        "lyapunov_python": in_python(scenario, paper, options),
         "cbf": whole(cbf_scenario, cbf, options),
         "cbf_500_N_m": whole(cbf_scenario, cbf, limited),
-        "cbf_daqp": whole(cbf_scenario, reference, options),
-        "cbf_daqp_500_N_m": whole(cbf_scenario, reference, limited),
+        "cbf_python": in_python(cbf_scenario, cbf, options),
+        "cbf_python_500_N_m": in_python(cbf_scenario, cbf, limited),
         "lyapunov_law_compiled": lambda: _ignore(
             _law_each(ideal_x, table.gains, table.A, table.c, table.D, table.beta, lengths)
         ),
@@ -284,29 +292,49 @@ def bench_laws(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -> L
     # Per step of the whole runs, per state of the laws alone: n of each.
     us = {name: 1e6 * seconds / n for name, seconds in _fastest(runs, repeats).items()}
     loop = us["lyapunov_compiled"]
-    paper_loop = loop - us["lyapunov_law_compiled"]  # the loop without its law
     return LawsBench(
         scenario=scenario.name,
         avoidance=scenario.variant,
         steps=n,
         us_per_step=us,
-        cbf_over_lyapunov_compiled={
-            "none": us["cbf"] / loop,
-            "500 N m": us["cbf_500_N_m"] / loop,
-        },
-        cbf_over_lyapunov_python=us["cbf"] / us["lyapunov_python"],
-        daqp_over_compiled={
-            "none": us["cbf_daqp"] / us["cbf"],
-            "500 N m": us["cbf_daqp_500_N_m"] / us["cbf_500_N_m"],
-        },
-        estimated_compiled_over_lyapunov={
-            "none": (paper_loop + us["cbf_law_compiled"]) / loop,
-            "500 N m": (paper_loop + us["cbf_law_compiled_500_N_m"] + us["mj_dynamics"]) / loop,
+        cbf_over_lyapunov={"none": us["cbf"] / loop, "500 N m": us["cbf_500_N_m"] / loop},
+        python_over_compiled={
+            "lyapunov": us["lyapunov_python"] / loop,
+            "cbf": us["cbf_python"] / us["cbf"],
+            "cbf 500 N m": us["cbf_python_500_N_m"] / us["cbf_500_N_m"],
         },
         qp_solvers=[
             _bench_solvers(cbf_scenario, t_final, torque, repeats) for torque in (None, 500.0)
         ],
+        maps=bench_law_maps(scenario, grid, map_t_final, workers),
         machine=Machine.now(),
+    )
+
+
+def bench_law_maps(scenario: Scenario, grid: int, t_final: float, workers: int) -> LawMapsBench:
+    """The physics map of the paper's law and of the CBF law on the same cells, one after
+    the other on `workers` local processes, each law inside the compiled loop."""
+    from sim.studies.sweep.physics import physics_map
+
+    tolerance = SweepOptions().tolerance
+    wall, steps, counts = {}, {}, {}
+    for name in ("lyapunov", "cbf"):
+        start = time.perf_counter()
+        mapped = physics_map(scenario.with_law(name), grid, t_final, tolerance, workers=workers)
+        wall[name] = time.perf_counter() - start
+        steps[name] = sum(r.steps for r in mapped.runs)
+        counts[name] = mapped.counts()
+    return LawMapsBench(
+        grid=grid,
+        t_final=t_final,
+        workers=workers,
+        cells=len(mapped.runs),
+        wall_s={name: round(v, 3) for name, v in wall.items()},
+        steps=steps,
+        counts=counts,
+        cbf_over_lyapunov=wall["cbf"] / wall["lyapunov"],
+        cbf_over_lyapunov_per_step=(wall["cbf"] / steps["cbf"])
+        / (wall["lyapunov"] / steps["lyapunov"]),
     )
 
 

@@ -86,6 +86,33 @@ class SolversBench(BenchResult):
 
 
 @dataclass(frozen=True)
+class LawMapsBench(BenchResult):
+    """The physics maps of the paper's law and of the CBF law (`bench_law_maps`).
+
+    Attributes:
+        grid: Cells per axis.
+        t_final: End of each run [s].
+        workers: Processes of the local pool.
+        cells: Cells inside the domain, each a run.
+        wall_s: By law ("lyapunov", "cbf") [s].
+        steps: Physics steps of all runs, by law (each run's own, early stops included).
+        counts: Runs per outcome, by law.
+        cbf_over_lyapunov: The CBF law's map over the paper's law's, wall time.
+        cbf_over_lyapunov_per_step: The same per physics step.
+    """
+
+    grid: int
+    t_final: float
+    workers: int
+    cells: int
+    wall_s: dict[str, float]
+    steps: dict[str, int]
+    counts: dict[str, dict[str, int]]
+    cbf_over_lyapunov: float
+    cbf_over_lyapunov_per_step: float
+
+
+@dataclass(frozen=True)
 class LawsBench(BenchResult):
     """The CBF law's cost per physics step against the paper's law (`bench_laws`).
 
@@ -95,18 +122,12 @@ class LawsBench(BenchResult):
         steps: Physics steps per run.
         us_per_step: Per law and way of running it, whole runs [us per step], and each
             law alone at the states of a run [us per state].
-        cbf_over_lyapunov_compiled: The CBF law's run (its QP compiled, on the loop's
-            Python path) over the paper's law's compiled loop, by torque limit ("none",
-            "500 N m").
-        cbf_over_lyapunov_python: The CBF law's run over the paper's law evaluated in
-            Python, no limit.
-        daqp_over_compiled: The law as it was (DAQP through Python) over the CBF law now,
-            whole runs, by torque limit.
-        estimated_compiled_over_lyapunov: What the CBF law's closed loop would cost, over
-            the paper's, with the law inside the compiled loop: the paper's loop less its
-            law's cost per state plus the CBF law's (and, under a limit, M and b through
-            the bindings: an upper bound), by torque limit. An estimate, not a run.
+        cbf_over_lyapunov: The CBF law's compiled loop over the paper's law's, by torque
+            limit ("none", "500 N m").
+        python_over_compiled: Each law evaluated by Python at each step of the loop over
+            the same law inside it ("lyapunov", "cbf", "cbf 500 N m").
         qp_solvers: The solvers on the filter's QPs, without and with torque rows.
+        maps: The physics maps of both laws.
         machine: Where it ran.
     """
 
@@ -114,11 +135,10 @@ class LawsBench(BenchResult):
     avoidance: str
     steps: int
     us_per_step: dict[str, float]
-    cbf_over_lyapunov_compiled: dict[str, float]
-    cbf_over_lyapunov_python: float
-    daqp_over_compiled: dict[str, float]
-    estimated_compiled_over_lyapunov: dict[str, float]
+    cbf_over_lyapunov: dict[str, float]
+    python_over_compiled: dict[str, float]
     qp_solvers: list[SolversBench]
+    maps: LawMapsBench
     machine: Machine
 
 

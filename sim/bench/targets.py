@@ -51,4 +51,11 @@ TARGETS = {
     "map_agreement": Target("outcome agreement", "at least", 99.0, " %"),
     "physics_map_over_floor": Target("map over the physics floor", "at most", 1.3),
     "physics_map_scaling": Target("scaling efficiency", "at least", 0.9),
+    "cbf_loop": Target(
+        "CBF law's closed loop over the paper's, no torque rows", "at most", 2.0, "x"
+    ),
+    "cbf_loop_500_N_m": Target(
+        "CBF law's closed loop over the paper's, torque rows at 500 N m", "at most", 2.0, "x"
+    ),
+    "cbf_physics_map": Target("CBF law's physics map over the paper's", "at most", 2.0, "x"),
 }

@@ -23,7 +23,8 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     what.add_argument(
         "--laws",
         action="store_true",
-        help="instead: the CBF law's cost per step against the paper's law (clearance variant)",
+        help="instead: the CBF law's cost per step and map against the paper's law "
+        "(clearance variant)",
     )
     what.add_argument(
         "--map",
@@ -50,12 +51,20 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         help="--map: states run one by one for the reference (default 200)",
     )
     p.add_argument("--seed", type=at_least(0), default=0, help="--map: of the sample")
-    p.add_argument("--grid", type=at_least(1), default=50, help="--physics-map: cells per axis")
     p.add_argument(
-        "--t-final", type=positive_float, default=10.0, help="--physics-map: run length [s]"
+        "--grid", type=at_least(1), default=50, help="--physics-map, --laws: cells per axis"
     )
     p.add_argument(
-        "--workers", type=at_least(1), default=2, help="--physics-map: processes (default 2)"
+        "--t-final",
+        type=positive_float,
+        default=10.0,
+        help="--physics-map, --laws: each map run's length [s]",
+    )
+    p.add_argument(
+        "--workers",
+        type=at_least(1),
+        default=2,
+        help="--physics-map, --laws: the maps' processes (default 2)",
     )
 
 
@@ -83,7 +92,7 @@ def main(args: argparse.Namespace) -> int:
             "allowed: a two-link scenario (the n-link loop: bench without a flag)"
         )
     if args.laws:
-        return _laws(scenario.with_variant("clearance"), args.json)
+        return _laws(scenario.with_variant("clearance"), args)
     if args.map:
         return _map(scenario, args)
     if args.physics_map:
@@ -142,19 +151,21 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _laws(scenario: Any, json_path: Path | None) -> int:
-    """The CBF law's cost per step against the paper's law, printed (and written)."""
+def _laws(scenario: Any, args: argparse.Namespace) -> int:
+    """The CBF law's cost per step and map against the paper's law, printed (and written)."""
     from sim.bench.physics import bench_laws
     from sim.bench.qp_solvers import missing_solvers
-    from sim.bench.targets import Target
+    from sim.bench.targets import TARGETS
     from sim.outputs.files import write_json
+    from sim.studies.sweep.roa import roa_grid
 
     if missing := missing_solvers():
         raise OptionError(
             f"bench --laws compares QP solvers and needs {', '.join(missing)}; allowed: "
             "with the development dependencies installed (pip install -e '.[dev]')"
         )
-    r = bench_laws(scenario)
+    check_workers(args.workers, None, int(roa_grid(scenario, args.grid)[2].sum()))
+    r = bench_laws(scenario, grid=args.grid, map_t_final=args.t_final, workers=args.workers)
     us = r.us_per_step
     print(
         f"control laws on the physics loop, {r.scenario} ({r.avoidance}), {r.steps} steps "
@@ -163,10 +174,10 @@ def _laws(scenario: Any, json_path: Path | None) -> int:
     for key, label in (
         ("lyapunov_compiled", "paper's law, compiled loop"),
         ("lyapunov_python", "paper's law, evaluated in Python"),
-        ("cbf", "CBF law, QP compiled (loop's Python path)"),
+        ("cbf", "CBF law, compiled loop"),
         ("cbf_500_N_m", "  the same, 500 N m: torque rows, M and b"),
-        ("cbf_daqp", "CBF law as it was, DAQP through Python"),
-        ("cbf_daqp_500_N_m", "  the same, 500 N m"),
+        ("cbf_python", "CBF law, evaluated in Python"),
+        ("cbf_python_500_N_m", "  the same, 500 N m"),
     ):
         ratio = us[key] / us["lyapunov_compiled"]
         print(f"  {label:44} {us[key]:8.2f} us/step   {ratio:6.2f}x")
@@ -180,22 +191,22 @@ def _laws(scenario: Any, json_path: Path | None) -> int:
     ):
         ratio = us[key] / us["lyapunov_law_compiled"]
         print(f"  {label:44} {us[key]:8.2f} us/state  {ratio:6.2f}x")
-    daqp = r.daqp_over_compiled
+    python = r.python_over_compiled
     print(
-        f"the compiled QP against DAQP through Python, whole runs: {daqp['none']:.2f}x "
-        f"faster, {daqp['500 N m']:.2f}x at 500 N m; over the paper's law evaluated in "
-        f"Python: {r.cbf_over_lyapunov_python:.2f}x"
+        f"evaluated in Python at each step over inside the compiled loop: the paper's law "
+        f"{python['lyapunov']:.2f}x, the CBF law {python['cbf']:.2f}x, "
+        f"{python['cbf 500 N m']:.2f}x at 500 N m"
     )
-    for limit, rows in (("none", "no torque rows"), ("500 N m", "torque rows at 500 N m")):
-        # Issue 24's target: the CBF law's closed-loop step at most twice the paper's.
-        target = Target(f"CBF law's closed loop over the paper's, {rows}", "at most", 2.0, "x")
-        print(target.verdict(r.cbf_over_lyapunov_compiled[limit]))
-        print(
-            f"  measured on the loop's Python path; missing: the CBF law inside the compiled "
-            f"loop. Estimated there (the paper's loop less its law, plus the CBF law"
-            f"{' and M, b through the bindings' if limit != 'none' else ''}): "
-            f"{r.estimated_compiled_over_lyapunov[limit]:.2f}x"
-        )
+    print(TARGETS["cbf_loop"].verdict(r.cbf_over_lyapunov["none"]))
+    print(TARGETS["cbf_loop_500_N_m"].verdict(r.cbf_over_lyapunov["500 N m"]))
+    m = r.maps
+    print(
+        f"physics maps, {m.grid} x {m.grid}, {m.cells} cells, t = 0..{m.t_final:g} s, "
+        f"{m.workers} workers, one of each: the paper's law {m.wall_s['lyapunov']:.1f} s "
+        f"({m.steps['lyapunov']} steps), the CBF law {m.wall_s['cbf']:.1f} s "
+        f"({m.steps['cbf']} steps): {m.cbf_over_lyapunov_per_step:.2f}x per step"
+    )
+    print(TARGETS["cbf_physics_map"].verdict(m.cbf_over_lyapunov))
     for qp in r.qp_solvers:
         limit = "no limit" if qp.torque_limit is None else f"{qp.torque_limit:g} N m"
         print(
@@ -209,8 +220,8 @@ def _laws(scenario: Any, json_path: Path | None) -> int:
                 f"  {name:14} {us_qp:7.2f} us/QP {ratio:6.2f}x DAQP's, "
                 f"largest |u - u_daqp| {distance:.1e}"
             )
-    if json_path is not None:
-        write_json(json_path, r.to_json())
+    if args.json is not None:
+        write_json(args.json, r.to_json())
     return 0
 
 

@@ -3,12 +3,12 @@
 `advance` is the loop's semantics, written once for every law: mj_step1, the law's W, V
 and stops, the measured state under noise, u, qacc = u on the controller's own data,
 mj_inverse, ctrl = qfrc_inverse / gear (clipped to the torque limits, held between
-control updates), the samples, mj_step2 (mj_step for RK4). A law with an affine table is
-evaluated inside it (`controller.compiled.law`); any other law is evaluated by Python at
-two hand-backs per step, so that it runs the same steps, not a copy of them.
+control updates), the samples, mj_step2 (mj_step for RK4). The paper's law
+(`controller.compiled.law`) and the CBF filter (`controller.cbf_compiled.cbf_one`) are
+evaluated inside it; any other law is evaluated by Python at two hand-backs per step, so
+that it runs the same steps, not a copy of them.
 
-`advance` calls MuJoCo's C functions by their symbol names (numba `ExternalFunction`s over
-the library the bindings ship, loaded with llvmlite); MjData's arrays (qpos, qvel,
+`advance` calls MuJoCo's C functions (`sim.physics.capi`); MjData's arrays (qpos, qvel,
 ctrl, sensordata, the warning counters, the controller data's qacc and qfrc_inverse)
 are NumPy views of the structs, which the compiled code reads and writes directly.
 
@@ -25,7 +25,7 @@ recorded in arrays the caller owns.
 Two hazards of calling the C library directly: nothing checks the signatures, and an
 `mju_error` inside a compiled call ends the process instead of raising
 `mujoco.FatalError`. So the compiled path is declared only for the MuJoCo versions in
-`SUPPORTED_MUJOCO` (whose signatures of the four functions were checked), and the caller
+`capi.SUPPORTED_MUJOCO` (whose signatures of those functions were checked), and the caller
 takes one step of the same model through the bindings first (`sim.physics.loop`). On any
 other version the same code runs in the interpreter, MuJoCo called through the bindings
 (`interpreted`).
@@ -33,25 +33,21 @@ other version the same code runs in the interpreter, MuJoCo called through the b
 
 from __future__ import annotations
 
-import glob
 import math
-import os
 from collections.abc import Callable
 from types import FunctionType
+from typing import NamedTuple
 
-import llvmlite.binding as llvm
 import mujoco
 import numba
 import numpy as np
-from numba import types
 
+from controller.cbf_compiled import SOLVED, CbfTable, cbf_one, cbf_watch_one
 from controller.compiled import angles_one, avoidance_one, ends_one, law, path_one
 from sim.common import Array
+from sim.physics.capi import full_inertia, inverse, step, step1, step2
 from sim.physics.contacts import record_contacts
 
-# MuJoCo versions whose mj_step1, mj_step2, mj_step and mj_inverse were checked to be
-# void f(const mjModel*, mjData*), as the ctypes declarations below say.
-SUPPORTED_MUJOCO = ("4.0.1",)
 # Where the loop cannot read contacts itself, a distance sensor within this of a
 # contact's margin hands the step to Python [m]. The sensors and the contacts come from
 # the same colliders (in the paper variant the deepest contact equals the smallest
@@ -59,6 +55,9 @@ SUPPORTED_MUJOCO = ("4.0.1",)
 CONTACT_WATCH = 1e-3
 
 DONE, PAUSE, STOP, WARN, COMMAND = 0, 1, 2, 3, 4
+# Which law `advance` evaluates (flags[8]): the paper's from its `LawTable`, the CBF
+# filter from its `CbfTable`, or any law in Python at the hand-backs.
+LYAPUNOV, CBF, IN_PYTHON = 0, 1, 2
 # Steps the compiled loop runs before it hands back to Python anyway, so that Ctrl-C is
 # seen within a second or so (Python checks for signals only between calls). Passed to
 # `advance` in its flags, not read as a global, which numba would freeze into the cache.
@@ -71,30 +70,52 @@ K, SAMPLES, SATURATED, PHASE, SATURATING, CONTACTS, UNREAD = 0, 1, 2, 3, 4, 5, 6
 STEPPING, OBSERVED, COMMANDED = 0, 1, 2
 
 
-def _load_library() -> bool:
-    """Make MuJoCo's C functions known to compiled code, on a supported version only."""
-    if mujoco.__version__ not in SUPPORTED_MUJOCO:
-        return False
-    found = glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*"))
-    if not found:
-        return False
-    llvm.load_library_permanently(found[0])
-    return True
+class CbfWork(NamedTuple):
+    """Work space of the CBF filter in `advance`: its watch at the true state, its QP at
+    the measured one, and M, b of its torque rows.
 
+    Attributes:
+        a, ht, c: The barriers' other terms at the true state (k, n), (k,), (k,).
+        h: Barrier values at the measured state (k,).
+        G, g: The QP's rows (k + 2n, n), (k + 2n,).
+        u_nom: The nominal control (n,) [rad/s^2].
+        lam: The rows' multipliers (k + 2n,).
+        M, b: Inertia (n, n) [N m per rad/s^2] and bias torques (n,) [N m] in motor units.
+        full: The controller model's dense inertia (nv, nv), C-contiguous (mj_fullM).
+    """
 
-_LOADED = _load_library()
-# void f(const mjModel*, mjData*), pointers passed as addresses (MjModel._address).
-# Declared by symbol name, so that numba can cache the compiled loop on disk.
-_SIGNATURE = types.void(types.uintp, types.uintp)
-_step1 = types.ExternalFunction("mj_step1", _SIGNATURE)
-_step2 = types.ExternalFunction("mj_step2", _SIGNATURE)
-_step = types.ExternalFunction("mj_step", _SIGNATURE)
-_inverse = types.ExternalFunction("mj_inverse", _SIGNATURE)
+    a: Array
+    ht: Array
+    c: Array
+    h: Array
+    G: Array
+    g: Array
+    u_nom: Array
+    lam: Array
+    M: Array
+    b: Array
+    full: Array
 
-
-def available() -> bool:
-    """True when the compiled loop may run with the installed MuJoCo."""
-    return _LOADED
+    @classmethod
+    def of(cls, joints: int, barriers: int, dofs: int) -> CbfWork:
+        """Work space for a filter of `barriers` rows on an arm of `joints` motors and a
+        model of `dofs` degrees of freedom."""
+        n, k, rows = joints, barriers, barriers + 2 * joints
+        e = np.empty
+        full = np.zeros((dofs, dofs))
+        return cls(
+            e((k, n)),
+            e(k),
+            e(k),
+            e(k),
+            e((rows, n)),
+            e(rows),
+            e(n),
+            e(rows),
+            e((n, n)),
+            e(n),
+            full,
+        )
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -122,6 +143,8 @@ def advance(
     c: Array,
     D: Array,
     beta: Array,
+    cbf: CbfTable,
+    work: CbfWork,
     mocap_pos: Array,
     mocap_paths: Array,
     settings: Array,
@@ -159,12 +182,18 @@ def advance(
     and held until the next update; the sample; mj_step2 (mj_step for RK4). The active
     contacts after mj_step1 are recorded (`sim.physics.contacts.record_contacts`).
 
-    A compiled law (flags[8] = 0) is evaluated here from its table (affine and disc
-    functions, `controller.compiled.avoidance_one`, the discs where they are at t_k). For a law
-    numba cannot call (flags[8] = 1) Python evaluates it, at two hand-backs: after
-    mj_step1 (`PAUSE`, phase OBSERVED) it writes W (k,) and V (scratch[2]) of the true
-    state; at a control update (`COMMAND`, phase COMMANDED) it reads the measured state
-    from iqpos, iqvel and writes u to out[0:n]. Either way it calls again.
+    The paper's law (flags[8] = LYAPUNOV) is evaluated here from its table (affine and
+    disc functions, `controller.compiled.avoidance_one`, the discs where they are at t_k).
+    So is the CBF filter (flags[8] = CBF): its h_i as W and its V at the true state
+    (`controller.cbf_compiled.cbf_watch_one`), and at a control update its QP at the
+    measured state (`cbf_one`), under a limit with M and b as `InverseDynamics.dynamics`
+    computes them (mj_inverse at qacc = 0, mj_fullM); where the QP is not solved with
+    every row, Python evaluates that update (`COMMAND`: the law's note names the rows
+    that contradict). For a law numba cannot call (flags[8] = IN_PYTHON) Python evaluates
+    it, at two hand-backs: after mj_step1 (`PAUSE`, phase OBSERVED) it writes W (k,) and
+    V (scratch[2]) of the true state; at a control update (`COMMAND`, phase COMMANDED)
+    it reads the measured state from iqpos, iqvel and writes u to out[0:n]. Either way
+    it calls again.
 
     Args:
         addresses: Plant model, plant data, controller model, controller data (4,).
@@ -190,11 +219,13 @@ def advance(
         c: Affine avoidance offsets (ka,).
         D: Disc avoidance rows (kd, 9) of a compiled law, after the affine ones.
         beta: Control parameters (k,), k = ka + kd.
+        cbf: The CBF filter's table, of k barriers, when flags[8] = CBF.
+        work: Its work space (`CbfWork.of`).
         mocap_pos: The plant's mocap body positions (mocaps, 3) [m] (a view of MjData).
         mocap_paths: The path of each mocap body (mocaps, 7) (`controller.paths`).
         settings: (dt [s], contact watch threshold [m], l_1..l_n [m]).
         flags: (n_steps, stride, control_every, rk4, limited, noisy, pause_each_step,
-            steps_per_call, law_in_python, read_contacts): without read_contacts the
+            steps_per_call, law, read_contacts): without read_contacts the
             contact views are not read, and Python reads step K's contacts at each
             pause in phase OBSERVED.
         limit: Torque limits (n,) [N m], used when limited.
@@ -236,7 +267,9 @@ def advance(
     dt, watch, lengths = settings[0], settings[1], settings[2 : 2 + n]
     n_steps, stride, control_every = flags[0], flags[1], flags[2]
     rk4, limited, noisy, pause_each_step = flags[3] != 0, flags[4] != 0, flags[5] != 0, flags[6]
-    in_python, read_contacts = flags[8] != 0, flags[9] != 0
+    kind, read_contacts = flags[8], flags[9] != 0
+    in_python = kind == IN_PYTHON
+    cbf_limit = limit if limited else limit[:0]  # no torque rows without a limit
     p, true_trig, measured_trig = scratch[0:2], trig[0], trig[1]
     centre = np.empty((3, 2))
     k = ints[K]
@@ -250,7 +283,7 @@ def advance(
             for i in range(mocap_paths.shape[0]):
                 path_one(mocap_paths[i], k * dt, centre)
                 mocap_pos[i, 0], mocap_pos[i, 1] = centre[0, 0], centre[0, 1]
-            _step1(m, d)
+            step1(m, d)
             python_reads = not read_contacts  # Python records step k's contacts
             if read_contacts:
                 listed = min(contact_count[0], contact_dist.shape[0])
@@ -286,9 +319,13 @@ def advance(
         if phase != COMMANDED:
             for i in range(sensordata.shape[0]):
                 min_clearance[i] = min(min_clearance[i], sensordata[i])
-            if not in_python:
+            if kind == LYAPUNOV:
                 avoidance_one(A, c, D, lengths, p, qpos, k * dt, true_trig, ends, W, gp, gq, wt)
                 scratch[2] = law(p, qpos, qvel, table, beta, true_trig, W, gp, gq, J, out)
+            elif kind == CBF:
+                scratch[2] = cbf_watch_one(
+                    cbf, p, qpos, qvel, k * dt, true_trig, J, W, work.a, work.ht, work.c
+                )
             smallest = np.inf
             for i in range(W.shape[0]):
                 min_W[i] = min(min_W[i], W[i])
@@ -312,10 +349,12 @@ def advance(
                 if in_python:
                     ints[PHASE] = COMMANDED
                     return COMMAND
+                measured_p = p
                 if noisy:  # the law at the measured state; W sampled at the true one below
                     angles_one(iqpos, measured_trig)
                     ends_one(lengths, measured_trig, ends)
                     measured_p = ends[n - 1]
+                if noisy and kind == LYAPUNOV:
                     avoidance_one(
                         A,
                         c,
@@ -332,11 +371,40 @@ def advance(
                         wt,
                     )
                     law(measured_p, iqpos, iqvel, table, beta, measured_trig, W, gp, gq, J, out)
+                if kind == CBF:
+                    if limited:  # tau = M u + b at the measured state, in motor units
+                        for j in range(iqacc.shape[0]):
+                            iqacc[j] = 0.0
+                        inverse(mi, di)
+                        full_inertia(mi, di, work.full)
+                        for j in range(n):
+                            work.b[j] = iqfrc[dofs[j]] / gear[j]
+                            for i in range(n):
+                                work.M[j, i] = work.full[dofs[j], dofs[i]] / gear[j]
+                    status = cbf_one(
+                        cbf,
+                        measured_p,
+                        iqpos,
+                        iqvel,
+                        k * dt,
+                        work.M,
+                        work.b,
+                        cbf_limit,
+                        work.h,
+                        work.G,
+                        work.g,
+                        work.u_nom,
+                        out[:n],
+                        work.lam,
+                    )
+                    if status != SOLVED:  # Python says what was given up, or raises
+                        ints[PHASE] = COMMANDED
+                        return COMMAND
         ints[PHASE] = STEPPING
         if control:
             for j in range(n):
                 iqacc[j] = out[j]
-            _inverse(mi, di)
+            inverse(mi, di)
             saturating = False
             for j in range(n):
                 tau[j] = iqfrc[dofs[j]] / gear[j]
@@ -353,7 +421,7 @@ def advance(
                 samples[row, 3 + n + j] = qvel[j]
                 samples[row, 4 + 2 * n + j] = tau[j]
             samples[row, 3 + 2 * n] = scratch[2]
-            if in_python:
+            if kind != LYAPUNOV:
                 for i in range(W.shape[0]):
                     sample_W[row, i] = W[i]
             else:  # W at the true state: a noisy update reused W for the measured one
@@ -372,9 +440,9 @@ def advance(
         for j in range(n):
             ctrl[j] = tau[j]
         if rk4:  # mj_step2 would fall back to Euler; RK4 needs the whole step
-            _step(m, d)
+            step(m, d)
         else:
-            _step2(m, d)
+            step2(m, d)
         k += 1
 
 
@@ -390,10 +458,11 @@ def interpreted(
 
     source = advance.py_func
     calls = {
-        "_step1": bound(mujoco.mj_step1),
-        "_step2": bound(mujoco.mj_step2),
-        "_step": bound(mujoco.mj_step),
-        "_inverse": bound(mujoco.mj_inverse),
+        "step1": bound(mujoco.mj_step1),
+        "step2": bound(mujoco.mj_step2),
+        "step": bound(mujoco.mj_step),
+        "inverse": bound(mujoco.mj_inverse),
+        "full_inertia": lambda m, d, full: mujoco.mj_fullM(models[m], datas[d], full),
     }
     return FunctionType(source.__code__, {**source.__globals__, **calls}, source.__name__)
 
@@ -405,4 +474,4 @@ def replay(addresses: np.ndarray, ctrl: Array, torques: Array) -> None:
     for k in range(torques.shape[0]):
         for j in range(torques.shape[1]):
             ctrl[j] = torques[k, j]
-        _step(m, d)
+        step(m, d)

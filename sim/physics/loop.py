@@ -16,8 +16,9 @@ import mujoco
 import numpy as np
 
 from controller import forward_kinematics
+from controller.cbf_compiled import CbfTable
 from controller.compiled import DISC_COLUMNS
-from controller.law import ControlLaw, LawTable, TorqueBounds
+from controller.law import CompiledTable, ControlLaw, LawTable, TorqueBounds
 from sim.arm import one_line, quiet_warnings
 from sim.common import (
     MAX_NOISE_UPDATES,
@@ -28,7 +29,8 @@ from sim.common import (
     require_positive,
 )
 from sim.errors import ModelError, OptionError
-from sim.physics import compiled, contacts
+from sim.physics import capi, compiled, contacts
+from sim.physics.compiled import CbfWork
 from sim.physics.contacts import ContactMemory
 from sim.physics.inverse import InverseDynamics
 from sim.physics.setup import DynamicOptions as DynamicOptions
@@ -58,9 +60,10 @@ def simulate_dynamic(
     barrier), if the state turns non-finite or if MuJoCo warns. W, V and the stop are
     those of the true state, whatever noise the controller sees.
 
-    The steps are those of `sim.physics.compiled.advance` for every law: a law whose
-    avoidance functions are all affine is evaluated inside the compiled loop, any other
-    law (the CBF filter, the potential field, a user's) by Python at each step. The
+    The steps are those of `sim.physics.compiled.advance` for every law: the paper's law
+    (its avoidance functions affine or discs) and the CBF filter are evaluated inside
+    the compiled loop, any other law (the potential field, a user's) by Python at each
+    step. The
     compiled loop records the contacts itself, from MjData's memory
     (`sim.physics.contacts`). On a MuJoCo version the compiled loop is not declared
     for, the same code is interpreted, and Python reads the contacts near contact.
@@ -87,10 +90,10 @@ def simulate_dynamic(
     with quiet_warnings():
         setup = RunSetup.of(scenario, controller, t_final, options)
         table = controller.compiled_table() if COMPILED else None
-        if not compiled.available():
+        if not capi.available():
             _notice_once(
                 f"note: the compiled loop is declared for MuJoCo "
-                f"{', '.join(compiled.SUPPORTED_MUJOCO)}, not {mujoco.__version__}; "
+                f"{', '.join(capi.SUPPORTED_MUJOCO)}, not {mujoco.__version__}; "
                 "running its steps in the interpreter through the bindings (slower, the "
                 "same physics)"
             )
@@ -100,7 +103,7 @@ def simulate_dynamic(
             raise ModelError(f"MuJoCo failed during the run: {one_line(err)}") from None
 
 
-# Whether a law with an affine table is evaluated compiled, in the loop, or in Python
+# Whether a law with a compiled table is evaluated compiled, in the loop, or in Python
 # like any other law (tests compare the two).
 COMPILED = True
 # Contact records the loop has room for at first; doubled (at least) whenever full.
@@ -115,10 +118,13 @@ def _notice_once(line: str) -> None:
         print(line, file=sys.stderr)
 
 
-def _simulate(s: RunSetup, table: LawTable | None, observer: Observer | None) -> Trajectory:
+def _simulate(
+    s: RunSetup, compiled_law: CompiledTable | None, observer: Observer | None
+) -> Trajectory:
     """The steps of `compiled.advance`, and what only Python can do at its hand-backs:
     make room for contact records (and read that step's), call the observer, evaluate
-    a law that has no affine table, and read contacts where the loop cannot."""
+    a law that has no compiled table (and the CBF filter's updates whose QP gave up
+    rows), and read contacts where the loop cannot."""
     model, data, inverse, controller = s.model, s.data, s.inverse, s.controller
     k, m = len(controller.names), len(s.queries.clearance_names)
     n = controller.geometry.joints
@@ -127,10 +133,17 @@ def _simulate(s: RunSetup, table: LawTable | None, observer: Observer | None) ->
             f"the model has {model.nq} positions, {model.nv} dofs and {model.nu} motors; "
             f"the law's arm has {n} joints, one hinge and one motor each"
         )
-    in_python = table is None
-    if table is None:  # evaluated in Python; advance is given empty tables
-        zero = np.zeros((0, DISC_COLUMNS))
-        table = LawTable(np.zeros((k, 4 * n)), np.zeros(k), zero, np.zeros(k), np.zeros(2 + 2 * n))
+    in_python = compiled_law is None
+    kind = compiled.IN_PYTHON if in_python else compiled.LYAPUNOV
+    # advance is given both tables: the one of the law it evaluates, and an empty other
+    zero = np.zeros((0, DISC_COLUMNS))
+    table = LawTable(np.zeros((k, 4 * n)), np.zeros(k), zero, np.zeros(k), np.zeros(2 + 2 * n))
+    cbf = CbfTable(np.zeros((0, 4 * n)), np.zeros(0), zero, np.zeros(0, np.int64), np.zeros(0))
+    if isinstance(compiled_law, LawTable):
+        table = compiled_law
+    elif isinstance(compiled_law, CbfTable):
+        cbf, kind = compiled_law, compiled.CBF
+    work = CbfWork.of(n, len(cbf.order), model.nv)
     paths = s.mocap_paths
     mocaps = paths.shape[0]
     rows = s.n_steps // s.stride + 2
@@ -166,7 +179,7 @@ def _simulate(s: RunSetup, table: LawTable | None, observer: Observer | None) ->
             s.noise is not None,
             observer is not None or in_python,
             compiled.STEPS_PER_CALL,
-            in_python,
+            kind,
             read_contacts,
         ),
         np.int64,
@@ -174,7 +187,7 @@ def _simulate(s: RunSetup, table: LawTable | None, observer: Observer | None) ->
     limit = np.zeros(n) if s.limit is None else s.limit
     noise = np.zeros((1, 2 * n)) if s.noise is None else s.noise
     advance: Callable[..., int] = compiled.advance
-    if not compiled.available():
+    if not capi.available():
         advance = compiled.interpreted(
             {model._address: model, inverse.model._address: inverse.model},
             {data._address: data, inverse.data._address: inverse.data},
@@ -207,6 +220,8 @@ def _simulate(s: RunSetup, table: LawTable | None, observer: Observer | None) ->
             table.c,
             table.D,
             table.beta,
+            cbf,
+            work,
             data.mocap_pos,
             paths,
             settings,
@@ -308,7 +323,7 @@ def _reads_contacts() -> bool:
     """Whether the compiled loop reads the contacts itself: where it runs compiled and
     the contact layout agrees with the bindings (`contacts.layout_agrees`), which
     should not fail on a declared MuJoCo; it says once if it does."""
-    if not compiled.available():
+    if not capi.available():
         return False
     if contacts.layout_agrees():
         return True

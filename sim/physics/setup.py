@@ -161,5 +161,6 @@ def _rehearse(
         trial = copy.copy(data)
         mujoco.mj_step(model, trial)
         inverse.torques(trial.qpos, trial.qvel, np.zeros(model.nv))
+        inverse.dynamics(trial.qpos, trial.qvel)  # mj_fullM, which the CBF filter calls
     except mujoco.FatalError as err:
         raise ModelError(f"model {scenario.model_path}: MuJoCo failed: {one_line(err)}") from None
