@@ -55,8 +55,9 @@ def test_the_laws_benchmark_times_both_laws_on_the_physics_loop_and_their_maps(
     scenario2: Scenario,
 ) -> None:
     """`bench --laws` on a short run: every variant timed, its QPs, without and with torque
-    rows, get DAQP's answers from the compiled solver to 1e-9, and both laws map the same
-    cells, every run's outcome counted."""
+    rows, get DAQP's answers from the compiled solver to 1e-9, both laws' loops are timed
+    on arms of 3 and 5 links, and both laws map the same cells, every run's outcome
+    counted."""
     from sim.bench.physics import bench_laws
 
     r = bench_laws(
@@ -87,6 +88,10 @@ def test_the_laws_benchmark_times_both_laws_on_the_physics_loop_and_their_maps(
     assert [qp.rows for qp in r.qp_solvers] == [10, 14]
     for qp in r.qp_solvers:
         assert qp.qps > 0 and qp.max_distance_to_daqp["compiled"] <= 1e-9
+    assert sorted(r.links) == [3, 5]
+    for links, loops in r.links.items():
+        assert loops.joints == links and loops.steps == 200
+        assert set(loops.us_per_step) == {"lyapunov_compiled", "cbf", "cbf_500_N_m"}
     m = r.maps
     assert m.cells > 0 and set(m.counts) == set(m.steps) == {"lyapunov", "cbf"}
     for law, counts in m.counts.items():
@@ -97,7 +102,8 @@ def test_the_laws_benchmark_prints_the_cbf_targets_of_the_loop_and_the_map(
     scenario2: Scenario, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """`bench --laws` (on a run of 0.2 s and a map of 0.05 s): a verdict line for the CBF
-    law's closed loop with no torque limit and at 500 N m, and for its physics map."""
+    law's closed loop with no torque limit and at 500 N m, on two links and on five, and
+    for its physics map."""
     from sim.bench import physics
     from sim.cli import main
 
@@ -112,6 +118,8 @@ def test_the_laws_benchmark_prints_the_cbf_targets_of_the_loop_and_the_map(
     assert [line.split(":")[0] for line in lines if line.startswith("target")] == [
         "target CBF law's closed loop over the paper's, no torque rows",
         "target CBF law's closed loop over the paper's, torque rows at 500 N m",
+        "target the same, 5 links, no torque rows",
+        "target the same, 5 links, torque rows at 500 N m",
         "target CBF law's physics map over the paper's",
     ]
     assert any(line.startswith("physics maps, 4 x 4, ") for line in lines)
@@ -160,6 +168,9 @@ def test_the_map_benchmark_prints_its_targets_and_writes_its_figures(
         ["bench", "--physics-map", "--grid", "3", "--workers", "1000"],
         ["bench", "scenario3", "--physics-map", "--grid", "3"],
         ["bench", "scenario3", "--laws"],
+        ["bench", "--sizing", "--grid", "1001"],
+        ["bench", "--sizing", "--t-final", "1e9"],
+        ["bench", "--sizing", "--workers", "1000"],
     ],
 )
 def test_a_benchmark_flag_it_does_not_use_is_one_line_and_exit_2(

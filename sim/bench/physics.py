@@ -25,6 +25,7 @@ from controller.law import ControlLaw, LawTable
 from sim.bench import qp_solvers
 from sim.bench.results import (
     DynamicBench,
+    LawLoopsBench,
     LawMapsBench,
     LawsBench,
     Machine,
@@ -306,8 +307,42 @@ def bench_laws(
         qp_solvers=[
             _bench_solvers(cbf_scenario, t_final, torque, repeats) for torque in (None, 500.0)
         ],
+        links={
+            n: bench_law_loops(load_scenario(str(path)), t_final, repeats)
+            for n, path in LINK_SCENARIOS.items()
+        },
         maps=bench_law_maps(scenario, grid, map_t_final, workers),
         machine=Machine.now(),
+    )
+
+
+def bench_law_loops(scenario: Scenario, t_final: float, repeats: int) -> LawLoopsBench:
+    """Each law's compiled closed loop on the scenario's arm, per physics step: the paper's
+    law, the CBF law, and the CBF law under motors of 500 N m (torque rows, M and b)."""
+    s = scenario.with_variant("clearance")
+    joints = s.geometry.joints
+    limited = DynamicOptions(dt=s.dt, stress=Stress(torque_limit=(500.0,) * joints))
+    options = DynamicOptions(dt=s.dt)
+    laws = {name: s.with_law(name) for name in ("lyapunov", "cbf")}
+
+    def whole(name: str, o: DynamicOptions) -> Callable[[], None]:
+        law = laws[name].control_law()
+        return lambda: _ignore(simulate_dynamic(laws[name], law, t_final, o))
+
+    runs = {
+        "lyapunov_compiled": whole("lyapunov", options),
+        "cbf": whole("cbf", options),
+        "cbf_500_N_m": whole("cbf", limited),
+    }
+    n = round(t_final / s.dt)
+    us = {name: 1e6 * seconds / n for name, seconds in _fastest(runs, repeats).items()}
+    loop = us["lyapunov_compiled"]
+    return LawLoopsBench(
+        scenario=s.name,
+        joints=joints,
+        steps=n,
+        us_per_step=us,
+        cbf_over_lyapunov={"none": us["cbf"] / loop, "500 N m": us["cbf_500_N_m"] / loop},
     )
 
 

@@ -113,6 +113,26 @@ class LawMapsBench(BenchResult):
 
 
 @dataclass(frozen=True)
+class LawLoopsBench(BenchResult):
+    """Both laws' compiled closed loops on one arm (`bench_law_loops`).
+
+    Attributes:
+        scenario: Its name.
+        joints: The arm's.
+        steps: Physics steps per run.
+        us_per_step: The paper's law, the CBF law, the CBF law at 500 N m [us per step].
+        cbf_over_lyapunov: The CBF law's loop over the paper's, by torque limit ("none",
+            "500 N m").
+    """
+
+    scenario: str
+    joints: int
+    steps: int
+    us_per_step: dict[str, float]
+    cbf_over_lyapunov: dict[str, float]
+
+
+@dataclass(frozen=True)
 class LawsBench(BenchResult):
     """The CBF law's cost per physics step against the paper's law (`bench_laws`).
 
@@ -127,6 +147,7 @@ class LawsBench(BenchResult):
         python_over_compiled: Each law evaluated by Python at each step of the loop over
             the same law inside it ("lyapunov", "cbf", "cbf 500 N m").
         qp_solvers: The solvers on the filter's QPs, without and with torque rows.
+        links: Both laws' loops on arms of more links, by number of links.
         maps: The physics maps of both laws.
         machine: Where it ran.
     """
@@ -138,6 +159,7 @@ class LawsBench(BenchResult):
     cbf_over_lyapunov: dict[str, float]
     python_over_compiled: dict[str, float]
     qp_solvers: list[SolversBench]
+    links: dict[int, LawLoopsBench]
     maps: LawMapsBench
     machine: Machine
 

@@ -57,5 +57,9 @@ TARGETS = {
     "cbf_loop_500_N_m": Target(
         "CBF law's closed loop over the paper's, torque rows at 500 N m", "at most", 2.0, "x"
     ),
+    "cbf_loop_5_links": Target("the same, 5 links, no torque rows", "at most", 2.0, "x"),
+    "cbf_loop_5_links_500_N_m": Target(
+        "the same, 5 links, torque rows at 500 N m", "at most", 2.0, "x"
+    ),
     "cbf_physics_map": Target("CBF law's physics map over the paper's", "at most", 2.0, "x"),
 }

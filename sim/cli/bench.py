@@ -51,20 +51,29 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         help="--map: states run one by one for the reference (default 200)",
     )
     p.add_argument("--seed", type=at_least(0), default=0, help="--map: of the sample")
+    what.add_argument(
+        "--sizing",
+        action="store_true",
+        help="instead: a 1000 x 1000 physics map and 10^6-start sampled maps sized from "
+        "costs measured now",
+    )
     p.add_argument(
-        "--grid", type=at_least(1), default=50, help="--physics-map, --laws: cells per axis"
+        "--grid",
+        type=at_least(1),
+        help="--physics-map, --laws: cells per axis (default 50); --sizing: of the sized "
+        "map (default 1000)",
     )
     p.add_argument(
         "--t-final",
         type=positive_float,
-        default=10.0,
-        help="--physics-map, --laws: each map run's length [s]",
+        help="--physics-map, --laws: each map run's length [s] (default 10); --sizing: "
+        "every run's (default 40)",
     )
     p.add_argument(
         "--workers",
         type=at_least(1),
         default=2,
-        help="--physics-map, --laws: the maps' processes (default 2)",
+        help="--physics-map, --laws, --sizing: the maps' processes (default 2)",
     )
 
 
@@ -81,8 +90,8 @@ def main(args: argparse.Namespace) -> int:
         check_writable(args.json)
     scenario = load_scenario(args.scenario)
     if args.avoidance is not None:
-        if not (args.map or args.physics_map):
-            raise OptionError("--avoidance: for --map and --physics-map only")
+        if not (args.map or args.physics_map or args.sizing):
+            raise OptionError("--avoidance: for --map, --physics-map and --sizing only")
         scenario = scenario.with_variant(args.avoidance)
     if (args.laws or args.physics_map) and scenario.geometry.joints != 2:
         flag = "--laws" if args.laws else "--physics-map"
@@ -91,6 +100,10 @@ def main(args: argparse.Namespace) -> int:
             f"written for two joints), {scenario.name} has {scenario.geometry.joints}; "
             "allowed: a two-link scenario (the n-link loop: bench without a flag)"
         )
+    if args.sizing:
+        return _sizing(scenario.with_variant(args.avoidance or "clearance"), args)
+    args.grid = 50 if args.grid is None else args.grid
+    args.t_final = 10.0 if args.t_final is None else args.t_final
     if args.laws:
         return _laws(scenario.with_variant("clearance"), args)
     if args.map:
@@ -199,6 +212,22 @@ def _laws(scenario: Any, args: argparse.Namespace) -> int:
     )
     print(TARGETS["cbf_loop"].verdict(r.cbf_over_lyapunov["none"]))
     print(TARGETS["cbf_loop_500_N_m"].verdict(r.cbf_over_lyapunov["500 N m"]))
+    for links, loops in r.links.items():
+        us_n = loops.us_per_step
+        print(
+            f"{links} links ({loops.scenario}), compiled loops: the paper's law "
+            f"{us_n['lyapunov_compiled']:.2f} us/step, the CBF law {us_n['cbf']:.2f}, "
+            f"{us_n['cbf_500_N_m']:.2f} at 500 N m"
+        )
+        if links == 5:  # the issue's second arm; 3 links printed for the trend
+            print(TARGETS["cbf_loop_5_links"].verdict(loops.cbf_over_lyapunov["none"]))
+            print(TARGETS["cbf_loop_5_links_500_N_m"].verdict(loops.cbf_over_lyapunov["500 N m"]))
+        else:
+            over = loops.cbf_over_lyapunov
+            print(
+                f"  the CBF law's over the paper's: {over['none']:.2f}x, "
+                f"{over['500 N m']:.2f}x at 500 N m"
+            )
     m = r.maps
     print(
         f"physics maps, {m.grid} x {m.grid}, {m.cells} cells, t = 0..{m.t_final:g} s, "
@@ -297,6 +326,50 @@ def _physics_map(scenario: Any, args: argparse.Namespace) -> int:
         f"contact reads: a lower bound): {b.wall_s:.1f} s for {b.steps} steps (the map: "
         f"{r.steps}), {b.over_local:.2f}x the local pool"
     )
+    if args.json is not None:
+        write_json(args.json, r.to_json())
+    return 0
+
+
+def _sizing(scenario: Any, args: argparse.Namespace) -> int:
+    """The maps of the next scale sized from costs measured now, printed (and written)."""
+    from sim.bench.sizing import SIZING_SAMPLE_GRID, bench_sizing
+    from sim.common import MAX_GRID, MAX_T_FINAL, require_at_most
+    from sim.outputs.files import write_json
+    from sim.studies.sweep.roa import roa_grid
+
+    grid = MAX_GRID if args.grid is None else args.grid
+    t_final = 40.0 if args.t_final is None else args.t_final
+    require_at_most("--grid", grid, MAX_GRID, "cells per axis")
+    require_at_most("--t-final", t_final, MAX_T_FINAL, "s")
+    check_workers(args.workers, None, int(roa_grid(scenario, SIZING_SAMPLE_GRID)[2].sum()))
+    r = bench_sizing(scenario, grid=grid, t_final=t_final, workers=args.workers)
+    print(
+        f"{r.scenario} ({r.avoidance}), t = 0..{r.t_final:g} s, measured on {r.workers} "
+        f"workers ({r.machine.cpus} CPUs, load {r.machine.load_1min}): physics maps "
+        f"{r.sample_grid} x {r.sample_grid} ({r.sample_cells} cells)"
+    )
+    for law in r.steps_per_cell:
+        print(
+            f"  {law:9} {r.steps_per_cell[law]:9.0f} steps a cell, "
+            f"{r.core_us_per_step[law]:6.2f} us a step of one core"
+        )
+    print(
+        f"  Dask LocalCluster over the local pool: {r.dask_over_local:.2f}x; kinematic "
+        f"batch of {r.kinematic_starts} sampled starts on {r.kinematic_threads} threads: "
+        f"{r.kinematic_core_ms_per_start:.3f} ms a start of one core"
+    )
+    print(
+        f"sized: the {r.grid} x {r.grid} grid has {r.grid_inside} cells inside D(V); "
+        f"sampled maps of {r.sampled_starts} starts"
+    )
+    for m in r.sizes:
+        starts = f"{m.layout} {m.starts}"
+        steps = "" if m.steps is None else f"{m.steps:.3g} steps, "
+        print(
+            f"  {m.map:9} {m.law:9} {starts:16} {steps}{m.core_hours:.3g} core-hours: "
+            f"{m.cores_for_one_hour} Dask workers for one hour"
+        )
     if args.json is not None:
         write_json(args.json, r.to_json())
     return 0
