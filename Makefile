@@ -50,6 +50,7 @@ bench: $(STAMP)
 	$(PY) -m sim bench --map --json renders/scenario2-paper-lyapunov-bench-map.json
 	$(PY) -m sim bench --physics-map --avoidance clearance --grid 50 \
 		--json renders/scenario2-clearance-lyapunov-bench-physics-map.json
+	$(PY) -m sim bench --sizing --json renders/bench-sizing.json
 
 # Physics maps: every cell of a 50 x 50 map of Scenario 2 as a 40 s MuJoCo run, both
 # variants and the trapped example (about 3 minutes on 2 cores), Scenario 3's and the

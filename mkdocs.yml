@@ -32,6 +32,7 @@ nav:
   - Obstacles: obstacles.md
   - Videos and the viewer: videos.md
   - Performance: performance.md
+  - Sizing the next scale: sizing.md
   - Write your own law: write-your-own-law.md
   - Development: development.md
   - API reference: api.md
