@@ -65,6 +65,7 @@ COMPILED = {
         "affine_barriers_one",
         "barrier_terms_one",
         "cbf_rows_one",
+        "cbf_watch_one",
         "cbf_one",
     ),
     # The batch integrator's; the `inlined` ones are compiled inside their callers.
@@ -73,6 +74,7 @@ COMPILED = {
     "sim/integrate/imex.py": ("step_work",),
     "sim/integrate/judge.py": ("judge_one", "judge_rows"),
     "sim/integrate/runs.py": ("_begin", "_hold", "run"),
+    "sim/physics/capi.py": ("full_inertia",),
     "sim/physics/compiled.py": ("advance", "replay"),
     "sim/physics/contacts.py": ("record_contacts",),
     "sim/bench/physics.py": ("_law_each",),
@@ -111,10 +113,10 @@ def pytest_configure(config: pytest.Config) -> None:
         # The lock belongs to the open file, which the warm-up's processes share: it is
         # released when the last of them ends, however it ends.
         fcntl.flock(handle, fcntl.LOCK_EX)
-        for part in ("physics", "law"):
+        for parts in (("integrator",), ("loop", "law")):  # about as long as each other
             _warm_up.append(
                 subprocess.Popen(
-                    [sys.executable, str(ROOT / "tests" / "warm_numba.py"), part],
+                    [sys.executable, str(ROOT / "tests" / "warm_numba.py"), *parts],
                     cwd=ROOT,
                     pass_fds=(handle,),
                     stdout=subprocess.DEVNULL,

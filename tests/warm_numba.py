@@ -1,13 +1,14 @@
 """Fill numba's on-disk cache with what the suite compiles: `python tests/warm_numba.py
-PART`, PART one of `PARTS`.
+PART...`, each PART one of `PARTS`, run in order.
 
 On a fresh clone every process of a session (each pytest-xdist worker, each command or
 worker process a test starts before the cache holds a function) would compile the same
-functions again, a dozen seconds each. The conftest starts one process per part when the
-session starts, the two side by side, and the tests run once they have ended: each
-function is then compiled once, by one process, and loaded by all the others. The
-parts split the functions between them, so that no two processes compile and save the
-same function at once.
+functions again, a dozen seconds each. The conftest starts two processes when the
+session starts, side by side, and the tests run once they have ended: the batch
+integrator's part, the longest, and the others in turn. Each function is then compiled
+by one of them, and loaded by all the others, but for the one-state kernels of the
+laws, which the integrator and the loop both compile inside them: numba writes each
+cache file whole (a new file, renamed), so the two only repeat that work.
 
 A warm cache is only read. A call that fails here is not reported: it fails again in the
 test that makes it, with its traceback there.
@@ -20,19 +21,11 @@ import sys
 import numpy as np
 
 
-def physics() -> None:
-    """The compiled physics loop (with the law's one-state kernels inside it) and the
-    benchmark's two kernels, each on a step or a state; and the compiled batch
-    integrator, which has the same kernels inside it, with its judge and its right-hand
-    side called from a test (one compiled version for every arm and every law, a user's
-    avoidance functions too)."""
+def loop() -> None:
+    """The compiled physics loop, with the laws' one-state kernels inside it (the paper's
+    and the CBF filter's), and the benchmark's two kernels, each on a step or a state."""
     from sim import load_scenario, run
     from sim.bench.physics import _law_each
-    from sim.integrate.batch import integrate_batch, states_at_rest
-    from sim.integrate.closed_loop import closed_loop, law_of, scratch
-    from sim.integrate.judge import judge
-    from sim.integrate.options import BatchOptions
-    from sim.integrate.tape import new_tape
     from sim.physics import compiled
     from sim.physics.loop import DynamicOptions, prepare
 
@@ -47,6 +40,22 @@ def physics() -> None:
     states = np.array([[1.0, 1.0, 0.0, 0.0]])
     lengths = np.array(controller.geometry.lengths)
     _law_each(states, table.gains, table.A, table.c, table.D, table.beta, lengths)
+
+
+def integrator() -> None:
+    """The compiled batch integrator, which has the paper's one-state kernels inside it,
+    with its judge and its right-hand side called from a test (one compiled version for
+    every arm and every law, a user's avoidance functions too): the longest to compile,
+    so a process of its own."""
+    from sim import load_scenario
+    from sim.integrate.batch import integrate_batch, states_at_rest
+    from sim.integrate.closed_loop import closed_loop, law_of, scratch
+    from sim.integrate.judge import judge
+    from sim.integrate.options import BatchOptions
+    from sim.integrate.tape import new_tape
+
+    scenario = load_scenario("scenario2").with_variant("clearance")
+    controller = scenario.controller()
     x = states_at_rest(scenario.geometry, np.array([scenario.theta0]))
     integrate_batch(controller, x, BatchOptions(t_final=0.1))
     judge(controller, x, controller.evaluate(x[:, 0:2], x[:, 2:4], x[:, 4:6]).G, BatchOptions())
@@ -92,7 +101,8 @@ def law() -> None:
     qp_solvers.cbf_each(cbf.table, states, np.zeros(1), np.eye(2)[None], w[:1], torque.limit)
 
 
-PARTS = {"physics": physics, "law": law}
+PARTS = {"loop": loop, "integrator": integrator, "law": law}
 
 if __name__ == "__main__":
-    PARTS[sys.argv[1]]()
+    for name in sys.argv[1:]:
+        PARTS[name]()
