@@ -91,6 +91,25 @@ def test_a_run_that_leaves_the_domain_stops_and_says_which_W(scenario2: Scenario
     assert np.max(tr.p[:, 1]) < 5.0 + 1e-9
 
 
+def test_a_run_past_its_step_budget_fails_with_its_samples_until_then(
+    scenario2: Scenario,
+) -> None:
+    """LSODA held to 500 steps (Scenario 2 takes 2,670 to 40 s): the run stops as the
+    solver's failure, says the budget, and keeps its samples up to the failure; a batch
+    of such runs counts them failed."""
+    from sim.integrate.each import integrate_each
+    from sim.integrate.options import BatchOptions
+    from sim.integrate.outcomes import FAILED
+
+    x0 = scenario2.initial_state(fk_start=False)
+    tr = simulate_kinematic(scenario2.controller(), x0, 40.0, max_steps=500)
+    assert tr.stop is not None and tr.stop.kind == "solver"
+    assert str(tr.stop).endswith(": it took 500 steps, its budget")
+    assert 0 < tr.t[-1] <= tr.stop.time < 40.0 and len(tr.t) > 1
+    batch = integrate_each(scenario2.controller(), x0[None], BatchOptions(max_steps=500))
+    assert batch.outcome.tolist() == [FAILED]
+
+
 def test_a_redundant_arm_at_its_target_is_judged_reached() -> None:
     """Three links from rest at (26.25, 105, -90) deg reach scenario3's target to 1e-6 m
     by 40 s. V is flat along the arm's self-motions there, so H is only semi-definite and

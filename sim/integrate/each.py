@@ -7,7 +7,8 @@ the project's tight tolerances is the reference the batched integrator is measur
 against, for the paper's law. Each run is sampled on the batch's output grid and ends in
 one of the kinematic outcomes (`sim.outcome`):
 
-- crossed: the run stopped where a W_i reached 0; failed: the solver failed;
+- crossed: the run stopped where a W_i reached 0; failed: the solver failed (its
+  steps past the options' `max_steps` included);
 - otherwise at t_final, for the paper's law by the batch's own judge
   (`sim.integrate.judge`: at rest by a minimum of its potential); for any other law,
   which has no potential to judge by, reached within reach_tolerance of the target (as
@@ -52,8 +53,8 @@ def integrate_each(
     Args:
         law: The control law.
         x0: Initial states (r, 2 + 2 n): (p, q, w) (`sim.integrate.kinematic`).
-        options: t_final, output step and thresholds, and LSODA's rtol and atol unless
-            `tolerances` are given.
+        options: t_final, output step and thresholds, LSODA's step budget (`max_steps`),
+            and its rtol and atol unless `tolerances` are given.
         progress: Called with 1 after each run.
         tolerances: LSODA's (rtol, atol) instead of the options' (the reference runs at
             `sim.integrate.kinematic`'s tight RTOL, ATOL).
@@ -70,7 +71,9 @@ def integrate_each(
     rtol, atol = tolerances or (options.rtol, options.atol)
     st.started[:] = True
     for i, x in enumerate(x0):
-        tr = simulate_kinematic(law, x, options.t_final, options.output_step, rtol, atol)
+        tr = simulate_kinematic(
+            law, x, options.t_final, options.output_step, rtol, atol, options.max_steps
+        )
         xs = np.concatenate((tr.p, tr.q, tr.w), axis=1)
         st.x[i], st.t[i] = xs[-1], float(tr.t[-1]) if tr.stop is None else tr.stop.time
         st.min_W[i] = tr.W.min(axis=0)

@@ -9,8 +9,10 @@ and so on for two links), q' = w, w' = u.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import LSODA, solve_ivp
 
 from controller import ArmGeometry, end_effector_jacobian, forward_kinematics
 from controller.law import ControlLaw
@@ -27,6 +29,25 @@ METHOD = "LSODA"
 DOMAIN_EDGE = 1e-9
 RTOL = 1e-10
 ATOL = 1e-12
+# LSODA steps of one run before it counts as failed: a law that drives the state so fast
+# that the steps shrink without end would otherwise run for hours. The examples' 40 s
+# runs take 760 to 3,600 steps (every law); the batched integrator's budget is the same.
+MAX_STEPS = 200_000
+
+
+class BudgetedLSODA(LSODA):
+    """LSODA that fails its step once it has taken `max_steps` (SciPy's door for a user's
+    `OdeSolver`: `solve_ivp` reports the failure, with the samples until then)."""
+
+    def __init__(self, *args: Any, max_steps: int = MAX_STEPS, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.max_steps, self.steps = max_steps, 0
+
+    def _step_impl(self) -> tuple[bool, str | None]:
+        if self.steps >= self.max_steps:
+            return False, f"it took {self.max_steps} steps, its budget"
+        self.steps += 1
+        return super()._step_impl()
 
 
 def state_width(joints: int) -> int:
@@ -56,8 +77,10 @@ def simulate_kinematic(
     output_step: float = OUTPUT_STEP,
     rtol: float = RTOL,
     atol: float = ATOL,
+    max_steps: int = MAX_STEPS,
 ) -> Trajectory:
-    """Integrate the kinematic closed loop from x0, stopping if any W_i reaches 0.
+    """Integrate the kinematic closed loop from x0, stopping if any W_i reaches 0, or as
+    failed after `max_steps` steps.
 
     Args:
         controller: The control law.
@@ -66,6 +89,7 @@ def simulate_kinematic(
         output_step: Sampling step of the returned trajectory [s].
         rtol: LSODA's relative tolerance (the project's runs use RTOL).
         atol: LSODA's absolute tolerance.
+        max_steps: LSODA's steps before the run counts as failed (`BudgetedLSODA`).
 
     Returns:
         The trajectory; `stop` says which W_i reached 0 and when, or why the solver
@@ -93,11 +117,12 @@ def simulate_kinematic(
         rhs,
         (0.0, t_eval[-1]),
         x0,
-        method=METHOD,
+        method=BudgetedLSODA,
         t_eval=t_eval,
         events=leaves_domain,
         rtol=rtol,
         atol=atol,
+        max_steps=max_steps,
     )
     stop = None
     if solution.status == -1:

@@ -38,7 +38,8 @@ class BatchOptions:
             points each call of their NumPy code evaluates.
         h_max: Largest step [s].
         h_min: A step below this is a failure [s].
-        max_steps: Most accepted and rejected steps of one trajectory.
+        max_steps: Most accepted and rejected steps of one trajectory (of a law run one
+            start at a time, its LSODA steps: `sim.integrate.each`).
 
     Raises:
         OptionError: A field outside what is allowed.
