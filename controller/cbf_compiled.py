@@ -36,10 +36,10 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.avoidance import AffineAvoidance, AvoidanceFunction, affine_arrays
+from controller.avoidance import AvoidanceFunction, affine_arrays
 from controller.cbf_discs import disc_barriers_one
 from controller.compiled import affine_one, angles_one, feature_count, jacobian_one
-from controller.obstacles import DiscAvoidance, disc_table
+from controller.obstacles import CompiledFamilies, disc_table
 from controller.params import (
     ArmGeometry,
     ParameterError,
@@ -130,40 +130,34 @@ def cbf_table(
             another arm; the gains are not one per joint.
     """
     n = geometry.joints
-    affine: list[AffineAvoidance] = []
-    discs: list[DiscAvoidance] = []
-    grouped: tuple[list[int], list[int]] = ([], [])
-    for i, f in enumerate(barriers):
-        if type(f) is AffineAvoidance:
-            if f.joints != n:
-                raise ParameterError(
-                    f"barrier {f.name} is of an arm of {f.joints} joints, the arm has {n}"
-                )
-            affine.append(f)
-            grouped[0].append(i)
-        elif type(f) is DiscAvoidance:
-            if f.lengths != geometry.lengths:  # its rows use the filter's lengths
-                raise ParameterError(
-                    f"barrier {f.name} is of an arm of links {f.lengths} m, the arm's "
-                    f"are {geometry.lengths} m"
-                )
-            discs.append(f)
-            grouped[1].append(i)
-        else:
+    families = CompiledFamilies.of(barriers)
+    if families.others:
+        f = families.others[0]
+        raise ParameterError(
+            f"the CBF law needs affine or disc avoidance functions (AffineAvoidance, "
+            f"DiscAvoidance); '{f.name}' is a {type(f).__name__}"
+        )
+    for f in families.affine:
+        if f.joints != n:
             raise ParameterError(
-                f"the CBF law needs affine or disc avoidance functions (AffineAvoidance, "
-                f"DiscAvoidance); '{f.name}' is a {type(f).__name__}"
+                f"barrier {f.name} is of an arm of {f.joints} joints, the arm has {n}"
+            )
+    for d in families.discs:
+        if d.lengths != geometry.lengths:  # its rows use the filter's lengths
+            raise ParameterError(
+                f"barrier {d.name} is of an arm of links {d.lengths} m, the arm's "
+                f"are {geometry.lengths} m"
             )
     if len(gains.kp) != n:
         raise ParameterError(
             f"CBF gains kp, kd need one value per joint ({n}), got {len(gains.kp)}"
         )
-    A, offset = affine_arrays(affine)
+    A, offset = affine_arrays(list(families.affine))
     return CbfTable(
         A.reshape(-1, feature_count(n)),
         offset,
-        disc_table(discs),
-        np.argsort(np.array([*grouped[0], *grouped[1]], np.int64)).astype(np.int64),
+        disc_table(families.discs),
+        families.order,
         np.array(
             (target.x, target.y, *gains.kp, *gains.kd, *geometry.lengths, gains.k0, gains.k1),
             np.float64,

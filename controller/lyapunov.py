@@ -41,7 +41,7 @@ from controller.compiled import (
 )
 from controller.kinematics import rows
 from controller.law import Command, ControlOutput, LawTable
-from controller.obstacles import DiscAvoidance, disc_table
+from controller.obstacles import CompiledFamilies, DiscAvoidance, disc_table
 from controller.params import ArmGeometry, Gains, ParameterError, Target, require_positive
 from controller.types import Array
 
@@ -136,15 +136,12 @@ class LyapunovController:
         return self._table
 
     def _compiled_table(self) -> LawTable | None:
-        functions = [t.function for t in self.terms]
-        # A subclass may override `evaluate`: only the classes themselves are their tables.
-        affine = [f for f in functions if type(f) is AffineAvoidance]
-        discs = [f for f in functions if type(f) is DiscAvoidance]
-        if functions != [*affine, *discs]:
+        families = CompiledFamilies.of([t.function for t in self.terms])
+        if not families.in_row_order:
             return None
-        A, c = affine_arrays(affine)
+        A, c = affine_arrays(list(families.affine))
         A = A.reshape(-1, feature_count(self.geometry.joints))
-        D = disc_table(discs) if discs else np.zeros((0, DISC_COLUMNS))
+        D = disc_table(families.discs) if families.discs else np.zeros((0, DISC_COLUMNS))
         return LawTable(A, c, D, self._beta, self._gains)
 
     def avoidance(self, p: Array, q: Array, t: float | Array = 0.0) -> AvoidanceValue:

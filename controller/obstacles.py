@@ -19,10 +19,17 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
+from numpy.typing import NDArray
 
-from controller.avoidance import AvoidanceFunction, AvoidanceValue, GroupEvaluator
+from controller.avoidance import (
+    AffineAvoidance,
+    AvoidanceFunction,
+    AvoidanceValue,
+    GroupEvaluator,
+)
 from controller.compiled import DISC_COLUMNS, disc_rows
 from controller.kinematics import rows
 from controller.params import ArmGeometry, ParameterError, require_finite, require_positive
@@ -142,6 +149,46 @@ def disc_table(functions: Sequence[DiscAvoidance]) -> Array:
     if len({f.lengths for f in functions}) > 1:
         raise ParameterError("disc functions of different arms cannot be evaluated together")
     return np.array([f.row for f in functions], np.float64).reshape(-1, DISC_COLUMNS)
+
+
+@dataclass(frozen=True)
+class CompiledFamilies:
+    """Avoidance functions sorted into the two families compiled code evaluates.
+
+    Only the classes themselves count: a subclass may change `evaluate`, and the compiled
+    rows would no longer be its values.
+
+    Attributes:
+        affine: The `AffineAvoidance` functions, in order.
+        discs: The `DiscAvoidance` functions, in order.
+        order: Where each function's row is among the affine ones then the discs (k,):
+            function i is row order[i].
+        others: The functions of neither class, in order (none compiled).
+    """
+
+    affine: tuple[AffineAvoidance, ...]
+    discs: tuple[DiscAvoidance, ...]
+    order: NDArray[np.int64]
+    others: tuple[AvoidanceFunction, ...]
+
+    @classmethod
+    def of(cls, functions: Sequence[AvoidanceFunction]) -> CompiledFamilies:
+        """The families of `functions`."""
+        affine = [i for i, f in enumerate(functions) if type(f) is AffineAvoidance]
+        discs = [i for i, f in enumerate(functions) if type(f) is DiscAvoidance]
+        others = [f for f in functions if type(f) not in (AffineAvoidance, DiscAvoidance)]
+        rows = np.array([*affine, *discs], np.int64)
+        return cls(
+            tuple(cast(AffineAvoidance, functions[i]) for i in affine),
+            tuple(cast(DiscAvoidance, functions[i]) for i in discs),
+            np.argsort(rows).astype(np.int64),
+            tuple(others),
+        )
+
+    @property
+    def in_row_order(self) -> bool:
+        """Whether every function is compiled, the affine ones first."""
+        return not self.others and bool(np.all(self.order == np.arange(len(self.order))))
 
 
 def disc_values(
