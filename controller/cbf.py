@@ -255,7 +255,7 @@ class CbfFilter:
         """V (the nominal energy, as `evaluate`) and the h_i at one state and time t (the
         compiled rows' h: what `avoidance_values` gives, computed by the same functions;
         `cbf_watch_one`, which the compiled loop calls too), u and G NaN: no QP, since
-        the loop takes u from `command`."""
+        a loop that evaluates the law in Python takes u from `command`."""
         n, k = self.geometry.joints, len(self.barriers)
         h, a, ht, c = np.empty(k), np.empty((k, n)), np.empty(k), np.empty(k)
         trig, J = np.empty((n, 2)), np.empty((2, n))

@@ -161,8 +161,9 @@ class CompiledFamilies:
     Attributes:
         affine: The `AffineAvoidance` functions, in order.
         discs: The `DiscAvoidance` functions, in order.
-        order: Where each function's row is among the affine ones then the discs (k,):
-            function i is row order[i].
+        order: Where each compiled function's row is among the affine ones then the
+            discs: the i-th of them in the given order is row order[i] (with no
+            `others`, function i is row order[i]).
         others: The functions of neither class, in order (none compiled).
     """
 

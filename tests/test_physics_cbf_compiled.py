@@ -9,7 +9,10 @@ import pytest
 from test_physics_compiled import count_calls
 
 import sim.physics.loop as loop
+from controller.cbf import CbfFilter
+from controller.law import Command, TorqueBounds
 from sim import Scenario, load_scenario
+from sim.common import Array, Integrator
 from sim.physics import capi, compiled
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
@@ -28,43 +31,53 @@ def assert_same_run(fast: Trajectory, slow: Trajectory) -> None:
 
 
 def both_ways(
-    s: Scenario, t_final: float, stress: Stress, monkeypatch: pytest.MonkeyPatch
+    s: Scenario,
+    t_final: float,
+    stress: Stress,
+    monkeypatch: pytest.MonkeyPatch,
+    integrator: Integrator = "euler",
 ) -> tuple[Trajectory, Trajectory, dict[int, int]]:
     """The filter's run compiled (and how often the loop handed back, by code), then
     with the filter evaluated in Python at each step."""
     law = s.control_law()
+    options = DynamicOptions(stress=stress, integrator=integrator)
     codes = count_calls(monkeypatch)
-    fast = simulate_dynamic(s, law, t_final, DynamicOptions(stress=stress))
+    fast = simulate_dynamic(s, law, t_final, options)
     handed = dict(codes)
     with monkeypatch.context() as m:
         m.setattr(loop, "COMPILED", False)
-        slow = simulate_dynamic(s, law, t_final, DynamicOptions(stress=stress))
+        slow = simulate_dynamic(s, law, t_final, options)
     return fast, slow, handed
 
 
 @pytest.mark.parametrize(
-    ("variant", "stress"),
+    ("variant", "stress", "integrator"),
     [
-        ("clearance", Stress()),
-        ("clearance", Stress(torque_limit=(500.0, 500.0))),
-        ("paper", Stress(torque_limit=(500.0, 500.0))),
+        ("clearance", Stress(), "euler"),
+        ("clearance", Stress(torque_limit=(500.0, 500.0)), "euler"),
+        ("paper", Stress(torque_limit=(500.0, 500.0)), "euler"),
         (
             "clearance",
             Stress(torque_limit=(300.0, 300.0), noise=(1e-4, 1e-3), seed=3, control_every=2),
+            "euler",
         ),
+        ("clearance", Stress(noise=(1e-4, 1e-3), seed=5), "rk4"),
     ],
-    ids=["ideal", "500-N-m", "paper-in-contact", "noise-held-limited"],
+    ids=["ideal", "500-N-m", "paper-in-contact", "noise-held-limited", "rk4-noise"],
 )
 def test_the_compiled_filter_runs_the_filter_in_python_to_the_bit(
-    scenario2: Scenario, variant: str, stress: Stress, monkeypatch: pytest.MonkeyPatch
+    scenario2: Scenario,
+    variant: str,
+    stress: Stress,
+    integrator: Integrator,
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     """1 s of Scenario 2, ideal, under a limit (M and b from mj_inverse and mj_fullM in
-    the loop), in the paper variant's contacts, and with noise and held control: every
-    number equal, and no control update handed to Python (its QP solved with every row).
-    """
-    fast, slow, handed = both_ways(
-        scenario2.with_variant(variant).with_law("cbf"), 1.0, stress, monkeypatch
-    )
+    the loop), in the paper variant's contacts, with noise and held control, and with
+    noise on RK4: every number equal, and no control update handed to Python (its QP
+    solved with every row)."""
+    s = scenario2.with_variant(variant).with_law("cbf")
+    fast, slow, handed = both_ways(s, 1.0, stress, monkeypatch, integrator)
     assert_same_run(fast, slow)
     assert compiled.COMMAND not in handed and fast.stop is None
     assert bool(fast.contacts) == (variant == "paper")
@@ -91,9 +104,9 @@ def test_the_compiled_filter_sees_moving_discs_where_they_are(
     """The open space of a fixed, a drifting and an orbiting disc, 1 s under a limit: the
     disc rows' time terms at each step's time, to the bit."""
     s = load_scenario("models/examples/open-space-discs.toml").with_law("cbf")
-    fast, slow, _ = both_ways(s, 1.0, Stress(torque_limit=(500.0, 500.0)), monkeypatch)
+    fast, slow, handed = both_ways(s, 1.0, Stress(torque_limit=(500.0, 500.0)), monkeypatch)
     assert_same_run(fast, slow)
-    assert len(fast.mocap_names) == 2
+    assert len(fast.mocap_names) == 2 and compiled.COMMAND not in handed
 
 
 def test_the_filter_stops_at_the_step_it_crosses_as_in_python(
@@ -102,9 +115,51 @@ def test_the_filter_stops_at_the_step_it_crosses_as_in_python(
     """A controller model 20 % heavier than the arm: the filter's u is not what the arm
     does, and it crosses the right wall's barrier; the same step and the same line."""
     s = scenario2.with_variant("clearance").with_law("cbf")
-    fast, slow, _ = both_ways(s, 1.0, Stress(mass_scale=1.2), monkeypatch)
+    fast, slow, handed = both_ways(s, 1.0, Stress(mass_scale=1.2), monkeypatch)
     assert_same_run(fast, slow)
     assert fast.stop is not None and "ee_right_wall" in str(fast.stop)
+    assert handed[compiled.STOP] == 1 and compiled.COMMAND not in handed
+
+
+def test_an_observer_sees_every_step_of_the_compiled_filter(
+    scenario2: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A renderer's observer: the loop hands back at every step, the filter still
+    evaluated inside it (no COMMAND), and the run is the one without the observer."""
+    s = scenario2.with_variant("clearance").with_law("cbf")
+    law = s.control_law()
+    seen: list[float] = []
+    codes = count_calls(monkeypatch)
+    watched = simulate_dynamic(
+        s, law, 0.2, DynamicOptions(), observer=lambda m, d, contacts: seen.append(d.time)
+    )
+    assert len(seen) == 201 and compiled.COMMAND not in codes
+    assert_same_run(watched, simulate_dynamic(s, law, 0.2, DynamicOptions()))
+
+
+def test_a_subclass_of_the_filter_runs_on_the_loops_python_path(
+    scenario2: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A subclass may change `solve`: it has no compiled table, so the loop hands each
+    update to Python, which calls the subclass's own `command`."""
+    s = scenario2.with_variant("clearance").with_law("cbf")
+    law = s.control_law()
+    assert isinstance(law, CbfFilter)
+
+    class Counted(CbfFilter):
+        calls = 0
+
+        def command(
+            self, p: Array, q: Array, w: Array, torque: TorqueBounds | None, t: float = 0.0
+        ) -> Command:
+            Counted.calls += 1
+            return super().command(p, q, w, torque, t)
+
+    own = Counted(law.geometry, law.target, law.gains, law.barriers)
+    assert own.compiled_table() is None and law.compiled_table() is not None
+    codes = count_calls(monkeypatch)
+    tr = simulate_dynamic(s, own, 0.05, DynamicOptions())
+    assert Counted.calls == codes[compiled.COMMAND] == 51 and tr.stop is None
 
 
 def test_on_another_mujoco_the_interpreted_loop_runs_the_same_filter(

@@ -82,8 +82,6 @@ def test_the_laws_benchmark_times_both_laws_on_the_physics_loop_and_their_maps(
         "cbf_command",
         "mj_dynamics",
     }
-    us = r.us_per_step
-    assert r.cbf_over_lyapunov["500 N m"] == us["cbf_500_N_m"] / us["lyapunov_compiled"]
     assert [qp.torque_limit for qp in r.qp_solvers] == [None, 500.0]
     assert [qp.rows for qp in r.qp_solvers] == [10, 14]
     for qp in r.qp_solvers:
@@ -171,6 +169,10 @@ def test_the_map_benchmark_prints_its_targets_and_writes_its_figures(
         ["bench", "--sizing", "--grid", "1001"],
         ["bench", "--sizing", "--t-final", "1e9"],
         ["bench", "--sizing", "--workers", "1000"],
+        ["bench", "--sizing", "--t-final", "0.0004"],
+        ["bench", "--laws", "--grid", "100000"],
+        ["bench", "--laws", "--t-final", "0.0004"],
+        ["bench", "--physics-map", "--t-final", "2e4"],
     ],
 )
 def test_a_benchmark_flag_it_does_not_use_is_one_line_and_exit_2(

@@ -329,6 +329,13 @@ def bench_law_loops(scenario: Scenario, t_final: float, repeats: int) -> LawLoop
         law = laws[name].control_law()
         return lambda: _ignore(simulate_dynamic(laws[name], law, t_final, o))
 
+    for name, o in (("lyapunov", options), ("cbf", options), ("cbf", limited)):
+        ran = simulate_dynamic(laws[name], laws[name].control_law(), t_final, o)
+        if ran.stop is not None:  # every figure is per step of n
+            raise OptionError(
+                f"bench --laws times runs that go to t = {t_final:g} s; the {name} law's "
+                f"run of {s.name} stops before: {ran.stop}"
+            )
     runs = {
         "lyapunov_compiled": whole("lyapunov", options),
         "cbf": whole("cbf", options),

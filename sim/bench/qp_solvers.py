@@ -63,7 +63,8 @@ class FilterQp:
 class DaqpFilter(CbfFilter):
     """The CBF law as it was before its QP was compiled: the same QP (`CbfFilter.qp_rows`)
     solved by DAQP through Python (`controller.qp.solve_daqp`), under the same rule for
-    an infeasible QP (`controller.cbf`); the reference of the benchmark and the tests."""
+    an infeasible QP (`controller.cbf`); the tests' reference for whole runs (its
+    `compiled_table` is None, as a subclass's: it runs on the loop's Python path)."""
 
     def solve(
         self, p: Array, q: Array, w: Array, torque: TorqueBounds | None = None, t: float = 0.0

@@ -177,6 +177,7 @@ def _laws(scenario: Any, args: argparse.Namespace) -> int:
             f"bench --laws compares QP solvers and needs {', '.join(missing)}; allowed: "
             "with the development dependencies installed (pip install -e '.[dev]')"
         )
+    _check_map(scenario, args.grid, args.t_final)
     check_workers(args.workers, None, int(roa_grid(scenario, args.grid)[2].sum()))
     r = bench_laws(scenario, grid=args.grid, map_t_final=args.t_final, workers=args.workers)
     us = r.us_per_step
@@ -307,6 +308,7 @@ def _physics_map(scenario: Any, args: argparse.Namespace) -> int:
     from sim.outputs.files import write_json
     from sim.studies.sweep.roa import roa_grid
 
+    _check_map(scenario, args.grid, args.t_final)
     check_workers(args.workers, None, int(roa_grid(scenario, args.grid)[2].sum()))
     r = bench_physics(scenario, args.grid, args.t_final, args.workers)
     wall = r.wall_s
@@ -334,14 +336,13 @@ def _physics_map(scenario: Any, args: argparse.Namespace) -> int:
 def _sizing(scenario: Any, args: argparse.Namespace) -> int:
     """The maps of the next scale sized from costs measured now, printed (and written)."""
     from sim.bench.sizing import SIZING_SAMPLE_GRID, bench_sizing
-    from sim.common import MAX_GRID, MAX_T_FINAL, require_at_most
+    from sim.common import MAX_GRID
     from sim.outputs.files import write_json
     from sim.studies.sweep.roa import roa_grid
 
     grid = MAX_GRID if args.grid is None else args.grid
     t_final = 40.0 if args.t_final is None else args.t_final
-    require_at_most("--grid", grid, MAX_GRID, "cells per axis")
-    require_at_most("--t-final", t_final, MAX_T_FINAL, "s")
+    _check_map(scenario, grid, t_final)
     check_workers(args.workers, None, int(roa_grid(scenario, SIZING_SAMPLE_GRID)[2].sum()))
     r = bench_sizing(scenario, grid=grid, t_final=t_final, workers=args.workers)
     print(
@@ -373,6 +374,24 @@ def _sizing(scenario: Any, args: argparse.Namespace) -> int:
     if args.json is not None:
         write_json(args.json, r.to_json())
     return 0
+
+
+def _check_map(scenario: Any, grid: int, t_final: float) -> None:
+    """A map's --grid and --t-final: at most MAX_GRID cells per axis, and runs of at
+    least one physics step and at most MAX_T_FINAL.
+
+    Raises:
+        OptionError: Either outside that.
+    """
+    from sim.common import MAX_GRID, MAX_T_FINAL, require_at_most
+
+    require_at_most("--grid", grid, MAX_GRID, "cells per axis")
+    require_at_most("--t-final", t_final, MAX_T_FINAL, "s")
+    if t_final < scenario.dt:
+        raise OptionError(
+            f"--t-final {t_final:g}: shorter than one physics step; allowed: at least "
+            f"dt = {scenario.dt:g} s"
+        )
 
 
 def _print_dynamic(result: DynamicBench) -> None:

@@ -17,6 +17,7 @@ from scipy.integrate import LSODA, solve_ivp
 from controller import ArmGeometry, end_effector_jacobian, forward_kinematics
 from controller.law import ControlLaw
 from sim.common import MAX_SAMPLES, OUTPUT_STEP, Array, require_at_most
+from sim.integrate.options import MAX_STEPS_PER_RUN
 from sim.stop import Stop
 from sim.trajectory import Trajectory
 
@@ -29,17 +30,13 @@ METHOD = "LSODA"
 DOMAIN_EDGE = 1e-9
 RTOL = 1e-10
 ATOL = 1e-12
-# LSODA steps of one run before it counts as failed: a law that drives the state so fast
-# that the steps shrink without end would otherwise run for hours. The examples' 40 s
-# runs take 760 to 3,600 steps (every law); the batched integrator's budget is the same.
-MAX_STEPS = 200_000
 
 
 class BudgetedLSODA(LSODA):
     """LSODA that fails its step once it has taken `max_steps` (SciPy's door for a user's
     `OdeSolver`: `solve_ivp` reports the failure, with the samples until then)."""
 
-    def __init__(self, *args: Any, max_steps: int = MAX_STEPS, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, max_steps: int = MAX_STEPS_PER_RUN, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.max_steps, self.steps = max_steps, 0
 
@@ -77,7 +74,7 @@ def simulate_kinematic(
     output_step: float = OUTPUT_STEP,
     rtol: float = RTOL,
     atol: float = ATOL,
-    max_steps: int = MAX_STEPS,
+    max_steps: int = MAX_STEPS_PER_RUN,
 ) -> Trajectory:
     """Integrate the kinematic closed loop from x0, stopping if any W_i reaches 0, or as
     failed after `max_steps` steps.

@@ -16,6 +16,12 @@ from sim.common import REACH_TOLERANCE, Array, require_positive, require_whole
 from sim.errors import OptionError
 from sim.integrate.tableau import METHODS
 
+# Steps one trajectory may take before it counts as failed, accepted and rejected (the
+# batched integrator's) or LSODA's (`sim.integrate.kinematic`): a law that drives the
+# state so fast that the steps shrink without end would otherwise run for hours. The
+# examples' 40 s runs take 760 to 3,600 LSODA steps, every law.
+MAX_STEPS_PER_RUN = 200_000
+
 
 @dataclass(frozen=True)
 class BatchOptions:
@@ -58,7 +64,7 @@ class BatchOptions:
     batch_size: int = 2048
     h_max: float = 1.0
     h_min: float = 1e-12
-    max_steps: int = 200_000
+    max_steps: int = MAX_STEPS_PER_RUN
 
     def __post_init__(self) -> None:
         positive = ("t_final", "rtol", "atol", "output_step", "reach_tolerance")

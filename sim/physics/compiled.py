@@ -14,7 +14,8 @@ are NumPy views of the structs, which the compiled code reads and writes directl
 
 It records each step's contacts itself, from MjData's memory (`sim.physics.contacts`).
 It hands back to Python (`PAUSE`) whenever Python must act: an observer wants every step
-(renders), a law is evaluated in Python (`PAUSE` for W and V, `COMMAND` for u), the
+(renders), a law is evaluated in Python (`PAUSE` for W and V, `COMMAND` for u), the CBF
+filter's QP at an update was not solved with every row (`COMMAND`: Python's u and note), the
 contact records are full (Python makes room and reads that step's), or, where the
 contact layout is not the one checked, a distance sensor reads within `CONTACT_WATCH`
 of contact (Python reads MjData.contact); and it stops at a barrier crossing, a
@@ -246,7 +247,8 @@ def advance(
         gp: Work space (k, 2).
         gq: Work space (k, n).
         wt: Work space (kd,).
-        out: Work space and, on return, (u, G) at step K (2n,).
+        out: Work space and, on return, u (out[0:n]) of the last control update and, for
+            the paper's law, G (out[n:2n]) (2n,).
         samples: Out: per sample (t, p, q, w, V, tau) (rows, 4 + 3n).
         sample_W: Out: W per sample (rows, k).
         sample_clearance: Out: clearance per sample (rows, m).
@@ -258,7 +260,8 @@ def advance(
         DONE (k reached n_steps, sampled), PAUSE (in phase OBSERVED: Python records
         contacts if UNREAD, observes, evaluates a Python law, then calls again; in phase
         STEPPING:
-        flags[7] steps ran, call again), COMMAND (a Python law's u is due), STOP
+        flags[7] steps ran, call again), COMMAND (a Python law's u is due, or the CBF
+        filter's where its QP gave up rows: Python writes it to out[0:n]), STOP
         (W_i <= 0 or V not finite at step K, not sampled) or WARN (MuJoCo warned, at a
         sample step, not sampled).
     """

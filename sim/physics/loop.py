@@ -63,8 +63,7 @@ def simulate_dynamic(
     The steps are those of `sim.physics.compiled.advance` for every law: the paper's law
     (its avoidance functions affine or discs) and the CBF filter are evaluated inside
     the compiled loop, any other law (the potential field, a user's) by Python at each
-    step. The
-    compiled loop records the contacts itself, from MjData's memory
+    step. The compiled loop records the contacts itself, from MjData's memory
     (`sim.physics.contacts`). On a MuJoCo version the compiled loop is not declared
     for, the same code is interpreted, and Python reads the contacts near contact.
 
@@ -143,6 +142,11 @@ def _simulate(
         table = compiled_law
     elif isinstance(compiled_law, CbfTable):
         cbf, kind = compiled_law, compiled.CBF
+    elif compiled_law is not None:
+        raise TypeError(
+            f"compiled_table() gave a {type(compiled_law).__name__}; the compiled loop "
+            "knows a LawTable, a CbfTable or None (the law evaluated in Python)"
+        )
     work = CbfWork.of(n, len(cbf.order), model.nv)
     paths = s.mocap_paths
     mocaps = paths.shape[0]
