@@ -9,10 +9,7 @@ and so on for two links), q' = w, w' = u.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
-from scipy.integrate import LSODA, solve_ivp
 
 from controller import ArmGeometry, end_effector_jacobian, forward_kinematics
 from controller.law import ControlLaw
@@ -30,21 +27,6 @@ METHOD = "LSODA"
 DOMAIN_EDGE = 1e-9
 RTOL = 1e-10
 ATOL = 1e-12
-
-
-class BudgetedLSODA(LSODA):
-    """LSODA that fails its step once it has taken `max_steps` (SciPy's door for a user's
-    `OdeSolver`: `solve_ivp` reports the failure, with the samples until then)."""
-
-    def __init__(self, *args: Any, max_steps: int = MAX_STEPS_PER_RUN, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        self.max_steps, self.steps = max_steps, 0
-
-    def _step_impl(self) -> tuple[bool, str | None]:
-        if self.steps >= self.max_steps:
-            return False, f"it took {self.max_steps} steps, its budget"
-        self.steps += 1
-        return super()._step_impl()
 
 
 def state_width(joints: int) -> int:
@@ -92,6 +74,11 @@ def simulate_kinematic(
         The trajectory; `stop` says which W_i reached 0 and when, or why the solver
         failed, if it did.
     """
+    # SciPy on first use: a run on MuJoCo alone does not pay its import (a third of a second).
+    from scipy.integrate import solve_ivp
+
+    from sim.integrate.lsoda import BudgetedLSODA
+
     require_at_most("t_final / output step", t_final / output_step, MAX_SAMPLES, "samples")
     names = controller.names
 
