@@ -11,6 +11,7 @@ law itself is in `controller`. A short session:
 
 import importlib
 import os
+from importlib.metadata import version
 from typing import Any
 
 # EGL renders headless (Mesa's software EGL where there is no GPU). It must be chosen
@@ -20,7 +21,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from sim.errors import RunFailed, SimError
 
 __all__ = ["RunFailed", "RunResult", "Scenario", "SimError", "load_scenario", "run"]
-__version__ = "0.1.0"
+__version__ = version("lyapunov-arm")  # pyproject.toml's, as installed
 
 # The rest loads on first use, so that `python -m sim` can turn a MuJoCo that fails to
 # import (a MUJOCO_GL backend that is not installed) into one line instead of a traceback.

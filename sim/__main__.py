@@ -1,7 +1,6 @@
 """`python -m sim` and the `lyapunov-arm` console script: see `sim.cli`."""
 
 import atexit
-import os
 import sys
 from typing import NoReturn
 
@@ -24,28 +23,9 @@ def entry() -> NoReturn:
 
 
 def _run() -> NoReturn:
-    try:
-        from sim.cli import main
-    except (ImportError, AttributeError, OSError) as err:  # MuJoCo's MUJOCO_GL backend failed
-        _raise_the_interrupt_behind(err)
-        backend = os.environ.get("MUJOCO_GL")
-        print(
-            f"error: MuJoCo cannot load MUJOCO_GL={backend} ({type(err).__name__}: {err}); "
-            "unset MUJOCO_GL to use EGL",
-            file=sys.stderr,
-        )
-        sys.exit(2)
+    from sim.cli import main  # which imports MuJoCo with the command's module
+
     sys.exit(main())
-
-
-def _raise_the_interrupt_behind(err: BaseException) -> None:
-    """The signal itself, if one caused `err`: a C extension interrupted while it starts
-    (MuJoCo's, built with pybind11) fails to import with "initialization failed"."""
-    cause: BaseException | None = err
-    while cause is not None:
-        if isinstance(cause, KeyboardInterrupt):
-            raise cause from None
-        cause = cause.__cause__ or cause.__context__
 
 
 def _wait_for_the_resource_tracker() -> None:

@@ -74,6 +74,16 @@ def signals_end_the_command() -> Iterator[None]:
                 signal.signal(each, handler)
 
 
+def raise_the_interrupt_behind(err: BaseException) -> None:
+    """The signal itself, if one caused `err`: a C extension interrupted while it starts
+    (MuJoCo's, built with pybind11) fails to import with "initialization failed"."""
+    cause: BaseException | None = err
+    while cause is not None:
+        if isinstance(cause, KeyboardInterrupt):
+            raise cause from None
+        cause = cause.__cause__ or cause.__context__
+
+
 def interrupted(err: KeyboardInterrupt) -> int:
     """`interrupted` on stderr; the exit code, 128 + the signal (Ctrl-C's if none)."""
     print("interrupted", file=sys.stderr)

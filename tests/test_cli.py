@@ -199,3 +199,24 @@ def test_a_start_inside_the_shoulder_housing_is_refused_for_a_dynamic_run(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "link2" in err and "shoulder_housing" in err, err
     assert not (tmp_path / "r.json").exists()
+
+
+def test_a_command_line_imports_its_own_command_alone_and_a_dynamic_run_no_integrator(
+    tmp_path: Path,
+) -> None:
+    """`run --mode dynamic` in a fresh process: of the command modules only `sim.cli.run`
+    is imported, and SciPy's integrators are not (a kinematic run imports them); the run
+    does what it does through the full parser."""
+    out = tmp_path / "r.json"
+    probe = (
+        "import sys; from sim.cli import main; "
+        f"code = main(['run', 'scenario2', '--mode', 'dynamic', '--t-final', '0.05', "
+        f"'--json', {str(out)!r}]); "
+        "print(code, sorted(m for m in sys.modules if m.startswith('sim.cli.')), "
+        "'scipy.integrate' in sys.modules)"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    last = done.stdout.strip().splitlines()[-1]
+    assert last == "0 ['sim.cli.args', 'sim.cli.run'] False", last
+    assert json.loads(out.read_text())["mode"] == "dynamic"

@@ -1,7 +1,9 @@
 """The layout: no import circles, each folder imports only what it may, small modules.
 
 The imports are read with `ast` from the source (every `import` statement, at module
-level or inside a function), so `pytest tests/test_layout.py` is the check anyone can run.
+level or inside a function, and every string that is a project module's whole dotted
+name, which `importlib.import_module` may import: the command line's registry), so
+`pytest tests/test_layout.py` is the check anyone can run.
 """
 
 from __future__ import annotations
@@ -74,6 +76,8 @@ def _imports(name: str, path: Path) -> set[str]:
             out.add(base)
             # `from sim.cli import bench` imports the module sim.cli.bench.
             out.update(f"{base}.{a.name}" for a in node.names if f"{base}.{a.name}" in MODULES)
+        elif isinstance(node, ast.Constant) and node.value in MODULES and "." in node.value:
+            out.add(node.value)  # a dotted name; a bare "sim" is more often a word
     return {m for m in out if m in MODULES} | {m.split(".")[0] for m in out if m not in MODULES}
 
 

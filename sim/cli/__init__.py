@@ -2,39 +2,63 @@
 
 Each command module offers `add_parser(subparsers)` and `main(args) -> int` (as
 dm_control's suite registers its domains); this module only loops over them, parses and
-turns errors into exit codes. Bad input gets one line on stderr naming what is wrong and
-what is allowed, exit code 2, and nothing written; a run that stops early (a barrier
-crossed, a solver failure) exits 1 after writing its report. `--debug` shows the
-traceback of an unexpected error.
+turns errors into exit codes. A command line that names its command imports that
+command's module alone (the others' imports would cost every run a fifth of a second);
+`--help` before any command, or a name that is none, imports them all to list them.
+
+Bad input gets one line on stderr naming what is wrong and what is allowed, exit code 2,
+and nothing written; a run that stops early (a barrier crossed, a solver failure) exits
+1 after writing its report. `--debug` shows the traceback of an unexpected error.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 import warnings
 from collections.abc import Sequence
+from types import ModuleType
 from typing import NoReturn
 
 from controller import ParameterError
-from sim.cli import bench, compare, compare_laws, demo, figure, render, run, stress, sweep, view
 from sim.errors import RunFailed, SimError
-from sim.signals import interrupted, signals_end_the_command
+from sim.signals import interrupted, raise_the_interrupt_behind, signals_end_the_command
 
-# In the order `--help` lists them.
+# Each command's module, in the order `--help` lists them.
 COMMANDS = {
-    "run": run,
-    "figure": figure,
-    "compare": compare,
-    "compare-laws": compare_laws,
-    "stress": stress,
-    "demo": demo,
-    "bench": bench,
-    "render": render,
-    "view": view,
-    "sweep": sweep,
+    "run": "sim.cli.run",
+    "figure": "sim.cli.figure",
+    "compare": "sim.cli.compare",
+    "compare-laws": "sim.cli.compare_laws",
+    "stress": "sim.cli.stress",
+    "demo": "sim.cli.demo",
+    "bench": "sim.cli.bench",
+    "render": "sim.cli.render",
+    "view": "sim.cli.view",
+    "sweep": "sim.cli.sweep",
 }
+
+
+def command_module(name: str) -> ModuleType:
+    """The module of the command `name`, imported on first use (and MuJoCo with it).
+
+    Raises:
+        SimError: It failed to import, as when MuJoCo cannot load the rendering backend
+            MUJOCO_GL names; a signal that interrupted the import is raised instead.
+    """
+    try:
+        return importlib.import_module(COMMANDS[name])
+    except (ImportError, AttributeError, OSError, RuntimeError) as err:
+        raise_the_interrupt_behind(err)
+        backend = os.environ.get("MUJOCO_GL")
+        failed = f"{type(err).__name__}: {err}"
+        if backend is None:
+            raise SimError(f"the {name} command failed to import ({failed})") from None
+        raise SimError(
+            f"MuJoCo cannot load MUJOCO_GL={backend} ({failed}); unset MUJOCO_GL to use EGL"
+        ) from None
 
 
 class _Parser(argparse.ArgumentParser):
@@ -44,14 +68,26 @@ class _Parser(argparse.ArgumentParser):
         raise SimError(f"{self.prog}: {message}")
 
 
-def build_parser(prog: str = "python -m sim") -> argparse.ArgumentParser:
-    """The parser of `python -m sim` (or `lyapunov-arm`) with every registered command."""
+def build_parser(prog: str = "python -m sim", only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of `python -m sim` (or `lyapunov-arm`) with every registered command,
+    or with the command `only` alone."""
     parser = _Parser(prog=prog, description="Lyapunov arm control on MuJoCo physics")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for command in COMMANDS.values():
-        command.add_parser(sub)
+    for name in [only] if only in COMMANDS else COMMANDS:
+        command_module(name).add_parser(sub)
     return parser
+
+
+def _named_command(argv: Sequence[str]) -> str | None:
+    """The command a command line names: its first word that is not a top-level option
+    (`--debug`, `-h`, `--help`, none of which takes a value), if it is a command."""
+    for word in argv:
+        if not word.startswith("-"):
+            return word if word in COMMANDS else None
+        if word in ("-h", "--help"):
+            return None
+    return None
 
 
 def _one_line(message: str) -> str:
@@ -75,8 +111,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             # results the reports state; a command's stderr is its one line or nothing.
             if not debug:
                 warnings.simplefilter("ignore", RuntimeWarning)
-            args = build_parser(_prog()).parse_args(argv)
-            return COMMANDS[args.command].main(args)
+            args = build_parser(_prog(), _named_command(argv)).parse_args(argv)
+            return int(command_module(args.command).main(args))
     except (SimError, ParameterError) as err:
         if debug:
             raise

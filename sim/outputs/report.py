@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
+from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -32,11 +33,10 @@ DISTANCE_TIMES = (10.0, 15.0)
 
 
 def versions() -> dict[str, str]:
-    """Versions that decide the numbers of a run."""
-    from sim import __version__
-
+    """Versions that decide the numbers of a run (the project's as installed, from
+    pyproject.toml)."""
     return {
-        "project": __version__,
+        "project": version("lyapunov-arm"),
         "mujoco": mujoco.__version__,
         "numpy": np.__version__,
         "scipy": scipy.__version__,
