@@ -11,7 +11,6 @@ law itself is in `controller`. A short session:
 
 import importlib
 import os
-from importlib.metadata import version
 from typing import Any
 
 # EGL renders headless (Mesa's software EGL where there is no GPU). It must be chosen
@@ -19,9 +18,10 @@ from typing import Any
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from sim.errors import RunFailed, SimError
+from sim.version import VERSION
 
 __all__ = ["RunFailed", "RunResult", "Scenario", "SimError", "load_scenario", "run"]
-__version__ = version("lyapunov-arm")  # pyproject.toml's, as installed
+__version__ = VERSION
 
 # The rest loads on first use, so that `python -m sim` can turn a MuJoCo that fails to
 # import (a MUJOCO_GL backend that is not installed) into one line instead of a traceback.

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
-from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +24,7 @@ from sim.trajectory import (
     largest_increase,
     time_to_reach,
 )
+from sim.version import VERSION
 
 # V may rise by this much (relative to V at t = 0) between samples and still count as
 # monotone: the solver's and the physics step's rounding, far below any real rise.
@@ -36,7 +36,7 @@ def versions() -> dict[str, str]:
     """Versions that decide the numbers of a run (the project's as installed, from
     pyproject.toml)."""
     return {
-        "project": version("lyapunov-arm"),
+        "project": VERSION,
         "mujoco": mujoco.__version__,
         "numpy": np.__version__,
         "scipy": scipy.__version__,
