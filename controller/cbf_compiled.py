@@ -116,6 +116,38 @@ class CbfTable(NamedTuple):
     gains: Array
 
 
+class CbfWork(NamedTuple):
+    """Work space of the law at a state after state (a loop's): its watch's terms, its QP
+    and the M, b of its torque rows (`cbf_watch_one`, `rows_from_terms_one`).
+
+    Attributes:
+        ht, c: The barriers' h_t and c at the watched state (k,), (k,); their a = dh/dq
+            is in G[:k].
+        h: Barrier values at a state other than the watched one (k,).
+        G, g: The QP's rows (k + 2n, n), (k + 2n,).
+        u_nom: The nominal control (n,) [rad/s^2].
+        lam: The rows' multipliers (k + 2n,).
+        M, b: Inertia (n, n) [N m per rad/s^2] and bias torques (n,) [N m] in motor units.
+    """
+
+    ht: Array
+    c: Array
+    h: Array
+    G: Array
+    g: Array
+    u_nom: Array
+    lam: Array
+    M: Array
+    b: Array
+
+    @classmethod
+    def of(cls, joints: int, barriers: int) -> CbfWork:
+        """Work space for a law of `barriers` rows on an arm of `joints` motors."""
+        n, k, rows = joints, barriers, barriers + 2 * joints
+        e = np.empty
+        return cls(e(k), e(k), e(k), e((rows, n)), e(rows), e(n), e(rows), e((n, n)), e(n))
+
+
 def cbf_table(
     geometry: ArmGeometry,
     target: Target,
@@ -301,11 +333,33 @@ def cbf_rows_one(
             longer arrays keep what follows.
         u_nom: Out: the nominal control (n,) [rad/s^2].
     """
-    gains = table.gains
     n, k = q.shape[0], table.order.shape[0]
-    k0, k1 = gains[2 + 3 * n], gains[3 + 3 * n]
     trig, J, ht, c = np.empty((n, 2)), np.empty((2, n)), np.empty(k), np.empty(k)
     barrier_terms_one(table, p, q, w, t, trig, J, h, G[:k], ht, c)
+    rows_from_terms_one(table, p, w, J, h, ht, c, M, b, limit, G, g, u_nom)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rows_from_terms_one(
+    table: CbfTable,
+    p: Array,
+    w: Array,
+    J: Array,
+    h: Array,
+    ht: Array,
+    c: Array,
+    M: Array,
+    b: Array,
+    limit: Array,
+    G: Array,
+    g: Array,
+    u_nom: Array,
+) -> None:
+    """The QP's rows and u_nom from the barriers' terms at one state (`barrier_terms_one`:
+    J, h, ht and c, and a = dh/dq already in G[:k]); M, b and limit as `cbf_rows_one`."""
+    gains = table.gains
+    n, k = w.shape[0], table.order.shape[0]
+    k0, k1 = gains[2 + 3 * n], gains[3 + 3 * n]
     e0, e1 = p[0] - gains[0], p[1] - gains[1]
     for m in range(n):
         u_nom[m] = -gains[2 + n + m] * w[m] - gains[2 + m] * (J[0, m] * e0 + J[1, m] * e1)
@@ -353,8 +407,17 @@ def cbf_one(
         SOLVED, RELAXED, FALLBACK or FAILED.
     """
     cbf_rows_one(table, p, q, w, t, M, b, limit, h, G, g, u_nom)
-    k = table.order.shape[0]
-    m = k + 2 * limit.shape[0]
+    return solve_rows_one(table.order.shape[0], limit.shape[0], G, g, u_nom, u, lam)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def solve_rows_one(
+    k: int, limited: int, G: Array, g: Array, u_nom: Array, u: Array, lam: Array
+) -> int:
+    """The QP of k barrier rows and, when `limited` (the motors' count) is not 0, the
+    torque rows after them, solved under the rule of the module docstring; u, lam and the
+    answer as `cbf_one`."""
+    m = k + 2 * limited
     if m > k:
         status = qp_one(u_nom, G[:m], g[:m], u, lam[:m])
         if status == OPTIMAL:

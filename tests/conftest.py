@@ -65,6 +65,8 @@ COMPILED = {
         "affine_barriers_one",
         "barrier_terms_one",
         "cbf_rows_one",
+        "rows_from_terms_one",
+        "solve_rows_one",
         "cbf_watch_one",
         "cbf_one",
     ),

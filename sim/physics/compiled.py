@@ -4,7 +4,7 @@
 and stops, the measured state under noise, u, qacc = u on the controller's own data,
 mj_inverse, ctrl = qfrc_inverse / gear (clipped to the torque limits, held between
 control updates), the samples, mj_step2 (mj_step for RK4). The paper's law
-(`controller.compiled.law`) and the CBF filter (`controller.cbf_compiled.cbf_one`) are
+(`controller.compiled.law`) and the CBF filter (`controller.cbf_compiled`) are
 evaluated inside it; any other law is evaluated by Python at two hand-backs per step, so
 that it runs the same steps, not a copy of them.
 
@@ -37,13 +37,20 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from types import FunctionType
-from typing import NamedTuple
 
 import mujoco
 import numba
 import numpy as np
 
-from controller.cbf_compiled import SOLVED, CbfTable, cbf_one, cbf_watch_one
+from controller.cbf_compiled import (
+    SOLVED,
+    CbfTable,
+    CbfWork,
+    cbf_rows_one,
+    cbf_watch_one,
+    rows_from_terms_one,
+    solve_rows_one,
+)
 from controller.compiled import angles_one, avoidance_one, ends_one, law, path_one
 from sim.common import Array
 from sim.physics.capi import full_inertia, inverse, step, step1, step2
@@ -69,54 +76,6 @@ K, SAMPLES, SATURATED, PHASE, SATURATING, CONTACTS, UNREAD = 0, 1, 2, 3, 4, 5, 6
 # Where step K stands: mj_step1 not yet called; called and handed to Python; its
 # measured state handed to Python for u.
 STEPPING, OBSERVED, COMMANDED = 0, 1, 2
-
-
-class CbfWork(NamedTuple):
-    """Work space of the CBF filter in `advance`: its watch at the true state, its QP at
-    the measured one, and M, b of its torque rows.
-
-    Attributes:
-        a, ht, c: The barriers' other terms at the true state (k, n), (k,), (k,).
-        h: Barrier values at the measured state (k,).
-        G, g: The QP's rows (k + 2n, n), (k + 2n,).
-        u_nom: The nominal control (n,) [rad/s^2].
-        lam: The rows' multipliers (k + 2n,).
-        M, b: Inertia (n, n) [N m per rad/s^2] and bias torques (n,) [N m] in motor units.
-        full: The controller model's dense inertia (nv, nv), C-contiguous (mj_fullM).
-    """
-
-    a: Array
-    ht: Array
-    c: Array
-    h: Array
-    G: Array
-    g: Array
-    u_nom: Array
-    lam: Array
-    M: Array
-    b: Array
-    full: Array
-
-    @classmethod
-    def of(cls, joints: int, barriers: int, dofs: int) -> CbfWork:
-        """Work space for a filter of `barriers` rows on an arm of `joints` motors and a
-        model of `dofs` degrees of freedom."""
-        n, k, rows = joints, barriers, barriers + 2 * joints
-        e = np.empty
-        full = np.zeros((dofs, dofs))
-        return cls(
-            e((k, n)),
-            e(k),
-            e(k),
-            e(k),
-            e((rows, n)),
-            e(rows),
-            e(n),
-            e(rows),
-            e((n, n)),
-            e(n),
-            full,
-        )
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -146,6 +105,7 @@ def advance(
     beta: Array,
     cbf: CbfTable,
     work: CbfWork,
+    full: Array,
     mocap_pos: Array,
     mocap_paths: Array,
     settings: Array,
@@ -187,7 +147,8 @@ def advance(
     disc functions, `controller.compiled.avoidance_one`, the discs where they are at t_k).
     So is the CBF filter (flags[8] = CBF): its h_i as W and its V at the true state
     (`controller.cbf_compiled.cbf_watch_one`), and at a control update its QP at the
-    measured state (`cbf_one`), under a limit with M and b as `InverseDynamics.dynamics`
+    measured state (`cbf_one`'s steps; without noise from the watch's own terms), under a
+    limit with M and b as `InverseDynamics.dynamics`
     computes them (mj_inverse at qacc = 0, mj_fullM); where the QP is not solved with
     every row, Python evaluates that update (`COMMAND`: the law's note names the rows
     that contradict). For a law numba cannot call (flags[8] = IN_PYTHON) Python evaluates
@@ -221,7 +182,8 @@ def advance(
         D: Disc avoidance rows (kd, 9) of a compiled law, after the affine ones.
         beta: Control parameters (k,), k = ka + kd.
         cbf: The CBF filter's table, of k barriers, when flags[8] = CBF.
-        work: Its work space (`CbfWork.of`).
+        work: Its work space (`controller.cbf_compiled.CbfWork.of`).
+        full: Work space: the controller model's dense inertia (nv, nv) (mj_fullM).
         mocap_pos: The plant's mocap body positions (mocaps, 3) [m] (a view of MjData).
         mocap_paths: The path of each mocap body (mocaps, 7) (`controller.paths`).
         settings: (dt [s], contact watch threshold [m], l_1..l_n [m]).
@@ -326,8 +288,10 @@ def advance(
                 avoidance_one(A, c, D, lengths, p, qpos, k * dt, true_trig, ends, W, gp, gq, wt)
                 scratch[2] = law(p, qpos, qvel, table, beta, true_trig, W, gp, gq, J, out)
             elif kind == CBF:
+                # a = dh/dq into the QP's first rows: an update at this state reuses them
+                rows = work.G[: W.shape[0]]
                 scratch[2] = cbf_watch_one(
-                    cbf, p, qpos, qvel, k * dt, true_trig, J, W, work.a, work.ht, work.c
+                    cbf, p, qpos, qvel, k * dt, true_trig, J, W, rows, work.ht, work.c
                 )
             smallest = np.inf
             for i in range(W.shape[0]):
@@ -379,26 +343,45 @@ def advance(
                         for j in range(iqacc.shape[0]):
                             iqacc[j] = 0.0
                         inverse(mi, di)
-                        full_inertia(mi, di, work.full)
+                        full_inertia(mi, di, full)
                         for j in range(n):
                             work.b[j] = iqfrc[dofs[j]] / gear[j]
                             for i in range(n):
-                                work.M[j, i] = work.full[dofs[j], dofs[i]] / gear[j]
-                    status = cbf_one(
-                        cbf,
-                        measured_p,
-                        iqpos,
-                        iqvel,
-                        k * dt,
-                        work.M,
-                        work.b,
-                        cbf_limit,
-                        work.h,
-                        work.G,
-                        work.g,
-                        work.u_nom,
-                        out[:n],
-                        work.lam,
+                                work.M[j, i] = full[dofs[j], dofs[i]] / gear[j]
+                    if noisy:  # the QP at the measured state, its terms computed there
+                        cbf_rows_one(
+                            cbf,
+                            measured_p,
+                            iqpos,
+                            iqvel,
+                            k * dt,
+                            work.M,
+                            work.b,
+                            cbf_limit,
+                            work.h,
+                            work.G,
+                            work.g,
+                            work.u_nom,
+                        )
+                    else:  # the true state's: the watch's terms, in W and the rows
+                        rows_from_terms_one(
+                            cbf,
+                            p,
+                            qvel,
+                            J,
+                            W,
+                            work.ht,
+                            work.c,
+                            work.M,
+                            work.b,
+                            cbf_limit,
+                            work.G,
+                            work.g,
+                            work.u_nom,
+                        )
+                    k_cbf, rows_limited = W.shape[0], cbf_limit.shape[0]
+                    status = solve_rows_one(
+                        k_cbf, rows_limited, work.G, work.g, work.u_nom, out[:n], work.lam
                     )
                     if status != SOLVED:  # Python says what was given up, or raises
                         ints[PHASE] = COMMANDED

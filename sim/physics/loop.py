@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from controller import forward_kinematics
-from controller.cbf_compiled import CbfTable
+from controller.cbf_compiled import CbfTable, CbfWork
 from controller.compiled import DISC_COLUMNS
 from controller.law import CompiledTable, ControlLaw, LawTable, TorqueBounds
 from sim.arm import one_line, quiet_warnings
@@ -30,7 +30,6 @@ from sim.common import (
 )
 from sim.errors import ModelError, OptionError
 from sim.physics import capi, compiled, contacts
-from sim.physics.compiled import CbfWork
 from sim.physics.contacts import ContactMemory
 from sim.physics.inverse import InverseDynamics
 from sim.physics.setup import DynamicOptions as DynamicOptions
@@ -147,7 +146,7 @@ def _simulate(
             f"compiled_table() gave a {type(compiled_law).__name__}; the compiled loop "
             "knows a LawTable, a CbfTable or None (the law evaluated in Python)"
         )
-    work = CbfWork.of(n, len(cbf.order), model.nv)
+    work, full = CbfWork.of(n, len(cbf.order)), np.zeros((model.nv, model.nv))
     paths = s.mocap_paths
     mocaps = paths.shape[0]
     rows = s.n_steps // s.stride + 2
@@ -226,6 +225,7 @@ def _simulate(
             table.beta,
             cbf,
             work,
+            full,
             data.mocap_pos,
             paths,
             settings,
