@@ -132,22 +132,21 @@ def bench_sizing(
         The measured costs and, for each map, its steps, core-hours and cluster.
     """
     tolerance = SweepOptions().tolerance
-    steps_per_cell, core_us, local = {}, {}, 0.0
+    steps_per_cell, core_us, wall = {}, {}, {}
     for law in LAWS:
         start = time.perf_counter()
         mapped = physics_map(scenario.with_law(law), sample_grid, t_final, tolerance, workers)
-        wall = time.perf_counter() - start
+        wall[law] = time.perf_counter() - start
         steps = sum(r.steps for r in mapped.runs)
         steps_per_cell[law] = steps / len(mapped.runs)
-        core_us[law] = 1e6 * wall * workers / steps
-        local = wall if law == "lyapunov" else local
+        core_us[law] = 1e6 * wall[law] * workers / steps
     cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, **FREE_PORTS)
+    paper = scenario.with_law("lyapunov")
     with cluster:  # started before the clock, as the local pool's start-up is inside its
         start = time.perf_counter()
-        paper = scenario.with_law("lyapunov")
         physics_map(paper, sample_grid, t_final, tolerance, scheduler=cluster.scheduler_address)
-        dask_over_local = (time.perf_counter() - start) / local
-    controller = scenario.with_law("lyapunov").controller()
+        dask_over_local = (time.perf_counter() - start) / wall["lyapunov"]
+    controller = paper.controller()
     q = random_configurations(scenario, controller, kinematic_starts, seed=0)
     x0 = states_at_rest(scenario.geometry, q)
     batch = SweepOptions(t_final=t_final).batch_options(scenario)

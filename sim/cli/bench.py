@@ -11,6 +11,9 @@ from sim.bench.results import DynamicBench
 from sim.cli.args import at_least, check_workers, positive_float
 from sim.errors import OptionError
 
+# A map's cells per axis and run length [s] for --laws and --physics-map, unless given.
+MAP_GRID, MAP_T_FINAL = 50, 10.0
+
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     """Add the `bench` sub-command."""
@@ -102,8 +105,6 @@ def main(args: argparse.Namespace) -> int:
         )
     if args.sizing:
         return _sizing(scenario.with_variant(args.avoidance or "clearance"), args)
-    args.grid = 50 if args.grid is None else args.grid
-    args.t_final = 10.0 if args.t_final is None else args.t_final
     if args.laws:
         return _laws(scenario.with_variant("clearance"), args)
     if args.map:
@@ -170,16 +171,14 @@ def _laws(scenario: Any, args: argparse.Namespace) -> int:
     from sim.bench.qp_solvers import missing_solvers
     from sim.bench.targets import TARGETS
     from sim.outputs.files import write_json
-    from sim.studies.sweep.roa import roa_grid
 
     if missing := missing_solvers():
         raise OptionError(
             f"bench --laws compares QP solvers and needs {', '.join(missing)}; allowed: "
             "with the development dependencies installed (pip install -e '.[dev]')"
         )
-    _check_map(scenario, args.grid, args.t_final)
-    check_workers(args.workers, None, int(roa_grid(scenario, args.grid)[2].sum()))
-    r = bench_laws(scenario, grid=args.grid, map_t_final=args.t_final, workers=args.workers)
+    grid, t_final = _map_size(scenario, args, MAP_GRID, MAP_T_FINAL)
+    r = bench_laws(scenario, grid=grid, map_t_final=t_final, workers=args.workers)
     us = r.us_per_step
     print(
         f"control laws on the physics loop, {r.scenario} ({r.avoidance}), {r.steps} steps "
@@ -306,15 +305,13 @@ def _physics_map(scenario: Any, args: argparse.Namespace) -> int:
     from sim.bench.maps import bench_physics
     from sim.bench.targets import TARGETS
     from sim.outputs.files import write_json
-    from sim.studies.sweep.roa import roa_grid
 
-    _check_map(scenario, args.grid, args.t_final)
-    check_workers(args.workers, None, int(roa_grid(scenario, args.grid)[2].sum()))
-    r = bench_physics(scenario, args.grid, args.t_final, args.workers)
+    grid, t_final = _map_size(scenario, args, MAP_GRID, MAP_T_FINAL)
+    r = bench_physics(scenario, grid, t_final, args.workers)
     wall = r.wall_s
     print(
         f"{r.scenario} ({r.avoidance}) physics map, {r.cells} cells, t = 0.."
-        f"{args.t_final:g} s, {r.steps} physics steps; floor {r.floor_s:.1f} s (bare "
+        f"{t_final:g} s, {r.steps} physics steps; floor {r.floor_s:.1f} s (bare "
         f"mj_step {r.bare_mj_step_us:.2f} us on {r.workers} workers); wall "
         f"{wall['1']:.1f} s on 1, {wall[str(r.workers)]:.1f} s on {r.workers}, "
         f"{wall['dask']:.1f} s on Dask"
@@ -338,12 +335,8 @@ def _sizing(scenario: Any, args: argparse.Namespace) -> int:
     from sim.bench.sizing import SIZING_SAMPLE_GRID, bench_sizing
     from sim.common import MAX_GRID
     from sim.outputs.files import write_json
-    from sim.studies.sweep.roa import roa_grid
 
-    grid = MAX_GRID if args.grid is None else args.grid
-    t_final = 40.0 if args.t_final is None else args.t_final
-    _check_map(scenario, grid, t_final)
-    check_workers(args.workers, None, int(roa_grid(scenario, SIZING_SAMPLE_GRID)[2].sum()))
+    grid, t_final = _map_size(scenario, args, MAX_GRID, 40.0, SIZING_SAMPLE_GRID)
     r = bench_sizing(scenario, grid=grid, t_final=t_final, workers=args.workers)
     print(
         f"{r.scenario} ({r.avoidance}), t = 0..{r.t_final:g} s, measured on {r.workers} "
@@ -376,14 +369,26 @@ def _sizing(scenario: Any, args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_map(scenario: Any, grid: int, t_final: float) -> None:
-    """A map's --grid and --t-final: at most MAX_GRID cells per axis, and runs of at
-    least one physics step and at most MAX_T_FINAL.
+def _map_size(
+    scenario: Any,
+    args: argparse.Namespace,
+    grid: int,
+    t_final: float,
+    run_grid: int | None = None,
+) -> tuple[int, float]:
+    """A map's --grid and --t-final, `grid` and `t_final` where not given: at most
+    MAX_GRID cells per axis, and runs of at least one physics step and at most
+    MAX_T_FINAL; and --workers for the cells of the grid that runs (`run_grid`, or the
+    map's own).
 
     Raises:
-        OptionError: Either outside that.
+        OptionError: Any of these outside that.
     """
     from sim.common import MAX_GRID, MAX_T_FINAL, require_at_most
+    from sim.studies.sweep.roa import roa_grid
+
+    grid = grid if args.grid is None else args.grid
+    t_final = t_final if args.t_final is None else args.t_final
 
     require_at_most("--grid", grid, MAX_GRID, "cells per axis")
     require_at_most("--t-final", t_final, MAX_T_FINAL, "s")
@@ -392,6 +397,9 @@ def _check_map(scenario: Any, grid: int, t_final: float) -> None:
             f"--t-final {t_final:g}: shorter than one physics step; allowed: at least "
             f"dt = {scenario.dt:g} s"
         )
+    cells = int(roa_grid(scenario, run_grid or grid)[2].sum())
+    check_workers(args.workers, None, cells)
+    return grid, t_final
 
 
 def _print_dynamic(result: DynamicBench) -> None:
