@@ -262,7 +262,9 @@ def _map_on_local_cluster(
                     n_workers=workers,
                     threads_per_worker=1,
                     **FREE_PORTS,
-                    silence_logs=logging.ERROR,
+                    # A worker's heartbeat that races the scheduler's close logs an
+                    # ERROR under load; what fails in a task comes back as its result.
+                    silence_logs=logging.CRITICAL,
                     local_directory=scratch,
                 )
             )
