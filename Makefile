@@ -1,22 +1,39 @@
 # `make demo` runs the main job, `make test` the lint, type check, docs build and tests.
-# Both create the virtual environment from pyproject.toml when it is missing or stale,
+# Both install the virtual environment from uv.lock (every package, runtime and dev, at
+# the locked version and hash) when it is missing or older than pyproject.toml or the lock,
 # and say how long that took apart from the job itself.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
+UV := $(VENV)/bin/uv
 STAMP := $(VENV)/.installed
 # Material for MkDocs prints a banner about MkDocs 2 on every build; it is not a warning.
 export NO_MKDOCS_2_WARNING := 1
 
-.PHONY: demo test docs videos bench maps sweeps stress laws clean
+.PHONY: demo test sync lock docs videos bench maps sweeps stress laws clean
 
-$(STAMP): pyproject.toml
+# uv installs the lock and is locked in it: a new environment gets that uv from pip, each
+# file checked against the lock's hashes, then loses the packages venv seeds it with
+# (which uv sync leaves), so that it holds the lock's packages and nothing else.
+BOOTSTRAP := [ -x $(UV) ] || { $(PYTHON) -m venv $(VENV) && \
+	$(PYTHON) tests/locked.py uv > $(VENV)/uv-requirement.txt && \
+	$(PY) -m pip install --quiet --require-hashes --no-deps -r $(VENV)/uv-requirement.txt && \
+	$(UV) pip uninstall --quiet --python $(PY) pip setuptools; }
+
+# --locked: a lock that no longer matches pyproject.toml fails here, in one line.
+$(STAMP): pyproject.toml uv.lock
 	@start=$$(date +%s); \
-	$(PYTHON) -m venv $(VENV) && \
-	$(PY) -m pip install --quiet --upgrade pip && \
-	$(PY) -m pip install --quiet -e '.[dev]' && \
-	touch $(STAMP) && \
+	$(BOOTSTRAP) && $(UV) sync --locked --extra dev --quiet && touch $(STAMP) && \
 	echo "virtual environment: $$(( $$(date +%s) - start )) s"
+
+# The environment made the lock's again (after a package was installed by hand).
+sync:
+	@$(BOOTSTRAP) && $(UV) sync --locked --extra dev && touch $(STAMP)
+
+# Every package re-resolved to its newest version allowed by pyproject.toml, into uv.lock;
+# then `make test` and `make demo` (docs/development.md, upgrading).
+lock:
+	@$(BOOTSTRAP) && $(UV) lock --upgrade
 
 demo: $(STAMP)
 	$(VENV)/bin/lyapunov-arm demo
@@ -28,6 +45,7 @@ test: $(STAMP)
 		&& apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install \
 		-y -qq --no-install-recommends xvfb libgl1 libglx-mesa0 libgl1-mesa-dri x11-utils \
 		>/dev/null; } || echo "Xvfb not found and not installable: the viewer test will be skipped"
+	@$(PY) tests/locked.py check
 	@start=$$(date +%s); \
 	$(PY) -m ruff check . && $(PY) -m ruff format --check . && $(PY) -m mypy && \
 	$(VENV)/bin/mkdocs build --strict --quiet --site-dir site && \

@@ -66,6 +66,7 @@ from controller.avoidance import (
     GroupEvaluator,
     affine_arrays,
     evaluate_groups,
+    grouped,
 )
 from controller.compiled import (
     DISC_RADIUS,
@@ -78,7 +79,7 @@ from controller.kinematics import rows
 from controller.law import Command, ControlOutput
 from controller.obstacles import DiscAvoidance
 from controller.params import MAX_LINKS, ArmGeometry, ParameterError, Target, require_finite
-from controller.types import Array
+from controller.types import Array, IndexArray
 
 MAX_GAIN = 1e6  # as `sim.common.MAX_GAIN`: far beyond any scenario, short of overflow
 
@@ -184,7 +185,7 @@ class PotentialFieldLaw:
     gains: ApfGains
     functions: tuple[AvoidanceFunction, ...]
     _groups: tuple[GroupEvaluator, ...] = field(init=False, repr=False, compare=False)
-    _order: Array | None = field(init=False, repr=False, compare=False)
+    _order: IndexArray | None = field(init=False, repr=False, compare=False)
     _rho: Array = field(init=False, repr=False, compare=False)
     _settings: Array = field(init=False, repr=False, compare=False)
     _table: tuple[Array, Array] | None = field(init=False, repr=False, compare=False)
@@ -199,16 +200,7 @@ class PotentialFieldLaw:
                 raise ParameterError(
                     f"{f.name}: unit must be one of {', '.join(UNITS)}, got {unit!r}"
                 )
-        # Functions of one class evaluate together; _order puts them back in order.
-        by_class: dict[type[AvoidanceFunction], list[int]] = {}
-        for i, f in enumerate(self.functions):
-            by_class.setdefault(type(f), []).append(i)
-        groups = tuple(
-            cls.group_evaluator([self.functions[i] for i in indices])
-            for cls, indices in by_class.items()
-        )
-        grouped = [i for indices in by_class.values() for i in indices]
-        order = None if grouped == list(range(len(grouped))) else np.argsort(grouped)
+        groups, order = grouped(self.functions)
         g, n = self.gains, self.geometry.joints
         if len(g.kp) != n:
             raise ParameterError(

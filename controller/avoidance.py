@@ -38,7 +38,7 @@ from controller.params import (
     Rectangle,
     require_finite,
 )
-from controller.types import Array
+from controller.types import Array, IndexArray
 
 UNITS = ("m", "rad", "m^2")  # what an avoidance function is measured in (m^2: discs)
 
@@ -414,9 +414,26 @@ def paper_avoidance_functions(
     return {f.name: f for f in functions}
 
 
+def grouped(
+    functions: Sequence[AvoidanceFunction],
+) -> tuple[tuple[GroupEvaluator, ...], IndexArray | None]:
+    """The functions' evaluators, one per class (the functions of one class evaluate
+    together), and the order of `evaluate_groups` that puts their stacked values back in
+    the order of `functions` (None: already in it)."""
+    by_class: dict[type[AvoidanceFunction], list[int]] = {}
+    for i, f in enumerate(functions):
+        by_class.setdefault(type(f), []).append(i)
+    groups = tuple(
+        cls.group_evaluator([functions[i] for i in indices]) for cls, indices in by_class.items()
+    )
+    stacked = [i for indices in by_class.values() for i in indices]
+    order = None if stacked == list(range(len(stacked))) else np.argsort(stacked)
+    return groups, order
+
+
 def evaluate_groups(
     groups: Sequence[GroupEvaluator],
-    order: Array | None,
+    order: IndexArray | None,
     p: Array,
     q: Array,
     t: float | Array = 0.0,

@@ -31,6 +31,7 @@ from controller.avoidance import (
     GroupEvaluator,
     affine_arrays,
     evaluate_groups,
+    grouped,
 )
 from controller.compiled import (
     DISC_COLUMNS,
@@ -43,7 +44,7 @@ from controller.kinematics import rows
 from controller.law import Command, ControlOutput, LawTable
 from controller.obstacles import CompiledFamilies, DiscAvoidance, disc_table
 from controller.params import ArmGeometry, Gains, ParameterError, Target, require_positive
-from controller.types import Array
+from controller.types import Array, IndexArray
 
 
 @dataclass(frozen=True)
@@ -78,7 +79,7 @@ class LyapunovController:
     gains: Gains
     terms: tuple[AvoidanceTerm, ...]
     _groups: tuple[GroupEvaluator, ...] = field(init=False, repr=False, compare=False)
-    _order: Array | None = field(init=False, repr=False, compare=False)
+    _order: IndexArray | None = field(init=False, repr=False, compare=False)
     _beta: Array = field(init=False, repr=False, compare=False)
     _alpha: Array = field(init=False, repr=False, compare=False)
     _target: Array = field(init=False, repr=False, compare=False)
@@ -101,16 +102,7 @@ class LyapunovController:
                     f"avoidance function {f.name} is of an arm of {f.joints} joints, the "
                     f"arm has {n}"
                 )
-        # Terms of one class evaluate together; _order puts the results back in term order.
-        by_class: dict[type[AvoidanceFunction], list[int]] = {}
-        for i, term in enumerate(self.terms):
-            by_class.setdefault(type(term.function), []).append(i)
-        groups = tuple(
-            cls.group_evaluator([self.terms[i].function for i in indices])
-            for cls, indices in by_class.items()
-        )
-        grouped = [i for indices in by_class.values() for i in indices]
-        order = None if grouped == list(range(len(grouped))) else np.argsort(grouped)
+        groups, order = grouped([term.function for term in self.terms])
         object.__setattr__(self, "_groups", groups)
         object.__setattr__(self, "_order", order)
         object.__setattr__(self, "_beta", np.array([t.beta for t in self.terms], dtype=np.float64))
