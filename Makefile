@@ -20,15 +20,20 @@ BOOTSTRAP := [ -x $(UV) ] || { $(PYTHON) -m venv $(VENV) && \
 	$(PY) -m pip install --quiet --require-hashes --no-deps -r $(VENV)/uv-requirement.txt && \
 	$(UV) pip uninstall --quiet --python $(PY) pip setuptools; }
 
-# --locked: a lock that no longer matches pyproject.toml fails here, in one line.
+# A lock that no longer matches pyproject.toml stops here, in one line with uv's reason.
+LOCK_CHECK := $(UV) lock --check --quiet 2> $(VENV)/lock-check.txt || { \
+	echo "uv.lock does not match pyproject.toml ($$(grep -m1 -o 'cause: .*' \
+	$(VENV)/lock-check.txt || head -n1 $(VENV)/lock-check.txt)); allowed: the lock of this \
+	pyproject.toml, written by make lock" >&2; exit 1; }
+
 $(STAMP): pyproject.toml uv.lock
 	@start=$$(date +%s); \
-	$(BOOTSTRAP) && $(UV) sync --locked --extra dev --quiet && touch $(STAMP) && \
-	echo "virtual environment: $$(( $$(date +%s) - start )) s"
+	$(BOOTSTRAP) && $(LOCK_CHECK) && $(UV) sync --locked --extra dev --quiet && \
+	touch $(STAMP) && echo "virtual environment: $$(( $$(date +%s) - start )) s"
 
 # The environment made the lock's again (after a package was installed by hand).
 sync:
-	@$(BOOTSTRAP) && $(UV) sync --locked --extra dev && touch $(STAMP)
+	@$(BOOTSTRAP) && $(LOCK_CHECK) && $(UV) sync --locked --extra dev && touch $(STAMP)
 
 # Every package re-resolved to its newest version allowed by pyproject.toml, into uv.lock;
 # then `make test` and `make demo` (docs/development.md, upgrading).
