@@ -112,9 +112,13 @@ def read_regular(
         raise error(f"{label} not found") from None
     except OSError as err:
         raise error(f"{label} cannot be read: {err.strerror}") from None
+    # Checked on the descriptor, before `fdopen`, which refuses a folder with its own error.
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        what = "a folder" if stat.S_ISDIR(mode) else "not a regular file"
+        raise error(f"{label} is {what}; allowed: a regular file")
     with os.fdopen(fd, "rb") as handle:
-        if not stat.S_ISREG(os.fstat(fd).st_mode):
-            raise error(f"{label} is not a regular file; allowed: a regular file")
         try:
             data = handle.read(cap + 1)
         except OSError as err:
