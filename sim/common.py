@@ -7,21 +7,25 @@ line takes its `choices` from the `Literal` types here (`typing.get_args`).
 
 from __future__ import annotations
 
+import difflib
 import math
 import os
 import stat
+import sys
+from collections.abc import Callable, Collection, Mapping
 from pathlib import Path
-from typing import Literal, get_args
+from typing import Any, Literal, TypeVar, get_args
 
 import numpy as np
 from numpy.typing import NDArray
 
 from controller.types import Array
-from sim.errors import OptionError, SimError
+from sim.errors import OptionError, ScenarioError, SimError
 
 __all__ = ["Array", "BoolArray"]  # Array is the controller's: one alias everywhere
 
 BoolArray = NDArray[np.bool_]
+T = TypeVar("T")
 
 Mode = Literal["kinematic", "dynamic"]
 Integrator = Literal["euler", "implicitfast", "rk4"]
@@ -128,12 +132,58 @@ def read_regular(
     return data
 
 
+def require_folder(folder: Path, label: str, error: type[Exception] = SimError) -> None:
+    """Nothing when `folder` is an existing folder; else `error` in one line that tells a
+    missing folder from something else in its place (a file)."""
+    if not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise error(f"{label} {quote(str(folder))} {what}; allowed: an existing folder")
+
+
 def read_text(path: Path, label: str, error: type[Exception] = SimError) -> str:
     """`read_regular`, decoded as UTF-8."""
     try:
         return read_regular(path, label, error=error).decode()
     except UnicodeDecodeError as err:
         raise error(f"{label} cannot be read: {err}") from None
+
+
+def parse_document(
+    parse: Callable[[str], T], text: str, label: str, kind: str, error: type[Exception]
+) -> T:
+    """`parse(text)` (`json.loads`, `tomllib.loads`), or `error` in one line naming `label`.
+
+    Both decoders raise a subclass of ValueError for bad syntax, and ValueError itself for
+    an integer of more digits than Python converts, whose own message tells a programmer
+    how to raise the limit: a user is told the limit instead.
+    """
+    try:
+        return parse(text)
+    except RecursionError:
+        raise error(f"{label} is nested too deeply to be read") from None
+    except ValueError as err:
+        if type(err) is ValueError:
+            limit = sys.get_int_max_str_digits()
+            raise error(
+                f"{label}: an integer of more than {limit} digits; allowed: at most {limit}"
+            ) from None
+        raise error(f"{label} is not valid {kind}: {err}") from None
+
+
+def check_keys(
+    table: Mapping[str, Any],
+    schema: Collection[str],
+    where: str,
+    src: str,
+    error: type[Exception] = ScenarioError,
+) -> None:
+    """Every key of `table` is one of `schema`'s; else the closest one is suggested."""
+    for key in table:
+        if key not in schema:
+            close = difflib.get_close_matches(key, list(schema), n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            allowed = ", ".join(schema)
+            raise error(f"{src}: unknown key {quote(where + key)}{hint} (allowed: {allowed})")
 
 
 def quote(text: str) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import reprlib
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -202,18 +203,10 @@ def rerun_plan(report: dict[str, Any]) -> tuple[Scenario, RunSettings]:
         ScenarioError: The report lacks what a rerun needs, or its model files have changed.
         OptionError: Its settings are not valid.
     """
-    try:
-        document, settings, source = (
-            report["scenario_resolved"],
-            report["settings"],
-            report["source"],
-        )
-        path = MODELS_DIR.parent / source
-        scenario = parse_scenario(document, path)
-    except (KeyError, TypeError) as err:
-        raise ScenarioError(
-            f"not a run report of this project: missing or bad field {err}"
-        ) from None
+    document = _field(report, "scenario_resolved", dict, "the resolved scenario, an object")
+    source = _field(report, "source", str, "the scenario file's path, a string")
+    settings = _field(report, "settings", dict, "the run's settings, an object")
+    scenario = parse_scenario(document, MODELS_DIR.parent / source)
     files = scenario.model_files()
     recorded = (report.get("model_sha256"), report.get("model_includes_sha256", {}))
     if (files.sha256(), files.include_sha256()) != recorded:
@@ -221,3 +214,13 @@ def rerun_plan(report: dict[str, Any]) -> tuple[Scenario, RunSettings]:
             f"{scenario.model_label} or a file it includes has changed since the report was made"
         )
     return scenario, RunSettings.from_json(settings)
+
+
+def _field(report: dict[str, Any], key: str, kind: type, allowed: str) -> Any:
+    """The report's field `key`, of type `kind`; one line naming it if missing or not."""
+    if key not in report:
+        raise ScenarioError(f"not a run report of this project: missing field '{key}'")
+    value = report[key]
+    if not isinstance(value, kind):
+        raise ScenarioError(f"report field '{key}': got {reprlib.repr(value)}; allowed: {allowed}")
+    return value

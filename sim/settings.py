@@ -6,10 +6,18 @@ A report stores them (`RunSettings.to_json`) and `run --from-report` reads them 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
-from sim.common import INTEGRATORS, MODES, OUTPUT_STEP, Integrator, Mode, is_number
+from sim.common import (
+    INTEGRATORS,
+    MODES,
+    OUTPUT_STEP,
+    Integrator,
+    Mode,
+    check_keys,
+    is_number,
+)
 from sim.errors import OptionError
 from sim.physics.stress import Stress
 
@@ -59,6 +67,8 @@ class RunSettings:
         """
         if not isinstance(data, dict):
             raise OptionError(f"settings must be a JSON object, got {data!r}")
+        # A key this version does not know would be ignored: the rerun would not be the run.
+        check_keys(data, [f.name for f in fields(cls)], "settings.", "report", OptionError)
         missing = [k for k in ("mode", "t_final", "dt", "integrator", "fk_start") if k not in data]
         if missing:
             raise OptionError(f"settings lack {', '.join(missing)}")

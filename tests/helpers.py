@@ -5,10 +5,11 @@ from __future__ import annotations
 import os
 import signal
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from controller import AvoidanceFunction, AvoidanceValue, forward_kinematics
 from controller.cbf import CbfFilter
@@ -101,6 +102,40 @@ def folder_snapshot(folder: Path) -> dict[str, bytes | str]:
         )
         for p in sorted(folder.rglob("*"))
     }
+
+
+def then(*steps: Setup) -> Setup:
+    """The set-ups one after the other."""
+
+    def make(folder: Path) -> None:
+        for step in steps:
+            step(folder)
+
+    return make
+
+
+def each_case(cases: Mapping[str, Mapping[str, object]]) -> pytest.MarkDecorator:
+    """The test once per case of a table class -> case -> row, as (cls, name), its id
+    "class: case"."""
+    flat = [(cls, name) for cls, rows in cases.items() for name in rows]
+    return pytest.mark.parametrize(("cls", "name"), flat, ids=[f"{c}: {n}" for c, n in flat])
+
+
+def assert_refused(
+    argv: list[str], folder: Path, capsys: pytest.CaptureFixture[str], code: int, named: str
+) -> None:
+    """The command line, run in this process after its files are made in `folder`: exit
+    `code`, one line on stderr naming `named`, no traceback, every file there unchanged."""
+    from sim.cli import main
+
+    capsys.readouterr()
+    before = folder_snapshot(folder)
+    exit_code = main(argv)
+    err = capsys.readouterr().err
+    assert exit_code == code, err
+    assert err.count("\n") == 1 and err.startswith("error: "), err
+    assert "Traceback" not in err and named in err, err
+    assert folder_snapshot(folder) == before
 
 
 # A three-link arm of 2 + 2 + 2 m in Scenario 2's room, reaching for a target low in it.

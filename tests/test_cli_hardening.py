@@ -61,7 +61,7 @@ def test_a_rerun_from_the_report_alone_gives_the_same_numbers(tmp_path: Path) ->
 
 @pytest.mark.parametrize(
     ("content", "named"),
-    [("{", "not readable JSON"), ("[1, 2]", "not a run report"), ('{"mode": "x"}', "missing")],
+    [("{", "not valid JSON"), ("[1, 2]", "not a run report"), ('{"mode": "x"}', "missing")],
 )
 def test_a_bad_report_to_rerun_gets_one_line_and_exit_2(
     content: str, named: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from helpers import RUN, Setup, folder_snapshot, scenario
+from helpers import RUN, Setup, assert_refused, each_case, scenario, then
 from sim.cli import main
 from sim.common import MAX_INPUT_FILE, MODELS_DIR
 
@@ -32,14 +32,6 @@ def with_mesh(folder: Path) -> None:
     asset = "<asset><mesh name='m' file='m.obj'/></asset>"
     (folder / "inc.xml").write_text(text.replace("<custom>", asset + "<custom>"))
     (folder / "m.obj").write_text(CUBE)
-
-
-def then(*steps: Setup) -> Setup:
-    def make(folder: Path) -> None:
-        for step in steps:
-            step(folder)
-
-    return make
 
 
 def a_report(folder: Path) -> None:
@@ -392,24 +384,16 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
         ),
     },
 }
-FLAT = [(cls, name) for cls, cases in CASES.items() for name in cases]
 
 
-@pytest.mark.parametrize(("cls", "name"), FLAT, ids=[f"{c}: {n}" for c, n in FLAT])
+@each_case(CASES)
 def test_a_refused_input_or_output_is_one_line_exit_2_and_changes_no_file(
     cls: str, name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     setup, argv, named = CASES[cls][name]
     setup(tmp_path)
-    capsys.readouterr()
-    before = folder_snapshot(tmp_path)
     args = [a.replace("{dir}", str(tmp_path)).replace("{name}", tmp_path.name) for a in argv]
-    code = main(args)
-    err = capsys.readouterr().err
-    assert code == 2, err
-    assert err.count("\n") == 1 and err.startswith("error: "), err
-    assert "Traceback" not in err and named in err, err
-    assert folder_snapshot(tmp_path) == before
+    assert_refused(args, tmp_path, capsys, 2, named)
 
 
 def test_a_report_names_the_hash_of_each_file_its_model_includes(tmp_path: Path) -> None:

@@ -42,7 +42,7 @@ def test_the_resolved_scenario_keeps_the_law_and_its_gains(scenario2: Scenario) 
         ("[law.cbf]\nkp = [1.0, 1.0]\nkd = [1.0, 1.0]\nk0 = 1.0\nk1 = 3.0\nk2 = 1.0\n", "k2"),
         ('[law.cbf]\nkd = "fast"\n', "law.cbf.kd must be a list of 2 numbers"),
         ("[law.cbf]\nk0 = true\n", "law.cbf.k0 must be a number"),
-        ('[law]\nname = "cbf"\n[law.params]\nk = 1.0\n', "law.params is the table of a law"),
+        ('[law]\nname = "cbf"\n[law.params]\nk = 1.0\n', "law.params is for a law from a file"),
         ("[law.cbf]\nkp = [-1.0, 1.0]\nkd = [1.0, 1.0]\nk0 = 1.0\nk1 = 3.0\n", "kp"),
     ],
 )

@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from sim.common import MAX_WORKERS_PER_CORE, VARIANTS
+from sim.common import MAX_WORKERS_PER_CORE, VARIANTS, require_folder
 
 if TYPE_CHECKING:
     from sim.physics.stress import Stress
@@ -88,8 +88,7 @@ def positive_numbers(text: str) -> tuple[float, ...]:
 def output_folder(text: str) -> Path:
     """An existing folder to write outputs into."""
     path = Path(text)
-    if not path.is_dir():
-        raise argparse.ArgumentTypeError(f"output folder {path} does not exist")
+    require_folder(path, "output folder", argparse.ArgumentTypeError)
     return path
 
 

@@ -18,7 +18,7 @@ from sim.cli.args import (
     scenario_of,
     stress_of,
 )
-from sim.common import INTEGRATORS, MODES, read_regular
+from sim.common import INTEGRATORS, MODES, parse_document, read_text
 from sim.errors import OptionError, ScenarioError
 from sim.outputs.files import all_or_nothing
 from sim.outputs.report import RunReport, joint_values
@@ -168,12 +168,9 @@ def summary_text(report: RunReport) -> str:
 
 
 def _read_report(path: Path) -> dict[str, Any]:
-    try:
-        report = json.loads(read_regular(path, f"report {path}", error=ScenarioError))
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ScenarioError(f"report {path} is not readable JSON: {err}") from None
-    except RecursionError:
-        raise ScenarioError(f"report {path} is nested too deeply to be a run report") from None
+    label = f"report {path}"
+    text = read_text(path, label, ScenarioError)
+    report = parse_document(json.loads, text, label, "JSON", ScenarioError)
     if not isinstance(report, dict):
         raise ScenarioError(f"report {path} is not a run report (a JSON object)")
     return report

@@ -99,9 +99,9 @@ class LawFile:
         factory: Any = user_class  # the user's class, whatever its signature says
         try:
             law = factory(setup)
-        except (Exception, SystemExit) as err:  # the user's code: any failure is one line
+        except BaseException as err:  # the user's code: any failure is one line
             raise ScenarioError(
-                f"{label}: {self.class_name}(setup) raised {type(err).__name__}: {err}"
+                f"{label}: {self.class_name}(setup) raised {_failure(err)}"
             ) from None
         return FileLaw(setup.geometry, setup.target, law, f"{self.path.name}:{self.class_name}")
 
@@ -114,10 +114,19 @@ def _execute(path: Path, data: bytes, label: str) -> dict[str, Any]:
     sys.modules[module.__name__] = module
     try:
         exec(compile(data, str(path), "exec"), module.__dict__)
-    except (Exception, SystemExit) as err:  # the user's code: a syntax error, an import
+    except BaseException as err:  # the user's code: a syntax error, an import
         del sys.modules[module.__name__]
-        raise ScenarioError(f"{label} fails to load: {type(err).__name__}: {err}") from None
+        raise ScenarioError(f"{label} fails to load: {_failure(err)}") from None
     return module.__dict__
+
+
+def _failure(err: BaseException) -> str:
+    """What the user's code raised, as a message says it; an interrupt (Ctrl-C, a signal
+    as `sim.signals` raises it) is raised on, so that it still ends the command. Any other
+    exception, of whatever class the user derived it from, is the law's failure."""
+    if isinstance(err, KeyboardInterrupt):
+        raise err
+    return f"{type(err).__name__}: {err}"
 
 
 @dataclass(frozen=True)
@@ -231,12 +240,19 @@ class FileLaw:
     def _call(self, method: str, t: float, *args: Any) -> Array:
         """The user's method, its answer as floats; any failure one line with the time."""
         try:
-            answer = getattr(self.law, method)(*args)
-            return np.asarray(answer, dtype=float)
-        except (Exception, SystemExit) as err:  # the user's code: a bug is one line
+            answer = np.asarray(getattr(self.law, method)(*args))
+        except BaseException as err:  # the user's code: a bug is one line
             raise RunFailed(
-                f"{self.label}: {method} raised {type(err).__name__}: {err} at t = {t:.4f} s"
+                f"{self.label}: {method} raised {_failure(err)} at t = {t:.4f} s"
             ) from None
+        # Only real numbers: a cast to float would read strings as numbers and drop the
+        # imaginary part of a complex one.
+        if answer.dtype.kind not in "iuf":
+            raise RunFailed(
+                f"{self.label}: {method} returned {answer.tolist()!r} at t = {t:.4f} s; "
+                "allowed: real numbers (int or float)"
+            )
+        return answer.astype(float)
 
     def _check_finite(self, method: str, values: Array, t: float) -> None:
         if not np.all(np.isfinite(values)):

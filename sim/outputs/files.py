@@ -20,7 +20,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from sim.common import quote
+from sim.common import quote, require_folder
 from sim.errors import OutputError
 from sim.trajectory import Trajectory
 
@@ -34,8 +34,7 @@ def check_writable(path: Path) -> None:
     """
     folder = path.parent if str(path.parent) else Path(".")
     shown = quote(str(path))
-    if not folder.is_dir():
-        raise OutputError(f"output folder {quote(str(folder))} does not exist")
+    require_folder(folder, "output folder", OutputError)
     limit = _name_max(folder)
     # The temporary file beside it (`atomic_path`) is ".NAME.XXXXXXXXSUFFIX": leave room.
     room = limit - len("..") - 8 - len(path.suffix)

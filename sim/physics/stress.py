@@ -3,10 +3,10 @@ arm's masses, measurement noise and a controller slower than the physics."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
-from sim.common import MAX_STEPS, is_positive, require_at_most, require_whole
+from sim.common import MAX_STEPS, check_keys, is_positive, require_at_most, require_whole
 from sim.errors import OptionError
 
 MAX_MASS_SCALE = 100.0  # a controller model 100 times too heavy is already absurd
@@ -76,6 +76,9 @@ class Stress:
         Raises:
             SimError: A field is missing or of the wrong type.
         """
+        if isinstance(data, dict):  # anything else fails below, in one line
+            names = [f.name for f in fields(cls)]
+            check_keys(data, names, "settings.stress.", "report", OptionError)
         try:
             limit = data["torque_limit"]
             return cls(

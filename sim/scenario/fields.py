@@ -1,30 +1,17 @@
-"""The checks of one field of a scenario file: known keys, numbers, lists of numbers.
+"""The checks of one field of a scenario file: numbers, lists of numbers, required keys.
 
 Each refuses with a `ScenarioError` of one line naming the file (`src`), the field as
 the file spells it (`arm.lengths[1]`, `obstacle[0].radius`) and what is allowed; the
 file's tables (`sim.scenario.file`) and its obstacles (`sim.scenario.obstacles`) are
-read with them.
+read with them, and its keys with `sim.common.check_keys`.
 """
 
 from __future__ import annotations
 
-import difflib
 from typing import Any
 
-from sim.common import is_number, quote
+from sim.common import is_number
 from sim.errors import ScenarioError
-
-
-def check_keys(table: dict[str, Any], schema: dict[str, Any], where: str, src: str) -> None:
-    """Every key of `table` is one of `schema`'s; else the closest one is suggested."""
-    for key in table:
-        if key not in schema:
-            close = difflib.get_close_matches(key, list(schema), n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else ""
-            allowed = ", ".join(schema)
-            raise ScenarioError(
-                f"{src}: unknown key {quote(where + key)}{hint} (allowed: {allowed})"
-            )
 
 
 def number(value: Any, field: str, src: str, positive: bool = False) -> float:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -25,12 +26,14 @@ from sim.arm import ArmProperties, read_arm_properties
 from sim.arm_model import LINK_MASS, LINK_RADIUS, ArmDesign
 from sim.common import (
     MODELS_DIR,
+    check_keys,
+    parse_document,
     read_text,
 )
 from sim.errors import ScenarioError
 from sim.laws import is_file_law, law_entry, law_names
 from sim.laws.from_file import LawFile
-from sim.scenario.fields import check_keys, number, numbers, require
+from sim.scenario.fields import number, numbers, require
 from sim.scenario.model import Scenario
 from sim.scenario.obstacles import read_obstacles
 
@@ -59,6 +62,7 @@ _SCHEMA: dict[str, Any] = {
     "law": {"name": str, "params": dict, "sha256": str},  # and each law's [law.NAME]
 }
 _REQUIRED = ("arm", "target", "initial", "gains")
+_SHA256 = re.compile("[0-9a-f]{64}")  # as `hashlib` writes one and reports record it
 
 
 def resolve(name_or_path: str) -> Path:
@@ -81,12 +85,9 @@ def load_scenario(name_or_path: str) -> Scenario:
         ScenarioError: A one-line message naming the file, the field and what is allowed.
     """
     path = resolve(name_or_path)
-    text = read_text(path, f"scenario file {path}", ScenarioError)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"scenario file {path} is not valid TOML: {err}") from None
-    return parse_scenario(data, path)
+    label = f"scenario file {path}"
+    text = read_text(path, label, ScenarioError)
+    return parse_scenario(parse_document(tomllib.loads, text, label, "TOML", ScenarioError), path)
 
 
 def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:
@@ -177,17 +178,24 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
     law_params = tuple(
         (name, law_entry(name).parse(law_t.get(name), src, n)) for name in law_tables()
     )
-    law_file = None
-    if is_file_law(law):
-        law_file = LawFile.of(law, path.parent, law_t.get("sha256"))
+    sha256 = law_t.get("sha256")
+    if sha256 is not None and not (isinstance(sha256, str) and _SHA256.fullmatch(sha256)):
+        raise ScenarioError(
+            f"{src}: law.sha256: got {sha256!r}; allowed: the law file's SHA-256, "
+            "64 lowercase hexadecimal digits"
+        )
     user_params = law_t.get("params", {})
     if not isinstance(user_params, dict):
         raise ScenarioError(f"{src}: law.params must be a table ([law.params])")
-    if user_params and law_file is None:
-        raise ScenarioError(
-            f"{src}: law.params is the table of a law from a file ([law.params]); "
-            f"allowed with law.name = 'FILE.py:ClassName'"
-        )
+    file_law = is_file_law(law)
+    # Both belong to a law from a file: with a registered law they would say nothing.
+    for key, given in (("params", user_params), ("sha256", sha256)):
+        if given and not file_law:
+            raise ScenarioError(
+                f"{src}: law.{key} is for a law from a file, got it with law.name = "
+                f"{law!r}; allowed with law.name = 'FILE.py:ClassName'"
+            )
+    law_file = LawFile.of(law, path.parent, sha256) if file_law else None
     try:  # reports write it: numbers, strings, booleans, lists and tables only
         json.dumps(user_params, allow_nan=False)
     except (TypeError, ValueError) as err:

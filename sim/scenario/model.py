@@ -46,6 +46,7 @@ from sim.common import (
     MODELS_DIR,
     VARIANTS,
     Variant,
+    check_keys,
     is_number,
     require_at_most,
     require_positive,
@@ -53,7 +54,6 @@ from sim.common import (
 from sim.errors import OptionError, OutsideDomain, RunFailed, ScenarioError
 from sim.laws import LawSetup, is_file_law, law_entry, law_names
 from sim.laws.from_file import LawFile
-from sim.scenario.fields import check_keys
 from sim.scenario.obstacles import check_discs, check_target_clear, obstacle_table, overlap_line
 
 DEFAULT_BETA = 1.0  # the beta of an avoidance function that [beta] does not name

@@ -21,9 +21,9 @@ import numpy as np
 from controller import Margins, ParameterError
 from controller.obstacles import Disc, DiscAvoidance, disc_function_name
 from controller.paths import PATHS, Drift, Fixed, Orbit, Path
-from sim.common import MAX_GAIN, MAX_NAME, require_at_most
+from sim.common import MAX_GAIN, MAX_NAME, check_keys, require_at_most
 from sim.errors import OptionError, OutsideDomain, ScenarioError
-from sim.scenario.fields import check_keys, number, numbers, require
+from sim.scenario.fields import number, numbers, require
 
 KINDS = ("disc",)  # what `kind` may say
 MAX_OBSTACLES = 100  # tables of one scenario: each adds an avoidance function per link
