@@ -15,16 +15,17 @@ export NO_MKDOCS_2_WARNING := 1
 # uv installs the lock and is locked in it: a new environment gets that uv from pip, each
 # file checked against the lock's hashes, then loses the packages venv seeds it with
 # (which uv sync leaves), so that it holds the lock's packages and nothing else.
-BOOTSTRAP := [ -x $(UV) ] || { $(PYTHON) -m venv $(VENV) && \
+BOOTSTRAP := { [ -x $(UV) ] || { $(PYTHON) -m venv $(VENV) && \
 	$(PYTHON) tests/locked.py uv > $(VENV)/uv-requirement.txt && \
 	$(PY) -m pip install --quiet --require-hashes --no-deps -r $(VENV)/uv-requirement.txt && \
-	$(UV) pip uninstall --quiet --python $(PY) pip setuptools; }
+	$(UV) pip uninstall --quiet --python $(PY) pip setuptools; }; }
 
 # A lock that no longer matches pyproject.toml stops here, in one line with uv's reason.
-LOCK_CHECK := $(UV) lock --check --quiet 2> $(VENV)/lock-check.txt || { \
+LOCK_CHECK := { $(UV) lock --check --quiet 2> $(VENV)/lock-check.txt || { \
 	echo "uv.lock does not match pyproject.toml ($$(grep -m1 -o 'cause: .*' \
 	$(VENV)/lock-check.txt || head -n1 $(VENV)/lock-check.txt)); allowed: the lock of this \
-	pyproject.toml, written by make lock" >&2; exit 1; }
+	pyproject.toml (.venv/bin/uv lock adds what changed, make lock upgrades all)" >&2; \
+	exit 1; }; }
 
 $(STAMP): pyproject.toml uv.lock
 	@start=$$(date +%s); \

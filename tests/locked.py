@@ -95,7 +95,9 @@ def installed() -> dict[str, str]:
     found twice, the one first on the path: the one that imports)."""
     found: dict[str, str] = {}
     for d in metadata.distributions():
-        found.setdefault(normalized(d.metadata["Name"]), d.version)
+        name = d.metadata["Name"]
+        # A dist-info without its METADATA (an install cut short) names nothing.
+        found.setdefault(normalized(name) if name else "(a dist-info without a name)", d.version)
     return found
 
 
@@ -124,7 +126,7 @@ def main(argv: list[str]) -> int:
     if found:
         print(
             f"the environment is not uv.lock's: {'; '.join(found)}; allowed: the locked "
-            "versions (`make sync` reinstalls them, `make lock` upgrades the lock)",
+            "versions (`make sync` puts them back)",
             file=sys.stderr,
         )
         return 1
