@@ -17,7 +17,7 @@ from sim.cli.args import (
 from sim.common import RENDERS, VARIANTS
 from sim.errors import OptionError
 from sim.laws import law_names
-from sim.outputs.names import end_time, join, number
+from sim.outputs.names import end_time, exact, join, number
 from sim.outputs.video import RenderOptions, render_scenario
 from sim.outputs.video.options import CAMERAS
 from sim.outputs.video.render import VideoSummary
@@ -172,7 +172,7 @@ def default_name(scenario: Scenario, options: RenderOptions, panels: tuple[str, 
         "" if (options.width, options.height) == size else f"{options.width}x{options.height}",
         "" if options.speed == d.speed else number(options.speed, label="speed"),
         end_time(scenario, options.t_final),
-        "" if limit is None else ",".join(f"{v:g}" for v in dict.fromkeys(limit)) + "Nm",
+        "" if limit is None else ",".join(map(exact, dict.fromkeys(limit))) + "Nm",
     )
     return join(name, variant, law, "video", *tokens) + ".mp4"
 

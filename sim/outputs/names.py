@@ -21,6 +21,8 @@ any other (nothing is dropped because it is the default).
 
 from __future__ import annotations
 
+from numbers import Integral
+
 from sim.scenario import Scenario
 
 
@@ -42,5 +44,18 @@ def end_time(scenario: Scenario, t_final: float | None) -> str:
 
 
 def number(value: float, unit: str = "", label: str = "") -> str:
-    """An option's token: LABEL, the value (`g` format), its UNIT: `fps20`, `500Nm`."""
-    return f"{label}{value:g}{unit}"
+    """An option's token: LABEL, the value (`exact`), its UNIT: `fps20`, `500Nm`."""
+    return f"{label}{exact(value)}{unit}"
+
+
+def exact(value: float) -> str:
+    """The value in `g` format where that reads back as the value (`1e-05`, `20`), else
+    in full (`1.0000001`, `18446744073709551617`): `g` keeps six digits, and two results
+    whose values differ beyond them would otherwise share a name and replace each other."""
+    try:
+        short = f"{value:g}"
+    except OverflowError:  # a whole number past a float's range, which `g` goes through
+        return str(value)
+    if float(short) == value:
+        return short
+    return str(int(value)) if isinstance(value, Integral) else repr(float(value))

@@ -25,7 +25,7 @@ from sim.common import REACH_TOLERANCE, is_number
 from sim.errors import SimError
 from sim.outputs.figure import save_figure
 from sim.outputs.files import write_json
-from sim.outputs.names import output_stem
+from sim.outputs.names import exact, output_stem
 from sim.outputs.report import versions
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
@@ -52,7 +52,7 @@ AxisValue = float | tuple[float, ...]
 
 def value_text(value: AxisValue) -> str:
     """A point of an axis as the command line writes it: `2000`, or per joint `2000:500`."""
-    return ":".join(f"{v:g}" for v in np.atleast_1d(value))
+    return ":".join(exact(v) for v in np.atleast_1d(value))
 
 
 def stress_at(point: dict[str, AxisValue], seed: int, joints: int) -> Stress:
