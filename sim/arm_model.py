@@ -29,6 +29,7 @@ FRAME = MODELS_DIR / "arm.xml"
 LINK_RADIUS = 0.02  # [m]: a generated link's, unless a scenario says otherwise (arm.xml's)
 LINK_MASS = 1.0  # [kg]: a generated link's, unless a scenario says otherwise (arm.xml's)
 HOUSING_RADIUS = 0.5  # [m]: the largest shoulder housing, arm.xml's for l1 = 3
+HOUSING_PER_L1 = 6  # a shorter link 1's housing is l1 / 6, so that the link stays clear
 # Link 1 starts 1.2 housing radii from the shoulder (0.6 for arm.xml's 0.5): beyond the
 # housing, which covers the corner where a link's root would touch the floor and the wall.
 LINK1_START = 1.2
@@ -97,6 +98,32 @@ class ArmDesign:
                 f"radius {self.radius} m is too thick for the shortest link, "
                 f"{min(self.lengths)} m; allowed: below half of it"
             )
+        self._require_clear_of_housing()
+
+    def _require_clear_of_housing(self) -> None:
+        """Link 1's capsule, from LINK1_START housing radii less its radius, clear of the
+        housing: one that reaches into it does so at every angle, and MuJoCo would refuse
+        every start of every dynamic run as one in contact."""
+        fifth = LINK1_START - 1
+        gap = fifth * self.housing_radius
+        if self.radius < gap:
+            return
+        # A longer link 1 widens the housing up to HOUSING_RADIUS; past that, only a
+        # thinner link is clear of it.
+        radii = HOUSING_PER_L1 / fifth
+        longer = radii * self.radius
+        also = (
+            f", or a link 1 longer than {radii:.0f} radii ({longer:.4g} m)"
+            if self.radius < fifth * HOUSING_RADIUS
+            else ""
+        )
+        raise ParameterError(
+            f"radius {self.radius:g} m reaches {self.radius - gap:.4g} m into the shoulder "
+            f"housing (radius {self.housing_radius:.4g} m, the least of {HOUSING_RADIUS:g} m "
+            f"and l1 / {HOUSING_PER_L1}) at every angle of link 1, so no start is free of "
+            f"contact on MuJoCo; allowed: a radius below {fifth:.1f} housing radii "
+            f"({gap:.4g} m){also}"
+        )
 
     @classmethod
     def of(cls, arm: ArmProperties) -> ArmDesign:
@@ -106,7 +133,7 @@ class ArmDesign:
     @property
     def housing_radius(self) -> float:
         """Radius of the shoulder housing [m]: arm.xml's, or less for a short link 1."""
-        return min(HOUSING_RADIUS, self.lengths[0] / 6)
+        return min(HOUSING_RADIUS, self.lengths[0] / HOUSING_PER_L1)
 
     @property
     def label(self) -> str:

@@ -213,7 +213,16 @@ def rerun_plan(report: dict[str, Any]) -> tuple[Scenario, RunSettings]:
         raise ScenarioError(
             f"{scenario.model_label} or a file it includes has changed since the report was made"
         )
-    return scenario, RunSettings.from_json(settings)
+    given = RunSettings.from_json(settings)
+    limit = None if given.stress is None else given.stress.torque_limit
+    joints = scenario.geometry.joints
+    # A report stores one limit per joint (`run_settings`): another count is not a report's.
+    if limit is not None and len(limit) != joints:
+        raise OptionError(
+            f"report field 'settings.stress.torque_limit': got {list(limit)}; allowed: "
+            f"{joints} numbers > 0, one per joint, as a report stores them"
+        )
+    return scenario, given
 
 
 def _field(report: dict[str, Any], key: str, kind: type, allowed: str) -> Any:

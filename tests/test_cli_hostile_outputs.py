@@ -1,14 +1,20 @@
-"""What the outputs say: default names that spell every value exactly, so that two
-different results never share a file.
+"""Outputs no input can make meaningless: an arm that MuJoCo could never start and a
+report whose torque limits are not one per joint are refused as they are read (exit 2,
+one line on stderr, nothing written), and default names spell every value exactly, so
+that two different results never share a file.
 """
 
 from __future__ import annotations
 
+import functools
+import json
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
+from helpers import Setup, assert_refused
 from sim.cli import main
 from sim.cli.render import default_name
 from sim.cli.sweep_maps import sweep_stem
@@ -74,3 +80,89 @@ def test_two_sweeps_that_differ_past_six_digits_write_two_files(
 def test_values_that_g_writes_exactly_keep_its_spelling() -> None:
     """The committed outputs' names: `1e-05`, not `1.0000000000000001e-05`."""
     assert [value_text(v) for v in (0, 1e-5, 1e-4, 20000)] == ["0", "1e-05", "0.0001", "20000"]
+
+
+def arm(lengths: list[float], radius: str = "") -> Setup:
+    """DIR/s.toml: a generated arm of `lengths` at rest, its radius line if given."""
+    n = len(lengths)
+    text = (
+        f'name = "s"\n[arm]\nlengths = {lengths}\n{radius}\n[target]\nx = 1.0\ny = 1.0\n'
+        f"[initial]\ntheta_deg = {[10.0] * n}\n[gains]\nalpha = {[1.0] * n}\n"
+    )
+    return lambda d: (d / "s.toml").write_text(text)
+
+
+@functools.cache
+def _report() -> str:
+    """A short dynamic run of scenario 1 under a torque limit, made once."""
+    with tempfile.TemporaryDirectory() as d:
+        argv = ["run", "scenario1", "--mode", "dynamic", "--t-final", "0.05"]
+        assert main([*argv, "--torque-limit", "100", "--json", f"{d}/r.json"]) == 0
+        return Path(d, "r.json").read_text()
+
+
+def limit_in_report(limit: list[float]) -> Setup:
+    """DIR/r.json: `_report` with its stored torque limit replaced by `limit`."""
+
+    def make(d: Path) -> None:
+        document = json.loads(_report())
+        document["settings"]["stress"]["torque_limit"] = limit
+        (d / "r.json").write_text(json.dumps(document))
+
+    return make
+
+
+TWELVE = arm([0.5] * 12)
+THICK = arm([4.0, 4.0], "radius = 0.12")
+INSIDE = "radius 0.02 m reaches 0.003333 m into the shoulder housing"
+FROM_REPORT = ["run", "--from-report", "{dir}/r.json"]
+LIMIT = "report field 'settings.stress.torque_limit'"
+
+# case -> (set-up, argv with {dir}, what the line names)
+REFUSED: dict[str, tuple[Setup, list[str], str]] = {
+    "twelve links of 0.5 m, a dynamic run": (
+        TWELVE,
+        ["run", "{dir}/s.toml", "--mode", "dynamic"],
+        INSIDE,
+    ),
+    "twelve links of 0.5 m, a physics map": (
+        TWELVE,
+        ["sweep", "{dir}/s.toml", "--mode", "dynamic", "--grid", "2", "--out", "{dir}"],
+        "or a link 1 longer than 30 radii (0.6 m)",
+    ),
+    "a radius no link 1 clears, a kinematic run": (THICK, ["run", "{dir}/s.toml"], "(0.1 m)"),
+    "a radius no link 1 clears, a figure": (
+        THICK,
+        ["figure", "{dir}/s.toml", "--out", "{dir}/f.png"],
+        "below 0.2 housing radii",
+    ),
+    "a report's one torque limit for two joints": (
+        limit_in_report([100.0]),
+        FROM_REPORT,
+        f"{LIMIT}: got [100.0]; allowed: 2 numbers",
+    ),
+    "a report's three torque limits for two joints": (
+        limit_in_report([100.0] * 3),
+        FROM_REPORT,
+        LIMIT,
+    ),
+    "a video's three torque limits for two joints": (
+        lambda _d: None,
+        ["render", "scenario2", "--torque-limit", "1,2,3", "--out", "{dir}/v.mp4"],
+        "torque limit has 3 values for an arm of 2 joints",
+    ),
+    "a stress axis's three torque limits for two joints": (
+        lambda _d: None,
+        ["stress", "scenario2", "--axis", "torque_limit", "--values", "1:2:3", "--out", "{dir}"],
+        "for an arm of 2 joints",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", REFUSED)
+def test_an_arm_mujoco_cannot_start_or_a_limit_not_one_per_joint_is_one_line(
+    case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    setup, argv, named = REFUSED[case]
+    setup(tmp_path)
+    assert_refused([a.replace("{dir}", str(tmp_path)) for a in argv], tmp_path, capsys, 2, named)
