@@ -1,7 +1,9 @@
 """Outputs no input can make meaningless: an arm that MuJoCo could never start and a
 report whose torque limits are not one per joint are refused as they are read (exit 2,
-one line on stderr, nothing written), and default names spell every value exactly, so
-that two different results never share a file.
+one line on stderr, nothing written); default names spell every value exactly, so that
+two different results never share a file; a sampled map prints each outcome's count
+and never rounds a share or bound of a few runs to 0 % or 100 %, and its JSON lists
+the start and stop of every run that did not reach.
 """
 
 from __future__ import annotations
@@ -12,17 +14,21 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from helpers import Setup, assert_refused
 from sim.cli import main
 from sim.cli.render import default_name
-from sim.cli.sweep_maps import sweep_stem
+from sim.cli.sweep_maps import sample_line, sweep_stem
 from sim.outputs.video.options import RenderOptions
 from sim.scenario import load_scenario
 from sim.studies.compare import compare_stem
 from sim.studies.stress import value_text
+from sim.studies.sweep import sampled
+from sim.studies.sweep.domain import Draw
 from sim.studies.sweep.options import SweepOptions
+from sim.studies.sweep.sampled import Share
 
 SCENARIO2 = load_scenario("scenario2")
 BIG = 2**64  # %g writes it and the next whole number alike: 1.84467e+19
@@ -166,3 +172,27 @@ def test_an_arm_mujoco_cannot_start_or_a_limit_not_one_per_joint_is_one_line(
     setup, argv, named = REFUSED[case]
     setup(tmp_path)
     assert_refused([a.replace("{dir}", str(tmp_path)) for a in argv], tmp_path, capsys, 2, named)
+
+
+def test_a_sample_with_few_misses_prints_their_counts_and_bounds_off_0_and_100_percent() -> None:
+    """The large sample's 99,996 reached, 2 crossed and 2 failed of 100,000."""
+    found = {o: Share.of(k, 100_000) for o, k in (("reached", 99_996), ("crossed", 2))}
+    draw = Draw(np.zeros((100_000, 2)), 100_000, 200_000, 1)
+    line = sample_line(SCENARIO2, draw, "kinematic", found)
+    assert "reached 99996 (99.996% [99.99%, 99.998%]), crossed 2 (0.002% [0.001%, 0.01%])" in line
+
+
+def test_a_sampled_map_lists_the_start_and_stop_of_each_run_that_did_not_reach(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Too short to reach: every run listed, up to the limit, the rest counted."""
+    monkeypatch.setattr(sampled, "LISTED", 2)
+    argv = ["sweep", "scenario2", "--sample", "3", "--t-final", "0.05", "--mode", "dynamic"]
+    assert main([*argv, "--workers", "1", "--out", str(tmp_path)]) == 0
+    summary = json.loads(next(tmp_path.glob("*.json")).read_text())
+    kinematic, physics = summary["kinematic_not_reached"], summary["physics_not_reached"]
+    for listed in (kinematic, physics):
+        assert [r["start"] for r in listed["runs"]] == [0, 1] and listed["more"] == 1
+        assert all(r["outcome"] == "moving" for r in listed["runs"])
+    assert [r["q0"] for r in kinematic["runs"]] == [r["q0"] for r in physics["runs"]]
+    assert kinematic["runs"][0]["t_end"] == 0.05 and "final_distance" in physics["runs"][0]

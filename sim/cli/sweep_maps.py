@@ -114,17 +114,17 @@ def sampled_map_command(scenario: Scenario, given: dict[str, Any], args: Any) ->
         workers = args.workers or (1 if args.scheduler is None and not physics else None)
         m = sampled_map(scenario, args.sample, options, physics, workers, args.scheduler, bar)
     write_json(js, m.to_json())
-    print(_sample_line(scenario, m.draw, "kinematic", m.kinematic_shares()))
+    print(sample_line(scenario, m.draw, "kinematic", m.kinematic_shares()))
     if (found := m.physics_shares()) is not None:
-        print(_sample_line(scenario, m.draw, "on MuJoCo", found))
+        print(sample_line(scenario, m.draw, "on MuJoCo", found))
     print(f"{js}: sampled map")
     return 0
 
 
-def _sample_line(scenario: Scenario, draw: Draw, where: str, found: dict[str, Share]) -> str:
-    """Acceptance and each outcome that happened, with its 95 % interval."""
+def sample_line(scenario: Scenario, draw: Draw, where: str, found: dict[str, Share]) -> str:
+    """Acceptance and each outcome that happened, its count, share and 95 % interval."""
     parts = ", ".join(
-        f"{o} {s.share:.1%} [{s.wilson95[0]:.1%}, {s.wilson95[1]:.1%}]"
+        f"{o} {s.count} ({percent(s.share)} [{percent(s.wilson95[0])}, {percent(s.wilson95[1])}])"
         for o, s in found.items()
         if s.count
     )
@@ -132,3 +132,13 @@ def _sample_line(scenario: Scenario, draw: Draw, where: str, found: dict[str, Sh
         f"{scenario.name} ({scenario.variant}) {where}: {len(draw.q)} starts of {draw.drawn} "
         f"drawn (acceptance {draw.acceptance:.1%}): {parts}"
     )
+
+
+def percent(share: float) -> str:
+    """The share in percent to one decimal, or to as many more as keep one strictly
+    between 0 and 1 off 0 % and 100 %: 2 runs in 10^5 are not [0.0%, 0.0%], which would
+    claim a certainty that no sample gives."""
+    decimals = 1
+    while 0 < share < 1 and f"{share:.{decimals}%}" in (f"{0:.{decimals}%}", f"{1:.{decimals}%}"):
+        decimals += 1
+    return f"{share:.{decimals}%}"

@@ -16,6 +16,7 @@ outcome never or always happens.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -32,6 +33,7 @@ from sim.studies.sweep.options import Progress, SweepOptions
 from sim.studies.sweep.starts import FailedChunk, integrate_starts
 
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
+LISTED = 1000  # runs that did not reach listed with their starts; those beyond, counted
 
 
 def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
@@ -41,7 +43,9 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     p, z2 = k / n, z * z
     centre = (p + z2 / (2 * n)) / (1 + z2 / n)
     half = z * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # At k = 0 and k = n a bound is 0 or 1 exactly, which the subtraction misses by 1e-17.
+    low = 0.0 if k == 0 else max(0.0, centre - half)
+    return low, 1.0 if k == n else min(1.0, centre + half)
 
 
 @dataclass(frozen=True)
@@ -60,15 +64,25 @@ class Share:
 
     @classmethod
     def of(cls, count: int, runs: int) -> Share:
-        """The share of `count` in `runs`, rounded to 6 digits."""
-        low, high = wilson(count, runs)
-        share = count / runs if runs else 0.0
-        return cls(count, round(share, 6), (round(low, 6), round(high, 6)))
+        """The share of `count` in `runs`, unrounded: a bound of 1.7e-7 (1 in 10^6) kept
+        off 0."""
+        return cls(count, count / runs if runs else 0.0, wilson(count, runs))
 
 
 def shares(found: list[str], outcomes: tuple[str, ...]) -> dict[str, Share]:
     """Each of `outcomes`' share of the runs whose outcomes are `found`."""
     return {o: Share.of(found.count(o), len(found)) for o in outcomes}
+
+
+def not_reached(
+    starts: np.ndarray, found: list[str], stop: Callable[[int], dict[str, Any]]
+) -> dict[str, Any]:
+    """The first `LISTED` runs whose outcome in `found` is not `reached`, each its index,
+    start q0 [rad] and `stop(index)`, and how many more there are: a share names no
+    start, and these are the ones to run again."""
+    missed = [i for i, o in enumerate(found) if o != "reached"]
+    runs = [{"start": i, "q0": starts[i].tolist(), **stop(i)} for i in missed[:LISTED]]
+    return {"runs": runs, "more": len(missed) - len(runs)}
 
 
 @dataclass(frozen=True)
@@ -118,12 +132,27 @@ class SampledMap:
             "points": "uniform over the joint box, at rest, kept inside D(V): x = (FK(q), q, 0)",
         }
         summary["kinematic"] = {o: asdict(s) for o, s in self.kinematic_shares().items()}
+        k, names, joints = self.kinematic, self.kinematic.outcome_names(), len(d.q[0])
+        summary["kinematic_not_reached"] = not_reached(
+            d.q,
+            names,
+            lambda i: {
+                "outcome": names[i],
+                "t_end": float(k.t_end[i]),
+                "q_end": k.final[i, 2 : 2 + joints].tolist(),
+                "distance": float(k.distance[i]),
+            },
+        )
         if self.physics is not None:
             found = self.physics_shares() or {}
             summary["physics"] = {o: asdict(s) for o, s in found.items()}
             summary["physics_judged"] = JUDGED
             kinematic = self.kinematic.outcome_names()
             summary["kinematic_to_physics"] = transitions(kinematic, self.physics)
+            runs = self.physics
+            summary["physics_not_reached"] = not_reached(
+                d.q, [r.outcome for r in runs], lambda i: runs[i].to_json()
+            )
             summary["physics_errors"] = [
                 {"start": i, "error": r.error} for i, r in enumerate(self.physics) if r.error
             ]
