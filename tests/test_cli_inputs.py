@@ -326,7 +326,7 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
         "a report whose torque limit has three values": (
             then(scenario(), a_dynamic_report, settings(**{"stress.torque_limit": [1, 2, 3]})),
             ["run", "--from-report", "{dir}/r.json"],
-            "torque limit has 3 values for an arm of 2 joints",
+            "report field 'settings.stress.torque_limit': got [1.0, 2.0, 3.0]",
         ),
         "a report of a dynamic run from fk_start": (
             then(scenario(), a_dynamic_report, settings(fk_start=True)),
