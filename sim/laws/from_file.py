@@ -38,7 +38,7 @@ import numpy as np
 from controller import ArmGeometry, Target, forward_kinematics
 from controller.law import Command, ControlOutput, TorqueBounds
 from sim.common import Array, quote, read_regular
-from sim.errors import RunFailed, ScenarioError
+from sim.errors import OutsideDomain, RunFailed, ScenarioError
 from sim.laws.registry import LawSetup
 
 MAX_LAW_FILE = 1_000_000  # [bytes]: a law is code a person wrote, not data
@@ -183,30 +183,48 @@ class FileLaw:
         return None
 
     def avoidance_values(self, p: Array, q: Array, t: float | Array = 0.0) -> Array:
-        """The law's barriers at q (2,) (zero rates), or an empty array."""
+        """The law's barriers at q (n,) (zero rates), or an empty array."""
         return self._barriers(float(t), q, np.zeros_like(q))
 
     def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
         """The energy V and the barriers at one state; u is NaN (it comes from `command`)."""
         V = np.array(self._energy(q, w))
-        return ControlOutput(np.full(2, np.nan), np.full(2, np.nan), V, self._barriers(t, q, w))
+        nan = np.full(self.geometry.joints, np.nan)
+        return ControlOutput(nan, nan.copy(), V, self._barriers(t, q, w))
 
     def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
-        """u, V and the barriers at each state of a batch (..., 2), at one time or one per
+        """u, V and the barriers at each state of a batch (..., n), at one time or one per
         state [s]: the kinematic model's right-hand side (the dynamics None)."""
-        lead = q.shape[:-1]
+        lead, n = q.shape[:-1], self.geometry.joints
         times = np.broadcast_to(np.asarray(t, dtype=float), lead).reshape(-1)
         u, V, W = [], [], []
-        for qi, wi, ti in zip(q.reshape(-1, 2), w.reshape(-1, 2), times, strict=True):
+        for qi, wi, ti in zip(q.reshape(-1, n), w.reshape(-1, n), times, strict=True):
             u.append(self._acceleration(float(ti), qi, wi, None))
             V.append(self._energy(qi, wi))
             W.append(self._barriers(float(ti), qi, wi))
         return ControlOutput(
-            np.array(u).reshape(*lead, 2),
-            np.full((*lead, 2), np.nan),
+            np.array(u).reshape(*lead, n),
+            np.full((*lead, n), np.nan),
             np.array(V).reshape(lead),
             np.array(W).reshape(*lead, len(self.names)),
         )
+
+    def check_start(self, p: Array, q: Array, w: Array) -> None:
+        """The law answers at the initial state (the dynamics None) and its barriers are
+        positive there: a start outside the law's own domain is bad input, as a built-in
+        W_i <= 0 at the start is, not a run that stops (or, on the kinematic model, never
+        looks) at t = 0."""
+        try:
+            barriers = self.watch(p, q, w).W
+            self.command(p, q, w, None)
+        except RunFailed as err:
+            raise ScenarioError(f"at the initial state: {err}") from None
+        for name, value in zip(self.names, barriers, strict=True):
+            if not value > 0:
+                raise OutsideDomain(
+                    f"{self.label}: barrier {name} = {value:.4g} at the initial state; "
+                    "allowed: a start where every barrier is > 0"
+                )
 
     def command(
         self, p: Array, q: Array, w: Array, torque: TorqueBounds | None, t: float = 0.0
@@ -217,10 +235,11 @@ class FileLaw:
     def _acceleration(self, t: float, q: Array, w: Array, torque: TorqueBounds | None) -> Array:
         dynamics = (torque,) if self.wants_dynamics else ()
         u = self._call("acceleration", t, t, q.copy(), w.copy(), *dynamics)
-        if u.shape != (2,):
+        n = self.geometry.joints
+        if u.shape != (n,):
             raise RunFailed(
                 f"{self.label}: acceleration returned shape {u.shape} at t = {t:.4f} s; "
-                "allowed: (2,), one per joint [rad/s^2]"
+                f"allowed: ({n},), one per joint [rad/s^2]"
             )
         self._check_finite("acceleration", u, t)
         return u

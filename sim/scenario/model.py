@@ -51,7 +51,7 @@ from sim.common import (
     require_at_most,
     require_positive,
 )
-from sim.errors import OptionError, OutsideDomain, RunFailed, ScenarioError
+from sim.errors import OptionError, OutsideDomain, ScenarioError
 from sim.laws import LawSetup, is_file_law, law_entry, law_names
 from sim.laws.from_file import LawFile
 from sim.scenario.obstacles import check_discs, check_target_clear, obstacle_table, overlap_line
@@ -448,19 +448,18 @@ def _check_domain(s: Scenario, src: str) -> None:
                 f"(u = {out.u.tolist()}, V = {float(out.V)}); allowed: a start where it is"
             )
     if s.law_file is not None:
-        _check_file_law(s, fk, src)
+        _check_file_law(s, s.law_file, fk, src)
     _check_target(s, controller, src)
 
 
-def _check_file_law(s: Scenario, fk: np.ndarray, src: str) -> None:
-    """A law from a file answers at the initial state, before any run starts."""
-    q0, w0 = np.array(s.theta0), np.array(s.omega0)
-    law = s.control_law()
+def _check_file_law(s: Scenario, law_file: LawFile, fk: np.ndarray, src: str) -> None:
+    """A law from a file answers at the initial state, inside its own domain, before any
+    run starts."""
+    law = law_file.build(s.law_setup())
     try:
-        law.watch(fk, q0, w0, t=0.0)
-        law.command(fk, q0, w0, None, t=0.0)
-    except RunFailed as err:
-        raise ScenarioError(f"{src}: at the initial state: {err}") from None
+        law.check_start(fk, np.array(s.theta0), np.array(s.omega0))
+    except ScenarioError as err:  # of its class: a start outside the domain stays one
+        raise type(err)(f"{src}: {err}") from None
 
 
 def _check_target(s: Scenario, controller: LyapunovController, src: str) -> None:
