@@ -102,11 +102,14 @@ def map_ordered(
     except BaseException as err:
         _stop(pool, started)
         if isinstance(err, BrokenProcessPool):  # a worker killed (MuJoCo's fatal error)
-            raise BackendError(
-                f"a worker process died after {len(results)} of {len(items)} items: {err}"
-            ) from None
+            raise _died(len(results), len(items), str(err)) from None
         raise
     return results
+
+
+def _died(done: int, total: int, reason: str) -> BackendError:
+    """A worker ended from inside (MuJoCo's fatal error, a user's law calling os._exit)."""
+    return BackendError(f"a worker process died after {done} of {total} items: {reason}")
 
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -247,7 +250,11 @@ def _map_on_local_cluster(
     with (
         _resource_tracker_silenced(),
         tempfile.TemporaryDirectory(prefix="lyapunov-arm-dask-") as scratch,
-        dask.config.set({"temporary-directory": scratch}),
+        # A task whose worker dies is not tried again: a law that ends its process would
+        # end each restarted worker in turn, for minutes, before Dask gave up.
+        dask.config.set(
+            {"temporary-directory": scratch, "distributed.scheduler.allowed-failures": 0}
+        ),
         contextlib.ExitStack() as started,
     ):
         # Started before the signals are held: starting the tracker unblocks SIGINT and
@@ -312,15 +319,21 @@ def _check_scheduler(scheduler: str, timeout: float) -> None:
 def _map_on_dask(
     function: Callable[[T], R], items: list[T], scheduler: str, tick: Callable[[T], object]
 ) -> list[R]:
-    from distributed import Client, as_completed
+    from distributed import Client, KilledWorker, as_completed
 
     try:
         client = Client(scheduler, timeout="10s")
     except (OSError, TimeoutError, ValueError) as err:
         raise BackendError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
+    done = 0
     with client:
         futures = client.map(function, items, pure=False)
         index = {future.key: i for i, future in enumerate(futures)}
-        for future in as_completed(futures):
-            tick(items[index[future.key]])
-        return client.gather(futures)
+        try:
+            for future in as_completed(futures):
+                future.result()  # a failed task raises here, before it counts as done
+                tick(items[index[future.key]])
+                done += 1
+            return client.gather(futures)
+        except KilledWorker:  # Dask's own line names a log the user never sees
+            raise _died(done, len(items), "Dask gave up on the task") from None
