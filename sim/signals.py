@@ -39,18 +39,38 @@ def _interrupt(signum: int, _frame: object) -> None:
     raise Interrupted(signum)
 
 
-def end_on_signals() -> dict[int, Any]:
+def _interrupt_dropping(signum: int, _frame: object) -> None:
+    # As `_interrupt`, but a second signal already pending when this handler runs (a
+    # worker reached by the group's Ctrl-C and its parent's SIGTERM at once) finds a
+    # handler, not SIG_IGN, for which Python would print a "race condition" error.
+    for each in ENDING:
+        signal.signal(each, _drop)
+    raise Interrupted(signum)
+
+
+def _drop(_signum: int, _frame: object) -> None:
+    """A signal during the clean-up of the first: nothing."""
+
+
+def end_on_signals(exits_by_os_exit: bool = False) -> dict[int, Any]:
     """From now on SIGINT, SIGTERM and SIGHUP raise `Interrupted`, except a signal
     ignored already (`nohup`), which stays ignored. Only in the main thread, where Python
     takes signals.
+
+    Args:
+        exits_by_os_exit: The process ends by `os._exit`, never by the interpreter's own
+            exit: the signals after the first are dropped by a handler instead of
+            ignored. (The interpreter's exit puts the default handlers back, by which a
+            late signal would kill a process that gave them one.)
 
     Returns:
         The handlers replaced, by signal.
     """
     if threading.current_thread() is not threading.main_thread():
         return {}
+    handler = _interrupt_dropping if exits_by_os_exit else _interrupt
     return {
-        each: signal.signal(each, _interrupt)
+        each: signal.signal(each, handler)
         for each in ENDING
         if signal.getsignal(each) is not signal.SIG_IGN
     }

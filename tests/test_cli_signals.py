@@ -92,6 +92,59 @@ def test_a_signal_ends_the_command_with_no_file_and_no_process_left(
     assert _group(process.pid) == []
 
 
+def _command_name(pid: int) -> str:
+    try:
+        return (Path("/proc") / str(pid) / "comm").read_text().strip()
+    except OSError:
+        return ""
+
+
+@pytest.mark.parametrize(
+    ("signum", "to_the_group"),
+    [(signal.SIGINT, True), (signal.SIGTERM, False)],
+    ids=["Ctrl-C to the demo's process group", "SIGTERM to the demo alone"],
+)
+def test_a_signal_during_the_demos_videos_leaves_no_part_and_no_process(
+    signum: int, to_the_group: bool, tmp_path: Path
+) -> None:
+    """The demo's parts run in processes of their own, each writing its files and running
+    ffmpeg: signalled while a video is being encoded, with the group or through the
+    parent, each removes its temporary files and raw frames and ends its ffmpeg."""
+    from sim.studies.demo import demo_outputs
+
+    out, scratch = tmp_path / "out", tmp_path / "tmp"
+    out.mkdir()
+    scratch.mkdir()
+    process = subprocess.Popen(
+        [sys.executable, "-m", "sim", "demo", "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=default_signals,
+        env={**os.environ, "TMPDIR": str(scratch)},
+    )
+    try:
+        while process.poll() is None and not any(
+            _command_name(pid).startswith("ffmpeg") for pid in _group(process.pid)
+        ):
+            time.sleep(0.02)
+        assert process.poll() is None, "the demo ended before it could be signalled"
+        if to_the_group:
+            os.killpg(process.pid, signum)
+        else:
+            process.send_signal(signum)
+        _, err = process.communicate()
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == 128 + signum, err
+    assert err == "interrupted\n", err
+    assert {p.name for p in out.iterdir()} <= {p.name for p in demo_outputs(out)}
+    assert list(scratch.iterdir()) == []
+    assert _group(process.pid) == []
+
+
 # The command's sitecustomize (PYTHONPATH): when `python -m sim` first looks for MODULE,
 # SIGNUM arrives in code run by `exec` of a string, as a Ctrl-C does that lands in a
 # dataclass's generated methods while the command line is imported.

@@ -19,6 +19,7 @@ from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, Scenario, load_scenario
 from sim.studies.compare import compare, output_paths
 from sim.studies.comparison import Comparison
+from sim.studies.parallel import map_cleaning_up
 
 
 def _row(result: RunResult) -> list[str]:
@@ -108,17 +109,17 @@ def _crossing_names(out: Path) -> tuple[Scenario, dict[str, Path]]:
     return scenario, {"video": out / f"{stem}.mp4", "preview": out / f"{stem}-preview.gif"}
 
 
-def _scenarios() -> list[tuple[Scenario, bool]]:
-    """Each scenario the demo runs, and whether it compares its models."""
-    return [(load_scenario(name), True) for name in BUILTIN] + [
-        (load_scenario(str(path)), False) for path in EXAMPLES
-    ]
+def _sources() -> list[tuple[str, bool]]:
+    """Each scenario the demo runs (a built-in's name or a file's path), and whether it
+    compares its models."""
+    return [(name, True) for name in BUILTIN] + [(str(path), False) for path in EXAMPLES]
 
 
 def demo_outputs(out: Path) -> list[Path]:
     """Every file `demo` may write into `out`, to be checked before it starts."""
     paths: list[Path] = []
-    for scenario, compared in _scenarios():
+    for source, compared in _sources():
+        scenario = load_scenario(source)
         paths += _names(scenario, out).values()
         if compared:
             paths += [p for v in VARIANTS for p in output_paths(scenario.with_variant(v), out)]
@@ -143,7 +144,58 @@ class DemoResult:
     crossing: tuple[SideBySideSummary, PreviewSummary]
 
 
-def demo(out: Path) -> DemoResult:
+@dataclass(frozen=True)
+class _Part:
+    """One of the demo's independent parts, as plain data for a worker process: a
+    scenario's runs, figure, comparisons and video (`source` a built-in's name or a
+    file's path), or (`source` None) the crossing's side-by-side video."""
+
+    out: Path
+    source: str | None = None
+    compared: bool = False
+
+
+@dataclass(frozen=True)
+class _Made:
+    """What one part made (`DemoResult`'s fields, for one scenario or the crossing)."""
+
+    rows: list[list[str]]
+    comparisons: dict[str, Comparison]
+    video: tuple[VideoSummary, PreviewSummary] | None = None
+    crossing: tuple[SideBySideSummary, PreviewSummary] | None = None
+
+
+def _make(part: _Part) -> _Made:
+    """Run one part and write its files."""
+    out = part.out
+    if part.source is None:
+        crossing, crossing_paths = _crossing_names(out)
+        panels = [crossing.with_law(law) for law in CROSSING_PANELS]
+        both = render_side_by_side(panels, crossing_paths["video"], CROSSING_VIDEO)
+        return _Made([], {}, crossing=(both, write_preview(both.path, crossing_paths["preview"])))
+    scenario = load_scenario(part.source)
+    name = scenario.name
+    paths = _names(scenario, out)
+    kinematic = run(scenario, "kinematic")
+    write_json(paths["kinematic"], kinematic.report.to_json())
+    save_figure(arm_figure(scenario, kinematic.trajectory, "kinematic"), paths["figure"])
+    rows = [_row(kinematic)]
+    comparisons: dict[str, Comparison] = {}
+    for variant in VARIANTS:
+        s = scenario.with_variant(variant)
+        dynamic = run(s, "dynamic")
+        write_json(paths[f"dynamic-{variant}"], dynamic.report.to_json())
+        rows.append(_row(dynamic))
+        # Without walls both variants are one controller: compare it once.
+        duplicate = variant == "clearance" and s.controller() == scenario.controller()
+        if part.compared and dynamic.ok and not duplicate:
+            comparisons[f"{name}-{variant}"] = compare(s, out, dynamic=dynamic.trajectory)
+    stills = {STILL_AT[name]: paths["still"]}
+    video = render_scenario(scenario, paths["video"], VIDEOS[name], stills)
+    return _Made(rows, comparisons, video=(video, write_preview(video.path, paths["preview"])))
+
+
+def demo(out: Path, workers: int | None = None) -> DemoResult:
     """Run everything, write it to `out`, and return what was made.
 
     Per scenario: the kinematic run and its paper-style figure, dynamic runs with both
@@ -153,32 +205,20 @@ def demo(out: Path) -> DemoResult:
     ghost beside it) with a still from it and its animated preview for the README. Then
     the crossing scenario's two laws side by side, with its preview. The other
     side-by-side videos are `make videos`.
+
+    The scenarios and the crossing are independent parts, each writing files of its own,
+    run on `workers` processes (default: the machine's cores; 1 runs here), the longest
+    first; what each part makes does not depend on where it ran.
     """
-    rows = []
+    parts = [_Part(out), *(_Part(out, source, compared) for source, compared in _sources())]
+    made = map_cleaning_up(_make, parts, workers)
+    rows: list[list[str]] = []
     comparisons: dict[str, Comparison] = {}
     videos = {}
-    for scenario, compared in _scenarios():
-        name = scenario.name
-        paths = _names(scenario, out)
-        kinematic = run(scenario, "kinematic")
-        write_json(paths["kinematic"], kinematic.report.to_json())
-        save_figure(arm_figure(scenario, kinematic.trajectory, "kinematic"), paths["figure"])
-        rows.append(_row(kinematic))
-        for variant in VARIANTS:
-            s = scenario.with_variant(variant)
-            dynamic = run(s, "dynamic")
-            write_json(paths[f"dynamic-{variant}"], dynamic.report.to_json())
-            rows.append(_row(dynamic))
-            # Without walls both variants are one controller: compare it once.
-            duplicate = variant == "clearance" and s.controller() == scenario.controller()
-            if compared and dynamic.ok and not duplicate:
-                comparisons[f"{name}-{variant}"] = compare(s, out, dynamic=dynamic.trajectory)
-        stills = {STILL_AT[name]: paths["still"]}
-        video = render_scenario(scenario, paths["video"], VIDEOS[name], stills)
-        videos[name] = (video, write_preview(video.path, paths["preview"]))
-    crossing, crossing_paths = _crossing_names(out)
-    panels = [crossing.with_law(law) for law in CROSSING_PANELS]
-    both = render_side_by_side(panels, crossing_paths["video"], CROSSING_VIDEO)
-    return DemoResult(
-        rows, comparisons, videos, (both, write_preview(both.path, crossing_paths["preview"]))
-    )
+    for part, m in zip(parts[1:], made[1:], strict=True):
+        assert m.video is not None
+        rows += m.rows
+        comparisons |= m.comparisons
+        videos[load_scenario(str(part.source)).name] = m.video
+    assert made[0].crossing is not None
+    return DemoResult(rows, comparisons, videos, made[0].crossing)

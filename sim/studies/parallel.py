@@ -21,11 +21,13 @@ import warnings
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+from multiprocessing.connection import Connection, wait
 from typing import Any, TypeVar
 
 import numba
 
 from sim.errors import BackendError
+from sim.signals import Interrupted, end_on_signals
 
 LOCAL = "local"  # --scheduler local: a Dask LocalCluster started for the one command
 # [s] to reach a scheduler and hear it answer as one, all of it: connecting, Dask's
@@ -105,6 +107,94 @@ def map_ordered(
             raise _died(len(results), len(items), str(err)) from None
         raise
     return results
+
+
+def map_cleaning_up(
+    function: Callable[[T], R], items: list[T], workers: int | None = None
+) -> list[R]:
+    """`function` of each item, each in a process of its own, at most `workers` at once
+    (default: the machine's cores), results in item order: for work that writes its own
+    files and starts programs of its own (the demo's videos and their ffmpeg).
+
+    Unlike `map_ordered`'s pool workers, which ignore the signals that end a command and
+    are killed by the parent, each process here takes Ctrl-C, SIGTERM and SIGHUP itself
+    (`sim.signals`) and unwinds, so that its temporary files go and its programs end, as
+    in a command run in one process. On any failure or signal of its own the parent
+    sends SIGTERM to the processes still running, waits for them to end, and raises.
+
+    Raises:
+        The error a process raised (in one line, as there), or `BackendError` for one
+        that died without a word.
+    """
+    workers = min(workers or os.cpu_count() or 1, len(items))
+    if workers <= 1:
+        return [function(item) for item in items]
+    context = _context()
+    parent = os.getpid() if context.get_start_method() == "fork" else None
+    results: dict[int, R] = {}
+    running: dict[int, tuple[multiprocessing.process.BaseProcess, Connection]] = {}
+    todo = list(range(len(items)))
+    try:
+        while todo or running:
+            while todo and len(running) < workers:
+                i = todo.pop(0)
+                reader, writer = context.Pipe(duplex=False)
+                process = context.Process(  # type: ignore[attr-defined]
+                    target=_clean_up_after_itself, args=(function, items[i], writer, parent)
+                )
+                with _signals_blocked():  # until it has set its own handlers
+                    process.start()
+                writer.close()
+                running[i] = (process, reader)
+            ready = wait([reader for _, reader in running.values()])
+            for i, (process, reader) in list(running.items()):
+                if reader not in ready:
+                    continue
+                try:
+                    ok, value = reader.recv()
+                except EOFError:
+                    process.join()
+                    ok, value = False, _died(len(results), len(items), f"exit {process.exitcode}")
+                process.join()
+                del running[i]
+                if not ok:
+                    raise value
+                results[i] = value
+    except BaseException:
+        _end_and_wait([process for process, _ in running.values()])
+        raise
+    return [results[i] for i in range(len(items))]
+
+
+def _clean_up_after_itself(
+    function: Callable[[T], R], item: T, writer: Connection, parent: int | None
+) -> None:
+    """A process of `map_cleaning_up`: the result or the error through `writer`; ended by
+    a signal, it unwinds (its clean-up runs) and exits with 128 + the signal, silent: the
+    parent took the signal too, or sent it."""
+    _die_with(parent)
+    end_on_signals(exits_by_os_exit=True)  # multiprocessing ends it by os._exit, as below
+    try:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)  # one held since the fork
+        answer: tuple[bool, object] = (True, function(item))
+    except Interrupted as err:
+        os._exit(128 + err.signum)
+    except Exception as err:  # the parent raises it, and says it in one line as here
+        answer = (False, err)
+    try:
+        writer.send(answer)
+    except Exception as err:  # an error that does not pickle: its line
+        writer.send((False, BackendError(f"{type(err).__name__}: {err}")))
+
+
+def _end_and_wait(processes: list[multiprocessing.process.BaseProcess]) -> None:
+    """SIGTERM to each process still running, then wait for each to have unwound; one
+    that a signal reached already ignores this one (`sim.signals`)."""
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    for process in processes:
+        process.join()
 
 
 def _died(done: int, total: int, reason: str) -> BackendError:

@@ -154,6 +154,13 @@ def encoder(path: Path, options: RenderOptions) -> Iterator[Feeder]:
             feeder.close()
         with contextlib.suppress(Exception):
             writer.close()
+        # A close that failed (ffmpeg, ended by the group's Ctrl-C, closed its pipe) has
+        # not waited for ffmpeg, which may still open `path` after the caller removed it:
+        # ended here, it writes nothing more. mediapy keeps the process as `_proc`.
+        process = getattr(writer, "_proc", None)
+        if process is not None:
+            process.kill()
+            process.wait()
         raise
     try:
         writer.close()
