@@ -92,24 +92,17 @@ def test_a_signal_ends_the_command_with_no_file_and_no_process_left(
     assert _group(process.pid) == []
 
 
-def _command_name(pid: int) -> str:
-    try:
-        return (Path("/proc") / str(pid) / "comm").read_text().strip()
-    except OSError:
-        return ""
-
-
 @pytest.mark.parametrize(
     ("signum", "to_the_group"),
     [(signal.SIGINT, True), (signal.SIGTERM, False)],
     ids=["Ctrl-C to the demo's process group", "SIGTERM to the demo alone"],
 )
-def test_a_signal_during_the_demos_videos_leaves_no_part_and_no_process(
+def test_a_signal_during_the_demo_leaves_no_part_and_no_process(
     signum: int, to_the_group: bool, tmp_path: Path
 ) -> None:
     """The demo's parts run in processes of their own, each writing its files and running
-    ffmpeg: signalled while a video is being encoded, with the group or through the
-    parent, each removes its temporary files and raw frames and ends its ffmpeg."""
+    ffmpeg: signalled while they work, with the group or through the parent, each
+    removes its temporary files and raw frames and ends its ffmpeg."""
     from sim.studies.demo import demo_outputs
 
     out, scratch = tmp_path / "out", tmp_path / "tmp"
@@ -125,8 +118,9 @@ def test_a_signal_during_the_demos_videos_leaves_no_part_and_no_process(
         env={**os.environ, "TMPDIR": str(scratch)},
     )
     try:
-        while process.poll() is None and not any(
-            _command_name(pid).startswith("ffmpeg") for pid in _group(process.pid)
+        # Under way: the crossing's part writing its raw frames, the other part running.
+        while process.poll() is None and not (
+            any(scratch.iterdir()) and len(_group(process.pid)) >= 3
         ):
             time.sleep(0.02)
         assert process.poll() is None, "the demo ended before it could be signalled"
