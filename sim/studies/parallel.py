@@ -13,6 +13,7 @@ import multiprocessing
 import multiprocessing.context
 import multiprocessing.process
 import os
+import pickle
 import signal
 import sys
 import tempfile
@@ -26,7 +27,7 @@ from typing import Any, TypeVar
 
 import numba
 
-from sim.errors import BackendError
+from sim.errors import BackendError, RunFailed, SimError
 from sim.signals import Interrupted, end_on_signals
 
 LOCAL = "local"  # --scheduler local: a Dask LocalCluster started for the one command
@@ -142,10 +143,11 @@ def map_cleaning_up(
                 process = context.Process(  # type: ignore[attr-defined]
                     target=_clean_up_after_itself, args=(function, items[i], writer, parent)
                 )
-                with _signals_blocked():  # until it has set its own handlers
+                # Blocked until it has set its own handlers, and until it is counted here.
+                with _signals_blocked():
                     process.start()
+                    running[i] = (process, reader)
                 writer.close()
-                running[i] = (process, reader)
             ready = wait([reader for _, reader in running.values()])
             for i, (process, reader) in list(running.items()):
                 if reader not in ready:
@@ -170,21 +172,40 @@ def _clean_up_after_itself(
     function: Callable[[T], R], item: T, writer: Connection, parent: int | None
 ) -> None:
     """A process of `map_cleaning_up`: the result or the error through `writer`; ended by
-    a signal, it unwinds (its clean-up runs) and exits with 128 + the signal, silent: the
-    parent took the signal too, or sent it."""
+    a signal while it works, it unwinds (its clean-up runs) and exits with 128 + the
+    signal, silent: the parent took the signal too, or sent it. Once the work is done
+    the signals wait, unhandled, for the process's end: nothing is left to unwind."""
     _die_with(parent)
     end_on_signals(exits_by_os_exit=True)  # multiprocessing ends it by os._exit, as below
     try:
         signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)  # one held since the fork
-        answer: tuple[bool, object] = (True, function(item))
+        result = function(item)
+        signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+        answer: tuple[bool, object] = (True, result)
     except Interrupted as err:
         os._exit(128 + err.signum)
     except Exception as err:  # the parent raises it, and says it in one line as here
-        answer = (False, err)
+        signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+        answer = (False, _portable(err))
     try:
         writer.send(answer)
-    except Exception as err:  # an error that does not pickle: its line
-        writer.send((False, BackendError(f"{type(err).__name__}: {err}")))
+    except Exception as err:  # a result that does not pickle: its line
+        writer.send((False, _portable(err)))
+
+
+def _portable(err: Exception) -> Exception:
+    """`err` as it will arrive in the parent: itself if it survives pickling (an error
+    whose constructor takes other arguments than its message does not), else an error
+    of the same kind for the command line (its exit code) with the same line."""
+    try:
+        pickle.loads(pickle.dumps(err))
+    except Exception:
+        if isinstance(err, RunFailed):
+            return RunFailed(str(err))
+        if isinstance(err, SimError):
+            return SimError(str(err))
+        return BackendError(f"{type(err).__name__}: {err}")
+    return err
 
 
 def _end_and_wait(processes: list[multiprocessing.process.BaseProcess]) -> None:
