@@ -46,5 +46,5 @@ def test_a_part_that_fails_ends_the_others_and_their_temporary_files_go(tmp_path
 
 def test_an_error_that_cannot_be_rebuilt_arrives_as_its_kind_with_its_line():
     with pytest.raises(SimError, match="part 1 starts in contact") as refused:
-        map_cleaning_up(_refuse_with_fields, [1, 2], workers=2)
+        map_cleaning_up(_refuse_with_fields, [1, 1], workers=2)  # whichever ends first
     assert type(refused.value) is SimError  # still exit 2 on the command line
