@@ -114,6 +114,11 @@ def then(*steps: Setup) -> Setup:
     return make
 
 
+def filled(argv: list[str], folder: Path) -> list[str]:
+    """A table's command line with `{dir}` put as `folder`."""
+    return [a.replace("{dir}", str(folder)) for a in argv]
+
+
 def each_case(cases: Mapping[str, Mapping[str, object]]) -> pytest.MarkDecorator:
     """The test once per case of a table class -> case -> row, as (cls, name), its id
     "class: case"."""

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from helpers import RUN, Setup, assert_refused, each_case, scenario, then
+from helpers import RUN, Setup, assert_refused, each_case, filled, scenario, then
 from sim.cli import main
 
 # A user's law per way to answer wrongly, after t = 0 (at t = 0 a failure is bad input);
@@ -288,7 +288,7 @@ def test_a_hostile_file_law_or_report_is_one_line_and_changes_no_file(
     setup(tmp_path)
     fill = str(tmp_path)
     assert_refused(
-        [a.replace("{dir}", fill) for a in argv],
+        filled(argv, tmp_path),
         tmp_path,
         capsys,
         code,

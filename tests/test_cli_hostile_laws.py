@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from helpers import Setup, assert_refused, each_case, folder_snapshot
+from helpers import Setup, assert_refused, each_case, filled, folder_snapshot
 
 LAWS = """
 import os
@@ -73,10 +73,6 @@ alpha = [100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 1
 def files(d: Path) -> None:
     (d / "law.py").write_text(LAWS)
     (d / "twelve.toml").write_text(TWELVE_LINKS)
-
-
-def filled(argv: list[str], d: Path) -> list[str]:
-    return [a.replace("{dir}", str(d)) for a in argv]
 
 
 def law(command: str, where: str, name: str, *extra: str) -> list[str]:

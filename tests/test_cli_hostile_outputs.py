@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import Setup, assert_refused
+from helpers import Setup, assert_refused, filled
 from sim.cli import main
 from sim.cli.render import default_name
 from sim.cli.sweep_maps import sample_line, sweep_stem
@@ -171,7 +171,7 @@ def test_an_arm_mujoco_cannot_start_or_a_limit_not_one_per_joint_is_one_line(
 ) -> None:
     setup, argv, named = REFUSED[case]
     setup(tmp_path)
-    assert_refused([a.replace("{dir}", str(tmp_path)) for a in argv], tmp_path, capsys, 2, named)
+    assert_refused(filled(argv, tmp_path), tmp_path, capsys, 2, named)
 
 
 def test_a_sample_with_few_misses_prints_their_counts_and_bounds_off_0_and_100_percent() -> None:
