@@ -240,6 +240,10 @@ class PotentialFieldLaw:
         """None: the law runs in Python, so the physics loop takes its Python path."""
         return None
 
+    def kernel(self) -> None:
+        """None: the physics loop evaluates the law in Python."""
+        return None
+
     def avoidance(self, p: Array, q: Array, t: float | Array = 0.0) -> AvoidanceValue:
         """W_i and their gradients at p (..., 2), q (..., n) and time t, in order (..., k)."""
         if not self.functions:

@@ -68,6 +68,8 @@ from controller.cbf_compiled import (
     cbf_table,
     cbf_watch_one,
 )
+from controller.cbf_kernel import kernel as cbf_kernel
+from controller.kernel import Kernel
 from controller.kinematics import rows
 from controller.law import Command, ControlOutput, TorqueBounds
 from controller.obstacles import disc_values
@@ -159,6 +161,12 @@ class CbfFilter:
         (`controller.cbf_compiled.cbf_one`, `cbf_watch_one`); None for a subclass, which
         may change `solve` or `watch` and so runs on the loop's Python path."""
         return self.table if type(self) is CbfFilter else None
+
+    def kernel(self) -> Kernel | None:
+        """The law through the kernel door (`controller.cbf_kernel`); None for a subclass,
+        as `compiled_table`."""
+        table = self.compiled_table()
+        return None if table is None else cbf_kernel(table)
 
     def command(
         self, p: Array, q: Array, w: Array, torque: TorqueBounds | None, t: float = 0.0

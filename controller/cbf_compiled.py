@@ -104,7 +104,8 @@ class CbfTable(NamedTuple):
         offset: Their offsets (ka,).
         D: Rows of the disc barriers (kd, 9) (`controller.compiled.disc_one`).
         order: Where each barrier's terms are among the affine ones then the discs (k,),
-            k = ka + kd, int64: barrier i is row order[i].
+            k = ka + kd, int64 (in the law's kernel, float64 views of its data):
+            barrier i is row order[i].
         gains: (x*, y* [m], K_p (n) [1/s^2], K_d (n) [1/s], l_1..l_n [m], k0 [1/s^2],
             k1 [1/s]) (3n + 4,).
     """
@@ -114,38 +115,6 @@ class CbfTable(NamedTuple):
     D: Array
     order: NDArray[np.int64]
     gains: Array
-
-
-class CbfWork(NamedTuple):
-    """Work space of the law at a state after state (a loop's): its watch's terms, its QP
-    and the M, b of its torque rows (`cbf_watch_one`, `rows_from_terms_one`).
-
-    Attributes:
-        ht, c: The barriers' h_t and c at the watched state (k,), (k,); their a = dh/dq
-            is in G[:k].
-        h: Barrier values at a state other than the watched one (k,).
-        G, g: The QP's rows (k + 2n, n), (k + 2n,).
-        u_nom: The nominal control (n,) [rad/s^2].
-        lam: The rows' multipliers (k + 2n,).
-        M, b: Inertia (n, n) [N m per rad/s^2] and bias torques (n,) [N m] in motor units.
-    """
-
-    ht: Array
-    c: Array
-    h: Array
-    G: Array
-    g: Array
-    u_nom: Array
-    lam: Array
-    M: Array
-    b: Array
-
-    @classmethod
-    def of(cls, joints: int, barriers: int) -> CbfWork:
-        """Work space for a law of `barriers` rows on an arm of `joints` motors."""
-        n, k, rows = joints, barriers, barriers + 2 * joints
-        e = np.empty
-        return cls(e(k), e(k), e(k), e((rows, n)), e(rows), e(n), e(rows), e((n, n)), e(n))
 
 
 def cbf_table(
@@ -272,7 +241,7 @@ def barrier_terms_one(
     if D.shape[0]:
         disc_barriers_one(D, lengths, q, w, t, H[ka:], G[ka:], Ht[ka:], C[ka:])
     for i in range(k):
-        j = table.order[i]
+        j = int(table.order[i])  # int64, or float64 in a kernel's data
         h[i], ht[i], c[i] = H[j], Ht[j], C[j]
         for m in range(n):
             a[i, m] = G[j, m]

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from controller.cbf_compiled import CbfTable
+from controller.kernel import Kernel
 from controller.params import ArmGeometry, Target
 from controller.types import Array
 
@@ -132,6 +133,11 @@ class ControlLaw(Protocol):
         ...
 
     def compiled_table(self) -> CompiledTable | None:
-        """The law as arrays for the compiled loop, of a law it knows (the paper's, the
-        CBF filter's), or None: the loop evaluates the law in Python."""
+        """The law as arrays for the compiled kinematic integrator, of a law it knows
+        (the paper's, the CBF filter's), or None."""
+        ...
+
+    def kernel(self) -> Kernel | None:
+        """The law as the compiled physics loop calls it (`controller.kernel`), or None:
+        the loop evaluates the law in Python."""
         ...

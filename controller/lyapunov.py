@@ -40,8 +40,10 @@ from controller.compiled import (
     law_rows,
     law_rows_parallel,
 )
+from controller.kernel import Kernel
 from controller.kinematics import rows
 from controller.law import Command, ControlOutput, LawTable
+from controller.lyapunov_kernel import kernel as paper_kernel
 from controller.obstacles import CompiledFamilies, DiscAvoidance, disc_table
 from controller.params import ArmGeometry, Gains, ParameterError, Target, require_positive
 from controller.types import Array, IndexArray
@@ -126,6 +128,11 @@ class LyapunovController:
         `Scenario.controller` orders them); None otherwise (a user's subclass, which only
         the NumPy path evaluates)."""
         return self._table
+
+    def kernel(self) -> Kernel | None:
+        """The law through the kernel door (`controller.lyapunov_kernel`), when its table
+        can be compiled; None otherwise."""
+        return None if self._table is None else paper_kernel(self._table)
 
     def _compiled_table(self) -> LawTable | None:
         families = CompiledFamilies.of([t.function for t in self.terms])

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import fcntl
-import hashlib
 import json
 import multiprocessing
 import os
-import pickle
 import subprocess
 import sys
 import tempfile
@@ -16,11 +14,17 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import pytest
+import warm_numba
 
 # The rendering backend that `sim` picks when it is imported first; a test module that
 # imports mujoco before sim (isort puts it first) would otherwise fix MuJoCo's default
 # GL for that whole worker, and every render after it fails to make an EGL context.
 os.environ.setdefault("MUJOCO_GL", "egl")
+# The project's own cache (a user's law kernels, `sim.laws.file_kernel`): the suite's
+# beside numba's, in the tree, not in the home folder of whoever runs it.
+os.environ.setdefault(
+    "LYAPUNOV_ARM_CACHE", str(Path(__file__).resolve().parent / "__pycache__" / "cache")
+)
 
 if TYPE_CHECKING:  # the project is imported by the fixtures: xdist's controller runs none
     from sim import RunResult, Scenario
@@ -38,84 +42,25 @@ ROOT = Path(__file__).resolve().parent.parent
 # A session's numba warm-up (tests/warm_numba.py): the file its processes hold locked
 # while they run, named to xdist's workers (which inherit the environment).
 WARM_UP_LOCK = "LYAPUNOV_ARM_TESTS_WARM_UP_LOCK"
-# The source files of the compiled functions, and the functions' names in them.
-COMPILED = {
-    "controller/compiled.py": (
-        "angles_one",
-        "ends_one",
-        "jacobian_one",
-        "affine_one",
-        "path_one",
-        "path_rows",
-        "nearest_one",
-        "disc_one",
-        "avoidance_one",
-        "law",
-        "ends_rows",
-        "jacobian_rows",
-        "affine_rows",
-        "disc_rows",
-        "law_rows",
-        "law_rows_parallel",
-    ),
-    "controller/apf.py": ("apf_rows",),
-    "controller/cbf_discs.py": ("disc_barriers_one",),
-    "controller/qp.py": ("_factor", "_direction", "_slack", "_most_violated", "_start", "qp_one"),
-    "controller/cbf_compiled.py": (
-        "affine_barriers_one",
-        "barrier_terms_one",
-        "cbf_rows_one",
-        "rows_from_terms_one",
-        "solve_rows_one",
-        "cbf_watch_one",
-        "cbf_one",
-    ),
-    # The batch integrator's; the `inlined` ones are compiled inside their callers.
-    "sim/integrate/closed_loop.py": ("scratch", "read_tape", "closed_loop"),
-    "sim/integrate/linalg.py": ("pseudo_inverse_step", "norm"),
-    "sim/integrate/imex.py": ("step_work",),
-    "sim/integrate/judge.py": ("judge_one", "judge_rows"),
-    "sim/integrate/runs.py": ("_begin", "_hold", "run"),
-    "sim/physics/capi.py": ("full_inertia",),
-    "sim/physics/compiled.py": ("advance", "replay"),
-    "sim/physics/contacts.py": ("record_contacts",),
-    "sim/bench/physics.py": ("_law_each",),
-    "sim/bench/qp_solvers.py": ("cbf_each",),
-}
 _warm_up: list[subprocess.Popen[bytes]] = []
-
-
-def _cache_is_warm() -> bool:
-    """Whether numba's cache holds every compiled function, saved from today's sources
-    (its index records the source's SHA-256, or in older numbas its time and size)."""
-    try:
-        for source, names in COMPILED.items():
-            path = ROOT / source
-            stat = path.stat()
-            stamps = (hashlib.sha256(path.read_bytes()).digest(), (stat.st_mtime, stat.st_size))
-            for name in names:
-                (index,) = (path.parent / "__pycache__").glob(f"{path.stem}.{name}-*.nbi")
-                with index.open("rb") as handle:
-                    pickle.load(handle)  # numba's version
-                    stamp, _ = pickle.loads(handle.read())
-                if stamp not in stamps:
-                    return False
-    except (OSError, ValueError, pickle.UnpicklingError):
-        return False
-    return True
+# The warm-up's processes, each the parts it runs (`tests/warm_numba.py`): about as
+# long as each other.
+WARM_UP_PARTS = (("integrator",), ("loop", "law"))
 
 
 def pytest_configure(config: pytest.Config) -> None:
     """Where the session starts (xdist's controller, or the only process), a cold cache
     is filled by the warm-up's processes, side by side with the workers' collection."""
-    if hasattr(config, "workerinput") or config.option.collectonly or _cache_is_warm():
+    if hasattr(config, "workerinput") or config.option.collectonly:
+        return
+    if all(warm_numba.is_warm(parts) for parts in WARM_UP_PARTS):
         return
     handle, path = tempfile.mkstemp(prefix="lyapunov-arm-warm-up-")
     try:
         # The lock belongs to the open file, which the warm-up's processes share: it is
         # released when the last of them ends, however it ends.
         fcntl.flock(handle, fcntl.LOCK_EX)
-        for parts in (("integrator",), ("loop", "law")):  # about as long as each other
+        for parts in WARM_UP_PARTS:
             _warm_up.append(
                 subprocess.Popen(
                     [sys.executable, str(ROOT / "tests" / "warm_numba.py"), *parts],

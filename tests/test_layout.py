@@ -203,3 +203,63 @@ def test_every_module_is_small_and_says_what_it_holds() -> None:
         n for n, p in MODULES.items() if ast.get_docstring(ast.parse(p.read_text())) is None
     }
     assert undocumented == set()
+
+
+# What would tell one law from another: the built-in laws' classes and tables, the
+# kinds the loop once branched on, a law's origin.
+LAW_KINDS = {
+    "LyapunovController",
+    "CbfFilter",
+    "PotentialFieldLaw",
+    "FileLaw",
+    "LawTable",
+    "CbfTable",
+    "LYAPUNOV",
+    "CBF",
+    "IN_PYTHON",
+    "law_file",
+    "is_file_law",
+}
+
+
+def _names_in(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Name):
+            names.add(node.id)
+        elif isinstance(node, ast.Attribute):
+            names.add(node.attr)
+        elif isinstance(node, ast.alias):
+            names.add(node.asname or node.name.rpartition(".")[2])
+    return names
+
+
+def test_the_physics_loop_knows_no_law_kind() -> None:
+    """sim/physics/ calls a law through its kernel and its `ControlLaw` methods only: no
+    law's class or table, no kind constant, nothing of where a law came from."""
+    found = {
+        str(path.relative_to(ROOT)): sorted(_names_in(path) & LAW_KINDS)
+        for path in sorted((ROOT / "sim" / "physics").glob("*.py"))
+    }
+    assert {path: names for path, names in found.items() if names} == {}
+
+
+def test_a_law_kind_in_the_physics_loop_would_be_found(tmp_path: Path) -> None:
+    path = tmp_path / "m.py"
+    path.write_text("from controller.law import LawTable\nif kind == CBF: pass\n")
+    assert _names_in(path) & LAW_KINDS == {"LawTable", "CBF"}
+
+
+MAX_PHYSICS_FUNCTION = 120
+
+
+def test_no_function_of_the_physics_loop_is_over_120_lines() -> None:
+    """sim/physics/ reads as stages: each function, docstring included, fits a screen or two."""
+    long = {}
+    for path in sorted((ROOT / "sim" / "physics").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                lines = (node.end_lineno or node.lineno) - node.lineno + 1
+                if lines > MAX_PHYSICS_FUNCTION:
+                    long[f"{path.name}:{node.name}"] = lines
+    assert long == {}

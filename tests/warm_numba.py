@@ -11,14 +11,45 @@ laws, which the integrator and the loop both compile inside them: numba writes e
 cache file whole (a new file, renamed), so the two only repeat that work.
 
 A warm cache is only read. A call that fails here is not reported: it fails again in the
-test that makes it, with its traceback there.
+test that makes it, with its traceback there. Parts that end well leave a stamp: the
+SHA-256 of every source file of the project (and of this one) they ran on, so that what
+is warm is derived from the code itself, not from a list of its compiled functions; a
+session whose every part's stamp is today's starts no warm-up.
 """
 
 from __future__ import annotations
 
+import hashlib
 import sys
+from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+STAMPS = Path(__file__).resolve().parent / "__pycache__"
+
+
+def sources_digest() -> str:
+    """SHA-256 over the project's Python sources, in path order, and this file."""
+    digest = hashlib.sha256()
+    for path in sorted([*(ROOT / "controller").rglob("*.py"), *(ROOT / "sim").rglob("*.py")]):
+        digest.update(str(path.relative_to(ROOT)).encode() + b"\0" + path.read_bytes())
+    digest.update(Path(__file__).read_bytes())
+    return digest.hexdigest()
+
+
+def _stamp(parts: Sequence[str]) -> Path:
+    return STAMPS / f"warm-{'-'.join(parts)}.sha256"
+
+
+def is_warm(parts: Sequence[str]) -> bool:
+    """Whether these parts ran to their end on today's sources (and numba's cache files
+    are still there beside them: the stamps live in a `__pycache__` too)."""
+    try:
+        return _stamp(parts).read_text() == sources_digest()
+    except OSError:
+        return False
 
 
 def loop() -> None:
@@ -30,7 +61,8 @@ def loop() -> None:
     from sim.physics.loop import DynamicOptions, prepare
 
     scenario = load_scenario("scenario2").with_variant("clearance")
-    run(scenario, "dynamic", t_final=0.01)
+    for law in ("lyapunov", "cbf", "apf"):  # each law's kernel, the loop once
+        run(scenario.with_law(law), "dynamic", t_final=0.01)
     model, data = prepare(scenario, DynamicOptions())
     addresses = np.array([model._address, data._address], np.uint64)
     compiled.replay(addresses, data.ctrl, np.zeros((1, 2)))
@@ -104,5 +136,8 @@ def law() -> None:
 PARTS = {"loop": loop, "integrator": integrator, "law": law}
 
 if __name__ == "__main__":
+    digest = sources_digest()
     for name in sys.argv[1:]:
         PARTS[name]()
+    STAMPS.mkdir(exist_ok=True)
+    _stamp(sys.argv[1:]).write_text(digest)

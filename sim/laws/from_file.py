@@ -36,13 +36,16 @@ from typing import Any
 import numpy as np
 
 from controller import ArmGeometry, Target, forward_kinematics
+from controller.kernel import Kernel
 from controller.law import Command, ControlOutput, TorqueBounds
 from sim.common import Array, quote, read_regular
 from sim.errors import OutsideDomain, RunFailed, ScenarioError
+from sim.laws.file_kernel import check_kernel, user_kernel
 from sim.laws.registry import LawSetup
 
 MAX_LAW_FILE = 1_000_000  # [bytes]: a law is code a person wrote, not data
-_LOADED: dict[tuple[Path, str], dict[str, Any]] = {}  # (path, sha256) -> module namespace
+# (path, sha256) -> the file's bytes and its module's namespace
+_LOADED: dict[tuple[Path, str], tuple[bytes, dict[str, Any]]] = {}
 
 
 @dataclass(frozen=True)
@@ -76,7 +79,7 @@ class LawFile:
                 f"{expect_sha256[:12]}...): it changed since; allowed: the file as it was"
             )
         if (path, digest) not in _LOADED:  # executed once per process and content
-            _LOADED[(path, digest)] = _execute(path, data, label)
+            _LOADED[(path, digest)] = (data, _execute(path, data, label))
         return cls(path, class_name, digest)
 
     @property
@@ -89,7 +92,8 @@ class LawFile:
         label = f"law file {self.path.name}"
         if (self.path, self.sha256) not in _LOADED:  # a worker process: read it again
             LawFile.of(str(self.path), Path("/"), self.sha256)
-        user_class: Any = _LOADED[(self.path, self.sha256)].get(self.class_name)
+        source, namespace = _LOADED[(self.path, self.sha256)]
+        user_class: Any = namespace.get(self.class_name)
         if not inspect.isclass(user_class):
             raise ScenarioError(f"{label} defines no class {quote(self.class_name)}")
         if not callable(getattr(user_class, "acceleration", None)):
@@ -103,7 +107,8 @@ class LawFile:
             raise ScenarioError(
                 f"{label}: {self.class_name}(setup) raised {_failure(err)}"
             ) from None
-        return FileLaw(setup.geometry, setup.target, law, f"{self.path.name}:{self.class_name}")
+        label = f"{self.path.name}:{self.class_name}"
+        return FileLaw(setup.geometry, setup.target, law, label, source, self.sha256)
 
 
 def _execute(path: Path, data: bytes, label: str) -> dict[str, Any]:
@@ -143,13 +148,17 @@ class FileLaw:
         target: The end-effector target [m].
         law: The user's object.
         label: `FILE.py:ClassName`, for messages.
+        source: The file's bytes; sha256: their SHA-256 (where its kernel is cached).
     """
 
     geometry: ArmGeometry
     target: Target
     law: Any
     label: str
+    source: bytes = field(default=b"", repr=False)
+    sha256: str = ""
     _names: tuple[str, ...] = field(init=False, repr=False)
+    _kernel: list[Kernel | None] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         names = getattr(self.law, "barrier_names", ())
@@ -161,6 +170,7 @@ class FileLaw:
         if names and not callable(getattr(self.law, "barriers", None)):
             raise ScenarioError(f"{self.label}: barrier_names without a method barriers(t, q, w)")
         object.__setattr__(self, "_names", tuple(names))
+        object.__setattr__(self, "_kernel", [])
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -179,8 +189,18 @@ class FileLaw:
         return bool(getattr(self.law, "uses_dynamics", False))
 
     def compiled_table(self) -> None:
-        """None: numba cannot call the user's code, so the loops take the Python path."""
+        """None: the kinematic integrator takes the Python path."""
         return None
+
+    def kernel(self) -> Kernel | None:
+        """The user's kernel (`kernel(self)`, `sim.laws.file_kernel`), compiled once; None
+        for a class without one, which the physics loop evaluates in Python."""
+        if not self._kernel:
+            found = user_kernel(
+                self.law, self.label, self.source, self.sha256, self.wants_dynamics
+            )
+            self._kernel.append(found)
+        return self._kernel[0]
 
     def avoidance_values(self, p: Array, q: Array, t: float | Array = 0.0) -> Array:
         """The law's barriers at q (n,) (zero rates), or an empty array."""
@@ -219,6 +239,9 @@ class FileLaw:
             self.command(p, q, w, None)
         except RunFailed as err:
             raise ScenarioError(f"at the initial state: {err}") from None
+        kernel = self.kernel()
+        if kernel is not None:
+            check_kernel(kernel, p, q, w, len(self.names))
         for name, value in zip(self.names, barriers, strict=True):
             if not value > 0:
                 raise OutsideDomain(

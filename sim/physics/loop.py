@@ -16,9 +16,8 @@ import mujoco
 import numpy as np
 
 from controller import forward_kinematics
-from controller.cbf_compiled import CbfTable, CbfWork
-from controller.compiled import DISC_COLUMNS
-from controller.law import CompiledTable, ControlLaw, LawTable, TorqueBounds
+from controller.kernel import ANSWERED, HAND_BACK, Kernel, in_python
+from controller.law import ControlLaw, TorqueBounds
 from sim.arm import one_line, quiet_warnings
 from sim.common import (
     MAX_NOISE_UPDATES,
@@ -28,8 +27,8 @@ from sim.common import (
     require_at_most,
     require_positive,
 )
-from sim.errors import ModelError, OptionError
-from sim.physics import capi, compiled, contacts
+from sim.errors import ModelError, OptionError, RunFailed
+from sim.physics import bundles, capi, compiled, contacts
 from sim.physics.contacts import ContactMemory
 from sim.physics.inverse import InverseDynamics
 from sim.physics.setup import DynamicOptions as DynamicOptions
@@ -87,7 +86,7 @@ def simulate_dynamic(
         require_at_most("noisy control updates", updates, MAX_NOISE_UPDATES, "(drawn at once)")
     with quiet_warnings():
         setup = RunSetup.of(scenario, controller, t_final, options)
-        table = controller.compiled_table() if COMPILED else None
+        kernel = controller.kernel() if COMPILED else None
         if not capi.available():
             _notice_once(
                 f"note: the compiled loop is declared for MuJoCo "
@@ -96,13 +95,13 @@ def simulate_dynamic(
                 "same physics)"
             )
         try:
-            return _simulate(setup, table, observer)
+            return _simulate(setup, kernel, observer)
         except mujoco.FatalError as err:
             raise ModelError(f"MuJoCo failed during the run: {one_line(err)}") from None
 
 
-# Whether a law with a compiled table is evaluated compiled, in the loop, or in Python
-# like any other law (tests compare the two).
+# Whether a law with a kernel is evaluated compiled, in the loop, or in Python like any
+# other law (tests compare the two).
 COMPILED = True
 # Contact records the loop has room for at first; doubled (at least) whenever full.
 CONTACT_RECORDS = 1024
@@ -116,79 +115,26 @@ def _notice_once(line: str) -> None:
         print(line, file=sys.stderr)
 
 
-def _simulate(
-    s: RunSetup, compiled_law: CompiledTable | None, observer: Observer | None
-) -> Trajectory:
+def _simulate(s: RunSetup, kernel: Kernel | None, observer: Observer | None) -> Trajectory:
     """The steps of `compiled.advance`, and what only Python can do at its hand-backs:
     make room for contact records (and read that step's), call the observer, evaluate
-    a law that has no compiled table (and the CBF filter's updates whose QP gave up
-    rows), and read contacts where the loop cannot."""
+    a law that has no kernel (and the updates a kernel hands back: the CBF filter's
+    whose QP gave up rows), and read contacts where the loop cannot."""
     model, data, inverse, controller = s.model, s.data, s.inverse, s.controller
-    k, m = len(controller.names), len(s.queries.clearance_names)
     n = controller.geometry.joints
     if model.nq != n or model.nv != n or model.nu != n:
         raise ModelError(
             f"the model has {model.nq} positions, {model.nv} dofs and {model.nu} motors; "
             f"the law's arm has {n} joints, one hinge and one motor each"
         )
-    in_python = compiled_law is None
-    kind = compiled.IN_PYTHON if in_python else compiled.LYAPUNOV
-    # advance is given both tables: the one of the law it evaluates, and an empty other
-    zero = np.zeros((0, DISC_COLUMNS))
-    table = LawTable(np.zeros((k, 4 * n)), np.zeros(k), zero, np.zeros(k), np.zeros(2 + 2 * n))
-    cbf = CbfTable(np.zeros((0, 4 * n)), np.zeros(0), zero, np.zeros(0, np.int64), np.zeros(0))
-    if isinstance(compiled_law, LawTable):
-        table = compiled_law
-    elif isinstance(compiled_law, CbfTable):
-        cbf, kind = compiled_law, compiled.CBF
-    elif compiled_law is not None:
-        raise TypeError(
-            f"compiled_table() gave a {type(compiled_law).__name__}; the compiled loop "
-            "knows a LawTable, a CbfTable or None (the law evaluated in Python)"
-        )
-    work, full = CbfWork.of(n, len(cbf.order)), np.zeros((model.nv, model.nv))
-    paths = s.mocap_paths
-    mocaps = paths.shape[0]
-    rows = s.n_steps // s.stride + 2
-    samples = np.zeros((rows, 4 + 3 * n))  # t, p, q, w, V, tau
-    sample_W = np.zeros((rows, k))
-    sample_clearance = np.zeros((rows, m))
-    sample_mocap = np.zeros((rows, mocaps, 2))
-    ints = np.zeros(7, np.int64)
-    tau, scratch, out = np.zeros(n), np.zeros(3), np.zeros(2 * n)
-    trig, ends, J = np.zeros((2, n, 2)), np.zeros((n, 2)), np.zeros((2, n))
-    W, gp, gq, wt = np.zeros(k), np.zeros((k, 2)), np.zeros((k, n)), np.zeros(len(table.D))
-    min_W, min_clearance = np.full(k, np.inf), np.full(m, np.inf)
-    stress = s.options.stress
-    addresses = np.array(
-        [model._address, data._address, inverse.model._address, inverse.data._address],
-        np.uint64,
+    if kernel is None:
+        kernel = in_python(type(controller).__name__)
+    python_law = kernel.python_watches
+    plant, contact_views, inv, settings, st, records = _bundles(
+        s, kernel, observer is not None or python_law
     )
-    read_contacts = _reads_contacts()
-    memory = ContactMemory.of(data) if read_contacts else ContactMemory.empty()
-    contact_ids = np.zeros((CONTACT_RECORDS, 2), np.int32)
-    contact_values = np.zeros((CONTACT_RECORDS, 2))
-    # A contact is active below its margin minus gap (`includemargin`); the largest
-    # margin bounds that from above.
-    watch = float(np.max(model.geom_margin, initial=0.0)) + compiled.CONTACT_WATCH
-    settings = np.array((s.options.dt, watch, *controller.geometry.lengths))
-    flags = np.array(
-        (
-            s.n_steps,
-            s.stride,
-            stress.control_every,
-            s.rk4,
-            s.limit is not None,
-            s.noise is not None,
-            observer is not None or in_python,
-            compiled.STEPS_PER_CALL,
-            kind,
-            read_contacts,
-        ),
-        np.int64,
-    )
-    limit = np.zeros(n) if s.limit is None else s.limit
-    noise = np.zeros((1, 2 * n)) if s.noise is None else s.noise
+    ints, W = st.ints, st.W
+    watch_kernel, command_kernel = kernel.compiled()
     advance: Callable[..., int] = compiled.advance
     if not capi.available():
         advance = compiled.interpreted(
@@ -200,105 +146,77 @@ def _simulate(
     u_watched: Array | None = None
     while True:
         code = advance(
-            addresses,
-            data.qpos,
-            data.qvel,
-            data.ctrl,
-            data.sensordata[:m],
-            data.warning.number,
-            memory.ncon,
-            memory.time,
-            memory.dist,
-            memory.margin,
-            memory.geom,
-            s.queries.kinds,
-            inverse.data.qpos,
-            inverse.data.qvel,
-            inverse.data.qacc,
-            inverse.data.qfrc_inverse,
-            inverse.dofs,
-            inverse.gear,
-            table.gains,
-            table.A,
-            table.c,
-            table.D,
-            table.beta,
-            cbf,
-            work,
-            full,
-            data.mocap_pos,
-            paths,
-            settings,
-            flags,
-            limit,
-            noise,
-            ints,
-            tau,
-            min_W,
-            min_clearance,
-            scratch,
-            trig,
-            ends,
-            J,
-            W,
-            gp,
-            gq,
-            wt,
-            out,
-            samples,
-            sample_W,
-            sample_clearance,
-            sample_mocap,
-            contact_ids,
-            contact_values,
+            watch_kernel, command_kernel, plant, contact_views, inv, settings, st, records
         )
-        t_k = float(ints[compiled.K]) * s.options.dt
+        t_k = float(ints[bundles.K]) * s.options.dt
+        if code == compiled.REFUSED:
+            raise RunFailed(_refused(kernel.label, int(ints[bundles.STATUS]), st.u, t_k))
         if code == compiled.COMMAND:
             if u_watched is not None:  # the law at the true state, as watched
-                out[:n] = u_watched
+                st.u[:] = u_watched
                 continue
             q_m, w_m = inverse.data.qpos.copy(), inverse.data.qvel.copy()
-            out[:n], note = _command(controller, inverse, q_m, w_m, s.limit, t_k)
+            st.u[:], note = _command(controller, inverse, q_m, w_m, s.limit, t_k)
             if note is not None:
                 count, first = notes.get(note, (0, t_k))
                 notes[note] = (count + 1, first)
             continue
         if code != compiled.PAUSE:
             break
-        if ints[compiled.PHASE] != compiled.OBSERVED:
+        if ints[bundles.PHASE] != bundles.OBSERVED:
             continue  # a long run handing back so that Ctrl-C is seen
-        recorded = int(ints[compiled.CONTACTS])
-        if ints[compiled.UNREAD]:
-            if recorded + data.ncon > len(contact_ids):
-                room = max(2 * len(contact_ids), recorded + data.ncon)
-                contact_ids = _grown(contact_ids, room)
-                contact_values = _grown(contact_values, room)
-            recorded = ints[compiled.CONTACTS] = s.queries.record(
-                data, contact_ids, contact_values, recorded
+        recorded = int(ints[bundles.CONTACTS])
+        if ints[bundles.UNREAD]:
+            if recorded + data.ncon > len(records.contact_ids):
+                room = max(2 * len(records.contact_ids), recorded + data.ncon)
+                records = records._replace(
+                    contact_ids=_grown(records.contact_ids, room),
+                    contact_values=_grown(records.contact_values, room),
+                )
+            recorded = ints[bundles.CONTACTS] = s.queries.record(
+                data, records.contact_ids, records.contact_values, recorded
             )
         if observer is not None:
             now = slice(observed, recorded)  # step K's: the observer sees every step
-            observer(model, data, s.queries.as_contacts(contact_ids[now], contact_values[now]))
+            seen = s.queries.as_contacts(records.contact_ids[now], records.contact_values[now])
+            observer(model, data, seen)
             observed = recorded
-        if in_python:
+        if python_law:
             q, w = data.qpos.copy(), data.qvel.copy()
             watched = controller.watch(forward_kinematics(controller.geometry, q), q, w, t=t_k)
-            W[:], scratch[2] = watched.W, watched.V
+            W[:], st.work[0] = watched.W, watched.V
             if s.noise is None and not controller.uses_dynamics:
                 u_watched = watched.u
+    return _finished(s, code, st, records, notes)
+
+
+def _finished(
+    s: RunSetup,
+    code: int,
+    st: bundles.LoopState,
+    records: bundles.Records,
+    notes: dict[str, tuple[int, float]],
+) -> Trajectory:
+    """The run's trajectory from what the loop recorded; at a stop or a warning, why,
+    and the state there as the last sample (its torques NaN: none were applied)."""
+    data, controller, n = s.data, s.controller, s.controller.geometry.joints
+    ints, W, scratch = st.ints, st.W, st.scratch
     stop = None
-    count = int(ints[compiled.SAMPLES])
+    count = int(ints[bundles.SAMPLES])
     if code in (compiled.STOP, compiled.WARN):
         stop = why_stop(controller.names, W, float(scratch[2]), data, warnings=True)
-        t_stop = ints[compiled.K] * s.options.dt
-        samples[count] = (t_stop, *scratch[0:2], *data.qpos, *data.qvel, scratch[2], *tau * np.nan)
-        sample_W[count] = W
-        sample_clearance[count] = s.queries.clearances(data)
-        sample_mocap[count] = data.mocap_pos[:, :2]
+        t_stop = ints[bundles.K] * s.options.dt
+        nan = st.tau * np.nan
+        records.samples[count] = (t_stop, *scratch[0:2], *data.qpos, *data.qvel, scratch[2], *nan)
+        records.W[count] = W
+        records.clearance[count] = s.queries.clearances(data)
+        records.mocap[count] = data.mocap_pos[:, :2]
         count += 1
-    rec = samples[:count]
-    recorded = int(ints[compiled.CONTACTS])
-    records = s.queries.as_contacts(contact_ids[:recorded], contact_values[:recorded])
+    rec = records.samples[:count]
+    recorded = int(ints[bundles.CONTACTS])
+    contacts_seen = s.queries.as_contacts(
+        records.contact_ids[:recorded], records.contact_values[:recorded]
+    )
     trajectory = _trajectory(
         s,
         rec[:, 0],
@@ -306,21 +224,109 @@ def _simulate(
         rec[:, 3 : 3 + n],
         rec[:, 3 + n : 3 + 2 * n],
         rec[:, 3 + 2 * n],
-        sample_W[:count],
+        records.W[:count],
         rec[:, 4 + 2 * n :],
-        sample_clearance[:count],
+        records.clearance[:count],
         stop,
-        records,
-        min_W,
-        min_clearance,
-        int(ints[compiled.SATURATED]),
+        contacts_seen,
+        st.min_W,
+        st.min_clearance,
+        int(ints[bundles.SATURATED]),
     )
     return replace(
         trajectory,
         law_notes=notes,
         mocap_names=s.mocap_names,
-        mocap_positions=sample_mocap[:count],
+        mocap_positions=records.mocap[:count],
     )
+
+
+def _bundles(
+    s: RunSetup, kernel: Kernel, each_step: bool
+) -> tuple[
+    bundles.Plant,
+    bundles.ContactViews,
+    bundles.Inverse,
+    bundles.Settings,
+    bundles.LoopState,
+    bundles.Records,
+]:
+    """The loop's arguments for this run (`sim.physics.bundles`); `each_step`: hand
+    back after each step's positions."""
+    model, data, inverse, controller = s.model, s.data, s.inverse, s.controller
+    k, m = len(controller.names), len(s.queries.clearance_names)
+    n = controller.geometry.joints
+    paths = s.mocap_paths
+    rows = s.n_steps // s.stride + 2
+    records = bundles.Records(
+        np.zeros((rows, 4 + 3 * n)),  # t, p, q, w, V, tau
+        np.zeros((rows, k)),
+        np.zeros((rows, m)),
+        np.zeros((rows, paths.shape[0], 2)),
+        np.zeros((CONTACT_RECORDS, 2), np.int32),
+        np.zeros((CONTACT_RECORDS, 2)),
+    )
+    st = bundles.LoopState(
+        np.zeros(8, np.int64),
+        np.zeros(n),
+        np.full(k, np.inf),
+        np.full(m, np.inf),
+        np.zeros(3),
+        np.zeros((2, n, 2)),
+        np.zeros((n, 2)),
+        np.zeros(k),
+        np.zeros(n),
+        np.zeros(kernel.work),
+    )
+    stress = s.options.stress
+    plant = bundles.Plant(
+        np.array(
+            [model._address, data._address, inverse.model._address, inverse.data._address],
+            np.uint64,
+        ),
+        data.qpos,
+        data.qvel,
+        data.ctrl,
+        data.sensordata[:m],
+        data.warning.number,
+        data.mocap_pos,
+    )
+    read_contacts = _reads_contacts()
+    memory = ContactMemory.of(data) if read_contacts else ContactMemory.empty()
+    contact_views = bundles.ContactViews(
+        memory.ncon, memory.time, memory.dist, memory.margin, memory.geom, s.queries.kinds
+    )
+    inv = bundles.Inverse(
+        inverse.data.qpos,
+        inverse.data.qvel,
+        inverse.data.qacc,
+        inverse.data.qfrc_inverse,
+        inverse.dofs,
+        inverse.gear,
+        np.zeros((model.nv, model.nv)),
+        np.zeros((n, n)),
+        np.zeros(n),
+    )
+    # A contact is active below its margin minus gap (`includemargin`); the largest
+    # margin bounds that from above.
+    watch = float(np.max(model.geom_margin, initial=0.0)) + compiled.CONTACT_WATCH
+    flags = np.zeros(10, np.int64)
+    flags[bundles.N_STEPS], flags[bundles.STRIDE] = s.n_steps, s.stride
+    flags[bundles.CONTROL_EVERY], flags[bundles.RK4] = stress.control_every, s.rk4
+    flags[bundles.LIMITED], flags[bundles.NOISY] = s.limit is not None, s.noise is not None
+    flags[bundles.PAUSE_EACH_STEP] = each_step
+    flags[bundles.STEPS_THIS_CALL] = compiled.STEPS_PER_CALL
+    flags[bundles.DYNAMICS] = kernel.uses_dynamics and s.limit is not None
+    flags[bundles.READ_CONTACTS] = read_contacts
+    settings = bundles.Settings(
+        np.array((s.options.dt, watch, *controller.geometry.lengths)),
+        flags,
+        np.zeros(n) if s.limit is None else s.limit,
+        np.zeros((1, 2 * n)) if s.noise is None else s.noise,
+        paths,
+        kernel.data,
+    )
+    return plant, contact_views, inv, settings, st, records
 
 
 def _reads_contacts() -> bool:
@@ -401,3 +407,16 @@ def _command(
         torque = TorqueBounds(M, b, limit)
     command = controller.command(forward_kinematics(controller.geometry, q), q, w, torque, t=t)
     return command.u, command.note
+
+
+def _refused(label: str, status: int, u: Array, t: float) -> str:
+    """What a kernel answered outside its contract, one line."""
+    if status not in (ANSWERED, HAND_BACK):
+        return (
+            f"{label}: its kernel's command returned {status} at t = {t:.4f} s; allowed: "
+            f"{ANSWERED} (u written) or {HAND_BACK} (Python answers the update)"
+        )
+    return (
+        f"{label}: its kernel's command gave u = {u.tolist()} at t = {t:.4f} s; "
+        "allowed: finite values [rad/s^2]"
+    )

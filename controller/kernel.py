@@ -1,0 +1,143 @@
+"""The door through which compiled code calls a law: two functions of fixed signature.
+
+Every law reaches the compiled physics loop (`sim.physics.compiled.advance`) the same way,
+built in or a user's: as a `Kernel`, two functions and the arrays they read.
+
+    watch(t, p, q, w, data, work, W) -> V
+        at the true state of step k: every avoidance value (barrier) W_i the law keeps
+        positive into W (k,), and V, the value the run reports (the paper's Lyapunov
+        function, or an energy), returned.
+
+    command(t, p, q, w, watched, M, b, limit, data, work, u) -> status
+        at a control update, at the measured state: the joint accelerations into u (n,),
+        and ANSWERED; or HAND_BACK, and Python answers this update (`ControlLaw.command`).
+        `watched` says that the state is the one `watch` was last given (no measurement
+        noise), so that a law may reuse what it computed there. Under a torque limit a
+        kernel that `uses_dynamics` gets the arm's inertia M (n, n) [N m per rad/s^2] and
+        bias torques b (n,) [N m] in motor units, tau = M u + b, and the limits (n,) [N m];
+        otherwise M and b are not computed and `limit` is empty.
+
+with t [s], p the end-effector position (2,) [m], q [rad] and w [rad/s] (n,); `data` is
+the law's parameters (read only) and `work` its own work space, kept from call to call.
+Every array is float64 and C-contiguous.
+
+Each function is compiled on its own as a C callback (`numba.cfunc`) of that signature, and
+the loop takes it as a first-class function: the loop is compiled once for every law, and
+a law's kernel once for every loop (`docs/development.md` says why this mechanism). Each
+is cached on disk beside its source.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numba
+import numpy as np
+from numba import types
+
+from controller.params import ParameterError
+from controller.types import Array
+
+# command's answers: u written; Python answers this update.
+ANSWERED, HAND_BACK = 0, 1
+
+_F, _V, _M = types.float64, types.float64[::1], types.float64[:, ::1]
+WATCH = _F(_F, _V, _V, _V, _V, _V, _V)
+COMMAND = types.int64(_F, _V, _V, _V, types.boolean, _M, _V, _V, _V, _V, _V)
+# The same, as the loop's arguments are typed.
+WATCH_TYPE, COMMAND_TYPE = types.FunctionType(WATCH), types.FunctionType(COMMAND)
+
+
+@dataclass(frozen=True)
+class Kernel:
+    """A law as compiled code calls it (the module docstring).
+
+    Attributes:
+        watch: watch(t, p, q, w, data, work, W) -> V, a plain function numba compiles.
+        command: command(t, p, q, w, watched, M, b, limit, data, work, u) -> status.
+        data: The law's parameters (d,), float64.
+        work: The length of its work space.
+        uses_dynamics: Whether command reads M, b and the limits under a torque limit.
+        label: The law, for messages.
+        cache: Whether the compiled functions are cached on disk (beside their source).
+    """
+
+    watch: Callable[..., float]
+    command: Callable[..., int]
+    data: Array
+    work: int = 0
+    uses_dynamics: bool = False
+    label: str = "the law"
+    cache: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("watch", "command"):
+            if not callable(getattr(self, name)):
+                raise ParameterError(f"{self.label}: kernel {name} must be a function")
+        data = np.ascontiguousarray(self.data, dtype=np.float64)
+        if data.ndim != 1:
+            raise ParameterError(
+                f"{self.label}: kernel data must be one-dimensional, got shape {data.shape}"
+            )
+        if isinstance(self.work, bool) or not isinstance(self.work, int) or self.work < 0:
+            raise ParameterError(
+                f"{self.label}: kernel work must be an int >= 0 (its length), got {self.work!r}"
+            )
+        object.__setattr__(self, "data", data)
+
+    @property
+    def python_watches(self) -> bool:
+        """Whether Python writes W and V at each step (`in_python`'s kernel)."""
+        return self.watch is _python_watch
+
+    def compiled(self) -> tuple[Any, Any]:
+        """watch and command compiled (`numba.cfunc`), each once per process; numba's
+        error, raised as it is, where one does not compile to its signature."""
+        return self.compiled_one("watch"), self.compiled_one("command")
+
+    def compiled_one(self, name: str) -> Any:
+        """`watch` or `command` compiled, as `compiled`."""
+        return _compiled(getattr(self, name), _SIGNATURES[name], self.cache)
+
+
+_SIGNATURES = {"watch": WATCH, "command": COMMAND}
+
+
+@functools.cache
+def _compiled(function: Callable[..., Any], signature: Any, cache: bool) -> Any:
+    """`function` as a C callback of `signature`, cached on disk beside its source."""
+    source = getattr(function, "py_func", function)  # a numba.njit function's own code
+    return numba.cfunc(signature, cache=cache, error_model="numpy")(source)
+
+
+def _python_watch(
+    t: float, p: Array, q: Array, w: Array, data: Array, work: Array, W: Array
+) -> float:
+    """What Python wrote at its hand-back (`in_python`): W as it is, V in work[0]."""
+    return work[0]
+
+
+def _python_command(
+    t: float,
+    p: Array,
+    q: Array,
+    w: Array,
+    watched: bool,
+    M: Array,
+    b: Array,
+    limit: Array,
+    data: Array,
+    work: Array,
+    u: Array,
+) -> int:
+    """Every update answered by Python."""
+    return HAND_BACK
+
+
+def in_python(label: str) -> Kernel:
+    """The kernel of a law that compiled code cannot call: Python writes W and V
+    (work[0]) at a hand-back after each step's positions, and answers every update."""
+    return Kernel(_python_watch, _python_command, np.zeros(0), work=1, label=label)

@@ -1,0 +1,177 @@
+"""Every law through one door: a user's law with a compiled kernel, and what it refuses."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from helpers import folder_snapshot
+from sim import Scenario, load_scenario, run
+from sim.cli import main
+from sim.common import MODELS_DIR
+
+EXAMPLE = MODELS_DIR / "examples" / "joint_pd.py"
+
+
+def joint_pd(scenario: Scenario, compiled: bool) -> Scenario:
+    name = "CompiledJointPD" if compiled else "JointPD"
+    return scenario.with_law(f"{EXAMPLE}:{name}")
+
+
+def test_the_compiled_joint_pd_runs_its_python_form_on_mujoco_to_1e_12() -> None:
+    """Scenario 1 under a torque limit with noise: the run the kernel gives, compiled,
+    is the one its Python form gives at the hand-backs, sample for sample."""
+    from sim.physics.stress import Stress
+
+    s = load_scenario("scenario1").with_variant("clearance")
+    stress = Stress(torque_limit=(40.0,), noise=(1e-3, 1e-3), seed=3)
+    forms = [
+        run(joint_pd(s, compiled), "dynamic", t_final=2.0, stress=stress)
+        for compiled in (False, True)
+    ]
+    python, kernel = (r.trajectory for r in forms)
+    for name in ("q", "w", "tau", "V", "W", "p"):
+        assert np.max(np.abs(getattr(python, name) - getattr(kernel, name))) <= 1e-12, name
+    assert python.saturated_steps == kernel.saturated_steps > 0
+    assert python.stop is None and kernel.stop is None
+
+
+def test_the_compiled_joint_pd_gives_its_python_forms_physics_map() -> None:
+    """A 4 x 4 physics map of Scenario 2 (two workers): the same outcome and final
+    distance, to 1e-12, in every cell."""
+    from sim.studies.sweep.physics import physics_map
+
+    s = load_scenario("scenario2").with_variant("clearance")
+    python, kernel = (physics_map(joint_pd(s, c), 4, 1.0, 0.01, workers=2) for c in (False, True))
+    assert len(python.runs) == len(kernel.runs) > 0
+    for a, b in zip(python.runs, kernel.runs, strict=True):
+        assert a.outcome == b.outcome and a.steps == b.steps
+        assert a.final_distance is not None and b.final_distance is not None
+        assert abs(a.final_distance - b.final_distance) <= 1e-12
+
+
+def test_a_kernel_is_cached_in_the_projects_cache_not_beside_the_users_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The law's folder holds its file and the report, nothing else; the kernel's cache
+    lies in the project's cache, under the file's SHA-256."""
+    import hashlib
+
+    folder, cache = tmp_path / "law", tmp_path / "cache"
+    folder.mkdir()
+    law = folder / "pd.py"
+    law.write_bytes(EXAMPLE.read_bytes())
+    monkeypatch.setenv("LYAPUNOV_ARM_CACHE", str(cache))
+    argv = ["run", "scenario1", "--mode", "dynamic", "--t-final", "0.2"]
+    report = folder / "run.json"
+    assert main([*argv, "--law", f"{law}:CompiledJointPD", "--json", str(report)]) == 0
+    capsys.readouterr()
+    assert sorted(p.name for p in folder.iterdir()) == ["pd.py", "run.json"]
+    digest = hashlib.sha256(law.read_bytes()).hexdigest()
+    cached = {p.name.split(".")[1] for p in (cache / "laws" / "__pycache__").glob("*.nbi")}
+    assert (cache / "laws" / f"{digest}.py").read_bytes() == law.read_bytes()
+    assert {"watch", "command"} <= {name.split("-")[0] for name in cached}
+
+
+KERNEL_HEAD = """
+import numpy as np
+from controller.kernel import Kernel
+
+class K:
+    def __init__(self, setup):
+        self.n = len(setup.theta0)
+
+    def acceleration(self, t, q, w):
+        return -w
+
+    def kernel(self):
+        return Kernel(watch, command, np.zeros(1), work=0)
+"""
+WATCH = """
+def watch(t, p, q, w, data, work, W):
+    return 1.0
+"""
+COMMAND = """
+def command(t, p, q, w, watched, M, b, limit, data, work, u):
+{body}
+    return 0
+"""
+U_IS_W = "    for j in range(q.shape[0]):\n        u[j] = -w[j]"
+BAD_KERNELS = {
+    "kernel() gives no Kernel": (
+        KERNEL_HEAD.replace("Kernel(watch, command, np.zeros(1), work=0)", "42")
+        + WATCH
+        + COMMAND.format(body=U_IS_W),
+        "kernel() returned a int; allowed: a controller.kernel.Kernel",
+        2,
+    ),
+    "a watch of the wrong arguments": (
+        KERNEL_HEAD + WATCH.replace("data, work, W", "data, W") + COMMAND.format(body=U_IS_W),
+        "kernel watch takes 6 arguments; allowed: watch(t, p, q, w, data, work, W) -> V",
+        2,
+    ),
+    "a command that does not compile": (
+        KERNEL_HEAD + WATCH + COMMAND.format(body="    u[0] = {'a': 1}['a'] + 'x'"),
+        "kernel command does not compile as command(t, p, q, w, watched, M, b, limit, data, "
+        "work, u) -> status: ",
+        2,
+    ),
+    "a write outside u": (
+        KERNEL_HEAD + WATCH + COMMAND.format(body="    u[q.shape[0]] = 1.0"),
+        "its kernel raised IndexError at the initial state: index 2 is out of bounds for axis "
+        "0 with size 2 (W has 0 entries, u 2, work 0)",
+        2,
+    ),
+    "a non-finite u at the start": (
+        KERNEL_HEAD + WATCH + COMMAND.format(body="    u[0] = np.nan"),
+        "its kernel gave V = 1.0, W = [], u = [nan, 0.0] at the initial state; allowed: "
+        "finite values",
+        2,
+    ),
+    "a non-finite u later": (
+        KERNEL_HEAD + WATCH + COMMAND.format(body="    if t > 0.1:\n        u[1] = np.inf"),
+        "its kernel's command gave u = [0.0, inf] at t = 0.1010 s; allowed: finite values "
+        "[rad/s^2]",
+        1,
+    ),
+    "a status other than the two": (
+        KERNEL_HEAD + WATCH + COMMAND.format(body="    if t > 0.1:\n        return 7"),
+        "its kernel's command returned 7 at t = 0.1010 s; allowed: 0 (u written) or 1 "
+        "(Python answers the update)",
+        1,
+    ),
+}
+
+
+@pytest.mark.parametrize("case", BAD_KERNELS)
+def test_a_bad_kernel_is_one_line_naming_the_file_and_nothing_written(
+    case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Before any work (exit 2), or at the step (exit 1): one line naming the file and
+    what is wrong, no traceback, no report."""
+    source, message, code = BAD_KERNELS[case]
+    (tmp_path / "k.py").write_text(source)
+    out = tmp_path / "out"
+    out.mkdir()
+    before = folder_snapshot(tmp_path)
+    argv = ["run", "scenario1", "--mode", "dynamic", "--t-final", "0.3", "--law"]
+    assert main([*argv, f"{tmp_path / 'k.py'}:K", "--json", str(out / "r.json")]) == code
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert "k.py:K: " + message in err, err
+    assert folder_snapshot(tmp_path) == before
+
+
+def test_the_paper_law_through_a_file_kernel_is_the_built_in_to_the_bit() -> None:
+    """`paper_kernel.py`, whose kernel is the built-in's own functions and data: the door
+    adds nothing to what a built-in computes (the same samples, bit for bit)."""
+    law = MODELS_DIR / "examples" / "paper_kernel.py"
+    s = load_scenario("scenario2").with_variant("clearance")
+    built_in = run(s, "dynamic", t_final=1.0).trajectory
+    from_file = run(s.with_law(f"{law}:PaperKernel"), "dynamic", t_final=1.0).trajectory
+    for name in ("q", "w", "tau", "V", "W"):
+        assert np.array_equal(getattr(built_in, name), getattr(from_file, name)), name
+    assert math.isclose(built_in.t[-1], 1.0)
