@@ -30,7 +30,7 @@ from controller.cbf_compiled import (
     solve_rows_one,
 )
 from controller.compiled import DISC_COLUMNS
-from controller.kernel import ANSWERED, HAND_BACK, Kernel
+from controller.kernel import ANSWERED, HAND_BACK, Kernel, matrix
 from controller.types import Array
 
 
@@ -45,7 +45,7 @@ def kernel(table: CbfTable) -> Kernel:
     return Kernel(watch, command, data, work, uses_dynamics=True, label="the CBF law")
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _table(data: Array, n: int) -> CbfTable:
     """The law's table, its arrays views of `data` (its order as float64)."""
     ka, kd = int(data[0]), int(data[1])
@@ -55,22 +55,22 @@ def _table(data: Array, n: int) -> CbfTable:
     o += 3 * n + 4
     order = data[o : o + k]
     o += k
-    A = data[o : o + ka * f].reshape((ka, f))
+    A = matrix(data, o, ka, f)
     o += ka * f
     offset = data[o : o + ka]
     o += ka
-    D = data[o : o + kd * DISC_COLUMNS].reshape((kd, DISC_COLUMNS))
+    D = matrix(data, o, kd, DISC_COLUMNS)
     return CbfTable(A, offset, D, order, gains)  # type: ignore[arg-type]  # float64 order
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _work(
     work: Array, n: int, k: int
 ) -> tuple[Array, Array, Array, Array, Array, Array, Array, Array, Array, Array]:
     """trig, J, h_watched, h, ht, c, G, g, u_nom and lam, views of `work`."""
     rows = k + 2 * n
-    trig = work[0 : 2 * n].reshape((n, 2))
-    J = work[2 * n : 4 * n].reshape((2, n))
+    trig = matrix(work, 0, n, 2)
+    J = matrix(work, 2 * n, 2, n)
     o = 4 * n
     hw, h, ht, c = (
         work[o : o + k],
@@ -79,7 +79,7 @@ def _work(
         work[o + 3 * k : o + 4 * k],
     )
     o += 4 * k
-    G = work[o : o + rows * n].reshape((rows, n))
+    G = matrix(work, o, rows, n)
     o += rows * n
     g = work[o : o + rows]
     o += rows

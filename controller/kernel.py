@@ -32,14 +32,20 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar, cast
 
 import numba
 import numpy as np
 from numba import types
+from numba.core import cgutils
+from numba.core.imputils import impl_ret_borrowed
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 
 from controller.params import ParameterError
 from controller.types import Array
+
+T = TypeVar("T")
 
 # command's answers: u written; Python answers this update.
 ANSWERED, HAND_BACK = 0, 1
@@ -141,3 +147,84 @@ def in_python(label: str) -> Kernel:
     """The kernel of a law that compiled code cannot call: Python writes W and V
     (work[0]) at a hand-back after each step's positions, and answers every update."""
     return Kernel(_python_watch, _python_command, np.zeros(0), work=1, label=label)
+
+
+@intrinsic
+def _matrix(typingctx: Any, flat: Any, start: Any, rows: Any, cols: Any) -> Any:
+    """matrix(flat, start, rows, cols): the (rows, cols) C-ordered view of flat[start:],
+    in compiled code. A kernel's data and work are flat; their matrices are views of
+    them, which NumPy's reshape would make too, at 17 ns each for its checks: this makes
+    none (the caller's layout gives the sizes), and costs nothing."""
+    view = types.Array(flat.dtype, 2, "C")
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        source = make_array(signature.args[0])(context, builder, args[0])
+        target = make_array(view)(context, builder)
+        size = context.get_abi_sizeof(context.get_data_type(flat.dtype))
+        itemsize = context.get_constant(types.intp, size)
+        populate_array(
+            target,
+            data=builder.gep(source.data, [args[1]]),
+            shape=[args[2], args[3]],
+            strides=[builder.mul(args[3], itemsize), itemsize],
+            itemsize=itemsize,
+            meminfo=source.meminfo,
+            parent=source.parent,
+        )
+        return impl_ret_borrowed(context, builder, view, target._getvalue())
+
+    return view(flat, types.intp, types.intp, types.intp), codegen
+
+
+def _function_at(kind: Any) -> Any:
+    """An intrinsic: the first-class function of type `kind` whose C entry point is at an
+    address (a `numba.cfunc`'s `address`), so that the loop takes each kernel as a plain
+    integer: Python passes ints to compiled code in 0.5 us, where typing a cfunc object
+    at each call took 9 us (a law evaluated in Python is called twice a step)."""
+
+    @intrinsic
+    def at(typingctx: Any, address: Any) -> Any:
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            function = cgutils.create_struct_proxy(kind)(context, builder)
+            function.c_addr = builder.inttoptr(args[0], cgutils.voidptr_t)
+            function.py_addr = cgutils.get_null_value(cgutils.voidptr_t)
+            function.jit_addr = cgutils.get_null_value(cgutils.voidptr_t)
+            return function._getvalue()
+
+        return kind(types.intp), codegen
+
+    return at
+
+
+@intrinsic
+def _borrowed(typingctx: Any, value: Any) -> Any:
+    """borrowed(x): x, each array in it (x an array, or tuples of them) without its
+    reference count, in compiled code. Every slice or view of a counted array takes and
+    drops a reference, an atomic operation: about a hundred a step in the physics loop,
+    a tenth of its time. Arrays its caller holds until it returns need none."""
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return _uncounted(context, builder, signature.args[0], args[0])
+
+    return value(value), codegen
+
+
+def _uncounted(context: Any, builder: Any, kind: Any, value: Any) -> Any:
+    if isinstance(kind, types.Array):
+        array = make_array(kind)(context, builder, value)
+        array.meminfo = cgutils.get_null_value(array.meminfo.type)
+        array.parent = cgutils.get_null_value(array.parent.type)
+        return array._getvalue()
+    if isinstance(kind, types.BaseTuple):
+        members: tuple[Any, ...] = tuple(cast(Any, kind))
+        for i, member in enumerate(members):
+            item = _uncounted(context, builder, member, builder.extract_value(value, i))
+            value = builder.insert_value(value, item, i)
+    return value
+
+
+# The intrinsics as the code that calls them sees them (numba types them itself).
+matrix = cast(Callable[[Array, int, int, int], Array], _matrix)
+borrowed = cast(Callable[[T], T], _borrowed)
+watch_at = cast(Callable[[int], Callable[..., float]], _function_at(WATCH_TYPE))
+command_at = cast(Callable[[int], Callable[..., int]], _function_at(COMMAND_TYPE))

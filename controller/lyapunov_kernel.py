@@ -30,7 +30,7 @@ from controller.compiled import (
     feature_count,
     law,
 )
-from controller.kernel import ANSWERED, Kernel
+from controller.kernel import ANSWERED, Kernel, matrix
 from controller.law import LawTable
 from controller.obstacles import CompiledFamilies, disc_table
 from controller.params import ArmGeometry, ParameterError
@@ -49,7 +49,7 @@ def kernel(table: LawTable) -> Kernel:
     return Kernel(watch, command, data, work, label="the paper's law")
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _table(data: Array, n: int) -> tuple[Array, Array, Array, Array, Array, Array]:
     """gains, beta, A, c, D and the lengths, views of `data`."""
     ka, kd = int(data[0]), int(data[1])
@@ -59,29 +59,29 @@ def _table(data: Array, n: int) -> tuple[Array, Array, Array, Array, Array, Arra
     o += 2 + 2 * n
     beta = data[o : o + k]
     o += k
-    A = data[o : o + ka * f].reshape((ka, f))
+    A = matrix(data, o, ka, f)
     o += ka * f
     c = data[o : o + ka]
     o += ka
-    D = data[o : o + kd * DISC_COLUMNS].reshape((kd, DISC_COLUMNS))
+    D = matrix(data, o, kd, DISC_COLUMNS)
     return gains, beta, A, c, D, gains[2 + n : 2 + 2 * n]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _work(
     work: Array, n: int, k: int, kd: int
 ) -> tuple[Array, Array, Array, Array, Array, Array, Array, Array]:
     """trig, ends, J, gp, gq, wt, out and Wm, views of `work`."""
     o = 0
-    trig = work[o : o + 2 * n].reshape((n, 2))
+    trig = matrix(work, o, n, 2)
     o += 2 * n
-    ends = work[o : o + 2 * n].reshape((n, 2))
+    ends = matrix(work, o, n, 2)
     o += 2 * n
-    J = work[o : o + 2 * n].reshape((2, n))
+    J = matrix(work, o, 2, n)
     o += 2 * n
-    gp = work[o : o + 2 * k].reshape((k, 2))
+    gp = matrix(work, o, k, 2)
     o += 2 * k
-    gq = work[o : o + k * n].reshape((k, n))
+    gq = matrix(work, o, k, n)
     o += k * n
     wt = work[o : o + kd]
     o += kd
@@ -164,15 +164,15 @@ def avoidance_one_of(t: float, p: Array, q: Array, data: Array, work: Array, W: 
     lengths = data[2 : 2 + n]
     order = data[2 + n : 2 + n + k]
     o = 2 + n + k
-    A = data[o : o + ka * f].reshape((ka, f))
+    A = matrix(data, o, ka, f)
     c = data[o + ka * f : o + ka * f + ka]
     o += ka * f + ka
-    D = data[o : o + kd * DISC_COLUMNS].reshape((kd, DISC_COLUMNS))
-    trig = work[0 : 2 * n].reshape((n, 2))
-    ends = work[2 * n : 4 * n].reshape((n, 2))
+    D = matrix(data, o, kd, DISC_COLUMNS)
+    trig = matrix(work, 0, n, 2)
+    ends = matrix(work, 2 * n, n, 2)
     o = 4 * n
-    gp = work[o : o + 2 * k].reshape((k, 2))
-    gq = work[o + 2 * k : o + 2 * k + k * n].reshape((k, n))
+    gp = matrix(work, o, k, 2)
+    gq = matrix(work, o + 2 * k, k, n)
     o += 2 * k + k * n
     wt, rows = work[o : o + k], work[o + k : o + 2 * k]
     angles_one(q, trig)

@@ -39,13 +39,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from types import FunctionType
+from typing import Any
 
 import mujoco
 import numba
 import numpy as np
 
 from controller.compiled import angles_one, ends_one, path_one
-from controller.kernel import ANSWERED, HAND_BACK
+from controller.kernel import ANSWERED, HAND_BACK, borrowed, command_at, watch_at
 from sim.common import Array
 from sim.physics.bundles import (
     COMMANDED,
@@ -94,8 +95,8 @@ STEPS_PER_CALL = 100_000
 
 @numba.njit(cache=True, error_model="numpy")
 def advance(
-    watch: Callable[..., float],
-    command: Callable[..., int],
+    watch_address: int,
+    command_address: int,
     plant: Plant,
     contacts: ContactViews,
     inv: Inverse,
@@ -116,14 +117,13 @@ def advance(
     the sample; mj_step2 (mj_step for RK4). The active contacts after mj_step1 are
     recorded (`sim.physics.contacts.record_contacts`).
 
-    A law evaluated in Python has a kernel (`controller.kernel.in_python`) whose watch
-    returns what Python wrote at the hand-back after mj_step1 (`PAUSE`, phase OBSERVED:
-    W and V) and whose command hands every update back (`COMMAND`, phase COMMANDED:
-    Python reads the measured state from inv.qpos, inv.qvel and writes u to st.u).
-    Either way it calls again.
+    A law evaluated in Python (`controller.kernel.in_python`) is given W and V at the
+    hand-back after mj_step1 (`PAUSE`, phase OBSERVED) and u at every update (`COMMAND`,
+    phase COMMANDED: from the measured state in inv.qpos, inv.qvel, into st.u).
 
     Args:
-        watch, command: The law's kernel functions (`controller.kernel`).
+        watch_address, command_address: Where the law's kernel functions are
+            (`controller.kernel`: their cfuncs' addresses).
         plant, contacts, inv, s, st, rec: The bundles (module docstring); st and rec are
             updated.
 
@@ -131,11 +131,13 @@ def advance(
         DONE (k reached n_steps, sampled), PAUSE (in phase OBSERVED: Python records
         contacts if UNREAD, observes, evaluates a Python law, then calls again; in phase
         STEPPING: the steps of one call ran, call again), COMMAND (the law's kernel
-        handed the update back: Python writes u to st.u), REFUSED (the kernel answered a
-        non-finite u or a status other than its two, kept in ints[STATUS]), STOP
-        (W_i <= 0 or V not finite at step K, not sampled) or WARN (MuJoCo warned, at a
-        sample step, not sampled).
+        handed the update back: Python writes u to st.u), REFUSED (a non-finite u, or a
+        status other than the two, in ints[STATUS]), STOP (W_i <= 0 or V not finite at
+        step K, not sampled) or WARN (MuJoCo warned, at a sample step, not sampled).
     """
+    watch, command = watch_at(watch_address), command_at(command_address)
+    # The caller holds every array until this returns: none need counting references.
+    plant, contacts, inv, s, st, rec = borrowed((plant, contacts, inv, s, st, rec))
     m, d = plant.addresses[0], plant.addresses[1]
     mi, di = plant.addresses[2], plant.addresses[3]
     flags, ints = s.flags, st.ints
@@ -214,7 +216,7 @@ def advance(
         k += 1
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _place_obstacles(paths: Array, t: float, mocap_pos: Array) -> None:
     """Each mocap body where its path is at time t [s]."""
     if paths.shape[0] == 0:
@@ -225,7 +227,7 @@ def _place_obstacles(paths: Array, t: float, mocap_pos: Array) -> None:
         mocap_pos[i, 0], mocap_pos[i, 1] = centre[0, 0], centre[0, 1]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _observed(
     flags: np.ndarray,
     watch: float,
@@ -265,7 +267,7 @@ def _observed(
     return flags[PAUSE_EACH_STEP] != 0 or near
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _end_effector(q: Array, lengths: Array, trig: Array, ends: Array, p: Array) -> None:
     """The end-effector p (2,) [m] of joint angles q (n,), trig and ends work space."""
     angles_one(q, trig)
@@ -273,7 +275,7 @@ def _end_effector(q: Array, lengths: Array, trig: Array, ends: Array, p: Array) 
     p[0], p[1] = ends[q.shape[0] - 1, 0], ends[q.shape[0] - 1, 1]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _checked(flags: np.ndarray, k: int, plant: Plant, st: LoopState) -> int:
     """The smallest W and clearances kept; STOP at W_i <= 0 or a non-finite V, WARN at a
     MuJoCo warning on a sample step, DONE (go on) otherwise."""
@@ -292,7 +294,7 @@ def _checked(flags: np.ndarray, k: int, plant: Plant, st: LoopState) -> int:
     return DONE
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _measure(
     flags: np.ndarray,
     k: int,
@@ -318,7 +320,7 @@ def _measure(
     return st.ends[n - 1]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _motor_dynamics(inv: Inverse) -> None:
     """M and b in motor units from mj_inverse at qacc = 0 and mj_fullM."""
     n = inv.b.shape[0]
@@ -328,7 +330,7 @@ def _motor_dynamics(inv: Inverse) -> None:
             inv.M[j, i] = inv.full[inv.dofs[j], inv.dofs[i]] / inv.gear[j]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _finite(u: Array) -> bool:
     for j in range(u.shape[0]):
         if not math.isfinite(u[j]):
@@ -336,7 +338,7 @@ def _finite(u: Array) -> bool:
     return True
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _torques(limited: bool, limit: Array, inv: Inverse, st: LoopState) -> None:
     """tau = mj_inverse's forces / gear, clipped to the limits; SATURATING set."""
     saturating = False
@@ -349,7 +351,7 @@ def _torques(limited: bool, limit: Array, inv: Inverse, st: LoopState) -> None:
         st.ints[SATURATING] = 1 if saturating else 0
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _sample(t: float, plant: Plant, st: LoopState, rec: Records) -> None:
     """One sample at time t [s]: (t, p, q, w, V, tau), W, the clearances, the mocaps."""
     n = plant.qpos.shape[0]
@@ -372,11 +374,14 @@ def _sample(t: float, plant: Plant, st: LoopState, rec: Records) -> None:
 
 
 def interpreted(
-    models: dict[int, mujoco.MjModel], datas: dict[int, mujoco.MjData]
+    models: dict[int, mujoco.MjModel],
+    datas: dict[int, mujoco.MjData],
+    kernels: dict[int, Callable[..., Any]],
 ) -> Callable[..., int]:
     """`advance`'s own code run by the interpreter, its MuJoCo calls made through the
-    bindings (`models` and `datas` by address): the loop where the compiled one may not
-    run (a MuJoCo version it is not declared for), slower, with the same steps."""
+    bindings (`models` and `datas` by address) and its kernels called as the Python
+    objects at their addresses (`kernels`): the loop where the compiled one may not run
+    (a MuJoCo version it is not declared for), slower, with the same steps."""
 
     def bound(f: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> Callable[[int, int], None]:
         return lambda m, d: f(models[m], datas[d])
@@ -388,6 +393,9 @@ def interpreted(
         "step": bound(mujoco.mj_step),
         "inverse": bound(mujoco.mj_inverse),
         "full_inertia": lambda m, d, full: mujoco.mj_fullM(models[m], datas[d], full),
+        "borrowed": lambda arrays: arrays,
+        "watch_at": kernels.__getitem__,
+        "command_at": kernels.__getitem__,
     }
     return FunctionType(source.__code__, {**source.__globals__, **calls}, source.__name__)
 

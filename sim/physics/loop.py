@@ -140,13 +140,21 @@ def _simulate(s: RunSetup, kernel: Kernel | None, observer: Observer | None) -> 
         advance = compiled.interpreted(
             {model._address: model, inverse.model._address: inverse.model},
             {data._address: data, inverse.data._address: inverse.data},
+            {watch_kernel.address: watch_kernel, command_kernel.address: command_kernel},
         )
     observed = 0  # contact records the observer has been given
     notes: dict[str, tuple[int, float]] = {}  # what the law gave up: (updates, first t)
     u_watched: Array | None = None
     while True:
         code = advance(
-            watch_kernel, command_kernel, plant, contact_views, inv, settings, st, records
+            watch_kernel.address,
+            command_kernel.address,
+            plant,
+            contact_views,
+            inv,
+            settings,
+            st,
+            records,
         )
         t_k = float(ints[bundles.K]) * s.options.dt
         if code == compiled.REFUSED:
