@@ -71,6 +71,7 @@ videos: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m sim bench --json renders/bench.json
 	$(PY) -m sim bench --laws --json renders/bench-laws.json
+	$(PY) -m sim bench --kernels --json renders/bench-kernels.json
 	$(PY) -m sim bench --map --json renders/scenario2-paper-lyapunov-bench-map.json
 	$(PY) -m sim bench --physics-map --avoidance clearance --grid 50 \
 		--json renders/scenario2-clearance-lyapunov-bench-physics-map.json

@@ -183,3 +183,27 @@ def test_a_benchmark_flag_it_does_not_use_is_one_line_and_exit_2(
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("error: "), err
+
+
+def test_the_kernels_benchmark_times_each_law_from_a_file_and_prints_its_targets(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`bench --kernels` on runs of 0.2 s (its start-up figures, two command-line runs of
+    its own, replaced): every case ran to its end, and a verdict line for each target."""
+    from sim.bench import kernels
+    from sim.bench.results import StartupBench
+    from sim.cli import main
+
+    short = kernels.bench_kernels
+    monkeypatch.setattr(kernels, "bench_startup", lambda: StartupBench("run", 3.0, 1.0))
+    monkeypatch.setattr(kernels, "bench_kernels", lambda: short(t_final=0.2, repeats=1))
+    assert main(["bench", "--kernels", "--json", str(tmp_path / "k.json")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0] for line in lines if line.startswith("target")] == [
+        "target the paper's law as a file kernel over the built-in",
+        "target the compiled joint PD from a file over the paper's law",
+        "target what the first dynamic run compiles (cold - warm)",
+    ]
+    figures = json.loads((tmp_path / "k.json").read_text())
+    assert set(figures["steps"].values()) == {200}  # every run to its end, dt = 1 ms
+    assert all(us > 0 for us in figures["us_per_step"].values())

@@ -431,3 +431,28 @@ class PhysicsMapBench(BenchResult):
     mujoco_batch: BatchWay
     counts: dict[str, int]
     machine: Machine
+
+
+@dataclass(frozen=True)
+class KernelsBench(BenchResult):
+    """Laws through the kernel door against the built-in law (`sim.bench.kernels`).
+
+    Attributes:
+        t_final: Simulated time per run [s].
+        steps: Physics steps of each case's run.
+        us_per_step: Each case's closed-loop step, net of set-up [us].
+        file_kernel_over_built_in: The paper's law as a file kernel over the built-in.
+        compiled_joint_pd_over_paper: The compiled joint PD over the paper's law.
+        python_joint_pd_over_paper: The joint PD in Python over the paper's law.
+        first_run_cold_s, first_run_warm_s: `run --mode dynamic` from the command line,
+            numba's cache empty and full [s].
+    """
+
+    t_final: float
+    steps: dict[str, int]
+    us_per_step: dict[str, float]
+    file_kernel_over_built_in: float
+    compiled_joint_pd_over_paper: float
+    python_joint_pd_over_paper: float
+    first_run_cold_s: float
+    first_run_warm_s: float

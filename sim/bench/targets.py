@@ -62,4 +62,13 @@ TARGETS = {
         "the same, 5 links, torque rows at 500 N m", "at most", 2.0, "x"
     ),
     "cbf_physics_map": Target("CBF law's physics map over the paper's", "at most", 2.0, "x"),
+    "file_kernel": Target(
+        "the paper's law as a file kernel over the built-in", "at most", 1.05, "x"
+    ),
+    "compiled_joint_pd": Target(
+        "the compiled joint PD from a file over the paper's law", "at most", 1.3, "x"
+    ),
+    "first_run_compile": Target(
+        "what the first dynamic run compiles (cold - warm)", "at most", 10.0, " s"
+    ),
 }

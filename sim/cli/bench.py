@@ -55,6 +55,12 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     )
     p.add_argument("--seed", type=at_least(0), default=0, help="--map: of the sample")
     what.add_argument(
+        "--kernels",
+        action="store_true",
+        help="instead: laws from files through the kernel door (the paper's law, a joint "
+        "PD) against the built-in law, and what a first dynamic run compiles",
+    )
+    what.add_argument(
         "--sizing",
         action="store_true",
         help="instead: a 1000 x 1000 physics map and 10^6-start sampled maps sized from "
@@ -103,6 +109,8 @@ def main(args: argparse.Namespace) -> int:
             f"written for two joints), {scenario.name} has {scenario.geometry.joints}; "
             "allowed: a two-link scenario (the n-link loop: bench without a flag)"
         )
+    if args.kernels:
+        return _kernels(args)
     if args.sizing:
         return _sizing(scenario.with_variant(args.avoidance or "clearance"), args)
     if args.laws:
@@ -162,6 +170,42 @@ def main(args: argparse.Namespace) -> int:
             "parallel": parallel.to_json(),
         }
         write_json(args.json, document)
+    return 0
+
+
+def _kernels(args: argparse.Namespace) -> int:
+    """Laws through the kernel door against the built-in law, printed (and written)."""
+    from sim.bench.kernels import bench_kernels
+    from sim.bench.targets import TARGETS
+    from sim.outputs.files import write_json
+
+    r = bench_kernels()
+    us = r.us_per_step
+    print(
+        f"closed loop per step, {r.t_final:g} s runs: Scenario 2 (clearance), the paper's "
+        f"law {us['paper_built_in_scenario2']:.2f} us built in, "
+        f"{us['paper_file_kernel_scenario2']:.2f} us as a file kernel "
+        f"= {r.file_kernel_over_built_in:.3f}x"
+    )
+    print(
+        f"Scenario 1 (clearance): the paper's law {us['paper_built_in_scenario1']:.2f} us, "
+        f"the joint PD from a file compiled {us['joint_pd_kernel_scenario1']:.2f} us "
+        f"= {r.compiled_joint_pd_over_paper:.2f}x, in Python "
+        f"{us['joint_pd_python_scenario1']:.2f} us = {r.python_joint_pd_over_paper:.2f}x"
+    )
+    compile_s = r.first_run_cold_s - r.first_run_warm_s
+    print(
+        f"run --mode dynamic from the command line: {r.first_run_cold_s:.2f} s with "
+        f"numba's cache empty, {r.first_run_warm_s:.2f} s full: {compile_s:.2f} s compiling"
+    )
+    for key, value in (
+        ("file_kernel", r.file_kernel_over_built_in),
+        ("compiled_joint_pd", r.compiled_joint_pd_over_paper),
+        ("first_run_compile", compile_s),
+    ):
+        print(TARGETS[key].verdict(value))
+    if args.json is not None:
+        write_json(args.json, r.to_json())
     return 0
 
 
