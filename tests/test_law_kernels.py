@@ -175,3 +175,45 @@ def test_the_paper_law_through_a_file_kernel_is_the_built_in_to_the_bit() -> Non
     for name in ("q", "w", "tau", "V", "W"):
         assert np.array_equal(getattr(built_in, name), getattr(from_file, name)), name
     assert math.isclose(built_in.t[-1], 1.0)
+
+
+def test_with_kernels_in_python_a_later_write_outside_u_is_one_line_with_the_time(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """LYAPUNOV_ARM_KERNELS=python runs the kernel as Python code: a write outside u,
+    which compiled code would not see, is the IndexError NumPy raises, as one line with
+    the time (exit 1), after the one line that says the mode."""
+    body = "    for j in range(q.shape[0]):\n        u[j] = -w[j]\n    if t > 0.1:\n"
+    source = KERNEL_HEAD + WATCH + COMMAND.format(body=body + "        u[q.shape[0] + 3] = 1.0")
+    (tmp_path / "k.py").write_text(source)
+    monkeypatch.setenv("LYAPUNOV_ARM_KERNELS", "python")
+    argv = ["run", "scenario1", "--mode", "dynamic", "--t-final", "0.3"]
+    assert main([*argv, "--law", f"{tmp_path / 'k.py'}:K"]) == 1
+    note, error = capsys.readouterr().err.splitlines()
+    assert note.startswith("note: LYAPUNOV_ARM_KERNELS=python: ")
+    assert error == (
+        "error: k.py:K: its kernel's command raised IndexError at t = 0.1010 s: index 5 is "
+        "out of bounds for axis 0 with size 2"
+    )
+
+
+def test_with_kernels_in_python_the_joint_pd_runs_as_compiled(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The compiled joint PD's kernel as Python code gives the compiled run to 1e-12."""
+    s = joint_pd(load_scenario("scenario1").with_variant("clearance"), compiled=True)
+    compiled = run(s, "dynamic", t_final=0.2).trajectory
+    monkeypatch.setenv("LYAPUNOV_ARM_KERNELS", "python")
+    python = run(s, "dynamic", t_final=0.2).trajectory
+    for name in ("q", "w", "tau", "V", "W"):
+        assert np.max(np.abs(getattr(python, name) - getattr(compiled, name))) <= 1e-12, name
+
+
+def test_an_unknown_kernels_mode_is_one_line(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setenv("LYAPUNOV_ARM_KERNELS", "fast")
+    assert main(["run", "scenario1", "--mode", "dynamic", "--t-final", "0.1"]) == 2
+    assert capsys.readouterr().err == (
+        "error: LYAPUNOV_ARM_KERNELS='fast'; allowed: compiled, python\n"
+    )

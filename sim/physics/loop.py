@@ -8,9 +8,11 @@ torques; nothing copies a state in.
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable
 from dataclasses import replace
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -87,7 +89,12 @@ def simulate_dynamic(
     with quiet_warnings():
         setup = RunSetup.of(scenario, controller, t_final, options)
         kernel = controller.kernel() if COMPILED else None
-        if not capi.available():
+        if kernels_in_python():
+            _notice_once(
+                f"note: {KERNELS}=python: the loop's steps in the interpreter, the law's "
+                "kernel run as Python code (slower, the same physics)"
+            )
+        elif not capi.available():
             _notice_once(
                 f"note: the compiled loop is declared for MuJoCo "
                 f"{', '.join(capi.SUPPORTED_MUJOCO)}, not {mujoco.__version__}; "
@@ -103,6 +110,10 @@ def simulate_dynamic(
 # Whether a law with a kernel is evaluated compiled, in the loop, or in Python like any
 # other law (tests compare the two).
 COMPILED = True
+# The environment variable that runs the loop interpreted, each law's kernel as the
+# Python code it is written in (NumPy checks every index; a debugger stops in it): how a
+# kernel is debugged (`docs/write-your-own-law.md`).
+KERNELS = "LYAPUNOV_ARM_KERNELS"
 # Contact records the loop has room for at first; doubled (at least) whenever full.
 CONTACT_RECORDS = 1024
 _NOTICES: set[str] = set()
@@ -136,11 +147,14 @@ def _simulate(s: RunSetup, kernel: Kernel | None, observer: Observer | None) -> 
     ints, W = st.ints, st.W
     watch_kernel, command_kernel = kernel.compiled()
     advance: Callable[..., int] = compiled.advance
-    if not capi.available():
+    if not _runs_compiled():
         advance = compiled.interpreted(
             {model._address: model, inverse.model._address: inverse.model},
             {data._address: data, inverse.data._address: inverse.data},
-            {watch_kernel.address: watch_kernel, command_kernel.address: command_kernel},
+            {
+                watch_kernel.address: _reporting(watch_kernel, "watch", kernel.label),
+                command_kernel.address: _reporting(command_kernel, "command", kernel.label),
+            },
         )
     observed = 0  # contact records the observer has been given
     notes: dict[str, tuple[int, float]] = {}  # what the law gave up: (updates, first t)
@@ -341,7 +355,7 @@ def _reads_contacts() -> bool:
     """Whether the compiled loop reads the contacts itself: where it runs compiled and
     the contact layout agrees with the bindings (`contacts.layout_agrees`), which
     should not fail on a declared MuJoCo; it says once if it does."""
-    if not capi.available():
+    if not _runs_compiled():
         return False
     if contacts.layout_agrees():
         return True
@@ -428,3 +442,30 @@ def _refused(label: str, status: int, u: Array, t: float) -> str:
         f"{label}: its kernel's command gave u = {u.tolist()} at t = {t:.4f} s; "
         "allowed: finite values [rad/s^2]"
     )
+
+
+def kernels_in_python() -> bool:
+    """Whether `KERNELS` says python; one line if it says neither that nor compiled."""
+    value = os.environ.get(KERNELS, "compiled")
+    if value not in ("compiled", "python"):
+        raise OptionError(f"{KERNELS}={value!r}; allowed: compiled, python")
+    return value == "python"
+
+
+def _runs_compiled() -> bool:
+    """Whether the loop runs compiled: on a declared MuJoCo, its kernels not in Python."""
+    return capi.available() and not kernels_in_python()
+
+
+def _reporting(function: Callable[..., Any], name: str, label: str) -> Callable[..., Any]:
+    """A kernel function run as Python code, what it raises as one line with the time."""
+
+    def call(t: float, *args: Any) -> Any:
+        try:
+            return function(t, *args)
+        except Exception as err:  # the law's code: any failure is one line
+            raise RunFailed(
+                f"{label}: its kernel's {name} raised {type(err).__name__} at t = {t:.4f} s: {err}"
+            ) from None
+
+    return call
