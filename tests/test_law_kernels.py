@@ -53,6 +53,26 @@ def test_the_compiled_joint_pd_gives_its_python_forms_physics_map() -> None:
         assert abs(a.final_distance - b.final_distance) <= 1e-12
 
 
+def test_on_a_dask_cluster_the_compiled_joint_pd_gives_its_python_forms_map() -> None:
+    """A 3 x 3 map of Scenario 1 on a LocalCluster's worker, which loads the law from its
+    path and hash and compiles its kernel there, against the Python form on this process:
+    the same outcome and final distance, to 1e-12, in every cell."""
+    import distributed
+
+    from sim.studies.parallel import FREE_PORTS
+    from sim.studies.sweep.physics import physics_map
+
+    s = load_scenario("scenario1").with_variant("clearance")
+    python = physics_map(joint_pd(s, False), 3, 0.5, 0.01, workers=1)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, **FREE_PORTS) as c:
+        kernel = physics_map(joint_pd(s, True), 3, 0.5, 0.01, scheduler=c.scheduler_address)
+    assert len(python.runs) == len(kernel.runs) > 0
+    for a, b in zip(python.runs, kernel.runs, strict=True):
+        assert a.outcome == b.outcome and a.steps == b.steps
+        assert a.final_distance is not None and b.final_distance is not None
+        assert abs(a.final_distance - b.final_distance) <= 1e-12
+
+
 def test_a_kernel_is_cached_in_the_projects_cache_not_beside_the_users_file(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -217,3 +237,22 @@ def test_an_unknown_kernels_mode_is_one_line(
     assert capsys.readouterr().err == (
         "error: LYAPUNOV_ARM_KERNELS='fast'; allowed: compiled, python\n"
     )
+
+
+def test_a_kernel_barrier_that_turns_nan_stops_the_run_as_non_finite(tmp_path: Path) -> None:
+    """A NaN is no W > 0: the loop stops at that step, and says the state turned
+    non-finite rather than that a barrier was crossed."""
+    watch = (
+        "def watch(t, p, q, w, data, work, W):\n"
+        "    W[0] = np.nan if t > 0.1 else 1.0\n"
+        "    return 1.0\n"
+    )
+    source = KERNEL_HEAD.replace(
+        "        self.n = len(setup.theta0)\n",
+        "        self.n = len(setup.theta0)\n        self.barrier_names = ('b',)\n"
+        "        self.barriers = lambda t, q, w: [1.0]\n",
+    )
+    (tmp_path / "k.py").write_text(source + watch + COMMAND.format(body=U_IS_W))
+    s = load_scenario("scenario1").with_law(f"{tmp_path / 'k.py'}:K")
+    stop = run(s, "dynamic", t_final=0.3).trajectory.stop
+    assert stop is not None and stop.kind == "nonfinite" and math.isclose(stop.time, 0.101)

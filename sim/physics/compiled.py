@@ -277,15 +277,15 @@ def _end_effector(q: Array, lengths: Array, trig: Array, ends: Array, p: Array) 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _checked(flags: np.ndarray, k: int, plant: Plant, st: LoopState) -> int:
-    """The smallest W and clearances kept; STOP at W_i <= 0 or a non-finite V, WARN at a
-    MuJoCo warning on a sample step, DONE (go on) otherwise."""
+    """The smallest W and clearances kept; STOP at a W_i not > 0 (NaN included) or a
+    non-finite V, WARN at a MuJoCo warning on a sample step, DONE (go on) otherwise."""
     for i in range(plant.sensordata.shape[0]):
         st.min_clearance[i] = min(st.min_clearance[i], plant.sensordata[i])
-    smallest = np.inf
+    inside = math.isfinite(st.scratch[2])
     for i in range(st.W.shape[0]):
         st.min_W[i] = min(st.min_W[i], st.W[i])
-        smallest = min(smallest, st.W[i])
-    if not (smallest > 0 and math.isfinite(st.scratch[2])):
+        inside = inside and st.W[i] > 0
+    if not inside:
         return STOP
     if k % flags[STRIDE] == 0:
         for i in range(plant.warnings.shape[0]):

@@ -28,12 +28,12 @@ def why_stop(
             only grow, so none is missed).
     """
     now = float(data.time)
-    if (W.size == 0 or W.min() > 0) and math.isfinite(V):
+    if bool(np.all(W > 0)) and math.isfinite(V):
         if not warnings or not data.warning.number.any():
             return None
         warned = mujoco.mjtWarning(int(np.flatnonzero(data.warning.number)[0])).name
         return Stop("warning", now, f"MuJoCo warning {warned} at t = {now:.4f} s")
-    if not math.isfinite(V):
+    if not math.isfinite(V) or bool(np.isnan(W).any()):
         return Stop("nonfinite", now, f"state became non-finite at t = {now:.4f} s")
     i = int(np.argmin(W))
     name = names[i]
