@@ -157,9 +157,9 @@ class CbfFilter:
         return True
 
     def compiled_table(self) -> CbfTable | None:
-        """The law's arrays: the physics loop evaluates it inside its compiled steps
-        (`controller.cbf_compiled.cbf_one`, `cbf_watch_one`); None for a subclass, which
-        may change `solve` or `watch` and so runs on the loop's Python path."""
+        """The law's arrays, which its kernel lays out (`controller.cbf_kernel`); None for a
+        subclass, which may change `solve` or `watch` and so runs on the loop's Python
+        path."""
         return self.table if type(self) is CbfFilter else None
 
     def kernel(self) -> Kernel | None:

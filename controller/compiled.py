@@ -3,8 +3,8 @@
 numba compiles these functions (cached on disk beside this file; NumPy's error model,
 so that 1 / 0 is inf as in NumPy and a state outside D(V) gives inf or nan, not an
 error). `LyapunovController` calls them on batches, the kinematic right-hand side and
-the batched integrator through it, and the physics loop (`sim.physics.compiled`) calls
-`law` inside its own compiled loop, one state per physics step. Every function takes
+the batched integrator through it, and the law's kernel (`controller.lyapunov_kernel`)
+calls `law` for the physics loop, one state per physics step. Every function takes
 the joint angles as an array q (n,) and loops over the n joints: one implementation for
 every arm of 2 to 12 links. The maths, with phi_j = q_1 + ... + q_j the absolute angle
 of link j, u_j = (cos phi_j, sin phi_j), e = p - p*, F = 1/2 |e|^2 and

@@ -21,10 +21,12 @@ with t [s], p the end-effector position (2,) [m], q [rad] and w [rad/s] (n,); `d
 the law's parameters (read only) and `work` its own work space, kept from call to call.
 Every array is float64 and C-contiguous.
 
-Each function is compiled on its own as a C callback (`numba.cfunc`) of that signature, and
-the loop takes it as a first-class function: the loop is compiled once for every law, and
-a law's kernel once for every loop (`docs/development.md` says why this mechanism). Each
-is cached on disk beside its source.
+Each function is compiled on its own (`numba.njit` at that signature, cached on disk
+beside its source) and the loop takes it as a first-class function at the address of its
+compiled entry point: the loop is compiled once for every law, and a law's kernel once for
+every loop (`docs/development.md` says why this mechanism). The entry point keeps numba's
+calling convention, so an exception a kernel raises in compiled code (numba's own, or a
+`raise` of its own) ends the loop's call and reaches Python, which says it in one line.
 """
 
 from __future__ import annotations
@@ -39,7 +41,8 @@ import numpy as np
 from numba import types
 from numba.core import cgutils
 from numba.core.imputils import impl_ret_borrowed
-from numba.extending import intrinsic
+from numba.experimental.function_type import _get_jit_address
+from numba.extending import intrinsic, overload
 from numba.np.arrayobj import make_array, populate_array
 
 from controller.params import ParameterError
@@ -99,14 +102,23 @@ class Kernel:
         """Whether Python writes W and V at each step (`in_python`'s kernel)."""
         return self.watch is _python_watch
 
-    def compiled(self) -> tuple[Any, Any]:
-        """watch and command compiled (`numba.cfunc`), each once per process; numba's
-        error, raised as it is, where one does not compile to its signature."""
-        return self.compiled_one("watch"), self.compiled_one("command")
+    def addresses(self) -> tuple[int, int]:
+        """Where watch and command are compiled (`compiled_one`), for the loop."""
+        watch, command = (
+            _get_jit_address(self.compiled_one(name), _SIGNATURES[name])
+            for name in ("watch", "command")
+        )
+        return watch, command
 
     def compiled_one(self, name: str) -> Any:
-        """`watch` or `command` compiled, as `compiled`."""
+        """`watch` or `command` compiled at its signature, once per process; numba's
+        error, raised as it is, where it does not compile to it."""
         return _compiled(getattr(self, name), _SIGNATURES[name], self.cache)
+
+    def python_one(self, name: str) -> Callable[..., Any]:
+        """`watch` or `command` as the Python code it is written in."""
+        function = getattr(self, name)
+        return cast(Callable[..., Any], getattr(function, "py_func", function))
 
 
 _SIGNATURES = {"watch": WATCH, "command": COMMAND}
@@ -114,9 +126,12 @@ _SIGNATURES = {"watch": WATCH, "command": COMMAND}
 
 @functools.cache
 def _compiled(function: Callable[..., Any], signature: Any, cache: bool) -> Any:
-    """`function` as a C callback of `signature`, cached on disk beside its source."""
-    source = getattr(function, "py_func", function)  # a numba.njit function's own code
-    return numba.cfunc(signature, cache=cache, error_model="numpy")(source)
+    """`function` compiled by numba at `signature`, cached on disk beside its source if
+    `cache`; a `numba.njit` function's own code, compiled again with these options."""
+    source = getattr(function, "py_func", function)
+    dispatcher = numba.njit(cache=cache, error_model="numpy")(source)
+    dispatcher.compile(signature)
+    return dispatcher
 
 
 def _python_watch(
@@ -177,18 +192,19 @@ def _matrix(typingctx: Any, flat: Any, start: Any, rows: Any, cols: Any) -> Any:
 
 
 def _function_at(kind: Any) -> Any:
-    """An intrinsic: the first-class function of type `kind` whose C entry point is at an
-    address (a `numba.cfunc`'s `address`), so that the loop takes each kernel as a plain
-    integer: Python passes ints to compiled code in 0.5 us, where typing a cfunc object
-    at each call took 9 us (a law evaluated in Python is called twice a step)."""
+    """An intrinsic: the first-class function of type `kind` whose compiled entry point
+    (numba's calling convention, which carries exceptions) is at an address
+    (`Kernel.addresses`), so that the loop takes each kernel as a plain integer: Python
+    passes ints to compiled code in 0.5 us, where typing a function object at each call
+    took 9 us (a law evaluated in Python is called twice a step)."""
 
     @intrinsic
     def at(typingctx: Any, address: Any) -> Any:
         def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
             function = cgutils.create_struct_proxy(kind)(context, builder)
-            function.c_addr = builder.inttoptr(args[0], cgutils.voidptr_t)
+            function.c_addr = cgutils.get_null_value(cgutils.voidptr_t)
             function.py_addr = cgutils.get_null_value(cgutils.voidptr_t)
-            function.jit_addr = cgutils.get_null_value(cgutils.voidptr_t)
+            function.jit_addr = builder.inttoptr(args[0], cgutils.voidptr_t)
             return function._getvalue()
 
         return kind(types.intp), codegen
@@ -224,7 +240,22 @@ def _uncounted(context: Any, builder: Any, kind: Any, value: Any) -> Any:
 
 
 # The intrinsics as the code that calls them sees them (numba types them itself).
-matrix = cast(Callable[[Array, int, int, int], Array], _matrix)
 borrowed = cast(Callable[[T], T], _borrowed)
 watch_at = cast(Callable[[int], Callable[..., float]], _function_at(WATCH_TYPE))
 command_at = cast(Callable[[int], Callable[..., int]], _function_at(COMMAND_TYPE))
+
+
+def matrix(flat: Array, start: int, rows: int, cols: int) -> Array:
+    """The (rows, cols) view of flat[start : start + rows cols], C-ordered: a kernel's
+    matrices in its flat data and work. In compiled code a view made without NumPy
+    reshape's checks (17 ns each otherwise), which the caller's layout makes safe; in
+    Python (a kernel's check at the start, `LYAPUNOV_ARM_KERNELS=python`) NumPy's."""
+    return flat[start : start + rows * cols].reshape(rows, cols)
+
+
+@overload(matrix)
+def _matrix_compiled(flat: Any, start: Any, rows: Any, cols: Any) -> Any:
+    def view(flat: Any, start: Any, rows: Any, cols: Any) -> Any:  # numba's: as the typing
+        return _matrix(flat, start, rows, cols)  # type: ignore[call-arg]
+
+    return view

@@ -5,7 +5,8 @@ watches (the W_i, or the barriers h_i), which the loops use to stop a run that c
 one. `LyapunovController` (the paper's law) and `CbfFilter` (the CBF-QP safety filter)
 are the two. A law that `uses_dynamics` takes the arm's M(q), b(q, w) and torque limits
 at each control update (`command`); the caller (MuJoCo, in `sim`) computes them. A law
-whose `compiled_table` is one of `CompiledTable` runs inside the compiled physics loop.
+with a `kernel` (`controller.kernel`) is called by the compiled physics loop through it;
+`compiled_table` gives the compiled kinematic integrator the arrays of a law it knows.
 """
 
 from __future__ import annotations
@@ -84,7 +85,8 @@ class LawTable:
     gains: Array
 
 
-# The laws the compiled physics loop evaluates itself, each by its table's type.
+# The tables of the laws compiled code knows, each by its type: the paper's law's, which
+# the batched kinematic integrator takes, and the CBF filter's, which its kernel lays out.
 CompiledTable = LawTable | CbfTable
 
 

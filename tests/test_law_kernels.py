@@ -91,8 +91,9 @@ def test_a_kernel_is_cached_in_the_projects_cache_not_beside_the_users_file(
     capsys.readouterr()
     assert sorted(p.name for p in folder.iterdir()) == ["pd.py", "run.json"]
     digest = hashlib.sha256(law.read_bytes()).hexdigest()
-    cached = {p.name.split(".")[1] for p in (cache / "laws" / "__pycache__").glob("*.nbi")}
-    assert (cache / "laws" / f"{digest}.py").read_bytes() == law.read_bytes()
+    (copy,) = (cache / "laws").glob(f"*/{digest}.py")  # one build of the project's
+    assert copy.read_bytes() == law.read_bytes()
+    cached = {p.name.split(".")[1] for p in (copy.parent / "__pycache__").glob("*.nbi")}
     assert {"watch", "command"} <= {name.split("-")[0] for name in cached}
 
 
@@ -156,6 +157,21 @@ BAD_KERNELS = {
         "its kernel's command gave u = [0.0, inf] at t = 0.1010 s; allowed: finite values "
         "[rad/s^2]",
         1,
+    ),
+    "a command that raises in compiled code": (
+        KERNEL_HEAD
+        + WATCH
+        + COMMAND.format(body=U_IS_W + "\n    if t > 0.1:\n        raise ValueError('too late')"),
+        "its kernel raised ValueError at t = 0.1010 s: too late",
+        1,
+    ),
+    "a kernel that asks for the dynamics its class does not take": (
+        KERNEL_HEAD.replace("work=0)", "work=0, uses_dynamics=True)")
+        + WATCH
+        + COMMAND.format(body=U_IS_W),
+        "the kernel says uses_dynamics=True and the class does not; allowed: "
+        "uses_dynamics = True on the class",
+        2,
     ),
     "a status other than the two": (
         KERNEL_HEAD + WATCH + COMMAND.format(body="    if t > 0.1:\n        return 7"),
@@ -256,3 +272,97 @@ def test_a_kernel_barrier_that_turns_nan_stops_the_run_as_non_finite(tmp_path: P
     s = load_scenario("scenario1").with_law(f"{tmp_path / 'k.py'}:K")
     stop = run(s, "dynamic", t_final=0.3).trajectory.stop
     assert stop is not None and stop.kind == "nonfinite" and math.isclose(stop.time, 0.101)
+
+
+# A computed-torque law that reads the dynamics, and its data through `matrix`: the
+# kernel of the same formulas as its Python form, which hands the updates after 0.2 s
+# back to Python.
+DYNAMICS_LAW = """
+import numpy as np
+from controller.kernel import ANSWERED, HAND_BACK, Kernel, matrix
+
+class Torque:
+    uses_dynamics = True
+
+    def __init__(self, setup):
+        self.gains = np.array([[3.0, 2.0], [0.5, 0.25]])  # (kp, kd), the share of b
+
+    def acceleration(self, t, q, w, dynamics):
+        u = -self.gains[0, 0] * q - self.gains[0, 1] * w
+        if dynamics is not None:
+            u = u - self.gains[1, 0] * dynamics.b / np.diag(dynamics.M)
+        return u
+
+    def kernel(self):
+        return Kernel(watch, command, self.gains.ravel(), work=0, uses_dynamics=True)
+
+
+def watch(t, p, q, w, data, work, W):
+    return 0.5 * (w[0] * w[0] + w[1] * w[1])
+
+
+def command(t, p, q, w, watched, M, b, limit, data, work, u):
+    if t > 0.2:
+        return HAND_BACK
+    gains = matrix(data, 0, 2, 2)
+    for j in range(q.shape[0]):
+        u[j] = -gains[0, 0] * q[j] - gains[0, 1] * w[j]
+        if limit.shape[0]:
+            u[j] = u[j] - gains[1, 0] * b[j] / M[j, j]
+    return ANSWERED
+"""
+
+
+def test_a_kernel_under_a_torque_limit_gets_m_b_and_the_limits_and_hands_updates_back(
+    tmp_path: Path,
+) -> None:
+    """Under a torque limit the kernel gets the arm's M, b and limits, reads its data as
+    a matrix, and hands the updates after 0.2 s back: the run is the Python form's,
+    which gets the dynamics at every update, to 1e-12."""
+    from sim.physics import loop
+    from sim.physics.stress import Stress
+
+    (tmp_path / "torque.py").write_text(DYNAMICS_LAW)
+    s = load_scenario("scenario1").with_law(f"{tmp_path / 'torque.py'}:Torque")
+    stress = Stress(torque_limit=(60.0,))
+    kernel = run(s, "dynamic", t_final=0.4, stress=stress).trajectory
+    loop.COMPILED = False
+    try:
+        python = run(s, "dynamic", t_final=0.4, stress=stress).trajectory
+    finally:
+        loop.COMPILED = True
+    for name in ("q", "w", "tau"):  # V is each form's own (the kernel's: |w|^2 / 2)
+        assert np.max(np.abs(getattr(python, name) - getattr(kernel, name))) <= 1e-12, name
+    unlimited = run(s, "dynamic", t_final=0.4).trajectory
+    assert np.max(np.abs(unlimited.q - kernel.q)) > 1e-6  # b mattered: it is read
+
+
+def test_the_built_in_laws_kernels_run_as_python_as_compiled(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """LYAPUNOV_ARM_KERNELS=python on the built-in laws' kernels (the paper's, the CBF
+    filter's at a torque limit): the compiled run, to 1e-12."""
+    from sim.physics.stress import Stress
+
+    s = load_scenario("scenario2").with_variant("clearance")
+    for law, stress in (("lyapunov", None), ("cbf", Stress(torque_limit=(500.0,)))):
+        compiled = run(s.with_law(law), "dynamic", t_final=0.02, stress=stress).trajectory
+        monkeypatch.setenv("LYAPUNOV_ARM_KERNELS", "python")
+        python = run(s.with_law(law), "dynamic", t_final=0.02, stress=stress).trajectory
+        monkeypatch.delenv("LYAPUNOV_ARM_KERNELS")
+        for name in ("q", "w", "tau", "V", "W"):
+            gap = np.max(np.abs(getattr(python, name) - getattr(compiled, name)))
+            assert gap <= 1e-12, (law, name)
+
+
+def test_a_file_law_whose_kernel_compiled_still_pickles() -> None:
+    """The compiled kernel stays in its process: the law pickles (for a pool or Dask) and
+    compiles or loads its kernel again where it is unpickled."""
+    import pickle
+
+    law = joint_pd(load_scenario("scenario1"), compiled=True).control_law()
+    assert law.kernel() is not None
+    again = pickle.loads(pickle.dumps(law))
+    assert (
+        again.kernel() is not None and again.kernel().data.tolist() == law.kernel().data.tolist()
+    )

@@ -173,6 +173,8 @@ def test_the_map_benchmark_prints_its_targets_and_writes_its_figures(
         ["bench", "--laws", "--grid", "100000"],
         ["bench", "--laws", "--t-final", "0.0004"],
         ["bench", "--physics-map", "--t-final", "2e4"],
+        ["bench", "scenario1", "--kernels"],
+        ["bench", "--kernels", "--t-final", "1"],
     ],
 )
 def test_a_benchmark_flag_it_does_not_use_is_one_line_and_exit_2(

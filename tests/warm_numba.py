@@ -20,6 +20,7 @@ session whose every part's stamp is today's starts no warm-up.
 from __future__ import annotations
 
 import hashlib
+import importlib.metadata
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -31,8 +32,10 @@ STAMPS = Path(__file__).resolve().parent / "__pycache__"
 
 
 def sources_digest() -> str:
-    """SHA-256 over the project's Python sources, in path order, and this file."""
-    digest = hashlib.sha256()
+    """SHA-256 over numba's and the interpreter's versions, the project's Python sources,
+    in path order, and this file."""
+    versions = " ".join(importlib.metadata.version(name) for name in ("numba", "llvmlite"))
+    digest = hashlib.sha256(f"{versions} {sys.version}".encode())
     for path in sorted([*(ROOT / "controller").rglob("*.py"), *(ROOT / "sim").rglob("*.py")]):
         digest.update(str(path.relative_to(ROOT)).encode() + b"\0" + path.read_bytes())
     digest.update(Path(__file__).read_bytes())
@@ -44,8 +47,9 @@ def _stamp(parts: Sequence[str]) -> Path:
 
 
 def is_warm(parts: Sequence[str]) -> bool:
-    """Whether these parts ran to their end on today's sources (and numba's cache files
-    are still there beside them: the stamps live in a `__pycache__` too)."""
+    """Whether these parts ran to their end on today's sources and versions. Not whether
+    numba's cache files are still there: the stamps live in a `__pycache__` too, which
+    whatever clears the others clears."""
     try:
         return _stamp(parts).read_text() == sources_digest()
     except OSError:

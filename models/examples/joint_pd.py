@@ -40,7 +40,7 @@ class JointPD:
 
     def barriers(self, t, q, w):
         p = forward_kinematics(self.geometry, q)
-        return [float(f.evaluate(p, q).value[0]) for f in self.avoidance]
+        return [float(f.evaluate(p, q, t).value[0]) for f in self.avoidance]
 
 
 class CompiledJointPD(JointPD):

@@ -179,6 +179,11 @@ def _kernels(args: argparse.Namespace) -> int:
     from sim.bench.targets import TARGETS
     from sim.outputs.files import write_json
 
+    if args.scenario != "scenario2" or args.grid is not None or args.t_final is not None:
+        raise OptionError(
+            "bench --kernels times its own scenes (Scenarios 1 and 2, clearance) and runs; "
+            "allowed: no scenario, no --grid, no --t-final"
+        )
     r = bench_kernels()
     us = r.us_per_step
     print(

@@ -8,8 +8,9 @@ stays what the kinematic model and a law without a kernel run.
 
 The kernel is compiled where the project caches it, not beside the user's file: its
 functions are compiled as if their source were a copy of the file's bytes at
-`<cache>/laws/<sha256>.py` (`cache_root`), so numba's cache files lie beside that copy,
-keyed by the file's content. Everything that can go wrong is one line naming the file:
+`<cache>/laws/<build>/<sha256>.py` (`cache_root`), so numba's cache files lie beside that
+copy, keyed by the file's content and by the project's controller, numba and Python.
+Everything that can go wrong is one line naming the file:
 a kernel() that raises or returns something else, a function of the wrong number of
 arguments or that does not compile to its signature; at the initial state, run once in
 Python with NumPy's bounds checks, a write outside its arrays, a non-finite value or a
@@ -19,18 +20,24 @@ status other than the two.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import hashlib
 import inspect
 import os
 import re
+import sys
+import tempfile
 import types
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 
+import controller
 from controller.kernel import ANSWERED, HAND_BACK, Kernel
-from sim.common import Array
+from sim.common import Array, kernels_in_python
 from sim.errors import OutsideDomain, ScenarioError
 
 # What each function of the door takes, as a message names it.
@@ -81,6 +88,12 @@ def user_kernel(law: Any, label: str, source: bytes, sha256: str, dynamics: bool
             f"{label}: kernel() returned a {type(given).__name__}; allowed: a "
             "controller.kernel.Kernel"
         )
+    if given.uses_dynamics and not dynamics:
+        raise ScenarioError(
+            f"{label}: the kernel says uses_dynamics=True and the class does not; allowed: "
+            "uses_dynamics = True on the class (its acceleration then takes the dynamics "
+            "too), which the kernel follows"
+        )
     copy = _source_copy(source, sha256)
     functions = {}
     for name in ARGUMENTS:
@@ -95,6 +108,8 @@ def user_kernel(law: Any, label: str, source: bytes, sha256: str, dynamics: bool
         uses_dynamics=dynamics,
         cache=copy is not None,
     )
+    if kernels_in_python():  # run as Python: compiled by no one
+        return kernel
     for name in ARGUMENTS:
         try:
             kernel.compiled_one(name)
@@ -112,10 +127,7 @@ def check_kernel(kernel: Kernel, p: Array, q: Array, w: Array, barriers: int) ->
     n, label = q.shape[0], kernel.label
     W, u, work = np.zeros(barriers), np.zeros(n), np.zeros(kernel.work)
     M, b, limit = np.zeros((n, n)), np.zeros(n), np.zeros(0)
-    py = {
-        name: getattr(getattr(kernel, name), "py_func", getattr(kernel, name))
-        for name in ARGUMENTS
-    }
+    py = {name: kernel.python_one(name) for name in ARGUMENTS}
     try:
         V = float(py["watch"](0.0, p.copy(), q.copy(), w.copy(), kernel.data.copy(), work, W))
         status = py["command"](
@@ -159,18 +171,32 @@ def _require_arity(function: Any, name: str, label: str) -> None:
 
 
 def _source_copy(source: bytes, sha256: str) -> Path | None:
-    """The file's bytes at `<cache>/laws/<sha256>.py`, written once; None where that
-    cannot be written (the kernel is then compiled without a disk cache)."""
-    path = cache_root() / "laws" / f"{sha256}.py"
+    """The file's bytes at `<cache>/laws/<build>/<sha256>.py`, written once, `build` the
+    digest of what the kernel is compiled with (`_build`); None where that cannot be
+    written (the kernel is then compiled without a disk cache)."""
     try:
+        folder = cache_root() / "laws" / _build()
+        path = folder / f"{sha256}.py"
         if not path.is_file():
-            path.parent.mkdir(parents=True, exist_ok=True)
-            partial = path.with_name(f"{path.name}.{os.getpid()}.partial")
-            partial.write_bytes(source)
+            folder.mkdir(parents=True, exist_ok=True)
+            handle, partial = tempfile.mkstemp(dir=folder, suffix=".partial")
+            with os.fdopen(handle, "wb") as out:
+                out.write(source)
             os.replace(partial, path)  # whole or not at all, whoever writes it first
         return path
-    except OSError:
+    except (OSError, RuntimeError):  # RuntimeError: no home folder to find
         return None
+
+
+@functools.cache
+def _build() -> str:
+    """numba caches a kernel by its own file alone, not by the project's functions it
+    calls: the cache is kept apart for each version of the controller's sources, of
+    numba and of the interpreter."""
+    digest = hashlib.sha256(f"{numba.__version__} {sys.version}".encode())
+    for path in sorted(Path(controller.__file__).parent.rglob("*.py")):
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def _retargeted(function: Callable[..., Any], copy: Path | None) -> Callable[..., Any]:

@@ -79,7 +79,10 @@ class LawFile:
                 f"{expect_sha256[:12]}...): it changed since; allowed: the file as it was"
             )
         if (path, digest) not in _LOADED:  # executed once per process and content
-            _LOADED[(path, digest)] = (data, _execute(path, data, label))
+            # The module is named by the content (numba's cache of a kernel finds it by
+            # that name), so the same bytes at another path are the module already run.
+            same = [loaded for (_, d), loaded in _LOADED.items() if d == digest]
+            _LOADED[(path, digest)] = same[0] if same else (data, _execute(path, data, label))
         return cls(path, class_name, digest)
 
     @property
@@ -171,6 +174,13 @@ class FileLaw:
             raise ScenarioError(f"{self.label}: barrier_names without a method barriers(t, q, w)")
         object.__setattr__(self, "_names", tuple(names))
         object.__setattr__(self, "_kernel", [])
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The law without its compiled kernel, which a process compiles or loads itself."""
+        return {**self.__dict__, "_kernel": []}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
 
     @property
     def names(self) -> tuple[str, ...]:

@@ -143,7 +143,7 @@ def advance(
     flags, ints = s.flags, st.ints
     n = plant.qpos.shape[0]
     dt, lengths = s.values[0], s.values[2 : 2 + n]
-    limit = s.limit if flags[LIMITED] != 0 else s.limit[:0]
+    limit = s.limit if flags[DYNAMICS] != 0 else s.limit[:0]  # the kernel's, if it asks
     p = st.scratch[0:2]
     k = ints[K]
     stop_at = k + flags[STEPS_THIS_CALL]
@@ -162,8 +162,8 @@ def advance(
         _end_effector(plant.qpos, lengths, st.trig[0], st.ends, p)
         control = k % flags[CONTROL_EVERY] == 0
         if phase != COMMANDED:
+            ints[K] = k  # where an exception in the kernel leaves it
             st.scratch[2] = watch(k * dt, p, plant.qpos, plant.qvel, s.data, st.work, st.W)
-            ints[K] = k
             ints[PHASE] = STEPPING
             code = _checked(flags, k, plant, st)
             if code != DONE:

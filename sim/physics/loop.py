@@ -8,7 +8,6 @@ torques; nothing copies a state in.
 
 from __future__ import annotations
 
-import os
 import sys
 from collections.abc import Callable
 from dataclasses import replace
@@ -22,10 +21,12 @@ from controller.kernel import ANSWERED, HAND_BACK, Kernel, in_python
 from controller.law import ControlLaw, TorqueBounds
 from sim.arm import one_line, quiet_warnings
 from sim.common import (
+    KERNELS,
     MAX_NOISE_UPDATES,
     MAX_STEPS,
     MAX_T_FINAL,
     Array,
+    kernels_in_python,
     require_at_most,
     require_positive,
 )
@@ -60,10 +61,10 @@ def simulate_dynamic(
     barrier), if the state turns non-finite or if MuJoCo warns. W, V and the stop are
     those of the true state, whatever noise the controller sees.
 
-    The steps are those of `sim.physics.compiled.advance` for every law: the paper's law
-    (its avoidance functions affine or discs) and the CBF filter are evaluated inside
-    the compiled loop, any other law (the potential field, a user's) by Python at each
-    step. The compiled loop records the contacts itself, from MjData's memory
+    The steps are those of `sim.physics.compiled.advance` for every law: a law with a
+    kernel (the paper's, the CBF filter, a law file's that gives one) is called through
+    it, compiled; any other (the potential field, a law file without one) by Python at
+    each step. The compiled loop records the contacts itself, from MjData's memory
     (`sim.physics.contacts`). On a MuJoCo version the compiled loop is not declared
     for, the same code is interpreted, and Python reads the contacts near contact.
 
@@ -110,10 +111,6 @@ def simulate_dynamic(
 # Whether a law with a kernel is evaluated compiled, in the loop, or in Python like any
 # other law (tests compare the two).
 COMPILED = True
-# The environment variable that runs the loop interpreted, each law's kernel as the
-# Python code it is written in (NumPy checks every index; a debugger stops in it): how a
-# kernel is debugged (`docs/write-your-own-law.md`).
-KERNELS = "LYAPUNOV_ARM_KERNELS"
 # Contact records the loop has room for at first; doubled (at least) whenever full.
 CONTACT_RECORDS = 1024
 _NOTICES: set[str] = set()
@@ -145,31 +142,34 @@ def _simulate(s: RunSetup, kernel: Kernel | None, observer: Observer | None) -> 
         s, kernel, observer is not None or python_law
     )
     ints, W = st.ints, st.W
-    watch_kernel, command_kernel = kernel.compiled()
     advance: Callable[..., int] = compiled.advance
-    if not _runs_compiled():
+    if _runs_compiled():
+        watch_at, command_at = kernel.addresses()
+    else:  # the kernel's Python code, by keys of the interpreter's own
+        watch_at, command_at = 1, 2
         advance = compiled.interpreted(
             {model._address: model, inverse.model._address: inverse.model},
             {data._address: data, inverse.data._address: inverse.data},
             {
-                watch_kernel.address: _reporting(watch_kernel, "watch", kernel.label),
-                command_kernel.address: _reporting(command_kernel, "command", kernel.label),
+                watch_at: _reporting(kernel.python_one("watch"), "watch", kernel.label),
+                command_at: _reporting(kernel.python_one("command"), "command", kernel.label),
             },
         )
     observed = 0  # contact records the observer has been given
     notes: dict[str, tuple[int, float]] = {}  # what the law gave up: (updates, first t)
     u_watched: Array | None = None
     while True:
-        code = advance(
-            watch_kernel.address,
-            command_kernel.address,
-            plant,
-            contact_views,
-            inv,
-            settings,
-            st,
-            records,
-        )
+        bundled = (plant, contact_views, inv, settings, st, records)
+        try:
+            code = advance(watch_at, command_at, *bundled)
+        except (RunFailed, mujoco.FatalError):
+            raise
+        except Exception as err:  # raised in a kernel's compiled code, at step K
+            t_k = float(ints[bundles.K]) * s.options.dt
+            raise RunFailed(
+                f"{kernel.label}: its kernel raised {type(err).__name__} at t = {t_k:.4f} s: "
+                f"{one_line(err)}"
+            ) from None
         t_k = float(ints[bundles.K]) * s.options.dt
         if code == compiled.REFUSED:
             raise RunFailed(_refused(kernel.label, int(ints[bundles.STATUS]), st.u, t_k))
@@ -346,7 +346,7 @@ def _bundles(
         np.zeros(n) if s.limit is None else s.limit,
         np.zeros((1, 2 * n)) if s.noise is None else s.noise,
         paths,
-        kernel.data,
+        kernel.data.copy(),  # a kernel that writes its data changes no other run
     )
     return plant, contact_views, inv, settings, st, records
 
@@ -442,14 +442,6 @@ def _refused(label: str, status: int, u: Array, t: float) -> str:
         f"{label}: its kernel's command gave u = {u.tolist()} at t = {t:.4f} s; "
         "allowed: finite values [rad/s^2]"
     )
-
-
-def kernels_in_python() -> bool:
-    """Whether `KERNELS` says python; one line if it says neither that nor compiled."""
-    value = os.environ.get(KERNELS, "compiled")
-    if value not in ("compiled", "python"):
-        raise OptionError(f"{KERNELS}={value!r}; allowed: compiled, python")
-    return value == "python"
 
 
 def _runs_compiled() -> bool:
