@@ -131,5 +131,7 @@ laws: $(STAMP)
 			|| [ $$? = 1 ] || exit 1; \
 	done
 
+# numba's cache files too: an index that names a module since moved fails to load.
 clean:
 	rm -rf $(VENV) site .pytest_cache .mypy_cache .ruff_cache *.egg-info
+	find controller sim tests models -name '*.nb[ic]' -delete

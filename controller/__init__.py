@@ -28,8 +28,8 @@ from controller.kinematics import (
     inverse_kinematics,
     link_ends,
 )
-from controller.law import ControlLaw, ControlOutput
-from controller.lyapunov import AvoidanceTerm, LyapunovController
+from controller.laws.base import ControlLaw, ControlOutput
+from controller.laws.lyapunov import AvoidanceTerm, LyapunovController
 from controller.params import ArmGeometry, Gains, ParameterError, Rectangle, Target
 
 __all__ = [

@@ -2,7 +2,7 @@
 
 Each function gives its value and its gradients with respect to the end-effector position
 p (..., 2) and the joint angles q (..., n), which is all the generic controller needs
-(`controller.lyapunov`). A user adds an obstacle by subclassing `AvoidanceFunction`.
+(`controller.laws.lyapunov`). A user adds an obstacle by subclassing `AvoidanceFunction`.
 
 The paper's W1..W10, and their generalisation to n links (`paper_avoidance_functions`),
 are all affine in the features

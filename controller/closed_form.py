@@ -1,7 +1,7 @@
 """The paper's hand-derived G1, G2 (Scenario 1) and G3, G4 (Scenario 2), slips corrected.
 
 Kept as an independent reference for the tests: written from the printed formulas, not
-from `controller.lyapunov`. State x = (x1, ..., x6) as in system (4); Scenario 1 has
+from `controller.laws.lyapunov`. State x = (x1, ..., x6) as in system (4); Scenario 1 has
 beta = (beta1, beta2), Scenario 2 beta = (beta1, ..., beta10). The correction
 (`docs/method.md`): G2's avoidance term is beta1/W1^2 - beta2/W2^2 (printed without the
 squares).

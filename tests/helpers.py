@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from controller import AvoidanceFunction, AvoidanceValue, forward_kinematics
-from controller.cbf import CbfFilter
+from controller.laws.cbf import CbfFilter
 from sim.common import MODELS_DIR
 from sim.scenario import Scenario, parse_scenario
 

@@ -68,8 +68,10 @@ def test_generic_G_equals_printed_G3_G4_of_scenario_2(scenario2: Scenario) -> No
 def test_the_compiled_law_on_one_state_and_on_batches_is_the_closed_form(
     scenario2: Scenario, n: int
 ) -> None:
-    """`controller.compiled.law`, one state at a time or a parallel batch, is (G3, G4)."""
-    from controller.compiled import PARALLEL_FROM, affine_one, angles_one, law
+    """`controller.laws.lyapunov_compiled.law`, one state at a time or a parallel batch, is
+    (G3, G4)."""
+    from controller.compiled import affine_one, angles_one
+    from controller.laws.lyapunov_compiled import PARALLEL_FROM, law
 
     c = scenario2.controller()
     x = random_states(c, 500, seed=8)

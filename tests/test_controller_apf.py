@@ -1,4 +1,4 @@
-"""The potential-field law (controller/apf.py): its gradient, its energy, its gains and
+"""The potential-field law (controller/laws/apf.py): its gradient, its energy, its gains and
 its runs on MuJoCo."""
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from controller import (
     inverse_kinematics,
     paper_avoidance_functions,
 )
-from controller.apf import APF_DEFAULT, ApfGains, PotentialFieldLaw
 from controller.avoidance import AffineAvoidance
+from controller.laws.apf import APF_DEFAULT, ApfGains, PotentialFieldLaw
 from controller.obstacles import Disc, disc_avoidance_functions
 from controller.params import ArmGeometry, ParameterError, Target
 from helpers import link_distances

@@ -1,4 +1,4 @@
-"""The CBF-QP safety filter (controller/cbf.py): its terms, its QP and its guarantee."""
+"""The CBF-QP safety filter (controller/laws/cbf.py): its terms, its QP and its guarantee."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import pytest
 
 from controller import forward_kinematics
 from controller.avoidance import AffineAvoidance
-from controller.cbf import CbfFilter, CbfGains
-from controller.law import TorqueBounds
+from controller.laws.base import TorqueBounds
+from controller.laws.cbf import CbfFilter, CbfGains
 from controller.obstacles import Disc, DiscAvoidance
 from controller.params import ArmGeometry, ParameterError, Target
 from helpers import BlindRoof, assert_barrier_terms_are_derivatives
@@ -111,7 +111,7 @@ def test_a_relaxed_qp_names_a_smallest_set_of_rows_that_contradict(scenario2: Sc
     """The scenario's start, turning at 3 rad/s toward the roof, with motors of 1 N m: the
     QP with torque rows is infeasible; the named rows (a barrier and torque bounds, at most
     three) have no common u, while dropping any one of them leaves a feasible set."""
-    from controller.qp import solve_qp
+    from controller.laws.qp import solve_qp
 
     cbf = _filter(scenario2.with_variant("clearance"))
     q, w = np.array(scenario2.theta0), np.array([-3.0, -3.0])

@@ -1,4 +1,4 @@
-"""The CBF law with disc barriers, fixed and moving (controller/cbf_discs.py): the rows'
+"""The CBF law with disc barriers, fixed and moving (controller/laws/cbf_discs.py): the rows'
 terms, the QP's use of them, and runs that keep the arm off a pillar and a moving disc."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from controller import forward_kinematics
-from controller.cbf import CbfFilter, CbfGains
+from controller.laws.cbf import CbfFilter, CbfGains
 from controller.obstacles import Disc, disc_avoidance_functions
 from controller.params import ArmGeometry, Target
 from controller.paths import Drift, Fixed, Orbit, Path

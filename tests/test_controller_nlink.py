@@ -22,8 +22,8 @@ from controller import (
     link_ends,
     paper_avoidance_functions,
 )
-from controller.apf import ApfGains, PotentialFieldLaw
-from controller.cbf import CbfFilter, CbfGains
+from controller.laws.apf import ApfGains, PotentialFieldLaw
+from controller.laws.cbf import CbfFilter, CbfGains
 from helpers import assert_barrier_terms_are_derivatives
 from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.integrate.each import integrate_each

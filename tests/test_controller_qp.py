@@ -1,4 +1,4 @@
-"""The CBF law's compiled QP solver (controller/qp.py) against DAQP, the solver the law
+"""The CBF law's compiled QP solver (controller/laws/qp.py) against DAQP, the solver the law
 called before: on random QPs, on degenerate ones, on the QPs of real runs, infeasible
 ones included."""
 
@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from controller import forward_kinematics
-from controller.cbf import CbfFilter
-from controller.law import TorqueBounds
+from controller.laws.base import TorqueBounds
+from controller.laws.cbf import CbfFilter
+from controller.laws.qp import solve_daqp, solve_qp
 from controller.obstacles import Disc
-from controller.qp import solve_daqp, solve_qp
 from sim import Scenario, load_scenario
 from sim.bench import qp_solvers
 from sim.common import MODELS_DIR

@@ -37,7 +37,7 @@ MARKDOWN_LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
 CODE_SPAN = re.compile(r"`([^`\n]+)`")
 URL = re.compile(r"\bhttps?://")
 # A path into the repository's own folders, as prose names files: `sim/common.py`,
-# `tests/test_layout.py::test_name`, `controller/cbf.py:154`.
+# `tests/test_layout.py::test_name`, `controller/laws/cbf.py:154`.
 REPO_PATH = re.compile(r"^(?:controller|sim|models|tests|docs)/[\w./-]+")
 
 

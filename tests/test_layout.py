@@ -122,7 +122,7 @@ def _circles() -> list[list[str]]:
 
 def test_the_import_graph_reads_the_project() -> None:
     """The walk finds the modules and their edges (a broken walk would find no circle)."""
-    assert {"sim.physics.loop", "sim.cli", "controller.lyapunov"} <= set(MODULES)
+    assert {"sim.physics.loop", "sim.cli", "controller.laws.lyapunov"} <= set(MODULES)
     assert "sim.physics.setup" in GRAPH["sim.physics.loop"]
     assert "sim.cli.run" in GRAPH["sim.cli"]
 
@@ -246,7 +246,7 @@ def test_the_physics_loop_knows_no_law_kind() -> None:
 
 def test_a_law_kind_in_the_physics_loop_would_be_found(tmp_path: Path) -> None:
     path = tmp_path / "m.py"
-    path.write_text("from controller.law import LawTable\nif kind == CBF: pass\n")
+    path.write_text("from controller.laws.base import LawTable\nif kind == CBF: pass\n")
     assert _names_in(path) & LAW_KINDS == {"LawTable", "CBF"}
 
 

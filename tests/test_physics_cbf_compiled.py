@@ -9,8 +9,8 @@ import pytest
 from test_physics_compiled import count_calls
 
 import sim.physics.loop as loop
-from controller.cbf import CbfFilter
-from controller.law import Command, TorqueBounds
+from controller.laws.base import Command, TorqueBounds
+from controller.laws.cbf import CbfFilter
 from sim import Scenario, load_scenario
 from sim.common import Array, Integrator
 from sim.physics import capi, compiled

@@ -109,8 +109,8 @@ def law() -> None:
     here since it calls the law's functions: one process compiles them)."""
     from dataclasses import replace
 
-    from controller.cbf import CbfFilter
-    from controller.law import TorqueBounds
+    from controller.laws.base import TorqueBounds
+    from controller.laws.cbf import CbfFilter
     from controller.obstacles import Disc
     from sim import load_scenario
     from sim.bench import qp_solvers

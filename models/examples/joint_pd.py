@@ -16,7 +16,7 @@ import numpy as np
 
 from controller import forward_kinematics, inverse_kinematics
 from controller.kernel import ANSWERED, Kernel
-from controller.lyapunov_kernel import avoidance_data, avoidance_one_of, avoidance_work
+from controller.laws.lyapunov_kernel import avoidance_data, avoidance_one_of, avoidance_work
 
 
 class JointPD:

@@ -2,7 +2,7 @@
 
 `PaperKernel` computes what the built-in `lyapunov` law computes, through a law file:
 its Python form is `LyapunovController`'s, and its kernel calls the built-in kernel's
-functions (`controller.lyapunov_kernel`) on the built-in's own data. `bench --kernels`
+functions (`controller.laws.lyapunov_kernel`) on the built-in's own data. `bench --kernels`
 times it against the built-in on the same scene; `tests/test_law_kernels.py` checks
 that the two give the same run to the last bit. A law of your own starts from
 `joint_pd.py` instead.
@@ -10,8 +10,8 @@ that the two give the same run to the last bit. A law of your own starts from
 
 from controller import AvoidanceTerm, LyapunovController, forward_kinematics
 from controller.kernel import Kernel
-from controller.lyapunov_kernel import command as paper_command
-from controller.lyapunov_kernel import watch as paper_watch
+from controller.laws.lyapunov_kernel import command as paper_command
+from controller.laws.lyapunov_kernel import watch as paper_watch
 
 
 class PaperKernel:

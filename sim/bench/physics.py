@@ -19,9 +19,10 @@ import numba
 import numpy as np
 
 from controller import forward_kinematics
-from controller.cbf import CbfFilter
-from controller.compiled import angles_one, avoidance_one, ends_one, law
-from controller.law import ControlLaw, LawTable
+from controller.compiled import angles_one, avoidance_one, ends_one
+from controller.laws.base import ControlLaw, LawTable
+from controller.laws.cbf import CbfFilter
+from controller.laws.lyapunov_compiled import law
 from sim.bench import qp_solvers
 from sim.bench.results import (
     DynamicBench,

@@ -12,12 +12,12 @@ where u_nom breaks a row, so that the solver has work to do (where it breaks non
 law returns u_nom without a step of the solver). Each is called directly, at its default
 tolerances, on the problem already in its own form (the clock times the call alone):
 
-- compiled: `controller.qp.qp_one`, from Python     (the law calls it in compiled code)
+- compiled: `controller.laws.qp.qp_one`, from Python     (the law calls it in compiled code)
 - DAQP:     min 1/2 u'Hu + f'u,  g <= G u <= inf      (H = 2 I, f = -2 u_nom)
 - quadprog: min 1/2 u'Hu - a'u,  C' u >= g            (a = 2 u_nom, C = G')
 - PROXQP:   min 1/2 u'Hu + f'u,  g <= G u <= inf      (dense backend)
 
-and DAQP as the law called it (`controller.qp.solve_daqp`: the u_nom check, the arrays
+and DAQP as the law called it (`controller.laws.qp.solve_daqp`: the u_nom check, the arrays
 built from G and g, the multipliers), to show what that Python code added. quadprog and
 proxsuite are development dependencies, as DAQP could be: the law needs none of them.
 """
@@ -32,11 +32,11 @@ import numba
 import numpy as np
 
 from controller import forward_kinematics
-from controller.cbf import CbfFilter, QpSolution
-from controller.cbf_compiled import CbfTable, cbf_one
 from controller.compiled import angles_one, ends_one
-from controller.law import TorqueBounds
-from controller.qp import NO_BOUND, hessian, qp_one, solve_daqp
+from controller.laws.base import TorqueBounds
+from controller.laws.cbf import CbfFilter, QpSolution
+from controller.laws.cbf_compiled import CbfTable, cbf_one
+from controller.laws.qp import NO_BOUND, hessian, qp_one, solve_daqp
 from sim.common import Array
 from sim.errors import OptionError
 from sim.physics.inverse import InverseDynamics
@@ -62,8 +62,8 @@ class FilterQp:
 
 class DaqpFilter(CbfFilter):
     """The CBF law as it was before its QP was compiled: the same QP (`CbfFilter.qp_rows`)
-    solved by DAQP through Python (`controller.qp.solve_daqp`), under the same rule for
-    an infeasible QP (`controller.cbf`); the tests' reference for whole runs (its
+    solved by DAQP through Python (`controller.laws.qp.solve_daqp`), under the same rule for
+    an infeasible QP (`controller.laws.cbf`); the tests' reference for whole runs (its
     `compiled_table` is None, as a subclass's: it runs on the loop's Python path)."""
 
     def solve(
@@ -236,7 +236,7 @@ def cbf_each(
     B: Array,
     limit: Array,
 ) -> float:
-    """The compiled CBF law (`controller.cbf_compiled.cbf_one`) at each state (q, w)
+    """The compiled CBF law (`controller.laws.cbf_compiled.cbf_one`) at each state (q, w)
     (r, 2n) at its time T (r,) in turn, p = FK(q), as a compiled loop would call it; with
     limits (n,), the torque rows of M (r, n, n) and B (r, n), without (()), M and B of one
     row, unread. Returns the sum of the u."""

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller import ArmGeometry, LyapunovController, forward_kinematics
-from controller.law import ControlLaw
+from controller.laws.base import ControlLaw
 from sim.common import Array
 from sim.errors import SimError
 from sim.integrate.batch_state import BatchState

@@ -2,7 +2,7 @@
 yields, for the compiled integrator (`sim.integrate.runs`).
 
 x = (p, q, w) of an arm of n joints (`sim.integrate.kinematic`), p' = J(p, q) w,
-q' = w, w' = u, the law `controller.compiled.law`. Its avoidance functions are the
+q' = w, w' = u, the law `controller.laws.lyapunov_compiled.law`. Its avoidance functions are the
 compiled ones (`controller.compiled.avoidance_one`), or a user's, whose values come from
 the trajectory's tape (`sim.integrate.tape`).
 """
@@ -16,14 +16,14 @@ from numpy.typing import NDArray
 
 from controller import LyapunovController
 from controller.compiled import DISC_COLUMNS, angles_one, avoidance_one, feature_count
-from controller.compiled import law as lyapunov_law
+from controller.laws.lyapunov_compiled import law as lyapunov_law
 from sim.common import Array
 from sim.integrate.jit import compiled, inlined, internal
 from sim.integrate.tape import Tape
 
 
 class Law(NamedTuple):
-    """The law as compiled code reads it (`controller.law.LawTable`).
+    """The law as compiled code reads it (`controller.laws.base.LawTable`).
 
     Attributes:
         gains: (target x [m], target y [m], alpha_1..alpha_n [1/s], l_1..l_n [m]).

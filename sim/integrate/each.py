@@ -25,7 +25,7 @@ from collections.abc import Callable
 import numpy as np
 
 from controller import LyapunovController
-from controller.law import ControlLaw
+from controller.laws.base import ControlLaw
 from sim.common import Array
 from sim.integrate.batch_state import BatchState
 from sim.integrate.judge import judge

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from controller import ArmGeometry, end_effector_jacobian, forward_kinematics
-from controller.law import ControlLaw
+from controller.laws.base import ControlLaw
 from sim.common import MAX_SAMPLES, OUTPUT_STEP, Array, require_at_most
 from sim.integrate.options import MAX_STEPS_PER_RUN
 from sim.stop import Stop

@@ -1,19 +1,19 @@
 """The built-in laws, registered under their names.
 
-- `lyapunov`: the paper's law, u = -alpha w - G (`controller.lyapunov`); its parameters
+- `lyapunov`: the paper's law, u = -alpha w - G (`controller.laws.lyapunov`); its parameters
   are the scenario's own `[gains] alpha` and `[beta]`.
-- `cbf`: a CBF-QP safety filter on the same W_i (`controller.cbf`), walls and discs,
+- `cbf`: a CBF-QP safety filter on the same W_i (`controller.laws.cbf`), walls and discs,
   gains `[law.cbf]`.
-- `apf`: Khatib's artificial potential field on the same W_i (`controller.apf`), walls
+- `apf`: Khatib's artificial potential field on the same W_i (`controller.laws.apf`), walls
   and discs, gains `[law.apf]`.
 """
 
 from __future__ import annotations
 
 from controller import AvoidanceTerm, LyapunovController
-from controller.apf import APF_DEFAULT, ApfGains, PotentialFieldLaw
-from controller.cbf import CbfFilter, CbfGains
-from controller.law import ControlLaw
+from controller.laws.apf import APF_DEFAULT, ApfGains, PotentialFieldLaw
+from controller.laws.base import ControlLaw
+from controller.laws.cbf import CbfFilter, CbfGains
 from sim.laws.registry import LawEntry, LawSetup, register
 
 

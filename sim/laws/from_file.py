@@ -11,7 +11,7 @@ The class is written against a small protocol (`docs/write-your-own-law.md`):
 and optionally `barrier_names` (a tuple of names) with `barriers(self, t, q, w)` (their
 values, kept positive: a run stops where one reaches 0 and the reports list them), and
 `uses_dynamics = True` with `acceleration(self, t, q, w, dynamics)`, which then gets the
-arm's M(q), b(q, w) and the torque limits (`controller.law.TorqueBounds`) at each update
+arm's M(q), b(q, w) and the torque limits (`controller.laws.base.TorqueBounds`) at each update
 on MuJoCo under a torque limit, and None otherwise (always on the kinematic model).
 
 The file is read once, hashed (SHA-256) and executed from those bytes, so the hash a
@@ -37,7 +37,7 @@ import numpy as np
 
 from controller import ArmGeometry, Target, forward_kinematics
 from controller.kernel import Kernel
-from controller.law import Command, ControlOutput, TorqueBounds
+from controller.laws.base import Command, ControlOutput, TorqueBounds
 from sim.common import Array, quote, read_regular
 from sim.errors import OutsideDomain, RunFailed, ScenarioError
 from sim.laws.file_kernel import check_kernel, user_kernel
@@ -139,7 +139,7 @@ def _failure(err: BaseException) -> str:
 
 @dataclass(frozen=True)
 class FileLaw:
-    """A user's law as the loops take a law (`controller.law.ControlLaw`).
+    """A user's law as the loops take a law (`controller.laws.base.ControlLaw`).
 
     The loops ask a law for u only through `command`, once per control update (so a law
     with state, an integrator or a filter, sees each update once); `watch` gives the

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from controller import ArmGeometry, AvoidanceFunction, Gains, Rectangle, Target
-from controller.law import ControlLaw
+from controller.laws.base import ControlLaw
 from sim.errors import ScenarioError
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from controller import forward_kinematics
 from controller.kernel import ANSWERED, HAND_BACK, Kernel, in_python
-from controller.law import ControlLaw, TorqueBounds
+from controller.laws.base import ControlLaw, TorqueBounds
 from sim.arm import one_line, quiet_warnings
 from sim.common import (
     KERNELS,

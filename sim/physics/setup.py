@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from controller.law import ControlLaw
+from controller.laws.base import ControlLaw
 from sim.arm import one_line
 from sim.common import INTEGRATORS, OUTPUT_STEP, Array, Integrator, require_positive
 from sim.errors import InitialContact, ModelError, OptionError

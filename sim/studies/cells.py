@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from controller import forward_kinematics
-from controller.cbf import QpError
+from controller.laws.cbf import QpError
 from sim.common import MODELS_DIR
 from sim.errors import InitialContact, ModelError
 from sim.outcome import EndState, Outcome, decide

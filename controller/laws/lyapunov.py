@@ -33,17 +33,12 @@ from controller.avoidance import (
     evaluate_groups,
     grouped,
 )
-from controller.compiled import (
-    DISC_COLUMNS,
-    PARALLEL_FROM,
-    feature_count,
-    law_rows,
-    law_rows_parallel,
-)
+from controller.compiled import DISC_COLUMNS, feature_count
 from controller.kernel import Kernel
 from controller.kinematics import rows
-from controller.law import Command, ControlOutput, LawTable
-from controller.lyapunov_kernel import kernel as paper_kernel
+from controller.laws.base import Command, ControlOutput, LawTable
+from controller.laws.lyapunov_compiled import PARALLEL_FROM, law_rows, law_rows_parallel
+from controller.laws.lyapunov_kernel import kernel as paper_kernel
 from controller.obstacles import CompiledFamilies, DiscAvoidance, disc_table
 from controller.params import ArmGeometry, Gains, ParameterError, Target, require_positive
 from controller.types import Array, IndexArray
@@ -130,7 +125,7 @@ class LyapunovController:
         return self._table
 
     def kernel(self) -> Kernel | None:
-        """The law through the kernel door (`controller.lyapunov_kernel`), when its table
+        """The law through the kernel door (`controller.laws.lyapunov_kernel`), when its table
         can be compiled; None otherwise."""
         return None if self._table is None else paper_kernel(self._table)
 

@@ -28,10 +28,10 @@ from controller.compiled import (
     angles_one,
     avoidance_one,
     feature_count,
-    law,
 )
 from controller.kernel import ANSWERED, Kernel, matrix
-from controller.law import LawTable
+from controller.laws.base import LawTable
+from controller.laws.lyapunov_compiled import law
 from controller.obstacles import CompiledFamilies, disc_table
 from controller.params import ArmGeometry, ParameterError
 from controller.types import Array

@@ -1,6 +1,6 @@
 """The CBF law through the kernel door (`controller.kernel`): its table as one array.
 
-The maths is `controller.cbf_compiled`'s; this module lays the law's `CbfTable` out as
+The maths is `controller.laws.cbf_compiled`'s; this module lays the law's `CbfTable` out as
 the door's `data`,
 
     (ka, kd, gains (3n + 4), order (k), A (ka, 4n), offset (ka), D (kd, 9))   k = ka + kd,
@@ -21,7 +21,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from controller.cbf_compiled import (
+from controller.compiled import DISC_COLUMNS
+from controller.kernel import ANSWERED, HAND_BACK, Kernel, matrix
+from controller.laws.cbf_compiled import (
     SOLVED,
     CbfTable,
     cbf_rows_one,
@@ -29,8 +31,6 @@ from controller.cbf_compiled import (
     rows_from_terms_one,
     solve_rows_one,
 )
-from controller.compiled import DISC_COLUMNS
-from controller.kernel import ANSWERED, HAND_BACK, Kernel, matrix
 from controller.types import Array
 
 

@@ -1,6 +1,6 @@
 """The CBF law compiled: its rows, its QP and its rule for an infeasible QP, at one state.
 
-The maths is `controller.cbf`'s: the nominal control u_nom = -K_d w - K_p J^T (p - p*),
+The maths is `controller.laws.cbf`'s: the nominal control u_nom = -K_d w - K_p J^T (p - p*),
 each barrier's h_i, a_i = dh_i/dq, h_t,i and c_i, and the rows G u >= g of the QP
 
     a_i . u >= -(c_i + k1 (a_i . w + h_t,i) + k0 (h_i - H_FLOOR))   (barriers, in order)
@@ -8,13 +8,13 @@ each barrier's h_i, a_i = dh_i/dq, h_t,i and c_i, and the rows G u >= g of the Q
      M_j . u >= -(tau_max_j - TORQUE_INSIDE) - b_j                  (tau_j >= -the limit)
 
 the torque rows only when the caller gives limits. `cbf_one` solves the QP
-(`controller.qp.qp_one`); infeasible with the torque rows, it solves it again without
+(`controller.laws.qp.qp_one`); infeasible with the torque rows, it solves it again without
 them (RELAXED: the motors clip what they cannot give); infeasible without them, u = u_nom
 (FALLBACK). Which rows contradict is for the caller to find, in Python
-(`controller.qp.contradicting_rows`): it runs only at such a step.
+(`controller.laws.qp.contradicting_rows`): it runs only at such a step.
 
 The affine barriers' terms are here (`affine_barriers_one`), the discs' in
-`controller.cbf_discs`; `barrier_terms_one` puts both in the law's order, as `cbf_table`
+`controller.laws.cbf_discs`; `barrier_terms_one` puts both in the law's order, as `cbf_table`
 made it. For an affine W_i = A_i . phi(p, q) + c, with phi_j = q_1 + ... + q_j and its
 rate s_j = w_1 + ... + w_j,
 
@@ -37,8 +37,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller.avoidance import AvoidanceFunction, affine_arrays
-from controller.cbf_discs import disc_barriers_one
 from controller.compiled import affine_one, angles_one, feature_count, jacobian_one
+from controller.laws.cbf_discs import disc_barriers_one
+from controller.laws.qp import INFEASIBLE, OPTIMAL, qp_one
 from controller.obstacles import CompiledFamilies, disc_table
 from controller.params import (
     ArmGeometry,
@@ -47,7 +48,6 @@ from controller.params import (
     require_per_joint,
     require_positive,
 )
-from controller.qp import INFEASIBLE, OPTIMAL, qp_one
 from controller.types import Array
 
 # The rows keep h_i >= H_FLOOR rather than >= 0: the filter rides a barrier it may reach,
@@ -55,7 +55,7 @@ from controller.types import Array
 # which the loops stop as a crossing (10 starts of Scenario 2's map did, before).
 H_FLOOR = 1e-6  # [m, rad or m^2: h's unit]
 # The torque rows aim this far within the limit, so that the solver's tolerance never
-# makes the motors clip its answer: far above `controller.qp.PRIMAL_TOL` (1e-10, of the
+# makes the motors clip its answer: far above `controller.laws.qp.PRIMAL_TOL` (1e-10, of the
 # normalised slack), a hundred times the 1e-6 of DAQP, the law's solver before.
 TORQUE_INSIDE = 1e-4  # [N m]
 # `cbf_one`'s answers: solved with every row; solved without the torque rows; no u meets

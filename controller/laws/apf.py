@@ -76,7 +76,7 @@ from controller.compiled import (
     jacobian_one,
 )
 from controller.kinematics import rows
-from controller.law import Command, ControlOutput
+from controller.laws.base import Command, ControlOutput
 from controller.obstacles import DiscAvoidance
 from controller.params import MAX_LINKS, ArmGeometry, ParameterError, Target, require_finite
 from controller.types import Array, IndexArray

@@ -14,8 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
-from controller.cbf_compiled import CbfTable
 from controller.kernel import Kernel
+from controller.laws.cbf_compiled import CbfTable
 from controller.params import ArmGeometry, Target
 from controller.types import Array
 
@@ -67,8 +67,9 @@ class Command:
 
 @dataclass(frozen=True)
 class LawTable:
-    """A law as arrays for compiled code (`controller.compiled.law_rows`, and the physics
-    loop `sim.physics.compiled.advance`), when every avoidance function is compiled.
+    """The paper's law as arrays for compiled code (`controller.laws.lyapunov_compiled`,
+    its kernel `controller.laws.lyapunov_kernel`, the batched integrator), when every
+    avoidance function is compiled.
 
     Attributes:
         A: Coefficients of the affine functions, first in term order (ka, 4n).

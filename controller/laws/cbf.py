@@ -14,9 +14,9 @@ degree two in the joint accelerations u (q'' = u):
 
 c_i the curvature of h_i along (q + tau w, t + tau). The filter takes two families, each
 with its c_i exact: the affine functions (`controller.avoidance.AffineAvoidance`, which
-do not move: h_t = 0 and c_i = w^T (d^2 h_i/dq^2) w, `controller.cbf_compiled`'s rows)
+do not move: h_t = 0 and c_i = w^T (d^2 h_i/dq^2) w, `controller.laws.cbf_compiled`'s rows)
 and the discs, fixed or moving (`controller.obstacles.DiscAvoidance`, whose rows are
-`controller.cbf_discs`'s), in any order and mixed. Any other function, a subclass of
+`controller.laws.cbf_discs`'s), in any order and mixed. Any other function, a subclass of
 those included (it may change `evaluate`, and c_i with it), is refused with a
 `ParameterError` in one line.
 
@@ -37,13 +37,13 @@ Torque limits, when the caller hands in the arm's dynamics: tau = M(q) u + b(q, 
 in `sim`), so this module knows nothing of MuJoCo.
 
 QP: min |u - u_nom|^2 subject to the rows, solved in compiled code, the rows too
-(`controller.cbf_compiled.cbf_one`, its solver `controller.qp`'s dual active-set method).
+(`controller.laws.cbf_compiled.cbf_one`, its solver `controller.laws.qp`'s dual active-set method).
 If it is infeasible with the torque rows, the torque rows are dropped and the QP solved
 again (the motors then clip what they cannot give); `QpSolution.relaxed` says so. If it
 is infeasible without them (barriers that contradict each other), u is u_nom and
 `QpSolution.feasible` is False: never silent, the caller reports it. Either way
 `QpSolution.conflict` names a smallest set of rows with no common u
-(`controller.qp.contradicting_rows`), barriers by name and torque rows as "tau1 <= 500"
+(`controller.laws.qp.contradicting_rows`), barriers by name and torque rows as "tau1 <= 500"
 or "tau2 >= -500".
 """
 
@@ -55,7 +55,10 @@ from typing import NamedTuple
 import numpy as np
 
 from controller.avoidance import AvoidanceFunction, affine_values
-from controller.cbf_compiled import (
+from controller.kernel import Kernel
+from controller.kinematics import rows
+from controller.laws.base import Command, ControlOutput, TorqueBounds
+from controller.laws.cbf_compiled import (
     FAILED,
     FALLBACK,
     RELAXED,
@@ -68,16 +71,13 @@ from controller.cbf_compiled import (
     cbf_table,
     cbf_watch_one,
 )
-from controller.cbf_kernel import kernel as cbf_kernel
-from controller.kernel import Kernel
-from controller.kinematics import rows
-from controller.law import Command, ControlOutput, TorqueBounds
+from controller.laws.cbf_kernel import kernel as cbf_kernel
+from controller.laws.qp import QpError, contradicting_rows
 from controller.obstacles import disc_values
 from controller.params import (
     ArmGeometry,
     Target,
 )
-from controller.qp import QpError, contradicting_rows
 from controller.types import Array
 
 
@@ -133,7 +133,7 @@ class CbfFilter:
         gains: Nominal and barrier gains.
         barriers: The avoidance functions W_i used as h_i: `AffineAvoidance` and
             `DiscAvoidance` ones, in any order (module docstring).
-        table: The law as arrays for compiled code (`controller.cbf_compiled.cbf_one`).
+        table: The law as arrays for compiled code (`controller.laws.cbf_compiled.cbf_one`).
     """
 
     geometry: ArmGeometry
@@ -157,13 +157,13 @@ class CbfFilter:
         return True
 
     def compiled_table(self) -> CbfTable | None:
-        """The law's arrays, which its kernel lays out (`controller.cbf_kernel`); None for a
+        """The law's arrays, which its kernel lays out (`controller.laws.cbf_kernel`); None for a
         subclass, which may change `solve` or `watch` and so runs on the loop's Python
         path."""
         return self.table if type(self) is CbfFilter else None
 
     def kernel(self) -> Kernel | None:
-        """The law through the kernel door (`controller.cbf_kernel`); None for a subclass,
+        """The law through the kernel door (`controller.laws.cbf_kernel`); None for a subclass,
         as `compiled_table`."""
         table = self.compiled_table()
         return None if table is None else cbf_kernel(table)
@@ -185,7 +185,7 @@ class CbfFilter:
         self, p: Array, q: Array, w: Array, torque: TorqueBounds | None = None, t: float = 0.0
     ) -> QpSolution:
         """The filtered control at one state (p (2,), q and w (n,)) and time t [s], with
-        torque rows if given (`controller.cbf_compiled.cbf_one`).
+        torque rows if given (`controller.laws.cbf_compiled.cbf_one`).
 
         Raises:
             QpError: The solver stalled (no answer), which no QP of the law has done.
@@ -223,7 +223,7 @@ class CbfFilter:
         self, u_nom: Array, G: Array, g: Array, torque: TorqueBounds | None
     ) -> tuple[str, ...]:
         """Names of a smallest set of rows of an infeasible QP with no common u
-        (`controller.qp.contradicting_rows`): barriers, then torque rows if given."""
+        (`controller.laws.qp.contradicting_rows`): barriers, then torque rows if given."""
         names = self.names
         if torque is not None:
             names += tuple(f"tau{j + 1} <= {t:g}" for j, t in enumerate(torque.limit))
