@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -259,3 +260,37 @@ def test_a_barrier_that_raises_is_one_line_naming_it(
     assert main(["run", "scenario1", "--mode", "dynamic", "--law", spec]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "law.py" in err and "barriers raised KeyError" in err
+
+
+def test_a_law_is_two_methods_on_the_base_and_runs_on_mujoco(scenario1: Scenario) -> None:
+    """`ControlLaw`'s abstract methods are the acceleration (`evaluate`) and the barriers
+    (`avoidance_values`); a law that gives only those, a joint damper, runs on MuJoCo
+    through the rest of the base (watch, command, no kernel: the loop's Python path)."""
+    from dataclasses import dataclass
+
+    from controller.laws.base import ControlLaw, ControlOutput
+    from controller.params import ArmGeometry, Target
+    from sim.physics.loop import DynamicOptions, simulate_dynamic
+
+    assert ControlLaw.__abstractmethods__ == {"evaluate", "avoidance_values"}
+
+    @dataclass(frozen=True)
+    class Damper(ControlLaw):
+        geometry: ArmGeometry
+        target: Target
+
+        def evaluate(
+            self, p: np.ndarray, q: np.ndarray, w: np.ndarray, t: object = 0.0
+        ) -> ControlOutput:
+            none = np.zeros((*q.shape[:-1], 0))
+            return ControlOutput(-5.0 * w, np.zeros_like(w), 0.5 * (w * w).sum(-1), none)
+
+        def avoidance_values(self, p: np.ndarray, q: np.ndarray, t: object = 0.0) -> np.ndarray:
+            return np.zeros((*q.shape[:-1], 0))
+
+    s = replace(scenario1, omega0=(1.0, -1.0))
+    law = Damper(s.geometry, s.target)
+    assert law.kernel() is None and law.names == () and not law.uses_dynamics
+    trajectory = simulate_dynamic(s, law, 1.0, DynamicOptions())
+    assert trajectory.stop is None
+    assert np.abs(trajectory.w[-1]).max() < 0.05 * np.abs(trajectory.w[0]).max()

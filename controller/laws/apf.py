@@ -76,7 +76,7 @@ from controller.compiled import (
     jacobian_one,
 )
 from controller.kinematics import rows
-from controller.laws.base import Command, ControlOutput
+from controller.laws.base import ControlLaw, ControlOutput
 from controller.obstacles import DiscAvoidance
 from controller.params import MAX_LINKS, ArmGeometry, ParameterError, Target, require_finite
 from controller.types import Array, IndexArray
@@ -170,7 +170,7 @@ APF_DEFAULT = ApfGains(kp=(10.0, 10.0), kd=(60.0, 20.0), eta=3e-4, rho_m=0.1, rh
 
 
 @dataclass(frozen=True)
-class PotentialFieldLaw:
+class PotentialFieldLaw(ControlLaw):
     """The potential-field law u(p, q, w) for any avoidance functions.
 
     Attributes:
@@ -231,19 +231,6 @@ class PotentialFieldLaw:
         """Names of the avoidance functions, in order."""
         return tuple(f.name for f in self.functions)
 
-    @property
-    def uses_dynamics(self) -> bool:
-        """False: the law asks what it asks; the motors clip at a limit."""
-        return False
-
-    def compiled_table(self) -> None:
-        """None: the law runs in Python, so the physics loop takes its Python path."""
-        return None
-
-    def kernel(self) -> None:
-        """None: the physics loop evaluates the law in Python."""
-        return None
-
     def avoidance(self, p: Array, q: Array, t: float | Array = 0.0) -> AvoidanceValue:
         """W_i and their gradients at p (..., 2), q (..., n) and time t, in order (..., k)."""
         if not self.functions:
@@ -295,17 +282,6 @@ class PotentialFieldLaw:
             V=V.reshape(shape),
             W=W.reshape(*shape, k),
         )
-
-    def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
-        """`evaluate`: the law computes u, V and W together."""
-        return self.evaluate(p, q, w, t)
-
-    def command(
-        self, p: Array, q: Array, w: Array, torque: object = None, t: float = 0.0
-    ) -> Command:
-        """u at one state (p (2,), q and w (n,)) and time t, as `evaluate` gives it
-        (`torque` not used)."""
-        return Command(self.evaluate(p, q, w, t).u)
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -11,8 +11,8 @@ with a `kernel` (`controller.kernel`) is called by the compiled physics loop thr
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Protocol
 
 from controller.kernel import Kernel
 from controller.laws.cbf_compiled import CbfTable
@@ -91,56 +91,57 @@ class LawTable:
 CompiledTable = LawTable | CbfTable
 
 
-class ControlLaw(Protocol):
-    """u(p, q, w) and the avoidance values it keeps positive."""
+class ControlLaw(ABC):
+    """u(p, q, w) and the avoidance values it keeps positive.
 
-    @property
-    def geometry(self) -> ArmGeometry:
-        """Link lengths the law computes with."""
-        ...
+    A law gives two methods: `evaluate`, its acceleration u (with G, V and the W_i) at a
+    batch of states, and `avoidance_values`, the W_i it keeps positive. The rest is
+    concrete here, from those two; a law overrides what it computes otherwise (the CBF
+    filter's `command` solves its QP under the torque bounds, a law file's `watch` does
+    not ask the user's code for u). `geometry` (the link lengths it computes with) and
+    `target` (p*) are attributes of every law.
+    """
 
-    @property
-    def target(self) -> Target:
-        """The end-effector target p*."""
-        ...
+    geometry: ArmGeometry
+    target: Target
 
     @property
     def names(self) -> tuple[str, ...]:
-        """Names of the avoidance values in `ControlOutput.W`, in order."""
-        ...
+        """Names of the avoidance values in `ControlOutput.W`, in order (none here)."""
+        return ()
 
     @property
     def uses_dynamics(self) -> bool:
-        """Whether `command` wants the arm's dynamics (`TorqueBounds`) under a limit."""
-        ...
+        """Whether `command` wants the arm's dynamics (`TorqueBounds`) under a limit (no)."""
+        return False
 
-    def avoidance_values(self, p: Array, q: Array, t: float | Array = 0.0) -> Array:
-        """The avoidance values at p (..., 2), q (..., n) and time t [s] (..., k)."""
-        ...
-
+    @abstractmethod
     def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
         """u, G, V and W at states p (..., 2), q, w (..., n), at time t [s] (one, or one per
         state: where moving obstacles are, and what a user's time-varying law reads)."""
-        ...
+
+    @abstractmethod
+    def avoidance_values(self, p: Array, q: Array, t: float | Array = 0.0) -> Array:
+        """The avoidance values at p (..., 2), q (..., n) and time t [s] (..., k)."""
 
     def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
-        """V and W at one state, what the loop watches; u too from a law that computes
-        them together, NaN from one that `uses_dynamics` (its u comes from `command`)."""
-        ...
+        """V and W at one state, what the loop watches: `evaluate`'s, with u (a law that
+        `uses_dynamics` gives NaN there: its u comes from `command`)."""
+        return self.evaluate(p, q, w, t)
 
     def command(
-        self, p: Array, q: Array, w: Array, torque: TorqueBounds | None, t: float = 0.0
+        self, p: Array, q: Array, w: Array, torque: TorqueBounds | None = None, t: float = 0.0
     ) -> Command:
         """u at one state (p (2,), q and w (n,)), within the torque bounds if the law
-        takes them."""
-        ...
+        takes them: `evaluate`'s."""
+        return Command(self.evaluate(p, q, w, t).u)
 
     def compiled_table(self) -> CompiledTable | None:
         """The law as arrays for the compiled kinematic integrator, of a law it knows
-        (the paper's, the CBF filter's), or None."""
-        ...
+        (the paper's, the CBF filter's), or None (here)."""
+        return None
 
     def kernel(self) -> Kernel | None:
-        """The law as the compiled physics loop calls it (`controller.kernel`), or None:
-        the loop evaluates the law in Python."""
-        ...
+        """The law as the compiled physics loop calls it (`controller.kernel`), or None
+        (here): the loop evaluates the law in Python."""
+        return None

@@ -57,7 +57,7 @@ import numpy as np
 from controller.avoidance import AvoidanceFunction, affine_values
 from controller.kernel import Kernel
 from controller.kinematics import rows
-from controller.laws.base import Command, ControlOutput, TorqueBounds
+from controller.laws.base import Command, ControlLaw, ControlOutput, TorqueBounds
 from controller.laws.cbf_compiled import (
     FAILED,
     FALLBACK,
@@ -124,7 +124,7 @@ class BarrierTerms(NamedTuple):
 
 
 @dataclass(frozen=True)
-class CbfFilter:
+class CbfFilter(ControlLaw):
     """The CBF-QP law u(p, q, w, t) for affine and disc avoidance functions.
 
     Attributes:
@@ -169,7 +169,7 @@ class CbfFilter:
         return None if table is None else cbf_kernel(table)
 
     def command(
-        self, p: Array, q: Array, w: Array, torque: TorqueBounds | None, t: float = 0.0
+        self, p: Array, q: Array, w: Array, torque: TorqueBounds | None = None, t: float = 0.0
     ) -> Command:
         """`solve` as a `Command`: the note says when the torque rows were dropped or the
         QP had no answer."""

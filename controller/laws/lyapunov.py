@@ -36,7 +36,7 @@ from controller.avoidance import (
 from controller.compiled import DISC_COLUMNS, feature_count
 from controller.kernel import Kernel
 from controller.kinematics import rows
-from controller.laws.base import Command, ControlOutput, LawTable
+from controller.laws.base import ControlLaw, ControlOutput, LawTable
 from controller.laws.lyapunov_compiled import PARALLEL_FROM, law_rows, law_rows_parallel
 from controller.laws.lyapunov_kernel import kernel as paper_kernel
 from controller.obstacles import CompiledFamilies, DiscAvoidance, disc_table
@@ -61,7 +61,7 @@ class AvoidanceTerm:
 
 
 @dataclass(frozen=True)
-class LyapunovController:
+class LyapunovController(ControlLaw):
     """The acceleration controller u(p, q, w) of the paper, for any avoidance terms.
 
     Attributes:
@@ -145,22 +145,6 @@ class LyapunovController:
     def avoidance_values(self, p: Array, q: Array, t: float | Array = 0.0) -> Array:
         """W_i at the given states and times (..., k)."""
         return self.avoidance(p, q, t).value
-
-    @property
-    def uses_dynamics(self) -> bool:
-        """False: the paper's law asks what it asks; the motors clip at a limit."""
-        return False
-
-    def watch(self, p: Array, q: Array, w: Array, t: float = 0.0) -> ControlOutput:
-        """`evaluate`: the paper's law computes u, V and W together."""
-        return self.evaluate(p, q, w, t)
-
-    def command(
-        self, p: Array, q: Array, w: Array, torque: object = None, t: float = 0.0
-    ) -> Command:
-        """u at one state (p (2,), q and w (n,)) and time t, as `evaluate` gives it
-        (`torque` is not used)."""
-        return Command(self.evaluate(p, q, w, t).u)
 
     def evaluate(self, p: Array, q: Array, w: Array, t: float | Array = 0.0) -> ControlOutput:
         """u, G, V and the W_i at end-effector positions p, joint angles q and rates w.

@@ -37,7 +37,7 @@ import numpy as np
 
 from controller import ArmGeometry, Target, forward_kinematics
 from controller.kernel import Kernel
-from controller.laws.base import Command, ControlOutput, TorqueBounds
+from controller.laws.base import Command, ControlLaw, ControlOutput, TorqueBounds
 from sim.common import Array, quote, read_regular
 from sim.errors import OutsideDomain, RunFailed, ScenarioError
 from sim.laws.file_kernel import check_kernel, user_kernel
@@ -138,7 +138,7 @@ def _failure(err: BaseException) -> str:
 
 
 @dataclass(frozen=True)
-class FileLaw:
+class FileLaw(ControlLaw):
     """A user's law as the loops take a law (`controller.laws.base.ControlLaw`).
 
     The loops ask a law for u only through `command`, once per control update (so a law
@@ -198,10 +198,6 @@ class FileLaw:
         """Whether the user's `acceleration` takes the dynamics as a fourth argument."""
         return bool(getattr(self.law, "uses_dynamics", False))
 
-    def compiled_table(self) -> None:
-        """None: the kinematic integrator takes the Python path."""
-        return None
-
     def kernel(self) -> Kernel | None:
         """The user's kernel (`kernel(self)`, `sim.laws.file_kernel`), compiled once; None
         for a class without one, which the physics loop evaluates in Python."""
@@ -260,7 +256,7 @@ class FileLaw:
                 )
 
     def command(
-        self, p: Array, q: Array, w: Array, torque: TorqueBounds | None, t: float = 0.0
+        self, p: Array, q: Array, w: Array, torque: TorqueBounds | None = None, t: float = 0.0
     ) -> Command:
         """The user's acceleration at one state, with the dynamics if it asks for them."""
         return Command(self._acceleration(t, q, w, torque))
