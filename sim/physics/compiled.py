@@ -123,7 +123,7 @@ def advance(
 
     Args:
         watch_address, command_address: Where the law's kernel functions are
-            (`controller.kernel`: their cfuncs' addresses).
+            (`controller.kernel.Kernel.addresses`: their entry points).
         plant, contacts, inv, s, st, rec: The bundles (module docstring); st and rec are
             updated.
 
