@@ -136,8 +136,7 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
     controller = scenario.control_law()
     residual = None
     if s.mode == "kinematic":
-        # A law from a file sees (q, w) only: its end-effector is FK(q) from the start.
-        fk_start = s.fk_start or scenario.law_file is not None
+        fk_start = s.fk_start or scenario.entry.kinematic_fk_start
         x0 = scenario.initial_state(fk_start)
         trajectory = simulate_kinematic(controller, x0, s.t_final, s.output_step)
         method: dict[str, Any] = {"method": METHOD, "rtol": RTOL, "atol": ATOL}

@@ -114,7 +114,8 @@ def test_the_documented_example_law_reaches_scenario_1_on_mujoco() -> None:
     from sim import load_scenario, run
 
     scenario = load_scenario(str(MODELS_DIR / "examples" / "scenario1-joint-pd.toml"))
-    assert scenario.law_file is not None and scenario.user_params == {"kp": 4.0, "kd": 4.0}
+    assert scenario.law_label == "JointPD"
+    assert scenario.law_setup().params == {"kp": 4.0, "kd": 4.0}
     summary = run(scenario, "dynamic", t_final=6.0).report.summary
     assert summary.stop is None and summary.final.distance < 0.01
     assert summary.physics is not None and summary.physics.contact_count == 0

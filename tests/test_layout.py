@@ -263,3 +263,22 @@ def test_no_function_of_the_physics_loop_is_over_120_lines() -> None:
                 if lines > MAX_PHYSICS_FUNCTION:
                     long[f"{path.name}:{node.name}"] = lines
     assert long == {}
+
+
+# What would tell a law from a file from a registered one.
+LAW_ORIGIN = {"law_file", "is_file_law", "FileLaw", "LawFile", "FileLawEntry", "user_params"}
+
+
+def test_no_module_outside_sim_laws_asks_where_a_law_came_from() -> None:
+    """A file law is resolved into an entry as a registered law is (`sim.laws`): outside
+    sim/laws/ no module names a law file, its class or its table, or asks whether a name
+    is a file's."""
+    found = {}
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            if path.is_relative_to(ROOT / "sim" / "laws"):
+                continue
+            names = _names_in(path) & LAW_ORIGIN
+            if names:
+                found[str(path.relative_to(ROOT))] = sorted(names)
+    assert found == {}

@@ -108,9 +108,9 @@ def add_scenario(p: argparse.ArgumentParser, optional: bool = False) -> None:
 
 def law_name(text: str) -> str:
     """--law: a registered law's name, or FILE.py:ClassName (a user's law)."""
-    from sim.laws import is_file_law, law_names
+    from sim.laws import is_law_name, law_names
 
-    if text in law_names() or is_file_law(text):
+    if is_law_name(text):
         return text
     raise argparse.ArgumentTypeError(
         f"unknown law {text!r}; allowed: {', '.join(law_names())}, or FILE.py:ClassName"
@@ -162,8 +162,7 @@ def check_outputs(
         model = scenario.model_files()
         inputs += [("scenario file", scenario.source), ("arm model", model.path)]
         inputs += [(f"file {p.name} the arm model includes", p) for p in model.paths[1:]]
-        if scenario.law_file is not None:
-            inputs.append(("law file", scenario.law_file.path))
+        inputs += scenario.entry.inputs()
     check_distinct(named, inputs)
     for _, path in named:
         if path is not None:

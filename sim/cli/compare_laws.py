@@ -43,7 +43,7 @@ def main(args: argparse.Namespace) -> int:
     scenario = scenario_of(args)
     check_outputs(laws_paths(scenario, args.out, args.t_final), scenario)  # before the runs
     t_final = scenario.t_final if args.t_final is None else args.t_final
-    laws = len(law_names()) + (scenario.law_file is not None)
+    laws = len({*law_names(), scenario.law_label})
     with tqdm(
         total=laws * len(CONDITIONS), disable=args.quiet or None, unit="run", leave=False
     ) as bar:

@@ -25,10 +25,12 @@ A law from a file has no Lyapunov function of its own: its runs report as V the 
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import inspect
 import sys
 import types
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,7 +43,7 @@ from controller.laws.base import Command, ControlLaw, ControlOutput, TorqueBound
 from sim.common import Array, quote, read_regular
 from sim.errors import OutsideDomain, RunFailed, ScenarioError
 from sim.laws.file_kernel import check_kernel, user_kernel
-from sim.laws.registry import LawSetup
+from sim.laws.registry import LawEntry, LawSetup, is_file_law, law_entry, law_names
 
 MAX_LAW_FILE = 1_000_000  # [bytes]: a law is code a person wrote, not data
 # (path, sha256) -> the file's bytes and its module's namespace
@@ -312,3 +314,115 @@ class FileLaw(ControlLaw):
     def _energy(self, q: Array, w: Array) -> float:
         e = forward_kinematics(self.geometry, q) - np.array((self.target.x, self.target.y))
         return 0.5 * float(e @ e) + 0.5 * float(w @ w)
+
+
+@dataclass(frozen=True)
+class FileLawEntry(LawEntry):
+    """A law from a file as the registry's entries are: the same questions, its answers.
+
+    Attributes:
+        file: The file, read and hashed.
+        user_params: Its own table `[law.params]`, as given.
+    """
+
+    file: LawFile | None = None
+    user_params: dict[str, Any] = field(default_factory=dict, hash=False)
+
+    @classmethod
+    def of(cls, file: LawFile, user_params: dict[str, Any], src: str) -> FileLawEntry:
+        """The entry of `file`'s class; one line if the class takes a registered name."""
+        if file.class_name in law_names():
+            raise ScenarioError(
+                f"{src}: law class {file.class_name!r} takes a registered law's name "
+                "(outputs are named after it); allowed: another name"
+            )
+        return cls(
+            name=file.spec,
+            description=f"{file.class_name} of {file.path.name}",
+            table="law.params",
+            params=None,
+            default=None,
+            build=file.build,
+            file=file,
+            user_params=user_params,
+        )
+
+    @property
+    def _file(self) -> LawFile:
+        assert self.file is not None  # set by `of`, the only way one is made
+        return self.file
+
+    @property
+    def label(self) -> str:
+        """The class's name."""
+        return self._file.class_name
+
+    @property
+    def kinematic_fk_start(self) -> bool:
+        """Yes: the law sees q and w only, so its end-effector is FK(q) from the start."""
+        return True
+
+    def answers_to(self, name: str) -> bool:
+        """Whether `name` is `FILE.py:ClassName` of this class."""
+        return is_file_law(name) and name.rpartition(":")[2] == self._file.class_name
+
+    def setup_params(self, law_params: Mapping[str, Any], joints: int) -> Any:
+        """`[law.params]`, a copy for each law built: a user's law may change it."""
+        return copy.deepcopy(self.user_params)
+
+    def reported(self, law_params: Mapping[str, Any], joints: int) -> dict[str, Any]:
+        """The file by its absolute path, its hash and its own table."""
+        return self.resolved()
+
+    def resolved(self) -> dict[str, Any]:
+        """The file by its absolute path, its hash and its own table."""
+        return {"name": self._file.spec, "sha256": self._file.sha256, "params": self.user_params}
+
+    def inputs(self) -> tuple[tuple[str, Path], ...]:
+        """The law's file."""
+        return (("law file", self._file.path),)
+
+    def check_start(self, setup: Callable[[], LawSetup], p: Array, q: Array, w: Array) -> None:
+        """The law answers at the initial state, inside its own domain
+        (`FileLaw.check_start`)."""
+        self._file.build(setup()).check_start(p, q, w)
+
+
+def resolve_law(
+    name: str,
+    base: Path,
+    src: str,
+    sha256: str | None = None,
+    user_params: dict[str, Any] | None = None,
+) -> LawEntry:
+    """The entry of `[law] name`: a registered law's, or a file's (`FILE.py:ClassName`,
+    relative to `base`, checked against `sha256` when given). One line naming what is
+    wrong: an unknown name, a file law's `params` or `sha256` given with a registered
+    law, a file that cannot be read or changed."""
+    if not is_file_law(name):
+        if name not in law_names():
+            allowed = ", ".join(law_names())
+            raise ScenarioError(
+                f"{src}: law.name must be one of {allowed} or FILE.py:ClassName, got {name!r}"
+            )
+        # Both belong to a law from a file: with a registered law they would say nothing.
+        for key, given in (("params", user_params), ("sha256", sha256)):
+            if given:
+                raise ScenarioError(
+                    f"{src}: law.{key} is for a law from a file, got it with law.name = "
+                    f"{name!r}; allowed with law.name = 'FILE.py:ClassName'"
+                )
+        return law_entry(name)
+    return FileLawEntry.of(LawFile.of(name, base, sha256), dict(user_params or {}), src)
+
+
+def check_law(name: str, entry: LawEntry, src: str) -> None:
+    """A scenario's `[law] name` and its resolved entry agree (one made by `replace` may
+    not); one line if not."""
+    if not is_file_law(name) and name not in law_names():
+        allowed = ", ".join(law_names())
+        raise ScenarioError(
+            f"{src}: law.name must be one of {allowed} or FILE.py:ClassName, got {name!r}"
+        )
+    if not entry.answers_to(name):
+        raise ScenarioError(f"{src}: law {name!r} and its entry disagree")

@@ -13,10 +13,12 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from controller import ArmGeometry, AvoidanceFunction, Gains, Rectangle, Target
 from controller.laws.base import ControlLaw
+from sim.common import Array
 from sim.errors import ScenarioError
 
 
@@ -74,6 +76,44 @@ class LawEntry:
     default: Any
     build: Callable[[LawSetup], ControlLaw]
     batched: bool = False
+
+    @property
+    def label(self) -> str:
+        """The law as output names and titles give it: its name."""
+        return self.name
+
+    @property
+    def kinematic_fk_start(self) -> bool:
+        """Whether its kinematic runs start at FK(theta0), whatever the scenario prints
+        (a law that sees q and w only): no."""
+        return False
+
+    def answers_to(self, name: str) -> bool:
+        """Whether `[law] name` names this entry."""
+        return name == self.name
+
+    def setup_params(self, law_params: Mapping[str, Any], joints: int) -> Any:
+        """The parameters a `LawSetup` carries: the scenario's table of this law, or the
+        defaults for an arm of `joints` joints."""
+        return law_params.get(self.name, self.defaults(joints))
+
+    def reported(self, law_params: Mapping[str, Any], joints: int) -> dict[str, Any]:
+        """Which law runs, with its parameters, as reports state it."""
+        return {"name": self.name, **self.document(self.setup_params(law_params, joints))}
+
+    def resolved(self) -> dict[str, Any]:
+        """What `[law]` of a resolved scenario says of the law besides every registered
+        law's table: its name."""
+        return {"name": self.name}
+
+    def inputs(self) -> tuple[tuple[str, Path], ...]:
+        """The files the law is read from, which a command must not overwrite: none."""
+        return ()
+
+    def check_start(self, setup: Callable[[], LawSetup], p: Array, q: Array, w: Array) -> None:
+        """What the law refuses at the initial state, before any run, built from the
+        setup `setup` gives (a registered law's domain is the scenario's own, which
+        `sim.scenario` checks): nothing."""
 
     def defaults(self, joints: int) -> Any:
         """The default parameters for an arm of `joints` joints: each per-joint tuple of
@@ -173,6 +213,11 @@ def law_entry(name: str) -> LawEntry:
         raise ScenarioError(
             f"unknown law {name!r}; allowed: {allowed}, or FILE.py:ClassName"
         ) from None
+
+
+def is_law_name(name: str) -> bool:
+    """Whether `name` can name a law: a registered one, or `FILE.py:ClassName`."""
+    return name in _REGISTRY or is_file_law(name)
 
 
 def is_file_law(name: str) -> bool:

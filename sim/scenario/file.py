@@ -31,8 +31,8 @@ from sim.common import (
     read_text,
 )
 from sim.errors import ScenarioError
-from sim.laws import is_file_law, law_entry, law_names
-from sim.laws.from_file import LawFile
+from sim.laws import law_entry, law_names
+from sim.laws.from_file import resolve_law
 from sim.scenario.fields import number, numbers, require
 from sim.scenario.model import Scenario
 from sim.scenario.obstacles import read_obstacles
@@ -184,20 +184,12 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
             f"{src}: law.sha256: got {sha256!r}; allowed: the law file's SHA-256, "
             "64 lowercase hexadecimal digits"
         )
-    user_params = law_t.get("params", {})
-    if not isinstance(user_params, dict):
+    table_params = law_t.get("params", {})
+    if not isinstance(table_params, dict):
         raise ScenarioError(f"{src}: law.params must be a table ([law.params])")
-    file_law = is_file_law(law)
-    # Both belong to a law from a file: with a registered law they would say nothing.
-    for key, given in (("params", user_params), ("sha256", sha256)):
-        if given and not file_law:
-            raise ScenarioError(
-                f"{src}: law.{key} is for a law from a file, got it with law.name = "
-                f"{law!r}; allowed with law.name = 'FILE.py:ClassName'"
-            )
-    law_file = LawFile.of(law, path.parent, sha256) if file_law else None
+    entry = resolve_law(law, path.parent, src, sha256, table_params)
     try:  # reports write it: numbers, strings, booleans, lists and tables only
-        json.dumps(user_params, allow_nan=False)
+        json.dumps(table_params, allow_nan=False)
     except (TypeError, ValueError) as err:
         raise ScenarioError(f"{src}: law.params must hold plain values ({err})") from None
 
@@ -244,8 +236,7 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         gravity=gravity,
         law=law,
         law_params=law_params,
-        law_file=law_file,
-        user_params=user_params,
+        entry=entry,
         without=tuple(without),
         obstacles=obstacles,
     )

@@ -8,7 +8,6 @@ from a file.
 
 from __future__ import annotations
 
-import copy
 import math
 import re
 from dataclasses import dataclass, field, replace
@@ -52,8 +51,8 @@ from sim.common import (
     require_positive,
 )
 from sim.errors import OptionError, OutsideDomain, ScenarioError
-from sim.laws import LawSetup, is_file_law, law_entry, law_names
-from sim.laws.from_file import LawFile
+from sim.laws import LawEntry, LawSetup, law_entry, law_names
+from sim.laws.from_file import check_law, resolve_law
 from sim.scenario.obstacles import check_discs, check_target_clear, obstacle_table, overlap_line
 
 DEFAULT_BETA = 1.0  # the beta of an avoidance function that [beta] does not name
@@ -92,8 +91,8 @@ class Scenario:
         law: The law that runs: a registered name (`sim.laws`) or `PATH.py:ClassName`.
         law_params: The parameters of every registered law with a table of its own, by
             name (a file's `[law.NAME]`, or the law's defaults).
-        law_file: The file of a law `PATH.py:ClassName`, read and hashed; else None.
-        user_params: A file law's own table `[law.params]`, as given.
+        entry: The law's entry, registered or of a file (`sim.laws.resolve_law`): what
+            the scenario asks of its law.
     """
 
     name: str
@@ -119,8 +118,7 @@ class Scenario:
     gravity: bool
     law: str = "lyapunov"
     law_params: tuple[tuple[str, Any], ...] = ()
-    law_file: LawFile | None = None
-    user_params: dict[str, Any] = field(default_factory=dict, hash=False)
+    entry: LawEntry = field(default_factory=lambda: law_entry("lyapunov"), hash=False)
     without: tuple[str, ...] = ()
     obstacles: tuple[Disc, ...] = ()
 
@@ -195,12 +193,12 @@ class Scenario:
     def law_label(self) -> str:
         """The law as output names and titles give it: its registered name, or a file
         law's class name."""
-        return self.law if self.law_file is None else self.law_file.class_name
+        return self.entry.label
 
     @property
     def batched(self) -> bool:
         """Whether the batched kinematic integrator runs the scenario's law."""
-        return self.law_file is None and law_entry(self.law).batched
+        return self.entry.batched
 
     def law_setup(self) -> LawSetup:
         """The scenario as a law sees it (`sim.laws.LawSetup`)."""
@@ -214,33 +212,24 @@ class Scenario:
             alpha=self.gains,
             avoidance=tuple(t.function for t in terms),
             betas=tuple(t.beta for t in terms),
-            # A copy for each law built: a user's law may change what it is handed.
-            params=copy.deepcopy(self.user_params) if self.law_file else self.params_of(self.law),
+            params=self.entry.setup_params(dict(self.law_params), self.geometry.joints),
         )
 
     def control_law(self) -> ControlLaw:
-        """The law the scenario runs, built by its registry entry or from its file."""
-        if self.law_file is not None:
-            return self.law_file.build(self.law_setup())
-        return law_entry(self.law).build(self.law_setup())
+        """The law the scenario runs, built by its entry."""
+        return self.entry.build(self.law_setup())
 
     def law_description(self) -> dict[str, Any]:
         """Which law runs, with its parameters, as reports state it."""
-        if self.law_file is not None:
-            f = self.law_file
-            return {"name": f.spec, "sha256": f.sha256, "params": self.user_params}
-        if self.law == "lyapunov":
+        if self.law == "lyapunov":  # its parameters are the scenario's own gains
             return {"name": "lyapunov", "alpha": list(self.gains.alpha)}
-        entry = law_entry(self.law)
-        return {"name": self.law, **entry.document(self.params_of(self.law))}
+        return self.entry.reported(dict(self.law_params), self.geometry.joints)
 
     def with_law(self, law: str, base: Path | None = None) -> Scenario:
         """The same scenario run by another law (a registered name, or `PATH.py:Class`
         with PATH relative to `base`, the working folder by default), validated again."""
-        if is_file_law(law):
-            found = LawFile.of(law, Path.cwd() if base is None else base)
-            return replace(self, law=law, law_file=found)
-        return replace(self, law=law, law_file=None, user_params={})
+        found = resolve_law(law, Path.cwd() if base is None else base, f"scenario {self.source}")
+        return replace(self, law=law, entry=found)
 
     def initial_state(self, fk_start: bool) -> np.ndarray:
         """x(0) = (x1, x2, theta1, theta2, omega1, omega2) of system (4) (6,)."""
@@ -300,11 +289,7 @@ class Scenario:
     def _law_document(self) -> dict[str, Any]:
         """`[law]` of the resolved scenario: the name and every registered law's table;
         a file law by its absolute path, its hash and its own table."""
-        document: dict[str, Any] = {"name": self.law}
-        if self.law_file is not None:
-            document.update(
-                name=self.law_file.spec, sha256=self.law_file.sha256, params=self.user_params
-            )
+        document: dict[str, Any] = {"name": self.law, **self.entry.resolved()}
         for name in law_names():
             entry = law_entry(name)
             if entry.params is not None:
@@ -340,18 +325,7 @@ def validate(s: Scenario, src: str) -> None:
         raise ScenarioError(
             f"{src}: name {s.name!r} must be letters, digits, '_', '-' or '.' (it names files)"
         )
-    if not is_file_law(s.law) and s.law not in law_names():
-        allowed = ", ".join(law_names())
-        raise ScenarioError(
-            f"{src}: law.name must be one of {allowed} or FILE.py:ClassName, got {s.law!r}"
-        )
-    if (s.law_file is not None) != is_file_law(s.law):
-        raise ScenarioError(f"{src}: law {s.law!r} and its file disagree")
-    if s.law_file is not None and s.law_file.class_name in law_names():
-        raise ScenarioError(
-            f"{src}: law class {s.law_file.class_name!r} takes a registered law's name "
-            "(outputs are named after it); allowed: another name"
-        )
+    check_law(s.law, s.entry, src)
     if s.variant not in VARIANTS:
         raise ScenarioError(
             f"{src}: avoidance.variant must be one of {VARIANTS}, got {s.variant!r}"
@@ -447,19 +421,11 @@ def _check_domain(s: Scenario, src: str) -> None:
                 f"{src}: the law at the initial state at {start} is not finite "
                 f"(u = {out.u.tolist()}, V = {float(out.V)}); allowed: a start where it is"
             )
-    if s.law_file is not None:
-        _check_file_law(s, s.law_file, fk, src)
-    _check_target(s, controller, src)
-
-
-def _check_file_law(s: Scenario, law_file: LawFile, fk: np.ndarray, src: str) -> None:
-    """A law from a file answers at the initial state, inside its own domain, before any
-    run starts."""
-    law = law_file.build(s.law_setup())
-    try:
-        law.check_start(fk, np.array(s.theta0), np.array(s.omega0))
+    try:  # the law's own domain, where it has one (a law from a file)
+        s.entry.check_start(s.law_setup, fk, np.array(s.theta0), np.array(s.omega0))
     except ScenarioError as err:  # of its class: a start outside the domain stays one
         raise type(err)(f"{src}: {err}") from None
+    _check_target(s, controller, src)
 
 
 def _check_target(s: Scenario, controller: LyapunovController, src: str) -> None:

@@ -137,8 +137,7 @@ def compare_laws(scenario: Scenario, t_final: float, progress: Any = None) -> La
         (label, stress.for_joints(scenario.geometry.joints)) for label, stress in CONDITIONS
     )
     scenarios = {law: scenario.with_law(law) for law in law_names()}
-    if scenario.law_file is not None:
-        scenarios[scenario.law_label] = scenario
+    scenarios.setdefault(scenario.law_label, scenario)  # its own law, if not registered
     for law, s in scenarios.items():
         for label, stress in conditions:
             result = run(s, "dynamic", t_final=t_final, stress=stress)
@@ -221,7 +220,7 @@ def laws_paths(
     """Where the comparison of the laws writes its JSON, markdown and PNG: the law part
     of the name is `laws` (with `+CLASS` for a law from a file), then `tTs` for another
     end time than the scenario's (`sim.outputs.names`)."""
-    laws = "laws" if scenario.law_file is None else f"laws+{scenario.law_label}"
+    laws = "laws" if scenario.law_label in law_names() else f"laws+{scenario.law_label}"
     stem = join(scenario.name, scenario.variant, laws, "compare", end_time(scenario, t_final))
     return out / f"{stem}.json", out / f"{stem}.md", out / f"{stem}.png"
 
