@@ -5,7 +5,7 @@ from sim.physics.loop import DynamicOptions, simulate_dynamic
 
 scenario = load_scenario("scenario2").with_variant("clearance")
 options = DynamicOptions(dt=scenario.dt)
-for name in ("lyapunov", "cbf"):
+for name in ("lyapunov", "cbf", "apf"):
     s = scenario.with_law(name)
     law = s.control_law()
     simulate_dynamic(s, law, 0.01, options)  # compiled or loaded: not timed
