@@ -13,6 +13,7 @@ import pytest
 from sim import Scenario
 from sim.cli import main
 from sim.common import MODELS_DIR
+from sim.errors import ScenarioError
 from sim.laws import law_entry, law_names
 
 HOLD = '''
@@ -295,3 +296,37 @@ def test_a_law_is_two_methods_on_the_base_and_runs_on_mujoco(scenario1: Scenario
     trajectory = simulate_dynamic(s, law, 1.0, DynamicOptions())
     assert trajectory.stop is None
     assert np.abs(trajectory.w[-1]).max() < 0.05 * np.abs(trajectory.w[0]).max()
+
+
+def test_another_file_law_keeps_the_scenarios_law_params_and_a_registered_one_its_tables(
+    tmp_path: Path,
+) -> None:
+    """`with_law` (what `--law` does): a scenario of a file law keeps its `[law.params]`
+    for the file law it switches to, and a registered law takes its own table."""
+    from sim import load_scenario
+
+    s = load_scenario(str(MODELS_DIR / "examples" / "scenario1-joint-pd.toml"))
+    other = s.with_law(f"{MODELS_DIR / 'examples' / 'joint_pd.py'}:CompiledJointPD")
+    assert other.law_label == "CompiledJointPD"
+    assert other.law_setup().params == {"kp": 4.0, "kd": 4.0}
+    assert s.with_law("cbf").law_setup().params == s.params_of("cbf")
+
+
+def test_a_file_law_scenario_is_its_pickled_copy(tmp_path: Path) -> None:
+    """What a pool or Dask worker gets is the scenario itself (equal, the same hash)."""
+    import pickle
+
+    from sim import load_scenario
+
+    s = load_scenario(str(MODELS_DIR / "examples" / "scenario1-joint-pd.toml"))
+    again = pickle.loads(pickle.dumps(s))
+    assert again == s and hash(again) == hash(s)
+
+
+def test_a_scenario_replaced_with_a_registered_law_runs_that_law(scenario2: Scenario) -> None:
+    """`dataclasses.replace(s, law="cbf")` gives the CBF law's entry; a file law's name
+    that the scenario never read is one line naming the way that reads it."""
+    s = replace(scenario2, law="cbf")
+    assert s.entry is law_entry("cbf") and s.law_label == "cbf"
+    with pytest.raises(ScenarioError, match="not the file law the scenario read; allowed: "):
+        replace(scenario2, law="elsewhere.py:Law")

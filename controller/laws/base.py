@@ -1,9 +1,10 @@
-"""What the simulations need of a control law: the interface both laws implement.
+"""What the simulations need of a control law: the abstract base every law subclasses.
 
 A law maps states (p, q, w) to joint accelerations u and reports the avoidance values it
 watches (the W_i, or the barriers h_i), which the loops use to stop a run that crosses
-one. `LyapunovController` (the paper's law) and `CbfFilter` (the CBF-QP safety filter)
-are the two. A law that `uses_dynamics` takes the arm's M(q), b(q, w) and torque limits
+one: `LyapunovController` (the paper's law), `CbfFilter` (the CBF-QP safety filter),
+`PotentialFieldLaw` and a user's law from a file (`sim.laws.from_file.FileLaw`) are
+`ControlLaw`s. A law that `uses_dynamics` takes the arm's M(q), b(q, w) and torque limits
 at each control update (`command`); the caller (MuJoCo, in `sim`) computes them. A law
 with a `kernel` (`controller.kernel`) is called by the compiled physics loop through it;
 `compiled_table` gives the compiled kinematic integrator the arrays of a law it knows.

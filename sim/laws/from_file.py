@@ -347,6 +347,16 @@ class FileLawEntry(LawEntry):
             user_params=user_params,
         )
 
+    def __eq__(self, other: object) -> bool:
+        """The same file and table: `build`, the file's bound method, compares the file
+        by identity, which a pickled copy on a worker is not."""
+        if not isinstance(other, FileLawEntry):
+            return NotImplemented
+        return (self.file, self.user_params) == (other.file, other.user_params)
+
+    def __hash__(self) -> int:
+        return hash(self.file)
+
     @property
     def _file(self) -> LawFile:
         assert self.file is not None  # set by `of`, the only way one is made
@@ -416,13 +426,30 @@ def resolve_law(
     return FileLawEntry.of(LawFile.of(name, base, sha256), dict(user_params or {}), src)
 
 
-def check_law(name: str, entry: LawEntry, src: str) -> None:
-    """A scenario's `[law] name` and its resolved entry agree (one made by `replace` may
-    not); one line if not."""
-    if not is_file_law(name) and name not in law_names():
+def switch_law(current: LawEntry, name: str, base: Path, src: str) -> LawEntry:
+    """The entry of `name` for a scenario whose law's entry is `current`: a law from a file
+    takes the scenario's `[law.params]`, the table of the file law it had (a scenario of
+    a registered law has none); a registered law takes its own tables."""
+    if not is_file_law(name):
+        return resolve_law(name, base, src)
+    table = current.user_params if isinstance(current, FileLawEntry) else {}
+    return FileLawEntry.of(LawFile.of(name, base), dict(table), src)
+
+
+def agreeing(name: str, entry: LawEntry, src: str) -> LawEntry:
+    """The entry of a scenario's `[law] name`: `entry` when it is that law's, the
+    registered law's when `name` is one (a scenario made by `dataclasses.replace` with
+    another `law`); one line otherwise."""
+    if entry.answers_to(name):
+        return entry
+    if name in law_names():
+        return law_entry(name)
+    if not is_file_law(name):
         allowed = ", ".join(law_names())
         raise ScenarioError(
             f"{src}: law.name must be one of {allowed} or FILE.py:ClassName, got {name!r}"
         )
-    if not entry.answers_to(name):
-        raise ScenarioError(f"{src}: law {name!r} and its entry disagree")
+    raise ScenarioError(
+        f"{src}: law {name!r} is not the file law the scenario read; allowed: "
+        "Scenario.with_law, which reads it"
+    )

@@ -31,8 +31,7 @@ from sim.common import (
     read_text,
 )
 from sim.errors import ScenarioError
-from sim.laws import law_entry, law_names
-from sim.laws.from_file import resolve_law
+from sim.laws import law_entry, law_names, resolve_law
 from sim.scenario.fields import number, numbers, require
 from sim.scenario.model import Scenario
 from sim.scenario.obstacles import read_obstacles

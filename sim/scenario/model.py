@@ -51,8 +51,7 @@ from sim.common import (
     require_positive,
 )
 from sim.errors import OptionError, OutsideDomain, ScenarioError
-from sim.laws import LawEntry, LawSetup, law_entry, law_names
-from sim.laws.from_file import check_law, resolve_law
+from sim.laws import LawEntry, LawSetup, agreeing, law_entry, law_names, switch_law
 from sim.scenario.obstacles import check_discs, check_target_clear, obstacle_table, overlap_line
 
 DEFAULT_BETA = 1.0  # the beta of an avoidance function that [beta] does not name
@@ -123,7 +122,9 @@ class Scenario:
     obstacles: tuple[Disc, ...] = ()
 
     def __post_init__(self) -> None:
-        validate(self, f"scenario {self.source}")
+        src = f"scenario {self.source}"
+        object.__setattr__(self, "entry", agreeing(self.law, self.entry, src))
+        validate(self, src)
 
     @property
     def model_label(self) -> str:
@@ -228,8 +229,8 @@ class Scenario:
     def with_law(self, law: str, base: Path | None = None) -> Scenario:
         """The same scenario run by another law (a registered name, or `PATH.py:Class`
         with PATH relative to `base`, the working folder by default), validated again."""
-        found = resolve_law(law, Path.cwd() if base is None else base, f"scenario {self.source}")
-        return replace(self, law=law, entry=found)
+        src, folder = f"scenario {self.source}", Path.cwd() if base is None else base
+        return replace(self, law=law, entry=switch_law(self.entry, law, folder, src))
 
     def initial_state(self, fk_start: bool) -> np.ndarray:
         """x(0) = (x1, x2, theta1, theta2, omega1, omega2) of system (4) (6,)."""
@@ -325,7 +326,6 @@ def validate(s: Scenario, src: str) -> None:
         raise ScenarioError(
             f"{src}: name {s.name!r} must be letters, digits, '_', '-' or '.' (it names files)"
         )
-    check_law(s.law, s.entry, src)
     if s.variant not in VARIANTS:
         raise ScenarioError(
             f"{src}: avoidance.variant must be one of {VARIANTS}, got {s.variant!r}"
