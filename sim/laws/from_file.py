@@ -411,10 +411,7 @@ def resolve_law(
     law, a file that cannot be read or changed."""
     if not is_file_law(name):
         if name not in law_names():
-            allowed = ", ".join(law_names())
-            raise ScenarioError(
-                f"{src}: law.name must be one of {allowed} or FILE.py:ClassName, got {name!r}"
-            )
+            raise _unknown(name, src)
         # Both belong to a law from a file: with a registered law they would say nothing.
         for key, given in (("params", user_params), ("sha256", sha256)):
             if given:
@@ -445,11 +442,16 @@ def agreeing(name: str, entry: LawEntry, src: str) -> LawEntry:
     if name in law_names():
         return law_entry(name)
     if not is_file_law(name):
-        allowed = ", ".join(law_names())
-        raise ScenarioError(
-            f"{src}: law.name must be one of {allowed} or FILE.py:ClassName, got {name!r}"
-        )
+        raise _unknown(name, src)
     raise ScenarioError(
         f"{src}: law {name!r} is not the file law the scenario read; allowed: "
         "Scenario.with_law, which reads it"
+    )
+
+
+def _unknown(name: str, src: str) -> ScenarioError:
+    """The one line for a `[law] name` that names no law."""
+    allowed = ", ".join(law_names())
+    return ScenarioError(
+        f"{src}: law.name must be one of {allowed} or FILE.py:ClassName, got {name!r}"
     )

@@ -124,6 +124,7 @@ class LoopState(NamedTuple):
         W: W at step K (k,).
         u: u of the last control update (n,) [rad/s^2].
         work: The law's kernel work space.
+        centre: Work space: a path's centre, velocity and acceleration (3, 2).
     """
 
     ints: np.ndarray
@@ -136,6 +137,7 @@ class LoopState(NamedTuple):
     W: Array
     u: Array
     work: Array
+    centre: Array
 
 
 class Records(NamedTuple):

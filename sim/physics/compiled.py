@@ -153,7 +153,7 @@ def advance(
             if k >= stop_at:
                 ints[K] = k
                 return PAUSE
-            _place_obstacles(s.paths, k * dt, plant.mocap_pos)
+            _place_obstacles(s.paths, k * dt, plant.mocap_pos, st.centre)
             step1(m, d)
             if _observed(flags, s.values[1], plant, contacts, st, rec):
                 ints[K] = k
@@ -217,11 +217,8 @@ def advance(
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def _place_obstacles(paths: Array, t: float, mocap_pos: Array) -> None:
+def _place_obstacles(paths: Array, t: float, mocap_pos: Array, centre: Array) -> None:
     """Each mocap body where its path is at time t [s]."""
-    if paths.shape[0] == 0:
-        return
-    centre = np.empty((3, 2))
     for i in range(paths.shape[0]):
         path_one(paths[i], t, centre)
         mocap_pos[i, 0], mocap_pos[i, 1] = centre[0, 0], centre[0, 1]

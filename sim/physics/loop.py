@@ -299,6 +299,7 @@ def _bundles(
         np.zeros(k),
         np.zeros(n),
         np.zeros(kernel.work),
+        np.zeros((3, 2)),
     )
     stress = s.options.stress
     plant = bundles.Plant(

@@ -188,7 +188,7 @@ class Scenario:
 
     def params_of(self, law: str) -> Any:
         """The parameters of a registered law: the file's table, or its defaults."""
-        return dict(self.law_params).get(law, law_entry(law).defaults(self.geometry.joints))
+        return law_entry(law).setup_params(dict(self.law_params), self.geometry.joints)
 
     @property
     def law_label(self) -> str:
