@@ -1,7 +1,8 @@
 """Issue 25, class 5: an address that is not a Dask scheduler (nothing there, an HTTP
 server, a server answering HTTP 426, one that never answers or hangs up) is one line and
 exit code 2 within the scheduler timeout, cut short here; nothing is written. And a
-LocalCluster started beside another one says nothing.
+LocalCluster started for the command writes the local pool's map, and beside another
+cluster says nothing.
 
 The servers listen on the loopback address only, in threads of the test.
 """
@@ -112,19 +113,31 @@ def test_an_address_that_is_not_a_dask_scheduler_is_one_line_and_exit_2(
     assert (tmp_path / "kept.json").read_text() == "{}"
 
 
-def test_a_local_cluster_beside_another_says_nothing_of_its_port(tmp_path: Path) -> None:
-    """Dask's scheduler serves HTTP (health, metrics) on 8787 unless told otherwise, and
-    warns on stderr when another cluster holds that port: here a socket of the test."""
+def test_a_local_cluster_writes_the_pools_map_and_beside_another_says_nothing_of_its_port(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`--scheduler local` (a LocalCluster started for the command, here of one worker
+    process) writes the physics map of the local pool, byte for byte. Dask's scheduler
+    serves HTTP (health, metrics) on 8787 unless told otherwise, and warns on stderr when
+    another cluster holds that port: here a socket of the test, and stderr stays empty."""
+    import matplotlib.pyplot as plt
+
+    monkeypatch.setattr("sim.outputs.figure.save_figure", lambda fig, _path: plt.close(fig))
+    argv = ["sweep", "scenario2", "--mode", "dynamic", "--grid", "4", "--t-final", "0.5"]
+    pool, cluster = tmp_path / "pool", tmp_path / "cluster"
+    pool.mkdir()
+    cluster.mkdir()
+    assert main([*argv, "--workers", "2", "--out", str(pool)]) == 0
     with socket.socket() as taken:
         try:
             taken.bind(("127.0.0.1", 8787))
             taken.listen()
         except OSError:  # held already, as the test wants
             pass
-        argv = [*STRESS, "--scheduler", "local", "--workers", "1", "--out", str(tmp_path)]
+        local = ["--scheduler", "local", "--workers", "1", "--out", str(cluster)]
         result = subprocess.run(
-            [sys.executable, "-m", "sim", *argv, "--quiet"],
-            capture_output=True,
-            text=True,
+            [sys.executable, "-m", "sim", *argv, *local], capture_output=True, text=True
         )
     assert (result.returncode, result.stderr) == (0, "")
+    name = "scenario2-paper-lyapunov-physics-grid4-t0.5s.json"
+    assert (cluster / name).read_bytes() == (pool / name).read_bytes()

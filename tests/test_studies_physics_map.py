@@ -110,22 +110,3 @@ def test_a_worker_that_dies_is_one_line_not_a_traceback() -> None:
     assert "\n" not in str(caught.value)
 
 
-def test_scheduler_local_starts_a_cluster_and_gives_the_same_json(
-    scenario2: Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """`--scheduler local` (a LocalCluster started for the command, here of one worker
-    process) and the local pool write the same physics map, byte for byte. (The figure,
-    drawn from the same maps, is not drawn here.)"""
-    import matplotlib.pyplot as plt
-
-    monkeypatch.setattr("sim.outputs.figure.save_figure", lambda fig, _path: plt.close(fig))
-    argv = ["sweep", "scenario2", "--mode", "dynamic", "--grid", "4", "--t-final", "0.5"]
-    cluster = ["--scheduler", "local", "--workers", "1"]
-    for name, extra in (("pool", ["--workers", "2"]), ("cluster", cluster)):
-        (tmp_path / name).mkdir()
-        assert main([*argv, *extra, "--out", str(tmp_path / name)]) == 0
-    written = [
-        (tmp_path / n / "scenario2-paper-lyapunov-physics-grid4-t0.5s.json").read_bytes()
-        for n in ("pool", "cluster")
-    ]
-    assert written[0] == written[1]
