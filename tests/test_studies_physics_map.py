@@ -108,5 +108,3 @@ def test_a_worker_that_dies_is_one_line_not_a_traceback() -> None:
     with pytest.raises(BackendError, match="a worker process died") as caught:
         map_ordered(os._exit, [3, 3], workers=2)
     assert "\n" not in str(caught.value)
-
-
