@@ -39,8 +39,6 @@ MODELS_DIR = ROOT / "models"
 RENDERS = ROOT / "renders"
 
 OUTPUT_STEP = 0.01  # [s]: trajectories are sampled this often
-REACH_TOLERANCE = 0.01  # [m]: a run that ends this near the target has reached it
-REACH_TOLERANCES = (0.05, REACH_TOLERANCE)  # [m]: the times to reach a report gives
 
 
 # Caps: the most one command may ask for. Beyond them a request is refused before any

@@ -23,6 +23,8 @@ from sim.common import (
 )
 from sim.errors import OptionError, ScenarioError
 from sim.integrate.kinematic import ATOL, METHOD, RTOL, fk_residual, simulate_kinematic
+from sim.integrate.options import BatchOptions
+from sim.outcome import EndState
 from sim.outputs.report import InitialState, RunReport, Summary, project_path, versions
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
@@ -135,6 +137,7 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
     require_at_most("t_final / output step", s.t_final / s.output_step, MAX_SAMPLES, "samples")
     controller = scenario.control_law()
     residual = None
+    end: EndState | None = None  # judged from the last state where the model does not
     if s.mode == "kinematic":
         fk_start = s.fk_start or scenario.entry.kinematic_fk_start
         x0 = scenario.initial_state(fk_start)
@@ -146,6 +149,11 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
             "initial": float(distance[0]),
             "max_change": float(np.max(np.abs(distance - distance[0]))),
         }
+        if trajectory.stop is None:  # a stopped run's verdict is its stop's
+            # Here, not at the top: a dynamic run loads none of the compiled integrator.
+            from sim.integrate.judge import kinematic_end
+
+            end = kinematic_end(controller, trajectory, BatchOptions())
     else:
         stress = s.stress or Stress()
         options = DynamicOptions(s.dt, s.integrator, s.output_step, stress)
@@ -173,7 +181,7 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
             ee=trajectory.p[0].tolist(),
             ee_source=ee_source,
         ),
-        summary=Summary.of(trajectory, (scenario.target.x, scenario.target.y)),
+        summary=Summary.of(trajectory, (scenario.target.x, scenario.target.y), end=end),
         fk_residual=residual,
         settings=s,
         scenario_resolved=scenario.resolved(),

@@ -99,7 +99,7 @@ def test_a_run_past_its_step_budget_fails_with_its_samples_until_then(
     of such runs counts them failed."""
     from sim.integrate.each import integrate_each
     from sim.integrate.options import BatchOptions
-    from sim.integrate.outcomes import FAILED
+    from sim.outcome import FAILED
 
     x0 = scenario2.initial_state(fk_start=False)
     tr = simulate_kinematic(scenario2.controller(), x0, 40.0, max_steps=500)
@@ -118,7 +118,7 @@ def test_a_redundant_arm_at_its_target_is_judged_reached() -> None:
     from sim.common import MODELS_DIR
     from sim.integrate.batch import integrate_batch, states_at_rest
     from sim.integrate.options import BatchOptions
-    from sim.integrate.outcomes import REACHED
+    from sim.outcome import REACHED
     from sim.scenario import load_scenario
 
     s = load_scenario(str(MODELS_DIR / "scenario3.toml")).with_variant("clearance")
@@ -156,7 +156,7 @@ def test_the_judge_takes_the_newton_step_of_a_five_link_state() -> None:
     from sim.integrate.judge import judge
     from sim.integrate.kinematic import split_state
     from sim.integrate.options import BatchOptions
-    from sim.integrate.outcomes import MOVING
+    from sim.outcome import MOVING
     from sim.scenario import load_scenario
 
     s = load_scenario(str(MODELS_DIR / "examples" / "scenario2-five-links.toml"))

@@ -19,9 +19,8 @@ from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.integrate.each import integrate_each
 from sim.integrate.kinematic import ATOL, RTOL, closed_loop_rhs, simulate_kinematic
 from sim.integrate.options import BatchOptions
-from sim.integrate.outcomes import CROSSED, FAILED, MOVING, REACHED, TRAPPED
 from sim.integrate.tableau import METHODS
-from sim.outcome import KINEMATIC_OUTCOMES
+from sim.outcome import CROSSED, FAILED, KINEMATIC_OUTCOMES, MOVING, REACHED, TRAPPED
 from sim.studies.sweep.claims import trend
 from sim.studies.sweep.domain import (
     in_domain,

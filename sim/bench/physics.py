@@ -34,8 +34,9 @@ from sim.bench.results import (
     SolversBench,
     StartupBench,
 )
-from sim.common import MODELS_DIR, REACH_TOLERANCE, Array
+from sim.common import MODELS_DIR, Array
 from sim.errors import OptionError
+from sim.outcome import REACH_TOLERANCE
 from sim.physics import compiled, loop
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic

@@ -131,9 +131,14 @@ def summary_text(report: RunReport) -> str:
     """A few lines on a run for the terminal."""
     s = report.summary
     fmt = {k: "not reached" if v is None else f"{v:g} s" for k, v in s.time_to_reach.items()}
+    verdict = s.verdict
+    # Where the outcome is not how the run stood at its end (a contact, a torque limit),
+    # that end is said too; a stopped run says its stop below.
+    end = f" (at its end {verdict.end})" if verdict.stop is None else ""
     lines = [
         f"{report.scenario} ({report.mode}, {report.avoidance} avoidance, {report.law['name']} "
-        f"law), t = 0..{s.t_end:g} s",
+        f"law), t = 0..{s.t_end:g} s: {verdict.outcome}"
+        + (end if verdict.outcome != verdict.end else ""),
         f"  final distance to target {s.final.distance:.3g} m; reached within "
         + ", ".join(f"{k} m: {v}" for k, v in fmt.items()),
     ]

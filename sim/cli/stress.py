@@ -17,7 +17,8 @@ from sim.cli.args import (
     positive_float,
     scenario_of,
 )
-from sim.common import REACH_TOLERANCE, RENDERS
+from sim.common import RENDERS
+from sim.outcome import REACH_TOLERANCE
 from sim.outputs.files import all_or_nothing
 from sim.outputs.names import number
 

@@ -10,7 +10,8 @@ from numpy.typing import NDArray
 
 from sim.common import Array, BoolArray
 from sim.integrate.options import BatchOptions
-from sim.integrate.outcomes import REACHED, BatchResult
+from sim.integrate.outcomes import BatchResult
+from sim.outcome import REACHED
 
 RUNNING = -1  # the status of a run not yet finished: no index into `sim.outcome.OUTCOMES`
 

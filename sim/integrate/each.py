@@ -9,10 +9,11 @@ one of the kinematic outcomes (`sim.outcome`):
 
 - crossed: the run stopped where a W_i reached 0; failed: the solver failed (its
   steps past the options' `max_steps` included);
-- otherwise at t_final, for the paper's law by the batch's own judge
-  (`sim.integrate.judge`: at rest by a minimum of its potential); for any other law,
-  which has no potential to judge by, reached within reach_tolerance of the target (as
-  the physics maps judge), trapped elsewhere with |w_j| < rest_speed, else moving.
+- otherwise at t_final, by the one rule of `sim.outcome.end_state`
+  (`sim.integrate.judge.kinematic_end`): for the paper's law with the curvature of its
+  potential; for any other law, which has no potential to judge by, as the physics maps
+  judge: reached within reach_tolerance of the target, trapped elsewhere with |w_j| <
+  rest_speed, else moving.
 
 `min_W` is the smallest of each W_i over the run's samples (the output grid); a stopped
 run ends at its stop's time, in its last sampled state.
@@ -24,14 +25,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from controller import LyapunovController
 from controller.laws.base import ControlLaw
 from sim.common import Array
 from sim.integrate.batch_state import BatchState
-from sim.integrate.judge import judge
-from sim.integrate.kinematic import simulate_kinematic, split_state, state_width
+from sim.integrate.judge import kinematic_end
+from sim.integrate.kinematic import simulate_kinematic, state_width
 from sim.integrate.options import BatchOptions
-from sim.integrate.outcomes import CROSSED, FAILED, MOVING, REACHED, TRAPPED, BatchResult
+from sim.integrate.outcomes import BatchResult
+from sim.outcome import CROSSED, FAILED, OUTCOMES
 
 JUDGED = (
     "one start at a time by LSODA; crossed: stopped at a W_i = 0; failed: the solver "
@@ -83,14 +84,8 @@ def integrate_each(
             st.samples[i, : len(xs)] = xs
         if tr.stop is not None:
             st.status[i] = CROSSED if tr.stop.crossed else FAILED
-        elif isinstance(law, LyapunovController):
-            G = law.evaluate(*split_state(xs[-1:]), tr.t[-1]).G
-            st.status[i] = judge(law, xs[-1:], G, options, tr.t[-1])[0]
-        elif np.hypot(*(xs[-1, 0:2] - target)) < options.reach_tolerance:
-            st.status[i] = REACHED
         else:
-            slow = np.all(np.abs(split_state(xs[-1])[2]) < options.rest_speed)
-            st.status[i] = TRAPPED if slow else MOVING
+            st.status[i] = OUTCOMES.index(kinematic_end(law, tr, options))
         if progress is not None:
             progress(1)
     return st.result(law.names, options, grid, target)

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from controller import LyapunovController
 from controller.compiled import angles_one, jacobian_one
+from controller.laws.base import ControlLaw
 from sim.common import Array
 from sim.integrate.closed_loop import Law, Scratch, law_of, scratch
 from sim.integrate.hessian import curvature
@@ -27,8 +28,9 @@ from sim.integrate.imex import StepWork, step_work
 from sim.integrate.jit import compiled, internal
 from sim.integrate.linalg import norm, pseudo_inverse_step, solve, symmetric_eigen
 from sim.integrate.options import BatchOptions, Settings
-from sim.integrate.outcomes import FLAT, MOVING, REACHED, TRAPPED
 from sim.integrate.tape import Tape, drive, new_tape
+from sim.outcome import END_STATES, FLAT, EndState, end_state_compiled, judge_end
+from sim.trajectory import Trajectory
 
 WAITING = -2  # no verdict yet: an evaluation's avoidance values are asked for
 
@@ -49,10 +51,13 @@ def judge_one(
     there (n,) [rad/s^2] (module docstring); WAITING when avoidance values are asked
     for. Uses wk's J, H, lam, vectors, b, dw, Z and R, none of the step's end."""
     n = G.shape[0]
-    for m in range(n):
-        if not abs(x[2 + n + m]) < opt.rest_speed:
-            return MOVING
     p, q = x[0:2], x[2 : 2 + n]
+    tx, ty = law.gains[0], law.gains[1]
+    tol = opt.reach_tolerance
+    near = math.hypot(p[0] - tx, p[1] - ty) < tol
+    for m in range(n):
+        if not abs(x[2 + n + m]) < opt.rest_speed:  # neither settled nor at rest
+            return end_state_compiled(near, False, False)
     angles_one(q, s.trig)
     jacobian_one(p, law.gains[2 + n : 2 + 2 * n], s.trig, wk.J)
     if not curvature(law, tape, row, s, x, t, G, wk.J, wk.H, wk.Z, wk.R):
@@ -68,19 +73,13 @@ def judge_one(
         minimum = wk.lam[n - 1] > -FLAT * abs(wk.lam[0])
         pseudo_inverse_step(wk.lam, wk.vectors, G, FLAT, dq)
         at_minimum = True
-    tx, ty = law.gains[0], law.gains[1]
     moves_x = moves_y = 0.0  # J dq, the end-effector's way to the critical point
     for m in range(n):
         moves_x += wk.J[0, m] * dq[m]
         moves_y += wk.J[1, m] * dq[m]
     settles_x, settles_y = p[0] - moves_x, p[1] - moves_y
-    tol = opt.reach_tolerance
-    near = math.hypot(p[0] - tx, p[1] - ty) < tol
-    if near and at_minimum and math.hypot(settles_x - tx, settles_y - ty) < tol:
-        return REACHED
-    if not near and minimum and norm(dq) < opt.rest_angle:
-        return TRAPPED
-    return MOVING
+    settles = at_minimum and math.hypot(settles_x - tx, settles_y - ty) < tol
+    return end_state_compiled(near, settles, minimum and norm(dq) < opt.rest_angle)
 
 
 @compiled
@@ -127,3 +126,16 @@ def judge(
     settings = opts.settings()
     drive(lambda: judge_rows(law, tape, settings, x, T, G, verdict), controller, tape)
     return verdict
+
+
+def kinematic_end(law: ControlLaw, trajectory: Trajectory, opts: BatchOptions) -> EndState:
+    """How a kinematic run of `law` stood at its last state: the paper's law by its
+    potential's curvature (`judge`); any other law, which has no potential to judge by,
+    from its distance and rates (`sim.outcome.judge_end`)."""
+    tr = trajectory
+    x = np.concatenate((tr.p[-1], tr.q[-1], tr.w[-1]))
+    if isinstance(law, LyapunovController):
+        G = law.evaluate(tr.p[-1:], tr.q[-1:], tr.w[-1:], float(tr.t[-1])).G
+        return END_STATES[judge(law, x[None], G, opts, float(tr.t[-1]))[0]]
+    distance = float(tr.distance((law.target.x, law.target.y))[-1])
+    return judge_end(distance, tr.w[-1], opts.reach_tolerance, opts.rest_speed)

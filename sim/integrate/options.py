@@ -12,9 +12,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.common import REACH_TOLERANCE, Array, require_positive, require_whole
+from sim.common import Array, require_positive, require_whole
 from sim.errors import OptionError
 from sim.integrate.tableau import METHODS
+from sim.outcome import REACH_TOLERANCE, REST_ANGLE, REST_SPEED
 
 # Steps one trajectory may take before it counts as failed, accepted and rejected (the
 # batched integrator's) or LSODA's (`sim.integrate.kinematic`): a law that drives the
@@ -57,8 +58,8 @@ class BatchOptions:
     method: str = "ark324"
     output_step: float = 0.05
     reach_tolerance: float = REACH_TOLERANCE
-    rest_speed: float = 1e-3
-    rest_angle: float = 1e-3
+    rest_speed: float = REST_SPEED
+    rest_angle: float = REST_ANGLE
     settle: bool = True
     keep_trajectories: bool = False
     batch_size: int = 2048

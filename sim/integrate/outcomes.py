@@ -29,7 +29,7 @@ target F = 0, so V = 0 along the whole self-motion manifold through it: every po
 there is a minimum, H is only semi-definite, and the sign of its curvature along the
 manifold is rounding (forward differences scaled by 1 + S). So for n > 2 `reached` asks
 no curvature, only that the state is within the tolerance, slow and settles within it;
-`trapped` asks for no direction of descent (every eigenvalue of H above -`FLAT` times
+`trapped` asks for no direction of descent (every eigenvalue of H above -`sim.outcome.FLAT` times
 the largest); and the Newton step is the least-squares one (H's pseudo-inverse, its
 flat directions left out).
 """
@@ -43,12 +43,7 @@ from numpy.typing import NDArray
 
 from sim.common import Array, BoolArray
 from sim.integrate.options import BatchOptions
-from sim.outcome import KINEMATIC_OUTCOMES, OUTCOMES
-
-REACHED, TRAPPED, MOVING, CROSSED, FAILED = (OUTCOMES.index(o) for o in KINEMATIC_OUTCOMES)
-# A redundant arm's H away from the target: eigenvalues within this fraction of the
-# largest count as flat, not as descent (H comes from forward differences).
-FLAT = 1e-6
+from sim.outcome import FAILED, KINEMATIC_OUTCOMES, OUTCOMES
 
 
 def outcome_counts(outcome: NDArray[np.int8]) -> dict[str, int]:

@@ -32,9 +32,9 @@ from sim.integrate.jit import compiled_nogil, inlined, internal
 from sim.integrate.judge import WAITING, judge_one
 from sim.integrate.kinematic import DOMAIN_EDGE
 from sim.integrate.options import Settings
-from sim.integrate.outcomes import CROSSED, FAILED, REACHED
 from sim.integrate.tableau import Tableau
 from sim.integrate.tape import Tape
+from sim.outcome import CROSSED, FAILED, REACHED
 
 # Neighbouring trajectories run on one thread, the groups interleaved between threads:
 # starts next to each other cost alike, so each thread gets its share of the dear ones,

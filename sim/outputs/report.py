@@ -14,7 +14,8 @@ import mujoco
 import numpy as np
 import scipy
 
-from sim.common import MODELS_DIR, REACH_TOLERANCES, Mode, Variant
+from sim.common import MODELS_DIR, Mode, Variant
+from sim.outcome import REACH_TOLERANCE, EndState, Verdict, judge_end
 from sim.settings import RunSettings
 from sim.stop import Stop
 from sim.trajectory import (
@@ -30,6 +31,7 @@ from sim.version import VERSION
 # monotone: the solver's and the physics step's rounding, far below any real rise.
 V_RISE_TOLERANCE = 1e-9
 DISTANCE_TIMES = (10.0, 15.0)
+REACH_TOLERANCES = (0.05, REACH_TOLERANCE)  # [m]: the times to reach a report gives
 
 
 def versions() -> dict[str, str]:
@@ -187,6 +189,7 @@ class Summary:
         V: The Lyapunov function along the run.
         stop: Why the run ended early, or None.
         physics: Contacts, clearances and torques of a MuJoCo run; None if kinematic.
+        verdict: How it ended (`sim.outcome`).
     """
 
     t_end: float
@@ -197,10 +200,26 @@ class Summary:
     V: VSummary
     stop: Stop | None
     physics: PhysicsSummary | None
+    verdict: Verdict
 
     @classmethod
-    def of(cls, trajectory: Trajectory, target: tuple[float, float]) -> Summary:
-        """Summarise a trajectory run towards `target` [m]."""
+    def of(
+        cls,
+        trajectory: Trajectory,
+        target: tuple[float, float],
+        tolerance: float = REACH_TOLERANCE,
+        end: EndState | None = None,
+    ) -> Summary:
+        """Summarise a trajectory run towards `target` [m].
+
+        Args:
+            trajectory: The run.
+            target: Where its end-effector was sent [m].
+            tolerance: The reach tolerance of its verdict [m].
+            end: How it stood at its last state, where its model judged that itself
+                (`sim.integrate.judge.kinematic_end`); else from its last distance and
+                rates (`sim.outcome.judge_end`).
+        """
         tr = trajectory
         distance = tr.distance(target)
         rise = largest_increase(tr.V)
@@ -243,11 +262,18 @@ class Summary:
             ),
             stop=tr.stop,
             physics=physics,
+            verdict=Verdict.of(
+                judge_end(float(distance[-1]), tr.w[-1], tolerance) if end is None else end,
+                tr.stop,
+                contact=bool(tr.contact_episodes),
+                saturated=tr.saturated_steps > 0,
+            ),
         )
 
     def to_json(self) -> dict[str, Any]:
         """The measures as a report stores them, at its top level."""
         out: dict[str, Any] = {
+            **self.verdict.to_json(),
             "t_end": self.t_end,
             "final": asdict(self.final),
             "distance_at": dict(self.distance_at),

@@ -26,7 +26,7 @@ from controller import forward_kinematics
 from controller.laws.cbf import QpError
 from sim.common import MODELS_DIR
 from sim.errors import InitialContact, ModelError
-from sim.outcome import EndState, Outcome, decide
+from sim.outcome import Outcome
 from sim.outputs.report import Summary
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
@@ -34,7 +34,6 @@ from sim.scenario import Scenario, parse_scenario
 from sim.stop import Stop
 from sim.studies.parallel import map_ordered
 
-REST_SPEED = 1e-3  # [rad/s]: the kinematic map's rest criterion, `BatchOptions.rest_speed`
 IDEAL = Stress()  # the loop as the paper has it: no limit, exact model, no noise
 CHUNK = 16  # cells a worker runs before it reports back (the progress bar's step)
 JUDGED = (
@@ -162,21 +161,17 @@ def run_cell(
         return CellRun(
             "contact", None, nearest, first_contact=FirstContact(0.0, pair, touching.depth)
         )
-    summary = Summary.of(tr, (scenario.target.x, scenario.target.y))
+    summary = Summary.of(tr, (scenario.target.x, scenario.target.y), tolerance)
     physics = summary.physics
     assert physics is not None  # a dynamic run
-    distance = summary.final.distance
     first = None
     if tr.contact_episodes:  # the first contact decides, even if a stop follows it
         episode = tr.contact_episodes[0]
         pair = f"{episode.geom1}|{episode.geom2}"
         first = FirstContact(episode.start, pair, episode.max_depth)
-    end: EndState = "reached" if distance < tolerance else "moving"
-    if end == "moving" and bool(np.all(np.abs(tr.w[-1]) < REST_SPEED)):
-        end = "trapped"
     return CellRun(
-        outcome=decide(end, tr.stop, first is not None, physics.saturated_steps > 0),
-        final_distance=distance,
+        outcome=summary.verdict.outcome,
+        final_distance=summary.final.distance,
         initial_min_W=nearest,
         steps=round(float(tr.t[-1]) / scenario.dt),
         time_to_reach=summary.time_to_reach,

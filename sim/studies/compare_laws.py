@@ -2,10 +2,10 @@
 from a file when the scenario runs one, from the same start, on the same MuJoCo arm,
 ideal, under torque limits and under measurement noise.
 
-Each condition is one dynamic run per law (`sim.runner.run`), and each row gives the
-times to reach 0.05 and 0.01 m, the smallest clearance (per pair in the JSON), contacts,
-the peak and the RMS torque of each motor (RMS over the trajectory's samples), and the
-barrier a run crossed, if one.
+Each condition is one dynamic run per law (`sim.runner.run`), and each row gives how it
+ended (`sim.outcome`), the times to reach 0.05 and 0.01 m, the smallest clearance (per
+pair in the JSON), contacts, the peak and the RMS torque of each motor (RMS over the
+trajectory's samples), and the barrier a run crossed, if one.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from sim.laws import law_names
+from sim.outcome import Verdict
 from sim.outputs.figure import draw_workspace, save_figure
 from sim.outputs.files import write_json, write_text
 from sim.outputs.names import end_time, join
@@ -42,6 +43,7 @@ class LawRow:
     Attributes:
         law: The law's registered name or a file law's class name.
         condition: One of `CONDITIONS`' labels.
+        verdict: How the run ended (`sim.outcome`).
         time_to_reach: Per tolerance ("0.05", "0.01"), or None.
         final_distance: To the target at the end.
         smallest_clearance: Over every arm-obstacle pair.
@@ -56,6 +58,7 @@ class LawRow:
 
     law: str
     condition: str
+    verdict: Verdict
     time_to_reach: dict[str, float | None]
     final_distance: float
     smallest_clearance: float
@@ -73,15 +76,14 @@ class LawRow:
         return self.stop.function if self.stop is not None and self.stop.crossed else None
 
     def to_json(self) -> dict[str, Any]:
-        out = {name: getattr(self, name) for name in _FIELDS}
+        out = {"law": self.law, "condition": self.condition, **self.verdict.to_json()}
+        out |= {name: getattr(self, name) for name in _FIELDS}
         out["crossed"] = self.crossed
         out["stop"] = None if self.stop is None else self.stop.to_json()
         return out | {"law_notes": self.law_notes}
 
 
 _FIELDS = (
-    "law",
-    "condition",
     "time_to_reach",
     "final_distance",
     "smallest_clearance",
@@ -160,6 +162,7 @@ def _row(law: str, condition: str, result: RunResult) -> LawRow:
     return LawRow(
         law=law,
         condition=condition,
+        verdict=summary.verdict,
         time_to_reach=dict(summary.time_to_reach),
         final_distance=summary.final.distance,
         smallest_clearance=min(physics.min_clearance.values()),
@@ -177,9 +180,10 @@ def markdown_table(c: LawsComparison) -> str:
     """The rows as a markdown table, law by law."""
     head = (
         f"{c.scenario} ({c.avoidance} avoidance), t = 0..{c.t_final:g}"
-        " s, on MuJoCo\n\n| law | condition | reach 0.05 m [s] | reach 0.01 m [s] | final "
-        "distance [m] | smallest clearance [m] | contacts | peak torque [N m] | RMS torque "
-        "[N m] | crossed |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n"
+        " s, on MuJoCo\n\n| law | condition | outcome | reach 0.05 m [s] | reach 0.01 m [s] "
+        "| final distance [m] | smallest clearance [m] | contacts | peak torque [N m] | RMS "
+        "torque [N m] | crossed |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- "
+        "| --- |\n"
     )
     lines = []
     for r in c.rows:
@@ -187,7 +191,7 @@ def markdown_table(c: LawsComparison) -> str:
         peak = "-" if r.peak_torque is None else joint_values(r.peak_torque, ".0f")
         rms = "-" if r.rms_torque is None else joint_values(r.rms_torque, ".0f")
         lines.append(
-            f"| {r.law} | {r.condition} | {reach[0]} | {reach[1]} | "
+            f"| {r.law} | {r.condition} | {r.verdict.outcome} | {reach[0]} | {reach[1]} | "
             f"{r.final_distance:.3g} | {r.smallest_clearance:.4f} | {r.contact_count} "
             f"| {peak} | {rms} | {r.crossed or '-'} |"
         )

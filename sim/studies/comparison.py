@@ -13,7 +13,10 @@ import numpy as np
 
 from sim.common import INTEGRATORS, OUTPUT_STEP, Array, Integrator
 from sim.errors import OptionError, RunFailed, SimError
+from sim.integrate.judge import kinematic_end
 from sim.integrate.kinematic import simulate_kinematic, simulate_semi_implicit_euler
+from sim.integrate.options import BatchOptions
+from sim.outcome import Verdict
 from sim.outputs.report import Summary, versions
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.scenario import Scenario
@@ -179,6 +182,7 @@ class Comparison:
         same_scheme_max_deviation_before_contact: The same before the first contact;
             None when the run starts in contact.
         first_contact_t: When the first contact began, None without contact.
+        outcome: How each run ended, per mode (`sim.outcome`).
         final_distance: To the target at the end, per mode.
         time_to_reach: Per mode, per tolerance.
         contact_count: Contact records of the dynamic run.
@@ -204,6 +208,7 @@ class Comparison:
     same_scheme_max_deviation: float
     same_scheme_max_deviation_before_contact: float | None
     first_contact_t: float | None
+    outcome: dict[str, Verdict]
     final_distance: dict[str, float]
     time_to_reach: dict[str, dict[str, float | None]]
     contact_count: int
@@ -234,6 +239,11 @@ class Comparison:
             "same_scheme_max_deviation",
             "same_scheme_max_deviation_before_contact",
             "first_contact_t",
+        ):
+            out[name] = getattr(self, name)
+        out["outcome"] = {mode: v.outcome for mode, v in self.outcome.items()}
+        out["outcome_flags"] = {mode: v.flags() for mode, v in self.outcome.items()}
+        for name in (
             "final_distance",
             "time_to_reach",
             "contact_count",
@@ -256,7 +266,12 @@ def comparison_report(scenario: Scenario, pair: Pair, dt: float) -> Comparison:
     deviation = ee_deviation(kin, dyn)
     same = ee_deviation(pair.same_scheme, dyn)
     index = np.searchsorted(kin.t, dyn.t - 1e-9)
-    kin_s, dyn_s = Summary.of(kin, target), Summary.of(dyn, target)
+    end = (
+        None
+        if kin.stop is not None
+        else kinematic_end(scenario.control_law(), kin, BatchOptions())
+    )
+    kin_s, dyn_s = Summary.of(kin, target, end=end), Summary.of(dyn, target)
     assert dyn_s.physics is not None  # the MuJoCo run
     clearance = dyn_s.physics.min_clearance
     first_contact = dyn.contacts[0].t if dyn.contacts else None
@@ -281,6 +296,7 @@ def comparison_report(scenario: Scenario, pair: Pair, dt: float) -> Comparison:
             else None
         ),
         first_contact_t=first_contact,
+        outcome={"kinematic": kin_s.verdict, "dynamic": dyn_s.verdict},
         final_distance={"kinematic": kin_s.final.distance, "dynamic": dyn_s.final.distance},
         time_to_reach={"kinematic": kin_s.time_to_reach, "dynamic": dyn_s.time_to_reach},
         contact_count=dyn_s.physics.contact_count,

@@ -21,8 +21,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sim.common import REACH_TOLERANCE, is_number
+from sim.common import is_number
 from sim.errors import SimError
+from sim.outcome import REACH_TOLERANCE
 from sim.outputs.figure import save_figure
 from sim.outputs.files import write_json
 from sim.outputs.names import exact, output_stem

@@ -10,8 +10,7 @@ import numpy as np
 
 from sim.common import Array
 from sim.integrate.kinematic import split_state
-from sim.integrate.outcomes import REACHED
-from sim.outcome import OUTCOMES
+from sim.outcome import OUTCOMES, REACHED
 from sim.scenario import Scenario
 from sim.studies.sweep.header import summary_header
 from sim.studies.sweep.options import SweepOptions

@@ -10,8 +10,7 @@ import numpy as np
 
 from controller import forward_kinematics, link_ends
 from sim.common import Array
-from sim.integrate.outcomes import TRAPPED
-from sim.outcome import OUTCOMES
+from sim.outcome import OUTCOMES, TRAPPED
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import axis_name, target_configurations
 from sim.studies.sweep.params import ParameterSweep

@@ -7,7 +7,7 @@ from typing import Any
 
 from sim.integrate.each import JUDGED as EACH_JUDGED
 from sim.integrate.options import BatchOptions
-from sim.integrate.outcomes import FLAT
+from sim.outcome import FLAT
 from sim.outputs.report import project_path, versions
 from sim.scenario import Scenario
 

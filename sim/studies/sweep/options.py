@@ -10,13 +10,13 @@ from sim.common import (
     MAX_RUNS,
     MAX_T_FINAL,
     MIN_RTOL,
-    REACH_TOLERANCE,
     require_at_most,
     require_positive,
     require_whole,
 )
 from sim.errors import OptionError
 from sim.integrate.options import BatchOptions
+from sim.outcome import REACH_TOLERANCE
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import DEFAULT_AXES, axis_name
 

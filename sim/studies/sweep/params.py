@@ -15,7 +15,8 @@ from sim.errors import OptionError
 from sim.integrate.batch import integrate_or_error, states_at_rest
 from sim.integrate.kinematic import split_state
 from sim.integrate.options import BatchOptions
-from sim.integrate.outcomes import MOVING, BatchResult
+from sim.integrate.outcomes import BatchResult
+from sim.outcome import MOVING
 from sim.scenario import Scenario, parse_scenario
 from sim.studies.parallel import map_ordered
 from sim.studies.sweep.domain import initial_state, random_configurations

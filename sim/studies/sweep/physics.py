@@ -15,12 +15,11 @@ from typing import Any
 import numpy as np
 
 from sim.common import Array, BoolArray
-from sim.outcome import LETTERS, OUTCOMES, legend
+from sim.outcome import LETTERS, OUTCOMES, REST_SPEED, legend
 from sim.outputs.report import project_path, versions
 from sim.scenario import Scenario
 from sim.studies.cells import (
     JUDGED,
-    REST_SPEED,
     Cell,
     CellRun,
     law_note_counts,
