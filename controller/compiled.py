@@ -24,8 +24,8 @@ W = a . phi(p, q) + c over the features
 cos q1, sin q1). The far end of link k < n is sum_{j<=k} l_j u_j, linear in them with
 the lengths in the coefficients.
 
-Sums run in the order the two-link code wrote them, so that a two-link arm gives the
-same numbers to the last bit as before the law took n joints.
+Sums run from the shoulder out, in the order of the paper's two-link formulas: a
+two-link arm adds the same terms in the same order as they do.
 """
 
 from __future__ import annotations

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import math
 import os
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NoReturn
@@ -19,6 +17,7 @@ from controller import ParameterError
 from controller.params import MAX_LINKS, require_finite, require_per_joint, require_positive
 from sim.common import quote, read_regular, read_text
 from sim.errors import ModelError, ScenarioError
+from sim.mujoco_messages import one_line
 
 # Names the code relies on; `tests/test_physics_scene.py` checks the models have each of them.
 # A given MJCF names its hinges as it likes (models/arm.xml: shoulder, elbow; a generated
@@ -101,29 +100,6 @@ def link_count_error(label: str, hinges: int, links: int) -> ScenarioError:
         f"{label} has {hinges} joints but the scenario's arm gives {links} lengths; "
         "allowed: one hinge per length"
     )
-
-
-@contextlib.contextmanager
-def quiet_warnings() -> Iterator[None]:
-    """MuJoCo's warning handler silenced inside the block, restored after it.
-
-    MuJoCo's own handler prints to stderr and writes MUJOCO_LOG.TXT into the working
-    folder. The dynamic loop reads the same warnings from MjData.warning and reports them
-    in one line, so while it runs the handler is a no-op; outside, a user's program
-    keeps whatever handler it had.
-    """
-    previous = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(lambda _message: None)
-    try:
-        yield
-    finally:
-        mujoco.set_mju_user_warning(previous)
-
-
-def one_line(err: BaseException) -> str:
-    """MuJoCo's multi-line messages (error, then the element) as one line."""
-    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
-    return "; ".join(lines) or type(err).__name__
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,7 @@ if TYPE_CHECKING:  # the project is imported by the fixtures: xdist's controller
 # workers start in milliseconds instead of each importing it (seconds apiece). The
 # workers are still fresh processes without numba's threads.
 multiprocessing.set_forkserver_preload(
-    ["__main__", "sim.studies.cells", "sim.studies.sweep.params", "sim.studies.sweep.roa"]
+    ["__main__", "sim.studies.judged_runs", "sim.studies.sweep.params", "sim.studies.sweep.roa"]
 )
 
 ROOT = Path(__file__).resolve().parent.parent

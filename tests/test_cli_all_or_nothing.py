@@ -1,4 +1,4 @@
-"""Issue 25, class 2: a command with several outputs writes all of them or none, whether
+"""A command with several outputs writes all of them or none, whether
 a write fails (a full disk) or a rename into place does (after another succeeded)."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Hostile input, class by class (issue 15): every case one line, exit 2, nothing written.
+"""Hostile input, class by class: every case one line, exit 2, nothing written.
 
 Each case builds its files in a fresh folder, runs the command line in this process and
 checks: exit code 2, exactly one line on stderr starting "error: ", the line names what
@@ -486,5 +486,5 @@ def test_a_hostile_input_is_one_line_exit_2_and_writes_nothing(
 
 
 def test_every_class_has_at_least_three_cases() -> None:
-    """The issue asks for three cases a class at least."""
+    """Three cases a class at least: one case could pass by accident of its kind."""
     assert len(CASES) == 6 and all(len(cases) >= 3 for cases in CASES.values())

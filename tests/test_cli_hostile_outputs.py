@@ -23,8 +23,8 @@ from sim.cli.render import default_name
 from sim.cli.sweep_maps import sample_line, sweep_stem
 from sim.outputs.video.options import RenderOptions
 from sim.scenario import load_scenario
-from sim.studies.compare import compare_stem
-from sim.studies.stress import value_text
+from sim.studies.model_comparison_files import compare_stem
+from sim.studies.stress_ladder import value_text
 from sim.studies.sweep import sampled
 from sim.studies.sweep.domain import Draw
 from sim.studies.sweep.options import SweepOptions

@@ -1,7 +1,7 @@
-"""Issue 25, classes 1, 4, 6, 7, 8 and 9: no output replaces an input, only regular files
+"""Inputs and outputs of the command line: no output replaces an input, only regular files
 within the cap are read, numbers beyond a cap are refused as given, flags that would do
 nothing are refused, no progress bar off a terminal, and a report covers every file its
-model loads. (Class 2, all or nothing: `test_cli_all_or_nothing.py`.)
+model loads. (All or nothing: `test_cli_all_or_nothing.py`.)
 
 Each case builds its files in a fresh folder and runs the command line in this process:
 exit code 2, one line on stderr naming the problem, no traceback, and every file in the

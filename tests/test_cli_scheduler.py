@@ -1,4 +1,4 @@
-"""Issue 25, class 5: an address that is not a Dask scheduler (nothing there, an HTTP
+"""An address that is not a Dask scheduler (nothing there, an HTTP
 server, a server answering HTTP 426, one that never answers or hangs up) is one line and
 exit code 2 within the scheduler timeout, cut short here; nothing is written. And a
 LocalCluster started for the command writes the local pool's map, and beside another

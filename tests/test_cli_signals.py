@@ -1,4 +1,4 @@
-"""Issue 25, class 3: SIGTERM and SIGHUP end a command as Ctrl-C does, from its first
+"""SIGTERM and SIGHUP end a command as Ctrl-C does, from its first
 moment, and a second signal during the clean-up neither hangs it nor cuts it short.
 
 Each command starts in a session of its own; the signal goes to that process group, and

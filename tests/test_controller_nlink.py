@@ -26,9 +26,9 @@ from controller.laws.apf import ApfGains, PotentialFieldLaw
 from controller.laws.cbf import CbfFilter, CbfGains
 from helpers import assert_barrier_terms_are_derivatives
 from sim.integrate.batch import integrate_batch, states_at_rest
-from sim.integrate.each import integrate_each
 from sim.integrate.kinematic import closed_loop_rhs, split_state
 from sim.integrate.options import BatchOptions
+from sim.integrate.per_start import integrate_each
 
 # Scenario 2's arm and room, and rooms that a three- and a five-link arm fit in.
 ARMS = {

@@ -17,8 +17,8 @@ from controller.obstacles import Disc
 from controller.paths import Drift
 from sim import Scenario
 from sim.integrate.batch import integrate_batch, states_at_rest
-from sim.integrate.each import integrate_each
 from sim.integrate.options import BatchOptions
+from sim.integrate.per_start import integrate_each
 from sim.outcome import OUTCOMES
 from sim.scenario import load_scenario
 from sim.studies.sweep.domain import grid_configurations, initial_state, random_configurations

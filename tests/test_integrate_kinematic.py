@@ -97,8 +97,8 @@ def test_a_run_past_its_step_budget_fails_with_its_samples_until_then(
     """LSODA held to 500 steps (Scenario 2 takes 2,670 to 40 s): the run stops as the
     solver's failure, says the budget, and keeps its samples up to the failure; a batch
     of such runs counts them failed."""
-    from sim.integrate.each import integrate_each
     from sim.integrate.options import BatchOptions
+    from sim.integrate.per_start import integrate_each
     from sim.outcome import FAILED
 
     x0 = scenario2.initial_state(fk_start=False)

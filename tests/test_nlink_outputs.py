@@ -1,5 +1,5 @@
-"""Issue 22, item 3: reports, trajectories, stress, comparisons and the bench of an arm
-of n links, on a generated three-link arm in Scenario 2's room."""
+"""Reports, trajectories, stress, comparisons and the bench of an arm of n links, on a
+generated three-link arm in Scenario 2's room."""
 
 from __future__ import annotations
 
@@ -17,8 +17,8 @@ from sim.cli import main
 from sim.physics.stress import Stress
 from sim.runner import run
 from sim.scenario import Scenario, load_scenario
-from sim.studies.compare import compare
-from sim.studies.stress import parse_values, stress_at
+from sim.studies.model_comparison_files import compare
+from sim.studies.stress_ladder import parse_values, stress_at
 
 
 @pytest.fixture

@@ -12,8 +12,8 @@ import pytest
 from sim import Scenario
 from sim.cli import main
 from sim.integrate.batch import integrate_batch
-from sim.integrate.each import integrate_each
 from sim.integrate.options import BatchOptions
+from sim.integrate.per_start import integrate_each
 from sim.outcome import (
     KINEMATIC_OUTCOMES,
     LETTERS,
@@ -28,7 +28,7 @@ from sim.outcome import (
     judge_end,
 )
 from sim.stop import Stop
-from sim.studies.cells import run_cell
+from sim.studies.judged_runs import run_cell
 from sim.studies.sweep.domain import initial_state
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -7,7 +7,7 @@ import pytest
 
 from sim.common import MODELS_DIR
 from sim.scenario import load_scenario
-from sim.studies.cells import run_cell
+from sim.studies.judged_runs import run_cell
 
 
 def test_scenario3_with_clearance_margins_reaches_its_target_without_a_contact() -> None:

@@ -28,7 +28,7 @@ from sim.trajectory import Contact, Trajectory
 # (1.6, 3.0) in the first second (its axis passes within 3 mm of the centre on the
 # kinematic model): a pillar there is crossed unless the law avoids it.
 PILLAR = Disc.fixed("pillar", (1.6, 3.0), 0.25)
-# The example: it drifts into the arm's final pose and comes within 7 mm of link 2
+# A drone that drifts into the arm's final pose and comes within 7 mm of link 2
 # in 5 s of the clearance variant.
 DRONE = Disc("drone", 0.2, Drift((0.5, 4.5), (0.15, -0.05)))
 # The same drift 0.3 m on, within 5 cm of link 2 in 2 s.

@@ -1,4 +1,4 @@
-"""Obstacles in the scenario file (issue 23): `[[obstacle]]` read, checked and written back."""
+"""Obstacles in the scenario file: `[[obstacle]]` read, checked and written back."""
 
 from __future__ import annotations
 

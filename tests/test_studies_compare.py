@@ -12,8 +12,8 @@ import pytest
 from sim import RunResult, Scenario
 from sim.cli import main
 from sim.integrate.kinematic import simulate_kinematic, simulate_semi_implicit_euler
-from sim.studies.compare import compare
-from sim.studies.comparison import convergence, ee_deviation, run_pair
+from sim.studies.model_comparison import convergence, ee_deviation, run_pair
+from sim.studies.model_comparison_files import compare
 
 
 def test_mujoco_euler_is_the_semi_implicit_euler_scheme_to_rounding(
@@ -76,7 +76,9 @@ def test_the_report_numbers_are_those_of_the_runs(
     figures are not drawn here: the next test checks them.)"""
     import matplotlib.pyplot as plt
 
-    monkeypatch.setattr("sim.studies.compare.save_figure", lambda fig, _path: plt.close(fig))
+    monkeypatch.setattr(
+        "sim.studies.model_comparison_files.save_figure", lambda fig, _path: plt.close(fig)
+    )
     s = scenario2.with_variant("clearance")
     report = compare(s, tmp_path, t_final=2.0, with_convergence=False)
     pair = run_pair(s, 2.0, s.dt)

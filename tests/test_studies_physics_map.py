@@ -12,7 +12,7 @@ import pytest
 from sim import Scenario
 from sim.cli import main
 from sim.outcome import OUTCOMES
-from sim.studies.cells import run_cell, starting_at
+from sim.studies.judged_runs import run_cell, starting_at
 from sim.studies.sweep.options import SweepOptions
 from sim.studies.sweep.physics import physics_map, physics_summary
 from sim.studies.sweep.roa import roa_map
@@ -77,20 +77,20 @@ def test_a_cell_mujoco_fails_on_is_reported_and_the_others_kept(
     """A ModelError in one cell: that cell `failed` with its error, every other one runs."""
     from sim.errors import ModelError
     from sim.physics.stress import Stress
-    from sim.studies import cells
+    from sim.studies import judged_runs
 
-    real = cells.run_cell
+    real = judged_runs.run_cell
     calls = []
 
     def fail_second(
         scenario: Scenario, t_final: float, tolerance: float, stress: Stress
-    ) -> cells.CellRun:
+    ) -> judged_runs.CellRun:
         calls.append(1)
         if len(calls) == 2:
             raise ModelError("MuJoCo failed during the run: mj_stackAlloc: out of memory")
         return real(scenario, t_final, tolerance, stress)
 
-    monkeypatch.setattr(cells, "run_cell", fail_second)
+    monkeypatch.setattr(judged_runs, "run_cell", fail_second)
     m = physics_map(scenario2.with_variant("clearance"), 5, 0.5, 0.01, workers=1)
     summary = physics_summary(m)
     assert summary["counts"]["failed"] == 1 and len(m.runs) == int(m.inside.sum()) > 2

@@ -11,7 +11,7 @@ from sim import Scenario, run
 from sim.cli import main
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
-from sim.studies.cells import Cell, own_cell, run_cells
+from sim.studies.judged_runs import Cell, own_cell, run_cells
 
 
 def test_too_tight_a_torque_limit_changes_the_outcome_and_the_report_says_so(

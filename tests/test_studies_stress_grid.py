@@ -9,8 +9,8 @@ import pytest
 
 from sim import Scenario
 from sim.cli import main
-from sim.studies.stress import stress_sweep
 from sim.studies.stress_grid import crossed_axes, stress_grid
+from sim.studies.stress_ladder import stress_sweep
 
 
 def test_a_grid_runs_every_crossed_point_from_every_start(scenario2: Scenario) -> None:

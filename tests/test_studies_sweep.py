@@ -16,9 +16,9 @@ from sim import Scenario
 from sim.cli import main
 from sim.errors import SimError
 from sim.integrate.batch import integrate_batch, states_at_rest
-from sim.integrate.each import integrate_each
 from sim.integrate.kinematic import ATOL, RTOL, closed_loop_rhs, simulate_kinematic
 from sim.integrate.options import BatchOptions
+from sim.integrate.per_start import integrate_each
 from sim.integrate.tableau import METHODS
 from sim.outcome import CROSSED, FAILED, KINEMATIC_OUTCOMES, MOVING, REACHED, TRAPPED
 from sim.studies.sweep.claims import trend
@@ -64,8 +64,8 @@ def test_the_additive_pair_satisfies_its_third_order_conditions() -> None:
 def test_the_batched_right_hand_side_is_the_kinematic_closed_loop(scenario2: Scenario) -> None:
     """The batch integrates exactly `closed_loop_rhs`, and reports the controller's W,
     G and V: its compiled closed loop at each of five states, from Python."""
+    from sim.integrate.avoidance_tape import new_tape
     from sim.integrate.closed_loop import closed_loop, law_of, scratch
-    from sim.integrate.tape import new_tape
 
     c = scenario2.controller()
     x = _starts(scenario2)

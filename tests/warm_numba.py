@@ -84,11 +84,11 @@ def integrator() -> None:
     every arm and every law, a user's avoidance functions too): the longest to compile,
     so a process of its own."""
     from sim import load_scenario
+    from sim.integrate.avoidance_tape import new_tape
     from sim.integrate.batch import integrate_batch, states_at_rest
     from sim.integrate.closed_loop import closed_loop, law_of, scratch
     from sim.integrate.judge import judge
     from sim.integrate.options import BatchOptions
-    from sim.integrate.tape import new_tape
 
     scenario = load_scenario("scenario2").with_variant("clearance")
     controller = scenario.controller()

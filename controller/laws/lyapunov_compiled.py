@@ -12,10 +12,10 @@ S = sum_i beta_i / W_i:
 from the avoidance values and gradients (`controller.compiled.avoidance_one`) and J(p, q)
 (`controller.compiled.jacobian_one`). `law` is one state (the law's kernel calls it for
 the physics loop, the batched integrator at each stage); `law_rows` and
-`law_rows_parallel` are rows of states (`LyapunovController.evaluate`). Sums run in the
-order the two-link code wrote them, so that a two-link arm gives the same numbers to the
-last bit as before the law took n joints. numba compiles them, cached on disk beside this
-file, with NumPy's error model (1 / 0 is inf, as in NumPy).
+`law_rows_parallel` are rows of states (`LyapunovController.evaluate`). Sums over the
+joints run from the shoulder out, in the order of the paper's two-link formulas: a
+two-link arm adds the same terms in the same order as they do. numba compiles them,
+cached on disk beside this file, with NumPy's error model (1 / 0 is inf, as in NumPy).
 """
 
 from __future__ import annotations

@@ -32,9 +32,9 @@ from sim.bench.results import (
 )
 from sim.common import Array
 from sim.integrate.batch import integrate_batch, states_at_rest
-from sim.integrate.each import integrate_each
 from sim.integrate.kinematic import ATOL, RTOL
 from sim.integrate.options import BatchOptions
+from sim.integrate.per_start import integrate_each
 from sim.outcome import OUTCOMES
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain

@@ -183,8 +183,8 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
     )
 
 
-# The arms of n links the physics loop is measured on (issue 22, item 3): generated
-# MJCF, in Scenario 2's room, each from a start inside its domain.
+# The arms of n links the physics loop is also measured on, to show its cost per link:
+# generated MJCF, in Scenario 2's room, each from a start inside its domain.
 LINK_SCENARIOS = {
     3: MODELS_DIR / "scenario3.toml",
     5: MODELS_DIR / "examples" / "scenario2-five-links.toml",
@@ -452,7 +452,7 @@ def bench_parallel(scenario: Scenario, tasks: int = 8, t_final: float = 2.0) -> 
     Returns:
         Runs per second per worker count and the scaling efficiency rate_2 / (2 rate_1).
     """
-    from sim.studies.cells import own_cell, run_cells
+    from sim.studies.judged_runs import own_cell, run_cells
 
     cells = [own_cell(scenario, Stress(mass_scale=float(m))) for m in np.linspace(0.9, 1.1, tasks)]
     rate = {}

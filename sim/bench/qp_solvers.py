@@ -61,7 +61,7 @@ class FilterQp:
 
 
 class DaqpFilter(CbfFilter):
-    """The CBF law as it was before its QP was compiled: the same QP (`CbfFilter.qp_rows`)
+    """The CBF law with its QP solved by a library: the same QP (`CbfFilter.qp_rows`)
     solved by DAQP through Python (`controller.laws.qp.solve_daqp`), under the same rule for
     an infeasible QP (`controller.laws.cbf`); the tests' reference for whole runs (its
     `compiled_table` is None, as a subclass's: it runs on the loop's Python path)."""

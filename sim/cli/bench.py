@@ -268,7 +268,7 @@ def _laws(scenario: Any, args: argparse.Namespace) -> int:
             f"{us_n['lyapunov_compiled']:.2f} us/step, the CBF law {us_n['cbf']:.2f}, "
             f"{us_n['cbf_500_N_m']:.2f} at 500 N m"
         )
-        if links == 5:  # the second arm; 3 links printed for the trend
+        if links == 5:  # the targets are set on the longest arm; 3 links show the trend
             print(TARGETS["cbf_loop_5_links"].verdict(loops.cbf_over_lyapunov["none"]))
             print(TARGETS["cbf_loop_5_links_500_N_m"].verdict(loops.cbf_over_lyapunov["500 N m"]))
         else:

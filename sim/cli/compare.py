@@ -28,7 +28,7 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 def main(args: argparse.Namespace) -> int:
     """Compare and print the markdown summary; 0 on success."""
     from sim.cli.args import check_outputs
-    from sim.studies.compare import compare, markdown_summary, output_paths
+    from sim.studies.model_comparison_files import compare, markdown_summary, output_paths
 
     scenario = scenario_of(args)
     paths = output_paths(scenario, args.out, args.t_final, not args.no_convergence)

@@ -32,7 +32,7 @@ def main(args: argparse.Namespace) -> int:
 
     from sim.cli.args import check_outputs
     from sim.laws import law_names
-    from sim.studies.compare_laws import (
+    from sim.studies.law_comparison import (
         CONDITIONS,
         compare_laws,
         laws_paths,

@@ -90,7 +90,13 @@ def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from sim.errors import OptionError
-    from sim.studies.stress import restrict, stress_paths, stress_sweep, value_text, write_stress
+    from sim.studies.stress_ladder import (
+        restrict,
+        stress_paths,
+        stress_sweep,
+        value_text,
+        write_stress,
+    )
 
     if args.cross:
         if args.axis is not None or args.values is not None:
@@ -129,14 +135,14 @@ def _grid(args: argparse.Namespace, starts: int) -> int:
     from tqdm import tqdm
 
     from sim.common import MAX_RUNS, require_at_most
-    from sim.studies.cells import law_note_counts
-    from sim.studies.stress import value_text
+    from sim.studies.judged_runs import law_note_counts
     from sim.studies.stress_grid import (
         crossed_axes,
         stress_grid,
         stress_grid_paths,
         write_stress_grid,
     )
+    from sim.studies.stress_ladder import value_text
 
     scenario = scenario_of(args)
     axes = crossed_axes(args.cross, scenario.geometry.joints)

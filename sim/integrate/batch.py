@@ -1,14 +1,14 @@
 """Many kinematic closed-loop runs at once, with one outcome per run.
 
 System (4) under u = -alpha w - G (`sim.integrate.kinematic`) is integrated for a batch
-of initial states (r, 2 + 2 n) by compiled code (`sim.integrate.runs`): each trajectory
+of initial states (r, 2 + 2 n) by compiled code (`sim.integrate.batch_loop`): each trajectory
 from its start to its end by the additive Runge-Kutta pair ARK3(2)4L[2]SA, its stiff
 part implicit (`sim.integrate.imex`), with its own time, step size and error control, so
 a trajectory in a violent transient near a wall takes small steps without holding back
 the others; the trajectories side by side on numba's threads. Each run ends in one of
 `OUTCOMES`, judged from its last state (`sim.integrate.judge`). The law is compiled with
 its avoidance functions; a user's own are evaluated by their NumPy code at the points
-the compiled integrator asks for, a batch of them at a time (`sim.integrate.tape`): the
+the compiled integrator asks for, a batch of them at a time (`sim.integrate.avoidance_tape`): the
 same integrator, slower by those calls.
 
 Settling early (`settle`). V is nonincreasing and V >= F + 1/2 |w|^2 with F = 1/2 |p - p*|^2,
@@ -33,15 +33,15 @@ from controller import ArmGeometry, LyapunovController, forward_kinematics
 from controller.laws.base import ControlLaw
 from sim.common import Array
 from sim.errors import SimError
+from sim.integrate.avoidance_tape import Tape, drive, new_tape
+from sim.integrate.batch_loop import GROUP, evaluations_per_unit, run
+from sim.integrate.batch_result import BatchResult
 from sim.integrate.batch_state import BatchState
 from sim.integrate.closed_loop import Law, law_of
-from sim.integrate.each import integrate_each
 from sim.integrate.kinematic import DOMAIN_EDGE, split_state, state_width
 from sim.integrate.options import BatchOptions, Settings
-from sim.integrate.outcomes import BatchResult
-from sim.integrate.runs import GROUP, evaluations_per_unit, run
+from sim.integrate.per_start import integrate_each
 from sim.integrate.tableau import METHODS, Tableau
-from sim.integrate.tape import Tape, drive, new_tape
 
 
 def integrate_or_error(
@@ -53,7 +53,7 @@ def integrate_or_error(
     """The runs from x0 (r, 2 + 2 n), or the error they raised as one line.
 
     The paper's law by `integrate_batch`; any other law one start at a time
-    (`sim.integrate.each`). For a chunk of a distributed sweep: its starts are then
+    (`sim.integrate.per_start`). For a chunk of a distributed sweep: its starts are then
     reported `failed` with the error, and the other chunks kept. A `SimError` (bad
     input, the user's to fix) is raised as it is.
     """
@@ -135,7 +135,7 @@ def _run(
     threads: int,
     work: tuple[Law, Tape, Tableau, Settings, Array, BatchState, NDArray[np.int64]],
 ) -> None:
-    """`runs.run` of a chunk's trajectories to their ends (or until they wait for a
+    """`batch_loop.run` of a chunk's trajectories to their ends (or until they wait for a
     tape) on `threads` Python threads, each running compiled code without Python's lock
     on its share of the chunk. Not numba's parallel regions: a process whose numba
     threads have started can no longer fork its workers (`sim.studies.parallel`)."""

@@ -9,8 +9,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sim.common import Array, BoolArray
+from sim.integrate.batch_result import BatchResult
 from sim.integrate.options import BatchOptions
-from sim.integrate.outcomes import BatchResult
 from sim.outcome import REACHED
 
 RUNNING = -1  # the status of a run not yet finished: no index into `sim.outcome.OUTCOMES`
@@ -19,7 +19,7 @@ RUNNING = -1  # the status of a run not yet finished: no index into `sim.outcome
 class BatchState(NamedTuple):
     """Per-trajectory bookkeeping of one batch (r trajectories, k avoidance functions,
     an arm of n joints, m = 2 + 2n): a named tuple of arrays, as compiled code takes it
-    (`sim.integrate.runs`), each trajectory's row written by its own work alone.
+    (`sim.integrate.batch_loop`), each trajectory's row written by its own work alone.
 
     Attributes:
         x: The state at t (r, m).

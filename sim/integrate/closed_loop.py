@@ -1,10 +1,10 @@
 """System (4) at one state, compiled: x' under u = -alpha w - G, with the W, V and G it
-yields, for the compiled integrator (`sim.integrate.runs`).
+yields, for the compiled integrator (`sim.integrate.batch_loop`).
 
 x = (p, q, w) of an arm of n joints (`sim.integrate.kinematic`), p' = J(p, q) w,
 q' = w, w' = u, the law `controller.laws.lyapunov_compiled.law`. Its avoidance functions are the
 compiled ones (`controller.compiled.avoidance_one`), or a user's, whose values come from
-the trajectory's tape (`sim.integrate.tape`).
+the trajectory's tape (`sim.integrate.avoidance_tape`).
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from controller import LyapunovController
 from controller.compiled import DISC_COLUMNS, angles_one, avoidance_one, feature_count
 from controller.laws.lyapunov_compiled import law as lyapunov_law
 from sim.common import Array
+from sim.integrate.avoidance_tape import Tape
 from sim.integrate.jit import compiled, inlined, internal
-from sim.integrate.tape import Tape
 
 
 class Law(NamedTuple):

@@ -13,10 +13,10 @@ from __future__ import annotations
 import numpy as np
 
 from sim.common import Array
+from sim.integrate.avoidance_tape import Tape
 from sim.integrate.closed_loop import Law, Scratch, closed_loop
 from sim.integrate.jit import inlined
 from sim.integrate.linalg import symmetric_eigen
-from sim.integrate.tape import Tape
 
 # Forward-difference step for H [rad]: about sqrt(machine epsilon) of angles of order 1.
 FD_STEP = 1e-7

@@ -13,10 +13,11 @@ curvature of G, frozen at x_n), the stiff linear part is taken implicitly and th
 explicitly by Kennedy & Carpenter's ARK3(2)4L[2]SA (Appl. Numer. Math. 44 (2003)
 139-181; `sim.integrate.tableau`). f_E is the full right-hand side minus f_I, so the
 split changes nothing of the system, only which part the method treats implicitly; any
-M keeps the method's order. Measured against the LSODA reference (rtol 1e-10) this was,
-per trajectory, the fastest of the methods tried at matching outcomes (explicit
-Dormand-Prince 5(4): stability-bound steps; one stacked solve_ivp BDF with a
-block-diagonal jac_sparsity: one step size for all): `sim.bench.maps.bench_sweep`.
+M keeps the method's order. Why this kind of method: an explicit pair's steps would be
+bound by the stiff damping (stability, not accuracy), and one stacked implicit solve of
+the whole batch would give every trajectory one step size. `sim.bench.maps.bench_sweep`
+measures it against the LSODA reference (rtol 1e-10): the outcomes it must match, and
+the cost per start.
 
 The split. M is the loop's Jacobian without what makes it awkward, frozen at x_n:
 
@@ -38,13 +39,13 @@ import numpy as np
 
 from controller.compiled import angles_one, jacobian_one
 from sim.common import Array
+from sim.integrate.avoidance_tape import Tape
 from sim.integrate.closed_loop import Law, Scratch, all_positive, closed_loop
 from sim.integrate.hessian import curvature, stiffness
 from sim.integrate.jit import inlined, internal
 from sim.integrate.linalg import solve
 from sim.integrate.options import Settings
 from sim.integrate.tableau import Tableau
-from sim.integrate.tape import Tape
 
 
 class StepWork(NamedTuple):

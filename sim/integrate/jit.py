@@ -4,9 +4,10 @@ state beyond a wall gives inf or NaN for the code to test, not an error).
 
 Three kinds: `compiled`, called from Python; `inlined` into their callers, the pieces
 every step calls (a call passes each array it takes, and each array of its named tuples,
-which costs more than most pieces' arithmetic: a step took up to twice as long with
-them called); and `internal`, called from compiled code only, without the Python wrapper
-that would unbox those tuples (a third of the compile time when it was there).
+which costs more than most pieces' arithmetic: a batch takes 1.8 times as long with the
+step's attempt called instead of inlined); and `internal`, called from compiled code
+only, without the Python wrapper that would unbox those tuples (which would add about a
+third to the compile time).
 """
 
 from __future__ import annotations

@@ -1,14 +1,41 @@
-"""How a kinematic run ended, judged from its end state, compiled (the tests are those
-of `sim.integrate.outcomes`): `judge_one` inside the integrator, `judge` on rows of
-states from Python.
+"""How a kinematic run ended, judged from its end state, compiled: `judge_one` inside
+the integrator, `judge` on rows of states from Python, `kinematic_end` for one run.
 
-Slow: |w_j| < rest_speed. Then H (`sim.integrate.hessian`), the Newton step dq = H^-1 G
-to the critical point of the potential nearby, and where it puts the end-effector,
-p - J dq. Two links: reached within the tolerance, slow, H positive definite and the
-point it settles at within the tolerance too; trapped outside it, slow, H positive
-definite and |dq| < rest_angle. More links: reached asks no curvature, trapped no
-eigenvalue below -FLAT times the largest, and dq is the pseudo-inverse's step. Only
-slow states pay for H (n more evaluations).
+The outcomes are the project's one vocabulary (`sim.outcome`), as indices into
+`sim.outcome.OUTCOMES` so that a batch keeps them in an int8 array. A kinematic run has
+these, from its state at t_final:
+
+- reached: within `reach_tolerance` of the target and at rest;
+- trapped: at rest elsewhere: by a local minimum of the potential that is not the target;
+- moving: neither;
+- crossed: some W_i fell below `sim.integrate.kinematic.DOMAIN_EDGE` (the run stops there);
+- failed: the step size fell below `h_min` or the run took more than `max_steps` steps.
+
+A run's end is judged from its last state. It is slow when |w_j| < rest_speed for every
+joint. Slow is not yet stopped: the overdamped loop creeps at w = -G / alpha with u
+close to 0 (so neither small w nor small u proves rest), and Scenario 1 is still 0.023 m
+from its target at t = 40 s with |w| < 5e-4. So the curvature H = dG/dq along the motion
+(the potential's Hessian in the joint angles, by forward differences:
+`sim.integrate.hessian`) and the Newton step dq = H^-1 G to the critical point nearby
+say where a slow state is heading: `reached` if it is within the tolerance, slow, H is
+positive definite and the point it settles at, p - J dq, is within the tolerance too;
+`trapped` if it is outside, slow, H positive definite and |dq| < rest_angle (it has
+stopped by a local minimum that is not the target); `moving` otherwise, which includes a
+slow state by a saddle (H indefinite): it is leaving, however slowly.
+
+A redundant arm (n > 2) moves its end-effector with two of its n joint directions. At the
+target F = 0, so V = 0 along the whole self-motion manifold through it: every posture
+there is a minimum, H is only semi-definite, and the sign of its curvature along the
+manifold is rounding (forward differences scaled by 1 + S). So for n > 2 `reached` asks
+no curvature, only that the state is within the tolerance, slow and settles within it;
+`trapped` asks for no direction of descent (every eigenvalue of H above
+-`sim.outcome.FLAT` times the largest); and the Newton step is the least-squares one
+(H's pseudo-inverse, its flat directions left out).
+
+The verdict is the project's one rule, `sim.outcome.end_state` (compiled), given near,
+settles (slow, H at a minimum, and the point it settles at within the tolerance) and at
+rest (slow, no descent, |dq| < rest_angle). Only slow states pay for H (n more
+evaluations).
 """
 
 from __future__ import annotations
@@ -22,13 +49,13 @@ from controller import LyapunovController
 from controller.compiled import angles_one, jacobian_one
 from controller.laws.base import ControlLaw
 from sim.common import Array
+from sim.integrate.avoidance_tape import Tape, drive, new_tape
 from sim.integrate.closed_loop import Law, Scratch, law_of, scratch
 from sim.integrate.hessian import curvature
 from sim.integrate.imex import StepWork, step_work
 from sim.integrate.jit import compiled, internal
 from sim.integrate.linalg import norm, pseudo_inverse_step, solve, symmetric_eigen
 from sim.integrate.options import BatchOptions, Settings
-from sim.integrate.tape import Tape, drive, new_tape
 from sim.outcome import END_STATES, FLAT, EndState, end_state_compiled, judge_end
 from sim.trajectory import Trajectory
 
@@ -69,7 +96,7 @@ def judge_one(
         wk.b[:] = G
         solve(wk.H, wk.b, dq)  # Cramer's rule: H stays
         at_minimum = minimum
-    else:  # semi-definite along the self-motions (`sim.integrate.outcomes`)
+    else:  # semi-definite along the self-motions (`sim.integrate.batch_result`)
         minimum = wk.lam[n - 1] > -FLAT * abs(wk.lam[0])
         pseudo_inverse_step(wk.lam, wk.vectors, G, FLAT, dq)
         at_minimum = True

@@ -1,7 +1,7 @@
 """How a batch of kinematic runs is integrated and judged (`BatchOptions`).
 
 One home for the options, below both the integrator (`sim.integrate.batch`) and the
-outcomes it reports (`sim.integrate.outcomes`), which both read them.
+outcomes it reports (`sim.integrate.batch_result`), which both read them.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ class BatchOptions:
         h_max: Largest step [s].
         h_min: A step below this is a failure [s].
         max_steps: Most accepted and rejected steps of one trajectory (of a law run one
-            start at a time, its LSODA steps: `sim.integrate.each`).
+            start at a time, its LSODA steps: `sim.integrate.per_start`).
 
     Raises:
         OptionError: A field outside what is allowed.

@@ -19,7 +19,6 @@ import numpy as np
 from controller import forward_kinematics
 from controller.kernel import ANSWERED, HAND_BACK, Kernel, in_python
 from controller.laws.base import ControlLaw, TorqueBounds
-from sim.arm import one_line, quiet_warnings
 from sim.common import (
     KERNELS,
     MAX_NOISE_UPDATES,
@@ -31,13 +30,14 @@ from sim.common import (
     require_positive,
 )
 from sim.errors import ModelError, OptionError, RunFailed
+from sim.mujoco_messages import one_line, quiet_warnings
 from sim.physics import bundles, capi, compiled, contacts
 from sim.physics.contacts import ContactMemory
 from sim.physics.inverse import InverseDynamics
 from sim.physics.setup import DynamicOptions as DynamicOptions
 from sim.physics.setup import RunSetup
 from sim.physics.setup import prepare as prepare
-from sim.physics.stops import why_stop
+from sim.physics.stop_checks import why_stop
 from sim.scenario import Scenario
 from sim.stop import Stop
 from sim.trajectory import Contact, Trajectory, contact_episodes

@@ -12,9 +12,10 @@ import numpy as np
 
 from controller.obstacles import Disc
 from controller.paths import Fixed
-from sim.arm import HOUSING_GEOM, TARGET_SITE, link_geom, one_line
+from sim.arm import HOUSING_GEOM, TARGET_SITE, link_geom
 from sim.common import Array
 from sim.errors import ModelError
+from sim.mujoco_messages import one_line
 from sim.scenario import Scenario
 
 WALL_THICKNESS = 0.1  # [m], boxes just outside the rectangle

@@ -10,9 +10,9 @@ import mujoco
 import numpy as np
 
 from controller.laws.base import ControlLaw
-from sim.arm import one_line
 from sim.common import INTEGRATORS, OUTPUT_STEP, Array, Integrator, require_positive
 from sim.errors import InitialContact, ModelError, OptionError
+from sim.mujoco_messages import one_line
 from sim.physics.inverse import InverseDynamics
 from sim.physics.queries import GeomQueries
 from sim.physics.scene import KEYFRAME, build_model, mocap_paths

@@ -17,8 +17,8 @@ from sim.outputs.video.render import VideoSummary
 from sim.outputs.video.side_by_side import SideBySideSummary, render_side_by_side
 from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, Scenario, load_scenario
-from sim.studies.compare import compare, output_paths
-from sim.studies.comparison import Comparison
+from sim.studies.model_comparison import Comparison
+from sim.studies.model_comparison_files import compare, output_paths
 from sim.studies.parallel import map_cleaning_up
 
 

@@ -1,7 +1,7 @@
 """Stress grids: stress axes crossed (for example torque limit x noise), each point run
-from a sample of starts on the runner the physics maps share (`sim.studies.cells`).
+from a sample of starts on the runner the physics maps share (`sim.studies.judged_runs`).
 
-Where the stress ladders (`sim.studies.stress`) ask how far one axis can go from the
+Where the stress ladders (`sim.studies.stress_ladder`) ask how far one axis can go from the
 scenario's own start, a grid asks how two kinds of trouble combine, and over many starts:
 the starts are the scenario's own and `samples` seeded configurations at rest inside
 D(V) (`sim.studies.sweep.domain.random_configurations`). Each point gets its counts per
@@ -26,8 +26,8 @@ from sim.outputs.files import write_json
 from sim.outputs.names import output_stem
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
-from sim.studies.cells import IDEAL, Cell, CellRun, law_note_counts, own_cell, run_cells
-from sim.studies.stress import (
+from sim.studies.judged_runs import IDEAL, Cell, CellRun, law_note_counts, own_cell, run_cells
+from sim.studies.stress_ladder import (
     AXES,
     AXIS_UNITS,
     AxisValue,

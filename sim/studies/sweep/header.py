@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from sim.integrate.each import JUDGED as EACH_JUDGED
 from sim.integrate.options import BatchOptions
+from sim.integrate.per_start import JUDGED as EACH_JUDGED
 from sim.outcome import FLAT
 from sim.outputs.report import project_path, versions
 from sim.scenario import Scenario
@@ -16,7 +16,7 @@ BATCH_JUDGED = (
     "definite and p - J H^-1 G within reach_tolerance; trapped: outside, slow, H positive "
     "definite, |H^-1 G| < rest_angle; else moving"
 )
-# A redundant arm's H is semi-definite along its self-motions (`sim.integrate.outcomes`).
+# A redundant arm's H is semi-definite along its self-motions (`sim.integrate.batch_result`).
 REDUNDANT_JUDGED = (
     "slow: |w_j| < rest_speed; reached: within reach_tolerance, slow and p - J H^+ G "
     "within reach_tolerance (H^+ the pseudo-inverse; no curvature asked: V = 0 along the "
@@ -29,7 +29,7 @@ def summary_header(scenario: Scenario, kind: str, batch: BatchOptions) -> dict[s
     """The summary's kind, the scenario and its parameters, solver, criteria and versions."""
     method = batch.method
     judged = BATCH_JUDGED if scenario.geometry.joints == 2 else REDUNDANT_JUDGED
-    if not scenario.batched:  # integrated one start at a time (`sim.integrate.each`)
+    if not scenario.batched:  # integrated one start at a time (`sim.integrate.per_start`)
         method, judged = "LSODA", EACH_JUDGED
     return {
         "kind": kind,

@@ -13,9 +13,9 @@ from controller import Gains
 from sim.common import MODELS_DIR, Array, BoolArray
 from sim.errors import OptionError
 from sim.integrate.batch import integrate_or_error, states_at_rest
+from sim.integrate.batch_result import BatchResult
 from sim.integrate.kinematic import split_state
 from sim.integrate.options import BatchOptions
-from sim.integrate.outcomes import BatchResult
 from sim.outcome import MOVING
 from sim.scenario import Scenario, parse_scenario
 from sim.studies.parallel import map_ordered

@@ -2,7 +2,7 @@
 
 Each inside cell of the kinematic map (`sim.studies.sweep.roa`) starts at rest on the
 thick, massive arm and runs the closed loop to t_final, judged in one outcome by the
-runner the stress sweeps share (`sim.studies.cells`: reached, trapped, moving, contact,
+runner the stress sweeps share (`sim.studies.judged_runs`: reached, trapped, moving, contact,
 saturated, crossed or failed). The results are gathered in cell order, so the summary
 does not depend on who ran it.
 """
@@ -18,7 +18,7 @@ from sim.common import Array, BoolArray
 from sim.outcome import LETTERS, OUTCOMES, REST_SPEED, legend
 from sim.outputs.report import project_path, versions
 from sim.scenario import Scenario
-from sim.studies.cells import (
+from sim.studies.judged_runs import (
     JUDGED,
     Cell,
     CellRun,

@@ -13,8 +13,8 @@ from controller import LyapunovController
 from sim.common import Array, BoolArray
 from sim.errors import RunFailed
 from sim.integrate.batch import integrate_or_error
+from sim.integrate.batch_result import BatchResult, outcome_counts
 from sim.integrate.kinematic import split_state
-from sim.integrate.outcomes import BatchResult, outcome_counts
 from sim.outcome import CROSSED, KINEMATIC_OUTCOMES, LETTERS, OUTCOMES, TRAPPED, legend
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import (

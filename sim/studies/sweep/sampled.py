@@ -23,10 +23,10 @@ from typing import Any
 import numpy as np
 
 from sim.errors import ScenarioError
-from sim.integrate.outcomes import BatchResult
+from sim.integrate.batch_result import BatchResult
 from sim.outcome import KINEMATIC_OUTCOMES, OUTCOMES
 from sim.scenario import Scenario
-from sim.studies.cells import JUDGED, Cell, CellRun, run_cells, transitions
+from sim.studies.judged_runs import JUDGED, Cell, CellRun, run_cells, transitions
 from sim.studies.sweep.domain import Draw, draw_starts, joint_box
 from sim.studies.sweep.header import summary_header
 from sim.studies.sweep.options import Progress, SweepOptions

@@ -11,7 +11,7 @@ import numpy as np
 
 from sim.common import MODELS_DIR, Array
 from sim.integrate.batch import integrate_or_error, states_at_rest
-from sim.integrate.outcomes import BatchResult
+from sim.integrate.batch_result import BatchResult
 from sim.scenario import Scenario, parse_scenario
 from sim.studies.parallel import map_ordered
 from sim.studies.sweep.options import Progress, SweepOptions

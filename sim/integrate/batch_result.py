@@ -1,38 +1,6 @@
-"""How a kinematic run ended, judged from its end state, and the summaries of a batch of
-runs (`BatchResult`).
-
-The outcomes are the project's one vocabulary (`sim.outcome`), as indices into
-`sim.outcome.OUTCOMES` so that a batch keeps them in an int8 array. A kinematic run has
-these, from its state at t_final:
-
-- reached: within `reach_tolerance` of the target and at rest;
-- trapped: at rest elsewhere: by a local minimum of the potential that is not the target;
-- moving: neither;
-- crossed: some W_i fell below `sim.integrate.kinematic.DOMAIN_EDGE` (the run stops there);
-- failed: the step size fell below `h_min` or the run took more than `max_steps` steps.
-
-How a run ends is judged from its last state (`sim.integrate.judge`). It is slow when
-|w_j| < rest_speed for every joint. Slow is not yet stopped: the overdamped loop creeps at
-w = -G / alpha with u close to 0 (so neither small w nor small u proves rest), and
-Scenario 1 is still 0.023 m from its target at t = 40 s with |w| < 5e-4. So the curvature
-H = dG/dq along the motion (the potential's Hessian in the joint angles, by forward
-differences: `sim.integrate.hessian`) and the Newton step dq = H^-1 G to the critical
-point nearby say where a slow state is heading: `reached` if it is within the tolerance,
-slow, H is positive definite and the point it settles at, p - J dq, is within the
-tolerance too; `trapped` if it is outside, slow, H positive definite and |dq| <
-rest_angle (it has stopped by a local minimum that is not the target); `moving`
-otherwise, which includes a slow state by a saddle (H indefinite): it is leaving, however
-slowly.
-
-A redundant arm (n > 2) moves its end-effector with two of its n joint directions. At the
-target F = 0, so V = 0 along the whole self-motion manifold through it: every posture
-there is a minimum, H is only semi-definite, and the sign of its curvature along the
-manifold is rounding (forward differences scaled by 1 + S). So for n > 2 `reached` asks
-no curvature, only that the state is within the tolerance, slow and settles within it;
-`trapped` asks for no direction of descent (every eigenvalue of H above -`sim.outcome.FLAT` times
-the largest); and the Newton step is the least-squares one (H's pseudo-inverse, its
-flat directions left out).
-"""
+"""The summaries of a batch of kinematic runs (`BatchResult`), each run's outcome an
+index into `sim.outcome.OUTCOMES`, so that a batch keeps them in an int8 array; how
+each outcome is judged: `sim.integrate.judge`."""
 
 from __future__ import annotations
 

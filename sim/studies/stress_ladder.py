@@ -4,7 +4,7 @@ Four axes, each a `Stress` field swept over a ladder of values while the others 
 ideal: torque limits (saturating motors), model mismatch (the controller's inverse
 dynamics with masses off by a factor), measurement noise on q and omega (seeded), and a
 coarser control rate (the controller updated every k physics steps). Every point runs the
-scenario's own start on the runner the physics maps use (`sim.studies.cells`), judged the
+scenario's own start on the runner the physics maps use (`sim.studies.judged_runs`), judged the
 same way; `sim.studies.stress_grid` crosses the axes over many starts.
 """
 
@@ -30,7 +30,7 @@ from sim.outputs.names import exact, output_stem
 from sim.outputs.report import versions
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
-from sim.studies.cells import JUDGED, CellRun, own_cell, run_cells
+from sim.studies.judged_runs import JUDGED, CellRun, own_cell, run_cells
 
 # Default ladders. Noise on omega is 10x that on q: rates are differentiated positions.
 AXES: dict[str, tuple[float, ...]] = {

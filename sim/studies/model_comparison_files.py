@@ -1,5 +1,5 @@
 """Kinematic against dynamic: the same scenario, the same physical start, both modes;
-the runs and their numbers are `sim.studies.comparison`'s, the figures, the markdown
+the runs and their numbers are `sim.studies.model_comparison`'s, the figures, the markdown
 summary and the files this module's.
 
 Where the trajectories differ, and why. With MuJoCo's Euler integrator and the control
@@ -35,7 +35,7 @@ from sim.outputs.files import write_json, write_text
 from sim.outputs.names import end_time, output_stem
 from sim.outputs.report import joint_values
 from sim.scenario import Scenario
-from sim.studies.comparison import (
+from sim.studies.model_comparison import (
     LADDER,
     LADDER_T_FINAL,
     SETTLE,

@@ -27,11 +27,11 @@ import numpy as np
 
 from controller.laws.base import ControlLaw
 from sim.common import Array
+from sim.integrate.batch_result import BatchResult
 from sim.integrate.batch_state import BatchState
 from sim.integrate.judge import kinematic_end
 from sim.integrate.kinematic import simulate_kinematic, state_width
 from sim.integrate.options import BatchOptions
-from sim.integrate.outcomes import BatchResult
 from sim.outcome import CROSSED, FAILED, OUTCOMES
 
 JUDGED = (

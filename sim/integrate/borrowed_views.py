@@ -6,7 +6,7 @@ array's memory in numba and gives it back after: an atomic increment and decreme
 memory the threads share when the array is shared. In the integrator's loops those cost
 more than its arithmetic. A borrowed view has no owner to count: it is valid while the
 array it views lives, which its caller guarantees by holding that array across the loop
-(`sim.integrate.runs` borrows its arguments and its own work space for its call).
+(`sim.integrate.batch_loop` borrows its arguments and its own work space for its call).
 """
 
 from __future__ import annotations

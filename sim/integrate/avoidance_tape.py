@@ -1,7 +1,7 @@
 """A user's avoidance functions for the compiled integrator: their values at the points
 it asks for, evaluated by their own NumPy code between its calls.
 
-The compiled integrator (`sim.integrate.runs`) evaluates the compiled avoidance
+The compiled integrator (`sim.integrate.batch_loop`) evaluates the compiled avoidance
 functions itself. A user's own (a subclass of `AvoidanceFunction`) only NumPy can
 evaluate, so then each trajectory runs until it needs W, dW/dp and dW/dq at a point it
 has no values for, writes the point (p, q, t) to `Tape.asked` and stops. `fill`

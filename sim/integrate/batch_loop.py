@@ -7,7 +7,7 @@ A trajectory's run is a sequence of units of work, each committed to its row of 
 step size, settling at once), then steps (`_advance`: one attempt of the pair, and when
 accepted the samples on the output grid, settling and the judging of its end). With a
 user's avoidance functions a unit stops where it needs values it has no tape for, and
-runs again from its beginning once they are there (`sim.integrate.tape`).
+runs again from its beginning once they are there (`sim.integrate.avoidance_tape`).
 
 Step size: the usual 0.9 (1 / err)^(1 / (q + 1)) within [0.2, 5], no growth after a
 rejection, a quarter where the step left D(V) or gave no finite estimate. A step of
@@ -24,8 +24,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sim.common import Array
+from sim.integrate.avoidance_tape import Tape
 from sim.integrate.batch_state import RUNNING, BatchState
-from sim.integrate.borrow import borrowed
+from sim.integrate.borrowed_views import borrowed
 from sim.integrate.closed_loop import Law, Scratch, closed_loop, scratch
 from sim.integrate.imex import StepWork, attempt, hermite, step_work
 from sim.integrate.jit import compiled_nogil, inlined, internal
@@ -33,7 +34,6 @@ from sim.integrate.judge import WAITING, judge_one
 from sim.integrate.kinematic import DOMAIN_EDGE
 from sim.integrate.options import Settings
 from sim.integrate.tableau import Tableau
-from sim.integrate.tape import Tape
 from sim.outcome import CROSSED, FAILED, REACHED
 
 # Neighbouring trajectories run on one thread, the groups interleaved between threads:

@@ -1,7 +1,7 @@
 """Kinematic against dynamic, the numbers: the three runs of a comparison (`run_pair`),
 the deviations between them (`comparison_report`, a `Comparison`), and the deviation from
 the continuous solution down a ladder of dt (`convergence`). The figures, the markdown
-and the files are `sim.studies.compare`'s.
+and the files are `sim.studies.model_comparison_files`'s.
 """
 
 from __future__ import annotations
