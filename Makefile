@@ -69,13 +69,13 @@ videos: $(STAMP)
 		--ghost --quiet
 
 bench: $(STAMP)
-	$(PY) -m sim bench --json renders/bench.json
-	$(PY) -m sim bench --laws --json renders/bench-laws.json
-	$(PY) -m sim bench --kernels --json renders/bench-kernels.json
-	$(PY) -m sim bench --map --json renders/scenario2-paper-lyapunov-bench-map.json
-	$(PY) -m sim bench --physics-map --avoidance clearance --grid 50 \
+	$(PY) -m benchmarks --json renders/bench.json
+	$(PY) -m benchmarks --laws --json renders/bench-laws.json
+	$(PY) -m benchmarks --kernels --json renders/bench-kernels.json
+	$(PY) -m benchmarks --map --json renders/scenario2-paper-lyapunov-bench-map.json
+	$(PY) -m benchmarks --physics-map --avoidance clearance --grid 50 \
 		--json renders/scenario2-clearance-lyapunov-bench-physics-map.json
-	$(PY) -m sim bench --sizing --json renders/bench-sizing.json
+	$(PY) -m benchmarks --sizing --json renders/bench-sizing.json
 
 # Physics maps: every cell of a 50 x 50 map of Scenario 2 as a 40 s MuJoCo run, both
 # variants and the trapped example (about 3 minutes on 2 cores), Scenario 3's and the
@@ -134,4 +134,4 @@ laws: $(STAMP)
 # numba's cache files too: an index that names a module since moved fails to load.
 clean:
 	rm -rf $(VENV) site .pytest_cache .mypy_cache .ruff_cache *.egg-info
-	find controller sim tests models -name '*.nb[ic]' -delete
+	find controller sim benchmarks tests models -name '*.nb[ic]' -delete

@@ -20,13 +20,13 @@ def test_the_sizing_command_sizes_each_map_from_the_costs_it_measured_and_prints
     monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    """`bench --sizing --grid 12` with its measured maps made small (4 x 4, 0.05 s), a
+    """`--sizing --grid 12` with its measured maps made small (4 x 4, 0.05 s), a
     batch of 64 starts and 100 sampled starts sized: the grid's inside cells counted,
     steps = starts x mean steps a cell, core-hours = steps x the measured cost, the
     cluster the smallest that runs it in an hour at Dask's measured overhead; one line
     per sized map, and the JSON of the same figures."""
-    from sim.bench import sizing
-    from sim.cli import main
+    from benchmarks import sizing
+    from benchmarks.cli import main
 
     full, measured = sizing.bench_sizing, []
 
@@ -37,7 +37,7 @@ def test_the_sizing_command_sizes_each_map_from_the_costs_it_measured_and_prints
 
     monkeypatch.setattr(sizing, "bench_sizing", small)
     out = tmp_path / "sizing.json"
-    argv = ["bench", "--sizing", "--grid", "12", "--workers", "1", "--json", str(out)]
+    argv = ["--sizing", "--grid", "12", "--workers", "1", "--json", str(out)]
     assert main(argv) == 0
     (r,) = measured
     s = scenario2.with_variant("clearance")

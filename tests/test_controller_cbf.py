@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from benchmarks.qp_solvers import daqp_filter
 from controller import forward_kinematics
 from controller.avoidance import AffineAvoidance
 from controller.laws.base import TorqueBounds
@@ -16,7 +17,6 @@ from controller.obstacles import Disc, DiscAvoidance
 from controller.params import ArmGeometry, ParameterError, Target
 from helpers import BlindRoof, assert_barrier_terms_are_derivatives
 from sim import Scenario
-from sim.bench.qp_solvers import daqp_filter
 from sim.integrate.kinematic import simulate_kinematic
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
@@ -252,7 +252,7 @@ def test_the_compiled_solver_quadprog_and_proxqp_find_daqps_answers_to_the_filte
     """The QPs the filter solves in 3 s of Scenario 2 at 500 N m (14 rows, u_nom breaking
     one): the law's compiled solver and quadprog give DAQP's u to 1e-9 (relative), PROXQP
     to its looser 1e-3, and DAQP as the law called it exactly DAQP's."""
-    from sim.bench import qp_solvers
+    from benchmarks import qp_solvers
 
     scenario = scenario2.with_variant("clearance").with_law("cbf")
     qps = qp_solvers.filter_qps(scenario, 3.0, 500.0)

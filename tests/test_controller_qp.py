@@ -9,13 +9,13 @@ import dataclasses
 import numpy as np
 import pytest
 
+from benchmarks import qp_solvers
 from controller import forward_kinematics
 from controller.laws.base import TorqueBounds
 from controller.laws.cbf import CbfFilter
-from controller.laws.qp import solve_daqp, solve_qp
+from controller.laws.qp import solve_qp
 from controller.obstacles import Disc
 from sim import Scenario, load_scenario
-from sim.bench import qp_solvers
 from sim.common import MODELS_DIR
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
@@ -38,7 +38,7 @@ def _random_qps(count: int, seed: int) -> list[Qp]:
 
 def _assert_same_answer(qp: Qp, ours: tuple[np.ndarray, np.ndarray] | None) -> None:
     """The same verdict as DAQP, and where feasible its u to 1e-9 (relative)."""
-    theirs = solve_daqp(*qp)
+    theirs = qp_solvers.solve_daqp(*qp)
     assert (ours is None) == (theirs is None), qp
     if ours is not None and theirs is not None:
         np.testing.assert_array_less(np.abs(ours[0] - theirs[0]), 1e-9 * (1 + np.abs(theirs[0])))
@@ -140,7 +140,7 @@ def test_on_the_qps_of_real_runs_it_gives_daqps_u_and_multipliers(
     assert len(qps) >= 20
     for qp in qps:
         assert qp.G.shape == rows
-        ours, theirs = solve_qp(qp.u_nom, qp.G, qp.g), solve_daqp(qp.u_nom, qp.G, qp.g)
+        ours, theirs = solve_qp(qp.u_nom, qp.G, qp.g), qp_solvers.solve_daqp(qp.u_nom, qp.G, qp.g)
         assert ours is not None and theirs is not None
         np.testing.assert_array_less(np.abs(ours[0] - theirs[0]), 1e-9 * (1 + np.abs(theirs[0])))
         np.testing.assert_array_less(np.abs(ours[1] - theirs[1]), 1e-6 * (1 + np.abs(theirs[1])))

@@ -14,24 +14,18 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("controller", "sim")
+PACKAGES = ("controller", "sim", "benchmarks")
 MAX_LINES = 500
 
 # Folder -> project modules (prefixes) and outside packages it must not import.
 FORBIDDEN = {
-    "controller": ("sim", "mujoco", "scipy", "matplotlib", "argparse"),
-    "sim.physics": (
-        "sim.integrate",
-        "sim.studies",
-        "sim.outputs",
-        "sim.cli",
-        "sim.runner",
-        "sim.bench",
-    ),
+    "controller": ("sim", "benchmarks", "mujoco", "scipy", "matplotlib", "argparse"),
+    # The benchmarks measure the package from outside it (`make bench`), as NumPy's do.
+    "sim": ("benchmarks",),
+    "sim.physics": ("sim.integrate", "sim.studies", "sim.outputs", "sim.cli", "sim.runner"),
     "sim.integrate": ("sim.physics", "sim.studies", "sim.outputs", "sim.cli", "mujoco"),
-    "sim.outputs": ("sim.studies", "sim.cli", "sim.runner", "sim.bench"),
-    "sim.studies": ("sim.cli", "sim.bench"),
-    "sim.bench": ("sim.cli",),
+    "sim.outputs": ("sim.studies", "sim.cli", "sim.runner"),
+    "sim.studies": ("sim.cli",),
     "sim.laws": (
         "sim.scenario",
         "sim.physics",
@@ -74,7 +68,7 @@ def _imports(name: str, path: Path) -> set[str]:
                 anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
                 base = ".".join([*anchor, base] if base else anchor)
             out.add(base)
-            # `from sim.cli import bench` imports the module sim.cli.bench.
+            # `from sim.cli import run` imports the module sim.cli.run.
             out.update(f"{base}.{a.name}" for a in node.names if f"{base}.{a.name}" in MODULES)
         elif isinstance(node, ast.Constant) and node.value in MODULES and "." in node.value:
             out.add(node.value)  # a dotted name; a bare "sim" is more often a word
@@ -189,9 +183,12 @@ def test_each_folder_imports_only_what_it_may(folder: str) -> None:
     assert bad == set()
 
 
-def test_only_the_command_line_knows_argparse() -> None:
-    """argparse is imported by sim.cli and its command modules, nowhere else."""
+def test_only_the_command_lines_know_argparse() -> None:
+    """argparse is imported by sim.cli and its command modules, and by the benchmarks'
+    command line, nowhere else."""
     users = {name for name, path in MODULES.items() if "argparse" in _imports(name, path)}
+    assert "benchmarks.cli" in users
+    users.discard("benchmarks.cli")
     assert users and all(name == "sim.cli" or name.startswith("sim.cli.") for name in users)
 
 

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from benchmarks.physics import LINK_SCENARIOS, bench_dynamic
 from helpers import THREE_LINKS_TOML, folder_snapshot
-from sim.bench.physics import LINK_SCENARIOS, bench_dynamic
 from sim.cli import main
 from sim.physics.stress import Stress
 from sim.runner import run

@@ -18,8 +18,8 @@ import pytest
 
 import sim.outputs.video
 import sim.outputs.video.overlay
+from benchmarks.render import bench_render
 from sim import Scenario, SimError
-from sim.bench.render import bench_render
 from sim.cli import main
 from sim.outputs.video import RenderOptions, frame_count, render_scenario
 

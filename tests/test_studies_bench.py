@@ -9,8 +9,8 @@ from typing import Any
 
 import pytest
 
+from benchmarks.physics import bench_dynamic
 from sim import Scenario
-from sim.bench.physics import bench_dynamic
 
 
 @pytest.mark.parametrize("variant", ["clearance", "paper"])
@@ -37,32 +37,40 @@ def test_the_dynamic_benchmark_replays_the_closed_loop_and_times_every_part(
     assert result.us_per_step["closed_loop_setup"] < result.us_per_step["closed_loop"]
 
 
-def test_the_batch_way_takes_the_physics_maps_steps(scenario2: Scenario) -> None:
-    """`mujoco.batch.Batch` with tau = M u + bias stops each start where the compiled
-    loop does: the same physics steps in all, on a small map with early stops."""
-    from sim.bench.batch_way import batch_way
+@pytest.mark.parametrize(
+    ("name", "grid", "early"), [("scenario2", 8, True), ("scenario3", 6, False)]
+)
+def test_the_batch_way_takes_the_physics_maps_steps(name: str, grid: int, early: bool) -> None:
+    """`mujoco.batch.Batch` with tau = M u + bias (M from MuJoCo's compressed rows, any
+    number of links) stops each start where the compiled loop does: the same physics
+    steps in all, on a small map (of two links, with early stops; of three, whose
+    cells all run to the end)."""
+    from benchmarks.batch_way import batch_way
+    from sim import load_scenario
     from sim.studies.sweep.physics import physics_map
 
-    s = scenario2.with_variant("clearance")
-    m = physics_map(s, 8, 0.5, 0.01, workers=1)
+    s = load_scenario(name).with_variant("clearance")
+    m = physics_map(s, grid, 0.5, 0.01, workers=1)
     q0 = m.configurations()
     other = batch_way(s, q0, 0.5, threads=1)
     steps = [r.steps for r in m.runs]
-    assert min(steps) < 500 == max(steps)  # some stop early, some run to the end
+    assert (min(steps) < 500, max(steps)) == (early, 500)
     assert other.steps == sum(steps)
 
 
+@pytest.mark.parametrize(("name", "rows"), [("scenario2", [10, 14]), ("scenario3", [16, 22])])
 def test_the_laws_benchmark_times_both_laws_on_the_physics_loop_and_their_maps(
-    scenario2: Scenario,
+    name: str, rows: list[int]
 ) -> None:
-    """`bench --laws` on a short run: every variant timed, its QPs, without and with torque
-    rows, get DAQP's answers from the compiled solver to 1e-9, both laws' loops are timed
-    on arms of 3 and 5 links, and both laws map the same cells, every run's outcome
-    counted."""
-    from sim.bench.physics import bench_laws
+    """`--laws` on a short run, of two links and of three: every variant timed, its QPs,
+    without and with torque rows (one a joint more), get DAQP's answers from the
+    compiled solver to 1e-9, both laws' loops are timed on arms of 3 and 5 links, and
+    both laws map the same cells, every run's outcome counted."""
+    from benchmarks.physics import bench_laws
+    from sim import load_scenario
 
     r = bench_laws(
-        scenario2.with_variant("clearance"),
+        load_scenario(name).with_variant("clearance"),
         t_final=0.2,
         repeats=1,
         grid=4,
@@ -84,7 +92,7 @@ def test_the_laws_benchmark_times_both_laws_on_the_physics_loop_and_their_maps(
         "mj_dynamics",
     }
     assert [qp.torque_limit for qp in r.qp_solvers] == [None, 500.0]
-    assert [qp.rows for qp in r.qp_solvers] == [10, 14]
+    assert [qp.rows for qp in r.qp_solvers] == rows
     for qp in r.qp_solvers:
         assert qp.qps > 0 and qp.max_distance_to_daqp["compiled"] <= 1e-9
     assert sorted(r.links) == [3, 5]
@@ -100,11 +108,11 @@ def test_the_laws_benchmark_times_both_laws_on_the_physics_loop_and_their_maps(
 def test_the_laws_benchmark_prints_the_cbf_targets_of_the_loop_and_the_map(
     scenario2: Scenario, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """`bench --laws` (on a run of 0.2 s and a map of 0.05 s): a verdict line for the CBF
+    """`--laws` (on a run of 0.2 s and a map of 0.05 s): a verdict line for the CBF
     law's closed loop with no torque limit and at 500 N m, on two links and on five, and
     for its physics map."""
-    from sim.bench import physics
-    from sim.cli import main
+    from benchmarks import physics
+    from benchmarks.cli import main
 
     short = physics.bench_laws
 
@@ -112,7 +120,7 @@ def test_the_laws_benchmark_prints_the_cbf_targets_of_the_loop_and_the_map(
         return short(s, t_final=0.2, repeats=1, **{**map_args, "map_t_final": 0.05})
 
     monkeypatch.setattr(physics, "bench_laws", shorter)
-    assert main(["bench", "scenario2", "--laws", "--grid", "4", "--workers", "1"]) == 0
+    assert main(["scenario2", "--laws", "--grid", "4", "--workers", "1"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert [line.split(":")[0] for line in lines if line.startswith("target")] == [
         "target CBF law's closed loop over the paper's, no torque rows",
@@ -132,7 +140,7 @@ def test_the_laws_benchmark_prints_the_cbf_targets_of_the_loop_and_the_map(
     ],
 )
 def test_a_target_says_met_or_by_how_much_it_missed(value: float, line: str) -> None:
-    from sim.bench.targets import TARGETS
+    from benchmarks.targets import TARGETS
 
     assert TARGETS["closed_loop_paper"].verdict(value) == line
 
@@ -140,12 +148,12 @@ def test_a_target_says_met_or_by_how_much_it_missed(value: float, line: str) -> 
 def test_the_map_benchmark_prints_its_targets_and_writes_its_figures(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """`bench --map` on 20 states and a sample of 2: four target lines, the JSON, with
+    """`--map` on 20 states and a sample of 2: four target lines, the JSON, with
     the sample's cost with a user's own avoidance functions."""
-    from sim.cli import main
+    from benchmarks.cli import main
 
     out = tmp_path / "map.json"
-    argv = ["bench", "scenario2", "--map", "--points", "20", "--sample", "2", "--json", str(out)]
+    argv = ["scenario2", "--map", "--points", "20", "--sample", "2", "--json", str(out)]
     assert main(argv) == 0
     printed = capsys.readouterr().out.splitlines()
     assert [line.split(":")[0] for line in printed if line.startswith("target")] == [
@@ -162,26 +170,24 @@ def test_the_map_benchmark_prints_its_targets_and_writes_its_figures(
 @pytest.mark.parametrize(
     "argv",
     [
-        ["bench", "--avoidance", "clearance"],
-        ["bench", "--map", "--physics-map"],
-        ["bench", "--physics-map", "--grid", "3", "--workers", "1000"],
-        ["bench", "scenario3", "--physics-map", "--grid", "3"],
-        ["bench", "scenario3", "--laws"],
-        ["bench", "--sizing", "--grid", "1001"],
-        ["bench", "--sizing", "--t-final", "1e9"],
-        ["bench", "--sizing", "--workers", "1000"],
-        ["bench", "--sizing", "--t-final", "0.0004"],
-        ["bench", "--laws", "--grid", "100000"],
-        ["bench", "--laws", "--t-final", "0.0004"],
-        ["bench", "--physics-map", "--t-final", "2e4"],
-        ["bench", "scenario1", "--kernels"],
-        ["bench", "--kernels", "--t-final", "1"],
+        ["--avoidance", "clearance"],
+        ["--map", "--physics-map"],
+        ["--physics-map", "--grid", "3", "--workers", "1000"],
+        ["--sizing", "--grid", "1001"],
+        ["--sizing", "--t-final", "1e9"],
+        ["--sizing", "--workers", "1000"],
+        ["--sizing", "--t-final", "0.0004"],
+        ["--laws", "--grid", "100000"],
+        ["--laws", "--t-final", "0.0004"],
+        ["--physics-map", "--t-final", "2e4"],
+        ["scenario1", "--kernels"],
+        ["--kernels", "--t-final", "1"],
     ],
 )
 def test_a_benchmark_flag_it_does_not_use_is_one_line_and_exit_2(
     argv: list[str], capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from sim.cli import main
+    from benchmarks.cli import main
 
     assert main(argv) == 2
     err = capsys.readouterr().err
@@ -191,16 +197,16 @@ def test_a_benchmark_flag_it_does_not_use_is_one_line_and_exit_2(
 def test_the_kernels_benchmark_times_each_law_from_a_file_and_prints_its_targets(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """`bench --kernels` on runs of 0.2 s (its start-up figures, two command-line runs of
+    """`--kernels` on runs of 0.2 s (its start-up figures, two command-line runs of
     its own, replaced): every case ran to its end, and a verdict line for each target."""
-    from sim.bench import kernels
-    from sim.bench.results import StartupBench
-    from sim.cli import main
+    from benchmarks import kernels
+    from benchmarks.cli import main
+    from benchmarks.results import StartupBench
 
     short = kernels.bench_kernels
     monkeypatch.setattr(kernels, "bench_startup", lambda: StartupBench("run", 3.0, 1.0))
     monkeypatch.setattr(kernels, "bench_kernels", lambda: short(t_final=0.2, repeats=1))
-    assert main(["bench", "--kernels", "--json", str(tmp_path / "k.json")]) == 0
+    assert main(["--kernels", "--json", str(tmp_path / "k.json")]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert [line.split(":")[0] for line in lines if line.startswith("target")] == [
         "target the paper's law as a file kernel over the built-in",

@@ -28,6 +28,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+# Run as a script, it has tests/ on its path, not the root the benchmarks' folder is in.
+sys.path.insert(0, str(ROOT))
 STAMPS = Path(__file__).resolve().parent / "__pycache__"
 
 
@@ -36,7 +38,8 @@ def sources_digest() -> str:
     in path order, and this file."""
     versions = " ".join(importlib.metadata.version(name) for name in ("numba", "llvmlite"))
     digest = hashlib.sha256(f"{versions} {sys.version}".encode())
-    for path in sorted([*(ROOT / "controller").rglob("*.py"), *(ROOT / "sim").rglob("*.py")]):
+    folders = ("controller", "sim", "benchmarks")
+    for path in sorted(path for folder in folders for path in (ROOT / folder).rglob("*.py")):
         digest.update(str(path.relative_to(ROOT)).encode() + b"\0" + path.read_bytes())
     digest.update(Path(__file__).read_bytes())
     return digest.hexdigest()
@@ -59,9 +62,8 @@ def is_warm(parts: Sequence[str]) -> bool:
 def loop() -> None:
     """The compiled physics loop, with the laws' one-state kernels inside it (the paper's
     and the CBF filter's), and the benchmark's two kernels, each on a step or a state."""
+    from benchmarks.physics import _law_each, replay
     from sim import load_scenario, run
-    from sim.bench.physics import _law_each
-    from sim.physics import compiled
     from sim.physics.loop import DynamicOptions, prepare
 
     scenario = load_scenario("scenario2").with_variant("clearance")
@@ -69,7 +71,7 @@ def loop() -> None:
         run(scenario.with_law(law), "dynamic", t_final=0.01)
     model, data = prepare(scenario, DynamicOptions())
     addresses = np.array([model._address, data._address], np.uint64)
-    compiled.replay(addresses, data.ctrl, np.zeros((1, 2)))
+    replay(addresses, data.ctrl, np.zeros((1, 2)))
     controller = scenario.controller()
     table = controller.compiled_table()
     assert table is not None
@@ -109,11 +111,11 @@ def law() -> None:
     here since it calls the law's functions: one process compiles them)."""
     from dataclasses import replace
 
+    from benchmarks import qp_solvers
     from controller.laws.base import TorqueBounds
     from controller.laws.cbf import CbfFilter
     from controller.obstacles import Disc
     from sim import load_scenario
-    from sim.bench import qp_solvers
     from sim.integrate.batch import states_at_rest
     from sim.studies.sweep.domain import random_configurations
 

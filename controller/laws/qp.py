@@ -32,9 +32,9 @@ final active set, as DAQP computes its own.
 
 Tolerances: a row counts as violated below -PRIMAL_TOL (1 + |b_i|) of normalised slack
 [rad/s^2] (DAQP stops at 1e-6); n_p is in the span of the active normals where |z| <=
-DEPENDENT (n_p a unit vector); r_j > DUAL_TOL moves mu_j. `solve_qp` calls it from Python
-and `solve_daqp` is DAQP on the same problem, today the reference the benchmark and the
-tests check it against.
+DEPENDENT (n_p a unit vector); r_j > DUAL_TOL moves mu_j. `solve_qp` calls it from Python;
+DAQP on the same problem (`benchmarks.qp_solvers.solve_daqp`) is the reference the
+benchmark and the tests check it against.
 """
 
 from __future__ import annotations
@@ -55,19 +55,10 @@ PRIMAL_TOL = 1e-10  # [rad/s^2 per unit of 1 + |b_i|]: far above the slacks' rou
 DEPENDENT = 1e-10  # |z| of a unit normal in the active rows' span, to rounding
 DUAL_TOL = 1e-12  # a multiplier's rate r_j that is 0 but for rounding
 MAX_CHANGES = 1000  # changes of the active set, far beyond what m rows take
-# DAQP's exit flags: 1 optimal, 2 soft optimal, -1 infeasible; any other is a failure of
-# the solver (cycling, iteration limit, ...), not a property of the QP.
-DAQP_SOLVED, DAQP_INFEASIBLE = (1, 2), -1
-NO_BOUND = 1e30  # DAQP's "no upper bound" on a row
 
 
 class QpError(RuntimeError):
     """The solver stopped without an answer for a reason other than infeasibility."""
-
-
-def hessian(n: int) -> Array:
-    """The Hessian 2 I (n, n) of |u - u_nom|^2 over n joint accelerations."""
-    return 2.0 * np.eye(n)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -267,34 +258,6 @@ def solve_qp(u_nom: Array, G: Array, g: Array) -> tuple[Array, Array] | None:
     if status != OPTIMAL:
         raise QpError(f"the QP solver stalled on a QP of {m} rows")
     return u, lam
-
-
-def solve_daqp(u_nom: Array, G: Array, g: Array) -> tuple[Array, Array] | None:
-    """DAQP on the problem of `solve_qp`, as the law called it before its QP was compiled:
-    the reference the benchmark and the tests compare with.
-
-    Raises:
-        QpError: DAQP failed for another reason than infeasibility (its exit flag says
-            which).
-
-    When u_nom satisfies every row it is the minimiser, returned as it is with no
-    multiplier (no solver call). Otherwise DAQP solves min 1/2 x'Hx + f'x s.t. bl <= A x
-    <= bu, here H = 2 I, f = -2 u_nom, bl = g, bu = inf.
-    """
-    import daqp  # the reference's only: the law itself needs no DAQP
-
-    if (G @ u_nom >= g).all():
-        return u_nom.copy(), np.zeros(len(g))
-    A = np.ascontiguousarray(G, dtype=np.float64)
-    lower = np.ascontiguousarray(g, dtype=np.float64)
-    upper, sense = np.full(len(g), NO_BOUND), np.zeros(len(g), dtype=np.int32)
-    x, _, exitflag, info = daqp.solve(hessian(len(u_nom)), -2.0 * u_nom, A, upper, lower, sense)
-    if exitflag == DAQP_INFEASIBLE:
-        return None
-    if exitflag not in DAQP_SOLVED:
-        raise QpError(f"DAQP stopped with exit flag {exitflag} on a QP of {len(g)} rows")
-    # DAQP's lambda is signed by which bound is active: the lower bound gives lambda < 0.
-    return np.asarray(x, dtype=np.float64), np.maximum(-np.asarray(info["lam"]), 0.0)
 
 
 def contradicting_rows(u_nom: Array, G: Array, g: Array) -> tuple[int, ...]:

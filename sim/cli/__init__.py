@@ -18,7 +18,7 @@ import importlib
 import os
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import ModuleType
 from typing import NoReturn
 
@@ -34,7 +34,6 @@ COMMANDS = {
     "compare-laws": "sim.cli.compare_laws",
     "stress": "sim.cli.stress",
     "demo": "sim.cli.demo",
-    "bench": "sim.cli.bench",
     "render": "sim.cli.render",
     "view": "sim.cli.view",
     "sweep": "sim.cli.sweep",
@@ -61,7 +60,7 @@ def command_module(name: str) -> ModuleType:
         ) from None
 
 
-class _Parser(argparse.ArgumentParser):
+class Parser(argparse.ArgumentParser):
     """argparse, but a usage error is a `SimError` (one line, exit code 2)."""
 
     def error(self, message: str) -> NoReturn:
@@ -71,9 +70,9 @@ class _Parser(argparse.ArgumentParser):
 def build_parser(prog: str = "python -m sim", only: str | None = None) -> argparse.ArgumentParser:
     """The parser of `python -m sim` (or `lyapunov-arm`) with every registered command,
     or with the command `only` alone."""
-    parser = _Parser(prog=prog, description="Lyapunov arm control on MuJoCo physics")
+    parser = Parser(prog=prog, description="Lyapunov arm control on MuJoCo physics")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name in [only] if only in COMMANDS else COMMANDS:
         command_module(name).add_parser(sub)
     return parser
@@ -104,15 +103,25 @@ def _prog() -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    debug = "--debug" in argv
+
+    def command() -> int:
+        args = build_parser(_prog(), _named_command(argv)).parse_args(argv)
+        return int(command_module(args.command).main(args))
+
+    return guarded(command, debug="--debug" in argv)
+
+
+def guarded(command: Callable[[], int], debug: bool = False) -> int:
+    """Run `command` as every command line of the project runs: bad input one line on
+    stderr and exit code 2, a run that stops early 1, a signal its own status, NumPy's
+    floating-point warnings off stderr; with `debug`, the traceback instead."""
     try:
         with warnings.catch_warnings(), signals_end_the_command():
             # NumPy's floating-point warnings (a state outside D(V) in a sweep) are
             # results the reports state; a command's stderr is its one line or nothing.
             if not debug:
                 warnings.simplefilter("ignore", RuntimeWarning)
-            args = build_parser(_prog(), _named_command(argv)).parse_args(argv)
-            return int(command_module(args.command).main(args))
+            return command()
     except (SimError, ParameterError) as err:
         if debug:
             raise

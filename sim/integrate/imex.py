@@ -15,7 +15,7 @@ explicitly by Kennedy & Carpenter's ARK3(2)4L[2]SA (Appl. Numer. Math. 44 (2003)
 split changes nothing of the system, only which part the method treats implicitly; any
 M keeps the method's order. Why this kind of method: an explicit pair's steps would be
 bound by the stiff damping (stability, not accuracy), and one stacked implicit solve of
-the whole batch would give every trajectory one step size. `sim.bench.maps.bench_sweep`
+the whole batch would give every trajectory one step size. `benchmarks.maps.bench_sweep`
 measures it against the LSODA reference (rtol 1e-10): the outcomes it must match, and
 the cost per start.
 

@@ -395,13 +395,3 @@ def interpreted(
         "command_at": kernels.__getitem__,
     }
     return FunctionType(source.__code__, {**source.__globals__, **calls}, source.__name__)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def replay(addresses: np.ndarray, ctrl: Array, torques: Array) -> None:
-    """mj_step with the given torques (steps, n), open loop: the benchmark's compiled floor."""
-    m, d = addresses[0], addresses[1]
-    for k in range(torques.shape[0]):
-        for j in range(torques.shape[1]):
-            ctrl[j] = torques[k, j]
-        step(m, d)

@@ -15,10 +15,8 @@ from dataclasses import fields, replace
 
 import numpy as np
 
-from controller import AvoidanceTerm, LyapunovController
-from controller.avoidance import AffineAvoidance
-from sim.bench.batch_way import batch_way
-from sim.bench.results import (
+from benchmarks.batch_way import batch_way
+from benchmarks.results import (
     BatchedTolerances,
     BatchWay,
     Disagreement,
@@ -30,6 +28,8 @@ from sim.bench.results import (
     Tolerances,
     UsersFunctionsTiming,
 )
+from controller import AvoidanceTerm, LyapunovController
+from controller.avoidance import AffineAvoidance
 from sim.common import Array
 from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.integrate.kinematic import ATOL, RTOL
@@ -241,7 +241,7 @@ def bench_physics(
     """
     import distributed
 
-    from sim.bench.physics import bench_dynamic
+    from benchmarks.physics import bench_dynamic
     from sim.studies.parallel import FREE_PORTS
     from sim.studies.sweep.physics import physics_map
 

@@ -435,7 +435,7 @@ class PhysicsMapBench(BenchResult):
 
 @dataclass(frozen=True)
 class KernelsBench(BenchResult):
-    """Laws through the kernel door against the built-in law (`sim.bench.kernels`).
+    """Laws through the kernel door against the built-in law (`benchmarks.kernels`).
 
     Attributes:
         t_final: Simulated time per run [s].

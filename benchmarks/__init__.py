@@ -1,6 +1,9 @@
-"""The benchmarks, each a ratio measured side by side in one process, and their targets.
+"""The benchmarks, each a ratio measured side by side in one process, and their targets:
+outside the package they measure (as NumPy and SciPy keep theirs), so that none of their
+code or their solvers (DAQP, quadprog, proxsuite) installs with it.
 
-`python -m sim bench` (`sim.cli.bench`) and `make bench` run them; nothing else does.
+`python -m benchmarks` (`benchmarks.cli`, from the project's root) and `make bench` run
+them; nothing else does.
 Figures are ratios of runs made in the same process, interleaved, the fastest of a few
 counting, because the machines are shared and noisy; a target is met or missed by the
 ratio printed beside it, never by a test.
@@ -13,5 +16,5 @@ ratio printed beside it, never by a test.
   its floor, its scaling, Dask and `mujoco.batch.Batch` (`batch_way`);
 - `render`: the video pipeline against bare MuJoCo renders.
 
-May import everything but the command line.
+May import everything of `sim` and `controller`; neither imports anything of it.
 """

@@ -1,13 +1,16 @@
-"""`python -m sim bench`: the benchmarks (`sim.bench`), each a ratio measured side by
+"""`python -m benchmarks`: the benchmarks (`benchmarks`), each a ratio measured side by
 side, printed with their targets met or missed."""
 
 from __future__ import annotations
 
 import argparse
+import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from sim.bench.results import DynamicBench
+from benchmarks.results import DynamicBench
+from sim.cli import Parser, guarded
 from sim.cli.args import at_least, check_workers, positive_float
 from sim.errors import OptionError
 
@@ -15,11 +18,19 @@ from sim.errors import OptionError
 MAP_GRID, MAP_T_FINAL = 50, 10.0
 
 
-def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
-    """Add the `bench` sub-command."""
-    p = subparsers.add_parser(
-        "bench", help="the benchmarks: the physics loop, the laws, the maps, with targets"
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    return guarded(lambda: measure(parser().parse_args(argv)), debug="--debug" in argv)
+
+
+def parser() -> argparse.ArgumentParser:
+    """The flags of `python -m benchmarks`."""
+    p = Parser(
+        prog="python -m benchmarks",
+        description="the benchmarks: the physics loop, the laws, the maps, with targets",
     )
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
     p.add_argument("scenario", nargs="?", default="scenario2", help="default scenario2")
     p.add_argument("--json", type=Path, help="write the figures here too")
     what = p.add_mutually_exclusive_group()
@@ -84,13 +95,14 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         default=2,
         help="--physics-map, --laws, --sizing: the maps' processes (default 2)",
     )
+    return p
 
 
-def main(args: argparse.Namespace) -> int:
+def measure(args: argparse.Namespace) -> int:
     """Measure and print; 0 on success."""
-    from sim.bench.physics import bench_dynamic, bench_links, bench_parallel, bench_startup
-    from sim.bench.render import bench_render
-    from sim.bench.targets import TARGETS
+    from benchmarks.physics import bench_dynamic, bench_links, bench_parallel, bench_startup
+    from benchmarks.render import bench_render
+    from benchmarks.targets import TARGETS
     from sim.common import VARIANTS
     from sim.outputs.files import check_writable, write_json
     from sim.scenario import load_scenario
@@ -102,13 +114,6 @@ def main(args: argparse.Namespace) -> int:
         if not (args.map or args.physics_map or args.sizing):
             raise OptionError("--avoidance: for --map, --physics-map and --sizing only")
         scenario = scenario.with_variant(args.avoidance)
-    if (args.laws or args.physics_map) and scenario.geometry.joints != 2:
-        flag = "--laws" if args.laws else "--physics-map"
-        raise OptionError(
-            f"bench {flag} times a two-link arm (its QPs and its mujoco.batch way are "
-            f"written for two joints), {scenario.name} has {scenario.geometry.joints}; "
-            "allowed: a two-link scenario (the n-link loop: bench without a flag)"
-        )
     if args.kernels:
         return _kernels(args)
     if args.sizing:
@@ -175,13 +180,13 @@ def main(args: argparse.Namespace) -> int:
 
 def _kernels(args: argparse.Namespace) -> int:
     """Laws through the kernel door against the built-in law, printed (and written)."""
-    from sim.bench.kernels import bench_kernels
-    from sim.bench.targets import TARGETS
+    from benchmarks.kernels import bench_kernels
+    from benchmarks.targets import TARGETS
     from sim.outputs.files import write_json
 
     if args.scenario != "scenario2" or args.grid is not None or args.t_final is not None:
         raise OptionError(
-            "bench --kernels times its own scenes (Scenarios 1 and 2, clearance) and runs; "
+            "--kernels times its own scenes (Scenarios 1 and 2, clearance) and runs; "
             "allowed: no scenario, no --grid, no --t-final"
         )
     r = bench_kernels()
@@ -216,14 +221,14 @@ def _kernels(args: argparse.Namespace) -> int:
 
 def _laws(scenario: Any, args: argparse.Namespace) -> int:
     """The CBF law's cost per step and map against the paper's law, printed (and written)."""
-    from sim.bench.physics import bench_laws
-    from sim.bench.qp_solvers import missing_solvers
-    from sim.bench.targets import TARGETS
+    from benchmarks.physics import bench_laws
+    from benchmarks.qp_solvers import missing_solvers
+    from benchmarks.targets import TARGETS
     from sim.outputs.files import write_json
 
     if missing := missing_solvers():
         raise OptionError(
-            f"bench --laws compares QP solvers and needs {', '.join(missing)}; allowed: "
+            f"--laws compares QP solvers and needs {', '.join(missing)}; allowed: "
             "with the development dependencies installed (pip install -e '.[dev]')"
         )
     grid, t_final = _map_size(scenario, args, MAP_GRID, MAP_T_FINAL)
@@ -305,13 +310,13 @@ def _laws(scenario: Any, args: argparse.Namespace) -> int:
 
 def _map(scenario: Any, args: argparse.Namespace) -> int:
     """The batched kinematic map against per-start LSODA, printed (and written)."""
-    from sim.bench.maps import bench_sweep
-    from sim.bench.targets import TARGETS
+    from benchmarks.maps import bench_sweep
+    from benchmarks.targets import TARGETS
     from sim.outputs.files import write_json
 
     if not scenario.batched:
         raise OptionError(
-            f"bench --map times the paper's batched integrator; --law {scenario.law_label} "
+            f"--map times the paper's batched integrator; --law {scenario.law_label} "
             "integrates one start at a time"
         )
     r = bench_sweep(scenario, args.points, args.sample, args.seed)
@@ -351,8 +356,8 @@ def _map(scenario: Any, args: argparse.Namespace) -> int:
 
 def _physics_map(scenario: Any, args: argparse.Namespace) -> int:
     """A physics map against its floor, its scaling and the other ways, printed."""
-    from sim.bench.maps import bench_physics
-    from sim.bench.targets import TARGETS
+    from benchmarks.maps import bench_physics
+    from benchmarks.targets import TARGETS
     from sim.outputs.files import write_json
 
     grid, t_final = _map_size(scenario, args, MAP_GRID, MAP_T_FINAL)
@@ -381,7 +386,7 @@ def _physics_map(scenario: Any, args: argparse.Namespace) -> int:
 
 def _sizing(scenario: Any, args: argparse.Namespace) -> int:
     """The maps of the next scale sized from costs measured now, printed (and written)."""
-    from sim.bench.sizing import SIZING_SAMPLE_GRID, bench_sizing
+    from benchmarks.sizing import SIZING_SAMPLE_GRID, bench_sizing
     from sim.common import MAX_GRID
     from sim.outputs.files import write_json
 

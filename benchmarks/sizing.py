@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import distributed
 import numba
 
-from sim.bench.results import BenchResult, Machine
+from benchmarks.results import BenchResult, Machine
 from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.scenario import Scenario
 from sim.studies.parallel import FREE_PORTS

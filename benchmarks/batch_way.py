@@ -3,15 +3,15 @@ stepped at once by MuJoCo 4's `mujoco.batch.Batch` on a thread pool, the law eva
 on all of them in one call.
 
 `Batch` has no `mj_inverse`, so the torques are the rigid-body equation of the
-contact-free model, tau = M(q) u + b(q, w), from the bound `M` (MuJoCo's compressed
-lower triangle: M00, M10, M11 for this chain) and `qfrc_bias`, current after each
-`step(stage=mjSTAGE_VEL)` of a persistent batch. A run leaves the batch where the
-compiled loop stops it (some W_i <= 0, or a non-finite law), so where no start is in
-contact at t = 0 (the compiled runner does not step those) and MuJoCo does not warn,
-both ways take the same physics steps (checked on the benchmarked map). What this way
-leaves out, and the compiled loop does not: reading
-contacts, sampling the trajectory and the MuJoCo warning checks. Its time is therefore
-a lower bound of what a full implementation on `Batch` would cost.
+contact-free model, tau = M(q) u + b(q, w), from the bound `M` (MuJoCo's lower triangle
+in compressed rows: `M_rowadr`, `M_colind`; every pair of joints for a chain of n links)
+and `qfrc_bias`, current after each `step(stage=mjSTAGE_VEL)` of a persistent batch. A
+run leaves the batch where the compiled loop stops it (some W_i <= 0, or a non-finite
+law), so where no start is in contact at t = 0 (the compiled runner does not step those)
+and MuJoCo does not warn, both ways take the same physics steps (checked on the
+benchmarked map). What this way leaves out, and the compiled loop does not: reading
+contacts, sampling the trajectory and the MuJoCo warning checks. Its time is therefore a
+lower bound of what a full implementation on `Batch` would cost.
 """
 
 from __future__ import annotations
@@ -22,15 +22,15 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
+from benchmarks.results import BatchTiming
 from controller import forward_kinematics
-from sim.bench.results import BatchTiming
 from sim.common import Array
 from sim.physics.loop import DynamicOptions, prepare
 from sim.scenario import Scenario
 
 
 def batch_way(scenario: Scenario, q0: Array, t_final: float, threads: int) -> BatchTiming:
-    """Step every start (at rest at q0 (n, 2) [rad]) to t_final on one `Batch`.
+    """Step every start (at rest at q0 (starts, n) [rad]) to t_final on one `Batch`.
 
     Returns:
         The loop's wall time, the steps taken and the part spent in the law.
@@ -45,6 +45,9 @@ def batch_way(scenario: Scenario, q0: Array, t_final: float, threads: int) -> Ba
     batch.forward(stage=velocity)
     M, bias = batch.bind("M"), batch.bind("qfrc_bias")
     gear = model.actuator_gear[:, 0]
+    # Entry k of a compressed row is M[row, col] and, M being symmetric, M[col, row].
+    rows = np.repeat(np.arange(model.nv), model.M_rownnz)
+    cols = np.asarray(model.M_colind)
     active = np.arange(len(q0))
     steps, law = 0, 0.0
     start = time.perf_counter()
@@ -58,9 +61,10 @@ def batch_way(scenario: Scenario, q0: Array, t_final: float, threads: int) -> Ba
         active, u = active[going], u[going]
         if len(active) == 0:
             break
-        m, b = M[active], bias[active]
-        ctrl[active, 0] = (m[:, 0] * u[:, 0] + m[:, 1] * u[:, 1] + b[:, 0]) / gear[0]
-        ctrl[active, 1] = (m[:, 1] * u[:, 0] + m[:, 2] * u[:, 1] + b[:, 1]) / gear[1]
+        inertia = np.zeros((len(active), model.nv, model.nv))
+        inertia[:, rows, cols] = inertia[:, cols, rows] = M[active]
+        tau = np.einsum("sij,sj->si", inertia, u) + bias[active]
+        ctrl[active] = tau / gear
         batch.step(ids=active, stage=velocity)
         steps += len(active)
     return BatchTiming(time.perf_counter() - start, steps, law)

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import time
 
-from sim.bench.physics import bench_startup
-from sim.bench.results import KernelsBench
+from benchmarks.physics import bench_startup
+from benchmarks.results import KernelsBench
 from sim.common import MODELS_DIR
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.scenario import Scenario, load_scenario

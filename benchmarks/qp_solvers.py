@@ -1,6 +1,6 @@
-"""The CBF law's QP posed to its own compiled solver and to three libraries, DAQP (the
-law's solver before), quadprog and proxsuite's dense PROXQP, on the same problems, timed
-side by side, answers compared; and the law as it was, DAQP through Python, the
+"""The CBF law's QP posed to its own compiled solver and to three libraries, DAQP,
+quadprog and proxsuite's dense PROXQP, on the same problems, timed side by side, answers
+compared; and the law with its QP solved by DAQP through Python, the
 reference its compiled QP is checked against.
 
 The problems are the filter's own: at every sampled state of a MuJoCo run of the CBF law
@@ -17,9 +17,9 @@ tolerances, on the problem already in its own form (the clock times the call alo
 - quadprog: min 1/2 u'Hu - a'u,  C' u >= g            (a = 2 u_nom, C = G')
 - PROXQP:   min 1/2 u'Hu + f'u,  g <= G u <= inf      (dense backend)
 
-and DAQP as the law called it (`controller.laws.qp.solve_daqp`: the u_nom check, the arrays
-built from G and g, the multipliers), to show what that Python code added. quadprog and
-proxsuite are development dependencies, as DAQP could be: the law needs none of them.
+and DAQP through Python (`solve_daqp`: the u_nom check, the arrays built from G and g, the
+multipliers), to show what that Python code adds. DAQP, quadprog and proxsuite are
+development dependencies: the law needs none of them.
 """
 
 from __future__ import annotations
@@ -36,13 +36,51 @@ from controller.compiled import angles_one, ends_one
 from controller.laws.base import TorqueBounds
 from controller.laws.cbf import CbfFilter, QpSolution
 from controller.laws.cbf_compiled import CbfTable, cbf_one
-from controller.laws.qp import NO_BOUND, hessian, qp_one, solve_daqp
+from controller.laws.qp import QpError, qp_one
 from sim.common import Array
 from sim.errors import OptionError
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
+
+# DAQP's exit flags: 1 optimal, 2 soft optimal, -1 infeasible; any other is a failure of
+# the solver (cycling, iteration limit, ...), not a property of the QP.
+DAQP_SOLVED, DAQP_INFEASIBLE = (1, 2), -1
+NO_BOUND = 1e30  # DAQP's "no upper bound" on a row
+
+
+def hessian(n: int) -> Array:
+    """The Hessian 2 I (n, n) of |u - u_nom|^2 over n joint accelerations."""
+    return 2.0 * np.eye(n)
+
+
+def solve_daqp(u_nom: Array, G: Array, g: Array) -> tuple[Array, Array] | None:
+    """DAQP on the problem of `controller.laws.qp.solve_qp`, through Python: the
+    reference the benchmark and the tests compare the compiled solver with.
+
+    Raises:
+        QpError: DAQP failed for another reason than infeasibility (its exit flag says
+            which).
+
+    When u_nom satisfies every row it is the minimiser, returned as it is with no
+    multiplier (no solver call). Otherwise DAQP solves min 1/2 x'Hx + f'x s.t. bl <= A x
+    <= bu, here H = 2 I, f = -2 u_nom, bl = g, bu = inf.
+    """
+    import daqp  # a development dependency, as the other libraries compared
+
+    if (G @ u_nom >= g).all():
+        return u_nom.copy(), np.zeros(len(g))
+    A = np.ascontiguousarray(G, dtype=np.float64)
+    lower = np.ascontiguousarray(g, dtype=np.float64)
+    upper, sense = np.full(len(g), NO_BOUND), np.zeros(len(g), dtype=np.int32)
+    x, _, exitflag, info = daqp.solve(hessian(len(u_nom)), -2.0 * u_nom, A, upper, lower, sense)
+    if exitflag == DAQP_INFEASIBLE:
+        return None
+    if exitflag not in DAQP_SOLVED:
+        raise QpError(f"DAQP stopped with exit flag {exitflag} on a QP of {len(g)} rows")
+    # DAQP's lambda is signed by which bound is active: the lower bound gives lambda < 0.
+    return np.asarray(x, dtype=np.float64), np.maximum(-np.asarray(info["lam"]), 0.0)
 
 
 @dataclass(frozen=True)
@@ -62,7 +100,7 @@ class FilterQp:
 
 class DaqpFilter(CbfFilter):
     """The CBF law with its QP solved by a library: the same QP (`CbfFilter.qp_rows`)
-    solved by DAQP through Python (`controller.laws.qp.solve_daqp`), under the same rule for
+    solved by DAQP through Python (`solve_daqp`), under the same rule for
     an infeasible QP (`controller.laws.cbf`); the tests' reference for whole runs (its
     `compiled_table` is None, as a subclass's: it runs on the loop's Python path)."""
 
@@ -142,7 +180,7 @@ def _daqp_form(qp: FilterQp) -> tuple[Any, ...]:
 
 
 def _daqp_call(*form: Any) -> Array:
-    import daqp
+    import daqp  # a development dependency, as the other libraries compared
 
     return np.asarray(daqp.solve(*form)[0])
 
@@ -211,7 +249,7 @@ SOLVERS: dict[str, Solver] = {
 def missing_solvers() -> list[str]:
     """The comparison's libraries that are not installed (`pip install -e '.[dev]'`)."""
     missing = []
-    for module in ("quadprog", "proxsuite"):
+    for module in ("daqp", "quadprog", "proxsuite"):
         try:
             __import__(module)
         except ImportError:

@@ -18,13 +18,8 @@ import mujoco
 import numba
 import numpy as np
 
-from controller import forward_kinematics
-from controller.compiled import angles_one, avoidance_one, ends_one
-from controller.laws.base import ControlLaw, LawTable
-from controller.laws.cbf import CbfFilter
-from controller.laws.lyapunov_compiled import law
-from sim.bench import qp_solvers
-from sim.bench.results import (
+from benchmarks import qp_solvers
+from benchmarks.results import (
     DynamicBench,
     LawLoopsBench,
     LawMapsBench,
@@ -34,10 +29,16 @@ from sim.bench.results import (
     SolversBench,
     StartupBench,
 )
+from controller import forward_kinematics
+from controller.compiled import angles_one, avoidance_one, ends_one
+from controller.laws.base import ControlLaw, LawTable
+from controller.laws.cbf import CbfFilter
+from controller.laws.lyapunov_compiled import law
 from sim.common import MODELS_DIR, Array
 from sim.errors import OptionError
 from sim.outcome import REACH_TOLERANCE
-from sim.physics import compiled, loop
+from sim.physics import loop
+from sim.physics.capi import step
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 from sim.physics.scene import KEYFRAME
@@ -54,6 +55,16 @@ def _fastest(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, flo
             fn()
             best[name] = min(best[name], time.perf_counter() - start)
     return best
+
+
+@numba.njit(cache=True, error_model="numpy")
+def replay(addresses: np.ndarray, ctrl: Array, torques: Array) -> None:
+    """mj_step with the given torques (steps, n), open loop: the benchmark's compiled floor."""
+    m, d = addresses[0], addresses[1]
+    for k in range(torques.shape[0]):
+        for j in range(torques.shape[1]):
+            ctrl[j] = torques[k, j]
+        step(m, d)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -118,7 +129,7 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
 
     def bare_compiled() -> None:
         mujoco.mj_resetDataKeyframe(model, data, start)
-        compiled.replay(addresses, data.ctrl, torques)
+        replay(addresses, data.ctrl, torques)
 
     def closed_loop() -> None:
         simulate_dynamic(scenario, controller, t_final, options)
@@ -230,7 +241,7 @@ def bench_laws(
     cbf = cbf_scenario.control_law()
     table = paper.compiled_table()
     if not isinstance(cbf, CbfFilter) or not isinstance(table, LawTable):
-        raise OptionError("bench --laws needs the paper's law compiled and the CBF law")
+        raise OptionError("--laws needs the paper's law compiled and the CBF law")
     joints = cbf.geometry.joints
     limit = np.full(joints, 500.0)
     limited = DynamicOptions(dt=scenario.dt, stress=Stress(torque_limit=tuple(limit)))
@@ -240,7 +251,7 @@ def bench_laws(
     held = simulate_dynamic(cbf_scenario, cbf, t_final, replace(limited, output_step=options.dt))
     if ideal.stop is not None or held.stop is not None:  # every figure is per step of n
         raise OptionError(
-            f"bench --laws times runs that go to t = {t_final:g} s; the CBF law's run of "
+            f"--laws times runs that go to t = {t_final:g} s; the CBF law's run of "
             f"{scenario.name} stops before"
         )
     ideal_x, held_x = (
@@ -335,7 +346,7 @@ def bench_law_loops(scenario: Scenario, t_final: float, repeats: int) -> LawLoop
         ran = simulate_dynamic(laws[name], laws[name].control_law(), t_final, o)
         if ran.stop is not None:  # every figure is per step of n
             raise OptionError(
-                f"bench --laws times runs that go to t = {t_final:g} s; the {name} law's "
+                f"--laws times runs that go to t = {t_final:g} s; the {name} law's "
                 f"run of {s.name} stops before: {ran.stop}"
             )
     runs = {

@@ -10,7 +10,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from sim.bench.results import RenderBench
+from benchmarks.results import RenderBench
 from sim.outputs.video.options import RenderOptions
 from sim.outputs.video.render import render_run
 from sim.outputs.video.scene import fixed_camera, open_renderer, render_model
