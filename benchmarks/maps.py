@@ -35,6 +35,7 @@ from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.integrate.kinematic import ATOL, RTOL
 from sim.integrate.options import BatchOptions
 from sim.integrate.per_start import integrate_each
+from sim.integrate.tableau import ARK324_NAME
 from sim.outcome import OUTCOMES
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain
@@ -126,7 +127,7 @@ def bench_sweep(
         scenario=scenario.name,
         avoidance=scenario.variant,
         t_final=batch.t_final,
-        batched=BatchedTolerances(batch.method, batch.rtol, batch.atol, batch.settle),
+        batched=BatchedTolerances(ARK324_NAME, batch.rtol, batch.atol, batch.settle),
         reference=Tolerances("LSODA", RTOL, ATOL),
         matched_reference=Tolerances("LSODA", batch.rtol, batch.atol),
         map=MapTiming(

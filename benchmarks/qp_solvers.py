@@ -35,7 +35,8 @@ from controller import forward_kinematics
 from controller.compiled import angles_one, ends_one
 from controller.laws.base import TorqueBounds
 from controller.laws.cbf import CbfFilter, QpSolution
-from controller.laws.cbf_compiled import CbfTable, cbf_one
+from controller.laws.cbf_compiled import cbf_one
+from controller.laws.cbf_table import CbfTable
 from controller.laws.qp import QpError, qp_one
 from sim.common import Array
 from sim.errors import OptionError

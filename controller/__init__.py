@@ -10,18 +10,7 @@ so that dV/dt = -sum_k alpha_k w_k^2 along the kinematic system (4) for any
 set of avoidance functions W_i. It knows nothing of MuJoCo: `sim` owns the physics.
 """
 
-from controller.avoidance import (
-    AffineAvoidance,
-    AvoidanceFunction,
-    AvoidanceValue,
-    Margins,
-    abs_joint_bound,
-    end_effector_half_plane,
-    feature_names,
-    joint_bound,
-    link_end_half_plane,
-    paper_avoidance_functions,
-)
+from controller.avoidance import AffineAvoidance, AvoidanceFunction, AvoidanceValue, feature_names
 from controller.kinematics import (
     end_effector_jacobian,
     forward_kinematics,
@@ -30,6 +19,14 @@ from controller.kinematics import (
 )
 from controller.laws.base import ControlLaw, ControlOutput
 from controller.laws.lyapunov import AvoidanceTerm, LyapunovController
+from controller.paper_avoidance import (
+    Margins,
+    abs_joint_bound,
+    end_effector_half_plane,
+    joint_bound,
+    link_end_half_plane,
+    paper_avoidance_functions,
+)
 from controller.params import ArmGeometry, Gains, ParameterError, Rectangle, Target
 
 __all__ = [

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import sim.physics.loop as loop
+import sim.physics.loop_arguments as loop_arguments
 from controller import AvoidanceTerm, LyapunovController, forward_kinematics
 from helpers import BlindRoof
 from sim import Scenario
@@ -143,7 +144,7 @@ def test_contact_records_that_fill_up_are_made_room_for_and_none_is_lost(
     hand-backs to do it (1 to 2, 4, ..., 512)."""
     s = scenario2.with_variant("paper")
     fast = simulate_dynamic(s, s.controller(), 2.0, DynamicOptions())
-    monkeypatch.setattr(loop, "CONTACT_RECORDS", 1)
+    monkeypatch.setattr(loop_arguments, "CONTACT_RECORDS", 1)
     codes = count_calls(monkeypatch)
     slow = simulate_dynamic(s, s.controller(), 2.0, DynamicOptions())
     assert codes == {compiled.PAUSE: 9, compiled.DONE: 1}

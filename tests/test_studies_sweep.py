@@ -19,7 +19,7 @@ from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.integrate.kinematic import ATOL, RTOL, closed_loop_rhs, simulate_kinematic
 from sim.integrate.options import BatchOptions
 from sim.integrate.per_start import integrate_each
-from sim.integrate.tableau import METHODS
+from sim.integrate.tableau import ARK324
 from sim.outcome import CROSSED, FAILED, KINEMATIC_OUTCOMES, MOVING, REACHED, TRAPPED
 from sim.studies.sweep.claims import trend
 from sim.studies.sweep.domain import (
@@ -51,7 +51,7 @@ def _starts(scenario: Scenario) -> np.ndarray:
 
 def test_the_additive_pair_satisfies_its_third_order_conditions() -> None:
     """ARK3(2)4L[2]SA: both parts, and their coupling, of order 3; the embedding of order 2."""
-    t = METHODS["ark324"]
+    t = ARK324
     c = t.AE.sum(axis=1)
     np.testing.assert_allclose(t.AI.sum(axis=1), c, atol=1e-15)
     for A in (t.AE, t.AI):

@@ -16,7 +16,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 from controller.kernel import Kernel
-from controller.laws.cbf_compiled import CbfTable
+from controller.laws.cbf_table import CbfTable
 from controller.params import ArmGeometry, Target
 from controller.types import Array
 

@@ -63,15 +63,13 @@ from controller.laws.cbf_compiled import (
     FALLBACK,
     RELAXED,
     SOLVED,
-    CbfGains,
-    CbfTable,
     barrier_terms_one,
     cbf_one,
     cbf_rows_one,
-    cbf_table,
     cbf_watch_one,
 )
 from controller.laws.cbf_kernel import kernel as cbf_kernel
+from controller.laws.cbf_table import CbfGains, CbfTable, cbf_table
 from controller.laws.qp import QpError, contradicting_rows
 from controller.obstacles import disc_values
 from controller.params import (

@@ -14,9 +14,9 @@ them (RELAXED: the motors clip what they cannot give); infeasible without them, 
 (`controller.laws.qp.contradicting_rows`): it runs only at such a step.
 
 The affine barriers' terms are here (`affine_barriers_one`), the discs' in
-`controller.laws.cbf_discs`; `barrier_terms_one` puts both in the law's order, as `cbf_table`
-made it. For an affine W_i = A_i . phi(p, q) + c, with phi_j = q_1 + ... + q_j and its
-rate s_j = w_1 + ... + w_j,
+`controller.laws.cbf_discs`; `barrier_terms_one` puts both in the law's order, as
+`controller.laws.cbf_table.cbf_table` made it. For an affine W_i = A_i . phi(p, q) + c,
+with phi_j = q_1 + ... + q_j and its rate s_j = w_1 + ... + w_j,
 
     d^2 p[w, w]           = -sum_j l_j (cos phi_j, sin phi_j) s_j^2
     d^2 (cos phi_j)[w, w] = -cos phi_j s_j^2,   d^2 (sin phi_j)[w, w] = -sin phi_j s_j^2,
@@ -28,142 +28,26 @@ the arm's n joints from q (n,).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import NamedTuple
-
 import numba
 import numpy as np
-from numpy.typing import NDArray
 
-from controller.avoidance import AvoidanceFunction, affine_arrays
-from controller.compiled import affine_one, angles_one, feature_count, jacobian_one
+from controller.compiled import affine_one, angles_one, jacobian_one
 from controller.laws.cbf_discs import disc_barriers_one
+from controller.laws.cbf_table import CbfTable
 from controller.laws.qp import INFEASIBLE, OPTIMAL, qp_one
-from controller.obstacles import CompiledFamilies, disc_table
-from controller.params import (
-    ArmGeometry,
-    ParameterError,
-    Target,
-    require_per_joint,
-    require_positive,
-)
 from controller.types import Array
 
 # The rows keep h_i >= H_FLOOR rather than >= 0: the filter rides a barrier it may reach,
 # and at h = 0 the solver's and the integrator's tolerances would put it a hair below,
-# which the loops stop as a crossing (10 starts of Scenario 2's map did, before).
+# which the loops stop as a crossing.
 H_FLOOR = 1e-6  # [m, rad or m^2: h's unit]
 # The torque rows aim this far within the limit, so that the solver's tolerance never
 # makes the motors clip its answer: far above `controller.laws.qp.PRIMAL_TOL` (1e-10, of the
-# normalised slack), a hundred times the 1e-6 of DAQP, the law's solver before.
+# normalised slack) and a hundred times DAQP's 1e-6.
 TORQUE_INSIDE = 1e-4  # [N m]
 # `cbf_one`'s answers: solved with every row; solved without the torque rows; no u meets
 # the barrier rows (u = u_nom); the solver stalled (no answer: the caller raises).
 SOLVED, RELAXED, FALLBACK, FAILED = 0, 1, 2, 3
-
-
-@dataclass(frozen=True)
-class CbfGains:
-    """Gains of the CBF law.
-
-    Attributes:
-        kp: Stiffness of the nominal attractor, one per joint [1/s^2 per m of task error].
-        kd: Damping of the nominal attractor, one per joint [1/s].
-        k0: Barrier gain on h [1/s^2].
-        k1: Barrier gain on h' [1/s]; k1^2 >= 4 k0 (real, negative roots).
-    """
-
-    kp: tuple[float, ...]
-    kd: tuple[float, ...]
-    k0: float
-    k1: float
-
-    def __post_init__(self) -> None:
-        require_per_joint("CBF gain kp", self.kp)
-        require_per_joint("CBF gain kd", self.kd)
-        if len(self.kp) != len(self.kd):
-            raise ParameterError(
-                f"CBF gains kp and kd need one value per joint each, got {len(self.kp)} "
-                f"and {len(self.kd)}"
-            )
-        for name, value in (("k0", self.k0), ("k1", self.k1)):
-            require_positive(f"CBF gain {name}", value)
-        if self.k1**2 < 4 * self.k0:
-            raise ParameterError(
-                f"CBF gains need k1^2 >= 4 k0 (real roots), got k0 = {self.k0}, k1 = {self.k1}"
-            )
-
-
-class CbfTable(NamedTuple):
-    """A CBF law as arrays for compiled code (`cbf_one`'s first argument, a named tuple
-    in numba too).
-
-    Attributes:
-        A: Coefficients of the affine barriers (ka, 4n) (`controller.compiled.affine_one`).
-        offset: Their offsets (ka,).
-        D: Rows of the disc barriers (kd, 9) (`controller.compiled.disc_one`).
-        order: Where each barrier's terms are among the affine ones then the discs (k,),
-            k = ka + kd, int64 (in the law's kernel, float64 views of its data):
-            barrier i is row order[i].
-        gains: (x*, y* [m], K_p (n) [1/s^2], K_d (n) [1/s], l_1..l_n [m], k0 [1/s^2],
-            k1 [1/s]) (3n + 4,).
-    """
-
-    A: Array
-    offset: Array
-    D: Array
-    order: NDArray[np.int64]
-    gains: Array
-
-
-def cbf_table(
-    geometry: ArmGeometry,
-    target: Target,
-    gains: CbfGains,
-    barriers: Sequence[AvoidanceFunction],
-) -> CbfTable:
-    """A CBF law's arrays, for the two families whose rows are compiled here.
-
-    Raises:
-        ParameterError: A barrier is neither an `AffineAvoidance` nor a `DiscAvoidance`
-            (a subclass neither: it may change `evaluate`, and c_i with it), or is of
-            another arm; the gains are not one per joint.
-    """
-    n = geometry.joints
-    families = CompiledFamilies.of(barriers)
-    if families.others:
-        f = families.others[0]
-        raise ParameterError(
-            f"the CBF law needs affine or disc avoidance functions (AffineAvoidance, "
-            f"DiscAvoidance); '{f.name}' is a {type(f).__name__}"
-        )
-    for f in families.affine:
-        if f.joints != n:
-            raise ParameterError(
-                f"barrier {f.name} is of an arm of {f.joints} joints, the arm has {n}"
-            )
-    for d in families.discs:
-        if d.lengths != geometry.lengths:  # its rows use the filter's lengths
-            raise ParameterError(
-                f"barrier {d.name} is of an arm of links {d.lengths} m, the arm's "
-                f"are {geometry.lengths} m"
-            )
-    if len(gains.kp) != n:
-        raise ParameterError(
-            f"CBF gains kp, kd need one value per joint ({n}), got {len(gains.kp)}"
-        )
-    A, offset = affine_arrays(list(families.affine))
-    return CbfTable(
-        A.reshape(-1, feature_count(n)),
-        offset,
-        disc_table(families.discs),
-        families.order,
-        np.array(
-            (target.x, target.y, *gains.kp, *gains.kd, *geometry.lengths, gains.k0, gains.k1),
-            np.float64,
-        ),
-    )
 
 
 @numba.njit(cache=True, error_model="numpy")

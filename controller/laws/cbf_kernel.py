@@ -25,12 +25,12 @@ from controller.compiled import DISC_COLUMNS
 from controller.kernel import ANSWERED, HAND_BACK, Kernel, matrix
 from controller.laws.cbf_compiled import (
     SOLVED,
-    CbfTable,
     cbf_rows_one,
     cbf_watch_one,
     rows_from_terms_one,
     solve_rows_one,
 )
+from controller.laws.cbf_table import CbfTable
 from controller.types import Array
 
 

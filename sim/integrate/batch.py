@@ -41,7 +41,7 @@ from sim.integrate.closed_loop import Law, law_of
 from sim.integrate.kinematic import DOMAIN_EDGE, split_state, state_width
 from sim.integrate.options import BatchOptions, Settings
 from sim.integrate.per_start import integrate_each
-from sim.integrate.tableau import METHODS, Tableau
+from sim.integrate.tableau import ARK324, Tableau
 
 
 def integrate_or_error(
@@ -109,7 +109,7 @@ def integrate_batch(
         if outside.any():
             bad = int(np.flatnonzero(outside)[0])
             raise SimError(f"initial state {bad} lies outside D(V): some W_i <= {DOMAIN_EDGE}")
-    pair = METHODS[opts.method]
+    pair = ARK324
     grid = opts.grid()
     st = BatchState.start(x0, k, n, grid, opts.keep_trajectories)
     law, settings = law_of(controller), opts.settings()

@@ -14,7 +14,6 @@ import numpy as np
 
 from sim.common import Array, require_positive, require_whole
 from sim.errors import OptionError
-from sim.integrate.tableau import METHODS
 from sim.outcome import REACH_TOLERANCE, REST_ANGLE, REST_SPEED
 
 # Steps one trajectory may take before it counts as failed, accepted and rejected (the
@@ -32,7 +31,6 @@ class BatchOptions:
         t_final: End time [s].
         rtol: Relative tolerance of the per-trajectory error control.
         atol: Absolute tolerance [units of each state].
-        method: Key of `METHODS`: "ark324" (stiff part implicit), the one there is.
         output_step: Step of the output grid on which the distance is sampled [s].
         reach_tolerance: Distance to the target that counts as reached [m].
         rest_speed: Joint rates below which a state can be at rest [rad/s].
@@ -55,7 +53,6 @@ class BatchOptions:
     t_final: float = 40.0
     rtol: float = 1e-5
     atol: float = 1e-7
-    method: str = "ark324"
     output_step: float = 0.05
     reach_tolerance: float = REACH_TOLERANCE
     rest_speed: float = REST_SPEED
@@ -71,8 +68,6 @@ class BatchOptions:
         positive = ("t_final", "rtol", "atol", "output_step", "reach_tolerance")
         for name in (*positive, "rest_speed", "rest_angle", "h_max", "h_min"):
             require_positive(name, getattr(self, name), OptionError)
-        if self.method not in METHODS:
-            raise OptionError(f"method '{self.method}' unknown; allowed: {', '.join(METHODS)}")
         if self.output_step > self.t_final:
             raise OptionError(f"output_step {self.output_step} exceeds t_final {self.t_final}")
         for name in ("batch_size", "max_steps"):

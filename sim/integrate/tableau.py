@@ -77,4 +77,6 @@ def _ark324() -> Tableau:
     return Tableau(AE, AI, b, b_hat, AE.sum(axis=1), embedded_order=2)
 
 
-METHODS: dict[str, Tableau] = {"ark324": _ark324()}
+# The batch's pair, by the name the maps' headers record it under.
+ARK324_NAME = "ark324"
+ARK324 = _ark324()

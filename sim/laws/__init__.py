@@ -6,8 +6,8 @@ modules only: the scenario builds its law here, and nothing here knows a scenari
 """
 
 from sim.laws import builtin as _builtin  # noqa: F401  (registers the built-ins)
-from sim.laws.from_file import agreeing, resolve_law, switch_law
 from sim.laws.registry import LawEntry, LawSetup, is_law_name, law_entry, law_names, register
+from sim.laws.resolve import agreeing, resolve_law, switch_law
 
 __all__ = [
     "LawEntry",

@@ -7,6 +7,7 @@ from typing import Any
 
 from sim.integrate.options import BatchOptions
 from sim.integrate.per_start import JUDGED as EACH_JUDGED
+from sim.integrate.tableau import ARK324_NAME
 from sim.outcome import FLAT
 from sim.outputs.report import project_path, versions
 from sim.scenario import Scenario
@@ -27,7 +28,7 @@ REDUNDANT_JUDGED = (
 
 def summary_header(scenario: Scenario, kind: str, batch: BatchOptions) -> dict[str, Any]:
     """The summary's kind, the scenario and its parameters, solver, criteria and versions."""
-    method = batch.method
+    method = ARK324_NAME
     judged = BATCH_JUDGED if scenario.geometry.joints == 2 else REDUNDANT_JUDGED
     if not scenario.batched:  # integrated one start at a time (`sim.integrate.per_start`)
         method, judged = "LSODA", EACH_JUDGED
