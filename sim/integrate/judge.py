@@ -5,7 +5,7 @@ The outcomes are the project's one vocabulary (`sim.outcome`), as indices into
 `sim.outcome.OUTCOMES` so that a batch keeps them in an int8 array. A kinematic run has
 these, from its state at t_final:
 
-- reached: within `reach_tolerance` of the target and at rest;
+- reached: within `reach_tolerance` of the target, slow, and settling there;
 - trapped: at rest elsewhere: by a local minimum of the potential that is not the target;
 - moving: neither;
 - crossed: some W_i fell below `sim.integrate.kinematic.DOMAIN_EDGE` (the run stops there);
@@ -96,7 +96,7 @@ def judge_one(
         wk.b[:] = G
         solve(wk.H, wk.b, dq)  # Cramer's rule: H stays
         at_minimum = minimum
-    else:  # semi-definite along the self-motions (`sim.integrate.batch_result`)
+    else:  # semi-definite along the self-motions (the module docstring)
         minimum = wk.lam[n - 1] > -FLAT * abs(wk.lam[0])
         pseudo_inverse_step(wk.lam, wk.vectors, G, FLAT, dq)
         at_minimum = True

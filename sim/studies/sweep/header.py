@@ -17,7 +17,7 @@ BATCH_JUDGED = (
     "definite and p - J H^-1 G within reach_tolerance; trapped: outside, slow, H positive "
     "definite, |H^-1 G| < rest_angle; else moving"
 )
-# A redundant arm's H is semi-definite along its self-motions (`sim.integrate.batch_result`).
+# A redundant arm's H is semi-definite along its self-motions (`sim.integrate.judge`).
 REDUNDANT_JUDGED = (
     "slow: |w_j| < rest_speed; reached: within reach_tolerance, slow and p - J H^+ G "
     "within reach_tolerance (H^+ the pseudo-inverse; no curvature asked: V = 0 along the "
