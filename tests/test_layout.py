@@ -15,7 +15,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("controller", "sim", "benchmarks")
-MAX_LINES = 500
+# Lines of a module of the package (controller/, sim/), and of a benchmark's.
+MAX_LINES = {"controller": 400, "sim": 400, "benchmarks": 500}
 
 # Folder -> project modules (prefixes) and outside packages it must not import.
 FORBIDDEN = {
@@ -193,9 +194,10 @@ def test_only_the_command_lines_know_argparse() -> None:
 
 
 def test_every_module_is_small_and_says_what_it_holds() -> None:
-    """No module over 500 lines; each has a docstring naming its concept."""
+    """No module of controller/ or sim/ over 400 lines, none of benchmarks/ over 500;
+    each has a docstring naming its concept."""
     long = {n: len(p.read_text().splitlines()) for n, p in MODULES.items()}
-    assert {n: k for n, k in long.items() if k > MAX_LINES} == {}
+    assert {n: k for n, k in long.items() if k > MAX_LINES[n.split(".")[0]]} == {}
     undocumented = {
         n for n, p in MODULES.items() if ast.get_docstring(ast.parse(p.read_text())) is None
     }
@@ -247,18 +249,21 @@ def test_a_law_kind_in_the_physics_loop_would_be_found(tmp_path: Path) -> None:
     assert _names_in(path) & LAW_KINDS == {"LawTable", "CBF"}
 
 
-MAX_PHYSICS_FUNCTION = 120
+MAX_FUNCTION = 120
 
 
-def test_no_function_of_the_physics_loop_is_over_120_lines() -> None:
-    """sim/physics/ reads as stages: each function, docstring included, fits a screen or two."""
+def test_no_function_of_the_package_is_over_120_lines() -> None:
+    """controller/ and sim/ read as stages: each function, docstring included, fits a
+    screen or two."""
     long = {}
-    for path in sorted((ROOT / "sim" / "physics").glob("*.py")):
+    for name, path in MODULES.items():
+        if name.startswith("benchmarks"):
+            continue
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 lines = (node.end_lineno or node.lineno) - node.lineno + 1
-                if lines > MAX_PHYSICS_FUNCTION:
-                    long[f"{path.name}:{node.name}"] = lines
+                if lines > MAX_FUNCTION:
+                    long[f"{name}:{node.name}"] = lines
     assert long == {}
 
 

@@ -31,7 +31,7 @@ from sim.common import (
     read_text,
 )
 from sim.errors import ScenarioError
-from sim.laws import law_entry, law_names, resolve_law
+from sim.laws import LawEntry, law_entry, law_names, resolve_law
 from sim.scenario.fields import number, numbers, require
 from sim.scenario.model import Scenario
 from sim.scenario.obstacles import read_obstacles
@@ -170,46 +170,9 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         raise ScenarioError(f"{src}: physics.gravity must be true or false, got {gravity!r}")
 
     t_final = number(data.get("t_final", 40.0), "t_final", src, positive=True)
-    law_t = _table(data, "law", src)
-    law = law_t.get("name", "lyapunov")
-    if not isinstance(law, str):
-        raise ScenarioError(f"{src}: law.name must be a string, got {law!r}")
-    law_params = tuple(
-        (name, law_entry(name).parse(law_t.get(name), src, n)) for name in law_tables()
-    )
-    sha256 = law_t.get("sha256")
-    if sha256 is not None and not (isinstance(sha256, str) and _SHA256.fullmatch(sha256)):
-        raise ScenarioError(
-            f"{src}: law.sha256: got {sha256!r}; allowed: the law file's SHA-256, "
-            "64 lowercase hexadecimal digits"
-        )
-    table_params = law_t.get("params", {})
-    if not isinstance(table_params, dict):
-        raise ScenarioError(f"{src}: law.params must be a table ([law.params])")
-    entry = resolve_law(law, path.parent, src, sha256, table_params)
-    try:  # reports write it: numbers, strings, booleans, lists and tables only
-        json.dumps(table_params, allow_nan=False)
-    except (TypeError, ValueError) as err:
-        raise ScenarioError(f"{src}: law.params must hold plain values ({err})") from None
+    law, law_params, entry = _law(_table(data, "law", src), path, n, src)
 
-    beta_t = data.get("beta", {})
-    if not isinstance(beta_t, dict):
-        raise ScenarioError(f"{src}: [beta] must be a table of betas by avoidance function")
-    beta = _betas(beta_t, "beta", src)
-    # An obstacle's `beta` is its functions' default: one [beta] names is [beta]'s.
-    named = dict(beta)
-    beta += tuple((name, b) for name, b in obstacle_betas if name not in named)
-    clearance_t = avoid_t.get("clearance_beta", {})
-    if not isinstance(clearance_t, dict):
-        raise ScenarioError(
-            f"{src}: avoidance.clearance_beta must be a table, got {clearance_t!r}"
-        )
-    clearance_beta = _betas(clearance_t, "avoidance.clearance_beta", src)
-    without = avoid_t.get("without", [])
-    if not isinstance(without, list) or not all(isinstance(n, str) for n in without):
-        raise ScenarioError(
-            f"{src}: avoidance.without must be a list of avoidance function names, got {without!r}"
-        )
+    beta, clearance_beta, without = _betas_and_without(data, avoid_t, obstacle_betas, src)
 
     return Scenario(
         name=str(data.get("name", path.stem)),
@@ -236,9 +199,66 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
         law=law,
         law_params=law_params,
         entry=entry,
-        without=tuple(without),
+        without=without,
         obstacles=obstacles,
     )
+
+
+def _law(
+    law_t: dict[str, Any], path: Path, n: int, src: str
+) -> tuple[str, tuple[tuple[str, Any], ...], LawEntry]:
+    """`[law]`: the law's name, every registered law's table, and the law's entry (a
+    file law's read and checked against its `sha256`)."""
+    law = law_t.get("name", "lyapunov")
+    if not isinstance(law, str):
+        raise ScenarioError(f"{src}: law.name must be a string, got {law!r}")
+    law_params = tuple(
+        (name, law_entry(name).parse(law_t.get(name), src, n)) for name in law_tables()
+    )
+    sha256 = law_t.get("sha256")
+    if sha256 is not None and not (isinstance(sha256, str) and _SHA256.fullmatch(sha256)):
+        raise ScenarioError(
+            f"{src}: law.sha256: got {sha256!r}; allowed: the law file's SHA-256, "
+            "64 lowercase hexadecimal digits"
+        )
+    table_params = law_t.get("params", {})
+    if not isinstance(table_params, dict):
+        raise ScenarioError(f"{src}: law.params must be a table ([law.params])")
+    entry = resolve_law(law, path.parent, src, sha256, table_params)
+    try:  # reports write it: numbers, strings, booleans, lists and tables only
+        json.dumps(table_params, allow_nan=False)
+    except (TypeError, ValueError) as err:
+        raise ScenarioError(f"{src}: law.params must hold plain values ({err})") from None
+    return law, law_params, entry
+
+
+def _betas_and_without(
+    data: dict[str, Any],
+    avoid_t: dict[str, Any],
+    obstacle_betas: tuple[tuple[str, float], ...],
+    src: str,
+) -> tuple[tuple[tuple[str, float], ...], tuple[tuple[str, float], ...], tuple[str, ...]]:
+    """`[beta]` (an obstacle's `beta` the default of its functions), the clearance
+    variant's betas and the functions left out (`avoidance.without`)."""
+    beta_t = data.get("beta", {})
+    if not isinstance(beta_t, dict):
+        raise ScenarioError(f"{src}: [beta] must be a table of betas by avoidance function")
+    beta = _betas(beta_t, "beta", src)
+    # An obstacle's `beta` is its functions' default: one [beta] names is [beta]'s.
+    named = dict(beta)
+    beta += tuple((name, b) for name, b in obstacle_betas if name not in named)
+    clearance_t = avoid_t.get("clearance_beta", {})
+    if not isinstance(clearance_t, dict):
+        raise ScenarioError(
+            f"{src}: avoidance.clearance_beta must be a table, got {clearance_t!r}"
+        )
+    clearance_beta = _betas(clearance_t, "avoidance.clearance_beta", src)
+    without = avoid_t.get("without", [])
+    if not isinstance(without, list) or not all(isinstance(n, str) for n in without):
+        raise ScenarioError(
+            f"{src}: avoidance.without must be a list of avoidance function names, got {without!r}"
+        )
+    return beta, clearance_beta, tuple(without)
 
 
 def _betas(table: dict[str, Any], where: str, src: str) -> tuple[tuple[str, float], ...]:

@@ -8,16 +8,13 @@ a trajectory. With `scheduler` set, the same items go to `dask.distributed` inst
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import multiprocessing
 import multiprocessing.context
 import multiprocessing.process
 import os
 import pickle
 import signal
-import sys
 import tempfile
-import threading
 import warnings
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -29,6 +26,13 @@ import numba
 
 from sim.errors import BackendError, RunFailed, SimError
 from sim.signals import Interrupted, end_on_signals
+from sim.studies.worker_signals import (
+    SIGNALS,
+    die_with,
+    leave_signals_to_the_parent,
+    signals_blocked,
+    signals_held,
+)
 
 LOCAL = "local"  # --scheduler local: a Dask LocalCluster started for the one command
 # [s] to reach a scheduler and hear it answer as one, all of it: connecting, Dask's
@@ -88,14 +92,14 @@ def map_ordered(
     pool = ProcessPoolExecutor(
         max_workers=workers,
         mp_context=context,
-        initializer=_leave_signals_to_the_parent,
+        initializer=leave_signals_to_the_parent,
         initargs=(parent,),
     )
     started: list[multiprocessing.process.BaseProcess] = []
     try:
         # Every worker starts in `map`; blocked across the forks, a signal to the
         # process group cannot reach a worker before it has set its handlers.
-        with _signals_blocked():
+        with signals_blocked():
             answers = pool.map(function, items)
             started = list((getattr(pool, "_processes", None) or {}).values())
         for item, result in zip(items, answers, strict=True):
@@ -144,7 +148,7 @@ def map_cleaning_up(
                     target=_clean_up_after_itself, args=(function, items[i], writer, parent)
                 )
                 # Blocked until it has set its own handlers, and until it is counted here.
-                with _signals_blocked():
+                with signals_blocked():
                     process.start()
                     running[i] = (process, reader)
                 writer.close()
@@ -175,17 +179,17 @@ def _clean_up_after_itself(
     a signal while it works, it unwinds (its clean-up runs) and exits with 128 + the
     signal, silent: the parent took the signal too, or sent it. Once the work is done
     the signals wait, unhandled, for the process's end: nothing is left to unwind."""
-    _die_with(parent)
+    die_with(parent)
     end_on_signals(exits_by_os_exit=True)  # multiprocessing ends it by os._exit, as below
     try:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)  # one held since the fork
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, SIGNALS)  # one held since the fork
         result = function(item)
-        signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+        signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
         answer: tuple[bool, object] = (True, result)
     except Interrupted as err:
         os._exit(128 + err.signum)
     except Exception as err:  # the parent raises it, and says it in one line as here
-        signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+        signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
         answer = (False, _portable(err))
     try:
         writer.send(answer)
@@ -221,71 +225,6 @@ def _end_and_wait(processes: list[multiprocessing.process.BaseProcess]) -> None:
 def _died(done: int, total: int, reason: str) -> BackendError:
     """A worker ended from inside (MuJoCo's fatal error, a user's law calling os._exit)."""
     return BackendError(f"a worker process died after {done} of {total} items: {reason}")
-
-
-_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-
-
-def _leave_signals_to_the_parent(parent: int | None) -> None:
-    """A worker ignores Ctrl-C, SIGTERM and SIGHUP sent to its process group: the parent
-    takes them, and ends the workers itself (`_stop`). On Linux the kernel also kills it
-    when the parent is gone, so that no race between a signal and the pool's own
-    bookkeeping can leave a worker behind (one that ignores those signals, waiting on a
-    queue no one writes to, and holding the command's stderr open)."""
-    for each in _SIGNALS:
-        signal.signal(each, signal.SIG_IGN)
-    _die_with(parent)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
-
-
-PR_SET_PDEATHSIG = 1  # prctl(2): the signal a process gets when its parent ends
-
-
-def _die_with(parent: int | None) -> None:
-    """SIGKILL when the parent ends (Linux's prctl); elsewhere only `_stop` ends workers.
-    `parent`, when known, is checked after: it may have ended before the request."""
-    if not sys.platform.startswith("linux"):
-        return
-    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-    if parent is not None and os.getppid() != parent:
-        os._exit(1)
-
-
-@contextlib.contextmanager
-def _signals_blocked() -> Iterator[None]:
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
-
-
-@contextlib.contextmanager
-def _signals_held() -> Iterator[None]:
-    """Ctrl-C, SIGTERM and SIGHUP that arrive in the block take effect when it is done,
-    as if they arrived then: a LocalCluster interrupted while it starts is not yet the
-    command's to close, and Dask's exit handler fails on its half-started workers (a
-    traceback). Blocked in this thread meanwhile, they never reach the threads the block
-    starts (the cluster's event loop), nor the processes those start (its workers,
-    which the command closes itself)."""
-    held: list[int] = []
-
-    def hold(signum: int, _frame: object) -> None:
-        held.append(signum)
-
-    previous = (
-        {each: signal.signal(each, hold) for each in _SIGNALS}
-        if threading.current_thread() is threading.main_thread()  # where Python takes them
-        else {}
-    )
-    try:
-        with _signals_blocked():
-            yield
-    finally:
-        for each, handler in previous.items():
-            signal.signal(each, handler)
-        if held:
-            signal.raise_signal(held[0])
 
 
 def _stop(pool: ProcessPoolExecutor, started: list[multiprocessing.process.BaseProcess]) -> None:
@@ -374,7 +313,7 @@ def _map_on_local_cluster(
         resource_tracker.ensure_running()
         # A signal during the start ends the command once the cluster is in `started`,
         # which closes it.
-        with _signals_held():
+        with signals_held():
             cluster = started.enter_context(
                 LocalCluster(
                     n_workers=workers,
