@@ -10,7 +10,7 @@ import pytest
 
 from controller import forward_kinematics
 from sim import Scenario
-from sim.arm import read_arm_properties
+from sim.arm_mjcf import read_arm_properties
 from sim.common import MODELS_DIR
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from sim.arm import END_EFFECTOR_SITE
+from sim.arm_mjcf import END_EFFECTOR_SITE
 from sim.common import OUTPUT_STEP, Array
 from sim.outputs.video.framing import place_camera, scenario_extent
 from sim.outputs.window import Viewer, passive_viewer

@@ -12,7 +12,7 @@ import numpy as np
 
 from controller.obstacles import Disc
 from controller.paths import Fixed
-from sim.arm import HOUSING_GEOM, TARGET_SITE, link_geom
+from sim.arm_mjcf import HOUSING_GEOM, TARGET_SITE, link_geom
 from sim.common import Array
 from sim.errors import ModelError
 from sim.mujoco_messages import one_line

@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
-from sim.arm import END_EFFECTOR_SITE, TARGET_SITE
+from sim.arm_mjcf import END_EFFECTOR_SITE, TARGET_SITE
 from sim.common import Array
 from sim.outputs.video.options import MOTOR_ROWS, Image, RenderOptions
 from sim.outputs.video.overlay import ALERT_RGB, MUTED_RGB, RGB, TEXT_RGB, Painter

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from sim import Scenario
-from sim.arm import load_arm_spec, read_arm_properties
-from sim.arm_model import ArmDesign
+from sim.arm_generator import ArmDesign
+from sim.arm_mjcf import load_arm_spec, read_arm_properties
 from sim.common import MODELS_DIR
 from sim.errors import ScenarioError
 from sim.physics.loop import DynamicOptions, simulate_dynamic
