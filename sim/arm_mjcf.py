@@ -110,7 +110,7 @@ class ModelFiles:
 
     MuJoCo is handed these bytes, never the paths, so that what it loads is what was
     checked (regular files, each within `MAX_INPUT_FILE`) and what the report hashes.
-    A generated arm (`sim.arm_generator`) has no file: MuJoCo compiles its spec, and `xml` is
+    A generated arm (`sim.arm_model`) has no file: MuJoCo compiles its spec, and `xml` is
     the text `MjSpec.to_xml` writes of it, which only the report's hash reads (it rounds
     to 6 digits; the report's scenario holds the exact lengths).
 

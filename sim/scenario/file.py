@@ -22,8 +22,8 @@ from controller import (
     Target,
 )
 from controller.params import MAX_LINKS
-from sim.arm_generator import LINK_MASS, LINK_RADIUS, ArmDesign
 from sim.arm_mjcf import ArmProperties, read_arm_properties
+from sim.arm_model import LINK_MASS, LINK_RADIUS, ArmDesign
 from sim.common import (
     MODELS_DIR,
     check_keys,

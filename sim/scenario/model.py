@@ -28,8 +28,8 @@ from controller import (
 from controller.avoidance import AvoidanceFunction
 from controller.kinematics import link_ends
 from controller.obstacles import DiscAvoidance, disc_avoidance_functions
-from sim.arm_generator import ArmDesign
 from sim.arm_mjcf import ModelFiles, load_arm_spec, read_model_files
+from sim.arm_model import ArmDesign
 from sim.common import check_keys
 from sim.errors import OutsideDomain, ScenarioError
 from sim.laws import LawSetup

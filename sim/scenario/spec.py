@@ -15,8 +15,8 @@ import numpy as np
 
 from controller import ArmGeometry, Gains, Rectangle, Target, forward_kinematics
 from controller.obstacles import Disc
-from sim.arm_generator import ArmDesign
 from sim.arm_mjcf import ArmProperties, link_count_error
+from sim.arm_model import ArmDesign
 from sim.common import (
     MAX_GAIN,
     MAX_NAME,
@@ -43,7 +43,7 @@ class ScenarioSpec:
         name: Short name, used for output files.
         description: One line for humans.
         source: The file it was read from.
-        model_path: The arm MJCF; None: the arm is generated from `arm` (`sim.arm_generator`).
+        model_path: The arm MJCF; None: the arm is generated from `arm` (`sim.arm_model`).
         arm: Physical properties read from the (given or generated) MJCF.
         geometry: Link lengths (equal to the MJCF's).
         rectangle: Walls, or None.

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import json
+
 import mujoco
 import numpy as np
 import pytest
 
-from sim import Scenario
-from sim.arm_generator import ArmDesign
+from sim import Scenario, load_scenario
 from sim.arm_mjcf import load_arm_spec, read_arm_properties
+from sim.arm_model import ArmDesign
 from sim.common import MODELS_DIR
 from sim.errors import ScenarioError
 from sim.physics.loop import DynamicOptions, simulate_dynamic
@@ -137,3 +139,14 @@ def test_links_that_are_not_adjacent_collide_and_the_contact_is_reported() -> No
     data.qpos[:] = (0.0, 2.5, 2.5)  # link 3 crosses link 1 at x = 0.75
     mujoco.mj_forward(model, data)
     assert {(c.geom1, c.geom2) for c in queries.contacts(data)} == {("link3", "link1")}
+
+
+def test_the_generated_arm_is_the_one_the_committed_reports_ran_on() -> None:
+    """A report records its arm's SHA-256, and `run --from-report` refuses an arm that
+    changed: the three-link arm generated today hashes as Scenario 3's committed reports
+    recorded it, so that they still rerun."""
+    scenario = load_scenario("scenario3")
+    assert scenario.model_path is None  # a generated arm
+    for name in ("paper-lyapunov-kinematic", "clearance-lyapunov-dynamic"):
+        report = json.loads((MODELS_DIR.parent / "renders" / f"scenario3-{name}.json").read_text())
+        assert report["model_sha256"] == scenario.model_files().sha256()
