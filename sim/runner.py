@@ -137,7 +137,7 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
     require_at_most("t_final / output step", s.t_final / s.output_step, MAX_SAMPLES, "samples")
     controller = scenario.control_law()
     residual = None
-    end: EndState | None = None  # judged from the last state where the model does not
+    end: EndState | None = None  # the kinematic model's own judge; else `Summary.of`'s
     if s.mode == "kinematic":
         fk_start = s.fk_start or scenario.entry.kinematic_fk_start
         x0 = scenario.initial_state(fk_start)
@@ -149,11 +149,10 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
             "initial": float(distance[0]),
             "max_change": float(np.max(np.abs(distance - distance[0]))),
         }
-        if trajectory.stop is None:  # a stopped run's verdict is its stop's
-            # Here, not at the top: a dynamic run loads none of the compiled integrator.
-            from sim.integrate.judge import kinematic_end
+        # Here, not at the top: a dynamic run loads none of the compiled integrator.
+        from sim.integrate.judge import kinematic_end
 
-            end = kinematic_end(controller, trajectory, BatchOptions())
+        end = kinematic_end(controller, trajectory, BatchOptions())
     else:
         stress = s.stress or Stress()
         options = DynamicOptions(s.dt, s.integrator, s.output_step, stress)

@@ -155,11 +155,14 @@ def judge(
     return verdict
 
 
-def kinematic_end(law: ControlLaw, trajectory: Trajectory, opts: BatchOptions) -> EndState:
+def kinematic_end(law: ControlLaw, trajectory: Trajectory, opts: BatchOptions) -> EndState | None:
     """How a kinematic run of `law` stood at its last state: the paper's law by its
     potential's curvature (`judge`); any other law, which has no potential to judge by,
-    from its distance and rates (`sim.outcome.judge_end`)."""
+    from its distance and rates (`sim.outcome.judge_end`). None for a run that stopped
+    early: its stop decides its outcome, and its last state may be beyond a wall."""
     tr = trajectory
+    if tr.stop is not None:
+        return None
     x = np.concatenate((tr.p[-1], tr.q[-1], tr.w[-1]))
     if isinstance(law, LyapunovController):
         G = law.evaluate(tr.p[-1:], tr.q[-1:], tr.w[-1:], float(tr.t[-1])).G

@@ -82,10 +82,11 @@ def integrate_each(
         st.last_outside[i] = outside[-1] if outside.size else -1
         if options.keep_trajectories:
             st.samples[i, : len(xs)] = xs
-        if tr.stop is not None:
-            st.status[i] = CROSSED if tr.stop.crossed else FAILED
+        end = kinematic_end(law, tr, options)
+        if end is not None:
+            st.status[i] = OUTCOMES.index(end)
         else:
-            st.status[i] = OUTCOMES.index(kinematic_end(law, tr, options))
+            st.status[i] = CROSSED if tr.stop is not None and tr.stop.crossed else FAILED
         if progress is not None:
             progress(1)
     return st.result(law.names, options, grid, target)

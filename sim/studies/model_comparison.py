@@ -266,11 +266,7 @@ def comparison_report(scenario: Scenario, pair: Pair, dt: float) -> Comparison:
     deviation = ee_deviation(kin, dyn)
     same = ee_deviation(pair.same_scheme, dyn)
     index = np.searchsorted(kin.t, dyn.t - 1e-9)
-    end = (
-        None
-        if kin.stop is not None
-        else kinematic_end(scenario.control_law(), kin, BatchOptions())
-    )
+    end = kinematic_end(scenario.control_law(), kin, BatchOptions())
     kin_s, dyn_s = Summary.of(kin, target, end=end), Summary.of(dyn, target)
     assert dyn_s.physics is not None  # the MuJoCo run
     clearance = dyn_s.physics.min_clearance
