@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from benchmarks.results import DynamicBench
+from benchmarks.results import DefaultBench, DynamicBench
 from sim.cli import Parser, guarded
 from sim.cli.args import at_least, check_workers, positive_float
 from sim.errors import OptionError
@@ -167,13 +167,13 @@ def measure(args: argparse.Namespace) -> int:
         f"scaling efficiency {parallel.scaling_efficiency:.2f}"
     )
     if args.json:
-        document = {
-            "dynamic": {v: result.to_json() for v, result in dynamic.items()},
-            "links": {str(n): result.to_json() for n, result in links.items()},
-            "startup": startup.to_json(),
-            "render": video.to_json(),
-            "parallel": parallel.to_json(),
-        }
+        document = DefaultBench(
+            dynamic=dynamic,
+            links={str(n): result for n, result in links.items()},
+            startup=startup,
+            render=video,
+            parallel=parallel,
+        )
         write_json(args.json, document)
     return 0
 
@@ -215,7 +215,7 @@ def _kernels(args: argparse.Namespace) -> int:
     ):
         print(TARGETS[key].verdict(value))
     if args.json is not None:
-        write_json(args.json, r.to_json())
+        write_json(args.json, r)
     return 0
 
 
@@ -273,7 +273,7 @@ def _laws(scenario: Any, args: argparse.Namespace) -> int:
             f"{us_n['lyapunov_compiled']:.2f} us/step, the CBF law {us_n['cbf']:.2f}, "
             f"{us_n['cbf_500_N_m']:.2f} at 500 N m"
         )
-        if links == 5:  # the targets are set on the longest arm; 3 links show the trend
+        if links == "5":  # the targets are set on the longest arm; 3 links show the trend
             print(TARGETS["cbf_loop_5_links"].verdict(loops.cbf_over_lyapunov["none"]))
             print(TARGETS["cbf_loop_5_links_500_N_m"].verdict(loops.cbf_over_lyapunov["500 N m"]))
         else:
@@ -304,7 +304,7 @@ def _laws(scenario: Any, args: argparse.Namespace) -> int:
                 f"largest |u - u_daqp| {distance:.1e}"
             )
     if args.json is not None:
-        write_json(args.json, r.to_json())
+        write_json(args.json, r)
     return 0
 
 
@@ -350,7 +350,7 @@ def _map(scenario: Any, args: argparse.Namespace) -> int:
     ):
         print(TARGETS[key].verdict(value))
     if args.json is not None:
-        write_json(args.json, r.to_json())
+        write_json(args.json, r)
     return 0
 
 
@@ -380,7 +380,7 @@ def _physics_map(scenario: Any, args: argparse.Namespace) -> int:
         f"{r.steps}), {b.over_local:.2f}x the local pool"
     )
     if args.json is not None:
-        write_json(args.json, r.to_json())
+        write_json(args.json, r)
     return 0
 
 
@@ -419,7 +419,7 @@ def _sizing(scenario: Any, args: argparse.Namespace) -> int:
             f"{m.cores_for_one_hour} Dask workers for one hour"
         )
     if args.json is not None:
-        write_json(args.json, r.to_json())
+        write_json(args.json, r)
     return 0
 
 

@@ -321,7 +321,7 @@ def bench_laws(
             _bench_solvers(cbf_scenario, t_final, torque, repeats) for torque in (None, 500.0)
         ],
         links={
-            n: bench_law_loops(load_scenario(str(path)), t_final, repeats)
+            str(n): bench_law_loops(load_scenario(str(path)), t_final, repeats)
             for n, path in LINK_SCENARIOS.items()
         },
         maps=bench_law_maps(scenario, grid, map_t_final, workers),

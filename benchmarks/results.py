@@ -1,5 +1,5 @@
-"""What each benchmark measured, as typed values; `to_json()` writes them as `bench --json`
-does, field by field in this order.
+"""What each benchmark measured, as typed values; `bench --json` writes them field by
+field in this order (`sim.outputs.files.write_json`).
 
 Times in seconds unless a field says otherwise (`_us`: microseconds, `_ms`:
 milliseconds); a ratio is the first time over the second, measured side by side.
@@ -8,21 +8,19 @@ milliseconds); a ratio is the first time over the second, measured side by side.
 from __future__ import annotations
 
 import os
-from dataclasses import asdict, dataclass
-from typing import Any
+from dataclasses import dataclass
 
-
-class BenchResult:
-    """A benchmark's figures; its JSON is its fields."""
-
-    def to_json(self) -> dict[str, Any]:
-        """The fields as a JSON object (nested results as objects)."""
-        return asdict(self)  # type: ignore[call-overload]
+from sim.common import Variant
 
 
 @dataclass(frozen=True)
-class Machine(BenchResult):
-    """Where a benchmark ran: CPUs it may use and the 1-minute load when it ended."""
+class Machine:
+    """Where a benchmark ran.
+
+    Attributes:
+        cpus: CPUs the process may use.
+        load_1min: The 1-minute load average when it ended (NaN where none is known).
+    """
 
     cpus: int
     load_1min: float
@@ -37,7 +35,7 @@ class Machine(BenchResult):
 
 
 @dataclass(frozen=True)
-class DynamicBench(BenchResult):
+class DynamicBench:
     """The closed loop's cost per physics step and its parts' (`bench_dynamic`).
 
     Attributes:
@@ -67,7 +65,7 @@ class DynamicBench(BenchResult):
 
 
 @dataclass(frozen=True)
-class SolversBench(BenchResult):
+class SolversBench:
     """Each QP solver on the CBF filter's QPs of one run (`bench_laws`).
 
     Attributes:
@@ -86,7 +84,7 @@ class SolversBench(BenchResult):
 
 
 @dataclass(frozen=True)
-class LawMapsBench(BenchResult):
+class LawMapsBench:
     """The physics maps of the paper's law and of the CBF law (`bench_law_maps`).
 
     Attributes:
@@ -113,7 +111,7 @@ class LawMapsBench(BenchResult):
 
 
 @dataclass(frozen=True)
-class LawLoopsBench(BenchResult):
+class LawLoopsBench:
     """Both laws' compiled closed loops on one arm (`bench_law_loops`).
 
     Attributes:
@@ -133,7 +131,7 @@ class LawLoopsBench(BenchResult):
 
 
 @dataclass(frozen=True)
-class LawsBench(BenchResult):
+class LawsBench:
     """The CBF law's cost per physics step against the paper's law (`bench_laws`).
 
     Attributes:
@@ -147,7 +145,7 @@ class LawsBench(BenchResult):
         python_over_compiled: Each law evaluated by Python at each step of the loop over
             the same law inside it ("lyapunov", "cbf", "cbf 500 N m").
         qp_solvers: The solvers on the filter's QPs, without and with torque rows.
-        links: Both laws' loops on arms of more links, by number of links.
+        links: Both laws' loops on arms of more links, by number of links ("3").
         maps: The physics maps of both laws.
         machine: Where it ran.
     """
@@ -159,14 +157,20 @@ class LawsBench(BenchResult):
     cbf_over_lyapunov: dict[str, float]
     python_over_compiled: dict[str, float]
     qp_solvers: list[SolversBench]
-    links: dict[int, LawLoopsBench]
+    links: dict[str, LawLoopsBench]
     maps: LawMapsBench
     machine: Machine
 
 
 @dataclass(frozen=True)
-class StartupBench(BenchResult):
-    """Wall time of one dynamic run from the command line, start-up included."""
+class StartupBench:
+    """Wall time of one dynamic run from the command line, start-up included.
+
+    Attributes:
+        command: The command line timed.
+        cold_s: Numba's cache empty [s].
+        warm_s: Numba's cache full [s].
+    """
 
     command: str
     cold_s: float
@@ -174,7 +178,7 @@ class StartupBench(BenchResult):
 
 
 @dataclass(frozen=True)
-class ParallelBench(BenchResult):
+class ParallelBench:
     """Independent dynamic runs on 1 and 2 worker processes.
 
     Attributes:
@@ -191,7 +195,7 @@ class ParallelBench(BenchResult):
 
 
 @dataclass(frozen=True)
-class RenderBench(BenchResult):
+class RenderBench:
     """The video pipeline against bare renders of the same frames (`bench_render`).
 
     Attributes:
@@ -216,8 +220,14 @@ class RenderBench(BenchResult):
 
 
 @dataclass(frozen=True)
-class Tolerances(BenchResult):
-    """An integrator and its tolerances."""
+class Tolerances:
+    """An integrator and its tolerances.
+
+    Attributes:
+        method: The integrator (SciPy's name, or the batch's).
+        rtol: Relative tolerance.
+        atol: Absolute tolerance.
+    """
 
     method: str
     rtol: float
@@ -226,13 +236,17 @@ class Tolerances(BenchResult):
 
 @dataclass(frozen=True)
 class BatchedTolerances(Tolerances):
-    """The batched integrator's, and whether it stops settled states early."""
+    """The batched integrator's tolerances.
+
+    Attributes:
+        settle: Whether it stops settled states early.
+    """
 
     settle: bool
 
 
 @dataclass(frozen=True)
-class MapTiming(BenchResult):
+class MapTiming:
     """The batched map (`bench_sweep`).
 
     Attributes:
@@ -253,8 +267,14 @@ class MapTiming(BenchResult):
 
 
 @dataclass(frozen=True)
-class Disagreement(BenchResult):
-    """A start whose batched outcome differs from the tight reference's."""
+class Disagreement:
+    """A start whose batched outcome differs from the tight reference's.
+
+    Attributes:
+        theta_deg: Its joint angles [deg].
+        batched: The batch's outcome.
+        reference: The tight reference's.
+    """
 
     theta_deg: list[float]
     batched: str
@@ -262,7 +282,7 @@ class Disagreement(BenchResult):
 
 
 @dataclass(frozen=True)
-class SampleTiming(BenchResult):
+class SampleTiming:
     """The seeded sample of the map's states run one by one (`bench_sweep`).
 
     Attributes:
@@ -300,7 +320,7 @@ class SampleTiming(BenchResult):
 
 
 @dataclass(frozen=True)
-class UsersFunctionsTiming(BenchResult):
+class UsersFunctionsTiming:
     """The map's sample with the scenario's avoidance functions as a user's own, which
     NumPy evaluates at the points the compiled integrator asks for (`bench_sweep`).
 
@@ -322,7 +342,7 @@ class UsersFunctionsTiming(BenchResult):
 
 
 @dataclass(frozen=True)
-class MapBench(BenchResult):
+class MapBench:
     """A batched kinematic map against per-start LSODA runs (`bench_sweep`).
 
     Attributes:
@@ -374,7 +394,7 @@ class BatchTiming:
 
 
 @dataclass(frozen=True)
-class BatchWay(BenchResult):
+class BatchWay:
     """The physics map's other way, one `mujoco.batch.Batch`: a lower bound.
 
     Attributes:
@@ -393,7 +413,7 @@ class BatchWay(BenchResult):
 
 
 @dataclass(frozen=True)
-class PhysicsMapBench(BenchResult):
+class PhysicsMapBench:
     """A physics map against its floor, on 1 and more processes and on Dask.
 
     Attributes:
@@ -434,7 +454,7 @@ class PhysicsMapBench(BenchResult):
 
 
 @dataclass(frozen=True)
-class KernelsBench(BenchResult):
+class KernelsBench:
     """Laws through the kernel door against the built-in law (`benchmarks.kernels`).
 
     Attributes:
@@ -456,3 +476,22 @@ class KernelsBench(BenchResult):
     python_joint_pd_over_paper: float
     first_run_cold_s: float
     first_run_warm_s: float
+
+
+@dataclass(frozen=True)
+class DefaultBench:
+    """What `python -m benchmarks` measures without a flag (`bench --json`).
+
+    Attributes:
+        dynamic: The closed loop on the scenario, by avoidance variant.
+        links: The closed loop on arms of more links, by number of links ("3").
+        startup: A dynamic run from the command line, start-up included.
+        render: The video pipeline.
+        parallel: Independent dynamic runs on 1 and 2 processes.
+    """
+
+    dynamic: dict[Variant, DynamicBench]
+    links: dict[str, DynamicBench]
+    startup: StartupBench
+    render: RenderBench
+    parallel: ParallelBench

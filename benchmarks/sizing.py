@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import distributed
 import numba
 
-from benchmarks.results import BenchResult, Machine
+from benchmarks.results import Machine
 from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.scenario import Scenario
 from sim.studies.parallel import FREE_PORTS
@@ -42,7 +42,7 @@ SIZING_SAMPLE_GRID = 20
 
 
 @dataclass(frozen=True)
-class MapSize(BenchResult):
+class MapSize:
     """What one map would take.
 
     Attributes:
@@ -65,7 +65,7 @@ class MapSize(BenchResult):
 
 
 @dataclass(frozen=True)
-class SizingBench(BenchResult):
+class SizingBench:
     """The measured costs and the maps sized from them (`bench_sizing`).
 
     Attributes:

@@ -20,7 +20,15 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from sim.errors import RunFailed, SimError
 from sim.version import VERSION
 
-__all__ = ["RunFailed", "RunResult", "Scenario", "SimError", "load_scenario", "run"]
+__all__ = [
+    "RunFailed",
+    "RunResult",
+    "Scenario",
+    "SimError",
+    "json_object",
+    "load_scenario",
+    "run",
+]
 __version__ = VERSION
 
 # The rest loads on first use, so that `python -m sim` can turn a MuJoCo that fails to
@@ -30,6 +38,7 @@ _LAZY = {
     "run": "sim.runner",
     "Scenario": "sim.scenario",
     "load_scenario": "sim.scenario",
+    "json_object": "sim.json_document",
 }
 
 

@@ -12,15 +12,16 @@ import math
 import os
 import stat
 import sys
-from collections.abc import Callable, Collection, Mapping
+from collections.abc import Callable, Collection
 from pathlib import Path
-from typing import Any, Literal, TypeVar, get_args
+from typing import Literal, TypeVar, get_args
 
 import numpy as np
 from numpy.typing import NDArray
 
 from controller.types import Array
 from sim.errors import OptionError, ScenarioError, SimError
+from sim.json_document import Document
 
 __all__ = ["Array", "BoolArray"]  # Array is the controller's: one alias everywhere
 
@@ -169,7 +170,7 @@ def parse_document(
 
 
 def check_keys(
-    table: Mapping[str, Any],
+    table: Document,
     schema: Collection[str],
     where: str,
     src: str,

@@ -30,13 +30,14 @@ a run that reached the target under a limit is `reached`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Literal, get_args
+from dataclasses import dataclass, field
+from typing import Literal, get_args
 
 import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
+from sim.json_document import named
 from sim.stop import Stop
 
 Outcome = Literal["reached", "trapped", "moving", "contact", "saturated", "crossed", "failed"]
@@ -129,22 +130,34 @@ def legend(outcomes: tuple[Outcome, ...] = OUTCOMES) -> dict[str, str]:
 
 
 @dataclass(frozen=True)
-class Verdict:
-    """How a run ended, and what decided it (`decide`).
+class OutcomeFlags:
+    """What decided an outcome (`decide`), as a report's `outcome_flags` holds it.
 
     Attributes:
-        outcome: The outcome by the priority rule.
         end: How the run stood at its last state.
         contact: An arm geom touched an obstacle.
         saturated: A torque limit was hit at some step.
         stop: Why it stopped early (`Stop.kind`), or None.
     """
 
-    outcome: Outcome
     end: EndState
     contact: bool
     saturated: bool
     stop: str | None
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """How a run ended, and what decided it; a report writes `outcome` and
+    `outcome_flags` at its top level.
+
+    Attributes:
+        outcome: The outcome by the priority rule.
+        flags: What decided it.
+    """
+
+    outcome: Outcome
+    flags: OutcomeFlags = field(metadata=named("outcome_flags"))
 
     @classmethod
     def of(
@@ -156,17 +169,5 @@ class Verdict:
     ) -> Verdict:
         """The verdict of a run that stood as `end` at its last state (`decide`'s args)."""
         outcome = decide(end, stop, contact, saturated)
-        return cls(outcome, end, contact, saturated, None if stop is None else stop.kind)
-
-    def flags(self) -> dict[str, Any]:
-        """What decided the outcome, as a report stores it (`outcome_flags`)."""
-        return {
-            "end": self.end,
-            "contact": self.contact,
-            "saturated": self.saturated,
-            "stop": self.stop,
-        }
-
-    def to_json(self) -> dict[str, Any]:
-        """A run report's `outcome` and `outcome_flags`, at its top level."""
-        return {"outcome": self.outcome, "outcome_flags": self.flags()}
+        kind = None if stop is None else stop.kind
+        return cls(outcome, OutcomeFlags(end, contact, saturated, kind))

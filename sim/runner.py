@@ -24,8 +24,18 @@ from sim.common import (
 from sim.errors import OptionError, ScenarioError
 from sim.integrate.kinematic import ATOL, METHOD, RTOL, fk_residual, simulate_kinematic
 from sim.integrate.options import BatchOptions
+from sim.json_document import READABLE_SCHEMAS, Document
 from sim.outcome import EndState
-from sim.outputs.report import InitialState, RunReport, Summary, project_path, versions
+from sim.outputs.report import (
+    FkResidual,
+    InitialState,
+    PhysicsSettings,
+    RunReport,
+    SolverSettings,
+    Summary,
+    project_path,
+    versions,
+)
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
 from sim.scenario import Scenario, parse_scenario
@@ -41,7 +51,7 @@ class RunResult:
         scenario: The scenario as run (variant included).
         mode: "kinematic" or "dynamic".
         trajectory: The sampled trajectory.
-        report: The run report (`report.to_json()` is what `--json` writes).
+        report: The run report (what `--json` writes).
     """
 
     scenario: Scenario
@@ -136,19 +146,21 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
         require_at_most("t_final / dt", s.t_final / s.dt, MAX_STEPS, "physics steps")
     require_at_most("t_final / output step", s.t_final / s.output_step, MAX_SAMPLES, "samples")
     controller = scenario.control_law()
-    residual = None
+    residual: FkResidual | None = None
+    solver: SolverSettings | None = None
+    physics: PhysicsSettings | None = None
     end: EndState | None = None  # the kinematic model's own judge; else `Summary.of`'s
     if s.mode == "kinematic":
         fk_start = s.fk_start or scenario.entry.kinematic_fk_start
         x0 = scenario.initial_state(fk_start)
         trajectory = simulate_kinematic(controller, x0, s.t_final, s.output_step)
-        method: dict[str, Any] = {"method": METHOD, "rtol": RTOL, "atol": ATOL}
+        solver = SolverSettings(METHOD, RTOL, ATOL)
         ee_source = "fk" if fk_start or scenario.ee0 is None else "scenario"
         distance = fk_residual(trajectory, scenario.geometry)
-        residual = {
-            "initial": float(distance[0]),
-            "max_change": float(np.max(np.abs(distance - distance[0]))),
-        }
+        residual = FkResidual(
+            initial=float(distance[0]),
+            max_change=float(np.max(np.abs(distance - distance[0]))),
+        )
         # Here, not at the top: a dynamic run loads none of the compiled integrator.
         from sim.integrate.judge import kinematic_end
 
@@ -157,12 +169,7 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
         stress = s.stress or Stress()
         options = DynamicOptions(s.dt, s.integrator, s.output_step, stress)
         trajectory = simulate_dynamic(scenario, controller, s.t_final, options)
-        method = {
-            "dt": s.dt,
-            "integrator": s.integrator,
-            "gravity": scenario.gravity,
-            **stress.as_json(),
-        }
+        physics = PhysicsSettings(s.dt, s.integrator, scenario.gravity, stress)
         ee_source = "fk"
     files = scenario.model_files()
     report = RunReport(
@@ -173,7 +180,8 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
         law=scenario.law_description(),
         t_final=s.t_final,
         target=(scenario.target.x, scenario.target.y),
-        method=method,
+        solver=solver,
+        physics=physics,
         initial=InitialState(
             theta=list(scenario.theta0),
             omega=list(scenario.omega0),
@@ -191,7 +199,7 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
     return RunResult(scenario, s.mode, trajectory, report)
 
 
-def rerun(report: dict[str, Any]) -> RunResult:
+def rerun(report: Document) -> RunResult:
     """Run again what a JSON run report describes, from the report alone.
 
     Raises:
@@ -201,14 +209,23 @@ def rerun(report: dict[str, Any]) -> RunResult:
     return run_settings(*rerun_plan(report))
 
 
-def rerun_plan(report: dict[str, Any]) -> tuple[Scenario, RunSettings]:
+def rerun_plan(report: Document) -> tuple[Scenario, RunSettings]:
     """The scenario and settings a JSON run report describes (what `rerun` runs), its
     model and every file that includes checked against the hashes the report records.
+
+    A report of every schema in `READABLE_SCHEMAS` is read, one without `schema_version`
+    as schema 1 (written before the key): what a rerun needs is the same in each.
 
     Raises:
         ScenarioError: The report lacks what a rerun needs, or its model files have changed.
         OptionError: Its settings are not valid.
     """
+    schema = report.get("schema_version", 1)
+    if type(schema) is not int or schema not in READABLE_SCHEMAS:
+        raise ScenarioError(
+            f"report field 'schema_version': got {reprlib.repr(schema)}; allowed: "
+            f"{', '.join(map(str, READABLE_SCHEMAS))} (the schemas this version reads)"
+        )
     document = _field(report, "scenario_resolved", dict, "the resolved scenario, an object")
     source = _field(report, "source", str, "the scenario file's path, a string")
     settings = _field(report, "settings", dict, "the run's settings, an object")
@@ -231,7 +248,7 @@ def rerun_plan(report: dict[str, Any]) -> tuple[Scenario, RunSettings]:
     return scenario, given
 
 
-def _field(report: dict[str, Any], key: str, kind: type, allowed: str) -> Any:
+def _field(report: Document, key: str, kind: type, allowed: str) -> Any:
     """The report's field `key`, of type `kind`; one line naming it if missing or not."""
     if key not in report:
         raise ScenarioError(f"not a run report of this project: missing field '{key}'")

@@ -1,13 +1,12 @@
 """The settings of one run: what `sim.run` was asked for, and what repeats it.
 
-A report stores them (`RunSettings.to_json`) and `run --from-report` reads them back
+A report stores them (its `settings`) and `run --from-report` reads them back
 (`RunSettings.from_json`), checked field by field as a scenario file is.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Any
 
 from sim.common import (
     INTEGRATORS,
@@ -46,21 +45,9 @@ class RunSettings:
     output_step: float
     stress: Stress | None
 
-    def to_json(self) -> dict[str, Any]:
-        """The settings as JSON values, as a report stores them."""
-        return {
-            "mode": self.mode,
-            "t_final": self.t_final,
-            "dt": self.dt,
-            "integrator": self.integrator,
-            "fk_start": self.fk_start,
-            "output_step": self.output_step,
-            "stress": None if self.stress is None else self.stress.as_json(),
-        }
-
     @classmethod
     def from_json(cls, data: object) -> RunSettings:
-        """Settings from `to_json` output, each field checked for its type.
+        """Settings from a report's `settings`, each field checked for its type.
 
         Raises:
             OptionError: A field is missing or not of its type, named in one line.

@@ -10,8 +10,12 @@ import contextlib
 import signal
 import sys
 import threading
-from collections.abc import Iterator
-from typing import Any
+from collections.abc import Callable, Iterator
+from types import FrameType
+from typing import Any, TypeAlias
+
+# What `signal.signal` returns and takes: a function, SIG_DFL, SIG_IGN or None.
+Handler: TypeAlias = Callable[[int, FrameType | None], Any] | int | signal.Handlers | None
 
 
 class Interrupted(KeyboardInterrupt):
@@ -52,7 +56,7 @@ def _drop(_signum: int, _frame: object) -> None:
     """A signal during the clean-up of the first: nothing."""
 
 
-def end_on_signals(exits_by_os_exit: bool = False) -> dict[int, Any]:
+def end_on_signals(exits_by_os_exit: bool = False) -> dict[int, Handler]:
     """From now on SIGINT, SIGTERM and SIGHUP raise `Interrupted`, except a signal
     ignored already (`nohup`), which stays ignored. Only in the main thread, where Python
     takes signals.

@@ -6,30 +6,32 @@ time apart from the sentence a user reads, so that no caller parses the sentence
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Literal, get_args
+from dataclasses import dataclass, field
+from typing import Literal, get_args
+
+from sim.json_document import OMIT_NONE, TIME, named
 
 StopKind = Literal["crossed", "nonfinite", "warning", "solver"]
 STOP_KINDS: tuple[StopKind, ...] = get_args(StopKind)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Stop:
-    """Why a run stopped early.
+    """Why a run stopped early, as every report, map and stress summary writes it.
 
     Attributes:
         kind: "crossed" (a W_i reached 0: the state left D(V)), "nonfinite" (the state
             turned NaN or infinite), "warning" (MuJoCo warned) or "solver" (the ODE
             solver gave up).
-        time: When [s].
-        message: The whole sentence, as a report and the terminal show it.
+        time: When [s] (written as `t`, to 1 ns).
         function: The avoidance function that reached 0, for "crossed".
+        message: The whole sentence, as a report and the terminal show it.
     """
 
     kind: StopKind
-    time: float
+    time: float = field(metadata=named("t") | TIME)
+    function: str | None = field(default=None, metadata=OMIT_NONE)
     message: str
-    function: str | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in STOP_KINDS:
@@ -37,14 +39,6 @@ class Stop:
 
     def __str__(self) -> str:
         return self.message
-
-    def to_json(self) -> dict[str, Any]:
-        """The stop as every report, map and stress summary writes it: kind, time [s]
-        (to 1 ns), the function that reached 0 (a crossing), and the sentence."""
-        out: dict[str, Any] = {"kind": self.kind, "t": round(self.time, 9)}
-        if self.function is not None:
-            out["function"] = self.function
-        return out | {"message": self.message}
 
     @property
     def crossed(self) -> bool:

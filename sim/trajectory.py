@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sim.common import Array
+from sim.json_document import TIME
 from sim.stop import Stop
 
 
@@ -21,7 +22,7 @@ class Contact:
         depth: Penetration depth, -dist, >= 0 when the geoms overlap [m].
     """
 
-    t: float
+    t: float = field(metadata=TIME)
     geom1: str
     geom2: str
     depth: float
@@ -41,8 +42,8 @@ class ContactEpisode:
 
     geom1: str
     geom2: str
-    start: float
-    end: float
+    start: float = field(metadata=TIME)
+    end: float = field(metadata=TIME)
     max_depth: float
 
 

@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 from sim import SimError, run
 from sim.cli import main
 from sim.common import MODELS_DIR
+from sim.json_document import json_object
 from sim.scenario import parse_scenario
 
 SCENARIO2 = tomllib.loads((MODELS_DIR / "scenario2.toml").read_text())
@@ -151,7 +152,7 @@ def _report() -> dict[str, Any]:
     compiles the physics loop, in every xdist worker at once)."""
     from sim.scenario import load_scenario
 
-    return run(load_scenario("scenario1"), "dynamic", t_final=0.05).report.to_json()
+    return json_object(run(load_scenario("scenario1"), "dynamic", t_final=0.05).report)
 
 
 def _report_mutation() -> st.SearchStrategy[tuple[tuple[str, ...], str, Any]]:

@@ -10,6 +10,7 @@ import pytest
 from sim import Scenario
 from sim.cli import main
 from sim.common import MODELS_DIR
+from sim.json_document import json_value
 from sim.scenario import parse_scenario
 
 
@@ -71,11 +72,12 @@ def test_a_cbf_map_is_integrated_start_by_start_and_judged(scenario2: Scenario) 
     s = scenario2.with_variant("clearance").with_law("cbf")
     options = SweepOptions(grid=6, t_final=3.0)
     one, two = roa_map(s, options), roa_map(s, options, workers=2)
-    assert json.dumps(roa_summary(one)) == json.dumps(roa_summary(two))
+    assert json_value(roa_summary(one)) == json_value(roa_summary(two))
     summary = roa_summary(one)
-    assert sum(summary["counts"].values()) == int(one.inside.sum()) > 0
-    assert summary["counts"]["crossed"] == 0 and summary["law"]["name"] == "cbf"
-    assert summary["solver"]["method"] == "LSODA" and "one start at a time" in str(summary)
+    assert sum(summary.counts.values()) == int(one.inside.sum()) > 0
+    assert summary.counts["crossed"] == 0 and summary.header.subject.law["name"] == "cbf"
+    assert summary.header.solver.method == "LSODA"
+    assert "one start at a time" in summary.header.criteria.judged
 
 
 def test_the_parameter_sweeps_refuse_the_cbf_law(

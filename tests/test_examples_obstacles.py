@@ -14,6 +14,7 @@ from controller.obstacles import Disc
 from controller.paths import Drift, Fixed, Orbit
 from sim import load_scenario, run
 from sim.common import MODELS_DIR
+from sim.json_document import json_object
 from sim.studies.demo import demo_outputs
 
 EXAMPLES = MODELS_DIR / "examples"
@@ -38,7 +39,7 @@ def test_a_report_gives_each_obstacle_the_smallest_clearance_of_its_pairs() -> N
     assert set(by_obstacle) == {pair.split("|")[1] for pair in pairs}
     assert physics.contact_count_by_obstacle == {"left_wall": physics.contact_count}
     assert physics.contact_count > 0
-    written = result.report.to_json()
+    written = json_object(result.report)
     assert written["min_clearance_by_obstacle"] == by_obstacle
     assert written["contact_count_by_obstacle"] == {"left_wall": physics.contact_count}
 

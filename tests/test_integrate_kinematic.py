@@ -74,8 +74,8 @@ def test_the_printed_offset_of_x1_x2_keeps_its_size(kinematic_runs: dict[str, Ru
     """x1' is exactly d/dt FK, so |(x1, x2) - FK(q)| stays at Table V's 0.0045."""
     residual = kinematic_runs["scenario2"].report.fk_residual
     assert residual is not None
-    assert residual["initial"] == pytest.approx(0.00451, abs=1e-4)
-    assert residual["max_change"] < 1e-6
+    assert residual.initial == pytest.approx(0.00451, abs=1e-4)
+    assert residual.max_change < 1e-6
 
 
 def test_a_run_that_leaves_the_domain_stops_and_says_which_W(scenario2: Scenario) -> None:

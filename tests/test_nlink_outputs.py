@@ -14,6 +14,7 @@ import pytest
 from benchmarks.physics import LINK_SCENARIOS, bench_dynamic
 from helpers import THREE_LINKS_TOML, folder_snapshot
 from sim.cli import main
+from sim.json_document import json_object
 from sim.physics.stress import Stress
 from sim.runner import run
 from sim.scenario import Scenario, load_scenario
@@ -81,7 +82,7 @@ def test_a_torque_limit_on_one_joint_of_three_saturates_that_joint_only(three: P
     assert np.max(np.abs(tau[:, :2])) < 1e4
     assert limited.report.summary.physics is not None
     assert limited.report.summary.physics.saturated_steps > 0
-    assert limited.report.settings.to_json()["stress"]["torque_limit"] == [1e4, 1e4, 20.0]
+    assert json_object(limited.report.settings)["stress"]["torque_limit"] == [1e4, 1e4, 20.0]
 
 
 def test_one_torque_limit_is_every_joints_and_a_stress_point_may_give_one_per_joint() -> None:

@@ -14,6 +14,7 @@ from sim.cli import main
 from sim.integrate.batch import integrate_batch
 from sim.integrate.options import BatchOptions
 from sim.integrate.per_start import integrate_each
+from sim.json_document import json_value
 from sim.outcome import (
     KINEMATIC_OUTCOMES,
     LETTERS,
@@ -33,8 +34,8 @@ from sim.studies.sweep.domain import initial_state
 
 ROOT = Path(__file__).resolve().parent.parent
 CLEARANCE = ["scenario2", "--mode", "dynamic", "--avoidance", "clearance"]
-CROSSED = Stop("crossed", 1.0, "W ee_roof reached 0", function="ee_roof")
-SOLVER = Stop("solver", 1.0, "the solver failed")
+CROSSED = Stop(kind="crossed", time=1.0, function="ee_roof", message="W ee_roof reached 0")
+SOLVER = Stop(kind="solver", time=1.0, message="the solver failed")
 
 
 @pytest.mark.parametrize(
@@ -110,7 +111,7 @@ def test_a_run_without_a_potential_to_consult_is_judged_by_distance_and_rates(
 def test_a_verdict_keeps_what_decided_it() -> None:
     v = Verdict.of("reached", SOLVER, contact=False, saturated=True)
     assert v.outcome == "failed"
-    assert v.to_json() == {
+    assert json_value(v) == {
         "outcome": "failed",
         "outcome_flags": {"end": "reached", "contact": False, "saturated": True, "stop": "solver"},
     }
@@ -151,12 +152,13 @@ def test_a_run_report_and_its_line_say_how_the_run_ended_and_what_decided_it(
 
 
 def test_a_report_written_before_runs_carried_an_outcome_still_reruns(tmp_path: Path) -> None:
-    """`run --from-report` of a report without `outcome` and `outcome_flags` (as every
-    report was before them) repeats the run, and the new report has them."""
+    """`run --from-report` of a report without `outcome`, `outcome_flags` and
+    `schema_version` (as every report was before them) repeats the run, and the new
+    report has them."""
     first, old, second = tmp_path / "a.json", tmp_path / "old.json", tmp_path / "b.json"
     assert main(["run", "scenario1", "--t-final", "1", "--json", str(first)]) == 0
     report = json.loads(first.read_text())
-    del report["outcome"], report["outcome_flags"]
+    del report["outcome"], report["outcome_flags"], report["schema_version"]
     old.write_text(json.dumps(report))
     assert main(["run", "--from-report", str(old), "--json", str(second)]) == 0
     assert second.read_bytes() == first.read_bytes()
@@ -164,7 +166,7 @@ def test_a_report_written_before_runs_carried_an_outcome_still_reruns(tmp_path: 
 
 def _decided(flags: dict[str, Any]) -> str:
     """The outcome the priority rule gives the flags of a report."""
-    stop = None if flags["stop"] is None else Stop(flags["stop"], 0.0, "")
+    stop = None if flags["stop"] is None else Stop(kind=flags["stop"], time=0.0, message="")
     return decide(flags["end"], stop, flags["contact"], flags["saturated"])
 
 

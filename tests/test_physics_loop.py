@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from sim import RunResult, Scenario, run
+from sim.json_document import json_object
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
 from sim.trajectory import Contact, contact_episodes
@@ -38,7 +39,7 @@ def test_the_paper_functions_on_the_thick_arm_touch_the_left_wall(
     dynamic_paper_scenario2: RunResult,
 ) -> None:
     """The literal W_i treat links as lines: link 1's root grazes the left wall; reported."""
-    report = dynamic_paper_scenario2.report.to_json()
+    report = json_object(dynamic_paper_scenario2.report)
     assert report["contact_count"] > 0
     assert {(c["geom1"], c["geom2"]) for c in report["contacts"]} == {("link1", "left_wall")}
     assert report["min_clearance"]["link1|left_wall"] < 0
@@ -84,7 +85,7 @@ def test_without_the_right_wall_function_the_end_effector_hits_the_right_wall(
     """Switch W4 off: the first swing carries link 2 into the right wall, and it is seen."""
     blind = replace(scenario2, without=("ee_right_wall",))
     assert "ee_right_wall" not in blind.controller().names
-    report = run(blind, "dynamic", t_final=1.5).report.to_json()
+    report = json_object(run(blind, "dynamic", t_final=1.5).report)
     assert report["contact_count"] > 0
     assert "link2|right_wall" in {f"{c['geom1']}|{c['geom2']}" for c in report["contacts"]}
     assert report["min_clearance"]["link2|right_wall"] < 0
@@ -110,8 +111,8 @@ def test_a_wrong_mass_in_the_controller_model_changes_the_motion(scenario2: Scen
 
 def test_the_same_run_twice_gives_identical_numbers(scenario2: Scenario) -> None:
     """Dynamic runs are deterministic to the bit."""
-    a = run(scenario2, "dynamic", t_final=1.0).report.to_json()
-    b = run(scenario2, "dynamic", t_final=1.0).report.to_json()
+    a = json_object(run(scenario2, "dynamic", t_final=1.0).report)
+    b = json_object(run(scenario2, "dynamic", t_final=1.0).report)
     assert a == b
 
 

@@ -95,9 +95,9 @@ def test_the_laws_benchmark_times_both_laws_on_the_physics_loop_and_their_maps(
     assert [qp.rows for qp in r.qp_solvers] == rows
     for qp in r.qp_solvers:
         assert qp.qps > 0 and qp.max_distance_to_daqp["compiled"] <= 1e-9
-    assert sorted(r.links) == [3, 5]
+    assert sorted(r.links) == ["3", "5"]
     for links, loops in r.links.items():
-        assert loops.joints == links and loops.steps == 200
+        assert str(loops.joints) == links and loops.steps == 200
         assert set(loops.us_per_step) == {"lyapunov_compiled", "cbf", "cbf_500_N_m"}
     m = r.maps
     assert m.cells > 0 and set(m.counts) == set(m.steps) == {"lyapunov", "cbf"}

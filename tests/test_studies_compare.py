@@ -12,6 +12,7 @@ import pytest
 from sim import RunResult, Scenario
 from sim.cli import main
 from sim.integrate.kinematic import simulate_kinematic, simulate_semi_implicit_euler
+from sim.json_document import json_object
 from sim.studies.model_comparison import convergence, ee_deviation, run_pair
 from sim.studies.model_comparison_files import compare
 
@@ -90,7 +91,9 @@ def test_the_report_numbers_are_those_of_the_runs(
     )
     assert report.contact_count == len(pair.dynamic.contacts)
     written = tmp_path / "scenario2-clearance-lyapunov-compare-t2s-noladder.json"
-    assert json.loads(written.read_text()) == json.loads(json.dumps(report.to_json()))
+    document = json.loads(written.read_text())
+    assert document.pop("schema_version") == 2
+    assert document == json.loads(json.dumps(json_object(report)))
     assert "| same-scheme deviation" in written.with_suffix(".md").read_text()
 
 

@@ -11,10 +11,11 @@ import pytest
 
 from sim import Scenario
 from sim.cli import main
+from sim.json_document import json_value
 from sim.outcome import OUTCOMES
 from sim.studies.judged_runs import run_cell, starting_at
 from sim.studies.sweep.options import SweepOptions
-from sim.studies.sweep.physics import physics_map, physics_summary
+from sim.studies.sweep.physics import CellError, physics_map, physics_summary
 from sim.studies.sweep.roa import roa_map
 
 
@@ -38,7 +39,7 @@ def test_the_map_does_not_depend_on_the_number_of_workers(scenario2: Scenario) -
     """One worker or two: the same summary, byte for byte, and each cell has an outcome."""
     s = scenario2.with_variant("clearance")
     one, two = (physics_map(s, 6, 2.0, 0.01, workers=n) for n in (1, 2))
-    text = [json.dumps(physics_summary(m), indent=2) for m in (one, two)]
+    text = [json.dumps(json_value(physics_summary(m)), indent=2) for m in (one, two)]
     assert text[0] == text[1]
     assert sum(one.counts().values()) == int(one.inside.sum()) > 0
 
@@ -53,11 +54,12 @@ def test_the_kinematic_and_physics_verdicts_are_compared_cell_by_cell(
     kinematic = roa_map(scenario2, options)
     physics = physics_map(scenario2, 8, 3.0, 0.01, workers=1)
     summary = physics_summary(physics, kinematic)
-    assert sum(summary["kinematic_to_physics"].values()) == int(physics.inside.sum())
-    pairs = [key.split(" -> ") for key in summary["kinematic_to_physics"]]
+    assert summary.kinematic_to_physics is not None
+    assert sum(summary.kinematic_to_physics.values()) == int(physics.inside.sum())
+    pairs = [key.split(" -> ") for key in summary.kinematic_to_physics]
     assert {o for pair in pairs for o in pair} <= set(OUTCOMES)
-    assert set(kinematic.result.counts()) <= set(summary["counts"]) == set(OUTCOMES)
-    assert summary["counts"]["contact"] > 0 and kinematic.result.counts()["crossed"] == 0
+    assert set(kinematic.result.counts()) <= set(summary.counts) == set(OUTCOMES)
+    assert summary.counts["contact"] > 0 and kinematic.result.counts()["crossed"] == 0
 
 
 def test_a_physics_map_refuses_what_it_does_not_make(
@@ -93,9 +95,9 @@ def test_a_cell_mujoco_fails_on_is_reported_and_the_others_kept(
     monkeypatch.setattr(judged_runs, "run_cell", fail_second)
     m = physics_map(scenario2.with_variant("clearance"), 5, 0.5, 0.01, workers=1)
     summary = physics_summary(m)
-    assert summary["counts"]["failed"] == 1 and len(m.runs) == int(m.inside.sum()) > 2
-    assert summary["errors"] == [{"cell": 1, "error": str(m.runs[1].error)}]
-    assert "out of memory" in summary["errors"][0]["error"]
+    assert summary.counts["failed"] == 1 and len(m.runs) == int(m.inside.sum()) > 2
+    assert summary.errors == [CellError(1, str(m.runs[1].error))]
+    assert "out of memory" in summary.errors[0].error
 
 
 def test_a_worker_that_dies_is_one_line_not_a_traceback() -> None:

@@ -9,6 +9,7 @@ import pytest
 
 from sim import Scenario, run
 from sim.cli import main
+from sim.json_document import json_object
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
 from sim.studies.judged_runs import Cell, own_cell, run_cells
@@ -19,9 +20,9 @@ def test_too_tight_a_torque_limit_changes_the_outcome_and_the_report_says_so(
 ) -> None:
     """500 N m cannot hold Scenario 2's first swing: saturation, then a barrier crossed."""
     s = scenario2.with_variant("clearance")
-    ideal = run(s, "dynamic", t_final=1.0).report.to_json()
+    ideal = json_object(run(s, "dynamic", t_final=1.0).report)
     tight = run(s, "dynamic", t_final=1.0, stress=Stress(torque_limit=(500.0, 500.0)))
-    tight = tight.report.to_json()
+    tight = json_object(tight.report)
     assert ideal["stop"] is None and ideal["saturated_steps"] == 0
     assert tight["saturated_steps"] > 0
     assert tight["stop"]["kind"] == "crossed" and "left D(V)" in tight["stop"]["message"]

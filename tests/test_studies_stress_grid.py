@@ -9,6 +9,7 @@ import pytest
 
 from sim import Scenario
 from sim.cli import main
+from sim.json_document import json_object
 from sim.studies.stress_grid import crossed_axes, stress_grid
 from sim.studies.stress_ladder import stress_sweep
 
@@ -18,7 +19,7 @@ def test_a_grid_runs_every_crossed_point_from_every_start(scenario2: Scenario) -
     its stress carrying both axes."""
     s = scenario2.with_variant("clearance")
     axes = crossed_axes(["torque_limit=2000,20000", "noise=0,1e-4"], 2)
-    summary = stress_grid(s, axes, 2, 0.5, 0, 0.01, workers=1).to_json()
+    summary = json_object(stress_grid(s, axes, 2, 0.5, 0, 0.01, workers=1))
     assert [p["values"] for p in summary["points"]] == [
         {"torque_limit": t, "noise": n} for t in (2000.0, 20000.0) for n in (0.0, 1e-4)
     ]
@@ -38,7 +39,7 @@ def test_the_grid_and_the_ladder_judge_the_own_start_alike(scenario2: Scenario) 
     grid = stress_grid(s, crossed_axes(["torque_limit=2000"], 2), 0, 0.5, 0, 0.01, workers=1)
     ladder = stress_sweep(s, {"torque_limit": (2000.0,)}, 0.5, workers=1)
     rung = ladder.axes["torque_limit"][0].run
-    assert grid.points[0][1].runs[0] == rung
+    assert grid.points[0].runs.runs[0] == rung
     assert rung.outcome == "contact" and rung.first_contact is not None
     assert rung.first_contact.pair == "link2|right_wall"
 
@@ -48,7 +49,7 @@ def test_a_tight_torque_limit_saturates_where_the_ideal_loop_does_not(scenario2:
     grid's baseline) have no `saturated` run."""
     s = scenario2.with_variant("clearance")
     grid = stress_grid(s, crossed_axes(["torque_limit=1000"], 2), 4, 0.3, 1, 0.01, workers=1)
-    tight = grid.to_json()
+    tight = json_object(grid)
     assert tight["points"][0]["counts"]["saturated"] >= 1
     assert tight["ideal"]["counts"]["saturated"] == 0
     assert tight["ideal"]["stress"]["torque_limit"] is None

@@ -20,6 +20,7 @@ from sim.integrate.kinematic import ATOL, RTOL, closed_loop_rhs, simulate_kinema
 from sim.integrate.options import BatchOptions
 from sim.integrate.per_start import integrate_each
 from sim.integrate.tableau import ARK324
+from sim.json_document import json_object, json_value
 from sim.outcome import CROSSED, FAILED, KINEMATIC_OUTCOMES, MOVING, REACHED, TRAPPED
 from sim.studies.sweep.claims import trend
 from sim.studies.sweep.domain import (
@@ -208,9 +209,9 @@ def test_the_map_covers_both_branches_inside_the_domain_and_repeats_exactly(
     assert (q[:, 1] < 0).any() and (q[:, 1] > 0).any()
     assert 0 < m.inside.sum() < 64
     assert (m.outcome_grid() >= 0).sum() == m.inside.sum()
-    first = json.dumps(roa_summary(m))
-    assert first == json.dumps(roa_summary(roa_map(scenario2, options)))
-    assert len(roa_summary(m)["outcome_grid"]["cells"]) == 8
+    first = json.dumps(json_value(roa_summary(m)))
+    assert first == json.dumps(json_value(roa_summary(roa_map(scenario2, options))))
+    assert len(roa_summary(m).outcome_grid.cells) == 8
 
 
 def test_a_swept_beta_changes_only_that_term_of_the_variant_in_use(scenario2: Scenario) -> None:
@@ -319,7 +320,7 @@ def test_a_map_in_chunks_on_worker_processes_is_the_map_in_one_batch(
         chunked = roa_map(scenario2, options, workers=2)
     finally:
         starts.CHUNK = original
-    assert json.dumps(roa_summary(chunked)) == json.dumps(roa_summary(one))
+    assert json.dumps(json_value(roa_summary(chunked))) == json.dumps(json_value(roa_summary(one)))
 
 
 def test_a_chunk_that_raises_is_reported_with_its_starts_and_the_others_kept(
@@ -352,7 +353,7 @@ def test_a_chunk_that_raises_is_reported_with_its_starts_and_the_others_kept(
     ) as cluster:
         m = roa_map(scenario2, options, scheduler=cluster.scheduler_address)
     summary = roa_summary(m)
-    assert summary["failed_chunks"] == [
+    assert json_value(summary.failed_chunks) == [
         {
             "starts": [8, 15],
             "theta_deg": np.degrees(q[[8, 15]]).round(4).tolist(),
@@ -362,7 +363,7 @@ def test_a_chunk_that_raises_is_reported_with_its_starts_and_the_others_kept(
     failed = m.result.outcome == FAILED
     assert np.flatnonzero(failed).tolist() == list(range(8, 16))
     assert np.array_equal(m.result.outcome[~failed], whole.result.outcome[~failed])
-    assert summary["counts"]["failed"] == 8 and "failed_chunks" not in roa_summary(whole)
+    assert summary.counts["failed"] == 8 and "failed_chunks" not in json_object(roa_summary(whole))
 
 
 def test_parameter_sweeps_on_worker_processes_are_the_sweeps_in_one_process(
@@ -408,7 +409,7 @@ def test_a_parameter_value_whose_batch_raises_is_failed_and_listed(
     assert np.all(sweep.runs[-1].outcome == FAILED)
     assert not np.any(sweep.runs[0].outcome == FAILED)
     summary = params_summary(scenario2, [sweep], starts, options)
-    assert summary["failed_values"] == [
+    assert json_value(summary.failed_values) == [
         {
             "parameter": "alpha1",
             "value": float(sweep.values[-1]),

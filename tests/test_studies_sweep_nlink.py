@@ -14,6 +14,7 @@ import pytest
 from helpers import THREE_LINKS_TOML
 from sim import Scenario
 from sim.cli import main
+from sim.json_document import json_object
 from sim.scenario import load_scenario
 from sim.studies.sweep import roa
 from sim.studies.sweep.domain import draw_starts, in_domain, joint_box
@@ -52,12 +53,12 @@ def test_a_map_over_theta2_and_theta3_runs_its_cells_with_theta1_at_the_start(
     assert {(a, b) for a, b in q[:, 1:]} <= cells and len(set(map(tuple, q))) == len(q)
     assert in_domain(three, three.controller(), q).all()
     summary = roa_summary(m)
-    grid = summary["grid"]
+    grid = json_object(summary.grid)
     assert list(grid)[:3] == ["theta2_deg", "theta3_deg", "at_start_deg"]
     assert grid["theta2_deg"] == grid["theta3_deg"] == [-150.0, 150.0]
     assert grid["at_start_deg"] == {"theta1": 80.0}
-    assert summary["outcome_grid"]["rows"].startswith("theta2 ascending")
-    assert len(summary["initial_state"]["final_theta_deg"]) == 3
+    assert summary.outcome_grid.rows.startswith("theta2 ascending")
+    assert len(summary.initial_state.run.final_theta_deg) == 3
 
 
 def test_swapped_axes_give_the_transposed_map(scenario2: Scenario) -> None:
@@ -65,7 +66,7 @@ def test_swapped_axes_give_the_transposed_map(scenario2: Scenario) -> None:
     other = roa_map(scenario2, SweepOptions(grid=4, t_final=0.3, axes=(1, 0)))
     np.testing.assert_array_equal(one.first, other.second)
     np.testing.assert_array_equal(one.outcome_grid().T, other.outcome_grid())
-    assert roa_summary(other)["outcome_grid"]["rows"].startswith("theta2 ascending")
+    assert roa_summary(other).outcome_grid.rows.startswith("theta2 ascending")
 
 
 def test_a_physics_map_of_a_plane_names_its_axes(three_file: str, tmp_path: Path) -> None:

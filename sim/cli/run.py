@@ -20,6 +20,7 @@ from sim.cli.args import (
 )
 from sim.common import INTEGRATORS, MODES, parse_document, read_text
 from sim.errors import OptionError, ScenarioError
+from sim.json_document import Document
 from sim.outputs.files import all_or_nothing
 from sim.outputs.report import RunReport, joint_values
 
@@ -76,7 +77,7 @@ def main(args: argparse.Namespace) -> int:
         )
     print(summary_text(result.report))
     if args.json:
-        write_json(args.json, result.report.to_json())
+        write_json(args.json, result.report)
     if args.trajectory:
         write_text(args.trajectory, trajectory_csv(result.trajectory))
     return 0 if result.ok else 1
@@ -134,11 +135,11 @@ def summary_text(report: RunReport) -> str:
     verdict = s.verdict
     # Where the outcome is not how the run stood at its end (a contact, a torque limit),
     # that end is said too; a stopped run says its stop below.
-    end = f" (at its end {verdict.end})" if verdict.stop is None else ""
+    end = f" (at its end {verdict.flags.end})" if verdict.flags.stop is None else ""
     lines = [
         f"{report.scenario} ({report.mode}, {report.avoidance} avoidance, {report.law['name']} "
         f"law), t = 0..{s.t_end:g} s: {verdict.outcome}"
-        + (end if verdict.outcome != verdict.end else ""),
+        + (end if verdict.outcome != verdict.flags.end else ""),
         f"  final distance to target {s.final.distance:.3g} m; reached within "
         + ", ".join(f"{k} m: {v}" for k, v in fmt.items()),
     ]
@@ -165,14 +166,16 @@ def summary_text(report: RunReport) -> str:
             f"  contacts {d.contact_count}; smallest clearance {pair} {clearance:.4g} m; "
             f"peak torques {peak}"
         )
-        for note, (updates, first) in d.law_notes.items():
-            lines.append(f"  the law {note}: {updates} control updates, first at t = {first:g} s")
+        for note, n in d.law_notes.items():
+            lines.append(
+                f"  the law {note}: {n.updates} control updates, first at t = {n.first_t:g} s"
+            )
     if s.stop is not None:
         lines.append(f"  STOPPED: {s.stop}")
     return "\n".join(lines)
 
 
-def _read_report(path: Path) -> dict[str, Any]:
+def _read_report(path: Path) -> Document:
     label = f"report {path}"
     text = read_text(path, label, ScenarioError)
     report = parse_document(json.loads, text, label, "JSON", ScenarioError)

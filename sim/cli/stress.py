@@ -135,7 +135,6 @@ def _grid(args: argparse.Namespace, starts: int) -> int:
     from tqdm import tqdm
 
     from sim.common import MAX_RUNS, require_at_most
-    from sim.studies.judged_runs import law_note_counts
     from sim.studies.stress_grid import (
         crossed_axes,
         stress_grid,
@@ -166,10 +165,10 @@ def _grid(args: argparse.Namespace, starts: int) -> int:
             bar.update,
         )
     write_stress_grid(grid, paths)
-    for values, runs in grid.points:
-        where = ", ".join(f"{axis} {value_text(value)}" for axis, value in values.items())
-        counts = ", ".join(f"{o} {n}" for o, n in runs.counts().items() if n)
-        notes = ", ".join(f"{kind} {n}" for kind, n in law_note_counts(runs.runs).items())
+    for point in grid.points:
+        where = ", ".join(f"{axis} {value_text(v)}" for axis, v in point.values.items())
+        counts = ", ".join(f"{o} {n}" for o, n in point.runs.counts.items() if n)
+        notes = ", ".join(f"{kind} {n}" for kind, n in point.runs.runs_with_law_notes.items())
         print(f"{where}: {counts}" + (f"; runs with law notes: {notes}" if notes else ""))
     print(f"wrote {paths[0]} and {paths[1]}")
     return 0

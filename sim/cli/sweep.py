@@ -137,7 +137,7 @@ def main(args: argparse.Namespace) -> int:
     from sim.outputs.files import write_json
 
     scenario = scenario_of(args)
-    given = {name: getattr(args, name) for name in PARAMS_ONLY if getattr(args, name) is not None}
+    given = tuple(name for name in PARAMS_ONLY if getattr(args, name) is not None)
     if args.sample is not None:
         return sampled_map_command(scenario, given, args)
     _check_params_only(args, scenario, given)
@@ -151,8 +151,11 @@ def main(args: argparse.Namespace) -> int:
         t_final=args.t_final,
         tolerance=args.tolerance,
         rtol=args.rtol,
-        **{name: value for name, value in given.items() if name != "param"},
-        params=tuple(given.get("param", ())),
+        values=SweepOptions.values if args.values is None else args.values,
+        decades=SweepOptions.decades if args.decades is None else args.decades,
+        samples=SweepOptions.samples if args.samples is None else args.samples,
+        seed=SweepOptions.seed if args.seed is None else args.seed,
+        params=tuple(args.param or ()),
     )
     params = check_parameters(scenario, options.params)
     folder = args.out if args.out is not None else RENDERS
@@ -212,9 +215,9 @@ def joint_pair(text: str) -> tuple[int, int]:
     return int(match[1]) - 1, int(match[2]) - 1
 
 
-def _check_params_only(args: Any, scenario: Scenario, given: dict[str, Any]) -> None:
-    """A flag of the parameter sweeps given to a command that runs none is refused, not
-    dropped in silence."""
+def _check_params_only(args: Any, scenario: Scenario, given: tuple[str, ...]) -> None:
+    """A flag of the parameter sweeps given (`given`, by name) to a command that runs
+    none is refused, not dropped in silence."""
     if not given:
         return
     flags = ", ".join(f"--{name}" for name in given)
@@ -237,7 +240,7 @@ def _roa_line(m: RoaMap) -> str:
         for t in m.traps()[:3]
     )
     failed = "".join(
-        f"\n  chunk of starts {c.first}..{c.last} failed: {c.error}" for c in m.errors
+        f"\n  chunk of starts {c.starts[0]}..{c.starts[1]} failed: {c.error}" for c in m.errors
     )
     return (
         f"{m.scenario.name} ({m.scenario.variant}): {int(m.inside.sum())} states: {counts}"

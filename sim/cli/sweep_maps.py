@@ -78,10 +78,11 @@ def physics_map_command(scenario: Scenario, options: SweepOptions, stem: Path, a
     return 0
 
 
-def sampled_map_command(scenario: Scenario, given: dict[str, Any], args: Any) -> int:
-    """The sampled map (`sim.studies.sweep.sampled`), kinematic or on MuJoCo too."""
+def sampled_map_command(scenario: Scenario, given: tuple[str, ...], args: Any) -> int:
+    """The sampled map (`sim.studies.sweep.sampled`), kinematic or on MuJoCo too; `given`
+    names the flags of the parameter sweeps given, of which only --seed applies."""
     from sim.outputs.files import write_json
-    from sim.studies.sweep.sampled import sampled_map
+    from sim.studies.sweep.sampled import sampled_map, sampled_summary
 
     refused = [f"--{name}" for name in given if name != "seed"]
     refused += [
@@ -99,7 +100,7 @@ def sampled_map_command(scenario: Scenario, given: dict[str, Any], args: Any) ->
         t_final=args.t_final,
         tolerance=args.tolerance,
         rtol=args.rtol,
-        seed=given.get("seed", SweepOptions.seed),
+        seed=SweepOptions.seed if args.seed is None else args.seed,
     )
     physics = args.mode == "dynamic"
     what = "physics-sample" if physics else "sample"
@@ -113,7 +114,7 @@ def sampled_map_command(scenario: Scenario, given: dict[str, Any], args: Any) ->
     with progress_bar(runs, f"{scenario.name} sampled map") as bar:
         workers = args.workers or (1 if args.scheduler is None and not physics else None)
         m = sampled_map(scenario, args.sample, options, physics, workers, args.scheduler, bar)
-    write_json(js, m.to_json())
+    write_json(js, sampled_summary(m))
     print(sample_line(scenario, m.draw, "kinematic", m.kinematic_shares()))
     if (found := m.physics_shares()) is not None:
         print(sample_line(scenario, m.draw, "on MuJoCo", found))

@@ -112,14 +112,14 @@ def simulate_kinematic(
     if solution.status == -1:
         t_fail = float(solution.t[-1])
         message = f"the solver failed at t = {t_fail:.6f} s: {solution.message}"
-        stop = Stop("solver", t_fail, message)
+        stop = Stop(kind="solver", time=t_fail, message=message)
     elif solution.status == 1:
         t_hit = float(solution.t_events[0][0])
         x_hit = solution.y_events[0][0]
         W_hit = controller.watch(*split_state(x_hit), t_hit).W
         name = names[int(np.argmin(W_hit))]
         message = f"W {name} reached 0 at t = {t_hit:.6f} s: state left D(V)"
-        stop = Stop("crossed", t_hit, message, function=name)
+        stop = Stop(kind="crossed", time=t_hit, function=name, message=message)
     p, q, w = split_state(solution.y.T)
     out = controller.evaluate(p, q, w, solution.t)
     return Trajectory(

@@ -30,7 +30,7 @@ import hashlib
 import inspect
 import sys
 import types
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,12 +42,13 @@ from controller.kernel import Kernel
 from controller.laws.base import Command, ControlLaw, ControlOutput, TorqueBounds
 from sim.common import Array, quote, read_regular
 from sim.errors import OutsideDomain, RunFailed, ScenarioError
+from sim.json_document import Document
 from sim.laws.file_kernel import check_kernel, user_kernel
 from sim.laws.registry import LawEntry, LawSetup, is_file_law, law_names
 
 MAX_LAW_FILE = 1_000_000  # [bytes]: a law is code a person wrote, not data
 # (path, sha256) -> the file's bytes and its module's namespace
-_LOADED: dict[tuple[Path, str], tuple[bytes, dict[str, Any]]] = {}
+_LOADED: dict[tuple[Path, str], tuple[bytes, Document]] = {}
 
 
 @dataclass(frozen=True)
@@ -116,7 +117,7 @@ class LawFile:
         return FileLaw(setup.geometry, setup.target, law, label, source, self.sha256)
 
 
-def _execute(path: Path, data: bytes, label: str) -> dict[str, Any]:
+def _execute(path: Path, data: bytes, label: str) -> Document:
     """Run the file's code as a module of its own; one line for any failure."""
     module = types.ModuleType(f"lyapunov_arm_law_{hashlib.sha256(data).hexdigest()[:12]}")
     module.__file__ = str(path)
@@ -177,11 +178,11 @@ class FileLaw(ControlLaw):
         object.__setattr__(self, "_names", tuple(names))
         object.__setattr__(self, "_kernel", [])
 
-    def __getstate__(self) -> dict[str, Any]:
+    def __getstate__(self) -> Document:
         """The law without its compiled kernel, which a process compiles or loads itself."""
         return {**self.__dict__, "_kernel": []}
 
-    def __setstate__(self, state: dict[str, Any]) -> None:
+    def __setstate__(self, state: Document) -> None:
         self.__dict__.update(state)
 
     @property
@@ -326,10 +327,10 @@ class FileLawEntry(LawEntry):
     """
 
     file: LawFile | None = None
-    user_params: dict[str, Any] = field(default_factory=dict, hash=False)
+    user_params: Document = field(default_factory=dict, hash=False)
 
     @classmethod
-    def of(cls, file: LawFile, user_params: dict[str, Any], src: str) -> FileLawEntry:
+    def of(cls, file: LawFile, user_params: Document, src: str) -> FileLawEntry:
         """The entry of `file`'s class; one line if the class takes a registered name."""
         if file.class_name in law_names():
             raise ScenarioError(
@@ -376,15 +377,15 @@ class FileLawEntry(LawEntry):
         """Whether `name` is `FILE.py:ClassName` of this class."""
         return is_file_law(name) and name.rpartition(":")[2] == self._file.class_name
 
-    def setup_params(self, law_params: Mapping[str, Any], joints: int) -> Any:
+    def setup_params(self, law_params: Document, joints: int) -> Any:
         """`[law.params]`, a copy for each law built: a user's law may change it."""
         return copy.deepcopy(self.user_params)
 
-    def reported(self, law_params: Mapping[str, Any], joints: int) -> dict[str, Any]:
+    def reported(self, law_params: Document, joints: int) -> Document:
         """The file by its absolute path, its hash and its own table."""
         return self.resolved()
 
-    def resolved(self) -> dict[str, Any]:
+    def resolved(self) -> Document:
         """The file by its absolute path, its hash and its own table."""
         return {"name": self._file.spec, "sha256": self._file.sha256, "params": self.user_params}
 

@@ -20,6 +20,7 @@ from controller import ArmGeometry, AvoidanceFunction, Gains, Rectangle, Target
 from controller.laws.base import ControlLaw
 from sim.common import Array
 from sim.errors import ScenarioError
+from sim.json_document import Document
 
 
 @dataclass(frozen=True)
@@ -92,16 +93,16 @@ class LawEntry:
         """Whether `[law] name` names this entry."""
         return name == self.name
 
-    def setup_params(self, law_params: Mapping[str, Any], joints: int) -> Any:
+    def setup_params(self, law_params: Document, joints: int) -> Any:
         """The parameters a `LawSetup` carries: the scenario's table of this law, or the
         defaults for an arm of `joints` joints."""
         return law_params.get(self.name, self.defaults(joints))
 
-    def reported(self, law_params: Mapping[str, Any], joints: int) -> dict[str, Any]:
+    def reported(self, law_params: Document, joints: int) -> Document:
         """Which law runs, with its parameters, as reports state it."""
         return {"name": self.name, **self.document(self.setup_params(law_params, joints))}
 
-    def resolved(self) -> dict[str, Any]:
+    def resolved(self) -> Document:
         """What `[law]` of a resolved scenario says of the law besides every registered
         law's table: its name."""
         return {"name": self.name}
@@ -154,7 +155,7 @@ class LawEntry:
         except (ValueError, TypeError) as err:
             raise ScenarioError(f"{src}: {self.table}: {err}") from None
 
-    def document(self, params: Any) -> dict[str, Any]:
+    def document(self, params: Any) -> Document:
         """Parameters back as a scenario-file table (what reports and resolved scenarios
         write)."""
         if self.params is None:

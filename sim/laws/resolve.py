@@ -5,9 +5,9 @@ name that names none."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 from sim.errors import ScenarioError
+from sim.json_document import Document
 from sim.laws.from_file import FileLawEntry, LawFile
 from sim.laws.registry import LawEntry, is_file_law, law_entry, law_names
 
@@ -17,7 +17,7 @@ def resolve_law(
     base: Path,
     src: str,
     sha256: str | None = None,
-    user_params: dict[str, Any] | None = None,
+    user_params: Document | None = None,
 ) -> LawEntry:
     """The entry of `[law] name`: a registered law's, or a file's (`FILE.py:ClassName`,
     relative to `base`, checked against `sha256` when given). One line naming what is

@@ -16,12 +16,13 @@ import os
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import BinaryIO
 
 import numpy as np
 
 from sim.common import quote, require_folder
 from sim.errors import OutputError
+from sim.json_document import SCHEMA_VERSION, JsonObject, JsonValue, json_object
 from sim.trajectory import Trajectory
 
 
@@ -204,7 +205,7 @@ def write_text(path: Path, text: str) -> None:
     write_atomic(path, lambda handle: handle.write(text.encode("utf-8")))
 
 
-def strict_json(document: Any) -> Any:
+def strict_json(document: JsonValue) -> JsonValue:
     """`document` with every non-finite number as null, the reason beside it.
 
     Standard JSON has no NaN or Infinity (Python's `json` writes them, strict readers
@@ -213,7 +214,7 @@ def strict_json(document: Any) -> Any:
     `k_non_finite: {"index": "inf", ...}`.
     """
     if isinstance(document, dict):
-        out: dict[str, Any] = {}
+        out: JsonObject = {}
         for key, value in document.items():
             clean = strict_json(value)
             out[key] = clean
@@ -228,11 +229,11 @@ def strict_json(document: Any) -> Any:
     return document
 
 
-def _non_finite(value: Any) -> Any:
+def _non_finite(value: JsonValue) -> JsonValue:
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
     if isinstance(value, list | tuple):
-        found = {
+        found: JsonObject = {
             str(i): str(v)
             for i, v in enumerate(value)
             if isinstance(v, float) and not math.isfinite(v)
@@ -241,9 +242,11 @@ def _non_finite(value: Any) -> Any:
     return None
 
 
-def write_json(path: Path, report: dict[str, Any]) -> None:
-    """Write a report atomically, keys in a stable order, as standard JSON (`strict_json`)."""
-    write_text(path, json.dumps(strict_json(report), indent=2, allow_nan=False) + "\n")
+def write_json(path: Path, report: object) -> None:
+    """Write a report (a dataclass, `sim.json_document`) atomically as standard JSON
+    (`strict_json`): its `schema_version` first, then its fields in their order."""
+    document = {"schema_version": SCHEMA_VERSION, **json_object(report)}
+    write_text(path, json.dumps(strict_json(document), indent=2, allow_nan=False) + "\n")
 
 
 def trajectory_csv(trajectory: Trajectory) -> str:

@@ -1,21 +1,22 @@
 """The run report: what a run was asked for, what it measured, what repeats it.
 
-`RunReport.to_json()` is the JSON document `run --json` writes (`sim.outputs.files`).
+`run --json` writes a `RunReport` (`sim.outputs.files.write_json`), its fields in order.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import mujoco
 import numpy as np
 import scipy
 
 from sim.common import MODELS_DIR, Mode, Variant
+from sim.json_document import INLINE, OMIT_EMPTY, OMIT_NONE, TIME, JsonObject
 from sim.outcome import REACH_TOLERANCE, EndState, Verdict, judge_end
+from sim.physics.stress import Stress
 from sim.settings import RunSettings
 from sim.stop import Stop
 from sim.trajectory import (
@@ -98,79 +99,73 @@ class VSummary:
 
 
 @dataclass(frozen=True)
-class PhysicsSummary:
-    """What only a MuJoCo run measures.
+class LawNote:
+    """What the law gave up on a run, one kind of note.
 
     Attributes:
+        updates: Control updates that carried the note.
+        first_t: When the first did [s].
+    """
+
+    updates: int
+    first_t: float = field(metadata=TIME)
+
+
+@dataclass(frozen=True)
+class PhysicsSummary:
+    """What only a MuJoCo run measures; a report writes it at its top level.
+
+    Attributes:
+        contact_count: Contact records (not of separate contacts: see `contact_episodes`).
         contacts: Active arm-obstacle contacts, one record per physics step and pair.
         contact_episodes: The same merged into contiguous stretches per pair.
         min_clearance: Smallest signed distance per "ARM_GEOM|OBSTACLE_GEOM" pair [m].
+        min_clearance_by_obstacle: Its minimum over each obstacle geom's pairs
+            ("link1|pillar" and "link2|pillar" give "pillar"; a pair of links,
+            "link1|link3", counts under its second link) [m].
+        contact_count_by_obstacle: Contact records per obstacle geom (`left_wall`,
+            `pillar`), over every arm geom that touched it; obstacles never touched are
+            left out.
         saturated_steps: Steps at which a motor could not give the torque asked for.
         max_abs_torque: Largest |tau| of each motor [N m], None if none was applied.
-        law_notes: What the law gave up, with its control updates and first time [s].
+        law_notes: What the law gave up, by note.
     """
 
+    contact_count: int
     contacts: list[Contact]
     contact_episodes: list[ContactEpisode]
     min_clearance: dict[str, float]
+    min_clearance_by_obstacle: dict[str, float]
+    contact_count_by_obstacle: dict[str, int]
     saturated_steps: int
     max_abs_torque: list[float] | None
-    law_notes: dict[str, tuple[int, float]]
+    law_notes: dict[str, LawNote]
 
-    @property
-    def contact_count(self) -> int:
-        """Number of contact records (not of separate contacts: see `contact_episodes`)."""
-        return len(self.contacts)
-
-    @property
-    def contact_count_by_obstacle(self) -> dict[str, int]:
-        """Contact records per obstacle geom (`left_wall`, `pillar`), over every arm geom
-        that touched it; obstacles never touched are left out."""
+    @classmethod
+    def of(cls, trajectory: Trajectory) -> PhysicsSummary:
+        """The measures of a MuJoCo run (one with torques)."""
+        tr = trajectory
+        assert tr.tau is not None  # a MuJoCo run
+        finite = tr.tau[np.all(np.isfinite(tr.tau), axis=1)]
         counts: dict[str, int] = {}
-        for c in self.contacts:
+        for c in tr.contacts:
             counts[c.geom2] = counts.get(c.geom2, 0) + 1
-        return counts
-
-    @property
-    def min_clearance_by_obstacle(self) -> dict[str, float]:
-        """Smallest signed distance per obstacle geom [m]: the minimum of `min_clearance`
-        over that obstacle's pairs ("link1|pillar" and "link2|pillar" give "pillar"; a
-        pair of links, "link1|link3", counts under its second link)."""
         smallest: dict[str, float] = {}
-        for pair, value in self.min_clearance.items():
+        for pair, value in tr.min_clearance.items():
             obstacle = pair.split("|", 1)[1]
             smallest[obstacle] = min(value, smallest.get(obstacle, value))
-        return smallest
-
-    def law_notes_json(self) -> dict[str, dict[str, Any]]:
-        """`law_notes` as reports store them: per note, its updates and first time [s]."""
-        return {note: {"updates": n, "first_t": _t(t)} for note, (n, t) in self.law_notes.items()}
-
-    def to_json(self) -> dict[str, Any]:
-        """The fields as a report stores them, at its top level."""
-        return {
-            "contact_count": self.contact_count,
-            "contacts": [
-                {"t": _t(c.t), "geom1": c.geom1, "geom2": c.geom2, "depth": c.depth}
-                for c in self.contacts
-            ],
-            "contact_episodes": [
-                {
-                    "geom1": e.geom1,
-                    "geom2": e.geom2,
-                    "start": _t(e.start),
-                    "end": _t(e.end),
-                    "max_depth": e.max_depth,
-                }
-                for e in self.contact_episodes
-            ],
-            "min_clearance": dict(self.min_clearance),
-            "min_clearance_by_obstacle": self.min_clearance_by_obstacle,
-            "contact_count_by_obstacle": self.contact_count_by_obstacle,
-            "saturated_steps": self.saturated_steps,
-            "max_abs_torque": self.max_abs_torque,
-            "law_notes": self.law_notes_json(),
-        }
+        return cls(
+            contact_count=len(tr.contacts),
+            contacts=list(tr.contacts),
+            contact_episodes=list(tr.contact_episodes),
+            min_clearance=dict(tr.min_clearance),
+            min_clearance_by_obstacle=smallest,
+            contact_count_by_obstacle=counts,
+            saturated_steps=tr.saturated_steps,
+            # A run stopped at its first step applied no torque at all.
+            max_abs_torque=np.max(np.abs(finite), axis=0).tolist() if len(finite) else None,
+            law_notes={note: LawNote(n, t) for note, (n, t) in tr.law_notes.items()},
+        )
 
 
 @dataclass(frozen=True)
@@ -178,6 +173,7 @@ class Summary:
     """The measures every run report has, from the sampled trajectory.
 
     Attributes:
+        verdict: How it ended (`sim.outcome`).
         t_end: Time of the last sample [s].
         final: Where the run ended.
         distance_at: Distance to the target at the times of `DISTANCE_TIMES` the run
@@ -189,9 +185,9 @@ class Summary:
         V: The Lyapunov function along the run.
         stop: Why the run ended early, or None.
         physics: Contacts, clearances and torques of a MuJoCo run; None if kinematic.
-        verdict: How it ended (`sim.outcome`).
     """
 
+    verdict: Verdict = field(metadata=INLINE)
     t_end: float
     final: FinalState
     distance_at: dict[str, float]
@@ -199,8 +195,7 @@ class Summary:
     min_W: dict[str, float]
     V: VSummary
     stop: Stop | None
-    physics: PhysicsSummary | None
-    verdict: Verdict
+    physics: PhysicsSummary | None = field(metadata=INLINE)
 
     @classmethod
     def of(
@@ -227,18 +222,6 @@ class Summary:
         for tol in REACH_TOLERANCES:
             reached = time_to_reach(tr.t, distance, tol) if tr.stop is None else None
             reach[f"{tol:g}"] = None if reached is None else _t(reached)
-        physics = None
-        if tr.tau is not None:
-            finite = tr.tau[np.all(np.isfinite(tr.tau), axis=1)]
-            physics = PhysicsSummary(
-                contacts=list(tr.contacts),
-                contact_episodes=list(tr.contact_episodes),
-                min_clearance=dict(tr.min_clearance),
-                saturated_steps=tr.saturated_steps,
-                # A run stopped at its first step applied no torque at all.
-                max_abs_torque=np.max(np.abs(finite), axis=0).tolist() if len(finite) else None,
-                law_notes=dict(tr.law_notes),
-            )
         return cls(
             t_end=_t(tr.t[-1]),
             final=FinalState(
@@ -261,7 +244,7 @@ class Summary:
                 monotone=rise <= V_RISE_TOLERANCE * max(1.0, float(tr.V[0])),
             ),
             stop=tr.stop,
-            physics=physics,
+            physics=None if tr.tau is None else PhysicsSummary.of(tr),
             verdict=Verdict.of(
                 judge_end(float(distance[-1]), tr.w[-1], tolerance) if end is None else end,
                 tr.stop,
@@ -269,27 +252,6 @@ class Summary:
                 saturated=tr.saturated_steps > 0,
             ),
         )
-
-    def to_json(self) -> dict[str, Any]:
-        """The measures as a report stores them, at its top level."""
-        out: dict[str, Any] = {
-            **self.verdict.to_json(),
-            "t_end": self.t_end,
-            "final": asdict(self.final),
-            "distance_at": dict(self.distance_at),
-            "time_to_reach": dict(self.time_to_reach),
-            "min_W": dict(self.min_W),
-            "V": {
-                "initial": self.V.initial,
-                "final": self.V.final,
-                "largest_increase": self.V.largest_increase,
-                "monotone": self.V.monotone,
-            },
-            "stop": None if self.stop is None else self.stop.to_json(),
-        }
-        if self.physics is not None:
-            out.update(self.physics.to_json())
-        return out
 
 
 @dataclass(frozen=True)
@@ -310,6 +272,48 @@ class InitialState:
 
 
 @dataclass(frozen=True)
+class SolverSettings:
+    """How kinematic runs were integrated, as every report and summary states it.
+
+    Attributes:
+        method: "LSODA" (SciPy's `solve_ivp`, one start at a time) or "ARK324" (the
+            batched integrator).
+        rtol: Its relative tolerance.
+        atol: Its absolute tolerance [units of the state].
+    """
+
+    method: str
+    rtol: float
+    atol: float
+
+
+@dataclass(frozen=True)
+class PhysicsSettings:
+    """How MuJoCo runs were stepped, as every report and summary states it.
+
+    Attributes:
+        dt: Physics timestep [s].
+        integrator: MuJoCo's integrator.
+        gravity: Whether gravity acted.
+        stress: A run's torque limits, model mismatch, noise and control rate (written
+            in place); None where a summary's runs each have their own (a map's: none).
+    """
+
+    dt: float
+    integrator: str
+    gravity: bool
+    stress: Stress | None = field(default=None, metadata=INLINE)
+
+
+@dataclass(frozen=True)
+class FkResidual:
+    """|(x1, x2) - FK(theta)| of a kinematic run [m]: at t = 0, and its largest change."""
+
+    initial: float
+    max_change: float
+
+
+@dataclass(frozen=True, kw_only=True)
 class RunReport:
     """The JSON run report: the run, what it measured, and what repeats it.
 
@@ -321,57 +325,33 @@ class RunReport:
         law: Which control law ran, with its parameters.
         t_final: Requested end time [s].
         target: Planar target [m].
-        method: How it was integrated: the solver (kinematic; stored as "solver") or the
-            physics settings (dynamic; stored as "physics").
+        solver: A kinematic run's solver; None for a MuJoCo run.
+        physics: A MuJoCo run's physics settings; None for a kinematic run.
         initial: Where it started.
-        summary: What it measured.
-        fk_residual: Kinematic runs: |(x1, x2) - FK(theta)| at t = 0 and its largest
-            change [m]; None for dynamic runs.
+        summary: What it measured (written in place).
+        fk_residual: A kinematic run's FK residual; None for a MuJoCo run.
         settings: What `run --from-report` repeats.
         scenario_resolved: The scenario as a document, every default filled in.
         model_sha256: SHA-256 of the arm MJCF.
-        versions: Versions that decide the numbers.
         model_includes_sha256: SHA-256 of each file the MJCF includes, by its name there
             (written only when it includes some).
+        versions: Versions that decide the numbers.
     """
 
     scenario: str
     source: str
     mode: Mode
     avoidance: Variant
-    law: dict[str, Any]
+    law: JsonObject
     t_final: float
     target: tuple[float, float]
-    method: dict[str, Any]
+    solver: SolverSettings | None = field(default=None, metadata=OMIT_NONE)
+    physics: PhysicsSettings | None = field(default=None, metadata=OMIT_NONE)
     initial: InitialState
-    summary: Summary
-    fk_residual: dict[str, float] | None
+    summary: Summary = field(metadata=INLINE)
+    fk_residual: FkResidual | None = field(default=None, metadata=OMIT_NONE)
     settings: RunSettings
-    scenario_resolved: dict[str, Any]
+    scenario_resolved: JsonObject
     model_sha256: str
+    model_includes_sha256: dict[str, str] = field(default_factory=dict, metadata=OMIT_EMPTY)
     versions: dict[str, str]
-    model_includes_sha256: dict[str, str] = field(default_factory=dict)
-
-    def to_json(self) -> dict[str, Any]:
-        """The report as JSON values, keys in the order the files have them."""
-        out: dict[str, Any] = {
-            "scenario": self.scenario,
-            "source": self.source,
-            "mode": self.mode,
-            "avoidance": self.avoidance,
-            "law": dict(self.law),
-            "t_final": self.t_final,
-            "target": list(self.target),
-            "solver" if self.mode == "kinematic" else "physics": dict(self.method),
-            "initial": asdict(self.initial),
-            **self.summary.to_json(),
-        }
-        if self.fk_residual is not None:
-            out["fk_residual"] = dict(self.fk_residual)
-        out["settings"] = self.settings.to_json()
-        out["scenario_resolved"] = self.scenario_resolved
-        out["model_sha256"] = self.model_sha256
-        if self.model_includes_sha256:
-            out["model_includes_sha256"] = dict(self.model_includes_sha256)
-        out["versions"] = dict(self.versions)
-        return out

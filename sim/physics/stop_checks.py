@@ -32,15 +32,19 @@ def why_stop(
         if not warnings or not data.warning.number.any():
             return None
         warned = mujoco.mjtWarning(int(np.flatnonzero(data.warning.number)[0])).name
-        return Stop("warning", now, f"MuJoCo warning {warned} at t = {now:.4f} s")
+        return Stop(
+            kind="warning", time=now, message=f"MuJoCo warning {warned} at t = {now:.4f} s"
+        )
     if not math.isfinite(V) or bool(np.isnan(W).any()):
-        return Stop("nonfinite", now, f"state became non-finite at t = {now:.4f} s")
+        return Stop(
+            kind="nonfinite", time=now, message=f"state became non-finite at t = {now:.4f} s"
+        )
     i = int(np.argmin(W))
     name = names[i]
     return Stop(
-        "crossed",
-        now,
-        f"W {name} = {W[i]:.3g} <= 0 at t = {now:.4f} s: "
-        "the discrete-time state crossed a barrier and left D(V)",
+        kind="crossed",
+        time=now,
         function=name,
+        message=f"W {name} = {W[i]:.3g} <= 0 at t = {now:.4f} s: "
+        "the discrete-time state crossed a barrier and left D(V)",
     )

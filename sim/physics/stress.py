@@ -3,11 +3,12 @@ arm's masses, measurement noise and a controller slower than the physics."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 from sim.common import MAX_STEPS, check_keys, is_positive, require_at_most, require_whole
 from sim.errors import OptionError
+from sim.json_document import Document
 
 MAX_MASS_SCALE = 100.0  # a controller model 100 times too heavy is already absurd
 
@@ -65,13 +66,9 @@ class Stress:
             )
         return replace(self, torque_limit=limit * joints)
 
-    def as_json(self) -> dict[str, Any]:
-        """The fields as JSON values (pairs as lists), as a report stores them."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
-
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Stress:
-        """From `as_json` output, also after a trip through JSON.
+    def from_dict(cls, data: Document) -> Stress:
+        """From its JSON (`sim.json_document.json_value`), read back from a report.
 
         Raises:
             SimError: A field is missing or of the wrong type.

@@ -5,9 +5,12 @@ A scenario is a TOML file (the built-in ones are `models/scenario1.toml` and
 the MuJoCo scene (`sim.physics.scene`) is built from the two, so both modes read one source.
 Angles in the file are in degrees, which writes the paper's values exactly.
 
-The package: `spec` (what a file says, its fields checked: `ScenarioSpec`), `model` (the
-`Scenario`: the spec and what is built from it, which validates itself however it is
-made) and `file` (the TOML format: `load_scenario`, `parse_scenario`).
+The package: `spec` (what a file says, its fields checked: `ScenarioSpec`); what is built
+from it, `arm_files` (the arm model), `avoidance` (the avoidance functions, their margins
+and betas, the Lyapunov controller) and `law_setup` (the law); `checks` (the scene and
+the start against D(V)); `model` (the `Scenario`: the spec with what is built from it,
+which validates itself however it is made); and `file` (the TOML format:
+`load_scenario`, `parse_scenario`).
 """
 
 from sim.scenario.file import BUILTIN, load_scenario, parse_scenario, resolve

@@ -12,6 +12,7 @@ from typing import Any
 
 from sim.common import is_number
 from sim.errors import ScenarioError
+from sim.json_document import Document
 
 
 def number(value: Any, field: str, src: str, positive: bool = False) -> float:
@@ -37,7 +38,7 @@ def numbers(value: Any, count: int, field: str, src: str, what: str) -> tuple[fl
     return tuple(number(v, f"{field}[{i}]", src) for i, v in enumerate(value))
 
 
-def require(table: dict[str, Any], key: str, where: str, src: str) -> Any:
+def require(table: Document, key: str, where: str, src: str) -> Any:
     """The value of a field the table must have."""
     if key not in table:
         raise ScenarioError(f"{src}: missing field '{where}.{key}'")

@@ -31,6 +31,7 @@ from sim.common import (
     read_text,
 )
 from sim.errors import ScenarioError
+from sim.json_document import Document
 from sim.laws import LawEntry, law_entry, law_names, resolve_law
 from sim.scenario.fields import number, numbers, require
 from sim.scenario.model import Scenario
@@ -44,7 +45,7 @@ def law_tables() -> tuple[str, ...]:
     return tuple(n for n in law_names() if law_entry(n).params is not None)
 
 
-_SCHEMA: dict[str, Any] = {
+_SCHEMA: Document = {
     "name": str,
     "description": str,
     "model": str,
@@ -89,7 +90,7 @@ def load_scenario(name_or_path: str) -> Scenario:
     return parse_scenario(parse_document(tomllib.loads, text, label, "TOML", ScenarioError), path)
 
 
-def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:
+def _table(data: Document, key: str, src: str) -> Document:
     table = data.get(key, {})
     if not isinstance(table, dict):
         raise ScenarioError(f"{src}: '{key}' must be a table ([{key}]), got {table!r}")
@@ -101,7 +102,7 @@ def _table(data: dict[str, Any], key: str, src: str) -> dict[str, Any]:
     return table
 
 
-def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
+def parse_scenario(data: Document, path: Path) -> Scenario:
     """Validate a parsed scenario file field by field.
 
     Args:
@@ -205,7 +206,7 @@ def parse_scenario(data: dict[str, Any], path: Path) -> Scenario:
 
 
 def _law(
-    law_t: dict[str, Any], path: Path, n: int, src: str
+    law_t: Document, path: Path, n: int, src: str
 ) -> tuple[str, tuple[tuple[str, Any], ...], LawEntry]:
     """`[law]`: the law's name, every registered law's table, and the law's entry (a
     file law's read and checked against its `sha256`)."""
@@ -233,8 +234,8 @@ def _law(
 
 
 def _betas_and_without(
-    data: dict[str, Any],
-    avoid_t: dict[str, Any],
+    data: Document,
+    avoid_t: Document,
     obstacle_betas: tuple[tuple[str, float], ...],
     src: str,
 ) -> tuple[tuple[tuple[str, float], ...], tuple[tuple[str, float], ...], tuple[str, ...]]:
@@ -261,14 +262,14 @@ def _betas_and_without(
     return beta, clearance_beta, tuple(without)
 
 
-def _betas(table: dict[str, Any], where: str, src: str) -> tuple[tuple[str, float], ...]:
+def _betas(table: Document, where: str, src: str) -> tuple[tuple[str, float], ...]:
     return tuple(
         (name, number(value, f"{where}.{name}", src, positive=True))
         for name, value in table.items()
     )
 
 
-def _lengths(arm_t: dict[str, Any], src: str) -> tuple[float, ...]:
+def _lengths(arm_t: Document, src: str) -> tuple[float, ...]:
     """The link lengths of `[arm]`: `lengths`, or the two-link spelling `l1`, `l2` [m]."""
     if "lengths" not in arm_t:
         if "l1" not in arm_t and "l2" not in arm_t:
@@ -293,8 +294,8 @@ def _lengths(arm_t: dict[str, Any], src: str) -> tuple[float, ...]:
 
 
 def _arm(
-    data: dict[str, Any],
-    arm_t: dict[str, Any],
+    data: Document,
+    arm_t: Document,
     lengths: tuple[float, ...],
     path: Path,
     src: str,

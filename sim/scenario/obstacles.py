@@ -23,6 +23,7 @@ from controller.obstacles import Disc, DiscAvoidance, disc_function_name
 from controller.paths import PATHS, Drift, Fixed, Orbit, Path
 from sim.common import MAX_GAIN, MAX_NAME, check_keys, require_at_most
 from sim.errors import OptionError, OutsideDomain, ScenarioError
+from sim.json_document import Document
 from sim.scenario.fields import number, numbers, require
 
 KINDS = ("disc",)  # what `kind` may say
@@ -39,7 +40,7 @@ MAX_TARGET_TIMES = 10**6
 _CHUNK = 1 << 16  # times evaluated at once by the target check: 3 MB of path states
 
 STAYS = "fixed"  # the path of a table that names none, a key of `PATHS`
-ORBIT_KEYS: dict[str, Any] = {"centre": list, "radius": float, "period": float, "phase": float}
+ORBIT_KEYS: Document = {"centre": list, "radius": float, "period": float, "phase": float}
 
 Point = tuple[float, float]
 
@@ -57,7 +58,7 @@ class PathFormat:
     """
 
     read: Callable[[Point, Any, str, str], Path]
-    write: Callable[[Any], dict[str, Any]]
+    write: Callable[[Any], Document]
 
 
 def _pair(values: tuple[float, ...]) -> Point:
@@ -106,7 +107,7 @@ def _read_orbit(start: Point, value: Any, where: str, src: str) -> Orbit:
     return Orbit.through(start, centre, period)
 
 
-def _write_orbit(path: Orbit) -> dict[str, Any]:
+def _write_orbit(path: Orbit) -> Document:
     start = [float(v) for v in path.position(0.0)]
     circle = {"centre": list(path.centre), "radius": path.radius, "period": path.period}
     return {"centre": start, "orbit": {**circle, "phase": path.phase}}
@@ -123,7 +124,7 @@ PATH_FORMATS: dict[str, PathFormat] = {
 }
 MOVING_KEYS = tuple(key for key in PATH_FORMATS if key != STAYS)
 _KEY_OF = {PATHS[key]: key for key in PATH_FORMATS}
-OBSTACLE_KEYS: dict[str, Any] = {
+OBSTACLE_KEYS: Document = {
     "kind": str,
     "name": str,
     "centre": list,
@@ -160,7 +161,7 @@ def read_obstacles(
     return tuple(discs), tuple(betas)
 
 
-def _read_obstacle(table: dict[str, Any], where: str, src: str) -> tuple[Disc, float | None]:
+def _read_obstacle(table: Document, where: str, src: str) -> tuple[Disc, float | None]:
     """The disc of one table, `where` (`obstacle[0]`), and its `beta` if it gives one."""
     check_keys(table, OBSTACLE_KEYS, f"{where}.", src)
     kind = require(table, "kind", where, src)
@@ -196,7 +197,7 @@ def _read_obstacle(table: dict[str, Any], where: str, src: str) -> tuple[Disc, f
         raise ScenarioError(f"{src}: {where}: {err}") from None
 
 
-def obstacle_table(disc: Disc) -> dict[str, Any]:
+def obstacle_table(disc: Disc) -> Document:
     """The `[[obstacle]]` table of a disc, which `read_obstacles` reads back equal (the
     betas of its functions are `[beta]`'s in a resolved scenario)."""
     path = PATH_FORMATS[_KEY_OF[type(disc.path)]].write(disc.path)

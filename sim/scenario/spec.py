@@ -1,7 +1,7 @@
 """What a scenario file says: `ScenarioSpec`, its fields checked on construction
 (`check_fields`), and the scenario as a document again (`resolved`), every default
-filled in. What is built from it (the arm model, the avoidance functions, the law) and
-the checks that need it are `sim.scenario.model`'s.
+filled in. What is built from it is `arm_files`', `avoidance`'s and `law_setup`'s, and
+the checks that need that are `checks`' (`sim.scenario`).
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from sim.common import (
     require_positive,
 )
 from sim.errors import OptionError, ScenarioError
+from sim.json_document import Document
 from sim.laws import LawEntry, agreeing, law_entry, law_names, switch_law
 from sim.scenario.obstacles import obstacle_table
 
@@ -56,7 +57,7 @@ class ScenarioSpec:
         ee0: Initial (x1, x2) as printed in the file, or None to start at FK(theta0) [m].
         gains: alpha.
         beta: Control parameter per avoidance function name (the others get
-            `DEFAULT_BETA`).
+            `sim.scenario.avoidance.DEFAULT_BETA`).
         clearance_beta: Betas that replace those of `beta` in the clearance variant.
         without: Avoidance functions left out of the law: neither repelled from nor
             watched (to see what one of them prevents).
@@ -126,7 +127,7 @@ class ScenarioSpec:
         """Whether the batched kinematic integrator runs the scenario's law."""
         return self.entry.batched
 
-    def law_description(self) -> dict[str, Any]:
+    def law_description(self) -> Document:
         """Which law runs, with its parameters, as reports state it."""
         if self.law == "lyapunov":  # its parameters are the scenario's own gains
             return {"name": "lyapunov", "alpha": list(self.gains.alpha)}
@@ -151,13 +152,13 @@ class ScenarioSpec:
         fk = forward_kinematics(self.geometry, np.array(self.theta0))
         return fk if fk_start or self.ee0 is None else np.array(self.ee0)
 
-    def resolved(self) -> dict[str, Any]:
+    def resolved(self) -> Document:
         """The scenario as a scenario-file document, every default filled in.
 
         `parse_scenario(scenario.resolved(), path)` gives the same scenario back, which is
         what lets a run be repeated from its report alone.
         """
-        document: dict[str, Any] = {
+        document: Document = {
             "name": self.name,
             "description": self.description,
             **({} if self.model_path is None else {"model": _model_reference(self.model_path)}),
@@ -184,7 +185,7 @@ class ScenarioSpec:
             document["initial"]["ee"] = list(self.ee0)
         return document
 
-    def _arm_document(self) -> dict[str, Any]:
+    def _arm_document(self) -> Document:
         """`[arm]` of the resolved scenario: a generated arm's every input; a given
         model's lengths, in the two-link spelling for two (as every committed report)."""
         if self.model_path is None:
@@ -197,10 +198,10 @@ class ScenarioSpec:
             return dict(zip(("l1", "l2"), self.geometry.lengths, strict=True))
         return {"lengths": list(self.geometry.lengths)}
 
-    def _law_document(self) -> dict[str, Any]:
+    def _law_document(self) -> Document:
         """`[law]` of the resolved scenario: the name and every registered law's table;
         a file law by its absolute path, its hash and its own table."""
-        document: dict[str, Any] = {"name": self.law, **self.entry.resolved()}
+        document: Document = {"name": self.law, **self.entry.resolved()}
         for name in law_names():
             entry = law_entry(name)
             if entry.params is not None:

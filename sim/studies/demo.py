@@ -177,14 +177,14 @@ def _make(part: _Part) -> _Made:
     name = scenario.name
     paths = _names(scenario, out)
     kinematic = run(scenario, "kinematic")
-    write_json(paths["kinematic"], kinematic.report.to_json())
+    write_json(paths["kinematic"], kinematic.report)
     save_figure(arm_figure(scenario, kinematic.trajectory, "kinematic"), paths["figure"])
     rows = [_row(kinematic)]
     comparisons: dict[str, Comparison] = {}
     for variant in VARIANTS:
         s = scenario.with_variant(variant)
         dynamic = run(s, "dynamic")
-        write_json(paths[f"dynamic-{variant}"], dynamic.report.to_json())
+        write_json(paths[f"dynamic-{variant}"], dynamic.report)
         rows.append(_row(dynamic))
         # Without walls both variants are one controller: compare it once.
         duplicate = variant == "clearance" and s.controller() == scenario.controller()

@@ -17,8 +17,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, replace
-from typing import Any
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -26,8 +25,9 @@ from controller import forward_kinematics
 from controller.laws.cbf import QpError
 from sim.common import MODELS_DIR
 from sim.errors import InitialContact, ModelError
+from sim.json_document import OMIT_NONE, JsonObject
 from sim.outcome import Outcome
-from sim.outputs.report import Summary
+from sim.outputs.report import LawNote, Summary
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
 from sim.scenario import Scenario, parse_scenario
@@ -96,13 +96,11 @@ class FirstContact:
     pair: str
     depth: float
 
-    def to_json(self) -> dict[str, Any]:
-        return {"t": self.t, "pair": self.pair, "depth": self.depth}
-
 
 @dataclass(frozen=True)
 class CellRun:
-    """One judged MuJoCo run (module docstring).
+    """One judged MuJoCo run (module docstring), as the summaries write it: the fields it
+    has, none that it lacks (a run MuJoCo refused has no distance, clearance, torques...).
 
     Attributes:
         outcome: How it ended (`sim.outcome.OUTCOMES`).
@@ -117,31 +115,23 @@ class CellRun:
         max_abs_torque: Largest |tau| of each motor [N m], None if none was applied.
         first_contact: The first contact, if any.
         stop: Why the run stopped early, if it did.
-        law_notes: What the law gave up (per note: updates, first time [s]).
+        law_notes: What the law gave up, by note; None when it gave up nothing.
         error: Why MuJoCo or the law refused the run (then `failed`).
     """
 
     outcome: Outcome
-    final_distance: float | None
-    initial_min_W: float | None = None
+    final_distance: float | None = field(metadata=OMIT_NONE)
+    initial_min_W: float | None = field(default=None, metadata=OMIT_NONE)
     steps: int = 0
-    time_to_reach: dict[str, float | None] | None = None
-    min_clearance: float | None = None
-    contact_count: int | None = None
-    saturated_steps: int | None = None
-    max_abs_torque: list[float] | None = None
-    first_contact: FirstContact | None = None
-    stop: Stop | None = None
-    law_notes: dict[str, dict[str, Any]] | None = None
-    error: str | None = None
-
-    def to_json(self) -> dict[str, Any]:
-        """The run as the summaries write it: the fields it has, none that it lacks."""
-        out: dict[str, Any] = {}
-        for name, value in vars(self).items():
-            if value is not None:
-                out[name] = value.to_json() if hasattr(value, "to_json") else value
-        return out
+    time_to_reach: dict[str, float | None] | None = field(default=None, metadata=OMIT_NONE)
+    min_clearance: float | None = field(default=None, metadata=OMIT_NONE)
+    contact_count: int | None = field(default=None, metadata=OMIT_NONE)
+    saturated_steps: int | None = field(default=None, metadata=OMIT_NONE)
+    max_abs_torque: list[float] | None = field(default=None, metadata=OMIT_NONE)
+    first_contact: FirstContact | None = field(default=None, metadata=OMIT_NONE)
+    stop: Stop | None = field(default=None, metadata=OMIT_NONE)
+    law_notes: dict[str, LawNote] | None = field(default=None, metadata=OMIT_NONE)
+    error: str | None = field(default=None, metadata=OMIT_NONE)
 
 
 def run_cell(
@@ -181,7 +171,7 @@ def run_cell(
         max_abs_torque=physics.max_abs_torque,
         first_contact=first,
         stop=tr.stop,
-        law_notes=physics.law_notes_json() or None,
+        law_notes=physics.law_notes or None,
     )
 
 
@@ -214,7 +204,7 @@ class Chunk:
         tolerance: Distance to the target that counts as reached [m].
     """
 
-    document: dict[str, Any]
+    document: JsonObject
     source: str
     cells: tuple[Cell, ...]
     t_final: float

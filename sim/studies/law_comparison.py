@@ -10,18 +10,19 @@ trajectory's samples), and the barrier a run crossed, if one.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from sim.json_document import INLINE, SKIP, JsonObject
 from sim.laws import law_names
 from sim.outcome import Verdict
 from sim.outputs.figure import draw_workspace, save_figure
 from sim.outputs.files import write_json, write_text
 from sim.outputs.names import end_time, join
-from sim.outputs.report import joint_values, versions
+from sim.outputs.report import LawNote, joint_values, versions
 from sim.physics.stress import Stress
 from sim.runner import RunResult, run
 from sim.scenario import Scenario
@@ -36,14 +37,15 @@ CONDITIONS: tuple[tuple[str, Stress], ...] = (
 )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class LawRow:
-    """One law under one condition (lengths [m], times [s], torques [N m]).
+    """One law under one condition, a row of the JSON in this order (lengths [m], times
+    [s], torques [N m]).
 
     Attributes:
         law: The law's registered name or a file law's class name.
         condition: One of `CONDITIONS`' labels.
-        verdict: How the run ended (`sim.outcome`).
+        verdict: How the run ended (`sim.outcome`; written in place).
         time_to_reach: Per tolerance ("0.05", "0.01"), or None.
         final_distance: To the target at the end.
         smallest_clearance: Over every arm-obstacle pair.
@@ -52,13 +54,14 @@ class LawRow:
         peak_torque: Largest |tau| per motor, None if none was applied.
         rms_torque: RMS of tau per motor over the samples, None if none was applied.
         saturated_steps: Steps at which a motor could not give the torque asked for.
+        crossed: The avoidance function a crossing stopped the run at, or None.
         stop: Why the run stopped early, if it did.
-        law_notes: What the law gave up (per note: updates, first time).
+        law_notes: What the law gave up, by note.
     """
 
     law: str
     condition: str
-    verdict: Verdict
+    verdict: Verdict = field(metadata=INLINE)
     time_to_reach: dict[str, float | None]
     final_distance: float
     smallest_clearance: float
@@ -67,35 +70,12 @@ class LawRow:
     peak_torque: list[float] | None
     rms_torque: list[float] | None
     saturated_steps: int
+    crossed: str | None
     stop: Stop | None
-    law_notes: dict[str, dict[str, Any]]
-
-    @property
-    def crossed(self) -> str | None:
-        """The avoidance function a crossing stopped the run at."""
-        return self.stop.function if self.stop is not None and self.stop.crossed else None
-
-    def to_json(self) -> dict[str, Any]:
-        out = {"law": self.law, "condition": self.condition, **self.verdict.to_json()}
-        out |= {name: getattr(self, name) for name in _FIELDS}
-        out["crossed"] = self.crossed
-        out["stop"] = None if self.stop is None else self.stop.to_json()
-        return out | {"law_notes": self.law_notes}
+    law_notes: dict[str, LawNote]
 
 
-_FIELDS = (
-    "time_to_reach",
-    "final_distance",
-    "smallest_clearance",
-    "min_clearance",
-    "contact_count",
-    "peak_torque",
-    "rms_torque",
-    "saturated_steps",
-)
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class LawsComparison:
     """Every law under every condition, from the scenario's start.
 
@@ -103,31 +83,22 @@ class LawsComparison:
         scenario: Scenario name.
         avoidance: The avoidance variant.
         t_final: End of every run [s].
-        laws: Per law, its description.
-        conditions: Each condition's label and its stress for this arm (`CONDITIONS`, a
+        laws: Per law, its description (`Scenario.law_description`).
+        conditions: Each condition's stress for this arm, by its label (`CONDITIONS`, a
             torque limit per joint).
         rows: Per law, per condition, its measures.
         ideal: Per law, the trajectory of its ideal run (drawn, not written).
+        versions: Versions that decide the numbers.
     """
 
     scenario: str
     avoidance: str
     t_final: float
-    laws: dict[str, dict[str, Any]]
-    conditions: tuple[tuple[str, Stress], ...]
+    laws: dict[str, JsonObject]
+    conditions: dict[str, Stress]
     rows: list[LawRow]
-    ideal: dict[str, Trajectory]
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "scenario": self.scenario,
-            "avoidance": self.avoidance,
-            "t_final": self.t_final,
-            "laws": self.laws,
-            "conditions": {label: stress.as_json() for label, stress in self.conditions},
-            "rows": [r.to_json() for r in self.rows],
-            "versions": versions(),
-        }
+    ideal: dict[str, Trajectory] = field(metadata=SKIP)
+    versions: dict[str, str] = field(default_factory=versions)
 
 
 def compare_laws(scenario: Scenario, t_final: float, progress: Any = None) -> LawsComparison:
@@ -135,13 +106,13 @@ def compare_laws(scenario: Scenario, t_final: float, progress: Any = None) -> La
     every condition."""
     rows: list[LawRow] = []
     ideal: dict[str, Trajectory] = {}
-    conditions = tuple(
-        (label, stress.for_joints(scenario.geometry.joints)) for label, stress in CONDITIONS
-    )
+    conditions = {
+        label: stress.for_joints(scenario.geometry.joints) for label, stress in CONDITIONS
+    }
     scenarios = {law: scenario.with_law(law) for law in law_names()}
     scenarios.setdefault(scenario.law_label, scenario)  # its own law, if not registered
     for law, s in scenarios.items():
-        for label, stress in conditions:
+        for label, stress in conditions.items():
             result = run(s, "dynamic", t_final=t_final, stress=stress)
             rows.append(_row(law, label, result))
             if stress == Stress():
@@ -149,7 +120,15 @@ def compare_laws(scenario: Scenario, t_final: float, progress: Any = None) -> La
             if progress is not None:
                 progress(1)
     laws = {law: s.law_description() for law, s in scenarios.items()}
-    return LawsComparison(scenario.name, scenario.variant, t_final, laws, conditions, rows, ideal)
+    return LawsComparison(
+        scenario=scenario.name,
+        avoidance=scenario.variant,
+        t_final=t_final,
+        laws=laws,
+        conditions=conditions,
+        rows=rows,
+        ideal=ideal,
+    )
 
 
 def _row(law: str, condition: str, result: RunResult) -> LawRow:
@@ -159,6 +138,7 @@ def _row(law: str, condition: str, result: RunResult) -> LawRow:
     assert physics is not None and result.trajectory.tau is not None  # a dynamic run
     tau = result.trajectory.tau
     applied = tau[np.all(np.isfinite(tau), axis=1)]
+    stop = summary.stop
     return LawRow(
         law=law,
         condition=condition,
@@ -171,8 +151,9 @@ def _row(law: str, condition: str, result: RunResult) -> LawRow:
         peak_torque=physics.max_abs_torque,
         rms_torque=np.sqrt(np.mean(applied**2, axis=0)).tolist() if len(applied) else None,
         saturated_steps=physics.saturated_steps,
-        stop=summary.stop,
-        law_notes=physics.law_notes_json(),
+        crossed=stop.function if stop is not None and stop.crossed else None,
+        stop=stop,
+        law_notes=dict(physics.law_notes),
     )
 
 
@@ -232,7 +213,7 @@ def laws_paths(
 def write_laws(scenario: Scenario, c: LawsComparison, out: Path) -> tuple[Path, Path, Path]:
     """The three files of `laws_paths`."""
     json_path, md_path, png_path = laws_paths(scenario, out, c.t_final)
-    write_json(json_path, c.to_json())
+    write_json(json_path, c)
     write_text(md_path, markdown_table(c))
     save_figure(laws_figure(scenario, c.ideal), png_path)
     return json_path, md_path, png_path

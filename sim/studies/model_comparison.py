@@ -6,8 +6,7 @@ and the files are `sim.studies.model_comparison_files`'s.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -16,7 +15,8 @@ from sim.errors import OptionError, RunFailed, SimError
 from sim.integrate.judge import kinematic_end
 from sim.integrate.kinematic import simulate_kinematic, simulate_semi_implicit_euler
 from sim.integrate.options import BatchOptions
-from sim.outcome import Verdict
+from sim.json_document import OMIT_NONE, JsonObject
+from sim.outcome import Outcome, OutcomeFlags
 from sim.outputs.report import Summary, versions
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.scenario import Scenario
@@ -117,14 +117,6 @@ class ConvergenceRow:
     stops: list[Stop | None]
     order: float | None
 
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "dt": list(self.dt),
-            "max_ee_deviation": self.max_ee_deviation,
-            "stops": [None if s is None else s.to_json() for s in self.stops],
-            "order": self.order,
-        }
-
 
 def convergence(
     scenario: Scenario,
@@ -161,16 +153,19 @@ def convergence(
     return table
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Comparison:
-    """The numbers of a comparison, all computed from the runs (lengths [m], times [s]).
+    """The numbers of a comparison, all computed from the runs, as `compare` writes them
+    (`NAME-VARIANT-LAW-compare.json`; lengths [m], times [s]).
 
     Attributes:
         scenario: Scenario name.
         avoidance: The avoidance variant.
-        law: The law's description.
+        law: The law's description (`Scenario.law_description`).
         t_final: End of the dynamic run.
         dt: Physics timestep.
+        integrator: MuJoCo's integrator of the dynamic run: Euler, the scheme the
+            same-scheme run repeats.
         initial_ee: Where both runs start, FK(theta0).
         max_ee_deviation: Max |p_dyn - p_kin| over the run.
         max_ee_deviation_after_settle: The same for t >= `settle_time`.
@@ -183,12 +178,14 @@ class Comparison:
             None when the run starts in contact.
         first_contact_t: When the first contact began, None without contact.
         outcome: How each run ended, per mode (`sim.outcome`).
+        outcome_flags: What decided it, per mode.
         final_distance: To the target at the end, per mode.
         time_to_reach: Per mode, per tolerance.
         contact_count: Contact records of the dynamic run.
         min_clearance: The smallest clearance of the dynamic run.
         min_clearance_pair: Its pair.
         max_abs_torque: Largest |tau| per motor [N m].
+        versions: Versions that decide the numbers.
         convergence: Per integrator, the deviation down the ladder of dt, if run.
         convergence_t_final: The ladder's run length, if run.
         figures: The figures written, by file name.
@@ -196,9 +193,10 @@ class Comparison:
 
     scenario: str
     avoidance: str
-    law: dict[str, Any]
+    law: JsonObject
     t_final: float
     dt: float
+    integrator: Integrator = "euler"
     initial_ee: list[float]
     max_ee_deviation: float
     max_ee_deviation_after_settle: float
@@ -208,55 +206,18 @@ class Comparison:
     same_scheme_max_deviation: float
     same_scheme_max_deviation_before_contact: float | None
     first_contact_t: float | None
-    outcome: dict[str, Verdict]
+    outcome: dict[str, Outcome]
+    outcome_flags: dict[str, OutcomeFlags]
     final_distance: dict[str, float]
     time_to_reach: dict[str, dict[str, float | None]]
     contact_count: int
     min_clearance: float
     min_clearance_pair: str
     max_abs_torque: list[float] | None
-    convergence: dict[str, ConvergenceRow] | None = None
-    convergence_t_final: float | None = None
+    versions: dict[str, str] = field(default_factory=versions)
+    convergence: dict[str, ConvergenceRow] | None = field(default=None, metadata=OMIT_NONE)
+    convergence_t_final: float | None = field(default=None, metadata=OMIT_NONE)
     figures: tuple[str, ...] = ()
-
-    def to_json(self) -> dict[str, Any]:
-        """The report `compare` writes (`NAME-VARIANT-LAW-compare.json`)."""
-        out: dict[str, Any] = {
-            "scenario": self.scenario,
-            "avoidance": self.avoidance,
-            "law": self.law,
-            "t_final": self.t_final,
-            "dt": self.dt,
-            "integrator": "euler",
-        }
-        for name in (
-            "initial_ee",
-            "max_ee_deviation",
-            "max_ee_deviation_after_settle",
-            "settle_time",
-            "rms_ee_deviation",
-            "max_joint_deviation",
-            "same_scheme_max_deviation",
-            "same_scheme_max_deviation_before_contact",
-            "first_contact_t",
-        ):
-            out[name] = getattr(self, name)
-        out["outcome"] = {mode: v.outcome for mode, v in self.outcome.items()}
-        out["outcome_flags"] = {mode: v.flags() for mode, v in self.outcome.items()}
-        for name in (
-            "final_distance",
-            "time_to_reach",
-            "contact_count",
-            "min_clearance",
-            "min_clearance_pair",
-            "max_abs_torque",
-        ):
-            out[name] = getattr(self, name)
-        out["versions"] = versions()
-        if self.convergence is not None:
-            out["convergence"] = {i: row.to_json() for i, row in self.convergence.items()}
-            out["convergence_t_final"] = self.convergence_t_final
-        return out | {"figures": list(self.figures)}
 
 
 def comparison_report(scenario: Scenario, pair: Pair, dt: float) -> Comparison:
@@ -292,7 +253,8 @@ def comparison_report(scenario: Scenario, pair: Pair, dt: float) -> Comparison:
             else None
         ),
         first_contact_t=first_contact,
-        outcome={"kinematic": kin_s.verdict, "dynamic": dyn_s.verdict},
+        outcome={"kinematic": kin_s.verdict.outcome, "dynamic": dyn_s.verdict.outcome},
+        outcome_flags={"kinematic": kin_s.verdict.flags, "dynamic": dyn_s.verdict.flags},
         final_distance={"kinematic": kin_s.final.distance, "dynamic": dyn_s.final.distance},
         time_to_reach={"kinematic": kin_s.time_to_reach, "dynamic": dyn_s.time_to_reach},
         contact_count=dyn_s.physics.contact_count,

@@ -287,7 +287,7 @@ def compare(
         figures.append(out / f"{stem}-convergence.png")
         plot_convergence(scenario, table, figures[-1])
     report = replace(report, figures=tuple(p.name for p in figures))
-    write_json(out / f"{stem}.json", report.to_json())
+    write_json(out / f"{stem}.json", report)
     write_text(out / f"{stem}.md", markdown_summary(report))
     if not math.isfinite(report.max_ee_deviation):
         raise RunFailed(f"{scenario.name}: the comparison produced a non-finite deviation")

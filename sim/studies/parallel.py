@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing.connection import Connection, wait
-from typing import Any, TypeVar
+from typing import TypedDict, TypeVar
 
 import numba
 
@@ -41,9 +41,18 @@ SCHEDULER_TIMEOUT = 10.0
 T = TypeVar("T")
 R = TypeVar("R")
 
+
+class ClusterPorts(TypedDict):
+    """The keyword arguments of a Dask `LocalCluster` that place its HTTP servers: its
+    dashboard's address (None: no dashboard) and the scheduler's own (its HTTP server's)."""
+
+    dashboard_address: None
+    scheduler_kwargs: dict[str, str]
+
+
 # A LocalCluster without a dashboard and its HTTP server (health and metrics) on a free
 # loopback port: on its default, 8787, another cluster's makes Dask warn on stderr.
-FREE_PORTS: dict[str, Any] = {
+FREE_PORTS: ClusterPorts = {
     "dashboard_address": None,
     "scheduler_kwargs": {"dashboard_address": "127.0.0.1:0"},
 }

@@ -11,16 +11,17 @@ outcome, one letter per start, and the W_i at which its runs stopped.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Literal
 
 import numpy as np
 
 from sim.common import MAX_RUNS, require_at_most
 from sim.errors import OptionError
-from sim.outcome import LETTERS, OUTCOMES, legend
+from sim.json_document import INLINE, SKIP
+from sim.outcome import LETTERS, OUTCOMES, Outcome, legend
 from sim.outputs.figure import save_figure
 from sim.outputs.files import write_json
 from sim.outputs.names import output_stem
@@ -88,75 +89,133 @@ def grid_cells(
 
 
 @dataclass(frozen=True)
+class OwnStart:
+    """How the run from the scenario's own start ended.
+
+    Attributes:
+        outcome: Its outcome (`sim.outcome.OUTCOMES`).
+        final_distance: End-effector distance to the target at the end [m]; None when
+            the run could not start.
+    """
+
+    outcome: Outcome
+    final_distance: float | None
+
+
+@dataclass(frozen=True, kw_only=True)
 class PointRuns:
-    """The runs of one point of the grid (one per start) under one stress.
+    """The runs of one point of the grid (one per start) under one stress, and what the
+    JSON says of them.
 
     Attributes:
         stress: The point's stress.
-        runs: One judged run per start, the scenario's own first.
+        runs: One judged run per start, the scenario's own first (not written).
+        counts: Runs per outcome, every outcome listed.
+        outcomes: One letter per run (`sim.outcome.LETTERS`), in start order.
+        own_start: The run from the scenario's own start.
+        median_final_distance: Over the runs that started [m]; None if none did.
+        stopped_by_W: Runs stopped by each avoidance function, whatever their outcome
+            (a contact's run stops too), by name.
+        runs_with_law_notes: Runs whose law gave something up, by kind of note.
+        errors: Why MuJoCo or the law refused a run, one per failed run.
     """
 
     stress: Stress
-    runs: list[CellRun]
+    runs: list[CellRun] = field(metadata=SKIP)
+    counts: dict[str, int]
+    outcomes: str
+    own_start: OwnStart
+    median_final_distance: float | None
+    stopped_by_W: dict[str, int]
+    runs_with_law_notes: dict[str, int]
+    errors: list[str]
 
-    def counts(self) -> dict[str, int]:
-        """Runs per outcome, every outcome listed."""
-        found = [r.outcome for r in self.runs]
-        return {o: found.count(o) for o in OUTCOMES}
-
-    def to_json(self) -> dict[str, Any]:
-        final = [r.final_distance for r in self.runs if r.final_distance is not None]
-        # Where runs stopped, whatever their outcome (a contact's run stops too).
-        stopped = [r.stop.function for r in self.runs if r.stop and r.stop.function]
-        own = self.runs[0]
-        return {
-            "stress": self.stress.as_json(),
-            "counts": self.counts(),
-            "outcomes": "".join(LETTERS[r.outcome] for r in self.runs),
-            "own_start": {"outcome": own.outcome, "final_distance": own.final_distance},
-            "median_final_distance": float(np.median(final)) if final else None,
-            "stopped_by_W": {name: stopped.count(name) for name in sorted(set(stopped))},
-            "runs_with_law_notes": law_note_counts(self.runs),
-            "errors": [r.error for r in self.runs if r.error is not None],
-        }
+    @classmethod
+    def of(cls, stress: Stress, runs: list[CellRun]) -> PointRuns:
+        """The runs of a point under `stress`, the scenario's own start first."""
+        found = [r.outcome for r in runs]
+        final = [r.final_distance for r in runs if r.final_distance is not None]
+        stopped = [r.stop.function for r in runs if r.stop and r.stop.function]
+        return cls(
+            stress=stress,
+            runs=runs,
+            counts={o: found.count(o) for o in OUTCOMES},
+            outcomes="".join(LETTERS[o] for o in found),
+            own_start=OwnStart(runs[0].outcome, runs[0].final_distance),
+            median_final_distance=float(np.median(final)) if final else None,
+            stopped_by_W={name: stopped.count(name) for name in sorted(set(stopped))},
+            runs_with_law_notes=law_note_counts(runs),
+            errors=[r.error for r in runs if r.error is not None],
+        )
 
 
 @dataclass(frozen=True)
+class GridPoint:
+    """One point of the grid: its values and its runs.
+
+    Attributes:
+        values: Each crossed axis' value (its unit in `AXIS_UNITS`).
+        runs: The point's runs (written in place).
+    """
+
+    values: dict[str, AxisValue]
+    runs: PointRuns = field(metadata=INLINE)
+
+
+@dataclass(frozen=True, kw_only=True)
+class GridStarts:
+    """The starts every point runs from, in the order of each point's runs.
+
+    Attributes:
+        count: Starts per point.
+        first: Which start comes first, and what the others are.
+        theta_deg: Joint angles of each start [deg], to 1e-4 deg.
+        initial_min_W: The smallest W_i at each start [m or rad]; None where MuJoCo
+            refused the ideal run.
+        ideal_peak_torque: Largest |tau| of any motor on each start's ideal run [N m];
+            None where it applied none.
+    """
+
+    count: int
+    first: str = "the scenario's own start; the others at rest, seeded, inside D(V)"
+    theta_deg: list[list[float]]
+    initial_min_W: list[float | None]
+    ideal_peak_torque: list[float | None]
+
+    @classmethod
+    def of(cls, cells: Sequence[Cell], ideal: PointRuns) -> GridStarts:
+        """The starts of `cells` (one point's) and their runs on the ideal loop."""
+        return cls(
+            count=len(cells),
+            theta_deg=[np.degrees(c.q).round(4).tolist() for c in cells],
+            initial_min_W=[r.initial_min_W for r in ideal.runs],
+            ideal_peak_torque=[
+                max(r.max_abs_torque) if r.max_abs_torque else None for r in ideal.runs
+            ],
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
 class StressGrid:
     """Stress axes crossed over a sample of starts.
 
     Attributes:
-        header: The scenario, the runs and how they are judged.
+        kind: What the summary is, "stress-grid".
+        header: The scenario, the runs and how they are judged (written in place).
         axes: Values of each crossed axis.
-        starts: (q [rad], w [rad/s]) of each start, the scenario's own first.
-        points: Per point of the grid, row-major in `axes`: its values and runs.
+        legend: Letter -> outcome, for the points' `outcomes`.
+        starts: The starts of every point, the scenario's own first.
         ideal: The same starts on the ideal loop, the baseline.
+        points: Per point of the grid, row-major in `axes`: its values and runs.
     """
 
-    header: StressHeader
+    kind: Literal["stress-grid"] = "stress-grid"
+    header: StressHeader = field(metadata=INLINE)
     axes: dict[str, tuple[AxisValue, ...]]
-    starts: list[tuple[tuple[float, ...], tuple[float, ...]]]
-    points: list[tuple[dict[str, AxisValue], PointRuns]]
+    legend: dict[str, str] = field(default_factory=legend)
+    starts: GridStarts
     ideal: PointRuns
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "kind": "stress-grid",
-            **self.header.to_json(),
-            "axes": {axis: list(values) for axis, values in self.axes.items()},
-            "legend": legend(),
-            "starts": {
-                "count": len(self.starts),
-                "first": "the scenario's own start; the others at rest, seeded, inside D(V)",
-                "theta_deg": [np.degrees(q).round(4).tolist() for q, _ in self.starts],
-                "initial_min_W": [r.initial_min_W for r in self.ideal.runs],
-                "ideal_peak_torque": [
-                    max(r.max_abs_torque) if r.max_abs_torque else None for r in self.ideal.runs
-                ],
-            },
-            "ideal": self.ideal.to_json(),
-            "points": [{"values": values, **runs.to_json()} for values, runs in self.points],
-        }
+    points: list[GridPoint]
 
 
 def stress_grid(
@@ -189,14 +248,15 @@ def stress_grid(
     points, cells, per_point = grid_cells(scenario, axes, samples, seed)
     runs = run_cells(scenario, cells, t_final, tolerance, workers, scheduler, progress)
     blocks = [
-        PointRuns(cells[k].stress, runs[k : k + per_point]) for k in range(0, len(runs), per_point)
+        PointRuns.of(cells[k].stress, runs[k : k + per_point])
+        for k in range(0, len(runs), per_point)
     ]
     return StressGrid(
         header=StressHeader.of(scenario, t_final, tolerance, seed),
         axes=axes,
-        starts=[(c.q, c.rates) for c in cells[:per_point]],
-        points=list(zip(points, blocks, strict=False)),
+        starts=GridStarts.of(cells[:per_point], blocks[-1]),
         ideal=blocks[-1],
+        points=[GridPoint(values, block) for values, block in zip(points, blocks, strict=False)],
     )
 
 
@@ -207,8 +267,8 @@ def plot_stress_grid(grid: StressGrid, path: Path) -> None:
     names = list(grid.axes)
     first = grid.axes[names[0]]
     second = grid.axes[names[1]] if len(names) > 1 else (None,)
-    count = len(grid.starts)
-    counts = [runs.counts() for _, runs in grid.points]
+    count = grid.starts.count
+    counts = [point.runs.counts for point in grid.points]
     share = np.array([c["reached"] / count for c in counts]).reshape(len(first), len(second))
     fig, ax = plt.subplots(
         figsize=(2.2 + 1.9 * len(second), 1.6 + 0.9 * len(first)), layout="constrained"
@@ -245,5 +305,5 @@ def stress_grid_paths(scenario: Scenario, out: Path, *options: str) -> tuple[Pat
 
 def write_stress_grid(grid: StressGrid, paths: tuple[Path, Path]) -> None:
     """The grid's JSON and PNG, at `stress_grid_paths`."""
-    write_json(paths[0], grid.to_json())
+    write_json(paths[0], grid)
     plot_stress_grid(grid, paths[1])

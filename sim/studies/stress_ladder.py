@@ -11,7 +11,7 @@ same way; `sim.studies.stress_grid` crosses the axes over many starts.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +23,7 @@ import numpy as np
 
 from sim.common import is_number
 from sim.errors import SimError
+from sim.json_document import INLINE, JsonObject
 from sim.outcome import REACH_TOLERANCE
 from sim.outputs.figure import save_figure
 from sim.outputs.files import write_json
@@ -65,27 +66,27 @@ def stress_at(point: dict[str, AxisValue], seed: int, joints: int) -> Stress:
             torque_limit or its count is neither one nor `joints`, or a control_every
             value is not whole.
     """
-    fields: dict[str, Any] = {}
+    stress = Stress()
     for axis, value in point.items():
         if axis not in AXES:
             raise SimError(f"stress axis '{axis}' unknown; allowed: {', '.join(AXES)}")
         if axis == "torque_limit":
-            fields["torque_limit"] = tuple(map(float, np.atleast_1d(value)))
+            stress = replace(stress, torque_limit=tuple(map(float, np.atleast_1d(value))))
             continue
         if isinstance(value, tuple):
             raise SimError(f"only torque_limit takes a value per joint, not {axis}: {value}")
         if axis == "mass_scale":
-            fields["mass_scale"] = value
+            stress = replace(stress, mass_scale=value)
         elif axis == "noise":
-            fields |= {"noise": (value, 10 * value), "seed": seed}
+            stress = replace(stress, noise=(value, 10 * value), seed=seed)
         else:
             if value != int(value):
                 raise SimError(f"control_every values must be whole numbers, got {value}")
-            fields["control_every"] = int(value)
-    return Stress(**fields).for_joints(joints)
+            stress = replace(stress, control_every=int(value))
+    return stress.for_joints(joints)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class StressHeader:
     """What every stress summary starts with: the scenario, the run and how it is judged.
 
@@ -96,32 +97,30 @@ class StressHeader:
         t_final: End of every run [s].
         tolerance: Distance to the target that counts as reached [m].
         seed: Seed of the measurement noise (and of a grid's starts).
+        judged: How a run's outcome is decided (`sim.studies.judged_runs.JUDGED`).
+        versions: Versions that decide the numbers.
     """
 
     scenario: str
     avoidance: str
-    law: dict[str, Any]
+    law: JsonObject
     t_final: float
     tolerance: float
     seed: int
+    judged: str = JUDGED
+    versions: dict[str, str] = field(default_factory=versions)
 
     @classmethod
     def of(cls, scenario: Scenario, t_final: float, tolerance: float, seed: int) -> StressHeader:
+        """The header of a summary of `scenario`'s runs to `t_final` [s]."""
         return cls(
-            scenario.name, scenario.variant, scenario.law_description(), t_final, tolerance, seed
+            scenario=scenario.name,
+            avoidance=scenario.variant,
+            law=scenario.law_description(),
+            t_final=t_final,
+            tolerance=tolerance,
+            seed=seed,
         )
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "scenario": self.scenario,
-            "avoidance": self.avoidance,
-            "law": self.law,
-            "t_final": self.t_final,
-            "tolerance": self.tolerance,
-            "seed": self.seed,
-            "judged": JUDGED,
-            "versions": versions(),
-        }
 
 
 @dataclass(frozen=True)
@@ -131,15 +130,12 @@ class StressPoint:
     Attributes:
         value: The axis' value (its unit in `AXIS_UNITS`), per joint where given so.
         stress: The whole stress of the run.
-        run: The judged run.
+        run: The judged run (written in place).
     """
 
     value: AxisValue
     stress: Stress
-    run: CellRun
-
-    def to_json(self) -> dict[str, Any]:
-        return {"value": self.value, "stress": self.stress.as_json(), **self.run.to_json()}
+    run: CellRun = field(metadata=INLINE)
 
 
 @dataclass(frozen=True)
@@ -147,16 +143,12 @@ class StressSweep:
     """The stress ladders: each axis' points in value order.
 
     Attributes:
-        header: The scenario, the runs and how they are judged.
+        header: The scenario, the runs and how they are judged (written in place).
         axes: Per axis, its points.
     """
 
-    header: StressHeader
+    header: StressHeader = field(metadata=INLINE)
     axes: dict[str, list[StressPoint]]
-
-    def to_json(self) -> dict[str, Any]:
-        axes = {axis: [p.to_json() for p in points] for axis, points in self.axes.items()}
-        return {**self.header.to_json(), "axes": axes}
 
 
 def stress_sweep(
@@ -220,7 +212,7 @@ def _floor(value: float | None, low: float) -> float:
 
 def write_stress(sweep: StressSweep, paths: tuple[Path, Path]) -> None:
     """The sweep's JSON and PNG, at `stress_paths`."""
-    write_json(paths[0], sweep.to_json())
+    write_json(paths[0], sweep)
     plot_stress(sweep, paths[1])
 
 

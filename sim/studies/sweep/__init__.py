@@ -1,7 +1,8 @@
 """Sweeps of the kinematic closed loop: region-of-attraction maps and parameter sweeps.
 
 `python -m sim sweep SCENARIO` (`sim.cli.sweep`) integrates many runs at once
-(`sim.integrate.batch`) and writes, beside each PNG, a JSON summary:
+(`sim.integrate.batch`) and writes, beside each PNG, a JSON summary (a frozen dataclass
+each, written by `sim.outputs.files.write_json`):
 
 - the region-of-attraction map: initial configurations at rest, x = (FK(q), q, 0), on a
   grid of cell centres over a plane of two joints (theta1, theta2 unless asked otherwise;
@@ -27,6 +28,7 @@ One concept per module:
 - `domain`: the configurations it starts from (joint box, the map's plane and grid, D(V),
   random samples);
 - `roa`: the region-of-attraction map, its traps and its summary;
+- `grid_summary`: what the summaries of the grid maps share (their plane, the outcome grid);
 - `params`: the parameter sweeps (`parameter_sweeps`, `ParameterSweep`);
 - `claims`: the trends that test the paper's claims, and the sweeps' summary;
 - `header`: what every summary starts with (scenario, solver, criteria, versions);

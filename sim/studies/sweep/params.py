@@ -4,7 +4,6 @@ nominal value, the same starts run for each value (`ParameterSweep`)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,6 +15,7 @@ from sim.integrate.batch import integrate_or_error, states_at_rest
 from sim.integrate.batch_result import BatchResult
 from sim.integrate.kinematic import split_state
 from sim.integrate.options import BatchOptions
+from sim.json_document import JsonObject
 from sim.outcome import MOVING
 from sim.scenario import Scenario, parse_scenario
 from sim.studies.parallel import map_ordered
@@ -83,13 +83,16 @@ def parameter_values(nominal: float, options: SweepOptions) -> Array:
 
 @dataclass(frozen=True)
 class FailedValue:
-    """A parameter value whose batch of runs raised.
+    """A parameter value whose batch of runs raised, as the summary's `failed_values`
+    lists it.
 
     Attributes:
-        value: The parameter's value.
+        parameter: The parameter swept.
+        value: Its value.
         error: The error, in one line.
     """
 
+    parameter: str
     value: float
     error: str
 
@@ -215,7 +218,7 @@ def parameter_sweeps(
         runs, errors = [], []
         for value, part in zip(values[name], parts[k : k + len(values[name])], strict=True):
             if isinstance(part, str):
-                errors.append(FailedValue(float(value), part))
+                errors.append(FailedValue(name, float(value), part))
                 part = BatchResult.failed(starts, controller.names, batch)
             runs.append(part)
         k += len(values[name])
@@ -244,7 +247,7 @@ class ValueChunk:
         batch: The integrator's options.
     """
 
-    document: dict[str, Any]
+    document: JsonObject
     source: str
     name: str
     value: float

@@ -4,19 +4,19 @@ Each inside cell of the kinematic map (`sim.studies.sweep.roa`) starts at rest o
 thick, massive arm and runs the closed loop to t_final, judged in one outcome by the
 runner the stress sweeps share (`sim.studies.judged_runs`: reached, trapped, moving, contact,
 saturated, crossed or failed). The results are gathered in cell order, so the summary
-does not depend on who ran it.
+(`PhysicsSummary`) does not depend on who ran it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-from typing import Any
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from sim.common import Array, BoolArray
-from sim.outcome import LETTERS, OUTCOMES, REST_SPEED, legend
-from sim.outputs.report import project_path, versions
+from sim.json_document import INLINE, OMIT_NONE
+from sim.outcome import OUTCOMES, REST_SPEED
+from sim.outputs.report import PhysicsSettings, versions
 from sim.scenario import Scenario
 from sim.studies.judged_runs import (
     JUDGED,
@@ -27,8 +27,10 @@ from sim.studies.judged_runs import (
     transitions,
 )
 from sim.studies.sweep.domain import DEFAULT_AXES, grid_configurations
+from sim.studies.sweep.grid_summary import MapGrid, OutcomeGrid
+from sim.studies.sweep.header import Subject
 from sim.studies.sweep.options import Progress
-from sim.studies.sweep.roa import RoaMap, plane_json, roa_grid, rows_text
+from sim.studies.sweep.roa import RoaMap, roa_grid
 
 
 @dataclass(frozen=True)
@@ -104,11 +106,95 @@ def physics_map(
     return replace(m, runs=runs)
 
 
-def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str, Any]:
+@dataclass(frozen=True)
+class PhysicsCriteria:
+    """How a MuJoCo run of a physics map is judged.
+
+    Attributes:
+        reach_tolerance: Distance to the target that counts as reached [m].
+        rest_speed: Joint speed below which the arm is at rest [rad/s].
+        judged: The rule, in words (`sim.studies.judged_runs.JUDGED`).
+    """
+
+    reach_tolerance: float
+    rest_speed: float
+    judged: str
+
+
+@dataclass(frozen=True)
+class Span:
+    """The smallest and largest of some values.
+
+    Attributes:
+        min: The smallest [their unit].
+        max: The largest [their unit].
+    """
+
+    min: float
+    max: float
+
+
+@dataclass(frozen=True)
+class CellError:
+    """A cell whose run MuJoCo or the law refused (then `failed`).
+
+    Attributes:
+        cell: Its index among the inside cells, in the order of the runs.
+        error: Why, in one line.
+    """
+
+    cell: int
+    error: str
+
+
+@dataclass(frozen=True)
+class PhysicsSummary:
+    """The JSON summary of a physics map (`physics_summary`).
+
+    Attributes:
+        subject: The kind ("physics"), scenario and law (written in place).
+        t_final: End of every run [s].
+        physics: How the runs step.
+        criteria: How a run is judged.
+        grid: The map's plane and cells.
+        counts: Runs per outcome, every outcome listed.
+        first_contact_pairs: Runs per "ARM_GEOM|OBSTACLE_GEOM" pair of their first contact.
+        first_contact_t: When the first contacts began [s]; None without any.
+        crossed_by_W: Runs that crossed a barrier, by the function that reached 0.
+        cells_with_law_notes: Runs whose law gave something up, per kind of note.
+        initial_min_W_median: Per outcome that happened, the median smallest W_i at the
+            start of its runs: how near its nearest obstacle or margin each outcome's
+            starts are [m or rad].
+        errors: The cells MuJoCo or the law refused.
+        outcome_grid: The outcome of every cell, a letter each.
+        versions: Versions that decide the numbers, by package.
+        kinematic_to_physics: "KINEMATIC -> PHYSICS" outcome pairs of the same cells,
+            counted; left out without the kinematic map.
+        kinematic_counts: The kinematic map's runs per outcome; left out without it.
+    """
+
+    subject: Subject = field(metadata=INLINE)
+    t_final: float
+    physics: PhysicsSettings
+    criteria: PhysicsCriteria
+    grid: MapGrid
+    counts: dict[str, int]
+    first_contact_pairs: dict[str, int]
+    first_contact_t: Span | None
+    crossed_by_W: dict[str, int]
+    cells_with_law_notes: dict[str, int]
+    initial_min_W_median: dict[str, float]
+    errors: list[CellError]
+    outcome_grid: OutcomeGrid
+    versions: dict[str, str]
+    kinematic_to_physics: dict[str, int] | None = field(default=None, metadata=OMIT_NONE)
+    kinematic_counts: dict[str, int] | None = field(default=None, metadata=OMIT_NONE)
+
+
+def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> PhysicsSummary:
     """The JSON summary: counts, first contacts, crossings, and the verdicts of the
     kinematic map of the same grid against the physics map's, cell by cell."""
     s, runs = m.scenario, m.runs
-    grid = m.outcome_grid()
     pairs: dict[str, int] = {}
     crossed: dict[str, int] = {}
     for r in runs:
@@ -118,52 +204,27 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> dict[str,
             name = (r.stop.function if r.stop else None) or "?"
             crossed[name] = crossed.get(name, 0) + 1
     contact_times = [r.first_contact.t for r in runs if r.first_contact is not None]
-    summary: dict[str, Any] = {
-        "kind": "physics",
-        "scenario": s.name,
-        "source": project_path(s.source),
-        "avoidance": s.variant,
-        "law": s.law_description(),
-        "t_final": m.t_final,
-        "physics": {"dt": s.dt, "integrator": "euler", "gravity": s.gravity},
-        "criteria": {
-            "reach_tolerance": m.tolerance,
-            "rest_speed": REST_SPEED,
-            "judged": JUDGED,
-        },
-        "grid": {
-            **plane_json(s, m.axes, m.first, m.second),
-            "cells": list(grid.shape),
-            "inside": int(m.inside.sum()),
-        },
-        "counts": m.counts(),
-        "first_contact_pairs": dict(sorted(pairs.items())),
-        "first_contact_t": (
-            {"min": min(contact_times), "max": max(contact_times)} if contact_times else None
-        ),
-        "crossed_by_W": dict(sorted(crossed.items())),
-        "cells_with_law_notes": law_note_counts(runs),
-        # How near its nearest obstacle or margin each outcome's starts are [m or rad].
-        "initial_min_W_median": {
-            o: float(np.median(near))
-            for o in OUTCOMES
-            if (
-                near := [
-                    r.initial_min_W for r in runs if r.outcome == o and r.initial_min_W is not None
-                ]
-            )
-        },
-        "errors": [{"cell": i, "error": r.error} for i, r in enumerate(runs) if r.error],
-        "outcome_grid": {
-            "legend": legend() | {".": "outside D(V)"},
-            "rows": rows_text(m.axes),
-            "cells": [
-                "".join("." if v < 0 else LETTERS[OUTCOMES[v]] for v in row) for row in grid
-            ],
-        },
-        "versions": versions(),
+    nearest = {
+        o: [r.initial_min_W for r in runs if r.outcome == o and r.initial_min_W is not None]
+        for o in OUTCOMES
     }
-    if kinematic is not None:
-        summary["kinematic_to_physics"] = transitions(kinematic.result.outcome_names(), runs)
-        summary["kinematic_counts"] = kinematic.result.counts()
-    return summary
+    return PhysicsSummary(
+        subject=Subject.of(s, "physics"),
+        t_final=m.t_final,
+        physics=PhysicsSettings(s.dt, "euler", s.gravity),
+        criteria=PhysicsCriteria(m.tolerance, REST_SPEED, JUDGED),
+        grid=MapGrid.of(s, m.axes, m.first, m.second, m.inside),
+        counts=m.counts(),
+        first_contact_pairs=dict(sorted(pairs.items())),
+        first_contact_t=Span(min(contact_times), max(contact_times)) if contact_times else None,
+        crossed_by_W=dict(sorted(crossed.items())),
+        cells_with_law_notes=law_note_counts(runs),
+        initial_min_W_median={o: float(np.median(v)) for o, v in nearest.items() if v},
+        errors=[CellError(i, r.error) for i, r in enumerate(runs) if r.error],
+        outcome_grid=OutcomeGrid.of(m.outcome_grid(), m.axes, OUTCOMES),
+        versions=versions(),
+        kinematic_to_physics=(
+            None if kinematic is None else transitions(kinematic.result.outcome_names(), runs)
+        ),
+        kinematic_counts=None if kinematic is None else kinematic.result.counts(),
+    )

@@ -1,10 +1,9 @@
 """The region-of-attraction map: runs from rest at every grid cell inside D(V), the traps
-they end in, and the map's JSON summary."""
+they end in, and the map's JSON summary (`RoaSummary`)."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import Any
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,17 +14,18 @@ from sim.errors import RunFailed
 from sim.integrate.batch import integrate_or_error
 from sim.integrate.batch_result import BatchResult, outcome_counts
 from sim.integrate.kinematic import split_state
-from sim.outcome import CROSSED, KINEMATIC_OUTCOMES, LETTERS, OUTCOMES, TRAPPED, legend
+from sim.json_document import INLINE, OMIT_EMPTY, named
+from sim.outcome import CROSSED, KINEMATIC_OUTCOMES, OUTCOMES, TRAPPED
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import (
     DEFAULT_AXES,
-    axis_name,
     grid_axes,
     grid_configurations,
     in_domain,
     initial_state,
 )
-from sim.studies.sweep.header import summary_header
+from sim.studies.sweep.grid_summary import MapGrid, OutcomeGrid
+from sim.studies.sweep.header import SummaryHeader, summary_header
 from sim.studies.sweep.options import Progress, SweepOptions
 from sim.studies.sweep.starts import FailedChunk, integrate_starts
 
@@ -51,10 +51,6 @@ class Trap:
     ee: list[float]
     distance: float
     smallest_W_there: dict[str, float]
-
-    def to_json(self) -> dict[str, Any]:
-        """The trap as the summary's `traps` lists it."""
-        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -177,96 +173,154 @@ def trap_sites(result: BatchResult, controller: LyapunovController) -> list[Trap
     return sites
 
 
-def roa_summary(m: RoaMap) -> dict[str, Any]:
+@dataclass(frozen=True)
+class Spread:
+    """The smallest, median and largest of some finite values.
+
+    Attributes:
+        min: The smallest [their unit].
+        median: The median [their unit].
+        max: The largest [their unit].
+    """
+
+    min: float
+    median: float
+    max: float
+
+    @classmethod
+    def of(cls, values: Array) -> Spread | None:
+        """The spread of the finite `values`, to 6 decimals; None when none is finite."""
+        finite = values[np.isfinite(values)]
+        if finite.size == 0:
+            return None
+        low, median, high = finite.min(), np.median(finite), finite.max()
+        return cls(*(round(float(v), 6) for v in (low, median, high)))
+
+
+@dataclass(frozen=True)
+class Branches:
+    """Runs per kinematic outcome on each elbow branch.
+
+    Attributes:
+        up: Those starting at theta2 < 0 (elbow up).
+        down: Those starting at theta2 > 0 (elbow down).
+    """
+
+    up: dict[str, int] = field(metadata=named("theta2 < 0 (elbow up)"))
+    down: dict[str, int] = field(metadata=named("theta2 > 0 (elbow down)"))
+
+
+@dataclass(frozen=True)
+class RunEnd:
+    """How one kinematic run ended.
+
+    Attributes:
+        outcome: Its outcome.
+        time_to_reach: When it came within reach for good [s]; None where it did not.
+        t_end: When it ended [s].
+        final_theta_deg: Its joint angles at the end [deg].
+        final_distance: Its end-effector's distance to the target at the end [m].
+        smallest_W: The smallest avoidance function over the run, by name [m or rad];
+            None on a scene without any.
+    """
+
+    outcome: str
+    time_to_reach: float | None
+    t_end: float
+    final_theta_deg: list[float]
+    final_distance: float
+    smallest_W: dict[str, float] | None
+
+    @classmethod
+    def of(cls, result: BatchResult, i: int) -> RunEnd:
+        """The end of run `i` of `result`."""
+        ttr = result.time_to_reach[i]
+        k = int(np.argmin(result.min_W[i])) if result.names else -1
+        return cls(
+            outcome=OUTCOMES[result.outcome[i]],
+            time_to_reach=None if np.isnan(ttr) else round(float(ttr), 6),
+            t_end=round(float(result.t_end[i]), 6),
+            final_theta_deg=np.degrees(split_state(result.final[i])[1]).round(4).tolist(),
+            final_distance=float(result.distance[i]),
+            smallest_W=None if k < 0 else {result.names[k]: float(result.min_W[i, k])},
+        )
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """The run of the scenario's own start, beside the map.
+
+    Attributes:
+        theta_deg: Its joint angles [deg].
+        omega_deg: Its joint rates [deg/s].
+        ee: Where its end effector starts: "FK(theta)".
+        run: How it ended (written in place).
+    """
+
+    theta_deg: list[float]
+    omega_deg: list[float]
+    ee: str
+    run: RunEnd = field(metadata=INLINE)
+
+
+@dataclass(frozen=True)
+class RoaSummary:
+    """The JSON summary of a region-of-attraction map (`roa_summary`).
+
+    Attributes:
+        header: What ran and how (written in place).
+        grid: The map's plane and cells.
+        counts: Runs per kinematic outcome.
+        branches: The same on each elbow branch.
+        time_to_reach: Its spread over the runs that reached [s]; None if none did.
+        settled_early: Runs stopped once settled at the target.
+        traps: Where the trapped runs end, most frequent first.
+        crossed_by_W: Runs that left D(V), by the avoidance function that reached 0.
+        initial_state: The run of the scenario's own start.
+        outcome_grid: The outcome of every cell, a letter each.
+        failed_chunks: The chunks of starts that raised; left out when none did.
+    """
+
+    header: SummaryHeader = field(metadata=INLINE)
+    grid: MapGrid
+    counts: dict[str, int]
+    branches: Branches
+    time_to_reach: Spread | None
+    settled_early: int
+    traps: list[Trap]
+    crossed_by_W: dict[str, int]
+    initial_state: InitialState
+    outcome_grid: OutcomeGrid
+    failed_chunks: tuple[FailedChunk, ...] = field(default=(), metadata=OMIT_EMPTY)
+
+
+def roa_summary(m: RoaMap) -> RoaSummary:
     """The JSON summary of a map: counts per outcome and branch, traps, the grid itself,
     and `failed_chunks` (starts and error) when a chunk raised."""
-    r, grid = m.result, m.outcome_grid()
+    r, s = m.result, m.scenario
     q = m.configurations()
-    rows = ["".join("." if v < 0 else LETTERS[OUTCOMES[v]] for v in row) for row in grid]
-    rest = ", ".join(["0"] * m.scenario.geometry.joints)
-    summary = summary_header(m.scenario, "roa", r.options)
-    summary.update(
-        {
-            "grid": {
-                **plane_json(m.scenario, m.axes, m.first, m.second),
-                "cells": list(grid.shape),
-                "inside": int(m.inside.sum()),
-                "points": f"cell centres, at rest: x = (FK(q), q, {rest})",
-            },
-            "counts": r.counts(),
-            "branches": {
-                "theta2 < 0 (elbow up)": outcome_counts(r.outcome[q[:, 1] < 0]),
-                "theta2 > 0 (elbow down)": outcome_counts(r.outcome[q[:, 1] > 0]),
-            },
-            "time_to_reach": _stats(r.time_to_reach),
-            "settled_early": int(r.settled.sum()),
-            "traps": [trap.to_json() for trap in m.traps()],
-            "crossed_by_W": _left_by_W(r),
-            "initial_state": {
-                "theta_deg": np.degrees(m.scenario.theta0).round(6).tolist(),
-                "omega_deg": np.degrees(m.scenario.omega0).round(6).tolist(),
-                "ee": "FK(theta)",
-                **_run_summary(m.own, 0),
-            },
-            "outcome_grid": {
-                "legend": legend(KINEMATIC_OUTCOMES) | {".": "outside D(V)"},
-                "rows": rows_text(m.axes),
-                "cells": rows,
-            },
-        }
+    rest = ", ".join(["0"] * s.geometry.joints)
+    points = f"cell centres, at rest: x = (FK(q), q, {rest})"
+    return RoaSummary(
+        header=summary_header(s, "roa", r.options),
+        grid=MapGrid.of(s, m.axes, m.first, m.second, m.inside, points),
+        counts=r.counts(),
+        branches=Branches(
+            up=outcome_counts(r.outcome[q[:, 1] < 0]), down=outcome_counts(r.outcome[q[:, 1] > 0])
+        ),
+        time_to_reach=Spread.of(r.time_to_reach),
+        settled_early=int(r.settled.sum()),
+        traps=m.traps(),
+        crossed_by_W=_left_by_W(r),
+        initial_state=InitialState(
+            theta_deg=np.degrees(s.theta0).round(6).tolist(),
+            omega_deg=np.degrees(s.omega0).round(6).tolist(),
+            ee="FK(theta)",
+            run=RunEnd.of(m.own, 0),
+        ),
+        outcome_grid=OutcomeGrid.of(m.outcome_grid(), m.axes, KINEMATIC_OUTCOMES),
+        failed_chunks=m.errors,
     )
-    if m.errors:  # only then: a map whose chunks all ran has no such entry
-        summary["failed_chunks"] = [chunk.to_json() for chunk in m.errors]
-    return summary
-
-
-def plane_json(
-    scenario: Scenario, axes: tuple[int, int], first: Array, second: Array
-) -> dict[str, Any]:
-    """A map's plane as its summary's `grid` gives it: the first and last cell centre of
-    each varied joint [deg] and, on an arm of more joints, the others' start angles [deg]."""
-    plane: dict[str, Any] = {
-        f"{axis_name(k)}_deg": np.degrees([c[0], c[-1]]).round(6).tolist()
-        for k, c in zip(axes, (first, second), strict=True)
-    }
-    others = [k for k in range(scenario.geometry.joints) if k not in axes]
-    if others:  # only then: a map of two joints has no joint off its plane
-        plane["at_start_deg"] = {
-            axis_name(k): round(float(np.degrees(scenario.theta0[k])), 6) for k in others
-        }
-    return plane
-
-
-def rows_text(axes: tuple[int, int]) -> str:
-    """How a summary's `outcome_grid` is laid out: rows of joint axes[0], columns of
-    axes[1]."""
-    first, second = map(axis_name, axes)
-    return f"{first} ascending (one row each); columns: {second} ascending"
-
-
-def _stats(values: Array) -> dict[str, float] | None:
-    finite = values[np.isfinite(values)]
-    if finite.size == 0:
-        return None
-    return {
-        "min": round(float(finite.min()), 6),
-        "median": round(float(np.median(finite)), 6),
-        "max": round(float(finite.max()), 6),
-    }
-
-
-def _run_summary(result: BatchResult, i: int) -> dict[str, Any]:
-    """One run's outcome, time to reach, end and smallest W."""
-    ttr = result.time_to_reach[i]
-    k = int(np.argmin(result.min_W[i])) if result.names else -1
-    return {
-        "outcome": OUTCOMES[result.outcome[i]],
-        "time_to_reach": None if np.isnan(ttr) else round(float(ttr), 6),
-        "t_end": round(float(result.t_end[i]), 6),
-        "final_theta_deg": np.degrees(split_state(result.final[i])[1]).round(4).tolist(),
-        "final_distance": float(result.distance[i]),
-        "smallest_W": None if k < 0 else {result.names[k]: float(result.min_W[i, k])},
-    }
 
 
 def _left_by_W(r: BatchResult) -> dict[str, int]:

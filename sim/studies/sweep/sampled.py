@@ -11,24 +11,27 @@ interval of its share p = k / n at z = 1.96 is
 
 which, unlike p -+ z sqrt(p (1 - p) / n), stays inside [0, 1] and is not empty when an
 outcome never or always happens.
+
+The sample's JSON summary is a `SampledSummary` (`sampled_summary`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Generic, TypeVar
 
 import numpy as np
 
 from sim.errors import ScenarioError
 from sim.integrate.batch_result import BatchResult
+from sim.json_document import INLINE, OMIT_EMPTY
 from sim.outcome import KINEMATIC_OUTCOMES, OUTCOMES
 from sim.scenario import Scenario
 from sim.studies.judged_runs import JUDGED, Cell, CellRun, run_cells, transitions
 from sim.studies.sweep.domain import Draw, draw_starts, joint_box
-from sim.studies.sweep.header import summary_header
+from sim.studies.sweep.header import SummaryHeader, summary_header
 from sim.studies.sweep.options import Progress, SweepOptions
 from sim.studies.sweep.starts import FailedChunk, integrate_starts
 
@@ -74,15 +77,63 @@ def shares(found: list[str], outcomes: tuple[str, ...]) -> dict[str, Share]:
     return {o: Share.of(found.count(o), len(found)) for o in outcomes}
 
 
+Run = TypeVar("Run")
+
+
+@dataclass(frozen=True)
+class Missed(Generic[Run]):
+    """A run that did not reach, and where it started.
+
+    Attributes:
+        start: Its index among the sample's starts.
+        q0: Its start [rad].
+        run: How it ended (its fields written beside `start` and `q0`).
+    """
+
+    start: int
+    q0: list[float]
+    run: Run = field(metadata=INLINE)
+
+
+@dataclass(frozen=True)
+class NotReached(Generic[Run]):
+    """The runs of a sample that did not reach: the first `LISTED`, and a count of the
+    rest. A share names no start, and these are the ones to run again.
+
+    Attributes:
+        runs: The first `LISTED` of them, in start order.
+        more: How many more there are.
+    """
+
+    runs: list[Missed[Run]]
+    more: int
+
+
 def not_reached(
-    starts: np.ndarray, found: list[str], stop: Callable[[int], dict[str, Any]]
-) -> dict[str, Any]:
-    """The first `LISTED` runs whose outcome in `found` is not `reached`, each its index,
-    start q0 [rad] and `stop(index)`, and how many more there are: a share names no
-    start, and these are the ones to run again."""
+    starts: np.ndarray, found: list[str], run: Callable[[int], Run]
+) -> NotReached[Run]:
+    """The runs whose outcome in `found` is not `reached`, each its index, start q0 [rad]
+    and `run(index)`."""
     missed = [i for i, o in enumerate(found) if o != "reached"]
-    runs = [{"start": i, "q0": starts[i].tolist(), **stop(i)} for i in missed[:LISTED]]
-    return {"runs": runs, "more": len(missed) - len(runs)}
+    runs = [Missed(i, starts[i].tolist(), run(i)) for i in missed[:LISTED]]
+    return NotReached(runs, len(missed) - len(runs))
+
+
+@dataclass(frozen=True)
+class KinematicEnd:
+    """How a kinematic run of a sample ended.
+
+    Attributes:
+        outcome: Its outcome.
+        t_end: When it ended [s].
+        q_end: Its joint angles at the end [rad].
+        distance: Its end-effector's distance to the target at the end [m].
+    """
+
+    outcome: str
+    t_end: float
+    q_end: list[float]
+    distance: float
 
 
 @dataclass(frozen=True)
@@ -115,50 +166,129 @@ class SampledMap:
             return None
         return shares([r.outcome for r in self.physics], OUTCOMES)
 
-    def to_json(self) -> dict[str, Any]:
-        """The sample's JSON summary: how it was drawn, each outcome's share and interval,
-        and on MuJoCo each kinematic verdict's physics outcome."""
-        batch = self.options.batch_options(self.scenario)
-        kind = "sample" if self.physics is None else "physics-sample"
-        summary = summary_header(self.scenario, kind, batch)
-        d = self.draw
-        summary["sample"] = {
-            "requested": d.requested,
-            "drawn": d.drawn,
-            "accepted": len(d.q),
-            "acceptance_rate": round(d.acceptance, 6),
-            "seed": d.seed,
-            "box_deg": np.degrees(joint_box(self.scenario)).round(6).tolist(),
-            "points": "uniform over the joint box, at rest, kept inside D(V): x = (FK(q), q, 0)",
-        }
-        summary["kinematic"] = {o: asdict(s) for o, s in self.kinematic_shares().items()}
-        k, names, joints = self.kinematic, self.kinematic.outcome_names(), len(d.q[0])
-        summary["kinematic_not_reached"] = not_reached(
+
+@dataclass(frozen=True)
+class SampleDraw:
+    """How a sample's starts were drawn.
+
+    Attributes:
+        requested: Starts asked for.
+        drawn: Candidates drawn to find them.
+        accepted: Starts kept, inside D(V).
+        acceptance_rate: accepted / drawn (`Draw.acceptance`).
+        seed: The generator's seed.
+        box_deg: The joint box they were drawn over, a (low, high) pair per joint [deg].
+        points: What a start is, in words.
+    """
+
+    requested: int
+    drawn: int
+    accepted: int
+    acceptance_rate: float
+    seed: int
+    box_deg: list[list[float]]
+    points: str
+
+
+@dataclass(frozen=True)
+class StartError:
+    """A start whose MuJoCo run MuJoCo or the law refused (then `failed`).
+
+    Attributes:
+        start: Its index among the sample's starts.
+        error: Why, in one line.
+    """
+
+    start: int
+    error: str
+
+
+@dataclass(frozen=True)
+class PhysicsSample:
+    """The MuJoCo runs of a sample's starts, as its summary writes them.
+
+    Attributes:
+        physics: Each outcome's share on MuJoCo.
+        physics_judged: How a MuJoCo run is judged (`sim.studies.judged_runs.JUDGED`).
+        kinematic_to_physics: "KINEMATIC -> PHYSICS" outcome pairs of the same starts,
+            counted.
+        physics_not_reached: The MuJoCo runs that did not reach.
+        physics_errors: The starts MuJoCo or the law refused.
+    """
+
+    physics: dict[str, Share]
+    physics_judged: str
+    kinematic_to_physics: dict[str, int]
+    physics_not_reached: NotReached[CellRun]
+    physics_errors: list[StartError]
+
+
+@dataclass(frozen=True)
+class SampledSummary:
+    """The JSON summary of a sampled map (`sampled_summary`).
+
+    Attributes:
+        header: What ran and how (written in place); kind "sample", or "physics-sample"
+            with MuJoCo runs.
+        sample: How the starts were drawn.
+        kinematic: Each kinematic outcome's share.
+        kinematic_not_reached: The kinematic runs that did not reach.
+        physics: The MuJoCo runs (written in place); left out for a kinematic sample.
+        failed_chunks: The chunks of kinematic runs that raised; left out when none did.
+    """
+
+    header: SummaryHeader = field(metadata=INLINE)
+    sample: SampleDraw
+    kinematic: dict[str, Share]
+    kinematic_not_reached: NotReached[KinematicEnd]
+    physics: PhysicsSample | None = field(default=None, metadata=INLINE)
+    failed_chunks: tuple[FailedChunk, ...] = field(default=(), metadata=OMIT_EMPTY)
+
+
+def sampled_summary(m: SampledMap) -> SampledSummary:
+    """The sample's JSON summary: how it was drawn, each outcome's share and interval,
+    and on MuJoCo each kinematic verdict's physics outcome."""
+    d, k = m.draw, m.kinematic
+    names, joints = k.outcome_names(), len(d.q[0])
+    physics = None
+    if m.physics is not None:
+        runs = m.physics
+        physics = PhysicsSample(
+            physics=shares([r.outcome for r in runs], OUTCOMES),
+            physics_judged=JUDGED,
+            kinematic_to_physics=transitions(names, runs),
+            physics_not_reached=not_reached(d.q, [r.outcome for r in runs], lambda i: runs[i]),
+            physics_errors=[StartError(i, r.error) for i, r in enumerate(runs) if r.error],
+        )
+    return SampledSummary(
+        header=summary_header(
+            m.scenario,
+            "sample" if m.physics is None else "physics-sample",
+            m.options.batch_options(m.scenario),
+        ),
+        sample=SampleDraw(
+            requested=d.requested,
+            drawn=d.drawn,
+            accepted=len(d.q),
+            acceptance_rate=round(d.acceptance, 6),
+            seed=d.seed,
+            box_deg=np.degrees(joint_box(m.scenario)).round(6).tolist(),
+            points="uniform over the joint box, at rest, kept inside D(V): x = (FK(q), q, 0)",
+        ),
+        kinematic=m.kinematic_shares(),
+        kinematic_not_reached=not_reached(
             d.q,
             names,
-            lambda i: {
-                "outcome": names[i],
-                "t_end": float(k.t_end[i]),
-                "q_end": k.final[i, 2 : 2 + joints].tolist(),
-                "distance": float(k.distance[i]),
-            },
-        )
-        if self.physics is not None:
-            found = self.physics_shares() or {}
-            summary["physics"] = {o: asdict(s) for o, s in found.items()}
-            summary["physics_judged"] = JUDGED
-            kinematic = self.kinematic.outcome_names()
-            summary["kinematic_to_physics"] = transitions(kinematic, self.physics)
-            runs = self.physics
-            summary["physics_not_reached"] = not_reached(
-                d.q, [r.outcome for r in runs], lambda i: runs[i].to_json()
-            )
-            summary["physics_errors"] = [
-                {"start": i, "error": r.error} for i, r in enumerate(self.physics) if r.error
-            ]
-        if self.errors:
-            summary["failed_chunks"] = [chunk.to_json() for chunk in self.errors]
-        return summary
+            lambda i: KinematicEnd(
+                outcome=names[i],
+                t_end=float(k.t_end[i]),
+                q_end=k.final[i, 2 : 2 + joints].tolist(),
+                distance=float(k.distance[i]),
+            ),
+        ),
+        physics=physics,
+        failed_chunks=m.errors,
+    )
 
 
 def sampled_map(

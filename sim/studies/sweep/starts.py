@@ -5,13 +5,13 @@ workers or a Dask cluster, gathered in start order; a chunk that raises leaves i
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from sim.common import MODELS_DIR, Array
 from sim.integrate.batch import integrate_or_error, states_at_rest
 from sim.integrate.batch_result import BatchResult
+from sim.json_document import JsonObject
 from sim.scenario import Scenario, parse_scenario
 from sim.studies.parallel import map_ordered
 from sim.studies.sweep.options import Progress, SweepOptions
@@ -22,21 +22,14 @@ class FailedChunk:
     """A chunk of a map's starts whose integration raised; its starts are `failed`.
 
     Attributes:
-        first: Index of its first start in the map's runs.
-        last: Index of its last start.
+        starts: Indices of its first and last start in the map's runs.
         theta_deg: Joint angles of its first and last start [deg].
         error: The error, in one line.
     """
 
-    first: int
-    last: int
+    starts: tuple[int, int]
     theta_deg: list[list[float]]
     error: str
-
-    def to_json(self) -> dict[str, Any]:
-        """The chunk as the summary's `failed_chunks` lists it."""
-        starts = [self.first, self.last]
-        return {"starts": starts, "theta_deg": self.theta_deg, "error": self.error}
 
 
 # Starts a worker integrates at once when a map is distributed: each trajectory is
@@ -55,7 +48,7 @@ class Chunk:
         options: The sweep's options.
     """
 
-    document: dict[str, Any]
+    document: JsonObject
     source: str
     q: Array
     options: SweepOptions
@@ -108,7 +101,7 @@ def integrate_starts(
         if isinstance(part, str):
             last = first + len(chunk.q) - 1
             theta = np.degrees(chunk.q[[0, -1]]).round(4).tolist()
-            errors.append(FailedChunk(first, last, theta, part))
+            errors.append(FailedChunk((first, last), theta, part))
             part = BatchResult.failed(states_at_rest(scenario.geometry, chunk.q), names, batch)
         results.append(part)
     empty = BatchResult.failed(states_at_rest(scenario.geometry, q), names, batch)
