@@ -439,7 +439,8 @@ def _map_size(
         OptionError: Any of these outside that.
     """
     from sim.common import MAX_GRID, MAX_T_FINAL, require_at_most
-    from sim.studies.sweep.roa import roa_grid
+    from sim.studies.sweep.options import SweepOptions
+    from sim.studies.sweep.plan import map_plan
 
     grid = grid if args.grid is None else args.grid
     t_final = t_final if args.t_final is None else args.t_final
@@ -451,7 +452,7 @@ def _map_size(
             f"--t-final {t_final:g}: shorter than one physics step; allowed: at least "
             f"dt = {scenario.dt:g} s"
         )
-    cells = int(roa_grid(scenario, run_grid or grid)[2].sum())
+    cells = map_plan(scenario, SweepOptions(grid=run_grid or grid)).runs
     check_workers(args.workers, None, cells)
     return grid, t_final
 

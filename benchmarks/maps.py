@@ -245,23 +245,23 @@ def bench_physics(
     from benchmarks.physics import bench_dynamic
     from sim.studies.parallel import FREE_PORTS
     from sim.studies.sweep.physics import physics_map
+    from sim.studies.sweep.plan import map_plan
 
-    tolerance = SweepOptions().tolerance
+    plan = map_plan(scenario, SweepOptions(grid=grid, t_final=t_final))
     bare_us = bench_dynamic(scenario, t_final=2.0, repeats=3).us_per_step["bare_mj_step"]
     wall: dict[str, float] = {}
     for n in (1, workers):
         start = time.perf_counter()
-        mapped = physics_map(scenario, grid, t_final, tolerance, workers=n)
+        mapped = physics_map(plan, workers=n)
         wall[str(n)] = time.perf_counter() - start
     cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, **FREE_PORTS)
     with cluster:  # started before the clock; a local pool's start-up is inside its time
         start = time.perf_counter()
-        physics_map(scenario, grid, t_final, tolerance, scheduler=cluster.scheduler_address)
+        physics_map(plan, scheduler=cluster.scheduler_address)
         wall["dask"] = time.perf_counter() - start
     steps = sum(r.steps for r in mapped.runs)  # a failed cell took none
     floor = steps * bare_us * 1e-6 / workers
-    q0 = mapped.configurations()
-    other = batch_way(scenario, q0, t_final, workers)
+    other = batch_way(scenario, plan.starts, t_final, workers)
     local = wall[str(workers)]
     return PhysicsMapBench(
         scenario=scenario.name,

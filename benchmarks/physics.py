@@ -370,12 +370,13 @@ def bench_law_maps(scenario: Scenario, grid: int, t_final: float, workers: int) 
     """The physics map of the paper's law and of the CBF law on the same cells, one after
     the other on `workers` local processes, each law inside the compiled loop."""
     from sim.studies.sweep.physics import physics_map
+    from sim.studies.sweep.plan import map_plan
 
-    tolerance = SweepOptions().tolerance
+    options = SweepOptions(grid=grid, t_final=t_final)
     wall, steps, counts = {}, {}, {}
     for name in ("lyapunov", "cbf"):
         start = time.perf_counter()
-        mapped = physics_map(scenario.with_law(name), grid, t_final, tolerance, workers=workers)
+        mapped = physics_map(map_plan(scenario.with_law(name), options), workers=workers)
         wall[name] = time.perf_counter() - start
         steps[name] = sum(r.steps for r in mapped.runs)
         counts[name] = mapped.counts()

@@ -32,7 +32,7 @@ from sim.studies.parallel import FREE_PORTS
 from sim.studies.sweep.domain import random_configurations
 from sim.studies.sweep.options import SweepOptions
 from sim.studies.sweep.physics import physics_map
-from sim.studies.sweep.roa import roa_grid
+from sim.studies.sweep.plan import map_plan
 
 LAWS = ("lyapunov", "cbf")
 HOUR = 3600.0  # [s]
@@ -131,11 +131,11 @@ def bench_sizing(
     Returns:
         The measured costs and, for each map, its steps, core-hours and cluster.
     """
-    tolerance = SweepOptions().tolerance
+    sample = SweepOptions(grid=sample_grid, t_final=t_final)
     steps_per_cell, core_us, wall = {}, {}, {}
     for law in LAWS:
         start = time.perf_counter()
-        mapped = physics_map(scenario.with_law(law), sample_grid, t_final, tolerance, workers)
+        mapped = physics_map(map_plan(scenario.with_law(law), sample), workers)
         wall[law] = time.perf_counter() - start
         steps = sum(r.steps for r in mapped.runs)
         steps_per_cell[law] = steps / len(mapped.runs)
@@ -144,7 +144,7 @@ def bench_sizing(
     paper = scenario.with_law("lyapunov")
     with cluster:  # started before the clock, as the local pool's start-up is inside its
         start = time.perf_counter()
-        physics_map(paper, sample_grid, t_final, tolerance, scheduler=cluster.scheduler_address)
+        physics_map(map_plan(paper, sample), scheduler=cluster.scheduler_address)
         dask_over_local = (time.perf_counter() - start) / wall["lyapunov"]
     controller = paper.controller()
     q = random_configurations(scenario, controller, kinematic_starts, seed=0)
@@ -154,7 +154,7 @@ def bench_sizing(
     start = time.perf_counter()
     integrate_batch(controller, x0, batch)  # on `threads` threads (`sim.integrate.batch`)
     kinematic_ms = 1e3 * (time.perf_counter() - start) * threads / kinematic_starts
-    inside = int(roa_grid(scenario, grid)[2].sum())
+    inside = map_plan(scenario, SweepOptions(grid=grid)).runs
 
     def size(what: str, law: str, layout: str, starts: int) -> MapSize:
         if what == "kinematic":

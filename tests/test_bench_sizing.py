@@ -11,7 +11,8 @@ from typing import Any
 import pytest
 
 from sim import Scenario
-from sim.studies.sweep.roa import roa_grid
+from sim.studies.sweep.options import SweepOptions
+from sim.studies.sweep.plan import map_plan
 
 
 def test_the_sizing_command_sizes_each_map_from_the_costs_it_measured_and_prints_them(
@@ -41,7 +42,7 @@ def test_the_sizing_command_sizes_each_map_from_the_costs_it_measured_and_prints
     assert main(argv) == 0
     (r,) = measured
     s = scenario2.with_variant("clearance")
-    assert r.grid == 12 and r.grid_inside == int(roa_grid(s, 12)[2].sum()) > 0
+    assert r.grid == 12 and r.grid_inside == map_plan(s, SweepOptions(grid=12)).runs > 0
     assert r.sample_cells > 0
     assert all(0 < steps <= 51 for steps in r.steps_per_cell.values())
     assert r.dask_over_local > 0 and r.kinematic_core_ms_per_start > 0

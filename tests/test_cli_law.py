@@ -67,14 +67,15 @@ def test_a_cbf_map_is_integrated_start_by_start_and_judged(scenario2: Scenario) 
     """The filter's kinematic map: each inside cell an outcome, the same on 1 and 2
     workers, no start crossing a barrier, and the summary naming the law and the rule."""
     from sim.studies.sweep.options import SweepOptions
+    from sim.studies.sweep.plan import map_plan
     from sim.studies.sweep.roa import roa_map, roa_summary
 
     s = scenario2.with_variant("clearance").with_law("cbf")
     options = SweepOptions(grid=6, t_final=3.0)
-    one, two = roa_map(s, options), roa_map(s, options, workers=2)
+    one, two = roa_map(map_plan(s, options)), roa_map(map_plan(s, options), workers=2)
     assert json_value(roa_summary(one)) == json_value(roa_summary(two))
     summary = roa_summary(one)
-    assert sum(summary.counts.values()) == int(one.inside.sum()) > 0
+    assert sum(summary.counts.values()) == int(one.plan.inside.sum()) > 0
     assert summary.counts["crossed"] == 0 and summary.header.subject.law["name"] == "cbf"
     assert summary.header.solver.method == "LSODA"
     assert "one start at a time" in summary.header.criteria.judged

@@ -21,9 +21,9 @@ from sim.integrate.options import BatchOptions
 from sim.integrate.per_start import integrate_each
 from sim.outcome import OUTCOMES
 from sim.scenario import load_scenario
-from sim.studies.sweep.domain import grid_configurations, initial_state, random_configurations
+from sim.studies.sweep.domain import initial_state, random_configurations
 from sim.studies.sweep.options import SweepOptions
-from sim.studies.sweep.roa import roa_grid
+from sim.studies.sweep.plan import map_plan
 
 ROOT = Path(__file__).resolve().parent.parent
 # A committed map with both kinds of end: 1464 starts reached, 296 trapped at the wall.
@@ -48,8 +48,7 @@ def _committed_map() -> tuple[dict, Scenario, np.ndarray, BatchOptions]:
     committed = json.loads(TRAPPED_MAP.read_text())
     scenario = load_scenario(committed["source"]).with_variant(committed["avoidance"])
     options = SweepOptions(grid=committed["grid"]["cells"][0])
-    first, second, inside = roa_grid(scenario, options.grid, options.axes)
-    q = grid_configurations(scenario, first, second, options.axes)[inside.ravel()]
+    q = map_plan(scenario, options).starts
     return (
         committed,
         scenario,

@@ -42,10 +42,17 @@ def test_the_compiled_joint_pd_runs_its_python_form_on_mujoco_to_1e_12() -> None
 def test_the_compiled_joint_pd_gives_its_python_forms_physics_map() -> None:
     """A 4 x 4 physics map of Scenario 2 (two workers): the same outcome and final
     distance, to 1e-12, in every cell."""
+    from sim.studies.sweep.options import SweepOptions
     from sim.studies.sweep.physics import physics_map
+    from sim.studies.sweep.plan import map_plan
 
     s = load_scenario("scenario2").with_variant("clearance")
-    python, kernel = (physics_map(joint_pd(s, c), 4, 1.0, 0.01, workers=2) for c in (False, True))
+    python, kernel = (
+        physics_map(
+            map_plan(joint_pd(s, c), SweepOptions(grid=4, t_final=1.0, tolerance=0.01)), workers=2
+        )
+        for c in (False, True)
+    )
     assert len(python.runs) == len(kernel.runs) > 0
     for a, b in zip(python.runs, kernel.runs, strict=True):
         assert a.outcome == b.outcome and a.steps == b.steps
@@ -60,12 +67,19 @@ def test_on_a_dask_cluster_the_compiled_joint_pd_gives_its_python_forms_map() ->
     import distributed
 
     from sim.studies.parallel import FREE_PORTS
+    from sim.studies.sweep.options import SweepOptions
     from sim.studies.sweep.physics import physics_map
+    from sim.studies.sweep.plan import map_plan
 
     s = load_scenario("scenario1").with_variant("clearance")
-    python = physics_map(joint_pd(s, False), 3, 0.5, 0.01, workers=1)
+    python = physics_map(
+        map_plan(joint_pd(s, False), SweepOptions(grid=3, t_final=0.5, tolerance=0.01)), workers=1
+    )
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, **FREE_PORTS) as c:
-        kernel = physics_map(joint_pd(s, True), 3, 0.5, 0.01, scheduler=c.scheduler_address)
+        kernel = physics_map(
+            map_plan(joint_pd(s, True), SweepOptions(grid=3, t_final=0.5, tolerance=0.01)),
+            scheduler=c.scheduler_address,
+        )
     assert len(python.runs) == len(kernel.runs) > 0
     for a, b in zip(python.runs, kernel.runs, strict=True):
         assert a.outcome == b.outcome and a.steps == b.steps
@@ -280,6 +294,8 @@ def test_a_kernel_barrier_that_turns_nan_stops_the_run_as_non_finite(tmp_path: P
 DYNAMICS_LAW = """
 import numpy as np
 from controller.kernel import ANSWERED, HAND_BACK, Kernel, matrix
+from sim.studies.sweep.options import SweepOptions
+from sim.studies.sweep.plan import map_plan
 
 class Torque:
     uses_dynamics = True

@@ -47,12 +47,14 @@ def test_the_batch_way_takes_the_physics_maps_steps(name: str, grid: int, early:
     cells all run to the end)."""
     from benchmarks.batch_way import batch_way
     from sim import load_scenario
+    from sim.studies.sweep.options import SweepOptions
     from sim.studies.sweep.physics import physics_map
+    from sim.studies.sweep.plan import map_plan
 
     s = load_scenario(name).with_variant("clearance")
-    m = physics_map(s, grid, 0.5, 0.01, workers=1)
-    q0 = m.configurations()
-    other = batch_way(s, q0, 0.5, threads=1)
+    plan = map_plan(s, SweepOptions(grid=grid, t_final=0.5, tolerance=0.01))
+    m = physics_map(plan, workers=1)
+    other = batch_way(s, plan.starts, 0.5, threads=1)
     steps = [r.steps for r in m.runs]
     assert (min(steps) < 500, max(steps)) == (early, 500)
     assert other.steps == sum(steps)

@@ -16,6 +16,7 @@ from sim.outcome import OUTCOMES
 from sim.studies.judged_runs import run_cell, starting_at
 from sim.studies.sweep.options import SweepOptions
 from sim.studies.sweep.physics import CellError, physics_map, physics_summary
+from sim.studies.sweep.plan import map_plan
 from sim.studies.sweep.roa import roa_map
 
 
@@ -38,10 +39,13 @@ def test_scenario_2s_own_start_touches_the_left_wall_on_mujoco(scenario2: Scenar
 def test_the_map_does_not_depend_on_the_number_of_workers(scenario2: Scenario) -> None:
     """One worker or two: the same summary, byte for byte, and each cell has an outcome."""
     s = scenario2.with_variant("clearance")
-    one, two = (physics_map(s, 6, 2.0, 0.01, workers=n) for n in (1, 2))
+    one, two = (
+        physics_map(map_plan(s, SweepOptions(grid=6, t_final=2.0, tolerance=0.01)), workers=n)
+        for n in (1, 2)
+    )
     text = [json.dumps(json_value(physics_summary(m)), indent=2) for m in (one, two)]
     assert text[0] == text[1]
-    assert sum(one.counts().values()) == int(one.inside.sum()) > 0
+    assert sum(one.counts().values()) == int(one.plan.inside.sum()) > 0
 
 
 def test_the_kinematic_and_physics_verdicts_are_compared_cell_by_cell(
@@ -51,11 +55,13 @@ def test_the_kinematic_and_physics_verdicts_are_compared_cell_by_cell(
     vocabulary; the own start's region (link 1 near the left wall) gives contacts only on
     MuJoCo."""
     options = SweepOptions(grid=8, t_final=3.0)
-    kinematic = roa_map(scenario2, options)
-    physics = physics_map(scenario2, 8, 3.0, 0.01, workers=1)
+    kinematic = roa_map(map_plan(scenario2, options))
+    physics = physics_map(
+        map_plan(scenario2, SweepOptions(grid=8, t_final=3.0, tolerance=0.01)), workers=1
+    )
     summary = physics_summary(physics, kinematic)
     assert summary.kinematic_to_physics is not None
-    assert sum(summary.kinematic_to_physics.values()) == int(physics.inside.sum())
+    assert sum(summary.kinematic_to_physics.values()) == int(physics.plan.inside.sum())
     pairs = [key.split(" -> ") for key in summary.kinematic_to_physics]
     assert {o for pair in pairs for o in pair} <= set(OUTCOMES)
     assert set(kinematic.result.counts()) <= set(summary.counts) == set(OUTCOMES)
@@ -93,9 +99,14 @@ def test_a_cell_mujoco_fails_on_is_reported_and_the_others_kept(
         return real(scenario, t_final, tolerance, stress)
 
     monkeypatch.setattr(judged_runs, "run_cell", fail_second)
-    m = physics_map(scenario2.with_variant("clearance"), 5, 0.5, 0.01, workers=1)
+    m = physics_map(
+        map_plan(
+            scenario2.with_variant("clearance"), SweepOptions(grid=5, t_final=0.5, tolerance=0.01)
+        ),
+        workers=1,
+    )
     summary = physics_summary(m)
-    assert summary.counts["failed"] == 1 and len(m.runs) == int(m.inside.sum()) > 2
+    assert summary.counts["failed"] == 1 and len(m.runs) == int(m.plan.inside.sum()) > 2
     assert summary.errors == [CellError(1, str(m.runs[1].error))]
     assert "out of memory" in summary.errors[0].error
 

@@ -31,6 +31,7 @@ from sim.studies.sweep.domain import (
 )
 from sim.studies.sweep.options import SweepOptions
 from sim.studies.sweep.params import check_parameters, with_parameter
+from sim.studies.sweep.plan import map_plan
 from sim.studies.sweep.roa import roa_map, roa_summary
 
 # The known trap: Scenario 2's clearance margins with the paper's betas (no retuning)
@@ -203,14 +204,14 @@ def test_the_map_covers_both_branches_inside_the_domain_and_repeats_exactly(
 ) -> None:
     """Cells are inside D(V) and the rectangle, on both sides of theta2 = 0; reruns match."""
     options = SweepOptions(grid=8, t_final=2.0)
-    m = roa_map(scenario2, options)
-    q = m.configurations()
+    m = roa_map(map_plan(scenario2, options))
+    q = m.plan.starts
     assert in_domain(scenario2, scenario2.controller(), q).all()
     assert (q[:, 1] < 0).any() and (q[:, 1] > 0).any()
-    assert 0 < m.inside.sum() < 64
-    assert (m.outcome_grid() >= 0).sum() == m.inside.sum()
+    assert 0 < m.plan.inside.sum() < 64
+    assert (m.outcome_grid() >= 0).sum() == m.plan.inside.sum()
     first = json.dumps(json_value(roa_summary(m)))
-    assert first == json.dumps(json_value(roa_summary(roa_map(scenario2, options))))
+    assert first == json.dumps(json_value(roa_summary(roa_map(map_plan(scenario2, options)))))
     assert len(roa_summary(m).outcome_grid.cells) == 8
 
 
@@ -309,7 +310,7 @@ def test_a_map_in_chunks_on_worker_processes_is_the_map_in_one_batch(
     from sim.studies.sweep import starts
 
     options = SweepOptions(grid=75, t_final=1.0)  # about 1,100 starts: chunks over 512
-    one = roa_map(scenario2, options)
+    one = roa_map(map_plan(scenario2, options))
     q = np.tile(np.radians([[60.0, -120.0]]), (1000, 1))  # a batch of 1000: threads start
     c = scenario2.controller()
     c.evaluate(forward_kinematics(c.geometry, q), q, np.zeros_like(q))
@@ -317,7 +318,7 @@ def test_a_map_in_chunks_on_worker_processes_is_the_map_in_one_batch(
     original = starts.CHUNK
     starts.CHUNK = 600  # two chunks, each batch large enough for the law's parallel kernel
     try:
-        chunked = roa_map(scenario2, options, workers=2)
+        chunked = roa_map(map_plan(scenario2, options), workers=2)
     finally:
         starts.CHUNK = original
     assert json.dumps(json_value(roa_summary(chunked))) == json.dumps(json_value(roa_summary(one)))
@@ -336,8 +337,8 @@ def test_a_chunk_that_raises_is_reported_with_its_starts_and_the_others_kept(
     from sim.studies.sweep import starts
 
     options = SweepOptions(grid=10, t_final=2.0)
-    whole = roa_map(scenario2, options)
-    q = whole.configurations()
+    whole = roa_map(map_plan(scenario2, options))
+    q = whole.plan.starts
     assert len(q) > 16
     real = batch.integrate_batch
 
@@ -351,7 +352,7 @@ def test_a_chunk_that_raises_is_reported_with_its_starts_and_the_others_kept(
     with distributed.LocalCluster(
         n_workers=1, threads_per_worker=1, processes=False, **FREE_PORTS
     ) as cluster:
-        m = roa_map(scenario2, options, scheduler=cluster.scheduler_address)
+        m = roa_map(map_plan(scenario2, options), scheduler=cluster.scheduler_address)
     summary = roa_summary(m)
     assert json_value(summary.failed_chunks) == [
         {

@@ -19,6 +19,7 @@ from sim.scenario import load_scenario
 from sim.studies.sweep import roa
 from sim.studies.sweep.domain import draw_starts, in_domain, joint_box
 from sim.studies.sweep.options import SweepOptions
+from sim.studies.sweep.plan import map_plan
 from sim.studies.sweep.roa import roa_map, roa_summary
 
 
@@ -45,11 +46,11 @@ def test_a_map_over_theta2_and_theta3_runs_its_cells_with_theta1_at_the_start(
         return real(scenario, q, *args)
 
     monkeypatch.setattr(roa, "integrate_starts", spy)
-    m = roa_map(three, SweepOptions(grid=6, axes=(1, 2), t_final=0.3))
+    m = roa_map(map_plan(three, SweepOptions(grid=6, axes=(1, 2), t_final=0.3)))
     (q,) = ran
-    assert q.shape == (int(m.inside.sum()), 3) and 0 < len(q) < 36
+    assert q.shape == (int(m.plan.inside.sum()), 3) and 0 < len(q) < 36
     np.testing.assert_array_equal(q[:, 0], three.theta0[0])
-    cells = {(a, b) for a in m.first for b in m.second}
+    cells = {(a, b) for a in m.plan.first for b in m.plan.second}
     assert {(a, b) for a, b in q[:, 1:]} <= cells and len(set(map(tuple, q))) == len(q)
     assert in_domain(three, three.controller(), q).all()
     summary = roa_summary(m)
@@ -62,9 +63,9 @@ def test_a_map_over_theta2_and_theta3_runs_its_cells_with_theta1_at_the_start(
 
 
 def test_swapped_axes_give_the_transposed_map(scenario2: Scenario) -> None:
-    one = roa_map(scenario2, SweepOptions(grid=4, t_final=0.3))
-    other = roa_map(scenario2, SweepOptions(grid=4, t_final=0.3, axes=(1, 0)))
-    np.testing.assert_array_equal(one.first, other.second)
+    one = roa_map(map_plan(scenario2, SweepOptions(grid=4, t_final=0.3)))
+    other = roa_map(map_plan(scenario2, SweepOptions(grid=4, t_final=0.3, axes=(1, 0))))
+    np.testing.assert_array_equal(one.plan.first, other.plan.second)
     np.testing.assert_array_equal(one.outcome_grid().T, other.outcome_grid())
     assert roa_summary(other).outcome_grid.rows.startswith("theta2 ascending")
 

@@ -28,7 +28,8 @@ from sim.studies.sweep.domain import DEFAULT_AXES, check_axes
 from sim.studies.sweep.figures import params_figure, roa_figure
 from sim.studies.sweep.options import SweepOptions
 from sim.studies.sweep.params import check_parameters, parameter_sweeps, sweep_starts
-from sim.studies.sweep.roa import RoaMap, roa_grid, roa_map, roa_summary
+from sim.studies.sweep.plan import map_plan
+from sim.studies.sweep.roa import RoaMap, roa_map, roa_summary
 
 KINDS = ("roa", "params")
 # Flags of the parameter sweeps alone, None when not given: refused where none runs.
@@ -175,16 +176,15 @@ def main(args: argparse.Namespace) -> int:
     outputs = {k: (Path(f"{stem}.png"), Path(f"{stem}.json")) for k, stem in stems.items()}
     check_outputs([path for pair in outputs.values() for path in pair], scenario)
     # Every run of the command counted before the first: the map's and the sweeps'.
-    inside = (
-        int(roa_grid(scenario, options.grid, options.axes)[2].sum()) if "roa" in outputs else 0
-    )
+    plan = map_plan(scenario, options) if "roa" in outputs else None
+    inside = 0 if plan is None else plan.runs
     total = len(params) * options.values * (options.samples + 1) if "params" in outputs else 0
     require_at_most("parameters x values x starts", total, MAX_RUNS, "runs")
     check_workers(args.workers, args.scheduler, inside + total)
-    if "roa" in outputs:
+    if plan is not None:
         with progress_bar(inside + 1, f"{scenario.name} map") as bar:
             workers = args.workers or (1 if args.scheduler is None else None)
-            m = roa_map(scenario, options, bar, workers, args.scheduler)
+            m = roa_map(plan, bar, workers, args.scheduler)
         png, js = outputs["roa"]
         write_json(js, roa_summary(m))
         save_figure(roa_figure(m), png)
@@ -243,7 +243,7 @@ def _roa_line(m: RoaMap) -> str:
         f"\n  chunk of starts {c.starts[0]}..{c.starts[1]} failed: {c.error}" for c in m.errors
     )
     return (
-        f"{m.scenario.name} ({m.scenario.variant}): {int(m.inside.sum())} states: {counts}"
+        f"{m.plan.scenario.name} ({m.plan.scenario.variant}): {m.plan.runs} states: {counts}"
         + (f"\n  traps: {traps}" if traps else "\n  no traps")
         + failed
     )

@@ -14,7 +14,8 @@ from sim.outputs.names import end_time, number, output_stem
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import Draw, axis_name
 from sim.studies.sweep.options import SweepOptions
-from sim.studies.sweep.roa import roa_grid, roa_map
+from sim.studies.sweep.plan import map_plan
+from sim.studies.sweep.roa import roa_map
 from sim.studies.sweep.sampled import Share
 
 
@@ -54,26 +55,16 @@ def physics_map_command(scenario: Scenario, options: SweepOptions, stem: Path, a
         raise OptionError("--mode dynamic makes the map only: no --only params")
     png, js = Path(f"{stem}.png"), Path(f"{stem}.json")  # a token may hold a dot
     check_outputs([png, js], scenario)
-    inside = int(roa_grid(scenario, options.grid, options.axes)[2].sum())
-    check_workers(args.workers, args.scheduler, inside)
-    with progress_bar(inside + 1, f"{scenario.name} kinematic map") as bar:
-        kinematic = roa_map(scenario, options, bar)
-    t_final = kinematic.result.options.t_final
-    with progress_bar(inside, f"{scenario.name} MuJoCo runs") as bar:
-        physics = physics_map(
-            scenario,
-            options.grid,
-            t_final,
-            options.tolerance,
-            args.workers,
-            bar,
-            args.scheduler,
-            options.axes,
-        )
+    plan = map_plan(scenario, options)
+    check_workers(args.workers, args.scheduler, plan.runs)
+    with progress_bar(plan.runs + 1, f"{scenario.name} kinematic map") as bar:
+        kinematic = roa_map(plan, bar)
+    with progress_bar(plan.runs, f"{scenario.name} MuJoCo runs") as bar:
+        physics = physics_map(plan, args.workers, bar, args.scheduler)
     write_json(js, physics_summary(physics, kinematic))
     save_figure(physics_figure(kinematic, physics), png)
     counts = ", ".join(f"{k} {v}" for k, v in physics.counts().items() if v)
-    print(f"{scenario.name} ({scenario.variant}) on MuJoCo: {inside} starts: {counts}")
+    print(f"{scenario.name} ({scenario.variant}) on MuJoCo: {plan.runs} starts: {counts}")
     print(f"{png}, {js.name}: physics map")
     return 0
 

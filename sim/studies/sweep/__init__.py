@@ -27,6 +27,8 @@ One concept per module:
 - `options`: what a sweep covers and how its runs are integrated (`SweepOptions`);
 - `domain`: the configurations it starts from (joint box, the map's plane and grid, D(V),
   random samples);
+- `plan`: a grid map's plan, derived once (`map_plan`: the grid, the cells inside D(V),
+  the integrator's options), which the maps, their summaries and figures receive;
 - `roa`: the region-of-attraction map, its traps and its summary;
 - `grid_summary`: what the summaries of the grid maps share (their plane, the outcome grid);
 - `params`: the parameter sweeps (`parameter_sweeps`, `ParameterSweep`);

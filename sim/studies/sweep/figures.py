@@ -36,16 +36,17 @@ def roa_figure(m: RoaMap) -> Any:
 
     from sim.outputs.figure import draw_workspace
 
-    s = m.scenario
+    plan = m.plan
+    s = plan.scenario
     fig, axes = plt.subplots(1, 3, figsize=(16, 5.6), layout="constrained")
-    extent = plane_extent(m.first, m.second)
+    extent = plane_extent(plan.first, plan.second)
     ax = axes[0]
     outcome_panel(ax, m.outcome_grid(), OUTCOME_COLOURS, OUTCOMES, m.result.counts(), extent, 8)
     ax.set_title(f"outcome at t = {m.result.options.t_final:g} s, from rest")
     ax = axes[1]
     times = np.ma.masked_invalid(m.time_grid())
     ax.imshow(
-        np.where(m.inside, 1.0, np.nan),
+        np.where(plan.inside, 1.0, np.nan),
         origin="lower",
         extent=extent,
         cmap="Greys",
@@ -67,7 +68,7 @@ def roa_figure(m: RoaMap) -> Any:
     )
     ax.set_title("time to reach (grey: not reached)")
     for ax in axes[:2]:
-        plane_panel(ax, s, m.axes)
+        plane_panel(ax, s, plan.axes)
     _workspace_panel(axes[2], m)
     draw_workspace(axes[2], s)
     legend = axes[2].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7)
@@ -75,7 +76,7 @@ def roa_figure(m: RoaMap) -> Any:
         if hasattr(handle, "set_sizes"):  # the scatter dots, too small to see at size 4
             handle.set_sizes([16.0])
     fig.suptitle(
-        f"{s.name} ({s.variant} avoidance): region of attraction, {m.inside.sum()} "
+        f"{s.name} ({s.variant} avoidance): region of attraction, {plan.runs} "
         f"initial configurations at rest"
     )
     return fig
@@ -163,8 +164,7 @@ def _axis_label(joint: int) -> str:
 def _workspace_panel(ax: Any, m: RoaMap) -> None:
     """Initial end-effector positions by outcome; trapped arms drawn where they stop,
     every link."""
-    s, r = m.scenario, m.result
-    q = m.configurations()
+    s, r, q = m.plan.scenario, m.result, m.plan.starts
     ee = forward_kinematics(s.geometry, q)
     for i, (name, colour) in enumerate(zip(OUTCOMES, OUTCOME_COLOURS, strict=True)):
         sel = r.outcome == i

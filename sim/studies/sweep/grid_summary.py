@@ -9,11 +9,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.common import Array, BoolArray
 from sim.json_document import INLINE, OMIT_NONE
 from sim.outcome import LETTERS, OUTCOMES, Outcome, legend
-from sim.scenario import Scenario
 from sim.studies.sweep.domain import axis_name
+from sim.studies.sweep.plan import MapPlan
 
 
 @dataclass(frozen=True)
@@ -37,22 +36,14 @@ class MapGrid:
     points: str | None = field(default=None, metadata=OMIT_NONE)
 
     @classmethod
-    def of(
-        cls,
-        scenario: Scenario,
-        axes: tuple[int, int],
-        first: Array,
-        second: Array,
-        inside: BoolArray,
-        points: str | None = None,
-    ) -> MapGrid:
-        """The grid of a map of `scenario` over joints `axes` (0-based), grid axes
-        `first` and `second` [rad], and which cells are `inside`."""
+    def of(cls, plan: MapPlan, points: str | None = None) -> MapGrid:
+        """The grid of the map `plan` plans, and what a cell's start is (`points`)."""
+        scenario, axes, inside = plan.scenario, plan.axes, plan.inside
         others = [k for k in range(scenario.geometry.joints) if k not in axes]
         return cls(
             plane={
                 f"{axis_name(k)}_deg": np.degrees([c[0], c[-1]]).round(6).tolist()
-                for k, c in zip(axes, (first, second), strict=True)
+                for k, c in zip(axes, (plan.first, plan.second), strict=True)
             },
             # Only then: a map of two joints has no joint off its plane.
             at_start_deg={

@@ -9,15 +9,13 @@ saturated, crossed or failed). The results are gathered in cell order, so the su
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim.common import Array, BoolArray
 from sim.json_document import INLINE, OMIT_NONE
 from sim.outcome import OUTCOMES, REST_SPEED
 from sim.outputs.report import PhysicsSettings, versions
-from sim.scenario import Scenario
 from sim.studies.judged_runs import (
     JUDGED,
     Cell,
@@ -26,11 +24,11 @@ from sim.studies.judged_runs import (
     run_cells,
     transitions,
 )
-from sim.studies.sweep.domain import DEFAULT_AXES, grid_configurations
 from sim.studies.sweep.grid_summary import MapGrid, OutcomeGrid
 from sim.studies.sweep.header import Subject
 from sim.studies.sweep.options import Progress
-from sim.studies.sweep.roa import RoaMap, roa_grid
+from sim.studies.sweep.plan import MapPlan
+from sim.studies.sweep.roa import RoaMap
 
 
 @dataclass(frozen=True)
@@ -38,29 +36,18 @@ class PhysicsMap:
     """Outcomes of MuJoCo runs from rest on the map's grid.
 
     Attributes:
-        scenario: What was run.
-        axes: The two joints varied (0-based), the others at the scenario's start.
-        first: Grid axis of joint axes[0] (n1,) [rad].
-        second: Grid axis of joint axes[1] (n2,) [rad].
-        inside: Which cells are inside the domain (n1, n2).
-        t_final: End of every run [s].
-        tolerance: Distance to the target that counts as reached [m].
-        runs: One summary per inside cell, row-major (first, second) order.
+        plan: The map's cells and options (`sim.studies.sweep.plan`); every run ends at
+            `plan.batch.t_final` [s] and reaches within `plan.options.tolerance` [m].
+        runs: One summary per inside cell, in the order of `plan.starts`.
     """
 
-    scenario: Scenario
-    axes: tuple[int, int]
-    first: Array
-    second: Array
-    inside: BoolArray
-    t_final: float
-    tolerance: float
+    plan: MapPlan
     runs: list[CellRun]
 
     def outcome_grid(self) -> np.ndarray:
         """Outcome index per cell (n1, n2) into `OUTCOMES`; -1 outside the domain."""
-        grid = np.full(self.inside.shape, -1, dtype=np.int8)
-        grid[self.inside] = [OUTCOMES.index(r.outcome) for r in self.runs]
+        grid = np.full(self.plan.inside.shape, -1, dtype=np.int8)
+        grid[self.plan.inside] = [OUTCOMES.index(r.outcome) for r in self.runs]
         return grid
 
     def counts(self) -> dict[str, int]:
@@ -68,42 +55,28 @@ class PhysicsMap:
         found = [r.outcome for r in self.runs]
         return {o: found.count(o) for o in OUTCOMES}
 
-    def configurations(self) -> Array:
-        """Configurations of the inside cells (m, n), in the order of `runs` [rad]."""
-        grid = grid_configurations(self.scenario, self.first, self.second, self.axes)
-        return grid[self.inside.ravel()]
-
 
 def physics_map(
-    scenario: Scenario,
-    grid: int,
-    t_final: float,
-    tolerance: float,
+    plan: MapPlan,
     workers: int | None = None,
     progress: Progress | None = None,
     scheduler: str | None = None,
-    axes: tuple[int, int] = DEFAULT_AXES,
 ) -> PhysicsMap:
-    """Run every inside cell of the map's grid on MuJoCo.
+    """Run every inside cell of the map's plan on MuJoCo, to the plan's end time.
 
     Args:
-        scenario: The scenario (its variant decides the domain and the law).
-        grid: Cells per axis.
-        t_final: End of every run [s].
-        tolerance: Distance to the target that counts as reached [m].
+        plan: The map's cells and options (`map_plan`).
         workers: Local worker processes (default: the machine's cores; 1: this one).
         progress: Called with the number of cells just finished.
         scheduler: Address of a Dask scheduler (tcp://HOST:PORT) to run the chunks on.
-        axes: The two joints the map varies (0-based), the others at the start.
 
     Returns:
         The map, the same whoever ran it.
     """
-    first, second, inside = roa_grid(scenario, grid, axes)
-    m = PhysicsMap(scenario, axes, first, second, inside, t_final, tolerance, [])
-    cells = [Cell(tuple(map(float, q))) for q in m.configurations()]
-    runs = run_cells(scenario, cells, t_final, tolerance, workers, scheduler, progress)
-    return replace(m, runs=runs)
+    cells = [Cell(tuple(map(float, q))) for q in plan.starts]
+    t_final, tolerance = plan.batch.t_final, plan.options.tolerance
+    runs = run_cells(plan.scenario, cells, t_final, tolerance, workers, scheduler, progress)
+    return PhysicsMap(plan, runs)
 
 
 @dataclass(frozen=True)
@@ -194,7 +167,8 @@ class PhysicsSummary:
 def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> PhysicsSummary:
     """The JSON summary: counts, first contacts, crossings, and the verdicts of the
     kinematic map of the same grid against the physics map's, cell by cell."""
-    s, runs = m.scenario, m.runs
+    plan, runs = m.plan, m.runs
+    s = plan.scenario
     pairs: dict[str, int] = {}
     crossed: dict[str, int] = {}
     for r in runs:
@@ -210,10 +184,10 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> PhysicsSu
     }
     return PhysicsSummary(
         subject=Subject.of(s, "physics"),
-        t_final=m.t_final,
+        t_final=plan.batch.t_final,
         physics=PhysicsSettings(s.dt, "euler", s.gravity),
-        criteria=PhysicsCriteria(m.tolerance, REST_SPEED, JUDGED),
-        grid=MapGrid.of(s, m.axes, m.first, m.second, m.inside),
+        criteria=PhysicsCriteria(plan.options.tolerance, REST_SPEED, JUDGED),
+        grid=MapGrid.of(plan),
         counts=m.counts(),
         first_contact_pairs=dict(sorted(pairs.items())),
         first_contact_t=Span(min(contact_times), max(contact_times)) if contact_times else None,
@@ -221,7 +195,7 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> PhysicsSu
         cells_with_law_notes=law_note_counts(runs),
         initial_min_W_median={o: float(np.median(v)) for o, v in nearest.items() if v},
         errors=[CellError(i, r.error) for i, r in enumerate(runs) if r.error],
-        outcome_grid=OutcomeGrid.of(m.outcome_grid(), m.axes, OUTCOMES),
+        outcome_grid=OutcomeGrid.of(m.outcome_grid(), plan.axes, OUTCOMES),
         versions=versions(),
         kinematic_to_physics=(
             None if kinematic is None else transitions(kinematic.result.outcome_names(), runs)

@@ -26,9 +26,10 @@ def physics_figure(kinematic: RoaMap, physics: PhysicsMap) -> Any:
     """Three panels over the map's plane: kinematic outcome, physics outcome, verdicts."""
     import matplotlib.pyplot as plt
 
-    s = physics.scenario
+    plan = physics.plan
+    s = plan.scenario
     fig, axes = plt.subplots(1, 3, figsize=(17, 5.6), layout="constrained")
-    extent = plane_extent(physics.first, physics.second)
+    extent = plane_extent(plan.first, plan.second)
     k_grid, p_grid = kinematic.outcome_grid(), physics.outcome_grid()
     k_counts, p_counts = kinematic.result.counts(), physics.counts()
     reached_k = k_grid == OUTCOMES.index("reached")
@@ -38,7 +39,7 @@ def physics_figure(kinematic: RoaMap, physics: PhysicsMap) -> Any:
         [AGREE, KINEMATIC_ONLY, PHYSICS_ONLY],
         NEITHER,
     ).astype(float)
-    verdict[~physics.inside] = -1
+    verdict[~plan.inside] = -1
     v_counts = [int(np.sum(verdict == v)) for v in range(4)]
     panels = (
         (k_grid, OUTCOME_COLOURS, OUTCOMES, k_counts, "kinematic model (system (4))"),
@@ -53,10 +54,10 @@ def physics_figure(kinematic: RoaMap, physics: PhysicsMap) -> Any:
     )
     for ax, (grid, colours, names, counts, title) in zip(axes, panels, strict=True):
         outcome_panel(ax, grid, colours, names, counts, extent, 7)
-        ax.set_title(f"{title}, t = 0..{physics.t_final:g} s")
-        plane_panel(ax, s, physics.axes)
+        ax.set_title(f"{title}, t = 0..{plan.batch.t_final:g} s")
+        plane_panel(ax, s, plan.axes)
     fig.suptitle(
         f"{s.name} ({s.variant} avoidance): the kinematic and the physical region of "
-        f"attraction, {int(physics.inside.sum())} configurations at rest"
+        f"attraction, {plan.runs} configurations at rest"
     )
     return fig

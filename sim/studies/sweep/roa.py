@@ -9,24 +9,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller import LyapunovController
-from sim.common import Array, BoolArray
+from sim.common import Array
 from sim.errors import RunFailed
 from sim.integrate.batch import integrate_or_error
 from sim.integrate.batch_result import BatchResult, outcome_counts
 from sim.integrate.kinematic import split_state
 from sim.json_document import INLINE, OMIT_EMPTY, named
 from sim.outcome import CROSSED, KINEMATIC_OUTCOMES, OUTCOMES, TRAPPED
-from sim.scenario import Scenario
 from sim.studies.sweep.domain import (
-    DEFAULT_AXES,
-    grid_axes,
-    grid_configurations,
-    in_domain,
     initial_state,
 )
 from sim.studies.sweep.grid_summary import MapGrid, OutcomeGrid
 from sim.studies.sweep.header import SummaryHeader, summary_header
-from sim.studies.sweep.options import Progress, SweepOptions
+from sim.studies.sweep.options import Progress
+from sim.studies.sweep.plan import MapPlan
 from sim.studies.sweep.starts import FailedChunk, integrate_starts
 
 # Final configurations of trapped runs closer than this are one trap [rad].
@@ -59,70 +55,44 @@ class RoaMap:
     space, two joints varied and the others at the scenario's start.
 
     Attributes:
-        scenario: What was run.
-        axes: The two joints varied (0-based), rows and columns of the grid.
-        first: Grid axis of joint axes[0] (n1,) [rad].
-        second: Grid axis of joint axes[1] (n2,) [rad].
-        inside: Which cells are inside the domain (n1, n2).
-        result: The runs of the inside cells, in row-major (first, second) order.
+        plan: The map's cells and options (`sim.studies.sweep.plan`).
+        result: The runs of the inside cells, in the order of `plan.starts`.
         own: The run of the scenario's own initial state.
         errors: Chunks that raised; their starts are `failed`, the others kept.
     """
 
-    scenario: Scenario
-    axes: tuple[int, int]
-    first: Array
-    second: Array
-    inside: BoolArray
+    plan: MapPlan
     result: BatchResult
     own: BatchResult
     errors: tuple[FailedChunk, ...] = ()
 
     def outcome_grid(self) -> NDArray[np.int8]:
         """Outcome index per cell (n1, n2); -1 outside the domain."""
-        grid = np.full(self.inside.shape, -1, dtype=np.int8)
-        grid[self.inside] = self.result.outcome
+        grid = np.full(self.plan.inside.shape, -1, dtype=np.int8)
+        grid[self.plan.inside] = self.result.outcome
         return grid
 
     def time_grid(self) -> Array:
         """Time to reach per cell (n1, n2); NaN where not reached or outside [s]."""
-        grid = np.full(self.inside.shape, np.nan)
-        grid[self.inside] = self.result.time_to_reach
+        grid = np.full(self.plan.inside.shape, np.nan)
+        grid[self.plan.inside] = self.result.time_to_reach
         return grid
-
-    def configurations(self) -> Array:
-        """Configurations of the inside cells (m, n), in the order of `result` [rad]."""
-        grid = grid_configurations(self.scenario, self.first, self.second, self.axes)
-        return grid[self.inside.ravel()]
 
     def traps(self) -> list[Trap]:
         """Where the trapped runs end, most frequent first (`trap_sites`)."""
-        return trap_sites(self.result, self.scenario.controller())
-
-
-def roa_grid(
-    scenario: Scenario, grid: int, axes: tuple[int, int] = DEFAULT_AXES
-) -> tuple[Array, Array, BoolArray]:
-    """The map's grid axes of the joints `axes` (n,), (n,) [rad] and which cells are
-    inside (n, n)."""
-    first, second = grid_axes(scenario, grid, axes)
-    q = grid_configurations(scenario, first, second, axes)
-    inside = in_domain(scenario, scenario.controller(), q)
-    return first, second, inside.reshape(len(first), len(second))
+        return trap_sites(self.result, self.plan.scenario.controller())
 
 
 def roa_map(
-    scenario: Scenario,
-    options: SweepOptions,
+    plan: MapPlan,
     progress: Progress | None = None,
     workers: int | None = 1,
     scheduler: str | None = None,
 ) -> RoaMap:
-    """Integrate from rest at every grid cell inside the domain, and the scenario's start.
+    """Integrate from rest at every inside cell of the plan, and from the scenario's start.
 
     Args:
-        scenario: The scenario (its variant decides the domain).
-        options: Grid size and axes, end time, tolerances.
+        plan: The map's cells and options (`map_plan`).
         progress: Called with the number of runs just finished.
         workers: Local worker processes, each integrating `CHUNK` starts at a time; 1
             (the default) runs here, the law using every core.
@@ -131,16 +101,12 @@ def roa_map(
     Returns:
         The map, the same whoever ran it.
     """
-    first, second, inside = roa_grid(scenario, options.grid, options.axes)
-    q = grid_configurations(scenario, first, second, options.axes)[inside.ravel()]
-    result, errors = integrate_starts(scenario, q, options, progress, workers, scheduler)
-    batch = options.batch_options(scenario)
-    own = integrate_or_error(
-        scenario.control_law(), initial_state(scenario)[None], batch, progress
-    )
+    s = plan.scenario
+    result, errors = integrate_starts(s, plan.starts, plan.options, progress, workers, scheduler)
+    own = integrate_or_error(s.control_law(), initial_state(s)[None], plan.batch, progress)
     if isinstance(own, str):
-        raise RunFailed(f"{scenario.name}: the run from the scenario's own start failed: {own}")
-    return RoaMap(scenario, options.axes, first, second, inside, result, own, errors)
+        raise RunFailed(f"{s.name}: the run from the scenario's own start failed: {own}")
+    return RoaMap(plan, result, own, errors)
 
 
 def trap_sites(result: BatchResult, controller: LyapunovController) -> list[Trap]:
@@ -297,13 +263,12 @@ class RoaSummary:
 def roa_summary(m: RoaMap) -> RoaSummary:
     """The JSON summary of a map: counts per outcome and branch, traps, the grid itself,
     and `failed_chunks` (starts and error) when a chunk raised."""
-    r, s = m.result, m.scenario
-    q = m.configurations()
+    r, s, q = m.result, m.plan.scenario, m.plan.starts
     rest = ", ".join(["0"] * s.geometry.joints)
     points = f"cell centres, at rest: x = (FK(q), q, {rest})"
     return RoaSummary(
         header=summary_header(s, "roa", r.options),
-        grid=MapGrid.of(s, m.axes, m.first, m.second, m.inside, points),
+        grid=MapGrid.of(m.plan, points),
         counts=r.counts(),
         branches=Branches(
             up=outcome_counts(r.outcome[q[:, 1] < 0]), down=outcome_counts(r.outcome[q[:, 1] > 0])
@@ -318,7 +283,7 @@ def roa_summary(m: RoaMap) -> RoaSummary:
             ee="FK(theta)",
             run=RunEnd.of(m.own, 0),
         ),
-        outcome_grid=OutcomeGrid.of(m.outcome_grid(), m.axes, KINEMATIC_OUTCOMES),
+        outcome_grid=OutcomeGrid.of(m.outcome_grid(), m.plan.axes, KINEMATIC_OUTCOMES),
         failed_chunks=m.errors,
     )
 
