@@ -24,7 +24,7 @@ import numpy as np
 
 from benchmarks.results import BatchTiming
 from controller import forward_kinematics
-from sim.common import Array
+from sim.choices import Array
 from sim.physics.loop import DynamicOptions, prepare
 from sim.scenario import Scenario
 

@@ -103,7 +103,7 @@ def measure(args: argparse.Namespace) -> int:
     from benchmarks.physics import bench_dynamic, bench_links, bench_parallel, bench_startup
     from benchmarks.render import bench_render
     from benchmarks.targets import TARGETS
-    from sim.common import VARIANTS
+    from sim.choices import VARIANTS
     from sim.outputs.files import check_writable, write_json
     from sim.scenario import load_scenario
 
@@ -387,7 +387,7 @@ def _physics_map(scenario: Any, args: argparse.Namespace) -> int:
 def _sizing(scenario: Any, args: argparse.Namespace) -> int:
     """The maps of the next scale sized from costs measured now, printed (and written)."""
     from benchmarks.sizing import SIZING_SAMPLE_GRID, bench_sizing
-    from sim.common import MAX_GRID
+    from sim.limits import MAX_GRID
     from sim.outputs.files import write_json
 
     grid, t_final = _map_size(scenario, args, MAX_GRID, 40.0, SIZING_SAMPLE_GRID)
@@ -438,9 +438,10 @@ def _map_size(
     Raises:
         OptionError: Any of these outside that.
     """
-    from sim.common import MAX_GRID, MAX_T_FINAL, require_at_most
+    from sim.limits import MAX_GRID, MAX_T_FINAL
     from sim.studies.sweep.options import SweepOptions
     from sim.studies.sweep.plan import map_plan
+    from sim.value_checks import require_at_most
 
     grid = grid if args.grid is None else args.grid
     t_final = t_final if args.t_final is None else args.t_final

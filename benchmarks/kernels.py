@@ -18,7 +18,7 @@ import time
 
 from benchmarks.physics import bench_startup
 from benchmarks.results import KernelsBench
-from sim.common import MODELS_DIR
+from sim.folders import MODELS_DIR
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.scenario import Scenario, load_scenario
 

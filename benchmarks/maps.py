@@ -30,7 +30,7 @@ from benchmarks.results import (
 )
 from controller import AvoidanceTerm, LyapunovController
 from controller.avoidance import AffineAvoidance
-from sim.common import Array
+from sim.choices import Array
 from sim.integrate.batch import integrate_batch, states_at_rest
 from sim.integrate.kinematic import ATOL, RTOL
 from sim.integrate.options import BatchOptions

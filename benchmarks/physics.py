@@ -34,8 +34,9 @@ from controller.compiled import angles_one, avoidance_one, ends_one
 from controller.laws.base import ControlLaw, LawTable
 from controller.laws.cbf import CbfFilter
 from controller.laws.lyapunov_compiled import law
-from sim.common import MODELS_DIR, Array
+from sim.choices import Array
 from sim.errors import OptionError
+from sim.folders import MODELS_DIR
 from sim.outcome import REACH_TOLERANCE
 from sim.physics import loop
 from sim.physics.capi import step

@@ -38,7 +38,7 @@ from controller.laws.cbf import CbfFilter, QpSolution
 from controller.laws.cbf_compiled import cbf_one
 from controller.laws.cbf_table import CbfTable
 from controller.laws.qp import QpError, qp_one
-from sim.common import Array
+from sim.choices import Array
 from sim.errors import OptionError
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic

@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from sim.common import Variant
+from sim.choices import Variant
 
 
 @dataclass(frozen=True)

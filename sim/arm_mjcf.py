@@ -16,9 +16,10 @@ import numpy as np
 
 from controller import ParameterError
 from controller.params import MAX_LINKS, require_finite, require_per_joint, require_positive
-from sim.common import quote, read_regular, read_text
 from sim.errors import ModelError, ScenarioError
+from sim.input_files import read_regular, read_text
 from sim.mujoco_messages import one_line
+from sim.value_checks import quote
 
 # Names the code relies on; `tests/test_physics_scene.py` checks the models have each of them.
 # A given MJCF names its hinges as it likes (models/arm.xml: shoulder, elbow; a generated

@@ -23,7 +23,7 @@ from sim.arm_mjcf import (
     link_geom,
     load_arm_spec,
 )
-from sim.common import MODELS_DIR
+from sim.folders import MODELS_DIR
 
 FRAME = MODELS_DIR / "arm.xml"
 LINK_RADIUS = 0.02  # [m]: a generated link's, unless a scenario says otherwise (arm.xml's)

@@ -8,23 +8,13 @@ from typing import Any
 
 import numpy as np
 
-from sim.common import (
-    INTEGRATORS,
-    MAX_SAMPLES,
-    MAX_STEPS,
-    MAX_T_FINAL,
-    MODELS_DIR,
-    MODES,
-    OUTPUT_STEP,
-    Integrator,
-    Mode,
-    is_positive,
-    require_at_most,
-)
+from sim.choices import INTEGRATORS, MODES, Integrator, Mode
 from sim.errors import OptionError, ScenarioError
+from sim.folders import MODELS_DIR
 from sim.integrate.kinematic import ATOL, METHOD, RTOL, fk_residual, simulate_kinematic
 from sim.integrate.options import BatchOptions
 from sim.json_document import READABLE_SCHEMAS, Document
+from sim.limits import MAX_SAMPLES, MAX_STEPS, MAX_T_FINAL, OUTPUT_STEP
 from sim.outcome import EndState
 from sim.outputs.report import (
     FkResidual,
@@ -41,6 +31,7 @@ from sim.physics.stress import Stress
 from sim.scenario import Scenario, parse_scenario
 from sim.settings import RunSettings
 from sim.trajectory import Trajectory
+from sim.value_checks import is_positive, require_at_most
 
 
 @dataclass(frozen=True)

@@ -8,17 +8,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from sim.common import (
-    INTEGRATORS,
-    MODES,
-    OUTPUT_STEP,
-    Integrator,
-    Mode,
-    check_keys,
-    is_number,
-)
+from sim.choices import INTEGRATORS, MODES, Integrator, Mode
 from sim.errors import OptionError
+from sim.limits import OUTPUT_STEP
 from sim.physics.stress import Stress
+from sim.value_checks import check_keys, is_number
 
 
 @dataclass(frozen=True)

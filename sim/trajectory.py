@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim.common import Array
+from sim.choices import Array
 from sim.json_document import TIME
 from sim.stop import Stop
 

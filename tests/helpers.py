@@ -13,7 +13,7 @@ import pytest
 
 from controller import AvoidanceFunction, AvoidanceValue, forward_kinematics
 from controller.laws.cbf import CbfFilter
-from sim.common import MODELS_DIR
+from sim.folders import MODELS_DIR
 from sim.scenario import Scenario, parse_scenario
 
 

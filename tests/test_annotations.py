@@ -22,7 +22,7 @@ ALLOWED = "Document"
 # The modules that read a file's document, and the one that defines the alias.
 READERS = {
     "sim/json_document.py",  # defines it
-    "sim/common.py",  # checks a table's keys
+    "sim/value_checks.py",  # checks a table's keys
     "sim/scenario/file.py",  # the scenario TOML
     "sim/scenario/fields.py",
     "sim/scenario/obstacles.py",

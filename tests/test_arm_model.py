@@ -11,8 +11,8 @@ import pytest
 from sim import Scenario, load_scenario
 from sim.arm_mjcf import load_arm_spec, read_arm_properties
 from sim.arm_model import ArmDesign
-from sim.common import MODELS_DIR
 from sim.errors import ScenarioError
+from sim.folders import MODELS_DIR
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.queries import GeomQueries
 from sim.physics.scene import crossing_pairs

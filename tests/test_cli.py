@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from sim.cli import main
-from sim.common import MODELS_DIR
+from sim.folders import MODELS_DIR
 
 # Scenario 2 starting at FK(theta), so that an edit of theta is not caught as a bad ee.
 SCENARIO2 = "\n".join(

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from sim import SimError, run
 from sim.cli import main
-from sim.common import MODELS_DIR
+from sim.folders import MODELS_DIR
 from sim.json_document import json_object
 from sim.scenario import parse_scenario
 

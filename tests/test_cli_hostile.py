@@ -15,7 +15,7 @@ import pytest
 
 from helpers import folder_snapshot
 from sim.cli import main
-from sim.common import MODELS_DIR
+from sim.folders import MODELS_DIR
 
 SCENARIO2 = (MODELS_DIR / "scenario2.toml").read_text()
 ARM = (MODELS_DIR / "arm.xml").read_text()

@@ -19,7 +19,8 @@ import pytest
 
 from helpers import RUN, Setup, assert_refused, each_case, scenario, then
 from sim.cli import main
-from sim.common import MAX_INPUT_FILE, MODELS_DIR
+from sim.folders import MODELS_DIR
+from sim.limits import MAX_INPUT_FILE
 
 # A cube MuJoCo loads from a file: the copies of the arm name it in inc.xml.
 CUBE = "".join(f"v {x} {y} {z}\n" for x in (0, 0.1) for y in (0, 0.1) for z in (0, 0.1))

@@ -9,7 +9,7 @@ import pytest
 
 from sim import Scenario
 from sim.cli import main
-from sim.common import MODELS_DIR
+from sim.folders import MODELS_DIR
 from sim.json_document import json_value
 from sim.scenario import parse_scenario
 

@@ -16,7 +16,7 @@ from controller.laws.cbf import CbfFilter
 from controller.laws.qp import solve_qp
 from controller.obstacles import Disc
 from sim import Scenario, load_scenario
-from sim.common import MODELS_DIR
+from sim.folders import MODELS_DIR
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from sim.cli import COMMANDS, build_parser
-from sim.common import ROOT
+from sim.folders import ROOT
 
 README = ROOT / "README.md"
 DOCS = sorted((ROOT / "docs").glob("*.md"))
@@ -36,7 +36,7 @@ TEXTS = [
 MARKDOWN_LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
 CODE_SPAN = re.compile(r"`([^`\n]+)`")
 URL = re.compile(r"\bhttps?://")
-# A path into the repository's own folders, as prose names files: `sim/common.py`,
+# A path into the repository's own folders, as prose names files: `sim/limits.py`,
 # `tests/test_layout.py::test_name`, `controller/laws/cbf.py:154`.
 REPO_PATH = re.compile(r"^(?:controller|sim|models|tests|docs)/[\w./-]+")
 

@@ -13,7 +13,7 @@ import pytest
 from controller.obstacles import Disc
 from controller.paths import Drift, Fixed, Orbit
 from sim import load_scenario, run
-from sim.common import MODELS_DIR
+from sim.folders import MODELS_DIR
 from sim.json_document import json_object
 from sim.studies.demo import demo_outputs
 

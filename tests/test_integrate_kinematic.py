@@ -115,7 +115,7 @@ def test_a_redundant_arm_at_its_target_is_judged_reached() -> None:
     by 40 s. V is flat along the arm's self-motions there, so H is only semi-definite and
     its smallest eigenvalue is rounding of either sign (here about -1e-4 of the largest);
     the judge asks no curvature of a redundant arm at its target."""
-    from sim.common import MODELS_DIR
+    from sim.folders import MODELS_DIR
     from sim.integrate.batch import integrate_batch, states_at_rest
     from sim.integrate.options import BatchOptions
     from sim.outcome import REACHED
@@ -133,7 +133,7 @@ def test_a_redundant_arms_posture_drifts_onto_a_barrier_once_its_hand_is_at_the_
     the posture drifts along its self-motions until link 2's far end is within 1e-6 of
     the left wall's margin: V = F (1 + S) bounds F S, not S, so the barriers lose their
     hold as F goes to 0 (LSODA at rtol 1e-10 and MuJoCo cross W = 0 at about 28 s)."""
-    from sim.common import MODELS_DIR
+    from sim.folders import MODELS_DIR
     from sim.integrate.batch import integrate_batch, states_at_rest
     from sim.integrate.options import BatchOptions
     from sim.scenario import load_scenario
@@ -151,7 +151,7 @@ def test_the_judge_takes_the_newton_step_of_a_five_link_state() -> None:
     """A five-link start at rest is slow, so the judge takes its Newton step and its
     length over the joints (np.hypot of five of them raised a TypeError). Far from the
     target and by no minimum (H has a negative eigenvalue) it is moving."""
-    from sim.common import MODELS_DIR
+    from sim.folders import MODELS_DIR
     from sim.integrate.batch import states_at_rest
     from sim.integrate.judge import judge
     from sim.integrate.kinematic import split_state

@@ -11,7 +11,7 @@ import pytest
 from helpers import folder_snapshot
 from sim import Scenario, load_scenario, run
 from sim.cli import main
-from sim.common import MODELS_DIR
+from sim.folders import MODELS_DIR
 
 EXAMPLE = MODELS_DIR / "examples" / "joint_pd.py"
 

@@ -12,8 +12,8 @@ import pytest
 
 from sim import Scenario
 from sim.cli import main
-from sim.common import MODELS_DIR
 from sim.errors import ScenarioError
+from sim.folders import MODELS_DIR
 from sim.laws import law_entry, law_names
 
 HOLD = '''

@@ -124,11 +124,11 @@ def test_the_import_graph_reads_the_project() -> None:
 
 def test_a_circle_would_be_found() -> None:
     """The circle finder reports a circle when one is added to the graph."""
-    GRAPH["sim.common"].add("sim.cli")
+    GRAPH["sim.errors"].add("sim.cli")
     try:
         assert _circles()
     finally:
-        GRAPH["sim.common"].discard("sim.cli")
+        GRAPH["sim.errors"].discard("sim.cli")
 
 
 def test_no_module_imports_itself_back_through_others() -> None:

@@ -253,7 +253,7 @@ def test_the_readme_shows_the_committed_previews_as_stated() -> None:
     one) at 10 fps, 320x240, within 2 MiB, and the README shows it and links its MP4."""
     from PIL import Image
 
-    from sim.common import ROOT
+    from sim.folders import ROOT
     from sim.outputs.video.preview import (
         MAX_PREVIEW_BYTES,
         PREVIEW_FPS,
@@ -281,8 +281,8 @@ def test_a_preview_too_large_is_refused_and_not_written(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Above the size a README can carry: OutputError naming the size, no file left."""
-    from sim.common import ROOT
     from sim.errors import OutputError
+    from sim.folders import ROOT
     from sim.outputs.video import preview
 
     monkeypatch.setattr(preview, "MAX_PREVIEW_BYTES", 1000)

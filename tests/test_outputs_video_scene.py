@@ -267,7 +267,7 @@ def test_the_committed_preview_keeps_the_contact_red() -> None:
     palette keeps the overlay's colours."""
     from PIL import Image
 
-    from sim.common import ROOT
+    from sim.folders import ROOT
 
     def red(frame: int) -> int:
         gif.seek(frame)

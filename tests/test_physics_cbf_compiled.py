@@ -12,7 +12,7 @@ import sim.physics.loop as loop
 from controller.laws.base import Command, TorqueBounds
 from controller.laws.cbf import CbfFilter
 from sim import Scenario, load_scenario
-from sim.common import Array, Integrator
+from sim.choices import Array, Integrator
 from sim.physics import capi, compiled
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim.common import MODELS_DIR
+from sim.folders import MODELS_DIR
 from sim.scenario import load_scenario
 from sim.studies.judged_runs import run_cell
 

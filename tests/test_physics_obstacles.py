@@ -17,7 +17,7 @@ from controller.obstacles import Disc, disc_avoidance_functions
 from controller.paths import Drift, Orbit
 from helpers import link_distances
 from sim import Scenario, load_scenario, run
-from sim.common import Variant
+from sim.choices import Variant
 from sim.physics import capi, compiled
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare, simulate_dynamic

@@ -11,7 +11,7 @@ import pytest
 from controller import forward_kinematics
 from sim import Scenario
 from sim.arm_mjcf import read_arm_properties
-from sim.common import MODELS_DIR
+from sim.folders import MODELS_DIR
 from sim.physics.inverse import InverseDynamics
 from sim.physics.loop import DynamicOptions, prepare
 from sim.physics.scene import KEYFRAME, build_model, obstacle_names

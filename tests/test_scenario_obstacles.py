@@ -16,8 +16,8 @@ from controller.obstacles import Disc
 from controller.paths import PATHS, Drift, Fixed, Orbit, Path
 from sim import Scenario, run
 from sim.cli import main
-from sim.common import MODELS_DIR
 from sim.errors import OutsideDomain, ScenarioError
+from sim.folders import MODELS_DIR
 from sim.physics.scene import wall_boxes
 from sim.scenario import parse_scenario
 from sim.scenario.obstacles import PATH_FORMATS, WALL_NAMES

@@ -81,7 +81,7 @@ from controller.obstacles import DiscAvoidance
 from controller.params import MAX_LINKS, ArmGeometry, ParameterError, Target, require_finite
 from controller.types import Array, IndexArray
 
-MAX_GAIN = 1e6  # as `sim.common.MAX_GAIN`: far beyond any scenario, short of overflow
+MAX_GAIN = 1e6  # as `sim.limits.MAX_GAIN`: far beyond any scenario, short of overflow
 
 
 @dataclass(frozen=True)

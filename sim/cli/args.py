@@ -15,7 +15,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from sim.common import MAX_WORKERS_PER_CORE, VARIANTS, require_folder
+from sim.choices import VARIANTS
+from sim.input_files import require_folder
+from sim.limits import MAX_WORKERS_PER_CORE
 
 if TYPE_CHECKING:
     from sim.physics.stress import Stress

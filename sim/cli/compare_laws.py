@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from sim.cli.args import add_law, add_scenario, output_folder, positive_float, scenario_of
-from sim.common import RENDERS
+from sim.folders import RENDERS
 from sim.outputs.files import all_or_nothing
 
 

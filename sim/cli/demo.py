@@ -8,7 +8,7 @@ import time
 from typing import Any
 
 from sim.cli.args import output_folder
-from sim.common import RENDERS
+from sim.folders import RENDERS
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:

@@ -6,9 +6,10 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from sim.choices import MODES
 from sim.cli.args import add_law, add_scenario, check_outputs, positive_float, scenario_of
-from sim.common import MODES, RENDERS
 from sim.errors import OptionError
+from sim.folders import RENDERS
 from sim.outputs.names import end_time, output_stem
 
 

@@ -7,6 +7,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+from sim.choices import VARIANTS
 from sim.cli.args import (
     add_law,
     add_scenario,
@@ -14,8 +15,8 @@ from sim.cli.args import (
     positive_numbers,
     scenario_of,
 )
-from sim.common import RENDERS, VARIANTS
 from sim.errors import OptionError
+from sim.folders import RENDERS
 from sim.laws import law_names
 from sim.outputs.names import end_time, exact, join, number
 from sim.outputs.video import RenderOptions, render_scenario

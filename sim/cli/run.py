@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from sim.choices import INTEGRATORS, MODES
 from sim.cli.args import (
     add_law,
     add_scenario,
@@ -18,8 +19,8 @@ from sim.cli.args import (
     scenario_of,
     stress_of,
 )
-from sim.common import INTEGRATORS, MODES, parse_document, read_text
 from sim.errors import OptionError, ScenarioError
+from sim.input_files import parse_document, read_text
 from sim.json_document import Document
 from sim.outputs.files import all_or_nothing
 from sim.outputs.report import RunReport, joint_values

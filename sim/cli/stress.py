@@ -17,7 +17,7 @@ from sim.cli.args import (
     positive_float,
     scenario_of,
 )
-from sim.common import RENDERS
+from sim.folders import RENDERS
 from sim.outcome import REACH_TOLERANCE
 from sim.outputs.files import all_or_nothing
 from sim.outputs.names import number
@@ -134,7 +134,7 @@ def _grid(args: argparse.Namespace, starts: int) -> int:
     """The crossed axes over the starts: counts per point, written and printed."""
     from tqdm import tqdm
 
-    from sim.common import MAX_RUNS, require_at_most
+    from sim.limits import MAX_RUNS
     from sim.studies.stress_grid import (
         crossed_axes,
         stress_grid,
@@ -142,6 +142,7 @@ def _grid(args: argparse.Namespace, starts: int) -> int:
         write_stress_grid,
     )
     from sim.studies.stress_ladder import value_text
+    from sim.value_checks import require_at_most
 
     scenario = scenario_of(args)
     axes = crossed_axes(args.cross, scenario.geometry.joints)

@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+from sim.choices import MODES
 from sim.cli.args import (
     add_law,
     add_scenario,
@@ -19,8 +20,9 @@ from sim.cli.args import (
     scenario_of,
 )
 from sim.cli.sweep_maps import physics_map_command, sampled_map_command, sweep_stem
-from sim.common import MAX_RUNS, MODES, RENDERS, require_at_most
 from sim.errors import OptionError
+from sim.folders import RENDERS
+from sim.limits import MAX_RUNS
 from sim.outputs.files import all_or_nothing
 from sim.scenario import Scenario
 from sim.studies.sweep.claims import Claim, claims, params_summary
@@ -30,6 +32,7 @@ from sim.studies.sweep.options import SweepOptions
 from sim.studies.sweep.params import check_parameters, parameter_sweeps, sweep_starts
 from sim.studies.sweep.plan import map_plan
 from sim.studies.sweep.roa import RoaMap, roa_map, roa_summary
+from sim.value_checks import require_at_most
 
 KINDS = ("roa", "params")
 # Flags of the parameter sweeps alone, None when not given: refused where none runs.

@@ -8,8 +8,9 @@ from pathlib import Path
 from typing import Any
 
 from sim.cli.args import check_outputs, check_workers, progress_bar
-from sim.common import MAX_RUNS, RENDERS, require_at_most
 from sim.errors import OptionError
+from sim.folders import RENDERS
+from sim.limits import MAX_RUNS
 from sim.outputs.names import end_time, number, output_stem
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import Draw, axis_name
@@ -17,6 +18,7 @@ from sim.studies.sweep.options import SweepOptions
 from sim.studies.sweep.plan import map_plan
 from sim.studies.sweep.roa import roa_map
 from sim.studies.sweep.sampled import Share
+from sim.value_checks import require_at_most
 
 
 def sweep_stem(scenario: Scenario, options: SweepOptions, kind: str) -> str:

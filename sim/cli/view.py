@@ -6,8 +6,9 @@ import argparse
 from typing import Any
 
 from sim.cli.args import add_law, add_scenario, positive_float, scenario_of
-from sim.common import MAX_VIEW_WALL, require_at_most
+from sim.limits import MAX_VIEW_WALL
 from sim.outputs.viewer import MAX_LAG, view_scenario
+from sim.value_checks import require_at_most
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller import LyapunovController
-from sim.common import Array, BoolArray
+from sim.choices import Array, BoolArray
 
 
 class Tape(NamedTuple):

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from controller import ArmGeometry, LyapunovController, forward_kinematics
 from controller.laws.base import ControlLaw
-from sim.common import Array
+from sim.choices import Array
 from sim.errors import SimError
 from sim.integrate.avoidance_tape import Tape, drive, new_tape
 from sim.integrate.batch_loop import GROUP, evaluations_per_unit, run

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.common import Array
+from sim.choices import Array
 from sim.integrate.avoidance_tape import Tape
 from sim.integrate.batch_state import RUNNING, BatchState
 from sim.integrate.borrowed_views import borrowed

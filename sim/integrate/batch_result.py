@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.common import Array, BoolArray
+from sim.choices import Array, BoolArray
 from sim.integrate.options import BatchOptions
 from sim.outcome import FAILED, KINEMATIC_OUTCOMES, OUTCOMES
 

@@ -8,7 +8,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.common import Array, BoolArray
+from sim.choices import Array, BoolArray
 from sim.integrate.batch_result import BatchResult
 from sim.integrate.options import BatchOptions
 from sim.outcome import REACHED

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from controller import LyapunovController
 from controller.compiled import DISC_COLUMNS, angles_one, avoidance_one, feature_count
 from controller.laws.lyapunov_compiled import law as lyapunov_law
-from sim.common import Array
+from sim.choices import Array
 from sim.integrate.avoidance_tape import Tape
 from sim.integrate.jit import compiled, inlined, internal
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.common import Array
+from sim.choices import Array
 from sim.integrate.avoidance_tape import Tape
 from sim.integrate.closed_loop import Law, Scratch, closed_loop
 from sim.integrate.jit import inlined

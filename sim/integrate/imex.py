@@ -38,7 +38,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controller.compiled import angles_one, jacobian_one
-from sim.common import Array
+from sim.choices import Array
 from sim.integrate.avoidance_tape import Tape
 from sim.integrate.closed_loop import Law, Scratch, all_positive, closed_loop
 from sim.integrate.hessian import curvature, stiffness

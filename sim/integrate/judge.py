@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 from controller import LyapunovController
 from controller.compiled import angles_one, jacobian_one
 from controller.laws.base import ControlLaw
-from sim.common import Array
+from sim.choices import Array
 from sim.integrate.avoidance_tape import Tape, drive, new_tape
 from sim.integrate.closed_loop import Law, Scratch, law_of, scratch
 from sim.integrate.hessian import curvature

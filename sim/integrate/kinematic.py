@@ -13,10 +13,12 @@ import numpy as np
 
 from controller import ArmGeometry, end_effector_jacobian, forward_kinematics
 from controller.laws.base import ControlLaw
-from sim.common import MAX_SAMPLES, OUTPUT_STEP, Array, require_at_most
+from sim.choices import Array
 from sim.integrate.options import MAX_STEPS_PER_RUN
+from sim.limits import MAX_SAMPLES, OUTPUT_STEP
 from sim.stop import Stop
 from sim.trajectory import Trajectory
+from sim.value_checks import require_at_most
 
 # LSODA switches to a stiff (BDF) method when it must: the barrier terms make the loop
 # stiff near a wall, as do alphas of 100 and more. At these tolerances V never rises

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from sim.common import Array
+from sim.choices import Array
 from sim.integrate.jit import inlined, internal
 
 

@@ -12,9 +12,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.common import Array, require_positive, require_whole
+from sim.choices import Array
 from sim.errors import OptionError
 from sim.outcome import REACH_TOLERANCE, REST_ANGLE, REST_SPEED
+from sim.value_checks import require_positive, require_whole
 
 # Steps one trajectory may take before it counts as failed, accepted and rejected (the
 # batched integrator's) or LSODA's (`sim.integrate.kinematic`): a law that drives the

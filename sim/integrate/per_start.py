@@ -26,7 +26,7 @@ from collections.abc import Callable
 import numpy as np
 
 from controller.laws.base import ControlLaw
-from sim.common import Array
+from sim.choices import Array
 from sim.integrate.batch_result import BatchResult
 from sim.integrate.batch_state import BatchState
 from sim.integrate.judge import kinematic_end

@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.common import Array
+from sim.choices import Array
 
 
 class Tableau(NamedTuple):

@@ -37,8 +37,9 @@ import numpy as np
 
 import controller
 from controller.kernel import ANSWERED, HAND_BACK, Kernel
-from sim.common import Array, kernels_in_python
+from sim.choices import Array
 from sim.errors import OutsideDomain, ScenarioError
+from sim.kernel_switch import kernels_in_python
 
 # What each function of the door takes, as a message names it.
 ARGUMENTS = {

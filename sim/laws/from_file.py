@@ -9,10 +9,9 @@ The class is written against a small protocol (`docs/write-your-own-law.md`):
             ...                               # for q [rad], w [rad/s] (n,), time t [s]
 
 and optionally `barrier_names` (a tuple of names) with `barriers(self, t, q, w)` (their
-values, kept positive: a run stops where one reaches 0 and the reports list them), and
-`uses_dynamics = True` with `acceleration(self, t, q, w, dynamics)`, which then gets the
-arm's M(q), b(q, w) and the torque limits (`controller.laws.base.TorqueBounds`) at each update
-on MuJoCo under a torque limit, and None otherwise (always on the kinematic model).
+values, kept positive: a run stops where one reaches 0), and `uses_dynamics = True` with
+`acceleration(self, t, q, w, dynamics)`, which then gets M(q), b(q, w) and the torque
+limits (`controller.laws.base.TorqueBounds`) on MuJoCo under a torque limit, else None.
 
 The file is read once, hashed (SHA-256) and executed from those bytes, so the hash a
 report records is that of the code that ran; a report names the file and its hash, and
@@ -40,11 +39,13 @@ import numpy as np
 from controller import ArmGeometry, Target, forward_kinematics
 from controller.kernel import Kernel
 from controller.laws.base import Command, ControlLaw, ControlOutput, TorqueBounds
-from sim.common import Array, quote, read_regular
+from sim.choices import Array
 from sim.errors import OutsideDomain, RunFailed, ScenarioError
+from sim.input_files import read_regular
 from sim.json_document import Document
 from sim.laws.file_kernel import check_kernel, user_kernel
 from sim.laws.registry import LawEntry, LawSetup, is_file_law, law_names
+from sim.value_checks import quote
 
 MAX_LAW_FILE = 1_000_000  # [bytes]: a law is code a person wrote, not data
 # (path, sha256) -> the file's bytes and its module's namespace

@@ -18,7 +18,7 @@ from typing import Any
 
 from controller import ArmGeometry, AvoidanceFunction, Gains, Rectangle, Target
 from controller.laws.base import ControlLaw
-from sim.common import Array
+from sim.choices import Array
 from sim.errors import ScenarioError
 from sim.json_document import Document
 

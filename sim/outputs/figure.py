@@ -22,7 +22,7 @@ from matplotlib.patches import Circle
 
 from controller import link_ends
 from controller.obstacles import Disc
-from sim.common import Array, Mode
+from sim.choices import Array, Mode
 from sim.outputs.files import write_atomic
 from sim.outputs.video.framing import path_samples
 from sim.physics.scene import DISC_RGBA, MOVING_RGBA

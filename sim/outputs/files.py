@@ -20,10 +20,11 @@ from typing import BinaryIO
 
 import numpy as np
 
-from sim.common import quote, require_folder
 from sim.errors import OutputError
+from sim.input_files import require_folder
 from sim.json_document import SCHEMA_VERSION, JsonObject, JsonValue, json_object
 from sim.trajectory import Trajectory
+from sim.value_checks import quote
 
 
 def check_writable(path: Path) -> None:

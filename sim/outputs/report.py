@@ -13,7 +13,8 @@ import mujoco
 import numpy as np
 import scipy
 
-from sim.common import MODELS_DIR, Mode, Variant
+from sim.choices import Mode, Variant
+from sim.folders import MODELS_DIR
 from sim.json_document import INLINE, OMIT_EMPTY, OMIT_NONE, TIME, JsonObject
 from sim.outcome import REACH_TOLERANCE, EndState, Verdict, judge_end
 from sim.physics.stress import Stress

@@ -26,7 +26,8 @@ import mujoco
 import numpy as np
 
 from sim.arm_mjcf import END_EFFECTOR_SITE
-from sim.common import OUTPUT_STEP, Array
+from sim.choices import Array
+from sim.limits import OUTPUT_STEP
 from sim.outputs.video.framing import place_camera, scenario_extent
 from sim.outputs.window import Viewer, passive_viewer
 from sim.physics.loop import DynamicOptions, simulate_dynamic

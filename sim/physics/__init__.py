@@ -6,7 +6,7 @@ contact records read from MjData's memory, for the compiled loop), inverse (qacc
 motor commands by mj_inverse), stress (torque limits, mass mismatch, noise, control
 rate), setup (a run's options, model and data at the start), loop (the closed loop,
 `simulate_dynamic`) and compiled (the same loop in numba).
-May import `controller`, `sim.arm_mjcf`, `sim.arm_model`, `sim.common`, `sim.errors`,
-`sim.stop`, `sim.trajectory` and `sim.scenario`; nothing of integrate, studies, outputs
-or the command line.
+May import `controller`, `sim.arm_mjcf`, `sim.arm_model`, the shared modules of `sim/`
+(`choices`, `limits`, `value_checks`, `errors`, `stop`, `trajectory`) and `sim.scenario`;
+nothing of integrate, studies, outputs or the command line.
 """

@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.common import Array
+from sim.choices import Array
 
 # Indices of the integer state `LoopState.ints` that `advance` reads and updates.
 K, SAMPLES, SATURATED, PHASE, SATURATING, CONTACTS, UNREAD, STATUS = 0, 1, 2, 3, 4, 5, 6, 7

@@ -16,7 +16,7 @@ import mujoco
 import numba
 from numba import types
 
-from sim.common import Array
+from sim.choices import Array
 
 # MuJoCo versions whose mj_step1, mj_step2, mj_step and mj_inverse were checked to be
 # void f(const mjModel*, mjData*), and mj_fullM void f(const mjModel*, const mjData*,

@@ -47,7 +47,7 @@ import numpy as np
 
 from controller.compiled import angles_one, ends_one, path_one
 from controller.kernel import ANSWERED, HAND_BACK, borrowed, command_at, watch_at
-from sim.common import Array
+from sim.choices import Array
 from sim.physics.bundles import (
     COMMANDED,
     CONTACTS,

@@ -26,7 +26,7 @@ import mujoco
 import numba
 import numpy as np
 
-from sim.common import Array
+from sim.choices import Array
 
 # The MuJoCo version whose headers gave the offsets below.
 LAYOUT_MUJOCO = "4.0.1"

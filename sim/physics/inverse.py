@@ -11,7 +11,7 @@ import copy
 import mujoco
 import numpy as np
 
-from sim.common import Array
+from sim.choices import Array
 from sim.errors import ModelError
 
 

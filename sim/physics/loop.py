@@ -19,17 +19,10 @@ import numpy as np
 from controller import forward_kinematics
 from controller.kernel import ANSWERED, HAND_BACK, Kernel, in_python
 from controller.laws.base import ControlLaw, TorqueBounds
-from sim.common import (
-    KERNELS,
-    MAX_NOISE_UPDATES,
-    MAX_STEPS,
-    MAX_T_FINAL,
-    Array,
-    kernels_in_python,
-    require_at_most,
-    require_positive,
-)
+from sim.choices import Array
 from sim.errors import ModelError, OptionError, RunFailed
+from sim.kernel_switch import KERNELS, kernels_in_python
+from sim.limits import MAX_NOISE_UPDATES, MAX_STEPS, MAX_T_FINAL
 from sim.mujoco_messages import one_line, quiet_warnings
 from sim.physics import bundles, capi, compiled, contacts
 from sim.physics.inverse import InverseDynamics
@@ -41,6 +34,7 @@ from sim.physics.stop_checks import why_stop
 from sim.scenario import Scenario
 from sim.stop import Stop
 from sim.trajectory import Contact, Trajectory, contact_episodes
+from sim.value_checks import require_at_most, require_positive
 
 Observer = Callable[[mujoco.MjModel, mujoco.MjData, list[Contact]], None]
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from sim.common import Array
+from sim.choices import Array
 from sim.physics.contacts import ARM, OBSTACLE, record_contacts
 from sim.physics.scene import obstacle_names
 from sim.scenario import Scenario

@@ -13,7 +13,7 @@ import numpy as np
 from controller.obstacles import Disc
 from controller.paths import Fixed
 from sim.arm_mjcf import HOUSING_GEOM, TARGET_SITE, link_geom
-from sim.common import Array
+from sim.choices import Array
 from sim.errors import ModelError
 from sim.mujoco_messages import one_line
 from sim.scenario import Scenario

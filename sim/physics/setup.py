@@ -10,16 +10,18 @@ import mujoco
 import numpy as np
 
 from controller.laws.base import ControlLaw
-from sim.common import INTEGRATORS, OUTPUT_STEP, Array, Integrator, require_positive
+from sim.choices import INTEGRATORS, Array, Integrator
 from sim.errors import InitialContact, ModelError, OptionError
+from sim.limits import OUTPUT_STEP
 from sim.mujoco_messages import one_line
 from sim.physics.inverse import InverseDynamics
 from sim.physics.queries import GeomQueries
 from sim.physics.scene import KEYFRAME, build_model, mocap_paths
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
+from sim.value_checks import require_positive
 
-# MuJoCo's enum of each integrator this project allows (`sim.common.INTEGRATORS`).
+# MuJoCo's enum of each integrator this project allows (`sim.choices.INTEGRATORS`).
 MJ_INTEGRATORS: dict[Integrator, mujoco.mjtIntegrator] = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,

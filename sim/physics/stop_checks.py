@@ -8,7 +8,7 @@ import math
 import mujoco
 import numpy as np
 
-from sim.common import Array
+from sim.choices import Array
 from sim.stop import Stop
 
 

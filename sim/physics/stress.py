@@ -6,9 +6,10 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
-from sim.common import MAX_STEPS, check_keys, is_positive, require_at_most, require_whole
 from sim.errors import OptionError
 from sim.json_document import Document
+from sim.limits import MAX_STEPS
+from sim.value_checks import check_keys, is_positive, require_at_most, require_whole
 
 MAX_MASS_SCALE = 100.0  # a controller model 100 times too heavy is already absurd
 

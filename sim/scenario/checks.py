@@ -11,13 +11,13 @@ import numpy as np
 from controller import LyapunovController, ParameterError, forward_kinematics, inverse_kinematics
 from controller.kinematics import link_ends
 from controller.obstacles import DiscAvoidance
-from sim.common import check_keys
 from sim.errors import OutsideDomain, ScenarioError
 from sim.scenario.arm_files import arm_spec
 from sim.scenario.avoidance import avoidance_functions, lyapunov_controller, margins
 from sim.scenario.law_setup import law_setup
 from sim.scenario.obstacles import check_discs, check_target_clear, overlap_line
 from sim.scenario.spec import ScenarioSpec
+from sim.value_checks import check_keys
 
 
 def check_scene(s: ScenarioSpec, src: str) -> None:

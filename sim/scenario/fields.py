@@ -3,16 +3,16 @@
 Each refuses with a `ScenarioError` of one line naming the file (`src`), the field as
 the file spells it (`arm.lengths[1]`, `obstacle[0].radius`) and what is allowed; the
 file's tables (`sim.scenario.file`) and its obstacles (`sim.scenario.obstacles`) are
-read with them, and its keys with `sim.common.check_keys`.
+read with them, and its keys with `sim.value_checks.check_keys`.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from sim.common import is_number
 from sim.errors import ScenarioError
 from sim.json_document import Document
+from sim.value_checks import is_number
 
 
 def number(value: Any, field: str, src: str, positive: bool = False) -> float:

@@ -24,18 +24,15 @@ from controller import (
 from controller.params import MAX_LINKS
 from sim.arm_mjcf import ArmProperties, read_arm_properties
 from sim.arm_model import LINK_MASS, LINK_RADIUS, ArmDesign
-from sim.common import (
-    MODELS_DIR,
-    check_keys,
-    parse_document,
-    read_text,
-)
 from sim.errors import ScenarioError
+from sim.folders import MODELS_DIR
+from sim.input_files import parse_document, read_text
 from sim.json_document import Document
 from sim.laws import LawEntry, law_entry, law_names, resolve_law
 from sim.scenario.fields import number, numbers, require
 from sim.scenario.model import Scenario
 from sim.scenario.obstacles import read_obstacles
+from sim.value_checks import check_keys
 
 BUILTIN = ("scenario1", "scenario2", "scenario3")
 

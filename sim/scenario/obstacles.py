@@ -21,10 +21,11 @@ import numpy as np
 from controller import Margins, ParameterError
 from controller.obstacles import Disc, DiscAvoidance, disc_function_name
 from controller.paths import PATHS, Drift, Fixed, Orbit, Path
-from sim.common import MAX_GAIN, MAX_NAME, check_keys, require_at_most
 from sim.errors import OptionError, OutsideDomain, ScenarioError
 from sim.json_document import Document
+from sim.limits import MAX_GAIN, MAX_NAME
 from sim.scenario.fields import number, numbers, require
+from sim.value_checks import check_keys, require_at_most
 
 KINDS = ("disc",)  # what `kind` may say
 MAX_OBSTACLES = 100  # tables of one scenario: each adds an avoidance function per link

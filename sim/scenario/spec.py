@@ -17,23 +17,14 @@ from controller import ArmGeometry, Gains, Rectangle, Target, forward_kinematics
 from controller.obstacles import Disc
 from sim.arm_mjcf import ArmProperties, link_count_error
 from sim.arm_model import ArmDesign
-from sim.common import (
-    MAX_GAIN,
-    MAX_NAME,
-    MAX_RATE,
-    MAX_STEPS,
-    MAX_T_FINAL,
-    MODELS_DIR,
-    VARIANTS,
-    Variant,
-    is_number,
-    require_at_most,
-    require_positive,
-)
+from sim.choices import VARIANTS, Variant
 from sim.errors import OptionError, ScenarioError
+from sim.folders import MODELS_DIR
 from sim.json_document import Document
 from sim.laws import LawEntry, agreeing, law_entry, law_names, switch_law
+from sim.limits import MAX_GAIN, MAX_NAME, MAX_RATE, MAX_STEPS, MAX_T_FINAL
 from sim.scenario.obstacles import obstacle_table
+from sim.value_checks import is_number, require_at_most, require_positive
 
 
 @dataclass(frozen=True)

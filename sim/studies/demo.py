@@ -7,7 +7,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim.common import MODELS_DIR, VARIANTS
+from sim.choices import VARIANTS
+from sim.folders import MODELS_DIR
 from sim.outputs.figure import arm_figure, save_figure
 from sim.outputs.files import write_json
 from sim.outputs.names import join, output_stem

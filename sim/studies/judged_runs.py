@@ -23,8 +23,8 @@ import numpy as np
 
 from controller import forward_kinematics
 from controller.laws.cbf import QpError
-from sim.common import MODELS_DIR
 from sim.errors import InitialContact, ModelError
+from sim.folders import MODELS_DIR
 from sim.json_document import OMIT_NONE, JsonObject
 from sim.outcome import Outcome
 from sim.outputs.report import LawNote, Summary

@@ -10,12 +10,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim.common import INTEGRATORS, OUTPUT_STEP, Array, Integrator
+from sim.choices import INTEGRATORS, Array, Integrator
 from sim.errors import OptionError, RunFailed, SimError
 from sim.integrate.judge import kinematic_end
 from sim.integrate.kinematic import simulate_kinematic, simulate_semi_implicit_euler
 from sim.integrate.options import BatchOptions
 from sim.json_document import OMIT_NONE, JsonObject
+from sim.limits import OUTPUT_STEP
 from sim.outcome import Outcome, OutcomeFlags
 from sim.outputs.report import Summary, versions
 from sim.physics.loop import DynamicOptions, simulate_dynamic

@@ -25,11 +25,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sim.common import (
-    MAX_T_FINAL,
-    require_at_most,
-)
 from sim.errors import RunFailed, SimError
+from sim.limits import MAX_T_FINAL
 from sim.outputs.figure import draw_workspace, save_figure
 from sim.outputs.files import write_json, write_text
 from sim.outputs.names import end_time, output_stem
@@ -48,6 +45,7 @@ from sim.studies.model_comparison import (
     run_pair,
 )
 from sim.trajectory import Trajectory
+from sim.value_checks import require_at_most
 
 # What the torque plot calls the first joints; a later joint is just its number.
 JOINT_ROLES = ("shoulder", "elbow")

@@ -18,9 +18,9 @@ from typing import Literal
 
 import numpy as np
 
-from sim.common import MAX_RUNS, require_at_most
 from sim.errors import OptionError
 from sim.json_document import INLINE, SKIP
+from sim.limits import MAX_RUNS
 from sim.outcome import LETTERS, OUTCOMES, Outcome, legend
 from sim.outputs.figure import save_figure
 from sim.outputs.files import write_json
@@ -38,6 +38,7 @@ from sim.studies.stress_ladder import (
     value_text,
 )
 from sim.studies.sweep.domain import random_configurations
+from sim.value_checks import require_at_most
 
 MAX_CROSSED = 2  # axes a grid crosses: its figure is a table of rows and columns
 

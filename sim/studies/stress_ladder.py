@@ -21,7 +21,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sim.common import is_number
 from sim.errors import SimError
 from sim.json_document import INLINE, JsonObject
 from sim.outcome import REACH_TOLERANCE
@@ -32,6 +31,7 @@ from sim.outputs.report import versions
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
 from sim.studies.judged_runs import JUDGED, CellRun, own_cell, run_cells
+from sim.value_checks import is_number
 
 # Default ladders. Noise on omega is 10x that on q: rates are differentiated positions.
 AXES: dict[str, tuple[float, ...]] = {

@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from controller.obstacles import Disc
-from sim.common import Array
+from sim.choices import Array
 from sim.outputs.video.options import Camera
 from sim.physics.scene import WALL_THICKNESS
 from sim.scenario import Scenario

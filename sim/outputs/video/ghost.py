@@ -17,7 +17,7 @@ import numpy as np
 from controller import link_ends
 from controller.params import ArmGeometry
 from sim.arm_mjcf import ArmProperties
-from sim.common import Array
+from sim.choices import Array
 from sim.integrate.kinematic import simulate_kinematic
 from sim.scenario import Scenario
 

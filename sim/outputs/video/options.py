@@ -9,8 +9,8 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.common import is_positive, require_positive
 from sim.errors import OptionError
+from sim.value_checks import is_positive, require_positive
 
 if TYPE_CHECKING:
     from sim.scenario import Scenario

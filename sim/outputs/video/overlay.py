@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.common import Array
+from sim.choices import Array
 from sim.outputs.video.ghost import Ghost
 from sim.outputs.video.options import HUD_COLUMNS, Image, hud_font, hud_rows
 from sim.outputs.video.scene import CAMERA, fixed_camera

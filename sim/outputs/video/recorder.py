@@ -21,7 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from sim.arm_mjcf import END_EFFECTOR_SITE, TARGET_SITE
-from sim.common import Array
+from sim.choices import Array
 from sim.outputs.video.options import MOTOR_ROWS, Image, RenderOptions
 from sim.outputs.video.overlay import ALERT_RGB, MUTED_RGB, RGB, TEXT_RGB, Painter
 from sim.outputs.video.scene import shown_geom

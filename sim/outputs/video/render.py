@@ -15,8 +15,9 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
-from sim.common import MAX_FRAMES, MAX_T_FINAL, OUTPUT_STEP, Array, require_at_most
+from sim.choices import Array
 from sim.errors import OutputError
+from sim.limits import MAX_FRAMES, MAX_T_FINAL, OUTPUT_STEP
 from sim.outputs.files import atomic_path, check_writable
 from sim.outputs.video.encoder import encoder
 from sim.outputs.video.ghost import Ghost, reach_points
@@ -29,6 +30,7 @@ from sim.physics.stress import Stress
 from sim.scenario import Scenario
 from sim.stop import Stop
 from sim.trajectory import Trajectory
+from sim.value_checks import require_at_most
 
 
 def render_scenario(

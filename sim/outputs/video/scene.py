@@ -11,7 +11,7 @@ import warnings
 
 import mujoco
 
-from sim.common import Array
+from sim.choices import Array
 from sim.errors import BackendError, OptionError
 from sim.outputs.video.encoder import first_line
 from sim.outputs.video.framing import place_camera, scenario_extent

@@ -9,7 +9,7 @@ from typing import Literal
 
 import numpy as np
 
-from sim.common import Array
+from sim.choices import Array
 from sim.integrate.kinematic import split_state
 from sim.json_document import INLINE, OMIT_EMPTY, OMIT_NONE, SKIP, named
 from sim.outcome import OUTCOMES, REACHED

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller import LyapunovController, inverse_kinematics, link_ends
-from sim.common import Array, BoolArray
+from sim.choices import Array, BoolArray
 from sim.errors import OptionError, ScenarioError
 from sim.integrate.batch import states_at_rest
 from sim.integrate.kinematic import DOMAIN_EDGE, split_state

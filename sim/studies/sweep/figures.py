@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from controller import forward_kinematics, link_ends
-from sim.common import Array
+from sim.choices import Array
 from sim.outcome import OUTCOMES, TRAPPED
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import axis_name, target_configurations

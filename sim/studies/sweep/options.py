@@ -5,20 +5,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from sim.common import (
-    MAX_GRID,
-    MAX_RUNS,
-    MAX_T_FINAL,
-    MIN_RTOL,
-    require_at_most,
-    require_positive,
-    require_whole,
-)
 from sim.errors import OptionError
 from sim.integrate.options import BatchOptions
+from sim.limits import MAX_GRID, MAX_RUNS, MAX_T_FINAL, MIN_RTOL
 from sim.outcome import REACH_TOLERANCE
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import DEFAULT_AXES, axis_name
+from sim.value_checks import require_at_most, require_positive, require_whole
 
 # Called with the number of runs just finished (a progress bar's `update`).
 Progress = Callable[[int], object]

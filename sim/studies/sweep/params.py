@@ -9,8 +9,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller import Gains
-from sim.common import MODELS_DIR, Array, BoolArray
+from sim.choices import Array, BoolArray
 from sim.errors import OptionError
+from sim.folders import MODELS_DIR
 from sim.integrate.batch import integrate_or_error, states_at_rest
 from sim.integrate.batch_result import BatchResult
 from sim.integrate.kinematic import split_state

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sim.common import Array, BoolArray
+from sim.choices import Array, BoolArray
 from sim.integrate.options import BatchOptions
 from sim.scenario import Scenario
 from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain

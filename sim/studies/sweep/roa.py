@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller import LyapunovController
-from sim.common import Array
+from sim.choices import Array
 from sim.errors import RunFailed
 from sim.integrate.batch import integrate_or_error
 from sim.integrate.batch_result import BatchResult, outcome_counts

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.common import MODELS_DIR, Array
+from sim.choices import Array
+from sim.folders import MODELS_DIR
 from sim.integrate.batch import integrate_or_error, states_at_rest
 from sim.integrate.batch_result import BatchResult
 from sim.json_document import JsonObject
