@@ -25,7 +25,6 @@ from benchmarks.results import (
     MapTiming,
     PhysicsMapBench,
     SampleTiming,
-    Tolerances,
     UsersFunctionsTiming,
 )
 from controller import AvoidanceTerm, LyapunovController
@@ -37,9 +36,10 @@ from sim.integrate.options import BatchOptions
 from sim.integrate.per_start import integrate_each
 from sim.integrate.tableau import ARK324_NAME
 from sim.outcome import OUTCOMES
+from sim.outputs.report import SolverSettings
 from sim.scenario import Scenario
-from sim.studies.sweep.domain import grid_axes, grid_configurations, in_domain
 from sim.studies.sweep.options import Progress, SweepOptions
+from sim.studies.sweep.plan import map_plan
 
 # Opens a progress callback for a phase of the benchmark: (runs in it, its label).
 Bars = Callable[[int, str], AbstractContextManager[Progress | None]]
@@ -85,7 +85,7 @@ def bench_sweep(
     opts = options or SweepOptions()
     batch = opts.batch_options(scenario)
     controller = scenario.controller()
-    q = _bench_configurations(scenario, controller, points)
+    q = _bench_configurations(scenario, points)
     x0 = states_at_rest(scenario.geometry, q)
     with bars(len(x0), "batched map") as bar:
         start = time.perf_counter()
@@ -128,8 +128,8 @@ def bench_sweep(
         avoidance=scenario.variant,
         t_final=batch.t_final,
         batched=BatchedTolerances(ARK324_NAME, batch.rtol, batch.atol, batch.settle),
-        reference=Tolerances("LSODA", RTOL, ATOL),
-        matched_reference=Tolerances("LSODA", batch.rtol, batch.atol),
+        reference=SolverSettings("LSODA", RTOL, ATOL),
+        matched_reference=SolverSettings("LSODA", batch.rtol, batch.atol),
         map=MapTiming(
             points=len(x0),
             wall_s=round(map_wall, 3),
@@ -203,14 +203,11 @@ def _users_functions_timing(
     )
 
 
-def _bench_configurations(
-    scenario: Scenario, controller: LyapunovController, points: int
-) -> Array:
+def _bench_configurations(scenario: Scenario, points: int) -> Array:
     """`points` inside cells, evenly spread, of the smallest square grid with enough."""
     n = max(2, math.ceil(math.sqrt(points)))
     while True:
-        q = grid_configurations(scenario, *grid_axes(scenario, n))
-        q = q[in_domain(scenario, controller, q)]
+        q = map_plan(scenario, SweepOptions(grid=n)).starts
         if len(q) >= points:
             keep = np.unique(np.round(np.linspace(0, len(q) - 1, points)).astype(int))
             return q[keep]
@@ -245,7 +242,6 @@ def bench_physics(
     from benchmarks.physics import bench_dynamic
     from sim.studies.parallel import FREE_PORTS
     from sim.studies.sweep.physics import physics_map
-    from sim.studies.sweep.plan import map_plan
 
     plan = map_plan(scenario, SweepOptions(grid=grid, t_final=t_final))
     bare_us = bench_dynamic(scenario, t_final=2.0, repeats=3).us_per_step["bare_mj_step"]

@@ -11,6 +11,7 @@ import os
 from dataclasses import dataclass
 
 from sim.choices import Variant
+from sim.outputs.report import SolverSettings
 
 
 @dataclass(frozen=True)
@@ -220,22 +221,7 @@ class RenderBench:
 
 
 @dataclass(frozen=True)
-class Tolerances:
-    """An integrator and its tolerances.
-
-    Attributes:
-        method: The integrator (SciPy's name, or the batch's).
-        rtol: Relative tolerance.
-        atol: Absolute tolerance.
-    """
-
-    method: str
-    rtol: float
-    atol: float
-
-
-@dataclass(frozen=True)
-class BatchedTolerances(Tolerances):
+class BatchedTolerances(SolverSettings):
     """The batched integrator's tolerances.
 
     Attributes:
@@ -367,8 +353,8 @@ class MapBench:
     avoidance: str
     t_final: float
     batched: BatchedTolerances
-    reference: Tolerances
-    matched_reference: Tolerances
+    reference: SolverSettings
+    matched_reference: SolverSettings
     map: MapTiming
     sample: SampleTiming
     speedup_per_trajectory: float

@@ -12,7 +12,6 @@ from typing import TypeVar
 
 from sim.errors import SimError
 from sim.limits import MAX_INPUT_FILE
-from sim.value_checks import quote
 
 T = TypeVar("T")
 
@@ -45,14 +44,6 @@ def read_regular(
     if len(data) > cap:
         raise error(f"{label} is larger than {cap} bytes; allowed: at most {cap}")
     return data
-
-
-def require_folder(folder: Path, label: str, error: type[Exception] = SimError) -> None:
-    """Nothing when `folder` is an existing folder; else `error` in one line that tells a
-    missing folder from something else in its place (a file)."""
-    if not folder.is_dir():
-        what = "is not a folder" if folder.exists() else "does not exist"
-        raise error(f"{label} {quote(str(folder))} {what}; allowed: an existing folder")
 
 
 def read_text(path: Path, label: str, error: type[Exception] = SimError) -> str:

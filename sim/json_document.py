@@ -10,7 +10,7 @@ rule, one key each, so that a report keeps the layout and units its readers know
 - `named(key)`: written under `key`, not the field's name;
 - `INLINE`: its own fields (a dataclass's) or entries (a mapping's) written in the
   parent, where it stands;
-- `OMIT_NONE` / `OMIT_EMPTY`: left out when None / when None or empty;
+- `OMIT_NONE` / `OMIT_EMPTY`: left out when None / when None or an empty container;
 - `SKIP`: held for the caller (a trajectory to draw), never written;
 - `TIME`: a float rounded to 1 ns (times that are sums of steps carry rounding noise).
 
@@ -22,10 +22,13 @@ or JSON file read back is a `Document` until its checks have made typed values o
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
-from typing import Any, TypeAlias
+from collections.abc import Mapping, Sized
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 # What `run --from-report` reads: 1 is a report written before the key existed.
 SCHEMA_VERSION = 2
@@ -33,8 +36,9 @@ READABLE_SCHEMAS = (1, 2)
 
 JsonValue: TypeAlias = "bool | int | float | str | list[JsonValue] | dict[str, JsonValue] | None"
 JsonObject: TypeAlias = "dict[str, JsonValue]"
-# The one mapping of unknown values the code may hold: a file's document before its checks
-# (tests/test_annotations.py counts every other).
+# The one mapping of unknown values the code may hold: a TOML or JSON document as a file
+# holds it, read before its checks or written back (a scenario resolved, a law's table);
+# tests/test_annotations.py counts every other.
 Document: TypeAlias = "dict[str, Any]"
 
 _KEY = "json_key"
@@ -81,10 +85,15 @@ def json_value(value: object) -> JsonValue:
     raise TypeError(f"no JSON form for {type(value).__name__}: {value!r}")
 
 
-def json_object(result: object) -> JsonObject:
-    """A dataclass instance as a JSON object, its fields in order (module docstring)."""
+def json_object(result: DataclassInstance) -> JsonObject:
+    """A dataclass instance as a JSON object, its fields in order (module docstring).
+
+    Raises:
+        TypeError: A value JSON has no form for, or an `INLINE` field that holds no
+            object to write in place.
+    """
     out: JsonObject = {}
-    for f in dataclasses.fields(result):  # type: ignore[arg-type]
+    for f in dataclasses.fields(result):
         meta = f.metadata
         value = getattr(result, f.name)
         if meta.get(_SKIP):
@@ -92,12 +101,13 @@ def json_object(result: object) -> JsonObject:
         omit = meta.get(_OMIT)
         if value is None and omit is not None:
             continue
-        if omit == "empty" and not value:
+        if omit == "empty" and isinstance(value, Sized) and len(value) == 0:
             continue
         if meta.get(_INLINE):
             inner = json_value(value)
-            if isinstance(inner, dict):  # None: nothing to write in place
-                out.update(inner)
+            if not isinstance(inner, dict | None):  # None: nothing to write in place
+                raise TypeError(f"{f.name} is written in place, but holds no object: {value!r}")
+            out.update(inner or {})
             continue
         decimals = meta.get(_DECIMALS)
         if decimals is not None and value is not None:

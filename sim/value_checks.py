@@ -1,11 +1,13 @@
 """The checks of a value read from a file or a flag: finite, positive, whole, within a
-cap, a table's keys known; each failure one line naming the value and what is allowed."""
+cap, a table's keys known, an existing folder; each failure one line naming the value and
+what is allowed."""
 
 from __future__ import annotations
 
 import difflib
 import math
 from collections.abc import Collection
+from pathlib import Path
 
 from sim.errors import OptionError, ScenarioError, SimError
 from sim.json_document import Document
@@ -79,3 +81,11 @@ def quote(text: str) -> str:
     """'text' in quotes, or its repr when it holds a newline or another control character,
     so that a message that shows it stays on one line."""
     return f"'{text}'" if text.isprintable() else repr(text)
+
+
+def require_folder(folder: Path, label: str, error: type[Exception] = SimError) -> None:
+    """Nothing when `folder` is an existing folder; else `error` in one line that tells a
+    missing folder from something else in its place (a file)."""
+    if not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise error(f"{label} {quote(str(folder))} {what}; allowed: an existing folder")

@@ -68,6 +68,15 @@ def test_a_value_json_has_no_form_for_is_refused_not_written_as_text(value: obje
         json_value(value)
 
 
+def test_a_field_written_in_place_must_hold_an_object() -> None:
+    @dataclass(frozen=True)
+    class Listed:
+        values: list[int] = field(metadata=INLINE)
+
+    with pytest.raises(TypeError, match="written in place"):
+        json_object(Listed([1, 2]))
+
+
 def test_every_report_file_starts_with_its_schema_version(tmp_path: Path) -> None:
     path = tmp_path / "r.json"
     write_json(path, Inner(1, float("inf")))
@@ -79,8 +88,15 @@ def test_every_report_file_starts_with_its_schema_version(tmp_path: Path) -> Non
     }
 
 
+def _committed_reports() -> list[Path]:
+    """The reports in renders/, less the benchmarks' figures: `make bench` rewrites those,
+    timings that differ run to run, with the pages that quote them."""
+    found = sorted((ROOT / "renders").glob("*.json"))
+    return [p for p in found if not (p.name.startswith("bench") or "-bench-" in p.name)]
+
+
 def test_every_committed_report_carries_the_schema_version_of_this_code() -> None:
-    reports = sorted((ROOT / "renders").glob("*.json"))
+    reports = _committed_reports()
     assert len(reports) > 50
     for path in reports:
         assert next(iter(json.loads(path.read_text()))) == "schema_version", path.name
@@ -99,10 +115,13 @@ def test_a_report_of_a_schema_this_version_does_not_read_is_refused_in_one_line(
 
 
 def test_the_committed_reports_differ_from_before_the_schema_version_by_that_key_alone() -> None:
-    """Each report of renders/ is, but for its `schema_version` line, the file it was
-    before reports carried the key (tests/reports_before_schema.json, their SHA-256)."""
+    """Each report of renders/ is, but for its `schema_version` line, the file the code
+    before the key wrote (tests/reports_before_schema.json: their SHA-256, and why).
+
+    The record of one change: a later change that moves a report's numbers regenerates
+    it, and its digest here with it."""
     before = json.loads((ROOT / "tests/reports_before_schema.json").read_text())["sha256"]
-    assert len(before) > 50
+    assert sorted(before) == [p.name for p in _committed_reports()]
     for name, digest in before.items():
         first, line, rest = (ROOT / "renders" / name).read_text().split("\n", 2)
         assert line == f'  "schema_version": {SCHEMA_VERSION},', name

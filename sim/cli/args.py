@@ -16,8 +16,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from sim.choices import VARIANTS
-from sim.input_files import require_folder
 from sim.limits import MAX_WORKERS_PER_CORE
+from sim.value_checks import require_folder
 
 if TYPE_CHECKING:
     from sim.physics.stress import Stress

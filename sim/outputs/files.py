@@ -16,14 +16,17 @@ import os
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import BinaryIO
+from typing import TYPE_CHECKING, BinaryIO
 
 import numpy as np
 
 from sim.errors import OutputError
-from sim.input_files import require_folder
 from sim.json_document import SCHEMA_VERSION, JsonObject, JsonValue, json_object
 from sim.trajectory import Trajectory
+from sim.value_checks import require_folder
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 from sim.value_checks import quote
 
 
@@ -243,7 +246,7 @@ def _non_finite(value: JsonValue) -> JsonValue:
     return None
 
 
-def write_json(path: Path, report: object) -> None:
+def write_json(path: Path, report: DataclassInstance) -> None:
     """Write a report (a dataclass, `sim.json_document`) atomically as standard JSON
     (`strict_json`): its `schema_version` first, then its fields in their order."""
     document = {"schema_version": SCHEMA_VERSION, **json_object(report)}

@@ -7,6 +7,7 @@ motor commands by mj_inverse), stress (torque limits, mass mismatch, noise, cont
 rate), setup (a run's options, model and data at the start), loop (the closed loop,
 `simulate_dynamic`) and compiled (the same loop in numba).
 May import `controller`, `sim.arm_mjcf`, `sim.arm_model`, the shared modules of `sim/`
-(`choices`, `limits`, `value_checks`, `errors`, `stop`, `trajectory`) and `sim.scenario`;
+(`choices`, `limits`, `value_checks`, `kernel_switch`, `json_document`, `errors`, `stop`,
+`trajectory`) and `sim.scenario`;
 nothing of integrate, studies, outputs or the command line.
 """

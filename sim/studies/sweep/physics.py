@@ -4,7 +4,7 @@ Each inside cell of the kinematic map (`sim.studies.sweep.roa`) starts at rest o
 thick, massive arm and runs the closed loop to t_final, judged in one outcome by the
 runner the stress sweeps share (`sim.studies.judged_runs`: reached, trapped, moving, contact,
 saturated, crossed or failed). The results are gathered in cell order, so the summary
-(`PhysicsSummary`) does not depend on who ran it.
+(`PhysicsMapSummary`) does not depend on who ran it.
 """
 
 from __future__ import annotations
@@ -121,7 +121,7 @@ class CellError:
 
 
 @dataclass(frozen=True)
-class PhysicsSummary:
+class PhysicsMapSummary:
     """The JSON summary of a physics map (`physics_summary`).
 
     Attributes:
@@ -164,7 +164,7 @@ class PhysicsSummary:
     kinematic_counts: dict[str, int] | None = field(default=None, metadata=OMIT_NONE)
 
 
-def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> PhysicsSummary:
+def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> PhysicsMapSummary:
     """The JSON summary: counts, first contacts, crossings, and the verdicts of the
     kinematic map of the same grid against the physics map's, cell by cell."""
     plan, runs = m.plan, m.runs
@@ -182,7 +182,7 @@ def physics_summary(m: PhysicsMap, kinematic: RoaMap | None = None) -> PhysicsSu
         o: [r.initial_min_W for r in runs if r.outcome == o and r.initial_min_W is not None]
         for o in OUTCOMES
     }
-    return PhysicsSummary(
+    return PhysicsMapSummary(
         subject=Subject.of(s, "physics"),
         t_final=plan.batch.t_final,
         physics=PhysicsSettings(s.dt, "euler", s.gravity),

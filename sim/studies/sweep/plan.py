@@ -2,8 +2,8 @@
 
 The command line builds it (`map_plan`), and the kinematic map (`sim.studies.sweep.roa`),
 the physics map (`sim.studies.sweep.physics`) and their summaries and figures receive it,
-so that none of them derives the grid, the cells inside D(V) or the integrator's options
-again.
+so that none of them derives the grid or the cells inside D(V) again (a chunk of runs on
+a worker rebuilds the integrator's options from the map's options it carries).
 """
 
 from __future__ import annotations

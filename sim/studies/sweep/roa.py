@@ -213,7 +213,7 @@ class RunEnd:
 
 
 @dataclass(frozen=True)
-class InitialState:
+class ScenarioStart:
     """The run of the scenario's own start, beside the map.
 
     Attributes:
@@ -255,7 +255,7 @@ class RoaSummary:
     settled_early: int
     traps: list[Trap]
     crossed_by_W: dict[str, int]
-    initial_state: InitialState
+    initial_state: ScenarioStart
     outcome_grid: OutcomeGrid
     failed_chunks: tuple[FailedChunk, ...] = field(default=(), metadata=OMIT_EMPTY)
 
@@ -267,7 +267,7 @@ def roa_summary(m: RoaMap) -> RoaSummary:
     rest = ", ".join(["0"] * s.geometry.joints)
     points = f"cell centres, at rest: x = (FK(q), q, {rest})"
     return RoaSummary(
-        header=summary_header(s, "roa", r.options),
+        header=summary_header(s, "roa", m.plan.batch),
         grid=MapGrid.of(m.plan, points),
         counts=r.counts(),
         branches=Branches(
@@ -277,7 +277,7 @@ def roa_summary(m: RoaMap) -> RoaSummary:
         settled_early=int(r.settled.sum()),
         traps=m.traps(),
         crossed_by_W=_left_by_W(r),
-        initial_state=InitialState(
+        initial_state=ScenarioStart(
             theta_deg=np.degrees(s.theta0).round(6).tolist(),
             omega_deg=np.degrees(s.omega0).round(6).tolist(),
             ee="FK(theta)",
