@@ -35,6 +35,7 @@ READERS = {
     "sim/value_checks.py",  # checks a table's keys
     "sim/scenario/file.py",  # the scenario TOML
     "sim/scenario/fields.py",
+    "sim/scenario/arm_table.py",
     "sim/scenario/obstacles.py",
     "sim/scenario/spec.py",  # writes the document back (`resolved`)
     "sim/laws/registry.py",  # a law's [law] table

@@ -20,7 +20,8 @@ from sim.errors import OutsideDomain, ScenarioError
 from sim.folders import MODELS_DIR
 from sim.physics.scene import wall_boxes
 from sim.scenario import parse_scenario
-from sim.scenario.obstacles import PATH_FORMATS, WALL_NAMES
+from sim.scenario.obstacle_checks import WALL_NAMES
+from sim.scenario.obstacles import PATH_FORMATS
 
 # Scenario 2's start leaves this pillar 0.3 m from link 2, and the target 2.3 m away.
 PILLAR = {"kind": "disc", "name": "pillar", "centre": [1.6, 3.0], "radius": 0.25}

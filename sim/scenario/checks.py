@@ -15,7 +15,7 @@ from sim.errors import OutsideDomain, ScenarioError
 from sim.scenario.arm_files import arm_spec
 from sim.scenario.avoidance import avoidance_functions, lyapunov_controller, margins
 from sim.scenario.law_setup import law_setup
-from sim.scenario.obstacles import check_discs, check_target_clear, overlap_line
+from sim.scenario.obstacle_checks import check_discs, check_target_clear, overlap_line
 from sim.scenario.spec import ScenarioSpec
 from sim.value_checks import check_keys
 
