@@ -26,7 +26,7 @@ from controller.laws.cbf import QpError
 from sim.errors import InitialContact, ModelError
 from sim.folders import MODELS_DIR
 from sim.json_document import OMIT_NONE, JsonObject
-from sim.outcome import Outcome
+from sim.outcome import OUTCOMES, Outcome
 from sim.outputs.report import LawNote, Summary
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.physics.stress import Stress
@@ -180,6 +180,12 @@ def transitions(kinematic: Sequence[str], runs: Sequence[CellRun]) -> dict[str, 
     as "KINEMATIC -> PHYSICS": count, sorted by key."""
     found = Counter(f"{k} -> {r.outcome}" for k, r in zip(kinematic, runs, strict=True))
     return dict(sorted(found.items()))
+
+
+def outcome_counts(runs: Iterable[CellRun]) -> dict[str, int]:
+    """Runs per outcome, every outcome of `sim.outcome.OUTCOMES` listed in its order."""
+    found = Counter(r.outcome for r in runs)
+    return {o: found[o] for o in OUTCOMES}
 
 
 def law_note_counts(runs: Iterable[CellRun]) -> dict[str, int]:

@@ -21,13 +21,21 @@ import numpy as np
 from sim.errors import OptionError
 from sim.json_document import INLINE, SKIP
 from sim.limits import MAX_RUNS
-from sim.outcome import LETTERS, OUTCOMES, Outcome, legend
+from sim.outcome import LETTERS, Outcome, legend
 from sim.outputs.figure import save_figure
 from sim.outputs.files import write_json
 from sim.outputs.names import output_stem
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
-from sim.studies.judged_runs import IDEAL, Cell, CellRun, law_note_counts, own_cell, run_cells
+from sim.studies.judged_runs import (
+    IDEAL,
+    Cell,
+    CellRun,
+    law_note_counts,
+    outcome_counts,
+    own_cell,
+    run_cells,
+)
 from sim.studies.stress_ladder import (
     AXES,
     AXIS_UNITS,
@@ -140,7 +148,7 @@ class PointRuns:
         return cls(
             stress=stress,
             runs=runs,
-            counts={o: found.count(o) for o in OUTCOMES},
+            counts=outcome_counts(runs),
             outcomes="".join(LETTERS[o] for o in found),
             own_start=OwnStart(runs[0].outcome, runs[0].final_distance),
             median_final_distance=float(np.median(final)) if final else None,

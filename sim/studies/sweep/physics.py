@@ -21,6 +21,7 @@ from sim.studies.judged_runs import (
     Cell,
     CellRun,
     law_note_counts,
+    outcome_counts,
     run_cells,
     transitions,
 )
@@ -52,8 +53,7 @@ class PhysicsMap:
 
     def counts(self) -> dict[str, int]:
         """Runs per outcome, every outcome listed."""
-        found = [r.outcome for r in self.runs]
-        return {o: found.count(o) for o in OUTCOMES}
+        return outcome_counts(self.runs)
 
 
 def physics_map(

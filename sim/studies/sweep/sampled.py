@@ -251,10 +251,11 @@ def sampled_summary(m: SampledMap) -> SampledSummary:
     d, k = m.draw, m.kinematic
     names, joints = k.outcome_names(), len(d.q[0])
     physics = None
-    if m.physics is not None:
+    found = m.physics_shares()
+    if m.physics is not None and found is not None:
         runs = m.physics
         physics = PhysicsSample(
-            physics=shares([r.outcome for r in runs], OUTCOMES),
+            physics=found,
             physics_judged=JUDGED,
             kinematic_to_physics=transitions(names, runs),
             physics_not_reached=not_reached(d.q, [r.outcome for r in runs], lambda i: runs[i]),
