@@ -30,10 +30,12 @@ from benchmarks.results import (
     StartupBench,
 )
 from controller import forward_kinematics
-from controller.compiled import angles_one, avoidance_one, ends_one
+from controller.compiled import angles_one, ends_one
 from controller.laws.base import ControlLaw, LawTable
 from controller.laws.cbf import CbfFilter
 from controller.laws.lyapunov_compiled import law
+from controller.obstacles import addresses
+from controller.obstacles.rows import avoidance_one
 from sim.choices import Array
 from sim.errors import OptionError
 from sim.folders import MODELS_DIR
@@ -70,19 +72,26 @@ def replay(addresses: np.ndarray, ctrl: Array, torques: Array) -> None:
 
 @numba.njit(cache=True, error_model="numpy")
 def _law_each(
-    states: Array, table: Array, A: Array, c: Array, D: Array, beta: Array, lengths: Array
+    states: Array,
+    table: Array,
+    A: Array,
+    c: Array,
+    Ob: Array,
+    kinds: Array,
+    beta: Array,
+    lengths: Array,
 ) -> float:
     """The compiled law at each state (q, w) (r, 2n) in turn, as the physics loop calls it
     (at t = 0)."""
     k, n = beta.shape[0], lengths.shape[0]
-    W, gp, gq, wt = np.empty(k), np.empty((k, 2)), np.empty((k, n)), np.empty(D.shape[0])
+    W, gp, gq, wt = np.empty(k), np.empty((k, 2)), np.empty((k, n)), np.empty(Ob.shape[0])
     out, trig, ends, J = np.empty(2 * n), np.empty((n, 2)), np.empty((n, 2)), np.empty((2, n))
     total = 0.0
     for x in states:
         q, w = x[:n], x[n:]
         angles_one(q, trig)
         ends_one(lengths, trig, ends)
-        avoidance_one(A, c, D, lengths, ends[n - 1], q, 0.0, trig, ends, W, gp, gq, wt)
+        avoidance_one(A, c, Ob, kinds, lengths, ends[n - 1], q, 0.0, trig, ends, W, gp, gq, wt)
         total += law(ends[n - 1], q, w, table, beta, trig, W, gp, gq, J, out)
     return total
 
@@ -120,7 +129,7 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
     inverse = InverseDynamics(model)
     geometry = controller.geometry
     start = model.key(KEYFRAME).id
-    addresses = np.array([model._address, data._address], np.uint64)
+    pointers = np.array([model._address, data._address], np.uint64)
 
     def bare() -> None:
         mujoco.mj_resetDataKeyframe(model, data, start)
@@ -130,7 +139,7 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
 
     def bare_compiled() -> None:
         mujoco.mj_resetDataKeyframe(model, data, start)
-        replay(addresses, data.ctrl, torques)
+        replay(pointers, data.ctrl, torques)
 
     def closed_loop() -> None:
         simulate_dynamic(scenario, controller, t_final, options)
@@ -143,7 +152,9 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
 
     def control_law() -> None:
         lengths = np.array(geometry.lengths)
-        _law_each(states, table.gains, table.A, table.c, table.D, table.beta, lengths)
+        _law_each(
+            states, table.gains, table.A, table.c, table.Ob, addresses(), table.beta, lengths
+        )
 
     j = geometry.joints  # a state is (q, w), j values each
 
@@ -282,7 +293,9 @@ def bench_laws(
             inverse.dynamics(x[:joints], x[joints:])
 
     # Compiled on first use (or loaded from the cache): not timed.
-    _law_each(ideal_x[:1], table.gains, table.A, table.c, table.D, table.beta, lengths)
+    _law_each(
+        ideal_x[:1], table.gains, table.A, table.c, table.Ob, addresses(), table.beta, lengths
+    )
     qp_solvers.cbf_each(cbf.table, ideal_x[:1], T_ideal[:1], *no_rows)
     qp_solvers.cbf_each(cbf.table, held_x[:1], T_held[:1], M, B, limit)
     runs = {
@@ -293,7 +306,9 @@ def bench_laws(
         "cbf_python": in_python(cbf_scenario, cbf, options),
         "cbf_python_500_N_m": in_python(cbf_scenario, cbf, limited),
         "lyapunov_law_compiled": lambda: _ignore(
-            _law_each(ideal_x, table.gains, table.A, table.c, table.D, table.beta, lengths)
+            _law_each(
+                ideal_x, table.gains, table.A, table.c, table.Ob, addresses(), table.beta, lengths
+            )
         ),
         "cbf_law_compiled": lambda: _ignore(
             qp_solvers.cbf_each(cbf.table, ideal_x, T_ideal, *no_rows)

@@ -1,5 +1,5 @@
-"""The geometry every law computes with, compiled: kinematics, affine functions, paths,
-discs, for one state or rows of states.
+"""The geometry every law computes with, compiled: kinematics, affine functions, paths
+and the nearest point of a link, for one state or rows of states.
 
 numba compiles these functions (cached on disk beside this file; NumPy's error model,
 so that 1 / 0 is inf as in NumPy and a state outside D(V) gives inf or nan, not an
@@ -170,12 +170,6 @@ def path_rows(path: Array, T: Array, out: Array) -> None:
         path_one(path, T[j], out[j])
 
 
-# Columns of a disc's row in the table D of `disc_one`: the link (counted from 0), the
-# radius the link's axis must keep from the centre, then the path's seven coefficients.
-DISC_LINK, DISC_RADIUS, DISC_PATH = 0, 1, 2
-DISC_COLUMNS = 9
-
-
 @numba.njit(cache=True, error_model="numpy")
 def nearest_one(lengths: Array, ends: Array, k: int, c: Array, out: Array) -> float:
     """The point of link k (from 0) nearest c: s* = x_k + s (x_(k+1) - x_k), with the
@@ -199,82 +193,27 @@ def nearest_one(lengths: Array, ends: Array, k: int, c: Array, out: Array) -> fl
 
 
 @numba.njit(cache=True, error_model="numpy")
-def disc_one(
-    D: Array, lengths: Array, ends: Array, t: float, W: Array, gp: Array, gq: Array, wt: Array
-) -> None:
-    """W, its gradients and dW/dt of the discs of D at one state and time t.
-
-    For link k from x_k to x_(k+1), a disc of centre c(t) and the radius R of its row
-    (the disc's, plus the link's radius and a gap in the clearance variant), with s* the
-    point of the link nearest c (`nearest_one`) and r = c - s*:
-
-        W       = 1/2 (|r|^2 - R^2)
-        dW/dq_m = -r . perp(s* - j_m)   for the joints m <= k (j_m the joint's position,
-                                          perp(x, y) = (-y, x)), 0 beyond
-        dW/dp   = 0                     (W depends on the links, not the carried p)
-        dW/dt   = r . c'                (at fixed q)
-
-    The nearest point's own motion drops out of the derivatives (it minimises |r|, or
-    sits at an end where it does not move along the link), so W is C^1; its second
-    derivatives jump where s* reaches a link's end.
+def start_rates_one(
+    lengths: Array, w: Array, trig: Array, k: int
+) -> tuple[float, float, float, float, float]:
+    """The rates of x_k, the start of link k (from 0), with q'' = 0: x_k' = sum_{j<k}
+    l_j s_j perp(u_j) [m/s] and x_k'' = -sum_{j<k} l_j s_j^2 u_j [m/s^2], s_j = w_1 + ...
+    + w_j the rate of phi_j; returns (x_k', x_k'', s_k), s_k the rate of link k's angle.
 
     Args:
-        D: Disc rows (k, 9): link, R [m], path (`path_one`).
         lengths: Link lengths (n,) [m].
-        ends: `ends_one` of the joint angles (n, 2) [m].
-        t: Time [s].
-        W: Out: values (k,) [m^2].
-        gp: Out: dW/dp (k, 2).
-        gq: Out: dW/dq (k, n).
-        wt: Out: dW/dt (k,).
+        w: Joint rates (n,) [rad/s].
+        trig: `angles_one` of the joint angles (n, 2).
+        k: The link, counted from 0.
     """
-    n = lengths.shape[0]
-    c, near = np.empty((3, 2)), np.empty(2)
-    for i in range(D.shape[0]):
-        k = int(D[i, DISC_LINK])
-        path_one(D[i, DISC_PATH:], t, c)
-        nearest_one(lengths, ends, k, c[0], near)
-        rx, ry = c[0, 0] - near[0], c[0, 1] - near[1]
-        W[i] = 0.5 * (rx * rx + ry * ry - D[i, DISC_RADIUS] * D[i, DISC_RADIUS])
-        gp[i, 0] = gp[i, 1] = 0.0
-        for m in range(n):
-            if m > k:
-                gq[i, m] = 0.0
-                continue
-            jx = 0.0 if m == 0 else ends[m - 1, 0]
-            jy = 0.0 if m == 0 else ends[m - 1, 1]
-            gq[i, m] = -(rx * -(near[1] - jy) + ry * (near[0] - jx))
-        wt[i] = rx * c[1, 0] + ry * c[1, 1]
-
-
-@numba.njit(cache=True, error_model="numpy")
-def avoidance_one(
-    A: Array,
-    c: Array,
-    D: Array,
-    lengths: Array,
-    p: Array,
-    q: Array,
-    t: float,
-    trig: Array,
-    ends: Array,
-    W: Array,
-    gp: Array,
-    gq: Array,
-    wt: Array,
-) -> None:
-    """Every compiled avoidance function at one state: the affine ones (`affine_one`,
-    A (ka, 4n), c (ka,)) into W[:ka], then the discs (`disc_one`, D (kd, 9)) after them.
-
-    Args:
-        ends: Work space: the links' far ends (n, 2), computed here when there are discs.
-        wt: Out: dW/dt of the discs (kd,).
-    """
-    ka = A.shape[0]
-    affine_one(A, c, p, q, trig, W[:ka], gp[:ka], gq[:ka])
-    if D.shape[0]:
-        ends_one(lengths, trig, ends)
-        disc_one(D, lengths, ends, t, W[ka:], gp[ka:], gq[ka:], wt)
+    vx = vy = ax = ay = rate = 0.0
+    for j in range(k):
+        rate += w[j]
+        vx -= lengths[j] * rate * trig[j, 1]
+        vy += lengths[j] * rate * trig[j, 0]
+        ax -= lengths[j] * rate * rate * trig[j, 0]
+        ay -= lengths[j] * rate * rate * trig[j, 1]
+    return vx, vy, ax, ay, rate + w[k]
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -302,16 +241,3 @@ def affine_rows(A: Array, c: Array, P: Array, Q: Array, W: Array, GP: Array, GQ:
     for j in range(P.shape[0]):
         angles_one(Q[j], trig)
         affine_one(A, c, P[j], Q[j], trig, W[j], GP[j], GQ[j])
-
-
-@numba.njit(cache=True, error_model="numpy")
-def disc_rows(
-    D: Array, lengths: Array, Q: Array, T: Array, W: Array, GQ: Array, WT: Array
-) -> None:
-    """`disc_one` at r states Q (r, n), times T (r,) into W (r, k), GQ (r, k, n), WT (r, k)."""
-    n = Q.shape[1]
-    trig, ends, gp = np.empty((n, 2)), np.empty((n, 2)), np.empty((D.shape[0], 2))
-    for j in range(Q.shape[0]):
-        angles_one(Q[j], trig)
-        ends_one(lengths, trig, ends)
-        disc_one(D, lengths, ends, T[j], W[j], gp, GQ[j], WT[j])

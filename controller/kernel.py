@@ -113,7 +113,7 @@ class Kernel:
     def compiled_one(self, name: str) -> Any:
         """`watch` or `command` compiled at its signature, once per process; numba's
         error, raised as it is, where it does not compile to it."""
-        return _compiled(getattr(self, name), _SIGNATURES[name], self.cache)
+        return compiled_at(getattr(self, name), _SIGNATURES[name], self.cache)
 
     def python_one(self, name: str) -> Callable[..., Any]:
         """`watch` or `command` as the Python code it is written in."""
@@ -125,7 +125,7 @@ _SIGNATURES = {"watch": WATCH, "command": COMMAND}
 
 
 @functools.cache
-def _compiled(function: Callable[..., Any], signature: Any, cache: bool) -> Any:
+def compiled_at(function: Callable[..., Any], signature: Any, cache: bool) -> Any:
     """`function` compiled by numba at `signature`, cached on disk beside its source if
     `cache`; a `numba.njit` function's own code, compiled again with these options."""
     source = getattr(function, "py_func", function)
@@ -191,7 +191,7 @@ def _matrix(typingctx: Any, flat: Any, start: Any, rows: Any, cols: Any) -> Any:
     return view(flat, types.intp, types.intp, types.intp), codegen
 
 
-def _function_at(kind: Any) -> Any:
+def function_at(kind: Any) -> Any:
     """An intrinsic: the first-class function of type `kind` whose compiled entry point
     (numba's calling convention, which carries exceptions) is at an address
     (`Kernel.addresses`), so that the loop takes each kernel as a plain integer: Python
@@ -241,8 +241,8 @@ def _uncounted(context: Any, builder: Any, kind: Any, value: Any) -> Any:
 
 # The intrinsics as the code that calls them sees them (numba types them itself).
 borrowed = cast(Callable[[T], T], _borrowed)
-watch_at = cast(Callable[[int], Callable[..., float]], _function_at(WATCH_TYPE))
-command_at = cast(Callable[[int], Callable[..., int]], _function_at(COMMAND_TYPE))
+watch_at = cast(Callable[[int], Callable[..., float]], function_at(WATCH_TYPE))
+command_at = cast(Callable[[int], Callable[..., int]], function_at(COMMAND_TYPE))
 
 
 def matrix(flat: Array, start: int, rows: int, cols: int) -> Array:

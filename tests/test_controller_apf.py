@@ -21,7 +21,7 @@ from controller import (
 )
 from controller.avoidance import AffineAvoidance
 from controller.laws.apf import APF_DEFAULT, ApfGains, PotentialFieldLaw
-from controller.obstacles import Disc, disc_avoidance_functions
+from controller.obstacles import Disc, obstacle_avoidance_functions
 from controller.params import ArmGeometry, ParameterError, Target
 from helpers import link_distances
 from sim import Scenario, run
@@ -313,7 +313,7 @@ def test_a_discs_push_starts_at_its_influence_level_a_clearance_of_rho_m(
     for beyond in (0.0, 1e-3, -1e-3):
         x_c, y_c = middle + (R + APF_DEFAULT.rho_m + beyond) * normal
         disc = Disc.fixed("pillar", (float(x_c), float(y_c)), 0.2)
-        functions = tuple(disc_avoidance_functions(s.geometry, (disc,), R - 0.2).values())
+        functions = tuple(obstacle_avoidance_functions(s.geometry, (disc,), R - 0.2).values())
         law = PotentialFieldLaw(s.geometry, s.target, APF_DEFAULT, functions)
         level = APF_DEFAULT.level(functions[1])
         value = functions[1].evaluate(p, q).value[0]

@@ -13,7 +13,7 @@ from controller import forward_kinematics
 from controller.avoidance import AffineAvoidance
 from controller.laws.base import TorqueBounds
 from controller.laws.cbf import CbfFilter, CbfGains
-from controller.obstacles import Disc, DiscAvoidance
+from controller.obstacles import Disc, ObstacleAvoidance
 from controller.params import ArmGeometry, ParameterError, Target
 from helpers import BlindRoof, assert_barrier_terms_are_derivatives
 from sim import Scenario
@@ -162,11 +162,11 @@ class OwnAffine(AffineAvoidance):
     """A user's subclass of the affine family: it may change `evaluate`."""
 
 
-class OwnDisc(DiscAvoidance):
+class OwnDisc(ObstacleAvoidance):
     """A user's subclass of the disc family."""
 
 
-def test_the_filter_refuses_any_function_but_affine_and_disc_ones_in_one_line(
+def test_the_filter_refuses_any_function_but_affine_and_obstacle_ones_in_one_line(
     scenario2: Scenario,
 ) -> None:
     """Scenario 2's walls and a pillar's rows are taken; a user's own function, and a
@@ -175,14 +175,14 @@ def test_the_filter_refuses_any_function_but_affine_and_disc_ones_in_one_line(
     scenario = dataclasses.replace(scenario2, obstacles=(Disc.fixed("pillar", (1.8, 2.5), 0.2),))
     law = _filter(scenario)
     wall = next(f for f in law.barriers if isinstance(f, AffineAvoidance))
-    disc = next(f for f in law.barriers if isinstance(f, DiscAvoidance))
+    disc = next(f for f in law.barriers if isinstance(f, ObstacleAvoidance))
     assert disc.name == "pillar_link1"
     for own in (
         BlindRoof(),
         OwnAffine("own_wall", "a wall", wall.coefficients, wall.offset),
-        OwnDisc("own_disc", "a disc", disc.disc, 1, disc.lengths),
+        OwnDisc("own_disc", "a disc", disc.obstacle, 1, disc.lengths),
     ):
-        with pytest.raises(ParameterError, match="affine or disc") as err:
+        with pytest.raises(ParameterError, match="affine or obstacle") as err:
             CbfFilter(law.geometry, law.target, law.gains, (*law.barriers, own))
         message = str(err.value)
         assert own.name in message and type(own).__name__ in message and "\n" not in message

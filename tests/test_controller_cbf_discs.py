@@ -1,4 +1,4 @@
-"""The CBF law with disc barriers, fixed and moving (controller/laws/cbf_discs.py): the rows'
+"""The CBF law with disc barriers, fixed and moving (controller/obstacles/disc.py): the rows'
 terms, the QP's use of them, and runs that keep the arm off a pillar and a moving disc."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import pytest
 
 from controller import forward_kinematics
 from controller.laws.cbf import CbfFilter, CbfGains
-from controller.obstacles import Disc, disc_avoidance_functions
+from controller.obstacles import Disc, obstacle_avoidance_functions
 from controller.params import ArmGeometry, Target
 from controller.paths import Drift, Fixed, Orbit, Path
 from helpers import link_distances, link_parameters
@@ -28,7 +28,7 @@ LENGTHS = {2: (1.0, 0.8), 3: (1.0, 0.8, 0.6)}
 def _filter(lengths: tuple[float, ...], discs: tuple[Disc, ...], target: Target) -> CbfFilter:
     """The CBF law of a free arm (no walls) with every link against every disc."""
     geometry, n = ArmGeometry(lengths), len(lengths)
-    barriers = tuple(disc_avoidance_functions(geometry, discs).values())
+    barriers = tuple(obstacle_avoidance_functions(geometry, discs).values())
     return CbfFilter(geometry, target, CbfGains((10.0,) * n, (30.0,) * n, 25.0, 10.0), barriers)
 
 

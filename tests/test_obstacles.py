@@ -17,7 +17,7 @@ from controller import (
     Target,
     paper_avoidance_functions,
 )
-from controller.obstacles import Disc, DiscAvoidance, disc_avoidance_functions
+from controller.obstacles import Disc, ObstacleAvoidance, obstacle_avoidance_functions
 from controller.paths import Drift, Fixed, Orbit, Path
 from helpers import arm_points, segment_distance
 from sim.integrate.kinematic import closed_loop_rhs
@@ -79,7 +79,7 @@ def test_a_fixed_discs_W_and_its_gradient_are_the_closed_forms_and_their_differe
             if radius <= 0.0:
                 radius = dist + 0.1
             disc = Disc.fixed("pillar", centre, radius)
-            f = disc_avoidance_functions(geometry, [disc], MARGIN)[f"pillar_link{link}"]
+            f = obstacle_avoidance_functions(geometry, [disc], MARGIN)[f"pillar_link{link}"]
             value = f.evaluate(x[-1], q, 1.7)
             W = float(value.value[0])
             R = radius + MARGIN
@@ -104,7 +104,7 @@ def test_a_fixed_discs_W_and_its_gradient_are_the_closed_forms_and_their_differe
 def test_the_functions_are_named_by_disc_and_link_for_every_link_of_three() -> None:
     """Two discs on a three-link arm: six functions, disc by disc, link 1 first."""
     discs = [Disc.fixed("pillar", (1.0, 2.0), 0.2), Disc("drone", 0.1, PATHS["drift"])]
-    functions = disc_avoidance_functions(ARMS[3], discs, MARGIN)
+    functions = obstacle_avoidance_functions(ARMS[3], discs, MARGIN)
     assert list(functions) == [f"{d}_link{k}" for d in ("pillar", "drone") for k in (1, 2, 3)]
     assert [f.link for f in functions.values()] == [1, 2, 3] * 2
     assert not functions["pillar_link2"].moving and functions["drone_link3"].moving
@@ -123,7 +123,7 @@ def test_a_moving_discs_rate_is_the_difference_of_W_in_time(n: int, kind: str) -
     t = rng.uniform(0.0, 10.0, 300)
     x = arm_points(geometry.lengths, q)
     centres = path.position(t)
-    for f in disc_avoidance_functions(geometry, [disc], MARGIN).values():
+    for f in obstacle_avoidance_functions(geometry, [disc], MARGIN).values():
         W = f.evaluate(x[:, -1], q, t).value[:, 0]
         R = disc.radius + MARGIN
         np.testing.assert_allclose(
@@ -174,11 +174,11 @@ def test_a_disc_function_evaluated_alone_and_in_a_group_gives_the_same_numbers()
     """The group evaluator of six functions, column by column, equals each one's own."""
     geometry = ARMS[3]
     discs = [Disc.fixed("pillar", (1.0, 2.0), 0.2), Disc("drone", 0.1, PATHS["orbit"])]
-    functions = list(disc_avoidance_functions(geometry, discs, MARGIN).values())
+    functions = list(obstacle_avoidance_functions(geometry, discs, MARGIN).values())
     rng = np.random.default_rng(5)
     q, t = rng.uniform(-3, 3, (40, 3)), rng.uniform(0, 5, 40)
     p = arm_points(geometry.lengths, q)[:, -1]
-    group = DiscAvoidance.group_evaluator(functions)(p, q, t)
+    group = ObstacleAvoidance.group_evaluator(functions)(p, q, t)
     for i, f in enumerate(functions):
         one = f.evaluate(p, q, t)
         np.testing.assert_array_equal(group.value[:, i], one.value[:, 0])
@@ -201,7 +201,7 @@ def test_along_the_closed_loop_V_changes_by_the_damping_and_the_discs_motion_alo
         Disc("bird", 0.1, PATHS["orbit"]),
     ]
     singular = list(paper_avoidance_functions(geometry, None).values())
-    functions = list(disc_avoidance_functions(geometry, discs, MARGIN).values())
+    functions = list(obstacle_avoidance_functions(geometry, discs, MARGIN).values())
     betas = np.linspace(0.5, 1.5, len(singular) + len(functions))
     terms = tuple(AvoidanceTerm(f, b) for f, b in zip([*singular, *functions], betas, strict=True))
     alpha = np.array([10.0 + 5.0 * k for k in range(n)])
@@ -239,8 +239,8 @@ def test_a_law_whose_only_avoidance_functions_are_discs_can_be_built() -> None:
     geometry = ARMS[2]
     discs = [Disc.fixed("pillar", (1.0, 3.0), 0.3)]
     terms = tuple(
-        AvoidanceTerm(f, 1.0) for f in disc_avoidance_functions(geometry, discs).values()
+        AvoidanceTerm(f, 1.0) for f in obstacle_avoidance_functions(geometry, discs).values()
     )
     law = LyapunovController(geometry, Target(2.2, 2.5), Gains((10.0, 10.0)), terms)
     table = law.compiled_table()
-    assert table is not None and table.A.shape == (0, 8) and table.D.shape == (2, 9)
+    assert table is not None and table.A.shape == (0, 8) and table.Ob.shape == (2, 16)

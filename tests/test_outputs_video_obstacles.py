@@ -28,7 +28,7 @@ from sim import Scenario
 from sim.integrate.kinematic import simulate_kinematic
 from sim.outputs.figure import arm_figure
 from sim.outputs.video import RenderOptions
-from sim.outputs.video.framing import disc_extent
+from sim.outputs.video.framing import obstacle_extent
 from sim.outputs.video.options import Camera, hud_width
 from sim.outputs.video.overlay import ALERT_RGB, Painter, Projection
 from sim.outputs.video.preview import write_preview
@@ -181,12 +181,12 @@ def test_a_discs_box_holds_it_at_every_time_and_is_exact_when_it_is_fixed() -> N
     """A fast orbit (a turn a second for 10 s, sampled at most every half radius): the
     disc at 100 001 times lies in its box; a fixed disc's box is its own square."""
     fast = Disc("fast", 0.1, Orbit((1.0, 2.0), 0.5, 1.0, phase=0.3))
-    box = disc_extent(fast, 10.0)
+    box = obstacle_extent(fast, 10.0)
     centres = fast.path.position(np.linspace(0.0, 10.0, 100_001))
     assert np.all(centres[:, 0] - 0.1 >= box.x[0]) and np.all(centres[:, 0] + 0.1 <= box.x[1])
     assert np.all(centres[:, 1] - 0.1 >= box.y[0]) and np.all(centres[:, 1] + 0.1 <= box.y[1])
     assert box.x[1] - box.x[0] < 2 * (0.5 + 0.1) * 1.05  # not a loose bound either
-    square = disc_extent(PILLAR, 40.0)
+    square = obstacle_extent(PILLAR, 40.0)
     assert square.x == pytest.approx((1.35, 1.85)) and square.y == pytest.approx((2.75, 3.25))
 
 

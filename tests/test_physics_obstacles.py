@@ -13,7 +13,7 @@ from test_physics_compiled import count_calls, listed_contacts
 
 import sim.physics.loop as loop
 from controller import forward_kinematics
-from controller.obstacles import Disc, disc_avoidance_functions
+from controller.obstacles import Disc, obstacle_avoidance_functions
 from controller.paths import Drift, Orbit
 from helpers import link_distances
 from sim import Scenario, load_scenario, run
@@ -48,10 +48,10 @@ def with_discs(
     """The scenario with the discs, their functions' betas those of BETAS; without the
     discs' functions unless `avoid`."""
     s = replace(scenario, obstacles=discs).with_variant(variant)
-    functions = disc_avoidance_functions(s.geometry, discs)
+    functions = obstacle_avoidance_functions(s.geometry, discs)
     names = tuple(functions)
     betas = tuple(
-        (name, BETAS[f.disc.name]) for name, f in functions.items() if f.disc.name in BETAS
+        (name, BETAS[f.obstacle.name]) for name, f in functions.items() if f.obstacle.name in BETAS
     )
     return replace(s, beta=s.beta + betas, without=() if avoid else names)
 

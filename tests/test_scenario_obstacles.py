@@ -95,7 +95,10 @@ def test_an_obstacles_beta_is_that_of_each_of_its_functions_unless_beta_names_on
     [
         (3, r"'obstacle' must be an array of tables \(\[\[obstacle\]\]\), got 3"),
         ([3], r"obstacle\[0\] must be a table \(\[\[obstacle\]\]\), got 3"),
-        ([pillar(kind="box")], r"obstacle\[0\]\.kind must be one of disc, got 'box'"),
+        (
+            [pillar(kind="cone")],
+            r"obstacle\[0\]\.kind must be one of box, disc \(the registered kinds\), got 'cone'",
+        ),
         ([pillar(kind=None)], r"missing field 'obstacle\[0\]\.kind'"),
         ([pillar(name=3)], r"obstacle\[0\]\.name must be a string, got 3"),
         ([pillar(name="2nd")], r"obstacle\[0\]: obstacle name '2nd' must be a letter, then"),
@@ -130,7 +133,7 @@ def test_an_obstacles_beta_is_that_of_each_of_its_functions_unless_beta_names_on
         (
             [pillar(orbit={**ORBIT, "phase": 0.1})],
             r"obstacle\[0\]\.centre \[1.6, 3.0\] is 0.671 m from where obstacle\[0\]\.orbit\."
-            r"phase puts the disc at t = 0",
+            r"phase puts the obstacle at t = 0",
         ),
         (
             [pillar(orbit={**ORBIT, "period": 1e-3})],

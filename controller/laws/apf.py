@@ -8,10 +8,11 @@ to the obstacles, each repels below its influence level rho_i (`ApfGains.level`)
 
 - a W_i in metres (the half-planes of the end-effector and the elbow) is a distance, and
   rho_i = rho_m; one in radians (the joint bounds) an angle, and rho_i = rho_rad;
-- a disc's W_i = 1/2 (d^2 - R^2) [m^2], d the distance of the disc's centre from the
-  link's axis (a segment) and R the disc's radius plus the link's margin, is not a
-  distance: rho_i is its value at the clearance d - R = rho_m, 1/2 ((R + rho_m)^2 - R^2),
-  so that the push off a disc starts at the same clearance as off a wall.
+- an obstacle's W_i is its kind's, not always a distance (a disc's is 1/2 (d^2 - R^2)
+  [m^2], d the distance of the disc's centre from the link's axis and R the disc's
+  radius plus the link's margin): rho_i is its value at the clearance rho_m, which the
+  kind gives (`controller.obstacles.Obstacle.level`; for a disc 1/2 ((R + rho_m)^2 -
+  R^2)), so that the push off an obstacle starts at the same clearance as off a wall.
 
     U_att   = 1/2 kp |e|^2
     U_rep,i = 1/2 eta (1/W_i - 1/rho_i)^2   if W_i < rho_i,  0 otherwise
@@ -33,7 +34,7 @@ V = U + 1/2 |w|^2, along the kinematic closed loop p' = J w, q' = w, w' = u,
 
     dV/dt = w . (G + u) = -sum_j kd_j w_j^2  <= 0   exactly,
 
-with fixed obstacles. A moving disc adds dU/dt at fixed (p, q), -sum_{i: W_i < rho_i}
+with fixed obstacles. A moving obstacle adds dU/dt at fixed (p, q), -sum_{i: W_i < rho_i}
 eta (1/W_i - 1/rho_i) / W_i^2 dW_i/dt, positive while it comes closer, which no u
 cancels: V may then rise, and what follows holds for fixed obstacles only.
 
@@ -68,16 +69,10 @@ from controller.avoidance import (
     evaluate_groups,
     grouped,
 )
-from controller.compiled import (
-    DISC_RADIUS,
-    affine_one,
-    angles_one,
-    feature_count,
-    jacobian_one,
-)
+from controller.compiled import affine_one, angles_one, feature_count, jacobian_one
 from controller.kinematics import rows
 from controller.laws.base import ControlLaw, ControlOutput
-from controller.obstacles import DiscAvoidance
+from controller.obstacles import ObstacleAvoidance
 from controller.params import MAX_LINKS, ArmGeometry, ParameterError, Target, require_finite
 from controller.types import Array, IndexArray
 
@@ -95,7 +90,7 @@ class ApfGains:
         eta: Repulsive gain >= 0 [m^2/s^2 times W's unit squared, as U_rep ~ eta / W^2];
             0 turns the repulsion off.
         rho_m: Influence distance of the avoidance functions measured in metres, and the
-            clearance at which a disc's starts (`level`) [m].
+            clearance at which an obstacle's starts (`level`) [m].
         rho_rad: Influence distance of those measured in radians [rad].
     """
 
@@ -134,12 +129,12 @@ class ApfGains:
 
     def level(self, f: AvoidanceFunction) -> float:
         """Where f's influence ends, in f's own unit: `rho` for a distance or an angle;
-        for a disc's W = 1/2 (d^2 - R^2) (`controller.obstacles`), its value at a
-        clearance rho_m beyond R, 1/2 ((R + rho_m)^2 - R^2) [m^2]."""
-        if isinstance(f, DiscAvoidance):
-            R = f.row[DISC_RADIUS]
-            return 0.5 * ((R + self.rho_m) ** 2 - R**2)
-        return self.rho(getattr(f, "unit", "m"))
+        for an obstacle's W (`controller.obstacles`), its value at a clearance rho_m
+        beyond the obstacle (its kind's `level`: for a disc's W = 1/2 (d^2 - R^2),
+        1/2 ((R + rho_m)^2 - R^2) [m^2])."""
+        if isinstance(f, ObstacleAvoidance):
+            return f.level(self.rho_m)
+        return self.rho(f.unit)
 
 
 def _require_gain(name: str, value: float, positive: bool) -> None:
@@ -267,7 +262,7 @@ class PotentialFieldLaw(ControlLaw):
         r, k = P.shape[0], len(self.functions)
         W, GP, GQ = np.empty((r, k)), np.empty((r, k, 2)), np.empty((r, k, n))
         table = self._table
-        if table is None:  # discs or a user's functions: evaluated by NumPy, then the law
+        if table is None:  # obstacles or a user's functions: evaluated by NumPy, then the law
             T = np.broadcast_to(np.asarray(t, np.float64), shape).reshape(-1)
             av = self.avoidance(P, Q, T)
             W[:], GP[:], GQ[:] = av.value, av.grad_p, av.grad_q

@@ -75,14 +75,15 @@ class LawTable:
     Attributes:
         A: Coefficients of the affine functions, first in term order (ka, 4n).
         c: Their offsets (ka,).
-        D: Rows of the disc functions, after them (kd, 9) (`controller.compiled.disc_one`).
-        beta: Control parameters (ka + kd,).
+        Ob: Rows of the obstacles' functions, after them (ko, 16)
+            (`controller.obstacles.rows`).
+        beta: Control parameters (ka + ko,).
         gains: (target x [m], target y [m], alpha_1..alpha_n [1/s], l_1..l_n [m]).
     """
 
     A: Array
     c: Array
-    D: Array
+    Ob: Array
     beta: Array
     gains: Array
 

@@ -15,8 +15,9 @@ degree two in the joint accelerations u (q'' = u):
 c_i the curvature of h_i along (q + tau w, t + tau). The filter takes two families, each
 with its c_i exact: the affine functions (`controller.avoidance.AffineAvoidance`, which
 do not move: h_t = 0 and c_i = w^T (d^2 h_i/dq^2) w, `controller.laws.cbf_compiled`'s rows)
-and the discs, fixed or moving (`controller.obstacles.DiscAvoidance`, whose rows are
-`controller.laws.cbf_discs`'s), in any order and mixed. Any other function, a subclass of
+and the obstacles of every registered kind, fixed or moving
+(`controller.obstacles.ObstacleAvoidance`, whose rows are their kinds'), in any order and
+mixed. Any other function, a subclass of
 those included (it may change `evaluate`, and c_i with it), is refused with a
 `ParameterError` in one line.
 
@@ -26,10 +27,10 @@ Exponential CBF condition (Nguyen and Sreenath, 2016), linear in u, on h_i - H_F
 
 With k0, k1 > 0 and k1^2 >= 4 k0 the roots of s^2 + k1 s + k0 are real and negative,
 so h_i >= H_FLOOR holds for all time from h_i(0) >= H_FLOOR, h_i'(0) + r (h_i(0) -
-H_FLOOR) >= 0 (r the smaller root's magnitude) in continuous time, for a moving disc
-too, as long as the QP is feasible: a disc that comes at the shoulder (where a = 0: no u
-moves link 1's point nearest it) or that drives the arm into another barrier makes it
-infeasible, which the filter reports, naming a disc's row by its function's name
+H_FLOOR) >= 0 (r the smaller root's magnitude) in continuous time, for a moving obstacle
+too, as long as the QP is feasible: an obstacle that comes at the shoulder (where a = 0:
+no u moves link 1's point nearest it) or that drives the arm into another barrier makes
+it infeasible, which the filter reports, naming an obstacle's row by its function's name
 ("pillar_link2") like any other (below).
 
 Torque limits, when the caller hands in the arm's dynamics: tau = M(q) u + b(q, w) with
@@ -71,7 +72,7 @@ from controller.laws.cbf_compiled import (
 from controller.laws.cbf_kernel import kernel as cbf_kernel
 from controller.laws.cbf_table import CbfGains, CbfTable, cbf_table
 from controller.laws.qp import QpError, contradicting_rows
-from controller.obstacles import disc_values
+from controller.obstacles import obstacle_values
 from controller.params import (
     ArmGeometry,
     Target,
@@ -111,7 +112,7 @@ class BarrierTerms(NamedTuple):
     Attributes:
         h: Values h_i (k,) [m, rad or m^2].
         a: dh_i/dq (k, n).
-        ht: dh_i/dt at fixed q (k,): zero but for moving discs.
+        ht: dh_i/dt at fixed q (k,): zero but for moving obstacles.
         c: Curvatures c_i along (q + tau w, t + tau) (k,).
     """
 
@@ -123,14 +124,14 @@ class BarrierTerms(NamedTuple):
 
 @dataclass(frozen=True)
 class CbfFilter(ControlLaw):
-    """The CBF-QP law u(p, q, w, t) for affine and disc avoidance functions.
+    """The CBF-QP law u(p, q, w, t) for affine and obstacle avoidance functions.
 
     Attributes:
         geometry: Link lengths.
         target: Planar target p*.
         gains: Nominal and barrier gains.
         barriers: The avoidance functions W_i used as h_i: `AffineAvoidance` and
-            `DiscAvoidance` ones, in any order (module docstring).
+            `ObstacleAvoidance` ones, in any order (module docstring).
         table: The law as arrays for compiled code (`controller.laws.cbf_compiled.cbf_one`).
     """
 
@@ -248,11 +249,12 @@ class CbfFilter(ControlLaw):
         """h_i = W_i at the given states and times (..., k)."""
         shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1], np.shape(t))
         parts = []
-        if len(self.table.A) or not len(self.table.D):
+        if len(self.table.A) or not len(self.table.Ob):
             value = affine_values(self.table.A, self.table.offset, p, q).value
             parts.append(np.broadcast_to(value, (*shape, len(self.table.A))))
-        if len(self.table.D):
-            parts.append(disc_values(self.table.D, self.geometry.lengths, q, t, shape)[0].value)
+        if len(self.table.Ob):
+            Ob, lengths = self.table.Ob, self.geometry.lengths
+            parts.append(obstacle_values(Ob, lengths, q, t, shape)[0].value)
         if len(parts) == 1:
             return parts[0]
         return np.concatenate(parts, axis=-1)[..., self.table.order]

@@ -13,10 +13,11 @@ them (RELAXED: the motors clip what they cannot give); infeasible without them, 
 (FALLBACK). Which rows contradict is for the caller to find, in Python
 (`controller.laws.qp.contradicting_rows`): it runs only at such a step.
 
-The affine barriers' terms are here (`affine_barriers_one`), the discs' in
-`controller.laws.cbf_discs`; `barrier_terms_one` puts both in the law's order, as
-`controller.laws.cbf_table.cbf_table` made it. For an affine W_i = A_i . phi(p, q) + c,
-with phi_j = q_1 + ... + q_j and its rate s_j = w_1 + ... + w_j,
+The affine barriers' terms are here (`affine_barriers_one`), the obstacles' their
+kinds' (`controller.obstacles.rows.obstacle_barriers_one`); `barrier_terms_one` puts
+both in the law's order, as `controller.laws.cbf_table.cbf_table` made it. For an
+affine W_i = A_i . phi(p, q) + c, with phi_j = q_1 + ... + q_j and its rate s_j = w_1 +
+... + w_j,
 
     d^2 p[w, w]           = -sum_j l_j (cos phi_j, sin phi_j) s_j^2
     d^2 (cos phi_j)[w, w] = -cos phi_j s_j^2,   d^2 (sin phi_j)[w, w] = -sin phi_j s_j^2,
@@ -32,9 +33,9 @@ import numba
 import numpy as np
 
 from controller.compiled import affine_one, angles_one, jacobian_one
-from controller.laws.cbf_discs import disc_barriers_one
 from controller.laws.cbf_table import CbfTable
 from controller.laws.qp import INFEASIBLE, OPTIMAL, qp_one
+from controller.obstacles.rows import obstacle_barriers_one
 from controller.types import Array
 
 # The rows keep h_i >= H_FLOOR rather than >= 0: the filter rides a barrier it may reach,
@@ -114,16 +115,16 @@ def barrier_terms_one(
 ) -> None:
     """h, a, h_t and c of every barrier of the law at one state and time t [s], in its
     order; trig and J (Out: (n, 2), (2, n)) are q's `angles_one` and J(p, q)."""
-    A, D = table.A, table.D
+    A, Ob = table.A, table.Ob
     n, ka = q.shape[0], A.shape[0]
-    k = ka + D.shape[0]
+    k = ka + Ob.shape[0]
     lengths = table.gains[2 + 2 * n : 2 + 3 * n]
     angles_one(q, trig)
     jacobian_one(p, lengths, trig, J)
     H, G, Ht, C = np.empty(k), np.empty((k, n)), np.zeros(k), np.empty(k)
     affine_barriers_one(A, table.offset, p, q, w, trig, J, lengths, H[:ka], G[:ka], C[:ka])
-    if D.shape[0]:
-        disc_barriers_one(D, lengths, q, w, t, H[ka:], G[ka:], Ht[ka:], C[ka:])
+    if Ob.shape[0]:
+        obstacle_barriers_one(Ob, table.kinds, lengths, q, w, t, H[ka:], G[ka:], Ht[ka:], C[ka:])
     for i in range(k):
         j = int(table.order[i])  # int64, or float64 in a kernel's data
         h[i], ht[i], c[i] = H[j], Ht[j], C[j]

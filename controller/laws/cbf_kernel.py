@@ -3,9 +3,10 @@
 The maths is `controller.laws.cbf_compiled`'s; this module lays the law's `CbfTable` out as
 the door's `data`,
 
-    (ka, kd, gains (3n + 4), order (k), A (ka, 4n), offset (ka), D (kd, 9))   k = ka + kd,
+    (ka, ko, K, gains (3n + 4), order (k), A (ka, 4n), offset (ka), Ob (ko, 16), kinds (K, 2))
 
-and its work space as
+k = ka + ko barriers, kinds the obstacle kinds' compiled functions in the process that
+builds the kernel (`controller.obstacles.kind.addresses`), and its work space as
 
     (trig (n, 2), J (2, n), h_watched (k), h (k), ht (k), c (k), G (k + 2n, n),
      g (k + 2n), u_nom (n), lam (k + 2n)).
@@ -21,7 +22,6 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from controller.compiled import DISC_COLUMNS
 from controller.kernel import ANSWERED, HAND_BACK, Kernel, matrix
 from controller.laws.cbf_compiled import (
     SOLVED,
@@ -31,6 +31,7 @@ from controller.laws.cbf_compiled import (
     solve_rows_one,
 )
 from controller.laws.cbf_table import CbfTable
+from controller.obstacles import OBSTACLE_COLUMNS, addresses
 from controller.types import Array
 
 
@@ -38,9 +39,10 @@ def kernel(table: CbfTable) -> Kernel:
     """The CBF law of `table` as a kernel, which takes M and b under a torque limit."""
     n = (len(table.gains) - 4) // 3
     k, rows = len(table.order), len(table.order) + 2 * n
-    sizes = np.array((len(table.A), len(table.D)), np.float64)
-    parts = (sizes, table.gains, table.order, table.A.ravel(), table.offset, table.D.ravel())
-    data = np.concatenate([np.asarray(a, np.float64) for a in parts])
+    kinds = addresses()
+    sizes = np.array((len(table.A), len(table.Ob), len(kinds)), np.float64)
+    parts = (sizes, table.gains, table.order, table.A.ravel(), table.offset, table.Ob.ravel())
+    data = np.concatenate([*(np.asarray(a, np.float64) for a in parts), kinds.ravel()])
     work = 4 * n + 4 * k + rows * n + 2 * rows + n
     return Kernel(watch, command, data, work, uses_dynamics=True, label="the CBF law")
 
@@ -48,9 +50,9 @@ def kernel(table: CbfTable) -> Kernel:
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _table(data: Array, n: int) -> CbfTable:
     """The law's table, its arrays views of `data` (its order as float64)."""
-    ka, kd = int(data[0]), int(data[1])
-    k, f = ka + kd, 4 * n  # feature_count(n)
-    o = 2
+    ka, ko, kinds = int(data[0]), int(data[1]), int(data[2])
+    k, f = ka + ko, 4 * n  # feature_count(n)
+    o = 3
     gains = data[o : o + 3 * n + 4]
     o += 3 * n + 4
     order = data[o : o + k]
@@ -59,8 +61,10 @@ def _table(data: Array, n: int) -> CbfTable:
     o += ka * f
     offset = data[o : o + ka]
     o += ka
-    D = matrix(data, o, kd, DISC_COLUMNS)
-    return CbfTable(A, offset, D, order, gains)  # type: ignore[arg-type]  # float64 order
+    Ob = matrix(data, o, ko, OBSTACLE_COLUMNS)
+    o += ko * OBSTACLE_COLUMNS
+    K = matrix(data, o, kinds, 2)
+    return CbfTable(A, offset, Ob, K, order, gains)  # type: ignore[arg-type]  # float64 order
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")

@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from controller.avoidance import AvoidanceFunction, affine_arrays
 from controller.compiled import feature_count
-from controller.obstacles import CompiledFamilies, disc_table
+from controller.obstacles import CompiledFamilies, addresses
 from controller.params import (
     ArmGeometry,
     ParameterError,
@@ -63,9 +63,11 @@ class CbfTable(NamedTuple):
     Attributes:
         A: Coefficients of the affine barriers (ka, 4n) (`controller.compiled.affine_one`).
         offset: Their offsets (ka,).
-        D: Rows of the disc barriers (kd, 9) (`controller.compiled.disc_one`).
-        order: Where each barrier's terms are among the affine ones then the discs (k,),
-            k = ka + kd, int64 (in the law's kernel, float64 views of its data):
+        Ob: Rows of the obstacles' barriers (ko, 16) (`controller.obstacles.rows`).
+        kinds: The obstacle kinds' compiled functions in this process (K, 2)
+            (`controller.obstacles.kind.addresses`).
+        order: Where each barrier's terms are among the affine ones then the obstacles'
+            (k,), k = ka + ko, int64 (in the law's kernel, float64 views of its data):
             barrier i is row order[i].
         gains: (x*, y* [m], K_p (n) [1/s^2], K_d (n) [1/s], l_1..l_n [m], k0 [1/s^2],
             k1 [1/s]) (3n + 4,).
@@ -73,7 +75,8 @@ class CbfTable(NamedTuple):
 
     A: Array
     offset: Array
-    D: Array
+    Ob: Array
+    kinds: Array
     order: NDArray[np.int64]
     gains: Array
 
@@ -87,7 +90,7 @@ def cbf_table(
     """A CBF law's arrays, for the two families whose rows are compiled here.
 
     Raises:
-        ParameterError: A barrier is neither an `AffineAvoidance` nor a `DiscAvoidance`
+        ParameterError: A barrier is neither an `AffineAvoidance` nor an `ObstacleAvoidance`
             (a subclass neither: it may change `evaluate`, and c_i with it), or is of
             another arm; the gains are not one per joint.
     """
@@ -96,15 +99,15 @@ def cbf_table(
     if families.others:
         f = families.others[0]
         raise ParameterError(
-            f"the CBF law needs affine or disc avoidance functions (AffineAvoidance, "
-            f"DiscAvoidance); '{f.name}' is a {type(f).__name__}"
+            f"the CBF law needs affine or obstacle avoidance functions (AffineAvoidance, "
+            f"ObstacleAvoidance); '{f.name}' is a {type(f).__name__}"
         )
     for f in families.affine:
         if f.joints != n:
             raise ParameterError(
                 f"barrier {f.name} is of an arm of {f.joints} joints, the arm has {n}"
             )
-    for d in families.discs:
+    for d in families.obstacles:
         if d.lengths != geometry.lengths:  # its rows use the filter's lengths
             raise ParameterError(
                 f"barrier {d.name} is of an arm of links {d.lengths} m, the arm's "
@@ -118,7 +121,8 @@ def cbf_table(
     return CbfTable(
         A.reshape(-1, feature_count(n)),
         offset,
-        disc_table(families.discs),
+        families.table,
+        addresses(),
         families.order,
         np.array(
             (target.x, target.y, *gains.kp, *gains.kd, *geometry.lengths, gains.k0, gains.k1),

@@ -33,13 +33,13 @@ from controller.avoidance import (
     evaluate_groups,
     grouped,
 )
-from controller.compiled import DISC_COLUMNS, feature_count
+from controller.compiled import feature_count
 from controller.kernel import Kernel
 from controller.kinematics import rows
 from controller.laws.base import ControlLaw, ControlOutput, LawTable
 from controller.laws.lyapunov_compiled import PARALLEL_FROM, law_rows, law_rows_parallel
 from controller.laws.lyapunov_kernel import kernel as paper_kernel
-from controller.obstacles import CompiledFamilies, DiscAvoidance, disc_table
+from controller.obstacles import OBSTACLE_COLUMNS, CompiledFamilies, ObstacleAvoidance, addresses
 from controller.params import ArmGeometry, Gains, ParameterError, Target, require_positive
 from controller.types import Array, IndexArray
 
@@ -94,7 +94,7 @@ class LyapunovController(ControlLaw):
             )
         for term in self.terms:
             f = term.function
-            if isinstance(f, AffineAvoidance | DiscAvoidance) and f.joints != n:
+            if isinstance(f, AffineAvoidance | ObstacleAvoidance) and f.joints != n:
                 raise ParameterError(
                     f"avoidance function {f.name} is of an arm of {f.joints} joints, the "
                     f"arm has {n}"
@@ -119,7 +119,7 @@ class LyapunovController(ControlLaw):
 
     def compiled_table(self) -> LawTable | None:
         """The law as arrays for compiled code, when it can be compiled: every avoidance
-        function an `AffineAvoidance` or a `DiscAvoidance`, the affine ones first (as
+        function an `AffineAvoidance` or an `ObstacleAvoidance`, the affine ones first (as
         `Scenario.controller` orders them); None otherwise (a user's subclass, which only
         the NumPy path evaluates)."""
         return self._table
@@ -135,8 +135,7 @@ class LyapunovController(ControlLaw):
             return None
         A, c = affine_arrays(list(families.affine))
         A = A.reshape(-1, feature_count(self.geometry.joints))
-        D = disc_table(families.discs) if families.discs else np.zeros((0, DISC_COLUMNS))
-        return LawTable(A, c, D, self._beta, self._gains)
+        return LawTable(A, c, families.table, self._beta, self._gains)
 
     def avoidance(self, p: Array, q: Array, t: float | Array = 0.0) -> AvoidanceValue:
         """W_i and their gradients at the given states and times, in term order (..., k)."""
@@ -177,12 +176,14 @@ class LyapunovController(ControlLaw):
         if table is None:  # a user's avoidance function: evaluated by NumPy, then the law
             av = self.avoidance(P, Q, T)
             W[:], GP[:], GQ[:] = av.value, av.grad_p, av.grad_q
-            A, c, D = np.zeros((0, feature_count(n))), np.zeros(0), np.zeros((0, DISC_COLUMNS))
+            A, c = np.zeros((0, feature_count(n))), np.zeros(0)
+            Ob = np.zeros((0, OBSTACLE_COLUMNS))
         else:
-            A, c, D = table.A, table.c, table.D
+            A, c, Ob = table.A, table.c, table.Ob
         out, V = np.empty((r, 2 * n)), np.empty(r)
         compiled = table is not None
-        args = (P, Q, Wd, T, self._gains, self._beta, A, c, D, compiled, W, GP, GQ, out, V)
+        gains, beta, kinds = self._gains, self._beta, addresses()
+        args = (P, Q, Wd, T, gains, beta, A, c, Ob, kinds, compiled, W, GP, GQ, out, V)
         if r >= PARALLEL_FROM:
             law_rows_parallel(*args, numba.get_num_threads())
         else:

@@ -9,7 +9,7 @@ S = sum_i beta_i / W_i:
     u       = -alpha * w - G
     V       = F (1 + S) + 1/2 |w|^2
 
-from the avoidance values and gradients (`controller.compiled.avoidance_one`) and J(p, q)
+from the avoidance values and gradients (`controller.obstacles.rows.avoidance_one`) and J(p, q)
 (`controller.compiled.jacobian_one`). `law` is one state (the law's kernel calls it for
 the physics loop, the batched integrator at each stage); `law_rows` and
 `law_rows_parallel` are rows of states (`LyapunovController.evaluate`). Sums over the
@@ -23,7 +23,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from controller.compiled import angles_one, avoidance_one, jacobian_one
+from controller.compiled import angles_one, jacobian_one
+from controller.obstacles.rows import avoidance_one
 from controller.types import Array
 
 
@@ -96,7 +97,8 @@ def law_rows(
     beta: Array,
     A: Array,
     c: Array,
-    D: Array,
+    Ob: Array,
+    kinds: Array,
     compiled: bool,
     W: Array,
     GP: Array,
@@ -106,18 +108,20 @@ def law_rows(
 ) -> None:
     """`law` at r states (P (r, 2), Q and Wd: joint angles and rates (r, n), times T (r,)).
 
-    With `compiled`, the avoidance values and gradients are computed here from A, c and
-    D (`avoidance_one`) into W, GP, GQ; otherwise they are read from them (the caller
-    evaluated its own functions). `out` (r, 2n) receives (u, G) and V (r,) the Lyapunov
-    function.
+    With `compiled`, the avoidance values and gradients are computed here from A, c, Ob
+    and the obstacle kinds' code (`avoidance_one`) into W, GP, GQ; otherwise they are
+    read from them (the caller evaluated its own functions). `out` (r, 2n) receives
+    (u, G) and V (r,) the Lyapunov function.
     """
     n = Q.shape[1]
-    trig, ends, J, wt = np.empty((n, 2)), np.empty((n, 2)), np.empty((2, n)), np.empty(D.shape[0])
+    trig, ends, J, wt = np.empty((n, 2)), np.empty((n, 2)), np.empty((2, n)), np.empty(Ob.shape[0])
     lengths = gains[2 + n : 2 + 2 * n]
     for j in range(P.shape[0]):
         angles_one(Q[j], trig)
         if compiled:
-            avoidance_one(A, c, D, lengths, P[j], Q[j], T[j], trig, ends, W[j], GP[j], GQ[j], wt)
+            avoidance_one(
+                A, c, Ob, kinds, lengths, P[j], Q[j], T[j], trig, ends, W[j], GP[j], GQ[j], wt
+            )
         V[j] = law(P[j], Q[j], Wd[j], gains, beta, trig, W[j], GP[j], GQ[j], J, out[j])
 
 
@@ -138,7 +142,8 @@ def law_rows_parallel(
     beta: Array,
     A: Array,
     c: Array,
-    D: Array,
+    Ob: Array,
+    kinds: Array,
     compiled: bool,
     W: Array,
     GP: Array,
@@ -160,7 +165,8 @@ def law_rows_parallel(
             beta,
             A,
             c,
-            D,
+            Ob,
+            kinds,
             compiled,
             W[lo:hi],
             GP[lo:hi],

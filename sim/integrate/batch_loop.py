@@ -210,7 +210,7 @@ def run(
     `first`, each from where it is to its end, or until it waits for avoidance values;
     trajectory chunk[j] is the tape's row j."""
     n, k = st.G.shape[1], st.min_W.shape[1]
-    owners = scratch(n, k, law.D.shape[0]), step_work(n, k, pair.b.shape[0])
+    owners = scratch(n, k, law.Ob.shape[0]), step_work(n, k, pair.b.shape[0])
     s, wk = borrowed(owners[0]), borrowed(owners[1])
     # The caller holds the arguments' arrays for the call.
     law, tape, pair, grid, st = (

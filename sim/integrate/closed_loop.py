@@ -3,7 +3,7 @@ yields, for the compiled integrator (`sim.integrate.batch_loop`).
 
 x = (p, q, w) of an arm of n joints (`sim.integrate.kinematic`), p' = J(p, q) w,
 q' = w, w' = u, the law `controller.laws.lyapunov_compiled.law`. Its avoidance functions are the
-compiled ones (`controller.compiled.avoidance_one`), or a user's, whose values come from
+compiled ones (`controller.obstacles.rows.avoidance_one`), or a user's, whose values come from
 the trajectory's tape (`sim.integrate.avoidance_tape`).
 """
 
@@ -15,8 +15,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller import LyapunovController
-from controller.compiled import DISC_COLUMNS, angles_one, avoidance_one, feature_count
+from controller.compiled import angles_one, feature_count
 from controller.laws.lyapunov_compiled import law as lyapunov_law
+from controller.obstacles import OBSTACLE_COLUMNS, addresses
+from controller.obstacles.rows import avoidance_one
 from sim.choices import Array
 from sim.integrate.avoidance_tape import Tape
 from sim.integrate.jit import compiled, inlined, internal
@@ -30,8 +32,10 @@ class Law(NamedTuple):
         beta: Control parameters (k,).
         A: Coefficients of the affine functions (ka, 4n).
         c: Their offsets (ka,).
-        D: Rows of the discs (kd, 9).
-        compiled: Every avoidance function is in A, c and D; otherwise none is, and their
+        Ob: Rows of the obstacles' functions (ko, 16).
+        kinds: The obstacle kinds' compiled functions in this process (K, 2)
+            (`controller.obstacles.kind.addresses`).
+        compiled: Every avoidance function is in A, c and Ob; otherwise none is, and their
             values come from a tape.
     """
 
@@ -39,7 +43,8 @@ class Law(NamedTuple):
     beta: Array
     A: Array
     c: Array
-    D: Array
+    Ob: Array
+    kinds: Array
     compiled: bool
 
 
@@ -48,24 +53,24 @@ def law_of(controller: LyapunovController) -> Law:
     functions its gains and betas with no compiled function."""
     table = controller.compiled_table()
     if table is not None:
-        return Law(table.gains, table.beta, table.A, table.c, table.D, True)
+        return Law(table.gains, table.beta, table.A, table.c, table.Ob, addresses(), True)
     g, n = controller.geometry, controller.geometry.joints
     target = (controller.target.x, controller.target.y)
     gains = np.array((*target, *controller.gains.alpha, *g.lengths), dtype=np.float64)
     beta = np.array([term.beta for term in controller.terms], dtype=np.float64)
     A, c = np.zeros((0, feature_count(n))), np.zeros(0)
-    return Law(gains, beta, A, c, np.zeros((0, DISC_COLUMNS)), False)
+    return Law(gains, beta, A, c, np.zeros((0, OBSTACLE_COLUMNS)), addresses(), False)
 
 
 class Scratch(NamedTuple):
-    """Work space of one evaluation (n joints, k functions, kd of them discs), and what
+    """Work space of one evaluation (n joints, k functions, ko of them obstacles'), and what
     it leaves: W, dW/dp, dW/dq, J, (u, G) and V at the state last evaluated.
 
     Attributes:
         trig: `angles_one` of q (n, 2).
         ends: The links' far ends (n, 2) [m].
         J: J(p, q) (2, n) [m/rad].
-        wt: dW/dt of the discs (kd,).
+        wt: dW/dt of the obstacles' functions (ko,).
         W: Avoidance values (k,).
         gp: dW/dp (k, 2).
         gq: dW/dq (k, n).
@@ -87,13 +92,13 @@ class Scratch(NamedTuple):
 
 
 @compiled
-def scratch(n: int, k: int, kd: int) -> Scratch:
-    """A `Scratch` for an arm of n joints and k avoidance functions, kd of them discs."""
+def scratch(n: int, k: int, ko: int) -> Scratch:
+    """A `Scratch` for an arm of n joints and k avoidance functions, ko of them obstacles'."""
     return Scratch(
         np.empty((n, 2)),
         np.empty((n, 2)),
         np.empty((2, n)),
-        np.empty(kd),
+        np.empty(ko),
         np.empty(k),
         np.empty((k, 2)),
         np.empty((k, n)),
@@ -111,7 +116,8 @@ def avoidance(law: Law, tape: Tape, row: int, s: Scratch, p: Array, q: Array, t:
     if law.compiled:
         n = q.shape[0]
         lengths = law.gains[2 + n : 2 + 2 * n]
-        avoidance_one(law.A, law.c, law.D, lengths, p, q, t, s.trig, s.ends, s.W, s.gp, s.gq, s.wt)
+        A, c, Ob, kinds = law.A, law.c, law.Ob, law.kinds
+        avoidance_one(A, c, Ob, kinds, lengths, p, q, t, s.trig, s.ends, s.W, s.gp, s.gq, s.wt)
         return True
     return read_tape(tape, row, s, p, q, t)
 

@@ -116,7 +116,7 @@ def judge_rows(
     """`judge_one` of each row of X (r, 2 + 2n) at times T (r,) with G (r, n) still
     WAITING in verdict (r,), into it; row i of the tape is row i's."""
     n = G.shape[1]
-    s = scratch(n, law.beta.shape[0], law.D.shape[0])
+    s = scratch(n, law.beta.shape[0], law.Ob.shape[0])
     wk = step_work(n, law.beta.shape[0], 1)
     for i in range(X.shape[0]):
         if verdict[i] == WAITING:

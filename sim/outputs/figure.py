@@ -1,9 +1,10 @@
 """Figures in the style of the paper's Figures 2 and 4: the arm drawn every unit of time.
 
 Every figure of the plane of motion draws its obstacles with `draw_workspace`: the walls,
-each fixed disc as a filled circle of its radius, and each moving disc as its path over
-the span shown, the disc dashed where it starts and filled where it ends, in the colours
-the videos give them (`sim.physics.scene`).
+each fixed obstacle as its filled footprint (`controller.obstacles`: a circle or a
+rectangle), and each moving one as its centre's path over the span shown, the footprint
+dashed where it starts and filled where it ends, in the colours the videos give them
+(`sim.physics.scene`).
 """
 
 from __future__ import annotations
@@ -18,14 +19,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle
+from matplotlib.patches import Circle, Patch, Polygon
 
 from controller import link_ends
-from controller.obstacles import Disc
-from sim.choices import Array, Mode
+from controller.obstacles import CircleFootprint, Obstacle
+from sim.choices import Mode
 from sim.outputs.files import write_atomic
 from sim.outputs.video.framing import path_samples
-from sim.physics.scene import DISC_RGBA, MOVING_RGBA
+from sim.physics.scene import MOVING_RGBA, OBSTACLE_RGBA
 from sim.scenario import Scenario
 from sim.trajectory import Trajectory
 
@@ -33,29 +34,31 @@ LINK_EVERY = 1.0  # [s], as in the paper
 
 
 def draw_workspace(ax: Axes, scenario: Scenario, t_end: float | None = None) -> None:
-    """Walls of the rectangle (if any), discs, shoulder and target, equal axes in metres.
+    """Walls of the rectangle (if any), obstacles, shoulder and target, equal axes in
+    metres.
 
     Args:
         ax: Where to draw.
         scenario: The scene.
-        t_end: End of the span shown [s], over which the moving discs' paths are drawn;
+        t_end: End of the span shown [s], over which the moving obstacles' paths are drawn;
             None for the scenario's t_final.
     """
     if scenario.rectangle is not None:
         a, b = scenario.rectangle.a, scenario.rectangle.b
         ax.plot([0, a, a, 0, 0], [0, 0, b, b, 0], color="0.25", lw=2, label="walls")
     span = scenario.t_final if t_end is None else t_end
-    fixed = [d for d in scenario.obstacles if not d.moving]
-    moving = [d for d in scenario.obstacles if d.moving]
-    for k, disc in enumerate(fixed):
-        _disc(ax, disc, disc.path.position(0.0), filled=True, label="disc" if k == 0 else None)
-    for k, disc in enumerate(moving):
-        centres = disc.path.position(path_samples(disc, span)[0])
-        first = k == 0
-        path = "moving disc's path" if first else None
-        ax.plot(*centres.T, ":", color=MOVING_RGBA, lw=1.2, label=path)
-        _disc(ax, disc, centres[0], filled=False, label="moving disc at t = 0" if first else None)
-        _disc(ax, disc, centres[-1], filled=True, label=f"at t = {span:g} s" if first else None)
+    fixed = [o for o in scenario.obstacles if not o.moving]
+    moving = [o for o in scenario.obstacles if o.moving]
+    for obstacle, first in _first_of_kind(fixed):
+        _draw(ax, obstacle, 0.0, filled=True, label=obstacle.kind if first else None)
+    for obstacle, first in _first_of_kind(moving):
+        times = path_samples(obstacle, span)[0]
+        path = f"moving {obstacle.kind}'s path" if first else None
+        ax.plot(*obstacle.path.position(times).T, ":", color=MOVING_RGBA, lw=1.2, label=path)
+        start = f"moving {obstacle.kind} at t = 0" if first else None
+        _draw(ax, obstacle, 0.0, filled=False, label=start)
+        end = f"at t = {span:g} s" if first else None
+        _draw(ax, obstacle, float(times[-1]), filled=True, label=end)
     ax.plot(0, 0, "ks", ms=7, label="shoulder")
     ax.plot(scenario.target.x, scenario.target.y, "*", color="tab:green", ms=14, label="target")
     ax.set_xlabel("x [m]")
@@ -64,32 +67,40 @@ def draw_workspace(ax: Axes, scenario: Scenario, t_end: float | None = None) -> 
     ax.grid(alpha=0.3)
 
 
-def _disc(ax: Axes, disc: Disc, centre: Array, filled: bool, label: str | None) -> None:
-    """`disc` at `centre` (2,) [m], named above: filled, or a dashed outline."""
-    colour = MOVING_RGBA if disc.moving else DISC_RGBA
-    ax.add_patch(
-        Circle(
-            (float(centre[0]), float(centre[1])),
-            disc.radius,
-            fill=filled,
-            facecolor=(*colour[:3], 0.6),
-            edgecolor=colour,
-            ls="-" if filled else "--",
-            lw=1.2,
-            label=label,
-        )
+def _first_of_kind(obstacles: list[Obstacle]) -> list[tuple[Obstacle, bool]]:
+    """Each obstacle, and whether it is the first of its kind (the one the legend names)."""
+    kinds = [o.kind for o in obstacles]
+    return [(o, o.kind not in kinds[:i]) for i, o in enumerate(obstacles)]
+
+
+def _draw(ax: Axes, obstacle: Obstacle, t: float, filled: bool, label: str | None) -> None:
+    """`obstacle` where it is at time t [s], named above: filled, or a dashed outline."""
+    colour = MOVING_RGBA if obstacle.moving else OBSTACLE_RGBA
+    shape = obstacle.footprint(t)
+    x, y = float(shape.centre[0]), float(shape.centre[1])
+    style = {
+        "fill": filled,
+        "facecolor": (*colour[:3], 0.6),
+        "edgecolor": colour,
+        "ls": "-" if filled else "--",
+        "lw": 1.2,
+        "label": label,
+    }
+    patch: Patch = (
+        Circle((x, y), shape.radius, **style)
+        if isinstance(shape, CircleFootprint)
+        else Polygon(shape.corners, closed=True, **style)
     )
+    ax.add_patch(patch)
     if filled:
-        ax.text(
-            centre[0], centre[1] + disc.radius, disc.name, ha="center", va="bottom", fontsize=7
-        )
+        ax.text(x, y + shape.reach, obstacle.name, ha="center", va="bottom", fontsize=7)
 
 
 def arm_figure(scenario: Scenario, tr: Trajectory, mode: Mode) -> Figure:
     """The end-effector path with the n links drawn every `LINK_EVERY` seconds.
 
     Args:
-        scenario: The scenario run (walls, discs, target, variant).
+        scenario: The scenario run (walls, obstacles, target, variant).
         tr: Its trajectory.
         mode: How it was run, for the title.
     """

@@ -7,9 +7,9 @@ state and sleeps so that wall-clock time tracks simulated time / speed. The view
 the contacts (points and force arrows) and the target site itself.
 
 The view looks straight down on what the videos frame (`sim.outputs.video.framing`):
-the rectangle or the arm's reach, and every disc's path over the run. The viewer is
+the rectangle or the arm's reach, and every obstacle's path over the run. The viewer is
 handed a display copy of the scene (its own MjModel and MjData), into which the
-observer copies the state before each sync, the moving discs' mocap poses included:
+observer copies the state before each sync, the moving obstacles' mocap poses included:
 `Handle.sync` writes the GUI's input (reset, keyframes, joint and control sliders,
 mouse perturbations, physics options) into the MjModel and MjData it was given, and
 none of that may reach the run.
@@ -55,7 +55,7 @@ CAMERA = "workspace"  # the scene's fixed camera (`sim.physics.scene`), which th
 VIEW_ASPECT = 4 / 3  # width / height of the window the view is framed for
 TARGET_GROUP = 1  # the site group of the target (and of the end-effector)
 # What is copied to the display: time, positions, velocities, controls, applied forces,
-# and the mocap bodies' poses, which put the moving discs where the physics has them.
+# and the mocap bodies' poses, which put the moving obstacles where the physics has them.
 INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
 
 

@@ -33,6 +33,7 @@ class Plant(NamedTuple):
         sensordata: Distance sensors, one per arm-obstacle pair (m,) [m].
         warnings: MuJoCo's warning counters.
         mocap_pos: Mocap body positions (mocaps, 3) [m].
+        mocap_quat: Their orientations (mocaps, 4).
     """
 
     addresses: np.ndarray
@@ -42,6 +43,7 @@ class Plant(NamedTuple):
     sensordata: Array
     warnings: np.ndarray
     mocap_pos: Array
+    mocap_quat: Array
 
 
 class ContactViews(NamedTuple):
@@ -97,7 +99,9 @@ class Settings(NamedTuple):
             not, Python reads step K's contacts at each pause in phase OBSERVED).
         limit: Torque limits (n,) [N m], used when limited.
         noise: Measurement noise per control update (updates, 2n): on q, then on omega.
-        paths: The path of each mocap body (mocaps, 7) (`controller.paths`).
+        paths: The motion of each mocap body (mocaps, 9): its path's coefficients
+            (`controller.paths`), then its angle at t = 0 [rad] and its rate [rad/s]
+            (`sim.physics.mocap`).
         data: The law's kernel data.
     """
 

@@ -9,9 +9,9 @@ that it is compiled once for every law; a law compiled code cannot call has a ke
 hands each step back to Python, which evaluates it there, the same steps, not a copy.
 
 `advance` calls MuJoCo's C functions (`sim.physics.capi`); MjData's arrays (qpos, qvel,
-ctrl, sensordata, the warning counters, the controller data's qacc and qfrc_inverse)
-are NumPy views of the structs, which the compiled code reads and writes directly. Its
-arguments come in bundles (`sim.physics.bundles`: named tuples, in numba too).
+ctrl, sensordata, the warning counters, the mocap poses, the controller data's qacc and
+qfrc_inverse) are NumPy views of the structs, which the compiled code reads and writes
+directly. Its arguments come in bundles (`sim.physics.bundles`, named tuples).
 
 It records each step's contacts itself, from MjData's memory (`sim.physics.contacts`).
 It hands back to Python (`PAUSE`) whenever Python must act: an observer wants every step
@@ -45,7 +45,7 @@ import mujoco
 import numba
 import numpy as np
 
-from controller.compiled import angles_one, ends_one, path_one
+from controller.compiled import angles_one, ends_one
 from controller.kernel import ANSWERED, HAND_BACK, borrowed, command_at, watch_at
 from sim.choices import Array
 from sim.physics.bundles import (
@@ -79,6 +79,7 @@ from sim.physics.bundles import (
 )
 from sim.physics.capi import full_inertia, inverse, step, step1, step2
 from sim.physics.contacts import record_contacts
+from sim.physics.mocap import place_obstacles
 
 # Where the loop cannot read contacts itself, a distance sensor within this of a
 # contact's margin hands the step to Python [m]. The sensors and the contacts come from
@@ -153,7 +154,7 @@ def advance(
             if k >= stop_at:
                 ints[K] = k
                 return PAUSE
-            _place_obstacles(s.paths, k * dt, plant.mocap_pos, st.centre)
+            place_obstacles(s.paths, k * dt, plant.mocap_pos, plant.mocap_quat, st.centre)
             step1(m, d)
             if _observed(flags, s.values[1], plant, contacts, st, rec):
                 ints[K] = k
@@ -214,14 +215,6 @@ def advance(
         else:
             step2(m, d)
         k += 1
-
-
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def _place_obstacles(paths: Array, t: float, mocap_pos: Array, centre: Array) -> None:
-    """Each mocap body where its path is at time t [s]."""
-    for i in range(paths.shape[0]):
-        path_one(paths[i], t, centre)
-        mocap_pos[i, 0], mocap_pos[i, 1] = centre[0, 0], centre[0, 1]
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")

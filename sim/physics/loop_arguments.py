@@ -73,6 +73,7 @@ def loop_arguments(
         data.sensordata[:m],
         data.warning.number,
         data.mocap_pos,
+        data.mocap_quat,
     )
     memory = ContactMemory.of(data) if read_contacts else ContactMemory.empty()
     contact_views = bundles.ContactViews(

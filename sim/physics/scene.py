@@ -1,19 +1,22 @@
-"""The MuJoCo scene of a scenario: its arm MJCF plus walls, discs, target and initial state.
+"""The MuJoCo scene of a scenario: its arm MJCF plus walls, obstacles, target and initial
+state.
 
-A fixed disc is a cylinder geom of the obstacle class, its axis along z through the
-plane of motion; a moving one is the same cylinder on a mocap body, which the physics
-loop puts where its path is before every step (`sim.physics.compiled.advance`).
+An obstacle is the geom of its footprint (`controller.obstacles`) in the obstacle class,
+spanning the plane of motion as the walls do (half-depth `WALL_DEPTH` along z): a circle
+is a cylinder with its axis along z, a rectangle a box turned about z. A fixed one is on
+a body of its name; a moving one on a mocap body, which the physics loop puts where its
+path is, turned to its angle, before every step (`sim.physics.compiled.advance`).
 """
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
-from controller.obstacles import Disc
-from controller.paths import Fixed
+from controller.obstacles import CircleFootprint, Footprint, Obstacle
 from sim.arm_mjcf import HOUSING_GEOM, TARGET_SITE, link_geom
-from sim.choices import Array
 from sim.errors import ModelError
 from sim.mujoco_messages import one_line
 from sim.scenario import Scenario
@@ -22,7 +25,7 @@ WALL_THICKNESS = 0.1  # [m], boxes just outside the rectangle
 WALL_DEPTH = 0.2  # half-extent along z [m], well beyond the links' radius
 CLEARANCE_CUTOFF = 20.0  # distance sensors report min(distance, cutoff) [m]
 KEYFRAME = "initial"
-DISC_RGBA = (0.72, 0.6, 0.45, 1.0)  # the walls' colour: every obstacle looks alike
+OBSTACLE_RGBA = (0.72, 0.6, 0.45, 1.0)  # the walls' colour: every obstacle looks alike
 MOVING_RGBA = (0.8, 0.35, 0.3, 1.0)
 
 
@@ -56,8 +59,8 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
                 rgba=[0.72, 0.6, 0.45, 1.0],
                 group=2,
             )
-    for disc in scenario.obstacles:
-        _add_disc(spec, disc, obstacle)
+    for item in scenario.obstacles:
+        _add_obstacle(spec, item, obstacle)
     for arm_geom, other_geom in [
         *arm_obstacle_pairs(scenario),
         *crossing_pairs(spec, scenario.arm.link_geoms),
@@ -81,35 +84,30 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
     return spec
 
 
-def _add_disc(spec: mujoco.MjSpec, disc: Disc, obstacle: mujoco.MjsDefault) -> None:
-    """The disc's cylinder at its t = 0 centre, on a mocap body if it moves."""
-    x, y = disc.path.position(0.0)
-    body = spec.worldbody.add_body(name=disc.name, pos=[x, y, 0.0], mocap=disc.moving)
+def _add_obstacle(spec: mujoco.MjSpec, obstacle: Obstacle, default: mujoco.MjsDefault) -> None:
+    """The obstacle's geom where it is at t = 0, on a mocap body if it moves."""
+    shape = obstacle.footprint(0.0)
+    x, y = (float(v) for v in shape.centre)
+    body = spec.worldbody.add_body(name=obstacle.name, pos=[x, y, 0.0], mocap=obstacle.moving)
+    kind, size = _geom(shape)
+    if not isinstance(shape, CircleFootprint):  # a circle looks the same at any angle
+        half = 0.5 * float(shape.angle)
+        body.quat = [math.cos(half), 0.0, 0.0, math.sin(half)]
     body.add_geom(
-        name=disc.name,
-        default=obstacle,
-        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[disc.radius, WALL_DEPTH, 0.0],
-        rgba=list(MOVING_RGBA if disc.moving else DISC_RGBA),
+        name=obstacle.name,
+        default=default,
+        type=kind,
+        size=size,
+        rgba=list(MOVING_RGBA if obstacle.moving else OBSTACLE_RGBA),
         group=2,
     )
 
 
-def mocap_paths(model: mujoco.MjModel, scenario: Scenario) -> tuple[tuple[str, ...], Array]:
-    """The moving discs in the order of the model's mocap bodies, and each one's path
-    coefficients (mocaps, 7) (`controller.paths`), as the physics loop moves them."""
-    by_name = {disc.name: disc for disc in scenario.obstacles if disc.moving}
-    names, paths = [""] * model.nmocap, np.zeros((model.nmocap, 7))
-    for body in range(model.nbody):
-        i = model.body_mocapid[body]
-        if i < 0:
-            continue
-        name = model.body(body).name
-        disc = by_name.get(name)
-        # A mocap body of the arm's own MJCF is none of the scenario's: it stays put.
-        path = disc.path if disc is not None else Fixed(tuple(model.body_pos[body, :2]))
-        names[i], paths[i] = name, path.coefficients
-    return tuple(names), paths
+def _geom(shape: Footprint) -> tuple[mujoco.mjtGeom, list[float]]:
+    """The MuJoCo geom type and size of a footprint spanning the plane of motion."""
+    if isinstance(shape, CircleFootprint):
+        return mujoco.mjtGeom.mjGEOM_CYLINDER, [shape.radius, WALL_DEPTH, 0.0]
+    return mujoco.mjtGeom.mjGEOM_BOX, [shape.half[0], shape.half[1], WALL_DEPTH]
 
 
 def _view_extent(scenario: Scenario) -> tuple[float, float, float]:
@@ -122,9 +120,10 @@ def _view_extent(scenario: Scenario) -> tuple[float, float, float]:
 
 
 def obstacle_names(scenario: Scenario) -> tuple[str, ...]:
-    """Obstacle geoms of the scene: the walls, if any, the discs and the shoulder housing."""
+    """Obstacle geoms of the scene: the walls, if any, the obstacles and the shoulder
+    housing."""
     walls = tuple(wall_boxes(1.0, 1.0)) if scenario.rectangle is not None else ()
-    return (*walls, *(disc.name for disc in scenario.obstacles), HOUSING_GEOM)
+    return (*walls, *(o.name for o in scenario.obstacles), HOUSING_GEOM)
 
 
 def arm_obstacle_pairs(scenario: Scenario) -> list[tuple[str, str]]:

@@ -15,8 +15,9 @@ from sim.errors import InitialContact, ModelError, OptionError
 from sim.limits import OUTPUT_STEP
 from sim.mujoco_messages import one_line
 from sim.physics.inverse import InverseDynamics
+from sim.physics.mocap import mocap_paths
 from sim.physics.queries import GeomQueries
-from sim.physics.scene import KEYFRAME, build_model, mocap_paths
+from sim.physics.scene import KEYFRAME, build_model
 from sim.physics.stress import Stress
 from sim.scenario import Scenario
 from sim.value_checks import require_positive

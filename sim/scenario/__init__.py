@@ -8,7 +8,7 @@ Angles in the file are in degrees, which writes the paper's values exactly.
 The package: `spec` (what a file says, its fields checked: `ScenarioSpec`); what is built
 from it, `arm_files` (the arm model), `avoidance` (the avoidance functions, their margins
 and betas, the Lyapunov controller) and `law_setup` (the law); `checks` (the scene and
-the start against D(V); `obstacle_checks`, the discs'); `model` (the `Scenario`: the spec
+the start against D(V); `obstacle_checks`, the obstacles'); `model` (the `Scenario`: the spec
 with what is built from it, which validates itself however it is made); and `file` (the
 TOML format: `load_scenario`, `parse_scenario`, with `arm_table` for `[arm]`, `obstacles`
 for `[[obstacle]]` and `fields` for single values).

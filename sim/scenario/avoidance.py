@@ -1,6 +1,6 @@
 """The avoidance functions a scenario's scene has, their margins and betas, and the
 Lyapunov controller they make (`controller`): the paper's set of the arm and the
-rectangle, then each disc's against every link."""
+rectangle, then each obstacle's against every link."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 
 from controller import AvoidanceTerm, LyapunovController, Margins, paper_avoidance_functions
 from controller.avoidance import AvoidanceFunction
-from controller.obstacles import disc_avoidance_functions
+from controller.obstacles import obstacle_avoidance_functions
 from sim.scenario.spec import ScenarioSpec
 
 DEFAULT_BETA = 1.0  # the beta of an avoidance function that [beta] does not name
@@ -30,12 +30,12 @@ def avoidance_functions(
     s: ScenarioSpec, margins: Margins | None = None
 ) -> dict[str, AvoidanceFunction]:
     """Every avoidance function of the scene by name: the paper's set of the arm and the
-    rectangle, then each disc's against every link (`controller.obstacles`), with
+    rectangle, then each obstacle's against every link (`controller.obstacles`), with
     `margins` (none: the paper's literal ones)."""
     m = margins or Margins()
     return {
         **paper_avoidance_functions(s.geometry, s.rectangle, m),
-        **disc_avoidance_functions(s.geometry, s.obstacles, m.end_effector),
+        **obstacle_avoidance_functions(s.geometry, s.obstacles, m.end_effector),
     }
 
 
@@ -53,9 +53,9 @@ def betas(s: ScenarioSpec) -> dict[str, float]:
 def lyapunov_controller(s: ScenarioSpec) -> LyapunovController:
     """The Lyapunov controller the scenario describes."""
     functions = avoidance_functions(s, margins(s))
-    # The discs' terms after the paper's, whatever [beta]'s order: the compiled table takes
-    # them so (`LyapunovController.compiled_table`).
-    discs = frozenset(disc_avoidance_functions(s.geometry, s.obstacles))
-    ordered = sorted(betas(s).items(), key=lambda nb: nb[0] in discs)
+    # The obstacles' terms after the paper's, whatever [beta]'s order: the compiled table
+    # takes them so (`LyapunovController.compiled_table`).
+    own = frozenset(obstacle_avoidance_functions(s.geometry, s.obstacles))
+    ordered = sorted(betas(s).items(), key=lambda nb: nb[0] in own)
     terms = tuple(AvoidanceTerm(functions[name], b) for name, b in ordered)
     return LyapunovController(s.geometry, s.target, s.gains, terms)

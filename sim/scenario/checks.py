@@ -1,4 +1,4 @@
-"""What the scene built from a scenario must satisfy (`check_scene`): discs that fit the
+"""What the scene built from a scenario must satisfy (`check_scene`): obstacles that fit the
 arm, betas and `without` that name its avoidance functions, and an initial state and a
 target inside D(V) of the chosen variant."""
 
@@ -10,22 +10,22 @@ import numpy as np
 
 from controller import LyapunovController, ParameterError, forward_kinematics, inverse_kinematics
 from controller.kinematics import link_ends
-from controller.obstacles import DiscAvoidance
+from controller.obstacles import ObstacleAvoidance
 from sim.errors import OutsideDomain, ScenarioError
 from sim.scenario.arm_files import arm_spec
 from sim.scenario.avoidance import avoidance_functions, lyapunov_controller, margins
 from sim.scenario.law_setup import law_setup
-from sim.scenario.obstacle_checks import check_discs, check_target_clear, overlap_line
+from sim.scenario.obstacle_checks import check_obstacles, check_target_clear, overlap_line
 from sim.scenario.spec import ScenarioSpec
 from sim.value_checks import check_keys
 
 
 def check_scene(s: ScenarioSpec, src: str) -> None:
-    """What the scene built from a scenario must satisfy: discs that fit the arm, betas
+    """What the scene built from a scenario must satisfy: obstacles that fit the arm, betas
     and `without` that name its avoidance functions, and an initial state and a target
     inside D(V) of the chosen variant."""
-    # Before the discs' functions are keyed by name, where two of one name would be one.
-    check_discs(s.obstacles, partial(arm_spec, s), s.model_label, src)
+    # Before the obstacles' functions are keyed by name, where two of one name would be one.
+    check_obstacles(s.obstacles, partial(arm_spec, s), s.model_label, src)
     available = dict.fromkeys(avoidance_functions(s))
     check_keys(dict(s.beta), available, "beta.", src)
     check_keys(dict(s.clearance_beta), available, "avoidance.clearance_beta.", src)
@@ -72,8 +72,8 @@ def _check_domain(s: ScenarioSpec, src: str) -> None:
         for term, value in zip(controller.terms, W0, strict=True):
             if not value > 0:
                 raise OutsideDomain(
-                    f"{src}: {overlap_line(term.function, value, s.variant)}"
-                    if isinstance(term.function, DiscAvoidance)
+                    f"{src}: {overlap_line(term.function, q0, value, s.variant)}"
+                    if isinstance(term.function, ObstacleAvoidance)
                     else f"{src}: initial state at {start} outside D(V) ({s.variant} variant): "
                     f"W {term.function.name} = {value:.4g}, must be > 0"
                 )
@@ -103,7 +103,7 @@ def _check_target(s: ScenarioSpec, controller: LyapunovController, src: str) -> 
     if g.joints > 2:  # a redundant arm has no finite set of postures to check: the point
         _check_target_point(s, p, src)
         return
-    # Where a moving disc is at t = 0 says nothing of the posture the arm ends in;
+    # Where a moving obstacle is at t = 0 says nothing of the posture the arm ends in;
     # `check_target_clear` has checked its path against the target itself.
     kept = [not t.function.moving for t in controller.terms]
     W = [controller.avoidance_values(p, q)[kept] for q in inverse_kinematics(g, p)]

@@ -1,11 +1,12 @@
 """Obstacles of a scenario: the `[[obstacle]]` tables read and written (the checks every
-scenario's discs pass however it was made are `sim.scenario.obstacle_checks`').
+scenario's obstacles pass however it was made are `sim.scenario.obstacle_checks`').
 
-A table is one disc (`controller.obstacles.Disc`): its `name`, `radius` [m] and `centre`
-at t = 0 [m], and the path of that centre (`controller.paths`): none (it stays), a
-constant `velocity` [m/s], or an `orbit`. `PATH_FORMATS` says how a file states each
-path of `controller.paths.PATHS` and how a resolved scenario writes it back, so that a
-report's scenario reads back equal.
+A table is one obstacle of a registered kind (`controller.obstacles`): its `kind`, its
+`name`, its `centre` at t = 0 [m] and the path of that centre (`controller.paths`): none
+(it stays), a constant `velocity` [m/s], or an `orbit`; then the kind's own `fields` (a
+disc's `radius` [m], a box's `size`, `angle` and `spin`), and an optional `beta`.
+`PATH_FORMATS` says how a file states each path of `controller.paths.PATHS` and how a
+resolved scenario writes it back, so that a report's scenario reads back equal.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from controller import ParameterError
-from controller.obstacles import Disc, disc_function_name
+from controller.obstacles import Field, Obstacle, function_name, kind_named, kinds
 from controller.paths import PATHS, Drift, Fixed, Orbit, Path
 from sim.errors import OptionError, ScenarioError
 from sim.json_document import Document
@@ -24,7 +25,6 @@ from sim.limits import MAX_GAIN
 from sim.scenario.fields import number, numbers, require
 from sim.value_checks import check_keys, require_at_most
 
-KINDS = ("disc",)  # what `kind` may say
 ON_ORBIT = 1e-6  # [m]: how far an orbit's `centre` may lie from its circle
 
 STAYS = "fixed"  # the path of a table that names none, a key of `PATHS`
@@ -81,7 +81,7 @@ def _read_orbit(start: Point, value: Any, where: str, src: str) -> Orbit:
         if not off <= ON_ORBIT:
             raise ScenarioError(
                 f"{src}: {where}.centre {list(start)} is {off:.3g} m from where "
-                f"{field}.phase puts the disc at t = 0, [{x:.9g}, {y:.9g}]; allowed: "
+                f"{field}.phase puts the obstacle at t = 0, [{x:.9g}, {y:.9g}]; allowed: "
                 f"{ON_ORBIT:g} m"
             )
         return orbit
@@ -112,11 +112,11 @@ PATH_FORMATS: dict[str, PathFormat] = {
 }
 MOVING_KEYS = tuple(key for key in PATH_FORMATS if key != STAYS)
 KEY_OF = {PATHS[key]: key for key in PATH_FORMATS}  # a path's type -> its key
+# The keys of every kind's table; each kind adds its `fields`.
 OBSTACLE_KEYS: Document = {
     "kind": str,
     "name": str,
     "centre": list,
-    "radius": float,
     "beta": float,
     **dict.fromkeys(MOVING_KEYS),
 }
@@ -124,9 +124,10 @@ OBSTACLE_KEYS: Document = {
 
 def read_obstacles(
     value: Any, links: int, src: str
-) -> tuple[tuple[Disc, ...], tuple[tuple[str, float], ...]]:
-    """The discs of the file's `[[obstacle]]` tables, and the beta each table's `beta`
-    gives each of its disc's avoidance functions, link 1 first (`disc_function_name`).
+) -> tuple[tuple[Obstacle, ...], tuple[tuple[str, float], ...]]:
+    """The obstacles of the file's `[[obstacle]]` tables, and the beta each table's
+    `beta` gives each of its obstacle's avoidance functions, link 1 first
+    (`controller.obstacles.function_name`).
 
     Args:
         value: The document's `obstacle`.
@@ -137,24 +138,30 @@ def read_obstacles(
         raise ScenarioError(
             f"{src}: 'obstacle' must be an array of tables ([[obstacle]]), got {value!r}"
         )
-    discs, betas = [], []
+    obstacles, betas = [], []
     for i, table in enumerate(value):
         where = f"obstacle[{i}]"
         if not isinstance(table, dict):
             raise ScenarioError(f"{src}: {where} must be a table ([[obstacle]]), got {table!r}")
-        disc, beta = _read_obstacle(table, where, src)
-        discs.append(disc)
+        obstacle, beta = _read_obstacle(table, where, src)
+        obstacles.append(obstacle)
         if beta is not None:
-            betas += [(disc_function_name(disc.name, k), beta) for k in range(1, links + 1)]
-    return tuple(discs), tuple(betas)
+            betas += [(function_name(obstacle.name, k), beta) for k in range(1, links + 1)]
+    return tuple(obstacles), tuple(betas)
 
 
-def _read_obstacle(table: Document, where: str, src: str) -> tuple[Disc, float | None]:
-    """The disc of one table, `where` (`obstacle[0]`), and its `beta` if it gives one."""
-    check_keys(table, OBSTACLE_KEYS, f"{where}.", src)
+def _read_obstacle(table: Document, where: str, src: str) -> tuple[Obstacle, float | None]:
+    """The obstacle of one table, `where` (`obstacle[0]`), and its `beta` if it gives one."""
     kind = require(table, "kind", where, src)
-    if kind not in KINDS:
-        raise ScenarioError(f"{src}: {where}.kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if not isinstance(kind, str) or kind not in kinds():
+        raise ScenarioError(
+            f"{src}: {where}.kind must be one of {', '.join(kinds())} (the registered "
+            f"kinds), got {kind!r}"
+        )
+    cls = kind_named(kind)
+    check_keys(
+        table, {**OBSTACLE_KEYS, **dict.fromkeys(f.key for f in cls.fields)}, f"{where}.", src
+    )
     name = require(table, "name", where, src)
     if not isinstance(name, str):
         raise ScenarioError(f"{src}: {where}.name must be a string, got {name!r}")
@@ -163,7 +170,7 @@ def _read_obstacle(table: Document, where: str, src: str) -> tuple[Disc, float |
             require(table, "centre", where, src), 2, f"{where}.centre", src, "x, y at t = 0 [m]"
         )
     )
-    radius = number(require(table, "radius", where, src), f"{where}.radius", src, positive=True)
+    own = {field.key: _read_field(table, field, where, src) for field in cls.fields}
     beta = None
     if "beta" in table:
         beta = number(table["beta"], f"{where}.beta", src, positive=True)
@@ -180,14 +187,33 @@ def _read_obstacle(table: Document, where: str, src: str) -> tuple[Disc, float |
     key = given[0] if given else STAYS
     try:
         path = PATH_FORMATS[key].read(start, table.get(key), where, src)
-        return Disc(name, radius, path), beta
+        return cls(name=name, path=path, **own), beta  # type: ignore[call-arg]
     except ParameterError as err:
         raise ScenarioError(f"{src}: {where}: {err}") from None
 
 
-def obstacle_table(disc: Disc) -> Document:
-    """The `[[obstacle]]` table of a disc, which `read_obstacles` reads back equal (the
-    betas of its functions are `[beta]`'s in a resolved scenario)."""
-    path = PATH_FORMATS[KEY_OF[type(disc.path)]].write(disc.path)
+def _read_field(table: Document, field: Field, where: str, src: str) -> Any:
+    """One of a kind's fields: a number or a pair, > 0 where the kind says."""
+    if field.key not in table and field.default is not None:
+        return field.default
+    value, name = require(table, field.key, where, src), f"{where}.{field.key}"
+    if field.count == 1:
+        return number(value, name, src, positive=field.positive)
+    pair = numbers(value, field.count, name, src, field.meaning)
+    for i, v in enumerate(pair):
+        if field.positive and not v > 0.0:
+            raise ScenarioError(f"{src}: {name}[{i}] must be > 0, got {v!r}")
+    return pair
+
+
+def obstacle_table(obstacle: Obstacle) -> Document:
+    """The `[[obstacle]]` table of an obstacle, which `read_obstacles` reads back equal
+    (the betas of its functions are `[beta]`'s in a resolved scenario)."""
+    path = PATH_FORMATS[KEY_OF[type(obstacle.path)]].write(obstacle.path)
     centre = path.pop("centre")
-    return {"kind": "disc", "name": disc.name, "centre": centre, "radius": disc.radius, **path}
+    own = {f.key: _written(getattr(obstacle, f.key)) for f in obstacle.fields}
+    return {"kind": obstacle.kind, "name": obstacle.name, "centre": centre, **own, **path}
+
+
+def _written(value: Any) -> Any:
+    return list(value) if isinstance(value, tuple) else value

@@ -14,7 +14,7 @@ from typing import Any, Self
 import numpy as np
 
 from controller import ArmGeometry, Gains, Rectangle, Target, forward_kinematics
-from controller.obstacles import Disc
+from controller.obstacles import Obstacle
 from sim.arm_mjcf import ArmProperties, link_count_error
 from sim.arm_model import ArmDesign
 from sim.choices import VARIANTS, Variant
@@ -39,7 +39,8 @@ class ScenarioSpec:
         arm: Physical properties read from the (given or generated) MJCF.
         geometry: Link lengths (equal to the MJCF's).
         rectangle: Walls, or None.
-        obstacles: Discs, fixed or moving (`[[obstacle]]`), beside or instead of the walls.
+        obstacles: Obstacles of the registered kinds, fixed or moving (`[[obstacle]]`),
+            beside or instead of the walls.
         target: Planar target.
         theta0: Initial joint angles [rad].
         omega0: Initial joint rates [rad/s].
@@ -89,7 +90,7 @@ class ScenarioSpec:
     law_params: tuple[tuple[str, Any], ...] = ()
     entry: LawEntry = field(default_factory=lambda: law_entry("lyapunov"), hash=False)
     without: tuple[str, ...] = ()
-    obstacles: tuple[Disc, ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
 
     def __post_init__(self) -> None:
         src = f"scenario {self.source}"
@@ -171,7 +172,7 @@ class ScenarioSpec:
         if self.rectangle is not None:
             document["rectangle"] = {"a": self.rectangle.a, "b": self.rectangle.b}
         if self.obstacles:
-            document["obstacle"] = [obstacle_table(disc) for disc in self.obstacles]
+            document["obstacle"] = [obstacle_table(o) for o in self.obstacles]
         if self.ee0 is not None:
             document["initial"]["ee"] = list(self.ee0)
         return document

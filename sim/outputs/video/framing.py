@@ -2,7 +2,7 @@
 
 The region to frame is a box in the plane of motion: the rectangle with its walls when
 the scenario has one, else the reach the run actually used (the far end of each of the
-n links over a run, the target and the shoulder housing), and either way every disc
+n links over a run, the target and the shoulder housing), and either way every obstacle
 wherever its path takes it over the run, with a margin. The camera is a
 pinhole of fixed vertical field of view `FOVY`, placed at the distance at which that box,
 widened to the frame's aspect, fills the frame:
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from controller.obstacles import Disc
+from controller.obstacles import Obstacle
 from sim.choices import Array
 from sim.outputs.video.options import Camera
 from sim.physics.scene import WALL_THICKNESS
@@ -37,8 +37,8 @@ MARGIN = 0.06  # of the half-height, around what is framed
 PERSPECTIVE_TURN = math.radians(30.0)  # about the vertical (+y) axis
 PERSPECTIVE_RISE = math.radians(20.0)  # above the plane of the arm's base
 PERSPECTIVE_BACK = 1.25
-# Samples of a moving disc's path at most: a path too fast for samples half a disc radius
-# apart is padded by its longer steps instead (`disc_extent`).
+# Samples of a moving obstacle's path at most: a path too fast for samples half its reach
+# apart is padded by its longer steps instead (`obstacle_extent`).
 MAX_PATH_SAMPLES = 10_000
 
 
@@ -72,34 +72,38 @@ class Extent:
         return Extent((self.x[0] - by, self.x[1] + by), (self.y[0] - by, self.y[1] + by))
 
 
-def path_samples(disc: Disc, t_end: float) -> tuple[Array, float]:
-    """Times (N,) [s] evenly from 0 to t_end between which the centre of `disc` moves at
-    most half its radius (N at most `MAX_PATH_SAMPLES`), and the most it can move
-    between two of them [m]: the path's top speed times their spacing."""
-    travel = disc.path.speed * t_end  # the longest distance the centre can cover [m]
-    count = min(MAX_PATH_SAMPLES, max(2, math.ceil(2 * travel / disc.radius) + 1))
+def path_samples(obstacle: Obstacle, t_end: float) -> tuple[Array, float]:
+    """Times (N,) [s] evenly from 0 to t_end between which the centre of `obstacle`
+    moves at most half its reach (the radius of the circle about its centre that holds
+    it; N at most `MAX_PATH_SAMPLES`), and the most its centre can move between two of
+    them [m]: the path's top speed times their spacing."""
+    reach = obstacle.footprint(0.0).reach
+    travel = obstacle.path.speed * t_end  # the longest distance the centre can cover [m]
+    count = min(MAX_PATH_SAMPLES, max(2, math.ceil(2 * travel / reach) + 1))
     return np.linspace(0.0, t_end, count), travel / (count - 1)
 
 
-def disc_extent(disc: Disc, t_end: float) -> Extent:
-    """A box that holds the whole of `disc` at every time from 0 to t_end [s].
+def obstacle_extent(obstacle: Obstacle, t_end: float) -> Extent:
+    """A box that holds the whole of `obstacle` at every time from 0 to t_end [s].
 
-    The box of its centre at `path_samples`, grown by the radius and half the most the
-    centre moves between two samples: any time lies within half a spacing of a sample,
-    so the box is exact for a fixed disc and never short for a moving one.
+    The box of its centre at `path_samples`, grown by its reach (which holds it at any
+    angle) and half the most the centre moves between two samples: any time lies within
+    half a spacing of a sample, so the box holds a fixed obstacle at its reach and is
+    never short for a moving one.
     """
-    times, gap = path_samples(disc, t_end)
-    return Extent.around(disc.path.position(times)).widened(disc.radius + gap / 2)
+    times, gap = path_samples(obstacle, t_end)
+    reach = obstacle.footprint(0.0).reach
+    return Extent.around(obstacle.path.position(times)).widened(reach + gap / 2)
 
 
 def scenario_extent(scenario: Scenario, t_end: float, reached: Array | None = None) -> Extent:
     """What to frame over a run from 0 to t_end [s]: the rectangle and its walls, else the
     link ends `reached` (m, 2) [m] over the runs shown with the target and the housing
-    (when None, the whole disc of reach: the sum of the link lengths); and every disc
-    over the run (`disc_extent`)."""
+    (when None, the whole disc of reach: the sum of the link lengths); and every
+    obstacle over the run (`obstacle_extent`)."""
     extent = _room_extent(scenario, reached)
-    for disc in scenario.obstacles:
-        extent = extent.union(disc_extent(disc, t_end))
+    for obstacle in scenario.obstacles:
+        extent = extent.union(obstacle_extent(obstacle, t_end))
     return extent
 
 

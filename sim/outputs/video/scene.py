@@ -38,9 +38,9 @@ def render_model(
     """The scenario's scene compiled for display, its camera framing the run.
 
     It is the same scene the physics runs on (same geoms, bodies and sites, so the
-    physics' MjData renders with it, its moving discs where the physics put them); only
+    physics' MjData renders with it, its moving obstacles where the physics put them); only
     the camera `CAMERA` moves, to frame the rectangle or, without one, the link ends
-    `reached` (m, 2) [m] of the runs shown, and every disc's path up to the options' end
+    `reached` (m, 2) [m] of the runs shown, and every obstacle's path up to the options' end
     time (`sim.outputs.video.framing`), and shadows are off: the software renderer's
     shadow-map pass costs more than the rest of the frame.
 
