@@ -114,7 +114,8 @@ stress: $(STAMP)
 # (docs/obstacles.md): each law, mode and variant, a run report each (about 3 minutes on
 # 2 cores, most of it the CBF law's QPs on MuJoCo). A run that stops early exits 1 and
 # still writes its report; any other failure stops the target.
-OBSTACLE_EXAMPLES := scenario2-pillar scenario2-crossing open-space-discs
+OBSTACLE_EXAMPLES := scenario2-pillar scenario2-crossing open-space-discs \
+	scenario2-shelf scenario3-table scenario2-crate
 laws: $(STAMP)
 	$(PY) -m sim compare-laws scenario2 --avoidance clearance --quiet
 	$(PY) -m sim compare-laws scenario1 --quiet

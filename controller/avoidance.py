@@ -36,7 +36,7 @@ from controller.params import (
 )
 from controller.types import Array, IndexArray
 
-UNITS = ("m", "rad", "m^2")  # what an avoidance function is measured in (m^2: discs)
+UNITS = ("m", "rad", "m^2")  # what an avoidance function of a user is measured in
 
 
 def feature_names(n: int) -> tuple[str, ...]:

@@ -189,9 +189,9 @@ class PotentialFieldLaw(ControlLaw):
         names = [f.name for f in self.functions]
         if len(set(names)) != len(names):
             raise ParameterError(f"avoidance function names must be unique, got {names}")
-        units = [getattr(f, "unit", "m") for f in self.functions]
-        for f, unit in zip(self.functions, units, strict=True):
-            if unit not in UNITS:
+        for f in self.functions:  # an obstacle's W has its kind's unit and `level`
+            unit = getattr(f, "unit", "m")
+            if not isinstance(f, ObstacleAvoidance) and unit not in UNITS:
                 raise ParameterError(
                     f"{f.name}: unit must be one of {', '.join(UNITS)}, got {unit!r}"
                 )

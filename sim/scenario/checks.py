@@ -15,7 +15,7 @@ from sim.errors import OutsideDomain, ScenarioError
 from sim.scenario.arm_files import arm_spec
 from sim.scenario.avoidance import avoidance_functions, lyapunov_controller, margins
 from sim.scenario.law_setup import law_setup
-from sim.scenario.obstacle_checks import check_obstacles, check_target_clear, overlap_line
+from sim.scenario.obstacle_checks import check_obstacles, check_points_clear, overlap_line
 from sim.scenario.spec import ScenarioSpec
 from sim.value_checks import check_keys
 
@@ -99,12 +99,14 @@ def _check_target(s: ScenarioSpec, controller: LyapunovController, src: str) -> 
             f"{src}: target ({p[0]}, {p[1]}) is {r:.4f} m from the shoulder; reachable "
             f"without a singular configuration: {g.inner_reach} < distance < {g.reach}"
         )
-    check_target_clear(s.obstacles, p, s.t_final, margins(s), s.variant, src)
+    target = (f"the target ({p[0]}, {p[1]})", p, margins(s).end_effector)
+    base = ("the base (the shoulder housing)", np.zeros(2), s.arm.housing_radius)
+    check_points_clear(s.obstacles, (target, base), s.t_final, s.variant, src)
     if g.joints > 2:  # a redundant arm has no finite set of postures to check: the point
         _check_target_point(s, p, src)
         return
     # Where a moving obstacle is at t = 0 says nothing of the posture the arm ends in;
-    # `check_target_clear` has checked its path against the target itself.
+    # `check_points_clear` has checked its path against the target itself.
     kept = [not t.function.moving for t in controller.terms]
     W = [controller.avoidance_values(p, q)[kept] for q in inverse_kinematics(g, p)]
     if not max(np.min(w, initial=np.inf) for w in W) > 0:

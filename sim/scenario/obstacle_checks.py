@@ -10,7 +10,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from controller import ArmGeometry, Margins, link_ends
+from controller import ArmGeometry, link_ends
 from controller.obstacles import Obstacle, ObstacleAvoidance, kinds, segment_distance
 from sim.errors import OutsideDomain, ScenarioError
 from sim.limits import MAX_NAME
@@ -104,35 +104,38 @@ def overlap_line(function: ObstacleAvoidance, q: np.ndarray, value: float, varia
     )
 
 
-def check_target_clear(
+def check_points_clear(
     obstacles: tuple[Obstacle, ...],
-    target: np.ndarray,
+    points: tuple[tuple[str, np.ndarray, float], ...],
     t_final: float,
-    margins: Margins,
     variant: str,
     src: str,
 ) -> None:
-    """No obstacle covers the target (2,) [m] at any time of a run, 0 <= t <= t_final
-    [s]: each farther from it than the end-effector's margin, a fixed one exactly, a
+    """No obstacle covers any of `points` at any time of a run, 0 <= t <= t_final [s]:
+    each farther from each point than the point's margin, a fixed obstacle exactly, a
     moving one at times `TARGET_STEP` apart along the path of its fastest point.
 
+    Args:
+        points: What each is in messages ("the target (2.2, 5.2)"), where it is (2,) [m]
+            and the margin it keeps [m] (the end-effector's for the target, the
+            housing's radius for the base).
+
     Raises:
-        OutsideDomain: The first obstacle, and the first time, that covers it.
+        OutsideDomain: The first obstacle, and the first time, that covers one.
         ScenarioError: A path too long to sample within `MAX_TARGET_TIMES`.
     """
-    margin = margins.end_effector
     for obstacle in obstacles:
-        found = _first_cover(obstacle, target, margin, t_final, src)
-        if found is None:
-            continue
-        t, distance = found
-        when = f" at t = {t:.3f} s" if obstacle.moving else ""
-        where = f"{-distance:.4g} m inside it" if distance < 0 else f"{distance:.4g} m from it"
-        raise OutsideDomain(
-            f"{src}: obstacle {obstacle.name} covers the target ({target[0]}, {target[1]})"
-            f"{when} ({variant} variant): the target is {where}, within the end-effector's "
-            f"margin {margin:g} m; allowed: an obstacle that leaves the target clear"
-        )
+        for what, point, margin in points:
+            found = _first_cover(obstacle, point, margin, t_final, src)
+            if found is None:
+                continue
+            t, distance = found
+            when = f" at t = {t:.3f} s" if obstacle.moving else ""
+            where = f"{-distance:.4g} m inside it" if distance < 0 else f"{distance:.4g} m from it"
+            raise OutsideDomain(
+                f"{src}: obstacle {obstacle.name} covers {what}{when} ({variant} variant): it "
+                f"is {where}, within {margin:g} m; allowed: an obstacle that leaves it clear"
+            )
 
 
 def _first_cover(
