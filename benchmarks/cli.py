@@ -71,6 +71,8 @@ def parser() -> argparse.ArgumentParser:
         help="instead: laws from files through the kernel door (the paper's law, a joint "
         "PD) against the built-in law, and what a first dynamic run compiles",
     )
+    obstacles = "instead: the paper's law with a box, fixed and moving, against a disc"
+    what.add_argument("--obstacles", action="store_true", help=obstacles)
     what.add_argument(
         "--sizing",
         action="store_true",
@@ -116,6 +118,8 @@ def measure(args: argparse.Namespace) -> int:
         scenario = scenario.with_variant(args.avoidance)
     if args.kernels:
         return _kernels(args)
+    if args.obstacles:
+        return _obstacles(args)
     if args.sizing:
         return _sizing(scenario.with_variant(args.avoidance or "clearance"), args)
     if args.laws:
@@ -184,11 +188,7 @@ def _kernels(args: argparse.Namespace) -> int:
     from benchmarks.targets import TARGETS
     from sim.outputs.files import write_json
 
-    if args.scenario != "scenario2" or args.grid is not None or args.t_final is not None:
-        raise OptionError(
-            "--kernels times its own scenes (Scenarios 1 and 2, clearance) and runs; "
-            "allowed: no scenario, no --grid, no --t-final"
-        )
+    _own_scenes(args, "--kernels times its own scenes (Scenarios 1 and 2, clearance) and runs")
     r = bench_kernels()
     us = r.us_per_step
     print(
@@ -214,6 +214,25 @@ def _kernels(args: argparse.Namespace) -> int:
         ("first_run_compile", compile_s),
     ):
         print(TARGETS[key].verdict(value))
+    if args.json is not None:
+        write_json(args.json, r)
+    return 0
+
+
+def _own_scenes(args: argparse.Namespace, what: str) -> None:
+    """Refuse a scenario, --grid or --t-final for a benchmark of its own scenes."""
+    if args.scenario != "scenario2" or args.grid is not None or args.t_final is not None:
+        raise OptionError(f"{what}; allowed: no scenario, no --grid, no --t-final")
+
+
+def _obstacles(args: argparse.Namespace) -> int:
+    """A box, fixed and moving, against a disc in the same place (`benchmarks.obstacles`)."""
+    from benchmarks.obstacles import bench_obstacles, print_obstacles
+    from sim.outputs.files import write_json
+
+    _own_scenes(args, "--obstacles times its own scenes (benchmarks/obstacle_scenes.toml)")
+    r = bench_obstacles()
+    print_obstacles(r)
     if args.json is not None:
         write_json(args.json, r)
     return 0

@@ -284,3 +284,44 @@ def test_no_module_outside_sim_laws_asks_where_a_law_came_from() -> None:
             if names:
                 found[str(path.relative_to(ROOT))] = sorted(names)
     assert found == {}
+
+
+def _kinds_named(path: Path, kinds: frozenset[str], classes: frozenset[str]) -> set[str]:
+    """The obstacle kinds a module names: a kind's class (or its module) imported or
+    used, or a string that is exactly a kind's name."""
+    found = _names_in(path) & classes
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in kinds:
+            found.add(repr(node.value))
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith(
+            tuple(f"controller.obstacles.{k}" for k in kinds)
+        ):
+            found.add(node.module or "")
+    return found
+
+
+def test_no_module_outside_the_obstacle_package_names_a_kind() -> None:
+    """Every layer asks an obstacle's class (`controller.obstacles.kind`): outside
+    controller/obstacles/ no module of controller/, sim/ or benchmarks/ names a kind's
+    class, imports a kind's module or spells a kind's name."""
+    from controller.obstacles import kind_named, kinds
+
+    names = frozenset(kinds())
+    classes = frozenset(kind_named(k).__name__ for k in names)
+    package = ROOT / "controller" / "obstacles"
+    found = {
+        name: sorted(_kinds_named(path, names, classes))
+        for name, path in MODULES.items()
+        if package not in path.parents
+    }
+    assert {name: kinds for name, kinds in found.items() if kinds} == {}
+
+
+def test_a_kind_named_outside_the_obstacle_package_would_be_found(tmp_path: Path) -> None:
+    path = tmp_path / "m.py"
+    path.write_text(
+        "from controller.obstacles.box import BOX_A\nfrom controller.obstacles import Disc\n"
+        "kind = 'box'\n"
+    )
+    found = _kinds_named(path, frozenset({"box", "disc"}), frozenset({"Box", "Disc"}))
+    assert found == {"Disc", "'box'", "controller.obstacles.box"}
