@@ -79,8 +79,8 @@ bench: $(STAMP)
 
 # Physics maps: every cell of a 50 x 50 map of Scenario 2 as a 40 s MuJoCo run, both
 # variants and the trapped example (about 3 minutes on 2 cores), Scenario 3's and the
-# five-link example's (about 3 minutes more), the pillar example's (about 3 minutes
-# more), and the CBF law's (a QP a step in Python: about 20 minutes more), beside the
+# five-link example's (about 3 minutes more), the pillar example's and the table
+# example's (about 3 minutes more each), and the CBF law's (a QP a step in Python: about 20 minutes more), beside the
 # kinematic map of the same cells.
 maps: $(STAMP)
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50
@@ -90,6 +90,8 @@ maps: $(STAMP)
 	$(PY) -m sim sweep models/examples/scenario2-five-links.toml --mode dynamic --grid 50 \
 		--avoidance clearance
 	$(PY) -m sim sweep models/examples/scenario2-pillar.toml --mode dynamic --grid 50 \
+		--avoidance clearance
+	$(PY) -m sim sweep models/examples/scenario3-table.toml --mode dynamic --grid 50 \
 		--avoidance clearance
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50 --avoidance clearance --law cbf
 

@@ -12,7 +12,6 @@ step counts, so the cost of a step is what compares the kinds' code).
 
 from __future__ import annotations
 
-import time
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.physics import fastest
 from benchmarks.results import Machine
 from benchmarks.targets import TARGETS
 from sim.folders import MODELS_DIR
@@ -97,12 +97,7 @@ def bench_obstacles(t_final: float = 10.0, grid: int = 50, repeats: int = 9) -> 
         result = done[f"map {form}"]
         assert isinstance(result, BatchResult)
         map_steps[form] = int(result.steps.sum() + result.rejected.sum())
-    best = dict.fromkeys(runs, float("inf"))
-    for _ in range(repeats):
-        for name, run in runs.items():
-            start = time.perf_counter()
-            run()
-            best[name] = min(best[name], time.perf_counter() - start)
+    best = fastest(runs, repeats)
     reference = next(iter(forms.values()))
     steps = round(t_final / reference.dt)
     us = {form: 1e6 * best[f"loop {form}"] / steps for form in forms}

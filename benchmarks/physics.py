@@ -11,7 +11,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 
 import mujoco
@@ -50,7 +50,8 @@ from sim.scenario import Scenario, load_scenario
 from sim.studies.sweep.options import SweepOptions
 
 
-def _fastest(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, float]:
+def fastest(runs: Mapping[str, Callable[[], object]], repeats: int) -> dict[str, float]:
+    """The fastest of `repeats` rounds of each run [s], each round every run in turn."""
     best = dict.fromkeys(runs, float("inf"))
     for _ in range(repeats):
         for name, fn in runs.items():
@@ -188,7 +189,7 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
         "mj_inverse": inverse_dynamics,
         "control_law_batch": control_law_batch,
     }
-    best = _fastest(runs, repeats)
+    best = fastest(runs, repeats)
     us = {name: 1e6 * seconds / n for name, seconds in best.items()}
     us["control_law_call"] = 1e6 * best["control_law_call"] / len(states[:: max(1, n // 2000)])
     us["control_law_batch"] = 1e6 * best["control_law_batch"] / len(batch)
@@ -320,7 +321,7 @@ def bench_laws(
         "mj_dynamics": mj_dynamics,
     }
     # Per step of the whole runs, per state of the laws alone: n of each.
-    us = {name: 1e6 * seconds / n for name, seconds in _fastest(runs, repeats).items()}
+    us = {name: 1e6 * seconds / n for name, seconds in fastest(runs, repeats).items()}
     loop = us["lyapunov_compiled"]
     return LawsBench(
         scenario=scenario.name,
@@ -371,7 +372,7 @@ def bench_law_loops(scenario: Scenario, t_final: float, repeats: int) -> LawLoop
         "cbf_500_N_m": whole("cbf", limited),
     }
     n = round(t_final / s.dt)
-    us = {name: 1e6 * seconds / n for name, seconds in _fastest(runs, repeats).items()}
+    us = {name: 1e6 * seconds / n for name, seconds in fastest(runs, repeats).items()}
     loop = us["lyapunov_compiled"]
     return LawLoopsBench(
         scenario=s.name,
@@ -421,7 +422,7 @@ def _bench_solvers(
         forms = [solver.form(qp) for qp in qps]
         return lambda: _ignore([solver.call(*form) for form in forms])
 
-    best = _fastest({name: each(s) for name, s in qp_solvers.SOLVERS.items()}, repeats)
+    best = fastest({name: each(s) for name, s in qp_solvers.SOLVERS.items()}, repeats)
     return SolversBench(
         torque_limit=torque_limit,
         qps=len(qps),
