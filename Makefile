@@ -72,6 +72,7 @@ bench: $(STAMP)
 	$(PY) -m benchmarks --json renders/bench.json
 	$(PY) -m benchmarks --laws --json renders/bench-laws.json
 	$(PY) -m benchmarks --kernels --json renders/bench-kernels.json
+	$(PY) -m benchmarks --obstacles --json renders/bench-obstacles.json
 	$(PY) -m benchmarks --map --json renders/scenario2-paper-lyapunov-bench-map.json
 	$(PY) -m benchmarks --physics-map --avoidance clearance --grid 50 \
 		--json renders/scenario2-clearance-lyapunov-bench-physics-map.json
@@ -80,8 +81,8 @@ bench: $(STAMP)
 # Physics maps: every cell of a 50 x 50 map of Scenario 2 as a 40 s MuJoCo run, both
 # variants and the trapped example (about 3 minutes on 2 cores), Scenario 3's and the
 # five-link example's (about 3 minutes more), the pillar example's and the table
-# example's (about 3 minutes more each), and the CBF law's (a QP a step in Python: about 20 minutes more), beside the
-# kinematic map of the same cells.
+# example's (about 3 minutes more each), and the CBF law's (a QP a step in Python: about
+# 20 minutes more), beside the kinematic map of the same cells.
 maps: $(STAMP)
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50
 	$(PY) -m sim sweep scenario2 --mode dynamic --grid 50 --avoidance clearance

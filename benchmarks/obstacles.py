@@ -7,17 +7,22 @@ Timed side by side in one process, fastest of `repeats` rounds, each round every
 in turn: a whole closed-loop run on MuJoCo (per physics step) and the batched kinematic
 integrator on the starts of a map inside every form's domain (per start, and per step
 of the integrator: the shapes take the runs along different trajectories, of different
-step counts, so the cost of a step is what compares the kinds' code).
+step counts, so the cost of a step is what compares the kinds' code). The maps run on
+one thread: on two, the other core's load on a shared machine moved their times by a
+third from run to run, where the closed loop's moved by a few per cent.
 """
 
 from __future__ import annotations
 
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
+from typing import Any
 
+import numba
 import numpy as np
 
 from benchmarks.physics import fastest
@@ -97,7 +102,8 @@ def bench_obstacles(t_final: float = 10.0, grid: int = 50, repeats: int = 9) -> 
         result = done[f"map {form}"]
         assert isinstance(result, BatchResult)
         map_steps[form] = int(result.steps.sum() + result.rejected.sum())
-    best = fastest(runs, repeats)
+    with _one_thread():
+        best = fastest(runs, repeats)
     reference = next(iter(forms.values()))
     steps = round(t_final / reference.dt)
     us = {form: 1e6 * best[f"loop {form}"] / steps for form in forms}
@@ -116,6 +122,18 @@ def bench_obstacles(t_final: float = 10.0, grid: int = 50, repeats: int = 9) -> 
         map_over_disc={box: per_step[box] / per_step[disc] for box, disc in AGAINST.items()},
         machine=Machine.now(),
     )
+
+
+@contextmanager
+def _one_thread() -> Iterator[None]:
+    """The batched integrator on one thread (it reads numba's configured count)."""
+    config: Any = numba.config
+    threads = config.NUMBA_NUM_THREADS
+    config.NUMBA_NUM_THREADS = 1
+    try:
+        yield
+    finally:
+        config.NUMBA_NUM_THREADS = threads
 
 
 def _common_starts(forms: dict[str, Scenario], grid: int) -> np.ndarray:

@@ -152,15 +152,24 @@ def path_one(path: Array, t: float, c: Array) -> None:
         t: Time [s].
         c: Out: c, c', c'' (3, 2) [m, m/s, m/s^2].
     """
+    c[0, 0], c[0, 1], c[1, 0], c[1, 1], c[2, 0], c[2, 1] = path_at(path, t)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def path_at(path: Array, t: float) -> tuple[float, float, float, float, float, float]:
+    """`path_one`'s c, c' and c'' as six numbers (c_x, c_y, c'_x, c'_y, c''_x, c''_y),
+    for code that keeps them in registers rather than an array."""
     theta = path[5] * t + path[6]
     r, omega = path[4], path[5]
     cos, sin = math.cos(theta), math.sin(theta)
-    c[0, 0] = path[0] + path[2] * t + r * cos
-    c[0, 1] = path[1] + path[3] * t + r * sin
-    c[1, 0] = path[2] - r * omega * sin
-    c[1, 1] = path[3] + r * omega * cos
-    c[2, 0] = -r * omega * omega * cos
-    c[2, 1] = -r * omega * omega * sin
+    return (
+        path[0] + path[2] * t + r * cos,
+        path[1] + path[3] * t + r * sin,
+        path[2] - r * omega * sin,
+        path[3] + r * omega * cos,
+        -r * omega * omega * cos,
+        -r * omega * omega * sin,
+    )
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -159,11 +159,17 @@ def test_every_law_takes_the_arm_over_the_table_without_contact(law: str) -> Non
     assert summary.physics.min_clearance_by_obstacle["table"] > 0.1
 
 
-@pytest.mark.parametrize("law", ["lyapunov", "cbf", "apf"])
+@pytest.mark.parametrize("law", ["lyapunov", "cbf", "apf", "lyapunov at beta 1"])
 def test_every_law_stops_under_the_shelf(law: str) -> None:
     """On the kinematic model, every law comes to rest under the shelf (y < 2.95 m, by
-    the right wall), more than 2 m from the target, every W positive: trapped."""
-    summary = run(example("scenario2-shelf").with_law(law), "kinematic").report.summary
+    the right wall), more than 2 m from the target, every W positive: trapped; the
+    paper's law at the default beta 1 as at the example's 0.01."""
+    scenario = example("scenario2-shelf").with_law(law.split()[0])
+    if law.endswith("beta 1"):
+        document = scenario.resolved()
+        document["beta"] = {**document["beta"], "shelf_link1": 1.0, "shelf_link2": 1.0}
+        scenario = parse_scenario(document, scenario.source)
+    summary = run(scenario, "kinematic").report.summary
     assert summary.verdict.outcome == "trapped" and summary.stop is None
     assert summary.final.distance > 2.0 and min(summary.min_W.values()) > 0
     x, y = summary.final.ee

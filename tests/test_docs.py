@@ -148,10 +148,13 @@ def test_the_console_script_and_python_m_sim_offer_the_same_commands() -> None:
     assert script_usage.replace("lyapunov-arm", "python -m sim") == module_usage
 
 
-OBSTACLE_TABLES = {  # the obstacles page's example tables: the discs each row reports
+OBSTACLE_TABLES = {  # the obstacles page's example tables: the obstacles each row reports
     "scenario2-pillar": ("pillar",),
     "scenario2-crossing": ("pillar", "drone"),
     "open-space-discs": ("post", "drone", "satellite"),
+    "scenario2-shelf": ("shelf",),
+    "scenario3-table": ("table",),
+    "scenario2-crate": ("crate",),
 }
 
 

@@ -20,8 +20,10 @@ from controller.obstacles.box import (
     BOX_ANGLE,
     BOX_B,
     BOX_COLUMNS,
+    BOX_COS,
     BOX_LINK,
     BOX_PATH,
+    BOX_SIN,
     BOX_SPIN,
     FACE_LEVEL,
     box_curvature,
@@ -37,11 +39,13 @@ SWITCH = 0.02  # the least |cos| of grad G and the link at either end (off the s
 def _row(
     k: int, A: float, B: float, angle: float, spin: float, path: tuple[float, ...]
 ) -> np.ndarray:
-    """A box's row (16,): link k (from 0), A, B [m], theta_0 [rad], spin [rad/s], path."""
+    """A box's row (16,): link k (from 0), A, B [m], theta_0 [rad], spin [rad/s], path,
+    cos and sin of theta_0."""
     row = np.zeros(16)
     row[BOX_LINK], row[BOX_A], row[BOX_B] = k, A, B
     row[BOX_ANGLE], row[BOX_SPIN] = angle, spin
     row[BOX_PATH : BOX_PATH + 7] = path
+    row[BOX_COS], row[BOX_SIN] = math.cos(angle), math.sin(angle)
     return row
 
 
@@ -226,8 +230,8 @@ def test_the_box_functions_compile_at_the_obstacle_kinds_signatures() -> None:
             compiled.args == signature.args and compiled.return_type == F
             for compiled in function.nopython_signatures
         )
-    assert len({BOX_LINK, BOX_A, BOX_B, BOX_ANGLE, BOX_SPIN, BOX_PATH}) == 6
-    assert BOX_LINK == 1 and BOX_PATH + 7 == BOX_COLUMNS <= 16
+    assert len({BOX_LINK, BOX_A, BOX_B, BOX_ANGLE, BOX_SPIN, BOX_PATH, BOX_COS, BOX_SIN}) == 8
+    assert BOX_LINK == 1 and BOX_PATH + 7 == BOX_COS and BOX_SIN + 1 == BOX_COLUMNS <= 16
     assert isinstance(box_value, numba.core.registry.CPUDispatcher)
 
 

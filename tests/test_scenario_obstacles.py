@@ -230,7 +230,7 @@ def test_a_disc_inside_the_clearance_margin_of_a_link_is_refused_in_that_variant
     with pytest.raises(
         OutsideDomain,
         match=r"overlaps link 2 at t = 0 \(clearance variant\): 0.015 m inside its margin "
-        r"\(radius \+ 0.025 m\)",
+        r"\(0.025 m\)",
     ):
         paper.with_variant("clearance")
 

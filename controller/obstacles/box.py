@@ -73,8 +73,8 @@ inside the link (s*' = -Phi_stau / Phi_ss), Phi_tautau at s* = 0 or 1. So
     c_h = psi''(G*) g'^2 + psi'(G*) g''.
 
 Rows (`OBSTACLE_COLUMNS` wide): the kind, the link counted from 0, then A and B [m],
-theta_0 [rad], omega [rad/s] and the path's seven coefficients
-(`controller.compiled.path_one`), zeros after them.
+theta_0 [rad], omega [rad/s], the path's seven coefficients
+(`controller.compiled.path_one`) and cos theta_0, sin theta_0, zeros after them.
 """
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ from typing import ClassVar
 import numba
 import numpy as np
 
-from controller.compiled import path_one, start_rates_one
+from controller.compiled import path_at, start_rates_one
 from controller.obstacles.kind import (
     LINK,
     PARAMETERS,
@@ -101,11 +101,14 @@ from controller.types import Array
 
 # The columns of a box's row after the kind and the link: A and B, the half width and
 # half height plus the link's margin [m] (both > 0), theta_0 the box's angle at t = 0
-# [rad], its spin omega [rad/s], then the centre's path (`path_one`, seven coefficients).
+# [rad], its spin omega [rad/s], the centre's path (`path_one`, seven coefficients), then
+# cos and sin of theta_0 (a box that does not turn takes its frame from them, without
+# a cosine and a sine a call).
 BOX_LINK = LINK
 BOX_A, BOX_B, BOX_ANGLE, BOX_SPIN = PARAMETERS, PARAMETERS + 1, PARAMETERS + 2, PARAMETERS + 3
 BOX_PATH = PARAMETERS + 4
-BOX_COLUMNS = BOX_PATH + 7  # the columns a box's row uses; zeros after them
+BOX_COS, BOX_SIN = BOX_PATH + 7, BOX_PATH + 8
+BOX_COLUMNS = BOX_SIN + 1  # the columns a box's row uses; zeros after them
 
 # The root of u^8 + u^2 = 4: where the level set W = 0 crosses a face's axis, in units of
 # the inflated half width (module docstring).
@@ -210,22 +213,30 @@ def _nearest(X0: float, Y0: float, dX: float, dY: float, A: float, B: float) -> 
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _eighth_root(x: float) -> float:
+    """x^(1/8) for x >= 0, by three square roots (a tenth of pow's time)."""
+    return math.sqrt(math.sqrt(math.sqrt(x)))
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _link_in_frame(
-    row: Array, ends: Array, t: float, c: Array
+    row: Array, ends: Array, t: float, cx: float, cy: float
 ) -> tuple[int, float, float, float, float, float, float, float, float, float, float, float]:
-    """Link k of the row and the box at time t: (k, cos theta, sin theta, x_k, d = x_(k+1)
-    - x_k in the world [m], d' = R(-theta) d [m], s*, and x(s*) in the box's frame [m]);
-    the centre's path state (`path_one`) into c (3, 2)."""
+    """Link k of the row and the box of centre (cx, cy) [m] at time t: (k, cos theta,
+    sin theta, x_k, d = x_(k+1) - x_k in the world [m], d' = R(-theta) d [m], s*, and
+    x(s*) in the box's frame [m])."""
     k = int(row[BOX_LINK])
-    theta = row[BOX_ANGLE] + row[BOX_SPIN] * t
-    cos, sin = math.cos(theta), math.sin(theta)
-    path_one(row[BOX_PATH:], t, c)
+    if row[BOX_SPIN] == 0.0:
+        cos, sin = row[BOX_COS], row[BOX_SIN]
+    else:
+        theta = row[BOX_ANGLE] + row[BOX_SPIN] * t
+        cos, sin = math.cos(theta), math.sin(theta)
     x0 = 0.0 if k == 0 else ends[k - 1, 0]
     y0 = 0.0 if k == 0 else ends[k - 1, 1]
     dx, dy = ends[k, 0] - x0, ends[k, 1] - y0
     # The link's start and direction in the box's frame, R(-theta) (x_k - c) and d'.
-    X0 = cos * (x0 - c[0, 0]) + sin * (y0 - c[0, 1])
-    Y0 = -sin * (x0 - c[0, 0]) + cos * (y0 - c[0, 1])
+    X0 = cos * (x0 - cx) + sin * (y0 - cy)
+    Y0 = -sin * (x0 - cx) + cos * (y0 - cy)
     dX, dY = cos * dx + sin * dy, -sin * dx + cos * dy
     s = _nearest(X0, Y0, dX, dY, row[BOX_A], row[BOX_B])
     return k, cos, sin, x0, y0, dx, dy, dX, dY, s, X0 + s * dX, Y0 + s * dY
@@ -246,10 +257,10 @@ def box_value(row: Array, lengths: Array, ends: Array, t: float, gq: Array, rate
     """
     n = lengths.shape[0]
     A, B, spin = row[BOX_A], row[BOX_B], row[BOX_SPIN]
-    c = np.empty((3, 2))
-    k, cos, sin, x0, y0, dx, dy, _, _, s, X, Y = _link_in_frame(row, ends, t, c)
+    cx, cy, vcx, vcy, _, _ = path_at(row[BOX_PATH:], t)
+    k, cos, sin, x0, y0, dx, dy, _, _, s, X, Y = _link_in_frame(row, ends, t, cx, cy)
     G, gX, gY, _, _ = _shape(X, Y, A, B)
-    psi = (0.25 * G) ** 0.125
+    psi = _eighth_root(0.25 * G)
     slope = psi / (8.0 * G)  # psi'(G*)
     px, py = x0 + s * dx, y0 + s * dy  # x* in the world
     for m in range(n):
@@ -262,8 +273,8 @@ def box_value(row: Array, lengths: Array, ends: Array, t: float, gq: Array, rate
         RX, RY = cos * rx + sin * ry, -sin * rx + cos * ry
         gq[m] = slope * (-gX * RY + gY * RX)
     # x*' at fixed q: R(-theta) (-c') - omega perp(x*').
-    tX = -(cos * c[1, 0] + sin * c[1, 1]) + spin * Y
-    tY = -(-sin * c[1, 0] + cos * c[1, 1]) - spin * X
+    tX = -(cos * vcx + sin * vcy) + spin * Y
+    tY = -(-sin * vcx + cos * vcy) - spin * X
     rate[0] = slope * (gX * tX + gY * tY)
     return psi - 1.0
 
@@ -285,15 +296,15 @@ def box_curvature(
         ends: `controller.compiled.ends_one` of q (n, 2) [m].
     """
     A, B, spin = row[BOX_A], row[BOX_B], row[BOX_SPIN]
-    c = np.empty((3, 2))
-    k, cos, sin, _, _, dx, dy, dX, dY, s, X, Y = _link_in_frame(row, ends, t, c)
+    cx, cy, vcx, vcy, acx, acy = path_at(row[BOX_PATH:], t)
+    k, cos, sin, _, _, dx, dy, dX, dY, s, X, Y = _link_in_frame(row, ends, t, cx, cy)
     G, gX, gY, hX, hY = _shape(X, Y, A, B)
     vx, vy, ax, ay, turn = start_rates_one(lengths, w, trig, k)  # x_k', x_k'' and s_k
     # v = x(s*) - c and its rates: x(s)' = x_k' + s d', d' = s_k perp(d), d'' = -s_k^2 d.
-    vx += s * turn * -dy - c[1, 0]
-    vy += s * turn * dx - c[1, 1]
-    ax -= s * turn * turn * dx + c[2, 0]
-    ay -= s * turn * turn * dy + c[2, 1]
+    vx += s * turn * -dy - vcx
+    vy += s * turn * dx - vcy
+    ax -= s * turn * turn * dx + acx
+    ay -= s * turn * turn * dy + acy
     RvX, RvY = cos * vx + sin * vy, -sin * vx + cos * vy
     RaX, RaY = cos * ax + sin * ay, -sin * ax + cos * ay
     # x'_tau and x'_tautau: the world's rates seen from the spinning frame.
@@ -307,7 +318,7 @@ def box_curvature(
         ss = hX * dX * dX + hY * dY * dY
         st = hX * dX * tX + hY * dY * tY + spin_d * (-gX * dY + gY * dX)
         g2 -= st * st / ss
-    psi = (0.25 * G) ** 0.125
+    psi = _eighth_root(0.25 * G)
     return -7.0 * psi / (64.0 * G * G) * g1 * g1 + psi / (8.0 * G) * g2
 
 
@@ -363,7 +374,9 @@ class Box(Obstacle):
 
     def parameters(self, margin: float) -> tuple[float, ...]:
         a, b = self.half
-        return (a + margin, b + margin, *self.turning, *self.path.coefficients)
+        angle, spin = self.turning
+        turned = (math.cos(angle), math.sin(angle))
+        return (a + margin, b + margin, angle, spin, *self.path.coefficients, *turned)
 
     def footprint(self, t: float | Array) -> RectangleFootprint:
         angle, spin = self.turning

@@ -99,8 +99,8 @@ def _check_target(s: ScenarioSpec, controller: LyapunovController, src: str) -> 
             f"{src}: target ({p[0]}, {p[1]}) is {r:.4f} m from the shoulder; reachable "
             f"without a singular configuration: {g.inner_reach} < distance < {g.reach}"
         )
-    target = (f"the target ({p[0]}, {p[1]})", p, margins(s).end_effector)
-    base = ("the base (the shoulder housing)", np.zeros(2), s.arm.housing_radius)
+    target = ("the target", f"({p[0]}, {p[1]})", p, margins(s).end_effector)
+    base = ("the base", "(the shoulder housing)", np.zeros(2), s.arm.housing_radius)
     check_points_clear(s.obstacles, (target, base), s.t_final, s.variant, src)
     if g.joints > 2:  # a redundant arm has no finite set of postures to check: the point
         _check_target_point(s, p, src)

@@ -91,7 +91,7 @@ def overlap_line(function: ObstacleAvoidance, q: np.ndarray, value: float, varia
     obstacle, margin, k = function.obstacle, function.margin, function.link
     ends = np.vstack((np.zeros((1, 2)), link_ends(ArmGeometry(function.lengths), q)))
     distance = segment_distance(obstacle.footprint(0.0), ends[k - 1], ends[k])
-    inside = f"its margin (radius + {margin:g} m)" if margin else "it"
+    inside = f"its margin ({margin:g} m)" if margin else "it"
     where = (
         f"{margin - distance:.3g} m inside {inside}"
         if distance <= margin
@@ -106,7 +106,7 @@ def overlap_line(function: ObstacleAvoidance, q: np.ndarray, value: float, varia
 
 def check_points_clear(
     obstacles: tuple[Obstacle, ...],
-    points: tuple[tuple[str, np.ndarray, float], ...],
+    points: tuple[tuple[str, str, np.ndarray, float], ...],
     t_final: float,
     variant: str,
     src: str,
@@ -116,25 +116,29 @@ def check_points_clear(
     moving one at times `TARGET_STEP` apart along the path of its fastest point.
 
     Args:
-        points: What each is in messages ("the target (2.2, 5.2)"), where it is (2,) [m]
-            and the margin it keeps [m] (the end-effector's for the target, the
-            housing's radius for the base).
+        points: What each is in messages ("the target") and where ("(2.2, 5.2)"), where
+            it is (2,) [m] and the margin it keeps [m] (the end-effector's for the
+            target, the housing's radius for the base).
 
     Raises:
         OutsideDomain: The first obstacle, and the first time, that covers one.
         ScenarioError: A path too long to sample within `MAX_TARGET_TIMES`.
     """
     for obstacle in obstacles:
-        for what, point, margin in points:
+        for what, place, point, margin in points:
             found = _first_cover(obstacle, point, margin, t_final, src)
             if found is None:
                 continue
             t, distance = found
             when = f" at t = {t:.3f} s" if obstacle.moving else ""
-            where = f"{-distance:.4g} m inside it" if distance < 0 else f"{distance:.4g} m from it"
+            where = (
+                f"{-distance:.4g} m inside it"
+                if distance < 0
+                else f"{distance:.4g} m from it, within its margin {margin:.4g} m"
+            )
             raise OutsideDomain(
-                f"{src}: obstacle {obstacle.name} covers {what}{when} ({variant} variant): it "
-                f"is {where}, within {margin:g} m; allowed: an obstacle that leaves it clear"
+                f"{src}: obstacle {obstacle.name} covers {what} {place}{when} ({variant} "
+                f"variant): {what} is {where}; allowed: an obstacle that leaves it clear"
             )
 
 
