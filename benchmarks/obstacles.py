@@ -39,7 +39,7 @@ from sim.studies.sweep.plan import map_plan
 SCENES = Path(__file__).with_name("obstacle_scenes.toml")
 BASE = MODELS_DIR / "examples" / "scenario2-pillar.toml"
 # Each box's form and the disc's it is timed against.
-AGAINST = {"box": "disc", "moving_box": "moving_disc"}
+AGAINST = {"fixed_box": "fixed_disc", "moving_box": "moving_disc"}
 
 
 @dataclass(frozen=True)

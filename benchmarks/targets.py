@@ -71,11 +71,13 @@ TARGETS = {
     "first_run_compile": Target(
         "what the first dynamic run compiles (cold - warm)", "at most", 10.0, " s"
     ),
-    "loop_box": Target("closed loop with a box over one with a disc", "at most", 1.15, "x"),
+    "loop_fixed_box": Target("closed loop with a box over one with a disc", "at most", 1.15, "x"),
     "loop_moving_box": Target(
         "closed loop with a moving box over one with a moving disc", "at most", 1.15, "x"
     ),
-    "map_box": Target("batched map's step with a box over one with a disc", "at most", 1.15, "x"),
+    "map_fixed_box": Target(
+        "batched map's step with a box over one with a disc", "at most", 1.15, "x"
+    ),
     "map_moving_box": Target(
         "batched map's step with a moving box over one with a moving disc", "at most", 1.15, "x"
     ),

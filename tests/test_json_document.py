@@ -115,13 +115,14 @@ def test_a_report_of_a_schema_this_version_does_not_read_is_refused_in_one_line(
 
 
 def test_the_committed_reports_differ_from_before_the_schema_version_by_that_key_alone() -> None:
-    """Each report of renders/ is, but for its `schema_version` line, the file the code
-    before the key wrote (tests/reports_before_schema.json: their SHA-256, and why).
+    """Each report of renders/ that the code before the key wrote is, but for its
+    `schema_version` line, that file (tests/reports_before_schema.json: their SHA-256,
+    and why); reports of examples added since are not in it.
 
     The record of one change: a later change that moves a report's numbers regenerates
     it, and its digest here with it."""
     before = json.loads((ROOT / "tests/reports_before_schema.json").read_text())["sha256"]
-    assert sorted(before) == [p.name for p in _committed_reports()]
+    assert set(before) <= {p.name for p in _committed_reports()}
     for name, digest in before.items():
         first, line, rest = (ROOT / "renders" / name).read_text().split("\n", 2)
         assert line == f'  "schema_version": {SCHEMA_VERSION},', name
