@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import math
 import pathlib
+import subprocess
+import sys
 from dataclasses import replace
 from typing import Any
 
@@ -207,3 +209,99 @@ def test_a_disc_and_a_box_mix_in_one_scenario_each_by_its_kind(scenario2: Scenar
     assert [type(o) for o in scenario.obstacles] == [Box, Disc]
     names = scenario.controller().names
     assert {"shelf_link1", "shelf_link2", "post_link1", "post_link2"} <= set(names)
+
+
+HALO = """
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numba
+
+from controller.obstacles import CircleFootprint, Field, Obstacle, register
+from controller.obstacles.disc import disc_curvature, disc_value
+from controller.paths import Path
+
+
+@numba.njit(cache=False)
+def halo_value(row, lengths, ends, t, gq, rate):
+    W = disc_value(row, lengths, ends, t, gq, rate)
+    for m in range(gq.shape[0]):
+        gq[m] *= 2.0
+    rate[0] *= 2.0
+    return 2.0 * W
+
+
+@numba.njit(cache=False)
+def halo_curvature(row, lengths, q, w, t, trig, ends):
+    return 2.0 * disc_curvature(row, lengths, q, w, t, trig, ends)
+
+
+@register
+@dataclass(frozen=True)
+class Halo(Obstacle):
+    kind: ClassVar[str] = "halo"
+    fields: ClassVar[tuple[Field, ...]] = (Field("radius", "its radius [m]", positive=True),)
+    unit: ClassVar[str] = "m^2"
+    value = halo_value
+    curvature = halo_curvature
+
+    name: str
+    radius: float
+    path: Path
+
+    def parameters(self, margin):
+        return (self.radius + margin, *self.path.coefficients)
+
+    def footprint(self, t):
+        return CircleFootprint(self.path.position(t), self.radius)
+
+    def level(self, margin, clearance):
+        R = self.radius + margin
+        return (R + clearance) ** 2 - R**2
+
+    def describe(self):
+        return f"R = {self.radius:g} m, W doubled"
+"""
+
+RUN_HALO = """
+import sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+import halo  # registers the kind
+from sim import load_scenario, run
+from sim.scenario import parse_scenario
+
+base = load_scenario("models/examples/scenario2-pillar.toml")
+document = base.resolved()
+twins = {}
+for kind in ("disc", "halo"):
+    document["obstacle"] = [dict(document["obstacle"][0], kind=kind)]
+    twins[kind] = parse_scenario(document, base.source)
+p, q = np.array([2.9, 0.6]), np.array([1.2, -2.0])
+W = {k: s.controller().avoidance_values(p, q)[-2:] for k, s in twins.items()}
+assert np.allclose(W["halo"], 2.0 * W["disc"], rtol=1e-15), W
+table = twins["halo"].controller().compiled_table()
+assert table is not None and table.Ob.shape == (2, 16)
+for law in ("lyapunov", "cbf", "apf"):
+    summary = run(twins["halo"].with_law(law), "dynamic", t_final=2.0).report.summary
+    assert summary.stop is None, (law, summary.stop)
+print("halo", [n for n in twins["halo"].controller().names if n.startswith("pillar")])
+"""
+
+
+def test_a_kind_of_ones_own_is_one_module_and_one_register_and_runs_every_law(
+    tmp_path: pathlib.Path,
+) -> None:
+    """A user's kind, a disc whose W is doubled, in a module of its own outside the
+    package: its `register` makes `kind = "halo"` a scenario table's, its W twice the
+    disc's, its rows compiled in the paper's law's table, and 2 s on MuJoCo of every law
+    run through it (in a process of its own, which the registration does not outlive)."""
+    (tmp_path / "halo.py").write_text(HALO)
+    done = subprocess.run(
+        [sys.executable, "-c", RUN_HALO, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        cwd=pathlib.Path(__file__).resolve().parent.parent,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "halo ['pillar_link1', 'pillar_link2']"

@@ -22,6 +22,7 @@ import pytest
 
 import sim.studies.parallel
 from sim.cli import main
+from sim.folders import MODELS_DIR
 
 
 class _Http(http.server.BaseHTTPRequestHandler):
@@ -117,13 +118,16 @@ def test_a_local_cluster_writes_the_pools_map_and_beside_another_says_nothing_of
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """`--scheduler local` (a LocalCluster started for the command, here of one worker
-    process) writes the physics map of the local pool, byte for byte. Dask's scheduler
+    process) writes the physics map of the local pool, byte for byte: the crate example,
+    a box that drops and turns, whose compiled rows each process calls at its own
+    addresses (`controller.obstacles.kind.addresses`). Dask's scheduler
     serves HTTP (health, metrics) on 8787 unless told otherwise, and warns on stderr when
     another cluster holds that port: here a socket of the test, and stderr stays empty."""
     import matplotlib.pyplot as plt
 
     monkeypatch.setattr("sim.outputs.figure.save_figure", lambda fig, _path: plt.close(fig))
-    argv = ["sweep", "scenario2", "--mode", "dynamic", "--grid", "4", "--t-final", "0.5"]
+    crate = str(MODELS_DIR / "examples" / "scenario2-crate.toml")
+    argv = ["sweep", crate, "--mode", "dynamic", "--grid", "4", "--t-final", "0.5"]
     pool, cluster = tmp_path / "pool", tmp_path / "cluster"
     pool.mkdir()
     cluster.mkdir()
@@ -139,5 +143,5 @@ def test_a_local_cluster_writes_the_pools_map_and_beside_another_says_nothing_of
             [sys.executable, "-m", "sim", *argv, *local], capture_output=True, text=True
         )
     assert (result.returncode, result.stderr) == (0, "")
-    name = "scenario2-paper-lyapunov-physics-grid4-t0.5s.json"
+    name = "scenario2-crate-paper-lyapunov-physics-grid4-t0.5s.json"
     assert (cluster / name).read_bytes() == (pool / name).read_bytes()

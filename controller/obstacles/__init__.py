@@ -7,7 +7,15 @@ each link against them.
 - `functions`: the avoidance function of a link and an obstacle, and the families
   compiled code evaluates;
 - `disc`, `box`: the built-in kinds, each one module registered on import.
+
+Every other module of the package is imported here too, in the order of their names, so
+that a kind written as a module of its own (its class decorated with `register`) is
+registered for every command with no other change; the order is the same in every
+process, and with it each kind's place in the compiled tables.
 """
+
+import importlib
+import pkgutil
 
 from controller.obstacles.box import Box
 from controller.obstacles.disc import Disc
@@ -54,3 +62,6 @@ __all__ = [
     "register",
     "segment_distance",
 ]
+
+for _module in sorted(m.name for m in pkgutil.iter_modules(__path__)):
+    importlib.import_module(f"{__name__}.{_module}")

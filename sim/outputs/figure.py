@@ -86,14 +86,15 @@ def _draw(ax: Axes, obstacle: Obstacle, t: float, filled: bool, label: str | Non
         "lw": 1.2,
         "label": label,
     }
-    patch: Patch = (
-        Circle((x, y), shape.radius, **style)
-        if isinstance(shape, CircleFootprint)
-        else Polygon(shape.corners, closed=True, **style)
-    )
+    if isinstance(shape, CircleFootprint):
+        patch: Patch = Circle((x, y), shape.radius, **style)
+        top = y + shape.radius
+    else:
+        patch = Polygon(shape.corners, closed=True, **style)
+        top = float(np.max(shape.corners[:, 1]))
     ax.add_patch(patch)
     if filled:
-        ax.text(x, y + shape.reach, obstacle.name, ha="center", va="bottom", fontsize=7)
+        ax.text(x, top, obstacle.name, ha="center", va="bottom", fontsize=7)
 
 
 def arm_figure(scenario: Scenario, tr: Trajectory, mode: Mode) -> Figure:
