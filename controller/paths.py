@@ -1,15 +1,15 @@
-"""Where an obstacle is at time t: the paths a disc can follow.
+"""Where an obstacle is at time t: the paths its centre can follow.
 
 Every path is one case of the closed form
 
     c(t) = a + v t + r (cos(omega t + phase), sin(omega t + phase))
 
 written once in compiled code (`controller.compiled.path_one`, which also gives c' and
-c''), so that the law, the physics loop and the scenes place a moving disc by the same
+c''), so that the law, the physics loop and the scenes place a moving obstacle by the same
 arithmetic. A path is a frozen dataclass that gives its seven `coefficients`
 (a_x, a_y, v_x, v_y, r, omega, phase) of that form:
 
-- `Fixed`: c(t) = a, a disc that does not move;
+- `Fixed`: c(t) = a, an obstacle that does not move;
 - `Drift`: c(t) = a + v t, a constant velocity;
 - `Orbit`: c(t) = o + r (cos(2 pi t / T + phase), sin(2 pi t / T + phase)), a circle
   run anticlockwise with period T.
@@ -73,7 +73,7 @@ class Path(ABC):
 
 @dataclass(frozen=True)
 class Fixed(Path):
-    """A disc that stays at `centre` [m]."""
+    """An obstacle that stays at `centre` [m]."""
 
     centre: tuple[float, float]
 
@@ -145,7 +145,7 @@ class Orbit(Path):
         dx, dy = start[0] - centre[0], start[1] - centre[1]
         radius = math.hypot(dx, dy)
         if not radius > 0.0:
-            raise ParameterError("a disc on an orbit must start off the orbit's centre")
+            raise ParameterError("an obstacle on an orbit must start off the orbit's centre")
         return cls(centre, radius, period, math.atan2(dy, dx))
 
     @property

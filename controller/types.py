@@ -6,3 +6,5 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 # Indices into an array's axis.
 IndexArray = NDArray[np.intp]
+# Which of an array's entries hold a property.
+BoolArray = NDArray[np.bool_]

@@ -126,7 +126,7 @@ def run_settings(scenario: Scenario, settings: RunSettings) -> RunResult:
             f"{s.output_step} (the output step) <= t_final <= {MAX_T_FINAL:g}"
         )
     if s.t_final > scenario.t_final and any(d.moving for d in scenario.obstacles):
-        replace(scenario, t_final=s.t_final)  # validated again: may a disc cover the target?
+        replace(scenario, t_final=s.t_final)  # validated again: may an obstacle cover the target?
     if s.integrator not in INTEGRATORS:
         raise OptionError(
             f"integrator '{s.integrator}' unknown; allowed: {', '.join(INTEGRATORS)}"

@@ -8,15 +8,17 @@ import math
 import pathlib
 import subprocess
 import sys
-from dataclasses import replace
-from typing import Any
+from dataclasses import dataclass, replace
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
 import pytest
 
 from controller import link_ends
-from controller.obstacles import Box, Disc, segment_distance
+from controller.obstacles import Box, Disc, Field, register, segment_distance
+from controller.obstacles.kind import kind_index
+from controller.params import ParameterError
 from controller.paths import Drift, Fixed
 from sim import Scenario, load_scenario, run
 from sim.cli import main
@@ -77,6 +79,7 @@ def test_a_box_reads_back_equal_from_the_resolved_scenario(
             r"two obstacles are named shelf",
         ),
         ([box(kind="cone")], r"kind must be one of box, disc \(the registered kinds\)"),
+        ([box(size=[1e-7, 0.1])], r"obstacle\[0\]: size of shelf must be at least 1e-06 m each"),
     ],
 )
 def test_a_bad_box_table_is_one_line_naming_the_field_and_what_is_allowed(
@@ -94,7 +97,7 @@ def test_a_bad_box_table_is_one_line_naming_the_field_and_what_is_allowed(
         (box(centre=[0.1, 0.1], size=[0.4, 0.4]), r"overlaps link 1 at t = 0"),
         (
             box(centre=[2.0, 0.0], size=[0.4, 0.4], velocity=[-0.2, 0.0]),
-            r"obstacle shelf covers the base \(the shoulder housing\) at t = 6\.49",
+            r"obstacle shelf covers the base \(the shoulder housing\) at t = 6\.025",
         ),
         (box(centre=[2.0, 1.55], size=[0.3, 0.3], angle=45.0), r"overlaps link 2 at t = 0"),
     ],
@@ -106,6 +109,16 @@ def test_a_box_over_the_target_the_start_or_the_base_is_outside_the_domain(
     with pytest.raises(OutsideDomain, match=message) as err:
         with_obstacles(scenario2, table)
     assert "\n" not in str(err.value)
+
+
+def test_a_target_beside_a_box_but_inside_its_rounded_outline_is_refused() -> None:
+    """5 cm over the table's top: off the box, but inside the superellipse its W keeps
+    (W < 0 there); the three-link arm has no finite set of postures to check, so the
+    target check itself must see it."""
+    table = example("scenario3-table")
+    document = {**table.resolved(), "target": {"x": 2.0, "y": 1.25}}
+    with pytest.raises(OutsideDomain, match=r"beyond its margin 0 m but inside the rounded"):
+        parse_scenario(document, table.source)
 
 
 def test_the_command_line_refuses_a_bad_box_in_one_line_and_writes_nothing(
@@ -305,3 +318,49 @@ def test_a_kind_of_ones_own_is_one_module_and_one_register_and_runs_every_law(
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "halo ['pillar_link1', 'pillar_link2']"
+
+
+PICKLED = """
+import pickle, sys
+import numpy as np
+filter_ = pickle.loads(sys.stdin.buffer.read())
+q, w = np.array([1.2, -2.0]), np.zeros(2)
+p = np.array([3.0 * np.cos(1.2) + 3.0 * np.cos(-0.8), 3.0 * np.sin(1.2) + 3.0 * np.sin(-0.8)])
+print(np.array2string(filter_.solve(p, q, w).u, precision=12))
+"""
+
+
+def test_a_pickled_cbf_filter_solves_in_another_process_at_that_processs_addresses(
+    scenario2: Scenario,
+) -> None:
+    """Its table holds the obstacle kinds' compiled addresses of the process that built
+    it: a copy unpickled elsewhere (cloudpickle, as Dask sends objects) builds its own,
+    and solves as the original does; with the old addresses it would crash there."""
+    import cloudpickle  # as Dask pickles: the standard pickle refuses the law's closures
+
+    law = with_obstacles(scenario2, SHELF).with_law("cbf").control_law()
+    q, w = np.array([1.2, -2.0]), np.zeros(2)
+    p = np.array([3.0 * np.cos(1.2) + 3.0 * np.cos(-0.8), 3.0 * np.sin(1.2) + 3.0 * np.sin(-0.8)])
+    done = subprocess.run(
+        [sys.executable, "-c", PICKLED], input=cloudpickle.dumps(law), capture_output=True
+    )
+    assert done.returncode == 0, done.stderr.decode()
+    expected = np.array2string(law.solve(p, q, w).u, precision=12)  # type: ignore[attr-defined]
+    assert done.stdout.decode().strip() == expected
+
+
+def test_a_kind_that_takes_a_shared_key_or_a_subclass_not_registered_is_refused() -> None:
+    @dataclass(frozen=True)
+    class Beta(Disc):
+        kind: ClassVar[str] = "beta_disc"
+        fields: ClassVar[tuple[Field, ...]] = (Field("beta", "its beta"),)
+
+    with pytest.raises(ParameterError, match="field 'beta' must be one of its dataclass"):
+        register(Beta)
+
+    @dataclass(frozen=True)
+    class Unregistered(Disc):
+        pass
+
+    with pytest.raises(ParameterError, match="Unregistered is not registered"):
+        kind_index(Unregistered)

@@ -25,10 +25,10 @@ from controller.obstacles.box import (
     BOX_PATH,
     BOX_SIN,
     BOX_SPIN,
-    FACE_LEVEL,
     box_curvature,
     box_value,
 )
+from controller.obstacles.superellipse import FACE_LEVEL
 
 MOTIONS = ("fixed", "moving", "spinning")
 ARMS = (2, 3, 5)

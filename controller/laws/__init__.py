@@ -3,7 +3,7 @@
 - `lyapunov`: the paper's law, u = -alpha w - G, and `lyapunov_kernel`, its kernel (its
   formulas compiled in `controller.compiled`);
 - `cbf`: the CBF-QP safety filter on the same avoidance functions, with its rows and QP
-  compiled (`cbf_compiled`, `cbf_discs`, `qp`) and its kernel (`cbf_kernel`);
+  compiled (`cbf_compiled`, `qp`) and its kernel (`cbf_kernel`);
 - `apf`: Khatib's artificial potential field, evaluated by the physics loop in Python.
 
 The arm's kinematics (`controller.kinematics`) and the avoidance functions

@@ -50,7 +50,7 @@ or "tau2 >= -500".
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import NamedTuple
 
 import numpy as np
@@ -144,6 +144,12 @@ class CbfFilter(ControlLaw):
     def __post_init__(self) -> None:
         table = cbf_table(self.geometry, self.target, self.gains, self.barriers)
         object.__setattr__(self, "table", table)
+
+    def __reduce__(self) -> tuple[type[CbfFilter], tuple[object, ...]]:
+        """The filter built again from its fields where it is unpickled: its table holds
+        the obstacle kinds' compiled addresses of the process that built it
+        (`controller.obstacles.kind.addresses`), which another process's are not."""
+        return type(self), tuple(getattr(self, f.name) for f in fields(self) if f.init)
 
     @property
     def names(self) -> tuple[str, ...]:

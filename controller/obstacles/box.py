@@ -33,13 +33,9 @@ with x' = (X, Y) = R(-theta) (x - c) a point in the box's frame and m the link's
   the link, where its second derivatives jump (as the disc's do): the CBF curvature is
   the one-sided value of the case at (q, t).
 
-s*: phi is strictly convex, so s* = 0 if phi'(0) >= 0, s* = 1 if phi'(1) <= 0, else the
-root of phi' in (0, 1), by Newton's method in a bracket, bisecting where a Newton step
-leaves it or does not halve the step before (`_nearest`). In the box frame
-
-    grad G = (8 u^7 + 2 u) (1/A, 0) + (8 v^7 + 2 v) (0, 1/B)
-    H      = diag((56 u^6 + 2) / A^2, (56 v^6 + 2) / B^2)
-    phi'   = grad G . d',   phi'' = d'^T H d',   d' = R(-theta) (x_(k+1) - x_k).
+s* is the minimiser of phi(s) = G(x'_0 + s d') over [0, 1], d' = R(-theta) (x_(k+1) -
+x_k) the link in the box's frame (`controller.obstacles.superellipse.nearest`), where
+grad G and the Hessian H of G are `superellipse.shape`'s.
 
 Derivatives, with psi' = psi / (8 G), psi'' = -7 psi / (64 G^2), x* = x(s*), perp(x, y)
 = (-y, x) (which commutes with rotations) and j_m the position of joint m (from 0: the
@@ -95,9 +91,10 @@ from controller.obstacles.kind import (
     RectangleFootprint,
     register,
 )
+from controller.obstacles.superellipse import FACE_LEVEL, eighth_root, gauge_rows, nearest, shape
 from controller.params import ParameterError
 from controller.paths import Path
-from controller.types import Array
+from controller.types import Array, BoolArray
 
 # The columns of a box's row after the kind and the link: A and B, the half width and
 # half height plus the link's margin [m] (both > 0), theta_0 the box's angle at t = 0
@@ -110,112 +107,9 @@ BOX_PATH = PARAMETERS + 4
 BOX_COS, BOX_SIN = BOX_PATH + 7, BOX_PATH + 8
 BOX_COLUMNS = BOX_SIN + 1  # the columns a box's row uses; zeros after them
 
-# The root of u^8 + u^2 = 4: where the level set W = 0 crosses a face's axis, in units of
-# the inflated half width (module docstring).
-FACE_LEVEL = 1.1330408932882954
-
-# Newton's iterations for s*: 60 at most (bisection alone would reach 2^-60 of the link);
-# they stop once a step or the bracket is below STEP_TOLERANCE, about 9 ulp of s in [0, 1],
-# or phi'(s) is within its rounding error (EPSILON the unit roundoff's double) of 0.
-MAX_ITERATIONS = 60
-STEP_TOLERANCE = 1e-15
-EPSILON = float(np.finfo(np.float64).eps)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _shape(X: float, Y: float, A: float, B: float) -> tuple[float, float, float, float, float]:
-    """G at the box-frame point (X, Y) [m], its gradient [1/m] and the diagonal of its
-    Hessian [1/m^2] (module docstring): (G, G_X, G_Y, G_XX, G_YY)."""
-    u, v = X / A, Y / B
-    u2, v2 = u * u, v * v
-    u6, v6 = u2 * u2 * u2, v2 * v2 * v2
-    G = u6 * u2 + v6 * v2 + u2 + v2
-    return (
-        G,
-        (8.0 * u6 + 2.0) * u / A,
-        (8.0 * v6 + 2.0) * v / B,
-        (56.0 * u6 + 2.0) / (A * A),
-        (56.0 * v6 + 2.0) / (B * B),
-    )
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _slope(
-    X0: float, Y0: float, dX: float, dY: float, A: float, B: float, s: float
-) -> tuple[float, float, float]:
-    """phi'(s) and phi''(s) of phi(s) = G(x'_0 + s d'), the link in the box's frame, and
-    a bound on the rounding error of phi'(s): that of its two terms and of X and Y
-    (whose error eps |X0| moves G_X by G_XX eps |X0|)."""
-    X, Y = X0 + s * dX, Y0 + s * dY
-    _, gX, gY, hX, hY = _shape(X, Y, A, B)
-    fX, fY = gX * dX, gY * dY
-    noise = (
-        abs(fX) + abs(fY) + hX * abs(dX) * (abs(X0) + abs(X)) + hY * abs(dY) * (abs(Y0) + abs(Y))
-    )
-    return fX + fY, hX * dX * dX + hY * dY * dY, 4.0 * EPSILON * noise
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _nearest(X0: float, Y0: float, dX: float, dY: float, A: float, B: float) -> float:
-    """s*, the minimiser of phi(s) = G(x'_0 + s d') over [0, 1] (module docstring).
-
-    Inside, Newton's method on phi' (increasing) keeps a bracket [lo, hi] of its root
-    and bisects where a Newton step would leave it or is not at most half the step
-    before (Newton's iterates crawl where the u^8 terms dominate far from the root). It
-    stops once phi' is within its rounding error of 0 (far from the box that floor lies
-    above the step tolerance, and bisecting from it would only walk back to it), a step
-    or the bracket is below `STEP_TOLERANCE`, or after `MAX_ITERATIONS`; it returns the
-    iterate of smallest |phi'| it has seen. The same pose gives the same s* every time.
-
-    Args:
-        X0, Y0: The link's start in the box's frame [m].
-        dX, dY: The link's direction x_(k+1) - x_k in the box's frame [m].
-        A, B: The inflated half width and half height [m].
-    """
-    f, _, _ = _slope(X0, Y0, dX, dY, A, B, 0.0)
-    if f >= 0.0:
-        return 0.0
-    f, _, _ = _slope(X0, Y0, dX, dY, A, B, 1.0)
-    if f <= 0.0:
-        return 1.0
-    lo, hi = 0.0, 1.0
-    # Start at the minimiser of the quadratic part u^2 + v^2, which dominates G inside
-    # the box and near it (where s* matters most), else in the middle.
-    a2, b2 = 1.0 / (A * A), 1.0 / (B * B)
-    s = -(X0 * dX * a2 + Y0 * dY * b2) / (dX * dX * a2 + dY * dY * b2)
-    if not lo < s < hi:
-        s = 0.5
-    best, least, last = s, math.inf, hi - lo
-    for _ in range(MAX_ITERATIONS):
-        f, fp, noise = _slope(X0, Y0, dX, dY, A, B, s)
-        if abs(f) < least:
-            best, least = s, abs(f)
-        if abs(f) <= noise:
-            break
-        if f < 0.0:
-            lo = s
-        else:
-            hi = s
-        newton = f / fp
-        new = s - newton
-        if abs(newton) <= STEP_TOLERANCE:
-            if lo <= new <= hi:  # its last step, from within a few ulp of the root
-                f, _, _ = _slope(X0, Y0, dX, dY, A, B, new)
-                if abs(f) < least:
-                    best = new
-            break
-        if not lo < new < hi or abs(newton) > 0.5 * abs(last):
-            new = 0.5 * (lo + hi)
-        last, s = new - s, new
-        if hi - lo <= STEP_TOLERANCE:
-            break
-    return best
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _eighth_root(x: float) -> float:
-    """x^(1/8) for x >= 0, by three square roots (a tenth of pow's time)."""
-    return math.sqrt(math.sqrt(math.sqrt(x)))
+# The smallest width or height a box may have [m]: far below any box a scenario means,
+# far above where u = X / A would overflow u^8 (near 1e-38 m, for a link metres off).
+MIN_SIZE = 1e-6
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -238,7 +132,7 @@ def _link_in_frame(
     X0 = cos * (x0 - cx) + sin * (y0 - cy)
     Y0 = -sin * (x0 - cx) + cos * (y0 - cy)
     dX, dY = cos * dx + sin * dy, -sin * dx + cos * dy
-    s = _nearest(X0, Y0, dX, dY, row[BOX_A], row[BOX_B])
+    s = nearest(X0, Y0, dX, dY, row[BOX_A], row[BOX_B])
     return k, cos, sin, x0, y0, dx, dy, dX, dY, s, X0 + s * dX, Y0 + s * dY
 
 
@@ -259,8 +153,8 @@ def box_value(row: Array, lengths: Array, ends: Array, t: float, gq: Array, rate
     A, B, spin = row[BOX_A], row[BOX_B], row[BOX_SPIN]
     cx, cy, vcx, vcy, _, _ = path_at(row[BOX_PATH:], t)
     k, cos, sin, x0, y0, dx, dy, _, _, s, X, Y = _link_in_frame(row, ends, t, cx, cy)
-    G, gX, gY, _, _ = _shape(X, Y, A, B)
-    psi = _eighth_root(0.25 * G)
+    G, gX, gY, _, _ = shape(X, Y, A, B)
+    psi = eighth_root(0.25 * G)
     slope = psi / (8.0 * G)  # psi'(G*)
     px, py = x0 + s * dx, y0 + s * dy  # x* in the world
     for m in range(n):
@@ -298,7 +192,7 @@ def box_curvature(
     A, B, spin = row[BOX_A], row[BOX_B], row[BOX_SPIN]
     cx, cy, vcx, vcy, acx, acy = path_at(row[BOX_PATH:], t)
     k, cos, sin, _, _, dx, dy, dX, dY, s, X, Y = _link_in_frame(row, ends, t, cx, cy)
-    G, gX, gY, hX, hY = _shape(X, Y, A, B)
+    G, gX, gY, hX, hY = shape(X, Y, A, B)
     vx, vy, ax, ay, turn = start_rates_one(lengths, w, trig, k)  # x_k', x_k'' and s_k
     # v = x(s*) - c and its rates: x(s)' = x_k' + s d', d' = s_k perp(d), d'' = -s_k^2 d.
     vx += s * turn * -dy - vcx
@@ -318,7 +212,7 @@ def box_curvature(
         ss = hX * dX * dX + hY * dY * dY
         st = hX * dX * tX + hY * dY * tY + spin_d * (-gX * dY + gY * dX)
         g2 -= st * st / ss
-    psi = _eighth_root(0.25 * G)
+    psi = eighth_root(0.25 * G)
     return -7.0 * psi / (64.0 * G * G) * g1 * g1 + psi / (8.0 * G) * g2
 
 
@@ -358,6 +252,10 @@ class Box(Obstacle):
                 f"size of {self.name} must be (width, height) [m], got {self.size!r}"
             )
         super().__post_init__()
+        if not min(self.size) >= MIN_SIZE:
+            raise ParameterError(
+                f"size of {self.name} must be at least {MIN_SIZE:g} m each, got {list(self.size)}"
+            )
 
     @property
     def half(self) -> tuple[float, float]:
@@ -370,7 +268,9 @@ class Box(Obstacle):
 
     @property
     def turning(self) -> tuple[float, float]:
-        return math.radians(self.angle), math.radians(self.spin)
+        """Its angle at t = 0 within a turn, so that a large `angle` leaves the spin's
+        digits in theta(t) [rad], and its spin [rad/s]."""
+        return math.radians(math.fmod(self.angle, 360.0)), math.radians(self.spin)
 
     def parameters(self, margin: float) -> tuple[float, ...]:
         a, b = self.half
@@ -381,6 +281,19 @@ class Box(Obstacle):
     def footprint(self, t: float | Array) -> RectangleFootprint:
         angle, spin = self.turning
         return RectangleFootprint(self.path.position(t), self.half, angle + spin * np.asarray(t))
+
+    def covers(self, point: Array, margin: float, t: float | Array) -> BoolArray:
+        """Inside the zero level of G with the margin, G <= 4 (the module docstring), a
+        superellipse just outside the footprint grown by the margin."""
+        where = self.footprint(t)
+        d = np.asarray(point) - where.centre
+        c, s = np.cos(where.angle), np.sin(where.angle)
+        X = np.ascontiguousarray(d[..., 0] * c + d[..., 1] * s, np.float64).reshape(-1)
+        Y = np.ascontiguousarray(-d[..., 0] * s + d[..., 1] * c, np.float64).reshape(-1)
+        a, b = self.half
+        G = np.empty_like(X)
+        gauge_rows(X, Y, a + margin, b + margin, G)
+        return (G <= 4.0).reshape(np.shape(d)[:-1])
 
     def level(self, margin: float, clearance: float) -> float:
         """W at `clearance` [m] beyond its zero level on the axis of the faces of its

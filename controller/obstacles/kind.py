@@ -27,6 +27,7 @@ gives per process, so that a table built in one process runs in another (Dask).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from abc import ABC, abstractmethod
@@ -41,7 +42,7 @@ from numba.experimental.function_type import _get_jit_address
 from controller.kernel import compiled_at, function_at
 from controller.params import ParameterError, require_finite
 from controller.paths import Path
-from controller.types import Array
+from controller.types import Array, BoolArray
 
 # The columns of an obstacle table's row: the kind (its place in the registry), the link
 # counted from 0, then the kind's parameters, zeros after them.
@@ -59,6 +60,9 @@ curvature_at = cast(
 )
 
 NAME_CHARACTERS = "a letter, then letters, digits or '_'"
+# The keys of a scenario-file table of every kind (`sim.scenario.obstacles`), which no
+# kind's own `fields` may take; `path` is the table's motion.
+SHARED_KEYS = ("kind", "name", "centre", "beta", "velocity", "orbit", "path")
 
 
 @dataclass(frozen=True)
@@ -209,6 +213,12 @@ class Obstacle(ABC):
         turns, which the scene's mocap bodies follow."""
         return (0.0, 0.0)
 
+    def covers(self, point: Array, margin: float, t: float | Array) -> BoolArray:
+        """Whether a point (2,) [m] lies where a link's axis through it would have W <= 0,
+        at each of times t (...): within `margin` of the footprint. A kind whose W keeps
+        a wider berth than the footprint grown by the margin gives its own."""
+        return np.asarray(self.footprint(t).distance(point) <= margin)
+
     @abstractmethod
     def parameters(self, margin: float) -> tuple[float, ...]:
         """Its row's numbers after the kind and the link, for a link whose axis must
@@ -251,9 +261,32 @@ def register(cls: type[Obstacle]) -> type[Obstacle]:
     for name in ("value", "curvature"):
         if not callable(getattr(cls, name, None)):
             raise ParameterError(f"{cls.__name__}.{name} must be a function")
+    _check_fields(cls)
     _KINDS[kind] = cls
     addresses.cache_clear()
     return cls
+
+
+def _check_fields(cls: type[Obstacle]) -> None:
+    """A frozen dataclass whose `fields` are its own, none a key every table has."""
+    params = getattr(cls, "__dataclass_params__", None)
+    if not dataclasses.is_dataclass(cls) or params is None or not params.frozen:
+        raise ParameterError(f"{cls.__name__} must be a frozen dataclass")
+    own = {f.name for f in dataclasses.fields(cls)}
+    if not {"name", "path"} <= own:
+        raise ParameterError(f"{cls.__name__} needs the fields name and path")
+    fields = getattr(cls, "fields", None)
+    if not isinstance(fields, tuple) or not all(isinstance(f, Field) for f in fields):
+        raise ParameterError(f"{cls.__name__}.fields must be a tuple of Field")
+    keys = [f.key for f in fields]
+    for field in fields:
+        if field.key not in own or field.key in SHARED_KEYS or keys.count(field.key) > 1:
+            raise ParameterError(
+                f"{cls.__name__}: field {field.key!r} must be one of its dataclass fields, "
+                f"once, none of {', '.join(SHARED_KEYS)}"
+            )
+        if field.count not in (1, 2):
+            raise ParameterError(f"{cls.__name__}: field {field.key!r} has count 1 or 2")
 
 
 def kinds() -> tuple[str, ...]:
@@ -274,8 +307,15 @@ def kind_named(kind: str) -> type[Obstacle]:
 
 
 def kind_index(cls: type[Obstacle]) -> int:
-    """The place of a registered kind, which a row's `KIND` column holds."""
-    return list(_KINDS.values()).index(kind_named(cls.kind))
+    """The place of a registered kind, which a row's `KIND` column holds.
+
+    Raises:
+        ParameterError: `cls` is not the class registered under its kind (a subclass
+            may change what its compiled functions would be given).
+    """
+    if kind_named(cls.kind) is not cls:
+        raise ParameterError(f"{cls.__name__} is not registered: register it, kind {cls.kind!r}")
+    return list(_KINDS.values()).index(cls)
 
 
 @functools.cache

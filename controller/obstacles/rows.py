@@ -18,6 +18,16 @@ from controller.types import Array
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _kind(Ob: Array, i: int, kinds: Array) -> int:
+    """Row i's kind, one of `kinds`: a row of a kind this process has not registered
+    would call an address of no function, so it raises instead."""
+    k = int(Ob[i, KIND])
+    if not 0 <= k < kinds.shape[0]:
+        raise ValueError("an obstacle row of a kind this process has not registered")
+    return k
+
+
+@numba.njit(cache=True, error_model="numpy")
 def obstacle_one(
     Ob: Array,
     kinds: Array,
@@ -33,7 +43,7 @@ def obstacle_one(
     `ends_one` of its joint angles) and time t [s], into W (k,), gp (k, 2), gq (k, n),
     wt (k,)."""
     for i in range(Ob.shape[0]):
-        value = value_at(int(kinds[int(Ob[i, KIND]), 0]))
+        value = value_at(int(kinds[_kind(Ob, i, kinds), 0]))
         W[i] = value(Ob[i], lengths, ends, t, gq[i], wt[i : i + 1])
         gp[i, 0] = gp[i, 1] = 0.0
 
@@ -117,5 +127,5 @@ def obstacle_barriers_one(
     # The kinds' functions take C-ordered arrays (a view's copy, where it is one).
     qc, wc = np.ascontiguousarray(q), np.ascontiguousarray(w)
     for i in range(Ob.shape[0]):
-        curvature = curvature_at(int(kinds[int(Ob[i, KIND]), 1]))
+        curvature = curvature_at(int(kinds[_kind(Ob, i, kinds), 1]))
         c[i] = curvature(Ob[i], lengths, qc, wc, t, trig, ends)

@@ -2,10 +2,10 @@
 
 - `lyapunov`: the paper's law, u = -alpha w - G (`controller.laws.lyapunov`); its parameters
   are the scenario's own `[gains] alpha` and `[beta]`.
-- `cbf`: a CBF-QP safety filter on the same W_i (`controller.laws.cbf`), walls and discs,
-  gains `[law.cbf]`.
+- `cbf`: a CBF-QP safety filter on the same W_i (`controller.laws.cbf`), walls and
+  obstacles, gains `[law.cbf]`.
 - `apf`: Khatib's artificial potential field on the same W_i (`controller.laws.apf`), walls
-  and discs, gains `[law.apf]`.
+  and obstacles, gains `[law.apf]`.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ def _lyapunov(s: LawSetup) -> ControlLaw:
 
 
 def _cbf(s: LawSetup) -> ControlLaw:
-    # CbfFilter refuses avoidance functions other than affine ones and discs, in one line.
+    # CbfFilter refuses avoidance functions other than affine and obstacle ones, in one line.
     return CbfFilter(s.geometry, s.target, s.params, s.avoidance)
 
 

@@ -90,7 +90,7 @@ def prepare(scenario: Scenario, options: DynamicOptions) -> tuple[mujoco.MjModel
 @dataclass
 class RunSetup:
     """What a dynamic run starts from: the scene, the controller's model, the queries,
-    the step counts, the limits, the noise and the moving discs' paths."""
+    the step counts, the limits, the noise and the moving obstacles' motions."""
 
     controller: ControlLaw
     options: DynamicOptions

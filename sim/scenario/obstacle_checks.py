@@ -131,11 +131,15 @@ def check_points_clear(
                 continue
             t, distance = found
             when = f" at t = {t:.3f} s" if obstacle.moving else ""
-            where = (
-                f"{-distance:.4g} m inside it"
-                if distance < 0
-                else f"{distance:.4g} m from it, within its margin {margin:.4g} m"
-            )
+            if distance < 0:
+                where = f"{-distance:.4g} m inside it"
+            elif distance <= margin:
+                where = f"{distance:.4g} m from it, within its margin {margin:.4g} m"
+            else:  # inside the wider berth the kind's W keeps (a box's rounded outline)
+                where = (
+                    f"{distance:.4g} m from it, beyond its margin {margin:.4g} m but inside "
+                    "the rounded outline its avoidance function keeps"
+                )
             raise OutsideDomain(
                 f"{src}: obstacle {obstacle.name} covers {what} {place}{when} ({variant} "
                 f"variant): {what} is {where}; allowed: an obstacle that leaves it clear"
@@ -145,8 +149,9 @@ def check_points_clear(
 def _first_cover(
     obstacle: Obstacle, target: np.ndarray, margin: float, t_final: float, src: str
 ) -> tuple[float, float] | None:
-    """The first sampled time [s] at which the target is within `margin` [m] of the
-    obstacle, with its distance from the obstacle's edge [m]; None if none is."""
+    """The first sampled time [s] at which the obstacle covers the point with `margin`
+    [m] (`Obstacle.covers`), with the point's distance from its edge [m]; None if at
+    none."""
     length = obstacle.speed * t_final  # the longest its fastest point can travel [m]
     if not length <= TARGET_STEP * MAX_TARGET_TIMES:
         raise ScenarioError(
@@ -158,8 +163,8 @@ def _first_cover(
     times = np.linspace(0.0, t_final, intervals + 1)
     for first in range(0, times.size, _CHUNK):
         t = times[first : first + _CHUNK]
-        distance = obstacle.footprint(t).distance(target)
-        hits = np.flatnonzero(distance <= margin)
+        hits = np.flatnonzero(obstacle.covers(target, margin, t))
         if hits.size:
-            return float(t[hits[0]]), float(distance[hits[0]])
+            when = float(t[hits[0]])
+            return when, float(obstacle.footprint(when).distance(target))
     return None

@@ -32,12 +32,12 @@ MAX_PREVIEW_BYTES = 2 * 1024 * 1024  # what a README can carry per preview
 PREVIEW_COLOURS = 96
 PALETTE_FRAMES = 6  # frames, evenly spread, that the palette is made from
 # Colours kept in every palette whatever the frames hold: small saturated areas (a
-# contact, the target, the trail, the links, a moving disc) lose to the greys of the
+# contact, the target, the trail, the links, a moving obstacle) lose to the greys of the
 # backdrop in the median cut, and a contact may fall between the frames the palette is
-# made from. Without its own entry a moving disc took the alert red of the text box.
+# made from. Without its own entry a moving obstacle took the alert red of the text box.
 KEPT_RGB: tuple[RGB, ...] = (
     (235, 30, 30),  # a geom in contact (CONTACT_RGBA, lit)
-    (237, 106, 92),  # a moving disc (sim.physics.scene.MOVING_RGBA, lit)
+    (237, 106, 92),  # a moving obstacle (sim.physics.scene.MOVING_RGBA, lit)
     ALERT_RGB,
     TARGET_RGB,
     (25, 160, 60),  # the target site, lit
