@@ -71,8 +71,14 @@ def replay(addresses: np.ndarray, ctrl: Array, torques: Array) -> None:
         step(m, d)
 
 
+def _law_each(states: Array, table: LawTable, lengths: Array) -> float:
+    """`_law_each_compiled` of the law's table, at this process's obstacle kinds."""
+    arrays = (table.gains, table.A, table.c, table.Ob, addresses(table.Ob), table.beta)
+    return float(_law_each_compiled(states, *arrays, lengths))
+
+
 @numba.njit(cache=True, error_model="numpy")
-def _law_each(
+def _law_each_compiled(
     states: Array,
     table: Array,
     A: Array,
@@ -153,9 +159,7 @@ def bench_dynamic(scenario: Scenario, t_final: float = 10.0, repeats: int = 3) -
 
     def control_law() -> None:
         lengths = np.array(geometry.lengths)
-        _law_each(
-            states, table.gains, table.A, table.c, table.Ob, addresses(), table.beta, lengths
-        )
+        _law_each(states, table, lengths)
 
     j = geometry.joints  # a state is (q, w), j values each
 
@@ -294,9 +298,7 @@ def bench_laws(
             inverse.dynamics(x[:joints], x[joints:])
 
     # Compiled on first use (or loaded from the cache): not timed.
-    _law_each(
-        ideal_x[:1], table.gains, table.A, table.c, table.Ob, addresses(), table.beta, lengths
-    )
+    _law_each(ideal_x[:1], table, lengths)
     qp_solvers.cbf_each(cbf.table, ideal_x[:1], T_ideal[:1], *no_rows)
     qp_solvers.cbf_each(cbf.table, held_x[:1], T_held[:1], M, B, limit)
     runs = {
@@ -306,11 +308,7 @@ def bench_laws(
         "cbf_500_N_m": whole(cbf_scenario, cbf, limited),
         "cbf_python": in_python(cbf_scenario, cbf, options),
         "cbf_python_500_N_m": in_python(cbf_scenario, cbf, limited),
-        "lyapunov_law_compiled": lambda: _ignore(
-            _law_each(
-                ideal_x, table.gains, table.A, table.c, table.Ob, addresses(), table.beta, lengths
-            )
-        ),
+        "lyapunov_law_compiled": lambda: _ignore(_law_each(ideal_x, table, lengths)),
         "cbf_law_compiled": lambda: _ignore(
             qp_solvers.cbf_each(cbf.table, ideal_x, T_ideal, *no_rows)
         ),

@@ -364,3 +364,29 @@ def test_a_kind_that_takes_a_shared_key_or_a_subclass_not_registered_is_refused(
 
     with pytest.raises(ParameterError, match="Unregistered is not registered"):
         kind_index(Unregistered)
+
+
+def test_a_table_gets_the_compiled_code_of_the_kinds_it_holds_and_no_other(
+    scenario2: Scenario,
+) -> None:
+    """A run without boxes compiles no box code: a disc's table has the disc's two
+    addresses and zeros for the box, which compiled code refuses to call."""
+    from controller.obstacles import addresses
+
+    law = with_obstacles(scenario2, SHELF).controller()
+    table = law.compiled_table()
+    assert table is not None
+    held = addresses(table.Ob)
+    assert np.all(held[kind_index(Box)] != 0.0)
+    disc = parse_scenario(
+        {
+            **scenario2.resolved(),
+            "obstacle": [{"kind": "disc", "name": "post", "centre": [1.6, 3.2], "radius": 0.1}],
+        },
+        scenario2.source,
+    ).controller()
+    disc_table = disc.compiled_table()
+    assert disc_table is not None
+    only = addresses(disc_table.Ob)
+    assert np.all(only[kind_index(Box)] == 0.0) and np.all(only[kind_index(Disc)] != 0.0)
+    assert np.all(addresses(np.zeros((0, 16))) == 0.0)

@@ -39,7 +39,7 @@ def kernel(table: CbfTable) -> Kernel:
     """The CBF law of `table` as a kernel, which takes M and b under a torque limit."""
     n = (len(table.gains) - 4) // 3
     k, rows = len(table.order), len(table.order) + 2 * n
-    kinds = addresses()
+    kinds = addresses(table.Ob)
     sizes = np.array((len(table.A), len(table.Ob), len(kinds)), np.float64)
     parts = (sizes, table.gains, table.order, table.A.ravel(), table.offset, table.Ob.ravel())
     data = np.concatenate([*(np.asarray(a, np.float64) for a in parts), kinds.ravel()])

@@ -122,7 +122,7 @@ def cbf_table(
         A.reshape(-1, feature_count(n)),
         offset,
         families.table,
-        addresses(),
+        addresses(families.table),
         families.order,
         np.array(
             (target.x, target.y, *gains.kp, *gains.kd, *geometry.lengths, gains.k0, gains.k1),

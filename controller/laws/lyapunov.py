@@ -182,7 +182,7 @@ class LyapunovController(ControlLaw):
             A, c, Ob = table.A, table.c, table.Ob
         out, V = np.empty((r, 2 * n)), np.empty(r)
         compiled = table is not None
-        gains, beta, kinds = self._gains, self._beta, addresses()
+        gains, beta, kinds = self._gains, self._beta, addresses(Ob)
         args = (P, Q, Wd, T, gains, beta, A, c, Ob, kinds, compiled, W, GP, GQ, out, V)
         if r >= PARALLEL_FROM:
             law_rows_parallel(*args, numba.get_num_threads())

@@ -38,7 +38,7 @@ from controller.types import Array
 def kernel(table: LawTable) -> Kernel:
     """The paper's law of `table` as a kernel."""
     n = (len(table.gains) - 2) // 2
-    k, ko, kinds = len(table.beta), len(table.Ob), addresses()
+    k, ko, kinds = len(table.beta), len(table.Ob), addresses(table.Ob)
     sizes = np.array((len(table.A), ko, len(kinds)), np.float64)
     parts = (sizes, table.gains, table.beta, table.A.ravel(), table.c, table.Ob.ravel())
     data = np.concatenate((*parts, kinds.ravel()))
@@ -144,7 +144,8 @@ def avoidance_data(geometry: ArmGeometry, functions: Sequence[AvoidanceFunction]
         )
     A, c = affine_arrays(list(families.affine))
     A = A.reshape(-1, feature_count(geometry.joints))
-    Ob, kinds = families.table, addresses()
+    Ob = families.table
+    kinds = addresses(Ob)
     head = (len(A), len(Ob), len(kinds), *geometry.lengths, *families.order)
     parts = (np.array(head, np.float64), A.ravel(), c, Ob.ravel(), kinds.ravel())
     return np.concatenate(parts)

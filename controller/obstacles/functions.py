@@ -144,7 +144,7 @@ def obstacle_values(
     T = np.ascontiguousarray(np.broadcast_to(np.asarray(t, np.float64), shape)).reshape(-1)
     k, r = Ob.shape[0], Q.shape[0]
     W, GQ, WT = np.empty((r, k)), np.empty((r, k, n)), np.empty((r, k))
-    obstacle_rows(Ob, addresses(), np.array(lengths, np.float64), Q, T, W, GQ, WT)
+    obstacle_rows(Ob, addresses(Ob), np.array(lengths, np.float64), Q, T, W, GQ, WT)
     value = AvoidanceValue(
         W.reshape(*shape, k), np.zeros((*shape, k, 2)), GQ.reshape(*shape, k, n)
     )

@@ -263,7 +263,7 @@ def register(cls: type[Obstacle]) -> type[Obstacle]:
             raise ParameterError(f"{cls.__name__}.{name} must be a function")
     _check_fields(cls)
     _KINDS[kind] = cls
-    addresses.cache_clear()
+    _addresses.cache_clear()
     return cls
 
 
@@ -318,15 +318,21 @@ def kind_index(cls: type[Obstacle]) -> int:
     return list(_KINDS.values()).index(cls)
 
 
+def addresses(table: Array) -> Array:
+    """Where the `value` and `curvature` of each kind an obstacle table (k, 16) holds are
+    compiled in this process (K, 2), in registry order, for `value_at` and `curvature_at`
+    (float64 holds a user-space address exactly); zeros for the kinds it holds none of,
+    which are not compiled for it (a run without boxes compiles no box code)."""
+    return _addresses(frozenset(int(k) for k in np.asarray(table)[:, KIND]))
+
+
 @functools.cache
-def addresses() -> Array:
-    """Where each kind's `value` and `curvature` are compiled in this process (K, 2),
-    in registry order, for `value_at` and `curvature_at` (float64 holds a user-space
-    address exactly)."""
-    rows = [
-        [_address(cls.value, VALUE), _address(cls.curvature, CURVATURE)] for cls in _KINDS.values()
-    ]
-    return np.array(rows, np.float64).reshape(len(rows), 2)
+def _addresses(held: frozenset[int]) -> Array:
+    out = np.zeros((len(_KINDS), 2))
+    for i, cls in enumerate(_KINDS.values()):
+        if i in held:
+            out[i] = _address(cls.value, VALUE), _address(cls.curvature, CURVATURE)
+    return out
 
 
 def _address(function: Callable[..., Any], signature: Any) -> float:

@@ -2,7 +2,7 @@
 called through its compiled functions (`controller.obstacles.kind`).
 
 A table Ob (k, `OBSTACLE_COLUMNS`) holds one row per avoidance function of a link and an
-obstacle; `kinds` (K, 2) is `controller.obstacles.kind.addresses()` of the process that
+obstacle; `kinds` (K, 2) is `controller.obstacles.kind.addresses(Ob)` of the process that
 runs the code: row i is evaluated by the functions at kinds[Ob[i, KIND]]. The laws'
 compiled code, the batched integrator and the physics loop's laws call these.
 """
@@ -19,11 +19,12 @@ from controller.types import Array
 
 @numba.njit(cache=True, error_model="numpy")
 def _kind(Ob: Array, i: int, kinds: Array) -> int:
-    """Row i's kind, one of `kinds`: a row of a kind this process has not registered
-    would call an address of no function, so it raises instead."""
+    """Row i's kind, one of `kinds`: a row of a kind this process has not registered, or
+    has not compiled for this table, would call an address of no function, so it raises
+    instead."""
     k = int(Ob[i, KIND])
-    if not 0 <= k < kinds.shape[0]:
-        raise ValueError("an obstacle row of a kind this process has not registered")
+    if not 0 <= k < kinds.shape[0] or kinds[k, 0] == 0.0:
+        raise ValueError("an obstacle row of a kind not compiled in this process for it")
     return k
 
 

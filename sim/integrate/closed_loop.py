@@ -53,13 +53,14 @@ def law_of(controller: LyapunovController) -> Law:
     functions its gains and betas with no compiled function."""
     table = controller.compiled_table()
     if table is not None:
-        return Law(table.gains, table.beta, table.A, table.c, table.Ob, addresses(), True)
+        return Law(table.gains, table.beta, table.A, table.c, table.Ob, addresses(table.Ob), True)
     g, n = controller.geometry, controller.geometry.joints
     target = (controller.target.x, controller.target.y)
     gains = np.array((*target, *controller.gains.alpha, *g.lengths), dtype=np.float64)
     beta = np.array([term.beta for term in controller.terms], dtype=np.float64)
     A, c = np.zeros((0, feature_count(n))), np.zeros(0)
-    return Law(gains, beta, A, c, np.zeros((0, OBSTACLE_COLUMNS)), addresses(), False)
+    none = np.zeros((0, OBSTACLE_COLUMNS))
+    return Law(gains, beta, A, c, none, addresses(none), False)
 
 
 class Scratch(NamedTuple):
