@@ -21,8 +21,11 @@ An obstacle kind is one module: a frozen dataclass subclass of `Obstacle` with
 
 `register(cls)` adds it. Compiled code reaches a kind's functions through the same door
 as the laws' (`controller.kernel`): each compiled on its own at its signature (cached on
-disk beside its source), called at the address of its entry point, which `addresses`
-gives per process, so that a table built in one process runs in another (Dask).
+disk beside its source), called at the address of its entry point, which
+`addresses(table)` gives per process for the kinds a table holds (only those are
+compiled), so that a table built in one process runs in another (Dask). `covers` says
+whether a point lies where a link through it would have W <= 0; a kind whose W keeps a
+wider berth than its footprint grown by the margin gives its own.
 """
 
 from __future__ import annotations
