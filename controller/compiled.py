@@ -180,25 +180,25 @@ def path_rows(path: Array, T: Array, out: Array) -> None:
 
 
 @numba.njit(cache=True, error_model="numpy")
-def nearest_one(lengths: Array, ends: Array, k: int, c: Array, out: Array) -> float:
-    """The point of link k (from 0) nearest c: s* = x_k + s (x_(k+1) - x_k), with the
-    segment parameter s = (c - x_k) . d / |d|^2 clamped to [0, 1], d = x_(k+1) - x_k,
-    x_0 the shoulder; returns s.
+def nearest_at(
+    lengths: Array, ends: Array, k: int, cx: float, cy: float
+) -> tuple[float, float, float]:
+    """The point of link k (from 0) nearest (cx, cy) [m]: s* = x_k + s (x_(k+1) - x_k),
+    with the segment parameter s = (c - x_k) . d / |d|^2 clamped to [0, 1], d = x_(k+1) -
+    x_k, x_0 the shoulder; returns (s, s*_x, s*_y).
 
     Args:
         lengths: Link lengths (n,) [m].
         ends: `ends_one` of the joint angles (n, 2) [m].
         k: The link, counted from 0.
-        c: The point (2,) [m].
-        out: Out: s* (2,) [m].
+        cx, cy: The point [m].
     """
     x0 = 0.0 if k == 0 else ends[k - 1, 0]
     y0 = 0.0 if k == 0 else ends[k - 1, 1]
     dx, dy = ends[k, 0] - x0, ends[k, 1] - y0
-    s = ((c[0] - x0) * dx + (c[1] - y0) * dy) / (lengths[k] * lengths[k])
+    s = ((cx - x0) * dx + (cy - y0) * dy) / (lengths[k] * lengths[k])
     s = min(max(s, 0.0), 1.0)
-    out[0], out[1] = x0 + s * dx, y0 + s * dy
-    return s
+    return s, x0 + s * dx, y0 + s * dy
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -285,15 +285,14 @@ class Box(Obstacle):
     def covers(self, point: Array, margin: float, t: float | Array) -> BoolArray:
         """Inside the zero level of G with the margin, G <= 4 (the module docstring), a
         superellipse just outside the footprint grown by the margin."""
-        where = self.footprint(t)
-        d = np.asarray(point) - where.centre
-        c, s = np.cos(where.angle), np.sin(where.angle)
-        X = np.ascontiguousarray(d[..., 0] * c + d[..., 1] * s, np.float64).reshape(-1)
-        Y = np.ascontiguousarray(-d[..., 0] * s + d[..., 1] * c, np.float64).reshape(-1)
+        X, Y = self.footprint(t).local(point)
+        dims = np.shape(X)
+        X = np.ascontiguousarray(X, np.float64).reshape(-1)
+        Y = np.ascontiguousarray(Y, np.float64).reshape(-1)
         a, b = self.half
         G = np.empty_like(X)
         gauge_rows(X, Y, a + margin, b + margin, G)
-        return (G <= 4.0).reshape(np.shape(d)[:-1])
+        return (G <= 4.0).reshape(dims)
 
     def level(self, margin: float, clearance: float) -> float:
         """W at `clearance` [m] beyond its zero level on the axis of the faces of its

@@ -49,9 +49,8 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numba
-import numpy as np
 
-from controller.compiled import nearest_one, path_one, start_rates_one
+from controller.compiled import nearest_at, path_at, start_rates_one
 from controller.obstacles.kind import (
     LINK,
     PARAMETERS,
@@ -64,7 +63,7 @@ from controller.paths import Fixed, Path
 from controller.types import Array
 
 # The columns of a disc's row after the kind and the link: R_m [m], then the path's
-# seven coefficients (`controller.compiled.path_one`).
+# seven coefficients (`controller.compiled.path_at`).
 RADIUS, PATH = PARAMETERS, PARAMETERS + 1
 
 
@@ -73,18 +72,17 @@ def disc_value(row: Array, lengths: Array, ends: Array, t: float, gq: Array, rat
     """W of one link and one disc at time t [s] [m^2]; dW/dq into gq (n,) and dW/dt at
     fixed q into rate[0] [m^2/s] (the module docstring)."""
     n, k = lengths.shape[0], int(row[LINK])
-    c, near = np.empty((3, 2)), np.empty(2)
-    path_one(row[PATH:], t, c)
-    nearest_one(lengths, ends, k, c[0], near)
-    rx, ry = c[0, 0] - near[0], c[0, 1] - near[1]
+    cx, cy, vx, vy, _, _ = path_at(row[PATH:], t)
+    _, nx, ny = nearest_at(lengths, ends, k, cx, cy)
+    rx, ry = cx - nx, cy - ny
     for m in range(n):
         if m > k:
             gq[m] = 0.0
             continue
         jx = 0.0 if m == 0 else ends[m - 1, 0]
         jy = 0.0 if m == 0 else ends[m - 1, 1]
-        gq[m] = -(rx * -(near[1] - jy) + ry * (near[0] - jx))
-    rate[0] = rx * c[1, 0] + ry * c[1, 1]
+        gq[m] = -(rx * -(ny - jy) + ry * (nx - jx))
+    rate[0] = rx * vx + ry * vy
     return 0.5 * (rx * rx + ry * ry - row[RADIUS] * row[RADIUS])
 
 
@@ -95,16 +93,15 @@ def disc_curvature(
     """c_h of one link and one disc at (q, w) and time t [m^2/s^2] (the module
     docstring), trig and ends q's `angles_one` and `ends_one`."""
     k = int(row[LINK])
-    path, near = np.empty((3, 2)), np.empty(2)
-    path_one(row[PATH:], t, path)
-    s = nearest_one(lengths, ends, k, path[0], near)
+    cx, cy, cvx, cvy, cax, cay = path_at(row[PATH:], t)
+    s, _, _ = nearest_at(lengths, ends, k, cx, cy)
     vx, vy, ax, ay, rate = start_rates_one(lengths, w, trig, k)  # x_k', x_k'' and s_k
     ux, uy, length = trig[k, 0], trig[k, 1], lengths[k]
     x0 = 0.0 if k == 0 else ends[k - 1, 0]
     y0 = 0.0 if k == 0 else ends[k - 1, 1]
-    dx, dy = path[0, 0] - x0, path[0, 1] - y0  # d = c - x_k and its rates
-    dvx, dvy = path[1, 0] - vx, path[1, 1] - vy
-    dax, day = path[2, 0] - ax, path[2, 1] - ay
+    dx, dy = cx - x0, cy - y0  # d = c - x_k and its rates
+    dvx, dvy = cvx - vx, cvy - vy
+    dax, day = cax - ax, cay - ay
     if 0.0 < s < 1.0:
         e = -dx * uy + dy * ux
         e1 = (-dvx * uy + dvy * ux) - rate * (dx * ux + dy * uy)

@@ -118,11 +118,15 @@ class RectangleFootprint:
         world = np.stack((x * c - y * s, x * s + y * c), axis=-1)
         return world + np.asarray(self.centre)[..., None, :]
 
-    def distance(self, points: Array) -> Array:
+    def local(self, points: Array) -> tuple[Array, Array]:
+        """Points (..., 2) [m] in its own frame: (X, Y) (...) along its axes [m]."""
         d = np.asarray(points) - self.centre
         c, s = np.cos(self.angle), np.sin(self.angle)
-        x = np.abs(d[..., 0] * c + d[..., 1] * s) - self.half[0]
-        y = np.abs(-d[..., 0] * s + d[..., 1] * c) - self.half[1]
+        return d[..., 0] * c + d[..., 1] * s, -d[..., 0] * s + d[..., 1] * c
+
+    def distance(self, points: Array) -> Array:
+        X, Y = self.local(points)
+        x, y = np.abs(X) - self.half[0], np.abs(Y) - self.half[1]
         outside = np.hypot(np.maximum(x, 0.0), np.maximum(y, 0.0))
         return outside + np.minimum(np.maximum(x, y), 0.0)
 
@@ -326,14 +330,15 @@ def addresses(table: Array) -> Array:
     compiled in this process (K, 2), in registry order, for `value_at` and `curvature_at`
     (float64 holds a user-space address exactly); zeros for the kinds it holds none of,
     which are not compiled for it (a run without boxes compiles no box code)."""
-    return _addresses(frozenset(int(k) for k in np.asarray(table)[:, KIND]))
+    # The kinds as the table's floats: a law on one state asks at every evaluation.
+    return _addresses(frozenset(np.asarray(table)[:, KIND].tolist()))
 
 
 @functools.cache
-def _addresses(held: frozenset[int]) -> Array:
+def _addresses(held: frozenset[float]) -> Array:
     out = np.zeros((len(_KINDS), 2))
     for i, cls in enumerate(_KINDS.values()):
-        if i in held:
+        if float(i) in held:
             out[i] = _address(cls.value, VALUE), _address(cls.curvature, CURVATURE)
     return out
 

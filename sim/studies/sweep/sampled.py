@@ -192,7 +192,7 @@ class SampleDraw:
 
 @dataclass(frozen=True)
 class StartError:
-    """A start whose MuJoCo run MuJoCo or the law refused (then `failed`).
+    """A start whose run MuJoCo or the law refused (then `failed`).
 
     Attributes:
         start: Its index among the sample's starts.
