@@ -44,6 +44,7 @@ READERS = {
     "sim/physics/stress.py",  # a report's settings.stress
     "sim/runner.py",  # a report read back by `run --from-report`
     "sim/cli/run.py",
+    "benchmarks/browser.py",  # the DevTools protocol's JSON messages
 }
 
 
