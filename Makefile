@@ -44,13 +44,17 @@ lock:
 demo: $(STAMP)
 	$(VENV)/bin/lyapunov-arm demo
 
-# The viewer's test opens a window in a virtual X server: Xvfb and Mesa's software GL,
-# installed here where apt-get runs as root (a fresh CI machine); never a failure.
+# The viewer's test opens a window in a virtual X server (Xvfb and Mesa's software GL),
+# the browser viewer's tests drive Debian's headless Chromium: each installed here where
+# apt-get runs as root (a fresh CI machine); never a failure, the tests say they skipped.
+APT_INSTALL := DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends
 test: $(STAMP)
 	@command -v Xvfb >/dev/null || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null \
-		&& apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install \
-		-y -qq --no-install-recommends xvfb libgl1 libglx-mesa0 libgl1-mesa-dri x11-utils \
-		>/dev/null; } || echo "Xvfb not found and not installable: the viewer test will be skipped"
+		&& apt-get update -qq >/dev/null && $(APT_INSTALL) xvfb libgl1 libglx-mesa0 \
+		libgl1-mesa-dri x11-utils >/dev/null; } || echo "Xvfb not found and not installable: the viewer test will be skipped"
+	@command -v chromium >/dev/null || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null \
+		&& apt-get update -qq >/dev/null && $(APT_INSTALL) chromium >/dev/null; } \
+		|| echo "chromium not found and not installable: the browser tests will be skipped"
 	@$(PY) tests/locked.py check
 	@start=$$(date +%s); \
 	$(PY) -m ruff check . && $(PY) -m ruff format --check . && $(PY) -m mypy && \
@@ -77,6 +81,7 @@ bench: $(STAMP)
 	$(PY) -m benchmarks --physics-map --avoidance clearance --grid 50 \
 		--json renders/scenario2-clearance-lyapunov-bench-physics-map.json
 	$(PY) -m benchmarks --sizing --json renders/bench-sizing.json
+	$(PY) -m benchmarks --viewer --json renders/bench-viewer.json
 
 # Physics maps: every cell of a 50 x 50 map of Scenario 2 as a 40 s MuJoCo run, both
 # variants and the trapped example (about 3 minutes on 2 cores), Scenario 3's and the

@@ -30,7 +30,7 @@ nav:
   - Method and the paper's slips: method.md
   - Results: results.md
   - Obstacles: obstacles.md
-  - Videos and the viewer: videos.md
+  - Videos and the viewers: videos.md
   - Performance: performance.md
   - Sizing the next scale: sizing.md
   - Write your own law: write-your-own-law.md

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -74,6 +74,11 @@ def parser() -> argparse.ArgumentParser:
     obstacles = "instead: the paper's law with a box, fixed and moving, against a disc"
     what.add_argument("--obstacles", action="store_true", help=obstacles)
     what.add_argument(
+        "--viewer",
+        action="store_true",
+        help="instead: the browser viewer's page weight and start-up in headless Chromium",
+    )
+    what.add_argument(
         "--sizing",
         action="store_true",
         help="instead: a 1000 x 1000 physics map and 10^6-start sampled maps sized from "
@@ -117,9 +122,20 @@ def measure(args: argparse.Namespace) -> int:
             raise OptionError("--avoidance: for --map, --physics-map and --sizing only")
         scenario = scenario.with_variant(args.avoidance)
     if args.kernels:
-        return _kernels(args)
+        from benchmarks.kernels import bench_kernels, print_kernels
+
+        what = "--kernels times its own scenes (Scenarios 1 and 2, clearance) and runs"
+        return _own_bench(args, what, bench_kernels, print_kernels)
     if args.obstacles:
-        return _obstacles(args)
+        from benchmarks.obstacles import bench_obstacles, print_obstacles
+
+        what = "--obstacles times its own scenes (benchmarks/obstacle_scenes.toml)"
+        return _own_bench(args, what, bench_obstacles, print_obstacles)
+    if args.viewer:
+        from benchmarks.viewer import bench_viewer, print_viewer
+
+        what = "--viewer times the committed Scenario 2 replay and its live view"
+        return _own_bench(args, what, bench_viewer, print_viewer)
     if args.sizing:
         return _sizing(scenario.with_variant(args.avoidance or "clearance"), args)
     if args.laws:
@@ -182,57 +198,21 @@ def measure(args: argparse.Namespace) -> int:
     return 0
 
 
-def _kernels(args: argparse.Namespace) -> int:
-    """Laws through the kernel door against the built-in law, printed (and written)."""
-    from benchmarks.kernels import bench_kernels
-    from benchmarks.targets import TARGETS
-    from sim.outputs.files import write_json
-
-    _own_scenes(args, "--kernels times its own scenes (Scenarios 1 and 2, clearance) and runs")
-    r = bench_kernels()
-    us = r.us_per_step
-    print(
-        f"closed loop per step, {r.t_final:g} s runs: Scenario 2 (clearance), the paper's "
-        f"law {us['paper_built_in_scenario2']:.2f} us built in, "
-        f"{us['paper_file_kernel_scenario2']:.2f} us as a file kernel "
-        f"= {r.file_kernel_over_built_in:.3f}x"
-    )
-    print(
-        f"Scenario 1 (clearance): the paper's law {us['paper_built_in_scenario1']:.2f} us, "
-        f"the joint PD from a file compiled {us['joint_pd_kernel_scenario1']:.2f} us "
-        f"= {r.compiled_joint_pd_over_paper:.2f}x, in Python "
-        f"{us['joint_pd_python_scenario1']:.2f} us = {r.python_joint_pd_over_paper:.2f}x"
-    )
-    compile_s = r.first_run_cold_s - r.first_run_warm_s
-    print(
-        f"run --mode dynamic from the command line: {r.first_run_cold_s:.2f} s with "
-        f"numba's cache empty, {r.first_run_warm_s:.2f} s full: {compile_s:.2f} s compiling"
-    )
-    for key, value in (
-        ("file_kernel", r.file_kernel_over_built_in),
-        ("compiled_joint_pd", r.compiled_joint_pd_over_paper),
-        ("first_run_compile", compile_s),
-    ):
-        print(TARGETS[key].verdict(value))
-    if args.json is not None:
-        write_json(args.json, r)
-    return 0
-
-
 def _own_scenes(args: argparse.Namespace, what: str) -> None:
     """Refuse a scenario, --grid or --t-final for a benchmark of its own scenes."""
     if args.scenario != "scenario2" or args.grid is not None or args.t_final is not None:
         raise OptionError(f"{what}; allowed: no scenario, no --grid, no --t-final")
 
 
-def _obstacles(args: argparse.Namespace) -> int:
-    """A box, fixed and moving, against a disc in the same place (`benchmarks.obstacles`)."""
-    from benchmarks.obstacles import bench_obstacles, print_obstacles
+def _own_bench(
+    args: argparse.Namespace, what: str, bench: Callable[[], Any], show: Callable[[Any], None]
+) -> int:
+    """A benchmark of its own scenes: measured, printed (and written)."""
     from sim.outputs.files import write_json
 
-    _own_scenes(args, "--obstacles times its own scenes (benchmarks/obstacle_scenes.toml)")
-    r = bench_obstacles()
-    print_obstacles(r)
+    _own_scenes(args, what)
+    r = bench()
+    show(r)
     if args.json is not None:
         write_json(args.json, r)
     return 0

@@ -18,6 +18,7 @@ import time
 
 from benchmarks.physics import bench_startup
 from benchmarks.results import KernelsBench
+from benchmarks.targets import TARGETS
 from sim.folders import MODELS_DIR
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.scenario import Scenario, load_scenario
@@ -76,3 +77,31 @@ def _per_step(scenario: Scenario, t_final: float) -> tuple[float, int]:
     run = time.perf_counter() - start
     steps = round(float(trajectory.t[-1]) / options.dt)
     return 1e6 * (run - setup) / max(1, steps), steps
+
+
+def print_kernels(r: KernelsBench) -> None:
+    """The figures and their targets, one line each."""
+    us = r.us_per_step
+    print(
+        f"closed loop per step, {r.t_final:g} s runs: Scenario 2 (clearance), the paper's "
+        f"law {us['paper_built_in_scenario2']:.2f} us built in, "
+        f"{us['paper_file_kernel_scenario2']:.2f} us as a file kernel "
+        f"= {r.file_kernel_over_built_in:.3f}x"
+    )
+    print(
+        f"Scenario 1 (clearance): the paper's law {us['paper_built_in_scenario1']:.2f} us, "
+        f"the joint PD from a file compiled {us['joint_pd_kernel_scenario1']:.2f} us "
+        f"= {r.compiled_joint_pd_over_paper:.2f}x, in Python "
+        f"{us['joint_pd_python_scenario1']:.2f} us = {r.python_joint_pd_over_paper:.2f}x"
+    )
+    compile_s = r.first_run_cold_s - r.first_run_warm_s
+    print(
+        f"run --mode dynamic from the command line: {r.first_run_cold_s:.2f} s with "
+        f"numba's cache empty, {r.first_run_warm_s:.2f} s full: {compile_s:.2f} s compiling"
+    )
+    for key, value in (
+        ("file_kernel", r.file_kernel_over_built_in),
+        ("compiled_joint_pd", r.compiled_joint_pd_over_paper),
+        ("first_run_compile", compile_s),
+    ):
+        print(TARGETS[key].verdict(value))

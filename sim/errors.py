@@ -51,3 +51,7 @@ class BackendError(SimError):
 
 class RunFailed(SimError):
     """A run could not reach its end (left D(V), solver failure); the CLI exits with 1."""
+
+
+class ServeError(SimError):
+    """The browser viewer's server cannot listen where asked, or listens elsewhere too."""

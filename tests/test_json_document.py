@@ -89,10 +89,13 @@ def test_every_report_file_starts_with_its_schema_version(tmp_path: Path) -> Non
 
 
 def _committed_reports() -> list[Path]:
-    """The reports in renders/, less the benchmarks' figures: `make bench` rewrites those,
-    timings that differ run to run, with the pages that quote them."""
+    """The reports in renders/, less the benchmarks' figures (`make bench` rewrites those,
+    timings that differ run to run, with the pages that quote them) and the replays'
+    scene documents, which no command reads back (the browser page does, by their own
+    `version`: `sim.outputs.web.replay`)."""
     found = sorted((ROOT / "renders").glob("*.json"))
-    return [p for p in found if not (p.name.startswith("bench") or "-bench-" in p.name)]
+    left_out = ("bench", "-bench-", "-replay.json")
+    return [p for p in found if not any(part in p.name for part in left_out)]
 
 
 def test_every_committed_report_carries_the_schema_version_of_this_code() -> None:

@@ -29,6 +29,7 @@ from helpers import three_links
 from sim import Scenario
 from sim.cli import main
 from sim.outputs import viewer as live
+from sim.outputs.pacing import MAX_LAG
 from sim.outputs.viewer import view_scenario
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 
@@ -135,7 +136,7 @@ def test_a_run_slower_than_asked_is_shown_without_rushing_to_catch_up(
     scenario1: Scenario,
 ) -> None:
     """Physics behind schedule by more than MAX_LAG: no sleep, pacing restarts each sync."""
-    summary, _, clock, _ = _fake_run(scenario1, 1.0, 0.5, cost=2 * live.MAX_LAG)
+    summary, _, clock, _ = _fake_run(scenario1, 1.0, 0.5, cost=2 * MAX_LAG)
     assert clock.sleeps == 0
     assert summary.restarts == summary.syncs - 1 > 0
 

@@ -66,6 +66,12 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         help="motor saturation [N m]: one for every joint or one per joint",
     )
     p.add_argument(
+        "--html",
+        action="store_true",
+        help="a page that plays the run in 3D in a browser (slider, speed, free camera) "
+        "instead of a video: one HTML file, no server needed",
+    )
+    p.add_argument(
         "--compare",
         metavar="A,B",
         help=f"two runs side by side, each one of {', '.join(panels())} (a variant or a law "
@@ -89,6 +95,8 @@ def main(args: argparse.Namespace) -> int:
         torque_limit=args.torque_limit,
     )
     scenario = scenario_of(args)
+    if args.html:
+        return _replay(scenario, args, options)
     if args.compare is not None:  # '' too: refused by `_panels`, not one video in silence
         return _side_by_side(scenario, _panels(args), args.out, options)
     out = args.out
@@ -99,6 +107,52 @@ def main(args: argparse.Namespace) -> int:
     summary = render_scenario(scenario, out, options)
     _print(out, summary)
     return 0 if summary.stop is None else 1
+
+
+def _replay(scenario: Scenario, args: argparse.Namespace, options: RenderOptions) -> int:
+    """A page that plays one dynamic run, its ghost the kinematic run's arm with --ghost
+    (`sim.outputs.web.replay`)."""
+    from sim.outputs.video.ghost import Ghost
+    from sim.outputs.web.replay import FRAME_STEP, replay_document, write_replay_page
+    from sim.physics.stress import Stress
+    from sim.runner import run
+
+    for flag, given in (("--compare", args.compare is not None), ("--size", args.size)):
+        if given:
+            raise OptionError(f"--html plays one run at any size; {flag} is a video's option")
+    out = args.out
+    if out is None:
+        RENDERS.mkdir(exist_ok=True)
+        out = RENDERS / replay_name(scenario, options)
+    check_outputs({"--out": out}, scenario)
+    stress = Stress(torque_limit=options.torque_limit).for_joints(scenario.geometry.joints)
+    result = run(scenario, "dynamic", t_final=options.t_final, stress=stress)
+    trajectory = result.trajectory
+    ghost = Ghost.of(scenario, float(trajectory.t[-1]), FRAME_STEP) if options.ghost else None
+    document = replay_document(scenario, trajectory, ghost)
+    write_replay_page(out, document)
+    frames = 0 if document.frames is None else document.frames.t.size
+    print(
+        f"{out}: {frames} frames, t = 0..{trajectory.t[-1]:g} s on MuJoCo, "
+        f"{len(document.marks)} marks, {out.stat().st_size} bytes"
+    )
+    if trajectory.stop is not None:
+        print(f"  STOPPED: {trajectory.stop.message}")
+    return 0 if trajectory.stop is None else 1
+
+
+def replay_name(scenario: Scenario, options: RenderOptions) -> str:
+    """The file name of a replay page in renders/: NAME-VARIANT-LAW-replay, then the
+    ghost, the end time and the torque limit where given."""
+    limit = options.torque_limit
+    tokens = (
+        "ghost" if options.ghost else "",
+        end_time(scenario, options.t_final),
+        "" if limit is None else ",".join(map(exact, dict.fromkeys(limit))) + "Nm",
+    )
+    return (
+        join(scenario.name, str(scenario.variant), scenario.law_label, "replay", *tokens) + ".html"
+    )
 
 
 def panels() -> tuple[str, ...]:

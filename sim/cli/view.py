@@ -6,9 +6,15 @@ import argparse
 from typing import Any
 
 from sim.cli.args import add_law, add_scenario, positive_float, scenario_of
+from sim.errors import OptionError
 from sim.limits import MAX_VIEW_WALL
-from sim.outputs.viewer import MAX_LAG, view_scenario
+from sim.outputs.pacing import MAX_LAG
+from sim.outputs.viewer import view_scenario
+from sim.scenario import Scenario
 from sim.value_checks import require_at_most
+
+DEFAULT_HOST = "127.0.0.1"  # loopback: another address only when the user names it
+DEFAULT_PORT = 8765
 
 
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -25,14 +31,36 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
         help="simulated seconds per wall-clock second (default 1: real time)",
     )
     p.add_argument("--t-final", type=positive_float, help="end time [s] (default: the scenario's)")
+    p.add_argument(
+        "--web",
+        action="store_true",
+        help="serve the view to a browser instead of a window (no display needed); prints "
+        "the URL to open, with its token",
+    )
+    p.add_argument(
+        "--host",
+        help="with --web: the address to listen on (default 127.0.0.1; reach a remote "
+        "machine through an SSH tunnel rather than another address)",
+    )
+    p.add_argument(
+        "--port",
+        type=port_number,
+        default=DEFAULT_PORT,
+        help=f"with --web: the port (default {DEFAULT_PORT}; 0 for any free one)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
     """`python -m sim view`: 0 when the run reached t_final or the window was closed, 1
-    when the run stopped early; 2 without a display."""
+    when the run stopped early; 2 without a display. With --web: 0 when interrupted
+    (the signal's code, 128 + its number, is `sim.signals`'), 2 when it cannot serve."""
+    if not args.web and (args.host is not None or args.port != DEFAULT_PORT):
+        raise OptionError("--host and --port are for --web; without it the view is a window")
     scenario = scenario_of(args)
     t_final = scenario.t_final if args.t_final is None else args.t_final
     require_at_most("t_final / speed", t_final / args.speed, MAX_VIEW_WALL, "s of wall time")
+    if args.web:
+        return _web(scenario, args)
     summary = view_scenario(scenario, speed=args.speed, t_final=args.t_final)
     if summary.closed_at is not None:
         print(f"the window was closed at t = {summary.closed_at:.3f} s")
@@ -51,3 +79,23 @@ def main(args: argparse.Namespace) -> int:
     if summary.stop is not None:
         print(f"  STOPPED: {summary.stop.message}")
     return 0 if summary.stop is None else 1
+
+
+def port_number(text: str) -> int:
+    """A TCP port, 0 to 65535 (0: any free one)."""
+    if not text.strip().isdigit() or int(text) > 65535:
+        raise argparse.ArgumentTypeError(f"expected a port 0..65535, got '{text}'")
+    return int(text)
+
+
+def _web(scenario: Scenario, args: argparse.Namespace) -> int:
+    """`view --web`: served until Ctrl-C, SIGTERM or SIGHUP (`sim.outputs.web.live`)."""
+    from sim.outputs.web.live import serve_live
+
+    host = DEFAULT_HOST if args.host is None else args.host
+    serve_live(scenario, host, args.port, args.speed, args.t_final, report=_say)
+    return 0
+
+
+def _say(line: str) -> None:
+    print(line, flush=True)

@@ -28,6 +28,7 @@ import numpy as np
 from sim.arm_mjcf import END_EFFECTOR_SITE
 from sim.choices import Array
 from sim.limits import OUTPUT_STEP
+from sim.outputs.pacing import Pacer
 from sim.outputs.video.framing import place_camera, scenario_extent
 from sim.outputs.window import Viewer, passive_viewer
 from sim.physics.loop import DynamicOptions, simulate_dynamic
@@ -37,7 +38,6 @@ from sim.stop import Stop
 from sim.trajectory import Contact
 
 SYNC_RATE = 60.0  # viewer syncs per wall-clock second [1/s]: a monitor's refresh
-MAX_LAG = 0.1  # [s] behind schedule beyond which pacing starts afresh (as MuJoCo's simulate)
 TRAIL_STEP = 0.005  # [m] end-effector motion between trail points, at first
 TRAIL_RADIUS = 0.012  # [m] of the trail's capsules: thinner than the links (0.02 m)
 TRAIL_RGBA = np.array((1.0, 0.65, 0.16, 1.0), np.float32)  # of the trail: the videos' colour
@@ -97,7 +97,7 @@ class LiveView:
             sleep: Waits the given wall-clock time [s].
         """
         self.viewer, self.shown_model, self.shown = viewer, model, data
-        self.speed, self.clock, self.sleep = speed, clock, sleep
+        self.pacer = Pacer(speed, clock, sleep)
         self.ee = model.site(END_EFFECTOR_SITE).id
         self.sync_dt = speed / SYNC_RATE  # simulated time between syncs [s]
         self.half_dt = model.opt.timestep / 2
@@ -107,10 +107,6 @@ class LiveView:
         self.points: list[Array] = []
         self.drawn = 0  # trail capsules already in user_scn
         self.thinned = 0  # times the trail was thinned to half its points
-        self.anchor: tuple[float, float] | None = None  # (simulated, wall) time [s] of pacing
-        self.restarts = 0  # times the run fell MAX_LAG behind and pacing started afresh
-        self.slept = 0.0  # [s]
-        self.started: float | None = None  # wall-clock time of the first sync [s]
         self.t = 0.0  # simulated time of the latest step [s]
         self.steps = self.syncs = self.contact_count = 0
         self.next_sync = 0.0  # [s] simulated
@@ -167,26 +163,9 @@ class LiveView:
         mujoco.mj_getState(model, data, self.state, INTEGRATION)
         mujoco.mj_setState(self.shown_model, self.shown, self.state, INTEGRATION)
         mujoco.mj_forward(self.shown_model, self.shown)  # contacts and forces, for the viewer
-        self._pace(data.time)
+        self.pacer.pace(data.time)
         self.viewer.sync()
         self.syncs += 1
-
-    def _pace(self, t: float) -> None:
-        """Wait until wall-clock time is due for simulated time `t` [s]."""
-        now = self.clock()
-        if self.anchor is None:
-            self.started = now
-        else:
-            due = self.anchor[1] + (t - self.anchor[0]) / self.speed
-            if now - due <= MAX_LAG:
-                if due > now:
-                    self.sleep(due - now)
-                    self.slept += due - now
-                return
-            # Physics and drawing slower than asked: going on from here beats rushing
-            # through the next stretch to catch up.
-            self.restarts += 1
-        self.anchor = (t, now)
 
 
 @dataclass(frozen=True)
@@ -266,7 +245,8 @@ def view_scenario(
             stop = trajectory.stop
         except WindowClosed as closed:
             closed_at = closed.t
-        wall = 0.0 if live.started is None else clock() - live.started
+        started = live.pacer.started
+        wall = 0.0 if started is None else clock() - started
     finally:
         viewer.close()
     return ViewSummary(
@@ -275,12 +255,12 @@ def view_scenario(
         syncs=live.syncs,
         trail_points=len(live.points),
         trail_thinned=live.thinned,
-        restarts=live.restarts,
+        restarts=live.pacer.restarts,
         contact_count=live.contact_count,
         stop=stop,
         closed_at=closed_at,
         wall_s=wall,
-        slept_s=live.slept,
+        slept_s=live.pacer.slept,
     )
 
 

@@ -13,9 +13,11 @@ from sim.outputs.figure import arm_figure, save_figure
 from sim.outputs.files import write_json
 from sim.outputs.names import join, output_stem
 from sim.outputs.video import RenderOptions, render_scenario
+from sim.outputs.video.ghost import Ghost
 from sim.outputs.video.preview import PreviewSummary, write_preview
 from sim.outputs.video.render import VideoSummary
 from sim.outputs.video.side_by_side import SideBySideSummary, render_side_by_side
+from sim.outputs.web.replay import FRAME_STEP, replay_document, write_replay_json
 from sim.runner import RunResult, run
 from sim.scenario import BUILTIN, Scenario, load_scenario
 from sim.studies.model_comparison import Comparison
@@ -89,13 +91,15 @@ def table(rows: list[list[str]]) -> str:
 def _names(scenario: Scenario, out: Path) -> dict[str, Path]:
     """The demo's files of one scenario but its comparisons' (`sim.outputs.names`): the
     kinematic report and figure, a dynamic report per variant, the video, its still and
-    its preview (`demo`: the demo's own span and frame rate, not `render`'s)."""
+    its preview (`demo`: the demo's own span and frame rate, not `render`'s), and the
+    browser replay's scene document of its own variant's dynamic run."""
     paths = {
         "kinematic": out / f"{output_stem(scenario, 'kinematic')}.json",
         "figure": out / f"{output_stem(scenario, 'figure')}.png",
         "video": out / f"{output_stem(scenario, 'demo')}.mp4",
         "still": out / f"{output_stem(scenario, 'demo', 'still')}.png",
         "preview": out / f"{output_stem(scenario, 'demo', 'preview')}.gif",
+        "replay": out / f"{output_stem(scenario, 'replay')}.json",
     }
     for v in VARIANTS:
         paths[f"dynamic-{v}"] = out / f"{output_stem(scenario.with_variant(v), 'dynamic')}.json"
@@ -187,6 +191,10 @@ def _make(part: _Part) -> _Made:
         dynamic = run(s, "dynamic")
         write_json(paths[f"dynamic-{variant}"], dynamic.report)
         rows.append(_row(dynamic))
+        if variant == scenario.variant:
+            t_end = float(dynamic.trajectory.t[-1])
+            ghost = Ghost.of(scenario, t_end, FRAME_STEP)
+            write_replay_json(paths["replay"], replay_document(s, dynamic.trajectory, ghost))
         # Without walls both variants are one controller: compare it once.
         duplicate = variant == "clearance" and s.controller() == scenario.controller()
         if part.compared and dynamic.ok and not duplicate:
@@ -203,7 +211,8 @@ def demo(out: Path, workers: int | None = None) -> DemoResult:
     avoidance variants, the kinematic-against-dynamic comparison of each dynamic
     variant that reaches its end (on the dynamic run just made, not a second one; not
     for the examples), and a video of the dynamic run (paper variant, the kinematic
-    ghost beside it) with a still from it and its animated preview for the README. Then
+    ghost beside it) with a still from it and its animated preview for the README, and
+    the scene document of that run for the browser replay (`sim.outputs.web.replay`). Then
     the crossing scenario's two laws side by side, with its preview. The other
     side-by-side videos are `make videos`.
 
