@@ -19,7 +19,8 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,7 +28,7 @@ from benchmarks.browser import Browser, chromium
 from benchmarks.results import Machine
 from sim.errors import BackendError
 from sim.folders import RENDERS
-from sim.outputs.web.replay import STATIC, single_page
+from sim.outputs.web.page import STATIC, single_page
 
 DOCUMENT = RENDERS / "scenario2-paper-lyapunov-replay.json"
 READY = "window.viewer && window.viewer.ready"
@@ -70,22 +71,14 @@ def bench_viewer(repeats: int = 5) -> ViewerBench:
         raise BackendError("--viewer needs Debian's chromium on PATH (apt-get install chromium)")
     assets = {p.name: p.stat().st_size for p in sorted(STATIC.iterdir())}
     documents = {p.name: p.stat().st_size for p in sorted(RENDERS.glob("*-replay.json"))}
+    single = single_page(DOCUMENT.read_text())
     with tempfile.TemporaryDirectory() as folder:
-        root = Path(folder)
-        shutil.copytree(STATIC, root / "replay")
-        (root / "renders").mkdir()
-        shutil.copy(DOCUMENT, root / "renders")
-        page = root / "scenario2.html"
-        single = single_page(DOCUMENT.read_text())
+        page = Path(folder) / "scenario2.html"
         page.write_text(single)
-        handler = functools.partial(_Quiet, directory=folder)
-        with http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler) as server:
-            threading.Thread(target=server.serve_forever, daemon=True).start()
-            port = server.server_address[1]
-            site = f"http://127.0.0.1:{port}/replay/viewer.html?data=../renders/{DOCUMENT.name}"
-            replay_site = _fastest(lambda: site, repeats)
-            replay_file = _fastest(lambda: page.as_uri(), repeats)
-            server.shutdown()
+        replay_file = _fastest(lambda: page.as_uri(), repeats)
+    with static_site([DOCUMENT]) as root:
+        site = f"{root}/replay/viewer.html?data=../renders/{DOCUMENT.name}"
+        replay_site = _fastest(lambda: site, repeats)
     started = time.perf_counter()
     process = subprocess.Popen(
         [sys.executable, "-m", "sim", "view", "scenario2", "--web", "--port", "0"],
@@ -128,9 +121,29 @@ def _fastest(url: Callable[[], str], repeats: int) -> float:
     return best
 
 
+@contextmanager
+def static_site(documents: Sequence[Path]) -> Iterator[str]:
+    """The documentation site's layout of the replays (`docs/hooks.py`: the page under
+    replay/, the documents under renders/) in a temporary folder, served by a static
+    server on 127.0.0.1 on a thread; its root URL."""
+    with tempfile.TemporaryDirectory() as folder:
+        root = Path(folder)
+        shutil.copytree(STATIC, root / "replay")
+        (root / "renders").mkdir()
+        for document in documents:
+            shutil.copy(document, root / "renders")
+        handler = functools.partial(_Quiet, directory=folder)
+        with http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler) as server:
+            threading.Thread(target=server.serve_forever, daemon=True).start()
+            try:
+                yield f"http://127.0.0.1:{server.server_address[1]}"
+            finally:
+                server.shutdown()
+
+
 class _Quiet(http.server.SimpleHTTPRequestHandler):
     def log_message(self, format: str, *args: object) -> None:
-        """Quiet: the figures are what the benchmark prints."""
+        """Quiet: a test or a benchmark says what it found."""
 
 
 def print_viewer(r: ViewerBench) -> None:

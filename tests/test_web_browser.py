@@ -8,11 +8,7 @@ plays, and (the replay) show on the slider's time the frame of that time.
 
 from __future__ import annotations
 
-import functools
-import http.server
 import json
-import shutil
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -23,9 +19,9 @@ import pytest
 from test_web_live import served
 
 from benchmarks.browser import Browser, chromium
+from benchmarks.viewer import static_site
 
 ROOT = Path(__file__).resolve().parent.parent
-STATIC = ROOT / "sim" / "outputs" / "web" / "static"
 DOCUMENT = ROOT / "renders" / "scenario2-paper-lyapunov-replay.json"
 BACKGROUND = 0xF4  # the page's grey, each channel
 
@@ -34,32 +30,28 @@ pytestmark = pytest.mark.skipif(
 )
 
 
-class _Quiet(http.server.SimpleHTTPRequestHandler):
-    def log_message(self, format: str, *args: object) -> None:
-        pass
-
-
 @pytest.fixture
-def site(tmp_path: Path) -> Iterator[str]:
-    """The site's layout (`docs/hooks.py`): the viewer under replay/, the document under
-    renders/, served by a static server of the test's own; the replay page's URL."""
-    shutil.copytree(STATIC, tmp_path / "replay")
-    (tmp_path / "renders").mkdir()
-    shutil.copy(DOCUMENT, tmp_path / "renders")
-    handler = functools.partial(_Quiet, directory=str(tmp_path))
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    port = server.server_address[1]
-    try:
-        yield f"http://127.0.0.1:{port}/replay/viewer.html?data=../renders/{DOCUMENT.name}"
-    finally:
-        server.shutdown()
-        server.server_close()
+def site() -> Iterator[str]:
+    """The committed Scenario 2 replay as the documentation site serves it
+    (`benchmarks.viewer.static_site`); the replay page's URL."""
+    with static_site([DOCUMENT]) as root:
+        yield f"{root}/replay/viewer.html?data=../renders/{DOCUMENT.name}"
+
+
+# The panels (readout, controls) hidden: what a screenshot shows is the scene alone.
+SCENE_ONLY = "document.querySelectorAll('.panel').forEach(p => p.style.visibility = 'hidden')"
+
+
+def scene(browser: Browser) -> np.ndarray:
+    """A screenshot of the scene alone, the panels hidden for it."""
+    browser.evaluate(SCENE_ONLY)
+    image = browser.screenshot()
+    browser.evaluate("document.querySelectorAll('.panel').forEach(p => p.style.visibility = '')")
+    return image
 
 
 def drawn(image: np.ndarray) -> float:
-    """The share of pixels that are not the page's background."""
+    """The share of pixels that are not the page's background (a blank canvas is 0)."""
     return float(np.mean(np.any(image != BACKGROUND, axis=2)))
 
 
@@ -73,15 +65,14 @@ def test_a_replay_loads_clean_draws_the_room_and_moves_the_arm_while_playing(sit
         browser.open(site)
         browser.wait_for("window.viewer && window.viewer.ready")
         assert browser.evaluate("window.viewer.mode") == "replay"
-        still = browser.screenshot()
-        assert drawn(still) > 0.2  # the backdrop, the walls, the arm
+        assert drawn(scene(browser)) > 0.2  # the backdrop, the walls, the arm
         browser.evaluate("window.viewer.seek(0.5); window.viewer.play()")
-        first, t0 = browser.screenshot(), browser.evaluate("window.viewer.time()")
+        first, t0 = scene(browser), browser.evaluate("window.viewer.time()")
         time.sleep(1.0)
-        second, t1 = browser.screenshot(), browser.evaluate("window.viewer.time()")
+        second, t1 = scene(browser), browser.evaluate("window.viewer.time()")
         assert browser.evaluate("window.viewer.playing()")
         assert t1 - t0 > 0.3  # played on, at 1x, however slow the machine draws
-        assert differ(first, second) > 0.001  # the arm moved on screen
+        assert differ(first, second) > 0.001  # the arm (and its trail) moved on screen
         assert browser.problems == []
 
 
@@ -108,7 +99,7 @@ def test_the_slider_shows_the_frame_of_the_time_it_names(site: str) -> None:
             assert browser.evaluate("window.viewer.hand()") == pytest.approx(frames["ee"][i])
             pose = frames["poses"][i][7 * link2 : 7 * link2 + 7]
             assert browser.evaluate(f"window.viewer.pose({link2})") == pytest.approx(pose)
-            shots.append(browser.screenshot())
+            shots.append(scene(browser))
         assert differ(*shots) > 0.001
         assert browser.problems == []
 
@@ -120,9 +111,9 @@ def test_the_live_view_streams_the_physics_to_a_browser() -> None:
         browser.open(s.url)
         browser.wait_for("window.viewer && window.viewer.ready && window.viewer.frames() > 1")
         assert browser.evaluate("window.viewer.mode") == "live"
-        first, t0 = browser.screenshot(), browser.evaluate("window.viewer.time()")
+        first, t0 = scene(browser), browser.evaluate("window.viewer.time()")
         assert drawn(first) > 0.2
         time.sleep(1.0)
-        second, t1 = browser.screenshot(), browser.evaluate("window.viewer.time()")
+        second, t1 = scene(browser), browser.evaluate("window.viewer.time()")
         assert t1 > t0 and differ(first, second) > 0.001
         assert browser.problems == []

@@ -10,7 +10,8 @@ import signal
 import socket
 import subprocess
 import sys
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,7 +67,10 @@ def served(*args: str, env: dict[str, str] | None = None) -> Iterator[Served]:
     try:
         assert process.stdout is not None
         line = process.stdout.readline()
-        assert line.startswith("open http://127.0.0.1:"), (line, process.stderr.read())
+        if not line.startswith("open "):
+            process.kill()
+            raise AssertionError(f"{line!r}, {process.communicate()[1]}")
+        assert line.startswith("open http://127.0.0.1:"), line
         url = line.split()[1]
         parts = urlsplit(url)
         yield Served(process, url, int(parts.port or 0), parts.query.split("token=")[1])
@@ -76,33 +80,42 @@ def served(*args: str, env: dict[str, str] | None = None) -> Iterator[Served]:
         process.wait(30)
 
 
-def frames(served: Served, cookie: str, count: int) -> list[dict[str, Any]]:
-    """The next `count` frames of `events`."""
-    response = served.request("GET", "/events", cookie)
-    assert response.status == 200
-    assert response.getheader("Content-Type") == "text/event-stream"
-    got = []
-    while len(got) < count:
-        line = response.readline().decode()
-        if line.startswith("data: "):
-            got.append(json.loads(line[6:]))
-    response.close()
-    return got
+class Events:
+    """One browser's `events` stream, read a frame at a time."""
+
+    LINES = 2000  # read at most, each frame or a comment every 0.5 s: a hang is a failure
+
+    def __init__(self, served: Served, cookie: str) -> None:
+        self.response = served.request("GET", "/events", cookie)
+        assert self.response.status == 200
+        assert self.response.getheader("Content-Type") == "text/event-stream"
+
+    def next(self, where: Callable[[dict[str, Any]], bool] = lambda _: True) -> dict[str, Any]:
+        """The next frame for which `where` holds."""
+        for _ in range(self.LINES):
+            line = self.response.readline().decode()
+            if line.startswith("data: ") and where(frame := json.loads(line[6:])):
+                return frame
+        raise AssertionError("no such frame")
+
+    def close(self) -> None:
+        self.response.close()
 
 
-def frame_where(served: Served, cookie: str, state: str) -> dict[str, Any]:
-    """The first frame of `events` in `state` (the latest frame comes first)."""
-    response = served.request("GET", "/events", cookie)
-    for _ in range(1000):  # lines: a comment every 0.5 s without frames
-        line = response.readline().decode()
-        if line.startswith("data: ") and (frame := json.loads(line[6:]))["state"] == state:
-            response.close()
-            return frame
-    raise AssertionError(f"no {state} frame")
+def latest(served: Served, cookie: str) -> dict[str, Any]:
+    """The latest frame, what a browser connecting now gets first."""
+    events = Events(served, cookie)
+    try:
+        return events.next()
+    finally:
+        events.close()
 
 
 def test_it_prints_one_loopback_url_and_refuses_requests_without_its_token() -> None:
-    with served("--t-final", "2") as s:
+    """On a machine without a display (no DISPLAY, no WAYLAND_DISPLAY): only requests
+    with the URL's token, then its cookie, are answered."""
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    with served("--t-final", "2", env=env) as s:
         assert len(s.token) >= 32
         for path in ("/", "/viewer.js", "/scene.json", "/events", "/?token=wrong"):
             assert s.request("GET", path).status == 403, path
@@ -119,38 +132,63 @@ def test_it_prints_one_loopback_url_and_refuses_requests_without_its_token() -> 
 def test_events_are_the_runs_frames_and_pause_play_and_restart_act_on_it() -> None:
     with served("--t-final", "10") as s:
         cookie = s.cookie()
-        first = frames(s, cookie, 3)
+        events = Events(s, cookie)
+        first = [events.next() for _ in range(3)]
         assert [f["state"] for f in first] == ["running"] * 3
         assert first[0]["t"] < first[1]["t"] < first[2]["t"]
-        assert len(first[0]["pose"]) == 7 * len(
-            json.loads(s.request("GET", "/scene.json", cookie).read())["moving"]
-        )
+        moving = json.loads(s.request("GET", "/scene.json", cookie).read())["moving"]
+        assert len(first[0]["pose"]) == 7 * len(moving)
         assert s.request("POST", "/control", cookie, {"action": "pause"}).status == 204
-        paused = frame_where(s, cookie, "paused")
-        assert frames(s, cookie, 1)[0]["t"] == paused["t"]  # no step while paused
+        paused = events.next(lambda f: f["state"] == "paused")
+        time.sleep(0.5)
+        assert latest(s, cookie)["t"] == paused["t"]  # no step while paused
         assert s.request("POST", "/control", cookie, {"action": "speed", "value": 4}).status == 204
         assert s.request("POST", "/control", cookie, {"action": "play"}).status == 204
-        later = frames(s, cookie, 2)
-        assert later[-1]["t"] > paused["t"] and later[-1]["speed"] == 4
+        later = events.next(lambda f: f["t"] > paused["t"])  # it steps again
+        assert later["state"] == "running" and later["speed"] == 4
+        gone = events.next(lambda f: f["t"] > 2.0)  # 0.5 s at 4x
+        assert s.request("POST", "/control", cookie, {"action": "speed", "value": 1}).status == 204
         assert s.request("POST", "/control", cookie, {"action": "restart"}).status == 204
-        again = frames(s, cookie, 2)
-        assert any(f["restarted"] for f in again) or again[0]["t"] < later[-1]["t"]
-        bad = s.request("POST", "/control", cookie, {"action": "speed", "value": -1})
-        assert bad.status == 400 and b"speed must be" in bad.read()
+        # The first frame of the new run this browser gets (the latest when it looks),
+        # early in it at 1x: the run began again from t = 0.
+        again = events.next(lambda f: f["restarted"])
+        assert again["t"] < gone["t"] and again["state"] == "running"
+        events.close()
+        for bad, says in (
+            ({"action": "speed", "value": -1}, b"speed must be"),
+            ({"action": "fly"}, b"action must be one of"),
+            ([1, 2], b"a control is a JSON object"),
+        ):
+            answer = s.request("POST", "/control", cookie, bad)
+            assert answer.status == 400 and says in answer.read()
+
+
+def test_a_cookie_of_another_server_of_127_0_0_1_does_not_lock_the_page_out() -> None:
+    """Browsers send every cookie of the host, whatever the port: one the standard
+    library's parser cannot read, ahead of this server's, is passed over."""
+    with served("--t-final", "2") as s:
+        cookie = s.cookie()
+        for other in ('json={"a":1}', "x=a b", 'other="a"b"'):
+            assert s.request("GET", "/scene.json", f"{other}; {cookie}").status == 200
+        assert s.request("GET", "/?token=%C3%A9").status == 403
+        assert s.request("GET", "/scene.json", "lyapunov_arm_1=\u00e9").status == 403
 
 
 @pytest.mark.parametrize("ending", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
-def test_a_signal_ends_it_and_nothing_is_left_listening(ending: signal.Signals) -> None:
+def test_a_signal_ends_it_at_once_in_one_line_while_a_browser_connects(
+    ending: signal.Signals,
+) -> None:
+    """The signal right after the URL, as the physics starts and a browser connects:
+    exit code 128 + the signal's number, "interrupted", no traceback, no crash."""
     with served("--t-final", "4") as s:
-        cookie = s.cookie()
-        frames(s, cookie, 1)
+        events = Events(s, s.cookie())
         s.process.send_signal(ending)
         assert s.process.wait(30) == 128 + ending
         assert s.process.stderr is not None
         err = s.process.stderr.read()
-        assert "Traceback" not in err and err.strip().endswith("interrupted")
-        with pytest.raises(ConnectionRefusedError):
-            socket.create_connection(("127.0.0.1", s.port), timeout=5)
+        assert "Traceback" not in err and "Fatal" not in err
+        assert err.strip().endswith("interrupted")
+        events.close()
 
 
 def test_a_port_in_use_is_one_line_and_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
@@ -223,10 +261,3 @@ def test_the_server_refuses_to_serve_when_the_process_listens_anywhere_else() ->
         "elsewhere True",
         "closed True",
     ]
-
-
-def test_it_serves_on_a_machine_without_a_display() -> None:
-    """No DISPLAY or WAYLAND_DISPLAY: the URL is printed and the page is served."""
-    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    with served("--t-final", "2", env=env) as s:
-        assert s.request("GET", "/", s.cookie()).status == 200

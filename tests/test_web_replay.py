@@ -15,13 +15,10 @@ import pytest
 from sim import Scenario
 from sim.cli import main
 from sim.outputs.video.ghost import Ghost
-from sim.outputs.web.replay import (
-    FRAME_STEP,
-    document_json,
-    replay_document,
-    run_marks,
-    single_page,
-)
+from sim.outputs.web import replay
+from sim.outputs.web.document import document_json
+from sim.outputs.web.page import single_page
+from sim.outputs.web.replay import FRAME_STEP, replay_document, run_marks
 from sim.outputs.web.scene import scene_layout, scene_model
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.runner import run
@@ -157,3 +154,17 @@ def test_the_replay_documents_the_demo_wrote_are_small_enough_for_the_site() -> 
         assert path.stat().st_size + assets < 10_000_000
         frames = json.loads(path.read_text())["frames"]["t"]
         assert math.isclose(frames[1] - frames[0], FRAME_STEP)
+
+
+def test_a_long_run_is_thinned_to_at_most_max_frames_ending_at_its_last_state(
+    scenario2: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """However long the run, at most MAX_FRAMES frames (and the last state), evenly
+    spaced: a page and its data stay under 10 MB."""
+    monkeypatch.setattr(replay, "MAX_FRAMES", 40)
+    trajectory = run(scenario2, "dynamic", t_final=2.0).trajectory  # 201 samples
+    document = replay_document(scenario2, trajectory, None)
+    assert document.frames is not None
+    t = document.frames.t
+    assert len(t) <= 41 and t[-1] == trajectory.t[-1]
+    assert document.dt == pytest.approx(0.06) and np.allclose(np.diff(t)[:-1], 0.06)

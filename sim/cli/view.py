@@ -20,7 +20,8 @@ DEFAULT_PORT = 8765
 def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
     """Add the `view` sub-command."""
     p = subparsers.add_parser(
-        "view", help="the closed loop live in MuJoCo's viewer (needs a display)"
+        "view",
+        help="the closed loop live in MuJoCo's viewer (needs a display), or in a browser (--web)",
     )
     add_scenario(p)
     add_law(p)
@@ -52,8 +53,9 @@ def add_parser(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """`python -m sim view`: 0 when the run reached t_final or the window was closed, 1
-    when the run stopped early; 2 without a display. With --web: 0 when interrupted
-    (the signal's code, 128 + its number, is `sim.signals`'), 2 when it cannot serve."""
+    when the run stopped early; 2 without a display. With --web it serves until a signal
+    ends it (128 + the signal's number, `sim.signals`); 1 when its run's thread failed,
+    2 when it cannot serve or --speed is beyond what the page offers."""
     if not args.web and (args.host is not None or args.port != DEFAULT_PORT):
         raise OptionError("--host and --port are for --web; without it the view is a window")
     scenario = scenario_of(args)
@@ -90,8 +92,11 @@ def port_number(text: str) -> int:
 
 def _web(scenario: Scenario, args: argparse.Namespace) -> int:
     """`view --web`: served until Ctrl-C, SIGTERM or SIGHUP (`sim.outputs.web.live`)."""
+    from sim.outputs.web.feed import MAX_SPEED
     from sim.outputs.web.live import serve_live
 
+    if args.speed > MAX_SPEED:
+        raise OptionError(f"--speed {args.speed:g}: with --web at most {MAX_SPEED:g}")
     host = DEFAULT_HOST if args.host is None else args.host
     serve_live(scenario, host, args.port, args.speed, args.t_final, report=_say)
     return 0

@@ -27,7 +27,6 @@ import numpy as np
 
 from sim.arm_mjcf import END_EFFECTOR_SITE
 from sim.choices import Array
-from sim.limits import OUTPUT_STEP
 from sim.outputs.pacing import Pacer
 from sim.outputs.video.framing import place_camera, scenario_extent
 from sim.outputs.window import Viewer, passive_viewer
@@ -225,9 +224,7 @@ def view_scenario(
         NoDisplay: No window can be opened (`sim.outputs.window`).
     """
     t_final = scenario.t_final if t_final is None else t_final
-    dynamic = DynamicOptions(
-        dt=scenario.dt, output_step=scenario.dt * max(1, round(OUTPUT_STEP / scenario.dt))
-    )
+    dynamic = DynamicOptions.sampled(scenario.dt)
     model = build_model(scenario)
     _size_contacts(model)
     place_camera(model, CAMERA, scenario_extent(scenario, t_final), "top", VIEW_ASPECT)

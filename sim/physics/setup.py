@@ -46,6 +46,13 @@ class DynamicOptions:
     output_step: float = OUTPUT_STEP
     stress: Stress = field(default_factory=Stress)
 
+    @classmethod
+    def sampled(cls, dt: float, stress: Stress | None = None) -> DynamicOptions:
+        """The options of a run at timestep `dt` [s] sampled at the whole multiple of dt
+        nearest `OUTPUT_STEP` (at least dt), as the views and renders take them."""
+        step = dt * max(1, round(OUTPUT_STEP / dt))
+        return cls(dt=dt, output_step=step, stress=Stress() if stress is None else stress)
+
     def __post_init__(self) -> None:
         require_positive("dt", self.dt, OptionError)
         require_positive("output_step", self.output_step, OptionError)

@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 from sim.choices import Array
 from sim.errors import OutputError
-from sim.limits import MAX_FRAMES, MAX_T_FINAL, OUTPUT_STEP
+from sim.limits import MAX_FRAMES, MAX_T_FINAL
 from sim.outputs.files import atomic_path, check_writable
 from sim.outputs.video.encoder import encoder
 from sim.outputs.video.ghost import Ghost, reach_points
@@ -135,11 +135,8 @@ class Plan:
     def of(cls, scenario: Scenario, options: RenderOptions) -> Plan:
         """The plan of `scenario` under `options`, its length checked against the limits."""
         t_final = options.end_of(scenario)
-        dynamic = DynamicOptions(
-            dt=scenario.dt,
-            output_step=scenario.dt * max(1, round(OUTPUT_STEP / scenario.dt)),
-            stress=Stress(torque_limit=options.torque_limit).for_joints(scenario.geometry.joints),
-        )
+        stress = Stress(torque_limit=options.torque_limit).for_joints(scenario.geometry.joints)
+        dynamic = DynamicOptions.sampled(scenario.dt, stress)
         t_end = round(t_final / dynamic.dt) * dynamic.dt
         require_at_most("t_final", t_final, MAX_T_FINAL, "s")
         frames = t_end * options.fps / options.speed

@@ -10,9 +10,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from sim.choices import Array
-from sim.outputs.web.replay import (
-    Mark,
-)
+from sim.outputs.web.document import Mark
 
 MAX_SPEED = 16.0  # the fastest a page may ask for [simulated s per wall-clock s]
 WAIT = 0.5  # [s] a waiting thread looks up to see whether the server is ending
@@ -39,7 +37,7 @@ class LiveFrame:
     t: float
     pose: Array
     ee: Array
-    values: list[float | None]
+    values: Array
     marks: tuple[Mark, ...]
     state: State
     speed: float
@@ -66,8 +64,13 @@ class Feed:
     changed: threading.Condition = field(default_factory=threading.Condition)
 
     def publish(self, frame: LiveFrame, marks: list[Mark]) -> None:
-        """Make `frame` the latest, with the marks since the last."""
+        """Make `frame` the latest, with the marks since the last; the first frame of a
+        run begun again (`restarted`) begins the run's count and marks afresh, under the
+        same lock, so that no browser sees an old frame as the new run's."""
         with self.changed:
+            if frame.restarted:
+                self.run += 1
+                self.marks = []
             self.frame = frame
             self.marks += marks
             self.serial += 1

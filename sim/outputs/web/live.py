@@ -11,19 +11,14 @@ from __future__ import annotations
 import secrets
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
 from urllib.parse import urlunsplit
 
+from sim.errors import RunFailed
 from sim.outputs.pacing import Pacer
 from sim.outputs.video.ghost import Ghost
+from sim.outputs.web.document import LABELS, VERSION, SceneDocument, document_json
 from sim.outputs.web.feed import WAIT, Controls, Feed
-from sim.outputs.web.replay import (
-    FRAME_STEP,
-    LABELS,
-    VERSION,
-    SceneDocument,
-    document_json,
-)
+from sim.outputs.web.replay import FRAME_STEP
 from sim.outputs.web.scene import (
     scene_layout,
     scene_model,
@@ -33,19 +28,6 @@ from sim.outputs.web.watcher import Watcher, run_forever
 from sim.scenario import Scenario
 
 
-@dataclass(frozen=True)
-class LiveSummary:
-    """A live session in the browser.
-
-    Attributes:
-        url: The URL printed, with its token.
-        runs: Runs begun (a restart begins one).
-    """
-
-    url: str
-    runs: int
-
-
 def serve_live(
     scenario: Scenario,
     host: str = "127.0.0.1",
@@ -53,7 +35,7 @@ def serve_live(
     speed: float = 1.0,
     t_final: float | None = None,
     report: Callable[[str], None] = print,
-) -> LiveSummary:
+) -> None:
     """Serve the closed loop of `scenario` live to browsers until interrupted (Ctrl-C,
     SIGTERM, SIGHUP: `sim.signals`), then close every socket and end every thread.
 
@@ -67,10 +49,12 @@ def serve_live(
 
     Raises:
         ServeError: The server cannot listen there, or the process listens elsewhere.
+        RunFailed: The run's thread failed (a bug, not a run that stopped: those wait
+            for a restart).
     """
     server = open_server(host, port)  # first: a port in use is said at once
     try:
-        return _serve(server, scenario, host, speed, t_final, report)
+        _serve(server, scenario, host, speed, t_final, report)
     finally:
         server.server_close()
 
@@ -82,9 +66,13 @@ def _serve(
     speed: float,
     t_final: float | None,
     report: Callable[[str], None],
-) -> LiveSummary:
+) -> None:
     """`serve_live` on a server that listens: the run's thread and the server's, until
-    interrupted; both ended on the way out."""
+    interrupted; both ended on the way out.
+
+    The main thread waits on an event the run's thread sets as it ends, never in a
+    join: a signal that interrupts `Thread.join` (Python 3.11) leaves the thread marked
+    ended while it runs, and the interpreter would exit under MuJoCo's feet."""
     t_final = scenario.t_final if t_final is None else t_final
     model = scene_model(scenario, t_final)
     ghost = Ghost.of(scenario, t_final, FRAME_STEP)
@@ -113,18 +101,24 @@ def _serve(
     shown = f"[{host}]" if ":" in host else host
     url = urlunsplit(("http", f"{shown}:{bound}", "/", f"token={server.site.token}", ""))
     watcher = Watcher(scenario, layout, ghost, feed, controls, Pacer(speed))
-    running = threading.Thread(
-        target=run_forever,
-        args=(scenario, t_final, watcher, controls, feed, report),
-        name="physics",
-    )
+    done, failed = threading.Event(), list[BaseException]()
+
+    def physics() -> None:
+        try:
+            run_forever(scenario, t_final, watcher, controls, feed, report)
+        except Exception as error:  # said by the main thread, in one line
+            failed.append(error)
+        finally:
+            done.set()
+
+    running = threading.Thread(target=physics, name="physics")
     serving = threading.Thread(target=server.serve_forever, name="server")
     try:
         running.start()
         serving.start()
         report(f"open {url}")
-        while running.is_alive():
-            running.join(WAIT)
+        while not done.wait(WAIT):
+            pass
     finally:
         with feed.changed:
             feed.ending = True
@@ -136,4 +130,5 @@ def _serve(
         for thread in (running, serving):
             if thread.ident is not None:  # started
                 thread.join()
-    return LiveSummary(url, feed.run + 1)
+    if failed:
+        raise RunFailed(f"the live run failed: {type(failed[0]).__name__}: {failed[0]}")

@@ -18,22 +18,19 @@ import socket
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
-from http.cookies import CookieError, SimpleCookie
+from io import BufferedIOBase
 from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
 from sim.errors import ServeError
-from sim.json_document import json_value
-from sim.outputs.web.feed import ACTIONS, MAX_SPEED, Controls, Feed
-from sim.outputs.web.replay import PAGE as PAGE_FILE
-from sim.outputs.web.replay import (
-    SCRIPT,
-    STYLE,
-)
+from sim.outputs.web.document import document_json
+from sim.outputs.web.feed import ACTIONS, MAX_SPEED, Action, Controls, Feed
+from sim.outputs.web.page import PAGE, SCRIPT, STYLE
 from sim.outputs.web.sockets import check_listening
 
 STATIC_FILES = {"/viewer.js": SCRIPT, "/viewer.css": STYLE}
 TYPES = {".js": "text/javascript; charset=utf-8", ".css": "text/css; charset=utf-8"}
+MAX_BODY = 1024  # [bytes] of a control request
 
 
 @dataclass(frozen=True)
@@ -63,12 +60,15 @@ class Handler(http.server.BaseHTTPRequestHandler):
 
     server: LiveServer
     protocol_version = "HTTP/1.1"
+    # [s] a connection may stay silent before it is closed: an idle or half-sent request
+    # holds a thread no longer (the events stream writes every `WAIT`).
+    timeout = 30.0
 
     def do_GET(self) -> None:
         site = self.server.site
         url = urlsplit(self.path)
         given = parse_qs(url.query).get("token", [""])[0]
-        if url.path == "/" and given and secrets.compare_digest(given, site.token):
+        if url.path == "/" and _same(given, site.token):
             # The token leaves the address bar for the cookie (Jupyter's way).
             cookie = f"{site.cookie}={site.token}; Path=/; HttpOnly; SameSite=Strict"
             self._send(303, b"", "text/plain", {"Location": "/?live=1", "Set-Cookie": cookie})
@@ -76,7 +76,7 @@ class Handler(http.server.BaseHTTPRequestHandler):
         if not self._authorised():
             return
         if url.path == "/":
-            self._send(200, PAGE_FILE.read_bytes(), "text/html; charset=utf-8")
+            self._send(200, PAGE.read_bytes(), "text/html; charset=utf-8")
         elif url.path in STATIC_FILES:
             path = STATIC_FILES[url.path]
             self._send(200, path.read_bytes(), TYPES[path.suffix])
@@ -93,30 +93,18 @@ class Handler(http.server.BaseHTTPRequestHandler):
         if urlsplit(self.path).path != "/control":
             self._send(404, b"not found\n", "text/plain")
             return
-        length = int(self.headers.get("Content-Length") or 0)
         try:
-            asked = json.loads(self.rfile.read(min(length, 4096)) or b"{}")
-            action, value = asked.get("action"), asked.get("value")
-            if action not in ACTIONS:
-                raise ValueError(f"action must be one of {', '.join(ACTIONS)}")
-            if action == "speed" and not (
-                isinstance(value, int | float) and 0 < value <= MAX_SPEED
-            ):
-                raise ValueError(f"speed must be a number in (0, {MAX_SPEED:g}]")
-        except (ValueError, AttributeError) as err:
+            action, value = _control(self.headers.get("Content-Length", ""), self.rfile)
+        except ValueError as err:
             self._send(400, f"{err}\n".encode(), "text/plain")
             return
-        self.server.site.controls.apply(action, None if value is None else float(value))
+        self.server.site.controls.apply(action, value)
         self._send(204, b"", "text/plain")
 
     def _authorised(self) -> bool:
         """Whether the request carries the cookie; a 403 if not."""
         site = self.server.site
-        try:
-            morsel = SimpleCookie(self.headers.get("Cookie", "")).get(site.cookie)
-        except CookieError:
-            morsel = None
-        if morsel is not None and secrets.compare_digest(morsel.value, site.token):
+        if _same(_cookie(self.headers.get("Cookie", ""), site.cookie), site.token):
             return True
         body = b"forbidden: open the URL with the token that lyapunov-arm view --web printed\n"
         self._send(403, body, "text/plain")
@@ -133,8 +121,7 @@ class Handler(http.server.BaseHTTPRequestHandler):
             for frame in self.server.site.feed.frames():
                 message = b": waiting\n\n"  # a comment: finds out whether the browser left
                 if frame is not None:
-                    data = json.dumps(json_value(frame), separators=(",", ":"))
-                    message = f"data: {data}\n\n".encode()
+                    message = f"data: {document_json(frame)}\n\n".encode()
                 self.wfile.write(message)
                 self.wfile.flush()
         except (BrokenPipeError, ConnectionResetError):
@@ -154,6 +141,47 @@ class Handler(http.server.BaseHTTPRequestHandler):
 
     def log_message(self, format: str, *args: Any) -> None:
         """Quiet: the terminal shows the URL and how runs end, not every request."""
+
+
+def _same(given: str, token: str) -> bool:
+    """Whether `given` is the token, in constant time (as bytes: any text is compared)."""
+    return secrets.compare_digest(given.encode("utf-8", "replace"), token.encode())
+
+
+def _cookie(header: str, name: str) -> str:
+    """The value of cookie `name` in a Cookie header, "" without it. Parsed here: a
+    browser sends every cookie of 127.0.0.1 whatever the port, and the standard
+    library's parser stops at the first it cannot read, another server's."""
+    for part in header.split(";"):
+        key, _, value = part.strip().partition("=")
+        if key == name:
+            return value
+    return ""
+
+
+def _control(length: str, body: BufferedIOBase) -> tuple[Action, float | None]:
+    """The action and value a control request posts (`{"action": ..., "value": ...}`).
+
+    Raises:
+        ValueError: No JSON object of at most `MAX_BODY` bytes, an unknown action, or a
+            speed outside (0, MAX_SPEED].
+    """
+    if not length.isdigit() or int(length) > MAX_BODY:
+        raise ValueError(f"a control is a JSON object of at most {MAX_BODY} bytes")
+    try:
+        asked = json.loads(body.read(int(length)) or b"{}")
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        asked = None
+    if not isinstance(asked, dict):
+        raise ValueError('a control is a JSON object: {"action": ..., "value": ...}')
+    action, value = asked.get("action"), asked.get("value")
+    if action not in ACTIONS:
+        raise ValueError(f"action must be one of {', '.join(ACTIONS)}")
+    if action != "speed":
+        return action, None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value <= MAX_SPEED:
+        raise ValueError(f"speed must be a number in (0, {MAX_SPEED:g}]")
+    return action, float(value)
 
 
 class LiveServer(http.server.ThreadingHTTPServer):

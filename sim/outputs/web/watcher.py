@@ -13,14 +13,10 @@ import numpy as np
 
 from controller import forward_kinematics
 from sim.errors import SimError
-from sim.limits import OUTPUT_STEP
 from sim.outputs.pacing import Pacer
 from sim.outputs.video.ghost import Ghost
+from sim.outputs.web.document import Mark, readout, stop_mark
 from sim.outputs.web.feed import WAIT, Controls, Feed, LiveFrame, State
-from sim.outputs.web.replay import (
-    Mark,
-    MarkKind,
-)
 from sim.outputs.web.scene import (
     SceneLayout,
     ghost_poses,
@@ -61,10 +57,9 @@ class Watcher:
         self.target = np.array((scenario.target.x, scenario.target.y))
         self.half_dt = scenario.dt / 2
         self.restarted = False
+        self.model: mujoco.MjModel | None = None  # of the latest step watched
+        self.data: mujoco.MjData | None = None
         self.begin()
-
-    model: mujoco.MjModel
-    data: mujoco.MjData | None = None  # of the latest step watched
 
     def begin(self) -> None:
         """Ready for a run from t = 0."""
@@ -106,14 +101,18 @@ class Watcher:
         q, w = data.qpos.copy(), data.qvel.copy()
         p = forward_kinematics(self.scenario.geometry, q)
         watched = self.law.watch(p, q, w, t=t)
-        W = np.asarray(watched.W)
-        values: list[float | None] = [t, float(np.linalg.norm(p - self.target))]
-        values += [float(watched.V), float(W.min()) if W.size else None, float(self.contacts)]
+        values = readout(
+            np.array([t]),
+            np.array([np.linalg.norm(p - self.target)]),
+            np.array([watched.V]),
+            np.asarray(watched.W, np.float64).reshape(1, -1),
+            np.array([self.contacts]),
+        )[0]
         frame = LiveFrame(
             round(t, 9),
             rounded(pose.reshape(-1)),
             rounded(np.array([*p, 0.0])),
-            [None if v is None else round(v, 6) + 0.0 for v in values],
+            values,
             (),
             state,
             self.speed,
@@ -159,16 +158,14 @@ def run_forever(
 ) -> None:
     """Run the scenario with `watcher` again and again, each time the page asks for it,
     until the server ends; say how each run ended through `report`."""
-    options = DynamicOptions(
-        dt=scenario.dt, output_step=scenario.dt * max(1, round(OUTPUT_STEP / scenario.dt))
-    )
+    options = DynamicOptions.sampled(scenario.dt)
     while not feed.ending:
         try:
             trajectory = simulate_dynamic(
                 scenario, watcher.law, t_final, options, observer=watcher
             )
         except Restart:
-            _next_run(watcher, feed)
+            _next_run(watcher)
             continue
         except Ending:
             return
@@ -179,22 +176,20 @@ def run_forever(
             ended = f"stopped: {stop.message}" if stop is not None else "reached t_final"
             report(f"run {feed.run + 1} {ended} at t = {trajectory.t[-1]:g} s")
             if stop is not None:
-                kind: MarkKind = "crossing" if stop.crossed else "stop"
-                watcher.marks.append(Mark(stop.time, kind, stop.message))
-        if watcher.data is not None:
+                watcher.marks.append(stop_mark(stop))
+        if watcher.model is not None and watcher.data is not None:
             watcher.publish(watcher.model, watcher.data, "ended")
-        with controls.changed:
-            while not (controls.restart or feed.ending):
+        with controls.changed:  # an ended run waits, as if paused: play or restart it
+            controls.paused = True
+            while controls.paused and not (controls.restart or feed.ending):
                 controls.changed.wait(WAIT)
             if feed.ending:
                 return
             controls.restart, controls.paused = False, False
-        _next_run(watcher, feed)
+        _next_run(watcher)
 
 
-def _next_run(watcher: Watcher, feed: Feed) -> None:
-    with feed.changed:
-        feed.run += 1
-        feed.marks = []
+def _next_run(watcher: Watcher) -> None:
+    """The watcher ready for a new run, whose first frame says so (`Feed.publish`)."""
     watcher.restarted = True
     watcher.begin()

@@ -643,8 +643,7 @@ function bindCamera() {
 
 // ---- the readout
 
-/** Four significant digits; "-" where there is no number. */
-// 4 significant digits; a count (a label that counts: "contacts") as a whole number.
+/** Four significant digits, a count ("contacts") as a whole number; "-" for no number. */
 const formatValue = (v, label = '') => {
   if (typeof v !== 'number' || !Number.isFinite(v)) return '-';
   return label === 'contacts' && Number.isInteger(v) ? String(v) : v.toPrecision(4);
