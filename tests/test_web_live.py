@@ -6,6 +6,7 @@ from __future__ import annotations
 import http.client
 import json
 import os
+import select
 import signal
 import socket
 import subprocess
@@ -172,6 +173,19 @@ def test_a_cookie_of_another_server_of_127_0_0_1_does_not_lock_the_page_out() ->
             assert s.request("GET", "/scene.json", f"{other}; {cookie}").status == 200
         assert s.request("GET", "/?token=%C3%A9").status == 403
         assert s.request("GET", "/scene.json", "lyapunov_arm_1=\u00e9").status == 403
+
+
+def test_a_browser_that_goes_away_is_one_line_and_the_run_goes_on() -> None:
+    with served("--t-final", "10") as s:
+        cookie = s.cookie()
+        events = Events(s, cookie)
+        events.next()
+        events.close()
+        assert s.process.stdout is not None
+        ready, _, _ = select.select([s.process.stdout], [], [], 30)
+        assert ready, "nothing said within 30 s"
+        assert s.process.stdout.readline() == "a browser disconnected (127.0.0.1)\n"
+        assert latest(s, cookie)["state"] == "running"
 
 
 @pytest.mark.parametrize("ending", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
