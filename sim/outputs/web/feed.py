@@ -4,6 +4,7 @@ latest frame with the marks since the last (`Feed`), and what the page asks of t
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -27,7 +28,7 @@ class LiveFrame:
         t: Simulated time [s].
         pose: Each moving geom's position [m] and quaternion (7 g,).
         ee: The end-effector [m].
-        values: The readout's values (`replay.LABELS`).
+        values: The readout's values (`document.LABELS`).
         marks: What the slider would mark, since the frame before.
         state: "running", "paused" or "ended".
         speed: Simulated seconds per wall-clock second.
@@ -94,15 +95,10 @@ class Feed:
                     if self.run != run:
                         run, marks = self.run, 0
                     new = tuple(self.marks[marks:])
-                    frame = _with(self.frame, new, restarted or self.frame.restarted)
+                    restarted = restarted or self.frame.restarted
+                    frame = dataclasses.replace(self.frame, marks=new, restarted=restarted)
                     seen, marks = self.serial, len(self.marks)
             yield frame
-
-
-def _with(frame: LiveFrame, marks: tuple[Mark, ...], restarted: bool) -> LiveFrame:
-    return LiveFrame(
-        frame.t, frame.pose, frame.ee, frame.values, marks, frame.state, frame.speed, restarted
-    )
 
 
 @dataclass

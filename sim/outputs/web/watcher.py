@@ -39,7 +39,7 @@ class Ending(Exception):
 
 
 class Watcher:
-    """The observer: at every physics step notes contacts and the trail's end; a frame
+    """The observer: at every physics step notes the contacts; a frame
     every `SYNC_RATE`-th of a wall-clock second, paced."""
 
     def __init__(
