@@ -850,8 +850,13 @@ function receiveFrame(frame) {
   if (Array.isArray(frame.marks) && frame.marks.length) scene.marks.push(...frame.marks);
   if (frame.restarted || (frame.marks && frame.marks.length)) renderStatus();
   if (typeof frame.speed === 'number' && Number(ui.speed.value) !== frame.speed) {
-    const option = [...ui.speed.options].find((o) => Number(o.value) === frame.speed);
-    if (option) ui.speed.value = option.value;
+    // A speed the menu lacks (`view --web --speed 8`) is added to it, so it shows.
+    let option = [...ui.speed.options].find((o) => Number(o.value) === frame.speed);
+    if (!option) {
+      option = new Option(`${frame.speed}x`, String(frame.speed));
+      ui.speed.add(option);
+    }
+    ui.speed.value = option.value;
   }
   if (frame.state) showLiveState(frame.state);
   ui.clock.textContent = current.t === null ? '' : `t = ${current.t.toFixed(2)} s`;
