@@ -106,7 +106,7 @@ def test_the_layout_draws_the_room_the_arm_and_a_moving_box(tmp_path: Path) -> N
     """The crate example: walls and floor fixed, links and the crate moving (its mocap
     body), the links' hidden collision twins left out."""
     scenario = load_scenario("models/examples/scenario2-crate.toml")
-    layout = scene_layout(scene_model(scenario, 1.0), scenario, ghost=False)
+    layout = scene_layout(scene_model(scenario, 1.0), None)
     kinds = {g.name: (g.type, g.moving) for g in layout.geoms}
     assert kinds["left_wall"] == ("box", False) and kinds["crate"] == ("box", True)
     assert kinds["link1_visual"] == ("capsule", True) and "link1" not in kinds

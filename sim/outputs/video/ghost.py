@@ -68,17 +68,29 @@ class Ghost:
         """Every link's far end at every sample (m n, 2) [m]: what a camera must frame."""
         return reach_points(self.geometry, self.q)
 
-    def draw(self, scene: mujoco.MjvScene, t: float) -> None:
-        """Add the ghost at time t [s] to `scene` as user geoms (none if it is full)."""
+    @property
+    def spans(self) -> tuple[float, ...]:
+        """Each link capsule's length [m]: link 1's from where its geometry starts."""
+        lengths = self.geometry.lengths
+        return (lengths[0] - self.arm.link1_start, *lengths[1:])
+
+    def pieces(self, t: float) -> list[tuple[mujoco.mjtGeom, float, Array, Array]]:
+        """The ghost at time t [s] as geoms: (type, radius [m], start, end [m]) of a
+        capsule along each link, then of a sphere (start = end) on each joint between two
+        links; what `draw` draws and the browser viewer poses (`sim.outputs.web.scene`)."""
         points = self.joints(t)
         width = GHOST_WIDTH * self.arm.link_radius
         # Link 1's geometry starts off the shoulder axis, as the physics arm's does.
         fraction = self.arm.link1_start / self.geometry.lengths[0]
         starts = [points[0] + fraction * (points[1] - points[0]), *points[1:-1]]
-        for start, end in zip(starts, points[1:], strict=True):
-            _add(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, width, start, end)
-        for joint in points[1:-1]:
-            _add(scene, mujoco.mjtGeom.mjGEOM_SPHERE, 1.5 * width, joint, joint)
+        capsule, sphere = mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_SPHERE
+        links = [(capsule, width, a, b) for a, b in zip(starts, points[1:], strict=True)]
+        return links + [(sphere, 1.5 * width, joint, joint) for joint in points[1:-1]]
+
+    def draw(self, scene: mujoco.MjvScene, t: float) -> None:
+        """Add the ghost at time t [s] to `scene` as user geoms (none if it is full)."""
+        for kind, width, start, end in self.pieces(t):
+            _add(scene, kind, width, start, end)
 
 
 def reach_points(geometry: ArmGeometry, q: Array) -> Array:

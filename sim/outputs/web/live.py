@@ -76,7 +76,7 @@ def _serve(
     t_final = scenario.t_final if t_final is None else t_final
     model = scene_model(scenario, t_final)
     ghost = Ghost.of(scenario, t_final, FRAME_STEP)
-    layout = scene_layout(model, scenario, ghost=True)
+    layout = scene_layout(model, ghost)
     document = SceneDocument(
         VERSION,
         scenario.name,

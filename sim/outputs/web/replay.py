@@ -57,7 +57,7 @@ def replay_document(
         picked = np.append(picked, trajectory.t.size - 1)  # the run's last state shown
     t_end = float(trajectory.t[-1])
     model = scene_model(scenario, t_end)
-    layout = scene_layout(model, scenario, ghost is not None)
+    layout = scene_layout(model, ghost)
     data = mujoco.MjData(model)
     _, paths = mocap_paths(model, scenario)
     centre = np.empty((3, 2))

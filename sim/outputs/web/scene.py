@@ -19,11 +19,12 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from controller.types import IndexArray
 from sim.arm_mjcf import TARGET_SITE
 from sim.choices import Array
 from sim.json_document import SKIP
 from sim.outputs.video.framing import place_camera, scenario_extent
-from sim.outputs.video.ghost import GHOST_RGBA, GHOST_WIDTH, Ghost
+from sim.outputs.video.ghost import GHOST_RGBA, Ghost
 from sim.physics.scene import build_model
 from sim.scenario import Scenario
 
@@ -113,9 +114,9 @@ def scene_model(scenario: Scenario, t_end: float) -> mujoco.MjModel:
     return model
 
 
-def scene_layout(model: mujoco.MjModel, scenario: Scenario, ghost: bool) -> SceneLayout:
+def scene_layout(model: mujoco.MjModel, ghost: Ghost | None) -> SceneLayout:
     """The layout of `model` (`scene_model`), with the ghost's geoms after the model's
-    when `ghost`."""
+    where there is one."""
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     geoms: list[Geom] = []
@@ -132,7 +133,8 @@ def scene_layout(model: mujoco.MjModel, scenario: Scenario, ghost: bool) -> Scen
             shown.append(i)
         material = model.geom_matid[i]
         rgba = model.mat_rgba[material] if material >= 0 else model.geom_rgba[i]
-        pos, quat = _pose(data.geom_xpos[i], data.geom_xmat[i])
+        pose = rounded(geom_poses(data, np.array([i], np.intp))[0])
+        pos, quat = _floats(pose[:3]), _floats(pose[3:])
         geoms.append(
             Geom(
                 model.geom(i).name,
@@ -145,8 +147,8 @@ def scene_layout(model: mujoco.MjModel, scenario: Scenario, ghost: bool) -> Scen
             )
         )
     ghost_ids = []
-    if ghost:
-        for name, kind, size in ghost_geoms(scenario):
+    if ghost is not None:
+        for name, kind, size in ghost_geoms(ghost):
             ghost_ids.append(len(geoms))
             moving.append(len(geoms))
             zero = (0.0, 0.0, 0.0)
@@ -172,25 +174,28 @@ def scene_layout(model: mujoco.MjModel, scenario: Scenario, ghost: bool) -> Scen
     )
 
 
-def ghost_geoms(scenario: Scenario) -> list[tuple[str, str, tuple[float, ...]]]:
-    """The ghost's geoms: (name, type, size) of a capsule per link, then a sphere per
-    joint between two links, as `Ghost.draw` draws them."""
-    width = GHOST_WIDTH * scenario.arm.link_radius
-    lengths = scenario.geometry.lengths
-    spans = [lengths[0] - scenario.arm.link1_start, *lengths[1:]]
-    geoms: list[tuple[str, str, tuple[float, ...]]] = [
-        (f"ghost_link{k + 1}", "capsule", (width, 0.5 * span, 0.0)) for k, span in enumerate(spans)
-    ]
-    geoms += [
-        (f"ghost_joint{k + 2}", "sphere", (1.5 * width, 0.0, 0.0)) for k in range(len(lengths) - 1)
-    ]
+def ghost_geoms(ghost: Ghost) -> list[tuple[str, str, tuple[float, ...]]]:
+    """The ghost's geoms, (name, type, size), from its pieces (`Ghost.pieces`): a capsule
+    per link (its radius and half its span, `Ghost.spans`), then a sphere per joint
+    between two links."""
+    geoms: list[tuple[str, str, tuple[float, ...]]] = []
+    for k, (kind, width, _, _) in enumerate(ghost.pieces(0.0)):
+        if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            geoms.append((f"ghost_link{k + 1}", "capsule", (width, 0.5 * ghost.spans[k], 0.0)))
+        else:
+            joint = k - ghost.geometry.joints + 2
+            geoms.append((f"ghost_joint{joint}", "sphere", (width, 0.0, 0.0)))
     return geoms
 
 
 def model_poses(data: mujoco.MjData, layout: SceneLayout) -> Array:
-    """The poses of the layout's model geoms in `data` (after its kinematics), (g, 7):
-    position [m] and quaternion (w, x, y, z) each."""
-    ids = np.array(layout.shown, np.intp)
+    """The poses of the layout's moving model geoms in `data` (`geom_poses`)."""
+    return geom_poses(data, np.array(layout.shown, np.intp))
+
+
+def geom_poses(data: mujoco.MjData, ids: IndexArray) -> Array:
+    """The poses of geoms `ids` in `data` (after its kinematics), (g, 7): position [m]
+    and quaternion (w, x, y, z) each."""
     poses = np.empty((ids.size, 7))
     poses[:, :3] = data.geom_xpos[ids]
     for row, i in zip(poses, ids, strict=True):
@@ -199,20 +204,17 @@ def model_poses(data: mujoco.MjData, layout: SceneLayout) -> Array:
 
 
 def ghost_poses(ghost: Ghost, t: float) -> Array:
-    """The poses of `ghost_geoms` at time t [s], (g, 7), as `Ghost.draw` places them."""
-    points = ghost.joints(t)
-    fraction = ghost.arm.link1_start / ghost.geometry.lengths[0]
-    starts = [points[0] + fraction * (points[1] - points[0]), *points[1:-1]]
+    """The poses of `ghost_geoms` at time t [s], (g, 7): each piece's midpoint, a
+    capsule's axis (its local z) turned onto its link."""
     poses = []
-    for start, end in zip(starts, points[1:], strict=True):
-        direction = end - start
-        angle = math.atan2(direction[1], direction[0])
-        # The capsule's axis, local z, turned onto the link in the plane: a quarter turn
-        # about y lays z along x, then the link's angle about the world's z.
-        turn = np.empty(4)
-        mujoco.mju_mulQuat(turn, _about_z(angle), _QUARTER_Y)
+    for kind, _, start, end in ghost.pieces(t):
+        turn = np.array([1.0, 0.0, 0.0, 0.0])
+        if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            direction = end - start
+            # A quarter turn about y lays z along x, then the link's angle about z.
+            angle = math.atan2(direction[1], direction[0])
+            mujoco.mju_mulQuat(turn, _about_z(angle), _QUARTER_Y)
         poses.append([*(0.5 * (start + end)), *turn])
-    poses += [[*joint, 1.0, 0.0, 0.0, 0.0] for joint in points[1:-1]]
     return np.array(poses).reshape(-1, 7)
 
 
@@ -226,12 +228,6 @@ def _about_z(angle: float) -> Array:
 def rounded(poses: Array) -> Array:
     """Poses to `DECIMALS`, what the page needs: a third of the bytes of full digits."""
     return np.round(poses, DECIMALS) + 0.0  # + 0.0: no "-0.0" in the file
-
-
-def _pose(xpos: Array, xmat: Array) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    quat = np.empty(4)
-    mujoco.mju_mat2Quat(quat, xmat)
-    return _floats(rounded(xpos)), _floats(rounded(quat))
 
 
 def _floats(values: np.ndarray) -> tuple[float, ...]:
