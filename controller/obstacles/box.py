@@ -91,7 +91,14 @@ from controller.obstacles.kind import (
     RectangleFootprint,
     register,
 )
-from controller.obstacles.superellipse import FACE_LEVEL, eighth_root, gauge_rows, nearest, shape
+from controller.obstacles.superellipse import (
+    FACE_LEVEL,
+    eighth_root,
+    gauge,
+    gauge_rows,
+    nearest,
+    shape,
+)
 from controller.params import ParameterError
 from controller.paths import Path
 from controller.types import Array, BoolArray
@@ -112,7 +119,9 @@ BOX_COLUMNS = BOX_SIN + 1  # the columns a box's row uses; zeros after them
 MIN_SIZE = 1e-6
 
 
-@numba.njit(cache=True, error_model="numpy")
+# Inlined, as `nearest` in it: as calls, their arguments and returns cost a row more than
+# its search.
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _link_in_frame(
     row: Array, ends: Array, t: float, cx: float, cy: float
 ) -> tuple[int, float, float, float, float, float, float, float, float, float, float, float]:
@@ -132,7 +141,8 @@ def _link_in_frame(
     X0 = cos * (x0 - cx) + sin * (y0 - cy)
     Y0 = -sin * (x0 - cx) + cos * (y0 - cy)
     dX, dY = cos * dx + sin * dy, -sin * dx + cos * dy
-    s = nearest(X0, Y0, dX, dY, row[BOX_A], row[BOX_B])
+    iA, iB = 1.0 / row[BOX_A], 1.0 / row[BOX_B]
+    s = nearest(X0 * iA, Y0 * iB, dX * iA, dY * iB)
     return k, cos, sin, x0, y0, dx, dy, dX, dY, s, X0 + s * dX, Y0 + s * dY
 
 
@@ -150,12 +160,15 @@ def box_value(row: Array, lengths: Array, ends: Array, t: float, gq: Array, rate
         rate: Out: dW/dt at fixed q, in rate[0] [1/s].
     """
     n = lengths.shape[0]
-    A, B, spin = row[BOX_A], row[BOX_B], row[BOX_SPIN]
+    # Products with 1 / A, 1 / B and 1 / (8 G), which need not wait on s*, G and psi.
+    iA, iB, spin = 1.0 / row[BOX_A], 1.0 / row[BOX_B], row[BOX_SPIN]
     cx, cy, vcx, vcy, _, _ = path_at(row[BOX_PATH:], t)
     k, cos, sin, x0, y0, dx, dy, _, _, s, X, Y = _link_in_frame(row, ends, t, cx, cy)
-    G, gX, gY, _, _ = shape(X, Y, A, B)
+    G, gu, gv = gauge(X * iA, Y * iB)
+    gX, gY = gu * iA, gv * iB
+    slope = 0.125 / G
     psi = eighth_root(0.25 * G)
-    slope = psi / (8.0 * G)  # psi'(G*)
+    slope *= psi  # psi'(G*) = psi / (8 G)
     px, py = x0 + s * dx, y0 + s * dy  # x* in the world
     for m in range(n):
         if m > k:

@@ -6,15 +6,28 @@ In the box's frame, a point (X, Y) and the box's half-sizes plus a margin A, B g
     G(X, Y) = u^8 + v^8 + u^2 + v^2,     u = X / A, v = Y / B,
 
 whose level G = 4 passes through the corners (u, v) = (1, 1) and crosses a face's axis
-at u = `FACE_LEVEL`. Along a segment x'_0 + s d', s in [0, 1], phi(s) = G is strongly
-convex (the quadratic part adds at least 2 (d_X^2 / A^2 + d_Y^2 / B^2) to phi''), so its
-minimiser s* is unique: s* = 0 if phi'(0) >= 0, s* = 1 if phi'(1) <= 0, else the root
-of phi' in (0, 1), by Newton's method in a bracket, bisecting where a Newton step leaves
-it or does not halve the step before (`nearest`). With
+at u = `FACE_LEVEL`. Along a segment, in these units u(s) = u_0 + s du and v(s) = v_0 +
+s dv for s in [0, 1], phi(s) = G is strongly convex (the quadratic part adds at least
+2 (du^2 + dv^2) to phi''), so its minimiser s* is unique: s* = 0 if phi'(0) >= 0,
+s* = 1 if phi'(1) <= 0, else the root in (0, 1) of
 
-    grad G = (8 u^7 + 2 u) (1/A, 0) + (8 v^7 + 2 v) (0, 1/B)
-    H      = diag((56 u^6 + 2) / A^2, (56 v^6 + 2) / B^2)
-    phi'   = grad G . d',   phi'' = d'^T H d'.
+    phi'   = du (8 u^7 + 2 u) + dv (8 v^7 + 2 v),
+    phi''  = du^2 (56 u^6 + 2) + dv^2 (56 v^6 + 2),
+    phi''' = 336 (du^3 u^5 + dv^3 v^5),
+
+found by Newton's method in a bracket (`nearest`).
+
+Where the search starts. The quadratic part u^2 + v^2 is least at s_q = -(u_0 du +
+v_0 dv) / (du^2 + dv^2), the octic part u^8 + v^8 at s_o, where du u^7 = -dv v^7: with
+a = du^(1/7) and b = dv^(1/7) (real seventh roots, signs kept), a u = -b v, so
+
+    s_o = -(a u_0 + b v_0) / (a du + b dv),    a du + b dv = |du|^(8/7) + |dv|^(8/7) > 0.
+
+Both parts' slopes increase along the segment; phi'(s_q) is the octic part's slope
+there and phi'(s_o) the quadratic part's, so the two have opposite signs and s* lies
+between s_q and s_o: the search's first bracket. It starts at s_o where the octic part
+outweighs the quadratic one at s_q (u^2 + v^2 > `OCTIC_START` there: a link passing the
+box at a distance, most rows of a map), else at s_q.
 """
 
 from __future__ import annotations
@@ -28,12 +41,26 @@ import numpy as np
 # the half-size plus the margin.
 FACE_LEVEL = 1.1330408932882954
 
-# Newton's iterations for s*: 60 at most (bisection alone would reach 2^-60 of the link);
-# they stop once a step or the bracket is below STEP_TOLERANCE, about 9 ulp of s in [0, 1],
-# or phi'(s) is within its rounding error (EPSILON the unit roundoff's double) of 0.
+# Where the search starts at s_o (the module docstring): u^2 + v^2 at s_q above 2, where
+# u^8 + v^8 is at least twice u^2 + v^2 (it is at least (u^2 + v^2)^4 / 8).
+OCTIC_START = 2.0
+
+# Newton's iterations for s*: 60 at most (bisection alone would reach 2^-60 of the link).
+# They stop once phi'(s) is within its rounding error (EPSILON the unit roundoff's double)
+# of 0, the bracket is below STEP_TOLERANCE (about 9 ulp of s in [0, 1]), or at a step
+# whose own error is below STEP_TOLERANCE (`_settled`).
 MAX_ITERATIONS = 60
 STEP_TOLERANCE = 1e-15
 EPSILON = float(np.finfo(np.float64).eps)
+SEVENTH = 1.0 / 7.0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def gauge(u: float, v: float) -> tuple[float, float, float]:
+    """G at (u, v) = (X / A, Y / B) and its gradient in u and v: (G, G_u, G_v)."""
+    u2, v2 = u * u, v * v
+    u6, v6 = u2 * u2 * u2, v2 * v2 * v2
+    return u6 * u2 + v6 * v2 + u2 + v2, (8.0 * u6 + 2.0) * u, (8.0 * v6 + 2.0) * v
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -41,67 +68,96 @@ def shape(X: float, Y: float, A: float, B: float) -> tuple[float, float, float, 
     """G at the box-frame point (X, Y) [m], its gradient [1/m] and the diagonal of its
     Hessian [1/m^2] (the module docstring): (G, G_X, G_Y, G_XX, G_YY)."""
     u, v = X / A, Y / B
+    G, gu, gv = gauge(u, v)
+    u6, v6 = (u * u) * (u * u) * (u * u), (v * v) * (v * v) * (v * v)
+    return G, gu / A, gv / B, (56.0 * u6 + 2.0) / (A * A), (56.0 * v6 + 2.0) / (B * B)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _first(u0: float, v0: float, du: float, dv: float, s: float) -> float:
+    """phi'(s) (the module docstring)."""
+    u, v = u0 + s * du, v0 + s * dv
     u2, v2 = u * u, v * v
     u6, v6 = u2 * u2 * u2, v2 * v2 * v2
-    G = u6 * u2 + v6 * v2 + u2 + v2
-    return (
-        G,
-        (8.0 * u6 + 2.0) * u / A,
-        (8.0 * v6 + 2.0) * v / B,
-        (56.0 * u6 + 2.0) / (A * A),
-        (56.0 * v6 + 2.0) / (B * B),
-    )
+    return (8.0 * u6 + 2.0) * u * du + (8.0 * v6 + 2.0) * v * dv
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _slope(
-    X0: float, Y0: float, dX: float, dY: float, A: float, B: float, s: float
-) -> tuple[float, float, float]:
-    """phi'(s) and phi''(s) of phi(s) = G(x'_0 + s d'), the link in the box's frame, and
-    a bound on the rounding error of phi'(s): that of its two terms and of X and Y
-    (whose error eps |X0| moves G_X by G_XX eps |X0|)."""
-    X, Y = X0 + s * dX, Y0 + s * dY
-    _, gX, gY, hX, hY = shape(X, Y, A, B)
-    fX, fY = gX * dX, gY * dY
-    noise = (
-        abs(fX) + abs(fY) + hX * abs(dX) * (abs(X0) + abs(X)) + hY * abs(dY) * (abs(Y0) + abs(Y))
-    )
-    return fX + fY, hX * dX * dX + hY * dY * dY, 4.0 * EPSILON * noise
+    u0: float, v0: float, du: float, dv: float, s: float
+) -> tuple[float, float, float, float, float]:
+    """phi'(s), phi''(s), u(s), v(s) and a bound on the rounding error of phi'(s): that
+    of its two terms and of u and v (whose error eps |u_0| moves u's term by
+    (56 u^6 + 2) |du| eps |u_0|)."""
+    u, v = u0 + s * du, v0 + s * dv
+    u2, v2 = u * u, v * v
+    u6, v6 = u2 * u2 * u2, v2 * v2 * v2
+    hu, hv = 56.0 * u6 + 2.0, 56.0 * v6 + 2.0
+    fu, fv = (8.0 * u6 + 2.0) * u * du, (8.0 * v6 + 2.0) * v * dv
+    noise = abs(fu) + abs(fv) + hu * abs(du) * (abs(u0) + abs(u))
+    noise += hv * abs(dv) * (abs(v0) + abs(v))
+    return fu + fv, hu * du * du + hv * dv * dv, u, v, 4.0 * EPSILON * noise
 
 
 @numba.njit(cache=True, error_model="numpy")
-def nearest(X0: float, Y0: float, dX: float, dY: float, A: float, B: float) -> float:
-    """s*, the minimiser of phi(s) = G(x'_0 + s d') over [0, 1] (the module docstring).
+def _settled(u: float, v: float, du: float, dv: float, fp: float, h: float) -> bool:
+    """Whether a Newton step h from the point (u, v), where phi'' = fp, leaves an error
+    below `STEP_TOLERANCE`.
 
-    Inside, Newton's method on phi' (increasing) keeps a bracket [lo, hi] of its root
-    and bisects where a Newton step would leave it or is not at most half the step
-    before (Newton's iterates crawl where the u^8 terms dominate far from the root). It
-    stops once phi' is within its rounding error of 0 (far from the box that floor lies
-    above the step tolerance, and bisecting from it would only walk back to it), a step
-    or the bracket is below `STEP_TOLERANCE`, or after `MAX_ITERATIONS`; it returns the
-    iterate of smallest |phi'| it has seen. The same pose gives the same s* every time.
+    The error after a step from s_k is phi'''(xi) e_k^2 / (2 phi''(s_k)), xi between s_k
+    and s*, e_k = s_k - s*. Once the iterates converge (each error at most half the one
+    before), |e_k| is at most 2 |h|, and between s_k and s* |phi'''| is at most its two
+    terms' sizes at |u| + 2 |h du| and |v| + 2 |h dv|."""
+    reach = 2.0 * abs(h)
+    U, V = abs(u) + reach * abs(du), abs(v) + reach * abs(dv)
+    U2, V2 = U * U, V * V
+    third = 336.0 * (U2 * U2 * U * abs(du * du * du) + V2 * V2 * V * abs(dv * dv * dv))
+    return third * reach * reach <= 2.0 * STEP_TOLERANCE * fp
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _octic_start(u0: float, v0: float, du: float, dv: float) -> float:
+    """s_o, where the octic part's slope vanishes (the module docstring), from the
+    seventh root of the smaller of |du|, |dv| over the larger (never a division by 0)."""
+    if abs(du) >= abs(dv):
+        r = math.copysign(math.pow(abs(dv / du), SEVENTH), du * dv)
+        return -(u0 + r * v0) / (du + r * dv)
+    r = math.copysign(math.pow(abs(du / dv), SEVENTH), du * dv)
+    return -(r * u0 + v0) / (r * du + dv)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def nearest(u0: float, v0: float, du: float, dv: float) -> float:
+    """s*, the minimiser of phi(s) = G(u_0 + s du, v_0 + s dv) over [0, 1] (the module
+    docstring).
+
+    Inside, Newton's method on phi' (increasing) starts at s_o or s_q in their bracket,
+    keeps the bracket of its root and bisects where a Newton step would leave it or is
+    not at most half the step before (Newton's iterates crawl where the u^8 terms
+    dominate far from the root). It stops at a step whose own error is below
+    `STEP_TOLERANCE` (`_settled`), once phi' is within its rounding error of 0 (far from
+    the box that floor lies above the step tolerance), once the bracket is below
+    `STEP_TOLERANCE`, or after `MAX_ITERATIONS`, returning the iterate of smallest |phi'|
+    it has seen. The same pose gives the same s* every time.
 
     Args:
-        X0, Y0: The link's start in the box's frame [m].
-        dX, dY: The link's direction x_(k+1) - x_k in the box's frame [m].
-        A, B: The inflated half width and half height [m].
+        u0, v0: The segment's start in the box's frame, over A and B.
+        du, dv: Its direction x_(k+1) - x_k in the box's frame, over A and B.
     """
-    f, _, _ = _slope(X0, Y0, dX, dY, A, B, 0.0)
-    if f >= 0.0:
+    if _first(u0, v0, du, dv, 0.0) >= 0.0:
         return 0.0
-    f, _, _ = _slope(X0, Y0, dX, dY, A, B, 1.0)
-    if f <= 0.0:
+    if _first(u0, v0, du, dv, 1.0) <= 0.0:
         return 1.0
-    lo, hi = 0.0, 1.0
-    # Start at the minimiser of the quadratic part u^2 + v^2, which dominates G inside
-    # the box and near it (where s* matters most), else in the middle.
-    a2, b2 = 1.0 / (A * A), 1.0 / (B * B)
-    s = -(X0 * dX * a2 + Y0 * dY * b2) / (dX * dX * a2 + dY * dY * b2)
-    if not lo < s < hi:
-        s = 0.5
+    quadratic = -(u0 * du + v0 * dv) / (du * du + dv * dv)
+    octic = _octic_start(u0, v0, du, dv)
+    lo, hi = max(0.0, min(quadratic, octic)), min(1.0, max(quadratic, octic))
+    uq, vq = u0 + quadratic * du, v0 + quadratic * dv
+    s = octic if uq * uq + vq * vq > OCTIC_START else quadratic
+    if not lo <= s <= hi:  # a start beyond [0, 1]
+        s = 0.5 * (lo + hi)
     best, least, last = s, math.inf, hi - lo
     for _ in range(MAX_ITERATIONS):
-        f, fp, noise = _slope(X0, Y0, dX, dY, A, B, s)
+        f, fp, u, v, noise = _slope(u0, v0, du, dv, s)
         if abs(f) < least:
             best, least = s, abs(f)
         if abs(f) <= noise:
@@ -112,12 +168,8 @@ def nearest(X0: float, Y0: float, dX: float, dY: float, A: float, B: float) -> f
             hi = s
         newton = f / fp
         new = s - newton
-        if abs(newton) <= STEP_TOLERANCE:
-            if lo <= new <= hi:  # its last step, from within a few ulp of the root
-                f, _, _ = _slope(X0, Y0, dX, dY, A, B, new)
-                if abs(f) < least:
-                    best = new
-            break
+        if lo <= new <= hi and _settled(u, v, du, dv, fp, newton):
+            return new
         if not lo < new < hi or abs(newton) > 0.5 * abs(last):
             new = 0.5 * (lo + hi)
         last, s = new - s, new
