@@ -42,7 +42,8 @@ import numpy as np
 FACE_LEVEL = 1.1330408932882954
 
 # Where the search starts at s_o (the module docstring): u^2 + v^2 at s_q above 2, where
-# u^8 + v^8 is at least twice u^2 + v^2 (it is at least (u^2 + v^2)^4 / 8).
+# the octic part outweighs the quadratic one (u^8 + v^8 >= (u^2 + v^2)^4 / 8, which is
+# at least u^2 + v^2 once u^2 + v^2 >= 2).
 OCTIC_START = 2.0
 
 # Newton's iterations for s*: 60 at most (bisection alone would reach 2^-60 of the link).
