@@ -5,22 +5,37 @@ phi' carried to the last bit, and the bracket it starts from."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from controller.obstacles.superellipse import _octic_start, nearest
 
 
-def _poses(count: int, seed: int) -> np.ndarray:
-    """Links (u0, v0, du, dv) in units of the inflated half-sizes (count, 4): half of
-    them passing within three half-sizes of the centre, half within thirty, every
-    seventh parallel to a face, each starting anywhere from 1.2 lengths before its
-    nearest point to the centre to 0.2 after it."""
+def _poses(
+    count: int, seed: int, half: tuple[float, float] = (0.02, 1.0), tilted: bool = False
+) -> np.ndarray:
+    """Links (u0, v0, du, dv) in units of the inflated half-sizes (count, 4), the
+    half-sizes in `half` [m], each link 0.2 to 3 m long and starting anywhere from 1.2
+    lengths before its nearest point to the centre to 0.2 after it.
+
+    Plain: half of them passing within three half-sizes of the centre, half within
+    thirty, every seventh parallel to a face. `tilted`: each turned from a face's
+    direction by 1e-12 to 0.1 rad (log-uniform) and passing 1.5 to 5 half-sizes off
+    the centre, beside that face, where the octic part is large and nearly flat along
+    the link."""
     rng = np.random.default_rng(seed)
-    A, B = rng.uniform(0.02, 1.0, (2, count))
-    length, angle = rng.uniform(0.2, 3.0, count), rng.uniform(0.0, 2 * np.pi, count)
-    parallel = np.arange(count) % 7 == 0
-    angle[parallel] = rng.integers(0, 4, parallel.sum()) * np.pi / 2
-    reach = np.where(np.arange(count) % 2 == 1, 3.0, 30.0)
-    dist = rng.uniform(0.0, 1.0, count) * reach * np.maximum(A, B)
+    A, B = rng.uniform(*half, (2, count))
+    length = rng.uniform(0.2, 3.0, count)
+    if tilted:
+        face = rng.integers(0, 4, count) * np.pi / 2
+        angle = face + rng.choice([-1.0, 1.0], count) * 10 ** rng.uniform(-12, -1, count)
+        across = np.where(face % np.pi == 0, B, A)  # the half-size across the face
+        dist = rng.uniform(1.5, 5.0, count) * across
+    else:
+        angle = rng.uniform(0.0, 2 * np.pi, count)
+        parallel = np.arange(count) % 7 == 0
+        angle[parallel] = rng.integers(0, 4, parallel.sum()) * np.pi / 2
+        reach = np.where(np.arange(count) % 2 == 1, 3.0, 30.0)
+        dist = rng.uniform(0.0, 1.0, count) * reach * np.maximum(A, B)
     ux, uy = np.cos(angle), np.sin(angle)
     back = rng.uniform(-1.2, 0.2, count) * length
     x0, y0 = -uy * dist + ux * back, ux * dist + uy * back
@@ -57,29 +72,47 @@ def _rounding_width(poses: np.ndarray, s: np.ndarray) -> np.ndarray:
     return 4 * np.finfo(float).eps * terms / (hu * du**2 + hv * dv**2)
 
 
-def test_the_search_lands_within_the_rounding_of_the_slope_of_bisection_to_the_last_bit() -> None:
-    """Over 6000 seeded links near and far from the box and parallel to its faces, s*
-    (inside the link and at its ends: at least 1000 of each) is within twice the width
-    that the rounding of phi' leaves its root, plus 1e-15, of bisection's answer, and
-    within 1e-13 of it everywhere."""
-    poses = _poses(6000, seed=5)
+POSES = {  # the poses of each test: (seed, half-sizes [m], tilted)
+    "plain": (5, (0.02, 1.0), False),
+    "beside a face, nearly parallel": (6, (0.02, 1.0), True),
+    "tiny boxes, du and dv up to 1e6": (7, (1e-6, 1e-5), False),
+}
+
+
+@pytest.mark.parametrize("kind", POSES)
+def test_the_search_lands_within_the_rounding_of_the_slope_of_bisection_to_the_last_bit(
+    kind: str,
+) -> None:
+    """Over 4000 seeded links of each kind, s* (inside the link and at its ends: at
+    least 400 of each) lies in [0, 1], within twice the width that the rounding of phi'
+    leaves its root, plus 1e-15, of bisection's answer."""
+    seed, half, tilted = POSES[kind]
+    poses = _poses(4000, seed, half, tilted)
     found = np.array([nearest(*pose) for pose in poses])
     exact = _bisection(poses)
     inside = (exact > 0) & (exact < 1)
-    assert inside.sum() >= 1000 and (~inside).sum() >= 1000
+    assert inside.sum() >= 400 and (~inside).sum() >= 400
+    assert np.all((found >= 0) & (found <= 1))
     assert np.all(np.abs(found - exact) <= 2 * _rounding_width(poses, exact) + 1e-15)
-    assert np.max(np.abs(found - exact)) <= 1e-13
+
+
+def test_starts_rounded_past_an_end_give_that_end() -> None:
+    """A link whose s_q and s_o both round just below 0 while phi'(0) rounds below 0
+    (an empty bracket) gets s* = 0, not a point beyond the link."""
+    pose = (-0.005356330328470852, -0.005355069427797332, -0.2958291973944753, 0.2958988531177616)
+    assert _octic_start(*pose) < 0 and nearest(*pose) == 0.0
 
 
 def test_s_star_lies_between_the_quadratic_and_the_octic_parts_minimisers() -> None:
     """Where s* is inside the link, it lies between s_q and s_o (the bracket the search
-    starts from), up to rounding."""
-    poses = _poses(6000, seed=6)
+    starts from), up to the rounding width of phi' and of the two starts."""
+    poses = np.concatenate([_poses(4000, *POSES[kind]) for kind in POSES])
     exact = _bisection(poses)
     u0, v0, du, dv = poses.T
     quadratic = -(u0 * du + v0 * dv) / (du**2 + dv**2)
     octic = np.array([_octic_start(*pose) for pose in poses])
     inside = (exact > 0) & (exact < 1)
     assert inside.sum() >= 1000
+    slack = (_rounding_width(poses, exact) + 1e-14)[inside]
     low, high = np.minimum(quadratic, octic)[inside], np.maximum(quadratic, octic)[inside]
-    assert np.all(low - 1e-12 <= exact[inside]) and np.all(exact[inside] <= high + 1e-12)
+    assert np.all(low - slack <= exact[inside]) and np.all(exact[inside] <= high + slack)

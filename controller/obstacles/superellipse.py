@@ -25,9 +25,9 @@ a = du^(1/7) and b = dv^(1/7) (real seventh roots, signs kept), a u = -b v, so
 
 Both parts' slopes increase along the segment; phi'(s_q) is the octic part's slope
 there and phi'(s_o) the quadratic part's, so the two have opposite signs and s* lies
-between s_q and s_o: the search's first bracket. It starts at s_o where the octic part
-outweighs the quadratic one at s_q (u^2 + v^2 > `OCTIC_START` there: a link passing the
-box at a distance, most rows of a map), else at s_q.
+between s_q and s_o: the search's first bracket. It starts at the one of the two whose
+part of G dominates at s_q (`_start`): s_o for a link passing the box at a distance
+(most rows of a map), s_q for one through it or beside a face and parallel to it.
 """
 
 from __future__ import annotations
@@ -40,11 +40,6 @@ import numpy as np
 # The root of u^8 + u^2 = 4: where the level G = 4 crosses a face's axis, in units of
 # the half-size plus the margin.
 FACE_LEVEL = 1.1330408932882954
-
-# Where the search starts at s_o (the module docstring): u^2 + v^2 at s_q above 2, where
-# the octic part outweighs the quadratic one (u^8 + v^8 >= (u^2 + v^2)^4 / 8, which is
-# at least u^2 + v^2 once u^2 + v^2 >= 2).
-OCTIC_START = 2.0
 
 # Newton's iterations for s*: 60 at most (bisection alone would reach 2^-60 of the link).
 # They stop once phi'(s) is within its rounding error (EPSILON the unit roundoff's double)
@@ -128,18 +123,40 @@ def _octic_start(u0: float, v0: float, du: float, dv: float) -> float:
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
+def _start(u0: float, v0: float, du: float, dv: float, sq: float, so: float) -> float:
+    """Where the search starts (the module docstring): s_o where the octic part
+    outweighs the quadratic one at s_q both in value (u^2 + v^2 > 2 there, so
+    u^8 + v^8 >= (u^2 + v^2)^4 / 8 is the larger) and in its curvature along the link,
+    s_q where it outweighs it in neither, else the one of the two whose Newton step
+    |phi'| / phi'' is the shorter (a link beside a face and nearly parallel to it, where
+    the octic part is large and nearly flat along the link)."""
+    u, v = u0 + sq * du, v0 + sq * dv
+    u2, v2 = u * u, v * v
+    in_value = u2 + v2 > 2.0
+    in_curvature = 28.0 * (du * du * u2 * u2 * u2 + dv * dv * v2 * v2 * v2) > du * du + dv * dv
+    if in_value and in_curvature:
+        return so
+    if not in_value and not in_curvature:
+        return sq
+    fq, fpq, _, _, _ = _slope(u0, v0, du, dv, sq)
+    fo, fpo, _, _, _ = _slope(u0, v0, du, dv, so)
+    return sq if abs(fq) * fpo <= abs(fo) * fpq else so
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def nearest(u0: float, v0: float, du: float, dv: float) -> float:
     """s*, the minimiser of phi(s) = G(u_0 + s du, v_0 + s dv) over [0, 1] (the module
     docstring).
 
-    Inside, Newton's method on phi' (increasing) starts at s_o or s_q in their bracket,
-    keeps the bracket of its root and bisects where a Newton step would leave it or is
-    not at most half the step before (Newton's iterates crawl where the u^8 terms
-    dominate far from the root). It stops at a step whose own error is below
-    `STEP_TOLERANCE` (`_settled`), once phi' is within its rounding error of 0 (far from
-    the box that floor lies above the step tolerance), once the bracket is below
-    `STEP_TOLERANCE`, or after `MAX_ITERATIONS`, returning the iterate of smallest |phi'|
-    it has seen. The same pose gives the same s* every time.
+    Inside, Newton's method on phi' (increasing) starts at s_q or s_o (`_start`) in their
+    bracket, keeps the bracket of the root and bisects where a step would leave it or is not at
+    most half the step before (the iterates crawl where the u^8 terms dominate far from
+    the root). It stops at a step whose own error is below `STEP_TOLERANCE`
+    (`_settled`), once phi' is within its rounding error of 0 (far from the box that
+    floor lies above the step tolerance), once the bracket is below `STEP_TOLERANCE`, or
+    after `MAX_ITERATIONS`, returning the iterate of smallest |phi'| it has seen. The
+    same pose gives the same s* every time. Inlined where it is called: as a call, its
+    arguments and return cost a box's row more than its search.
 
     Args:
         u0, v0: The segment's start in the box's frame, over A and B.
@@ -152,13 +169,12 @@ def nearest(u0: float, v0: float, du: float, dv: float) -> float:
     quadratic = -(u0 * du + v0 * dv) / (du * du + dv * dv)
     octic = _octic_start(u0, v0, du, dv)
     lo, hi = max(0.0, min(quadratic, octic)), min(1.0, max(quadratic, octic))
-    uq, vq = u0 + quadratic * du, v0 + quadratic * dv
-    s = octic if uq * uq + vq * vq > OCTIC_START else quadratic
-    if not lo <= s <= hi:  # a start beyond [0, 1]
-        s = 0.5 * (lo + hi)
+    if hi <= lo:  # both starts rounded past the same end, s* at it to rounding
+        return min(max(hi, 0.0), 1.0)
+    s = _start(u0, v0, du, dv, min(max(quadratic, lo), hi), min(max(octic, lo), hi))
+    f, fp, u, v, noise = _slope(u0, v0, du, dv, s)
     best, least, last = s, math.inf, hi - lo
     for _ in range(MAX_ITERATIONS):
-        f, fp, u, v, noise = _slope(u0, v0, du, dv, s)
         if abs(f) < least:
             best, least = s, abs(f)
         if abs(f) <= noise:
@@ -176,6 +192,7 @@ def nearest(u0: float, v0: float, du: float, dv: float) -> float:
         last, s = new - s, new
         if hi - lo <= STEP_TOLERANCE:
             break
+        f, fp, u, v, noise = _slope(u0, v0, du, dv, s)
     return best
 
 
