@@ -11,11 +11,14 @@ s dv for s in [0, 1], phi(s) = G is strongly convex (the quadratic part adds at 
 2 (du^2 + dv^2) to phi''), so its minimiser s* is unique: s* = 0 if phi'(0) >= 0,
 s* = 1 if phi'(1) <= 0, else the root in (0, 1) of
 
-    phi'   = du (8 u^7 + 2 u) + dv (8 v^7 + 2 v),
-    phi''  = du^2 (56 u^6 + 2) + dv^2 (56 v^6 + 2),
-    phi''' = 336 (du^3 u^5 + dv^3 v^5),
+    phi'    = du (8 u^7 + 2 u) + dv (8 v^7 + 2 v),
+    phi''   = du^2 (56 u^6 + 2) + dv^2 (56 v^6 + 2),
+    phi'''  = 336 (du^3 u^5 + dv^3 v^5),
+    phi'''' = 1680 (du^4 u^4 + dv^4 v^4),
 
-found by Newton's method in a bracket (`nearest`).
+found by Halley's method in a bracket (`nearest`): cubically convergent, its step
+f / (phi'' - f phi''' / (2 phi'')), f = phi', costs a few products more than Newton's
+and, from the starts below, mostly one step where Newton's takes two.
 
 Where the search starts. The quadratic part u^2 + v^2 is least at s_q = -(u_0 du +
 v_0 dv) / (du^2 + dv^2), the octic part u^8 + v^8 at s_o, where du u^7 = -dv v^7: with
@@ -41,7 +44,7 @@ import numpy as np
 # the half-size plus the margin.
 FACE_LEVEL = 1.1330408932882954
 
-# Newton's iterations for s*: 60 at most (bisection alone would reach 2^-60 of the link).
+# The search's iterations for s*: 60 at most (bisection alone would reach 2^-60 of the link).
 # They stop once phi'(s) is within its rounding error (EPSILON the unit roundoff's double)
 # of 0, the bracket is below STEP_TOLERANCE (about 9 ulp of s in [0, 1]), or at a step
 # whose own error is below STEP_TOLERANCE (`_settled`).
@@ -81,34 +84,41 @@ def _first(u0: float, v0: float, du: float, dv: float, s: float) -> float:
 @numba.njit(cache=True, error_model="numpy")
 def _slope(
     u0: float, v0: float, du: float, dv: float, s: float
-) -> tuple[float, float, float, float, float]:
-    """phi'(s), phi''(s), u(s), v(s) and a bound on the rounding error of phi'(s): that
-    of its two terms and of u and v (whose error eps |u_0| moves u's term by
-    (56 u^6 + 2) |du| eps |u_0|)."""
+) -> tuple[float, float, float, float, float, float]:
+    """phi'(s), phi''(s), phi'''(s), u(s), v(s) and a bound on the rounding error of
+    phi'(s): that of its two terms and of u and v (whose error eps |u_0| moves u's term
+    by (56 u^6 + 2) |du| eps |u_0|)."""
     u, v = u0 + s * du, v0 + s * dv
     u2, v2 = u * u, v * v
-    u6, v6 = u2 * u2 * u2, v2 * v2 * v2
+    u4, v4 = u2 * u2, v2 * v2
+    u6, v6 = u4 * u2, v4 * v2
     hu, hv = 56.0 * u6 + 2.0, 56.0 * v6 + 2.0
     fu, fv = (8.0 * u6 + 2.0) * u * du, (8.0 * v6 + 2.0) * v * dv
+    third = 336.0 * (u4 * u * du * du * du + v4 * v * dv * dv * dv)
     noise = abs(fu) + abs(fv) + hu * abs(du) * (abs(u0) + abs(u))
     noise += hv * abs(dv) * (abs(v0) + abs(v))
-    return fu + fv, hu * du * du + hv * dv * dv, u, v, 4.0 * EPSILON * noise
+    return fu + fv, hu * du * du + hv * dv * dv, third, u, v, 4.0 * EPSILON * noise
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _settled(u: float, v: float, du: float, dv: float, fp: float, h: float) -> bool:
-    """Whether a Newton step h from the point (u, v), where phi'' = fp, leaves an error
-    below `STEP_TOLERANCE`.
+    """Whether a step h of Halley's method from the point (u, v), where phi'' = fp,
+    leaves an error below `STEP_TOLERANCE`.
 
-    The error after a step from s_k is phi'''(xi) e_k^2 / (2 phi''(s_k)), xi between s_k
-    and s*, e_k = s_k - s*. Once the iterates converge (each error at most half the one
-    before), |e_k| is at most 2 |h|, and between s_k and s* |phi'''| is at most its two
-    terms' sizes at |u| + 2 |h du| and |v| + 2 |h dv|."""
+    The error after a step from s_k is K e_k^3 to leading order (e_k = s_k - s*), with
+    K = phi'''^2 / (4 phi''^2) - phi'''' / (6 phi''). Once the iterates converge (each
+    error at most half the one before), |e_k| is at most 2 |h|. Between s_k and s* the
+    sizes of phi''' and phi'''' are at most their terms' at |u| + 2 |h du| and
+    |v| + 2 |h dv|, and twice the bound on |K| they give covers the higher orders."""
     reach = 2.0 * abs(h)
     U, V = abs(u) + reach * abs(du), abs(v) + reach * abs(dv)
-    U2, V2 = U * U, V * V
-    third = 336.0 * (U2 * U2 * U * abs(du * du * du) + V2 * V2 * V * abs(dv * dv * dv))
-    return third * reach * reach <= 2.0 * STEP_TOLERANCE * fp
+    U4, V4 = (U * U) * (U * U), (V * V) * (V * V)
+    a3, b3 = abs(du * du * du), abs(dv * dv * dv)
+    third = 336.0 * (U4 * U * a3 + V4 * V * b3)
+    fourth = 1680.0 * (U4 * a3 * abs(du) + V4 * b3 * abs(dv))
+    # 2 |K| reach^3 <= STEP_TOLERANCE, times phi''^2 (no division).
+    bound = (0.5 * third * third + fourth * fp / 3.0) * reach * reach * reach
+    return bound <= STEP_TOLERANCE * fp * fp
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -138,8 +148,8 @@ def _start(u0: float, v0: float, du: float, dv: float, sq: float, so: float) -> 
         return so
     if not in_value and not in_curvature:
         return sq
-    fq, fpq, _, _, _ = _slope(u0, v0, du, dv, sq)
-    fo, fpo, _, _, _ = _slope(u0, v0, du, dv, so)
+    fq, fpq, _, _, _, _ = _slope(u0, v0, du, dv, sq)
+    fo, fpo, _, _, _, _ = _slope(u0, v0, du, dv, so)
     return sq if abs(fq) * fpo <= abs(fo) * fpq else so
 
 
@@ -148,10 +158,12 @@ def nearest(u0: float, v0: float, du: float, dv: float) -> float:
     """s*, the minimiser of phi(s) = G(u_0 + s du, v_0 + s dv) over [0, 1] (the module
     docstring).
 
-    Inside, Newton's method on phi' (increasing) starts at s_q or s_o (`_start`) in their
-    bracket, keeps the bracket of the root and bisects where a step would leave it or is not at
+    Inside, Halley's method on phi' (increasing) starts at s_q or s_o (`_start`) in
+    their bracket and keeps the bracket of the root. Where Halley's step is not less than
+    twice Newton's in the same direction (f phi''' >= phi''^2, far from the root) it
+    takes Newton's, and it bisects where a step would leave the bracket or is not at
     most half the step before (the iterates crawl where the u^8 terms dominate far from
-    the root). It stops at a step whose own error is below `STEP_TOLERANCE`
+    the root). It stops at a Halley step whose own error is below `STEP_TOLERANCE`
     (`_settled`), once phi' is within its rounding error of 0 (far from the box that
     floor lies above the step tolerance), once the bracket is below `STEP_TOLERANCE`, or
     after `MAX_ITERATIONS`, returning the iterate of smallest |phi'| it has seen. The
@@ -172,7 +184,7 @@ def nearest(u0: float, v0: float, du: float, dv: float) -> float:
     if hi <= lo:  # both starts rounded past the same end, s* at it to rounding
         return min(max(hi, 0.0), 1.0)
     s = _start(u0, v0, du, dv, min(max(quadratic, lo), hi), min(max(octic, lo), hi))
-    f, fp, u, v, noise = _slope(u0, v0, du, dv, s)
+    f, fp, third, u, v, noise = _slope(u0, v0, du, dv, s)
     best, least, last = s, math.inf, hi - lo
     for _ in range(MAX_ITERATIONS):
         if abs(f) < least:
@@ -183,16 +195,19 @@ def nearest(u0: float, v0: float, du: float, dv: float) -> float:
             lo = s
         else:
             hi = s
-        newton = f / fp
-        new = s - newton
-        if lo <= new <= hi and _settled(u, v, du, dv, fp, newton):
+        # Halley's step f / (phi'' - f phi''' / (2 phi'')), or Newton's f / phi''.
+        den = 2.0 * fp * fp - f * third
+        halley = den > fp * fp
+        step = 2.0 * f * fp / den if halley else f / fp
+        new = s - step
+        if halley and lo <= new <= hi and _settled(u, v, du, dv, fp, step):
             return new
-        if not lo < new < hi or abs(newton) > 0.5 * abs(last):
+        if not lo < new < hi or abs(step) > 0.5 * abs(last):
             new = 0.5 * (lo + hi)
         last, s = new - s, new
         if hi - lo <= STEP_TOLERANCE:
             break
-        f, fp, u, v, noise = _slope(u0, v0, du, dv, s)
+        f, fp, third, u, v, noise = _slope(u0, v0, du, dv, s)
     return best
 
 
