@@ -23,7 +23,7 @@ from controller.paths import Drift, Fixed
 from sim import Scenario, load_scenario, run
 from sim.cli import main
 from sim.errors import OutsideDomain, ScenarioError
-from sim.folders import MODELS_DIR
+from sim.folders import MODELS_DIR, RENDERS
 from sim.physics.loop import DynamicOptions, simulate_dynamic
 from sim.scenario import parse_scenario
 from sim.trajectory import Contact
@@ -199,6 +199,21 @@ def test_the_crate_drops_past_the_papers_law_without_contact() -> None:
     assert summary.physics is not None and summary.physics.contact_count == 0
     assert summary.time_to_reach["0.01"] is not None
     assert summary.physics.min_clearance_by_obstacle["crate"] > 0.2
+
+
+def test_the_table_examples_committed_report_is_what_its_run_writes_today(
+    tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`make laws`'s report of the paper's law over the table (kinematic), byte for byte:
+    a change to the box's code that leaves the committed box reports behind fails here,
+    and so does a numba cache holding box code compiled before an edit to a file that
+    code calls into (numba keys a function's cache on its own file alone)."""
+    report = tmp_path / "run.json"
+    argv = ["run", str(MODELS_DIR / "examples" / "scenario3-table.toml"), "--mode", "kinematic"]
+    assert main([*argv, "--json", str(report)]) == 0
+    capsys.readouterr()
+    committed = RENDERS / "scenario3-table-paper-lyapunov-kinematic.json"
+    assert report.read_bytes() == committed.read_bytes()
 
 
 def test_each_box_example_holds_the_box_its_header_describes() -> None:
