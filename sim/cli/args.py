@@ -22,6 +22,7 @@ from sim.value_checks import require_folder
 if TYPE_CHECKING:
     from sim.physics.stress import Stress
     from sim.scenario import Scenario
+    from sim.stop import Stop
 
 
 def positive_float(text: str) -> float:
@@ -254,3 +255,12 @@ def progress_bar(total: int, label: str) -> Iterator[Callable[[int], object]]:
         yield bar.update
     finally:
         bar.close()
+
+
+def stop_exit(stop: Stop | None) -> int:
+    """A command's exit code from how its run ended: 0, or 1 after the line
+    `  STOPPED: ...` when the run stopped early."""
+    if stop is None:
+        return 0
+    print(f"  STOPPED: {stop.message}")
+    return 1

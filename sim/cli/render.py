@@ -14,6 +14,7 @@ from sim.cli.args import (
     check_outputs,
     positive_numbers,
     scenario_of,
+    stop_exit,
 )
 from sim.errors import OptionError
 from sim.folders import RENDERS
@@ -136,9 +137,7 @@ def _replay(scenario: Scenario, args: argparse.Namespace, options: RenderOptions
         f"{out}: {frames} frames, t = 0..{trajectory.t[-1]:g} s on MuJoCo, "
         f"{len(document.marks)} marks, {out.stat().st_size} bytes"
     )
-    if trajectory.stop is not None:
-        print(f"  STOPPED: {trajectory.stop.message}")
-    return 0 if trajectory.stop is None else 1
+    return stop_exit(trajectory.stop)
 
 
 def replay_name(scenario: Scenario, options: RenderOptions) -> str:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from sim.cli.args import add_law, add_scenario, positive_float, scenario_of
+from sim.cli.args import add_law, add_scenario, positive_float, scenario_of, stop_exit
 from sim.errors import OptionError
 from sim.limits import MAX_VIEW_WALL
 from sim.outputs.pacing import MAX_LAG
@@ -78,9 +78,7 @@ def main(args: argparse.Namespace) -> int:
             f"  behind schedule {summary.restarts} times by over {MAX_LAG:g} s: "
             f"the physics ran slower than x{args.speed:g}"
         )
-    if summary.stop is not None:
-        print(f"  STOPPED: {summary.stop.message}")
-    return 0 if summary.stop is None else 1
+    return stop_exit(summary.stop)
 
 
 def port_number(text: str) -> int:
