@@ -106,13 +106,18 @@ def test_the_slider_shows_the_frame_of_the_time_it_names(site: str) -> None:
 
 def test_the_live_view_streams_the_physics_to_a_browser() -> None:
     """`view scenario2 --web`: the printed URL opens the live page (its token becomes a
-    cookie), which draws the scene and moves the arm a second later."""
+    cookie), which draws the scene, begins the run again on its restart button and moves
+    the arm a second later. The run restarted, not the one the server began: a browser
+    that took seconds to start on a loaded machine would join that one with the arm at
+    rest."""
     with served("--t-final", "6") as s, Browser(800, 600) as browser:
         browser.open(s.url)
         browser.wait_for("window.viewer && window.viewer.ready && window.viewer.frames() > 1")
         assert browser.evaluate("window.viewer.mode") == "live"
+        assert drawn(scene(browser)) > 0.2
+        browser.evaluate("document.getElementById('restart').click()")
+        browser.wait_for("window.viewer.restarts() === 1 && window.viewer.time() > 0.2")
         first, t0 = scene(browser), browser.evaluate("window.viewer.time()")
-        assert drawn(first) > 0.2
         time.sleep(1.0)
         second, t1 = scene(browser), browser.evaluate("window.viewer.time()")
         assert t1 > t0 and differ(first, second) > 0.001

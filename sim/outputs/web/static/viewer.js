@@ -41,6 +41,7 @@ const api = {
   mode: null,
   errors: [],
   frames: () => (replay ? replay.t.length : live ? live.received : 0),
+  restarts: () => (live ? live.restarts : 0), // live runs begun again since the page opened
   time: () => current.t,
   frame: () => current.index,
   playing: () => (replay ? replay.playing : live ? live.state === 'running' : false),
@@ -802,7 +803,7 @@ function advanceReplay(now) {
 // ---- live
 
 function startLive(doc) {
-  live = { received: 0, state: 'connecting', opened: false };
+  live = { received: 0, restarts: 0, state: 'connecting', opened: false };
   scene.marks = [...(doc.marks || [])];
   ui.timeline.classList.add('live');
   ui.restart.hidden = false;
@@ -839,6 +840,7 @@ function receiveFrame(frame) {
     renderer.trail.clear();
     scene.marks = [];
     live.received = 0;
+    live.restarts += 1;
   }
   live.received += 1;
   current.index = live.received - 1;
