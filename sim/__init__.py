@@ -17,8 +17,12 @@ from typing import Any
 # before mujoco is first imported; a user's own MUJOCO_GL wins.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from sim.compile_cache import keep_fresh
 from sim.errors import RunFailed, SimError
 from sim.version import VERSION
+
+# Before anything of the project is compiled or loaded from numba's cache.
+keep_fresh()
 
 __all__ = [
     "RunFailed",
