@@ -20,23 +20,25 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+# The benchmarks are the checkout's (where pyproject.toml lies beside them), not packaged:
+# beside an installed copy, a folder of that name is another distribution's.
 FOLDERS = ("controller", "sim", "benchmarks")
 STAMP = Path("sim", "__pycache__", "numba-sources.sha256")  # under the root
 
 
 def sources_digest(root: Path = ROOT) -> str:
     """SHA-256 over numba's, llvmlite's and the interpreter's versions and the Python
-    sources of `FOLDERS` under `root`, in path order."""
+    sources of `_folders(root)`, in path order."""
     versions = " ".join(importlib.metadata.version(name) for name in ("numba", "llvmlite"))
     digest = hashlib.sha256(f"{versions} {sys.version}".encode())
-    paths = sorted(path for folder in FOLDERS for path in (root / folder).rglob("*.py"))
+    paths = sorted(path for folder in _folders(root) for path in folder.rglob("*.py"))
     for path in paths:
         digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()
 
 
 def keep_fresh(root: Path = ROOT) -> None:
-    """Remove the cache files of `FOLDERS` under `root` unless its `STAMP` holds today's
+    """Remove the cache files of `_folders(root)` unless its `STAMP` holds today's
     `sources_digest`, then write it there."""
     digest, stamp = sources_digest(root), root / STAMP
     try:
@@ -45,8 +47,8 @@ def keep_fresh(root: Path = ROOT) -> None:
     except OSError:
         pass
     try:
-        for folder in FOLDERS:
-            for path in (root / folder).rglob("*.nb[ic]"):
+        for folder in _folders(root):
+            for path in folder.rglob("*.nb[ic]"):
                 path.unlink(missing_ok=True)
         stamp.parent.mkdir(parents=True, exist_ok=True)
         # Written whole, then renamed: a process reading it sees the old digest or the new.
@@ -55,3 +57,9 @@ def keep_fresh(root: Path = ROOT) -> None:
         partial.replace(stamp)
     except OSError:
         pass
+
+
+def _folders(root: Path) -> list[Path]:
+    """`FOLDERS` under `root`, the benchmarks in a checkout only."""
+    checkout = (root / "pyproject.toml").is_file()
+    return [root / name for name in FOLDERS if name != "benchmarks" or checkout]
