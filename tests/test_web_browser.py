@@ -109,10 +109,10 @@ def test_the_live_view_streams_the_physics_to_a_browser() -> None:
     cookie), which draws the scene, begins the run again on its restart button and moves
     the arm a second later. The run restarted, not the one the server began: a browser
     that took seconds to start on a loaded machine would join that one with the arm at
-    rest."""
+    rest, or after its end, when one frame, the last, is all there is to receive."""
     with served("--t-final", "6") as s, Browser(800, 600) as browser:
         browser.open(s.url)
-        browser.wait_for("window.viewer && window.viewer.ready && window.viewer.frames() > 1")
+        browser.wait_for("window.viewer && window.viewer.ready")
         assert browser.evaluate("window.viewer.mode") == "live"
         assert drawn(scene(browser)) > 0.2
         browser.evaluate("document.getElementById('restart').click()")
