@@ -3,12 +3,18 @@ loaded with the functions it calls as they are now, not as they were when it was
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
 
+import pytest
+
+import sim
 from sim.compile_cache import STAMP, keep_fresh, sources_digest
+
+SIM = Path(sim.__file__).parent
 
 CALLEE = """
 import numba
@@ -78,3 +84,50 @@ def test_cache_files_stay_while_the_sources_are_the_same_and_go_when_one_changes
     keep_fresh(tmp_path)
     assert not kept.exists()
     assert (tmp_path / STAMP).read_text() == sources_digest(tmp_path)
+
+
+def test_importing_sim_removes_the_caches_of_sources_that_changed(tmp_path: Path) -> None:
+    """`import sim` itself makes the check: a copy of the package beside a project whose
+    stamp is another digest's loses that project's cache files."""
+    shutil.copytree(SIM, tmp_path / "sim", ignore=shutil.ignore_patterns("__pycache__"))
+    _project(tmp_path, 1.0)
+    cache = tmp_path / "controller" / "__pycache__"
+    cache.mkdir()
+    old = cache / "caller.twice-5.py311.nbi"
+    old.write_bytes(b"index")
+    (tmp_path / STAMP).parent.mkdir()
+    (tmp_path / STAMP).write_text("the digest of other sources")
+    # -S: without site-packages, where the installed project's own sim would be found first.
+    script = "import sim, sys; sys.exit(not sim.__file__.startswith(sys.argv[1]))"
+    done = subprocess.run(
+        [sys.executable, "-S", "-c", script, str(tmp_path)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert not old.exists()
+    assert (tmp_path / STAMP).read_text() == sources_digest(tmp_path)
+
+
+def test_a_tree_that_cannot_be_read_leaves_the_caches_and_the_import_alone(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An editor's lock beside a source (a dangling link `.#callee.py`) is no source, and
+    a source that cannot be read (gone while it is read) skips the check."""
+    _project(tmp_path, 1.0)
+    (tmp_path / "controller" / ".#callee.py").symlink_to(tmp_path / "nowhere")
+    keep_fresh(tmp_path)
+    assert (tmp_path / STAMP).read_text() == sources_digest(tmp_path)
+    cache = tmp_path / "controller" / "__pycache__"
+    cache.mkdir()
+    kept = cache / "caller.twice-5.py311.nbi"
+    kept.write_bytes(b"index")
+    _project(tmp_path, 2.0)
+
+    def gone(self: Path) -> bytes:
+        raise FileNotFoundError(self)
+
+    monkeypatch.setattr(Path, "read_bytes", gone)
+    keep_fresh(tmp_path)
+    assert kept.exists()

@@ -20,6 +20,7 @@ session whose every part's stamp is today's starts no warm-up.
 from __future__ import annotations
 
 import hashlib
+import importlib.metadata
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -33,10 +34,13 @@ STAMPS = Path(__file__).resolve().parent / "__pycache__"
 
 
 def sources_digest() -> str:
-    """SHA-256 over the project's (`sim.compile_cache.sources_digest`) and this file."""
+    """SHA-256 over numba's and the interpreter's versions, the project's sources
+    (`sim.compile_cache.sources_digest`) and this file."""
     from sim import compile_cache
 
-    digest = hashlib.sha256(compile_cache.sources_digest().encode())
+    versions = " ".join(importlib.metadata.version(name) for name in ("numba", "llvmlite"))
+    digest = hashlib.sha256(f"{versions} {sys.version}".encode())
+    digest.update(compile_cache.sources_digest().encode())
     digest.update(Path(__file__).read_bytes())
     return digest.hexdigest()
 
