@@ -205,9 +205,7 @@ def test_the_table_examples_committed_report_is_what_its_run_writes_today(
     tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """`make laws`'s report of the paper's law over the table (kinematic), byte for byte:
-    a change to the box's code that leaves the committed box reports behind fails here,
-    and so does a numba cache holding box code compiled before an edit to a file that
-    code calls into (numba keys a function's cache on its own file alone)."""
+    a change to the box's code that leaves the committed box reports behind fails here."""
     report = tmp_path / "run.json"
     argv = ["run", str(MODELS_DIR / "examples" / "scenario3-table.toml"), "--mode", "kinematic"]
     assert main([*argv, "--json", str(report)]) == 0
