@@ -1,7 +1,8 @@
 """The benchmark of obstacle kinds: the paper's law in the pillar example's room with one
-obstacle in four forms (`obstacle_scenes.toml`: a disc and a box at the same place, and
-the two drifting alike, the box turning too), each kind's compiled rows through the
-kinds' door, each box timed against the disc of its motion.
+obstacle in five forms (`obstacle_scenes.toml`: a disc and a box at the same place, the
+two drifting alike with the box turning too, and the box drifting without turning), each
+kind's compiled rows through the kinds' door, each box timed against the disc of its
+motion.
 
 Timed side by side in one process, fastest of `repeats` rounds, each round every form
 in turn: a whole closed-loop run on MuJoCo (per physics step) and the batched kinematic
@@ -39,7 +40,7 @@ from sim.studies.sweep.plan import map_plan
 SCENES = Path(__file__).with_name("obstacle_scenes.toml")
 BASE = MODELS_DIR / "examples" / "scenario2-pillar.toml"
 # Each box's form and the disc's it is timed against.
-AGAINST = {"fixed_box": "fixed_disc", "moving_box": "moving_disc"}
+AGAINST = {"fixed_box": "fixed_disc", "moving_box": "moving_disc", "drifting_box": "moving_disc"}
 
 
 @dataclass(frozen=True)

@@ -81,4 +81,16 @@ TARGETS = {
     "map_moving_box": Target(
         "batched map's step with a moving box over one with a moving disc", "at most", 1.15, "x"
     ),
+    "loop_drifting_box": Target(
+        "closed loop with the moving box not turning over one with a moving disc",
+        "at most",
+        1.15,
+        "x",
+    ),
+    "map_drifting_box": Target(
+        "batched map's step with the moving box not turning over one with a moving disc",
+        "at most",
+        1.15,
+        "x",
+    ),
 }
