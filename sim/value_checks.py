@@ -49,7 +49,8 @@ def require_at_most(what: str, count: float, cap: float, unit: str) -> None:
         shown = f"{count:.3g}"
         if float(shown) <= cap:  # rounded, it would look allowed: show it as given
             shown = repr(count)
-        raise OptionError(f"{what}: {shown} {unit}; allowed: at most {cap:.3g}")
+        amount = f"{shown} {unit}" if unit else shown
+        raise OptionError(f"{what}: {amount}; allowed: at most {cap:.3g}")
 
 
 def require_whole(

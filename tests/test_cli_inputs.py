@@ -253,7 +253,7 @@ CASES: dict[str, dict[str, tuple[Setup, list[str], str]]] = {
                 scenario(), edit("s.toml", "[physics]", OBSTACLE + "beta = 1000000.1\n[physics]")
             ),
             RUN,
-            "obstacle[0].beta: 1000000.1 ; allowed: at most 1e+06",
+            "obstacle[0].beta: 1000000.1; allowed: at most 1e+06",
         ),
     },
     "7 a flag is refused where it would do nothing or not what it says": {

@@ -111,7 +111,7 @@ def test_an_obstacles_beta_is_that_of_each_of_its_functions_unless_beta_names_on
         ([pillar(radius=True)], r"obstacle\[0\]\.radius must be a number, got True"),
         ([pillar(radius=None)], r"missing field 'obstacle\[0\]\.radius'"),
         ([pillar(beta=-1.0)], r"obstacle\[0\]\.beta must be > 0, got -1.0"),
-        ([pillar(beta=2e6)], r"obstacle\[0\]\.beta: 2e\+06 ; allowed: at most 1e\+06"),
+        ([pillar(beta=2e6)], r"obstacle\[0\]\.beta: 2e\+06; allowed: at most 1e\+06"),
         ([pillar(radious=0.2)], r"unknown key 'obstacle\[0\]\.radious'; did you mean 'radius'\?"),
         ([pillar(velocity=[0.1])], r"obstacle\[0\]\.velocity must be a list of 2 numbers \(its"),
         (
@@ -139,6 +139,10 @@ def test_an_obstacles_beta_is_that_of_each_of_its_functions_unless_beta_names_on
             [pillar(orbit={**ORBIT, "period": 1e-3})],
             r"obstacle pillar travels up to 1.26e\+05 m in t_final = 40 s; allowed: at most "
             r"1000 m \(the target check samples its path every 0.001 m\)",
+        ),
+        (
+            [pillar(centre=[999.95, 0.0])],
+            r"obstacle pillar reaches 1e\+03 m from the base at t = 0; allowed: at most 1000 m",
         ),
         ([PILLAR] * 101, r"101 obstacles; allowed: at most 100"),
     ],

@@ -1,6 +1,7 @@
 """The checks every scenario's obstacles pass however it was made: how many, of
-registered kinds, on paths a file can state, names of their own; none overlapping a link
-at the start (its line) and none covering the target at any time of a run."""
+registered kinds, on paths a file can state, names of their own, within `MAX_REACH` of
+the base; none overlapping a link at the start (its line) and none covering the target
+at any time of a run."""
 
 from __future__ import annotations
 
@@ -17,6 +18,10 @@ from sim.limits import MAX_NAME
 from sim.scenario.obstacles import KEY_OF, PATH_FORMATS
 
 MAX_OBSTACLES = 100  # tables of one scenario: each adds an avoidance function per link
+# How far from the base an obstacle may reach at t = 0 [m]: far beyond any room an arm
+# is put in, and short of where a kind's W overflows (a box's u^8, beyond 1e38 of its
+# half-size), which would otherwise be blamed on the start.
+MAX_REACH = 1e3
 # The scene's wall boxes, each a body and a geom of that name (`sim.physics.scene.
 # wall_boxes`, which sim/scenario may not import): no obstacle may take one, with or without
 # a rectangle, so that adding walls never makes a scenario's names clash.
@@ -35,7 +40,8 @@ def check_obstacles(
 ) -> None:
     """At most `MAX_OBSTACLES` obstacles, each of a registered kind, on a path a file
     can state, with a name of its own that no wall and no body or geom of the arm has
-    (an obstacle is a body and a geom of its name in the scene).
+    (an obstacle is a body and a geom of its name in the scene), reaching at most
+    `MAX_REACH` from the base.
 
     Args:
         obstacles: The scenario's.
@@ -73,6 +79,12 @@ def check_obstacles(
         if obstacle.name in seen:
             raise ScenarioError(
                 f"{src}: two obstacles are named {obstacle.name}; allowed: a name of its own each"
+            )
+        reach = float(np.hypot(*obstacle.path.position(0.0))) + obstacle.footprint(0.0).reach
+        if not reach <= MAX_REACH:
+            raise ScenarioError(
+                f"{src}: obstacle {obstacle.name} reaches {reach:.3g} m from the base at "
+                f"t = 0; allowed: at most {MAX_REACH:g} m"
             )
         if obstacle.name in taken:
             raise ScenarioError(
