@@ -83,7 +83,7 @@ def check_obstacles(
         reach = float(np.hypot(*obstacle.path.position(0.0))) + obstacle.footprint(0.0).reach
         if not reach <= MAX_REACH:
             raise ScenarioError(
-                f"{src}: obstacle {obstacle.name} reaches {reach:.3g} m from the base at "
+                f"{src}: obstacle {obstacle.name} reaches {reach:.6g} m from the base at "
                 f"t = 0; allowed: at most {MAX_REACH:g} m"
             )
         if obstacle.name in taken:
