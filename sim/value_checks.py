@@ -43,12 +43,17 @@ def require_positive(name: str, value: object, error: type[Exception] = SimError
     return float(value)  # type: ignore[arg-type]
 
 
+def over_cap(count: float, cap: float) -> str:
+    """`count`, over `cap`, as a message shows it: to three digits, or as given where
+    rounded it would look allowed."""
+    shown = f"{count:.3g}"
+    return repr(count) if float(shown) <= cap else shown
+
+
 def require_at_most(what: str, count: float, cap: float, unit: str) -> None:
     """OptionError, with the estimate, when a request's size `count` exceeds `cap`."""
     if not count <= cap:
-        shown = f"{count:.3g}"
-        if float(shown) <= cap:  # rounded, it would look allowed: show it as given
-            shown = repr(count)
+        shown = over_cap(count, cap)
         amount = f"{shown} {unit}" if unit else shown
         raise OptionError(f"{what}: {amount}; allowed: at most {cap:.3g}")
 

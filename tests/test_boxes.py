@@ -84,9 +84,10 @@ def test_a_box_reads_back_equal_from_the_resolved_scenario(
         # report as the start's fault; and a box far larger than any room.
         (
             [box(centre=[1e39, 0.0], size=[1.0, 1.0])],
-            r"obstacle shelf reaches 1e\+39 m from the base at t = 0; allowed: at most 1000 m",
+            r"obstacle shelf reaches up to 1e\+39 m from the base at t = 0; allowed: at most "
+            r"1000 m",
         ),
-        ([box(centre=[0.0, 100.0], size=[1e300, 0.1])], r"obstacle shelf reaches 5e\+299 m"),
+        ([box(centre=[0.0, 100.0], size=[1e300, 0.1])], r"obstacle shelf reaches up to 5e\+299 m"),
     ],
 )
 def test_a_bad_box_table_is_one_line_naming_the_field_and_what_is_allowed(

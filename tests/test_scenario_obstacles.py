@@ -142,7 +142,8 @@ def test_an_obstacles_beta_is_that_of_each_of_its_functions_unless_beta_names_on
         ),
         (
             [pillar(centre=[999.95, 0.0])],
-            r"obstacle pillar reaches 1000.2 m from the base at t = 0; allowed: at most 1000 m",
+            r"obstacle pillar reaches up to 1000.2 m from the base at t = 0; allowed: at most "
+            r"1000 m",
         ),
         ([PILLAR] * 101, r"101 obstacles; allowed: at most 100"),
     ],

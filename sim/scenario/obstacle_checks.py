@@ -16,9 +16,11 @@ from controller.obstacles import Obstacle, ObstacleAvoidance, kinds, segment_dis
 from sim.errors import OutsideDomain, ScenarioError
 from sim.limits import MAX_NAME
 from sim.scenario.obstacles import KEY_OF, PATH_FORMATS
+from sim.value_checks import over_cap
 
 MAX_OBSTACLES = 100  # tables of one scenario: each adds an avoidance function per link
-# How far from the base an obstacle may reach at t = 0 [m]: far beyond any room an arm
+# How far from the base an obstacle may reach at t = 0 [m], its centre's distance plus
+# the radius of the circle about its centre that holds it: far beyond any room an arm
 # is put in, and short of where a kind's W overflows (a box's u^8, beyond 1e38 of its
 # half-size), which would otherwise be blamed on the start.
 MAX_REACH = 1e3
@@ -83,8 +85,8 @@ def check_obstacles(
         reach = float(np.hypot(*obstacle.path.position(0.0))) + obstacle.footprint(0.0).reach
         if not reach <= MAX_REACH:
             raise ScenarioError(
-                f"{src}: obstacle {obstacle.name} reaches {reach:.6g} m from the base at "
-                f"t = 0; allowed: at most {MAX_REACH:g} m"
+                f"{src}: obstacle {obstacle.name} reaches up to {over_cap(reach, MAX_REACH)} m "
+                f"from the base at t = 0; allowed: at most {MAX_REACH:g} m"
             )
         if obstacle.name in taken:
             raise ScenarioError(
