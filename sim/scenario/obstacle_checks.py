@@ -167,11 +167,12 @@ def _first_cover(
     [m] (`Obstacle.covers`), with the point's distance from its edge [m]; None if at
     none."""
     length = obstacle.speed * t_final  # the longest its fastest point can travel [m]
-    if not length <= TARGET_STEP * MAX_TARGET_TIMES:
+    cap = TARGET_STEP * MAX_TARGET_TIMES
+    if not length <= cap:
         raise ScenarioError(
-            f"{src}: obstacle {obstacle.name} travels up to {length:.3g} m in t_final = "
-            f"{t_final:g} s; allowed: at most {TARGET_STEP * MAX_TARGET_TIMES:g} m (the "
-            f"target check samples its path every {TARGET_STEP:g} m)"
+            f"{src}: obstacle {obstacle.name} travels up to {over_cap(length, cap)} m in "
+            f"t_final = {t_final:g} s; allowed: at most {cap:g} m (the target check samples "
+            f"its path every {TARGET_STEP:g} m)"
         )
     intervals = math.ceil(length / TARGET_STEP) if obstacle.moving else 0
     times = np.linspace(0.0, t_final, intervals + 1)
